@@ -1,0 +1,54 @@
+cmake_minimum_required(VERSION 3.25)
+project(sadfor VERSION 0.1 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+option(SADFOR_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+if(SADFOR_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3.11 REQUIRED)
+find_package(Boost 1.74 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(Catch2 2.13 REQUIRED)
+
+# Simulation core: thread-agnostic physics, integration and the hybrid run.
+file(GLOB SADFOR_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/core/*.cpp)
+add_library(sadfor_core STATIC ${SADFOR_CORE_SOURCES})
+target_include_directories(sadfor_core PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(sadfor_core PUBLIC Eigen3::Eigen Boost::boost)
+target_compile_options(sadfor_core PRIVATE -Wall -Wextra -Wpedantic)
+
+# Input/output and the command line.
+file(GLOB SADFOR_APP_LIB_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/app/*.cpp)
+list(FILTER SADFOR_APP_LIB_SOURCES EXCLUDE REGEX ".*/main\\.cpp$")
+add_library(sadfor_app STATIC ${SADFOR_APP_LIB_SOURCES})
+target_link_libraries(sadfor_app PUBLIC sadfor_core nlohmann_json::nlohmann_json CLI11::CLI11)
+target_compile_options(sadfor_app PRIVATE -Wall -Wextra)
+
+add_executable(sadfor app/main.cpp)
+target_link_libraries(sadfor PRIVATE sadfor_app)
+
+# Tests: one executable per tests/test_<concept>.cpp, sharing one Catch2 main.
+enable_testing()
+include(Catch)
+add_library(sadfor_catch_main OBJECT tests/catch_main.cpp)
+target_link_libraries(sadfor_catch_main PUBLIC Catch2::Catch2)
+file(GLOB SADFOR_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/test_*.cpp)
+foreach(src ${SADFOR_TEST_SOURCES})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src} $<TARGET_OBJECTS:sadfor_catch_main>)
+  target_link_libraries(${name} PRIVATE sadfor_app Catch2::Catch2)
+  target_compile_definitions(${name} PRIVATE SADFOR_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+                                             SADFOR_BINARY="$<TARGET_FILE:sadfor>")
+  add_dependencies(${name} sadfor)
+  catch_discover_tests(${name} TEST_PREFIX "${name}:" PROPERTIES TIMEOUT 900)
+endforeach()

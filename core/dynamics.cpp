@@ -1,0 +1,219 @@
+#include "core/dynamics.h"
+
+#include <cmath>
+
+#include "core/units.h"
+
+namespace sadfor {
+
+namespace {
+
+using Vec = Eigen::Vector2d;
+
+inline double cross(const Vec& a, const Vec& b) { return a.x() * b.y() - a.y() * b.x(); }
+inline Vec zcross(double w, const Vec& r) { return {-w * r.y(), w * r.x()}; }  // (w z) x r
+
+}  // namespace
+
+Model make_model(const SimulationInput& in) {
+  using units::deg;
+  using units::mm;
+  const TrainDesign& t = in.train;
+  Model m{};
+  m.esc = make_escapement(in.design);
+  m.mesh1 = make_mesh(t.N_G1, t.N_P2, t.R_P1_mm * mm, t.r_p2_mm * mm, t.R_b1_mm * mm, t.R_o1_mm * mm, t.r_o2_mm * mm);
+  m.mesh2 = make_mesh(t.N_G2, t.N_P3, t.R_P2_mm * mm, t.r_p3_mm * mm, t.R_b2_mm * mm, t.R_o2_mm * mm, t.r_o3_mm * mm);
+  m.layout = make_layout(t, in.design.a_mm);
+  m.frame1 = make_mesh_frame(m.mesh1, m.layout.O1, m.layout.O2, m.layout.s_rotor);
+  m.frame2 = make_mesh_frame(m.mesh2, m.layout.O2, m.layout.O3, m.layout.s_gear2);
+  m.mass = resolve_masses(t, in.materials, in.design.variant);
+  m.rho1 = t.rho1_mm * mm;
+  m.rho2 = t.rho2_mm * mm;
+  m.rho3 = t.rho3_mm * mm;
+  m.rhop = t.rho_p_mm * mm;
+  m.mu = in.model.mu;
+  m.mu1 = in.model.mu1;
+  m.phi_C = t.phi_C_deg * deg;
+  m.N32 = m.mesh2.ratio;
+  m.N31 = m.mesh1.ratio * m.mesh2.ratio;
+  m.phi0 = m.esc.phi_start;
+  m.phi_cut = t.working_angle_deg * deg * m.N31;  // eq. (18)
+  m.s1_0 = m.mesh1.x_cell + t.mesh1_phase * m.mesh1.p_b;
+  m.s2_0 = m.mesh2.x_cell + t.mesh2_phase * m.mesh2.p_b;
+  m.psi_c = t.pallet_com_angle_deg * deg;
+  m.J_train = m.mass.I3 + m.mass.I2 / (m.N32 * m.N32) + m.mass.I1 / (m.N31 * m.N31);
+  return m;
+}
+
+Dynamics evaluate(const Model& m, const Branch& br, const Kinematics& kin, double w) {
+  const BodyMasses& B = m.mass;
+  const PlateLayout& L = m.layout;
+  const EscapementGeometry& E = m.esc;
+  const double w2 = w * w;
+  const double phi = kin.phi, phid = kin.phidot;
+  const double dir = br.dir_train;
+  Dynamics d{};
+
+  // Rotor: eq. (D1), centrifugal torque about its pivot, and its centre of mass in the plate frame.
+  const double th1 = rotor_angle(m, phi);
+  const double th1d = phid / m.N31, th2d = phid / m.N32;
+  const double R1 = L.O1.norm();
+  const double s_th1 = std::sin(th1), c_th1 = std::cos(th1);
+  d.drive_torque = -B.m1 * w2 * R1 * B.rcr * s_th1;
+  const double sr = L.s_rotor;
+  const Vec e1 = L.O1 / R1;
+  const Vec e1p(-e1.y(), e1.x());
+  const Vec rcm = B.rcr * (c_th1 * e1 + (sr * s_th1) * e1p);  // at angle s_r*theta1 from the radial
+  const Vec f_cf1 = B.m1 * w2 * (L.O1 + rcm);
+  const double wb1 = sr * th1d;
+  const Vec f_cor1 = 2.0 * B.m1 * w * wb1 * rcm;  // eq. (D6), -2 m omega z x v_cm
+
+  // Meshes: contact points, friction signs, eq. (G3)-(G4).
+  const MeshPoint p1 = mesh_point(m.mesh1, mesh1_arc(m, phi), br.k1);
+  const MeshPoint p2 = mesh_point(m.mesh2, mesh2_arc(m, phi), br.k2);
+  const double sg1 = mesh_friction_sign(br.side1, br.dir_train);
+  const double sg2 = mesh_friction_sign(br.side2, br.dir_train);
+  const double mu = m.mu, mu1 = m.mu1;
+  const double den1 = m.mesh1.R_b - sg1 * mu * p1.l_d, num1 = m.mesh1.r_b - sg1 * mu * p1.l_p;
+  const double den2 = m.mesh2.R_b - sg2 * mu * p2.l_d, num2 = m.mesh2.r_b - sg2 * mu * p2.l_p;
+  const double arm1 = m.frame1.arm0_driven + p1.x, arm2 = m.frame2.arm0_driven + p2.x;
+  // eq. (D3): the train reduced to the wheel coordinate.
+  const double J = B.I3 + num2 * (B.I1 * num1 / (m.N31 * den1 * den2) + B.I2 / (m.N32 * den2));
+
+  // Pallet-wheel contact (coupled motion), escapement frame.
+  Surface surf = br.surface;
+  double psi = kin.psi, psid = kin.psidot, dpsi = 0, ddpsi = 0;
+  SurfaceContact sc{};
+  double q_phi = 0, q_psi = 0, s_t = 0;
+  if (br.coupled) {
+    const Constraint c = solve_constraint(E, surf, phi + br.tooth * E.pitch);
+    psi = c.psi;
+    dpsi = c.dpsi;
+    ddpsi = c.ddpsi;
+    psid = dpsi * phid;
+    sc = c.contact;
+    d.slide_rate = sc.Bw + dpsi * sc.Cp;
+    s_t = -dir * br.slide;  // sign of the sliding velocity v = -phidot (Bw + psi' Cp)
+    const double kap = EscapementGeometry::kappa(surf);
+    q_phi = kap * sc.A + mu1 * s_t * sc.Bw;   // eq. (E3)
+    q_psi = -kap * sc.D + mu1 * s_t * sc.Cp;  // eq. (E4)
+  }
+  d.psi = psi;
+  d.dpsi = dpsi;
+  d.ddpsi = ddpsi;
+  const double dirp = br.coupled ? (dpsi >= 0 ? dir : -dir) : br.dir_pallet;
+
+  // Pallet centre of mass (eccentricity r_cp at psi + psi_c, escapement frame).
+  const double sw = L.s_wheel;
+  const Vec rcp = B.rcp > 0 ? L.to_plate(B.rcp * std::cos(psi + m.psi_c), B.rcp * std::sin(psi + m.psi_c)) : Vec(0, 0);
+  const double M_pc = sw * B.mp * w2 * cross(rcp, L.O4);  // eq. (D7), centrifugal torque on the pallet
+  const Vec f_cfp = B.mp * w2 * (L.O4 + rcp);
+  const double wbp = sw * psid;
+  const Vec f_corp = 2.0 * B.mp * w * wbp * rcp;
+
+  // Fixed-point resolution of bearing friction, eq. (D8): T_i = mu rho_i |R_i| where the reactions
+  // depend on the mesh and contact forces, which depend on T_i. Contraction factor ~ mu rho / r_b.
+  double T1 = mu * m.rho1 * f_cf1.norm(), T2 = mu * m.rho2 * B.m2 * w2 * L.O2.norm();
+  double T3 = mu * m.rho3 * B.m3 * w2 * L.O3.norm(), Tp = mu1 * m.rhop * f_cfp.norm();
+  double phidd = 0, psidd = 0, P = 0, F12 = 0, F23 = 0;
+  Vec R1v, R2v, R3v, Rpv;
+  const double Mc = d.drive_torque;
+  for (int it = 0; it < 40; ++it) {
+    const double Mtr = num2 * ((Mc - dir * T1) * num1 / den1 - dir * T2) / den2 - dir * T3;
+    if (br.coupled) {
+      // eq. (E5): J phidd - q_phi P = Mtr ; Ip psi' phidd - q_psi P = -Ip psi'' phid^2 - dirp Tp + M_pc
+      const double rhs2 = -B.Ip * ddpsi * phid * phid - dirp * Tp + M_pc;
+      const double det = -J * q_psi + q_phi * B.Ip * dpsi;
+      phidd = (-Mtr * q_psi + q_phi * rhs2) / det;
+      P = (J * rhs2 - B.Ip * dpsi * Mtr) / det;
+      psidd = dpsi * phidd + ddpsi * phid * phid;
+    } else {
+      P = 0;
+      phidd = Mtr / J;
+      psidd = br.dir_pallet == 0 ? 0.0 : (M_pc - dirp * Tp) / B.Ip;
+    }
+    F12 = (Mc - dir * T1 - B.I1 * phidd / m.N31) / den1;
+    F23 = (F12 * num1 - dir * T2 - B.I2 * phidd / m.N32) / den2;
+
+    // Force vectors (plate frame). Tooth friction force from its moment on the driven gear.
+    const Vec G1 = F12 * m.frame1.line + (L.s_gear2 * (-sg1 * mu * F12 * p1.l_p) / arm1) * m.frame1.perp;
+    const Vec G2 = F23 * m.frame2.line + (L.s_wheel * (-sg2 * mu * F23 * p2.l_p) / arm2) * m.frame2.perp;
+    Vec Fw(0, 0);
+    if (br.coupled) {
+      const double st = std::sin(sc.theta), ct = std::cos(sc.theta);
+      const double kap = EscapementGeometry::kappa(surf);
+      // On the wheel: normal kappa*n*P (n = (-sin, cos)), friction -mu1 s_t P u.
+      Fw = L.to_plate(P * (-kap * st - mu1 * s_t * ct), P * (kap * ct - mu1 * s_t * st));
+    }
+    const Vec acm1 = zcross(sr * phidd / m.N31, rcm) - wb1 * wb1 * rcm;
+    R1v = B.m1 * acm1 - f_cf1 - f_cor1 + G1;
+    R2v = -B.m2 * w2 * L.O2 - G1 + G2;
+    R3v = -B.m3 * w2 * L.O3 - G2 - Fw;
+    const Vec acmp = zcross(sw * psidd, rcp) - wbp * wbp * rcp;
+    Rpv = B.mp * acmp - f_cfp - f_corp + Fw;
+    const double n1 = mu * m.rho1 * R1v.norm(), n2 = mu * m.rho2 * R2v.norm();
+    const double n3 = mu * m.rho3 * R3v.norm(), np = mu1 * m.rhop * Rpv.norm();
+    const double change = std::abs(n1 - T1) + std::abs(n2 - T2) + std::abs(n3 - T3) + std::abs(np - Tp);
+    const double scale = n1 + n2 + n3 + np;
+    T1 = n1;
+    T2 = n2;
+    T3 = n3;
+    Tp = np;
+    d.iterations = it + 1;
+    if (change <= 1e-13 * scale || scale == 0.0) break;
+  }
+  // Final pass with the converged friction torques (keeps forces and accelerations consistent).
+  {
+    const double Mtr = num2 * ((Mc - dir * T1) * num1 / den1 - dir * T2) / den2 - dir * T3;
+    if (br.coupled) {
+      const double rhs2 = -B.Ip * ddpsi * phid * phid - dirp * Tp + M_pc;
+      const double det = -J * q_psi + q_phi * B.Ip * dpsi;
+      phidd = (-Mtr * q_psi + q_phi * rhs2) / det;
+      P = (J * rhs2 - B.Ip * dpsi * Mtr) / det;
+      psidd = dpsi * phidd + ddpsi * phid * phid;
+    } else {
+      phidd = Mtr / J;
+      psidd = br.dir_pallet == 0 ? 0.0 : (M_pc - dirp * Tp) / B.Ip;
+    }
+    F12 = (Mc - dir * T1 - B.I1 * phidd / m.N31) / den1;
+    F23 = (F12 * num1 - dir * T2 - B.I2 * phidd / m.N32) / den2;
+  }
+  d.phidd = phidd;
+  d.psidd = psidd;
+  d.F12 = F12;
+  d.F23 = F23;
+  d.Pn = P;
+  d.Ft = mu1 * s_t * P;
+  d.R1 = R1v.norm();
+  d.R2 = R2v.norm();
+  d.R3 = R3v.norm();
+  d.Rp = Rpv.norm();
+  // Power of every friction term (eq. (D9)); <= 0 by construction of the signs.
+  const double pw_mesh = sg1 * mu * F12 * (p1.l_d * th1d - p1.l_p * th2d) + sg2 * mu * F23 * (p2.l_d * th2d - p2.l_p * phid);
+  const double pw_bear = -dir * (T1 * th1d + T2 * th2d + T3 * phid) - (br.coupled || br.dir_pallet != 0 ? dirp * Tp * psid : 0.0);
+  const double pw_contact = br.coupled ? d.Ft * (sc.Bw * phid + sc.Cp * psid) : 0.0;
+  d.friction_power = pw_mesh + pw_bear + pw_contact;
+  return d;
+}
+
+double kinetic_energy(const Model& m, const Kinematics& k) {
+  const BodyMasses& B = m.mass;
+  const double w1 = k.phidot / m.N31, w2 = k.phidot / m.N32;
+  return 0.5 * (B.I1 * w1 * w1 + B.I2 * w2 * w2 + B.I3 * k.phidot * k.phidot + B.Ip * k.psidot * k.psidot);
+}
+
+double drive_work(const Model& m, double phi, double psi, double psi0, double w) {
+  const BodyMasses& B = m.mass;
+  const PlateLayout& L = m.layout;
+  const double w2 = w * w;
+  const double K = B.m1 * w2 * L.O1.norm() * B.rcr;
+  // eq. (D2): potential of the centrifugal field on the rotor, V = -K cos(theta1).
+  double W = K * (std::cos(rotor_angle(m, phi)) - std::cos(m.phi_C));
+  if (B.rcp > 0) {
+    auto rc = [&](double p) { return L.to_plate(B.rcp * std::cos(p + m.psi_c), B.rcp * std::sin(p + m.psi_c)); };
+    W += B.mp * w2 * L.O4.dot(rc(psi) - rc(psi0));
+  }
+  return W;
+}
+
+}  // namespace sadfor

@@ -1,0 +1,83 @@
+// Equations of motion of the train and the pallet in the projectile's rotating frame, for coupled
+// and free motion, with gear-tooth, bearing and pallet-contact friction. docs/model.md sections 4-5.
+//
+// Generalised coordinates: phi, the angle of tooth 0 of the escape wheel in the escapement frame
+// (escapement.h), and psi, the pallet angle. The rotor angle is theta1 = phi_C + (phi - phi0)/32,
+// measured from the outward radial line through the rotor pivot, positive in the rotor's forward
+// sense. Every load is proportional to omega^2 (centrifugal) or omega*rate (Coriolis), so the
+// accelerations divided by omega^2 depend on the state only through the rates divided by omega.
+#pragma once
+
+#include "core/escapement.h"
+#include "core/gear_train.h"
+#include "core/layout.h"
+#include "core/materials.h"
+#include "core/parameters.h"
+
+namespace sadfor {
+
+/// The resolved, immutable model of one simulation (SI units).
+struct Model {
+  EscapementGeometry esc;
+  MeshGeometry mesh1, mesh2;   ///< rotor -> pinion 2, gear 2 -> pinion 3
+  MeshFrame frame1, frame2;
+  PlateLayout layout;
+  BodyMasses mass;
+  double rho1, rho2, rho3, rhop;  ///< journal radii, m
+  double mu, mu1;
+  double phi_C;                ///< rotor angle at phi = phi0, rad
+  double N31, N32;             ///< wheel/rotor and wheel/gear-2 angle ratios (32 and 4.5)
+  double phi0;                 ///< tooth-0 angle at t = 0
+  double phi_cut;              ///< PHICUTD = working angle * N31, rad
+  double s1_0, s2_0;           ///< contact arcs of the two meshes at phi = phi0
+  double psi_c;                ///< direction of the pallet centre of mass from the entrance arm
+  double J_train;              ///< frictionless train inertia reduced to the wheel (I_STOR)
+};
+
+Model make_model(const SimulationInput& in);
+
+/// Discrete state that selects the smooth branch of the equations (set only at events).
+struct Branch {
+  bool coupled = true;
+  Surface surface = Surface::Entrance;
+  int tooth = 0;       ///< index of the engaged tooth (tip at phi + tooth*pitch)
+  int k1 = 0, k2 = 0;  ///< loaded tooth-pair cells of the two meshes
+  int side1 = -1, side2 = -1;  ///< -1 approach, +1 recess
+  int dir_train = 1;   ///< sign of phi-dot used for the train's friction
+  int dir_pallet = 1;  ///< free motion: sign of psi-dot for the pallet bearing, 0 = pallet at rest
+  int slide = 1;       ///< coupled: sign of (Bw + psi' Cp), fixes the sliding direction at the contact
+};
+
+struct Kinematics {
+  double phi, phidot, psi, psidot;  ///< rad, rad/s
+};
+
+/// Accelerations, forces and power of one evaluation.
+struct Dynamics {
+  double phidd = 0, psidd = 0;      ///< rad/s^2
+  double F12 = 0, F23 = 0, Pn = 0;  ///< normal forces of the two meshes and at the pallet, N
+  double Ft = 0;                    ///< tangential contact force on the pallet along u, N
+  double friction_power = 0;        ///< W, <= 0
+  double drive_torque = 0;          ///< centrifugal torque on the rotor, N*m (forward sense)
+  double R1 = 0, R2 = 0, R3 = 0, Rp = 0;  ///< bearing reaction magnitudes, N
+  double slide_rate = 0;            ///< coupled: Bw + psi' Cp (m), whose sign is the sliding direction
+  double psi = 0, dpsi = 0, ddpsi = 0;    ///< coupled: constraint values
+  int iterations = 0;
+};
+
+/// Mesh contact arcs for the current wheel angle.
+inline double mesh1_arc(const Model& m, double phi) { return m.s1_0 + m.mesh1.R_b * (phi - m.phi0) / m.N31; }
+inline double mesh2_arc(const Model& m, double phi) { return m.s2_0 + m.mesh2.R_b * (phi - m.phi0) / m.N32; }
+
+/// Rotor angle theta1 for the wheel angle phi.
+inline double rotor_angle(const Model& m, double phi) { return m.phi_C + (phi - m.phi0) / m.N31; }
+
+/// Evaluates the equations of motion. In coupled motion psi and psidot are taken from the
+/// constraint (k.psi, k.psidot are ignored). omega: spin rate, rad/s.
+Dynamics evaluate(const Model& m, const Branch& br, const Kinematics& k, double omega);
+
+/// Kinetic energy in the rotating frame (J) and the work done by the centrifugal field since t = 0.
+double kinetic_energy(const Model& m, const Kinematics& k);
+double drive_work(const Model& m, double phi, double psi, double psi0, double omega);
+
+}  // namespace sadfor

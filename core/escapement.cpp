@@ -1,0 +1,119 @@
+#include "core/escapement.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "core/units.h"
+
+namespace sadfor {
+
+const char* to_string(Surface s) { return s == Surface::Entrance ? "entrance" : "exit"; }
+
+namespace {
+// Anchor points of the construction (docs/model.md 2.3): Table 1 (L' = 2.30 mm, lambda = 94.574 deg,
+// c = 3.332 mm, alpha_ex = 30.2869 deg) and Table 5 row 4 (L' = 2.25 mm, lambda = 95.49 deg,
+// c = 3.25 mm, alpha_ex = 30.43 deg).
+constexpr double kL1 = 2.30, kLambda1 = 94.574, kC1 = 3.332, kAlphaEx1 = 30.2869;
+constexpr double kL2 = 2.25, kLambda2 = 95.49, kC2 = 3.25, kAlphaEx2 = 30.43;
+}  // namespace
+
+PalletConstruction construct_pallet(double lambda_deg, double L_prime_mm) {
+  using units::deg;
+  // Arm tips lie on a chord at distance k(L') from the pivot: c cos(lambda/2) = k.
+  const double k1 = kC1 * std::cos(0.5 * kLambda1 * deg);
+  const double k2 = kC2 * std::cos(0.5 * kLambda2 * deg);
+  // Exit surface inclined delta(L') to the pallet bisector: alpha_ex = lambda/2 - delta.
+  const double d1 = 0.5 * kLambda1 - kAlphaEx1;
+  const double d2 = 0.5 * kLambda2 - kAlphaEx2;
+  const double w = (L_prime_mm - kL1) / (kL2 - kL1);  // linear in L' through the two anchors
+  const double k = k1 + w * (k2 - k1);
+  const double delta = d1 + w * (d2 - d1);
+  PalletConstruction p;
+  p.alpha_en_deg = 90.0 - 0.5 * lambda_deg;  // entrance surface along the chord of the arm tips
+  p.alpha_ex_deg = 0.5 * lambda_deg - delta;
+  p.c_mm = k / std::cos(0.5 * lambda_deg * deg);
+  return p;
+}
+
+EscapementGeometry make_escapement(const EscapementDesign& d) {
+  using units::deg;
+  using units::mm;
+  EscapementGeometry g{};
+  double c_mm = d.c_mm, aen = d.alpha_en_deg, aex = d.alpha_ex_deg;
+  if (!d.has_pallet_angles) {
+    const PalletConstruction p = construct_pallet(d.lambda_deg, d.L_prime_mm);
+    c_mm = p.c_mm;
+    aen = p.alpha_en_deg;
+    aex = p.alpha_ex_deg;
+  }
+  g.a = d.a_mm * mm;
+  g.b = d.b_mm * mm;
+  g.c = c_mm * mm;
+  g.lambda = d.lambda_deg * deg;
+  g.alpha_en = aen * deg;
+  g.alpha_ex = aex * deg;
+  g.n_teeth = d.n_teeth;
+  g.teeth_between = d.teeth_between;
+  g.pitch = 2.0 * units::pi / d.n_teeth;
+  g.face_en = d.face_length_en_mm * mm;
+  g.face_ex = d.face_length_ex_mm * mm;
+  g.phi_start = d.phi_start_deg * deg;
+  return g;
+}
+
+SurfaceContact surface_contact(const EscapementGeometry& G, Surface s, double phi, double psi) {
+  const double alpha = G.alpha(s);
+  SurfaceContact k{};
+  k.theta = psi + G.arm_offset(s) + alpha;
+  const double st = std::sin(k.theta), ct = std::cos(k.theta);
+  const double sp = std::sin(phi), cp = std::cos(phi);
+  const double s_pt = sp * ct - cp * st;  // sin(phi - theta)
+  const double c_pt = cp * ct + sp * st;  // cos(phi - theta)
+  const double ca = std::cos(alpha), sa = std::sin(alpha);
+  // eq. (M4): f = n.T - n.P with n = (-sin theta, cos theta), P the arm tip.
+  k.f = G.b * s_pt - G.a * st + G.c * sa;
+  k.gap = EscapementGeometry::kappa(s) * k.f;
+  k.A = G.b * c_pt;
+  k.D = G.a * ct + G.b * c_pt;
+  k.g = EscapementGeometry::sigma(s) * (k.D - G.c * ca);  // eq. (M6): D = c cos(alpha) + sigma*g
+  k.Bw = G.b * s_pt;
+  k.Cp = G.c * sa - k.f;
+  return k;
+}
+
+double penetration_guard(const EscapementGeometry& G, Surface s, double phi, double psi, int* active) {
+  const SurfaceContact k = surface_contact(G, s, phi, psi);
+  const double parts[3] = {k.gap, -k.g, k.g - G.face_length(s)};
+  int i = 0;
+  if (parts[1] > parts[i]) i = 1;
+  if (parts[2] > parts[i]) i = 2;
+  if (active) *active = i;
+  return parts[i];
+}
+
+Constraint solve_constraint(const EscapementGeometry& G, Surface s, double phi) {
+  Constraint r{};
+  const double alpha = G.alpha(s);
+  const double tx = G.a + G.b * std::cos(phi), ty = G.b * std::sin(phi);
+  const double rho = std::hypot(tx, ty);
+  const double q = G.c * std::sin(alpha) / rho;
+  if (!(q < 1.0)) {
+    r.valid = false;
+    return r;
+  }
+  // eq. (M5): rho sin(beta - theta) + c sin(alpha) = 0, branch with D = rho cos(theta - beta) > 0.
+  const double theta = std::atan2(ty, tx) + std::asin(q);
+  r.psi = theta - alpha - G.arm_offset(s);
+  r.contact = surface_contact(G, s, phi, r.psi);
+  const SurfaceContact& k = r.contact;
+  // eq. (M7): psi' = A/D; eq. (M8): psi'' from differentiating A/D with theta' = psi'.
+  r.dpsi = k.A / k.D;
+  const double one_m = 1.0 - r.dpsi;
+  const double dA = -k.Bw * one_m;
+  const double dD = -G.a * std::sin(theta) * r.dpsi - k.Bw * one_m;
+  r.ddpsi = (dA * k.D - k.A * dD) / (k.D * k.D);
+  r.valid = true;
+  return r;
+}
+
+}  // namespace sadfor

@@ -1,0 +1,70 @@
+// Geometry of the pallet (verge) and the escape wheel: working surfaces, the coupled-motion
+// constraint psi(phi) and its derivatives, gap functions for contact detection.
+//
+// Frame (docs/model.md section 2): pallet pivot O_P at the origin, wheel pivot O_S at (a, 0).
+// A tooth tip at wheel angle phi sits at T = (a + b cos phi, b sin phi). The entrance arm tip is at
+// c*(cos psi, sin psi), the exit arm tip at c*(cos(psi - lambda), sin(psi - lambda)). Each working
+// surface is the straight line through its arm tip inclined at alpha to the arm, direction
+// u = (cos theta, sin theta), theta = arm angle + alpha. All lengths in m, angles in rad.
+#pragma once
+
+#include "core/parameters.h"
+
+namespace sadfor {
+
+enum class Surface { Entrance = 0, Exit = 1 };
+const char* to_string(Surface s);
+
+/// Pallet dimensions constructed from lambda and L' (docs/model.md section 2.3, fitted to Table 5).
+struct PalletConstruction {
+  double c_mm, alpha_en_deg, alpha_ex_deg;
+};
+PalletConstruction construct_pallet(double lambda_deg, double L_prime_mm);
+
+/// Resolved escapement geometry in SI units.
+struct EscapementGeometry {
+  double a, b, c, lambda, alpha_en, alpha_ex;  ///< m, rad
+  double pitch;                                ///< 2*pi/N, rad
+  int n_teeth, teeth_between;
+  double face_en, face_ex;                     ///< usable surface lengths from the arm tip, m
+  double phi_start;                            ///< rad
+
+  double alpha(Surface s) const { return s == Surface::Entrance ? alpha_en : alpha_ex; }
+  /// Arm angle offset from psi: 0 for the entrance arm, -lambda for the exit arm.
+  double arm_offset(Surface s) const { return s == Surface::Entrance ? 0.0 : -lambda; }
+  double face_length(Surface s) const { return s == Surface::Entrance ? face_en : face_ex; }
+  /// kappa: sign that turns the signed distance f into a gap (> 0 on the wheel's free side).
+  static double kappa(Surface s) { return s == Surface::Entrance ? -1.0 : 1.0; }
+  /// sigma: the contact lies beyond the arm tip (+1, entrance) or inside it (-1, exit) along u.
+  static double sigma(Surface s) { return s == Surface::Entrance ? 1.0 : -1.0; }
+};
+
+EscapementGeometry make_escapement(const EscapementDesign& d);
+
+/// Everything about one tooth tip against one surface at (phi, psi).
+struct SurfaceContact {
+  double theta;   ///< surface direction angle
+  double f;       ///< signed distance of the tip from the surface line (eq. M4)
+  double gap;     ///< kappa*f, > 0 when separated
+  double g;       ///< position of the tip's foot along the surface from the arm tip (> 0 on the face)
+  double A;       ///< moment arm of the normal about O_S: b cos(phi - theta) = df/dphi
+  double D;       ///< moment arm of the normal about O_P: T.u = -df/dpsi
+  double Bw;      ///< moment arm of the tangential force about O_S: b sin(phi - theta)
+  double Cp;      ///< moment arm of the tangential force about O_P: c sin(alpha) - f
+};
+SurfaceContact surface_contact(const EscapementGeometry& g, Surface s, double phi_tip, double psi);
+
+/// Penetration guard: max(gap, -g, g - face_length); negative iff the tip is inside the region
+/// behind the working face. Continuous, so its zero crossings can be located by bracketing.
+double penetration_guard(const EscapementGeometry& g, Surface s, double phi_tip, double psi,
+                         int* active_component = nullptr);
+
+/// The coupled-motion constraint f(phi, psi) = 0 solved for psi, with d psi/d phi and d2 psi/d phi2.
+struct Constraint {
+  bool valid;  ///< false when the tip cannot touch the surface line (c sin alpha > rho)
+  double psi, dpsi, ddpsi;
+  SurfaceContact contact;
+};
+Constraint solve_constraint(const EscapementGeometry& g, Surface s, double phi_tip);
+
+}  // namespace sadfor

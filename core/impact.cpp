@@ -1,0 +1,64 @@
+#include "core/impact.h"
+
+#include <cmath>
+
+namespace sadfor {
+
+ImpactOutput resolve_impact(const ImpactInput& in) {
+  ImpactOutput out;
+  const double k = in.kappa;
+  out.vn_before = k * (in.A * in.phidot - in.D * in.psidot);
+  out.vs_before = -(in.Bw * in.phidot + in.Cp * in.psidot);
+  // eq. (I3): changes of gap rate and sliding velocity per unit normal (L) and tangential (Lt) impulse.
+  const double a_nn = in.A * in.A / in.J + in.D * in.D / in.Ip;
+  const double a_nt = k * (in.A * in.Bw / in.J - in.D * in.Cp / in.Ip);
+  const double a_tt = in.Bw * in.Bw / in.J + in.Cp * in.Cp / in.Ip;
+  const double target_dvn = -(1.0 + in.e) * out.vn_before;  // eq. (I2), Newton's law
+
+  double L = 0, Lt = 0;
+  bool stick = in.mu1 == 0.0;
+  if (in.mu1 > 0.0) {
+    const double s = out.vs_before > 0 ? 1.0 : (out.vs_before < 0 ? -1.0 : 0.0);
+    if (s != 0.0) {
+      L = target_dvn / (a_nn + a_nt * in.mu1 * s);  // eq. (I4), sliding throughout the impact
+      Lt = in.mu1 * s * L;
+      const double vs_after = out.vs_before - a_nt * L - a_tt * Lt;
+      if (vs_after * s < 0.0) stick = true;  // sliding would reverse: it stops, eq. (I5)
+    } else {
+      stick = true;
+    }
+    if (stick) {
+      // eq. (I5): normal restitution and zero final sliding; Coulomb cone checked, else slide.
+      const double det = -a_nn * a_tt + a_nt * a_nt;
+      const double L_s = (-target_dvn * a_tt + a_nt * out.vs_before) / det;
+      const double Lt_s = (-a_nn * out.vs_before + a_nt * target_dvn) / det;
+      if (std::abs(Lt_s) <= in.mu1 * L_s) {
+        L = L_s;
+        Lt = Lt_s;
+      } else {
+        const double s2 = Lt_s > 0 ? 1.0 : -1.0;
+        L = target_dvn / (a_nn + a_nt * in.mu1 * s2);
+        Lt = in.mu1 * s2 * L;
+        stick = false;
+      }
+    }
+  } else {
+    L = target_dvn / a_nn;  // frictionless: reduces to eq. (21)-(22) for e = 0
+    Lt = 0;
+    stick = false;
+  }
+  out.sticking = stick;
+  out.impulse_n = L;
+  out.impulse_t = Lt;
+  // eq. (I1): angular momentum balance about O_S (train) and O_P (pallet).
+  out.phidot = in.phidot + (k * in.A * L + in.Bw * Lt) / in.J;
+  out.psidot = in.psidot + (-k * in.D * L + in.Cp * Lt) / in.Ip;
+  out.vn_after = k * (in.A * out.phidot - in.D * out.psidot);
+  out.vs_after = -(in.Bw * out.phidot + in.Cp * out.psidot);
+  const double Eb = 0.5 * (in.J * in.phidot * in.phidot + in.Ip * in.psidot * in.psidot);
+  const double Ea = 0.5 * (in.J * out.phidot * out.phidot + in.Ip * out.psidot * out.psidot);
+  out.energy_lost = Eb - Ea;
+  return out;
+}
+
+}  // namespace sadfor

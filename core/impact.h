@@ -1,0 +1,30 @@
+// Impact of a tooth tip on a pallet working surface: Newton restitution on the normal gap rate and
+// Coulomb friction on the tangential impulse, from the balance of angular momentum of the train
+// (reduced to the wheel) and the pallet about their pivots. docs/model.md section 7.
+#pragma once
+
+namespace sadfor {
+
+struct ImpactInput {
+  double J = 0;      ///< train inertia reduced to the escape wheel (I_STOR), kg m^2
+  double Ip = 0;     ///< pallet inertia about its pivot, kg m^2
+  double A = 0, D = 0, Bw = 0, Cp = 0;  ///< contact moment arms (escapement.h SurfaceContact), m
+  double kappa = 1;  ///< gap sign of the surface
+  double phidot = 0, psidot = 0;        ///< angular velocities before, rad/s
+  double e = 0;      ///< coefficient of restitution
+  double mu1 = 0;    ///< contact friction
+};
+
+struct ImpactOutput {
+  double phidot = 0, psidot = 0;       ///< after, rad/s
+  double impulse_n = 0, impulse_t = 0; ///< normal and tangential impulses (on the pallet along u), N s
+  double vn_before = 0, vn_after = 0;  ///< gap rate kappa (A phidot - D psidot), m/s (< 0 approaching)
+  double vs_before = 0, vs_after = 0;  ///< sliding velocity of the tip along u relative to the pallet
+  double energy_lost = 0;              ///< kinetic energy before minus after, J
+  bool sticking = false;               ///< sliding stopped during the impact
+};
+
+/// Requires an approaching contact (vn_before < 0); returns the post-impact state.
+ImpactOutput resolve_impact(const ImpactInput& in);
+
+}  // namespace sadfor

@@ -1,0 +1,586 @@
+#include "core/simulator.h"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+#include <vector>
+
+#include "core/dynamics.h"
+#include "core/impact.h"
+#include "core/integrator.h"
+#include "core/units.h"
+
+namespace sadfor {
+
+const char* to_string(RunStatus s) {
+  switch (s) {
+    case RunStatus::Armed: return "armed";
+    case RunStatus::Stalled: return "stalled";
+    case RunStatus::ToothSkip: return "tooth_skip";
+    case RunStatus::Jam: return "jam";
+    case RunStatus::EventLimit: return "event_limit";
+    case RunStatus::TimeLimit: return "time_limit";
+  }
+  return "unknown";
+}
+
+const char* to_string(Phase p) {
+  switch (p) {
+    case Phase::EntranceCoupled: return "entrance_coupled";
+    case Phase::ExitCoupled: return "exit_coupled";
+    case Phase::Free: return "free";
+  }
+  return "unknown";
+}
+
+namespace {
+
+using units::deg;
+using units::pi;
+
+/// Scale of the friction-energy state: y[4] = E_friction / (omega^2 * kEnergyScale), dimensionless.
+constexpr double kEnergyScale = 1e-8;  // J s^2
+
+/// What a guard watches (events are data: a guard, a crossing direction and, in the simulator,
+/// the reset applied when it fires).
+enum class GuardKind {
+  Arming,        ///< cumulative wheel angle reaches PHICUTD
+  MeshLow,       ///< contact leaves the loaded cell backwards (param: mesh 1 or 2)
+  MeshHigh,      ///< contact hands over to the next pair
+  MeshPitch,     ///< contact crosses the pitch point: tooth friction changes sign
+  TrainStop,     ///< phi-dot reaches zero: train friction changes sign or the train sticks
+  PalletStop,    ///< free pallet comes to rest
+  FaceEnd,       ///< coupled: the tip reaches the arm tip (g = 0), free motion begins
+  FaceFar,       ///< coupled: the tip reaches the far end of the working face: jam
+  Separation,    ///< coupled: normal force reaches zero, the bodies separate
+  SlideFlip,     ///< coupled: sliding direction at the contact reverses
+  Penetration,   ///< a tooth tip enters the region behind a working face (param: surface, tooth)
+  Refresh,       ///< free: the wheel turned far enough that the candidate teeth must be renewed
+};
+
+struct GuardSpec {
+  GuardKind kind;
+  Crossing crossing;
+  int mesh = 0;
+  Surface surface = Surface::Entrance;
+  int tooth = 0;
+  int tooth_mod = 0;  ///< tooth index modulo the number of teeth (index into the sine tables)
+};
+
+/// One smooth mode of the hybrid system, as seen by the integrator. Pure: all members const.
+struct ModeSystem {
+  const Model* m;
+  Branch br;
+  double w;          ///< spin rate, rad/s (time is tau = w t)
+  double phi_ref;    ///< wheel angle at the start of this segment (for Refresh)
+  int n = 0;
+  std::array<GuardSpec, kMaxGuards> g{};
+  const double* tooth_cos = nullptr;  ///< cos(j*pitch), j = 0..N-1
+  const double* tooth_sin = nullptr;
+
+  void add(GuardKind k, Crossing c, int mesh = 0, Surface s = Surface::Entrance, int tooth = 0) {
+    const int N = m->esc.n_teeth;
+    if (n < kMaxGuards) g[n++] = GuardSpec{k, c, mesh, s, tooth, ((tooth % N) + N) % N};
+  }
+
+  Kinematics kin(const State& y) const { return {y[0], y[1] * w, y[2], y[3] * w}; }
+
+  void rhs(const State& y, State& dy, double) const {
+    const Dynamics d = evaluate(*m, br, kin(y), w);
+    const double w2 = w * w;
+    dy[0] = y[1];
+    dy[1] = d.phidd / w2;
+    if (br.coupled) {
+      dy[2] = d.dpsi * y[1];
+      dy[3] = d.psidd / w2;
+    } else {
+      dy[2] = y[3];
+      dy[3] = d.psidd / w2;
+    }
+    dy[4] = -d.friction_power / (w2 * w * kEnergyScale);
+  }
+
+  int num_guards() const { return n; }
+  Crossing crossing(int i) const { return g[i].crossing; }
+
+  /// All guards at once (the integrator prefers this): one constraint solve and at most one
+  /// dynamics evaluation shared by every guard of the mode.
+  void guards(const State& y, double, double* out) const {
+    const EscapementGeometry& E = m->esc;
+    Constraint c{};
+    if (br.coupled) c = solve_constraint(E, br.surface, y[0] + br.tooth * E.pitch);
+    const double psi = br.coupled ? c.psi : y[2];
+    // Penetration guards share the sines of phi and of each surface angle (angle addition per tooth).
+    const double sp = std::sin(y[0]), cp = std::cos(y[0]);
+    double st[2], ct[2];
+    for (int s = 0; s < 2; ++s) {
+      const Surface surf = static_cast<Surface>(s);
+      const double th = psi + E.arm_offset(surf) + E.alpha(surf);
+      st[s] = std::sin(th);
+      ct[s] = std::cos(th);
+    }
+    for (int i = 0; i < n; ++i) {
+      const GuardSpec& s = g[i];
+      switch (s.kind) {
+        case GuardKind::FaceEnd: out[i] = c.contact.g / E.b; break;
+        case GuardKind::FaceFar: out[i] = (c.contact.g - E.face_length(br.surface)) / E.b; break;
+        case GuardKind::SlideFlip: out[i] = (c.contact.Bw + c.dpsi * c.contact.Cp) / E.b; break;
+        case GuardKind::Penetration: {
+          const int si = static_cast<int>(s.surface);
+          const double cj = tooth_cos[s.tooth_mod], sj = tooth_sin[s.tooth_mod];
+          const double spj = sp * cj + cp * sj, cpj = cp * cj - sp * sj;  // sin, cos of phi + j*pitch
+          const double s_pt = spj * ct[si] - cpj * st[si], c_pt = cpj * ct[si] + spj * st[si];
+          const double alpha = E.alpha(s.surface);
+          const double f = E.b * s_pt - E.a * st[si] + E.c * std::sin(alpha);  // eq. (M4)
+          const double D = E.a * ct[si] + E.b * c_pt;
+          const double gpos = EscapementGeometry::sigma(s.surface) * (D - E.c * std::cos(alpha));
+          const double gap = EscapementGeometry::kappa(s.surface) * f;
+          out[i] = std::max({gap, -gpos, gpos - E.face_length(s.surface)}) / E.b;
+          break;
+        }
+        default: out[i] = guard(i, y, 0.0);
+      }
+    }
+  }
+
+  double guard(int i, const State& y, double) const {
+    const GuardSpec& s = g[i];
+    const EscapementGeometry& E = m->esc;
+    switch (s.kind) {
+      case GuardKind::Arming: return (y[0] - m->phi0 - m->phi_cut);
+      case GuardKind::MeshLow:
+      case GuardKind::MeshHigh:
+      case GuardKind::MeshPitch: {
+        const MeshGeometry& mg = s.mesh == 1 ? m->mesh1 : m->mesh2;
+        const double arc = s.mesh == 1 ? mesh1_arc(*m, y[0]) : mesh2_arc(*m, y[0]);
+        const int k = s.mesh == 1 ? br.k1 : br.k2;
+        const double x = mesh_point(mg, arc, k).x;
+        if (s.kind == GuardKind::MeshLow) return (x - mg.x_cell) / mg.p_b;
+        if (s.kind == GuardKind::MeshHigh) return (x - mg.x_cell - mg.p_b) / mg.p_b;
+        return x / mg.p_b;
+      }
+      case GuardKind::TrainStop: return y[1];
+      case GuardKind::PalletStop: return y[3];
+      case GuardKind::FaceEnd:
+      case GuardKind::FaceFar: {
+        const Constraint c = solve_constraint(E, br.surface, y[0] + br.tooth * E.pitch);
+        if (s.kind == GuardKind::FaceEnd) return c.contact.g / E.b;
+        return (c.contact.g - E.face_length(br.surface)) / E.b;
+      }
+      case GuardKind::Separation: {
+        const Dynamics d = evaluate(*m, br, kin(y), w);
+        return d.Pn / (w * w * m->mass.mp * m->layout.O4.norm());
+      }
+      case GuardKind::SlideFlip: {
+        const Constraint c = solve_constraint(E, br.surface, y[0] + br.tooth * E.pitch);
+        return (c.contact.Bw + c.dpsi * c.contact.Cp) / E.b;
+      }
+      case GuardKind::Penetration: {
+        const double psi = br.coupled ? solve_constraint(E, br.surface, y[0] + br.tooth * E.pitch).psi : y[2];
+        return penetration_guard(E, s.surface, y[0] + s.tooth * E.pitch, psi) / E.b;
+      }
+      case GuardKind::Refresh: return (y[0] - phi_ref) - 25.0 * deg;
+    }
+    return 1.0;
+  }
+};
+
+/// Post-impact rates within round-off of zero (a sticking plastic impact stops both bodies) are
+/// exactly zero, so that the direction of the next motion is decided by the forces, not by noise.
+double snap_zero(double rate_per_omega) { return std::abs(rate_per_omega) < 1e-12 ? 0.0 : rate_per_omega; }
+
+/// Teeth whose tips lie in the sector [lo, hi] (rad, escapement frame) for tooth-0 angle phi.
+template <class F>
+void for_teeth_in(const EscapementGeometry& E, double phi, double lo, double hi, F&& f) {
+  const int base = static_cast<int>(std::floor((lo - phi) / E.pitch));
+  for (int j = base; j <= base + E.n_teeth; ++j) {
+    const double a = phi + j * E.pitch;
+    if (a >= lo && a <= hi) f(j);
+  }
+}
+
+class HybridRun {
+ public:
+  HybridRun(const SimulationInput& in, const RunOptions& opt)
+      : in_(in), opt_(opt), m_(make_model(in)), w_(in.launch.spin_rpm * units::rpm),
+        integ_(settings(in.model)) {
+    for (int j = 0; j < m_.esc.n_teeth; ++j) {
+      tooth_cos_.push_back(std::cos(j * m_.esc.pitch));
+      tooth_sin_.push_back(std::sin(j * m_.esc.pitch));
+    }
+  }
+
+  SimulationResult run();
+
+ private:
+  static IntegratorSettings settings(const ModelOptions& mo) {
+    IntegratorSettings s;
+    s.method = mo.integrator == "rk4" ? IntegratorSettings::Method::RK4 : IntegratorSettings::Method::DormandPrince;
+    s.rel_tol = mo.rel_tol;
+    s.abs_tol = mo.abs_tol;
+    s.rk4_step = mo.rk4_step;
+    s.max_step = 0.25;
+    s.initial_step = 1e-3;
+    return s;
+  }
+
+  ModeSystem make_system(const State& y) const;
+  Kinematics kin(const State& y) const { return {y[0], y[1] * w_, y[2], y[3] * w_}; }
+  Dynamics eval(const Branch& br, const State& y) const { return evaluate(m_, br, kin(y), w_); }
+  void init_mesh_branch(Branch& br, double phi, int dir) const;
+  /// Direction the train takes from rest (phidot = 0): +1, -1, or 0 when friction holds it.
+  int start_direction(Branch br, const State& y) const;
+  int pallet_start_direction(Branch br, const State& y) const;
+  void observe(double tau, const State& y);
+  void finish(SimulationResult& r, RunStatus st, const std::string& msg, double tau, const State& y);
+  void enter_coupled(Surface s, int tooth, State& y);
+  void enter_free(State& y);
+  bool handle_impact(Surface s, int tooth, State& y, double tau, std::string& why);
+
+  const SimulationInput& in_;
+  RunOptions opt_;
+  Model m_;
+  std::vector<double> tooth_cos_, tooth_sin_;
+  double w_;
+  EventIntegrator integ_;
+  Branch br_;
+  SimulationResult res_;
+  double impact_loss_ = 0;
+  int rebounds_ = 0;
+  // Tooth-skip detection: every tooth must touch a working surface before its tip leaves the pallet
+  // (passes the exit crossing of the tip circle and the arm-tip circle). Teeth leave in decreasing
+  // index order; touched_ is a ring of flags indexed by tooth mod 64.
+  Surface last_surface_ = Surface::Entrance;
+  int last_tooth_ = 0;
+  int next_to_leave_ = 0;
+  std::array<bool, 64> touched_{};
+  double exit_crossing_ = 0;
+  double psi0_ = 0;
+  static int ring(int j) { return ((j % 64) + 64) % 64; }
+  /// Advances next_to_leave_ past every tooth whose tip has left; false (with the tooth) on a skip.
+  bool check_passage(double phi, int& skipped);
+};
+
+void HybridRun::init_mesh_branch(Branch& br, double phi, int dir) const {
+  const double a1 = mesh1_arc(m_, phi), a2 = mesh2_arc(m_, phi);
+  br.k1 = mesh_cell(m_.mesh1, a1);
+  br.k2 = mesh_cell(m_.mesh2, a2);
+  const double x1 = mesh_point(m_.mesh1, a1, br.k1).x, x2 = mesh_point(m_.mesh2, a2, br.k2).x;
+  // At x == 0 the side is the one the contact is moving into.
+  br.side1 = x1 > 0 ? 1 : (x1 < 0 ? -1 : dir);
+  br.side2 = x2 > 0 ? 1 : (x2 < 0 ? -1 : dir);
+  br.dir_train = dir;
+}
+
+ModeSystem HybridRun::make_system(const State& y) const {
+  ModeSystem s{&m_, br_, w_, y[0]};
+  s.tooth_cos = tooth_cos_.data();
+  s.tooth_sin = tooth_sin_.data();
+  const EscapementGeometry& E = m_.esc;
+  s.add(GuardKind::Arming, Crossing::Rising);
+  for (int mesh = 1; mesh <= 2; ++mesh) {
+    s.add(GuardKind::MeshLow, Crossing::Falling, mesh);
+    s.add(GuardKind::MeshHigh, Crossing::Rising, mesh);
+    s.add(GuardKind::MeshPitch, Crossing::Either, mesh);
+  }
+  s.add(GuardKind::TrainStop, br_.dir_train > 0 ? Crossing::Falling : Crossing::Rising);
+  // Candidate teeth for contact: every tooth whose tip is in a sector around a working face.
+  const double en_lo = 95 * deg, en_hi = 185 * deg, ex_lo = 175 * deg, ex_hi = 265 * deg;
+  if (br_.coupled) {
+    s.add(GuardKind::FaceEnd, Crossing::Falling);
+    s.add(GuardKind::FaceFar, Crossing::Rising);
+    s.add(GuardKind::Separation, Crossing::Falling);
+    s.add(GuardKind::SlideFlip, Crossing::Either);
+    // Interference: any other tooth entering either face while this contact holds is a jam.
+    for (Surface surf : {Surface::Entrance, Surface::Exit}) {
+      const double lo = surf == Surface::Entrance ? en_lo : ex_lo, hi = surf == Surface::Entrance ? en_hi : ex_hi;
+      for_teeth_in(E, y[0], lo, hi, [&](int j) {
+        if (!(surf == br_.surface && j == br_.tooth)) s.add(GuardKind::Penetration, Crossing::Falling, 0, surf, j);
+      });
+    }
+  } else {
+    if (br_.dir_pallet != 0) s.add(GuardKind::PalletStop, br_.dir_pallet > 0 ? Crossing::Falling : Crossing::Rising);
+    for_teeth_in(E, y[0], en_lo, en_hi, [&](int j) { s.add(GuardKind::Penetration, Crossing::Falling, 0, Surface::Entrance, j); });
+    for_teeth_in(E, y[0], ex_lo, ex_hi, [&](int j) { s.add(GuardKind::Penetration, Crossing::Falling, 0, Surface::Exit, j); });
+    s.add(GuardKind::Refresh, Crossing::Rising);
+  }
+  return s;
+}
+
+int HybridRun::start_direction(Branch br, const State& y) const {
+  br.dir_train = 1;
+  if (eval(br, y).phidd > 0) return 1;
+  br.dir_train = -1;
+  init_mesh_branch(br, y[0], -1);
+  if (eval(br, y).phidd < 0) return -1;
+  return 0;
+}
+
+int HybridRun::pallet_start_direction(Branch br, const State& y) const {
+  br.dir_pallet = 1;
+  if (eval(br, y).psidd > 0) return 1;
+  br.dir_pallet = -1;
+  if (eval(br, y).psidd < 0) return -1;
+  return 0;
+}
+
+bool HybridRun::check_passage(double phi, int& skipped) {
+  const EscapementGeometry& E = m_.esc;
+  while (phi + next_to_leave_ * E.pitch > exit_crossing_) {
+    if (!touched_[ring(next_to_leave_)]) {
+      skipped = next_to_leave_;
+      return false;
+    }
+    touched_[ring(next_to_leave_)] = false;
+    --next_to_leave_;
+    ++res_.cycles;
+  }
+  return true;
+}
+
+void HybridRun::observe(double tau, const State& y) {
+  const Dynamics d = eval(br_, y);
+  res_.max_F12_N = std::max(res_.max_F12_N, d.F12);
+  res_.max_F23_N = std::max(res_.max_F23_N, d.F23);
+  res_.max_Pn_N = std::max(res_.max_Pn_N, d.Pn);
+  if (opt_.record_history) {
+    const Phase ph = !br_.coupled ? Phase::Free
+                                  : (br_.surface == Surface::Entrance ? Phase::EntranceCoupled : Phase::ExitCoupled);
+    const double psi = br_.coupled ? d.psi : y[2];
+    const double psid = br_.coupled ? d.dpsi * y[1] * w_ : y[3] * w_;
+    res_.history.push_back(HistoryRow{tau / w_, y[0], y[1] * w_, psi, psid, y[0] - m_.phi0, d.F12, d.F23, d.Pn, ph,
+                                      br_.coupled ? br_.tooth : -1});
+  }
+}
+
+void HybridRun::enter_coupled(Surface s, int tooth, State& y) {
+  br_.coupled = true;
+  br_.surface = s;
+  br_.tooth = tooth;
+  const Constraint c = solve_constraint(m_.esc, s, y[0] + tooth * m_.esc.pitch);
+  y[2] = c.psi;
+  y[3] = c.dpsi * y[1];
+  const double sr = c.contact.Bw + c.dpsi * c.contact.Cp;
+  br_.slide = sr >= 0 ? 1 : -1;
+}
+
+void HybridRun::enter_free(State& y) {
+  if (br_.coupled) {
+    const Constraint c = solve_constraint(m_.esc, br_.surface, y[0] + br_.tooth * m_.esc.pitch);
+    y[2] = c.psi;
+    y[3] = c.dpsi * y[1];
+  }
+  br_.coupled = false;
+  br_.dir_pallet = y[3] > 0 ? 1 : (y[3] < 0 ? -1 : pallet_start_direction(br_, y));
+}
+
+bool HybridRun::handle_impact(Surface s, int tooth, State& y, double tau, std::string& why) {
+  const EscapementGeometry& E = m_.esc;
+  const double phi_tip = y[0] + tooth * E.pitch;
+  const SurfaceContact sc = surface_contact(E, s, phi_tip, y[2]);
+  ImpactInput ii;
+  ii.J = m_.J_train;
+  ii.Ip = m_.mass.Ip;
+  ii.A = sc.A;
+  ii.D = sc.D;
+  ii.Bw = sc.Bw;
+  ii.Cp = sc.Cp;
+  ii.kappa = EscapementGeometry::kappa(s);
+  ii.phidot = y[1] * w_;
+  ii.psidot = y[3] * w_;
+  ii.mu1 = in_.model.mu1;
+  const double vn_scale = w_ * E.b;
+  const double vn0 = ii.kappa * (ii.A * ii.phidot - ii.D * ii.psidot);
+  const bool plastic = in_.model.restitution == 0.0 || std::abs(vn0) / vn_scale < in_.model.rest_velocity ||
+                       rebounds_ >= in_.model.max_rebounds;
+  ii.e = plastic ? 0.0 : in_.model.restitution;
+  const ImpactOutput io = resolve_impact(ii);
+  ++res_.impacts;
+  impact_loss_ += io.energy_lost;
+  if (opt_.record_history) {
+    // Normal velocities of the contact points along the normal pointing into the pallet (eq. (I6)).
+    const double k = ii.kappa;
+    res_.impact_log.push_back(ImpactRecord{tau / w_, to_string(s), tooth, -k * sc.A * ii.phidot, -k * sc.D * ii.psidot,
+                                           -k * sc.A * io.phidot, -k * sc.D * io.psidot, io.energy_lost});
+  }
+  y[1] = snap_zero(io.phidot / w_);
+  y[3] = snap_zero(io.psidot / w_);
+  touched_[ring(tooth)] = true;
+  if (plastic) {
+    rebounds_ = 0;
+    enter_coupled(s, tooth, y);
+    const int d = y[1] > 0 ? 1 : (y[1] < 0 ? -1 : start_direction(br_, y));
+    if (d == 0) {
+      why = "the drive cannot overcome friction after the impact";
+      return false;
+    }
+    init_mesh_branch(br_, y[0], d);
+    if (eval(br_, y).Pn < 0) enter_free(y);  // contact would be tensile: the bodies separate at once
+  } else {
+    ++rebounds_;
+    br_.coupled = false;
+    br_.dir_pallet = y[3] > 0 ? 1 : (y[3] < 0 ? -1 : pallet_start_direction(br_, y));
+    const int d = y[1] > 0 ? 1 : (y[1] < 0 ? -1 : start_direction(br_, y));
+    init_mesh_branch(br_, y[0], d == 0 ? 1 : d);
+  }
+  return true;
+}
+
+void HybridRun::finish(SimulationResult& r, RunStatus st, const std::string& msg, double tau, const State& y) {
+  r.status = st;
+  r.message = msg;
+  r.arming_time_s = tau / w_;
+  r.revolutions_to_arm = tau / (2.0 * pi);
+  r.safety_distance_m = in_.launch.muzzle_velocity_mps * r.arming_time_s;
+  r.safety_distance_calibers = in_.launch.caliber_mm > 0 ? r.safety_distance_m / (in_.launch.caliber_mm * 1e-3) : 0.0;
+  r.final_phi_cum_deg = (y[0] - m_.phi0) / deg;
+  Kinematics k = kin(y);
+  if (br_.coupled) {
+    const Constraint c = solve_constraint(m_.esc, br_.surface, y[0] + br_.tooth * m_.esc.pitch);
+    k.psi = c.psi;
+    k.psidot = c.dpsi * k.phidot;
+  }
+  EnergyLedger& e = r.energy;
+  e.drive_work_J = drive_work(m_, y[0], k.psi, psi0_, w_);
+  e.kinetic_J = kinetic_energy(m_, k);
+  e.friction_loss_J = y[4] * w_ * w_ * kEnergyScale;
+  e.impact_loss_J = impact_loss_;
+  const double scale = std::max(std::abs(e.drive_work_J), 1e-300);
+  e.balance_rel_error = (e.drive_work_J - e.kinetic_J - e.friction_loss_J - e.impact_loss_J) / scale;
+}
+
+SimulationResult HybridRun::run() {
+  const EscapementGeometry& E = m_.esc;
+  State y{};
+  y[0] = m_.phi0;
+  br_ = Branch{};
+  enter_coupled(Surface::Entrance, 0, y);
+  psi0_ = y[2];
+  // Exit crossing of the tip circle (radius b about O_S) with the arm-tip circle (radius c about O_P).
+  exit_crossing_ = 2.0 * pi - std::acos((E.a * E.a + E.b * E.b - E.c * E.c) / (2.0 * E.a * E.b));
+  next_to_leave_ = static_cast<int>(std::floor((exit_crossing_ - y[0]) / E.pitch));
+  for (int j = next_to_leave_; j >= 0; --j) touched_[ring(j)] = true;  // inside the pallet at t = 0
+  double tau = 0;
+  const int d0 = start_direction(br_, y);
+  if (d0 <= 0) {
+    finish(res_, RunStatus::Stalled, "the centrifugal drive cannot overcome static friction at the start", tau, y);
+    return res_;
+  }
+  init_mesh_branch(br_, y[0], d0);
+  const double tau_end = in_.model.max_revolutions * 2.0 * pi;
+  auto obs = [this](double t, const State& s) { observe(t, s); };
+  auto done = [this]() {
+    res_.steps = static_cast<int>(integ_.stats().steps);
+    return res_;
+  };
+
+  ModeSystem sys = make_system(y);
+  integ_.restart(sys, tau, y);
+  for (;;) {
+    const EventHit hit = integ_.advance(sys, tau_end, obs);
+    tau = hit.t;
+    y = hit.y;
+    if (!hit.found) {
+      finish(res_, RunStatus::TimeLimit, "time limit reached before arming", tau, y);
+      return done();
+    }
+    if (++res_.events > in_.model.max_events) {
+      finish(res_, RunStatus::EventLimit, "event limit reached before arming", tau, y);
+      return done();
+    }
+    const GuardSpec gs = sys.g[hit.guard];
+    std::string why;
+    int skipped = 0;
+    if (!check_passage(y[0], skipped)) {
+      std::ostringstream os;
+      os << "tooth " << skipped << " left the pallet without touching a working surface";
+      finish(res_, RunStatus::ToothSkip, os.str(), tau, y);
+      return done();
+    }
+    switch (gs.kind) {
+      case GuardKind::Arming:
+        finish(res_, RunStatus::Armed, "armed", tau, y);
+        return done();
+      case GuardKind::MeshLow:
+      case GuardKind::MeshHigh: {
+        int& k = gs.mesh == 1 ? br_.k1 : br_.k2;
+        k += gs.kind == GuardKind::MeshHigh ? 1 : -1;
+        break;
+      }
+      case GuardKind::MeshPitch: {
+        int& side = gs.mesh == 1 ? br_.side1 : br_.side2;
+        side = y[1] >= 0 ? 1 : -1;
+        break;
+      }
+      case GuardKind::TrainStop: {
+        y[1] = 0;
+        if (br_.coupled) y[3] = 0;
+        const int d = start_direction(br_, y);
+        if (d == 0) {
+          finish(res_, RunStatus::Stalled, "the train came to rest and friction holds it", tau, y);
+          return done();
+        }
+        init_mesh_branch(br_, y[0], d);
+        break;
+      }
+      case GuardKind::PalletStop:
+        y[3] = 0;
+        br_.dir_pallet = pallet_start_direction(br_, y);
+        break;
+      case GuardKind::FaceEnd:
+        enter_free(y);
+        break;
+      case GuardKind::FaceFar: {
+        std::ostringstream os;
+        os << "tooth " << br_.tooth << " slid past the far end of the " << to_string(br_.surface) << " working surface";
+        finish(res_, RunStatus::Jam, os.str(), tau, y);
+        return done();
+      }
+      case GuardKind::Separation:
+        enter_free(y);
+        break;
+      case GuardKind::SlideFlip:
+        br_.slide = -br_.slide;
+        break;
+      case GuardKind::Penetration: {
+        int comp = 0;
+        const double psi = br_.coupled ? solve_constraint(E, br_.surface, y[0] + br_.tooth * E.pitch).psi : y[2];
+        penetration_guard(E, gs.surface, y[0] + gs.tooth * E.pitch, psi, &comp);
+        std::ostringstream os;
+        if (br_.coupled) {
+          os << "tooth " << gs.tooth << " struck the " << to_string(gs.surface) << " surface while tooth " << br_.tooth
+             << " is engaged on the " << to_string(br_.surface) << " surface (interference)";
+          finish(res_, RunStatus::Jam, os.str(), tau, y);
+          return done();
+        }
+        if (comp != 0) {
+          os << "tooth " << gs.tooth << " struck the " << (comp == 1 ? "tip" : "far end") << " of the "
+             << to_string(gs.surface) << " arm";
+          finish(res_, RunStatus::Jam, os.str(), tau, y);
+          return done();
+        }
+        if (!(gs.surface == last_surface_ && gs.tooth == last_tooth_)) rebounds_ = 0;
+        last_surface_ = gs.surface;
+        last_tooth_ = gs.tooth;
+        if (!handle_impact(gs.surface, gs.tooth, y, tau, why)) {
+          finish(res_, RunStatus::Stalled, why, tau, y);
+          return done();
+        }
+        break;
+      }
+      case GuardKind::Refresh:
+        break;
+    }
+    sys = make_system(y);
+    integ_.restart(sys, tau, y);
+  }
+}
+
+}  // namespace
+
+SimulationResult simulate(const SimulationInput& in, const RunOptions& opt) {
+  HybridRun run(in, opt);
+  return run.run();
+}
+
+}  // namespace sadfor
