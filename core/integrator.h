@@ -1,0 +1,427 @@
+// Event-locating ODE integrator for the hybrid (piecewise smooth) escapement model.
+//
+// The simulator integrates one smooth mode at a time, dy/dt = f(y, t), until the earliest zero
+// crossing of one of the mode's guard functions g_i(y, t) in its declared direction; it then applies
+// the jump (impact, contact change) and restarts the integrator from the post-jump state.
+//
+// Two methods:
+//  * DormandPrince: adaptive DOPRI5(4) (Dormand & Prince 1980) with its 4th-order continuous
+//    extension (Hairer, Norsett & Wanner, Solving ODEs I, sec. II.6).  The Butcher tableau, the
+//    embedded error estimate, the step-size controller and the continuous extension are Boost.Odeint's
+//    (runge_kutta_dopri5 driven by controlled_runge_kutta, interpolated with its calc_state).  The
+//    small dense-output loop around them (what odeint's dense_output_runge_kutta does) is written
+//    here rather than used from odeint because we need (a) counts of accepted and rejected trials and
+//    of right-hand-side evaluations, (b) to continue inside an already accepted step after stopping
+//    at t_end (history output must not shorten steps), (c) a clean restart that always recomputes the
+//    first-same-as-last derivative but keeps the controller's step-size proposal.  All state lives in
+//    std::array members: the stepping loop does not allocate.
+//  * RK4: the paper's baseline, classical fixed-step Runge-Kutta 4 with events detected only between
+//    steps and located on the step length h* of an RK4 step from the step start.
+//
+// Conventions: time t and the 5-component state y are in whatever (dimensionless) units the system
+// uses; all tolerances are in those units.  Integration runs forward in time only.
+#pragma once
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <stdexcept>
+#include <utility>
+
+#include <boost/math/tools/toms748_solve.hpp>
+#include <boost/numeric/odeint/stepper/controlled_runge_kutta.hpp>
+#include <boost/numeric/odeint/stepper/runge_kutta_dopri5.hpp>
+
+namespace sadfor {
+
+constexpr int kStateDim = 5;
+using State = std::array<double, kStateDim>;
+
+/// Upper bound on System::num_guards(); guard values are kept in fixed-size arrays.
+constexpr int kMaxGuards = 48;
+
+/// Direction of a guard crossing that counts as an event: a sign change from - to + is Rising.
+enum class Crossing { Rising, Falling, Either };
+
+struct IntegratorSettings {
+  enum class Method { DormandPrince, RK4 };
+  Method method = Method::DormandPrince;
+  /// DOPRI5 error control, component-wise on the embedded error estimate err_i of a trial step:
+  /// accept when max_i |err_i| / (abs_tol + rel_tol*|y_i|) <= 1, y_i the state at the step start.
+  double rel_tol = 1e-9, abs_tol = 1e-12;
+  /// First step proposal of the very first segment; later segments reuse the controller's proposal.
+  double initial_step = 1e-3;
+  /// Upper bound on a DOPRI5 step; max_step <= 0 means unbounded.
+  double max_step = 0.05;
+  /// Fixed step of the RK4 baseline (the step before t_end is shortened to hit it).
+  double rk4_step = 1e-3;
+  /// Interior sample points of each DOPRI5 step (equally spaced, plus the step end) at which the
+  /// guards are evaluated on the dense output, so that a guard crossing zero twice inside one step
+  /// is still seen as long as the two roots are in different sub-intervals.
+  int samples_per_step = 4;
+  /// Absolute tolerance of a located event time (width of the final root bracket).
+  double event_time_tol = 1e-13;
+  /// No-repeat rule at a restart point: a guard with |g| <= guard_zero_tol * (1 + max_j |y_j|) at the
+  /// restart point is treated as "at zero" and is not armed until a later sample where it is clearly
+  /// non-zero (that sample's sign becomes its reference, no event is reported for it).  The same
+  /// guard's next genuine crossing is then found; for DOPRI5 a few extra samples close to the restart
+  /// point make sure the guard is armed before it can come back (see kProbeFractions).
+  double guard_zero_tol = 1e-12;
+};
+
+/// Result of EventIntegrator::advance.  When found is false, t and y are the end point t_end.
+struct EventHit {
+  bool found = false;
+  int guard = -1;
+  double t = 0;
+  State y{};
+};
+
+struct IntegratorStats {
+  long steps = 0;      ///< accepted steps (RK4: all steps)
+  long rejected = 0;   ///< rejected DOPRI5 trial steps
+  long rhs_evals = 0;  ///< evaluations of System::rhs, including restarts and RK4 root finding
+};
+
+/// Integrates a System (see below) between events.
+///
+/// A System is any type with the const, non-allocating members
+///   void rhs(const State& y, State& dydt, double t) const;
+///   int num_guards() const;                        // 0..kMaxGuards
+///   double guard(int i, const State& y, double t) const;
+///   Crossing crossing(int i) const;
+///
+/// Usage: restart(sys, t0, y0); then repeatedly hit = advance(sys, t_end, observer); on an event
+/// apply the jump and call restart(new_sys, hit.t, y_after_jump).  Call restart whenever the system
+/// (mode) or the state changes.  Calling advance after an event without restart restarts implicitly
+/// at the event point with the given system.
+class EventIntegrator {
+ public:
+  explicit EventIntegrator(const IntegratorSettings& settings) : settings_(settings) {
+    if (settings_.method == IntegratorSettings::Method::RK4 && !(settings_.rk4_step > 0))
+      throw std::invalid_argument("EventIntegrator: rk4_step must be > 0");
+    if (settings_.method == IntegratorSettings::Method::DormandPrince && !(settings_.initial_step > 0))
+      throw std::invalid_argument("EventIntegrator: initial_step must be > 0");
+    if (settings_.samples_per_step < 0)
+      throw std::invalid_argument("EventIntegrator: samples_per_step must be >= 0");
+    dt_ = settings_.initial_step;
+  }
+
+  /// (Re)starts at (t, y), typically right after a jump.  DOPRI5: the FSAL derivative f(y, t) is
+  /// recomputed (one rhs evaluation; the pre-jump derivative is never reused) while the step-size
+  /// proposal of the previous segment is kept.  Guard reference signs are taken at (t, y) with the
+  /// no-repeat rule of IntegratorSettings::guard_zero_tol.
+  template <class Sys>
+  void restart(const Sys& sys, double t, const State& y) {
+    const int n = sys.num_guards();
+    if (n < 0 || n > kMaxGuards) throw std::invalid_argument("EventIntegrator: num_guards out of range");
+    t_ = t;
+    y_ = y;
+    n_guards_ = n;
+    started_ = true;
+    pending_restart_ = false;
+    have_step_ = false;
+    probe_pending_ = false;
+    const double zero_tol = guard_zero_tol(y);
+    std::array<double, kMaxGuards> gv{};
+    eval_guards(sys, y, t, gv);
+    for (int i = 0; i < n; ++i) {
+      const double g = gv[i];
+      g_prev_[i] = g;
+      ref_[i] = std::fabs(g) <= zero_tol ? 0 : (g > 0 ? 1 : -1);
+      if (ref_[i] == 0) probe_pending_ = true;
+    }
+    if (settings_.method == IntegratorSettings::Method::DormandPrince) {
+      t_new_ = t;
+      x_new_ = y;
+      sys.rhs(x_new_, dxdt_new_, t_new_);
+      ++stats_.rhs_evals;
+    }
+  }
+
+  /// Integrates from the current point until the earliest guard crossing in its declared direction
+  /// (found = true; the current point becomes the event point, state from the dense output /
+  /// RK4(y0, h*)) or until t_end (found = false; the current point is exactly t_end).
+  /// observer(t, y) is called once for every accepted step with its end point, or with the stopping
+  /// point (event or t_end) when the step is cut there; a step cut at t_end is continued (not
+  /// recomputed) by the next advance, which then reports its end point.
+  /// If t_end <= t(), returns immediately with found = false.
+  template <class Sys, class Obs>
+  EventHit advance(const Sys& sys, double t_end, Obs&& observer) {
+    if (!started_) throw std::logic_error("EventIntegrator: advance before restart");
+    if (pending_restart_) {
+      const State y_event = y_;
+      restart(sys, t_, y_event);
+    }
+    if (!(t_end > t_)) return EventHit{false, -1, t_, y_};
+    if (settings_.method == IntegratorSettings::Method::DormandPrince)
+      return advance_dopri(sys, t_end, observer);
+    return advance_rk4(sys, t_end, observer);
+  }
+
+  template <class Sys>
+  EventHit advance(const Sys& sys, double t_end) {
+    return advance(sys, t_end, [](double, const State&) {});
+  }
+
+  const IntegratorStats& stats() const { return stats_; }
+  double t() const { return t_; }
+  const State& y() const { return y_; }
+  const IntegratorSettings& settings() const { return settings_; }
+  /// Current DOPRI5 step-size proposal (the next trial step, before max_step clamping).
+  double step_size() const { return dt_; }
+
+ private:
+  using Dopri = boost::numeric::odeint::runge_kutta_dopri5<State>;
+  using ErrorChecker =
+      boost::numeric::odeint::default_error_checker<double, Dopri::algebra_type, Dopri::operations_type>;
+  using StepAdjuster = boost::numeric::odeint::default_step_adjuster<double, double>;
+  using Controlled = boost::numeric::odeint::controlled_runge_kutta<Dopri, ErrorChecker, StepAdjuster>;
+
+  static constexpr int kMaxTrials = 500;  // consecutive rejections before giving up (as odeint)
+
+  /// DOPRI5 only: when a guard is left unarmed at a restart (at zero there), the first sub-interval
+  /// after the restart gets extra samples at these fractions of its length.  Without them a guard
+  /// that leaves zero and comes back within the first sub-interval (which can be long, the step size
+  /// is carried over) would be armed only after its genuine crossing and miss it.
+  static constexpr std::array<double, 3> kProbeFractions{1e-6, 1e-4, 1e-2};
+
+  double guard_zero_tol(const State& y) const {
+    double m = 0;
+    for (double v : y) m = std::max(m, std::fabs(v));
+    return settings_.guard_zero_tol * (1 + m);
+  }
+
+  Controlled make_controlled() const {
+    const double max_dt = settings_.max_step > 0 ? settings_.max_step : 0.0;
+    // a_x = 1, a_dxdt = 0: the error scale is abs_tol + rel_tol*|y_i| (no dt*|dy/dt| term).
+    return Controlled(ErrorChecker(settings_.abs_tol, settings_.rel_tol, 1.0, 0.0), StepAdjuster(max_dt));
+  }
+
+  /// Scans the part (t_, limit] of the current step for guard crossings, at the sample points
+  /// `sample(k)`, k = 0..n_samples-1 (increasing, all in (t_, limit)), and at limit.  state_at(s, y)
+  /// evaluates the step's solution at time s.  On a crossing in a sub-interval [s_a, s_b] every
+  /// crossing guard is located with TOMS 748 on the same solution; the earliest root is returned with
+  /// its time on the post-crossing side of the final bracket (so the guard already has its new sign
+  /// there and cannot fire again after a restart at that point).  Without a crossing g_prev_/ref_ are
+  /// advanced to limit.
+  template <class Sys, class StateAt, class Sample>
+  EventHit scan(const Sys& sys, double limit, int n_samples, Sample&& sample, StateAt&& state_at,
+                const State* y_limit) {
+    double s_a = t_;
+    State ys{};
+    std::array<double, kMaxGuards> g{};
+    for (int k = 0; k <= n_samples; ++k) {
+      const double s_b = k < n_samples ? sample(k) : limit;
+      if (k == n_samples && y_limit != nullptr)
+        ys = *y_limit;
+      else
+        state_at(s_b, ys);
+      const double zero_tol = guard_zero_tol(ys);
+      EventHit best;
+      eval_guards(sys, ys, s_b, g);
+      for (int i = 0; i < n_guards_; ++i) {
+        if (ref_[i] == 0) continue;
+        const Crossing c = sys.crossing(i);
+        const bool rising = ref_[i] < 0 && g[i] >= 0 && c != Crossing::Falling;
+        const bool falling = ref_[i] > 0 && g[i] <= 0 && c != Crossing::Rising;
+        if (!rising && !falling) continue;
+        const double te = locate(sys, i, s_a, s_b, g_prev_[i], g[i], state_at);
+        if (!best.found || te < best.t) {
+          best.found = true;
+          best.guard = i;
+          best.t = te;
+        }
+      }
+      if (best.found) {
+        if (best.t == s_b)
+          best.y = ys;
+        else
+          state_at(best.t, best.y);
+        return best;
+      }
+      for (int i = 0; i < n_guards_; ++i) {
+        if (ref_[i] == 0) {
+          if (std::fabs(g[i]) > zero_tol) ref_[i] = g[i] > 0 ? 1 : -1;
+        } else if (g[i] != 0) {
+          ref_[i] = g[i] > 0 ? 1 : -1;
+        }
+        g_prev_[i] = g[i];
+      }
+      s_a = s_b;
+    }
+    return EventHit{false, -1, limit, ys};
+  }
+
+  /// All guard values at (t, y): through System::guards(y, t, out) when the system offers it (so
+  /// guards can share work, e.g. one constraint solve), else one System::guard call per guard.
+  template <class Sys>
+  void eval_guards(const Sys& sys, const State& y, double t, std::array<double, kMaxGuards>& g) const {
+    if constexpr (requires { sys.guards(y, t, g.data()); }) {
+      sys.guards(y, t, g.data());
+    } else {
+      for (int i = 0; i < n_guards_; ++i) g[i] = sys.guard(i, y, t);
+    }
+  }
+
+  /// Root of guard i on [a, b] (f(a) = ga and f(b) = gb of opposite signs, or gb = 0) by TOMS 748,
+  /// bracket width <= event_time_tol (or a few ulps of t when that is larger).
+  template <class Sys, class StateAt>
+  double locate(const Sys& sys, int i, double a, double b, double ga, double gb, StateAt& state_at) const {
+    if (gb == 0) return b;
+    const double tol = std::max(settings_.event_time_tol,
+                                8 * std::numeric_limits<double>::epsilon() * std::max(std::fabs(a), std::fabs(b)));
+    auto f = [&](double s) {
+      State ys;
+      state_at(s, ys);
+      return sys.guard(i, ys, s);
+    };
+    auto width_ok = [tol](double lo, double hi) { return std::fabs(hi - lo) <= tol; };
+    std::uintmax_t max_iter = 200;
+    const auto r = boost::math::tools::toms748_solve(f, a, b, ga, gb, width_ok, max_iter);
+    return r.second;
+  }
+
+  /// One accepted DOPRI5 step from (t_new_, x_new_, dxdt_new_); the previous end becomes the start.
+  template <class Sys>
+  void dopri_step(const Sys& sys) {
+    long evals = 0;
+    auto f = [&sys, &evals](const State& y, State& dydt, double t) {
+      ++evals;
+      sys.rhs(y, dydt, t);
+    };
+    double dt = dt_;
+    if (settings_.max_step > 0) dt = std::min(dt, settings_.max_step);
+    State out, dxdt_out;
+    for (int trial = 0;; ++trial) {
+      double t = t_new_;
+      const auto res = controlled_.try_step(f, x_new_, dxdt_new_, t, out, dxdt_out, dt);
+      if (res == boost::numeric::odeint::success) {
+        t_old_ = t_new_;
+        x_old_ = x_new_;
+        dxdt_old_ = dxdt_new_;
+        t_new_ = t;
+        x_new_ = out;
+        dxdt_new_ = dxdt_out;
+        break;
+      }
+      ++stats_.rejected;
+      if (trial >= kMaxTrials || !(t_new_ + dt > t_new_)) {
+        stats_.rhs_evals += evals;
+        throw std::runtime_error("EventIntegrator: DOPRI5 step size underflow");
+      }
+    }
+    stats_.rhs_evals += evals;
+    ++stats_.steps;
+    dt_ = dt;
+    have_step_ = true;
+  }
+
+  template <class Sys, class Obs>
+  EventHit advance_dopri(const Sys& sys, double t_end, Obs& observer) {
+    const int n = settings_.samples_per_step;
+    auto state_at = [this](double s, State& y) {
+      controlled_.stepper().calc_state(s, y, x_old_, dxdt_old_, t_old_, x_new_, dxdt_new_, t_new_);
+    };
+    for (;;) {
+      if (!have_step_ || !(t_ < t_new_)) dopri_step(sys);
+      const double limit = std::min(t_end, t_new_);
+      const double h = t_new_ - t_old_;
+      // Interior grid points of the step strictly inside (t_, limit).
+      int k0 = 1;
+      while (k0 <= n && t_old_ + h * k0 / (n + 1) <= t_) ++k0;
+      int k1 = k0;
+      while (k1 <= n && t_old_ + h * k1 / (n + 1) < limit) ++k1;
+      // Probe samples right after a restart at which some guard is at zero (see kProbeFractions).
+      const int n_probe = probe_pending_ ? static_cast<int>(kProbeFractions.size()) : 0;
+      probe_pending_ = false;
+      const double first = k0 < k1 ? t_old_ + h * k0 / (n + 1) : limit;
+      const double t_a = t_;
+      auto sample = [&](int k) {
+        if (k < n_probe) return t_a + (first - t_a) * kProbeFractions[k];
+        return t_old_ + h * (k0 + k - n_probe) / (n + 1);
+      };
+      const EventHit hit =
+          scan(sys, limit, n_probe + k1 - k0, sample, state_at, limit == t_new_ ? &x_new_ : nullptr);
+      if (hit.found) {
+        t_ = hit.t;
+        y_ = hit.y;
+        pending_restart_ = true;
+        observer(t_, static_cast<const State&>(y_));
+        return hit;
+      }
+      t_ = limit;
+      y_ = hit.y;
+      observer(t_, static_cast<const State&>(y_));
+      if (limit == t_end) return EventHit{false, -1, t_, y_};
+    }
+  }
+
+  /// Classical RK4 step of length h from (t0, y0).
+  template <class Sys>
+  State rk4_step(const Sys& sys, double t0, const State& y0, double h) {
+    State k1, k2, k3, k4, tmp;
+    sys.rhs(y0, k1, t0);
+    for (int j = 0; j < kStateDim; ++j) tmp[j] = y0[j] + 0.5 * h * k1[j];
+    sys.rhs(tmp, k2, t0 + 0.5 * h);
+    for (int j = 0; j < kStateDim; ++j) tmp[j] = y0[j] + 0.5 * h * k2[j];
+    sys.rhs(tmp, k3, t0 + 0.5 * h);
+    for (int j = 0; j < kStateDim; ++j) tmp[j] = y0[j] + h * k3[j];
+    sys.rhs(tmp, k4, t0 + h);
+    stats_.rhs_evals += 4;
+    State y1;
+    for (int j = 0; j < kStateDim; ++j) y1[j] = y0[j] + h / 6.0 * (k1[j] + 2 * k2[j] + 2 * k3[j] + k4[j]);
+    return y1;
+  }
+
+  template <class Sys, class Obs>
+  EventHit advance_rk4(const Sys& sys, double t_end, Obs& observer) {
+    for (;;) {
+      const double t0 = t_;
+      const State y0 = y_;
+      const double t1 = t0 + settings_.rk4_step >= t_end ? t_end : t0 + settings_.rk4_step;
+      // The solution inside the step is RK4(y0, s - t0): the event state is an RK4 step of length h*.
+      auto state_at = [&](double s, State& y) { y = rk4_step(sys, t0, y0, s - t0); };
+      const State y1 = rk4_step(sys, t0, y0, t1 - t0);
+      ++stats_.steps;
+      auto no_sample = [](int) { return 0.0; };
+      const EventHit hit = scan(sys, t1, 0, no_sample, state_at, &y1);
+      if (hit.found) {
+        t_ = hit.t;
+        y_ = hit.y;
+        pending_restart_ = true;
+        observer(t_, static_cast<const State&>(y_));
+        return hit;
+      }
+      t_ = t1;
+      y_ = y1;
+      observer(t_, static_cast<const State&>(y_));
+      if (t1 == t_end) return EventHit{false, -1, t_, y_};
+    }
+  }
+
+  IntegratorSettings settings_;
+  IntegratorStats stats_;
+  Controlled controlled_ = make_controlled();
+
+  bool started_ = false;
+  bool pending_restart_ = false;  // the current point is an event point; next advance restarts there
+  bool probe_pending_ = false;    // an unarmed guard at the restart point: probe the next sub-interval
+  double t_ = 0;
+  State y_{};
+  double dt_ = 0;  // DOPRI5 step-size proposal, carried across restarts
+
+  // Last accepted DOPRI5 step [t_old_, t_new_] with end-point states and derivatives (FSAL).
+  bool have_step_ = false;
+  double t_old_ = 0, t_new_ = 0;
+  State x_old_{}, dxdt_old_{}, x_new_{}, dxdt_new_{};
+
+  // Guard values at the current point t_ and reference signs (-1, +1; 0 = not yet armed).
+  int n_guards_ = 0;
+  std::array<double, kMaxGuards> g_prev_{};
+  std::array<signed char, kMaxGuards> ref_{};
+};
+
+}  // namespace sadfor
