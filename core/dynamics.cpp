@@ -69,10 +69,15 @@ Dynamics evaluate(const Model& m, const Branch& br, const Kinematics& kin, doubl
   const Vec f_cor1 = 2.0 * B.m1 * w * wb1 * rcm;  // eq. (D6), -2 m omega z x v_cm
 
   // Meshes: contact points, friction signs, eq. (G3)-(G4).
-  const MeshPoint p1 = mesh_point(m.mesh1, mesh1_arc(m, phi), br.k1);
-  const MeshPoint p2 = mesh_point(m.mesh2, mesh2_arc(m, phi), br.k2);
-  const double sg1 = mesh_friction_sign(br.side1, br.dir_train);
-  const double sg2 = mesh_friction_sign(br.side2, br.dir_train);
+  // The loaded pair and the side of the pitch point follow from the arc alone; the simulator stops
+  // the integration at every hand-over and pitch-point crossing, so each step sees one branch.
+  const double arc1 = mesh1_arc(m, phi), arc2 = mesh2_arc(m, phi);
+  const MeshPoint p1 = mesh_point(m.mesh1, arc1, mesh_cell(m.mesh1, arc1));
+  const MeshPoint p2 = mesh_point(m.mesh2, arc2, mesh_cell(m.mesh2, arc2));
+  const int side1 = p1.x > 0 ? 1 : (p1.x < 0 ? -1 : br.dir_train);
+  const int side2 = p2.x > 0 ? 1 : (p2.x < 0 ? -1 : br.dir_train);
+  const double sg1 = mesh_friction_sign(side1, br.dir_train);
+  const double sg2 = mesh_friction_sign(side2, br.dir_train);
   const double mu = m.mu, mu1 = m.mu1;
   const double den1 = m.mesh1.R_b - sg1 * mu * p1.l_d, num1 = m.mesh1.r_b - sg1 * mu * p1.l_p;
   const double den2 = m.mesh2.R_b - sg2 * mu * p2.l_d, num2 = m.mesh2.r_b - sg2 * mu * p2.l_p;
@@ -101,7 +106,7 @@ Dynamics evaluate(const Model& m, const Branch& br, const Kinematics& kin, doubl
   d.psi = psi;
   d.dpsi = dpsi;
   d.ddpsi = ddpsi;
-  const double dirp = br.coupled ? (dpsi >= 0 ? dir : -dir) : br.dir_pallet;
+  const double dirp = br.coupled ? br.lever * dir : br.dir_pallet;
 
   // Pallet centre of mass (eccentricity r_cp at psi + psi_c, escapement frame).
   const double sw = L.s_wheel;

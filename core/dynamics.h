@@ -41,11 +41,10 @@ struct Branch {
   bool coupled = true;
   Surface surface = Surface::Entrance;
   int tooth = 0;       ///< index of the engaged tooth (tip at phi + tooth*pitch)
-  int k1 = 0, k2 = 0;  ///< loaded tooth-pair cells of the two meshes
-  int side1 = -1, side2 = -1;  ///< -1 approach, +1 recess
   int dir_train = 1;   ///< sign of phi-dot used for the train's friction
   int dir_pallet = 1;  ///< free motion: sign of psi-dot for the pallet bearing, 0 = pallet at rest
   int slide = 1;       ///< coupled: sign of (Bw + psi' Cp), fixes the sliding direction at the contact
+  int lever = 1;       ///< coupled: sign of A (and of psi' = A/D), fixes the pallet's friction direction
 };
 
 struct Kinematics {

@@ -41,12 +41,15 @@ using units::pi;
 /// Scale of the friction-energy state: y[4] = E_friction / (omega^2 * kEnergyScale), dimensionless.
 constexpr double kEnergyScale = 1e-8;  // J s^2
 
+/// A coupled contact whose normal passes within kWedgeRatio*b of the pallet pivot (D -> 0, so
+/// psi' = A/D grows without bound) cannot proceed: the tooth wedges the pallet (status jam).
+constexpr double kWedgeRatio = 0.02;
+
 /// What a guard watches (events are data: a guard, a crossing direction and, in the simulator,
 /// the reset applied when it fires).
 enum class GuardKind {
   Arming,        ///< cumulative wheel angle reaches PHICUTD
-  MeshLow,       ///< contact leaves the loaded cell backwards (param: mesh 1 or 2)
-  MeshHigh,      ///< contact hands over to the next pair
+  MeshHandOver,  ///< the load passes to the next (or previous) tooth pair (param: mesh 1 or 2)
   MeshPitch,     ///< contact crosses the pitch point: tooth friction changes sign
   TrainStop,     ///< phi-dot reaches zero: train friction changes sign or the train sticks
   PalletStop,    ///< free pallet comes to rest
@@ -54,6 +57,8 @@ enum class GuardKind {
   FaceFar,       ///< coupled: the tip reaches the far end of the working face: jam
   Separation,    ///< coupled: normal force reaches zero, the bodies separate
   SlideFlip,     ///< coupled: sliding direction at the contact reverses
+  LeverFlip,     ///< coupled: psi' = A/D changes sign, the pallet reverses relative to the wheel
+  Wedge,         ///< coupled: D -> 0, the tip wedges against the surface line (psi' unbounded): jam
   Penetration,   ///< a tooth tip enters the region behind a working face (param: surface, tooth)
   Refresh,       ///< free: the wheel turned far enough that the candidate teeth must be renewed
 };
@@ -125,6 +130,8 @@ struct ModeSystem {
         case GuardKind::FaceEnd: out[i] = c.contact.g / E.b; break;
         case GuardKind::FaceFar: out[i] = (c.contact.g - E.face_length(br.surface)) / E.b; break;
         case GuardKind::SlideFlip: out[i] = (c.contact.Bw + c.dpsi * c.contact.Cp) / E.b; break;
+        case GuardKind::LeverFlip: out[i] = c.contact.A / E.b; break;
+        case GuardKind::Wedge: out[i] = c.contact.D / E.b - kWedgeRatio; break;
         case GuardKind::Penetration: {
           const int si = static_cast<int>(s.surface);
           const double cj = tooth_cos[s.tooth_mod], sj = tooth_sin[s.tooth_mod];
@@ -148,16 +155,13 @@ struct ModeSystem {
     const EscapementGeometry& E = m->esc;
     switch (s.kind) {
       case GuardKind::Arming: return (y[0] - m->phi0 - m->phi_cut);
-      case GuardKind::MeshLow:
-      case GuardKind::MeshHigh:
+      case GuardKind::MeshHandOver:
       case GuardKind::MeshPitch: {
+        // Periodic guards, zero at every hand-over (arc = x_cell + k p_b) or pitch point (arc = k p_b).
         const MeshGeometry& mg = s.mesh == 1 ? m->mesh1 : m->mesh2;
         const double arc = s.mesh == 1 ? mesh1_arc(*m, y[0]) : mesh2_arc(*m, y[0]);
-        const int k = s.mesh == 1 ? br.k1 : br.k2;
-        const double x = mesh_point(mg, arc, k).x;
-        if (s.kind == GuardKind::MeshLow) return (x - mg.x_cell) / mg.p_b;
-        if (s.kind == GuardKind::MeshHigh) return (x - mg.x_cell - mg.p_b) / mg.p_b;
-        return x / mg.p_b;
+        const double x = s.kind == GuardKind::MeshHandOver ? arc - mg.x_cell : arc;
+        return std::sin(pi * x / mg.p_b);
       }
       case GuardKind::TrainStop: return y[1];
       case GuardKind::PalletStop: return y[3];
@@ -175,6 +179,9 @@ struct ModeSystem {
         const Constraint c = solve_constraint(E, br.surface, y[0] + br.tooth * E.pitch);
         return (c.contact.Bw + c.dpsi * c.contact.Cp) / E.b;
       }
+      case GuardKind::LeverFlip: return solve_constraint(E, br.surface, y[0] + br.tooth * E.pitch).contact.A / E.b;
+      case GuardKind::Wedge:
+        return solve_constraint(E, br.surface, y[0] + br.tooth * E.pitch).contact.D / E.b - kWedgeRatio;
       case GuardKind::Penetration: {
         const double psi = br.coupled ? solve_constraint(E, br.surface, y[0] + br.tooth * E.pitch).psi : y[2];
         return penetration_guard(E, s.surface, y[0] + s.tooth * E.pitch, psi) / E.b;
@@ -227,7 +234,6 @@ class HybridRun {
   ModeSystem make_system(const State& y) const;
   Kinematics kin(const State& y) const { return {y[0], y[1] * w_, y[2], y[3] * w_}; }
   Dynamics eval(const Branch& br, const State& y) const { return evaluate(m_, br, kin(y), w_); }
-  void init_mesh_branch(Branch& br, double phi, int dir) const;
   /// Direction the train takes from rest (phidot = 0): +1, -1, or 0 when friction holds it.
   int start_direction(Branch br, const State& y) const;
   int pallet_start_direction(Branch br, const State& y) const;
@@ -261,17 +267,6 @@ class HybridRun {
   bool check_passage(double phi, int& skipped);
 };
 
-void HybridRun::init_mesh_branch(Branch& br, double phi, int dir) const {
-  const double a1 = mesh1_arc(m_, phi), a2 = mesh2_arc(m_, phi);
-  br.k1 = mesh_cell(m_.mesh1, a1);
-  br.k2 = mesh_cell(m_.mesh2, a2);
-  const double x1 = mesh_point(m_.mesh1, a1, br.k1).x, x2 = mesh_point(m_.mesh2, a2, br.k2).x;
-  // At x == 0 the side is the one the contact is moving into.
-  br.side1 = x1 > 0 ? 1 : (x1 < 0 ? -1 : dir);
-  br.side2 = x2 > 0 ? 1 : (x2 < 0 ? -1 : dir);
-  br.dir_train = dir;
-}
-
 ModeSystem HybridRun::make_system(const State& y) const {
   ModeSystem s{&m_, br_, w_, y[0]};
   s.tooth_cos = tooth_cos_.data();
@@ -279,8 +274,7 @@ ModeSystem HybridRun::make_system(const State& y) const {
   const EscapementGeometry& E = m_.esc;
   s.add(GuardKind::Arming, Crossing::Rising);
   for (int mesh = 1; mesh <= 2; ++mesh) {
-    s.add(GuardKind::MeshLow, Crossing::Falling, mesh);
-    s.add(GuardKind::MeshHigh, Crossing::Rising, mesh);
+    s.add(GuardKind::MeshHandOver, Crossing::Either, mesh);
     s.add(GuardKind::MeshPitch, Crossing::Either, mesh);
   }
   s.add(GuardKind::TrainStop, br_.dir_train > 0 ? Crossing::Falling : Crossing::Rising);
@@ -291,6 +285,8 @@ ModeSystem HybridRun::make_system(const State& y) const {
     s.add(GuardKind::FaceFar, Crossing::Rising);
     s.add(GuardKind::Separation, Crossing::Falling);
     s.add(GuardKind::SlideFlip, Crossing::Either);
+    s.add(GuardKind::LeverFlip, Crossing::Either);
+    s.add(GuardKind::Wedge, Crossing::Falling);
     // Interference: any other tooth entering either face while this contact holds is a jam.
     for (Surface surf : {Surface::Entrance, Surface::Exit}) {
       const double lo = surf == Surface::Entrance ? en_lo : ex_lo, hi = surf == Surface::Entrance ? en_hi : ex_hi;
@@ -311,7 +307,6 @@ int HybridRun::start_direction(Branch br, const State& y) const {
   br.dir_train = 1;
   if (eval(br, y).phidd > 0) return 1;
   br.dir_train = -1;
-  init_mesh_branch(br, y[0], -1);
   if (eval(br, y).phidd < 0) return -1;
   return 0;
 }
@@ -362,6 +357,7 @@ void HybridRun::enter_coupled(Surface s, int tooth, State& y) {
   y[3] = c.dpsi * y[1];
   const double sr = c.contact.Bw + c.dpsi * c.contact.Cp;
   br_.slide = sr >= 0 ? 1 : -1;
+  br_.lever = c.contact.A >= 0 ? 1 : -1;
 }
 
 void HybridRun::enter_free(State& y) {
@@ -414,14 +410,14 @@ bool HybridRun::handle_impact(Surface s, int tooth, State& y, double tau, std::s
       why = "the drive cannot overcome friction after the impact";
       return false;
     }
-    init_mesh_branch(br_, y[0], d);
+    br_.dir_train = d;
     if (eval(br_, y).Pn < 0) enter_free(y);  // contact would be tensile: the bodies separate at once
   } else {
     ++rebounds_;
     br_.coupled = false;
     br_.dir_pallet = y[3] > 0 ? 1 : (y[3] < 0 ? -1 : pallet_start_direction(br_, y));
     const int d = y[1] > 0 ? 1 : (y[1] < 0 ? -1 : start_direction(br_, y));
-    init_mesh_branch(br_, y[0], d == 0 ? 1 : d);
+    br_.dir_train = d == 0 ? 1 : d;
   }
   return true;
 }
@@ -466,7 +462,7 @@ SimulationResult HybridRun::run() {
     finish(res_, RunStatus::Stalled, "the centrifugal drive cannot overcome static friction at the start", tau, y);
     return res_;
   }
-  init_mesh_branch(br_, y[0], d0);
+  br_.dir_train = d0;
   const double tau_end = in_.model.max_revolutions * 2.0 * pi;
   auto obs = [this](double t, const State& s) { observe(t, s); };
   auto done = [this]() {
@@ -477,7 +473,19 @@ SimulationResult HybridRun::run() {
   ModeSystem sys = make_system(y);
   integ_.restart(sys, tau, y);
   for (;;) {
-    const EventHit hit = integ_.advance(sys, tau_end, obs);
+    EventHit hit;
+    try {
+      hit = integ_.advance(sys, tau_end, obs);
+    } catch (const std::runtime_error& e) {
+      // The integrator gives up only where the motion cannot be continued (step-size underflow at
+      // a singular configuration): a jam, reported with where it happened, never a crash.
+      std::ostringstream os;
+      os << "the motion cannot be continued in " << (br_.coupled ? to_string(br_.surface) : "free")
+         << (br_.coupled ? "-coupled" : "") << " motion at phi = " << integ_.y()[0] / deg << " deg ("
+         << e.what() << ")";
+      finish(res_, RunStatus::Jam, os.str(), integ_.t(), integ_.y());
+      return done();
+    }
     tau = hit.t;
     y = hit.y;
     if (!hit.found) {
@@ -501,17 +509,9 @@ SimulationResult HybridRun::run() {
       case GuardKind::Arming:
         finish(res_, RunStatus::Armed, "armed", tau, y);
         return done();
-      case GuardKind::MeshLow:
-      case GuardKind::MeshHigh: {
-        int& k = gs.mesh == 1 ? br_.k1 : br_.k2;
-        k += gs.kind == GuardKind::MeshHigh ? 1 : -1;
-        break;
-      }
-      case GuardKind::MeshPitch: {
-        int& side = gs.mesh == 1 ? br_.side1 : br_.side2;
-        side = y[1] >= 0 ? 1 : -1;
-        break;
-      }
+      case GuardKind::MeshHandOver:
+      case GuardKind::MeshPitch:
+        break;  // the branch follows from the arc (dynamics.cpp); the stop only splits the step
       case GuardKind::TrainStop: {
         y[1] = 0;
         if (br_.coupled) y[3] = 0;
@@ -520,7 +520,7 @@ SimulationResult HybridRun::run() {
           finish(res_, RunStatus::Stalled, "the train came to rest and friction holds it", tau, y);
           return done();
         }
-        init_mesh_branch(br_, y[0], d);
+        br_.dir_train = d;
         break;
       }
       case GuardKind::PalletStop:
@@ -542,6 +542,16 @@ SimulationResult HybridRun::run() {
       case GuardKind::SlideFlip:
         br_.slide = -br_.slide;
         break;
+      case GuardKind::LeverFlip:
+        br_.lever = -br_.lever;
+        break;
+      case GuardKind::Wedge: {
+        std::ostringstream os;
+        os << "tooth " << br_.tooth << " wedges against the " << to_string(br_.surface)
+           << " surface (the contact normal passes through the pallet pivot)";
+        finish(res_, RunStatus::Jam, os.str(), tau, y);
+        return done();
+      }
       case GuardKind::Penetration: {
         int comp = 0;
         const double psi = br_.coupled ? solve_constraint(E, br_.surface, y[0] + br_.tooth * E.pitch).psi : y[2];

@@ -1,0 +1,272 @@
+#include "app/reproduce.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <sstream>
+
+#include "app/config_json.h"
+#include "app/output.h"
+#include "core/escapement.h"
+
+namespace sadfor::app {
+
+namespace {
+
+using nlohmann::json;
+
+std::string fmt(double v, int prec) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", prec, v);
+  return buf;
+}
+
+std::string pct(double v) { return fmt(100.0 * v, 1) + " %"; }
+
+const json& require(const json& j, const std::string& key, const std::string& where) {
+  if (!j.is_object() || !j.contains(key)) throw InputError(where + "." + key + ": value missing: required");
+  return j.at(key);
+}
+
+}  // namespace
+
+SimulationInput study_row_input(const json& study, std::size_t row, const std::string& variant,
+                                const std::string& file, const json& base_overrides) {
+  const std::string where = file + ": rows[" + std::to_string(row) + "]";
+  json doc = default_input_json();
+  for (const char* section : {"design", "model", "launch", "train", "materials"}) {
+    if (base_overrides.contains(section)) doc[section].update(base_overrides.at(section));
+  }
+  if (study.contains("launch")) doc["launch"].update(study.at("launch"));
+  const json& r = study.at("rows").at(row);
+  for (const char* section : {"design", "model"}) {
+    if (r.contains(section)) {
+      if (!r.at(section).is_object()) throw InputError(where + "." + section + ": value " + r.at(section).dump() + ": must be an object");
+      doc[section].update(r.at(section));
+    }
+  }
+  doc["design"]["variant"] = variant;
+  try {
+    return checked_input(doc);
+  } catch (const InputError& e) {
+    throw InputError(where + ": " + e.what());
+  }
+}
+
+Table6Report run_table6(const json& study, const std::string& file, const json& base_overrides) {
+  Table6Report rep;
+  rep.title = study.value("title", std::string("Table 6"));
+  const json& rows = require(study, "rows", file);
+  const json& variants = require(study, "variants", file);
+  const json& paper = require(study, "paper", file);
+  const auto t0 = std::chrono::steady_clock::now();
+  for (const auto& vj : variants) {
+    const std::string v = vj.get<std::string>();
+    const json& pv = require(paper, v, file + ": paper");
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+      Table6Cell c;
+      c.row = rows[i].value("no", static_cast<int>(i + 1));
+      c.variant = v;
+      const SimulationInput in = study_row_input(study, i, v, file, base_overrides);
+      c.result = simulate(in);
+      if (i < pv.size() && pv[i].is_array() && pv[i].size() == 3) {
+        c.has_paper = true;
+        c.paper_t_s = pv[i][0].get<double>();
+        c.paper_Np = pv[i][1].get<double>();
+        c.paper_s_m = pv[i][2].get<double>();
+        ++rep.paper_cells;
+        if (c.result.status == RunStatus::Armed) {
+          c.err_t = c.result.arming_time_s / c.paper_t_s - 1.0;
+          c.err_Np = c.result.revolutions_to_arm / c.paper_Np - 1.0;
+          c.err_s = c.result.safety_distance_m / c.paper_s_m - 1.0;
+          ++rep.compared;
+          rep.mean_abs_err_t += std::abs(c.err_t);
+          rep.mean_abs_err_Np += std::abs(c.err_Np);
+          rep.mean_abs_err_s += std::abs(c.err_s);
+          rep.max_abs_err_t = std::max(rep.max_abs_err_t, std::abs(c.err_t));
+          rep.max_abs_err_Np = std::max(rep.max_abs_err_Np, std::abs(c.err_Np));
+          rep.max_abs_err_s = std::max(rep.max_abs_err_s, std::abs(c.err_s));
+        }
+      }
+      rep.cells.push_back(std::move(c));
+    }
+  }
+  rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (rep.compared > 0) {
+    rep.mean_abs_err_t /= rep.compared;
+    rep.mean_abs_err_Np /= rep.compared;
+    rep.mean_abs_err_s /= rep.compared;
+  }
+
+  // Trend checks of the paper, each over every comparison where both runs armed.
+  auto cell = [&](const std::string& v, int no) -> const Table6Cell* {
+    for (const Table6Cell& c : rep.cells)
+      if (c.variant == v && c.row == no && c.result.status == RunStatus::Armed) return &c;
+    return nullptr;
+  };
+  auto trend = [&](const std::string& name, const std::vector<std::pair<std::pair<std::string, int>, std::pair<std::string, int>>>& less) {
+    int n = 0, ok = 0;
+    for (const auto& [a, b] : less) {
+      const Table6Cell* ca = cell(a.first, a.second);
+      const Table6Cell* cb = cell(b.first, b.second);
+      if (!ca || !cb) continue;
+      ++n;
+      if (ca->result.arming_time_s < cb->result.arming_time_s) ++ok;
+    }
+    rep.trends.push_back({name + ": holds in " + std::to_string(ok) + " of " + std::to_string(n) + " comparisons", n > 0 && ok == n});
+  };
+  std::vector<std::string> vs;
+  for (const auto& vj : variants) vs.push_back(vj.get<std::string>());
+  std::vector<std::pair<std::pair<std::string, int>, std::pair<std::string, int>>> lam, bsm, mat, rest;
+  for (const std::string& v : vs) {
+    for (int base : {0, 6})
+      for (int k = 1; k <= 3; ++k) lam.push_back({{v, base + k + 1}, {v, base + k}});  // larger lambda arms earlier
+    for (int k = 1; k <= 6; ++k) bsm.push_back({{v, k + 6}, {v, k}});                 // b = 4.175 before 4.250
+    for (auto [r3, r0] : {std::pair{5, 3}, {6, 4}, {11, 9}, {12, 10}}) rest.push_back({{v, r3}, {v, r0}});
+  }
+  for (int k = 1; k <= 12; ++k) {
+    mat.push_back({{"V2", k}, {"V1", k}});
+    mat.push_back({{"V1", k}, {"V3", k}});
+  }
+  trend("t falls as lambda grows (rows 1-4, 7-10)", lam);
+  trend("the smaller b arms earlier (row k+6 before row k)", bsm);
+  trend("V2 < V1 < V3", mat);
+  trend("e_r = 0.3 arms earlier than e_r = 0 (rows 5, 6, 11, 12 vs 3, 4, 9, 10)", rest);
+  return rep;
+}
+
+std::string table6_markdown(const Table6Report& r) {
+  std::ostringstream os;
+  os << "# " << r.title << "\n\n";
+  os << "Regenerated by `build/sadfor reproduce` (see README). Model: sadfor's event-driven simulation with the "
+        "default model options (DOPRI5, rel_tol 1e-9) and the calibrated parameters of docs/model.md. Paper: the "
+        "printed Table 6 (its column `t (ms)` holds seconds, `n` holds N_p). Errors are model/paper - 1.\n\n";
+  os << "**Summary.** " << r.compared << " of " << r.paper_cells
+     << " cells with a paper value armed in the model. Over those: mean |error| of t " << pct(r.mean_abs_err_t)
+     << ", maximum " << pct(r.max_abs_err_t) << "; N_p mean " << pct(r.mean_abs_err_Np) << ", max "
+     << pct(r.max_abs_err_Np) << "; s mean " << pct(r.mean_abs_err_s) << ", max " << pct(r.max_abs_err_s)
+     << ". Target: mean <= 5 %, max <= 10 %.\n\n";
+  os << "Trends:\n\n";
+  for (const auto& [name, ok] : r.trends) os << "- " << (ok ? "[holds] " : "[fails] ") << name << "\n";
+  std::string current;
+  for (const Table6Cell& c : r.cells) {
+    if (c.variant != current) {
+      current = c.variant;
+      os << "\n## Variant " << current.substr(1) << "\n\n";
+      os << "| No. | status | t paper (s) | t model (s) | err t | N_p paper | N_p model | err N_p | s paper (m) | s model (m) | err s |\n";
+      os << "|---|---|---|---|---|---|---|---|---|---|---|\n";
+    }
+    const SimulationResult& m = c.result;
+    const bool armed = m.status == RunStatus::Armed;
+    os << "| " << c.row << " | " << to_string(m.status) << " | " << (c.has_paper ? fmt(c.paper_t_s, 4) : "-") << " | "
+       << (armed ? fmt(m.arming_time_s, 4) : "-") << " | " << (c.has_paper && armed ? pct(c.err_t) : "-") << " | "
+       << (c.has_paper ? fmt(c.paper_Np, 2) : "-") << " | " << (armed ? fmt(m.revolutions_to_arm, 2) : "-") << " | "
+       << (c.has_paper && armed ? pct(c.err_Np) : "-") << " | " << (c.has_paper ? fmt(c.paper_s_m, 1) : "-") << " | "
+       << (armed ? fmt(m.safety_distance_m, 1) : "-") << " | " << (c.has_paper && armed ? pct(c.err_s) : "-") << " |\n";
+  }
+  os << "\nCells whose run did not arm (status other than `armed`) give the status and its message:\n\n";
+  for (const Table6Cell& c : r.cells)
+    if (c.result.status != RunStatus::Armed)
+      os << "- " << c.variant << " row " << c.row << ": " << to_string(c.result.status) << " after "
+         << fmt(c.result.arming_time_s, 4) << " s: " << c.result.message << "\n";
+  return os.str();
+}
+
+std::string table6_csv(const Table6Report& r) {
+  std::ostringstream os;
+  os << "variant,row,status,t_paper_s,t_model_s,err_t,Np_paper,Np_model,err_Np,s_paper_m,s_model_m,err_s,cycles,impacts,"
+        "max_F12_N,max_F23_N,max_Pn_N\n";
+  os.precision(12);
+  for (const Table6Cell& c : r.cells) {
+    const SimulationResult& m = c.result;
+    auto opt = [&](bool have, double v) { return have ? fmt(v, 10) : std::string(); };
+    const bool cmp = c.has_paper && m.status == RunStatus::Armed;
+    os << c.variant << ',' << c.row << ',' << to_string(m.status) << ',' << opt(c.has_paper, c.paper_t_s) << ','
+       << fmt(m.arming_time_s, 10) << ',' << opt(cmp, c.err_t) << ',' << opt(c.has_paper, c.paper_Np) << ','
+       << fmt(m.revolutions_to_arm, 10) << ',' << opt(cmp, c.err_Np) << ',' << opt(c.has_paper, c.paper_s_m) << ','
+       << fmt(m.safety_distance_m, 10) << ',' << opt(cmp, c.err_s) << ',' << m.cycles << ',' << m.impacts << ','
+       << fmt(m.max_F12_N, 10) << ',' << fmt(m.max_F23_N, 10) << ',' << fmt(m.max_Pn_N, 10) << "\n";
+  }
+  return os.str();
+}
+
+namespace {
+
+struct Table5Row {
+  int no;
+  double b, L, lambda, aen, aex, c, er;
+  PalletConstruction built;
+};
+
+std::vector<Table5Row> table5_rows(const json& study) {
+  std::vector<Table5Row> out;
+  const json& rows = study.at("rows");
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    const json& d = rows[i].at("design");
+    Table5Row r{};
+    r.no = rows[i].value("no", static_cast<int>(i + 1));
+    r.b = d.at("b_mm").get<double>();
+    r.L = d.at("L_prime_mm").get<double>();
+    r.lambda = d.at("lambda_deg").get<double>();
+    r.aen = d.at("alpha_en_deg").get<double>();
+    r.aex = d.at("alpha_ex_deg").get<double>();
+    r.c = d.at("c_mm").get<double>();
+    r.er = rows[i].contains("model") ? rows[i]["model"].value("restitution", 0.0) : 0.0;
+    r.built = construct_pallet(r.lambda, r.L);
+    out.push_back(r);
+  }
+  return out;
+}
+
+}  // namespace
+
+std::string table5_markdown(const json& study) {
+  std::ostringstream os;
+  os << "# Table 5: pallet geometry, printed and constructed\n\n"
+        "Regenerated by `build/sadfor reproduce`. The printed pallet data (c, alpha_en, alpha_ex) of each design row "
+        "against the construction from lambda and L' (docs/model.md, pallet construction). The simulations of "
+        "Table 6 use the printed values.\n\n";
+  os << "| No. | b (mm) | L' (mm) | lambda (deg) | alpha_en printed | alpha_en built | alpha_ex printed | alpha_ex built | "
+        "c printed (mm) | c built (mm) | e_r |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const Table5Row& r : table5_rows(study))
+    os << "| " << r.no << " | " << fmt(r.b, 3) << " | " << fmt(r.L, 2) << " | " << fmt(r.lambda, 2) << " | "
+       << fmt(r.aen, 3) << " | " << fmt(r.built.alpha_en_deg, 3) << " | " << fmt(r.aex, 3) << " | "
+       << fmt(r.built.alpha_ex_deg, 3) << " | " << fmt(r.c, 2) << " | " << fmt(r.built.c_mm, 3) << " | " << fmt(r.er, 1)
+       << " |\n";
+  os << "\nRows 2 and 8 print alpha_en = 43.400 where the rule alpha_en = 90 - lambda/2 gives 43.300 (a typo in the "
+        "paper, model-notes section 2); every other printed value agrees with the construction within its rounding.\n";
+  return os.str();
+}
+
+std::string table5_csv(const json& study) {
+  std::ostringstream os;
+  os << "row,b_mm,L_prime_mm,lambda_deg,alpha_en_printed,alpha_en_built,alpha_ex_printed,alpha_ex_built,c_printed_mm,c_built_mm,restitution\n";
+  for (const Table5Row& r : table5_rows(study))
+    os << r.no << ',' << r.b << ',' << r.L << ',' << r.lambda << ',' << r.aen << ',' << fmt(r.built.alpha_en_deg, 6) << ','
+       << r.aex << ',' << fmt(r.built.alpha_ex_deg, 6) << ',' << r.c << ',' << fmt(r.built.c_mm, 6) << ',' << r.er << "\n";
+  return os.str();
+}
+
+int run_reproduce(const std::string& studies_dir, const std::string& out_dir) {
+  const std::string f6 = (std::filesystem::path(studies_dir) / "table6.json").string();
+  const json study = read_input_file(f6);
+  std::filesystem::create_directories(out_dir);
+  const std::string t5md = table5_markdown(study), t5csv = table5_csv(study);
+  const Table6Report rep = run_table6(study, f6);
+  auto out = [&](const char* name) { return (std::filesystem::path(out_dir) / name).string(); };
+  write_file_atomically(out("table5.md"), t5md);
+  write_file_atomically(out("table5.csv"), t5csv);
+  write_file_atomically(out("table6.md"), table6_markdown(rep));
+  write_file_atomically(out("table6.csv"), table6_csv(rep));
+  std::cout << "Table 6 (" << rep.cells.size() << " runs in " << fmt(rep.seconds, 1) << " s): " << rep.compared << " of "
+            << rep.paper_cells << " paper cells armed; t error mean " << pct(rep.mean_abs_err_t) << ", max "
+            << pct(rep.max_abs_err_t) << " (target 5 % / 10 %)\n";
+  for (const auto& [name, ok] : rep.trends) std::cout << "  " << (ok ? "[holds] " : "[fails] ") << name << "\n";
+  std::cout << "Wrote " << out("table5.md") << ", " << out("table6.md") << " (+ .csv)\n";
+  return 0;
+}
+
+}  // namespace sadfor::app

@@ -1,0 +1,54 @@
+// Reproduction of the paper's Tables 5 and 6 from the study files in studies/ (the paper's values
+// are read from the study file for comparison only; they never enter the model).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "core/simulator.h"
+
+namespace sadfor::app {
+
+/// One cell of Table 6: a design row under one variant.
+struct Table6Cell {
+  int row = 0;
+  std::string variant;
+  bool has_paper = false;
+  double paper_t_s = 0, paper_Np = 0, paper_s_m = 0;
+  SimulationResult result;
+  double err_t = 0, err_Np = 0, err_s = 0;  ///< relative errors model/paper - 1 (when has_paper and armed)
+};
+
+struct Table6Report {
+  std::string title;
+  std::vector<Table6Cell> cells;
+  int compared = 0;            ///< cells with a paper value and an armed model run
+  int paper_cells = 0;         ///< cells with a paper value
+  double mean_abs_err_t = 0, max_abs_err_t = 0;
+  double mean_abs_err_Np = 0, max_abs_err_Np = 0;
+  double mean_abs_err_s = 0, max_abs_err_s = 0;
+  std::vector<std::pair<std::string, bool>> trends;  ///< named trend checks and whether the model obeys them
+  double seconds = 0;          ///< wall time of the runs
+};
+
+/// Simulation input of one study row (study-level launch, row design/model overrides, variant) on
+/// top of the nominal default document. Throws InputError naming FILE: rows[i]... on bad data.
+SimulationInput study_row_input(const nlohmann::json& study, std::size_t row, const std::string& variant,
+                                const std::string& file, const nlohmann::json& base_overrides = nlohmann::json::object());
+
+Table6Report run_table6(const nlohmann::json& study, const std::string& file,
+                        const nlohmann::json& base_overrides = nlohmann::json::object());
+std::string table6_markdown(const Table6Report& r);
+std::string table6_csv(const Table6Report& r);
+
+/// Table 5: the printed pallet data against the construction from lambda and L'.
+std::string table5_markdown(const nlohmann::json& study);
+std::string table5_csv(const nlohmann::json& study);
+
+/// `sadfor reproduce --studies DIR --out DIR`: writes table5/table6 .md and .csv, prints a summary.
+int run_reproduce(const std::string& studies_dir, const std::string& out_dir);
+
+
+}  // namespace sadfor::app

@@ -1,0 +1,230 @@
+// Validation of a SimulationInput: the single gate between user input and the physics, so the core
+// may assume finite, positive, consistent data. Messages are one line in the form
+// "key.path: value V: rule", with key paths spelled as in the input JSON (see app/config_json.h).
+#include "core/parameters.h"
+
+#include <charconv>
+#include <cmath>
+#include <string_view>
+#include <utility>
+
+namespace sadfor {
+namespace {
+
+/// Shortest round-trip decimal form, so the message shows the value exactly as the user wrote it.
+std::string format_number(double v) {
+  char buf[32];
+  const auto res = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, res.ptr);
+}
+
+/// Bounds computed from other fields, rounded so the message stays readable.
+std::string format_bound(double v) {
+  char buf[32];
+  const auto res = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::general, 6);
+  return std::string(buf, res.ptr);
+}
+
+std::string quoted(const std::string& s) { return "\"" + s + "\""; }
+
+/// Records the first violated rule; later checks are skipped so the message names the first problem
+/// in declaration order (lengths before the geometry that depends on them).
+class Checker {
+ public:
+  bool ok() const { return message_.empty(); }
+  const std::string& message() const { return message_; }
+
+  void fail(std::string_view path, const std::string& value, std::string_view rule) {
+    if (ok()) message_ = std::string(path) + ": value " + value + ": " + std::string(rule);
+  }
+
+  bool finite(std::string_view path, double v) {
+    if (ok() && !std::isfinite(v)) fail(path, format_number(v), "must be finite");
+    return ok();
+  }
+  void positive(std::string_view path, double v) {
+    if (finite(path, v) && !(v > 0)) fail(path, format_number(v), "must be > 0");
+  }
+  void non_negative(std::string_view path, double v) {
+    if (finite(path, v) && !(v >= 0)) fail(path, format_number(v), "must be >= 0");
+  }
+  /// lo < v < hi
+  void open(std::string_view path, double v, double lo, double hi) {
+    if (finite(path, v) && !(v > lo && v < hi))
+      fail(path, format_number(v), "must be in (" + format_number(lo) + ", " + format_number(hi) + ")");
+  }
+  /// lo <= v <= hi
+  void closed(std::string_view path, double v, double lo, double hi) {
+    if (finite(path, v) && !(v >= lo && v <= hi))
+      fail(path, format_number(v), "must be in [" + format_number(lo) + ", " + format_number(hi) + "]");
+  }
+  /// lo <= v < hi
+  void closed_open(std::string_view path, double v, double lo, double hi) {
+    if (finite(path, v) && !(v >= lo && v < hi))
+      fail(path, format_number(v), "must be in [" + format_number(lo) + ", " + format_number(hi) + ")");
+  }
+  /// lo < v <= hi
+  void open_closed(std::string_view path, double v, double lo, double hi) {
+    if (finite(path, v) && !(v > lo && v <= hi))
+      fail(path, format_number(v), "must be in (" + format_number(lo) + ", " + format_number(hi) + "]");
+  }
+  void at_least(std::string_view path, int v, int lo) {
+    if (ok() && v < lo) fail(path, std::to_string(v), "must be >= " + std::to_string(lo));
+  }
+
+ private:
+  std::string message_;
+};
+
+/// One gear's base, pitch and outside radii: each positive and strictly increasing, else the
+/// involute profile and the contact ratio are undefined.
+void gear_radii(Checker& c, std::string_view base_path, double base, std::string_view pitch_path, double pitch,
+                std::string_view outside_path, double outside) {
+  c.positive(base_path, base);
+  c.positive(pitch_path, pitch);
+  c.positive(outside_path, outside);
+  if (c.ok() && !(base < pitch))
+    c.fail(base_path, format_number(base),
+           "must be < " + std::string(pitch_path) + " (" + format_number(pitch) + ")");
+  if (c.ok() && !(pitch < outside))
+    c.fail(outside_path, format_number(outside),
+           "must be > " + std::string(pitch_path) + " (" + format_number(pitch) + ")");
+}
+
+void check_design(Checker& c, const EscapementDesign& d, const TrainDesign& t) {
+  if (d.variant != "V1" && d.variant != "V2" && d.variant != "V3")
+    c.fail("design.variant", quoted(d.variant), "must be one of \"V1\", \"V2\", \"V3\"");
+  c.positive("design.a_mm", d.a_mm);
+  c.positive("design.b_mm", d.b_mm);
+  c.positive("design.L_prime_mm", d.L_prime_mm);
+  c.open("design.lambda_deg", d.lambda_deg, 60, 130);
+  if (d.has_pallet_angles) {
+    c.positive("design.c_mm", d.c_mm);
+    c.open("design.alpha_en_deg", d.alpha_en_deg, 0, 90);
+    c.open("design.alpha_ex_deg", d.alpha_ex_deg, 0, 90);
+  }
+  c.at_least("design.n_teeth", d.n_teeth, 6);
+  if (c.ok() && (d.teeth_between < 1 || d.teeth_between > d.n_teeth - 2))
+    c.fail("design.teeth_between", std::to_string(d.teeth_between),
+           "must be in [1, design.n_teeth - 2] = [1, " + std::to_string(d.n_teeth - 2) + "]");
+  c.positive("design.face_length_en_mm", d.face_length_en_mm);
+  c.positive("design.face_length_ex_mm", d.face_length_ex_mm);
+  c.open("design.phi_start_deg", d.phi_start_deg, 90, 180);
+
+  // The pallet pivot journal must stay clear of the wheel's tip circle, whatever the pallet shape.
+  c.positive("train.rho_p_mm", t.rho_p_mm);
+  if (c.ok() && !(d.b_mm < d.a_mm - t.rho_p_mm))
+    c.fail("design.b_mm", format_number(d.b_mm),
+           "must be < design.a_mm - train.rho_p_mm = " + format_bound(d.a_mm - t.rho_p_mm) +
+               " (the escape wheel would overlap the pallet pivot)");
+  // The arm-tip circle (radius c about O_P) must cross the tip circle (radius b about O_S), otherwise
+  // the wheel never reaches the pallet or engulfs it.
+  if (c.ok() && d.has_pallet_angles) {
+    const double lo = std::abs(d.a_mm - d.b_mm);
+    const double hi = d.a_mm + d.b_mm;
+    if (!(d.c_mm > lo && d.c_mm < hi))
+      c.fail("design.c_mm", format_number(d.c_mm),
+             "must be in (|design.a_mm - design.b_mm|, design.a_mm + design.b_mm) = (" + format_bound(lo) + ", " +
+                 format_bound(hi) + ") (the wheel tips must reach the pallet arm tips)");
+  }
+}
+
+void check_part(Checker& c, const std::string& name, const PartMass& p) {
+  c.positive("train." + name + "_mass_g", p.mass_g);
+  c.positive("train." + name + "_inertia_g_mm2", p.inertia_g_mm2);
+}
+
+void check_train(Checker& c, const TrainDesign& t) {
+  check_part(c, "rotor", t.rotor);
+  c.positive("train.rotor_com_mm", t.rotor_com_mm);
+  c.open("train.phi_C_deg", t.phi_C_deg, -180, 0);
+  c.open("train.working_angle_deg", t.working_angle_deg, 0, 180);
+  c.positive("train.rho1_mm", t.rho1_mm);
+  check_part(c, "gear2", t.gear2);
+  c.positive("train.rho2_mm", t.rho2_mm);
+  check_part(c, "wheel", t.wheel);
+  c.positive("train.rho3_mm", t.rho3_mm);
+  check_part(c, "pallet", t.pallet);
+  c.non_negative("train.pallet_com_mm", t.pallet_com_mm);
+  c.closed("train.pallet_com_angle_deg", t.pallet_com_angle_deg, -360, 360);
+
+  // Fewer than three teeth cannot keep a mesh in contact.
+  c.at_least("train.N_G1", t.N_G1, 3);
+  c.at_least("train.N_P2", t.N_P2, 3);
+  gear_radii(c, "train.R_b1_mm", t.R_b1_mm, "train.R_P1_mm", t.R_P1_mm, "train.R_o1_mm", t.R_o1_mm);
+  gear_radii(c, "train.r_b2_mm", t.r_b2_mm, "train.r_p2_mm", t.r_p2_mm, "train.r_o2_mm", t.r_o2_mm);
+  c.at_least("train.N_G2", t.N_G2, 3);
+  c.at_least("train.N_P3", t.N_P3, 3);
+  gear_radii(c, "train.R_b2_mm", t.R_b2_mm, "train.R_P2_mm", t.R_P2_mm, "train.R_o2_mm", t.R_o2_mm);
+  gear_radii(c, "train.r_b3_mm", t.r_b3_mm, "train.r_p3_mm", t.r_p3_mm, "train.r_o3_mm", t.r_o3_mm);
+
+  c.positive("train.R1_mm", t.R1_mm);
+  c.positive("train.R2_mm", t.R2_mm);
+  c.positive("train.R3_mm", t.R3_mm);
+  c.positive("train.R4_mm", t.R4_mm);
+  if (c.ok() && t.rotor_sense != 1 && t.rotor_sense != -1)
+    c.fail("train.rotor_sense", std::to_string(t.rotor_sense), "must be -1 or 1");
+  c.closed_open("train.mesh1_phase", t.mesh1_phase, 0, 1);
+  c.closed_open("train.mesh2_phase", t.mesh2_phase, 0, 1);
+}
+
+bool has_material(const MaterialSet& m, const std::string& name) {
+  for (const Material& entry : m.table)
+    if (entry.name == name) return true;
+  return false;
+}
+
+void check_assignment(Checker& c, const MaterialSet& m, const std::string& set_name, const MaterialAssignment& a) {
+  const std::pair<const char*, const std::string*> parts[] = {
+      {"rotor", &a.rotor}, {"gear2", &a.gear2}, {"wheel", &a.wheel}, {"pallet", &a.pallet}};
+  for (const auto& [part, name] : parts) {
+    if (!c.ok() || has_material(m, *name)) continue;
+    std::string known;
+    for (const Material& entry : m.table) known += (known.empty() ? "" : ", ") + entry.name;
+    c.fail("materials." + set_name + "." + part, quoted(*name), "must name a material of materials.densities (" + known + ")");
+  }
+}
+
+void check_materials(Checker& c, const MaterialSet& m) {
+  c.closed("materials.rotor_fixed_fraction", m.rotor_fixed_fraction, 0, 1);
+  for (const Material& entry : m.table) c.positive("materials.densities." + entry.name, entry.density_g_cm3);
+  check_assignment(c, m, "reference", m.reference);
+  check_assignment(c, m, "v1", m.v1);
+  check_assignment(c, m, "v2", m.v2);
+  check_assignment(c, m, "v3", m.v3);
+}
+
+void check_model(Checker& c, const ModelOptions& o) {
+  c.closed("model.restitution", o.restitution, 0, 1);
+  c.closed_open("model.mu", o.mu, 0, 1);
+  c.closed_open("model.mu1", o.mu1, 0, 1);
+  if (c.ok() && o.integrator != "dopri5" && o.integrator != "rk4")
+    c.fail("model.integrator", quoted(o.integrator), "must be \"dopri5\" or \"rk4\"");
+  c.open_closed("model.rel_tol", o.rel_tol, 0, 1e-2);
+  c.positive("model.abs_tol", o.abs_tol);
+  c.open_closed("model.rk4_step", o.rk4_step, 0, 0.1);
+  c.non_negative("model.rest_velocity", o.rest_velocity);
+  c.at_least("model.max_rebounds", o.max_rebounds, 0);
+  c.at_least("model.max_events", o.max_events, 1);
+  c.positive("model.max_revolutions", o.max_revolutions);
+}
+
+void check_launch(Checker& c, const LaunchConditions& l) {
+  c.positive("launch.spin_rpm", l.spin_rpm);
+  c.positive("launch.muzzle_velocity_mps", l.muzzle_velocity_mps);
+  c.non_negative("launch.caliber_mm", l.caliber_mm);
+}
+
+}  // namespace
+
+std::string validate(const SimulationInput& in) {
+  Checker c;
+  check_design(c, in.design, in.train);
+  check_train(c, in.train);
+  check_materials(c, in.materials);
+  check_model(c, in.model);
+  check_launch(c, in.launch);
+  return c.message();
+}
+
+}  // namespace sadfor
