@@ -3,6 +3,9 @@
 // "key.path: value V: rule", with key paths spelled as in the input JSON (see app/config_json.h).
 #include "core/parameters.h"
 
+#include "core/escapement.h"
+#include "core/layout.h"
+
 #include <charconv>
 #include <cmath>
 #include <string_view>
@@ -36,6 +39,10 @@ class Checker {
 
   void fail(std::string_view path, const std::string& value, std::string_view rule) {
     if (ok()) message_ = std::string(path) + ": value " + value + ": " + std::string(rule);
+  }
+  /// A complete "key: value V: rule" line produced elsewhere (core/layout.cpp).
+  void fail_line(const std::string& line) {
+    if (ok()) message_ = line;
   }
 
   bool finite(std::string_view path, double v) {
@@ -145,6 +152,7 @@ void check_train(Checker& c, const TrainDesign& t) {
   check_part(c, "wheel", t.wheel);
   c.positive("train.rho3_mm", t.rho3_mm);
   check_part(c, "pallet", t.pallet);
+  c.open_closed("train.pallet_inertia_factor", t.pallet_inertia_factor, 0, 2);
   c.non_negative("train.pallet_com_mm", t.pallet_com_mm);
   c.closed("train.pallet_com_angle_deg", t.pallet_com_angle_deg, -360, 360);
 
@@ -217,6 +225,42 @@ void check_launch(Checker& c, const LaunchConditions& l) {
 
 }  // namespace
 
+// Geometry that only the resolved model can judge: the plate layout must close, a constructed
+// pallet must reach the wheel like a given one, and the engaged tooth must start on the entrance face.
+void check_geometry(Checker& c, const SimulationInput& in) {
+  if (!c.ok()) return;
+  const std::string layout = check_layout(in.train, in.design.a_mm);
+  if (!layout.empty()) {
+    c.fail_line(layout);
+    return;
+  }
+  const EscapementDesign& d = in.design;
+  if (!d.has_pallet_angles) {
+    const PalletConstruction p = construct_pallet(d.lambda_deg, d.L_prime_mm);
+    const double lo = std::abs(d.a_mm - d.b_mm), hi = d.a_mm + d.b_mm;
+    if (!(p.c_mm > lo && p.c_mm < hi)) {
+      c.fail("design.lambda_deg", format_number(d.lambda_deg),
+             "the pallet constructed with design.L_prime_mm = " + format_number(d.L_prime_mm) + " has c = " +
+                 format_bound(p.c_mm) + " mm outside (" + format_bound(lo) + ", " + format_bound(hi) +
+                 "): the wheel tips cannot reach the arm tips");
+      return;
+    }
+    if (!(p.alpha_ex_deg > 0 && p.alpha_ex_deg < 90)) {
+      c.fail("design.lambda_deg", format_number(d.lambda_deg),
+             "the constructed exit-surface angle " + format_bound(p.alpha_ex_deg) + " deg must be in (0, 90)");
+      return;
+    }
+  }
+  const EscapementGeometry g = make_escapement(d);
+  const Constraint k = solve_constraint(g, Surface::Entrance, g.phi_start);
+  if (!k.valid || !(k.contact.g > 0 && k.contact.g < g.face_en)) {
+    c.fail("design.phi_start_deg", format_number(d.phi_start_deg),
+           "the engaged tooth must start on the entrance surface (contact position " +
+               (k.valid ? format_bound(k.contact.g * 1e3) + " mm" : std::string("undefined")) + ", face length " +
+               format_bound(d.face_length_en_mm) + " mm)");
+  }
+}
+
 std::string validate(const SimulationInput& in) {
   Checker c;
   check_design(c, in.design, in.train);
@@ -224,6 +268,7 @@ std::string validate(const SimulationInput& in) {
   check_materials(c, in.materials);
   check_model(c, in.model);
   check_launch(c, in.launch);
+  check_geometry(c, in);
   return c.message();
 }
 

@@ -1,0 +1,55 @@
+// The one mapping between the input JSON document and sadfor::SimulationInput.
+//
+// Document layout (all keys optional unless noted; an absent key keeps the struct default, i.e. the
+// paper's nominal design):
+//   design    (required) EscapementDesign; c_mm, alpha_en_deg, alpha_ex_deg are given all three
+//             (has_pallet_angles = true) or none (the core constructs them from lambda_deg, L_prime_mm)
+//   model     (required) ModelOptions
+//   launch    (required) LaunchConditions
+//   train     TrainDesign; each PartMass member p is flattened to p_mass_g and p_inertia_g_mm2
+//   materials rotor_fixed_fraction, densities {material name: g/cm^3}, and the assignments
+//             reference, v1, v2, v3 as {rotor, gear2, wheel, pallet: material name}
+// Unknown keys, wrong JSON types, null and non-finite numbers are rejected with InputError.
+#pragma once
+
+#include <stdexcept>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "core/parameters.h"
+
+namespace sadfor::app {
+
+/// Bad user input. what() is exactly one line: "key.path: value V: rule" (the key path may be an
+/// option name such as --set or a file name when the problem is not inside the document).
+class InputError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// Maps a document to the input. Checks structure and types only, not physical sense (see
+/// sadfor::validate). Throws InputError.
+SimulationInput input_from_json(const nlohmann::json& doc);
+
+/// The resolved input as a document that input_from_json maps back to the same input. The pallet
+/// angles are written only when has_pallet_angles is true.
+nlohmann::json input_to_json(const SimulationInput& in);
+
+/// The document used when no input file is given: the struct defaults, pallet constructed from
+/// lambda_deg and L_prime_mm.
+nlohmann::json default_input_json();
+
+/// Applies one --set KEY=VALUE: KEY is a dotted path (design.b_mm), created as needed; VALUE is taken
+/// as JSON when it parses as JSON, else as a string. Throws InputError on bad syntax (no '=', empty
+/// key or path component) or when the path runs through a non-object.
+void apply_override(nlohmann::json& doc, const std::string& key_eq_value);
+
+/// Reads and parses an input file. Throws InputError when the file cannot be read, and
+/// InputError "FILE: malformed JSON at byte N: ..." when it does not parse.
+nlohmann::json read_input_file(const std::string& path);
+
+/// input_from_json followed by sadfor::validate; throws InputError with validate's message.
+SimulationInput checked_input(const nlohmann::json& doc);
+
+}  // namespace sadfor::app

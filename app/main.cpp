@@ -1,0 +1,187 @@
+// The sadfor command line. Each subcommand is one add_*_command function that declares its options
+// and returns the function that runs it; main only parses and turns every failure into exit code 2
+// with one line on stderr. To add a subcommand, write add_x_command and push it in main.
+#include <algorithm>
+#include <functional>
+#include <iostream>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "app/calibration.h"
+#include "app/reproduce.h"
+#include "app/bench.h"
+#include "app/config_json.h"
+#include "app/output.h"
+#include "core/simulator.h"
+
+namespace {
+
+using namespace sadfor;
+using namespace sadfor::app;
+
+/// Exit status for bad input, bad usage, or any run that could not complete.
+constexpr int kExitBadInput = 2;
+
+struct Command {
+  CLI::App* sub;             ///< the parsed subcommand, owned by the top-level CLI::App
+  std::function<int()> run;  ///< runs it after a successful parse; returns the exit status
+};
+
+std::string dump(const nlohmann::json& j) { return j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace); }
+
+/// Writes the whole stdout payload at once and reports a failed write, so output is never silently cut.
+void print(const std::string& text) {
+  std::cout << text << std::flush;
+  if (!std::cout) throw std::runtime_error("cannot write to standard output");
+}
+
+// ---- simulate ----------------------------------------------------------------------------------
+
+struct SimulateArgs {
+  std::string file;               ///< input document; empty = embedded default
+  std::vector<std::string> sets;  ///< --set KEY=VALUE, applied in order
+  std::string history;            ///< --history FILE.csv; empty = none
+};
+
+int run_simulate(const SimulateArgs& args) {
+  nlohmann::json doc = args.file.empty() ? default_input_json() : read_input_file(args.file);
+  for (const std::string& s : args.sets) apply_override(doc, s);
+  const SimulationInput in = checked_input(doc);
+
+  const bool want_history = !args.history.empty();
+  auto history_error = [&args](const OutputError& e) {
+    return InputError("--history: value " + nlohmann::json(args.history).dump() + ": " + e.what());
+  };
+  if (want_history) {
+    try {
+      check_writable(args.history);
+      check_writable(impacts_path_for(args.history));
+    } catch (const OutputError& e) {
+      throw history_error(e);
+    }
+  }
+
+  RunOptions opt;
+  opt.record_history = want_history;
+  const SimulationResult result = simulate(in, opt);
+
+  if (want_history) {
+    try {
+      write_history_files(args.history, result);
+    } catch (const OutputError& e) {
+      throw history_error(e);
+    }
+  }
+  print(dump(result_to_json(result, in)) + "\n");
+  return 0;
+}
+
+Command add_simulate_command(CLI::App& app) {
+  auto args = std::make_shared<SimulateArgs>();
+  CLI::App* sub = app.add_subcommand("simulate", "Run one arming simulation and print its summary as JSON");
+  sub->add_option("file", args->file, "Input JSON file (default: the nominal design)");
+  sub->add_option("--set", args->sets, "Override one input value, KEY=VALUE with KEY a dotted path (design.b_mm=4.2)")
+      ->allow_extra_args(false);
+  sub->add_option("--history", args->history,
+                  "Write the time history to FILE.csv and the impact log to FILE.impacts.csv");
+  return {sub, [args] { return run_simulate(*args); }};
+}
+
+// ---- bench -------------------------------------------------------------------------------------
+
+struct BenchArgs {
+  bool json = false;
+  int repeats = 0;  ///< 0 = automatic
+};
+
+int run_bench_command(const BenchArgs& args) {
+  BenchOptions opt;
+  opt.repeats = args.repeats;
+  const BenchReport report = run_bench(checked_input(default_input_json()), opt);
+  print(args.json ? dump(bench_to_json(report)) + "\n" : bench_to_text(report));
+  return 0;
+}
+
+Command add_bench_command(CLI::App& app) {
+  auto args = std::make_shared<BenchArgs>();
+  CLI::App* sub = app.add_subcommand("bench", "Time the event-driven core against a matched-accuracy RK4 baseline");
+  sub->add_flag("--json", args->json, "Print one JSON object instead of text");
+  sub->add_option("--repeats", args->repeats, "Simulations per timed batch (default: automatic)")
+      ->check(CLI::PositiveNumber);
+  return {sub, [args] { return run_bench_command(*args); }};
+}
+
+// ---- reproduce / calibrate ------------------------------------------------------------------
+
+struct StudyDirArgs {
+  std::string studies = "studies";
+  std::string out = "results";
+};
+
+Command add_reproduce_command(CLI::App& app) {
+  auto args = std::make_shared<StudyDirArgs>();
+  CLI::App* sub = app.add_subcommand("reproduce", "Regenerate the paper's Tables 5 and 6 into results/");
+  sub->add_option("--studies", args->studies, "Folder holding table6.json (default: studies)");
+  sub->add_option("--out", args->out, "Output folder (default: results)");
+  return {sub, [args] { return run_reproduce(args->studies, args->out); }};
+}
+
+Command add_calibrate_command(CLI::App& app) {
+  auto args = std::make_shared<StudyDirArgs>();
+  CLI::App* sub = app.add_subcommand("calibrate", "Refit the calibrated parameter against Table 6 (docs/model.md)");
+  sub->add_option("--studies", args->studies, "Folder holding table6.json (default: studies)");
+  sub->add_option("--out", args->out, "Output folder for calibration.json (default: results)");
+  return {sub, [args] { return run_calibrate(args->studies, args->out); }};
+}
+
+// ---- the edge ----------------------------------------------------------------------------------
+
+/// Messages go to stderr as exactly one line whatever they contain.
+int fail(const std::string& message) {
+  std::string line = message;
+  for (char& c : line)
+    if (c == '\n' || c == '\r') c = ' ';
+  std::cerr << line << '\n';
+  return kExitBadInput;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    CLI::App app{"sadfor: clockwork timer of a spin-stabilised fuze safety-and-arming device"};
+    app.require_subcommand(1);
+    std::vector<Command> commands;
+    commands.push_back(add_simulate_command(app));
+    commands.push_back(add_bench_command(app));
+    commands.push_back(add_reproduce_command(app));
+    commands.push_back(add_calibrate_command(app));
+
+    // CLI11 reports an unknown first word only as "a subcommand is required"; name it instead.
+    const auto names_command = [&argv](const Command& c) { return c.sub->check_name(argv[1]); };
+    if (argc > 1 && argv[1][0] != '-' && std::none_of(commands.begin(), commands.end(), names_command)) {
+      std::string known;
+      for (const Command& c : commands) known += (known.empty() ? "" : ", ") + c.sub->get_name();
+      return fail("subcommand: value " + nlohmann::json(argv[1]).dump() + ": unknown (expected one of " + known + ")");
+    }
+    try {
+      app.parse(argc, argv);
+    } catch (const CLI::ParseError& e) {
+      if (e.get_exit_code() == 0) return app.exit(e);  // --help: usage on stdout, success
+      return fail(std::string("sadfor: ") + e.what());
+    }
+    for (const Command& c : commands)
+      if (c.sub->parsed()) return c.run();
+    return fail("sadfor: no subcommand given");
+  } catch (const InputError& e) {
+    return fail(e.what());
+  } catch (const std::exception& e) {
+    return fail(std::string("sadfor: error: ") + e.what());
+  } catch (...) {
+    return fail("sadfor: error: unknown exception");
+  }
+}

@@ -1,0 +1,177 @@
+#include "app/output.h"
+
+#include <cerrno>
+#include <charconv>
+#include <cstring>
+#include <filesystem>
+#include <vector>
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "app/config_json.h"
+
+namespace sadfor::app {
+
+using nlohmann::json;
+
+namespace {
+
+/// Shortest round-trip decimal form: CSV files stay compact and lose nothing.
+void append_number(std::string& out, double v) {
+  char buf[32];
+  const auto res = std::to_chars(buf, buf + sizeof buf, v);
+  out.append(buf, res.ptr);
+}
+
+void append_number(std::string& out, int v) { out += std::to_string(v); }
+
+std::string directory_of(const std::string& path) {
+  const std::filesystem::path parent = std::filesystem::path(path).parent_path();
+  return parent.empty() ? std::string(".") : parent.string();
+}
+
+std::string errno_text(int err) { return std::strerror(err); }
+
+/// A complete temporary copy of one destination file, removed unless committed.
+class StagedFile {
+ public:
+  StagedFile(const std::string& path, const std::string& content) : path_(path) {
+    std::vector<char> name(path.begin(), path.end());
+    const std::string suffix = ".tmpXXXXXX";
+    name.insert(name.end(), suffix.begin(), suffix.end());
+    name.push_back('\0');
+    const int fd = ::mkstemp(name.data());
+    if (fd < 0) throw OutputError("cannot create a file in " + directory_of(path) + " (" + errno_text(errno) + ")");
+    temp_ = name.data();
+    // mkstemp creates 0600; results are meant to be shared like any other output file.
+    ::fchmod(fd, 0644);
+    const char* data = content.data();
+    std::size_t left = content.size();
+    while (left > 0) {
+      const ssize_t n = ::write(fd, data, left);
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0) {
+        const int err = errno;
+        ::close(fd);
+        discard();
+        throw OutputError("cannot write " + path + " (" + errno_text(err) + ")");
+      }
+      data += n;
+      left -= static_cast<std::size_t>(n);
+    }
+    if (::close(fd) != 0) {
+      const int err = errno;
+      discard();
+      throw OutputError("cannot write " + path + " (" + errno_text(err) + ")");
+    }
+  }
+  StagedFile(const StagedFile&) = delete;
+  StagedFile& operator=(const StagedFile&) = delete;
+  ~StagedFile() { discard(); }
+
+  void commit() {
+    std::error_code ec;
+    std::filesystem::rename(temp_, path_, ec);
+    if (ec) throw OutputError("cannot write " + path_ + " (" + ec.message() + ")");
+    temp_.clear();
+  }
+
+ private:
+  void discard() {
+    if (temp_.empty()) return;
+    std::error_code ec;
+    std::filesystem::remove(temp_, ec);
+    temp_.clear();
+  }
+
+  std::string path_;
+  std::string temp_;
+};
+
+}  // namespace
+
+json result_to_json(const SimulationResult& r, const SimulationInput& in) {
+  json out = json::object();
+  out["status"] = to_string(r.status);
+  out["message"] = r.message;
+  out["arming_time_s"] = r.arming_time_s;
+  out["revolutions_to_arm"] = r.revolutions_to_arm;
+  out["safety_distance_m"] = r.safety_distance_m;
+  if (in.launch.caliber_mm > 0) out["safety_distance_calibers"] = r.safety_distance_calibers;
+  out["cycles"] = r.cycles;
+  out["impacts"] = r.impacts;
+  out["events"] = r.events;
+  out["steps"] = r.steps;
+  out["max_force_N"] = {{"F12", r.max_F12_N}, {"F23", r.max_F23_N}, {"Pn", r.max_Pn_N}};
+  out["energy"] = {{"drive_work_J", r.energy.drive_work_J},
+                   {"kinetic_J", r.energy.kinetic_J},
+                   {"friction_loss_J", r.energy.friction_loss_J},
+                   {"impact_loss_J", r.energy.impact_loss_J},
+                   {"balance_rel_error", r.energy.balance_rel_error}};
+  out["input"] = input_to_json(in);
+  return out;
+}
+
+std::string history_csv(const SimulationResult& r) {
+  std::string out = "t_s,phi_rad,phidot_rad_s,psi_rad,psidot_rad_s,phi_cum_rad,F12_N,F23_N,Pn_N,phase,tooth\n";
+  for (const HistoryRow& h : r.history) {
+    for (const double v : {h.t_s, h.phi_rad, h.phidot_rad_s, h.psi_rad, h.psidot_rad_s, h.phi_cum_rad, h.F12_N,
+                           h.F23_N, h.Pn_N}) {
+      append_number(out, v);
+      out += ',';
+    }
+    out += to_string(h.phase);
+    out += ',';
+    append_number(out, h.tooth);
+    out += '\n';
+  }
+  return out;
+}
+
+std::string impacts_csv(const SimulationResult& r) {
+  std::string out = "t_s,surface,tooth,vs_before_mps,vp_before_mps,vs_after_mps,vp_after_mps,energy_lost_J\n";
+  for (const ImpactRecord& i : r.impact_log) {
+    append_number(out, i.t_s);
+    out += ',' + i.surface + ',';
+    append_number(out, i.tooth);
+    for (const double v : {i.vs_before_mps, i.vp_before_mps, i.vs_after_mps, i.vp_after_mps, i.energy_lost_J}) {
+      out += ',';
+      append_number(out, v);
+    }
+    out += '\n';
+  }
+  return out;
+}
+
+std::string impacts_path_for(const std::string& history_path) {
+  std::filesystem::path p(history_path);
+  p.replace_extension(".impacts.csv");
+  return p.string();
+}
+
+void check_writable(const std::string& path) {
+  const std::string dir = directory_of(path);
+  std::error_code ec;
+  if (!std::filesystem::is_directory(dir, ec))
+    throw OutputError("directory " + dir + " does not exist");
+  if (std::filesystem::is_directory(path, ec)) throw OutputError(path + " is a directory");
+  if (::access(dir.c_str(), W_OK | X_OK) != 0)
+    throw OutputError("cannot create a file in " + dir + " (" + errno_text(errno) + ")");
+}
+
+void write_file_atomically(const std::string& path, const std::string& content) {
+  StagedFile staged(path, content);
+  staged.commit();
+}
+
+void write_history_files(const std::string& history_path, const SimulationResult& r) {
+  const std::string impacts_path = impacts_path_for(history_path);
+  StagedFile history(history_path, history_csv(r));
+  StagedFile impacts(impacts_path, impacts_csv(r));
+  impacts.commit();
+  history.commit();
+}
+
+}  // namespace sadfor::app
