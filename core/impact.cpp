@@ -35,8 +35,18 @@ ImpactOutput resolve_impact(const ImpactInput& in) {
       if (std::abs(Lt_s) <= in.mu1 * L_s) {
         L = L_s;
         Lt = Lt_s;
+      } else if (s != 0.0) {
+        // eq. (I5b), two-phase impulse: sliding in the initial direction s stops after the normal
+        // impulse L1 (the coupling a_nt keeps driving the tangential velocity), sticking would need
+        // more than the friction cone, so the tip slides back (direction -s) for the rest of the
+        // impact with friction opposing that motion.
+        const double L1 = out.vs_before / (a_nt + a_tt * in.mu1 * s);
+        L = (target_dvn - a_nt * in.mu1 * 2.0 * s * L1) / (a_nn - a_nt * in.mu1 * s);
+        Lt = in.mu1 * s * L1 - in.mu1 * s * (L - L1);
+        stick = false;
       } else {
-        const double s2 = Lt_s > 0 ? 1.0 : -1.0;
+        // At rest tangentially and the cone cannot hold it: slide the way the impulse pushes.
+        const double s2 = Lt_s > 0 ? -1.0 : 1.0;
         L = target_dvn / (a_nn + a_nt * in.mu1 * s2);
         Lt = in.mu1 * s2 * L;
         stick = false;

@@ -1,0 +1,260 @@
+// Tests of core/impact.{h,cpp}: the tooth/pallet impact from the angular-momentum balance of the
+// train (reduced to the wheel) and the pallet about their pivots, Newton restitution and Coulomb
+// friction.  The frictionless case is compared with the paper's eq. (21)-(22) written out here.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "core/dynamics.h"
+#include "core/escapement.h"
+#include "core/impact.h"
+#include "core/parameters.h"
+
+using namespace sadfor;
+
+namespace {
+
+const double kDeg = std::acos(-1.0) / 180.0;
+
+/// Realistic impact inputs: the nominal model's inertias and the contact arms of a tooth at the
+/// given tip angle against a pallet rotated slightly off the constraint (a pre-contact pose).
+ImpactInput make_input(Surface s, double phi_deg, double phidot, double psidot, double e, double mu1) {
+  static const Model m = make_model(SimulationInput{});
+  const Constraint c = solve_constraint(m.esc, s, phi_deg * kDeg);
+  const SurfaceContact k = surface_contact(m.esc, s, phi_deg * kDeg, c.psi);
+  ImpactInput in;
+  in.J = m.J_train;
+  in.Ip = m.mass.Ip;
+  in.A = k.A;
+  in.D = k.D;
+  in.Bw = k.Bw;
+  in.Cp = k.Cp;
+  in.kappa = EscapementGeometry::kappa(s);
+  in.phidot = phidot;
+  in.psidot = psidot;
+  in.e = e;
+  in.mu1 = mu1;
+  return in;
+}
+
+double vn(const ImpactInput& in, double phidot, double psidot) {
+  return in.kappa * (in.A * phidot - in.D * psidot);
+}
+
+double ke(const ImpactInput& in, double phidot, double psidot) {
+  return 0.5 * (in.J * phidot * phidot + in.Ip * psidot * psidot);
+}
+
+/// Approaching velocity pairs (rad/s) for a surface: vn_before < 0 is required.
+std::vector<std::pair<double, double>> approaching(Surface s, double phi_deg) {
+  std::vector<std::pair<double, double>> out;
+  const ImpactInput probe = make_input(s, phi_deg, 0, 0, 0, 0);
+  for (double pd : {-60.0, -5.0, 0.0, 20.0, 80.0, 150.0})
+    for (double sd : {-120.0, -30.0, 0.0, 40.0, 100.0})
+      if (vn(probe, pd, sd) < -1e-6) out.push_back({pd, sd});
+  return out;
+}
+
+const double kEntrancePhis[] = {136.0, 139.0, 142.0};
+const double kExitPhis[] = {210.0, 212.5, 215.0};
+
+}  // namespace
+
+// Guards eq. (I1)-(I2) with mu1 = 0: the velocity jumps come from one normal impulse L >= 0 acting
+// with moment arm kappa*A on the wheel and -kappa*D on the pallet (J dphidot = kappa A L,
+// Ip dpsidot = -kappa D L), Newton's law vn_after = -e vn_before, and the gap rate reported is
+// kappa (A phidot - D psidot).
+TEST_CASE("frictionless impact: momentum balance and Newton restitution", "[impact][I1][I2]") {
+  int n = 0;
+  for (Surface s : {Surface::Entrance, Surface::Exit}) {
+    for (double phi : (s == Surface::Entrance ? kEntrancePhis : kExitPhis)) {
+      for (auto [pd, sd] : approaching(s, phi)) {
+        for (double e : {0.0, 0.3, 1.0}) {
+          const ImpactInput in = make_input(s, phi, pd, sd, e, 0.0);
+          const ImpactOutput o = resolve_impact(in);
+          INFO(to_string(s) << " phi " << phi << " phidot " << pd << " psidot " << sd << " e " << e);
+          const double L = o.impulse_n;
+          CHECK(L >= 0);
+          CHECK(o.impulse_t == 0.0);
+          const double v0 = vn(in, pd, sd);
+          CHECK(o.vn_before == Approx(v0).epsilon(1e-14));
+          const double scaleJ = in.J * (std::abs(pd) + std::abs(o.phidot)) + 1e-300;
+          const double scaleP = in.Ip * (std::abs(sd) + std::abs(o.psidot)) + 1e-300;
+          CHECK(std::abs(in.J * (o.phidot - pd) - in.kappa * in.A * L) <= 1e-13 * scaleJ);
+          CHECK(std::abs(in.Ip * (o.psidot - sd) + in.kappa * in.D * L) <= 1e-13 * scaleP);
+          const double v1 = vn(in, o.phidot, o.psidot);
+          CHECK(std::abs(v1 + e * v0) <= 1e-12 * std::abs(v0));
+          CHECK(o.vn_after == Approx(v1).margin(1e-14 * std::abs(v0)));
+          ++n;
+        }
+      }
+    }
+  }
+  CHECK(n > 50);
+}
+
+// Guards the reduction to the paper's plastic impact (e = 0), eq. (21)-(22) written out:
+//   phidot_f = (Ip A psidot_i + J D phidot_i) / (Ip A^2 / D + J D),  psidot_f = phidot_f A / D.
+// With the core's sign convention (A, D as in SurfaceContact, kappa only flips the gap sign) the
+// formulas hold unchanged on both surfaces: eliminating L from the momentum balance gives
+// J D dphidot + Ip A dpsidot = 0 and e = 0 gives A phidot_f = D psidot_f.
+TEST_CASE("plastic impact reduces to the paper's eq. (21)-(22)", "[impact][I2][paper]") {
+  for (Surface s : {Surface::Entrance, Surface::Exit}) {
+    for (double phi : (s == Surface::Entrance ? kEntrancePhis : kExitPhis)) {
+      for (auto [pd, sd] : approaching(s, phi)) {
+        const ImpactInput in = make_input(s, phi, pd, sd, 0.0, 0.0);
+        const ImpactOutput o = resolve_impact(in);
+        const double A = in.A, D = in.D, J = in.J, Ip = in.Ip;
+        const double phidot_f = (Ip * A * sd + J * D * pd) / (Ip * A * A / D + J * D);
+        const double psidot_f = phidot_f * A / D;
+        INFO(to_string(s) << " phi " << phi << " phidot " << pd << " psidot " << sd);
+        const double scale = std::abs(pd) + std::abs(sd);
+        CHECK(std::abs(o.phidot - phidot_f) <= 1e-13 * scale);
+        CHECK(std::abs(o.psidot - psidot_f) <= 1e-13 * scale);
+      }
+    }
+  }
+}
+
+// Guards the energy bookkeeping of eq. (I1)-(I3) with mu1 = 0: the loss equals the analytic
+// (1 - e^2)/2 * vn^2 / a_nn with a_nn = A^2/J + D^2/Ip, recomputed here; the reported energy_lost
+// is KE before minus KE after; e = 1 loses nothing (1e-15 relative).
+TEST_CASE("frictionless impact energy loss is (1 - e^2)/2 vn^2 / a_nn", "[impact][I3][energy]") {
+  for (Surface s : {Surface::Entrance, Surface::Exit}) {
+    for (double phi : (s == Surface::Entrance ? kEntrancePhis : kExitPhis)) {
+      for (auto [pd, sd] : approaching(s, phi)) {
+        for (double e : {0.0, 0.3, 1.0}) {
+          const ImpactInput in = make_input(s, phi, pd, sd, e, 0.0);
+          const ImpactOutput o = resolve_impact(in);
+          const double v0 = vn(in, pd, sd);
+          const double a_nn = in.A * in.A / in.J + in.D * in.D / in.Ip;
+          const double expected = 0.5 * (1 - e * e) * v0 * v0 / a_nn;
+          const double E0 = ke(in, pd, sd);
+          INFO(to_string(s) << " phi " << phi << " phidot " << pd << " psidot " << sd << " e " << e << " lost "
+                            << o.energy_lost << " expected " << expected);
+          CHECK(o.energy_lost == Approx(E0 - ke(in, o.phidot, o.psidot)).margin(1e-15 * E0));
+          CHECK(std::abs(o.energy_lost - expected) <= 1e-12 * E0);
+          if (e == 1.0) CHECK(std::abs(o.energy_lost) <= 1e-15 * E0 * 4);
+        }
+      }
+    }
+  }
+}
+
+namespace {
+
+struct FrictionSample {
+  ImpactInput in;
+  double v0, E0;
+};
+
+/// Random approaching states near the working ranges, with restitution from es and friction from mus.
+std::vector<FrictionSample> friction_samples(std::vector<double> es, std::vector<double> mus, int trials) {
+  std::mt19937 rng(12345);
+  std::uniform_real_distribution<double> U(-1.0, 1.0);
+  std::vector<FrictionSample> out;
+  for (int trial = 0; trial < trials; ++trial) {
+    const Surface s = trial % 2 ? Surface::Exit : Surface::Entrance;
+    const double phi = s == Surface::Entrance ? 138.0 + 5.0 * U(rng) : 212.0 + 3.0 * U(rng);
+    const double pd = 150.0 * U(rng), sd = 150.0 * U(rng);
+    const double e = es[(trial / 2) % es.size()];
+    const double mu1 = mus[(trial / (2 * es.size())) % mus.size()];
+    const ImpactInput in = make_input(s, phi, pd, sd, e, mu1);
+    const double v0 = vn(in, pd, sd);
+    if (!(v0 < -1e-3)) continue;
+    out.push_back({in, v0, ke(in, pd, sd)});
+  }
+  return out;
+}
+
+}  // namespace
+
+// Guards eq. (I4)-(I5) with friction: for random approaching states, restitution in {0, 0.3, 1}
+// and mu1 in {0.05, 0.1, 0.3, 0.7}, the impulse lies in the Coulomb cone (|L_t| <= mu1 L_n,
+// L_n >= 0), the velocity jumps satisfy the momentum balance with both impulses
+// (J dphidot = kappa A L + Bw Lt, Ip dpsidot = -kappa D L + Cp Lt, eq. (I1)), Newton's law holds on
+// the normal (eq. (I2)), sticking ends with zero sliding, and a sliding end has the friction
+// opposing the final sliding.
+TEST_CASE("impact with friction: Coulomb cone, momentum balance, restitution", "[impact][I4][I5]") {
+  int n = 0, sticks = 0, slides = 0;
+  for (const FrictionSample& fs : friction_samples({0.0, 0.3, 1.0}, {0.05, 0.1, 0.3, 0.7}, 6000)) {
+    const ImpactInput& in = fs.in;
+    const ImpactOutput o = resolve_impact(in);
+    ++n;
+    o.sticking ? ++sticks : ++slides;
+    INFO("kappa " << in.kappa << " phidot " << in.phidot << " psidot " << in.psidot << " e " << in.e << " mu1 "
+                  << in.mu1 << " Ln " << o.impulse_n << " Lt " << o.impulse_t << " vs " << o.vs_before << " -> "
+                  << o.vs_after);
+    CHECK(o.impulse_n >= 0);
+    CHECK(std::abs(o.impulse_t) <= in.mu1 * o.impulse_n * (1 + 1e-12));
+    const double scaleJ = in.J * (std::abs(in.phidot) + std::abs(o.phidot));
+    const double scaleP = in.Ip * (std::abs(in.psidot) + std::abs(o.psidot));
+    CHECK(std::abs(in.J * (o.phidot - in.phidot) - (in.kappa * in.A * o.impulse_n + in.Bw * o.impulse_t)) <=
+          1e-12 * scaleJ);
+    CHECK(std::abs(in.Ip * (o.psidot - in.psidot) - (-in.kappa * in.D * o.impulse_n + in.Cp * o.impulse_t)) <=
+          1e-12 * scaleP);
+    CHECK(std::abs(vn(in, o.phidot, o.psidot) + in.e * fs.v0) <= 1e-10 * std::abs(fs.v0));
+    // vs: tip relative to the pallet along u (recomputed from the raw arms).
+    CHECK(o.vs_before == Approx(-(in.Bw * in.phidot + in.Cp * in.psidot)).epsilon(1e-13));
+    if (o.sticking) {
+      CHECK(std::abs(o.vs_after) <= 1e-9 * (std::abs(o.vs_before) + std::abs(fs.v0)));
+    } else if (o.vs_after * o.vs_before > 0) {
+      CHECK(o.vs_after * o.impulse_t >= 0);  // one sliding phase: friction drags the pallet along
+    } else {
+      // Two phases (eq. (I5b)): the net tangential impulse lies strictly inside the cone.
+      CHECK(std::abs(o.impulse_t) < in.mu1 * o.impulse_n);
+    }
+  }
+  CHECK(n > 1000);
+  CHECK(sticks > 0);
+  CHECK(slides > 0);
+}
+
+// Guards Coulomb's law at the start of the impact (eq. (I4)-(I5)).  A tangential impulse on the
+// boundary of the cone (|L_t| = mu1 L_n) means the contact slid in ONE direction during the whole
+// impact; friction then acts on the pallet along u with the sign of the initial sliding vs_before
+// (the tip drags the pallet).  A correct treatment of sliding reversal (slide in the initial
+// direction until vs = 0, then stick or slide back, Routh's method) yields |L_t| < mu1 L_n in
+// those cases, so this holds for any correct model.  (Before the two-phase impulse of
+// eq. (I5b) the reversed direction was applied to the whole impulse and this failed.)
+TEST_CASE("full-cone friction impulse opposes the initial sliding", "[impact][I4][I5][bug]") {
+  int n = 0, wrong = 0;
+  for (const FrictionSample& fs : friction_samples({0.0, 0.3, 1.0}, {0.05, 0.1, 0.3}, 6000)) {
+    const ImpactOutput o = resolve_impact(fs.in);
+    if (o.sticking || std::abs(o.impulse_t) < fs.in.mu1 * o.impulse_n * (1 - 1e-12)) continue;
+    ++n;
+    if (o.impulse_t * o.vs_before < 0) ++wrong;
+  }
+  INFO(wrong << " of " << n << " full-cone sliding impacts have friction aiding the initial sliding");
+  CHECK(n > 100);
+  CHECK(wrong == 0);
+}
+
+// Guards dissipation of the impact with friction for e in {0, 0.3}: the kinetic energy after the
+// impact never exceeds the energy before (the impulses of a plastic or partly elastic impact with
+// Coulomb friction do net negative work).
+TEST_CASE("impact with friction does not create energy (e = 0, 0.3)", "[impact][I4][energy]") {
+  for (const FrictionSample& fs : friction_samples({0.0, 0.3}, {0.05, 0.1, 0.3, 0.7}, 6000)) {
+    const ImpactOutput o = resolve_impact(fs.in);
+    INFO("kappa " << fs.in.kappa << " phidot " << fs.in.phidot << " psidot " << fs.in.psidot << " e " << fs.in.e
+                  << " mu1 " << fs.in.mu1 << " lost " << o.energy_lost << " of " << fs.E0);
+    CHECK(o.energy_lost >= -1e-14 * fs.E0);
+    CHECK(o.energy_lost == Approx(fs.E0 - ke(fs.in, o.phidot, o.psidot)).margin(1e-14 * fs.E0));
+  }
+}
+
+// The same for e = 1.  Newton's (kinematic) restitution combined with Coulomb friction is known to
+// gain energy in some sliding-reversal cases even when friction is treated correctly (Kane's
+// paradox; a Routh two-phase treatment of these samples gains up to ~9 % of the kinetic energy),
+// so this case is reported but may fail ([!mayfail]).
+TEST_CASE("impact with friction and e = 1: energy gain (reported)", "[impact][I4][energy][!mayfail]") {
+  double worst = 0;
+  for (const FrictionSample& fs : friction_samples({1.0}, {0.05, 0.1, 0.3}, 6000)) {
+    const ImpactOutput o = resolve_impact(fs.in);
+    worst = std::max(worst, -o.energy_lost / fs.E0);
+  }
+  INFO("worst relative energy gain " << worst);
+  CHECK(worst <= 1e-14);
+}
