@@ -1,0 +1,252 @@
+// Tests of core/dynamics.{h,cpp}: spin homogeneity of the equations of motion, the sign of the
+// friction power, and the power balance dKE/dt = P_drive + P_friction that the accelerations must
+// satisfy in coupled and free motion (the constraint force does no net work; Coriolis forces do no
+// work).  dKE/dt is computed here from the accelerations with kinetic_energy's formula, so the test
+// checks the equations of motion and the friction-power expression against each other.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "core/dynamics.h"
+#include "core/parameters.h"
+
+using namespace sadfor;
+
+namespace {
+
+const double kPi = std::acos(-1.0);
+const double kDeg = kPi / 180.0;
+const double kRpm = 2 * kPi / 60.0;
+
+int sgn(double x) { return x > 0 ? 1 : -1; }
+
+/// Sets the mesh cells and pitch-point sides where the Branch carries them (older cores); newer
+/// cores derive them from the arc inside evaluate().  Detected at compile time.
+template <class B>
+void set_mesh_cells(B& br, const Model& m, double phi) {
+  if constexpr (requires { br.k1; br.k2; br.side1; br.side2; }) {
+    const double a1 = mesh1_arc(m, phi), a2 = mesh2_arc(m, phi);
+    br.k1 = mesh_cell(m.mesh1, a1);
+    br.k2 = mesh_cell(m.mesh2, a2);
+    br.side1 = sgn(mesh_point(m.mesh1, a1, br.k1).x);
+    br.side2 = sgn(mesh_point(m.mesh2, a2, br.k2).x);
+  }
+}
+
+/// Sets the pallet's lever sign (sign of A, hence of psi' = A/D since D > 0 on the constraint
+/// branch) where the Branch carries it.
+template <class B>
+void set_lever(B& br, const Constraint& c) {
+  if constexpr (requires { br.lever; }) br.lever = c.contact.A >= 0 ? 1 : -1;
+}
+
+/// A branch consistent with the state (what the simulator sets at events).
+Branch consistent_branch(const Model& m, bool coupled, Surface s, const Kinematics& k) {
+  Branch br;
+  br.coupled = coupled;
+  br.surface = s;
+  br.tooth = 0;
+  set_mesh_cells(br, m, k.phi);
+  br.dir_train = sgn(k.phidot);
+  if (coupled) {
+    const Constraint c = solve_constraint(m.esc, s, k.phi);
+    br.slide = sgn(c.contact.Bw + c.dpsi * c.contact.Cp);
+    set_lever(br, c);
+  } else {
+    br.dir_pallet = k.psidot == 0 ? 0 : sgn(k.psidot);
+  }
+  return br;
+}
+
+struct Sample {
+  bool coupled;
+  Surface s;
+  double phi, psi, r_phi, r_psi;  ///< rates divided by omega
+};
+
+std::vector<Sample> samples(int n, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  auto rate = [&]() { return (U(rng) < 0.5 ? -1 : 1) * (0.01 + 0.5 * U(rng)); };
+  std::vector<Sample> out;
+  for (int i = 0; i < n; ++i) {
+    Sample x;
+    x.coupled = i % 3 != 2;
+    x.s = i % 3 == 0 ? Surface::Entrance : Surface::Exit;
+    if (x.coupled)
+      x.phi = (x.s == Surface::Entrance ? 134.0 + 11.0 * U(rng) : 209.0 + 6.0 * U(rng)) * kDeg;
+    else
+      x.phi = (130.0 + 100.0 * U(rng)) * kDeg;
+    x.psi = (35.0 + 20.0 * U(rng)) * kDeg;
+    x.r_phi = rate();
+    x.r_psi = rate();
+    out.push_back(x);
+  }
+  return out;
+}
+
+Kinematics kin_of(const Sample& x, double omega) { return {x.phi, x.r_phi * omega, x.psi, x.r_psi * omega}; }
+
+/// dKE/dt from kinetic_energy's formula KE = (I1 w1^2 + I2 w2^2 + I3 phidot^2 + Ip psidot^2) / 2.
+double dKE_dt(const Model& m, double phidot, double psidot, double phidd, double psidd) {
+  const BodyMasses& B = m.mass;
+  return B.I1 * (phidot / m.N31) * (phidd / m.N31) + B.I2 * (phidot / m.N32) * (phidd / m.N32) +
+         B.I3 * phidot * phidd + B.Ip * psidot * psidd;
+}
+
+/// Power of the centrifugal field from drive_work by a central difference along the motion.
+double drive_power_fd(const Model& m, double phi, double psi, double phidot, double psidot, double omega) {
+  const double h = 2e-4 / omega;  // rate*h <= 1e-4 rad: truncation and round-off both ~1e-9
+  const double psi0 = 0.7;
+  return (drive_work(m, phi + h * phidot, psi + h * psidot, psi0, omega) -
+          drive_work(m, phi - h * phidot, psi - h * psidot, psi0, omega)) /
+         (2 * h);
+}
+
+struct Balance {
+  double dke, drive, friction, scale;
+};
+
+Balance balance(const Model& m, const Sample& x, double omega, bool fd_drive) {
+  const Kinematics k = kin_of(x, omega);
+  const Branch br = consistent_branch(m, x.coupled, x.s, k);
+  const Dynamics d = evaluate(m, br, k, omega);
+  const double psi = x.coupled ? d.psi : k.psi;
+  const double psidot = x.coupled ? d.dpsi * k.phidot : k.psidot;
+  Balance b;
+  b.dke = dKE_dt(m, k.phidot, psidot, d.phidd, d.psidd);
+  b.drive = fd_drive ? drive_power_fd(m, k.phi, psi, k.phidot, psidot, omega) : d.drive_torque * k.phidot / m.N31;
+  b.friction = d.friction_power;
+  b.scale = std::max({std::abs(b.dke), std::abs(b.drive), std::abs(b.friction)});
+  return b;
+}
+
+}  // namespace
+
+// Guards the omega^2 scaling of every load (eq. (D1), (D6), (D7), (D8)): with the rates scaled in
+// proportion to omega, accelerations, forces, reactions and the drive torque divided by omega^2,
+// and the friction power divided by omega^3, are independent of the spin rate (1e-12 relative), in
+// coupled and free motion.  This is what makes the revolutions to arm spin invariant.
+TEST_CASE("evaluate is homogeneous in the spin rate", "[dynamics][spin]") {
+  const Model m = make_model(SimulationInput{});
+  const double spins[3] = {3200.0, 7000.0, 18000.0};
+  for (const Sample& x : samples(300, 7u)) {
+    std::vector<Dynamics> ds;
+    for (double rpm : spins) {
+      const double w = rpm * kRpm;
+      const Kinematics k = kin_of(x, w);
+      ds.push_back(evaluate(m, consistent_branch(m, x.coupled, x.s, k), k, w));
+    }
+    const double w0 = spins[0] * kRpm;
+    for (int i = 1; i < 3; ++i) {
+      const double w = spins[i] * kRpm;
+      const Dynamics &a = ds[0], &b = ds[i];
+      INFO((x.coupled ? "coupled " : "free ") << to_string(x.s) << " phi " << x.phi / kDeg << " rpm " << spins[i]);
+      auto same = [&](double va, double vb, double p, double scale) {
+        const double A = va / std::pow(w0, p), B = vb / std::pow(w, p);
+        CHECK(std::abs(A - B) <= 1e-12 * std::max(std::abs(A), scale));
+      };
+      const double acc = std::abs(a.phidd) / (w0 * w0) + std::abs(a.psidd) / (w0 * w0);
+      same(a.phidd, b.phidd, 2, acc);
+      same(a.psidd, b.psidd, 2, acc);
+      const double force = (std::abs(a.F12) + std::abs(a.F23) + std::abs(a.Pn)) / (w0 * w0);
+      same(a.F12, b.F12, 2, force);
+      same(a.F23, b.F23, 2, force);
+      same(a.Pn, b.Pn, 2, force);
+      same(a.Ft, b.Ft, 2, force);
+      same(a.R1, b.R1, 2, force);
+      same(a.R2, b.R2, 2, force);
+      same(a.R3, b.R3, 2, force);
+      same(a.Rp, b.Rp, 2, force);
+      same(a.drive_torque, b.drive_torque, 2, 0.0);
+      same(a.friction_power, b.friction_power, 3, 0.0);
+      CHECK(a.psi == b.psi);
+      CHECK(a.dpsi == b.dpsi);
+    }
+  }
+}
+
+// Guards eq. (D9) and the friction signs of eq. (G3), (D8), (E3)-(E4): the friction power is <= 0
+// for random states in coupled (entrance and exit) and free motion and both directions of rotation,
+// whenever the state is physically admissible (mesh forces >= 0, compressive contact Pn >= 0).
+TEST_CASE("friction power is never positive", "[dynamics][D9]") {
+  const Model m = make_model(SimulationInput{});
+  const double w = 3200 * kRpm;
+  int admissible = 0, total = 0, neg_dir = 0, coupled = 0, free_ = 0;
+  for (const Sample& x : samples(3000, 11u)) {
+    const Kinematics k = kin_of(x, w);
+    const Dynamics d = evaluate(m, consistent_branch(m, x.coupled, x.s, k), k, w);
+    ++total;
+    if (d.F12 < 0 || d.F23 < 0 || (x.coupled && d.Pn < 0)) continue;
+    ++admissible;
+    if (x.r_phi < 0) ++neg_dir;
+    x.coupled ? ++coupled : ++free_;
+    INFO((x.coupled ? "coupled " : "free ") << to_string(x.s) << " phi " << x.phi / kDeg << " rates " << x.r_phi
+                                            << ", " << x.r_psi << ": P_f " << d.friction_power);
+    CHECK(d.friction_power <= 0.0);
+    CHECK(d.friction_power < 0.0);  // mu, mu1 > 0 and moving: strictly dissipative
+  }
+  CHECK(admissible > total / 2);
+  CHECK(neg_dir > 100);
+  CHECK(coupled > 100);
+  CHECK(free_ > 100);
+}
+
+// Guards the equations of motion (eq. (D3), (E5)) without friction: with mu = mu1 = 0 the friction
+// power is exactly 0 and the accelerations satisfy dKE/dt = drive torque * theta1_dot (the contact
+// force does no net work along the constraint, eq. (M7), Coriolis forces none at all), 1e-10
+// relative, in coupled and free motion and both directions.
+TEST_CASE("frictionless power balance", "[dynamics][E5][energy]") {
+  SimulationInput in;
+  in.model.mu = 0;
+  in.model.mu1 = 0;
+  const Model m = make_model(in);
+  for (double rpm : {3200.0, 18000.0}) {
+    for (const Sample& x : samples(600, 3u)) {
+      const Balance b = balance(m, x, rpm * kRpm, false);
+      INFO((x.coupled ? "coupled " : "free ") << to_string(x.s) << " phi " << x.phi / kDeg << " dKE " << b.dke
+                                              << " drive " << b.drive << " friction " << b.friction);
+      CHECK(b.friction == 0.0);
+      CHECK(std::abs(b.dke - b.drive) <= 1e-10 * b.scale);
+    }
+  }
+}
+
+// Guards the equations of motion with friction (eq. (D3), (D8), (E3)-(E5)) against the friction
+// power of eq. (D9): dKE/dt = P_drive + P_friction, 1e-9 relative, coupled and free, both
+// directions.  A second model with an eccentric pallet (r_cp = 0.25 mm) adds the centrifugal torque
+// on the pallet (eq. (D7)); there P_drive is the time derivative of drive_work (eq. (D2)) by
+// central differences (1e-7 relative, difference error).
+TEST_CASE("power balance with friction", "[dynamics][E5][D9][energy]") {
+  const Model m = make_model(SimulationInput{});
+  int n = 0;
+  for (double rpm : {3200.0, 7000.0}) {
+    for (const Sample& x : samples(900, 5u)) {
+      const Balance b = balance(m, x, rpm * kRpm, false);
+      INFO((x.coupled ? "coupled " : "free ") << to_string(x.s) << " phi " << x.phi / kDeg << " rates " << x.r_phi
+                                              << ", " << x.r_psi << " dKE " << b.dke << " drive " << b.drive
+                                              << " friction " << b.friction);
+      CHECK(std::abs(b.dke - b.drive - b.friction) <= 1e-9 * b.scale);
+      CHECK(b.friction != 0.0);
+      ++n;
+    }
+  }
+  CHECK(n == 1800);
+  // drive torque * theta1_dot equals d/dt drive_work for the centred pallet as well.
+  for (const Sample& x : samples(60, 9u)) {
+    const Balance a = balance(m, x, 3200 * kRpm, false), b = balance(m, x, 3200 * kRpm, true);
+    CHECK(std::abs(a.drive - b.drive) <= 1e-7 * a.scale);
+  }
+  SimulationInput ecc;
+  ecc.train.pallet_com_mm = 0.25;
+  ecc.train.pallet_com_angle_deg = 30.0;
+  const Model me = make_model(ecc);
+  for (const Sample& x : samples(600, 13u)) {
+    const Balance b = balance(me, x, 3200 * kRpm, true);
+    INFO("eccentric pallet, " << (x.coupled ? "coupled " : "free ") << to_string(x.s) << " phi " << x.phi / kDeg
+                              << " dKE " << b.dke << " drive " << b.drive << " friction " << b.friction);
+    CHECK(std::abs(b.dke - b.drive - b.friction) <= 1e-7 * b.scale);
+  }
+}

@@ -1,0 +1,289 @@
+// Tests of core/escapement.{h,cpp}: the coupled-motion constraint psi(phi) and its derivatives, the
+// contact quantities (g, A, D, Bw, Cp), the pallet construction against paper Tables 1 and 5, and
+// the penetration guard.  Every reference value is recomputed here from raw vector geometry
+// (tooth tip T, arm tip P, face direction u), independently of the formulas in the core.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <vector>
+
+#include "core/escapement.h"
+#include "core/parameters.h"
+
+using namespace sadfor;
+
+namespace {
+
+const double kPi = std::acos(-1.0);
+const double kDeg = kPi / 180.0;
+
+struct V2 {
+  double x, y;
+};
+V2 operator-(V2 a, V2 b) { return {a.x - b.x, a.y - b.y}; }
+double dot(V2 a, V2 b) { return a.x * b.x + a.y * b.y; }
+double cross(V2 a, V2 b) { return a.x * b.y - a.y * b.x; }
+
+/// Raw geometry of one tooth tip against one surface, written from the frame definition only.
+struct Raw {
+  V2 T, P, u, n;
+  double f;  ///< cross(u, T - P): signed distance of the tip from the face line
+  double s;  ///< (T - P).u: position of the tip's foot along u from the arm tip
+};
+
+Raw raw(const EscapementGeometry& G, Surface s, double phi, double psi) {
+  const double off = s == Surface::Entrance ? 0.0 : -G.lambda;
+  const double al = s == Surface::Entrance ? G.alpha_en : G.alpha_ex;
+  Raw r;
+  r.T = {G.a + G.b * std::cos(phi), G.b * std::sin(phi)};
+  r.P = {G.c * std::cos(psi + off), G.c * std::sin(psi + off)};
+  r.u = {std::cos(psi + off + al), std::sin(psi + off + al)};
+  r.n = {-r.u.y, r.u.x};
+  r.f = cross(r.u, r.T - r.P);
+  r.s = dot(r.T - r.P, r.u);
+  return r;
+}
+
+/// Independent solve of f(phi, psi) = 0 for psi: scan psi over a full turn, bisect every sign
+/// change, keep the roots on the branch where the tip lies ahead of the pivot along u (T.u > 0).
+std::vector<double> raw_roots(const EscapementGeometry& G, Surface s, double phi) {
+  std::vector<double> roots;
+  const int n = 7200;
+  auto f = [&](double psi) { return raw(G, s, phi, psi).f; };
+  for (int i = 0; i < n; ++i) {
+    double lo = -kPi + 2 * kPi * i / n, hi = -kPi + 2 * kPi * (i + 1) / n;
+    double flo = f(lo), fhi = f(hi);
+    if (flo == 0.0) {
+      roots.push_back(lo);
+      continue;
+    }
+    if (flo * fhi > 0) continue;
+    for (int it = 0; it < 200 && hi - lo > 1e-16; ++it) {
+      const double mid = 0.5 * (lo + hi);
+      const double fm = f(mid);
+      if ((fm < 0) == (flo < 0)) {
+        lo = mid;
+        flo = fm;
+      } else {
+        hi = mid;
+      }
+    }
+    const double r = 0.5 * (lo + hi);
+    if (dot(raw(G, s, phi, r).T, raw(G, s, phi, r).u) > 0) roots.push_back(r);
+  }
+  return roots;
+}
+
+double wrap(double x) { return std::remainder(x, 2 * kPi); }
+
+EscapementGeometry nominal() { return make_escapement(EscapementDesign{}); }
+
+std::vector<double> entrance_phis() { return {136.0, 137.5, 139.0, 140.5, 142.0, 143.0, 144.0}; }
+std::vector<double> exit_phis() { return {209.0, 210.5, 212.0, 213.5, 215.0}; }
+
+}  // namespace
+
+// Guards eq. (M5): the closed-form psi of the constraint equals the root of f(phi, psi) = 0 found
+// by an independent scan + bisection on the raw cross product cross(u, T - P), on the branch
+// T.u > 0; that branch has exactly one root. Also that psi is in the paper's ranges (entrance arm
+// at ~41-48 deg for the entrance contact).
+TEST_CASE("solve_constraint matches an independent numeric solve of f = 0", "[escapement][M5]") {
+  const EscapementGeometry G = nominal();
+  for (Surface s : {Surface::Entrance, Surface::Exit}) {
+    for (double phid : (s == Surface::Entrance ? entrance_phis() : exit_phis())) {
+      const double phi = phid * kDeg;
+      const Constraint c = solve_constraint(G, s, phi);
+      INFO(to_string(s) << " phi = " << phid << " deg");
+      REQUIRE(c.valid);
+      const std::vector<double> roots = raw_roots(G, s, phi);
+      REQUIRE(roots.size() == 1);
+      CHECK(std::abs(wrap(c.psi - roots[0])) < 1e-12);
+      // f evaluated from raw geometry at the core's psi vanishes.
+      CHECK(std::abs(raw(G, s, phi, c.psi).f) < 1e-15);
+      CHECK(std::abs(c.contact.f) < 1e-15);
+      if (s == Surface::Entrance) {
+        CHECK(wrap(c.psi) / kDeg > 38.0);
+        CHECK(wrap(c.psi) / kDeg < 50.0);
+      }
+    }
+  }
+}
+
+// Guards eq. (M7) psi' = A/D and eq. (M8) psi'' against central finite differences of psi(phi)
+// (Richardson-extrapolated so the difference error is far below the 1e-6 tolerance).
+TEST_CASE("dpsi and ddpsi match finite differences of psi(phi)", "[escapement][M7][M8]") {
+  const EscapementGeometry G = nominal();
+  for (Surface s : {Surface::Entrance, Surface::Exit}) {
+    for (double phid : (s == Surface::Entrance ? entrance_phis() : exit_phis())) {
+      const double phi = phid * kDeg;
+      const Constraint c = solve_constraint(G, s, phi);
+      auto psi = [&](double p) { return solve_constraint(G, s, p).psi; };
+      auto d1 = [&](double h) { return (psi(phi + h) - psi(phi - h)) / (2 * h); };
+      auto d2 = [&](double h) { return (psi(phi + h) - 2 * psi(phi) + psi(phi - h)) / (h * h); };
+      const double h = 2e-3;
+      const double fd1 = (4 * d1(h / 2) - d1(h)) / 3;
+      const double fd2 = (4 * d2(h / 2) - d2(h)) / 3;
+      INFO(to_string(s) << " phi = " << phid << " deg: dpsi " << c.dpsi << " fd " << fd1 << ", ddpsi " << c.ddpsi
+                        << " fd " << fd2);
+      CHECK(std::abs(c.dpsi - fd1) <= 1e-6 * std::abs(fd1));
+      // ddpsi can pass near zero: relative to max(|ddpsi|, |dpsi|) (same units, rad/rad^2 vs rad/rad).
+      CHECK(std::abs(c.ddpsi - fd2) <= 1e-6 * std::max(std::abs(fd2), std::abs(fd1)));
+    }
+  }
+}
+
+// Guards eq. (M4) and (M6) and the moment-arm definitions of SurfaceContact: g is the signed
+// distance of the tip's foot from the arm tip along the face (sigma * (T - P).u, sigma = +1 for the
+// entrance, -1 for the exit), A = (T - O_S) x n (arm of the normal about the wheel pivot),
+// D = (T - O_P) x n (about the pallet pivot), Cp = (T - O_P) x u and Bw = -(T - O_S) x u (arms of
+// the tangential force on the pallet/wheel), and A = df/dphi, D = -df/dpsi by finite differences.
+// Checked both on the constraint and off it (free motion, f != 0).
+TEST_CASE("surface_contact g, A, D, Bw, Cp equal the raw vector geometry", "[escapement][M4][M6]") {
+  const EscapementGeometry G = nominal();
+  const V2 OS{G.a, 0.0}, OP{0.0, 0.0};
+  for (Surface s : {Surface::Entrance, Surface::Exit}) {
+    const double sigma = s == Surface::Entrance ? 1.0 : -1.0;
+    for (double phid : (s == Surface::Entrance ? entrance_phis() : exit_phis())) {
+      const double phi = phid * kDeg;
+      const Constraint c = solve_constraint(G, s, phi);
+      for (double dpsi_off : {0.0, 0.7 * kDeg, -1.3 * kDeg}) {
+        const double psi = c.psi + dpsi_off;
+        const SurfaceContact k = surface_contact(G, s, phi, psi);
+        const Raw r = raw(G, s, phi, psi);
+        INFO(to_string(s) << " phi = " << phid << " psi offset " << dpsi_off);
+        const double L = G.b;  // length scale
+        CHECK(std::abs(k.f - r.f) < 1e-15 * 1e3 * L);
+        CHECK(std::abs(k.gap - EscapementGeometry::kappa(s) * r.f) < 1e-12 * L);
+        CHECK(std::abs(k.g - sigma * r.s) < 1e-12 * L);
+        CHECK(std::abs(k.A - cross(r.T - OS, r.n)) < 1e-12 * L);
+        CHECK(std::abs(k.D - cross(r.T - OP, r.n)) < 1e-12 * L);
+        CHECK(std::abs(k.Cp - cross(r.T - OP, r.u)) < 1e-12 * L);
+        CHECK(std::abs(k.Bw + cross(r.T - OS, r.u)) < 1e-12 * L);
+        const double h = 1e-6;
+        const double dfdphi = (raw(G, s, phi + h, psi).f - raw(G, s, phi - h, psi).f) / (2 * h);
+        const double dfdpsi = (raw(G, s, phi, psi + h).f - raw(G, s, phi, psi - h).f) / (2 * h);
+        CHECK(std::abs(k.A - dfdphi) < 1e-7 * L);
+        CHECK(std::abs(k.D + dfdpsi) < 1e-7 * L);
+      }
+      // On the constraint, the distance |T - P| equals |g| (the tip lies on the face line).
+      const Raw r0 = raw(G, s, phi, c.psi);
+      const V2 d = r0.T - r0.P;
+      CHECK(std::abs(std::hypot(d.x, d.y) - std::abs(c.contact.g)) < 1e-12 * G.b);
+      // The working point lies on the usable face in the paper's ranges (g > 0).
+      CHECK(c.contact.g > 0);
+    }
+  }
+}
+
+// Guards eq. (M6) at the face end: where the tip circle (radius b about O_S) crosses the arm-tip
+// circle (radius c about O_P), the constrained contact sits exactly at the arm tip, g = 0.  The
+// paper's/notes' value is 35.9 deg either side of the axis (phi = 144.1 and 215.9 deg).
+TEST_CASE("g vanishes at the tip-circle / arm-circle crossing", "[escapement][M6]") {
+  const EscapementGeometry G = nominal();
+  const double x = std::acos((G.a * G.a + G.b * G.b - G.c * G.c) / (2 * G.a * G.b));
+  CHECK(x / kDeg == Approx(35.9).margin(0.05));
+  const Constraint ce = solve_constraint(G, Surface::Entrance, kPi - x);
+  const Constraint cx = solve_constraint(G, Surface::Exit, kPi + x);
+  REQUIRE(ce.valid);
+  REQUIRE(cx.valid);
+  CHECK(std::abs(ce.contact.g) < 1e-12 * G.b);
+  CHECK(std::abs(cx.contact.g) < 1e-12 * G.b);
+  // With the printed 35.9 deg, g is small compared with the face (|g| < 1 % of 1.6 mm).
+  CHECK(std::abs(solve_constraint(G, Surface::Entrance, (180 - 35.9) * kDeg).contact.g) < 0.016e-3);
+  CHECK(std::abs(solve_constraint(G, Surface::Exit, (180 + 35.9) * kDeg).contact.g) < 0.016e-3);
+  // g decreases towards the crossing on the entrance side (the tooth runs off the arm tip as phi
+  // increases) and is positive inside the working range.
+  CHECK(solve_constraint(G, Surface::Entrance, kPi - x - 2 * kDeg).contact.g > 0);
+  CHECK(solve_constraint(G, Surface::Entrance, kPi - x + 1 * kDeg).contact.g < 0);
+  CHECK(solve_constraint(G, Surface::Exit, kPi + x - 2 * kDeg).contact.g > 0);
+  CHECK(solve_constraint(G, Surface::Exit, kPi + x + 1 * kDeg).contact.g < 0);
+}
+
+// Guards construct_pallet (docs/model.md 2.3, the Table 5 rules alpha_en = 90 - lambda/2,
+// alpha_ex = lambda/2 - delta(L'), c cos(lambda/2) = k(L')) against paper Table 5 rows 1-4 and
+// Table 1.  Tolerances: c printed to 0.01 mm (+-0.005); the angles printed to 0.001 deg but
+// derived from lambda printed to 0.01 deg, so +-0.0055 deg covers the propagated rounding
+// (row 4's alpha_en 42.250 vs rule 42.255 is exactly at 0.005, see the report).
+TEST_CASE("construct_pallet reproduces Table 5 and Table 1", "[escapement][pallet]") {
+  struct Row {
+    double L, lambda, aen, aex, c;
+  };
+  const Row rows[4] = {{2.30, 92.93, 43.535, 29.465, 3.28},
+                       {2.30, 93.40, 43.400, 29.700, 3.30},
+                       {2.30, 94.57, 42.715, 30.285, 3.33},
+                       {2.25, 95.49, 42.250, 30.430, 3.25}};
+  int mismatches = 0;
+  for (int i = 0; i < 4; ++i) {
+    const Row& r = rows[i];
+    const PalletConstruction p = construct_pallet(r.lambda, r.L);
+    INFO("Table 5 row " << i + 1 << ": c " << p.c_mm << " alpha_en " << p.alpha_en_deg << " alpha_ex "
+                        << p.alpha_ex_deg);
+    CHECK(std::abs(p.c_mm - r.c) <= 0.005);
+    CHECK(std::abs(p.alpha_ex_deg - r.aex) <= 0.0055);
+    if (std::abs(p.alpha_en_deg - r.aen) > 0.0055) {
+      ++mismatches;
+      // The only tolerated mismatch is row 2's alpha_en, a typo for 90 - 93.40/2 = 43.30.
+      CHECK(i == 1);
+      CHECK(p.alpha_en_deg == Approx(43.30).margin(1e-9));
+    }
+  }
+  CHECK(mismatches == 1);
+  // Table 1 (lambda 94.574, L' = 2.30): c = 3.332, alpha_en 42.7131, alpha_ex 30.2869; lambda is
+  // printed to 0.001 deg, so alpha_en carries +-0.00025 from it.
+  const PalletConstruction t1 = construct_pallet(94.574, 2.30);
+  CHECK(std::abs(t1.c_mm - 3.332) <= 0.0005);
+  CHECK(std::abs(t1.alpha_en_deg - 42.7131) <= 0.0003);
+  CHECK(std::abs(t1.alpha_ex_deg - 30.2869) <= 0.00005);
+  // make_escapement uses the construction unless angles are given explicitly.
+  EscapementDesign d;
+  d.has_pallet_angles = false;
+  const EscapementGeometry g = make_escapement(d);
+  CHECK(g.c == Approx(t1.c_mm * 1e-3).epsilon(1e-14));
+  CHECK(g.alpha_en == Approx(t1.alpha_en_deg * kDeg).epsilon(1e-14));
+  d.has_pallet_angles = true;
+  d.c_mm = 3.1;
+  d.alpha_en_deg = 40.0;
+  d.alpha_ex_deg = 31.0;
+  const EscapementGeometry g2 = make_escapement(d);
+  CHECK(g2.c == Approx(3.1e-3).epsilon(1e-14));
+  CHECK(g2.alpha_en == Approx(40.0 * kDeg).epsilon(1e-14));
+  CHECK(g2.alpha_ex == Approx(31.0 * kDeg).epsilon(1e-14));
+}
+
+// Guards penetration_guard = max(gap, -g, g - face_length): negative exactly when the tip is behind
+// the face line (kappa * f < 0) and its foot lies within [0, face_length] of the arm tip, with every
+// quantity recomputed from raw geometry.  Also the physical sign of kappa: turning the wheel forward
+// (phi increasing) at a fixed pallet from a contact pushes the tooth into either face.
+TEST_CASE("penetration_guard is negative only behind the working face", "[escapement][guard]") {
+  const EscapementGeometry G = nominal();
+  int inside = 0, outside = 0;
+  for (Surface s : {Surface::Entrance, Surface::Exit}) {
+    const double sigma = s == Surface::Entrance ? 1.0 : -1.0;
+    const double kap = EscapementGeometry::kappa(s);
+    const double lo = s == Surface::Entrance ? 120.0 : 195.0, hi = s == Surface::Entrance ? 160.0 : 235.0;
+    for (double phid = lo; phid <= hi; phid += 0.5) {
+      const double phi = phid * kDeg;
+      for (double psid = 25.0; psid <= 65.0; psid += 0.25) {
+        const double psi = psid * kDeg;
+        const Raw r = raw(G, s, phi, psi);
+        const double gap = kap * r.f, g = sigma * r.s;
+        const bool behind = gap < 0 && g > 0 && g < G.face_length(s);
+        int comp = -1;
+        const double pg = penetration_guard(G, s, phi, psi, &comp);
+        if (std::abs(gap) < 1e-12 || std::abs(g) < 1e-12 || std::abs(g - G.face_length(s)) < 1e-12) continue;
+        INFO(to_string(s) << " phi " << phid << " psi " << psid << " gap " << gap << " g " << g << " guard " << pg);
+        CHECK((pg < 0) == behind);
+        CHECK(pg == Approx(std::max({gap, -g, g - G.face_length(s)})).margin(1e-15));
+        CHECK(comp >= 0);
+        behind ? ++inside : ++outside;
+      }
+    }
+    // Physical sign: from the contact, a forward wheel step at fixed pallet penetrates the face.
+    const double phi0 = (s == Surface::Entrance ? 139.0 : 212.0) * kDeg;
+    const Constraint c = solve_constraint(G, s, phi0);
+    CHECK(penetration_guard(G, s, phi0 + 0.2 * kDeg, c.psi) < 0);
+    CHECK(penetration_guard(G, s, phi0 - 0.2 * kDeg, c.psi) > 0);
+  }
+  CHECK(inside > 50);
+  CHECK(outside > 50);
+}

@@ -1,0 +1,189 @@
+// Tests of core/simulator.{h,cpp}: whole arming runs of the hybrid simulation: the nominal result,
+// spin invariance (model-notes 5), the energy ledger, the per-impact losses, the RK4 baseline and
+// the bounded/stalled outcomes.  Each nominal run takes ~0.1 s in Release; RK4 ~1 s.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+
+#include "core/dynamics.h"
+#include "core/escapement.h"
+#include "core/parameters.h"
+#include "core/simulator.h"
+
+using namespace sadfor;
+
+// Guards the nominal design end to end (paper Tables 1-4, model-notes 1 and 5): it arms, after
+// ~91 teeth (PHICUTD = 1496.3 deg over 360/22 deg per cycle = 91.4), every cycle with an impact on
+// each surface, and the wheel turned at least PHICUTD.
+TEST_CASE("the nominal design arms after about 91 teeth", "[simulator]") {
+  const SimulationInput in;
+  REQUIRE(validate(in).empty());
+  const SimulationResult r = simulate(in);
+  INFO("status " << to_string(r.status) << " (" << r.message << "), cycles " << r.cycles << ", t " << r.arming_time_s);
+  REQUIRE(r.status == RunStatus::Armed);
+  CHECK(r.cycles >= 90);
+  CHECK(r.cycles <= 93);
+  CHECK(r.impacts >= 2 * 90);
+  CHECK(r.final_phi_cum_deg == Approx(46.76 * 32).epsilon(1e-9));
+  CHECK(r.revolutions_to_arm == Approx(r.arming_time_s * 3200.0 / 60.0).epsilon(1e-12));
+  CHECK(r.safety_distance_m == Approx(207.0 * r.arming_time_s).epsilon(1e-12));
+  CHECK(r.arming_time_s > 0.2);
+  CHECK(r.arming_time_s < 2.0);
+}
+
+// Guards spin invariance (model-notes 5): every load scales as omega^2, so in tau = omega t the run
+// is identical and the revolutions to arm agree at 3200, 7000 and 18000 rpm to 1e-9 relative; the
+// event sequence is the same and the arming time scales as 1/n.
+TEST_CASE("revolutions to arm do not depend on the spin rate", "[simulator][spin]") {
+  SimulationInput in;
+  const SimulationResult r0 = simulate(in);
+  REQUIRE(r0.status == RunStatus::Armed);
+  for (double rpm : {7000.0, 18000.0}) {
+    in.launch.spin_rpm = rpm;
+    const SimulationResult r = simulate(in);
+    INFO("rpm " << rpm << ": N_p " << r.revolutions_to_arm << " vs " << r0.revolutions_to_arm);
+    REQUIRE(r.status == RunStatus::Armed);
+    CHECK(std::abs(r.revolutions_to_arm - r0.revolutions_to_arm) <= 1e-9 * r0.revolutions_to_arm);
+    CHECK(r.cycles == r0.cycles);
+    CHECK(r.impacts == r0.impacts);
+    CHECK(r.arming_time_s * rpm == Approx(r0.arming_time_s * 3200.0).epsilon(1e-9));
+    CHECK(r.energy.drive_work_J / (rpm * rpm) == Approx(r0.energy.drive_work_J / (3200.0 * 3200.0)).epsilon(1e-8));
+  }
+}
+
+// Guards the energy ledger (model-notes 5): work of the centrifugal field = kinetic energy +
+// friction loss + impact loss.  With mu = mu1 = 0 and e = 1 nothing is lost: the balance closes to
+// 1e-8 and the impact and friction losses are 0 (1e-12 of the drive work), checked at the end of
+// the run whatever its status; with the defaults the balance closes to 1e-6.
+TEST_CASE("energy ledger balances", "[simulator][energy]") {
+  SECTION("lossless") {
+    SimulationInput in;
+    in.model.mu = 0;
+    in.model.mu1 = 0;
+    in.model.restitution = 1;
+    const SimulationResult r = simulate(in);
+    const EnergyLedger& e = r.energy;
+    INFO("status " << to_string(r.status) << " (" << r.message << "), W " << e.drive_work_J << " KE " << e.kinetic_J
+                   << " friction " << e.friction_loss_J << " impacts " << e.impact_loss_J << " balance "
+                   << e.balance_rel_error);
+    CHECK(r.impacts > 0);
+    CHECK(e.drive_work_J > 0);
+    CHECK(std::abs(e.balance_rel_error) <= 1e-8);
+    CHECK(std::abs(e.impact_loss_J) <= 1e-12 * e.drive_work_J);
+    CHECK(std::abs(e.friction_loss_J) <= 1e-12 * e.drive_work_J);
+    CHECK(e.kinetic_J == Approx(e.drive_work_J).epsilon(1e-8));
+  }
+  SECTION("defaults") {
+    const SimulationResult r = simulate(SimulationInput{});
+    const EnergyLedger& e = r.energy;
+    INFO("W " << e.drive_work_J << " KE " << e.kinetic_J << " friction " << e.friction_loss_J << " impacts "
+              << e.impact_loss_J << " balance " << e.balance_rel_error);
+    CHECK(r.status == RunStatus::Armed);
+    CHECK(std::abs(e.balance_rel_error) <= 1e-6);
+    CHECK(e.friction_loss_J > 0);
+    CHECK(e.impact_loss_J > 0);
+    CHECK(e.kinetic_J >= 0);
+    CHECK(std::abs(e.drive_work_J - e.kinetic_J - e.friction_loss_J - e.impact_loss_J) <=
+          1e-6 * e.drive_work_J);
+  }
+}
+
+// Guards each logged impact (eq. (I2), (I3), (I6)) with e = 0.3 and mu1 = 0: the log's normal
+// velocities obey Newton's law (vn_after = -e vn_before with vn = v_pallet - v_wheel, e = 0.3 or 0
+// once the rebound is below rest_velocity / the rebound limit), and the logged loss equals the
+// analytic (1 - e^2)/2 vn^2 / a_nn with a_nn = A^2/J + D^2/Ip, A, D recomputed from the pre-impact
+// history row (same time stamp) with surface_contact.  The losses are >= 0 and sum to the ledger's
+// impact loss.
+TEST_CASE("logged impact losses equal the analytic loss", "[simulator][impact][energy]") {
+  SimulationInput in;
+  in.model.restitution = 0.3;
+  in.model.mu1 = 0;
+  RunOptions opt;
+  opt.record_history = true;
+  const SimulationResult r = simulate(in, opt);
+  const Model m = make_model(in);
+  REQUIRE(r.impact_log.size() == static_cast<size_t>(r.impacts));
+  REQUIRE(r.impacts > 20);
+  double sum = 0;
+  int matched = 0, rebounds = 0;
+  std::size_t h = 0;
+  for (const ImpactRecord& rec : r.impact_log) {
+    sum += rec.energy_lost_J;
+    CHECK(rec.energy_lost_J >= 0);
+    const double vnb = rec.vp_before_mps - rec.vs_before_mps, vna = rec.vp_after_mps - rec.vs_after_mps;
+    REQUIRE(vnb < 0);
+    const double e = -vna / vnb;
+    INFO("impact at t " << rec.t_s << " on the " << rec.surface << " surface, tooth " << rec.tooth << ": vn " << vnb
+                        << " -> " << vna << ", lost " << rec.energy_lost_J);
+    CHECK((std::abs(e - 0.3) <= 1e-9 || std::abs(e) <= 1e-9));
+    if (std::abs(e - 0.3) <= 1e-9) ++rebounds;
+    while (h < r.history.size() && r.history[h].t_s < rec.t_s) ++h;
+    if (h == r.history.size() || r.history[h].t_s != rec.t_s) continue;
+    const HistoryRow& row = r.history[h];
+    const Surface s = rec.surface == "entrance" ? Surface::Entrance : Surface::Exit;
+    const SurfaceContact k = surface_contact(m.esc, s, row.phi_rad + rec.tooth * m.esc.pitch, row.psi_rad);
+    const double kap = EscapementGeometry::kappa(s);
+    // The log's wheel/pallet velocities are -kappa*A*phidot and -kappa*D*psidot, eq. (I6).
+    CHECK(rec.vs_before_mps == Approx(-kap * k.A * row.phidot_rad_s).epsilon(1e-9).margin(1e-12));
+    CHECK(rec.vp_before_mps == Approx(-kap * k.D * row.psidot_rad_s).epsilon(1e-9).margin(1e-12));
+    CHECK(std::abs(k.gap) <= 1e-9 * m.esc.b);  // the impact happens at contact
+    const double a_nn = k.A * k.A / m.J_train + k.D * k.D / m.mass.Ip;
+    const double expected = 0.5 * (1 - e * e) * vnb * vnb / a_nn;
+    CHECK(rec.energy_lost_J == Approx(expected).epsilon(1e-8).margin(1e-20));
+    ++matched;
+  }
+  CHECK(matched == r.impacts);
+  CHECK(rebounds > 10);
+  CHECK(sum == Approx(r.energy.impact_loss_J).epsilon(1e-12));
+  CHECK(std::abs(r.energy.balance_rel_error) <= 1e-6);
+}
+
+// Guards the RK4 baseline (the paper's fixed-step method) against the event-driven DOPRI5: with
+// rk4_step = 1e-3 the nominal design arms within 1e-3 relative of DOPRI5's arming time, with the
+// same number of cycles.
+TEST_CASE("RK4 baseline agrees with DOPRI5", "[simulator][rk4]") {
+  SimulationInput in;
+  const SimulationResult d = simulate(in);
+  in.model.integrator = "rk4";
+  in.model.rk4_step = 1e-3;
+  const SimulationResult r = simulate(in);
+  INFO("dopri5 " << d.arming_time_s << " s, rk4 " << r.arming_time_s << " s (" << r.message << ")");
+  REQUIRE(d.status == RunStatus::Armed);
+  REQUIRE(r.status == RunStatus::Armed);
+  CHECK(std::abs(r.arming_time_s - d.arming_time_s) <= 1e-3 * d.arming_time_s);
+  CHECK(r.cycles == d.cycles);
+}
+
+// Guards the run bounds and the stall detection: max_revolutions = 1 ends with TimeLimit at one
+// projectile revolution, max_events = 5 with EventLimit, and overwhelming friction (mu = mu1 = 0.99,
+// rotor journal radius 5 mm) with Stalled, each promptly (the test would hang otherwise).
+TEST_CASE("bounded and stalled runs", "[simulator][limits]") {
+  {
+    SimulationInput in;
+    in.model.max_revolutions = 1;
+    const SimulationResult r = simulate(in);
+    INFO(r.message);
+    CHECK(r.status == RunStatus::TimeLimit);
+    CHECK(r.revolutions_to_arm == Approx(1.0).epsilon(1e-12));
+    CHECK(r.cycles < 10);
+  }
+  {
+    SimulationInput in;
+    in.model.max_events = 5;
+    const SimulationResult r = simulate(in);
+    INFO(r.message);
+    CHECK(r.status == RunStatus::EventLimit);
+    CHECK(r.events <= 6);
+  }
+  {
+    SimulationInput in;
+    in.model.mu = 0.99;
+    in.model.mu1 = 0.99;
+    in.train.rho1_mm = 5;
+    REQUIRE(validate(in).empty());
+    const SimulationResult r = simulate(in);
+    INFO(r.message);
+    CHECK(r.status == RunStatus::Stalled);
+    CHECK(r.cycles == 0);
+  }
+}
