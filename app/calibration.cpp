@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <functional>
 #include <iostream>
 #include <vector>
 
@@ -17,78 +18,119 @@ namespace {
 
 using nlohmann::json;
 
-struct RatioData {
-  std::vector<std::size_t> rows;
-  std::vector<double> paper_ratio, t_v2;
+struct Fit {
+  double x = 0, objective = 0;
+  int evaluations = 0;
 };
+
+/// Golden-section search for the minimum of f on [lo, hi] to a bracket width tol.
+Fit golden_section(const std::function<double(double)>& f, double lo, double hi, double tol) {
+  const double gr = (std::sqrt(5.0) - 1.0) / 2.0;
+  double a = lo, b = hi, x1 = b - gr * (b - a), x2 = a + gr * (b - a);
+  double f1 = f(x1), f2 = f(x2);
+  int n = 2;
+  while (b - a > tol) {
+    if (f1 < f2) {
+      b = x2;
+      x2 = x1;
+      f2 = f1;
+      x1 = b - gr * (b - a);
+      f1 = f(x1);
+    } else {
+      a = x1;
+      x1 = x2;
+      f1 = f2;
+      x2 = a + gr * (b - a);
+      f2 = f(x2);
+    }
+    ++n;
+  }
+  Fit fit;
+  fit.x = 0.5 * (a + b);
+  fit.objective = f(fit.x);
+  fit.evaluations = n + 1;
+  return fit;
+}
+
+bool paper_value(const json& p, std::size_t i) { return i < p.size() && p[i].is_array(); }
 
 }  // namespace
 
 int run_calibrate(const std::string& studies_dir, const std::string& out_dir) {
   const std::string file = (std::filesystem::path(studies_dir) / "table6.json").string();
   const json study = read_input_file(file);
+  const json& rows = study.at("rows");
   const json& p2 = study.at("paper").at("V2");
   const json& p3 = study.at("paper").at("V3");
-  RatioData d;
-  // Variant 2 does not depend on the parameter (its rotor is the reference material): run it once.
-  for (std::size_t i = 0; i < study.at("rows").size(); ++i) {
-    if (!p2[i].is_array() || !p3[i].is_array()) continue;
-    const SimulationResult r2 = simulate(study_row_input(study, i, "V2", file));
-    if (r2.status != RunStatus::Armed) continue;
-    d.rows.push_back(i);
-    d.paper_ratio.push_back(p3[i][0].get<double>() / p2[i][0].get<double>());
-    d.t_v2.push_back(r2.arming_time_s);
-  }
-  auto objective = [&](double f) {
-    json over = {{"materials", {{"rotor_fixed_fraction", f}}}};
+  auto plastic = [&](std::size_t i) { return rows[i].at("model").value("restitution", 0.0) == 0.0; };
+
+  // Step 1: pallet inertia factor on variant 2, e_r = 0.
+  const double lo1 = 0.30, hi1 = 1.18;
+  auto obj1 = [&](double k) {
+    const json over = {{"train", {{"pallet_inertia_factor", k}}}};
     double sum = 0;
     int n = 0;
-    for (std::size_t k = 0; k < d.rows.size(); ++k) {
-      const SimulationResult r3 = simulate(study_row_input(study, d.rows[k], "V3", file, over));
-      if (r3.status != RunStatus::Armed) continue;
-      const double e = std::log((r3.arming_time_s / d.t_v2[k]) / d.paper_ratio[k]);
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+      if (!plastic(i) || !paper_value(p2, i)) continue;
+      const SimulationResult r = simulate(study_row_input(study, i, "V2", file, over));
+      const double e = r.status == RunStatus::Armed ? std::log(r.arming_time_s / p2[i][0].get<double>()) : 1.0;
+      sum += e * e;
+      ++n;
+    }
+    return sum / n;
+  };
+  const Fit fit1 = golden_section(obj1, lo1, hi1, 1e-3);
+
+  // Step 2: rotor fixed fraction on t(V3)/t(V2), with the fitted pallet factor.
+  const json base = {{"train", {{"pallet_inertia_factor", fit1.x}}}};
+  std::vector<std::size_t> used;
+  std::vector<double> t2, ratio;
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    if (!paper_value(p2, i) || !paper_value(p3, i)) continue;
+    const SimulationResult r2 = simulate(study_row_input(study, i, "V2", file, base));
+    if (r2.status != RunStatus::Armed) continue;
+    used.push_back(i);
+    t2.push_back(r2.arming_time_s);
+    ratio.push_back(p3[i][0].get<double>() / p2[i][0].get<double>());
+  }
+  const double lo2 = 0.0, hi2 = 0.95;
+  auto obj2 = [&](double f) {
+    json over = base;
+    over["materials"] = {{"rotor_fixed_fraction", f}};
+    double sum = 0;
+    int n = 0;
+    for (std::size_t k = 0; k < used.size(); ++k) {
+      const SimulationResult r3 = simulate(study_row_input(study, used[k], "V3", file, over));
+      const double e = r3.status == RunStatus::Armed ? std::log((r3.arming_time_s / t2[k]) / ratio[k]) : 1.0;
       sum += e * e;
       ++n;
     }
     return n > 0 ? sum / n : 1e300;
   };
-  // Golden-section search on [lo, hi]; the objective is unimodal in f over the bounds (checked on a
-  // coarse scan in docs/model.md).
-  const double lo0 = 0.0, hi0 = 0.95;
-  const double gr = (std::sqrt(5.0) - 1.0) / 2.0;
-  double a = lo0, b = hi0, x1 = b - gr * (b - a), x2 = a + gr * (b - a);
-  double f1 = objective(x1), f2 = objective(x2);
-  int evals = 2;
-  while (b - a > 1e-3) {
-    if (f1 < f2) {
-      b = x2;
-      x2 = x1;
-      f2 = f1;
-      x1 = b - gr * (b - a);
-      f1 = objective(x1);
-    } else {
-      a = x1;
-      x1 = x2;
-      f1 = f2;
-      x2 = a + gr * (b - a);
-      f2 = objective(x2);
-    }
-    ++evals;
-  }
-  const double best = 0.5 * (a + b);
-  const double rms = std::sqrt(objective(best));
-  json out = {{"parameter", "materials.rotor_fixed_fraction"},
-              {"value", best},
-              {"bounds", {lo0, hi0}},
-              {"data", "ratio t(V3)/t(V2) of Table 6, rows with paper values for both variants and both model runs armed"},
-              {"rows_used", d.rows.size()},
-              {"rms_log_ratio_error", rms},
-              {"objective_evaluations", evals + 1},
-              {"command", "build/sadfor calibrate --studies studies --out results"}};
+  const Fit fit2 = golden_section(obj2, lo2, hi2, 1e-3);
+
+  const json out = {
+      {"parameters",
+       {{{"key", "train.pallet_inertia_factor"},
+         {"value", fit1.x},
+         {"bounds", {lo1, hi1}},
+         {"data", "t of the variant-2 rows with e_r = 0 of Table 6 (studies/table6.json)"},
+         {"rms_log_error", std::sqrt(fit1.objective)},
+         {"objective_evaluations", fit1.evaluations}},
+        {{"key", "materials.rotor_fixed_fraction"},
+         {"value", fit2.x},
+         {"bounds", {lo2, hi2}},
+         {"data", "ratios t(V3)/t(V2) of Table 6 where both have paper values and the variant-2 run arms"},
+         {"rows_used", used.size()},
+         {"rms_log_error", std::sqrt(fit2.objective)},
+         {"objective_evaluations", fit2.evaluations}}}},
+      {"command", "build/sadfor calibrate --studies studies --out results"}};
   std::filesystem::create_directories(out_dir);
   write_file_atomically((std::filesystem::path(out_dir) / "calibration.json").string(), out.dump(2) + "\n");
-  std::cout << "materials.rotor_fixed_fraction = " << best << " (bounds [" << lo0 << ", " << hi0 << "], rms log error of t(V3)/t(V2) "
-            << rms << " over " << d.rows.size() << " rows)\n";
+  std::cout << "train.pallet_inertia_factor = " << fit1.x << " (bounds [" << lo1 << ", " << hi1
+            << "], rms log error of t " << std::sqrt(fit1.objective) << ")\n"
+            << "materials.rotor_fixed_fraction = " << fit2.x << " (bounds [" << lo2 << ", " << hi2
+            << "], rms log error of t(V3)/t(V2) " << std::sqrt(fit2.objective) << " over " << used.size() << " rows)\n";
   return 0;
 }
 

@@ -1,15 +1,18 @@
-// Calibration of the model's free physical parameter against Table 6 (docs/model.md, Calibration).
+// Calibration of the model's two free physical parameters against Table 6 (docs/model.md,
+// Calibration).
 #pragma once
 
 #include <string>
 
 namespace sadfor::app {
 
-/// `sadfor calibrate --studies DIR --out DIR`: fits materials.rotor_fixed_fraction, the share of the
-/// rotor's mass that is not Noryl in variant 3 (detonator, pins), bounded to [0, 0.95], by golden-
-/// section search on the mean squared log error of the ratio t(V3)/t(V2) over the rows of
-/// studies/table6.json where the paper and both model runs have a value. Deterministic. Writes
-/// DIR/calibration.json and prints the fitted value.
+/// `sadfor calibrate --studies DIR --out DIR`, deterministic, in two independent steps:
+///  1. train.pallet_inertia_factor, bounded to [0.30, 1.18] (a radius of gyration of 1.5 to 3.0 mm
+///     for the pallet's 0.2797 g), by golden-section search on the mean squared log error of t over
+///     the variant-2, e_r = 0 rows of studies/table6.json;
+///  2. materials.rotor_fixed_fraction (the share of the rotor's mass that is not Noryl in variant 3),
+///     bounded to [0, 0.95], on the ratios t(V3)/t(V2) (variant 2 does not depend on it).
+/// Variant 1 and every e_r = 0.3 cell stay out of the fit. Writes DIR/calibration.json.
 int run_calibrate(const std::string& studies_dir, const std::string& out_dir);
 
 }  // namespace sadfor::app

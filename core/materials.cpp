@@ -43,7 +43,7 @@ BodyMasses resolve_masses(const TrainDesign& t, const MaterialSet& set, const st
   b.m3 = k3 * t.wheel.mass_g * units::g;
   b.I3 = k3 * t.wheel.inertia_g_mm2 * units::g_mm2;
   b.mp = kp * t.pallet.mass_g * units::g;
-  b.Ip = kp * t.pallet.inertia_g_mm2 * units::g_mm2;
+  b.Ip = kp * t.pallet_inertia_factor * t.pallet.inertia_g_mm2 * units::g_mm2;
   b.rcp = t.pallet_com_mm * units::mm;
   return b;
 }

@@ -53,6 +53,9 @@ struct TrainDesign {
   double rho3_mm = 0.4;
   // Pallet (body 4)
   PartMass pallet{0.2797, 2.13088};
+  /// Calibrated factor on Table 2's pallet inertia (docs/model.md, Calibration): the effective
+  /// pallet inertia is pallet_inertia_factor * pallet.inertia_g_mm2.
+  double pallet_inertia_factor = 0.558;
   double pallet_com_mm = 0.0;             ///< r_cp, pallet eccentricity
   double pallet_com_angle_deg = 0.0;      ///< psi_c, direction of the pallet centre of mass from its entrance arm
   double rho_p_mm = 0.55;
@@ -120,7 +123,7 @@ struct MaterialSet {
   MaterialAssignment v3{"noryl_gf", "lexan_gf40", "lexan_gf40", "brass"};
   /// Fraction of the rotor's unbalance (m1*r_cr) and inertia carried by parts that do not change
   /// with the rotor material (detonator, pins). Calibrated, see docs/model.md.
-  double rotor_fixed_fraction = 0.481;
+  double rotor_fixed_fraction = 0.522;
 };
 
 /// Everything one simulation needs.

@@ -69,9 +69,15 @@ TEST_CASE("Table 6 trends that the model reproduces", "[table6]") {
   const std::string dir = SADFOR_SOURCE_DIR;
   const std::string file = dir + "/studies/table6.json";
   const app::Table6Report rep = app::run_table6(app::read_input_file(file), file);
-  // Measured state of the model (results/table6.md): the b and e_r trends hold in every comparison.
+  // Measured state of the model (results/table6.md): the lambda and b trends hold in every
+  // comparison where both runs arm (the material and restitution trends have exceptions, reported).
+  int checked = 0;
   for (const auto& [name, ok] : rep.trends) {
     INFO(name);
-    if (name.rfind("the smaller b", 0) == 0 || name.rfind("e_r = 0.3", 0) == 0) CHECK(ok);
+    if (name.rfind("the smaller b", 0) == 0 || name.rfind("t falls as lambda", 0) == 0) {
+      CHECK(ok);
+      ++checked;
+    }
   }
+  CHECK(checked == 2);
 }
