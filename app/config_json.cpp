@@ -107,6 +107,7 @@ void for_each_field(SimulationInput& in, Visit&& f) {
   f("model.max_rebounds", o.max_rebounds);
   f("model.max_events", o.max_events);
   f("model.max_revolutions", o.max_revolutions);
+  f("model.stop_on_tooth_skip", o.stop_on_tooth_skip);
 
   LaunchConditions& l = in.launch;
   f("launch.spin_rpm", l.spin_rpm);

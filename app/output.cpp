@@ -102,6 +102,7 @@ json result_to_json(const SimulationResult& r, const SimulationInput& in) {
   if (in.launch.caliber_mm > 0) out["safety_distance_calibers"] = r.safety_distance_calibers;
   out["cycles"] = r.cycles;
   out["impacts"] = r.impacts;
+  out["tooth_skips"] = r.tooth_skips;
   out["events"] = r.events;
   out["steps"] = r.steps;
   out["max_force_N"] = {{"F12", r.max_F12_N}, {"F23", r.max_F23_N}, {"Pn", r.max_Pn_N}};

@@ -41,6 +41,7 @@ SimulationInput study_row_input(const json& study, std::size_t row, const std::s
     if (base_overrides.contains(section)) doc[section].update(base_overrides.at(section));
   }
   if (study.contains("launch")) doc["launch"].update(study.at("launch"));
+  if (study.contains("model")) doc["model"].update(study.at("model"));
   const json& r = study.at("rows").at(row);
   for (const char* section : {"design", "model"}) {
     if (r.contains(section)) {
@@ -72,6 +73,14 @@ Table6Report run_table6(const json& study, const std::string& file, const json& 
       c.variant = v;
       const SimulationInput in = study_row_input(study, i, v, file, base_overrides);
       c.result = simulate(in);
+      if (in.model.restitution > 0) {
+        SimulationInput fine = in;
+        fine.model.rel_tol *= 0.01;
+        fine.model.abs_tol *= 0.01;
+        const SimulationResult rf = simulate(fine);
+        c.spread_t = rf.status == c.result.status ? std::abs(rf.arming_time_s / c.result.arming_time_s - 1.0) : 1.0;
+        c.spread_skips = rf.tooth_skips;
+      }
       if (i < pv.size() && pv[i].is_array() && pv[i].size() == 3) {
         c.has_paper = true;
         c.paper_t_s = pv[i][0].get<double>();
@@ -100,6 +109,25 @@ Table6Report run_table6(const json& study, const std::string& file, const json& 
     rep.mean_abs_err_Np /= rep.compared;
     rep.mean_abs_err_s /= rep.compared;
   }
+
+  auto subset = [&](const std::string& name, auto&& pred) {
+    Table6Report::Subset s{name};
+    for (const Table6Cell& c : rep.cells) {
+      if (!c.has_paper || c.result.status != RunStatus::Armed || !pred(c)) continue;
+      ++s.n;
+      s.mean += std::abs(c.err_t);
+      s.max = std::max(s.max, std::abs(c.err_t));
+    }
+    if (s.n > 0) s.mean /= s.n;
+    rep.subsets.push_back(s);
+  };
+  auto restitution = [&](const Table6Cell& c) {
+    return rows[c.row - 1].contains("model") ? rows[c.row - 1]["model"].value("restitution", 0.0) : 0.0;
+  };
+  subset("e_r = 0 cells", [&](const Table6Cell& c) { return restitution(c) == 0.0; });
+  subset("e_r = 0.3 cells", [&](const Table6Cell& c) { return restitution(c) > 0.0; });
+  subset("cells without a tooth skip", [](const Table6Cell& c) { return c.result.tooth_skips == 0; });
+  subset("cells with tooth skips", [](const Table6Cell& c) { return c.result.tooth_skips > 0; });
 
   // Trend checks of the paper, each over every comparison where both runs armed.
   auto cell = [&](const std::string& v, int no) -> const Table6Cell* {
@@ -149,6 +177,14 @@ std::string table6_markdown(const Table6Report& r) {
      << ", maximum " << pct(r.max_abs_err_t) << "; N_p mean " << pct(r.mean_abs_err_Np) << ", max "
      << pct(r.max_abs_err_Np) << "; s mean " << pct(r.mean_abs_err_s) << ", max " << pct(r.max_abs_err_s)
      << ". Target: mean <= 5 %, max <= 10 %.\n\n";
+  os << "| subset | cells | mean abs err t | max abs err t |\n|---|---|---|---|\n";
+  for (const auto& s : r.subsets) os << "| " << s.name << " | " << s.n << " | " << pct(s.mean) << " | " << pct(s.max) << " |\n";
+  os << "\nThe runs go on through a tooth skip (model.stop_on_tooth_skip = false in the study) so that every "
+        "cell has an arming time; the column `skips` counts the teeth that left the pallet without touching a "
+        "working surface. A run with skips is not a regular escapement: the paper's program, which assumed the "
+        "phase sequence, could not see them. For the e_r = 0.3 cells the last column reruns each cell at 1/100 of "
+        "the integrator tolerances: the relative change of t (and that run's skips) shows how little of an irregular "
+        "rebound sequence is determined; the e_r = 0 cells change by less than 1e-7 under the same test.\n\n";
   os << "Trends:\n\n";
   for (const auto& [name, ok] : r.trends) os << "- " << (ok ? "[holds] " : "[fails] ") << name << "\n";
   std::string current;
@@ -156,16 +192,18 @@ std::string table6_markdown(const Table6Report& r) {
     if (c.variant != current) {
       current = c.variant;
       os << "\n## Variant " << current.substr(1) << "\n\n";
-      os << "| No. | status | t paper (s) | t model (s) | err t | N_p paper | N_p model | err N_p | s paper (m) | s model (m) | err s |\n";
-      os << "|---|---|---|---|---|---|---|---|---|---|---|\n";
+      os << "| No. | status | skips | t paper (s) | t model (s) | err t | N_p paper | N_p model | err N_p | s paper (m) | s model (m) | err s | spread of t (skips) |\n";
+      os << "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     }
     const SimulationResult& m = c.result;
     const bool armed = m.status == RunStatus::Armed;
-    os << "| " << c.row << " | " << to_string(m.status) << " | " << (c.has_paper ? fmt(c.paper_t_s, 4) : "-") << " | "
+    os << "| " << c.row << " | " << to_string(m.status) << " | " << m.tooth_skips << " | "
+       << (c.has_paper ? fmt(c.paper_t_s, 4) : "-") << " | "
        << (armed ? fmt(m.arming_time_s, 4) : "-") << " | " << (c.has_paper && armed ? pct(c.err_t) : "-") << " | "
        << (c.has_paper ? fmt(c.paper_Np, 2) : "-") << " | " << (armed ? fmt(m.revolutions_to_arm, 2) : "-") << " | "
        << (c.has_paper && armed ? pct(c.err_Np) : "-") << " | " << (c.has_paper ? fmt(c.paper_s_m, 1) : "-") << " | "
-       << (armed ? fmt(m.safety_distance_m, 1) : "-") << " | " << (c.has_paper && armed ? pct(c.err_s) : "-") << " |\n";
+       << (armed ? fmt(m.safety_distance_m, 1) : "-") << " | " << (c.has_paper && armed ? pct(c.err_s) : "-") << " | "
+       << (c.spread_t >= 0 ? pct(c.spread_t) + " (" + std::to_string(c.spread_skips) + ")" : "-") << " |\n";
   }
   os << "\nCells whose run did not arm (status other than `armed`) give the status and its message:\n\n";
   for (const Table6Cell& c : r.cells)
@@ -177,14 +215,15 @@ std::string table6_markdown(const Table6Report& r) {
 
 std::string table6_csv(const Table6Report& r) {
   std::ostringstream os;
-  os << "variant,row,status,t_paper_s,t_model_s,err_t,Np_paper,Np_model,err_Np,s_paper_m,s_model_m,err_s,cycles,impacts,"
+  os << "variant,row,status,tooth_skips,t_paper_s,t_model_s,err_t,Np_paper,Np_model,err_Np,s_paper_m,s_model_m,err_s,cycles,impacts,"
         "max_F12_N,max_F23_N,max_Pn_N\n";
   os.precision(12);
   for (const Table6Cell& c : r.cells) {
     const SimulationResult& m = c.result;
     auto opt = [&](bool have, double v) { return have ? fmt(v, 10) : std::string(); };
     const bool cmp = c.has_paper && m.status == RunStatus::Armed;
-    os << c.variant << ',' << c.row << ',' << to_string(m.status) << ',' << opt(c.has_paper, c.paper_t_s) << ','
+    os << c.variant << ',' << c.row << ',' << to_string(m.status) << ',' << m.tooth_skips << ','
+       << opt(c.has_paper, c.paper_t_s) << ','
        << fmt(m.arming_time_s, 10) << ',' << opt(cmp, c.err_t) << ',' << opt(c.has_paper, c.paper_Np) << ','
        << fmt(m.revolutions_to_arm, 10) << ',' << opt(cmp, c.err_Np) << ',' << opt(c.has_paper, c.paper_s_m) << ','
        << fmt(m.safety_distance_m, 10) << ',' << opt(cmp, c.err_s) << ',' << m.cycles << ',' << m.impacts << ','
@@ -264,6 +303,8 @@ int run_reproduce(const std::string& studies_dir, const std::string& out_dir) {
   std::cout << "Table 6 (" << rep.cells.size() << " runs in " << fmt(rep.seconds, 1) << " s): " << rep.compared << " of "
             << rep.paper_cells << " paper cells armed; t error mean " << pct(rep.mean_abs_err_t) << ", max "
             << pct(rep.max_abs_err_t) << " (target 5 % / 10 %)\n";
+  for (const auto& s : rep.subsets)
+    std::cout << "  " << s.name << ": " << s.n << " cells, mean " << pct(s.mean) << ", max " << pct(s.max) << "\n";
   for (const auto& [name, ok] : rep.trends) std::cout << "  " << (ok ? "[holds] " : "[fails] ") << name << "\n";
   std::cout << "Wrote " << out("table5.md") << ", " << out("table6.md") << " (+ .csv)\n";
   return 0;

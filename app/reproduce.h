@@ -19,6 +19,10 @@ struct Table6Cell {
   double paper_t_s = 0, paper_Np = 0, paper_s_m = 0;
   SimulationResult result;
   double err_t = 0, err_Np = 0, err_s = 0;  ///< relative errors model/paper - 1 (when has_paper and armed)
+  /// e_r > 0 only: the same run at 1/100 of the integrator tolerances, as a measure of how far its
+  /// irregular rebound sequence is determined (relative change of t, and its tooth skips); -1 if not run.
+  double spread_t = -1;
+  int spread_skips = 0;
 };
 
 struct Table6Report {
@@ -30,6 +34,13 @@ struct Table6Report {
   double mean_abs_err_Np = 0, max_abs_err_Np = 0;
   double mean_abs_err_s = 0, max_abs_err_s = 0;
   std::vector<std::pair<std::string, bool>> trends;  ///< named trend checks and whether the model obeys them
+  /// Error of t over subsets of the compared cells: name, count, mean |err|, max |err|.
+  struct Subset {
+    std::string name;
+    int n = 0;
+    double mean = 0, max = 0;
+  };
+  std::vector<Subset> subsets;
   double seconds = 0;          ///< wall time of the runs
 };
 

@@ -58,18 +58,23 @@ EscapementGeometry make_escapement(const EscapementDesign& d) {
   g.face_en = d.face_length_en_mm * mm;
   g.face_ex = d.face_length_ex_mm * mm;
   g.phi_start = d.phi_start_deg * deg;
+  g.sin_en = std::sin(g.alpha_en);
+  g.cos_en = std::cos(g.alpha_en);
+  g.sin_ex = std::sin(g.alpha_ex);
+  g.cos_ex = std::cos(g.alpha_ex);
   return g;
 }
 
-SurfaceContact surface_contact(const EscapementGeometry& G, Surface s, double phi, double psi) {
-  const double alpha = G.alpha(s);
+namespace {
+
+/// surface_contact with the sines and cosines of phi and theta already known.
+SurfaceContact contact_from(const EscapementGeometry& G, Surface s, double theta, double st, double ct, double sp,
+                            double cp) {
   SurfaceContact k{};
-  k.theta = psi + G.arm_offset(s) + alpha;
-  const double st = std::sin(k.theta), ct = std::cos(k.theta);
-  const double sp = std::sin(phi), cp = std::cos(phi);
+  k.theta = theta;
   const double s_pt = sp * ct - cp * st;  // sin(phi - theta)
   const double c_pt = cp * ct + sp * st;  // cos(phi - theta)
-  const double ca = std::cos(alpha), sa = std::sin(alpha);
+  const double ca = G.cos_alpha(s), sa = G.sin_alpha(s);
   // eq. (M4): f = n.T - n.P with n = (-sin theta, cos theta), P the arm tip.
   k.f = G.b * s_pt - G.a * st + G.c * sa;
   k.gap = EscapementGeometry::kappa(s) * k.f;
@@ -79,6 +84,13 @@ SurfaceContact surface_contact(const EscapementGeometry& G, Surface s, double ph
   k.Bw = G.b * s_pt;
   k.Cp = G.c * sa - k.f;
   return k;
+}
+
+}  // namespace
+
+SurfaceContact surface_contact(const EscapementGeometry& G, Surface s, double phi, double psi) {
+  const double theta = psi + G.arm_offset(s) + G.alpha(s);
+  return contact_from(G, s, theta, std::sin(theta), std::cos(theta), std::sin(phi), std::cos(phi));
 }
 
 double penetration_guard(const EscapementGeometry& G, Surface s, double phi, double psi, int* active) {
@@ -94,23 +106,27 @@ double penetration_guard(const EscapementGeometry& G, Surface s, double phi, dou
 Constraint solve_constraint(const EscapementGeometry& G, Surface s, double phi) {
   Constraint r{};
   const double alpha = G.alpha(s);
-  const double tx = G.a + G.b * std::cos(phi), ty = G.b * std::sin(phi);
-  const double rho = std::hypot(tx, ty);
-  const double q = G.c * std::sin(alpha) / rho;
+  const double sp = std::sin(phi), cp = std::cos(phi);
+  const double tx = G.a + G.b * cp, ty = G.b * sp;
+  const double rho = std::sqrt(tx * tx + ty * ty);
+  const double q = G.c * G.sin_alpha(s) / rho;
   if (!(q < 1.0)) {
     r.valid = false;
     return r;
   }
-  // eq. (M5): rho sin(beta - theta) + c sin(alpha) = 0, branch with D = rho cos(theta - beta) > 0.
+  // eq. (M5): rho sin(beta - theta) + c sin(alpha) = 0, branch with D = rho cos(theta - beta) > 0,
+  // so theta = beta + asin(q); its sine and cosine follow from those of beta and of asin(q).
   const double theta = std::atan2(ty, tx) + std::asin(q);
+  const double sb = ty / rho, cb = tx / rho, cq = std::sqrt(1.0 - q * q);
+  const double st = sb * cq + cb * q, ct = cb * cq - sb * q;
   r.psi = theta - alpha - G.arm_offset(s);
-  r.contact = surface_contact(G, s, phi, r.psi);
+  r.contact = contact_from(G, s, theta, st, ct, sp, cp);
   const SurfaceContact& k = r.contact;
   // eq. (M7): psi' = A/D; eq. (M8): psi'' from differentiating A/D with theta' = psi'.
   r.dpsi = k.A / k.D;
   const double one_m = 1.0 - r.dpsi;
   const double dA = -k.Bw * one_m;
-  const double dD = -G.a * std::sin(theta) * r.dpsi - k.Bw * one_m;
+  const double dD = -G.a * st * r.dpsi - k.Bw * one_m;
   r.ddpsi = (dA * k.D - k.A * dD) / (k.D * k.D);
   r.valid = true;
   return r;

@@ -28,6 +28,10 @@ struct EscapementGeometry {
   int n_teeth, teeth_between;
   double face_en, face_ex;                     ///< usable surface lengths from the arm tip, m
   double phi_start;                            ///< rad
+  double sin_en, cos_en, sin_ex, cos_ex;       ///< sines and cosines of alpha_en, alpha_ex
+
+  double sin_alpha(Surface s) const { return s == Surface::Entrance ? sin_en : sin_ex; }
+  double cos_alpha(Surface s) const { return s == Surface::Entrance ? cos_en : cos_ex; }
 
   double alpha(Surface s) const { return s == Surface::Entrance ? alpha_en : alpha_ex; }
   /// Arm angle offset from psi: 0 for the entrance arm, -lambda for the exit arm.

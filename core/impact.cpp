@@ -46,7 +46,7 @@ ImpactOutput resolve_impact(const ImpactInput& in) {
         stick = false;
       } else {
         // At rest tangentially and the cone cannot hold it: slide the way the impulse pushes.
-        const double s2 = Lt_s > 0 ? -1.0 : 1.0;
+        const double s2 = Lt_s > 0 ? 1.0 : -1.0;  // friction saturates on the side the stick needs
         L = target_dvn / (a_nn + a_nt * in.mu1 * s2);
         Lt = in.mu1 * s2 * L;
         stick = false;

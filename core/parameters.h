@@ -95,6 +95,9 @@ struct ModelOptions {
   int max_rebounds = 60;      ///< rebounds of one contact before it is treated as plastic (no Zeno)
   int max_events = 200000;    ///< event limit per run
   double max_revolutions = 2000.0;  ///< time limit in projectile revolutions
+  /// true: a tooth that leaves the pallet without touching a surface ends the run (status
+  /// tooth_skip); false: the skip is counted (result.tooth_skips) and the run goes on.
+  bool stop_on_tooth_skip = true;
 };
 
 /// Launch conditions.

@@ -137,10 +137,9 @@ struct ModeSystem {
           const double cj = tooth_cos[s.tooth_mod], sj = tooth_sin[s.tooth_mod];
           const double spj = sp * cj + cp * sj, cpj = cp * cj - sp * sj;  // sin, cos of phi + j*pitch
           const double s_pt = spj * ct[si] - cpj * st[si], c_pt = cpj * ct[si] + spj * st[si];
-          const double alpha = E.alpha(s.surface);
-          const double f = E.b * s_pt - E.a * st[si] + E.c * std::sin(alpha);  // eq. (M4)
+          const double f = E.b * s_pt - E.a * st[si] + E.c * E.sin_alpha(s.surface);  // eq. (M4)
           const double D = E.a * ct[si] + E.b * c_pt;
-          const double gpos = EscapementGeometry::sigma(s.surface) * (D - E.c * std::cos(alpha));
+          const double gpos = EscapementGeometry::sigma(s.surface) * (D - E.c * E.cos_alpha(s.surface));
           const double gap = EscapementGeometry::kappa(s.surface) * f;
           out[i] = std::max({gap, -gpos, gpos - E.face_length(s.surface)}) / E.b;
           break;
@@ -228,6 +227,9 @@ class HybridRun {
     s.rk4_step = mo.rk4_step;
     s.max_step = 0.25;
     s.initial_step = 1e-3;
+    // Two interior samples per step: a step spans a fraction of a phase, so a guard that crosses
+    // twice inside one step does so in different thirds of it (tested in test_integrator).
+    s.samples_per_step = 2;
     return s;
   }
 
@@ -323,8 +325,11 @@ bool HybridRun::check_passage(double phi, int& skipped) {
   const EscapementGeometry& E = m_.esc;
   while (phi + next_to_leave_ * E.pitch > exit_crossing_) {
     if (!touched_[ring(next_to_leave_)]) {
-      skipped = next_to_leave_;
-      return false;
+      ++res_.tooth_skips;
+      if (in_.model.stop_on_tooth_skip) {
+        skipped = next_to_leave_;
+        return false;
+      }
     }
     touched_[ring(next_to_leave_)] = false;
     --next_to_leave_;
@@ -394,10 +399,10 @@ bool HybridRun::handle_impact(Surface s, int tooth, State& y, double tau, std::s
   ++res_.impacts;
   impact_loss_ += io.energy_lost;
   if (opt_.record_history) {
-    // Normal velocities of the contact points along the normal pointing into the pallet (eq. (I6)).
-    const double k = ii.kappa;
-    res_.impact_log.push_back(ImpactRecord{tau / w_, to_string(s), tooth, -k * sc.A * ii.phidot, -k * sc.D * ii.psidot,
-                                           -k * sc.A * io.phidot, -k * sc.D * io.psidot, io.energy_lost});
+    // Normal velocities of the contact points along the surface normal n = (-sin theta, cos theta),
+    // VS = A phidot, VP = D psidot (eq. (I6)); the paper's sign statements hold in this convention.
+    res_.impact_log.push_back(ImpactRecord{tau / w_, to_string(s), tooth, sc.A * ii.phidot, sc.D * ii.psidot,
+                                           sc.A * io.phidot, sc.D * io.psidot, io.energy_lost});
   }
   y[1] = snap_zero(io.phidot / w_);
   y[3] = snap_zero(io.psidot / w_);
@@ -453,7 +458,9 @@ SimulationResult HybridRun::run() {
   enter_coupled(Surface::Entrance, 0, y);
   psi0_ = y[2];
   // Exit crossing of the tip circle (radius b about O_S) with the arm-tip circle (radius c about O_P).
-  exit_crossing_ = 2.0 * pi - std::acos((E.a * E.a + E.b * E.b - E.c * E.c) / (2.0 * E.a * E.b));
+  // The tip circle meets the arm-tip circle at pi -+ acos((a^2 + b^2 - c^2) / (2ab)) (the point of
+  // the wheel nearest the pallet is phi = pi); the exit crossing is the later one.
+  exit_crossing_ = pi + std::acos((E.a * E.a + E.b * E.b - E.c * E.c) / (2.0 * E.a * E.b));
   next_to_leave_ = static_cast<int>(std::floor((exit_crossing_ - y[0]) / E.pitch));
   for (int j = next_to_leave_; j >= 0; --j) touched_[ring(j)] = true;  // inside the pallet at t = 0
   double tau = 0;

@@ -27,7 +27,9 @@ struct ImpactRecord {
   double t_s;
   std::string surface;  ///< "entrance" | "exit"
   int tooth;
-  double vs_before_mps, vp_before_mps, vs_after_mps, vp_after_mps;  ///< normal velocities of the contact points
+  /// Normal velocities of the contact points along the surface normal (-sin theta, cos theta):
+  /// VS = A phidot (wheel), VP = D psidot (pallet); equal after a plastic impact.
+  double vs_before_mps, vp_before_mps, vs_after_mps, vp_after_mps;
   double energy_lost_J;
 };
 
@@ -44,6 +46,7 @@ struct SimulationResult {
   double safety_distance_calibers = 0;  ///< s / caliber, 0 when no caliber given
   int cycles = 0;                   ///< full pallet cycles (teeth passed)
   int impacts = 0;
+  int tooth_skips = 0;              ///< teeth that left the pallet without touching a surface
   int events = 0;
   int steps = 0;
   double max_F12_N = 0, max_F23_N = 0, max_Pn_N = 0;

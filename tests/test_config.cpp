@@ -86,7 +86,7 @@ TEST_CASE("the document has the expected keys in every section") {
   CHECK(doc.size() == 5);
   CHECK(doc.at("design").size() == 13);
   CHECK(doc.at("train").size() == 44);
-  CHECK(doc.at("model").size() == 11);
+  CHECK(doc.at("model").size() == 12);
   CHECK(doc.at("launch").size() == 3);
   CHECK(doc.at("materials").size() == 6);
   CHECK(doc.at("materials").at("densities").size() == 4);

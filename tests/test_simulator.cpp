@@ -110,7 +110,9 @@ TEST_CASE("logged impact losses equal the analytic loss", "[simulator][impact][e
   for (const ImpactRecord& rec : r.impact_log) {
     sum += rec.energy_lost_J;
     CHECK(rec.energy_lost_J >= 0);
-    const double vnb = rec.vp_before_mps - rec.vs_before_mps, vna = rec.vp_after_mps - rec.vs_after_mps;
+    // Gap rate kappa (VS - VP): VS = A phidot and VP = D psidot along the surface normal, eq. (I6).
+    const double kap = EscapementGeometry::kappa(rec.surface == "entrance" ? Surface::Entrance : Surface::Exit);
+    const double vnb = kap * (rec.vs_before_mps - rec.vp_before_mps), vna = kap * (rec.vs_after_mps - rec.vp_after_mps);
     REQUIRE(vnb < 0);
     const double e = -vna / vnb;
     INFO("impact at t " << rec.t_s << " on the " << rec.surface << " surface, tooth " << rec.tooth << ": vn " << vnb
@@ -122,10 +124,9 @@ TEST_CASE("logged impact losses equal the analytic loss", "[simulator][impact][e
     const HistoryRow& row = r.history[h];
     const Surface s = rec.surface == "entrance" ? Surface::Entrance : Surface::Exit;
     const SurfaceContact k = surface_contact(m.esc, s, row.phi_rad + rec.tooth * m.esc.pitch, row.psi_rad);
-    const double kap = EscapementGeometry::kappa(s);
-    // The log's wheel/pallet velocities are -kappa*A*phidot and -kappa*D*psidot, eq. (I6).
-    CHECK(rec.vs_before_mps == Approx(-kap * k.A * row.phidot_rad_s).epsilon(1e-9).margin(1e-12));
-    CHECK(rec.vp_before_mps == Approx(-kap * k.D * row.psidot_rad_s).epsilon(1e-9).margin(1e-12));
+    // The log's wheel/pallet velocities are A*phidot and D*psidot, eq. (I6).
+    CHECK(rec.vs_before_mps == Approx(k.A * row.phidot_rad_s).epsilon(1e-9).margin(1e-12));
+    CHECK(rec.vp_before_mps == Approx(k.D * row.psidot_rad_s).epsilon(1e-9).margin(1e-12));
     CHECK(std::abs(k.gap) <= 1e-9 * m.esc.b);  // the impact happens at contact
     const double a_nn = k.A * k.A / m.J_train + k.D * k.D / m.mass.Ip;
     const double expected = 0.5 * (1 - e * e) * vnb * vnb / a_nn;
