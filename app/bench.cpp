@@ -17,6 +17,7 @@ using Clock = std::chrono::steady_clock;
 
 constexpr double kRk4StartStep = 1e-2;
 constexpr double kRk4FloorStep = 1e-5;
+constexpr double kAccuracy = 1e-6;    ///< required |relative error| of the arming time
 constexpr double kErrorFloor = 1e-7;  ///< below this the comparison is limited by the reference itself
 // Target wall time of all timed batches of one method; together with the step search and the
 // reference this keeps the default bench in the 2-5 s range.
@@ -83,9 +84,17 @@ BenchReport run_bench(const SimulationInput& nominal, const BenchOptions& opt) {
                              to_string(reference.result.status) + ": " + reference.result.message + ")");
   rep.reference_arming_time_s = reference.result.arming_time_s;
 
-  const SimulationInput dopri = with_dopri(nominal, nominal.model.rel_tol, nominal.model.abs_tol);
-  const TimedRun dopri_run = timed_run(dopri);
-  rep.arming_time_rel_error = rel_error(dopri_run.result, rep.reference_arming_time_s);
+  // Loosest DOPRI5 tolerance whose arming time is within kAccuracy of the reference (the target of
+  // the benchmark: arming time within 1e-6 of its converged value).
+  SimulationInput dopri;
+  TimedRun dopri_run;
+  for (double tol : {1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10}) {
+    dopri = with_dopri(nominal, tol, 1e-3 * tol);
+    dopri_run = timed_run(dopri);
+    rep.dopri_rel_tol = tol;
+    rep.arming_time_rel_error = rel_error(dopri_run.result, rep.reference_arming_time_s);
+    if (dopri_run.result.status == RunStatus::Armed && std::abs(rep.arming_time_rel_error) <= kAccuracy) break;
+  }
 
   // Coarsest step whose accuracy matches the event-driven core (or the floor, if none does).
   const double target = std::max(std::abs(rep.arming_time_rel_error), kErrorFloor);
@@ -116,6 +125,7 @@ nlohmann::json bench_to_json(const BenchReport& r) {
           {"rk4_arming_time_rel_error", r.rk4_arming_time_rel_error},
           {"speedup", r.speedup},
           {"rk4_step", r.rk4_step},
+          {"dopri_rel_tol", r.dopri_rel_tol},
           {"reference_arming_time_s", r.reference_arming_time_s},
           {"repeats", r.repeats}};
 }
@@ -124,11 +134,11 @@ std::string bench_to_text(const BenchReport& r) {
   char buf[1024];
   std::snprintf(buf, sizeof buf,
                 "reference arming time   %.12g s (DOPRI5, rel_tol 1e-12, abs_tol 1e-15)\n"
-                "event-driven DOPRI5     %.4g sims/s, arming-time rel. error %.3g\n"
+                "event-driven DOPRI5     %.4g sims/s, arming-time rel. error %.3g (rel_tol %.0e)\n"
                 "RK4 baseline            %.4g sims/s, arming-time rel. error %.3g, step %.6g (tau)\n"
                 "speedup                 %.3g x\n"
                 "repeats per batch       %d (median of batches)\n",
-                r.reference_arming_time_s, r.sims_per_second, r.arming_time_rel_error, r.rk4_sims_per_second,
+                r.reference_arming_time_s, r.sims_per_second, r.arming_time_rel_error, r.dopri_rel_tol, r.rk4_sims_per_second,
                 r.rk4_arming_time_rel_error, r.rk4_step, r.speedup, r.repeats);
   return buf;
 }

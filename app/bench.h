@@ -20,6 +20,7 @@ struct BenchReport {
   double sims_per_second = 0;            ///< event-driven core at its default tolerances
   double arming_time_rel_error = 0;      ///< (t - t_ref) / t_ref of the core at default tolerances
   double rk4_step = 0;                   ///< chosen RK4 step in dimensionless time tau = omega*t
+  double dopri_rel_tol = 0;              ///< loosest DOPRI5 rel_tol meeting the 1e-6 accuracy target
   double rk4_sims_per_second = 0;
   double rk4_arming_time_rel_error = 0;  ///< (t - t_ref) / t_ref of RK4 at rk4_step
   double speedup = 0;                    ///< sims_per_second / rk4_sims_per_second

@@ -260,7 +260,7 @@ TEST_CASE("cli: bench --json prints exactly the report keys") {
   const nlohmann::json::object_t expected_keys = {
       {"sims_per_second", 0}, {"rk4_sims_per_second", 0}, {"arming_time_rel_error", 0},
       {"rk4_arming_time_rel_error", 0}, {"speedup", 0}, {"rk4_step", 0},
-      {"reference_arming_time_s", 0}, {"repeats", 0}};
+      {"reference_arming_time_s", 0}, {"repeats", 0}, {"dopri_rel_tol", 0}};
   CHECK(j.size() == expected_keys.size());
   for (const auto& [key, unused] : expected_keys) CHECK(j.contains(key));
   CHECK(j["repeats"] == 1);
