@@ -73,7 +73,8 @@ int run_calibrate(const std::string& studies_dir, const std::string& out_dir) {
     for (std::size_t i = 0; i < rows.size(); ++i) {
       if (!plastic(i) || !paper_value(p2, i)) continue;
       const SimulationResult r = simulate(study_row_input(study, i, "V2", file, over));
-      const double e = r.status == RunStatus::Armed ? std::log(r.arming_time_s / p2[i][0].get<double>()) : 1.0;
+      const bool regular = r.status == RunStatus::Armed && r.tooth_skips == 0;
+      const double e = regular ? std::log(r.arming_time_s / p2[i][0].get<double>()) : 1.0;
       sum += e * e;
       ++n;
     }
@@ -86,9 +87,9 @@ int run_calibrate(const std::string& studies_dir, const std::string& out_dir) {
   std::vector<std::size_t> used;
   std::vector<double> t2, ratio;
   for (std::size_t i = 0; i < rows.size(); ++i) {
-    if (!paper_value(p2, i) || !paper_value(p3, i)) continue;
+    if (!plastic(i) || !paper_value(p2, i) || !paper_value(p3, i)) continue;
     const SimulationResult r2 = simulate(study_row_input(study, i, "V2", file, base));
-    if (r2.status != RunStatus::Armed) continue;
+    if (r2.status != RunStatus::Armed || r2.tooth_skips > 0) continue;
     used.push_back(i);
     t2.push_back(r2.arming_time_s);
     ratio.push_back(p3[i][0].get<double>() / p2[i][0].get<double>());
@@ -101,7 +102,8 @@ int run_calibrate(const std::string& studies_dir, const std::string& out_dir) {
     int n = 0;
     for (std::size_t k = 0; k < used.size(); ++k) {
       const SimulationResult r3 = simulate(study_row_input(study, used[k], "V3", file, over));
-      const double e = r3.status == RunStatus::Armed ? std::log((r3.arming_time_s / t2[k]) / ratio[k]) : 1.0;
+      const bool regular = r3.status == RunStatus::Armed && r3.tooth_skips == 0;
+      const double e = regular ? std::log((r3.arming_time_s / t2[k]) / ratio[k]) : 1.0;
       sum += e * e;
       ++n;
     }
@@ -120,7 +122,7 @@ int run_calibrate(const std::string& studies_dir, const std::string& out_dir) {
         {{"key", "materials.rotor_fixed_fraction"},
          {"value", fit2.x},
          {"bounds", {lo2, hi2}},
-         {"data", "ratios t(V3)/t(V2) of Table 6 where both have paper values and the variant-2 run arms"},
+         {"data", "ratios t(V3)/t(V2) of the e_r = 0 rows of Table 6 where both have paper values and the variant-2 run arms without tooth skips"},
          {"rows_used", used.size()},
          {"rms_log_error", std::sqrt(fit2.objective)},
          {"objective_evaluations", fit2.evaluations}}}},

@@ -126,7 +126,7 @@ struct MaterialSet {
   MaterialAssignment v3{"noryl_gf", "lexan_gf40", "lexan_gf40", "brass"};
   /// Fraction of the rotor's unbalance (m1*r_cr) and inertia carried by parts that do not change
   /// with the rotor material (detonator, pins). Calibrated, see docs/model.md.
-  double rotor_fixed_fraction = 0.522;
+  double rotor_fixed_fraction = 0.492;
 };
 
 /// Everything one simulation needs.
