@@ -58,7 +58,7 @@ bool paper_value(const json& p, std::size_t i) { return i < p.size() && p[i].is_
 
 int run_calibrate(const std::string& studies_dir, const std::string& out_dir) {
   const std::string file = (std::filesystem::path(studies_dir) / "table6.json").string();
-  const json study = read_input_file(file);
+  const json study = load_study(file);
   const json& rows = study.at("rows");
   const json& p2 = study.at("paper").at("V2");
   const json& p3 = study.at("paper").at("V3");

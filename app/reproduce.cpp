@@ -33,6 +33,22 @@ const json& require(const json& j, const std::string& key, const std::string& wh
 
 }  // namespace
 
+json load_study(const std::string& path) {
+  json study = read_input_file(path);
+  if (study.contains("rows_from")) {
+    const json& from = study.at("rows_from");
+    if (!from.is_string()) throw InputError(path + ": rows_from: value " + from.dump() + ": must be a file name");
+    const std::string rows_path = (std::filesystem::path(path).parent_path() / from.get<std::string>()).string();
+    const json rows_doc = read_input_file(rows_path);
+    if (!rows_doc.contains("rows") || !rows_doc.at("rows").is_array())
+      throw InputError(rows_path + ": rows: value missing: required (an array of design rows)");
+    study["rows"] = rows_doc.at("rows");
+  }
+  if (!study.contains("rows") || !study.at("rows").is_array())
+    throw InputError(path + ": rows: value missing: required (an array of design rows)");
+  return study;
+}
+
 SimulationInput study_row_input(const json& study, std::size_t row, const std::string& variant,
                                 const std::string& file, const json& base_overrides) {
   const std::string where = file + ": rows[" + std::to_string(row) + "]";
@@ -290,10 +306,12 @@ std::string table5_csv(const json& study) {
 }
 
 int run_reproduce(const std::string& studies_dir, const std::string& out_dir) {
+  const std::string f5 = (std::filesystem::path(studies_dir) / "table5.json").string();
   const std::string f6 = (std::filesystem::path(studies_dir) / "table6.json").string();
-  const json study = read_input_file(f6);
+  const json table5 = load_study(f5);
+  const json study = load_study(f6);
   std::filesystem::create_directories(out_dir);
-  const std::string t5md = table5_markdown(study), t5csv = table5_csv(study);
+  const std::string t5md = table5_markdown(table5), t5csv = table5_csv(table5);
   const Table6Report rep = run_table6(study, f6);
   auto out = [&](const char* name) { return (std::filesystem::path(out_dir) / name).string(); };
   write_file_atomically(out("table5.md"), t5md);

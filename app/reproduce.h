@@ -44,6 +44,10 @@ struct Table6Report {
   double seconds = 0;          ///< wall time of the runs
 };
 
+/// Reads a study file; a "rows_from" key names a study file (relative to this one) whose "rows"
+/// are used, so Table 6 runs exactly the design rows of studies/table5.json. Throws InputError.
+nlohmann::json load_study(const std::string& path);
+
 /// Simulation input of one study row (study-level launch, row design/model overrides, variant) on
 /// top of the nominal default document. Throws InputError naming FILE: rows[i]... on bad data.
 SimulationInput study_row_input(const nlohmann::json& study, std::size_t row, const std::string& variant,

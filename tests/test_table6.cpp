@@ -50,7 +50,7 @@ std::map<std::string, Row> read_committed(const std::string& path) {
 TEST_CASE("Table 6 reproduces the committed results", "[table6][regression]") {
   const std::string dir = SADFOR_SOURCE_DIR;
   const std::string file = dir + "/studies/table6.json";
-  const nlohmann::json study = app::read_input_file(file);
+  const nlohmann::json study = app::load_study(file);
   const auto committed = read_committed(dir + "/results/table6.csv");
   const app::Table6Report rep = app::run_table6(study, file);
   REQUIRE(rep.cells.size() == committed.size());
@@ -78,7 +78,7 @@ TEST_CASE("Table 6 reproduces the committed results", "[table6][regression]") {
 TEST_CASE("Table 6 trends that the model reproduces", "[table6]") {
   const std::string dir = SADFOR_SOURCE_DIR;
   const std::string file = dir + "/studies/table6.json";
-  const app::Table6Report rep = app::run_table6(app::read_input_file(file), file);
+  const app::Table6Report rep = app::run_table6(app::load_study(file), file);
   // t falls as lambda grows (plastic rows only, every variant): measured to hold in every comparison.
   bool lambda_checked = false;
   for (const auto& [name, ok] : rep.trends) {
