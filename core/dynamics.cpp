@@ -116,18 +116,14 @@ Dynamics evaluate(const Model& m, const Branch& br, const Kinematics& kin, doubl
   const double wbp = sw * psid;
   const Vec f_corp = 2.0 * B.mp * w * wbp * rcp;
 
-  // Fixed-point resolution of bearing friction, eq. (D8): T_i = mu rho_i |R_i| where the reactions
-  // depend on the mesh and contact forces, which depend on T_i. Contraction factor ~ mu rho / r_b.
-  double T1 = mu * m.rho1 * f_cf1.norm(), T2 = mu * m.rho2 * B.m2 * w2 * L.O2.norm();
-  double T3 = mu * m.rho3 * B.m3 * w2 * L.O3.norm(), Tp = mu1 * m.rhop * f_cfp.norm();
   double phidd = 0, psidd = 0, P = 0, F12 = 0, F23 = 0;
-  Vec R1v, R2v, R3v, Rpv;
   const double Mc = d.drive_torque;
-  for (int it = 0; it < 40; ++it) {
-    const double Mtr = num2 * ((Mc - dir * T1) * num1 / den1 - dir * T2) / den2 - dir * T3;
+  // Accelerations and normal forces for given bearing friction torques (linear in them).
+  auto solve = [&](double t1, double t2, double t3, double tp) {
+    const double Mtr = num2 * ((Mc - dir * t1) * num1 / den1 - dir * t2) / den2 - dir * t3;
     if (br.coupled) {
       // eq. (E5): J phidd - q_phi P = Mtr ; Ip psi' phidd - q_psi P = -Ip psi'' phid^2 - dirp Tp + M_pc
-      const double rhs2 = -B.Ip * ddpsi * phid * phid - dirp * Tp + M_pc;
+      const double rhs2 = -B.Ip * ddpsi * phid * phid - dirp * tp + M_pc;
       const double det = -J * q_psi + q_phi * B.Ip * dpsi;
       phidd = (-Mtr * q_psi + q_phi * rhs2) / det;
       P = (J * rhs2 - B.Ip * dpsi * Mtr) / det;
@@ -135,21 +131,31 @@ Dynamics evaluate(const Model& m, const Branch& br, const Kinematics& kin, doubl
     } else {
       P = 0;
       phidd = Mtr / J;
-      psidd = br.dir_pallet == 0 ? 0.0 : (M_pc - dirp * Tp) / B.Ip;
+      psidd = br.dir_pallet == 0 ? 0.0 : (M_pc - dirp * tp) / B.Ip;
     }
-    F12 = (Mc - dir * T1 - B.I1 * phidd / m.N31) / den1;
-    F23 = (F12 * num1 - dir * T2 - B.I2 * phidd / m.N32) / den2;
+    F12 = (Mc - dir * t1 - B.I1 * phidd / m.N31) / den1;  // eq. (D4)
+    F23 = (F12 * num1 - dir * t2 - B.I2 * phidd / m.N32) / den2;
+  };
+  // Contact force on the wheel per unit normal force (escapement frame -> plate): normal kappa*n
+  // with n = (-sin theta, cos theta), friction -mu1 s_t u.
+  Vec fw_unit(0, 0);
+  if (br.coupled) {
+    const double st = std::sin(sc.theta), ct = std::cos(sc.theta);
+    const double kap = EscapementGeometry::kappa(surf);
+    fw_unit = L.to_plate(-kap * st - mu1 * s_t * ct, kap * ct - mu1 * s_t * st);
+  }
 
-    // Force vectors (plate frame). Tooth friction force from its moment on the driven gear.
+  // Fixed-point resolution of bearing friction, eq. (D8): T_i = mu rho_i |R_i| where the reactions
+  // depend on the mesh and contact forces, which depend on T_i. Contraction factor ~ mu rho / r_b.
+  double T1 = mu * m.rho1 * f_cf1.norm(), T2 = mu * m.rho2 * B.m2 * w2 * L.O2.norm();
+  double T3 = mu * m.rho3 * B.m3 * w2 * L.O3.norm(), Tp = mu1 * m.rhop * f_cfp.norm();
+  Vec R1v, R2v, R3v, Rpv;
+  for (int it = 0; it < 40; ++it) {
+    solve(T1, T2, T3, Tp);
+    // Force vectors (plate frame), eq. (D5). Tooth friction force from its moment on the driven gear.
     const Vec G1 = F12 * m.frame1.line + (L.s_gear2 * (-sg1 * mu * F12 * p1.l_p) / arm1) * m.frame1.perp;
     const Vec G2 = F23 * m.frame2.line + (L.s_wheel * (-sg2 * mu * F23 * p2.l_p) / arm2) * m.frame2.perp;
-    Vec Fw(0, 0);
-    if (br.coupled) {
-      const double st = std::sin(sc.theta), ct = std::cos(sc.theta);
-      const double kap = EscapementGeometry::kappa(surf);
-      // On the wheel: normal kappa*n*P (n = (-sin, cos)), friction -mu1 s_t P u.
-      Fw = L.to_plate(P * (-kap * st - mu1 * s_t * ct), P * (kap * ct - mu1 * s_t * st));
-    }
+    const Vec Fw = P * fw_unit;
     const Vec acm1 = zcross(sr * phidd / m.N31, rcm) - wb1 * wb1 * rcm;
     R1v = B.m1 * acm1 - f_cf1 - f_cor1 + G1;
     R2v = -B.m2 * w2 * L.O2 - G1 + G2;
@@ -167,22 +173,8 @@ Dynamics evaluate(const Model& m, const Branch& br, const Kinematics& kin, doubl
     d.iterations = it + 1;
     if (change <= 1e-13 * scale || scale == 0.0) break;
   }
-  // Final pass with the converged friction torques (keeps forces and accelerations consistent).
-  {
-    const double Mtr = num2 * ((Mc - dir * T1) * num1 / den1 - dir * T2) / den2 - dir * T3;
-    if (br.coupled) {
-      const double rhs2 = -B.Ip * ddpsi * phid * phid - dirp * Tp + M_pc;
-      const double det = -J * q_psi + q_phi * B.Ip * dpsi;
-      phidd = (-Mtr * q_psi + q_phi * rhs2) / det;
-      P = (J * rhs2 - B.Ip * dpsi * Mtr) / det;
-      psidd = dpsi * phidd + ddpsi * phid * phid;
-    } else {
-      phidd = Mtr / J;
-      psidd = br.dir_pallet == 0 ? 0.0 : (M_pc - dirp * Tp) / B.Ip;
-    }
-    F12 = (Mc - dir * T1 - B.I1 * phidd / m.N31) / den1;
-    F23 = (F12 * num1 - dir * T2 - B.I2 * phidd / m.N32) / den2;
-  }
+  // Final pass with the converged friction torques, so forces, accelerations and powers agree.
+  solve(T1, T2, T3, Tp);
   d.phidd = phidd;
   d.psidd = psidd;
   d.F12 = F12;

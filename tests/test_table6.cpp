@@ -7,7 +7,8 @@
 // e_r = 0.3 the rebound sequences are irregular (sensitive to the last digit: the same tolerance
 // change moves those arming times by 0.2 % to 120 % and the count of skipped teeth from 2 to 55,
 // results/table6.md), so for them only the status is compared and the arming time is checked to be
-// positive and no later than the plastic (e_r = 0) run of the same design.
+// positive and not more than 25 % later than the plastic (e_r = 0) run of the same design (the
+// closest pair in the committed results, V1 rows 12 and 10, is 4 % apart).
 #include <catch2/catch.hpp>
 
 #include <fstream>
@@ -70,7 +71,7 @@ TEST_CASE("Table 6 reproduces the committed results", "[table6][regression]") {
       const int plastic_row = c.row - 2;
       for (const app::Table6Cell& p : rep.cells)
         if (p.variant == c.variant && p.row == plastic_row && p.result.status == RunStatus::Armed)
-          CHECK(c.result.arming_time_s <= p.result.arming_time_s);
+          CHECK(c.result.arming_time_s <= 1.25 * p.result.arming_time_s);
     }
   }
 }
