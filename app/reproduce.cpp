@@ -292,7 +292,9 @@ std::string table5_markdown(const json& study) {
        << fmt(r.built.alpha_ex_deg, 3) << " | " << fmt(r.c, 2) << " | " << fmt(r.built.c_mm, 3) << " | " << fmt(r.er, 1)
        << " |\n";
   os << "\nRows 2 and 8 print alpha_en = 43.400 where the rule alpha_en = 90 - lambda/2 gives 43.300 (a typo in the "
-        "paper, model-notes section 2); every other printed value agrees with the construction within its rounding.\n";
+        "paper, model-notes section 2). Rows 4, 6, 10 and 12 print alpha_en = 42.250 where the rule gives 42.255 (the "
+        "printed value belongs to lambda = 95.50). Every other printed value agrees with the construction within its "
+        "rounding.\n";
   return os.str();
 }
 
