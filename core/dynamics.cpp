@@ -45,6 +45,19 @@ Model make_model(const SimulationInput& in) {
   return m;
 }
 
+void freeze_mesh_branch(const Model& m, Branch& br, double phi) {
+  // Looked up a hair ahead in the direction of motion, so that at a hand-over or pitch point (where
+  // the integrator restarts after the event) the branch is the one the contact moves into.
+  const double ahead1 = 1e-9 * br.dir_train * m.mesh1.p_b, ahead2 = 1e-9 * br.dir_train * m.mesh2.p_b;
+  const double arc1 = mesh1_arc(m, phi) + ahead1, arc2 = mesh2_arc(m, phi) + ahead2;
+  br.k1 = mesh_cell(m.mesh1, arc1);
+  br.k2 = mesh_cell(m.mesh2, arc2);
+  const double x1 = mesh_point(m.mesh1, arc1, br.k1).x, x2 = mesh_point(m.mesh2, arc2, br.k2).x;
+  br.side1 = x1 > 0 ? 1 : (x1 < 0 ? -1 : br.dir_train);
+  br.side2 = x2 > 0 ? 1 : (x2 < 0 ? -1 : br.dir_train);
+  br.mesh_frozen = true;
+}
+
 Dynamics evaluate(const Model& m, const Branch& br, const Kinematics& kin, double w) {
   const BodyMasses& B = m.mass;
   const PlateLayout& L = m.layout;
@@ -71,11 +84,11 @@ Dynamics evaluate(const Model& m, const Branch& br, const Kinematics& kin, doubl
   // Meshes: contact points, friction signs, eq. (G3)-(G4).
   // The loaded pair and the side of the pitch point follow from the arc alone; the simulator stops
   // the integration at every hand-over and pitch-point crossing, so each step sees one branch.
-  const double arc1 = mesh1_arc(m, phi), arc2 = mesh2_arc(m, phi);
-  const MeshPoint p1 = mesh_point(m.mesh1, arc1, mesh_cell(m.mesh1, arc1));
-  const MeshPoint p2 = mesh_point(m.mesh2, arc2, mesh_cell(m.mesh2, arc2));
-  const int side1 = p1.x > 0 ? 1 : (p1.x < 0 ? -1 : br.dir_train);
-  const int side2 = p2.x > 0 ? 1 : (p2.x < 0 ? -1 : br.dir_train);
+  Branch mb = br;
+  if (!br.mesh_frozen) freeze_mesh_branch(m, mb, phi);
+  const MeshPoint p1 = mesh_point(m.mesh1, mesh1_arc(m, phi), mb.k1);
+  const MeshPoint p2 = mesh_point(m.mesh2, mesh2_arc(m, phi), mb.k2);
+  const int side1 = mb.side1, side2 = mb.side2;
   const double sg1 = mesh_friction_sign(side1, br.dir_train);
   const double sg2 = mesh_friction_sign(side2, br.dir_train);
   const double mu = m.mu, mu1 = m.mu1;

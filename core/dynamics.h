@@ -45,6 +45,11 @@ struct Branch {
   int dir_pallet = 1;  ///< free motion: sign of psi-dot for the pallet bearing, 0 = pallet at rest
   int slide = 1;       ///< coupled: sign of (Bw + psi' Cp), fixes the sliding direction at the contact
   int lever = 1;       ///< coupled: sign of A (and of psi' = A/D), fixes the pallet's friction direction
+  /// When mesh_frozen, the loaded pairs k1, k2 and the sides of the pitch point side1, side2 (-1
+  /// approach, +1 recess) are used as given (held over one integration step); else they follow
+  /// from the contact arcs.
+  bool mesh_frozen = false;
+  int k1 = 0, k2 = 0, side1 = -1, side2 = -1;
 };
 
 struct Kinematics {
@@ -70,6 +75,10 @@ inline double mesh2_arc(const Model& m, double phi) { return m.s2_0 + m.mesh2.R_
 
 /// Rotor angle theta1 for the wheel angle phi.
 inline double rotor_angle(const Model& m, double phi) { return m.phi_C + (phi - m.phi0) / m.N31; }
+
+/// Sets br's mesh branch (k1, k2, side1, side2, mesh_frozen) to the one at wheel angle phi; at a
+/// pitch point the side is the one the contact moves into (dir_train).
+void freeze_mesh_branch(const Model& m, Branch& br, double phi);
 
 /// Evaluates the equations of motion. In coupled motion psi and psidot are taken from the
 /// constraint (k.psi, k.psidot are ignored). omega: spin rate, rad/s.

@@ -136,7 +136,7 @@ class EventIntegrator {
     if (settings_.method == IntegratorSettings::Method::DormandPrince) {
       t_new_ = t;
       x_new_ = y;
-      sys.rhs(x_new_, dxdt_new_, t_new_);
+      frozen(sys, y).rhs(x_new_, dxdt_new_, t_new_);
       ++stats_.rhs_evals;
     }
   }
@@ -170,10 +170,29 @@ class EventIntegrator {
   double t() const { return t_; }
   const State& y() const { return y_; }
   const IntegratorSettings& settings() const { return settings_; }
+
+  /// Right-hand side used for one step from y: System::frozen_at(y) when the system offers it (a
+  /// piecewise-smooth system returns its right-hand side with the smooth branch at y held for the
+  /// whole step, so that trial stages beyond a known discontinuity extrapolate smoothly and the
+  /// event at the discontinuity is located on a smooth step), else the system itself.
+  template <class Sys>
+  static auto frozen(const Sys& sys, const State& y) {
+    if constexpr (requires { sys.frozen_at(y); }) {
+      return sys.frozen_at(y);
+    } else {
+      return SysRef<Sys>{&sys};
+    }
+  }
   /// Current DOPRI5 step-size proposal (the next trial step, before max_step clamping).
   double step_size() const { return dt_; }
 
  private:
+  template <class Sys>
+  struct SysRef {
+    const Sys* sys;
+    void rhs(const State& y, State& dydt, double t) const { sys->rhs(y, dydt, t); }
+  };
+
   using Dopri = boost::numeric::odeint::runge_kutta_dopri5<State>;
   using ErrorChecker =
       boost::numeric::odeint::default_error_checker<double, Dopri::algebra_type, Dopri::operations_type>;
@@ -288,9 +307,10 @@ class EventIntegrator {
   template <class Sys>
   void dopri_step(const Sys& sys) {
     long evals = 0;
-    auto f = [&sys, &evals](const State& y, State& dydt, double t) {
+    const auto step_rhs = frozen(sys, x_new_);
+    auto f = [&step_rhs, &evals](const State& y, State& dydt, double t) {
       ++evals;
-      sys.rhs(y, dydt, t);
+      step_rhs.rhs(y, dydt, t);
     };
     double dt = dt_;
     if (settings_.max_step > 0) dt = std::min(dt, settings_.max_step);
@@ -383,8 +403,9 @@ class EventIntegrator {
       const State y0 = y_;
       const double t1 = t0 + settings_.rk4_step >= t_end ? t_end : t0 + settings_.rk4_step;
       // The solution inside the step is RK4(y0, s - t0): the event state is an RK4 step of length h*.
-      auto state_at = [&](double s, State& y) { y = rk4_step(sys, t0, y0, s - t0); };
-      const State y1 = rk4_step(sys, t0, y0, t1 - t0);
+      const auto step_rhs = frozen(sys, y0);
+      auto state_at = [&](double s, State& y) { y = rk4_step(step_rhs, t0, y0, s - t0); };
+      const State y1 = rk4_step(step_rhs, t0, y0, t1 - t0);
       ++stats_.steps;
       auto no_sample = [](int) { return 0.0; };
       const EventHit hit = scan(sys, t1, 0, no_sample, state_at, &y1);

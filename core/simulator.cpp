@@ -72,6 +72,26 @@ struct GuardSpec {
   int tooth_mod = 0;  ///< tooth index modulo the number of teeth (index into the sine tables)
 };
 
+/// Right-hand side of one mode in dimensionless time tau = omega t (rates divided by omega).
+void mode_rhs(const Model& m, const Branch& br, double w, const State& y, State& dy) {
+  const Dynamics d = evaluate(m, br, {y[0], y[1] * w, y[2], y[3] * w}, w);
+  const double w2 = w * w;
+  dy[0] = y[1];
+  dy[1] = d.phidd / w2;
+  dy[2] = br.coupled ? d.dpsi * y[1] : y[3];
+  dy[3] = d.psidd / w2;
+  dy[4] = -d.friction_power / (w2 * w * kEnergyScale);
+}
+
+/// The right-hand side with the mesh branch held for one step (see EventIntegrator::frozen): the
+/// hand-overs and pitch points are discontinuities at known wheel angles, stopped at by guards.
+struct FrozenRhs {
+  const Model* m;
+  Branch br;
+  double w;
+  void rhs(const State& y, State& dy, double) const { mode_rhs(*m, br, w, y, dy); }
+};
+
 /// One smooth mode of the hybrid system, as seen by the integrator. Pure: all members const.
 struct ModeSystem {
   const Model* m;
@@ -90,19 +110,12 @@ struct ModeSystem {
 
   Kinematics kin(const State& y) const { return {y[0], y[1] * w, y[2], y[3] * w}; }
 
-  void rhs(const State& y, State& dy, double) const {
-    const Dynamics d = evaluate(*m, br, kin(y), w);
-    const double w2 = w * w;
-    dy[0] = y[1];
-    dy[1] = d.phidd / w2;
-    if (br.coupled) {
-      dy[2] = d.dpsi * y[1];
-      dy[3] = d.psidd / w2;
-    } else {
-      dy[2] = y[3];
-      dy[3] = d.psidd / w2;
-    }
-    dy[4] = -d.friction_power / (w2 * w * kEnergyScale);
+  void rhs(const State& y, State& dy, double) const { mode_rhs(*m, br, w, y, dy); }
+
+  FrozenRhs frozen_at(const State& y) const {
+    FrozenRhs f{m, br, w};
+    freeze_mesh_branch(*m, f.br, y[0]);
+    return f;
   }
 
   int num_guards() const { return n; }
