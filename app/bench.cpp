@@ -15,7 +15,7 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-constexpr double kRk4StartStep = 1e-2;
+constexpr double kRk4StartStep = 0.2;  // coarse enough that the search, not the start, sets the step
 constexpr double kRk4FloorStep = 1e-5;
 constexpr double kAccuracy = 1e-6;    ///< required |relative error| of the arming time
 constexpr double kErrorFloor = 1e-7;  ///< below this the comparison is limited by the reference itself

@@ -30,7 +30,7 @@ struct BenchReport {
 /// Runs the benchmark on `nominal` (its model options are overridden per method). Throws
 /// std::runtime_error when the reference run does not arm, since no error can then be measured.
 ///
-/// RK4 step choice: starting at 1e-2, the step is halved until |rk4 error| <= max(|DOPRI5 error|, 1e-7)
+/// RK4 step choice: starting at 0.2, the step is halved until |rk4 error| <= max(|DOPRI5 error|, 1e-7)
 /// or the step reaches the floor 1e-5 (the floor is tried last), so the speedup compares runs of
 /// matched accuracy where RK4 can reach it.
 BenchReport run_bench(const SimulationInput& nominal, const BenchOptions& opt);

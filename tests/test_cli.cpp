@@ -264,9 +264,9 @@ TEST_CASE("cli: bench --json prints exactly the report keys") {
   CHECK(j.size() == expected_keys.size());
   for (const auto& [key, unused] : expected_keys) CHECK(j.contains(key));
   CHECK(j["repeats"] == 1);
-  // The RK4 step is one of the halvings of 1e-2, or the 1e-5 floor.
+  // The RK4 step is one of the halvings of 0.2, or the 1e-5 floor.
   const double step = j["rk4_step"].get<double>();
-  CHECK(step <= 1e-2);
+  CHECK(step <= 0.2);
   CHECK(step >= 1e-5);
   CHECK(j["reference_arming_time_s"].get<double>() > 0);
   CHECK(j["speedup"].get<double>() ==
