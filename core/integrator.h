@@ -365,18 +365,26 @@ class EventIntegrator {
       };
       const EventHit hit =
           scan(sys, limit, n_probe + k1 - k0, sample, state_at, limit == t_new_ ? &x_new_ : nullptr);
-      if (hit.found) {
-        t_ = hit.t;
-        y_ = hit.y;
-        pending_restart_ = true;
-        observer(t_, static_cast<const State&>(y_));
-        return hit;
-      }
-      t_ = limit;
-      y_ = hit.y;
-      observer(t_, static_cast<const State&>(y_));
-      if (limit == t_end) return EventHit{false, -1, t_, y_};
+      EventHit out;
+      if (settle(hit, limit, t_end, observer, out)) return out;
     }
+  }
+
+  /// Moves the current point to the event of a scan, or to the scanned limit, and reports it to
+  /// the observer; true (with the result in out) when advance returns: at an event or at t_end.
+  template <class Obs>
+  bool settle(const EventHit& hit, double limit, double t_end, Obs& observer, EventHit& out) {
+    t_ = hit.found ? hit.t : limit;
+    y_ = hit.y;
+    observer(t_, static_cast<const State&>(y_));
+    if (hit.found) {
+      pending_restart_ = true;
+      out = hit;
+      return true;
+    }
+    if (limit != t_end) return false;
+    out = EventHit{false, -1, t_, y_};
+    return true;
   }
 
   /// Classical RK4 step of length h from (t0, y0).
@@ -409,17 +417,8 @@ class EventIntegrator {
       ++stats_.steps;
       auto no_sample = [](int) { return 0.0; };
       const EventHit hit = scan(sys, t1, 0, no_sample, state_at, &y1);
-      if (hit.found) {
-        t_ = hit.t;
-        y_ = hit.y;
-        pending_restart_ = true;
-        observer(t_, static_cast<const State&>(y_));
-        return hit;
-      }
-      t_ = t1;
-      y_ = y1;
-      observer(t_, static_cast<const State&>(y_));
-      if (t1 == t_end) return EventHit{false, -1, t_, y_};
+      EventHit out;
+      if (settle(hit, t1, t_end, observer, out)) return out;
     }
   }
 
