@@ -65,11 +65,8 @@ EscapementGeometry make_escapement(const EscapementDesign& d) {
   return g;
 }
 
-namespace {
-
-/// surface_contact with the sines and cosines of phi and theta already known.
-SurfaceContact contact_from(const EscapementGeometry& G, Surface s, double theta, double st, double ct, double sp,
-                            double cp) {
+SurfaceContact surface_contact(const EscapementGeometry& G, Surface s, double theta, double st, double ct, double sp,
+                               double cp) {
   SurfaceContact k{};
   k.theta = theta;
   const double s_pt = sp * ct - cp * st;  // sin(phi - theta)
@@ -86,15 +83,16 @@ SurfaceContact contact_from(const EscapementGeometry& G, Surface s, double theta
   return k;
 }
 
-}  // namespace
-
 SurfaceContact surface_contact(const EscapementGeometry& G, Surface s, double phi, double psi) {
   const double theta = psi + G.arm_offset(s) + G.alpha(s);
-  return contact_from(G, s, theta, std::sin(theta), std::cos(theta), std::sin(phi), std::cos(phi));
+  return surface_contact(G, s, theta, std::sin(theta), std::cos(theta), std::sin(phi), std::cos(phi));
 }
 
 double penetration_guard(const EscapementGeometry& G, Surface s, double phi, double psi, int* active) {
-  const SurfaceContact k = surface_contact(G, s, phi, psi);
+  return penetration_guard(G, s, surface_contact(G, s, phi, psi), active);
+}
+
+double penetration_guard(const EscapementGeometry& G, Surface s, const SurfaceContact& k, int* active) {
   const double parts[3] = {k.gap, -k.g, k.g - G.face_length(s)};
   int i = 0;
   if (parts[1] > parts[i]) i = 1;
@@ -120,7 +118,7 @@ Constraint solve_constraint(const EscapementGeometry& G, Surface s, double phi) 
   const double sb = ty / rho, cb = tx / rho, cq = std::sqrt(1.0 - q * q);
   const double st = sb * cq + cb * q, ct = cb * cq - sb * q;
   r.psi = theta - alpha - G.arm_offset(s);
-  r.contact = contact_from(G, s, theta, st, ct, sp, cp);
+  r.contact = surface_contact(G, s, theta, st, ct, sp, cp);
   const SurfaceContact& k = r.contact;
   // eq. (M7): psi' = A/D; eq. (M8): psi'' from differentiating A/D with theta' = psi'.
   r.dpsi = k.A / k.D;

@@ -58,9 +58,17 @@ struct SurfaceContact {
 };
 SurfaceContact surface_contact(const EscapementGeometry& g, Surface s, double phi_tip, double psi);
 
+/// surface_contact with the surface angle theta and the sines and cosines of phi_tip and theta
+/// already known (callers evaluating many teeth share them).
+SurfaceContact surface_contact(const EscapementGeometry& g, Surface s, double theta, double sin_theta,
+                               double cos_theta, double sin_phi, double cos_phi);
+
 /// Penetration guard: max(gap, -g, g - face_length); negative iff the tip is inside the region
 /// behind the working face. Continuous, so its zero crossings can be located by bracketing.
 double penetration_guard(const EscapementGeometry& g, Surface s, double phi_tip, double psi,
+                         int* active_component = nullptr);
+/// The same from a contact already computed for surface s.
+double penetration_guard(const EscapementGeometry& g, Surface s, const SurfaceContact& k,
                          int* active_component = nullptr);
 
 /// The coupled-motion constraint f(phi, psi) = 0 solved for psi, with d psi/d phi and d2 psi/d phi2.

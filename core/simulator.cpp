@@ -121,50 +121,35 @@ struct ModeSystem {
   int num_guards() const { return n; }
   Crossing crossing(int i) const { return g[i].crossing; }
 
-  /// All guards at once (the integrator prefers this): one constraint solve and at most one
-  /// dynamics evaluation shared by every guard of the mode.
-  void guards(const State& y, double, double* out) const {
-    const EscapementGeometry& E = m->esc;
+  /// What the guards of one state share: the coupled contact (one constraint solve) and the sines
+  /// and cosines of phi and of both surface angles (each candidate tooth by angle addition).
+  struct Shared {
     Constraint c{};
-    if (br.coupled) c = solve_constraint(E, br.surface, y[0] + br.tooth * E.pitch);
-    const double psi = br.coupled ? c.psi : y[2];
-    // Penetration guards share the sines of phi and of each surface angle (angle addition per tooth).
-    const double sp = std::sin(y[0]), cp = std::cos(y[0]);
-    double st[2], ct[2];
-    for (int s = 0; s < 2; ++s) {
-      const Surface surf = static_cast<Surface>(s);
-      const double th = psi + E.arm_offset(surf) + E.alpha(surf);
-      st[s] = std::sin(th);
-      ct[s] = std::cos(th);
+    double sp = 0, cp = 0;
+    double th[2]{}, st[2]{}, ct[2]{};
+  };
+
+  Shared shared(const State& y) const {
+    const EscapementGeometry& E = m->esc;
+    Shared sh;
+    if (br.coupled) sh.c = solve_constraint(E, br.surface, y[0] + br.tooth * E.pitch);
+    const double psi = br.coupled ? sh.c.psi : y[2];
+    sh.sp = std::sin(y[0]);
+    sh.cp = std::cos(y[0]);
+    for (int k = 0; k < 2; ++k) {
+      const Surface surf = static_cast<Surface>(k);
+      sh.th[k] = psi + E.arm_offset(surf) + E.alpha(surf);
+      sh.st[k] = std::sin(sh.th[k]);
+      sh.ct[k] = std::cos(sh.th[k]);
     }
-    for (int i = 0; i < n; ++i) {
-      const GuardSpec& s = g[i];
-      switch (s.kind) {
-        case GuardKind::FaceEnd: out[i] = c.contact.g / E.b; break;
-        case GuardKind::FaceFar: out[i] = (c.contact.g - E.face_length(br.surface)) / E.b; break;
-        case GuardKind::SlideFlip: out[i] = (c.contact.Bw + c.dpsi * c.contact.Cp) / E.b; break;
-        case GuardKind::LeverFlip: out[i] = c.contact.A / E.b; break;
-        case GuardKind::Wedge: out[i] = c.contact.D / E.b - kWedgeRatio; break;
-        case GuardKind::Penetration: {
-          const int si = static_cast<int>(s.surface);
-          const double cj = tooth_cos[s.tooth_mod], sj = tooth_sin[s.tooth_mod];
-          const double spj = sp * cj + cp * sj, cpj = cp * cj - sp * sj;  // sin, cos of phi + j*pitch
-          const double s_pt = spj * ct[si] - cpj * st[si], c_pt = cpj * ct[si] + spj * st[si];
-          const double f = E.b * s_pt - E.a * st[si] + E.c * E.sin_alpha(s.surface);  // eq. (M4)
-          const double D = E.a * ct[si] + E.b * c_pt;
-          const double gpos = EscapementGeometry::sigma(s.surface) * (D - E.c * E.cos_alpha(s.surface));
-          const double gap = EscapementGeometry::kappa(s.surface) * f;
-          out[i] = std::max({gap, -gpos, gpos - E.face_length(s.surface)}) / E.b;
-          break;
-        }
-        default: out[i] = guard(i, y, 0.0);
-      }
-    }
+    return sh;
   }
 
-  double guard(int i, const State& y, double) const {
+  /// Guard i at y (dimensionless), given what the guards share.
+  double value(int i, const State& y, const Shared& sh) const {
     const GuardSpec& s = g[i];
     const EscapementGeometry& E = m->esc;
+    const SurfaceContact& k = sh.c.contact;
     switch (s.kind) {
       case GuardKind::Arming: return (y[0] - m->phi0 - m->phi_cut);
       case GuardKind::MeshHandOver:
@@ -177,31 +162,35 @@ struct ModeSystem {
       }
       case GuardKind::TrainStop: return y[1];
       case GuardKind::PalletStop: return y[3];
-      case GuardKind::FaceEnd:
-      case GuardKind::FaceFar: {
-        const Constraint c = solve_constraint(E, br.surface, y[0] + br.tooth * E.pitch);
-        if (s.kind == GuardKind::FaceEnd) return c.contact.g / E.b;
-        return (c.contact.g - E.face_length(br.surface)) / E.b;
-      }
+      case GuardKind::FaceEnd: return k.g / E.b;
+      case GuardKind::FaceFar: return (k.g - E.face_length(br.surface)) / E.b;
       case GuardKind::Separation: {
         const Dynamics d = evaluate(*m, br, kin(y), w);
         return d.Pn / (w * w * m->mass.mp * m->layout.O4.norm());
       }
-      case GuardKind::SlideFlip: {
-        const Constraint c = solve_constraint(E, br.surface, y[0] + br.tooth * E.pitch);
-        return (c.contact.Bw + c.dpsi * c.contact.Cp) / E.b;
-      }
-      case GuardKind::LeverFlip: return solve_constraint(E, br.surface, y[0] + br.tooth * E.pitch).contact.A / E.b;
-      case GuardKind::Wedge:
-        return solve_constraint(E, br.surface, y[0] + br.tooth * E.pitch).contact.D / E.b - kWedgeRatio;
+      case GuardKind::SlideFlip: return (k.Bw + sh.c.dpsi * k.Cp) / E.b;
+      case GuardKind::LeverFlip: return k.A / E.b;
+      case GuardKind::Wedge: return k.D / E.b - kWedgeRatio;
       case GuardKind::Penetration: {
-        const double psi = br.coupled ? solve_constraint(E, br.surface, y[0] + br.tooth * E.pitch).psi : y[2];
-        return penetration_guard(E, s.surface, y[0] + s.tooth * E.pitch, psi) / E.b;
+        const int si = static_cast<int>(s.surface);
+        const double cj = tooth_cos[s.tooth_mod], sj = tooth_sin[s.tooth_mod];
+        const double spj = sh.sp * cj + sh.cp * sj, cpj = sh.cp * cj - sh.sp * sj;  // phi + j*pitch
+        const SurfaceContact kt = surface_contact(E, s.surface, sh.th[si], sh.st[si], sh.ct[si], spj, cpj);
+        return penetration_guard(E, s.surface, kt) / E.b;
       }
       case GuardKind::Refresh: return (y[0] - phi_ref) - 25.0 * deg;
     }
     return 1.0;
   }
+
+  /// All guards at once (the integrator prefers this, so they share one Shared).
+  void guards(const State& y, double, double* out) const {
+    const Shared sh = shared(y);
+    for (int i = 0; i < n; ++i) out[i] = value(i, y, sh);
+  }
+
+  /// One guard (used when the integrator locates a root).
+  double guard(int i, const State& y, double) const { return value(i, y, shared(y)); }
 };
 
 /// Post-impact rates within round-off of zero (a sticking plastic impact stops both bodies) are
