@@ -19,6 +19,8 @@ find_package(nlohmann_json 3.11 REQUIRED)
 find_package(Boost 1.74 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Catch2 2.13 REQUIRED)
+find_package(TBB REQUIRED)
+find_package(NLopt REQUIRED)
 
 # Simulation core: thread-agnostic physics, integration and the hybrid run.
 file(GLOB SADFOR_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/core/*.cpp)
@@ -27,11 +29,17 @@ target_include_directories(sadfor_core PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(sadfor_core PUBLIC Eigen3::Eigen Boost::boost)
 target_compile_options(sadfor_core PRIVATE -Wall -Wextra -Wpedantic)
 
+# Studies and optimization: the only place with threads (oneTBB) and NLopt.
+file(GLOB SADFOR_OPT_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/optimizer/*.cpp)
+add_library(sadfor_optimizer STATIC ${SADFOR_OPT_SOURCES})
+target_link_libraries(sadfor_optimizer PUBLIC sadfor_core nlohmann_json::nlohmann_json TBB::tbb NLopt::nlopt)
+target_compile_options(sadfor_optimizer PRIVATE -Wall -Wextra -Wpedantic)
+
 # Input/output and the command line.
 file(GLOB SADFOR_APP_LIB_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/app/*.cpp)
 list(FILTER SADFOR_APP_LIB_SOURCES EXCLUDE REGEX ".*/main\\.cpp$")
 add_library(sadfor_app STATIC ${SADFOR_APP_LIB_SOURCES})
-target_link_libraries(sadfor_app PUBLIC sadfor_core nlohmann_json::nlohmann_json CLI11::CLI11)
+target_link_libraries(sadfor_app PUBLIC sadfor_core sadfor_optimizer nlohmann_json::nlohmann_json CLI11::CLI11)
 target_compile_options(sadfor_app PRIVATE -Wall -Wextra)
 
 add_executable(sadfor app/main.cpp)

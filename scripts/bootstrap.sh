@@ -3,7 +3,7 @@
 # sadfor needs and configures and builds a CMake build directory.
 
 SADFOR_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-SADFOR_PACKAGES=(build-essential cmake libeigen3-dev nlohmann-json3-dev catch2 libboost-dev libcli11-dev gnuplot-nox)
+SADFOR_PACKAGES=(build-essential cmake libeigen3-dev nlohmann-json3-dev catch2 libboost-dev libcli11-dev libtbb-dev libnlopt-cxx-dev gnuplot-nox)
 
 # Installs whichever of SADFOR_PACKAGES is missing. Needs root; otherwise prints the command to run
 # and exits 1, so nothing half-installed is left behind.
