@@ -53,11 +53,14 @@ SimulationInput study_row_input(const json& study, std::size_t row, const std::s
                                 const std::string& file, const json& base_overrides) {
   const std::string where = file + ": rows[" + std::to_string(row) + "]";
   json doc = default_input_json();
+  if (study.contains("base"))
+    for (const auto& [section, part] : study.at("base").items()) doc[section].update(part);
   for (const char* section : {"design", "model", "launch", "train", "materials"}) {
     if (base_overrides.contains(section)) doc[section].update(base_overrides.at(section));
   }
-  if (study.contains("launch")) doc["launch"].update(study.at("launch"));
-  if (study.contains("model")) doc["model"].update(study.at("model"));
+  const json& cases = require(study, "cases", file);
+  if (!cases.is_array() || cases.empty()) throw InputError(file + ": cases: value " + cases.dump() + ": must be a non-empty array");
+  doc["launch"].update(require(cases[0], "launch", file + ": cases[0]"));
   const json& r = study.at("rows").at(row);
   for (const char* section : {"design", "model"}) {
     if (r.contains(section)) {
@@ -73,21 +76,36 @@ SimulationInput study_row_input(const json& study, std::size_t row, const std::s
   }
 }
 
+json study_variants(const json& study, const std::string& file) {
+  for (const json& v : require(study, "variables", file))
+    if (v.value("key", std::string()) == "design.variant") return require(v, "values", file + ": variables");
+  throw InputError(file + ": variables: value missing: needs {\"key\": \"design.variant\", \"values\": [...]}");
+}
+
+bool table6_paper_value(const json& pv, std::size_t i, Table6Cell& c) {
+  if (i >= pv.size() || !pv[i].is_array() || pv[i].size() != 3) return false;
+  c.has_paper = true;
+  c.paper_t_s = pv[i][0].get<double>();
+  c.paper_Np = pv[i][1].get<double>();
+  c.paper_s_m = pv[i][2].get<double>();
+  return true;
+}
+
 Table6Report run_table6(const json& study, const std::string& file, const json& base_overrides) {
-  Table6Report rep;
-  rep.title = study.value("title", std::string("Table 6"));
   const json& rows = require(study, "rows", file);
-  const json& variants = require(study, "variants", file);
   const json& paper = require(study, "paper", file);
+  std::vector<std::string> vs;
+  for (const auto& vj : study_variants(study, file)) vs.push_back(vj.get<std::string>());
   const auto t0 = std::chrono::steady_clock::now();
-  for (const auto& vj : variants) {
-    const std::string v = vj.get<std::string>();
+  std::vector<Table6Cell> cells;
+  for (const std::string& v : vs) {
     const json& pv = require(paper, v, file + ": paper");
     for (std::size_t i = 0; i < rows.size(); ++i) {
       Table6Cell c;
       c.row = rows[i].value("no", static_cast<int>(i + 1));
       c.variant = v;
       const SimulationInput in = study_row_input(study, i, v, file, base_overrides);
+      c.restitution = in.model.restitution;
       c.result = simulate(in);
       if (in.model.restitution > 0) {
         SimulationInput fine = in;
@@ -97,29 +115,34 @@ Table6Report run_table6(const json& study, const std::string& file, const json& 
         c.spread_t = rf.status == c.result.status ? std::abs(rf.arming_time_s / c.result.arming_time_s - 1.0) : 1.0;
         c.spread_skips = rf.tooth_skips;
       }
-      if (i < pv.size() && pv[i].is_array() && pv[i].size() == 3) {
-        c.has_paper = true;
-        c.paper_t_s = pv[i][0].get<double>();
-        c.paper_Np = pv[i][1].get<double>();
-        c.paper_s_m = pv[i][2].get<double>();
-        ++rep.paper_cells;
-        if (c.result.status == RunStatus::Armed) {
-          c.err_t = c.result.arming_time_s / c.paper_t_s - 1.0;
-          c.err_Np = c.result.revolutions_to_arm / c.paper_Np - 1.0;
-          c.err_s = c.result.safety_distance_m / c.paper_s_m - 1.0;
-          ++rep.compared;
-          rep.mean_abs_err_t += std::abs(c.err_t);
-          rep.mean_abs_err_Np += std::abs(c.err_Np);
-          rep.mean_abs_err_s += std::abs(c.err_s);
-          rep.max_abs_err_t = std::max(rep.max_abs_err_t, std::abs(c.err_t));
-          rep.max_abs_err_Np = std::max(rep.max_abs_err_Np, std::abs(c.err_Np));
-          rep.max_abs_err_s = std::max(rep.max_abs_err_s, std::abs(c.err_s));
-        }
-      }
-      rep.cells.push_back(std::move(c));
+      table6_paper_value(pv, i, c);
+      cells.push_back(std::move(c));
     }
   }
+  Table6Report rep = table6_report(study.value("title", std::string("Table 6")), std::move(cells), vs);
   rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return rep;
+}
+
+Table6Report table6_report(std::string title, std::vector<Table6Cell> cells, const std::vector<std::string>& vs) {
+  Table6Report rep;
+  rep.title = std::move(title);
+  rep.cells = std::move(cells);
+  for (Table6Cell& c : rep.cells) {
+    if (!c.has_paper) continue;
+    ++rep.paper_cells;
+    if (c.result.status != RunStatus::Armed) continue;
+    c.err_t = c.result.arming_time_s / c.paper_t_s - 1.0;
+    c.err_Np = c.result.revolutions_to_arm / c.paper_Np - 1.0;
+    c.err_s = c.result.safety_distance_m / c.paper_s_m - 1.0;
+    ++rep.compared;
+    rep.mean_abs_err_t += std::abs(c.err_t);
+    rep.mean_abs_err_Np += std::abs(c.err_Np);
+    rep.mean_abs_err_s += std::abs(c.err_s);
+    rep.max_abs_err_t = std::max(rep.max_abs_err_t, std::abs(c.err_t));
+    rep.max_abs_err_Np = std::max(rep.max_abs_err_Np, std::abs(c.err_Np));
+    rep.max_abs_err_s = std::max(rep.max_abs_err_s, std::abs(c.err_s));
+  }
   if (rep.compared > 0) {
     rep.mean_abs_err_t /= rep.compared;
     rep.mean_abs_err_Np /= rep.compared;
@@ -137,11 +160,8 @@ Table6Report run_table6(const json& study, const std::string& file, const json& 
     if (s.n > 0) s.mean /= s.n;
     rep.subsets.push_back(s);
   };
-  auto restitution = [&](const Table6Cell& c) {
-    return rows[c.row - 1].contains("model") ? rows[c.row - 1]["model"].value("restitution", 0.0) : 0.0;
-  };
-  subset("e_r = 0 cells", [&](const Table6Cell& c) { return restitution(c) == 0.0; });
-  subset("e_r = 0.3 cells", [&](const Table6Cell& c) { return restitution(c) > 0.0; });
+  subset("e_r = 0 cells", [&](const Table6Cell& c) { return c.restitution == 0.0; });
+  subset("e_r = 0.3 cells", [&](const Table6Cell& c) { return c.restitution > 0.0; });
   subset("cells without a tooth skip", [](const Table6Cell& c) { return c.result.tooth_skips == 0; });
   subset("cells with tooth skips", [](const Table6Cell& c) { return c.result.tooth_skips > 0; });
 
@@ -162,8 +182,6 @@ Table6Report run_table6(const json& study, const std::string& file, const json& 
     }
     rep.trends.push_back({name + ": holds in " + std::to_string(ok) + " of " + std::to_string(n) + " comparisons", n > 0 && ok == n});
   };
-  std::vector<std::string> vs;
-  for (const auto& vj : variants) vs.push_back(vj.get<std::string>());
   std::vector<std::pair<std::pair<std::string, int>, std::pair<std::string, int>>> lam, bsm, mat, rest;
   for (const std::string& v : vs) {
     for (int base : {0, 6})

@@ -23,6 +23,7 @@ struct Table6Cell {
   /// irregular rebound sequence is determined (relative change of t, and its tooth skips); -1 if not run.
   double spread_t = -1;
   int spread_skips = 0;
+  double restitution = 0;  ///< e_r of the cell's run
 };
 
 struct Table6Report {
@@ -52,6 +53,16 @@ nlohmann::json load_study(const std::string& path);
 /// top of the nominal default document. Throws InputError naming FILE: rows[i]... on bad data.
 SimulationInput study_row_input(const nlohmann::json& study, std::size_t row, const std::string& variant,
                                 const std::string& file, const nlohmann::json& base_overrides = nlohmann::json::object());
+
+/// The report of finished cells (result, paper values and restitution filled in; errors, summary,
+/// subsets and the paper's trend checks computed here). `variants` gives the variant order.
+Table6Report table6_report(std::string title, std::vector<Table6Cell> cells, const std::vector<std::string>& variants);
+
+/// Paper value [t, N_p, s] of row index i (0-based) of one variant's list, if the study prints one.
+bool table6_paper_value(const nlohmann::json& variant_values, std::size_t i, Table6Cell& cell);
+
+/// The values of the study's design.variant variable (Table 6's variant columns). Throws InputError.
+nlohmann::json study_variants(const nlohmann::json& study, const std::string& file);
 
 Table6Report run_table6(const nlohmann::json& study, const std::string& file,
                         const nlohmann::json& base_overrides = nlohmann::json::object());

@@ -1,0 +1,420 @@
+#include "app/study.h"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include <unistd.h>
+
+#include "app/config_json.h"
+#include "app/output.h"
+#include "app/progress.h"
+#include "app/study_outputs.h"
+#include "core/escapement.h"
+#include "optimizer/evaluation_log.h"
+#include "optimizer/evaluator.h"
+#include "optimizer/sampling.h"
+
+namespace sadfor::app {
+
+namespace {
+
+using nlohmann::json;
+
+const std::set<std::string> kTopKeys = {"name", "title", "note", "base", "rows", "rows_from", "variables", "sampling",
+                                        "cases", "layout", "paper", "figure"};
+const std::set<std::string> kSections = {"design", "model", "launch", "train", "materials"};
+
+std::string path_in_dir(const std::string& dir, const std::string& name) {
+  return (std::filesystem::path(dir) / name).string();
+}
+
+[[noreturn]] void fail(const std::string& where, const json& value, const std::string& rule) {
+  throw InputError(where + ": value " + value.dump() + ": " + rule);
+}
+
+const json& need(const json& j, const std::string& key, const std::string& where) {
+  if (!j.is_object() || !j.contains(key)) throw InputError(where + "." + key + ": value missing: required");
+  return j.at(key);
+}
+
+double finite_number(const json& j, const std::string& where) {
+  if (!j.is_number()) fail(where, j, "must be a number");
+  const double v = j.get<double>();
+  if (!std::isfinite(v)) fail(where, j, "must be finite");
+  return v;
+}
+
+/// Writes value at a dotted path (section.field[.sub...]) of a simulate document.
+void set_path(json& doc, const std::string& key, const json& value) {
+  json* node = &doc;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t dot = key.find('.', start);
+    const std::string part = key.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
+    if (dot == std::string::npos) {
+      (*node)[part] = value;
+      return;
+    }
+    node = &(*node)[part];
+    start = dot + 1;
+  }
+}
+
+/// Merges a partial simulate document (sections only) into doc, naming bad structure at `where`.
+void merge_sections(json& doc, const json& part, const std::string& where, const std::set<std::string>& allowed) {
+  if (!part.is_object()) fail(where, part, "must be an object");
+  for (const auto& [k, v] : part.items()) {
+    if (!allowed.count(k)) fail(where + "." + k, v, "unknown section (expected one of design, model, train, materials" +
+                                                        std::string(allowed.count("launch") ? ", launch)" : ")"));
+    if (!v.is_object()) fail(where + "." + k, v, "must be an object");
+    doc[k].update(v, true);
+  }
+}
+
+std::vector<StudyVariable> parse_variables(const json& vars, const std::string& where) {
+  std::vector<StudyVariable> out;
+  if (!vars.is_array()) fail(where, vars, "must be an array of variables");
+  std::set<std::string> seen;
+  for (std::size_t i = 0; i < vars.size(); ++i) {
+    const std::string w = where + "[" + std::to_string(i) + "]";
+    const json& v = vars[i];
+    if (!v.is_object()) fail(w, v, "must be an object {key, values} or {key, min, max[, count]}");
+    for (const auto& [k, x] : v.items())
+      if (k != "key" && k != "values" && k != "min" && k != "max" && k != "count") fail(w + "." + k, x, "unknown key");
+    StudyVariable sv;
+    const json& key = need(v, "key", w);
+    if (!key.is_string()) fail(w + ".key", key, "must be a dotted key such as design.lambda_deg");
+    sv.key = key.get<std::string>();
+    const std::string section = sv.key.substr(0, sv.key.find('.'));
+    if (sv.key.find('.') == std::string::npos || !kSections.count(section) || section == "launch")
+      fail(w + ".key", key, "must start with design., model., train. or materials. (launch values belong to cases)");
+    if (!seen.insert(sv.key).second) fail(w + ".key", key, "variable declared twice");
+    if (v.contains("values")) {
+      const json& vals = v.at("values");
+      if (v.contains("min") || v.contains("max") || v.contains("count"))
+        fail(w, v, "give either values or min/max[/count], not both");
+      if (!vals.is_array() || vals.empty()) fail(w + ".values", vals, "must be a non-empty array");
+      for (const json& x : vals) sv.values.push_back(x);
+    } else {
+      sv.min = finite_number(need(v, "min", w), w + ".min");
+      sv.max = finite_number(need(v, "max", w), w + ".max");
+      if (!(sv.max > sv.min)) fail(w + ".max", v.at("max"), "must be greater than min");
+      if (v.contains("count")) {
+        const json& c = v.at("count");
+        if (!c.is_number_integer() || c.get<long long>() < 2 || c.get<long long>() > 100000)
+          fail(w + ".count", c, "must be an integer from 2 to 100000");
+        for (double x : opt::linspace(sv.min, sv.max, c.get<std::size_t>())) sv.values.push_back(x);
+      } else {
+        sv.sampled = true;
+      }
+    }
+    out.push_back(std::move(sv));
+  }
+  return out;
+}
+
+std::vector<StudyCase> parse_cases(const json& cases, const std::string& where) {
+  if (!cases.is_array() || cases.empty()) fail(where, cases, "must be a non-empty array of {name, launch}");
+  std::vector<StudyCase> out;
+  std::set<std::string> names;
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    const std::string w = where + "[" + std::to_string(i) + "]";
+    const json& c = cases[i];
+    if (!c.is_object()) fail(w, c, "must be an object {name, launch}");
+    for (const auto& [k, x] : c.items())
+      if (k != "name" && k != "launch") fail(w + "." + k, x, "unknown key");
+    const json& name = need(c, "name", w);
+    if (!name.is_string() || name.get<std::string>().empty()) fail(w + ".name", name, "must be a non-empty string");
+    if (!names.insert(name.get<std::string>()).second) fail(w + ".name", name, "case name used twice");
+    const json& launch = need(c, "launch", w);
+    if (!launch.is_object()) fail(w + ".launch", launch, "must be an object");
+    out.push_back({name.get<std::string>(), launch});
+  }
+  return out;
+}
+
+}  // namespace
+
+StudyPlan load_study_plan(const std::string& path) {
+  StudyPlan plan;
+  plan.file = path;
+  json doc = read_input_file(path);
+  const std::string& W = path;
+  if (!doc.is_object()) fail(W, doc, "a study file must be a JSON object");
+  for (const auto& [k, v] : doc.items())
+    if (!kTopKeys.count(k)) fail(W + ": " + k, v, "unknown key");
+  if (doc.contains("rows_from")) {
+    const json& from = doc.at("rows_from");
+    if (!from.is_string()) fail(W + ": rows_from", from, "must be a file name relative to the study file");
+    if (doc.contains("rows")) fail(W + ": rows_from", from, "give rows or rows_from, not both");
+    const std::string rows_path = (std::filesystem::path(path).parent_path() / from.get<std::string>()).string();
+    const json rows_doc = read_input_file(rows_path);
+    if (!rows_doc.is_object() || !rows_doc.contains("rows"))
+      throw InputError(rows_path + ": rows: value missing: required (an array of design rows)");
+    doc["rows"] = rows_doc.at("rows");
+  }
+  const json& name = need(doc, "name", W + ":");
+  if (!name.is_string() || name.get<std::string>().empty()) fail(W + ": name", name, "must be a non-empty string");
+  plan.name = name.get<std::string>();
+  plan.title = doc.value("title", plan.name);
+  plan.layout = "list";
+  if (doc.contains("layout")) {
+    const json& l = doc.at("layout");
+    if (!l.is_string() || (l != "list" && l != "designs" && l != "variants" && l != "cases"))
+      fail(W + ": layout", l, "must be \"list\", \"designs\", \"variants\" or \"cases\"");
+    plan.layout = l.get<std::string>();
+  }
+
+  json base = default_input_json();
+  if (doc.contains("base")) merge_sections(base, doc.at("base"), W + ": base", {"design", "model", "train", "materials"});
+
+  std::vector<json> rows;
+  std::vector<int> row_no;
+  if (doc.contains("rows")) {
+    const json& r = doc.at("rows");
+    if (!r.is_array() || r.empty()) fail(W + ": rows", r, "must be a non-empty array of design rows");
+    for (std::size_t i = 0; i < r.size(); ++i) {
+      const std::string w = W + ": rows[" + std::to_string(i) + "]";
+      if (!r[i].is_object()) fail(w, r[i], "must be an object");
+      json part = json::object();
+      for (const auto& [k, v] : r[i].items()) {
+        if (k == "no") {
+          if (!v.is_number_integer()) fail(w + ".no", v, "must be an integer");
+        } else if (k != "label") {
+          part[k] = v;
+        }
+      }
+      json probe = json::object();
+      merge_sections(probe, part, w, {"design", "model", "train", "materials"});
+      rows.push_back(part);
+      row_no.push_back(r[i].value("no", static_cast<int>(i + 1)));
+    }
+  }
+
+  plan.variables = doc.contains("variables") ? parse_variables(doc.at("variables"), W + ": variables") : std::vector<StudyVariable>{};
+  std::vector<std::size_t> grid_vars, sampled_vars;
+  for (std::size_t k = 0; k < plan.variables.size(); ++k) (plan.variables[k].sampled ? sampled_vars : grid_vars).push_back(k);
+
+  if (doc.contains("sampling")) {
+    const json& s = doc.at("sampling");
+    const std::string w = W + ": sampling";
+    if (!s.is_object()) fail(w, s, "must be an object {method, samples, seed}");
+    for (const auto& [k, v] : s.items())
+      if (k != "method" && k != "samples" && k != "seed") fail(w + "." + k, v, "unknown key");
+    const json& m = need(s, "method", w);
+    if (!m.is_string() || (m != "grid" && m != "lhs" && m != "sobol")) fail(w + ".method", m, "must be \"grid\", \"lhs\" or \"sobol\"");
+    plan.sampling = m.get<std::string>();
+    if (s.contains("samples")) {
+      const json& n = s.at("samples");
+      if (!n.is_number_integer() || n.get<long long>() < 1 || n.get<long long>() > 1000000)
+        fail(w + ".samples", n, "must be an integer from 1 to 1000000");
+      plan.samples = n.get<std::size_t>();
+    }
+    if (s.contains("seed")) {
+      const json& sd = s.at("seed");
+      if (!sd.is_number_unsigned()) fail(w + ".seed", sd, "must be a non-negative integer");
+      plan.seed = sd.get<std::uint64_t>();
+    }
+  }
+  if (plan.sampling == "grid" && !sampled_vars.empty())
+    fail(W + ": variables[" + std::to_string(sampled_vars.front()) + "]", doc.at("variables")[sampled_vars.front()],
+         "a variable without values or count needs sampling.method \"lhs\" or \"sobol\"");
+  if (plan.sampling != "grid") {
+    if (sampled_vars.empty()) fail(W + ": sampling.method", plan.sampling, "needs at least one variable given by min and max only");
+    if (plan.samples == 0) fail(W + ": sampling.samples", nullptr, "required for lhs and sobol");
+  }
+  plan.cases = parse_cases(need(doc, "cases", W + ":"), W + ": cases");
+
+  // Design expansion: grid (first variable slowest) x rows x samples.
+  std::vector<std::size_t> levels;
+  for (std::size_t k : grid_vars) levels.push_back(plan.variables[k].values.size());
+  const auto grid = opt::grid_indices(levels);
+  std::vector<std::vector<double>> unit;
+  if (plan.sampling == "lhs") unit = opt::latin_hypercube(plan.samples, sampled_vars.size(), plan.seed);
+  if (plan.sampling == "sobol") unit = opt::sobol(plan.samples, sampled_vars.size(), 0, plan.seed);
+  const std::size_t n_rows = rows.empty() ? 1 : rows.size();
+  const std::size_t n_samples = unit.empty() ? 1 : unit.size();
+  const std::size_t n_designs = grid.size() * n_rows * n_samples;
+  if (n_designs * plan.cases.size() > 2000000) fail(W + ": variables", nullptr, "the study expands to more than 2e6 evaluations");
+
+  for (const auto& g : grid) {
+    for (std::size_t r = 0; r < n_rows; ++r) {
+      for (std::size_t s = 0; s < n_samples; ++s) {
+        const std::size_t d = plan.designs++;
+        json design_doc = base;
+        if (!rows.empty()) merge_sections(design_doc, rows[r], W + ": rows[" + std::to_string(r) + "]", {"design", "model", "train", "materials"});
+        json values = json::object();
+        for (std::size_t j = 0; j < grid_vars.size(); ++j) {
+          const StudyVariable& v = plan.variables[grid_vars[j]];
+          values[v.key] = v.values[g[j]];
+        }
+        for (std::size_t j = 0; j < sampled_vars.size(); ++j) {
+          const StudyVariable& v = plan.variables[sampled_vars[j]];
+          values[v.key] = opt::scale(unit[s][j], v.min, v.max);
+        }
+        for (const auto& [k, x] : values.items()) set_path(design_doc, k, x);
+        plan.design_row.push_back(rows.empty() ? 0 : row_no[r]);
+        plan.design_values.push_back(values);
+        for (std::size_t c = 0; c < plan.cases.size(); ++c) {
+          json run = design_doc;
+          merge_sections(run, json{{"launch", plan.cases[c].launch}}, W + ": cases[" + std::to_string(c) + "]", kSections);
+          StudyEvaluation e;
+          e.design = d;
+          e.case_index = c;
+          try {
+            e.input = checked_input(run);
+          } catch (const InputError& err) {
+            std::string what = W + ": design " + std::to_string(d);
+            if (!rows.empty()) what += " (rows[" + std::to_string(r) + "])";
+            if (!values.empty()) what += " " + values.dump();
+            throw InputError(what + ", case \"" + plan.cases[c].name + "\": " + err.what());
+          }
+          e.key = opt::key_hex(opt::fnv1a64(input_to_json(e.input).dump()));
+          plan.evaluations.push_back(std::move(e));
+        }
+      }
+    }
+  }
+  if (doc.contains("paper") && plan.layout != "variants") fail(W + ": paper", doc.at("paper"), "paper values need layout \"variants\"");
+  plan.doc = std::move(doc);
+  check_study_outputs(plan);  // layout and figure declarations (study_outputs.cpp)
+  return plan;
+}
+
+StudyRun evaluate_study(const StudyPlan& plan, const std::string& out_dir, const StudyRunOptions& opt) {
+  StudyRun run;
+  const auto t0 = std::chrono::steady_clock::now();
+  std::filesystem::create_directories(out_dir);
+  opt::EvaluationLog log(path_in_dir(out_dir, "evaluations.log"), opt.resume);
+  const std::size_t n = plan.evaluations.size();
+  run.results.assign(n, std::nullopt);
+  std::vector<std::size_t> todo;
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto it = log.finished().find(plan.evaluations[i].key);
+    if (it != log.finished().end()) {
+      run.results[i] = it->second;
+      ++run.reused;
+    } else {
+      todo.push_back(i);
+    }
+  }
+  opt::EvaluatorOptions eo;
+  eo.threads = opt.threads;
+  eo.cancel = opt.cancel;
+  run.threads = opt::resolved_threads(eo);
+  Progress progress("study " + plan.name, todo.size(), opt.progress);
+  run.ran = opt::for_each_index(todo.size(), eo, [&](std::size_t j) {
+    const std::size_t i = todo[j];
+    SimulationResult r = simulate(plan.evaluations[i].input);
+    log.append(plan.evaluations[i].key, r);
+    run.results[i] = std::move(r);
+    progress.tick();
+  });
+  progress.finish();
+  run.interrupted = run.reused + run.ran < n;
+  run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return run;
+}
+
+}  // namespace sadfor::app
+
+namespace sadfor::app {
+
+namespace {
+
+std::string csv_num(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.10g", v);
+  return buf;
+}
+
+std::string csv_text(const std::string& s) {
+  std::string out = "\"";
+  for (char c : s) {
+    if (c == '"') out += '"';
+    out += (c == '\n' || c == '\r') ? ' ' : c;
+  }
+  return out + "\"";
+}
+
+const std::set<std::string> kStandardColumns = {"design.variant", "design.b_mm", "design.L_prime_mm", "design.lambda_deg",
+                                                "design.alpha_en_deg", "design.alpha_ex_deg", "design.c_mm",
+                                                "model.restitution", "model.mu", "model.mu1"};
+
+}  // namespace
+
+std::string evaluations_csv(const StudyPlan& plan, const std::vector<SimulationResult>& results) {
+  std::ostringstream os;
+  std::vector<std::string> extra;
+  for (const StudyVariable& v : plan.variables)
+    if (!kStandardColumns.count(v.key)) extra.push_back(v.key);
+  os << "index,design,row,variant,b_mm,L_prime_mm,lambda_deg,alpha_en_deg,alpha_ex_deg,c_mm,restitution,mu,mu1";
+  for (const std::string& k : extra) os << "," << k;
+  os << ",case,spin_rpm,muzzle_velocity_mps,caliber_mm,status,arming_time_s,revolutions_to_arm,safety_distance_m,"
+        "safety_distance_calibers,cycles,impacts,tooth_skips,max_F12_N,max_F23_N,max_Pn_N,key,message\n";
+  for (std::size_t i = 0; i < plan.evaluations.size(); ++i) {
+    const StudyEvaluation& e = plan.evaluations[i];
+    const SimulationInput& in = e.input;
+    const SimulationResult& r = results.at(i);
+    const ResolvedPallet p = resolved_pallet(in);
+    os << i << "," << e.design << "," << plan.design_row[e.design] << "," << in.design.variant << "," << csv_num(in.design.b_mm)
+       << "," << csv_num(in.design.L_prime_mm) << "," << csv_num(in.design.lambda_deg) << "," << csv_num(p.alpha_en_deg) << ","
+       << csv_num(p.alpha_ex_deg) << "," << csv_num(p.c_mm) << "," << csv_num(in.model.restitution) << ","
+       << csv_num(in.model.mu) << "," << csv_num(in.model.mu1);
+    for (const std::string& k : extra) {
+      const nlohmann::json& v = plan.design_values[e.design].at(k);
+      os << "," << (v.is_number() ? csv_num(v.get<double>()) : v.is_string() ? csv_text(v.get<std::string>()) : csv_text(v.dump()));
+    }
+    os << "," << csv_text(plan.cases[e.case_index].name) << "," << csv_num(in.launch.spin_rpm) << ","
+       << csv_num(in.launch.muzzle_velocity_mps) << "," << csv_num(in.launch.caliber_mm) << "," << to_string(r.status) << ","
+       << csv_num(r.arming_time_s) << "," << csv_num(r.revolutions_to_arm) << "," << csv_num(r.safety_distance_m) << ","
+       << csv_num(r.safety_distance_calibers) << "," << r.cycles << "," << r.impacts << "," << r.tooth_skips << ","
+       << csv_num(r.max_F12_N) << "," << csv_num(r.max_F23_N) << "," << csv_num(r.max_Pn_N) << "," << e.key << ","
+       << csv_text(r.message) << "\n";
+  }
+  return os.str();
+}
+
+int run_study_command(const std::string& file, const std::string& out_dir, const StudyRunOptions& opt) {
+  const StudyPlan plan = load_study_plan(file);
+  if (out_dir.empty()) throw InputError("--out: value \"\": required (the output directory)");
+  std::error_code ec;
+  std::filesystem::create_directories(out_dir, ec);
+  if (ec) throw InputError("--out: value " + nlohmann::json(out_dir).dump() + ": cannot create the directory: " + ec.message());
+  check_writable(path_in_dir(out_dir, "evaluations.csv"));
+  const StudyRun run = evaluate_study(plan, out_dir, opt);
+  if (run.interrupted) {
+    std::cerr << "sadfor: interrupted: " << run.reused + run.ran << " of " << plan.evaluations.size()
+              << " evaluations are kept in " << path_in_dir(out_dir, "evaluations.log") << "; rerun with --resume to finish\n";
+    return 130;
+  }
+  std::vector<SimulationResult> results;
+  results.reserve(run.results.size());
+  for (const auto& r : run.results) results.push_back(*r);
+  nlohmann::json resolved = {{"study", plan.doc},
+                             {"file", plan.file},
+                             {"sampling", {{"method", plan.sampling}, {"samples", plan.samples}, {"seed", plan.seed}}},
+                             {"designs", plan.designs},
+                             {"evaluations", plan.evaluations.size()},
+                             {"base_input", input_to_json(plan.evaluations.front().input)}};
+  write_file_atomically(path_in_dir(out_dir, "study.resolved.json"), resolved.dump(2) + "\n");
+  write_file_atomically(path_in_dir(out_dir, "evaluations.csv"), evaluations_csv(plan, results));
+  std::vector<std::string> written = write_study_outputs(plan, results, out_dir);
+  std::size_t armed = 0;
+  for (const SimulationResult& r : results) armed += r.status == RunStatus::Armed;
+  std::printf("study %s: %zu evaluations (%zu designs x %zu cases), %zu armed; %zu run, %zu reused from the log; %.2f s on %d threads\n",
+              plan.name.c_str(), plan.evaluations.size(), plan.designs, plan.cases.size(), armed, run.ran, run.reused, run.seconds,
+              run.threads);
+  std::printf("wrote %s", path_in_dir(out_dir, "evaluations.csv").c_str());
+  for (const std::string& w : written) std::printf(", %s", w.c_str());
+  std::printf("\n");
+  return 0;
+}
+
+}  // namespace sadfor::app

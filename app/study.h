@@ -1,0 +1,88 @@
+// Study files: a design space (rows, listed or gridded variables, sampled variables), named launch
+// cases and a sampling, expanded into the list of simulations `sadfor study` runs. The JSON schema is
+// documented in README.md ("sadfor study"); this is the one place where a study document maps to
+// simulation inputs (through config_json's mapping of each resolved simulate document).
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "core/simulator.h"
+
+namespace sadfor::app {
+
+/// One design variable. Listed (values) and gridded (min, max, count) variables span a full grid;
+/// sampled ones (min, max only) are drawn by the study's sampling method.
+struct StudyVariable {
+  std::string key;                    ///< dotted path into the simulate document, e.g. design.lambda_deg
+  std::vector<nlohmann::json> values;  ///< grid levels (listed or linspace(min, max, count)); empty when sampled
+  bool sampled = false;
+  double min = 0, max = 0;
+};
+
+struct StudyCase {
+  std::string name;
+  nlohmann::json launch;  ///< LaunchConditions fields (spin_rpm, muzzle_velocity_mps, caliber_mm)
+};
+
+/// One simulation of the study: design `design` under case `case_index`.
+struct StudyEvaluation {
+  std::size_t design = 0, case_index = 0;
+  SimulationInput input;
+  std::string key;  ///< key_hex(fnv1a64(resolved input document)): identity in the evaluation log
+};
+
+struct StudyPlan {
+  std::string file, name, title, layout;  ///< layout: "list" | "designs" | "variants" | "cases"
+  nlohmann::json doc;                     ///< the study document, rows_from resolved
+  std::vector<StudyVariable> variables;
+  std::vector<StudyCase> cases;
+  std::string sampling = "grid";          ///< "grid" | "lhs" | "sobol"
+  std::size_t samples = 0;
+  std::uint64_t seed = 0;
+  std::size_t designs = 0;
+  /// Per design: the row number ("no" of its row, or 0 when the study has no rows) and the value
+  /// of every variable, by key.
+  std::vector<int> design_row;
+  std::vector<nlohmann::json> design_values;
+  std::vector<StudyEvaluation> evaluations;  ///< design-major, case-minor: index = design * cases + case
+};
+
+/// Reads, checks and expands a study file. Order of designs: the grid of listed/gridded variables
+/// (first variable slowest), then the rows, then the samples. Throws InputError naming
+/// "FILE: key.path: value V: rule" for any structural error and for a design whose resolved input
+/// fails validation.
+StudyPlan load_study_plan(const std::string& path);
+
+struct StudyRunOptions {
+  int threads = 0;  ///< 0 = all hardware threads
+  bool resume = false;
+  bool progress = true;  ///< progress on stderr (bar on a terminal, a line per 10 % otherwise)
+  const std::atomic<bool>* cancel = nullptr;
+};
+
+struct StudyRun {
+  std::vector<std::optional<SimulationResult>> results;  ///< per evaluation; empty when interrupted before it
+  std::size_t reused = 0, ran = 0;
+  bool interrupted = false;
+  double seconds = 0;
+  int threads = 0;
+};
+
+/// Evaluates the plan with the crash-safe log DIR/evaluations.log (opened for resume or truncated).
+StudyRun evaluate_study(const StudyPlan& plan, const std::string& out_dir, const StudyRunOptions& opt);
+
+/// DIR/evaluations.csv: one row per evaluation in plan order. Every result must be present.
+std::string evaluations_csv(const StudyPlan& plan, const std::vector<SimulationResult>& results);
+
+/// `sadfor study FILE --out DIR`: evaluates, then writes evaluations.csv, study.resolved.json, the
+/// layout's table (.md, .csv) and the figure (.csv, .png, .svg) when the study declares one.
+/// Returns 0, or 130 when interrupted (finished evaluations stay in the log for --resume).
+int run_study_command(const std::string& file, const std::string& out_dir, const StudyRunOptions& opt);
+
+}  // namespace sadfor::app

@@ -1,0 +1,29 @@
+// What a study writes besides evaluations.csv: its table in the paper's layout (Table 5: "designs",
+// Tables 6 and 7: "variants", Table 8: "cases") as Markdown and CSV, and its figure (CSV data and a
+// gnuplot PNG and SVG).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "app/study.h"
+
+namespace sadfor::app {
+
+/// Checks the layout's needs (variants: a design.variant variable; paper values per variant) and
+/// the figure declaration {x, y, curves, case, title, xlabel, ylabel, hlines}. Throws InputError.
+void check_study_outputs(const StudyPlan& plan);
+
+/// Pallet dimensions of an input as simulated: the given ones, or the construction from lambda, L'.
+struct ResolvedPallet {
+  double c_mm, alpha_en_deg, alpha_ex_deg;
+  bool constructed;
+};
+ResolvedPallet resolved_pallet(const SimulationInput& in);
+
+/// Writes the layout table and the figure into out_dir; returns the paths written. Plots need
+/// gnuplot; without it the figure data is still written and a one-line notice goes to stderr.
+std::vector<std::string> write_study_outputs(const StudyPlan& plan, const std::vector<SimulationResult>& results,
+                                             const std::string& out_dir);
+
+}  // namespace sadfor::app
