@@ -1,0 +1,154 @@
+#include "optimizer/nlopt_driver.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include <nlopt.hpp>
+
+namespace sadfor::opt {
+
+double Evaluation::violation() const {
+  double v = 0;
+  for (double c : constraints) v = std::max(v, std::isnan(c) ? INFINITY : c);
+  return v;
+}
+
+bool better(const Evaluation& a, const Evaluation& b) {
+  const double va = a.violation(), vb = b.violation();
+  if ((va == 0) != (vb == 0)) return va == 0;
+  if (va == 0) return a.objective < b.objective;
+  return va < vb;
+}
+
+namespace {
+
+bool derivative_free(nlopt_algorithm a) {
+  const std::string n = nlopt_algorithm_to_string(a);
+  return n.rfind("LN_", 0) == 0 || n.rfind("GN_", 0) == 0;
+}
+
+bool handles_inequalities(nlopt_algorithm a) {
+  return a == NLOPT_LN_COBYLA || a == NLOPT_GN_ISRES || a == NLOPT_AUGLAG || a == NLOPT_LN_AUGLAG;
+}
+
+[[noreturn]] void bad(const std::string& key, const std::string& value, const std::string& rule) {
+  throw std::invalid_argument(key + ": value " + value + ": " + rule);
+}
+
+nlopt_algorithm parse_algorithm(const std::string& key, const std::string& name) {
+  const nlopt_algorithm a = nlopt_algorithm_from_string(name.c_str());
+  if (static_cast<int>(a) < 0) bad(key, "\"" + name + "\"", "not an NLopt algorithm name (e.g. LN_COBYLA, AUGLAG)");
+  return a;
+}
+
+struct Context {
+  const EvaluateFn* f;
+  std::size_t m;
+  NloptRun* run;
+  std::vector<double> last_x;
+  Evaluation last;
+  bool have_last = false;
+
+  /// NLopt asks for the objective and the constraints of one x through two callbacks; the problem
+  /// is evaluated once per x and the second callback reuses it.
+  const Evaluation& at(const double* x, std::size_t n) {
+    if (have_last && std::equal(x, x + n, last_x.begin())) return last;
+    last_x.assign(x, x + n);
+    last = (*f)(last_x);
+    if (last.constraints.size() != m) throw std::logic_error("problem returned the wrong number of constraints");
+    have_last = true;
+    run->history.push_back({last_x, last});
+    if (run->best_x.empty() || better(last, run->best)) {
+      run->best_x = last_x;
+      run->best = last;
+    }
+    return last;
+  }
+};
+
+double objective_cb(unsigned n, const double* x, double* grad, void* data) {
+  (void)grad;  // derivative-free algorithms only (check_settings)
+  const double v = static_cast<Context*>(data)->at(x, n).objective;
+  return std::isfinite(v) ? v : HUGE_VAL;
+}
+
+void constraints_cb(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data) {
+  (void)grad;
+  const Evaluation& e = static_cast<Context*>(data)->at(x, n);
+  for (unsigned i = 0; i < m; ++i) result[i] = std::isfinite(e.constraints[i]) ? e.constraints[i] : HUGE_VAL;
+}
+
+}  // namespace
+
+void check_settings(const NloptSettings& s, std::size_t n_constraints) {
+  const nlopt_algorithm a = parse_algorithm("optimizer.algorithm", s.algorithm);
+  if (!derivative_free(a) && a != NLOPT_AUGLAG)
+    bad("optimizer.algorithm", "\"" + s.algorithm + "\"",
+        "needs gradients; the arming distance is event-driven and not differentiable (use LN_COBYLA or AUGLAG)");
+  if (n_constraints > 0 && !handles_inequalities(a))
+    bad("optimizer.algorithm", "\"" + s.algorithm + "\"",
+        "does not handle inequality constraints (use LN_COBYLA, GN_ISRES, or AUGLAG with local_algorithm \"" + s.algorithm + "\")");
+  const bool auglag = a == NLOPT_AUGLAG || a == NLOPT_LN_AUGLAG;
+  if (auglag) {
+    if (s.local_algorithm.empty()) bad("optimizer.local_algorithm", "\"\"", "required with AUGLAG (e.g. LN_BOBYQA, LN_SBPLX)");
+    const nlopt_algorithm l = parse_algorithm("optimizer.local_algorithm", s.local_algorithm);
+    if (!derivative_free(l) || std::string(nlopt_algorithm_to_string(l)).rfind("LN_", 0) != 0)
+      bad("optimizer.local_algorithm", "\"" + s.local_algorithm + "\"", "must be a derivative-free local algorithm (LN_*)");
+  } else if (!s.local_algorithm.empty()) {
+    bad("optimizer.local_algorithm", "\"" + s.local_algorithm + "\"", "only used with AUGLAG; remove it");
+  }
+  if (a == NLOPT_GN_ISRES && s.max_evaluations < 100)
+    bad("optimizer.max_evaluations", std::to_string(s.max_evaluations), "GN_ISRES is a population method; give at least 100");
+  if (s.max_evaluations < 1) bad("optimizer.max_evaluations", std::to_string(s.max_evaluations), "must be >= 1");
+  if (!(s.xtol_rel > 0)) bad("optimizer.xtol_rel", std::to_string(s.xtol_rel), "must be > 0");
+  if (!(s.ftol_rel >= 0)) bad("optimizer.ftol_rel", std::to_string(s.ftol_rel), "must be >= 0");
+  if (!(s.constraint_tol >= 0)) bad("optimizer.constraint_tol", std::to_string(s.constraint_tol), "must be >= 0");
+  if (!(s.initial_step_fraction > 0 && s.initial_step_fraction <= 1))
+    bad("optimizer.initial_step_fraction", std::to_string(s.initial_step_fraction), "must be in (0, 1]");
+}
+
+std::string result_name(int code) { return nlopt_result_to_string(static_cast<nlopt_result>(code)); }
+
+bool result_is_success(int code) { return code > 0 || code == NLOPT_ROUNDOFF_LIMITED; }
+
+NloptRun minimize(const EvaluateFn& f, std::size_t n_constraints, const std::vector<double>& lower,
+                  const std::vector<double>& upper, const std::vector<double>& x0, const NloptSettings& s) {
+  const std::size_t n = lower.size();
+  NloptRun run;
+  Context ctx{&f, n_constraints, &run, {}, {}, false};
+  nlopt::opt o(static_cast<nlopt::algorithm>(nlopt_algorithm_from_string(s.algorithm.c_str())), static_cast<unsigned>(n));
+  if (!s.local_algorithm.empty()) {
+    nlopt::opt local(static_cast<nlopt::algorithm>(nlopt_algorithm_from_string(s.local_algorithm.c_str())), static_cast<unsigned>(n));
+    local.set_xtol_rel(s.xtol_rel);
+    local.set_ftol_rel(s.ftol_rel);
+    o.set_local_optimizer(local);
+  }
+  o.set_lower_bounds(lower);
+  o.set_upper_bounds(upper);
+  std::vector<double> step(n);
+  for (std::size_t i = 0; i < n; ++i) step[i] = s.initial_step_fraction * (upper[i] - lower[i]);
+  o.set_initial_step(step);
+  o.set_min_objective(objective_cb, &ctx);
+  if (n_constraints > 0)
+    o.add_inequality_mconstraint(constraints_cb, &ctx, std::vector<double>(n_constraints, s.constraint_tol));
+  o.set_maxeval(s.max_evaluations);
+  o.set_xtol_rel(s.xtol_rel);
+  o.set_ftol_rel(s.ftol_rel);
+  std::vector<double> x = x0;
+  for (std::size_t i = 0; i < n; ++i) x[i] = std::clamp(x[i], lower[i], upper[i]);
+  double fx = 0;
+  try {
+    o.optimize(x, fx);
+  } catch (const nlopt::roundoff_limited&) {
+    // Reported through the return code below; the best point is valid.
+  } catch (const std::exception& e) {
+    run.message = e.what();
+  }
+  run.code = static_cast<int>(o.last_optimize_result());
+  run.code_name = result_name(run.code);
+  run.success = result_is_success(run.code);
+  return run;
+}
+
+}  // namespace sadfor::opt

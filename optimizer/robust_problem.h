@@ -1,0 +1,82 @@
+// The robust pallet-geometry problem for one calibre: choose x = (b, lambda, L') so that the
+// mechanism arms beyond 400 calibres plus a margin in every launch case and at every restitution
+// coefficient, as close as possible to a target distance, with the peak contact forces under a
+// limit. A value type: evaluate(x) is a pure function of x (it runs one simulation per scenario),
+// so any number of threads may evaluate one problem object.
+#pragma once
+
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "core/simulator.h"
+#include "optimizer/nlopt_driver.h"
+
+namespace sadfor::opt {
+
+/// One launch case at one restitution coefficient.
+struct Scenario {
+  std::string name;          ///< case name, e.g. "min acceleration"
+  LaunchConditions launch;   ///< spin, muzzle velocity, calibre
+  double restitution = 0;
+};
+
+struct RobustSpec {
+  SimulationInput base;          ///< everything the optimizer does not vary (variant, materials, model options)
+  std::vector<Scenario> scenarios;
+  double caliber_mm = 76;
+  double min_calibers = 400;     ///< the safety requirement s >= min_calibers * d
+  double margin_m = 0;           ///< extra distance required on top of it
+  double target_distance_m = 0;  ///< wanted arming distance (worst case), > the requirement
+  double max_force_N = 0;        ///< limit on the peak tooth/pallet contact force over every scenario
+  /// Bounds of x = (b_mm, lambda_deg, L_prime_mm).
+  std::vector<double> lower{4.15, 92.0, 2.25}, upper{4.30, 96.0, 2.30};
+
+  /// Throws std::invalid_argument naming the field, its value and the rule.
+  void validate() const;
+  double required_distance_m() const { return min_calibers * caliber_mm * 1e-3 + margin_m; }
+};
+
+struct ScenarioOutcome {
+  bool valid = true;        ///< false: the geometry failed validation (message says why); not simulated
+  RunStatus status = RunStatus::TimeLimit;
+  std::string message;
+  double arming_time_s = 0, revolutions_to_arm = 0, safety_distance_m = 0, peak_force_N = 0;
+  bool armed() const { return valid && status == RunStatus::Armed; }
+};
+
+struct RobustOutcome {
+  std::vector<ScenarioOutcome> scenarios;
+  int not_armed = 0;              ///< scenarios that did not arm (invalid or any failure status)
+  double s_min_m = 0, s_max_m = 0;  ///< worst-case (least) and greatest arming distance of the armed scenarios
+  double peak_force_N = 0;        ///< largest contact force over the scenarios (F12, F23, Pn)
+  /// Objective: max over scenarios of |s - target| / target; a scenario that does not arm counts 1 + its share.
+  double objective = 0;
+  /// c0 = (s_required - s_min) / s_required (a scenario that does not arm has s = 0),
+  /// c1 = (peak_force - limit) / limit, c2 = not_armed / scenarios; feasible when all <= 0.
+  std::vector<double> constraints;
+  bool feasible() const;
+};
+
+class RobustPalletProblem {
+ public:
+  explicit RobustPalletProblem(RobustSpec spec);  ///< validates the spec
+  const RobustSpec& spec() const { return spec_; }
+  std::pair<std::vector<double>, std::vector<double>> bounds() const { return {spec_.lower, spec_.upper}; }
+  std::size_t dimension() const { return 3; }
+  std::size_t constraint_count() const { return 3; }
+
+  /// The simulation input of scenario k at x: base design with b, lambda, L' from x and the pallet
+  /// constructed from lambda and L' (docs/model.md, pallet construction).
+  SimulationInput input_for(const std::vector<double>& x, std::size_t k) const;
+
+  /// Simulates every scenario at x. Pure; never throws for a design that fails.
+  RobustOutcome evaluate(const std::vector<double>& x) const;
+  Evaluation evaluate_for_optimizer(const std::vector<double>& x) const;
+  static Evaluation to_evaluation(const RobustOutcome& o) { return {o.objective, o.constraints}; }
+
+ private:
+  RobustSpec spec_;
+};
+
+}  // namespace sadfor::opt
