@@ -15,7 +15,10 @@
 #include "app/reproduce.h"
 #include "app/bench.h"
 #include "app/config_json.h"
+#include "app/interrupt.h"
+#include "app/optimize.h"
 #include "app/output.h"
+#include "app/study.h"
 #include "core/simulator.h"
 
 namespace {
@@ -138,6 +141,52 @@ Command add_calibrate_command(CLI::App& app) {
   return {sub, [args] { return run_calibrate(args->studies, args->out); }};
 }
 
+// ---- study ----------------------------------------------------------------------------------
+
+struct StudyArgs {
+  std::string file;
+  std::string out;
+  int threads = 0;
+  bool resume = false;
+  bool quiet = false;
+};
+
+Command add_study_command(CLI::App& app) {
+  auto args = std::make_shared<StudyArgs>();
+  CLI::App* sub = app.add_subcommand("study", "Evaluate every design x launch case of a study file in parallel");
+  sub->add_option("file", args->file, "Study file (JSON; schema in README.md)")->required();
+  sub->add_option("--out", args->out, "Output directory (evaluations.csv, evaluations.log, tables, figures)")->required();
+  sub->add_option("--threads", args->threads, "Worker threads (default: all hardware threads)")->check(CLI::Range(1, 256));
+  sub->add_flag("--resume", args->resume, "Reuse the finished evaluations in DIR/evaluations.log");
+  sub->add_flag("--quiet", args->quiet, "No progress output on stderr");
+  return {sub, [args] {
+            StudyRunOptions opt;
+            opt.threads = args->threads;
+            opt.resume = args->resume;
+            opt.progress = !args->quiet;
+            opt.cancel = &install_interrupt_flag();
+            return run_study_command(args->file, args->out, opt);
+          }};
+}
+
+// ---- optimize ---------------------------------------------------------------------------------
+
+Command add_optimize_command(CLI::App& app) {
+  auto args = std::make_shared<StudyArgs>();
+  CLI::App* sub = app.add_subcommand("optimize", "Robust NLopt optimization of the pallet geometry, or a Pareto front");
+  sub->add_option("file", args->file, "Optimize file (JSON; schema in README.md)")->required();
+  sub->add_option("--out", args->out, "Output directory (best.json and history.csv, or pareto.*)")->required();
+  sub->add_option("--threads", args->threads, "Worker threads (default: all hardware threads)")->check(CLI::Range(1, 256));
+  sub->add_flag("--quiet", args->quiet, "No progress output on stderr");
+  return {sub, [args] {
+            OptimizeOptions opt;
+            opt.threads = args->threads;
+            opt.progress = !args->quiet;
+            opt.cancel = &install_interrupt_flag();
+            return run_optimize_command(args->file, args->out, opt);
+          }};
+}
+
 // ---- the edge ----------------------------------------------------------------------------------
 
 /// Messages go to stderr as exactly one line whatever they contain.
@@ -160,6 +209,8 @@ int main(int argc, char** argv) {
     commands.push_back(add_bench_command(app));
     commands.push_back(add_reproduce_command(app));
     commands.push_back(add_calibrate_command(app));
+    commands.push_back(add_study_command(app));
+    commands.push_back(add_optimize_command(app));
 
     // CLI11 reports an unknown first word only as "a subcommand is required"; name it instead.
     const auto names_command = [&argv](const Command& c) { return c.sub->check_name(argv[1]); };

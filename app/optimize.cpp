@@ -1,0 +1,355 @@
+#include "app/optimize.h"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <iostream>
+#include <set>
+#include <sstream>
+
+#include "app/config_json.h"
+#include "app/output.h"
+#include "app/pareto_report.h"
+#include "app/progress.h"
+#include "app/study_outputs.h"
+#include "optimizer/evaluator.h"
+#include "optimizer/pareto.h"
+#include "optimizer/sampling.h"
+
+namespace sadfor::app {
+
+namespace {
+
+using nlohmann::json;
+
+[[noreturn]] void fail(const std::string& where, const json& value, const std::string& rule) {
+  throw InputError(where + ": value " + value.dump() + ": " + rule);
+}
+
+const json& need(const json& j, const std::string& key, const std::string& where) {
+  if (!j.is_object() || !j.contains(key)) throw InputError(where + "." + key + ": value missing: required");
+  return j.at(key);
+}
+
+double number(const json& j, const std::string& where) {
+  if (!j.is_number() || !std::isfinite(j.get<double>())) fail(where, j, "must be a finite number");
+  return j.get<double>();
+}
+
+void only_keys(const json& j, const std::string& where, const std::set<std::string>& keys) {
+  if (!j.is_object()) fail(where, j, "must be an object");
+  for (const auto& [k, v] : j.items())
+    if (!keys.count(k)) fail(where + "." + k, v, "unknown key");
+}
+
+std::string num(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.10g", v);
+  return buf;
+}
+
+std::string fixed(double v, int prec) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", prec, v);
+  return buf;
+}
+
+std::string path_in(const std::string& dir, const std::string& name) { return (std::filesystem::path(dir) / name).string(); }
+
+json outcome_cases(const opt::RobustPalletProblem& p, const opt::RobustOutcome& o) {
+  json cases = json::array();
+  for (std::size_t k = 0; k < o.scenarios.size(); ++k) {
+    const opt::Scenario& sc = p.spec().scenarios[k];
+    const opt::ScenarioOutcome& so = o.scenarios[k];
+    cases.push_back({{"name", sc.name},
+                     {"launch", {{"spin_rpm", sc.launch.spin_rpm}, {"muzzle_velocity_mps", sc.launch.muzzle_velocity_mps},
+                                 {"caliber_mm", sc.launch.caliber_mm}}},
+                     {"restitution", sc.restitution},
+                     {"status", so.valid ? to_string(so.status) : "invalid"},
+                     {"message", so.message},
+                     {"arming_time_s", so.arming_time_s},
+                     {"revolutions_to_arm", so.revolutions_to_arm},
+                     {"safety_distance_m", so.safety_distance_m},
+                     {"safety_distance_calibers", so.safety_distance_m / (sc.launch.caliber_mm * 1e-3)},
+                     {"peak_force_N", so.peak_force_N}});
+  }
+  return cases;
+}
+
+json design_object(const opt::RobustPalletProblem& p, const std::vector<double>& x) {
+  return input_to_json(p.input_for(x, 0)).at("design");
+}
+
+}  // namespace
+
+OptimizeFile load_optimize_file(const std::string& path) {
+  OptimizeFile f;
+  f.file = path;
+  f.doc = read_input_file(path);
+  const json& d = f.doc;
+  const std::string W = path + ":";
+  only_keys(d, path, {"name", "title", "note", "mode", "base", "variants", "caliber_mm", "cases", "restitution", "bounds",
+                      "requirement", "optimizer", "pareto"});
+  const json& name = need(d, "name", W);
+  if (!name.is_string() || name.get<std::string>().empty()) fail(W + " name", name, "must be a non-empty string");
+  f.name = name.get<std::string>();
+  f.title = d.value("title", f.name);
+  f.mode = d.value("mode", std::string("optimize"));
+  if (f.mode != "optimize" && f.mode != "pareto") fail(W + " mode", d.at("mode"), "must be \"optimize\" or \"pareto\"");
+
+  json base = default_input_json();
+  if (d.contains("base")) {
+    only_keys(d.at("base"), W + " base", {"design", "model", "train", "materials"});
+    for (const auto& [k, v] : d.at("base").items()) {
+      if (!v.is_object()) fail(W + " base." + k, v, "must be an object");
+      base[k].update(v, true);
+    }
+  }
+  const double caliber = number(need(d, "caliber_mm", W), W + " caliber_mm");
+  if (!(caliber > 0)) fail(W + " caliber_mm", d.at("caliber_mm"), "must be > 0");
+
+  const json& variants = need(d, "variants", W);
+  if (!variants.is_array() || variants.empty()) fail(W + " variants", variants, "must be a non-empty array such as [\"V2\"]");
+  for (const json& v : variants) {
+    if (!v.is_string()) fail(W + " variants", v, "must be variant names");
+    f.variants.push_back(v.get<std::string>());
+  }
+  const json& er = need(d, "restitution", W);
+  if (!er.is_array() || er.empty()) fail(W + " restitution", er, "must be a non-empty array of e_r values, e.g. [0, 0.3]");
+  const json& cases = need(d, "cases", W);
+  if (!cases.is_array() || cases.empty()) fail(W + " cases", cases, "must be a non-empty array of {name, launch}");
+
+  opt::RobustSpec proto;
+  proto.caliber_mm = caliber;
+  for (std::size_t c = 0; c < cases.size(); ++c) {
+    const std::string w = W + " cases[" + std::to_string(c) + "]";
+    only_keys(cases[c], w, {"name", "launch"});
+    const json& cn = need(cases[c], "name", w);
+    if (!cn.is_string()) fail(w + ".name", cn, "must be a string");
+    json launch = need(cases[c], "launch", w);
+    if (!launch.is_object()) fail(w + ".launch", launch, "must be an object");
+    if (launch.contains("caliber_mm") && launch.at("caliber_mm") != d.at("caliber_mm"))
+      fail(w + ".launch.caliber_mm", launch.at("caliber_mm"), "must equal the file's caliber_mm (one calibre per optimization)");
+    launch["caliber_mm"] = caliber;
+    json probe = base;
+    probe["launch"].update(launch, true);
+    SimulationInput in;
+    try {
+      in = checked_input(probe);
+    } catch (const InputError& e) {
+      throw InputError(w + ": " + e.what());
+    }
+    for (std::size_t k = 0; k < er.size(); ++k) {
+      const double e = number(er[k], W + " restitution[" + std::to_string(k) + "]");
+      if (!(e >= 0 && e <= 1)) fail(W + " restitution[" + std::to_string(k) + "]", er[k], "must be in [0, 1]");
+      proto.scenarios.push_back({cn.get<std::string>(), in.launch, e});
+    }
+  }
+
+  if (d.contains("bounds")) {
+    const json& b = d.at("bounds");
+    only_keys(b, W + " bounds", {"b_mm", "lambda_deg", "L_prime_mm"});
+    const char* keys[3] = {"b_mm", "lambda_deg", "L_prime_mm"};
+    for (int i = 0; i < 3; ++i) {
+      if (!b.contains(keys[i])) continue;
+      const json& r = b.at(keys[i]);
+      const std::string w = W + " bounds." + keys[i];
+      if (!r.is_array() || r.size() != 2) fail(w, r, "must be [min, max]");
+      proto.lower[i] = number(r[0], w + "[0]");
+      proto.upper[i] = number(r[1], w + "[1]");
+      if (!(proto.upper[i] > proto.lower[i])) fail(w, r, "max must be greater than min");
+    }
+  }
+  const json& req = need(d, "requirement", W);
+  only_keys(req, W + " requirement", {"min_calibers", "margin_m", "target_distance_m", "max_force_N"});
+  if (req.contains("min_calibers")) proto.min_calibers = number(req.at("min_calibers"), W + " requirement.min_calibers");
+  if (req.contains("margin_m")) proto.margin_m = number(req.at("margin_m"), W + " requirement.margin_m");
+  proto.target_distance_m = number(need(req, "target_distance_m", W + " requirement"), W + " requirement.target_distance_m");
+  proto.max_force_N = number(need(req, "max_force_N", W + " requirement"), W + " requirement.max_force_N");
+
+  for (const std::string& v : f.variants) {
+    opt::RobustSpec spec = proto;
+    json doc = base;
+    doc["design"]["variant"] = v;
+    try {
+      spec.base = checked_input(doc);
+    } catch (const InputError& e) {
+      throw InputError(W + " variants: " + e.what());
+    }
+    try {
+      spec.validate();
+    } catch (const std::invalid_argument& e) {
+      throw InputError(W + " requirement/bounds: " + e.what());
+    }
+    f.specs.push_back(std::move(spec));
+  }
+
+  if (d.contains("optimizer")) {
+    const json& o = d.at("optimizer");
+    const std::string w = W + " optimizer";
+    only_keys(o, w, {"algorithm", "local_algorithm", "starts", "max_evaluations", "xtol_rel", "ftol_rel", "constraint_tol",
+                     "initial_step_fraction", "seed"});
+    opt::NloptSettings& s = f.settings.nlopt;
+    if (o.contains("algorithm")) {
+      if (!o.at("algorithm").is_string()) fail(w + ".algorithm", o.at("algorithm"), "must be a string");
+      s.algorithm = o.at("algorithm").get<std::string>();
+    }
+    if (o.contains("local_algorithm")) {
+      if (!o.at("local_algorithm").is_string()) fail(w + ".local_algorithm", o.at("local_algorithm"), "must be a string");
+      s.local_algorithm = o.at("local_algorithm").get<std::string>();
+    }
+    auto integer = [&](const char* k, int lo, int hi) {
+      const json& x = o.at(k);
+      if (!x.is_number_integer() || x.get<long long>() < lo || x.get<long long>() > hi)
+        fail(w + "." + k, x, "must be an integer from " + std::to_string(lo) + " to " + std::to_string(hi));
+      return x.get<int>();
+    };
+    if (o.contains("starts")) f.settings.starts = integer("starts", 1, 1000);
+    if (o.contains("max_evaluations")) s.max_evaluations = integer("max_evaluations", 1, 1000000);
+    if (o.contains("xtol_rel")) s.xtol_rel = number(o.at("xtol_rel"), w + ".xtol_rel");
+    if (o.contains("ftol_rel")) s.ftol_rel = number(o.at("ftol_rel"), w + ".ftol_rel");
+    if (o.contains("constraint_tol")) s.constraint_tol = number(o.at("constraint_tol"), w + ".constraint_tol");
+    if (o.contains("initial_step_fraction")) s.initial_step_fraction = number(o.at("initial_step_fraction"), w + ".initial_step_fraction");
+    if (o.contains("seed")) {
+      if (!o.at("seed").is_number_unsigned()) fail(w + ".seed", o.at("seed"), "must be a non-negative integer");
+      f.settings.seed = o.at("seed").get<std::uint64_t>();
+    }
+  }
+  try {
+    opt::check_settings(f.settings.nlopt, 3);
+  } catch (const std::invalid_argument& e) {
+    throw InputError(W + " " + e.what());
+  }
+
+  if (f.mode == "pareto") {
+    const json& p = need(d, "pareto", W);
+    const std::string w = W + " pareto";
+    only_keys(p, w, {"method", "samples", "seed"});
+    if (p.contains("method")) {
+      if (p.at("method") != "sobol" && p.at("method") != "lhs") fail(w + ".method", p.at("method"), "must be \"sobol\" or \"lhs\"");
+      f.pareto_method = p.at("method").get<std::string>();
+    }
+    const json& n = need(p, "samples", w);
+    if (!n.is_number_integer() || n.get<long long>() < 1 || n.get<long long>() > 100000) fail(w + ".samples", n, "must be an integer from 1 to 100000");
+    f.pareto_samples = n.get<std::size_t>();
+    if (p.contains("seed")) {
+      if (!p.at("seed").is_number_unsigned()) fail(w + ".seed", p.at("seed"), "must be a non-negative integer");
+      f.pareto_seed = p.at("seed").get<std::uint64_t>();
+    }
+  } else if (d.contains("pareto")) {
+    fail(W + " pareto", d.at("pareto"), "only with mode \"pareto\"");
+  }
+  return f;
+}
+
+namespace {
+
+int run_optimization(const OptimizeFile& f, const std::string& out, const OptimizeOptions& oo) {
+  std::vector<opt::RobustPalletProblem> problems;
+  for (const opt::RobustSpec& s : f.specs) problems.emplace_back(s);
+  const std::size_t per_start = static_cast<std::size_t>(f.settings.nlopt.max_evaluations);
+  Progress progress("optimize " + f.name + " (evaluations, at most)", problems.size() * f.settings.starts * per_start, oo.progress);
+  std::vector<opt::BoxProblem> boxes;
+  for (const auto& p : problems) {
+    boxes.push_back({[&p, &progress](const std::vector<double>& x) {
+                       opt::Evaluation e = p.evaluate_for_optimizer(x);
+                       progress.tick();
+                       return e;
+                     },
+                     p.constraint_count(), p.bounds().first, p.bounds().second});
+  }
+  opt::MultistartSettings ms = f.settings;
+  ms.threads = oo.threads;
+  ms.cancel = oo.cancel;
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::vector<opt::StartResult> runs = opt::multistart(boxes, ms);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  progress.finish();
+  if (oo.cancel && oo.cancel->load()) {
+    std::cerr << "sadfor: interrupted; an optimization is not resumable, nothing was written\n";
+    return 130;
+  }
+  const std::size_t b = opt::best_start(runs);
+  if (b == runs.size()) throw std::runtime_error("no optimization run produced a point");
+  const opt::RobustPalletProblem& bp = problems[runs[b].problem];
+  const std::vector<double>& x = runs[b].run.best_x;
+  // Re-simulate the chosen design from scratch, so best.json reports fresh runs of the saved design.
+  const opt::RobustOutcome best = bp.evaluate(x);
+
+  std::ostringstream hist;
+  hist << "variant,start,evaluation,b_mm,lambda_deg,L_prime_mm,objective,c_distance,c_force,c_not_armed,feasible\n";
+  json nlopt_runs = json::array();
+  std::size_t evaluations = 0;
+  for (const opt::StartResult& r : runs) {
+    evaluations += r.run.history.size();
+    for (std::size_t k = 0; k < r.run.history.size(); ++k) {
+      const auto& h = r.run.history[k];
+      hist << f.variants[r.problem] << "," << r.start << "," << k << "," << num(h.x[0]) << "," << num(h.x[1]) << "," << num(h.x[2])
+           << "," << num(h.eval.objective) << "," << num(h.eval.constraints[0]) << "," << num(h.eval.constraints[1]) << ","
+           << num(h.eval.constraints[2]) << "," << (h.eval.violation() == 0 ? 1 : 0) << "\n";
+    }
+    nlopt_runs.push_back({{"variant", f.variants[r.problem]},
+                          {"start", r.start},
+                          {"x0", r.x0},
+                          {"ran", r.ran},
+                          {"return_code", r.run.code},
+                          {"return_name", r.run.code_name},
+                          {"success", r.run.success},
+                          {"message", r.run.message},
+                          {"evaluations", r.run.history.size()},
+                          {"best_x", r.run.best_x},
+                          {"best_objective", r.run.best.objective},
+                          {"best_violation", r.run.best.violation()}});
+  }
+  const opt::RobustSpec& spec = bp.spec();
+  json result = {{"design", design_object(bp, x)},
+                 {"pallet", {{"c_mm", resolved_pallet(bp.input_for(x, 0)).c_mm},
+                             {"alpha_en_deg", resolved_pallet(bp.input_for(x, 0)).alpha_en_deg},
+                             {"alpha_ex_deg", resolved_pallet(bp.input_for(x, 0)).alpha_ex_deg}}},
+                 {"cases", outcome_cases(bp, best)},
+                 {"feasible", best.feasible()},
+                 {"objective", best.objective},
+                 {"constraints", {{"distance", best.constraints[0]}, {"force", best.constraints[1]}, {"not_armed", best.constraints[2]}}},
+                 {"worst_case_distance_m", best.s_min_m},
+                 {"largest_distance_m", best.s_max_m},
+                 {"required_distance_m", spec.required_distance_m()},
+                 {"target_distance_m", spec.target_distance_m},
+                 {"peak_force_N", best.peak_force_N},
+                 {"max_force_N", spec.max_force_N},
+                 {"seed", f.settings.seed},
+                 {"algorithm", f.settings.nlopt.algorithm},
+                 {"local_algorithm", f.settings.nlopt.local_algorithm},
+                 {"nlopt_runs", nlopt_runs},
+                 {"evaluations", evaluations},
+                 {"seconds", seconds},
+                 {"threads", opt::resolved_threads({oo.threads, nullptr})},
+                 {"input", {{"file", f.file}, {"optimize", f.doc}, {"base_input", input_to_json(bp.input_for(x, 0))}}}};
+  write_file_atomically(path_in(out, "history.csv"), hist.str());
+  write_file_atomically(path_in(out, "best.json"), result.dump(2) + "\n");
+  std::printf("optimize %s: best %s b = %.4f mm, lambda = %.3f deg, L' = %.4f mm: %s, worst-case s = %.2f m (required %.2f m, target %.2f m), "
+              "peak force %.3g N (limit %.3g N)\n",
+              f.name.c_str(), f.variants[runs[b].problem].c_str(), x[0], x[1], x[2], best.feasible() ? "feasible" : "INFEASIBLE",
+              best.s_min_m, spec.required_distance_m(), spec.target_distance_m, best.peak_force_N, spec.max_force_N);
+  for (const opt::StartResult& r : runs)
+    std::printf("  %s start %zu: %s after %zu evaluations%s%s\n", f.variants[r.problem].c_str(), r.start, r.run.code_name.c_str(),
+                r.run.history.size(), r.run.message.empty() ? "" : ": ", r.run.message.c_str());
+  std::printf("  %zu evaluations in %.1f s on %d threads; wrote %s, %s\n", evaluations, seconds, opt::resolved_threads({oo.threads, nullptr}),
+              path_in(out, "best.json").c_str(), path_in(out, "history.csv").c_str());
+  return 0;
+}
+
+}  // namespace
+
+int run_optimize_command(const std::string& file, const std::string& out_dir, const OptimizeOptions& opt) {
+  const OptimizeFile f = load_optimize_file(file);
+  std::error_code ec;
+  std::filesystem::create_directories(out_dir, ec);
+  if (ec) throw InputError("--out: value " + json(out_dir).dump() + ": cannot create the directory: " + ec.message());
+  check_writable(path_in(out_dir, "optimize.resolved.json"));
+  const int rc = f.mode == "pareto" ? run_pareto(f, out_dir, opt) : run_optimization(f, out_dir, opt);
+  return rc;
+}
+
+}  // namespace sadfor::app
