@@ -73,7 +73,9 @@ json outcome_cases(const opt::RobustPalletProblem& p, const opt::RobustOutcome& 
                      {"revolutions_to_arm", so.revolutions_to_arm},
                      {"safety_distance_m", so.safety_distance_m},
                      {"safety_distance_calibers", so.safety_distance_m / (sc.launch.caliber_mm * 1e-3)},
-                     {"peak_force_N", so.peak_force_N}});
+                     {"peak_force_N", so.peak_force_N},
+                     {"max_force_N", {{"F12", so.max_F12_N}, {"F23", so.max_F23_N}, {"Pn", so.max_Pn_N}}},
+                     {"tooth_skips", so.tooth_skips}});
   }
   return cases;
 }
@@ -163,7 +165,12 @@ OptimizeFile load_optimize_file(const std::string& path) {
     }
   }
   const json& req = need(d, "requirement", W);
-  only_keys(req, W + " requirement", {"min_calibers", "margin_m", "target_distance_m", "max_force_N"});
+  only_keys(req, W + " requirement", {"min_calibers", "margin_m", "target_distance_m", "max_force_N", "force"});
+  if (req.contains("force")) {
+    const json& fm = req.at("force");
+    if (!fm.is_string() || !opt::parse_force_measure(fm.get<std::string>(), proto.force_measure))
+      fail(W + " requirement.force", fm, "must be \"Pn\", \"F12\", \"F23\" or \"largest\"");
+  }
   if (req.contains("min_calibers")) proto.min_calibers = number(req.at("min_calibers"), W + " requirement.min_calibers");
   if (req.contains("margin_m")) proto.margin_m = number(req.at("margin_m"), W + " requirement.margin_m");
   proto.target_distance_m = number(need(req, "target_distance_m", W + " requirement"), W + " requirement.target_distance_m");
@@ -318,6 +325,7 @@ int run_optimization(const OptimizeFile& f, const std::string& out, const Optimi
                  {"target_distance_m", spec.target_distance_m},
                  {"peak_force_N", best.peak_force_N},
                  {"max_force_N", spec.max_force_N},
+                 {"force_measure", opt::to_string(spec.force_measure)},
                  {"seed", f.settings.seed},
                  {"algorithm", f.settings.nlopt.algorithm},
                  {"local_algorithm", f.settings.nlopt.local_algorithm},
@@ -329,9 +337,10 @@ int run_optimization(const OptimizeFile& f, const std::string& out, const Optimi
   write_file_atomically(path_in(out, "history.csv"), hist.str());
   write_file_atomically(path_in(out, "best.json"), result.dump(2) + "\n");
   std::printf("optimize %s: best %s b = %.4f mm, lambda = %.3f deg, L' = %.4f mm: %s, worst-case s = %.2f m (required %.2f m, target %.2f m), "
-              "peak force %.3g N (limit %.3g N)\n",
+              "peak %s %.3g N (limit %.3g N)\n",
               f.name.c_str(), f.variants[runs[b].problem].c_str(), x[0], x[1], x[2], best.feasible() ? "feasible" : "INFEASIBLE",
-              best.s_min_m, spec.required_distance_m(), spec.target_distance_m, best.peak_force_N, spec.max_force_N);
+              best.s_min_m, spec.required_distance_m(), spec.target_distance_m, opt::to_string(spec.force_measure), best.peak_force_N,
+              spec.max_force_N);
   for (const opt::StartResult& r : runs)
     std::printf("  %s start %zu: %s after %zu evaluations%s%s\n", f.variants[r.problem].c_str(), r.start, r.run.code_name.c_str(),
                 r.run.history.size(), r.run.message.empty() ? "" : ": ", r.run.message.c_str());

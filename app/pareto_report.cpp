@@ -109,7 +109,7 @@ int run_pareto(const OptimizeFile& f, const std::string& out, const OptimizeOpti
      << " variant(s)) evaluated in " << fixed(seconds, 1) << " s; " << candidates.size()
      << " arm in every scenario beyond the required " << fixed(spec0.required_distance_m(), 2) << " m; " << front.size()
      << " of them are non-dominated in (safety margin s_min/(" << num(spec0.min_calibers) << " d): max, worst-case arming "
-        "distance s_max: min, peak contact force: min). The pallet (c, alpha_en, alpha_ex) is constructed from lambda and L'.\n\n";
+        "distance s_max: min, peak contact force " << opt::to_string(spec0.force_measure) << ": min). The pallet (c, alpha_en, alpha_ex) is constructed from lambda and L'.\n\n";
   for (std::size_t k = 0; k < spec0.scenarios.size(); ++k) {
     const opt::Scenario& sc = spec0.scenarios[k];
     md << "- scenario " << k + 1 << ": " << sc.name << " (n = " << fixed(sc.launch.spin_rpm, 0) << " rev/min, v0 = "
@@ -117,7 +117,7 @@ int run_pareto(const OptimizeFile& f, const std::string& out, const OptimizeOpti
   }
   md << "\n| No. | variant | b (mm) | L' (mm) | lambda (deg) | alpha_en (deg) | alpha_ex (deg) | c (mm)";
   for (std::size_t k = 0; k < spec0.scenarios.size(); ++k) md << " | t (s) [" << k + 1 << "] | N_p [" << k + 1 << "] | s (m) [" << k + 1 << "]";
-  md << " | margin | s_max (m) | F_peak (N) |\n|---|---|---|---|---|---|---|---|";
+  md << " | margin | s_max (m) | peak " << opt::to_string(spec0.force_measure) << " (N) |\n|---|---|---|---|---|---|---|---|";
   for (std::size_t k = 0; k < spec0.scenarios.size(); ++k) md << "---|---|---|";
   md << "---|---|---|\n";
   for (std::size_t c : candidates) {
@@ -174,7 +174,7 @@ int run_pareto(const OptimizeFile& f, const std::string& out, const OptimizeOpti
       std::ostringstream gp;
       gp << (std::string(kind) == "png" ? "set terminal pngcairo size 1000,700 font ',11'\n" : "set terminal svg size 1000,700 dynamic font 'sans,11'\n");
       gp << "set output " << gp_quote(tmp) << "\nset title " << gp_quote(f.title) << " noenhanced\n"
-         << "set xlabel 'worst-case arming distance s_max (m)' noenhanced\nset ylabel 'peak contact force (N)' noenhanced\n"
+         << "set xlabel 'worst-case arming distance s_max (m)' noenhanced\nset ylabel 'peak contact force " << opt::to_string(spec0.force_measure) << " (N)' noenhanced\n"
          << "set grid\nset key top right noenhanced\n"
          << "plot " << gp_quote(path_in(out, "pareto_samples.dat")) << " using 1:2 with points pt 7 ps 0.5 lc rgb '#999999' title 'designs arming beyond the requirement', "
          << gp_quote(path_in(out, "pareto_front.dat")) << " using 1:2 with points pt 7 ps 1.2 lc rgb '#cc0000' title 'non-dominated (numbered as in pareto.md)', "

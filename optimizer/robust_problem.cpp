@@ -14,6 +14,25 @@ namespace {
 
 }  // namespace
 
+const char* to_string(ForceMeasure m) {
+  switch (m) {
+    case ForceMeasure::Pn: return "Pn";
+    case ForceMeasure::F12: return "F12";
+    case ForceMeasure::F23: return "F23";
+    case ForceMeasure::Largest: return "largest";
+  }
+  return "?";
+}
+
+bool parse_force_measure(const std::string& s, ForceMeasure& out) {
+  for (ForceMeasure m : {ForceMeasure::Pn, ForceMeasure::F12, ForceMeasure::F23, ForceMeasure::Largest})
+    if (s == to_string(m)) {
+      out = m;
+      return true;
+    }
+  return false;
+}
+
 void RobustSpec::validate() const {
   if (scenarios.empty()) throw std::invalid_argument("scenarios: value []: at least one launch case x restitution is required");
   if (!(caliber_mm > 0)) bad("caliber_mm", caliber_mm, "must be > 0");
@@ -65,7 +84,16 @@ RobustOutcome RobustPalletProblem::evaluate(const std::vector<double>& x) const 
       so.arming_time_s = r.arming_time_s;
       so.revolutions_to_arm = r.revolutions_to_arm;
       so.safety_distance_m = r.safety_distance_m;
-      so.peak_force_N = std::max({r.max_F12_N, r.max_F23_N, r.max_Pn_N});
+      so.tooth_skips = r.tooth_skips;
+      so.max_F12_N = r.max_F12_N;
+      so.max_F23_N = r.max_F23_N;
+      so.max_Pn_N = r.max_Pn_N;
+      switch (spec_.force_measure) {
+        case ForceMeasure::Pn: so.peak_force_N = r.max_Pn_N; break;
+        case ForceMeasure::F12: so.peak_force_N = r.max_F12_N; break;
+        case ForceMeasure::F23: so.peak_force_N = r.max_F23_N; break;
+        case ForceMeasure::Largest: so.peak_force_N = std::max({r.max_F12_N, r.max_F23_N, r.max_Pn_N}); break;
+      }
       o.peak_force_N = std::max(o.peak_force_N, so.peak_force_N);
     }
     if (so.armed()) {

@@ -21,6 +21,12 @@ struct Scenario {
   double restitution = 0;
 };
 
+/// Which peak force the limit and the Pareto objective use: the pallet-wheel contact normal force
+/// Pn (the one the pallet geometry shapes), a gear mesh force, or the largest of the three.
+enum class ForceMeasure { Pn, F12, F23, Largest };
+const char* to_string(ForceMeasure m);
+bool parse_force_measure(const std::string& s, ForceMeasure& out);
+
 struct RobustSpec {
   SimulationInput base;          ///< everything the optimizer does not vary (variant, materials, model options)
   std::vector<Scenario> scenarios;
@@ -28,7 +34,8 @@ struct RobustSpec {
   double min_calibers = 400;     ///< the safety requirement s >= min_calibers * d
   double margin_m = 0;           ///< extra distance required on top of it
   double target_distance_m = 0;  ///< wanted arming distance (worst case), > the requirement
-  double max_force_N = 0;        ///< limit on the peak tooth/pallet contact force over every scenario
+  double max_force_N = 0;        ///< limit on the peak contact force (force_measure) over every scenario
+  ForceMeasure force_measure = ForceMeasure::Pn;
   /// Bounds of x = (b_mm, lambda_deg, L_prime_mm).
   std::vector<double> lower{4.15, 92.0, 2.25}, upper{4.30, 96.0, 2.30};
 
@@ -42,6 +49,8 @@ struct ScenarioOutcome {
   RunStatus status = RunStatus::TimeLimit;
   std::string message;
   double arming_time_s = 0, revolutions_to_arm = 0, safety_distance_m = 0, peak_force_N = 0;
+  double max_F12_N = 0, max_F23_N = 0, max_Pn_N = 0;
+  int tooth_skips = 0;  ///< teeth that passed the pallet untouched (counted when model.stop_on_tooth_skip is false)
   bool armed() const { return valid && status == RunStatus::Armed; }
 };
 
@@ -49,7 +58,7 @@ struct RobustOutcome {
   std::vector<ScenarioOutcome> scenarios;
   int not_armed = 0;              ///< scenarios that did not arm (invalid or any failure status)
   double s_min_m = 0, s_max_m = 0;  ///< worst-case (least) and greatest arming distance of the armed scenarios
-  double peak_force_N = 0;        ///< largest contact force over the scenarios (F12, F23, Pn)
+  double peak_force_N = 0;        ///< largest contact force (spec.force_measure) over the scenarios
   /// Objective: max over scenarios of |s - target| / target; a scenario that does not arm counts 1 + its share.
   double objective = 0;
   /// c0 = (s_required - s_min) / s_required (a scenario that does not arm has s = 0),
