@@ -12,7 +12,7 @@
 namespace sadfor::opt {
 
 std::uint64_t fnv1a64(std::string_view bytes) {
-  std::uint64_t h = 1469598103934665603ull;  // FNV-1a 64-bit offset basis
+  std::uint64_t h = 14695981039346656037ull;  // FNV-1a 64-bit offset basis
   for (unsigned char c : bytes) {
     h ^= c;
     h *= 1099511628211ull;  // FNV-1a 64-bit prime

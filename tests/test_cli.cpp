@@ -14,77 +14,12 @@
 
 #include <nlohmann/json.hpp>
 
+#include "tests/cli_support.h"
+
 namespace fs = std::filesystem;
+using namespace sadfor_test;
 
 namespace {
-
-/// A private directory for one test case, removed afterwards. ctest runs each case in its own
-/// process, so the pid keeps parallel cases apart.
-class Scratch {
- public:
-  explicit Scratch(const std::string& name)
-      : dir_(fs::temp_directory_path() / ("sadfor_test_cli_" + std::to_string(::getpid()) + "_" + name)) {
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  ~Scratch() {
-    std::error_code ec;
-    fs::remove_all(dir_, ec);
-  }
-  Scratch(const Scratch&) = delete;
-  Scratch& operator=(const Scratch&) = delete;
-
-  fs::path path(const std::string& file) const { return dir_ / file; }
-  const fs::path& dir() const { return dir_; }
-
-  /// Writes a file in the scratch directory and returns its path.
-  std::string write(const std::string& file, const std::string& content) const {
-    std::ofstream(path(file), std::ios::binary) << content;
-    return path(file).string();
-  }
-
- private:
-  fs::path dir_;
-};
-
-std::string read(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-struct Run {
-  int status = -1;  ///< exit status, -1 when the process did not exit normally (crash)
-  std::string out, err;
-};
-
-/// Runs `sadfor ARGS` with stdout and stderr captured in the scratch directory.
-Run sadfor(const Scratch& s, const std::string& args) {
-  const fs::path out = s.path("stdout.txt");
-  const fs::path err = s.path("stderr.txt");
-  const std::string cmd = std::string("'") + SADFOR_BINARY + "' " + args + " >'" + out.string() + "' 2>'" +
-                          err.string() + "' </dev/null";
-  const int raw = std::system(cmd.c_str());
-  Run r;
-  r.status = (raw != -1 && WIFEXITED(raw)) ? WEXITSTATUS(raw) : -1;
-  r.out = read(out);
-  r.err = read(err);
-  fs::remove(out);
-  fs::remove(err);
-  return r;
-}
-
-/// The contract for bad input: exit 2, nothing on stdout, one stderr line that names `what`.
-void check_rejected(const Run& r, const std::string& what) {
-  INFO("stderr: " << r.err);
-  CHECK(r.status == 2);
-  CHECK(r.out.empty());
-  CHECK(std::count(r.err.begin(), r.err.end(), '\n') == 1);
-  CHECK(r.err.size() > 1);
-  CHECK(r.err.back() == '\n');
-  CHECK(r.err.find(what) != std::string::npos);
-}
 
 /// A minimal input document (defaults elsewhere) whose design object holds one key, as file text.
 std::string design_with(const std::string& key, const std::string& json_text) {
@@ -96,108 +31,108 @@ std::string design_with(const std::string& key, const std::string& json_text) {
 TEST_CASE("cli: malformed JSON file") {
   Scratch s("malformed");
   const std::string file = s.write("bad.json", "{\"design\": {\"b_mm\": 4.2,, }");
-  const Run r = sadfor(s, "simulate '" + file + "'");
+  const Run r = run_sadfor(s, "simulate '" + file + "'");
   check_rejected(r, file);
   CHECK(r.err.find("malformed JSON at byte") != std::string::npos);
 }
 
 TEST_CASE("cli: unknown key is named with its full path") {
   Scratch s("unknown_key");
-  const Run r = sadfor(s, "simulate '" + s.write("typo.json", design_with("b_m", "4.2")) + "'");
+  const Run r = run_sadfor(s, "simulate '" + s.write("typo.json", design_with("b_m", "4.2")) + "'");
   check_rejected(r, "design.b_m:");
-  check_rejected(sadfor(s, "simulate --set design.b_m=4.2"), "design.b_m:");
+  check_rejected(run_sadfor(s, "simulate --set design.b_m=4.2"), "design.b_m:");
 }
 
 TEST_CASE("cli: wrong type in a file") {
   Scratch s("wrong_type");
-  check_rejected(sadfor(s, "simulate '" + s.write("t.json", design_with("b_mm", "\"abc\"")) + "'"),
+  check_rejected(run_sadfor(s, "simulate '" + s.write("t.json", design_with("b_mm", "\"abc\"")) + "'"),
                  "design.b_mm");
 }
 
 TEST_CASE("cli: null value in a file") {
   Scratch s("null_value");
-  check_rejected(sadfor(s, "simulate '" + s.write("n.json", design_with("b_mm", "null")) + "'"),
+  check_rejected(run_sadfor(s, "simulate '" + s.write("n.json", design_with("b_mm", "null")) + "'"),
                  "design.b_mm");
 }
 
 TEST_CASE("cli: nan and inf through --set are rejected") {
   Scratch s("nan_inf_set");
-  check_rejected(sadfor(s, "simulate --set design.b_mm=nan"), "design.b_mm");
-  check_rejected(sadfor(s, "simulate --set design.b_mm=inf"), "design.b_mm");
-  check_rejected(sadfor(s, "simulate --set design.b_mm=-inf"), "design.b_mm");
+  check_rejected(run_sadfor(s, "simulate --set design.b_mm=nan"), "design.b_mm");
+  check_rejected(run_sadfor(s, "simulate --set design.b_mm=inf"), "design.b_mm");
+  check_rejected(run_sadfor(s, "simulate --set design.b_mm=-inf"), "design.b_mm");
 }
 
 TEST_CASE("cli: a number beyond double range in a file is rejected as not finite") {
   Scratch s("huge_number");
-  const Run r = sadfor(s, "simulate '" + s.write("h.json", design_with("b_mm", "1e999")) + "'");
+  const Run r = run_sadfor(s, "simulate '" + s.write("h.json", design_with("b_mm", "1e999")) + "'");
   check_rejected(r, "design.b_mm");
   CHECK(r.err.find("finite") != std::string::npos);
 }
 
 TEST_CASE("cli: non-positive length") {
   Scratch s("nonpositive_length");
-  check_rejected(sadfor(s, "simulate --set design.b_mm=-1"), "design.b_mm: value -1: must be > 0");
-  check_rejected(sadfor(s, "simulate --set design.b_mm=0"), "design.b_mm: value 0: must be > 0");
+  check_rejected(run_sadfor(s, "simulate --set design.b_mm=-1"), "design.b_mm: value -1: must be > 0");
+  check_rejected(run_sadfor(s, "simulate --set design.b_mm=0"), "design.b_mm: value 0: must be > 0");
 }
 
 TEST_CASE("cli: non-positive inertia") {
   Scratch s("nonpositive_inertia");
-  check_rejected(sadfor(s, "simulate --set train.pallet_inertia_g_mm2=0"), "train.pallet_inertia_g_mm2");
+  check_rejected(run_sadfor(s, "simulate --set train.pallet_inertia_g_mm2=0"), "train.pallet_inertia_g_mm2");
 }
 
 TEST_CASE("cli: angle out of range") {
   Scratch s("angle_range");
-  check_rejected(sadfor(s, "simulate --set design.lambda_deg=200"), "design.lambda_deg");
+  check_rejected(run_sadfor(s, "simulate --set design.lambda_deg=200"), "design.lambda_deg");
 }
 
 TEST_CASE("cli: coefficient out of range") {
   Scratch s("coefficient_range");
-  check_rejected(sadfor(s, "simulate --set model.mu=1.5"), "model.mu");
-  check_rejected(sadfor(s, "simulate --set model.restitution=-0.1"), "model.restitution");
+  check_rejected(run_sadfor(s, "simulate --set model.mu=1.5"), "model.mu");
+  check_rejected(run_sadfor(s, "simulate --set model.restitution=-0.1"), "model.restitution");
 }
 
 TEST_CASE("cli: the wheel cannot reach the pallet") {
   Scratch s("wheel_reach");
-  check_rejected(sadfor(s, "simulate --set design.c_mm=0.5 --set design.alpha_en_deg=42.7 --set design.alpha_ex_deg=30.3"),
+  check_rejected(run_sadfor(s, "simulate --set design.c_mm=0.5 --set design.alpha_en_deg=42.7 --set design.alpha_ex_deg=30.3"),
                  "design.c_mm");
 }
 
 TEST_CASE("cli: partial pallet angles name the missing key") {
   Scratch s("partial_angles");
-  check_rejected(sadfor(s, "simulate --set design.c_mm=3.3"), "design.alpha_en_deg");
+  check_rejected(run_sadfor(s, "simulate --set design.c_mm=3.3"), "design.alpha_en_deg");
 }
 
 TEST_CASE("cli: the wheel overlaps the pallet pivot") {
   Scratch s("wheel_overlap");
-  check_rejected(sadfor(s, "simulate --set design.b_mm=5.5"), "design.b_mm");
+  check_rejected(run_sadfor(s, "simulate --set design.b_mm=5.5"), "design.b_mm");
 }
 
 TEST_CASE("cli: bad option syntax") {
   Scratch s("bad_options");
-  check_rejected(sadfor(s, "simulate --set foo"), "--set");
-  check_rejected(sadfor(s, "simulate --set =3"), "--set");
-  check_rejected(sadfor(s, "simulate --frobnicate"), "--frobnicate");
-  check_rejected(sadfor(s, "simulate --set"), "--set");
-  check_rejected(sadfor(s, ""), "subcommand");
-  check_rejected(sadfor(s, "frobnicate"), "frobnicate");
-  check_rejected(sadfor(s, "bench --repeats 0"), "--repeats");
+  check_rejected(run_sadfor(s, "simulate --set foo"), "--set");
+  check_rejected(run_sadfor(s, "simulate --set =3"), "--set");
+  check_rejected(run_sadfor(s, "simulate --frobnicate"), "--frobnicate");
+  check_rejected(run_sadfor(s, "simulate --set"), "--set");
+  check_rejected(run_sadfor(s, ""), "subcommand");
+  check_rejected(run_sadfor(s, "frobnicate"), "frobnicate");
+  check_rejected(run_sadfor(s, "bench --repeats 0"), "--repeats");
 }
 
 TEST_CASE("cli: missing input file") {
   Scratch s("missing_file");
   const std::string file = s.path("no_such_input.json").string();
-  check_rejected(sadfor(s, "simulate '" + file + "'"), file);
+  check_rejected(run_sadfor(s, "simulate '" + file + "'"), file);
 }
 
 TEST_CASE("cli: unwritable --history path creates no file") {
   Scratch s("unwritable_history");
-  check_rejected(sadfor(s, "simulate --history /nonexistent/dir/h.csv"), "--history");
+  check_rejected(run_sadfor(s, "simulate --history /nonexistent/dir/h.csv"), "--history");
   CHECK_FALSE(fs::exists("/nonexistent/dir/h.csv"));
   CHECK_FALSE(fs::exists("/nonexistent/dir/h.impacts.csv"));
 
   // A directory where the file should go: rejected, and nothing is left in the scratch directory.
   fs::create_directory(s.path("taken.csv"));
-  check_rejected(sadfor(s, "simulate --history '" + s.path("taken.csv").string() + "'"), "--history");
+  check_rejected(run_sadfor(s, "simulate --history '" + s.path("taken.csv").string() + "'"), "--history");
   int entries = 0;
   for ([[maybe_unused]] const auto& e : fs::directory_iterator(s.dir())) ++entries;
   CHECK(entries == 1);
@@ -205,7 +140,7 @@ TEST_CASE("cli: unwritable --history path creates no file") {
 
 TEST_CASE("cli: simulate with --set prints one JSON object") {
   Scratch s("simulate_ok");
-  const Run r = sadfor(s, "simulate --set design.b_mm=4.2");
+  const Run r = run_sadfor(s, "simulate --set design.b_mm=4.2");
   INFO("stderr: " << r.err);
   REQUIRE(r.status == 0);
   CHECK(r.out.find("\"status\"") != std::string::npos);
@@ -222,7 +157,7 @@ TEST_CASE("cli: simulate with --set prints one JSON object") {
 TEST_CASE("cli: simulate reads a file, applies --set in order, reports calibers when given") {
   Scratch s("simulate_file");
   const std::string file = s.write("in.json", design_with("b_mm", "4.25"));
-  const Run r = sadfor(s, "simulate '" + file + "' --set launch.caliber_mm=40 --set model.mu=0.2 --set model.mu=0.12");
+  const Run r = run_sadfor(s, "simulate '" + file + "' --set launch.caliber_mm=40 --set model.mu=0.2 --set model.mu=0.12");
   INFO("stderr: " << r.err);
   REQUIRE(r.status == 0);
   const nlohmann::json j = nlohmann::json::parse(r.out);
@@ -234,7 +169,7 @@ TEST_CASE("cli: simulate reads a file, applies --set in order, reports calibers 
 TEST_CASE("cli: --history writes both CSV files with headers") {
   Scratch s("history");
   const fs::path history = s.path("h.csv");
-  const Run r = sadfor(s, "simulate --history '" + history.string() + "'");
+  const Run r = run_sadfor(s, "simulate --history '" + history.string() + "'");
   INFO("stderr: " << r.err);
   REQUIRE(r.status == 0);
   const std::string h = read(history);
@@ -253,7 +188,7 @@ TEST_CASE("cli: --history writes both CSV files with headers") {
 
 TEST_CASE("cli: bench --json prints exactly the report keys") {
   Scratch s("bench");
-  const Run r = sadfor(s, "bench --json --repeats 1");
+  const Run r = run_sadfor(s, "bench --json --repeats 1");
   INFO("stderr: " << r.err);
   REQUIRE(r.status == 0);
   const nlohmann::json j = nlohmann::json::parse(r.out);

@@ -1,0 +1,89 @@
+// Shared helpers of the end-to-end tests: a scratch directory per test case and a runner of the
+// sadfor binary that captures its exit status, stdout and stderr.
+#pragma once
+
+#include <algorithm>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <catch2/catch.hpp>
+
+namespace fs = std::filesystem;
+
+namespace sadfor_test {
+
+/// A private directory for one test case, removed afterwards. ctest runs each case in its own
+/// process, so the pid keeps parallel cases apart.
+class Scratch {
+ public:
+  explicit Scratch(const std::string& name)
+      : dir_(fs::temp_directory_path() / ("sadfor_test_" + std::to_string(::getpid()) + "_" + name)) {
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  ~Scratch() {
+    std::error_code ec;
+    fs::remove_all(dir_, ec);
+  }
+  Scratch(const Scratch&) = delete;
+  Scratch& operator=(const Scratch&) = delete;
+
+  fs::path path(const std::string& file) const { return dir_ / file; }
+  const fs::path& dir() const { return dir_; }
+
+  /// Writes a file in the scratch directory and returns its path.
+  std::string write(const std::string& file, const std::string& content) const {
+    std::ofstream(path(file), std::ios::binary) << content;
+    return path(file).string();
+  }
+
+ private:
+  fs::path dir_;
+};
+
+std::string read(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+struct Run {
+  int status = -1;  ///< exit status, -1 when the process did not exit normally (crash)
+  std::string out, err;
+};
+
+/// Runs `sadfor ARGS` with stdout and stderr captured in the scratch directory.
+Run run_sadfor(const Scratch& s, const std::string& args) {
+  const fs::path out = s.path("stdout.txt");
+  const fs::path err = s.path("stderr.txt");
+  const std::string cmd = std::string("'") + SADFOR_BINARY + "' " + args + " >'" + out.string() + "' 2>'" +
+                          err.string() + "' </dev/null";
+  const int raw = std::system(cmd.c_str());
+  Run r;
+  r.status = (raw != -1 && WIFEXITED(raw)) ? WEXITSTATUS(raw) : -1;
+  r.out = read(out);
+  r.err = read(err);
+  fs::remove(out);
+  fs::remove(err);
+  return r;
+}
+
+/// The contract for bad input: exit 2, nothing on stdout, one stderr line that names `what`.
+void check_rejected(const Run& r, const std::string& what) {
+  INFO("stderr: " << r.err);
+  CHECK(r.status == 2);
+  CHECK(r.out.empty());
+  CHECK(std::count(r.err.begin(), r.err.end(), '\n') == 1);
+  CHECK(r.err.size() > 1);
+  CHECK(r.err.back() == '\n');
+  CHECK(r.err.find(what) != std::string::npos);
+}
+
+}  // namespace sadfor_test

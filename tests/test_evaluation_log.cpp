@@ -1,0 +1,106 @@
+// Tests of optimizer/evaluation_log: the FNV-1a hash against its published test vectors, bit-exact
+// round trip of a result summary, and the crash cases of the log (torn last line, resume, truncate).
+#include <catch2/catch.hpp>
+
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <unistd.h>
+
+#include "optimizer/evaluation_log.h"
+
+using namespace sadfor;
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+SimulationResult sample_result(double t) {
+  SimulationResult r;
+  r.status = RunStatus::Armed;
+  r.message = "armed, \"quoted\"\nsecond line";
+  r.arming_time_s = t;
+  r.revolutions_to_arm = t * 3200.0 / 60.0;
+  r.safety_distance_m = 207.0 * t;
+  r.cycles = 17;
+  r.impacts = 182;
+  r.tooth_skips = 1;
+  r.max_F12_N = 0.1 + 1e-17;
+  r.max_Pn_N = 1.0 / 3.0;
+  r.energy.balance_rel_error = 2.4e-10;
+  return r;
+}
+
+bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+
+}  // namespace
+
+TEST_CASE("evaluation log: FNV-1a 64 test vectors") {
+  // Published FNV-1a 64-bit values (Fowler/Noll/Vo test suite).
+  CHECK(opt::fnv1a64("") == 0xcbf29ce484222325ull);
+  CHECK(opt::fnv1a64("a") == 0xaf63dc4c8601ec8cull);
+  CHECK(opt::fnv1a64("foobar") == 0x85944171f73967e8ull);
+  CHECK(opt::key_hex(0x00000000000000abull) == "00000000000000ab");
+  CHECK(opt::key_hex(0xcbf29ce484222325ull) == "cbf29ce484222325");
+}
+
+TEST_CASE("evaluation log: a summary survives the JSON round trip bit for bit") {
+  const SimulationResult r = sample_result(0.1 + 0.2);
+  const SimulationResult b = opt::summary_from_json(nlohmann::json::parse(opt::summary_to_json(r).dump()));
+  CHECK(b.status == r.status);
+  CHECK(b.message == r.message);
+  CHECK(same_bits(b.arming_time_s, r.arming_time_s));
+  CHECK(same_bits(b.revolutions_to_arm, r.revolutions_to_arm));
+  CHECK(same_bits(b.max_F12_N, r.max_F12_N));
+  CHECK(same_bits(b.max_Pn_N, r.max_Pn_N));
+  CHECK(same_bits(b.energy.balance_rel_error, r.energy.balance_rel_error));
+  CHECK(b.cycles == 17);
+  CHECK(b.tooth_skips == 1);
+  RunStatus st;
+  CHECK(opt::parse_status("tooth_skip", st));
+  CHECK(st == RunStatus::ToothSkip);
+  CHECK_FALSE(opt::parse_status("armd", st));
+  CHECK_THROWS_AS(opt::summary_from_json(nlohmann::json{{"status", "armed"}}), std::invalid_argument);
+}
+
+TEST_CASE("evaluation log: resume keeps whole records, drops a torn line, and continues on a new line") {
+  const fs::path p = fs::temp_directory_path() / ("sadfor_test_log_" + std::to_string(::getpid()) + ".log");
+  {
+    opt::EvaluationLog log(p.string(), false);
+    log.append("k1", sample_result(0.5));
+    log.append("k2", sample_result(0.25));
+  }
+  // A killed process: half of a third record without its newline.
+  const std::string whole = slurp(p);
+  {
+    std::ofstream(p, std::ios::binary | std::ios::app) << "{\"key\":\"k3\",\"result\":{\"status\":\"ar";
+  }
+  {
+    opt::EvaluationLog log(p.string(), true);
+    REQUIRE(log.finished().size() == 2);
+    CHECK(log.finished().at("k1").arming_time_s == 0.5);
+    CHECK(log.finished().at("k2").arming_time_s == 0.25);
+    CHECK(log.finished().count("k3") == 0);
+    log.append("k3", sample_result(0.125));
+  }
+  {
+    opt::EvaluationLog log(p.string(), true);
+    CHECK(log.finished().size() == 3);
+    CHECK(log.finished().at("k3").arming_time_s == 0.125);
+  }
+  {
+    opt::EvaluationLog log(p.string(), false);  // a fresh run truncates
+    CHECK(log.finished().empty());
+  }
+  CHECK(slurp(p).empty());
+  CHECK(whole.find('\n') != std::string::npos);
+  fs::remove(p);
+  CHECK_THROWS_AS(opt::EvaluationLog("/nonexistent_dir_sadfor/x.log", false), std::runtime_error);
+}

@@ -1,0 +1,242 @@
+// Tests of app/study and app/study_outputs: study-file errors (exit 2, one line naming the key
+// path), the expansion order of a design space, seeded sampling, bit-identical results for 1 and 2
+// threads, resume after a torn log and after SIGINT, and the table and figure outputs.
+#include <catch2/catch.hpp>
+
+#include <csignal>
+#include <fcntl.h>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "app/config_json.h"
+#include "app/study.h"
+#include "tests/cli_support.h"
+
+using namespace sadfor_test;
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+/// A small, fast study: 2 lambdas x 2 variants x 2 cases (8 simulations at plot accuracy).
+json small_study() {
+  return json::parse(R"({
+    "name": "small",
+    "base": {"model": {"rel_tol": 1e-6}},
+    "variables": [{"key": "design.variant", "values": ["V1", "V2"]},
+                  {"key": "design.lambda_deg", "min": 93.0, "max": 95.0, "count": 2}],
+    "cases": [{"name": "min", "launch": {"spin_rpm": 3200, "muzzle_velocity_mps": 207}},
+              {"name": "max", "launch": {"spin_rpm": 18000, "muzzle_velocity_mps": 900, "caliber_mm": 76}}],
+    "layout": "variants"
+  })");
+}
+
+std::string study_with(const Scratch& s, const std::string& name, const json& doc) { return s.write(name, doc.dump()); }
+
+size_t lines_of(const fs::path& p) {
+  const std::string t = read(p);
+  return static_cast<size_t>(std::count(t.begin(), t.end(), '\n'));
+}
+
+}  // namespace
+
+TEST_CASE("study: bad study files exit 2 naming the key path") {
+  Scratch s("study_errors");
+  auto rejected = [&](json doc, const std::string& what) {
+    INFO(doc.dump());
+    check_rejected(run_sadfor(s, "study '" + study_with(s, "bad.json", doc) + "' --out '" + s.path("o").string() + "'"), what);
+    CHECK_FALSE(fs::exists(s.path("o/evaluations.csv")));
+  };
+  json d = small_study();
+  d["colour"] = 1;
+  rejected(d, "colour");
+  d = small_study();
+  d["variables"][1]["key"] = "launch.spin_rpm";
+  rejected(d, "variables[1].key");
+  d = small_study();
+  d["variables"][1]["max"] = 90.0;
+  rejected(d, "variables[1].max");
+  d = small_study();
+  d["variables"][1].erase("count");
+  rejected(d, "variables[1]");  // a sampled variable needs lhs or sobol
+  d["sampling"] = {{"method", "lhs"}};
+  rejected(d, "sampling.samples");
+  d["sampling"] = {{"method", "random"}, {"samples", 4}};
+  rejected(d, "sampling.method");
+  d = small_study();
+  d["cases"][0]["launch"]["spin_rp"] = 3200;
+  rejected(d, "launch.spin_rp");
+  d = small_study();
+  d["cases"][1]["name"] = "min";
+  rejected(d, "cases[1].name");
+  d = small_study();
+  d.erase("cases");
+  rejected(d, "cases");
+  d = small_study();
+  d["layout"] = "tabular";
+  rejected(d, "layout");
+  d = small_study();
+  d["variables"][0]["key"] = "design.b_mm";
+  d["variables"][0]["values"] = {4.25, -1.0};
+  rejected(d, "design.b_mm");  // the resolved input fails validation
+  d = small_study();
+  d["figure"] = {{"x", "design.c_mm"}};
+  d["layout"] = "list";
+  rejected(d, "figure.x");
+  d = small_study();
+  d["paper"] = {{"V1", {{1, 2}}}, {"V2", json::array()}};
+  d["cases"].erase(1);
+  rejected(d, "paper.V1[0]");
+  d = small_study();
+  d["rows_from"] = "no_such_rows.json";
+  rejected(d, "no_such_rows.json");
+  check_rejected(run_sadfor(s, "study '" + s.path("missing.json").string() + "' --out '" + s.path("o").string() + "'"), "missing.json");
+  check_rejected(run_sadfor(s, "study '" + study_with(s, "ok.json", small_study()) + "' --out '" + s.path("o").string() + "' --threads 0"),
+                 "--threads");
+}
+
+TEST_CASE("study: design order is grid (first variable slowest), then rows, then samples; cases innermost") {
+  Scratch s("study_order");
+  json d = json::parse(R"({
+    "name": "order",
+    "rows": [{"no": 7, "model": {"restitution": 0}}, {"no": 8, "model": {"restitution": 0.3}}],
+    "variables": [{"key": "design.variant", "values": ["V1", "V3"]},
+                  {"key": "design.b_mm", "min": 4.2, "max": 4.3, "count": 3}],
+    "cases": [{"name": "a", "launch": {}}, {"name": "b", "launch": {"spin_rpm": 7000}}]
+  })");
+  const sadfor::app::StudyPlan p = sadfor::app::load_study_plan(study_with(s, "order.json", d));
+  REQUIRE(p.designs == 2 * 3 * 2);
+  REQUIRE(p.evaluations.size() == 24);
+  // design = (variant * 3 + b) * 2 + row
+  CHECK(p.design_values[0]["design.variant"] == "V1");
+  CHECK(p.design_values[0]["design.b_mm"] == 4.2);
+  CHECK(p.design_row[0] == 7);
+  CHECK(p.design_row[1] == 8);
+  CHECK(p.design_values[2]["design.b_mm"] == Approx(4.25));
+  CHECK(p.design_values[6]["design.variant"] == "V3");
+  CHECK(p.design_values[11]["design.b_mm"] == 4.3);
+  CHECK(p.evaluations[1].design == 0);
+  CHECK(p.evaluations[1].case_index == 1);
+  CHECK(p.evaluations[1].input.launch.spin_rpm == 7000);
+  CHECK(p.evaluations[3].input.model.restitution == 0.3);
+  CHECK(p.evaluations[0].key != p.evaluations[1].key);
+
+  // Sampled variables: seeded, inside their bounds, crossed with the listed ones.
+  d.erase("rows");
+  d["variables"][1] = {{"key", "design.lambda_deg"}, {"min", 93.0}, {"max", 95.0}};
+  d["sampling"] = {{"method", "lhs"}, {"samples", 5}, {"seed", 3}};
+  const auto a = sadfor::app::load_study_plan(study_with(s, "lhs.json", d));
+  const auto b = sadfor::app::load_study_plan(study_with(s, "lhs.json", d));
+  REQUIRE(a.designs == 10);
+  for (std::size_t i = 0; i < a.designs; ++i) {
+    const double l = a.design_values[i]["design.lambda_deg"].get<double>();
+    CHECK(l >= 93.0);
+    CHECK(l <= 95.0);
+    CHECK(l == b.design_values[i]["design.lambda_deg"].get<double>());
+  }
+  d["sampling"]["seed"] = 4;
+  const auto c = sadfor::app::load_study_plan(study_with(s, "lhs.json", d));
+  CHECK(c.design_values[0]["design.lambda_deg"] != a.design_values[0]["design.lambda_deg"]);
+}
+
+TEST_CASE("study: 1 and 2 threads write identical outputs") {
+  Scratch s("study_threads");
+  const std::string f = study_with(s, "small.json", small_study());
+  const Run one = run_sadfor(s, "study '" + f + "' --out '" + s.path("t1").string() + "' --threads 1");
+  const Run two = run_sadfor(s, "study '" + f + "' --out '" + s.path("t2").string() + "' --threads 2");
+  INFO(one.err << two.err);
+  REQUIRE(one.status == 0);
+  REQUIRE(two.status == 0);
+  const std::string csv = read(s.path("t1/evaluations.csv"));
+  CHECK(csv == read(s.path("t2/evaluations.csv")));
+  CHECK(read(s.path("t1/small.md")) == read(s.path("t2/small.md")));
+  CHECK(lines_of(s.path("t1/evaluations.csv")) == 9);
+  CHECK(csv.rfind("index,design,row,variant,b_mm,L_prime_mm,lambda_deg", 0) == 0);
+  for (const char* col : {",case,", ",status,", ",arming_time_s,", ",revolutions_to_arm,", ",safety_distance_m,",
+                          ",safety_distance_calibers,", ",max_Pn_N,", ",restitution,"})
+    CHECK(csv.find(col) != std::string::npos);
+  CHECK(csv.find(",armed,") != std::string::npos);
+  // The variants layout puts V1 and V2 side by side, one section per case.
+  const std::string md = read(s.path("t1/small.md"));
+  CHECK(md.find("t (s) V1") != std::string::npos);
+  CHECK(md.find("t (s) V2") != std::string::npos);
+  CHECK(md.find("## max") != std::string::npos);
+  CHECK(fs::exists(s.path("t1/study.resolved.json")));
+}
+
+TEST_CASE("study: resume after a torn log repeats no finished evaluation and ends identical") {
+  Scratch s("study_resume");
+  const std::string f = study_with(s, "small.json", small_study());
+  REQUIRE(run_sadfor(s, "study '" + f + "' --out '" + s.path("ref").string() + "' --quiet").status == 0);
+  // The first three records and a torn fourth, as a killed run leaves them.
+  std::istringstream log(read(s.path("ref/evaluations.log")));
+  std::string line, partial;
+  for (int i = 0; i < 3 && std::getline(log, line); ++i) partial += line + "\n";
+  std::getline(log, line);
+  partial += line.substr(0, line.size() / 2);
+  fs::create_directories(s.path("cut"));
+  s.write("cut/evaluations.log", partial);
+  const Run r = run_sadfor(s, "study '" + f + "' --out '" + s.path("cut").string() + "' --resume --quiet");
+  INFO(r.out << r.err);
+  REQUIRE(r.status == 0);
+  CHECK(r.out.find("5 run, 3 reused") != std::string::npos);
+  CHECK(read(s.path("cut/evaluations.csv")) == read(s.path("ref/evaluations.csv")));
+  // Without --resume the log starts over.
+  const Run again = run_sadfor(s, "study '" + f + "' --out '" + s.path("cut").string() + "' --quiet");
+  CHECK(again.out.find("8 run, 0 reused") != std::string::npos);
+}
+
+TEST_CASE("study: SIGINT stops cleanly, keeps finished evaluations, and --resume completes identically") {
+  Scratch s("study_sigint");
+  json d = small_study();
+  d["variables"][1]["count"] = 60;  // 240 simulations: long enough to be interrupted
+  const std::string f = study_with(s, "long.json", d);
+  const std::string out = s.path("int").string();
+  const pid_t pid = ::fork();
+  REQUIRE(pid >= 0);
+  if (pid == 0) {
+    const int devnull = ::open("/dev/null", O_WRONLY);
+    ::dup2(devnull, 1);
+    ::dup2(devnull, 2);
+    ::execl(SADFOR_BINARY, SADFOR_BINARY, "study", f.c_str(), "--out", out.c_str(), "--threads", "2", static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  // Interrupt once a few evaluations are logged.
+  const fs::path log = fs::path(out) / "evaluations.log";
+  for (int i = 0; i < 6000 && (!fs::exists(log) || lines_of(log) < 5); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  ::kill(pid, SIGINT);
+  int raw = 0;
+  ::waitpid(pid, &raw, 0);
+  REQUIRE(WIFEXITED(raw));
+  CHECK(WEXITSTATUS(raw) == 130);
+  CHECK_FALSE(fs::exists(fs::path(out) / "evaluations.csv"));  // no partial output
+  const size_t kept = lines_of(log);
+  CHECK(kept >= 5);
+  CHECK(kept < 240);
+  const Run r = run_sadfor(s, "study '" + f + "' --out '" + out + "' --resume --quiet");
+  REQUIRE(r.status == 0);
+  CHECK(r.out.find(std::to_string(kept) + " reused") != std::string::npos);
+  REQUIRE(run_sadfor(s, "study '" + f + "' --out '" + s.path("ref").string() + "' --quiet --threads 1").status == 0);
+  CHECK(read(fs::path(out) / "evaluations.csv") == read(s.path("ref/evaluations.csv")));
+}
+
+TEST_CASE("study: a figure writes its data and, with gnuplot, a PNG and an SVG") {
+  Scratch s("study_figure");
+  json d = small_study();
+  d["layout"] = "list";
+  d["cases"].erase(1);
+  d["figure"] = {{"x", "design.lambda_deg"}, {"curves", {"design.variant"}}, {"hlines", {{{"y", 30.5}, {"label", "400 cal"}}}}};
+  const Run r = run_sadfor(s, "study '" + study_with(s, "fig.json", d) + "' --out '" + s.path("f").string() + "' --quiet");
+  INFO(r.err);
+  REQUIRE(r.status == 0);
+  const std::string csv = read(s.path("f/small.csv"));
+  CHECK(csv.rfind("curve,design.lambda_deg,safety_distance_m,status,case\n", 0) == 0);
+  CHECK(csv.find("\"V1\",93,") != std::string::npos);
+  if (std::system("command -v gnuplot >/dev/null 2>&1") == 0) {
+    CHECK(read(s.path("f/small.png")).substr(1, 3) == "PNG");
+    CHECK(read(s.path("f/small.svg")).find("<svg") != std::string::npos);
+  } else {
+    CHECK(r.err.find("gnuplot not found") != std::string::npos);
+  }
+}
