@@ -1,0 +1,101 @@
+// Tests of optimizer/robust_problem: the objective and constraints follow their definitions from
+// the scenario outcomes, a design that cannot be built is infeasible without throwing, and the
+// evaluation is pure (the same x gives the same numbers).
+#include <catch2/catch.hpp>
+
+#include <cmath>
+
+#include "optimizer/robust_problem.h"
+
+using namespace sadfor;
+using namespace sadfor::opt;
+
+namespace {
+
+RobustSpec spec_76mm() {
+  RobustSpec s;
+  s.base.model.rel_tol = 1e-6;
+  s.base.model.stop_on_tooth_skip = false;
+  LaunchConditions lo{7000, 222, 76};
+  LaunchConditions hi{21440, 680, 76};
+  s.scenarios = {{"min", lo, 0.0}, {"max", hi, 0.0}};
+  s.caliber_mm = 76;
+  s.margin_m = 3.0;
+  s.target_distance_m = 38.0;
+  s.max_force_N = 2.0;
+  return s;
+}
+
+}  // namespace
+
+TEST_CASE("robust problem: spec validation names the field") {
+  RobustSpec s = spec_76mm();
+  s.target_distance_m = 20;  // below 400 calibres + margin
+  CHECK_THROWS_WITH(RobustPalletProblem(s), Catch::Contains("target_distance_m"));
+  s = spec_76mm();
+  s.max_force_N = 0;
+  CHECK_THROWS_WITH(RobustPalletProblem(s), Catch::Contains("max_force_N"));
+  s = spec_76mm();
+  s.upper[1] = s.lower[1];
+  CHECK_THROWS_WITH(RobustPalletProblem(s), Catch::Contains("lambda_deg"));
+  s = spec_76mm();
+  s.scenarios.clear();
+  CHECK_THROWS_AS(RobustPalletProblem(s), std::invalid_argument);
+  CHECK(spec_76mm().required_distance_m() == Approx(33.4));
+}
+
+TEST_CASE("robust problem: objective and constraints from the scenario outcomes") {
+  const RobustPalletProblem p(spec_76mm());
+  const std::vector<double> x = {4.25, 94.574, 2.30};
+  const RobustOutcome o = p.evaluate(x);
+  REQUIRE(o.scenarios.size() == 2);
+  double smin = 1e9, smax = 0, fmax = 0, dev = 0;
+  for (const ScenarioOutcome& so : o.scenarios) {
+    REQUIRE(so.armed());
+    // s = v0 * t for each launch case
+    CHECK(so.safety_distance_m > 30);
+    smin = std::min(smin, so.safety_distance_m);
+    smax = std::max(smax, so.safety_distance_m);
+    fmax = std::max(fmax, so.max_Pn_N);
+    CHECK(so.peak_force_N == so.max_Pn_N);  // force measure Pn by default
+    dev = std::max(dev, std::abs(so.safety_distance_m - 38.0) / 38.0);
+  }
+  // Spin invariance: the same gun (same twist) arms at the same distance in both launch cases.
+  CHECK(o.scenarios[0].revolutions_to_arm == Approx(o.scenarios[1].revolutions_to_arm).epsilon(1e-6));
+  CHECK(o.s_min_m == smin);
+  CHECK(o.s_max_m == smax);
+  CHECK(o.peak_force_N == fmax);
+  CHECK(o.objective == Approx(dev));
+  REQUIRE(o.constraints.size() == 3);
+  CHECK(o.constraints[0] == Approx((33.4 - smin) / 33.4));
+  CHECK(o.constraints[1] == Approx((fmax - 2.0) / 2.0));
+  CHECK(o.constraints[2] == 0.0);
+  CHECK(o.feasible() == (o.constraints[0] <= 0 && o.constraints[1] <= 0));
+  // Pure: the same x again gives the same numbers.
+  const RobustOutcome again = p.evaluate(x);
+  CHECK(again.objective == o.objective);
+  CHECK(again.constraints == o.constraints);
+  // The inputs carry x and the constructed pallet.
+  const SimulationInput in = p.input_for(x, 1);
+  CHECK(in.design.b_mm == 4.25);
+  CHECK_FALSE(in.design.has_pallet_angles);
+  CHECK(in.launch.spin_rpm == 21440);
+}
+
+TEST_CASE("robust problem: a geometry that fails validation is infeasible, not an exception") {
+  RobustSpec s = spec_76mm();
+  s.lower = {1.0, 92.0, 2.25};  // b far too small: the wheel cannot reach the pallet
+  const RobustPalletProblem p(s);
+  const RobustOutcome o = p.evaluate({1.0, 94.0, 2.3});
+  CHECK(o.not_armed == 2);
+  CHECK_FALSE(o.scenarios[0].valid);
+  CHECK_FALSE(o.scenarios[0].message.empty());
+  CHECK(o.constraints[0] == Approx(1.0));  // no safety distance at all
+  CHECK(o.constraints[2] == Approx(1.0));
+  CHECK(o.objective == Approx(2.0));
+  CHECK_FALSE(o.feasible());
+  ForceMeasure m;
+  CHECK(parse_force_measure("largest", m));
+  CHECK(m == ForceMeasure::Largest);
+  CHECK_FALSE(parse_force_measure("pn", m));
+}
