@@ -19,6 +19,7 @@
 #include "app/optimize.h"
 #include "app/output.h"
 #include "app/study.h"
+#include "app/study_bench.h"
 #include "core/simulator.h"
 
 namespace {
@@ -98,10 +99,17 @@ Command add_simulate_command(CLI::App& app) {
 
 struct BenchArgs {
   bool json = false;
-  int repeats = 0;  ///< 0 = automatic
+  int repeats = 0;  ///< 0 = automatic (core bench), 1 (study bench)
+  std::vector<std::string> studies;  ///< --study FILE...: time whole studies on 1 and N threads instead
+  int threads = 2;
 };
 
 int run_bench_command(const BenchArgs& args) {
+  if (!args.studies.empty()) {
+    const StudyBenchReport r = run_study_bench(args.studies, args.threads, args.repeats > 0 ? args.repeats : 1);
+    print(args.json ? dump(study_bench_to_json(r)) + "\n" : study_bench_to_text(r));
+    return 0;
+  }
   BenchOptions opt;
   opt.repeats = args.repeats;
   const BenchReport report = run_bench(checked_input(default_input_json()), opt);
@@ -113,8 +121,11 @@ Command add_bench_command(CLI::App& app) {
   auto args = std::make_shared<BenchArgs>();
   CLI::App* sub = app.add_subcommand("bench", "Time the event-driven core against a matched-accuracy RK4 baseline");
   sub->add_flag("--json", args->json, "Print one JSON object instead of text");
-  sub->add_option("--repeats", args->repeats, "Simulations per timed batch (default: automatic)")
+  sub->add_option("--repeats", args->repeats,
+                  "Simulations per timed batch (default: automatic); with --study, timed runs per thread count (default 1)")
       ->check(CLI::PositiveNumber);
+  sub->add_option("--study", args->studies, "Time these study files on 1 thread and on --threads threads");
+  sub->add_option("--threads", args->threads, "Threads of the parallel study run (default 2)")->check(CLI::Range(2, 256));
   return {sub, [args] { return run_bench_command(*args); }};
 }
 
