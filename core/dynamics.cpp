@@ -129,25 +129,30 @@ Dynamics evaluate(const Model& m, const Branch& br, const Kinematics& kin, doubl
   const double wbp = sw * psid;
   const Vec f_corp = 2.0 * B.mp * w * wbp * rcp;
 
-  double phidd = 0, psidd = 0, P = 0, F12 = 0, F23 = 0;
   const double Mc = d.drive_torque;
-  // Accelerations and normal forces for given bearing friction torques (linear in them).
-  auto solve = [&](double t1, double t2, double t3, double tp) {
-    const double Mtr = num2 * ((Mc - dir * t1) * num1 / den1 - dir * t2) / den2 - dir * t3;
+  // Accelerations and normal forces for given bearing friction torques: affine in them, eq. (E5),
+  // (D4). c = 1 gives the full solution, c = 0 only the part linear in the torques (no load terms).
+  struct Solution {
+    double phidd, psidd, P, F12, F23;
+  };
+  auto solve = [&](double c, double t1, double t2, double t3, double tp) {
+    Solution s{};
+    const double Mtr = num2 * ((c * Mc - dir * t1) * num1 / den1 - dir * t2) / den2 - dir * t3;
     if (br.coupled) {
       // eq. (E5): J phidd - q_phi P = Mtr ; Ip psi' phidd - q_psi P = -Ip psi'' phid^2 - dirp Tp + M_pc
-      const double rhs2 = -B.Ip * ddpsi * phid * phid - dirp * tp + M_pc;
+      const double rhs2 = c * (-B.Ip * ddpsi * phid * phid + M_pc) - dirp * tp;
       const double det = -J * q_psi + q_phi * B.Ip * dpsi;
-      phidd = (-Mtr * q_psi + q_phi * rhs2) / det;
-      P = (J * rhs2 - B.Ip * dpsi * Mtr) / det;
-      psidd = dpsi * phidd + ddpsi * phid * phid;
+      s.phidd = (-Mtr * q_psi + q_phi * rhs2) / det;
+      s.P = (J * rhs2 - B.Ip * dpsi * Mtr) / det;
+      s.psidd = dpsi * s.phidd + c * ddpsi * phid * phid;
     } else {
-      P = 0;
-      phidd = Mtr / J;
-      psidd = br.dir_pallet == 0 ? 0.0 : (M_pc - dirp * tp) / B.Ip;
+      s.P = 0;
+      s.phidd = Mtr / J;
+      s.psidd = br.dir_pallet == 0 ? 0.0 : (c * M_pc - dirp * tp) / B.Ip;
     }
-    F12 = (Mc - dir * t1 - B.I1 * phidd / m.N31) / den1;  // eq. (D4)
-    F23 = (F12 * num1 - dir * t2 - B.I2 * phidd / m.N32) / den2;
+    s.F12 = (c * Mc - dir * t1 - B.I1 * s.phidd / m.N31) / den1;
+    s.F23 = (s.F12 * num1 - dir * t2 - B.I2 * s.phidd / m.N32) / den2;
+    return s;
   };
   // Contact force on the wheel per unit normal force (escapement frame -> plate): normal kappa*n
   // with n = (-sin theta, cos theta), friction -mu1 s_t u.
@@ -157,47 +162,61 @@ Dynamics evaluate(const Model& m, const Branch& br, const Kinematics& kin, doubl
     const double kap = EscapementGeometry::kappa(surf);
     fw_unit = L.to_plate(-kap * st - mu1 * s_t * ct, kap * ct - mu1 * s_t * st);
   }
+  // Bearing reactions, eq. (D5), affine in the solution (c as in solve). Tooth friction force from
+  // its moment on the driven gear.
+  const Vec g1 = m.frame1.line + (L.s_gear2 * (-sg1 * mu * p1.l_p) / arm1) * m.frame1.perp;
+  const Vec g2 = m.frame2.line + (L.s_wheel * (-sg2 * mu * p2.l_p) / arm2) * m.frame2.perp;
+  const Vec a1 = B.m1 * zcross(sr / m.N31, rcm), ap = B.mp * zcross(sw, rcp);
+  const Vec load1 = -B.m1 * wb1 * wb1 * rcm - f_cf1 - f_cor1, load2 = -B.m2 * w2 * L.O2;
+  const Vec load3 = -B.m3 * w2 * L.O3, loadp = -B.mp * wbp * wbp * rcp - f_cfp - f_corp;
+  struct Reactions {
+    Vec r[4];
+  };
+  auto reactions = [&](double c, const Solution& s) {
+    const Vec G1 = s.F12 * g1, G2 = s.F23 * g2, Fw = s.P * fw_unit;
+    return Reactions{{c * load1 + s.phidd * a1 + G1, c * load2 - G1 + G2, c * load3 - G2 - Fw,
+                      c * loadp + s.psidd * ap + Fw}};
+  };
 
-  // Fixed-point resolution of bearing friction, eq. (D8): T_i = mu rho_i |R_i| where the reactions
-  // depend on the mesh and contact forces, which depend on T_i. Contraction factor ~ mu rho / r_b.
-  double T1 = mu * m.rho1 * f_cf1.norm(), T2 = mu * m.rho2 * B.m2 * w2 * L.O2.norm();
-  double T3 = mu * m.rho3 * B.m3 * w2 * L.O3.norm(), Tp = mu1 * m.rhop * f_cfp.norm();
-  Vec R1v, R2v, R3v, Rpv;
+  // Bearing friction, eq. (D8): T_i = mu_i rho_i |R_i| where the reactions depend on the mesh and
+  // contact forces, which depend on T_i. The reactions are affine in T, R_i = R0_i + sum_j T_j S_ij,
+  // so R0 and the columns S_j are formed once and the fixed point is iterated on them alone.
+  // Contraction factor ~ mu rho / r_b.
+  const Reactions R0 = reactions(1.0, solve(1.0, 0, 0, 0, 0));
+  const Reactions S[4] = {reactions(0.0, solve(0.0, 1, 0, 0, 0)), reactions(0.0, solve(0.0, 0, 1, 0, 0)),
+                          reactions(0.0, solve(0.0, 0, 0, 1, 0)), reactions(0.0, solve(0.0, 0, 0, 0, 1))};
+  const double k[4] = {mu * m.rho1, mu * m.rho2, mu * m.rho3, mu1 * m.rhop};
+  double T[4] = {k[0] * f_cf1.norm(), k[1] * B.m2 * w2 * L.O2.norm(), k[2] * B.m3 * w2 * L.O3.norm(),
+                 k[3] * f_cfp.norm()};
+  double Rn[4] = {};
   for (int it = 0; it < 40; ++it) {
-    solve(T1, T2, T3, Tp);
-    // Force vectors (plate frame), eq. (D5). Tooth friction force from its moment on the driven gear.
-    const Vec G1 = F12 * m.frame1.line + (L.s_gear2 * (-sg1 * mu * F12 * p1.l_p) / arm1) * m.frame1.perp;
-    const Vec G2 = F23 * m.frame2.line + (L.s_wheel * (-sg2 * mu * F23 * p2.l_p) / arm2) * m.frame2.perp;
-    const Vec Fw = P * fw_unit;
-    const Vec acm1 = zcross(sr * phidd / m.N31, rcm) - wb1 * wb1 * rcm;
-    R1v = B.m1 * acm1 - f_cf1 - f_cor1 + G1;
-    R2v = -B.m2 * w2 * L.O2 - G1 + G2;
-    R3v = -B.m3 * w2 * L.O3 - G2 - Fw;
-    const Vec acmp = zcross(sw * psidd, rcp) - wbp * wbp * rcp;
-    Rpv = B.mp * acmp - f_cfp - f_corp + Fw;
-    const double n1 = mu * m.rho1 * R1v.norm(), n2 = mu * m.rho2 * R2v.norm();
-    const double n3 = mu * m.rho3 * R3v.norm(), np = mu1 * m.rhop * Rpv.norm();
-    const double change = std::abs(n1 - T1) + std::abs(n2 - T2) + std::abs(n3 - T3) + std::abs(np - Tp);
-    const double scale = n1 + n2 + n3 + np;
-    T1 = n1;
-    T2 = n2;
-    T3 = n3;
-    Tp = np;
+    double change = 0, scale = 0;
+    double Tn[4];
+    for (int i = 0; i < 4; ++i) {
+      const Vec Ri = R0.r[i] + T[0] * S[0].r[i] + T[1] * S[1].r[i] + T[2] * S[2].r[i] + T[3] * S[3].r[i];
+      Rn[i] = Ri.norm();
+      Tn[i] = k[i] * Rn[i];
+      change += std::abs(Tn[i] - T[i]);
+      scale += Tn[i];
+    }
+    for (int i = 0; i < 4; ++i) T[i] = Tn[i];
     d.iterations = it + 1;
     if (change <= 1e-13 * scale || scale == 0.0) break;
   }
+  const double T1 = T[0], T2 = T[1], T3 = T[2], Tp = T[3];
   // Final pass with the converged friction torques, so forces, accelerations and powers agree.
-  solve(T1, T2, T3, Tp);
+  const Solution fin = solve(1.0, T1, T2, T3, Tp);
+  const double phidd = fin.phidd, psidd = fin.psidd, P = fin.P, F12 = fin.F12, F23 = fin.F23;
   d.phidd = phidd;
   d.psidd = psidd;
   d.F12 = F12;
   d.F23 = F23;
   d.Pn = P;
   d.Ft = mu1 * s_t * P;
-  d.R1 = R1v.norm();
-  d.R2 = R2v.norm();
-  d.R3 = R3v.norm();
-  d.Rp = Rpv.norm();
+  d.R1 = Rn[0];
+  d.R2 = Rn[1];
+  d.R3 = Rn[2];
+  d.Rp = Rn[3];
   // Power of every friction term (eq. (D9)); <= 0 by construction of the signs.
   const double pw_mesh = sg1 * mu * F12 * (p1.l_d * th1d - p1.l_p * th2d) + sg2 * mu * F23 * (p2.l_d * th2d - p2.l_p * phid);
   const double pw_bear = -dir * (T1 * th1d + T2 * th2d + T3 * phid) - (br.coupled || br.dir_pallet != 0 ? dirp * Tp * psid : 0.0);
