@@ -111,10 +111,13 @@ class EventIntegrator {
 
   /// (Re)starts at (t, y), typically right after a jump.  DOPRI5: the FSAL derivative f(y, t) is
   /// recomputed (one rhs evaluation; the pre-jump derivative is never reused) while the step-size
-  /// proposal of the previous segment is kept.  Guard reference signs are taken at (t, y) with the
-  /// no-repeat rule of IntegratorSettings::guard_zero_tol.
+  /// proposal of the previous segment is kept, unless first_step > 0 replaces it (a caller that
+  /// knows the new segment resembles an earlier one passes that one's first_step_proposal()).
+  /// Guard reference signs are taken at (t, y) with the no-repeat rule of
+  /// IntegratorSettings::guard_zero_tol.
   template <class Sys>
-  void restart(const Sys& sys, double t, const State& y) {
+  void restart(const Sys& sys, double t, const State& y, double first_step = 0) {
+    if (first_step > 0) dt_ = first_step;
     const int n = sys.num_guards();
     if (n < 0 || n > kMaxGuards) throw std::invalid_argument("EventIntegrator: num_guards out of range");
     t_ = t;
@@ -124,6 +127,7 @@ class EventIntegrator {
     pending_restart_ = false;
     have_step_ = false;
     probe_pending_ = false;
+    first_proposal_ = 0;
     const double zero_tol = guard_zero_tol(y);
     std::array<double, kMaxGuards> gv{};
     eval_guards(sys, y, t, gv);
@@ -185,6 +189,9 @@ class EventIntegrator {
   }
   /// Current DOPRI5 step-size proposal (the next trial step, before max_step clamping).
   double step_size() const { return dt_; }
+  /// DOPRI5: the controller's proposal after the first accepted step since the last restart, i.e.
+  /// its estimate of the step that suits the start of the current segment (0 before that step).
+  double first_step_proposal() const { return first_proposal_; }
 
  private:
   template <class Sys>
@@ -335,6 +342,7 @@ class EventIntegrator {
     }
     stats_.rhs_evals += evals;
     ++stats_.steps;
+    if (!have_step_) first_proposal_ = dt;
     dt_ = dt;
     have_step_ = true;
   }
@@ -432,6 +440,7 @@ class EventIntegrator {
   double t_ = 0;
   State y_{};
   double dt_ = 0;  // DOPRI5 step-size proposal, carried across restarts
+  double first_proposal_ = 0;  // dt_ after the first accepted step of the segment
 
   // Last accepted DOPRI5 step [t_old_, t_new_] with end-point states and derivatives (FSAL).
   bool have_step_ = false;

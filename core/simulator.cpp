@@ -266,6 +266,12 @@ class HybridRun {
   std::array<bool, 64> touched_{};
   double exit_crossing_ = 0;
   double psi0_ = 0;
+  // First step after an impact. The step proposal carried over from the free flight before it
+  // (often max_step) suits the new segment badly and is rejected once or twice; the segment after
+  // the previous impact of the same class (surface, plastic or rebound) is a far better guess, the
+  // escapement repeats its cycle. Indexed by surface + 2*(rebound); 0 = none yet.
+  std::array<double, 4> impact_step_{};
+  int impact_class_ = -1;  ///< class of the current post-impact segment, -1 if it is not one
   static int ring(int j) { return ((j % 64) + 64) % 64; }
   /// Advances next_to_leave_ past every tooth whose tip has left; false (with the tooth) on a skip.
   bool check_passage(double phi, int& skipped);
@@ -506,6 +512,11 @@ SimulationResult HybridRun::run() {
       return done();
     }
     const GuardSpec gs = sys.g[hit.guard];
+    if (impact_class_ >= 0) {
+      impact_step_[impact_class_] = integ_.first_step_proposal();
+      impact_class_ = -1;
+    }
+    double first_step = 0;  // keep the integrator's proposal
     std::string why;
     int skipped = 0;
     if (!check_passage(y[0], skipped)) {
@@ -585,13 +596,15 @@ SimulationResult HybridRun::run() {
           finish(res_, RunStatus::Stalled, why, tau, y);
           return done();
         }
+        impact_class_ = static_cast<int>(gs.surface) + (br_.coupled ? 0 : 2);
+        first_step = impact_step_[impact_class_];
         break;
       }
       case GuardKind::Refresh:
         break;
     }
     sys = make_system(y);
-    integ_.restart(sys, tau, y);
+    integ_.restart(sys, tau, y, first_step);
   }
 }
 
