@@ -41,6 +41,11 @@ Model make_model(const SimulationInput& in) {
   m.s1_0 = m.mesh1.x_cell + t.mesh1_phase * m.mesh1.p_b;
   m.s2_0 = m.mesh2.x_cell + t.mesh2_phase * m.mesh2.p_b;
   m.psi_c = t.pallet_com_angle_deg * deg;
+  for (Surface s : {Surface::Entrance, Surface::Exit}) {
+    const double off = m.psi_c - m.esc.alpha(s) - m.esc.arm_offset(s);
+    m.sin_pc[static_cast<int>(s)] = std::sin(off);
+    m.cos_pc[static_cast<int>(s)] = std::cos(off);
+  }
   m.J_train = m.mass.I3 + m.mass.I2 / (m.N32 * m.N32) + m.mass.I1 / (m.N31 * m.N31);
   return m;
 }
@@ -100,12 +105,12 @@ Dynamics evaluate(const Model& m, const Branch& br, const Kinematics& kin, doubl
 
   // Pallet-wheel contact (coupled motion), escapement frame.
   Surface surf = br.surface;
-  double psi = kin.psi, psid = kin.psidot, dpsi = 0, ddpsi = 0;
+  double psid = kin.psidot, dpsi = 0, ddpsi = 0;
   SurfaceContact sc{};
   double q_phi = 0, q_psi = 0, s_t = 0;
   if (br.coupled) {
-    const Constraint c = solve_constraint(E, surf, phi + br.tooth * E.pitch);
-    psi = c.psi;
+    // Only sines and cosines of psi enter, those of theta = psi + arm offset + alpha.
+    const Constraint c = solve_constraint(E, surf, phi + br.tooth * E.pitch, false);
     dpsi = c.dpsi;
     ddpsi = c.ddpsi;
     psid = dpsi * phid;
@@ -116,14 +121,21 @@ Dynamics evaluate(const Model& m, const Branch& br, const Kinematics& kin, doubl
     q_phi = kap * sc.A + mu1 * s_t * sc.Bw;   // eq. (E3)
     q_psi = -kap * sc.D + mu1 * s_t * sc.Cp;  // eq. (E4)
   }
-  d.psi = psi;
   d.dpsi = dpsi;
   d.ddpsi = ddpsi;
   const double dirp = br.coupled ? br.lever * dir : br.dir_pallet;
 
-  // Pallet centre of mass (eccentricity r_cp at psi + psi_c, escapement frame).
+  // Pallet centre of mass (eccentricity r_cp at psi + psi_c, escapement frame). Coupled: psi + psi_c
+  // is theta plus the constant psi_c - alpha - arm offset, so its sine and cosine follow by angle
+  // addition from those of theta.
   const double sw = L.s_wheel;
-  const Vec rcp = B.rcp > 0 ? L.to_plate(B.rcp * std::cos(psi + m.psi_c), B.rcp * std::sin(psi + m.psi_c)) : Vec(0, 0);
+  Vec rcp(0, 0);
+  if (B.rcp > 0) {
+    const int si = static_cast<int>(surf);
+    const double c_pc = br.coupled ? sc.cos_theta * m.cos_pc[si] - sc.sin_theta * m.sin_pc[si] : std::cos(kin.psi + m.psi_c);
+    const double s_pc = br.coupled ? sc.sin_theta * m.cos_pc[si] + sc.cos_theta * m.sin_pc[si] : std::sin(kin.psi + m.psi_c);
+    rcp = L.to_plate(B.rcp * c_pc, B.rcp * s_pc);
+  }
   const double M_pc = sw * B.mp * w2 * cross(rcp, L.O4);  // eq. (D7), centrifugal torque on the pallet
   const Vec f_cfp = B.mp * w2 * (L.O4 + rcp);
   const double wbp = sw * psid;
@@ -158,7 +170,7 @@ Dynamics evaluate(const Model& m, const Branch& br, const Kinematics& kin, doubl
   // with n = (-sin theta, cos theta), friction -mu1 s_t u.
   Vec fw_unit(0, 0);
   if (br.coupled) {
-    const double st = std::sin(sc.theta), ct = std::cos(sc.theta);
+    const double st = sc.sin_theta, ct = sc.cos_theta;
     const double kap = EscapementGeometry::kappa(surf);
     fw_unit = L.to_plate(-kap * st - mu1 * s_t * ct, kap * ct - mu1 * s_t * st);
   }

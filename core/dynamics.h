@@ -31,6 +31,7 @@ struct Model {
   double phi_cut;              ///< PHICUTD = working angle * N31, rad
   double s1_0, s2_0;           ///< contact arcs of the two meshes at phi = phi0
   double psi_c;                ///< direction of the pallet centre of mass from the entrance arm
+  double sin_pc[2], cos_pc[2]; ///< of psi_c - alpha - arm offset per surface: the centre of mass from theta
   double J_train;              ///< frictionless train inertia reduced to the wheel (I_STOR)
 };
 
@@ -65,7 +66,7 @@ struct Dynamics {
   double drive_torque = 0;          ///< centrifugal torque on the rotor, N*m (forward sense)
   double R1 = 0, R2 = 0, R3 = 0, Rp = 0;  ///< bearing reaction magnitudes, N
   double slide_rate = 0;            ///< coupled: Bw + psi' Cp (m), whose sign is the sliding direction
-  double psi = 0, dpsi = 0, ddpsi = 0;    ///< coupled: constraint values
+  double dpsi = 0, ddpsi = 0;        ///< coupled: constraint rates (psi itself: solve_constraint)
   int iterations = 0;
 };
 

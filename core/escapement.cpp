@@ -62,13 +62,15 @@ EscapementGeometry make_escapement(const EscapementDesign& d) {
   g.cos_en = std::cos(g.alpha_en);
   g.sin_ex = std::sin(g.alpha_ex);
   g.cos_ex = std::cos(g.alpha_ex);
+  g.sin_dth = std::sin(g.alpha_ex - g.lambda - g.alpha_en);
+  g.cos_dth = std::cos(g.alpha_ex - g.lambda - g.alpha_en);
   return g;
 }
 
-SurfaceContact surface_contact(const EscapementGeometry& G, Surface s, double theta, double st, double ct, double sp,
-                               double cp) {
+SurfaceContact surface_contact(const EscapementGeometry& G, Surface s, double st, double ct, double sp, double cp) {
   SurfaceContact k{};
-  k.theta = theta;
+  k.sin_theta = st;
+  k.cos_theta = ct;
   const double s_pt = sp * ct - cp * st;  // sin(phi - theta)
   const double c_pt = cp * ct + sp * st;  // cos(phi - theta)
   const double ca = G.cos_alpha(s), sa = G.sin_alpha(s);
@@ -85,7 +87,7 @@ SurfaceContact surface_contact(const EscapementGeometry& G, Surface s, double th
 
 SurfaceContact surface_contact(const EscapementGeometry& G, Surface s, double phi, double psi) {
   const double theta = psi + G.arm_offset(s) + G.alpha(s);
-  return surface_contact(G, s, theta, std::sin(theta), std::cos(theta), std::sin(phi), std::cos(phi));
+  return surface_contact(G, s, std::sin(theta), std::cos(theta), std::sin(phi), std::cos(phi));
 }
 
 double penetration_guard(const EscapementGeometry& G, Surface s, double phi, double psi, int* active) {
@@ -101,9 +103,8 @@ double penetration_guard(const EscapementGeometry& G, Surface s, const SurfaceCo
   return parts[i];
 }
 
-Constraint solve_constraint(const EscapementGeometry& G, Surface s, double phi) {
+Constraint solve_constraint(const EscapementGeometry& G, Surface s, double phi, bool with_angle) {
   Constraint r{};
-  const double alpha = G.alpha(s);
   const double sp = std::sin(phi), cp = std::cos(phi);
   const double tx = G.a + G.b * cp, ty = G.b * sp;
   const double rho = std::sqrt(tx * tx + ty * ty);
@@ -114,11 +115,10 @@ Constraint solve_constraint(const EscapementGeometry& G, Surface s, double phi) 
   }
   // eq. (M5): rho sin(beta - theta) + c sin(alpha) = 0, branch with D = rho cos(theta - beta) > 0,
   // so theta = beta + asin(q); its sine and cosine follow from those of beta and of asin(q).
-  const double theta = std::atan2(ty, tx) + std::asin(q);
   const double sb = ty / rho, cb = tx / rho, cq = std::sqrt(1.0 - q * q);
   const double st = sb * cq + cb * q, ct = cb * cq - sb * q;
-  r.psi = theta - alpha - G.arm_offset(s);
-  r.contact = surface_contact(G, s, theta, st, ct, sp, cp);
+  if (with_angle) r.psi = std::atan2(ty, tx) + std::asin(q) - G.alpha(s) - G.arm_offset(s);
+  r.contact = surface_contact(G, s, st, ct, sp, cp);
   const SurfaceContact& k = r.contact;
   // eq. (M7): psi' = A/D; eq. (M8): psi'' from differentiating A/D with theta' = psi'.
   r.dpsi = k.A / k.D;

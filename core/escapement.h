@@ -29,6 +29,9 @@ struct EscapementGeometry {
   double face_en, face_ex;                     ///< usable surface lengths from the arm tip, m
   double phi_start;                            ///< rad
   double sin_en, cos_en, sin_ex, cos_ex;       ///< sines and cosines of alpha_en, alpha_ex
+  /// Sine and cosine of theta_exit - theta_entrance = alpha_ex - lambda - alpha_en, the angle between
+  /// the two surface directions (the same at every psi).
+  double sin_dth, cos_dth;
 
   double sin_alpha(Surface s) const { return s == Surface::Entrance ? sin_en : sin_ex; }
   double cos_alpha(Surface s) const { return s == Surface::Entrance ? cos_en : cos_ex; }
@@ -47,7 +50,7 @@ EscapementGeometry make_escapement(const EscapementDesign& d);
 
 /// Everything about one tooth tip against one surface at (phi, psi).
 struct SurfaceContact {
-  double theta;   ///< surface direction angle
+  double sin_theta, cos_theta;  ///< of the surface direction angle theta
   double f;       ///< signed distance of the tip from the surface line (eq. M4)
   double gap;     ///< kappa*f, > 0 when separated
   double g;       ///< position of the tip's foot along the surface from the arm tip (> 0 on the face)
@@ -58,10 +61,19 @@ struct SurfaceContact {
 };
 SurfaceContact surface_contact(const EscapementGeometry& g, Surface s, double phi_tip, double psi);
 
-/// surface_contact with the surface angle theta and the sines and cosines of phi_tip and theta
-/// already known (callers evaluating many teeth share them).
-SurfaceContact surface_contact(const EscapementGeometry& g, Surface s, double theta, double sin_theta,
-                               double cos_theta, double sin_phi, double cos_phi);
+/// surface_contact with the sines and cosines of phi_tip and of the surface angle theta already
+/// known (callers evaluating many teeth share them).
+SurfaceContact surface_contact(const EscapementGeometry& g, Surface s, double sin_theta, double cos_theta,
+                               double sin_phi, double cos_phi);
+
+/// Sine and cosine of the direction angle of surface `to` from those of surface `from` at the same
+/// pallet angle (angle addition with sin_dth, cos_dth).
+inline void other_surface_direction(const EscapementGeometry& g, Surface from, double sin_from, double cos_from,
+                                    double& sin_to, double& cos_to) {
+  const double sd = from == Surface::Entrance ? g.sin_dth : -g.sin_dth;
+  sin_to = sin_from * g.cos_dth + cos_from * sd;
+  cos_to = cos_from * g.cos_dth - sin_from * sd;
+}
 
 /// Penetration guard: max(gap, -g, g - face_length); negative iff the tip is inside the region
 /// behind the working face. Continuous, so its zero crossings can be located by bracketing.
@@ -77,6 +89,8 @@ struct Constraint {
   double psi, dpsi, ddpsi;
   SurfaceContact contact;
 };
-Constraint solve_constraint(const EscapementGeometry& g, Surface s, double phi_tip);
+/// with_angle = false skips the angle psi itself (left 0; an atan2 and an asin): the equations of
+/// motion and the guards need only its sine and cosine (contact.sin_theta, cos_theta) and rates.
+Constraint solve_constraint(const EscapementGeometry& g, Surface s, double phi_tip, bool with_angle = true);
 
 }  // namespace sadfor

@@ -126,22 +126,28 @@ struct ModeSystem {
   struct Shared {
     Constraint c{};
     double sp = 0, cp = 0;
-    double th[2]{}, st[2]{}, ct[2]{};
+    double st[2]{}, ct[2]{};
   };
 
   Shared shared(const State& y) const {
     const EscapementGeometry& E = m->esc;
     Shared sh;
-    if (br.coupled) sh.c = solve_constraint(E, br.surface, y[0] + br.tooth * E.pitch);
-    const double psi = br.coupled ? sh.c.psi : y[2];
     sh.sp = std::sin(y[0]);
     sh.cp = std::cos(y[0]);
-    for (int k = 0; k < 2; ++k) {
-      const Surface surf = static_cast<Surface>(k);
-      sh.th[k] = psi + E.arm_offset(surf) + E.alpha(surf);
-      sh.st[k] = std::sin(sh.th[k]);
-      sh.ct[k] = std::cos(sh.th[k]);
+    // One surface direction from the constraint (coupled: the engaged surface) or from psi (free:
+    // the entrance surface), the other from it by angle addition.
+    const Surface s0 = br.coupled ? br.surface : Surface::Entrance;
+    const int i0 = static_cast<int>(s0), i1 = 1 - i0;
+    if (br.coupled) {
+      sh.c = solve_constraint(E, br.surface, y[0] + br.tooth * E.pitch, false);
+      sh.st[i0] = sh.c.contact.sin_theta;
+      sh.ct[i0] = sh.c.contact.cos_theta;
+    } else {
+      const double th = y[2] + E.arm_offset(s0) + E.alpha(s0);
+      sh.st[i0] = std::sin(th);
+      sh.ct[i0] = std::cos(th);
     }
+    other_surface_direction(E, s0, sh.st[i0], sh.ct[i0], sh.st[i1], sh.ct[i1]);
     return sh;
   }
 
@@ -175,7 +181,7 @@ struct ModeSystem {
         const int si = static_cast<int>(s.surface);
         const double cj = tooth_cos[s.tooth_mod], sj = tooth_sin[s.tooth_mod];
         const double spj = sh.sp * cj + sh.cp * sj, cpj = sh.cp * cj - sh.sp * sj;  // phi + j*pitch
-        const SurfaceContact kt = surface_contact(E, s.surface, sh.th[si], sh.st[si], sh.ct[si], spj, cpj);
+        const SurfaceContact kt = surface_contact(E, s.surface, sh.st[si], sh.ct[si], spj, cpj);
         return penetration_guard(E, s.surface, kt) / E.b;
       }
       case GuardKind::Refresh: return (y[0] - phi_ref) - 25.0 * deg;
@@ -354,7 +360,7 @@ void HybridRun::observe(double tau, const State& y) {
   if (opt_.record_history) {
     const Phase ph = !br_.coupled ? Phase::Free
                                   : (br_.surface == Surface::Entrance ? Phase::EntranceCoupled : Phase::ExitCoupled);
-    const double psi = br_.coupled ? d.psi : y[2];
+    const double psi = br_.coupled ? solve_constraint(m_.esc, br_.surface, y[0] + br_.tooth * m_.esc.pitch).psi : y[2];
     const double psid = br_.coupled ? d.dpsi * y[1] * w_ : y[3] * w_;
     res_.history.push_back(HistoryRow{tau / w_, y[0], y[1] * w_, psi, psid, y[0] - m_.phi0, d.F12, d.F23, d.Pn, ph,
                                       br_.coupled ? br_.tooth : -1});
