@@ -126,22 +126,28 @@ struct ModeSystem {
   struct Shared {
     Constraint c{};
     double sp = 0, cp = 0;
-    double th[2]{}, st[2]{}, ct[2]{};
+    double st[2]{}, ct[2]{};
   };
 
   Shared shared(const State& y) const {
     const EscapementGeometry& E = m->esc;
     Shared sh;
-    if (br.coupled) sh.c = solve_constraint(E, br.surface, y[0] + br.tooth * E.pitch);
-    const double psi = br.coupled ? sh.c.psi : y[2];
     sh.sp = std::sin(y[0]);
     sh.cp = std::cos(y[0]);
-    for (int k = 0; k < 2; ++k) {
-      const Surface surf = static_cast<Surface>(k);
-      sh.th[k] = psi + E.arm_offset(surf) + E.alpha(surf);
-      sh.st[k] = std::sin(sh.th[k]);
-      sh.ct[k] = std::cos(sh.th[k]);
+    // One surface direction from the constraint (coupled: the engaged surface) or from psi (free:
+    // the entrance surface), the other from it by angle addition.
+    const Surface s0 = br.coupled ? br.surface : Surface::Entrance;
+    const int i0 = static_cast<int>(s0), i1 = 1 - i0;
+    if (br.coupled) {
+      sh.c = solve_constraint(E, br.surface, y[0] + br.tooth * E.pitch, false);
+      sh.st[i0] = sh.c.contact.sin_theta;
+      sh.ct[i0] = sh.c.contact.cos_theta;
+    } else {
+      const double th = y[2] + E.arm_offset(s0) + E.alpha(s0);
+      sh.st[i0] = std::sin(th);
+      sh.ct[i0] = std::cos(th);
     }
+    other_surface_direction(E, s0, sh.st[i0], sh.ct[i0], sh.st[i1], sh.ct[i1]);
     return sh;
   }
 
@@ -175,7 +181,7 @@ struct ModeSystem {
         const int si = static_cast<int>(s.surface);
         const double cj = tooth_cos[s.tooth_mod], sj = tooth_sin[s.tooth_mod];
         const double spj = sh.sp * cj + sh.cp * sj, cpj = sh.cp * cj - sh.sp * sj;  // phi + j*pitch
-        const SurfaceContact kt = surface_contact(E, s.surface, sh.th[si], sh.st[si], sh.ct[si], spj, cpj);
+        const SurfaceContact kt = surface_contact(E, s.surface, sh.st[si], sh.ct[si], spj, cpj);
         return penetration_guard(E, s.surface, kt) / E.b;
       }
       case GuardKind::Refresh: return (y[0] - phi_ref) - 25.0 * deg;
@@ -266,6 +272,12 @@ class HybridRun {
   std::array<bool, 64> touched_{};
   double exit_crossing_ = 0;
   double psi0_ = 0;
+  // First step after an impact. The step proposal carried over from the free flight before it
+  // (often max_step) suits the new segment badly and is rejected once or twice; the segment after
+  // the previous impact of the same class (surface, plastic or rebound) is a far better guess, the
+  // escapement repeats its cycle. Indexed by surface + 2*(rebound); 0 = none yet.
+  std::array<double, 4> impact_step_{};
+  int impact_class_ = -1;  ///< class of the current post-impact segment, -1 if it is not one
   static int ring(int j) { return ((j % 64) + 64) % 64; }
   /// Advances next_to_leave_ past every tooth whose tip has left; false (with the tooth) on a skip.
   bool check_passage(double phi, int& skipped);
@@ -348,7 +360,7 @@ void HybridRun::observe(double tau, const State& y) {
   if (opt_.record_history) {
     const Phase ph = !br_.coupled ? Phase::Free
                                   : (br_.surface == Surface::Entrance ? Phase::EntranceCoupled : Phase::ExitCoupled);
-    const double psi = br_.coupled ? d.psi : y[2];
+    const double psi = br_.coupled ? solve_constraint(m_.esc, br_.surface, y[0] + br_.tooth * m_.esc.pitch).psi : y[2];
     const double psid = br_.coupled ? d.dpsi * y[1] * w_ : y[3] * w_;
     res_.history.push_back(HistoryRow{tau / w_, y[0], y[1] * w_, psi, psid, y[0] - m_.phi0, d.F12, d.F23, d.Pn, ph,
                                       br_.coupled ? br_.tooth : -1});
@@ -506,6 +518,11 @@ SimulationResult HybridRun::run() {
       return done();
     }
     const GuardSpec gs = sys.g[hit.guard];
+    if (impact_class_ >= 0) {
+      impact_step_[impact_class_] = integ_.first_step_proposal();
+      impact_class_ = -1;
+    }
+    double first_step = 0;  // keep the integrator's proposal
     std::string why;
     int skipped = 0;
     if (!check_passage(y[0], skipped)) {
@@ -585,13 +602,15 @@ SimulationResult HybridRun::run() {
           finish(res_, RunStatus::Stalled, why, tau, y);
           return done();
         }
+        impact_class_ = static_cast<int>(gs.surface) + (br_.coupled ? 0 : 2);
+        first_step = impact_step_[impact_class_];
         break;
       }
       case GuardKind::Refresh:
         break;
     }
     sys = make_system(y);
-    integ_.restart(sys, tau, y);
+    integ_.restart(sys, tau, y, first_step);
   }
 }
 
