@@ -1,8 +1,15 @@
 #!/usr/bin/env bash
-# Installs the dependencies, builds build/ (Release) and reproduces the results into results/.
+# Installs the dependencies, builds build/ (Release) and regenerates every result in results/:
+# Tables 5-8, Figures 5, 6 and 9, the two worked optimizations and the 76 mm Pareto front.
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/scripts/bootstrap.sh"
 sadfor_install_packages
 sadfor_build build Release
 cd "$SADFOR_ROOT"
-exec build/sadfor reproduce --out results
+build/sadfor reproduce --out results
+for s in table7 table8 figure5 figure6 figure9; do
+  build/sadfor study "studies/$s.json" --out "results/$s" --quiet
+done
+for s in optimize_76mm optimize_105mm pareto_76mm; do
+  build/sadfor optimize "studies/$s.json" --out "results/$s" --quiet
+done

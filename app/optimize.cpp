@@ -331,8 +331,6 @@ int run_optimization(const OptimizeFile& f, const std::string& out, const Optimi
                  {"local_algorithm", f.settings.nlopt.local_algorithm},
                  {"nlopt_runs", nlopt_runs},
                  {"evaluations", evaluations},
-                 {"seconds", seconds},
-                 {"threads", opt::resolved_threads({oo.threads, nullptr})},
                  {"input", {{"file", f.file}, {"optimize", f.doc}, {"base_input", input_to_json(bp.input_for(x, 0))}}}};
   write_file_atomically(path_in(out, "history.csv"), hist.str());
   write_file_atomically(path_in(out, "best.json"), result.dump(2) + "\n");

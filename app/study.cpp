@@ -162,6 +162,8 @@ StudyPlan load_study_plan(const std::string& path) {
   const json& name = need(doc, "name", W + ":");
   if (!name.is_string() || name.get<std::string>().empty()) fail(W + ": name", name, "must be a non-empty string");
   plan.name = name.get<std::string>();
+  for (const char* k : {"title", "note"})
+    if (doc.contains(k) && !doc.at(k).is_string()) fail(W + ": " + k, doc.at(k), "must be a string");
   plan.title = doc.value("title", plan.name);
   plan.layout = "list";
   if (doc.contains("layout")) {
@@ -234,7 +236,8 @@ StudyPlan load_study_plan(const std::string& path) {
   // Design expansion: grid (first variable slowest) x rows x samples.
   std::vector<std::size_t> levels;
   for (std::size_t k : grid_vars) levels.push_back(plan.variables[k].values.size());
-  const auto grid = opt::grid_indices(levels);
+  // No listed or gridded variable: a single grid point (the rows or samples alone span the designs).
+  const auto grid = levels.empty() ? std::vector<std::vector<std::size_t>>{{}} : opt::grid_indices(levels);
   std::vector<std::vector<double>> unit;
   if (plan.sampling == "lhs") unit = opt::latin_hypercube(plan.samples, sampled_vars.size(), plan.seed);
   if (plan.sampling == "sobol") unit = opt::sobol(plan.samples, sampled_vars.size(), 0, plan.seed);

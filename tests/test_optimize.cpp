@@ -95,12 +95,7 @@ TEST_CASE("optimize: the 76 mm example's best design re-simulates inside its con
   CHECK(fs::exists(s.path("t2/history.csv")));
   const Run one = run_sadfor(s, "optimize '" + file + "' --out '" + s.path("t1").string() + "' --threads 1 --quiet");
   REQUIRE(one.status == 0);
-  json b1 = json::parse(read(s.path("t1/best.json"))), b2 = best;
-  for (json* b : {&b1, &b2}) {
-    b->erase("seconds");
-    b->erase("threads");
-  }
-  CHECK(b1 == b2);
+  CHECK(read(s.path("t1/best.json")) == read(s.path("t2/best.json")));
   CHECK(read(s.path("t1/history.csv")) == read(s.path("t2/history.csv")));
 }
 
