@@ -150,7 +150,7 @@ int run_pareto(const OptimizeFile& f, const std::string& out, const OptimizeOpti
     points.push_back({{"objectives", ob}, {"design", input_to_json(in).at("design")},
                       {"pallet", {{"c_mm", pal.c_mm}, {"alpha_en_deg", pal.alpha_en_deg}, {"alpha_ex_deg", pal.alpha_ex_deg}}},
                       {"cases", cases}});
-    dat_front << num(ob[1]) << " " << num(ob[2]) << " " << n + 1 << "\n";
+    dat_front << num(ob[1]) << " " << num(ob[2]) << " " << n + 1 << " " << num(ob[0]) << "\n";
   }
   const json doc = {{"objectives", objectives},
                     {"points", points},
@@ -174,10 +174,10 @@ int run_pareto(const OptimizeFile& f, const std::string& out, const OptimizeOpti
       gp << (std::string(kind) == "png" ? "set terminal pngcairo size 1000,700 font ',11'\n" : "set terminal svg size 1000,700 dynamic font 'sans,11'\n");
       gp << "set output " << gp_quote(tmp) << "\nset title " << gp_quote(f.title) << " noenhanced\n"
          << "set xlabel 'worst-case arming distance s_max (m)' noenhanced\nset ylabel 'peak contact force " << opt::to_string(spec0.force_measure) << " (N)' noenhanced\n"
-         << "set grid\nset key top right noenhanced\n"
+         << "set grid\nset key top right noenhanced\nset cblabel 'safety margin s_min / (" << num(spec0.min_calibers)
+         << " d)' noenhanced\nset palette rgb 33,13,10\n"
          << "plot " << gp_quote(path_in(out, "pareto_samples.dat")) << " using 1:2 with points pt 7 ps 0.5 lc rgb '#999999' title 'designs arming beyond the requirement', "
-         << gp_quote(path_in(out, "pareto_front.dat")) << " using 1:2 with points pt 7 ps 1.2 lc rgb '#cc0000' title 'non-dominated (numbered as in pareto.md)', "
-         << gp_quote(path_in(out, "pareto_front.dat")) << " using 1:2:3 with labels offset 1,0.7 notitle\nset output\n";
+         << gp_quote(path_in(out, "pareto_front.dat")) << " using 1:2:4 with points pt 7 ps 1.3 lc palette title 'non-dominated, coloured by the third objective (pareto.md lists them)'\nset output\n";
       const std::string script = img + ".gp";
       write_file_atomically(script, gp.str());
       std::error_code ec;
