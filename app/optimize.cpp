@@ -10,10 +10,12 @@
 #include <sstream>
 
 #include "app/config_json.h"
+#include "app/doc_rules.h"
 #include "app/output.h"
 #include "app/pareto_report.h"
 #include "app/progress.h"
 #include "app/study_outputs.h"
+#include "app/text_format.h"
 #include "optimizer/evaluator.h"
 #include "optimizer/pareto.h"
 #include "optimizer/sampling.h"
@@ -23,40 +25,6 @@ namespace sadfor::app {
 namespace {
 
 using nlohmann::json;
-
-[[noreturn]] void fail(const std::string& where, const json& value, const std::string& rule) {
-  throw InputError(where + ": value " + value.dump() + ": " + rule);
-}
-
-const json& need(const json& j, const std::string& key, const std::string& where) {
-  if (!j.is_object() || !j.contains(key)) throw InputError(where + "." + key + ": value missing: required");
-  return j.at(key);
-}
-
-double number(const json& j, const std::string& where) {
-  if (!j.is_number() || !std::isfinite(j.get<double>())) fail(where, j, "must be a finite number");
-  return j.get<double>();
-}
-
-void only_keys(const json& j, const std::string& where, const std::set<std::string>& keys) {
-  if (!j.is_object()) fail(where, j, "must be an object");
-  for (const auto& [k, v] : j.items())
-    if (!keys.count(k)) fail(where + "." + k, v, "unknown key");
-}
-
-std::string num(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.10g", v);
-  return buf;
-}
-
-std::string fixed(double v, int prec) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.*f", prec, v);
-  return buf;
-}
-
-std::string path_in(const std::string& dir, const std::string& name) { return (std::filesystem::path(dir) / name).string(); }
 
 json outcome_cases(const opt::RobustPalletProblem& p, const opt::RobustOutcome& o) {
   json cases = json::array();
@@ -94,46 +62,46 @@ OptimizeFile load_optimize_file(const std::string& path) {
   const std::string W = path + ":";
   only_keys(d, path, {"name", "title", "note", "mode", "base", "variants", "caliber_mm", "cases", "restitution", "bounds",
                       "requirement", "optimizer", "pareto"});
-  const json& name = need(d, "name", W);
-  if (!name.is_string() || name.get<std::string>().empty()) fail(W + " name", name, "must be a non-empty string");
+  const json& name = required(d, "name", W);
+  if (!name.is_string() || name.get<std::string>().empty()) reject(W + " name", name, "must be a non-empty string");
   f.name = name.get<std::string>();
   f.title = d.value("title", f.name);
   f.mode = d.value("mode", std::string("optimize"));
-  if (f.mode != "optimize" && f.mode != "pareto") fail(W + " mode", d.at("mode"), "must be \"optimize\" or \"pareto\"");
+  if (f.mode != "optimize" && f.mode != "pareto") reject(W + " mode", d.at("mode"), "must be \"optimize\" or \"pareto\"");
 
   json base = default_input_json();
   if (d.contains("base")) {
     only_keys(d.at("base"), W + " base", {"design", "model", "train", "materials"});
     for (const auto& [k, v] : d.at("base").items()) {
-      if (!v.is_object()) fail(W + " base." + k, v, "must be an object");
+      if (!v.is_object()) reject(W + " base." + k, v, "must be an object");
       base[k].update(v, true);
     }
   }
-  const double caliber = number(need(d, "caliber_mm", W), W + " caliber_mm");
-  if (!(caliber > 0)) fail(W + " caliber_mm", d.at("caliber_mm"), "must be > 0");
+  const double caliber = finite_number(required(d, "caliber_mm", W), W + " caliber_mm");
+  if (!(caliber > 0)) reject(W + " caliber_mm", d.at("caliber_mm"), "must be > 0");
 
-  const json& variants = need(d, "variants", W);
-  if (!variants.is_array() || variants.empty()) fail(W + " variants", variants, "must be a non-empty array such as [\"V2\"]");
+  const json& variants = required(d, "variants", W);
+  if (!variants.is_array() || variants.empty()) reject(W + " variants", variants, "must be a non-empty array such as [\"V2\"]");
   for (const json& v : variants) {
-    if (!v.is_string()) fail(W + " variants", v, "must be variant names");
+    if (!v.is_string()) reject(W + " variants", v, "must be variant names");
     f.variants.push_back(v.get<std::string>());
   }
-  const json& er = need(d, "restitution", W);
-  if (!er.is_array() || er.empty()) fail(W + " restitution", er, "must be a non-empty array of e_r values, e.g. [0, 0.3]");
-  const json& cases = need(d, "cases", W);
-  if (!cases.is_array() || cases.empty()) fail(W + " cases", cases, "must be a non-empty array of {name, launch}");
+  const json& er = required(d, "restitution", W);
+  if (!er.is_array() || er.empty()) reject(W + " restitution", er, "must be a non-empty array of e_r values, e.g. [0, 0.3]");
+  const json& cases = required(d, "cases", W);
+  if (!cases.is_array() || cases.empty()) reject(W + " cases", cases, "must be a non-empty array of {name, launch}");
 
   opt::RobustSpec proto;
   proto.caliber_mm = caliber;
   for (std::size_t c = 0; c < cases.size(); ++c) {
     const std::string w = W + " cases[" + std::to_string(c) + "]";
     only_keys(cases[c], w, {"name", "launch"});
-    const json& cn = need(cases[c], "name", w);
-    if (!cn.is_string()) fail(w + ".name", cn, "must be a string");
-    json launch = need(cases[c], "launch", w);
-    if (!launch.is_object()) fail(w + ".launch", launch, "must be an object");
+    const json& cn = required(cases[c], "name", w);
+    if (!cn.is_string()) reject(w + ".name", cn, "must be a string");
+    json launch = required(cases[c], "launch", w);
+    if (!launch.is_object()) reject(w + ".launch", launch, "must be an object");
     if (launch.contains("caliber_mm") && launch.at("caliber_mm") != d.at("caliber_mm"))
-      fail(w + ".launch.caliber_mm", launch.at("caliber_mm"), "must equal the file's caliber_mm (one calibre per optimization)");
+      reject(w + ".launch.caliber_mm", launch.at("caliber_mm"), "must equal the file's caliber_mm (one calibre per optimization)");
     launch["caliber_mm"] = caliber;
     json probe = base;
     probe["launch"].update(launch, true);
@@ -144,8 +112,8 @@ OptimizeFile load_optimize_file(const std::string& path) {
       throw InputError(w + ": " + e.what());
     }
     for (std::size_t k = 0; k < er.size(); ++k) {
-      const double e = number(er[k], W + " restitution[" + std::to_string(k) + "]");
-      if (!(e >= 0 && e <= 1)) fail(W + " restitution[" + std::to_string(k) + "]", er[k], "must be in [0, 1]");
+      const double e = finite_number(er[k], W + " restitution[" + std::to_string(k) + "]");
+      if (!(e >= 0 && e <= 1)) reject(W + " restitution[" + std::to_string(k) + "]", er[k], "must be in [0, 1]");
       proto.scenarios.push_back({cn.get<std::string>(), in.launch, e});
     }
   }
@@ -158,23 +126,23 @@ OptimizeFile load_optimize_file(const std::string& path) {
       if (!b.contains(keys[i])) continue;
       const json& r = b.at(keys[i]);
       const std::string w = W + " bounds." + keys[i];
-      if (!r.is_array() || r.size() != 2) fail(w, r, "must be [min, max]");
-      proto.lower[i] = number(r[0], w + "[0]");
-      proto.upper[i] = number(r[1], w + "[1]");
-      if (!(proto.upper[i] > proto.lower[i])) fail(w, r, "max must be greater than min");
+      if (!r.is_array() || r.size() != 2) reject(w, r, "must be [min, max]");
+      proto.lower[i] = finite_number(r[0], w + "[0]");
+      proto.upper[i] = finite_number(r[1], w + "[1]");
+      if (!(proto.upper[i] > proto.lower[i])) reject(w, r, "max must be greater than min");
     }
   }
-  const json& req = need(d, "requirement", W);
+  const json& req = required(d, "requirement", W);
   only_keys(req, W + " requirement", {"min_calibers", "margin_m", "target_distance_m", "max_force_N", "force"});
   if (req.contains("force")) {
     const json& fm = req.at("force");
     if (!fm.is_string() || !opt::parse_force_measure(fm.get<std::string>(), proto.force_measure))
-      fail(W + " requirement.force", fm, "must be \"Pn\", \"F12\", \"F23\" or \"largest\"");
+      reject(W + " requirement.force", fm, "must be \"Pn\", \"F12\", \"F23\" or \"largest\"");
   }
-  if (req.contains("min_calibers")) proto.min_calibers = number(req.at("min_calibers"), W + " requirement.min_calibers");
-  if (req.contains("margin_m")) proto.margin_m = number(req.at("margin_m"), W + " requirement.margin_m");
-  proto.target_distance_m = number(need(req, "target_distance_m", W + " requirement"), W + " requirement.target_distance_m");
-  proto.max_force_N = number(need(req, "max_force_N", W + " requirement"), W + " requirement.max_force_N");
+  if (req.contains("min_calibers")) proto.min_calibers = finite_number(req.at("min_calibers"), W + " requirement.min_calibers");
+  if (req.contains("margin_m")) proto.margin_m = finite_number(req.at("margin_m"), W + " requirement.margin_m");
+  proto.target_distance_m = finite_number(required(req, "target_distance_m", W + " requirement"), W + " requirement.target_distance_m");
+  proto.max_force_N = finite_number(required(req, "max_force_N", W + " requirement"), W + " requirement.max_force_N");
 
   for (const std::string& v : f.variants) {
     opt::RobustSpec spec = proto;
@@ -200,27 +168,27 @@ OptimizeFile load_optimize_file(const std::string& path) {
                      "initial_step_fraction", "seed"});
     opt::NloptSettings& s = f.settings.nlopt;
     if (o.contains("algorithm")) {
-      if (!o.at("algorithm").is_string()) fail(w + ".algorithm", o.at("algorithm"), "must be a string");
+      if (!o.at("algorithm").is_string()) reject(w + ".algorithm", o.at("algorithm"), "must be a string");
       s.algorithm = o.at("algorithm").get<std::string>();
     }
     if (o.contains("local_algorithm")) {
-      if (!o.at("local_algorithm").is_string()) fail(w + ".local_algorithm", o.at("local_algorithm"), "must be a string");
+      if (!o.at("local_algorithm").is_string()) reject(w + ".local_algorithm", o.at("local_algorithm"), "must be a string");
       s.local_algorithm = o.at("local_algorithm").get<std::string>();
     }
     auto integer = [&](const char* k, int lo, int hi) {
       const json& x = o.at(k);
       if (!x.is_number_integer() || x.get<long long>() < lo || x.get<long long>() > hi)
-        fail(w + "." + k, x, "must be an integer from " + std::to_string(lo) + " to " + std::to_string(hi));
+        reject(w + "." + k, x, "must be an integer from " + std::to_string(lo) + " to " + std::to_string(hi));
       return x.get<int>();
     };
     if (o.contains("starts")) f.settings.starts = integer("starts", 1, 1000);
     if (o.contains("max_evaluations")) s.max_evaluations = integer("max_evaluations", 1, 1000000);
-    if (o.contains("xtol_rel")) s.xtol_rel = number(o.at("xtol_rel"), w + ".xtol_rel");
-    if (o.contains("ftol_rel")) s.ftol_rel = number(o.at("ftol_rel"), w + ".ftol_rel");
-    if (o.contains("constraint_tol")) s.constraint_tol = number(o.at("constraint_tol"), w + ".constraint_tol");
-    if (o.contains("initial_step_fraction")) s.initial_step_fraction = number(o.at("initial_step_fraction"), w + ".initial_step_fraction");
+    if (o.contains("xtol_rel")) s.xtol_rel = finite_number(o.at("xtol_rel"), w + ".xtol_rel");
+    if (o.contains("ftol_rel")) s.ftol_rel = finite_number(o.at("ftol_rel"), w + ".ftol_rel");
+    if (o.contains("constraint_tol")) s.constraint_tol = finite_number(o.at("constraint_tol"), w + ".constraint_tol");
+    if (o.contains("initial_step_fraction")) s.initial_step_fraction = finite_number(o.at("initial_step_fraction"), w + ".initial_step_fraction");
     if (o.contains("seed")) {
-      if (!o.at("seed").is_number_unsigned()) fail(w + ".seed", o.at("seed"), "must be a non-negative integer");
+      if (!o.at("seed").is_number_unsigned()) reject(w + ".seed", o.at("seed"), "must be a non-negative integer");
       f.settings.seed = o.at("seed").get<std::uint64_t>();
     }
   }
@@ -231,22 +199,22 @@ OptimizeFile load_optimize_file(const std::string& path) {
   }
 
   if (f.mode == "pareto") {
-    const json& p = need(d, "pareto", W);
+    const json& p = required(d, "pareto", W);
     const std::string w = W + " pareto";
     only_keys(p, w, {"method", "samples", "seed"});
     if (p.contains("method")) {
-      if (p.at("method") != "sobol" && p.at("method") != "lhs") fail(w + ".method", p.at("method"), "must be \"sobol\" or \"lhs\"");
+      if (p.at("method") != "sobol" && p.at("method") != "lhs") reject(w + ".method", p.at("method"), "must be \"sobol\" or \"lhs\"");
       f.pareto_method = p.at("method").get<std::string>();
     }
-    const json& n = need(p, "samples", w);
-    if (!n.is_number_integer() || n.get<long long>() < 1 || n.get<long long>() > 100000) fail(w + ".samples", n, "must be an integer from 1 to 100000");
+    const json& n = required(p, "samples", w);
+    if (!n.is_number_integer() || n.get<long long>() < 1 || n.get<long long>() > 100000) reject(w + ".samples", n, "must be an integer from 1 to 100000");
     f.pareto_samples = n.get<std::size_t>();
     if (p.contains("seed")) {
-      if (!p.at("seed").is_number_unsigned()) fail(w + ".seed", p.at("seed"), "must be a non-negative integer");
+      if (!p.at("seed").is_number_unsigned()) reject(w + ".seed", p.at("seed"), "must be a non-negative integer");
       f.pareto_seed = p.at("seed").get<std::uint64_t>();
     }
   } else if (d.contains("pareto")) {
-    fail(W + " pareto", d.at("pareto"), "only with mode \"pareto\"");
+    reject(W + " pareto", d.at("pareto"), "only with mode \"pareto\"");
   }
   return f;
 }

@@ -9,8 +9,10 @@
 
 #include "app/config_json.h"
 #include "app/output.h"
+#include "app/plot.h"
 #include "app/progress.h"
 #include "app/study_outputs.h"
+#include "app/text_format.h"
 #include "optimizer/evaluator.h"
 #include "optimizer/pareto.h"
 #include "optimizer/sampling.h"
@@ -20,29 +22,6 @@ namespace sadfor::app {
 namespace {
 
 using nlohmann::json;
-
-std::string num(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.10g", v);
-  return buf;
-}
-
-std::string fixed(double v, int prec) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.*f", prec, v);
-  return buf;
-}
-
-std::string path_in(const std::string& dir, const std::string& name) { return (std::filesystem::path(dir) / name).string(); }
-
-std::string gp_quote(const std::string& s) {
-  std::string out = "\"";
-  for (char ch : s) {
-    if (ch == '"' || ch == '\\') out += '\\';
-    out += ch;
-  }
-  return out + "\"";
-}
 
 struct Sample {
   std::size_t problem;
@@ -163,34 +142,22 @@ int run_pareto(const OptimizeFile& f, const std::string& out, const OptimizeOpti
   write_file_atomically(written[0], doc.dump(2) + "\n");
   write_file_atomically(written[1], csv.str());
   write_file_atomically(written[2], md.str());
-  if (std::system("command -v gnuplot >/dev/null 2>&1") != 0) {
+  if (!have_gnuplot()) {
     std::cerr << "sadfor: gnuplot not found; wrote the front's data but no plot\n";
   } else {
     write_file_atomically(path_in(out, "pareto_samples.dat"), dat_all.str());
     write_file_atomically(path_in(out, "pareto_front.dat"), dat_front.str());
-    for (const char* kind : {"png", "svg"}) {
-      const std::string img = path_in(out, std::string("pareto.") + kind), tmp = img + ".tmp";
-      std::ostringstream gp;
-      gp << (std::string(kind) == "png" ? "set terminal pngcairo size 1000,700 font ',11'\n" : "set terminal svg size 1000,700 dynamic font 'sans,11'\n");
-      gp << "set output " << gp_quote(tmp) << "\nset title " << gp_quote(f.title) << " noenhanced\n"
-         << "set xlabel 'worst-case arming distance s_max (m)' noenhanced\nset ylabel 'peak contact force " << opt::to_string(spec0.force_measure) << " (N)' noenhanced\n"
-         << "set grid\nset key top right noenhanced\nset cblabel 'safety margin s_min / (" << num(spec0.min_calibers)
-         << " d)' noenhanced\nset palette rgb 33,13,10\n"
-         << "plot " << gp_quote(path_in(out, "pareto_samples.dat")) << " using 1:2 with points pt 7 ps 0.5 lc rgb '#999999' title 'designs arming beyond the requirement', "
-         << gp_quote(path_in(out, "pareto_front.dat")) << " using 1:2:4 with points pt 7 ps 1.3 lc palette title 'non-dominated, coloured by the third objective (pareto.md lists them)'\nset output\n";
-      const std::string script = img + ".gp";
-      write_file_atomically(script, gp.str());
-      std::error_code ec;
-      if (std::system(("gnuplot " + gp_quote(script) + " 2>/dev/null").c_str()) == 0) {
-        std::filesystem::rename(tmp, img);
-        written.push_back(img);
-      } else {
-        std::filesystem::remove(tmp, ec);
-        std::cerr << "sadfor: gnuplot failed on " << script << "\n";
-        continue;
-      }
-      std::filesystem::remove(script, ec);
-    }
+    std::ostringstream gp;
+    gp << "set title " << gp_quote(f.title) << " noenhanced\n"
+       << "set xlabel 'worst-case arming distance s_max (m)' noenhanced\nset ylabel 'peak contact force "
+       << opt::to_string(spec0.force_measure) << " (N)' noenhanced\n"
+       << "set grid\nset key top right noenhanced\nset cblabel 'safety margin s_min / (" << num(spec0.min_calibers)
+       << " d)' noenhanced\nset palette rgb 33,13,10\n"
+       << "plot " << gp_quote(path_in(out, "pareto_samples.dat"))
+       << " using 1:2 with points pt 7 ps 0.5 lc rgb '#999999' title 'designs arming beyond the requirement', "
+       << gp_quote(path_in(out, "pareto_front.dat"))
+       << " using 1:2:4 with points pt 7 ps 1.3 lc palette title 'non-dominated, coloured by the third objective (pareto.md lists them)'";
+    render_plot(path_in(out, "pareto"), gp.str(), written);
   }
   std::printf("pareto %s: %zu designs in %.1f s, %zu arm beyond %.2f m in every scenario, %zu on the front\n", f.name.c_str(),
               samples.size(), seconds, candidates.size(), spec0.required_distance_m(), front.size());

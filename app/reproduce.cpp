@@ -10,6 +10,7 @@
 
 #include "app/config_json.h"
 #include "app/output.h"
+#include "app/text_format.h"
 #include "core/escapement.h"
 
 namespace sadfor::app {
@@ -18,13 +19,7 @@ namespace {
 
 using nlohmann::json;
 
-std::string fmt(double v, int prec) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.*f", prec, v);
-  return buf;
-}
-
-std::string pct(double v) { return fmt(100.0 * v, 1) + " %"; }
+std::string pct(double v) { return fixed(100.0 * v, 1) + " %"; }
 
 const json& require(const json& j, const std::string& key, const std::string& where) {
   if (!j.is_object() || !j.contains(key)) throw InputError(where + "." + key + ": value missing: required");
@@ -232,18 +227,18 @@ std::string table6_markdown(const Table6Report& r) {
     const SimulationResult& m = c.result;
     const bool armed = m.status == RunStatus::Armed;
     os << "| " << c.row << " | " << to_string(m.status) << " | " << m.tooth_skips << " | "
-       << (c.has_paper ? fmt(c.paper_t_s, 4) : "-") << " | "
-       << (armed ? fmt(m.arming_time_s, 4) : "-") << " | " << (c.has_paper && armed ? pct(c.err_t) : "-") << " | "
-       << (c.has_paper ? fmt(c.paper_Np, 2) : "-") << " | " << (armed ? fmt(m.revolutions_to_arm, 2) : "-") << " | "
-       << (c.has_paper && armed ? pct(c.err_Np) : "-") << " | " << (c.has_paper ? fmt(c.paper_s_m, 1) : "-") << " | "
-       << (armed ? fmt(m.safety_distance_m, 1) : "-") << " | " << (c.has_paper && armed ? pct(c.err_s) : "-") << " | "
+       << (c.has_paper ? fixed(c.paper_t_s, 4) : "-") << " | "
+       << (armed ? fixed(m.arming_time_s, 4) : "-") << " | " << (c.has_paper && armed ? pct(c.err_t) : "-") << " | "
+       << (c.has_paper ? fixed(c.paper_Np, 2) : "-") << " | " << (armed ? fixed(m.revolutions_to_arm, 2) : "-") << " | "
+       << (c.has_paper && armed ? pct(c.err_Np) : "-") << " | " << (c.has_paper ? fixed(c.paper_s_m, 1) : "-") << " | "
+       << (armed ? fixed(m.safety_distance_m, 1) : "-") << " | " << (c.has_paper && armed ? pct(c.err_s) : "-") << " | "
        << (c.spread_t >= 0 ? pct(c.spread_t) + " (" + std::to_string(c.spread_skips) + ")" : "-") << " |\n";
   }
   os << "\nCells whose run did not arm (status other than `armed`) give the status and its message:\n\n";
   for (const Table6Cell& c : r.cells)
     if (c.result.status != RunStatus::Armed)
       os << "- " << c.variant << " row " << c.row << ": " << to_string(c.result.status) << " after "
-         << fmt(c.result.arming_time_s, 4) << " s: " << c.result.message << "\n";
+         << fixed(c.result.arming_time_s, 4) << " s: " << c.result.message << "\n";
   return os.str();
 }
 
@@ -254,14 +249,14 @@ std::string table6_csv(const Table6Report& r) {
   os.precision(12);
   for (const Table6Cell& c : r.cells) {
     const SimulationResult& m = c.result;
-    auto opt = [&](bool have, double v) { return have ? fmt(v, 10) : std::string(); };
+    auto opt = [&](bool have, double v) { return have ? fixed(v, 10) : std::string(); };
     const bool cmp = c.has_paper && m.status == RunStatus::Armed;
     os << c.variant << ',' << c.row << ',' << to_string(m.status) << ',' << m.tooth_skips << ','
        << opt(c.has_paper, c.paper_t_s) << ','
-       << fmt(m.arming_time_s, 10) << ',' << opt(cmp, c.err_t) << ',' << opt(c.has_paper, c.paper_Np) << ','
-       << fmt(m.revolutions_to_arm, 10) << ',' << opt(cmp, c.err_Np) << ',' << opt(c.has_paper, c.paper_s_m) << ','
-       << fmt(m.safety_distance_m, 10) << ',' << opt(cmp, c.err_s) << ',' << m.cycles << ',' << m.impacts << ','
-       << fmt(m.max_F12_N, 10) << ',' << fmt(m.max_F23_N, 10) << ',' << fmt(m.max_Pn_N, 10) << "\n";
+       << fixed(m.arming_time_s, 10) << ',' << opt(cmp, c.err_t) << ',' << opt(c.has_paper, c.paper_Np) << ','
+       << fixed(m.revolutions_to_arm, 10) << ',' << opt(cmp, c.err_Np) << ',' << opt(c.has_paper, c.paper_s_m) << ','
+       << fixed(m.safety_distance_m, 10) << ',' << opt(cmp, c.err_s) << ',' << m.cycles << ',' << m.impacts << ','
+       << fixed(m.max_F12_N, 10) << ',' << fixed(m.max_F23_N, 10) << ',' << fixed(m.max_Pn_N, 10) << "\n";
   }
   return os.str();
 }
@@ -305,9 +300,9 @@ std::string table5_markdown(const json& study) {
   os << "| No. | b (mm) | L' (mm) | lambda (deg) | alpha_en printed | alpha_en built | alpha_ex printed | alpha_ex built | "
         "c printed (mm) | c built (mm) | e_r |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const Table5Row& r : table5_rows(study))
-    os << "| " << r.no << " | " << fmt(r.b, 3) << " | " << fmt(r.L, 2) << " | " << fmt(r.lambda, 2) << " | "
-       << fmt(r.aen, 3) << " | " << fmt(r.built.alpha_en_deg, 3) << " | " << fmt(r.aex, 3) << " | "
-       << fmt(r.built.alpha_ex_deg, 3) << " | " << fmt(r.c, 2) << " | " << fmt(r.built.c_mm, 3) << " | " << fmt(r.er, 1)
+    os << "| " << r.no << " | " << fixed(r.b, 3) << " | " << fixed(r.L, 2) << " | " << fixed(r.lambda, 2) << " | "
+       << fixed(r.aen, 3) << " | " << fixed(r.built.alpha_en_deg, 3) << " | " << fixed(r.aex, 3) << " | "
+       << fixed(r.built.alpha_ex_deg, 3) << " | " << fixed(r.c, 2) << " | " << fixed(r.built.c_mm, 3) << " | " << fixed(r.er, 1)
        << " |\n";
   os << "\nRows 2 and 8 print alpha_en = 43.400 where the rule alpha_en = 90 - lambda/2 gives 43.300 (a typo in the "
         "paper, model-notes section 2). Rows 4, 6, 10 and 12 print alpha_en = 42.250 where the rule gives 42.255 (the "
@@ -320,8 +315,8 @@ std::string table5_csv(const json& study) {
   std::ostringstream os;
   os << "row,b_mm,L_prime_mm,lambda_deg,alpha_en_printed,alpha_en_built,alpha_ex_printed,alpha_ex_built,c_printed_mm,c_built_mm,restitution\n";
   for (const Table5Row& r : table5_rows(study))
-    os << r.no << ',' << r.b << ',' << r.L << ',' << r.lambda << ',' << r.aen << ',' << fmt(r.built.alpha_en_deg, 6) << ','
-       << r.aex << ',' << fmt(r.built.alpha_ex_deg, 6) << ',' << r.c << ',' << fmt(r.built.c_mm, 6) << ',' << r.er << "\n";
+    os << r.no << ',' << r.b << ',' << r.L << ',' << r.lambda << ',' << r.aen << ',' << fixed(r.built.alpha_en_deg, 6) << ','
+       << r.aex << ',' << fixed(r.built.alpha_ex_deg, 6) << ',' << r.c << ',' << fixed(r.built.c_mm, 6) << ',' << r.er << "\n";
   return os.str();
 }
 
@@ -338,7 +333,7 @@ int run_reproduce(const std::string& studies_dir, const std::string& out_dir) {
   write_file_atomically(out("table5.csv"), t5csv);
   write_file_atomically(out("table6.md"), table6_markdown(rep));
   write_file_atomically(out("table6.csv"), table6_csv(rep));
-  std::cout << "Table 6 (" << rep.cells.size() << " runs in " << fmt(rep.seconds, 1) << " s): " << rep.compared << " of "
+  std::cout << "Table 6 (" << rep.cells.size() << " runs in " << fixed(rep.seconds, 1) << " s): " << rep.compared << " of "
             << rep.paper_cells << " paper cells armed; t error mean " << pct(rep.mean_abs_err_t) << ", max "
             << pct(rep.max_abs_err_t) << " (target 5 % / 10 %)\n";
   for (const auto& s : rep.subsets)

@@ -12,9 +12,11 @@
 #include <unistd.h>
 
 #include "app/config_json.h"
+#include "app/doc_rules.h"
 #include "app/output.h"
 #include "app/progress.h"
 #include "app/study_outputs.h"
+#include "app/text_format.h"
 #include "core/escapement.h"
 #include "optimizer/evaluation_log.h"
 #include "optimizer/evaluator.h"
@@ -29,26 +31,6 @@ using nlohmann::json;
 const std::set<std::string> kTopKeys = {"name", "title", "note", "base", "rows", "rows_from", "variables", "sampling",
                                         "cases", "layout", "paper", "figure"};
 const std::set<std::string> kSections = {"design", "model", "launch", "train", "materials"};
-
-std::string path_in_dir(const std::string& dir, const std::string& name) {
-  return (std::filesystem::path(dir) / name).string();
-}
-
-[[noreturn]] void fail(const std::string& where, const json& value, const std::string& rule) {
-  throw InputError(where + ": value " + value.dump() + ": " + rule);
-}
-
-const json& need(const json& j, const std::string& key, const std::string& where) {
-  if (!j.is_object() || !j.contains(key)) throw InputError(where + "." + key + ": value missing: required");
-  return j.at(key);
-}
-
-double finite_number(const json& j, const std::string& where) {
-  if (!j.is_number()) fail(where, j, "must be a number");
-  const double v = j.get<double>();
-  if (!std::isfinite(v)) fail(where, j, "must be finite");
-  return v;
-}
 
 /// Writes value at a dotted path (section.field[.sub...]) of a simulate document.
 void set_path(json& doc, const std::string& key, const json& value) {
@@ -68,47 +50,47 @@ void set_path(json& doc, const std::string& key, const json& value) {
 
 /// Merges a partial simulate document (sections only) into doc, naming bad structure at `where`.
 void merge_sections(json& doc, const json& part, const std::string& where, const std::set<std::string>& allowed) {
-  if (!part.is_object()) fail(where, part, "must be an object");
+  if (!part.is_object()) reject(where, part, "must be an object");
   for (const auto& [k, v] : part.items()) {
-    if (!allowed.count(k)) fail(where + "." + k, v, "unknown section (expected one of design, model, train, materials" +
+    if (!allowed.count(k)) reject(where + "." + k, v, "unknown section (expected one of design, model, train, materials" +
                                                         std::string(allowed.count("launch") ? ", launch)" : ")"));
-    if (!v.is_object()) fail(where + "." + k, v, "must be an object");
+    if (!v.is_object()) reject(where + "." + k, v, "must be an object");
     doc[k].update(v, true);
   }
 }
 
 std::vector<StudyVariable> parse_variables(const json& vars, const std::string& where) {
   std::vector<StudyVariable> out;
-  if (!vars.is_array()) fail(where, vars, "must be an array of variables");
+  if (!vars.is_array()) reject(where, vars, "must be an array of variables");
   std::set<std::string> seen;
   for (std::size_t i = 0; i < vars.size(); ++i) {
     const std::string w = where + "[" + std::to_string(i) + "]";
     const json& v = vars[i];
-    if (!v.is_object()) fail(w, v, "must be an object {key, values} or {key, min, max[, count]}");
+    if (!v.is_object()) reject(w, v, "must be an object {key, values} or {key, min, max[, count]}");
     for (const auto& [k, x] : v.items())
-      if (k != "key" && k != "values" && k != "min" && k != "max" && k != "count") fail(w + "." + k, x, "unknown key");
+      if (k != "key" && k != "values" && k != "min" && k != "max" && k != "count") reject(w + "." + k, x, "unknown key");
     StudyVariable sv;
-    const json& key = need(v, "key", w);
-    if (!key.is_string()) fail(w + ".key", key, "must be a dotted key such as design.lambda_deg");
+    const json& key = required(v, "key", w);
+    if (!key.is_string()) reject(w + ".key", key, "must be a dotted key such as design.lambda_deg");
     sv.key = key.get<std::string>();
     const std::string section = sv.key.substr(0, sv.key.find('.'));
     if (sv.key.find('.') == std::string::npos || !kSections.count(section) || section == "launch")
-      fail(w + ".key", key, "must start with design., model., train. or materials. (launch values belong to cases)");
-    if (!seen.insert(sv.key).second) fail(w + ".key", key, "variable declared twice");
+      reject(w + ".key", key, "must start with design., model., train. or materials. (launch values belong to cases)");
+    if (!seen.insert(sv.key).second) reject(w + ".key", key, "variable declared twice");
     if (v.contains("values")) {
       const json& vals = v.at("values");
       if (v.contains("min") || v.contains("max") || v.contains("count"))
-        fail(w, v, "give either values or min/max[/count], not both");
-      if (!vals.is_array() || vals.empty()) fail(w + ".values", vals, "must be a non-empty array");
+        reject(w, v, "give either values or min/max[/count], not both");
+      if (!vals.is_array() || vals.empty()) reject(w + ".values", vals, "must be a non-empty array");
       for (const json& x : vals) sv.values.push_back(x);
     } else {
-      sv.min = finite_number(need(v, "min", w), w + ".min");
-      sv.max = finite_number(need(v, "max", w), w + ".max");
-      if (!(sv.max > sv.min)) fail(w + ".max", v.at("max"), "must be greater than min");
+      sv.min = finite_number(required(v, "min", w), w + ".min");
+      sv.max = finite_number(required(v, "max", w), w + ".max");
+      if (!(sv.max > sv.min)) reject(w + ".max", v.at("max"), "must be greater than min");
       if (v.contains("count")) {
         const json& c = v.at("count");
         if (!c.is_number_integer() || c.get<long long>() < 2 || c.get<long long>() > 100000)
-          fail(w + ".count", c, "must be an integer from 2 to 100000");
+          reject(w + ".count", c, "must be an integer from 2 to 100000");
         for (double x : opt::linspace(sv.min, sv.max, c.get<std::size_t>())) sv.values.push_back(x);
       } else {
         sv.sampled = true;
@@ -120,20 +102,20 @@ std::vector<StudyVariable> parse_variables(const json& vars, const std::string& 
 }
 
 std::vector<StudyCase> parse_cases(const json& cases, const std::string& where) {
-  if (!cases.is_array() || cases.empty()) fail(where, cases, "must be a non-empty array of {name, launch}");
+  if (!cases.is_array() || cases.empty()) reject(where, cases, "must be a non-empty array of {name, launch}");
   std::vector<StudyCase> out;
   std::set<std::string> names;
   for (std::size_t i = 0; i < cases.size(); ++i) {
     const std::string w = where + "[" + std::to_string(i) + "]";
     const json& c = cases[i];
-    if (!c.is_object()) fail(w, c, "must be an object {name, launch}");
+    if (!c.is_object()) reject(w, c, "must be an object {name, launch}");
     for (const auto& [k, x] : c.items())
-      if (k != "name" && k != "launch") fail(w + "." + k, x, "unknown key");
-    const json& name = need(c, "name", w);
-    if (!name.is_string() || name.get<std::string>().empty()) fail(w + ".name", name, "must be a non-empty string");
-    if (!names.insert(name.get<std::string>()).second) fail(w + ".name", name, "case name used twice");
-    const json& launch = need(c, "launch", w);
-    if (!launch.is_object()) fail(w + ".launch", launch, "must be an object");
+      if (k != "name" && k != "launch") reject(w + "." + k, x, "unknown key");
+    const json& name = required(c, "name", w);
+    if (!name.is_string() || name.get<std::string>().empty()) reject(w + ".name", name, "must be a non-empty string");
+    if (!names.insert(name.get<std::string>()).second) reject(w + ".name", name, "case name used twice");
+    const json& launch = required(c, "launch", w);
+    if (!launch.is_object()) reject(w + ".launch", launch, "must be an object");
     out.push_back({name.get<std::string>(), launch});
   }
   return out;
@@ -146,30 +128,30 @@ StudyPlan load_study_plan(const std::string& path) {
   plan.file = path;
   json doc = read_input_file(path);
   const std::string& W = path;
-  if (!doc.is_object()) fail(W, doc, "a study file must be a JSON object");
+  if (!doc.is_object()) reject(W, doc, "a study file must be a JSON object");
   for (const auto& [k, v] : doc.items())
-    if (!kTopKeys.count(k)) fail(W + ": " + k, v, "unknown key");
+    if (!kTopKeys.count(k)) reject(W + ": " + k, v, "unknown key");
   if (doc.contains("rows_from")) {
     const json& from = doc.at("rows_from");
-    if (!from.is_string()) fail(W + ": rows_from", from, "must be a file name relative to the study file");
-    if (doc.contains("rows")) fail(W + ": rows_from", from, "give rows or rows_from, not both");
+    if (!from.is_string()) reject(W + ": rows_from", from, "must be a file name relative to the study file");
+    if (doc.contains("rows")) reject(W + ": rows_from", from, "give rows or rows_from, not both");
     const std::string rows_path = (std::filesystem::path(path).parent_path() / from.get<std::string>()).string();
     const json rows_doc = read_input_file(rows_path);
     if (!rows_doc.is_object() || !rows_doc.contains("rows"))
       throw InputError(rows_path + ": rows: value missing: required (an array of design rows)");
     doc["rows"] = rows_doc.at("rows");
   }
-  const json& name = need(doc, "name", W + ":");
-  if (!name.is_string() || name.get<std::string>().empty()) fail(W + ": name", name, "must be a non-empty string");
+  const json& name = required(doc, "name", W + ":");
+  if (!name.is_string() || name.get<std::string>().empty()) reject(W + ": name", name, "must be a non-empty string");
   plan.name = name.get<std::string>();
   for (const char* k : {"title", "note"})
-    if (doc.contains(k) && !doc.at(k).is_string()) fail(W + ": " + k, doc.at(k), "must be a string");
+    if (doc.contains(k) && !doc.at(k).is_string()) reject(W + ": " + k, doc.at(k), "must be a string");
   plan.title = doc.value("title", plan.name);
   plan.layout = "list";
   if (doc.contains("layout")) {
     const json& l = doc.at("layout");
     if (!l.is_string() || (l != "list" && l != "designs" && l != "variants" && l != "cases"))
-      fail(W + ": layout", l, "must be \"list\", \"designs\", \"variants\" or \"cases\"");
+      reject(W + ": layout", l, "must be \"list\", \"designs\", \"variants\" or \"cases\"");
     plan.layout = l.get<std::string>();
   }
 
@@ -180,14 +162,14 @@ StudyPlan load_study_plan(const std::string& path) {
   std::vector<int> row_no;
   if (doc.contains("rows")) {
     const json& r = doc.at("rows");
-    if (!r.is_array() || r.empty()) fail(W + ": rows", r, "must be a non-empty array of design rows");
+    if (!r.is_array() || r.empty()) reject(W + ": rows", r, "must be a non-empty array of design rows");
     for (std::size_t i = 0; i < r.size(); ++i) {
       const std::string w = W + ": rows[" + std::to_string(i) + "]";
-      if (!r[i].is_object()) fail(w, r[i], "must be an object");
+      if (!r[i].is_object()) reject(w, r[i], "must be an object");
       json part = json::object();
       for (const auto& [k, v] : r[i].items()) {
         if (k == "no") {
-          if (!v.is_number_integer()) fail(w + ".no", v, "must be an integer");
+          if (!v.is_number_integer()) reject(w + ".no", v, "must be an integer");
         } else if (k != "label") {
           part[k] = v;
         }
@@ -206,32 +188,32 @@ StudyPlan load_study_plan(const std::string& path) {
   if (doc.contains("sampling")) {
     const json& s = doc.at("sampling");
     const std::string w = W + ": sampling";
-    if (!s.is_object()) fail(w, s, "must be an object {method, samples, seed}");
+    if (!s.is_object()) reject(w, s, "must be an object {method, samples, seed}");
     for (const auto& [k, v] : s.items())
-      if (k != "method" && k != "samples" && k != "seed") fail(w + "." + k, v, "unknown key");
-    const json& m = need(s, "method", w);
-    if (!m.is_string() || (m != "grid" && m != "lhs" && m != "sobol")) fail(w + ".method", m, "must be \"grid\", \"lhs\" or \"sobol\"");
+      if (k != "method" && k != "samples" && k != "seed") reject(w + "." + k, v, "unknown key");
+    const json& m = required(s, "method", w);
+    if (!m.is_string() || (m != "grid" && m != "lhs" && m != "sobol")) reject(w + ".method", m, "must be \"grid\", \"lhs\" or \"sobol\"");
     plan.sampling = m.get<std::string>();
     if (s.contains("samples")) {
       const json& n = s.at("samples");
       if (!n.is_number_integer() || n.get<long long>() < 1 || n.get<long long>() > 1000000)
-        fail(w + ".samples", n, "must be an integer from 1 to 1000000");
+        reject(w + ".samples", n, "must be an integer from 1 to 1000000");
       plan.samples = n.get<std::size_t>();
     }
     if (s.contains("seed")) {
       const json& sd = s.at("seed");
-      if (!sd.is_number_unsigned()) fail(w + ".seed", sd, "must be a non-negative integer");
+      if (!sd.is_number_unsigned()) reject(w + ".seed", sd, "must be a non-negative integer");
       plan.seed = sd.get<std::uint64_t>();
     }
   }
   if (plan.sampling == "grid" && !sampled_vars.empty())
-    fail(W + ": variables[" + std::to_string(sampled_vars.front()) + "]", doc.at("variables")[sampled_vars.front()],
+    reject(W + ": variables[" + std::to_string(sampled_vars.front()) + "]", doc.at("variables")[sampled_vars.front()],
          "a variable without values or count needs sampling.method \"lhs\" or \"sobol\"");
   if (plan.sampling != "grid") {
-    if (sampled_vars.empty()) fail(W + ": sampling.method", plan.sampling, "needs at least one variable given by min and max only");
-    if (plan.samples == 0) fail(W + ": sampling.samples", nullptr, "required for lhs and sobol");
+    if (sampled_vars.empty()) reject(W + ": sampling.method", plan.sampling, "needs at least one variable given by min and max only");
+    if (plan.samples == 0) reject(W + ": sampling.samples", nullptr, "required for lhs and sobol");
   }
-  plan.cases = parse_cases(need(doc, "cases", W + ":"), W + ": cases");
+  plan.cases = parse_cases(required(doc, "cases", W + ":"), W + ": cases");
 
   // Design expansion: grid (first variable slowest) x rows x samples.
   std::vector<std::size_t> levels;
@@ -244,7 +226,7 @@ StudyPlan load_study_plan(const std::string& path) {
   const std::size_t n_rows = rows.empty() ? 1 : rows.size();
   const std::size_t n_samples = unit.empty() ? 1 : unit.size();
   const std::size_t n_designs = grid.size() * n_rows * n_samples;
-  if (n_designs * plan.cases.size() > 2000000) fail(W + ": variables", nullptr, "the study expands to more than 2e6 evaluations");
+  if (n_designs * plan.cases.size() > 2000000) reject(W + ": variables", nullptr, "the study expands to more than 2e6 evaluations");
 
   for (const auto& g : grid) {
     for (std::size_t r = 0; r < n_rows; ++r) {
@@ -284,7 +266,7 @@ StudyPlan load_study_plan(const std::string& path) {
       }
     }
   }
-  if (doc.contains("paper") && plan.layout != "variants") fail(W + ": paper", doc.at("paper"), "paper values need layout \"variants\"");
+  if (doc.contains("paper") && plan.layout != "variants") reject(W + ": paper", doc.at("paper"), "paper values need layout \"variants\"");
   plan.doc = std::move(doc);
   check_study_outputs(plan);  // layout and figure declarations (study_outputs.cpp)
   return plan;
@@ -294,7 +276,7 @@ StudyRun evaluate_study(const StudyPlan& plan, const std::string& out_dir, const
   StudyRun run;
   const auto t0 = std::chrono::steady_clock::now();
   std::filesystem::create_directories(out_dir);
-  opt::EvaluationLog log(path_in_dir(out_dir, "evaluations.log"), opt.resume);
+  opt::EvaluationLog log(path_in(out_dir, "evaluations.log"), opt.resume);
   const std::size_t n = plan.evaluations.size();
   run.results.assign(n, std::nullopt);
   std::vector<std::size_t> todo;
@@ -331,12 +313,6 @@ namespace sadfor::app {
 
 namespace {
 
-std::string csv_num(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.10g", v);
-  return buf;
-}
-
 std::string csv_text(const std::string& s) {
   std::string out = "\"";
   for (char c : s) {
@@ -366,19 +342,19 @@ std::string evaluations_csv(const StudyPlan& plan, const std::vector<SimulationR
     const SimulationInput& in = e.input;
     const SimulationResult& r = results.at(i);
     const ResolvedPallet p = resolved_pallet(in);
-    os << i << "," << e.design << "," << plan.design_row[e.design] << "," << in.design.variant << "," << csv_num(in.design.b_mm)
-       << "," << csv_num(in.design.L_prime_mm) << "," << csv_num(in.design.lambda_deg) << "," << csv_num(p.alpha_en_deg) << ","
-       << csv_num(p.alpha_ex_deg) << "," << csv_num(p.c_mm) << "," << csv_num(in.model.restitution) << ","
-       << csv_num(in.model.mu) << "," << csv_num(in.model.mu1);
+    os << i << "," << e.design << "," << plan.design_row[e.design] << "," << in.design.variant << "," << num(in.design.b_mm)
+       << "," << num(in.design.L_prime_mm) << "," << num(in.design.lambda_deg) << "," << num(p.alpha_en_deg) << ","
+       << num(p.alpha_ex_deg) << "," << num(p.c_mm) << "," << num(in.model.restitution) << ","
+       << num(in.model.mu) << "," << num(in.model.mu1);
     for (const std::string& k : extra) {
       const nlohmann::json& v = plan.design_values[e.design].at(k);
-      os << "," << (v.is_number() ? csv_num(v.get<double>()) : v.is_string() ? csv_text(v.get<std::string>()) : csv_text(v.dump()));
+      os << "," << (v.is_number() ? num(v.get<double>()) : v.is_string() ? csv_text(v.get<std::string>()) : csv_text(v.dump()));
     }
-    os << "," << csv_text(plan.cases[e.case_index].name) << "," << csv_num(in.launch.spin_rpm) << ","
-       << csv_num(in.launch.muzzle_velocity_mps) << "," << csv_num(in.launch.caliber_mm) << "," << to_string(r.status) << ","
-       << csv_num(r.arming_time_s) << "," << csv_num(r.revolutions_to_arm) << "," << csv_num(r.safety_distance_m) << ","
-       << csv_num(r.safety_distance_calibers) << "," << r.cycles << "," << r.impacts << "," << r.tooth_skips << ","
-       << csv_num(r.max_F12_N) << "," << csv_num(r.max_F23_N) << "," << csv_num(r.max_Pn_N) << "," << e.key << ","
+    os << "," << csv_text(plan.cases[e.case_index].name) << "," << num(in.launch.spin_rpm) << ","
+       << num(in.launch.muzzle_velocity_mps) << "," << num(in.launch.caliber_mm) << "," << to_string(r.status) << ","
+       << num(r.arming_time_s) << "," << num(r.revolutions_to_arm) << "," << num(r.safety_distance_m) << ","
+       << num(r.safety_distance_calibers) << "," << r.cycles << "," << r.impacts << "," << r.tooth_skips << ","
+       << num(r.max_F12_N) << "," << num(r.max_F23_N) << "," << num(r.max_Pn_N) << "," << e.key << ","
        << csv_text(r.message) << "\n";
   }
   return os.str();
@@ -390,11 +366,11 @@ int run_study_command(const std::string& file, const std::string& out_dir, const
   std::error_code ec;
   std::filesystem::create_directories(out_dir, ec);
   if (ec) throw InputError("--out: value " + nlohmann::json(out_dir).dump() + ": cannot create the directory: " + ec.message());
-  check_writable(path_in_dir(out_dir, "evaluations.csv"));
+  check_writable(path_in(out_dir, "evaluations.csv"));
   const StudyRun run = evaluate_study(plan, out_dir, opt);
   if (run.interrupted) {
     std::cerr << "sadfor: interrupted: " << run.reused + run.ran << " of " << plan.evaluations.size()
-              << " evaluations are kept in " << path_in_dir(out_dir, "evaluations.log") << "; rerun with --resume to finish\n";
+              << " evaluations are kept in " << path_in(out_dir, "evaluations.log") << "; rerun with --resume to finish\n";
     return 130;
   }
   std::vector<SimulationResult> results;
@@ -406,15 +382,15 @@ int run_study_command(const std::string& file, const std::string& out_dir, const
                              {"designs", plan.designs},
                              {"evaluations", plan.evaluations.size()},
                              {"base_input", input_to_json(plan.evaluations.front().input)}};
-  write_file_atomically(path_in_dir(out_dir, "study.resolved.json"), resolved.dump(2) + "\n");
-  write_file_atomically(path_in_dir(out_dir, "evaluations.csv"), evaluations_csv(plan, results));
+  write_file_atomically(path_in(out_dir, "study.resolved.json"), resolved.dump(2) + "\n");
+  write_file_atomically(path_in(out_dir, "evaluations.csv"), evaluations_csv(plan, results));
   std::vector<std::string> written = write_study_outputs(plan, results, out_dir);
   std::size_t armed = 0;
   for (const SimulationResult& r : results) armed += r.status == RunStatus::Armed;
   std::printf("study %s: %zu evaluations (%zu designs x %zu cases), %zu armed; %zu run, %zu reused from the log; %.2f s on %d threads\n",
               plan.name.c_str(), plan.evaluations.size(), plan.designs, plan.cases.size(), armed, run.ran, run.reused, run.seconds,
               run.threads);
-  std::printf("wrote %s", path_in_dir(out_dir, "evaluations.csv").c_str());
+  std::printf("wrote %s", path_in(out_dir, "evaluations.csv").c_str());
   for (const std::string& w : written) std::printf(", %s", w.c_str());
   std::printf("\n");
   return 0;

@@ -9,8 +9,11 @@
 #include <sstream>
 
 #include "app/config_json.h"
+#include "app/doc_rules.h"
 #include "app/output.h"
+#include "app/plot.h"
 #include "app/reproduce.h"
+#include "app/text_format.h"
 #include "core/escapement.h"
 
 namespace sadfor::app {
@@ -18,22 +21,6 @@ namespace sadfor::app {
 namespace {
 
 using nlohmann::json;
-
-std::string fixed(double v, int prec) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.*f", prec, v);
-  return buf;
-}
-
-std::string num(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.10g", v);
-  return buf;
-}
-
-[[noreturn]] void fail(const std::string& where, const json& value, const std::string& rule) {
-  throw InputError(where + ": value " + value.dump() + ": " + rule);
-}
 
 const std::vector<std::string> kFigureY = {"safety_distance_m", "arming_time_s", "revolutions_to_arm",
                                            "safety_distance_calibers"};
@@ -50,8 +37,6 @@ bool is_variable(const StudyPlan& plan, const std::string& key) {
     if (v.key == key) return true;
   return false;
 }
-
-std::string path_in(const std::string& dir, const std::string& name) { return (std::filesystem::path(dir) / name).string(); }
 
 const SimulationResult& result_of(const std::vector<SimulationResult>& results, const StudyPlan& plan, std::size_t d,
                                   std::size_t c) {
@@ -102,6 +87,15 @@ std::string header_note(const StudyPlan& plan) {
   return note;
 }
 
+/// NAME.md and NAME.csv of a layout.
+void write_table(const StudyPlan& plan, const std::string& out, const std::string& md, const std::string& csv,
+                 std::vector<std::string>& written) {
+  written.push_back(path_in(out, plan.name + ".md"));
+  write_file_atomically(written.back(), md);
+  written.push_back(path_in(out, plan.name + ".csv"));
+  write_file_atomically(written.back(), csv);
+}
+
 /// Table 5 layout: one row per design.
 void write_designs(const StudyPlan& plan, const std::string& out, std::vector<std::string>& written) {
   std::ostringstream md, csv;
@@ -115,10 +109,7 @@ void write_designs(const StudyPlan& plan, const std::string& out, std::vector<st
     md << "| " << no << " | " << design_cells_md(in) << " | " << src << " |\n";
     csv << no << "," << design_cells_csv(in) << "," << src << "\n";
   }
-  written.push_back(path_in(out, plan.name + ".md"));
-  write_file_atomically(written.back(), md.str());
-  written.push_back(path_in(out, plan.name + ".csv"));
-  write_file_atomically(written.back(), csv.str());
+  write_table(plan, out, md.str(), csv.str(), written);
 }
 
 /// Table 8 layout: one row per design, t, N_p, s per case.
@@ -151,10 +142,7 @@ void write_cases(const StudyPlan& plan, const std::vector<SimulationResult>& res
     md << " |\n";
     csv << "\n";
   }
-  written.push_back(path_in(out, plan.name + ".md"));
-  write_file_atomically(written.back(), md.str());
-  written.push_back(path_in(out, plan.name + ".csv"));
-  write_file_atomically(written.back(), csv.str());
+  write_table(plan, out, md.str(), csv.str(), written);
 }
 
 /// Tables 6 and 7 layout: design rows, t, N_p, s per variant; with paper values, Table 6's comparison.
@@ -195,10 +183,7 @@ void write_variants(const StudyPlan& plan, const std::vector<SimulationResult>& 
       }
     }
     const Table6Report rep = table6_report(plan.title, std::move(cells), variants);
-    written.push_back(path_in(out, plan.name + ".md"));
-    write_file_atomically(written.back(), table6_markdown(rep));
-    written.push_back(path_in(out, plan.name + ".csv"));
-    write_file_atomically(written.back(), table6_csv(rep));
+    write_table(plan, out, table6_markdown(rep), table6_csv(rep), written);
     return;
   }
   std::ostringstream md, csv;
@@ -231,10 +216,7 @@ void write_variants(const StudyPlan& plan, const std::vector<SimulationResult>& 
     }
     md << "\n";
   }
-  written.push_back(path_in(out, plan.name + ".md"));
-  write_file_atomically(written.back(), md.str());
-  written.push_back(path_in(out, plan.name + ".csv"));
-  write_file_atomically(written.back(), csv.str());
+  write_table(plan, out, md.str(), csv.str(), written);
 }
 
 /// Label of one curve value, e.g. "b = 4.250 mm" for design.b_mm, "V2" for design.variant.
@@ -253,17 +235,6 @@ std::string curve_part(const std::string& key, const json& v) {
   if (name == "restitution") name = "e_r";
   return name + " = " + (v.is_number() ? (unit == " mm" ? fixed(v.get<double>(), 3) : num(v.get<double>())) : v.dump()) + unit;
 }
-
-std::string gp_quote(const std::string& s) {
-  std::string out = "\"";
-  for (char ch : s) {
-    if (ch == '"' || ch == '\\') out += '\\';
-    out += ch;
-  }
-  return out + "\"";
-}
-
-bool have_gnuplot() { return std::system("command -v gnuplot >/dev/null 2>&1") == 0; }
 
 void write_figure(const StudyPlan& plan, const std::vector<SimulationResult>& results, const std::string& out,
                   std::vector<std::string>& written) {
@@ -308,39 +279,21 @@ void write_figure(const StudyPlan& plan, const std::vector<SimulationResult>& re
   }
   const std::string dat_path = path_in(out, base + ".dat");
   write_file_atomically(dat_path, dat.str());
-  for (const char* kind : {"png", "svg"}) {
-    const std::string img = path_in(out, base + "." + kind);
-    const std::string tmp = img + ".tmp";
-    std::ostringstream gp;
-    gp << (std::string(kind) == "png" ? "set terminal pngcairo size 1000,700 font ',11'\n" : "set terminal svg size 1000,700 dynamic font 'sans,11'\n");
-    gp << "set output " << gp_quote(tmp) << "\n";
-    gp << "set title " << gp_quote(f.value("title", plan.title)) << " noenhanced\n";
-    gp << "set xlabel " << gp_quote(f.value("xlabel", x)) << " noenhanced\n";
-    gp << "set ylabel " << gp_quote(f.value("ylabel", y)) << " noenhanced\n";
-    gp << "set grid\nset key outside right top noenhanced\n";
-    std::string plot = "plot ";
-    for (std::size_t i = 0; i < labels.size(); ++i) {
-      if (i > 0) plot += ", ";
-      plot += gp_quote(dat_path) + " index " + std::to_string(i) + " using 1:2 with lines lw 2 title " + gp_quote(labels[i]);
-    }
-    if (f.contains("hlines"))
-      for (const json& h : f.at("hlines"))
-        plot += ", " + num(h.at("y").get<double>()) + " with lines dt 2 lw 1.5 lc rgb 'black' title " + gp_quote(h.value("label", std::string()));
-    gp << plot << "\nset output\n";
-    const std::string script = path_in(out, base + "." + kind + ".gp");
-    write_file_atomically(script, gp.str());
-    const int rc = std::system(("gnuplot " + gp_quote(script) + " 2>" + gp_quote(script + ".err")).c_str());
-    std::error_code ec;
-    if (rc != 0) {
-      std::filesystem::remove(tmp, ec);
-      std::cerr << "sadfor: gnuplot failed on " << script << " (see " << script << ".err); data in " << written.front() << "\n";
-      continue;
-    }
-    std::filesystem::rename(tmp, img);
-    std::filesystem::remove(script + ".err", ec);
-    std::filesystem::remove(script, ec);
-    written.push_back(img);
+  std::ostringstream gp;
+  gp << "set title " << gp_quote(f.value("title", plan.title)) << " noenhanced\n";
+  gp << "set xlabel " << gp_quote(f.value("xlabel", x)) << " noenhanced\n";
+  gp << "set ylabel " << gp_quote(f.value("ylabel", y)) << " noenhanced\n";
+  gp << "set grid\nset key outside right top noenhanced\n";
+  std::string plot = "plot ";
+  for (std::size_t i = 0; i < labels.size(); ++i) {
+    if (i > 0) plot += ", ";
+    plot += gp_quote(dat_path) + " index " + std::to_string(i) + " using 1:2 with lines lw 2 title " + gp_quote(labels[i]);
   }
+  if (f.contains("hlines"))
+    for (const json& h : f.at("hlines"))
+      plot += ", " + num(h.at("y").get<double>()) + " with lines dt 2 lw 1.5 lc rgb 'black' title " + gp_quote(h.value("label", std::string()));
+  gp << plot;
+  render_plot(path_in(out, base), gp.str(), written);
 }
 
 }  // namespace
@@ -357,21 +310,21 @@ void check_study_outputs(const StudyPlan& plan) {
     const StudyVariable* var = nullptr;
     for (const StudyVariable& v : plan.variables)
       if (v.key == "design.variant") var = &v;
-    if (var == nullptr || var->sampled) fail(W + ": layout", plan.layout, "needs a variable {\"key\": \"design.variant\", \"values\": [...]}");
+    if (var == nullptr || var->sampled) reject(W + ": layout", plan.layout, "needs a variable {\"key\": \"design.variant\", \"values\": [...]}");
     if (plan.doc.contains("paper")) {
       const json& p = plan.doc.at("paper");
-      if (!p.is_object()) fail(W + ": paper", p, "must be an object {variant: [[t_s, N_p, s_m] or null, ...]}");
-      if (plan.cases.size() != 1) fail(W + ": cases", plan.doc.at("cases"), "a study with paper values has one case");
+      if (!p.is_object()) reject(W + ": paper", p, "must be an object {variant: [[t_s, N_p, s_m] or null, ...]}");
+      if (plan.cases.size() != 1) reject(W + ": cases", plan.doc.at("cases"), "a study with paper values has one case");
       for (const json& v : var->values) {
         const std::string name = v.get<std::string>();
-        if (!p.contains(name) || !p.at(name).is_array()) fail(W + ": paper." + name, nullptr, "required: one entry per row");
+        if (!p.contains(name) || !p.at(name).is_array()) reject(W + ": paper." + name, nullptr, "required: one entry per row");
         for (std::size_t i = 0; i < p.at(name).size(); ++i) {
           const json& e = p.at(name)[i];
           const std::string w = W + ": paper." + name + "[" + std::to_string(i) + "]";
           if (e.is_null()) continue;
-          if (!e.is_array() || e.size() != 3) fail(w, e, "must be [t_s, N_p, s_m] or null");
+          if (!e.is_array() || e.size() != 3) reject(w, e, "must be [t_s, N_p, s_m] or null");
           for (const json& x : e)
-            if (!x.is_number() || !(x.get<double>() > 0)) fail(w, e, "values must be positive numbers");
+            if (!x.is_number() || !(x.get<double>() > 0)) reject(w, e, "values must be positive numbers");
         }
       }
     }
@@ -379,38 +332,38 @@ void check_study_outputs(const StudyPlan& plan) {
   if (!plan.doc.contains("figure")) return;
   const json& f = plan.doc.at("figure");
   const std::string w = W + ": figure";
-  if (plan.layout != "list") fail(w, f, "a figure study has layout \"list\" (its files share the study's name)");
-  if (!f.is_object()) fail(w, f, "must be an object {x, y, curves, title, xlabel, ylabel, hlines}");
+  if (plan.layout != "list") reject(w, f, "a figure study has layout \"list\" (its files share the study's name)");
+  if (!f.is_object()) reject(w, f, "must be an object {x, y, curves, title, xlabel, ylabel, hlines}");
   for (const auto& [k, v] : f.items())
     if (k != "x" && k != "y" && k != "curves" && k != "title" && k != "xlabel" && k != "ylabel" && k != "hlines")
-      fail(w + "." + k, v, "unknown key");
+      reject(w + "." + k, v, "unknown key");
   if (!f.contains("x")) throw InputError(w + ".x: value missing: required (a variable key)");
   const json& x = f.at("x");
-  if (!x.is_string() || !is_variable(plan, x.get<std::string>())) fail(w + ".x", x, "must be the key of a numeric variable of the study");
+  if (!x.is_string() || !is_variable(plan, x.get<std::string>())) reject(w + ".x", x, "must be the key of a numeric variable of the study");
   for (const StudyVariable& v : plan.variables)
     if (v.key == x.get<std::string>() && !v.sampled)
       for (const json& val : v.values)
-        if (!val.is_number()) fail(w + ".x", x, "must be the key of a numeric variable of the study");
+        if (!val.is_number()) reject(w + ".x", x, "must be the key of a numeric variable of the study");
   if (f.contains("y")) {
     const json& y = f.at("y");
     bool ok = y.is_string();
     if (ok) ok = std::find(kFigureY.begin(), kFigureY.end(), y.get<std::string>()) != kFigureY.end();
-    if (!ok) fail(w + ".y", y, "must be safety_distance_m, arming_time_s, revolutions_to_arm or safety_distance_calibers");
+    if (!ok) reject(w + ".y", y, "must be safety_distance_m, arming_time_s, revolutions_to_arm or safety_distance_calibers");
   }
   if (f.contains("curves")) {
     const json& c = f.at("curves");
-    if (!c.is_array()) fail(w + ".curves", c, "must be an array of variable keys");
+    if (!c.is_array()) reject(w + ".curves", c, "must be an array of variable keys");
     for (const json& k : c)
-      if (!k.is_string() || !is_variable(plan, k.get<std::string>())) fail(w + ".curves", k, "must be the key of a variable of the study");
+      if (!k.is_string() || !is_variable(plan, k.get<std::string>())) reject(w + ".curves", k, "must be the key of a variable of the study");
   }
   for (const char* k : {"title", "xlabel", "ylabel"})
-    if (f.contains(k) && !f.at(k).is_string()) fail(w + "." + k, f.at(k), "must be a string");
+    if (f.contains(k) && !f.at(k).is_string()) reject(w + "." + k, f.at(k), "must be a string");
   if (f.contains("hlines")) {
     const json& h = f.at("hlines");
-    if (!h.is_array()) fail(w + ".hlines", h, "must be an array of {y, label}");
+    if (!h.is_array()) reject(w + ".hlines", h, "must be an array of {y, label}");
     for (const json& e : h)
       if (!e.is_object() || !e.contains("y") || !e.at("y").is_number() || (e.contains("label") && !e.at("label").is_string()))
-        fail(w + ".hlines", e, "each entry must be {\"y\": number, \"label\": string}");
+        reject(w + ".hlines", e, "each entry must be {\"y\": number, \"label\": string}");
   }
 }
 

@@ -1,0 +1,29 @@
+#include "app/doc_rules.h"
+
+#include <cmath>
+
+#include "app/config_json.h"
+
+namespace sadfor::app {
+
+void reject(const std::string& where, const nlohmann::json& value, const std::string& rule) {
+  throw InputError(where + ": value " + value.dump() + ": " + rule);
+}
+
+const nlohmann::json& required(const nlohmann::json& j, const std::string& key, const std::string& where) {
+  if (!j.is_object() || !j.contains(key)) throw InputError(where + "." + key + ": value missing: required");
+  return j.at(key);
+}
+
+double finite_number(const nlohmann::json& j, const std::string& where) {
+  if (!j.is_number() || !std::isfinite(j.get<double>())) reject(where, j, "must be a finite number");
+  return j.get<double>();
+}
+
+void only_keys(const nlohmann::json& j, const std::string& where, const std::set<std::string>& keys) {
+  if (!j.is_object()) reject(where, j, "must be an object");
+  for (const auto& [k, v] : j.items())
+    if (!keys.count(k)) reject(where + "." + k, v, "unknown key");
+}
+
+}  // namespace sadfor::app

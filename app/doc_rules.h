@@ -1,0 +1,20 @@
+// Structural checks of the study and optimize documents; every failure is an InputError whose one
+// line reads "WHERE: value V: RULE".
+#pragma once
+
+#include <set>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+namespace sadfor::app {
+
+[[noreturn]] void reject(const std::string& where, const nlohmann::json& value, const std::string& rule);
+/// j[key]; "WHERE.KEY: value missing: required" when absent.
+const nlohmann::json& required(const nlohmann::json& j, const std::string& key, const std::string& where);
+/// A finite JSON number.
+double finite_number(const nlohmann::json& j, const std::string& where);
+/// j is an object with no key outside `keys`.
+void only_keys(const nlohmann::json& j, const std::string& where, const std::set<std::string>& keys);
+
+}  // namespace sadfor::app
