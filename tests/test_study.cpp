@@ -163,6 +163,10 @@ TEST_CASE("study: 1 and 2 threads write identical outputs") {
   CHECK(md.find("t (s) V2") != std::string::npos);
   CHECK(md.find("## max") != std::string::npos);
   CHECK(fs::exists(s.path("t1/study.resolved.json")));
+  // stderr is not a terminal here: a progress line per 10 %, the last one at 100 %, then the total.
+  CHECK(one.err.find("study small: 50% (4/8)") != std::string::npos);
+  CHECK(one.err.find("study small: 100% (8/8)") != std::string::npos);
+  CHECK(one.err.find("study small: 8/8 evaluations in") != std::string::npos);
 }
 
 TEST_CASE("study: resume after a torn log repeats no finished evaluation and ends identical") {
@@ -239,4 +243,13 @@ TEST_CASE("study: a figure writes its data and, with gnuplot, a PNG and an SVG")
   } else {
     CHECK(r.err.find("gnuplot not found") != std::string::npos);
   }
+  // Without gnuplot on the PATH: the data still, no image, and one line saying so.
+  const std::string cmd = "PATH=/nonexistent '" + std::string(SADFOR_BINARY) + "' study '" + s.path("fig.json").string() + "' --out '" +
+                          s.path("g").string() + "' --quiet >/dev/null 2>'" + s.path("g.err").string() + "'";
+  REQUIRE(std::system(cmd.c_str()) == 0);
+  CHECK(fs::exists(s.path("g/small.csv")));
+  CHECK_FALSE(fs::exists(s.path("g/small.png")));
+  const std::string err = read(s.path("g.err"));
+  CHECK(err.find("gnuplot not found") != std::string::npos);
+  CHECK(std::count(err.begin(), err.end(), '\n') == 1);
 }
