@@ -26,4 +26,21 @@ void only_keys(const nlohmann::json& j, const std::string& where, const std::set
     if (!keys.count(k)) reject(where + "." + k, v, "unknown key");
 }
 
+void overlay(nlohmann::json& dst, const nlohmann::json& src) {
+  if (!src.is_object() || !dst.is_object()) {
+    dst = src;
+    return;
+  }
+  for (const auto& [k, v] : src.items()) overlay(dst[k], v);
+}
+
+std::string csv_text(const std::string& s) {
+  std::string out = "\"";
+  for (char c : s) {
+    if (c == '"') out += '"';
+    out += (c == '\n' || c == '\r') ? ' ' : c;
+  }
+  return out + "\"";
+}
+
 }  // namespace sadfor::app

@@ -17,4 +17,11 @@ double finite_number(const nlohmann::json& j, const std::string& where);
 /// j is an object with no key outside `keys`.
 void only_keys(const nlohmann::json& j, const std::string& where, const std::set<std::string>& keys);
 
+/// Writes src over dst: objects merge key by key (recursively); any other value replaces what dst
+/// held, so a type mismatch is left for the simulate-input mapping to report with its key path.
+void overlay(nlohmann::json& dst, const nlohmann::json& src);
+
+/// A CSV field: the text in double quotes, inner quotes doubled, line breaks as spaces.
+std::string csv_text(const std::string& s);
+
 }  // namespace sadfor::app

@@ -65,6 +65,8 @@ OptimizeFile load_optimize_file(const std::string& path) {
   const json& name = required(d, "name", W);
   if (!name.is_string() || name.get<std::string>().empty()) reject(W + " name", name, "must be a non-empty string");
   f.name = name.get<std::string>();
+  for (const char* k : {"title", "note", "mode"})
+    if (d.contains(k) && !d.at(k).is_string()) reject(W + " " + k, d.at(k), "must be a string");
   f.title = d.value("title", f.name);
   f.mode = d.value("mode", std::string("optimize"));
   if (f.mode != "optimize" && f.mode != "pareto") reject(W + " mode", d.at("mode"), "must be \"optimize\" or \"pareto\"");
@@ -74,7 +76,7 @@ OptimizeFile load_optimize_file(const std::string& path) {
     only_keys(d.at("base"), W + " base", {"design", "model", "train", "materials"});
     for (const auto& [k, v] : d.at("base").items()) {
       if (!v.is_object()) reject(W + " base." + k, v, "must be an object");
-      base[k].update(v, true);
+      overlay(base[k], v);
     }
   }
   const double caliber = finite_number(required(d, "caliber_mm", W), W + " caliber_mm");
@@ -104,7 +106,7 @@ OptimizeFile load_optimize_file(const std::string& path) {
       reject(w + ".launch.caliber_mm", launch.at("caliber_mm"), "must equal the file's caliber_mm (one calibre per optimization)");
     launch["caliber_mm"] = caliber;
     json probe = base;
-    probe["launch"].update(launch, true);
+    overlay(probe["launch"], launch);
     SimulationInput in;
     try {
       in = checked_input(probe);
@@ -156,7 +158,7 @@ OptimizeFile load_optimize_file(const std::string& path) {
     try {
       spec.validate();
     } catch (const std::invalid_argument& e) {
-      throw InputError(W + " requirement/bounds: " + e.what());
+      throw InputError(W + " " + e.what());
     }
     f.specs.push_back(std::move(spec));
   }
@@ -322,7 +324,11 @@ int run_optimize_command(const std::string& file, const std::string& out_dir, co
   std::error_code ec;
   std::filesystem::create_directories(out_dir, ec);
   if (ec) throw InputError("--out: value " + json(out_dir).dump() + ": cannot create the directory: " + ec.message());
-  check_writable(path_in(out_dir, "optimize.resolved.json"));
+  try {
+    check_writable(path_in(out_dir, f.mode == "pareto" ? "pareto.json" : "best.json"));
+  } catch (const OutputError& e) {
+    throw InputError("--out: value " + json(out_dir).dump() + ": " + e.what());
+  }
   const int rc = f.mode == "pareto" ? run_pareto(f, out_dir, opt) : run_optimization(f, out_dir, opt);
   return rc;
 }

@@ -36,8 +36,8 @@ struct OptimizeOptions {
 };
 
 /// Runs the file and writes DIR/best.json and DIR/history.csv (optimize), or DIR/pareto.json, .csv,
-/// .md and the front's plot (pareto), plus DIR/optimize.resolved.json. Returns 0, or 130 when
-/// interrupted (nothing but a notice is written then).
+/// .md and the front's plot (pareto); best.json and pareto.json echo the resolved input. Returns 0,
+/// or 130 when interrupted (nothing but a notice is written then).
 int run_optimize_command(const std::string& file, const std::string& out_dir, const OptimizeOptions& opt);
 
 }  // namespace sadfor::app

@@ -1,5 +1,6 @@
 #include "app/study.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -32,13 +33,17 @@ const std::set<std::string> kTopKeys = {"name", "title", "note", "base", "rows",
                                         "cases", "layout", "paper", "figure"};
 const std::set<std::string> kSections = {"design", "model", "launch", "train", "materials"};
 
-/// Writes value at a dotted path (section.field[.sub...]) of a simulate document.
-void set_path(json& doc, const std::string& key, const json& value) {
+/// Writes value at a dotted path (section.field[.sub...]) of a simulate document; a path that runs
+/// through a value that is not an object is rejected at `where`.
+void set_path(json& doc, const std::string& key, const json& value, const std::string& where) {
   json* node = &doc;
   std::size_t start = 0;
   while (true) {
     const std::size_t dot = key.find('.', start);
     const std::string part = key.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
+    if (part.empty()) reject(where, key, "a dotted key with non-empty parts");
+    if (!node->is_object() && !node->is_null())
+      reject(where, key, "runs through " + key.substr(0, start - 1) + ", which is not an object");
     if (dot == std::string::npos) {
       (*node)[part] = value;
       return;
@@ -55,7 +60,7 @@ void merge_sections(json& doc, const json& part, const std::string& where, const
     if (!allowed.count(k)) reject(where + "." + k, v, "unknown section (expected one of design, model, train, materials" +
                                                         std::string(allowed.count("launch") ? ", launch)" : ")"));
     if (!v.is_object()) reject(where + "." + k, v, "must be an object");
-    doc[k].update(v, true);
+    overlay(doc[k], v);
   }
 }
 
@@ -82,7 +87,11 @@ std::vector<StudyVariable> parse_variables(const json& vars, const std::string& 
       if (v.contains("min") || v.contains("max") || v.contains("count"))
         reject(w, v, "give either values or min/max[/count], not both");
       if (!vals.is_array() || vals.empty()) reject(w + ".values", vals, "must be a non-empty array");
-      for (const json& x : vals) sv.values.push_back(x);
+      for (const json& x : vals) {
+        if (!x.is_number() && !x.is_string() && !x.is_boolean()) reject(w + ".values", x, "must be numbers, strings or booleans");
+        if (std::find(sv.values.begin(), sv.values.end(), x) != sv.values.end()) reject(w + ".values", x, "value listed twice");
+        sv.values.push_back(x);
+      }
     } else {
       sv.min = finite_number(required(v, "min", w), w + ".min");
       sv.max = finite_number(required(v, "max", w), w + ".max");
@@ -128,6 +137,7 @@ StudyPlan load_study_plan(const std::string& path) {
   plan.file = path;
   json doc = read_input_file(path);
   const std::string& W = path;
+  std::string rows_where = path + ":";  // where the rows come from (the rows_from file, if any)
   if (!doc.is_object()) reject(W, doc, "a study file must be a JSON object");
   for (const auto& [k, v] : doc.items())
     if (!kTopKeys.count(k)) reject(W + ": " + k, v, "unknown key");
@@ -140,10 +150,16 @@ StudyPlan load_study_plan(const std::string& path) {
     if (!rows_doc.is_object() || !rows_doc.contains("rows"))
       throw InputError(rows_path + ": rows: value missing: required (an array of design rows)");
     doc["rows"] = rows_doc.at("rows");
+    rows_where = rows_path + ":";
   }
   const json& name = required(doc, "name", W + ":");
   if (!name.is_string() || name.get<std::string>().empty()) reject(W + ": name", name, "must be a non-empty string");
   plan.name = name.get<std::string>();
+  // The name becomes file names in --out (NAME.md, NAME.csv, ...): one plain component.
+  const bool plain = plan.name.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_.-") ==
+                         std::string::npos && plan.name.find("..") == std::string::npos && plan.name.front() != '.';
+  if (!plain || plan.name == "evaluations" || plan.name == "study.resolved")
+    reject(W + ": name", name, "must be letters, digits, '_', '-', '.' (no '..', not evaluations or study.resolved): it names the output files");
   for (const char* k : {"title", "note"})
     if (doc.contains(k) && !doc.at(k).is_string()) reject(W + ": " + k, doc.at(k), "must be a string");
   plan.title = doc.value("title", plan.name);
@@ -160,16 +176,18 @@ StudyPlan load_study_plan(const std::string& path) {
 
   std::vector<json> rows;
   std::vector<int> row_no;
+  std::set<int> row_numbers;
   if (doc.contains("rows")) {
     const json& r = doc.at("rows");
-    if (!r.is_array() || r.empty()) reject(W + ": rows", r, "must be a non-empty array of design rows");
+    if (!r.is_array() || r.empty()) reject(rows_where + " rows", r, "must be a non-empty array of design rows");
     for (std::size_t i = 0; i < r.size(); ++i) {
-      const std::string w = W + ": rows[" + std::to_string(i) + "]";
+      const std::string w = rows_where + " rows[" + std::to_string(i) + "]";
       if (!r[i].is_object()) reject(w, r[i], "must be an object");
       json part = json::object();
       for (const auto& [k, v] : r[i].items()) {
         if (k == "no") {
-          if (!v.is_number_integer()) reject(w + ".no", v, "must be an integer");
+          if (!v.is_number_integer() || v.get<long long>() < 1 || v.get<long long>() > 1000000)
+            reject(w + ".no", v, "must be an integer from 1 to 1000000");
         } else if (k != "label") {
           part[k] = v;
         }
@@ -177,7 +195,9 @@ StudyPlan load_study_plan(const std::string& path) {
       json probe = json::object();
       merge_sections(probe, part, w, {"design", "model", "train", "materials"});
       rows.push_back(part);
-      row_no.push_back(r[i].value("no", static_cast<int>(i + 1)));
+      row_no.push_back(r[i].contains("no") ? r[i].at("no").get<int>() : static_cast<int>(i + 1));
+      if (!row_numbers.insert(row_no.back()).second)
+        reject(w + ".no", row_no.back(), "row number used twice (a row without \"no\" is numbered by its position)");
     }
   }
 
@@ -206,6 +226,8 @@ StudyPlan load_study_plan(const std::string& path) {
       plan.seed = sd.get<std::uint64_t>();
     }
   }
+  if (plan.sampling == "grid" && doc.contains("sampling") && (plan.samples > 0 || doc.at("sampling").contains("seed")))
+    reject(W + ": sampling", doc.at("sampling"), "samples and seed belong to lhs and sobol; a grid has neither");
   if (plan.sampling == "grid" && !sampled_vars.empty())
     reject(W + ": variables[" + std::to_string(sampled_vars.front()) + "]", doc.at("variables")[sampled_vars.front()],
          "a variable without values or count needs sampling.method \"lhs\" or \"sobol\"");
@@ -217,16 +239,24 @@ StudyPlan load_study_plan(const std::string& path) {
 
   // Design expansion: grid (first variable slowest) x rows x samples.
   std::vector<std::size_t> levels;
-  for (std::size_t k : grid_vars) levels.push_back(plan.variables[k].values.size());
+  const std::size_t n_rows = rows.empty() ? 1 : rows.size();
+  const std::size_t n_samples_planned = plan.sampling == "grid" ? 1 : plan.samples;
+  // The study's size, checked before anything is allocated (the product cannot overflow: each
+  // factor is at most 1e6 and the running product stays below the 2e6 limit).
+  std::size_t evaluations = plan.cases.size() * n_rows * n_samples_planned;
+  for (std::size_t k : grid_vars) {
+    levels.push_back(plan.variables[k].values.size());
+    evaluations = evaluations > 2000000 ? evaluations : evaluations * levels.back();
+  }
+  if (evaluations > 2000000)
+    reject(W + ": variables", "more than 2000000 evaluations",
+           "a study may expand to at most 2e6 evaluations (grid levels x rows x samples x cases)");
   // No listed or gridded variable: a single grid point (the rows or samples alone span the designs).
   const auto grid = levels.empty() ? std::vector<std::vector<std::size_t>>{{}} : opt::grid_indices(levels);
   std::vector<std::vector<double>> unit;
   if (plan.sampling == "lhs") unit = opt::latin_hypercube(plan.samples, sampled_vars.size(), plan.seed);
   if (plan.sampling == "sobol") unit = opt::sobol(plan.samples, sampled_vars.size(), 0, plan.seed);
-  const std::size_t n_rows = rows.empty() ? 1 : rows.size();
   const std::size_t n_samples = unit.empty() ? 1 : unit.size();
-  const std::size_t n_designs = grid.size() * n_rows * n_samples;
-  if (n_designs * plan.cases.size() > 2000000) reject(W + ": variables", nullptr, "the study expands to more than 2e6 evaluations");
 
   for (const auto& g : grid) {
     for (std::size_t r = 0; r < n_rows; ++r) {
@@ -243,7 +273,7 @@ StudyPlan load_study_plan(const std::string& path) {
           const StudyVariable& v = plan.variables[sampled_vars[j]];
           values[v.key] = opt::scale(unit[s][j], v.min, v.max);
         }
-        for (const auto& [k, x] : values.items()) set_path(design_doc, k, x);
+        for (const auto& [k, x] : values.items()) set_path(design_doc, k, x, W + ": variables (" + k + ")");
         plan.design_row.push_back(rows.empty() ? 0 : row_no[r]);
         plan.design_values.push_back(values);
         for (std::size_t c = 0; c < plan.cases.size(); ++c) {
@@ -313,15 +343,6 @@ namespace sadfor::app {
 
 namespace {
 
-std::string csv_text(const std::string& s) {
-  std::string out = "\"";
-  for (char c : s) {
-    if (c == '"') out += '"';
-    out += (c == '\n' || c == '\r') ? ' ' : c;
-  }
-  return out + "\"";
-}
-
 const std::set<std::string> kStandardColumns = {"design.variant", "design.b_mm", "design.L_prime_mm", "design.lambda_deg",
                                                 "design.alpha_en_deg", "design.alpha_ex_deg", "design.c_mm",
                                                 "model.restitution", "model.mu", "model.mu1"};
@@ -366,8 +387,15 @@ int run_study_command(const std::string& file, const std::string& out_dir, const
   std::error_code ec;
   std::filesystem::create_directories(out_dir, ec);
   if (ec) throw InputError("--out: value " + nlohmann::json(out_dir).dump() + ": cannot create the directory: " + ec.message());
-  check_writable(path_in(out_dir, "evaluations.csv"));
-  const StudyRun run = evaluate_study(plan, out_dir, opt);
+  StudyRun run;
+  try {
+    check_writable(path_in(out_dir, "evaluations.csv"));
+    run = evaluate_study(plan, out_dir, opt);
+  } catch (const OutputError& e) {
+    throw InputError("--out: value " + nlohmann::json(out_dir).dump() + ": " + e.what());
+  } catch (const opt::LogError& e) {
+    throw InputError("--out: value " + nlohmann::json(out_dir).dump() + ": " + e.what());
+  }
   if (run.interrupted) {
     std::cerr << "sadfor: interrupted: " << run.reused + run.ran << " of " << plan.evaluations.size()
               << " evaluations are kept in " << path_in(out_dir, "evaluations.log") << "; rerun with --resume to finish\n";

@@ -1,5 +1,6 @@
 #include "app/study_outputs.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -126,7 +127,8 @@ void write_cases(const StudyPlan& plan, const std::vector<SimulationResult>& res
   for (std::size_t c = 0; c < plan.cases.size(); ++c) {
     md << " | t (s) [" << c + 1 << "] | N_p [" << c + 1 << "] | s (m) [" << c + 1 << "]";
     const std::string n = plan.cases[c].name;
-    csv << ",status [" << n << "],tooth_skips [" << n << "],t_s [" << n << "],Np [" << n << "],s_m [" << n << "]";
+    csv << "," << csv_text("status [" + n + "]") << "," << csv_text("tooth_skips [" + n + "]") << "," << csv_text("t_s [" + n + "]")
+        << "," << csv_text("Np [" + n + "]") << "," << csv_text("s_m [" + n + "]");
   }
   md << " |\n|---|---|---|---|---|---|---|---|";
   for (std::size_t c = 0; c < plan.cases.size(); ++c) md << "---|---|---|";
@@ -202,7 +204,7 @@ void write_variants(const StudyPlan& plan, const std::vector<SimulationResult>& 
     for (const std::string& id : row_ids) {
       const SimulationInput& in = plan.evaluations[design_of[id].begin()->second * plan.cases.size() + c].input;
       md << "| " << row_no[id] << " | " << design_cells_md(in);
-      csv << '"' << plan.cases[c].name << "\"," << row_no[id] << "," << design_cells_csv(in);
+      csv << csv_text(plan.cases[c].name) << "," << row_no[id] << "," << design_cells_csv(in);
       for (const std::string& v : variants) {
         const auto it = design_of[id].find(v);
         if (it == design_of[id].end()) {
@@ -235,7 +237,9 @@ std::string curve_part(const std::string& key, const json& v) {
   }
   if (name == "L_prime") name = "L'";
   if (name == "restitution") name = "e_r";
-  return name + " = " + (v.is_number() ? (unit == " mm" ? fixed(v.get<double>(), 3) : num(v.get<double>())) : v.dump()) + unit;
+  const std::string text = v.is_number() ? (unit == " mm" ? fixed(v.get<double>(), 3) : num(v.get<double>()))
+                                         : v.is_string() ? v.get<std::string>() : v.dump();
+  return name + " = " + text + unit;
 }
 
 void write_figure(const StudyPlan& plan, const std::vector<SimulationResult>& results, const std::string& out,
@@ -262,12 +266,16 @@ void write_figure(const StudyPlan& plan, const std::vector<SimulationResult>& re
   csv << "curve," << x << "," << y << ",status,case\n";
   for (std::size_t i = 0; i < labels.size(); ++i) {
     dat << "# " << labels[i] << "\n";
+    // Lines join the points in x order (a sampled x comes in sample order); stable for equal x.
+    std::stable_sort(points[labels[i]].begin(), points[labels[i]].end(), [&](const auto& a, const auto& b) {
+      return plan.design_values[a.first].at(x).template get<double>() < plan.design_values[b.first].at(x).template get<double>();
+    });
     for (const auto& [d, c] : points[labels[i]]) {
       const SimulationResult& r = result_of(results, plan, d, c);
       const double xv = plan.design_values[d].at(x).get<double>();
       const bool armed = r.status == RunStatus::Armed;
-      csv << '"' << labels[i] << "\"," << num(xv) << "," << (armed ? num(output_value(r, y)) : "") << "," << to_string(r.status)
-          << ",\"" << plan.cases[c].name << "\"\n";
+      csv << csv_text(labels[i]) << "," << num(xv) << "," << (armed ? num(output_value(r, y)) : "") << "," << to_string(r.status)
+          << "," << csv_text(plan.cases[c].name) << "\n";
       if (armed) dat << num(xv) << " " << num(output_value(r, y)) << "\n";
     }
     dat << "\n\n";  // gnuplot data-set separator (index i)
@@ -320,6 +328,9 @@ void check_study_outputs(const StudyPlan& plan) {
       for (const json& v : var->values) {
         const std::string name = v.get<std::string>();
         if (!p.contains(name) || !p.at(name).is_array()) reject(W + ": paper." + name, nullptr, "required: one entry per row");
+        const std::size_t rows = plan.doc.contains("rows") ? plan.doc.at("rows").size() : 0;
+        if (p.at(name).size() != rows)
+          reject(W + ": paper." + name, p.at(name).size(), "needs one entry per row (" + std::to_string(rows) + "), null where the paper has none");
         for (std::size_t i = 0; i < p.at(name).size(); ++i) {
           const json& e = p.at(name)[i];
           const std::string w = W + ": paper." + name + "[" + std::to_string(i) + "]";
@@ -363,9 +374,11 @@ void check_study_outputs(const StudyPlan& plan) {
   if (f.contains("hlines")) {
     const json& h = f.at("hlines");
     if (!h.is_array()) reject(w + ".hlines", h, "must be an array of {y, label}");
-    for (const json& e : h)
+    for (const json& e : h) {
       if (!e.is_object() || !e.contains("y") || !e.at("y").is_number() || (e.contains("label") && !e.at("label").is_string()))
         reject(w + ".hlines", e, "each entry must be {\"y\": number, \"label\": string}");
+      only_keys(e, w + ".hlines[]", {"y", "label"});
+    }
   }
 }
 

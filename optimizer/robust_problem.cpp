@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 
 namespace sadfor::opt {
@@ -9,7 +10,9 @@ namespace sadfor::opt {
 namespace {
 
 [[noreturn]] void bad(const std::string& field, double v, const std::string& rule) {
-  throw std::invalid_argument(field + ": value " + std::to_string(v) + ": " + rule);
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.10g", v);
+  throw std::invalid_argument(field + ": value " + buf + ": " + rule);
 }
 
 }  // namespace
@@ -36,11 +39,11 @@ bool parse_force_measure(const std::string& s, ForceMeasure& out) {
 void RobustSpec::validate() const {
   if (scenarios.empty()) throw std::invalid_argument("scenarios: value []: at least one launch case x restitution is required");
   if (!(caliber_mm > 0)) bad("caliber_mm", caliber_mm, "must be > 0");
-  if (!(min_calibers > 0)) bad("min_calibers", min_calibers, "must be > 0");
-  if (!(margin_m >= 0)) bad("margin_m", margin_m, "must be >= 0");
+  if (!(min_calibers > 0)) bad("requirement.min_calibers", min_calibers, "must be > 0");
+  if (!(margin_m >= 0)) bad("requirement.margin_m", margin_m, "must be >= 0");
   if (!(target_distance_m >= required_distance_m()))
-    bad("target_distance_m", target_distance_m, "must be at least the required distance min_calibers * caliber + margin");
-  if (!(max_force_N > 0)) bad("max_force_N", max_force_N, "must be > 0");
+    bad("requirement.target_distance_m", target_distance_m, "must be at least the required distance min_calibers * caliber + margin");
+  if (!(max_force_N > 0)) bad("requirement.max_force_N", max_force_N, "must be > 0");
   if (lower.size() != 3 || upper.size() != 3) throw std::invalid_argument("bounds: value size: three bounds (b, lambda, L') each");
   const char* names[3] = {"b_mm", "lambda_deg", "L_prime_mm"};
   for (int i = 0; i < 3; ++i)

@@ -85,15 +85,61 @@ TEST_CASE("study: bad study files exit 2 naming the key path") {
   d["layout"] = "list";
   rejected(d, "figure.x");
   d = small_study();
-  d["paper"] = {{"V1", {{1, 2}}}, {"V2", json::array()}};
+  d["rows"] = {{{"design", {{"b_mm", 4.25}}}}};
+  d["paper"] = {{"V1", {{1, 2}}}, {"V2", {nullptr}}};
   d["cases"].erase(1);
   rejected(d, "paper.V1[0]");
   d = small_study();
   d["rows_from"] = "no_such_rows.json";
   rejected(d, "no_such_rows.json");
+  // Found in review: type mismatches deep inside a section, paths through scalars, names that
+  // would escape --out, duplicate rows, paper lists of the wrong length, grid settings that mean nothing.
+  d = small_study();
+  d["base"] = {{"design", {{"b_mm", {{"a", 1}}}}}};
+  rejected(d, "design.b_mm");
+  d = small_study();
+  d["cases"][0]["launch"]["spin_rpm"] = {{"a", 1}};
+  rejected(d, "launch.spin_rpm");
+  d = small_study();
+  d["variables"][1]["key"] = "design.b_mm.x";
+  rejected(d, "design.b_mm.x");
+  for (const char* name : {"../escaped", "a/b", "evaluations", ""}) {
+    d = small_study();
+    d["name"] = name;
+    rejected(d, "name");
+  }
+  CHECK_FALSE(fs::exists(s.path("escaped.md")));
+  d = small_study();
+  d["rows"] = {{{"no", 1}, {"design", {{"b_mm", 4.2}}}}, {{"no", 1}, {"design", {{"b_mm", 4.25}}}}};
+  rejected(d, "rows[1].no");
+  d = small_study();
+  d["rows"] = {{{"design", {{"b_mm", 4.2}}}}, {{"design", {{"b_mm", 4.25}}}}};
+  d["cases"].erase(1);
+  d["paper"] = {{"V1", {{0.5, 30, 100}}}, {"V2", {{0.5, 30, 100}, nullptr}}};
+  rejected(d, "paper.V1");
+  d = small_study();
+  d["variables"][0]["values"] = {"V1", "V1"};
+  rejected(d, "variables[0].values");
+  d = small_study();
+  d["sampling"] = {{"method", "grid"}, {"seed", 3}};
+  rejected(d, "sampling");
+  d = small_study();
+  d["variables"][1]["count"] = 3000;
+  d["variables"].push_back({{"key", "design.b_mm"}, {"min", 4.2}, {"max", 4.3}, {"count", 3000}});
+  rejected(d, "variables");
+  {
+    const std::string rows = s.write("rows.json", R"({"rows": [{"design": 5}]})");
+    d = small_study();
+    d["rows_from"] = "rows.json";
+    rejected(d, "rows.json: rows[0].design");
+  }
   check_rejected(run_sadfor(s, "study '" + s.path("missing.json").string() + "' --out '" + s.path("o").string() + "'"), "missing.json");
   check_rejected(run_sadfor(s, "study '" + study_with(s, "ok.json", small_study()) + "' --out '" + s.path("o").string() + "' --threads 0"),
                  "--threads");
+  // --out naming an existing regular file.
+  s.write("plainfile", "x");
+  check_rejected(run_sadfor(s, "study '" + study_with(s, "ok.json", small_study()) + "' --out '" + s.path("plainfile").string() + "'"),
+                 "--out");
 }
 
 TEST_CASE("study: design order is grid (first variable slowest), then rows, then samples; cases innermost") {
