@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cmath>
 #include <cstring>
 #include <fstream>
 #include <sstream>
@@ -62,30 +63,50 @@ nlohmann::json summary_to_json(const SimulationResult& r) {
             {"balance_rel_error", r.energy.balance_rel_error}}}};
 }
 
+namespace {
+
+/// A count: an integer within int's range (a float or huge value is a corrupted record).
+int count_field(const nlohmann::json& j, const char* key) {
+  const nlohmann::json& v = j.at(key);
+  if (!v.is_number_integer() || v.get<long long>() < 0 || v.get<long long>() > 2147483647LL)
+    throw std::invalid_argument(std::string("malformed evaluation record: ") + key + " is not a count");
+  return v.get<int>();
+}
+
+/// A finite number, non-negative unless `signed_ok`.
+double real_field(const nlohmann::json& j, const char* key, bool signed_ok = false) {
+  const nlohmann::json& v = j.at(key);
+  if (!v.is_number() || !std::isfinite(v.get<double>()) || (!signed_ok && v.get<double>() < 0))
+    throw std::invalid_argument(std::string("malformed evaluation record: ") + key + " is not a valid number");
+  return v.get<double>();
+}
+
+}  // namespace
+
 SimulationResult summary_from_json(const nlohmann::json& j) {
   try {
     SimulationResult r;
     if (!parse_status(j.at("status").get<std::string>(), r.status)) throw std::invalid_argument("unknown status");
     r.message = j.at("message").get<std::string>();
-    r.arming_time_s = j.at("arming_time_s").get<double>();
-    r.revolutions_to_arm = j.at("revolutions_to_arm").get<double>();
-    r.safety_distance_m = j.at("safety_distance_m").get<double>();
-    r.safety_distance_calibers = j.at("safety_distance_calibers").get<double>();
-    r.cycles = j.at("cycles").get<int>();
-    r.impacts = j.at("impacts").get<int>();
-    r.tooth_skips = j.at("tooth_skips").get<int>();
-    r.events = j.at("events").get<int>();
-    r.steps = j.at("steps").get<int>();
-    r.max_F12_N = j.at("max_F12_N").get<double>();
-    r.max_F23_N = j.at("max_F23_N").get<double>();
-    r.max_Pn_N = j.at("max_Pn_N").get<double>();
-    r.final_phi_cum_deg = j.at("final_phi_cum_deg").get<double>();
+    r.arming_time_s = real_field(j, "arming_time_s");
+    r.revolutions_to_arm = real_field(j, "revolutions_to_arm");
+    r.safety_distance_m = real_field(j, "safety_distance_m");
+    r.safety_distance_calibers = real_field(j, "safety_distance_calibers");
+    r.cycles = count_field(j, "cycles");
+    r.impacts = count_field(j, "impacts");
+    r.tooth_skips = count_field(j, "tooth_skips");
+    r.events = count_field(j, "events");
+    r.steps = count_field(j, "steps");
+    r.max_F12_N = real_field(j, "max_F12_N");
+    r.max_F23_N = real_field(j, "max_F23_N");
+    r.max_Pn_N = real_field(j, "max_Pn_N");
+    r.final_phi_cum_deg = real_field(j, "final_phi_cum_deg", true);
     const nlohmann::json& e = j.at("energy");
-    r.energy.drive_work_J = e.at("drive_work_J").get<double>();
-    r.energy.kinetic_J = e.at("kinetic_J").get<double>();
-    r.energy.friction_loss_J = e.at("friction_loss_J").get<double>();
-    r.energy.impact_loss_J = e.at("impact_loss_J").get<double>();
-    r.energy.balance_rel_error = e.at("balance_rel_error").get<double>();
+    r.energy.drive_work_J = real_field(e, "drive_work_J", true);
+    r.energy.kinetic_J = real_field(e, "kinetic_J", true);
+    r.energy.friction_loss_J = real_field(e, "friction_loss_J", true);
+    r.energy.impact_loss_J = real_field(e, "impact_loss_J", true);
+    r.energy.balance_rel_error = real_field(e, "balance_rel_error", true);
     return r;
   } catch (const nlohmann::json::exception& e) {
     throw std::invalid_argument(std::string("malformed evaluation record: ") + e.what());
@@ -108,10 +129,10 @@ EvaluationLog::EvaluationLog(const std::string& path, bool resume) : path_(path)
     }
   }
   fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | (resume ? 0 : O_TRUNC) | O_CLOEXEC, 0644);
-  if (fd_ < 0) throw std::runtime_error(path + ": cannot open the evaluation log: " + std::strerror(errno));
+  if (fd_ < 0) throw LogError(path + ": cannot open the evaluation log: " + std::strerror(errno));
   if (needs_newline && ::write(fd_, "\n", 1) != 1) {
     ::close(fd_);
-    throw std::runtime_error(path + ": cannot write the evaluation log: " + std::strerror(errno));
+    throw LogError(path + ": cannot write the evaluation log: " + std::strerror(errno));
   }
 }
 
@@ -127,7 +148,7 @@ void EvaluationLog::append(const std::string& key, const SimulationResult& r) {
     const ssize_t w = ::write(fd_, line.data() + done, line.size() - done);
     if (w < 0) {
       if (errno == EINTR) continue;
-      throw std::runtime_error(path_ + ": cannot append to the evaluation log: " + std::strerror(errno));
+      throw LogError(path_ + ": cannot append to the evaluation log: " + std::strerror(errno));
     }
     done += static_cast<std::size_t>(w);
   }

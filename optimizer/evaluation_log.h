@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <mutex>
+#include <stdexcept>
 #include <string>
 #include <string_view>
 #include <unordered_map>
@@ -33,12 +34,18 @@ SimulationResult summary_from_json(const nlohmann::json& j);
 /// The status named by to_string(RunStatus); false when s names none.
 bool parse_status(const std::string& s, RunStatus& out);
 
+/// The log file cannot be opened or written. what() is one line naming the path and the reason.
+class LogError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
 class EvaluationLog {
  public:
   /// Opens (creating) the log at path. With resume, reads the records already there first; lines
   /// that do not parse (the torn last line of a killed run) are ignored and a missing final newline
   /// is added so the next record starts on a line of its own. Without resume the file is truncated.
-  /// Throws std::runtime_error naming the path when it cannot be opened.
+  /// Throws LogError naming the path when it cannot be opened.
   EvaluationLog(const std::string& path, bool resume);
   ~EvaluationLog();
   EvaluationLog(const EvaluationLog&) = delete;
@@ -49,7 +56,7 @@ class EvaluationLog {
 
   /// Appends {"key": key, "result": summary} and a newline with one write(2) on an O_APPEND
   /// descriptor, so a killed process leaves whole lines plus at most one torn last line. Safe to
-  /// call from several threads. Throws std::runtime_error when the write fails.
+  /// call from several threads. Throws LogError when the write fails.
   void append(const std::string& key, const SimulationResult& r);
 
  private:
