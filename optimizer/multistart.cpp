@@ -35,7 +35,11 @@ std::vector<StartResult> multistart(const std::vector<BoxProblem>& problems, con
   for_each_index(out.size(), eo, [&](std::size_t i) {
     StartResult& r = out[i];
     const BoxProblem& p = problems[r.problem];
-    r.run = minimize(p.f, p.n_constraints, p.lower, p.upper, r.x0, s.nlopt);
+    NloptSettings ns = s.nlopt;
+    ns.cancel = s.cancel;
+    // One seed per (problem, start) from the study seed, so each run is reproducible on its own.
+    ns.random_seed = static_cast<unsigned long>(s.seed * 1000003ull + r.problem * 7919ull + r.start + 1);
+    r.run = minimize(p.f, p.n_constraints, p.lower, p.upper, r.x0, ns);
     r.ran = true;
   });
   return out;

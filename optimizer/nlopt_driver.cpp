@@ -2,7 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
+
+#include <atomic>
 
 #include <nlopt.hpp>
 
@@ -32,6 +35,12 @@ bool handles_inequalities(nlopt_algorithm a) {
   return a == NLOPT_LN_COBYLA || a == NLOPT_GN_ISRES || a == NLOPT_AUGLAG || a == NLOPT_LN_AUGLAG;
 }
 
+std::string g10(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.10g", v);
+  return buf;
+}
+
 [[noreturn]] void bad(const std::string& key, const std::string& value, const std::string& rule) {
   throw std::invalid_argument(key + ": value " + value + ": " + rule);
 }
@@ -46,6 +55,8 @@ struct Context {
   const EvaluateFn* f;
   std::size_t m;
   NloptRun* run;
+  nlopt::opt* o;
+  const std::atomic<bool>* cancel;
   std::vector<double> last_x;
   Evaluation last;
   bool have_last = false;
@@ -54,6 +65,8 @@ struct Context {
   /// is evaluated once per x and the second callback reuses it.
   const Evaluation& at(const double* x, std::size_t n) {
     if (have_last && std::equal(x, x + n, last_x.begin())) return last;
+    // An interrupt ends the run at its next evaluation (NLopt returns FORCED_STOP).
+    if (cancel != nullptr && cancel->load(std::memory_order_relaxed)) o->force_stop();
     last_x.assign(x, x + n);
     last = (*f)(last_x);
     if (last.constraints.size() != m) throw std::logic_error("problem returned the wrong number of constraints");
@@ -101,11 +114,11 @@ void check_settings(const NloptSettings& s, std::size_t n_constraints) {
   if (a == NLOPT_GN_ISRES && s.max_evaluations < 100)
     bad("optimizer.max_evaluations", std::to_string(s.max_evaluations), "GN_ISRES is a population method; give at least 100");
   if (s.max_evaluations < 1) bad("optimizer.max_evaluations", std::to_string(s.max_evaluations), "must be >= 1");
-  if (!(s.xtol_rel > 0)) bad("optimizer.xtol_rel", std::to_string(s.xtol_rel), "must be > 0");
-  if (!(s.ftol_rel >= 0)) bad("optimizer.ftol_rel", std::to_string(s.ftol_rel), "must be >= 0");
-  if (!(s.constraint_tol >= 0)) bad("optimizer.constraint_tol", std::to_string(s.constraint_tol), "must be >= 0");
+  if (!(s.xtol_rel > 0)) bad("optimizer.xtol_rel", g10(s.xtol_rel), "must be > 0");
+  if (!(s.ftol_rel >= 0)) bad("optimizer.ftol_rel", g10(s.ftol_rel), "must be >= 0");
+  if (!(s.constraint_tol >= 0)) bad("optimizer.constraint_tol", g10(s.constraint_tol), "must be >= 0");
   if (!(s.initial_step_fraction > 0 && s.initial_step_fraction <= 1))
-    bad("optimizer.initial_step_fraction", std::to_string(s.initial_step_fraction), "must be in (0, 1]");
+    bad("optimizer.initial_step_fraction", g10(s.initial_step_fraction), "must be in (0, 1]");
 }
 
 std::string result_name(int code) { return nlopt_result_to_string(static_cast<nlopt_result>(code)); }
@@ -116,8 +129,8 @@ NloptRun minimize(const EvaluateFn& f, std::size_t n_constraints, const std::vec
                   const std::vector<double>& upper, const std::vector<double>& x0, const NloptSettings& s) {
   const std::size_t n = lower.size();
   NloptRun run;
-  Context ctx{&f, n_constraints, &run, {}, {}, false};
   nlopt::opt o(static_cast<nlopt::algorithm>(nlopt_algorithm_from_string(s.algorithm.c_str())), static_cast<unsigned>(n));
+  Context ctx{&f, n_constraints, &run, &o, s.cancel, {}, {}, false};
   if (!s.local_algorithm.empty()) {
     nlopt::opt local(static_cast<nlopt::algorithm>(nlopt_algorithm_from_string(s.local_algorithm.c_str())), static_cast<unsigned>(n));
     local.set_xtol_rel(s.xtol_rel);
@@ -138,6 +151,9 @@ NloptRun minimize(const EvaluateFn& f, std::size_t n_constraints, const std::vec
   std::vector<double> x = x0;
   for (std::size_t i = 0; i < n; ++i) x[i] = std::clamp(x[i], lower[i], upper[i]);
   double fx = 0;
+  // The stochastic algorithms (GN_ISRES, and AUGLAG's random parts) draw from NLopt's generator,
+  // which is per thread; seeding it here, on the thread that runs, makes every run reproducible.
+  nlopt::srand(s.random_seed);
   try {
     o.optimize(x, fx);
   } catch (const nlopt::roundoff_limited&) {

@@ -5,6 +5,7 @@
 // nlopt::opt, so calls on different threads never share optimizer state.
 #pragma once
 
+#include <atomic>
 #include <functional>
 #include <string>
 #include <utility>
@@ -32,6 +33,8 @@ struct NloptSettings {
   double ftol_rel = 1e-8;
   double constraint_tol = 1e-6;         ///< tolerance of each inequality constraint
   double initial_step_fraction = 0.1;   ///< initial step as a fraction of each bound range
+  unsigned long random_seed = 1;        ///< seed of NLopt's generator for this run (stochastic algorithms)
+  const std::atomic<bool>* cancel = nullptr;  ///< when set and true, the run stops at its next evaluation
 };
 
 /// Throws std::invalid_argument (one line: the setting, its value, the rule) unless the algorithm is

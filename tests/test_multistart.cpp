@@ -71,3 +71,27 @@ TEST_CASE("multistart: nothing ran means no best") {
   const auto r = multistart({two_wells()}, s);
   CHECK(best_start(r) == r.size());
 }
+
+TEST_CASE("multistart: a stochastic algorithm (GN_ISRES) is reproducible from the seed on any thread count") {
+  MultistartSettings s;
+  s.nlopt.algorithm = "GN_ISRES";
+  s.nlopt.max_evaluations = 300;
+  s.starts = 3;
+  s.seed = 11;
+  s.threads = 1;
+  const auto a = multistart({two_wells()}, s);
+  s.threads = 2;
+  const auto b = multistart({two_wells()}, s);
+  const auto c = multistart({two_wells()}, s);
+  REQUIRE(a.size() == 3);
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    REQUIRE(a[i].run.history.size() == b[i].run.history.size());
+    for (std::size_t k = 0; k < a[i].run.history.size(); ++k) {
+      CHECK(a[i].run.history[k].x == b[i].run.history[k].x);
+      CHECK(b[i].run.history[k].x == c[i].run.history[k].x);
+    }
+  }
+  s.seed = 12;
+  const auto d = multistart({two_wells()}, s);
+  CHECK(d[0].run.history[5].x != a[0].run.history[5].x);
+}

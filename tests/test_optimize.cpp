@@ -60,6 +60,15 @@ TEST_CASE("optimize: bad optimize files exit 2 naming the key path") {
   d = example_76mm();
   d["optimiser"] = json::object();
   rejected(d, "optimiser");
+  d = example_76mm();
+  d["title"] = 5;
+  rejected(d, "title");
+  d = example_76mm();
+  d["base"] = {{"model", {{"rel_tol", {{"a", 1}}}}}};
+  rejected(d, "model.rel_tol");
+  d = example_76mm();
+  d["optimizer"]["xtol_rel"] = -1e-9;
+  rejected(d, "optimizer.xtol_rel: value -1e-09");
 }
 
 TEST_CASE("optimize: the 76 mm example's best design re-simulates inside its constraints, on 1 and 2 threads alike") {
