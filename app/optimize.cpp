@@ -312,7 +312,7 @@ int run_optimization(const OptimizeFile& f, const std::string& out, const Optimi
   for (const opt::StartResult& r : runs)
     std::printf("  %s start %zu: %s after %zu evaluations%s%s\n", f.variants[r.problem].c_str(), r.start, r.run.code_name.c_str(),
                 r.run.history.size(), r.run.message.empty() ? "" : ": ", r.run.message.c_str());
-  std::printf("  %zu evaluations in %.1f s on %d threads; wrote %s, %s\n", evaluations, seconds, opt::resolved_threads({oo.threads, nullptr}),
+  std::printf("  %zu evaluations in %.1f s on %d thread(s); wrote %s, %s\n", evaluations, seconds, opt::resolved_threads({oo.threads, nullptr}),
               path_in(out, "best.json").c_str(), path_in(out, "history.csv").c_str());
   return 0;
 }

@@ -415,7 +415,7 @@ int run_study_command(const std::string& file, const std::string& out_dir, const
   std::vector<std::string> written = write_study_outputs(plan, results, out_dir);
   std::size_t armed = 0;
   for (const SimulationResult& r : results) armed += r.status == RunStatus::Armed;
-  std::printf("study %s: %zu evaluations (%zu designs x %zu cases), %zu armed; %zu run, %zu reused from the log; %.2f s on %d threads\n",
+  std::printf("study %s: %zu evaluations (%zu designs x %zu cases), %zu armed; %zu run, %zu reused from the log; %.2f s on %d thread(s)\n",
               plan.name.c_str(), plan.evaluations.size(), plan.designs, plan.cases.size(), armed, run.ran, run.reused, run.seconds,
               run.threads);
   std::printf("wrote %s", path_in(out_dir, "evaluations.csv").c_str());
