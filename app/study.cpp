@@ -72,8 +72,7 @@ std::vector<StudyVariable> parse_variables(const json& vars, const std::string& 
     const std::string w = where + "[" + std::to_string(i) + "]";
     const json& v = vars[i];
     if (!v.is_object()) reject(w, v, "must be an object {key, values} or {key, min, max[, count]}");
-    for (const auto& [k, x] : v.items())
-      if (k != "key" && k != "values" && k != "min" && k != "max" && k != "count") reject(w + "." + k, x, "unknown key");
+    only_keys(v, w, {"key", "values", "min", "max", "count"});
     StudyVariable sv;
     const json& key = required(v, "key", w);
     if (!key.is_string()) reject(w + ".key", key, "must be a dotted key such as design.lambda_deg");
@@ -118,8 +117,7 @@ std::vector<StudyCase> parse_cases(const json& cases, const std::string& where) 
     const std::string w = where + "[" + std::to_string(i) + "]";
     const json& c = cases[i];
     if (!c.is_object()) reject(w, c, "must be an object {name, launch}");
-    for (const auto& [k, x] : c.items())
-      if (k != "name" && k != "launch") reject(w + "." + k, x, "unknown key");
+    only_keys(c, w, {"name", "launch"});
     const json& name = required(c, "name", w);
     if (!name.is_string() || name.get<std::string>().empty()) reject(w + ".name", name, "must be a non-empty string");
     if (!names.insert(name.get<std::string>()).second) reject(w + ".name", name, "case name used twice");
@@ -209,8 +207,7 @@ StudyPlan load_study_plan(const std::string& path) {
     const json& s = doc.at("sampling");
     const std::string w = W + ": sampling";
     if (!s.is_object()) reject(w, s, "must be an object {method, samples, seed}");
-    for (const auto& [k, v] : s.items())
-      if (k != "method" && k != "samples" && k != "seed") reject(w + "." + k, v, "unknown key");
+    only_keys(s, w, {"method", "samples", "seed"});
     const json& m = required(s, "method", w);
     if (!m.is_string() || (m != "grid" && m != "lhs" && m != "sobol")) reject(w + ".method", m, "must be \"grid\", \"lhs\" or \"sobol\"");
     plan.sampling = m.get<std::string>();

@@ -347,9 +347,7 @@ void check_study_outputs(const StudyPlan& plan) {
   const std::string w = W + ": figure";
   if (plan.layout != "list") reject(w, f, "a figure study has layout \"list\" (its files share the study's name)");
   if (!f.is_object()) reject(w, f, "must be an object {x, y, curves, title, xlabel, ylabel, hlines}");
-  for (const auto& [k, v] : f.items())
-    if (k != "x" && k != "y" && k != "curves" && k != "title" && k != "xlabel" && k != "ylabel" && k != "hlines")
-      reject(w + "." + k, v, "unknown key");
+  only_keys(f, w, {"x", "y", "curves", "title", "xlabel", "ylabel", "hlines"});
   if (!f.contains("x")) throw InputError(w + ".x: value missing: required (a variable key)");
   const json& x = f.at("x");
   if (!x.is_string() || !is_variable(plan, x.get<std::string>())) reject(w + ".x", x, "must be the key of a numeric variable of the study");
