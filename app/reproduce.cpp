@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "app/config_json.h"
+#include "app/doc_rules.h"
 #include "app/output.h"
 #include "app/text_format.h"
 #include "core/escapement.h"
@@ -20,11 +21,6 @@ namespace {
 using nlohmann::json;
 
 std::string pct(double v) { return fixed(100.0 * v, 1) + " %"; }
-
-const json& require(const json& j, const std::string& key, const std::string& where) {
-  if (!j.is_object() || !j.contains(key)) throw InputError(where + "." + key + ": value missing: required");
-  return j.at(key);
-}
 
 }  // namespace
 
@@ -49,18 +45,18 @@ SimulationInput study_row_input(const json& study, std::size_t row, const std::s
   const std::string where = file + ": rows[" + std::to_string(row) + "]";
   json doc = default_input_json();
   if (study.contains("base"))
-    for (const auto& [section, part] : study.at("base").items()) doc[section].update(part);
+    for (const auto& [section, part] : study.at("base").items()) overlay(doc[section], part);
   for (const char* section : {"design", "model", "launch", "train", "materials"}) {
-    if (base_overrides.contains(section)) doc[section].update(base_overrides.at(section));
+    if (base_overrides.contains(section)) overlay(doc[section], base_overrides.at(section));
   }
-  const json& cases = require(study, "cases", file);
+  const json& cases = required(study, "cases", file);
   if (!cases.is_array() || cases.empty()) throw InputError(file + ": cases: value " + cases.dump() + ": must be a non-empty array");
-  doc["launch"].update(require(cases[0], "launch", file + ": cases[0]"));
+  overlay(doc["launch"], required(cases[0], "launch", file + ": cases[0]"));
   const json& r = study.at("rows").at(row);
   for (const char* section : {"design", "model"}) {
     if (r.contains(section)) {
       if (!r.at(section).is_object()) throw InputError(where + "." + section + ": value " + r.at(section).dump() + ": must be an object");
-      doc[section].update(r.at(section));
+      overlay(doc[section], r.at(section));
     }
   }
   doc["design"]["variant"] = variant;
@@ -72,8 +68,8 @@ SimulationInput study_row_input(const json& study, std::size_t row, const std::s
 }
 
 json study_variants(const json& study, const std::string& file) {
-  for (const json& v : require(study, "variables", file))
-    if (v.value("key", std::string()) == "design.variant") return require(v, "values", file + ": variables");
+  for (const json& v : required(study, "variables", file))
+    if (v.value("key", std::string()) == "design.variant") return required(v, "values", file + ": variables");
   throw InputError(file + ": variables: value missing: needs {\"key\": \"design.variant\", \"values\": [...]}");
 }
 
@@ -87,14 +83,14 @@ bool table6_paper_value(const json& pv, std::size_t i, Table6Cell& c) {
 }
 
 Table6Report run_table6(const json& study, const std::string& file, const json& base_overrides) {
-  const json& rows = require(study, "rows", file);
-  const json& paper = require(study, "paper", file);
+  const json& rows = required(study, "rows", file);
+  const json& paper = required(study, "paper", file);
   std::vector<std::string> vs;
   for (const auto& vj : study_variants(study, file)) vs.push_back(vj.get<std::string>());
   const auto t0 = std::chrono::steady_clock::now();
   std::vector<Table6Cell> cells;
   for (const std::string& v : vs) {
-    const json& pv = require(paper, v, file + ": paper");
+    const json& pv = required(paper, v, file + ": paper");
     for (std::size_t i = 0; i < rows.size(); ++i) {
       Table6Cell c;
       c.row = rows[i].value("no", static_cast<int>(i + 1));
