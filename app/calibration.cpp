@@ -11,6 +11,7 @@
 #include "app/config_json.h"
 #include "app/output.h"
 #include "app/reproduce.h"
+#include "app/study.h"
 
 namespace sadfor::app {
 
@@ -58,21 +59,29 @@ bool paper_value(const json& p, std::size_t i) { return i < p.size() && p[i].is_
 
 int run_calibrate(const std::string& studies_dir, const std::string& out_dir) {
   const std::string file = (std::filesystem::path(studies_dir) / "table6.json").string();
-  const json study = load_study(file);
-  const json& rows = study.at("rows");
-  const json& p2 = study.at("paper").at("V2");
-  const json& p3 = study.at("paper").at("V3");
-  auto plastic = [&](std::size_t i) { return rows[i].at("model").value("restitution", 0.0) == 0.0; };
+  const StudyPlan plan = load_study_plan(file);
+  const std::size_t n_rows = plan.doc.at("rows").size();
+  const json& p2 = plan.doc.at("paper").at("V2");
+  const json& p3 = plan.doc.at("paper").at("V3");
+  auto plastic = [&](std::size_t i) { return table6_input(plan, "V2", i).model.restitution == 0.0; };
+  // A cell's input with the two calibrated fields set (the same fields the JSON keys
+  // train.pallet_inertia_factor and materials.rotor_fixed_fraction map to).
+  auto cell = [&](const std::string& variant, std::size_t i, double pallet_factor, double rotor_fraction) {
+    SimulationInput in = table6_input(plan, variant, i);
+    in.train.pallet_inertia_factor = pallet_factor;
+    in.materials.rotor_fixed_fraction = rotor_fraction;
+    return in;
+  };
+  const double rotor_default = table6_input(plan, "V2", 0).materials.rotor_fixed_fraction;
 
   // Step 1: pallet inertia factor on variant 2, e_r = 0.
   const double lo1 = 0.30, hi1 = 1.18;
   auto obj1 = [&](double k) {
-    const json over = {{"train", {{"pallet_inertia_factor", k}}}};
     double sum = 0;
     int n = 0;
-    for (std::size_t i = 0; i < rows.size(); ++i) {
+    for (std::size_t i = 0; i < n_rows; ++i) {
       if (!plastic(i) || !paper_value(p2, i)) continue;
-      const SimulationResult r = simulate(study_row_input(study, i, "V2", file, over));
+      const SimulationResult r = simulate(cell("V2", i, k, rotor_default));
       const bool regular = r.status == RunStatus::Armed && r.tooth_skips == 0;
       const double e = regular ? std::log(r.arming_time_s / p2[i][0].get<double>()) : 1.0;
       sum += e * e;
@@ -83,12 +92,11 @@ int run_calibrate(const std::string& studies_dir, const std::string& out_dir) {
   const Fit fit1 = golden_section(obj1, lo1, hi1, 1e-3);
 
   // Step 2: rotor fixed fraction on t(V3)/t(V2), with the fitted pallet factor.
-  const json base = {{"train", {{"pallet_inertia_factor", fit1.x}}}};
   std::vector<std::size_t> used;
   std::vector<double> t2, ratio;
-  for (std::size_t i = 0; i < rows.size(); ++i) {
+  for (std::size_t i = 0; i < n_rows; ++i) {
     if (!plastic(i) || !paper_value(p2, i) || !paper_value(p3, i)) continue;
-    const SimulationResult r2 = simulate(study_row_input(study, i, "V2", file, base));
+    const SimulationResult r2 = simulate(cell("V2", i, fit1.x, rotor_default));
     if (r2.status != RunStatus::Armed || r2.tooth_skips > 0) continue;
     used.push_back(i);
     t2.push_back(r2.arming_time_s);
@@ -96,12 +104,10 @@ int run_calibrate(const std::string& studies_dir, const std::string& out_dir) {
   }
   const double lo2 = 0.0, hi2 = 0.95;
   auto obj2 = [&](double f) {
-    json over = base;
-    over["materials"] = {{"rotor_fixed_fraction", f}};
     double sum = 0;
     int n = 0;
     for (std::size_t k = 0; k < used.size(); ++k) {
-      const SimulationResult r3 = simulate(study_row_input(study, used[k], "V3", file, over));
+      const SimulationResult r3 = simulate(cell("V3", used[k], fit1.x, f));
       const bool regular = r3.status == RunStatus::Armed && r3.tooth_skips == 0;
       const double e = regular ? std::log((r3.arming_time_s / t2[k]) / ratio[k]) : 1.0;
       sum += e * e;

@@ -13,6 +13,7 @@
 #include "app/output.h"
 #include "app/text_format.h"
 #include "core/escapement.h"
+#include "optimizer/evaluator.h"
 
 namespace sadfor::app {
 
@@ -24,93 +25,71 @@ std::string pct(double v) { return fixed(100.0 * v, 1) + " %"; }
 
 }  // namespace
 
-json load_study(const std::string& path) {
-  json study = read_input_file(path);
-  if (study.contains("rows_from")) {
-    const json& from = study.at("rows_from");
-    if (!from.is_string()) throw InputError(path + ": rows_from: value " + from.dump() + ": must be a file name");
-    const std::string rows_path = (std::filesystem::path(path).parent_path() / from.get<std::string>()).string();
-    const json rows_doc = read_input_file(rows_path);
-    if (!rows_doc.contains("rows") || !rows_doc.at("rows").is_array())
-      throw InputError(rows_path + ": rows: value missing: required (an array of design rows)");
-    study["rows"] = rows_doc.at("rows");
-  }
-  if (!study.contains("rows") || !study.at("rows").is_array())
-    throw InputError(path + ": rows: value missing: required (an array of design rows)");
-  return study;
+std::vector<std::string> plan_variants(const StudyPlan& plan) {
+  std::vector<std::string> out;
+  for (const StudyVariable& v : plan.variables)
+    if (v.key == "design.variant")
+      for (const json& x : v.values) out.push_back(x.get<std::string>());
+  return out;
 }
 
-SimulationInput study_row_input(const json& study, std::size_t row, const std::string& variant,
-                                const std::string& file, const json& base_overrides) {
-  const std::string where = file + ": rows[" + std::to_string(row) + "]";
-  json doc = default_input_json();
-  if (study.contains("base"))
-    for (const auto& [section, part] : study.at("base").items()) overlay(doc[section], part);
-  for (const char* section : {"design", "model", "launch", "train", "materials"}) {
-    if (base_overrides.contains(section)) overlay(doc[section], base_overrides.at(section));
-  }
-  const json& cases = required(study, "cases", file);
-  if (!cases.is_array() || cases.empty()) throw InputError(file + ": cases: value " + cases.dump() + ": must be a non-empty array");
-  overlay(doc["launch"], required(cases[0], "launch", file + ": cases[0]"));
-  const json& r = study.at("rows").at(row);
-  for (const char* section : {"design", "model"}) {
-    if (r.contains(section)) {
-      if (!r.at(section).is_object()) throw InputError(where + "." + section + ": value " + r.at(section).dump() + ": must be an object");
-      overlay(doc[section], r.at(section));
-    }
-  }
-  doc["design"]["variant"] = variant;
-  try {
-    return checked_input(doc);
-  } catch (const InputError& e) {
-    throw InputError(where + ": " + e.what());
-  }
+const SimulationInput& table6_input(const StudyPlan& plan, const std::string& variant, std::size_t i) {
+  const std::vector<std::string> vs = plan_variants(plan);
+  const std::size_t v = static_cast<std::size_t>(std::find(vs.begin(), vs.end(), variant) - vs.begin());
+  const std::size_t rows = plan.doc.at("rows").size();
+  if (v == vs.size() || i >= rows) throw std::out_of_range("table6_input: no cell " + variant + " row index " + std::to_string(i));
+  return plan.evaluations.at((v * rows + i) * plan.cases.size()).input;
 }
 
-json study_variants(const json& study, const std::string& file) {
-  for (const json& v : required(study, "variables", file))
-    if (v.value("key", std::string()) == "design.variant") return required(v, "values", file + ": variables");
-  throw InputError(file + ": variables: value missing: needs {\"key\": \"design.variant\", \"values\": [...]}");
-}
-
-bool table6_paper_value(const json& pv, std::size_t i, Table6Cell& c) {
-  if (i >= pv.size() || !pv[i].is_array() || pv[i].size() != 3) return false;
-  c.has_paper = true;
-  c.paper_t_s = pv[i][0].get<double>();
-  c.paper_Np = pv[i][1].get<double>();
-  c.paper_s_m = pv[i][2].get<double>();
-  return true;
-}
-
-Table6Report run_table6(const json& study, const std::string& file, const json& base_overrides) {
-  const json& rows = required(study, "rows", file);
-  const json& paper = required(study, "paper", file);
-  std::vector<std::string> vs;
-  for (const auto& vj : study_variants(study, file)) vs.push_back(vj.get<std::string>());
-  const auto t0 = std::chrono::steady_clock::now();
+std::vector<Table6Cell> table6_cells(const StudyPlan& plan, const std::vector<SimulationResult>& results) {
+  const json& paper = plan.doc.at("paper");
+  const std::size_t rows = plan.doc.at("rows").size();
   std::vector<Table6Cell> cells;
-  for (const std::string& v : vs) {
-    const json& pv = required(paper, v, file + ": paper");
-    for (std::size_t i = 0; i < rows.size(); ++i) {
-      Table6Cell c;
-      c.row = rows[i].value("no", static_cast<int>(i + 1));
-      c.variant = v;
-      const SimulationInput in = study_row_input(study, i, v, file, base_overrides);
-      c.restitution = in.model.restitution;
-      c.result = simulate(in);
-      if (in.model.restitution > 0) {
-        SimulationInput fine = in;
-        fine.model.rel_tol *= 0.01;
-        fine.model.abs_tol *= 0.01;
-        const SimulationResult rf = simulate(fine);
-        c.spread_t = rf.status == c.result.status ? std::abs(rf.arming_time_s / c.result.arming_time_s - 1.0) : 1.0;
-        c.spread_skips = rf.tooth_skips;
-      }
-      table6_paper_value(pv, i, c);
-      cells.push_back(std::move(c));
+  for (std::size_t d = 0; d < plan.designs; ++d) {
+    Table6Cell c;
+    c.row = plan.design_row[d];
+    c.variant = plan.design_values[d].at("design.variant").get<std::string>();
+    c.result = results.at(d * plan.cases.size());
+    c.restitution = plan.evaluations[d * plan.cases.size()].input.model.restitution;
+    const json& pv = paper.at(c.variant);
+    const std::size_t i = d % rows;
+    if (pv[i].is_array()) {
+      c.has_paper = true;
+      c.paper_t_s = pv[i][0].get<double>();
+      c.paper_Np = pv[i][1].get<double>();
+      c.paper_s_m = pv[i][2].get<double>();
     }
+    cells.push_back(std::move(c));
   }
-  Table6Report rep = table6_report(study.value("title", std::string("Table 6")), std::move(cells), vs);
+  return cells;
+}
+
+Table6Report run_table6(const StudyPlan& plan, int threads) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::size_t n = plan.evaluations.size();
+  // Runs: every evaluation, then the 1/100-tolerance rerun of every e_r > 0 evaluation.
+  std::vector<SimulationInput> inputs;
+  std::vector<std::size_t> fine_of;  // evaluation index of each rerun
+  for (const StudyEvaluation& e : plan.evaluations) inputs.push_back(e.input);
+  for (std::size_t k = 0; k < n; ++k) {
+    if (plan.evaluations[k].input.model.restitution <= 0) continue;
+    SimulationInput fine = plan.evaluations[k].input;
+    fine.model.rel_tol *= 0.01;
+    fine.model.abs_tol *= 0.01;
+    inputs.push_back(fine);
+    fine_of.push_back(k);
+  }
+  std::vector<SimulationResult> runs(inputs.size());
+  opt::for_each_index(inputs.size(), {threads, nullptr}, [&](std::size_t k) { runs[k] = simulate(inputs[k]); });
+  std::vector<SimulationResult> results(runs.begin(), runs.begin() + static_cast<std::ptrdiff_t>(n));
+  std::vector<Table6Cell> cells = table6_cells(plan, results);
+  for (std::size_t m = 0; m < fine_of.size(); ++m) {
+    Table6Cell& c = cells[fine_of[m] / plan.cases.size()];
+    const SimulationResult& rf = runs[n + m];
+    c.spread_t = rf.status == c.result.status ? std::abs(rf.arming_time_s / c.result.arming_time_s - 1.0) : 1.0;
+    c.spread_skips = rf.tooth_skips;
+  }
+  Table6Report rep = table6_report(plan.title, std::move(cells), plan_variants(plan));
   rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return rep;
 }
@@ -319,11 +298,11 @@ std::string table5_csv(const json& study) {
 int run_reproduce(const std::string& studies_dir, const std::string& out_dir) {
   const std::string f5 = (std::filesystem::path(studies_dir) / "table5.json").string();
   const std::string f6 = (std::filesystem::path(studies_dir) / "table6.json").string();
-  const json table5 = load_study(f5);
-  const json study = load_study(f6);
+  const StudyPlan table5 = load_study_plan(f5);
+  const StudyPlan table6 = load_study_plan(f6);
   std::filesystem::create_directories(out_dir);
-  const std::string t5md = table5_markdown(table5), t5csv = table5_csv(table5);
-  const Table6Report rep = run_table6(study, f6);
+  const std::string t5md = table5_markdown(table5.doc), t5csv = table5_csv(table5.doc);
+  const Table6Report rep = run_table6(table6);
   auto out = [&](const char* name) { return (std::filesystem::path(out_dir) / name).string(); };
   write_file_atomically(out("table5.md"), t5md);
   write_file_atomically(out("table5.csv"), t5csv);

@@ -7,6 +7,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "app/study.h"
 #include "core/simulator.h"
 
 namespace sadfor::app {
@@ -45,27 +46,24 @@ struct Table6Report {
   double seconds = 0;          ///< wall time of the runs
 };
 
-/// Reads a study file; a "rows_from" key names a study file (relative to this one) whose "rows"
-/// are used, so Table 6 runs exactly the design rows of studies/table5.json. Throws InputError.
-nlohmann::json load_study(const std::string& path);
+/// The variant names of a plan's design.variant variable, in their listed order.
+std::vector<std::string> plan_variants(const StudyPlan& plan);
 
-/// Simulation input of one study row (study-level launch, row design/model overrides, variant) on
-/// top of the nominal default document. Throws InputError naming FILE: rows[i]... on bad data.
-SimulationInput study_row_input(const nlohmann::json& study, std::size_t row, const std::string& variant,
-                                const std::string& file, const nlohmann::json& base_overrides = nlohmann::json::object());
+/// The input of Table 6's cell (variant, row index i, 0-based) of a variants-layout plan whose only
+/// variable is design.variant (designs are variant-major: design = variant index * rows + i).
+const SimulationInput& table6_input(const StudyPlan& plan, const std::string& variant, std::size_t i);
+
+/// Table 6's cells of a variants-layout plan with paper values, in design order, from the plan's
+/// results (one per evaluation): result, restitution and paper values filled in.
+std::vector<Table6Cell> table6_cells(const StudyPlan& plan, const std::vector<SimulationResult>& results);
 
 /// The report of finished cells (result, paper values and restitution filled in; errors, summary,
 /// subsets and the paper's trend checks computed here). `variants` gives the variant order.
 Table6Report table6_report(std::string title, std::vector<Table6Cell> cells, const std::vector<std::string>& variants);
 
-/// Paper value [t, N_p, s] of row index i (0-based) of one variant's list, if the study prints one.
-bool table6_paper_value(const nlohmann::json& variant_values, std::size_t i, Table6Cell& cell);
-
-/// The values of the study's design.variant variable (Table 6's variant columns). Throws InputError.
-nlohmann::json study_variants(const nlohmann::json& study, const std::string& file);
-
-Table6Report run_table6(const nlohmann::json& study, const std::string& file,
-                        const nlohmann::json& base_overrides = nlohmann::json::object());
+/// Runs Table 6 from its plan on the evaluator's threads (results do not depend on their number),
+/// with every e_r > 0 cell rerun at 1/100 of the integrator tolerances for the spread column.
+Table6Report run_table6(const StudyPlan& plan, int threads = 0);
 std::string table6_markdown(const Table6Report& r);
 std::string table6_csv(const Table6Report& r);
 

@@ -172,21 +172,7 @@ void write_variants(const StudyPlan& plan, const std::vector<SimulationResult>& 
     design_of[id][v] = d;
   }
   if (plan.doc.contains("paper")) {
-    const json& paper = plan.doc.at("paper");
-    std::vector<Table6Cell> cells;
-    for (const std::string& v : variants) {
-      for (std::size_t i = 0; i < row_ids.size(); ++i) {
-        const std::size_t d = design_of[row_ids[i]].at(v);
-        Table6Cell c;
-        c.row = row_no[row_ids[i]];
-        c.variant = v;
-        c.result = result_of(results, plan, d, 0);
-        c.restitution = plan.evaluations[d * plan.cases.size()].input.model.restitution;
-        table6_paper_value(paper.at(v), i, c);
-        cells.push_back(std::move(c));
-      }
-    }
-    const Table6Report rep = table6_report(plan.title, std::move(cells), variants);
+    const Table6Report rep = table6_report(plan.title, table6_cells(plan, results), variants);
     write_table(plan, out, table6_markdown(rep), table6_csv(rep), written);
     return;
   }
@@ -325,6 +311,8 @@ void check_study_outputs(const StudyPlan& plan) {
       const json& p = plan.doc.at("paper");
       if (!p.is_object()) reject(W + ": paper", p, "must be an object {variant: [[t_s, N_p, s_m] or null, ...]}");
       if (plan.cases.size() != 1) reject(W + ": cases", plan.doc.at("cases"), "a study with paper values has one case");
+      if (plan.variables.size() != 1 || !plan.doc.contains("rows"))
+        reject(W + ": paper", p, "paper values go with rows and the design.variant variable only (Table 6's layout)");
       for (const json& v : var->values) {
         const std::string name = v.get<std::string>();
         if (!p.contains(name) || !p.at(name).is_array()) reject(W + ": paper." + name, nullptr, "required: one entry per row");

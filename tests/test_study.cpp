@@ -86,6 +86,7 @@ TEST_CASE("study: bad study files exit 2 naming the key path") {
   rejected(d, "figure.x");
   d = small_study();
   d["rows"] = {{{"design", {{"b_mm", 4.25}}}}};
+  d["variables"].erase(1);
   d["paper"] = {{"V1", {{1, 2}}}, {"V2", {nullptr}}};
   d["cases"].erase(1);
   rejected(d, "paper.V1[0]");
@@ -115,8 +116,12 @@ TEST_CASE("study: bad study files exit 2 naming the key path") {
   d = small_study();
   d["rows"] = {{{"design", {{"b_mm", 4.2}}}}, {{"design", {{"b_mm", 4.25}}}}};
   d["cases"].erase(1);
+  d["variables"].erase(1);
   d["paper"] = {{"V1", {{0.5, 30, 100}}}, {"V2", {{0.5, 30, 100}, nullptr}}};
   rejected(d, "paper.V1");
+  d["paper"] = {{"V1", {{0.5, 30, 100}, nullptr}}, {"V2", {nullptr, nullptr}}};
+  d["variables"].push_back({{"key", "model.mu"}, {"values", {0.1, 0.2}}});
+  rejected(d, "paper");  // paper values belong to Table 6's layout: rows x variants only
   d = small_study();
   d["variables"][0]["values"] = {"V1", "V1"};
   rejected(d, "variables[0].values");

@@ -19,6 +19,7 @@
 
 #include "app/config_json.h"
 #include "app/reproduce.h"
+#include "app/study.h"
 
 using namespace sadfor;
 
@@ -51,9 +52,8 @@ std::map<std::string, Row> read_committed(const std::string& path) {
 TEST_CASE("Table 6 reproduces the committed results", "[table6][regression]") {
   const std::string dir = SADFOR_SOURCE_DIR;
   const std::string file = dir + "/studies/table6.json";
-  const nlohmann::json study = app::load_study(file);
   const auto committed = read_committed(dir + "/results/table6.csv");
-  const app::Table6Report rep = app::run_table6(study, file);
+  const app::Table6Report rep = app::run_table6(app::load_study_plan(file));
   REQUIRE(rep.cells.size() == committed.size());
   for (const app::Table6Cell& c : rep.cells) {
     const std::string key = c.variant + "/" + std::to_string(c.row);
@@ -62,8 +62,7 @@ TEST_CASE("Table 6 reproduces the committed results", "[table6][regression]") {
     const Row& ref = committed.at(key);
     CHECK(to_string(c.result.status) == ref.status);
     if (c.result.status != RunStatus::Armed) continue;
-    const double er = study["rows"][c.row - 1]["model"].value("restitution", 0.0);
-    if (er == 0.0) {
+    if (c.restitution == 0.0) {
       CHECK(c.result.arming_time_s == Approx(ref.t).epsilon(1e-6));
     } else {
       CHECK(c.result.arming_time_s > 0);
@@ -79,7 +78,7 @@ TEST_CASE("Table 6 reproduces the committed results", "[table6][regression]") {
 TEST_CASE("Table 6 trends that the model reproduces", "[table6]") {
   const std::string dir = SADFOR_SOURCE_DIR;
   const std::string file = dir + "/studies/table6.json";
-  const app::Table6Report rep = app::run_table6(app::load_study(file), file);
+  const app::Table6Report rep = app::run_table6(app::load_study_plan(file));
   // t falls as lambda grows (plastic rows only, every variant): measured to hold in every comparison.
   bool lambda_checked = false;
   for (const auto& [name, ok] : rep.trends) {
