@@ -162,14 +162,19 @@ struct StudyArgs {
   bool quiet = false;
 };
 
+/// The options study and optimize share: the input file, --out, --threads, --quiet.
+void add_batch_options(CLI::App* sub, StudyArgs& args, const std::string& file_what, const std::string& out_what) {
+  sub->add_option("file", args.file, file_what + " (JSON; schema in README.md)")->required();
+  sub->add_option("--out", args.out, out_what)->required();
+  sub->add_option("--threads", args.threads, "Worker threads (default: all hardware threads)")->check(CLI::Range(1, 256));
+  sub->add_flag("--quiet", args.quiet, "No progress output on stderr");
+}
+
 Command add_study_command(CLI::App& app) {
   auto args = std::make_shared<StudyArgs>();
   CLI::App* sub = app.add_subcommand("study", "Evaluate every design x launch case of a study file in parallel");
-  sub->add_option("file", args->file, "Study file (JSON; schema in README.md)")->required();
-  sub->add_option("--out", args->out, "Output directory (evaluations.csv, evaluations.log, tables, figures)")->required();
-  sub->add_option("--threads", args->threads, "Worker threads (default: all hardware threads)")->check(CLI::Range(1, 256));
+  add_batch_options(sub, *args, "Study file", "Output directory (evaluations.csv, evaluations.log, tables, figures)");
   sub->add_flag("--resume", args->resume, "Reuse the finished evaluations in DIR/evaluations.log");
-  sub->add_flag("--quiet", args->quiet, "No progress output on stderr");
   return {sub, [args] {
             StudyRunOptions opt;
             opt.threads = args->threads;
@@ -185,10 +190,7 @@ Command add_study_command(CLI::App& app) {
 Command add_optimize_command(CLI::App& app) {
   auto args = std::make_shared<StudyArgs>();
   CLI::App* sub = app.add_subcommand("optimize", "Robust NLopt optimization of the pallet geometry, or a Pareto front");
-  sub->add_option("file", args->file, "Optimize file (JSON; schema in README.md)")->required();
-  sub->add_option("--out", args->out, "Output directory (best.json and history.csv, or pareto.*)")->required();
-  sub->add_option("--threads", args->threads, "Worker threads (default: all hardware threads)")->check(CLI::Range(1, 256));
-  sub->add_flag("--quiet", args->quiet, "No progress output on stderr");
+  add_batch_options(sub, *args, "Optimize file", "Output directory (best.json and history.csv, or pareto.*)");
   return {sub, [args] {
             OptimizeOptions opt;
             opt.threads = args->threads;

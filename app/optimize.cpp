@@ -17,8 +17,6 @@
 #include "app/study_outputs.h"
 #include "app/text_format.h"
 #include "optimizer/evaluator.h"
-#include "optimizer/pareto.h"
-#include "optimizer/sampling.h"
 
 namespace sadfor::app {
 
@@ -281,10 +279,9 @@ int run_optimization(const OptimizeFile& f, const std::string& out, const Optimi
                           {"best_violation", r.run.best.violation()}});
   }
   const opt::RobustSpec& spec = bp.spec();
+  const ResolvedPallet pallet = resolved_pallet(bp.input_for(x, 0));
   json result = {{"design", design_object(bp, x)},
-                 {"pallet", {{"c_mm", resolved_pallet(bp.input_for(x, 0)).c_mm},
-                             {"alpha_en_deg", resolved_pallet(bp.input_for(x, 0)).alpha_en_deg},
-                             {"alpha_ex_deg", resolved_pallet(bp.input_for(x, 0)).alpha_ex_deg}}},
+                 {"pallet", {{"c_mm", pallet.c_mm}, {"alpha_en_deg", pallet.alpha_en_deg}, {"alpha_ex_deg", pallet.alpha_ex_deg}}},
                  {"cases", outcome_cases(bp, best)},
                  {"feasible", best.feasible()},
                  {"objective", best.objective},

@@ -152,10 +152,12 @@ void write_cases(const StudyPlan& plan, const std::vector<SimulationResult>& res
 /// Tables 6 and 7 layout: design rows, t, N_p, s per variant; with paper values, Table 6's comparison.
 void write_variants(const StudyPlan& plan, const std::vector<SimulationResult>& results, const std::string& out,
                     std::vector<std::string>& written) {
-  std::vector<std::string> variants;
-  for (const StudyVariable& v : plan.variables)
-    if (v.key == "design.variant")
-      for (const json& x : v.values) variants.push_back(x.get<std::string>());
+  const std::vector<std::string> variants = plan_variants(plan);
+  if (plan.doc.contains("paper")) {
+    const Table6Report rep = table6_report(plan.title, table6_cells(plan, results), variants);
+    write_table(plan, out, table6_markdown(rep), table6_csv(rep), written);
+    return;
+  }
   // A table row: the design without its variant (row number and the other variables).
   std::vector<std::string> row_ids;
   std::map<std::string, std::map<std::string, std::size_t>> design_of;  // row id -> variant -> design
@@ -170,11 +172,6 @@ void write_variants(const StudyPlan& plan, const std::vector<SimulationResult>& 
       row_no[id] = plan.design_row[d] > 0 ? plan.design_row[d] : static_cast<int>(row_ids.size());
     }
     design_of[id][v] = d;
-  }
-  if (plan.doc.contains("paper")) {
-    const Table6Report rep = table6_report(plan.title, table6_cells(plan, results), variants);
-    write_table(plan, out, table6_markdown(rep), table6_csv(rep), written);
-    return;
   }
   std::ostringstream md, csv;
   md << "# " << plan.title << "\n\n" << header_note(plan);
