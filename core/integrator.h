@@ -93,6 +93,16 @@ struct IntegratorStats {
 ///   double guard(int i, const State& y, double t) const;
 ///   Crossing crossing(int i) const;
 ///
+/// Optionally a System offers companions, for guards that are not smooth (a maximum of smooth
+/// parts, such as a region indicator):
+///   void guards(const State& y, double t, double* g, double* companion) const;  // all at once
+///   double companion(int i, const State& y, double t) const;  // +inf: guard i has none
+/// A companion c_i is smooth and c_i <= g_i. A non-smooth guard can dip below zero and come back
+/// between two samples (a trajectory cutting the corner of the region), where the smooth companion
+/// still changes sign: when c_i falls through zero across a sub-interval whose end samples of g_i
+/// are both positive, the root of c_i is located and, if g_i <= 0 there, reported as guard i's
+/// event (docs/model.md, event location).
+///
 /// Usage: restart(sys, t0, y0); then repeatedly hit = advance(sys, t_end, observer); on an event
 /// apply the jump and call restart(new_sys, hit.t, y_after_jump).  Call restart whenever the system
 /// (mode) or the state changes.  Calling advance after an event without restart restarts implicitly
@@ -129,11 +139,12 @@ class EventIntegrator {
     probe_pending_ = false;
     first_proposal_ = 0;
     const double zero_tol = guard_zero_tol(y);
-    std::array<double, kMaxGuards> gv{};
-    eval_guards(sys, y, t, gv);
+    std::array<double, kMaxGuards> gv{}, cv{};
+    eval_guards(sys, y, t, gv, cv);
     for (int i = 0; i < n; ++i) {
       const double g = gv[i];
       g_prev_[i] = g;
+      c_prev_[i] = cv[i];
       ref_[i] = std::fabs(g) <= zero_tol ? 0 : (g > 0 ? 1 : -1);
       if (ref_[i] == 0) probe_pending_ = true;
     }
@@ -238,7 +249,7 @@ class EventIntegrator {
                 const State* y_limit) {
     double s_a = t_;
     State ys{};
-    std::array<double, kMaxGuards> g{};
+    std::array<double, kMaxGuards> g{}, cg{};
     for (int k = 0; k <= n_samples; ++k) {
       const double s_b = k < n_samples ? sample(k) : limit;
       if (k == n_samples && y_limit != nullptr)
@@ -247,14 +258,26 @@ class EventIntegrator {
         state_at(s_b, ys);
       const double zero_tol = guard_zero_tol(ys);
       EventHit best;
-      eval_guards(sys, ys, s_b, g);
+      eval_guards(sys, ys, s_b, g, cg);
       for (int i = 0; i < n_guards_; ++i) {
         if (ref_[i] == 0) continue;
         const Crossing c = sys.crossing(i);
         const bool rising = ref_[i] < 0 && g[i] >= 0 && c != Crossing::Falling;
         const bool falling = ref_[i] > 0 && g[i] <= 0 && c != Crossing::Rising;
-        if (!rising && !falling) continue;
-        const double te = locate(sys, i, s_a, s_b, g_prev_[i], g[i], state_at);
+        double te;
+        if (rising || falling) {
+          te = locate(sys, i, s_a, s_b, g_prev_[i], g[i], state_at);
+        } else if (ref_[i] > 0 && c != Crossing::Rising && c_prev_[i] > 0 && cg[i] <= 0) {
+          // Hidden crossing: the smooth companion fell through zero while both samples of the
+          // guard stayed positive; the guard is <= 0 at the companion's root when the trajectory
+          // entered the region there (companion <= guard, so no earlier entry is possible).
+          te = locate_companion(sys, i, s_a, s_b, c_prev_[i], cg[i], state_at);
+          State yr;
+          state_at(te, yr);
+          if (!(sys.guard(i, yr, te) <= guard_zero_tol(yr))) continue;
+        } else {
+          continue;
+        }
         if (!best.found || te < best.t) {
           best.found = true;
           best.guard = i;
@@ -275,6 +298,7 @@ class EventIntegrator {
           ref_[i] = g[i] > 0 ? 1 : -1;
         }
         g_prev_[i] = g[i];
+        c_prev_[i] = cg[i];
       }
       s_a = s_b;
     }
@@ -283,12 +307,19 @@ class EventIntegrator {
 
   /// All guard values at (t, y): through System::guards(y, t, out) when the system offers it (so
   /// guards can share work, e.g. one constraint solve), else one System::guard call per guard.
+  /// and their companions (+inf where a system or a guard has none).
   template <class Sys>
-  void eval_guards(const Sys& sys, const State& y, double t, std::array<double, kMaxGuards>& g) const {
-    if constexpr (requires { sys.guards(y, t, g.data()); }) {
-      sys.guards(y, t, g.data());
+  void eval_guards(const Sys& sys, const State& y, double t, std::array<double, kMaxGuards>& g,
+                   std::array<double, kMaxGuards>& c) const {
+    if constexpr (requires { sys.guards(y, t, g.data(), c.data()); }) {
+      sys.guards(y, t, g.data(), c.data());
     } else {
-      for (int i = 0; i < n_guards_; ++i) g[i] = sys.guard(i, y, t);
+      if constexpr (requires { sys.guards(y, t, g.data()); }) {
+        sys.guards(y, t, g.data());
+      } else {
+        for (int i = 0; i < n_guards_; ++i) g[i] = sys.guard(i, y, t);
+      }
+      c.fill(std::numeric_limits<double>::infinity());
     }
   }
 
@@ -296,13 +327,28 @@ class EventIntegrator {
   /// bracket width <= event_time_tol (or a few ulps of t when that is larger).
   template <class Sys, class StateAt>
   double locate(const Sys& sys, int i, double a, double b, double ga, double gb, StateAt& state_at) const {
+    return locate_root([&](const State& y, double s) { return sys.guard(i, y, s); }, a, b, ga, gb, state_at);
+  }
+
+  /// The same for guard i's companion.
+  template <class Sys, class StateAt>
+  double locate_companion(const Sys& sys, int i, double a, double b, double ca, double cb, StateAt& state_at) const {
+    if constexpr (requires { sys.companion(i, y_, t_); }) {
+      return locate_root([&](const State& y, double s) { return sys.companion(i, y, s); }, a, b, ca, cb, state_at);
+    } else {
+      return b;  // unreachable: without companions every companion value is +inf
+    }
+  }
+
+  template <class Fn, class StateAt>
+  double locate_root(Fn&& fn, double a, double b, double ga, double gb, StateAt& state_at) const {
     if (gb == 0) return b;
     const double tol = std::max(settings_.event_time_tol,
                                 8 * std::numeric_limits<double>::epsilon() * std::max(std::fabs(a), std::fabs(b)));
     auto f = [&](double s) {
       State ys;
       state_at(s, ys);
-      return sys.guard(i, ys, s);
+      return fn(static_cast<const State&>(ys), s);
     };
     auto width_ok = [tol](double lo, double hi) { return std::fabs(hi - lo) <= tol; };
     std::uintmax_t max_iter = 200;
@@ -450,6 +496,7 @@ class EventIntegrator {
   // Guard values at the current point t_ and reference signs (-1, +1; 0 = not yet armed).
   int n_guards_ = 0;
   std::array<double, kMaxGuards> g_prev_{};
+  std::array<double, kMaxGuards> c_prev_{};  // companions at the current point (+inf: none)
   std::array<signed char, kMaxGuards> ref_{};
 };
 

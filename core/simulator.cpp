@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <vector>
 
@@ -151,8 +152,11 @@ struct ModeSystem {
     return sh;
   }
 
-  /// Guard i at y (dimensionless), given what the guards share.
-  double value(int i, const State& y, const Shared& sh) const {
+  /// Guard i at y (dimensionless), given what the guards share; with companion != nullptr also its
+  /// smooth companion (EventIntegrator): for Penetration the gap, whose zero is the surface line,
+  /// +inf for the other guards.
+  double value(int i, const State& y, const Shared& sh, double* companion = nullptr) const {
+    if (companion) *companion = std::numeric_limits<double>::infinity();
     const GuardSpec& s = g[i];
     const EscapementGeometry& E = m->esc;
     const SurfaceContact& k = sh.c.contact;
@@ -182,6 +186,7 @@ struct ModeSystem {
         const double cj = tooth_cos[s.tooth_mod], sj = tooth_sin[s.tooth_mod];
         const double spj = sh.sp * cj + sh.cp * sj, cpj = sh.cp * cj - sh.sp * sj;  // phi + j*pitch
         const SurfaceContact kt = surface_contact(E, s.surface, sh.st[si], sh.ct[si], spj, cpj);
+        if (companion) *companion = kt.gap / E.b;
         return penetration_guard(E, s.surface, kt) / E.b;
       }
       case GuardKind::Refresh: return (y[0] - phi_ref) - 25.0 * deg;
@@ -189,14 +194,21 @@ struct ModeSystem {
     return 1.0;
   }
 
-  /// All guards at once (the integrator prefers this, so they share one Shared).
-  void guards(const State& y, double, double* out) const {
+  /// All guards and companions at once (the integrator prefers this, so they share one Shared).
+  void guards(const State& y, double, double* out, double* companions) const {
     const Shared sh = shared(y);
-    for (int i = 0; i < n; ++i) out[i] = value(i, y, sh);
+    for (int i = 0; i < n; ++i) out[i] = value(i, y, sh, &companions[i]);
   }
 
   /// One guard (used when the integrator locates a root).
   double guard(int i, const State& y, double) const { return value(i, y, shared(y)); }
+
+  /// One guard's companion (located when the guard may have dipped below zero between samples).
+  double companion(int i, const State& y, double) const {
+    double c;
+    value(i, y, shared(y), &c);
+    return c;
+  }
 };
 
 /// Post-impact rates within round-off of zero (a sticking plastic impact stops both bodies) are

@@ -4,6 +4,7 @@
 
 #include <atomic>
 #include <cmath>
+#include <limits>
 #include <cstdio>
 #include <cstdlib>
 #include <new>
@@ -441,5 +442,61 @@ TEST_CASE("restart and advance do not allocate", "[integrator][alloc]") {
     CHECK(events > 2);
     CHECK(integ.t() == 10.0);
     CHECK(allocations == 0);
+  }
+}
+
+namespace {
+
+/// Clock-only system (tau' = 1) with one non-smooth guard g = max(3 - tau, tau - far), the
+/// indicator of a region entered at tau = 3 and left at tau = far, and its smooth companion
+/// c = 3 - tau <= g. With far = 3.2 the trajectory cuts through the region's corner between two
+/// samples; with far = 2.9 it passes beside it (g > 0 throughout, min 0.05 at 2.95).
+struct Corner {
+  double far = 3.2;
+  bool with_companion = true;
+  void rhs(const State&, State& dydt, double) const { dydt = State{0.0, 0.0, 0.0, 1.0, 0.0}; }
+  int num_guards() const { return 1; }
+  double guard(int, const State& y, double) const { return std::max(3.0 - y[3], y[3] - far); }
+  Crossing crossing(int) const { return Crossing::Falling; }
+  double companion(int, const State& y, double) const { return with_companion ? 3.0 - y[3] : kInf; }
+  void guards(const State& y, double t, double* g, double* c) const {
+    g[0] = guard(0, y, t);
+    c[0] = companion(0, y, t);
+  }
+  static constexpr double kInf = std::numeric_limits<double>::infinity();
+};
+
+}  // namespace
+
+TEST_CASE("a non-smooth guard that dips below zero between samples is found through its companion",
+          "[integrator][events][companion]") {
+  // As above, step 2 is [1, 5.5]; its samples (1.9, 2.8, 3.7, 4.6, 5.5) all see g > 0.
+  IntegratorSettings s;
+  s.max_step = 0;
+  s.initial_step = 1.0;
+  Corner sys;
+  SECTION("the companion's root, where the guard is zero, is the event") {
+    EventIntegrator integ(s);
+    integ.restart(sys, 0.0, kY0);
+    const auto h = integ.advance(sys, 100.0);
+    REQUIRE(h.found);
+    CHECK(integ.stats().steps == 2);
+    CHECK(std::fabs(h.t - 3.0) < 1e-10);
+    CHECK(sys.guard(0, h.y, h.t) <= 1e-12);
+  }
+  SECTION("without the companion the samples miss the region") {
+    sys.with_companion = false;
+    EventIntegrator integ(s);
+    integ.restart(sys, 0.0, kY0);
+    const auto h = integ.advance(sys, 6.0);
+    CHECK_FALSE(h.found);
+  }
+  SECTION("a companion crossing beside the region (the guard positive at its root) is no event") {
+    sys.far = 2.9;
+    EventIntegrator integ(s);
+    integ.restart(sys, 0.0, kY0);
+    const auto h = integ.advance(sys, 6.0);
+    CHECK_FALSE(h.found);
+    CHECK(integ.t() == 6.0);
   }
 }
