@@ -97,6 +97,7 @@ void for_each_field(SimulationInput& in, Visit&& f) {
 
   ModelOptions& o = in.model;
   f("model.restitution", o.restitution);
+  f("model.impact_law", o.impact_law);
   f("model.mu", o.mu);
   f("model.mu1", o.mu1);
   f("model.integrator", o.integrator);

@@ -71,4 +71,23 @@ ImpactOutput resolve_impact(const ImpactInput& in) {
   return out;
 }
 
+ImpactOutput resolve_impact_paper(const ImpactInput& in) {
+  ImpactInput plastic_in = in;
+  plastic_in.e = 0;
+  const ImpactOutput p = resolve_impact(plastic_in);
+  // eq. (P1): every post-impact quantity linear in the impulses is interpolated with weight 1 - e.
+  const double w = 1.0 - in.e;
+  ImpactOutput out = p;
+  out.phidot = in.phidot + w * (p.phidot - in.phidot);
+  out.psidot = in.psidot + w * (p.psidot - in.psidot);
+  out.impulse_n = w * p.impulse_n;
+  out.impulse_t = w * p.impulse_t;
+  out.vn_after = in.kappa * (in.A * out.phidot - in.D * out.psidot);
+  out.vs_after = -(in.Bw * out.phidot + in.Cp * out.psidot);
+  const double Eb = 0.5 * (in.J * in.phidot * in.phidot + in.Ip * in.psidot * in.psidot);
+  const double Ea = 0.5 * (in.J * out.phidot * out.phidot + in.Ip * out.psidot * out.psidot);
+  out.energy_lost = Eb - Ea;
+  return out;
+}
+
 }  // namespace sadfor

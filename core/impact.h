@@ -27,4 +27,13 @@ struct ImpactOutput {
 /// Requires an approaching contact (vn_before < 0); returns the post-impact state.
 ImpactOutput resolve_impact(const ImpactInput& in);
 
+/// The paper's impact law, eq. (16)-(17) with the powers of A' and D' that the print lost
+/// restored (docs/model.md 7.5): the gap rate after the impact is +e times the gap rate before,
+/// vn_after = e vn_before (eq. (17)), and the angular momentum balance about both pivots holds, so
+/// the impulses are (1 - e) times the plastic ones and both rates are the interpolation
+/// (1 - e) * plastic + e * before. For e = 0 this is the plastic impact of resolve_impact. The
+/// contact is still closing afterwards (vn_after < 0 for e > 0); the paper's program continues
+/// with coupled motion at the wheel rate phidot, which the simulator does.
+ImpactOutput resolve_impact_paper(const ImpactInput& in);
+
 }  // namespace sadfor

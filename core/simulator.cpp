@@ -418,10 +418,12 @@ bool HybridRun::handle_impact(Surface s, int tooth, State& y, double tau, std::s
   ii.mu1 = in_.model.mu1;
   const double vn_scale = w_ * E.b;
   const double vn0 = ii.kappa * (ii.A * ii.phidot - ii.D * ii.psidot);
-  const bool plastic = in_.model.restitution == 0.0 || std::abs(vn0) / vn_scale < in_.model.rest_velocity ||
-                       rebounds_ >= in_.model.max_rebounds;
-  ii.e = plastic ? 0.0 : in_.model.restitution;
-  const ImpactOutput io = resolve_impact(ii);
+  // The paper's law keeps the contact (coupled motion follows at once) whatever e_r is.
+  const bool paper_law = in_.model.impact_law == "paper";
+  const bool plastic = paper_law || in_.model.restitution == 0.0 ||
+                       std::abs(vn0) / vn_scale < in_.model.rest_velocity || rebounds_ >= in_.model.max_rebounds;
+  ii.e = plastic && !paper_law ? 0.0 : in_.model.restitution;
+  const ImpactOutput io = paper_law ? resolve_impact_paper(ii) : resolve_impact(ii);
   ++res_.impacts;
   impact_loss_ += io.energy_lost;
   if (opt_.record_history) {
@@ -435,7 +437,13 @@ bool HybridRun::handle_impact(Surface s, int tooth, State& y, double tau, std::s
   touched_[ring(tooth)] = true;
   if (plastic) {
     rebounds_ = 0;
+    // Coupled motion continues from the wheel rate (eq. (16)); the pallet rate becomes psi' phidot.
+    // For the paper's law with e_r > 0 that differs from eq. (17)'s pallet rate: the kinetic energy
+    // this removes (or adds) is booked with the impact, eq. (P2).
+    const double psid_impact = y[3] * w_;
     enter_coupled(s, tooth, y);
+    const double psid_coupled = y[3] * w_;
+    impact_loss_ += 0.5 * m_.mass.Ip * (psid_impact * psid_impact - psid_coupled * psid_coupled);
     const int d = y[1] > 0 ? 1 : (y[1] < 0 ? -1 : start_direction(br_, y));
     if (d == 0) {
       why = "the drive cannot overcome friction after the impact";

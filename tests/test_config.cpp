@@ -86,7 +86,8 @@ TEST_CASE("the document has the expected keys in every section") {
   CHECK(doc.size() == 5);
   CHECK(doc.at("design").size() == 13);
   CHECK(doc.at("train").size() == 44);
-  CHECK(doc.at("model").size() == 12);
+  CHECK(doc.at("model").size() == 13);
+  CHECK(doc.at("model").at("impact_law") == "newton");
   CHECK(doc.at("launch").size() == 3);
   CHECK(doc.at("materials").size() == 6);
   CHECK(doc.at("materials").at("densities").size() == 4);
@@ -297,6 +298,7 @@ TEST_CASE("validate names the key path of each rule class") {
       {"model.max_events=0", "model.max_events: "},
       {"model.max_revolutions=0", "model.max_revolutions: "},
       {"model.integrator=euler", "model.integrator: value \"euler\": "},
+      {"model.impact_law=hertz", "model.impact_law: value \"hertz\": must be \"newton\" or \"paper\""},
       // launch
       {"launch.spin_rpm=0", "launch.spin_rpm: "},
       {"launch.muzzle_velocity_mps=-1", "launch.muzzle_velocity_mps: "},

@@ -258,3 +258,67 @@ TEST_CASE("impact with friction and e = 1: energy gain (reported)", "[impact][I4
   INFO("worst relative energy gain " << worst);
   CHECK(worst <= 1e-14);
 }
+
+// Guards eq. (P1), the paper's law (eq. (16)-(17) restored): the paper's eq. (17) written out,
+// D psidot_f - A phidot_f = e (D psidot_i - A phidot_i) (gap rate after = +e times before), the
+// angular momentum balance with one normal impulse (J dphidot = kappa A L, Ip dpsidot = -kappa D L),
+// the reduction to the plastic impact at e = 0, and no interaction at all at e = 1.
+TEST_CASE("the paper's impact law: eq. (17), momentum balance, plastic limit", "[impact][P1]") {
+  int n = 0;
+  for (Surface s : {Surface::Entrance, Surface::Exit})
+    for (double phi : s == Surface::Entrance ? kEntrancePhis : kExitPhis)
+      for (auto [pd, sd] : approaching(s, phi))
+        for (double e : {0.0, 0.3, 0.7, 1.0}) {
+          const ImpactInput in = make_input(s, phi, pd, sd, e, 0.0);
+          const ImpactOutput p = resolve_impact_paper(in);
+          INFO("surface " << to_string(s) << " phi " << phi << " rates " << pd << ", " << sd << " e " << e);
+          const double scale = std::abs(in.D * sd) + std::abs(in.A * pd);
+          // eq. (17) as printed, in the paper's symbols A' = A, D' = D.
+          CHECK(in.D * p.psidot - in.A * p.phidot == Approx(e * (in.D * sd - in.A * pd)).margin(1e-12 * scale));
+          CHECK(p.vn_after == Approx(e * p.vn_before).margin(1e-12 * scale));
+          // One normal impulse L about both pivots.
+          const double L = p.impulse_n;
+          CHECK(in.J * (p.phidot - pd) == Approx(in.kappa * in.A * L).margin(1e-15));
+          CHECK(in.Ip * (p.psidot - sd) == Approx(-in.kappa * in.D * L).margin(1e-15));
+          const ImpactInput in0 = make_input(s, phi, pd, sd, 0.0, 0.0);
+          const ImpactOutput plastic = resolve_impact(in0);
+          CHECK(L == Approx((1.0 - e) * plastic.impulse_n).margin(1e-18));
+          if (e == 0.0) {
+            CHECK(p.phidot == Approx(plastic.phidot).margin(1e-12));
+            CHECK(p.psidot == Approx(plastic.psidot).margin(1e-12));
+          }
+          if (e == 1.0) {
+            CHECK(p.phidot == pd);
+            CHECK(p.psidot == sd);
+            CHECK(p.energy_lost == Approx(0.0).margin(1e-20));
+          }
+          CHECK(p.energy_lost == Approx(ke(in, pd, sd) - ke(in, p.phidot, p.psidot)).margin(1e-18));
+          ++n;
+        }
+  CHECK(n > 40);
+}
+
+// eq. (16) restored: the paper's wheel rate with I_3 read as the reduced train inertia (I_STOR, as
+// in eq. (21)), phidot_f = [phidot_i (J D^2 + e Ip A^2) + (1 - e) Ip A D psidot_i] / (Ip A^2 + J D^2),
+// with friction the same interpolation of the plastic impact.
+TEST_CASE("the paper's impact law: eq. (16) with its powers restored; friction interpolated", "[impact][P1]") {
+  for (Surface s : {Surface::Entrance, Surface::Exit})
+    for (double phi : s == Surface::Entrance ? kEntrancePhis : kExitPhis)
+      for (auto [pd, sd] : approaching(s, phi)) {
+        const double e = 0.3;
+        const ImpactInput in = make_input(s, phi, pd, sd, e, 0.0);
+        const ImpactOutput p = resolve_impact_paper(in);
+        const double A = in.A, D = in.D, J = in.J, Ip = in.Ip;
+        const double eq16 = (pd * (J * D * D + e * Ip * A * A) + (1 - e) * Ip * A * D * sd) / (Ip * A * A + J * D * D);
+        INFO("surface " << to_string(s) << " phi " << phi << " rates " << pd << ", " << sd);
+        CHECK(p.phidot == Approx(eq16).epsilon(1e-12).margin(1e-12));
+        const ImpactInput inf = make_input(s, phi, pd, sd, e, 0.1);
+        const ImpactOutput pf = resolve_impact_paper(inf);
+        ImpactInput inf0 = inf;
+        inf0.e = 0;
+        const ImpactOutput plf = resolve_impact(inf0);
+        CHECK(pf.phidot == Approx(0.7 * plf.phidot + 0.3 * pd).epsilon(1e-12).margin(1e-12));
+        CHECK(pf.psidot == Approx(0.7 * plf.psidot + 0.3 * sd).epsilon(1e-12).margin(1e-12));
+        CHECK(pf.impulse_t == Approx(0.7 * plf.impulse_t).margin(1e-18));
+      }
+}
