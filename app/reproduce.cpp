@@ -51,6 +51,7 @@ std::vector<Table6Cell> table6_cells(const StudyPlan& plan, const std::vector<Si
     c.variant = plan.design_values[d].at("design.variant").get<std::string>();
     c.result = results.at(d * plan.cases.size());
     c.restitution = plan.evaluations[d * plan.cases.size()].input.model.restitution;
+    c.impact_law = plan.evaluations[d * plan.cases.size()].input.model.impact_law;
     const json& pv = paper.at(c.variant);
     const std::size_t i = d % rows;
     if (pv[i].is_array()) {
@@ -67,16 +68,20 @@ std::vector<Table6Cell> table6_cells(const StudyPlan& plan, const std::vector<Si
 Table6Report run_table6(const StudyPlan& plan, int threads) {
   const auto t0 = std::chrono::steady_clock::now();
   const std::size_t n = plan.evaluations.size();
-  // Runs: every evaluation, then the 1/100-tolerance rerun of every e_r > 0 evaluation.
+  // Runs: every evaluation, then for every e_r > 0 evaluation its 1/100-tolerance rerun and its
+  // run under the other impact law (the two laws agree for e_r = 0).
   std::vector<SimulationInput> inputs;
-  std::vector<std::size_t> fine_of;  // evaluation index of each rerun
+  std::vector<std::size_t> fine_of;  // evaluation index of each pair of reruns
   for (const StudyEvaluation& e : plan.evaluations) inputs.push_back(e.input);
   for (std::size_t k = 0; k < n; ++k) {
     if (plan.evaluations[k].input.model.restitution <= 0) continue;
     SimulationInput fine = plan.evaluations[k].input;
     fine.model.rel_tol *= 0.01;
     fine.model.abs_tol *= 0.01;
+    SimulationInput other = plan.evaluations[k].input;
+    other.model.impact_law = other.model.impact_law == "paper" ? "newton" : "paper";
     inputs.push_back(fine);
+    inputs.push_back(other);
     fine_of.push_back(k);
   }
   std::vector<SimulationResult> runs(inputs.size());
@@ -85,9 +90,11 @@ Table6Report run_table6(const StudyPlan& plan, int threads) {
   std::vector<Table6Cell> cells = table6_cells(plan, results);
   for (std::size_t m = 0; m < fine_of.size(); ++m) {
     Table6Cell& c = cells[fine_of[m] / plan.cases.size()];
-    const SimulationResult& rf = runs[n + m];
+    const SimulationResult& rf = runs[n + 2 * m];
     c.spread_t = rf.status == c.result.status ? std::abs(rf.arming_time_s / c.result.arming_time_s - 1.0) : 1.0;
     c.spread_skips = rf.tooth_skips;
+    c.has_other_law = true;
+    c.other_law = runs[n + 2 * m + 1];
   }
   Table6Report rep = table6_report(plan.title, std::move(cells), plan_variants(plan));
   rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -135,10 +142,11 @@ Table6Report table6_report(std::string title, std::vector<Table6Cell> cells, con
   subset("cells without a tooth skip", [](const Table6Cell& c) { return c.result.tooth_skips == 0; });
   subset("cells with tooth skips", [](const Table6Cell& c) { return c.result.tooth_skips > 0; });
 
-  // Trend checks of the paper, each over every comparison where both runs armed.
+  // Trend checks of the paper, each over every comparison where both runs armed without a tooth
+  // skip (a run that skips teeth is not a working escapement; its time says nothing of the trend).
   auto cell = [&](const std::string& v, int no) -> const Table6Cell* {
     for (const Table6Cell& c : rep.cells)
-      if (c.variant == v && c.row == no && c.result.status == RunStatus::Armed) return &c;
+      if (c.variant == v && c.row == no && c.result.status == RunStatus::Armed && c.result.tooth_skips == 0) return &c;
     return nullptr;
   };
   auto trend = [&](const std::string& name, const std::vector<std::pair<std::pair<std::string, int>, std::pair<std::string, int>>>& less) {
@@ -148,9 +156,13 @@ Table6Report table6_report(std::string title, std::vector<Table6Cell> cells, con
       const Table6Cell* cb = cell(b.first, b.second);
       if (!ca || !cb) continue;
       ++n;
-      if (ca->result.arming_time_s < cb->result.arming_time_s) ++ok;
+      // Where the paper prints both cells, the model is held to the paper's own order of the pair
+      // (the paper breaks V1 < V3 in rows 9, 11 and 12); elsewhere to the stated trend.
+      const bool expected = !(ca->has_paper && cb->has_paper) || ca->paper_t_s < cb->paper_t_s;
+      if ((ca->result.arming_time_s < cb->result.arming_time_s) == expected) ++ok;
     }
-    rep.trends.push_back({name + ": holds in " + std::to_string(ok) + " of " + std::to_string(n) + " comparisons", n > 0 && ok == n});
+    rep.trends.push_back({name + ": the model orders " + std::to_string(ok) + " of " + std::to_string(n) +
+                              " pairs as the paper does", n > 0 && ok == n});
   };
   std::vector<std::pair<std::pair<std::string, int>, std::pair<std::string, int>>> lam, bsm, mat, rest;
   for (const std::string& v : vs) {
@@ -173,8 +185,10 @@ Table6Report table6_report(std::string title, std::vector<Table6Cell> cells, con
 std::string table6_markdown(const Table6Report& r) {
   std::ostringstream os;
   os << "# " << r.title << "\n\n";
-  os << "Regenerated by `build/sadfor reproduce` (with the tolerance column) or `build/sadfor study studies/table6.json`. Model: sadfor's event-driven simulation with the "
-        "default model options (DOPRI5, rel_tol 1e-9) and the calibrated parameters of docs/model.md. Paper: the "
+  os << "Regenerated by `build/sadfor reproduce` (with the tolerance column and the impact-law comparison) or `build/sadfor study studies/table6.json`. "
+        "Model: sadfor's event-driven simulation with the default model options (DOPRI5, rel_tol 1e-9), the calibrated "
+        "parameters of docs/model.md and the impact law the study file sets (model.impact_law; `paper` = the paper's "
+        "eq. (16)-(17), docs/model.md section 7.5; it differs from Newton restitution only when e_r > 0). Paper: the "
         "printed Table 6 (its column `t (ms)` holds seconds, `n` holds N_p). Errors are model/paper - 1.\n\n";
   os << "**Summary.** " << r.compared << " of " << r.paper_cells
      << " cells with a paper value armed in the model. Over those: mean |error| of t " << pct(r.mean_abs_err_t)
@@ -187,8 +201,8 @@ std::string table6_markdown(const Table6Report& r) {
         "cell has an arming time; the column `skips` counts the teeth that left the pallet without touching a "
         "working surface. A run with skips is not a regular escapement: the paper's program, which assumed the "
         "phase sequence, could not see them. For the e_r = 0.3 cells the last column reruns each cell at 1/100 of "
-        "the integrator tolerances: the relative change of t (and that run's skips) shows how little of an irregular "
-        "rebound sequence is determined; the e_r = 0 cells change by less than 1e-7 under the same test.\n\n";
+        "the integrator tolerances: the relative change of t (and that run's skips) shows how far the run is "
+        "determined; the e_r = 0 cells change by less than 1e-7 under the same test.\n\n";
   os << "Trends:\n\n";
   for (const auto& [name, ok] : r.trends) os << "- " << (ok ? "[holds] " : "[fails] ") << name << "\n";
   std::string current;
@@ -214,6 +228,43 @@ std::string table6_markdown(const Table6Report& r) {
     if (c.result.status != RunStatus::Armed)
       os << "- " << c.variant << " row " << c.row << ": " << to_string(c.result.status) << " after "
          << fixed(c.result.arming_time_s, 4) << " s: " << c.result.message << "\n";
+  bool any_other = false;
+  for (const Table6Cell& c : r.cells) any_other = any_other || c.has_other_law;
+  if (!any_other) return os.str();
+  // The e_r > 0 cells under both impact laws, with the mean and max |err t| of each over the cells
+  // where both runs armed against a paper value.
+  os << "\n## The e_r > 0 cells under both impact laws\n\n"
+        "The same runs with model.impact_law = `paper` (the paper's eq. (16)-(17): impulse (1 - e_r) times the "
+        "plastic one, contact kept) and `newton` (Newton restitution: the gap rate reverses to -e_r times its value "
+        "and both bodies fly free until the next contact). Errors against the paper's t.\n\n"
+        "| variant | No. | t paper (s) | paper law t (s) | err | skips | Newton t (s) | err | skips |\n"
+        "|---|---|---|---|---|---|---|---|---|\n";
+  double sum[2] = {0, 0}, mx[2] = {0, 0};
+  int cnt = 0;
+  for (const Table6Cell& c : r.cells) {
+    if (!c.has_other_law) continue;
+    const bool own_paper = c.impact_law == "paper";
+    const SimulationResult& rp = own_paper ? c.result : c.other_law;
+    const SimulationResult& rn = own_paper ? c.other_law : c.result;
+    auto cell = [&](const SimulationResult& x) {
+      const bool armed = x.status == RunStatus::Armed;
+      return (armed ? fixed(x.arming_time_s, 4) : to_string(x.status)) + " | " +
+             (armed && c.has_paper ? pct(x.arming_time_s / c.paper_t_s - 1.0) : "-") + " | " + std::to_string(x.tooth_skips);
+    };
+    os << "| " << c.variant << " | " << c.row << " | " << (c.has_paper ? fixed(c.paper_t_s, 4) : "-") << " | " << cell(rp)
+       << " | " << cell(rn) << " |\n";
+    if (c.has_paper && rp.status == RunStatus::Armed && rn.status == RunStatus::Armed) {
+      ++cnt;
+      const double e[2] = {std::abs(rp.arming_time_s / c.paper_t_s - 1.0), std::abs(rn.arming_time_s / c.paper_t_s - 1.0)};
+      for (int k = 0; k < 2; ++k) {
+        sum[k] += e[k];
+        mx[k] = std::max(mx[k], e[k]);
+      }
+    }
+  }
+  if (cnt > 0)
+    os << "\nOver the " << cnt << " cells where both laws armed: paper law mean |err t| " << pct(sum[0] / cnt) << ", max "
+       << pct(mx[0]) << "; Newton restitution mean " << pct(sum[1] / cnt) << ", max " << pct(mx[1]) << ".\n";
   return os.str();
 }
 

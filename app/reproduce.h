@@ -25,6 +25,10 @@ struct Table6Cell {
   double spread_t = -1;
   int spread_skips = 0;
   double restitution = 0;  ///< e_r of the cell's run
+  std::string impact_law;  ///< model.impact_law of the cell's run
+  /// e_r > 0 only: the same run under the other impact law (newton <-> paper), when run.
+  bool has_other_law = false;
+  SimulationResult other_law;
 };
 
 struct Table6Report {
@@ -62,7 +66,8 @@ std::vector<Table6Cell> table6_cells(const StudyPlan& plan, const std::vector<Si
 Table6Report table6_report(std::string title, std::vector<Table6Cell> cells, const std::vector<std::string>& variants);
 
 /// Runs Table 6 from its plan on the evaluator's threads (results do not depend on their number),
-/// with every e_r > 0 cell rerun at 1/100 of the integrator tolerances for the spread column.
+/// with every e_r > 0 cell rerun at 1/100 of the integrator tolerances for the spread column and
+/// under the other impact law for the comparison of the two laws.
 Table6Report run_table6(const StudyPlan& plan, int threads = 0);
 std::string table6_markdown(const Table6Report& r);
 std::string table6_csv(const Table6Report& r);

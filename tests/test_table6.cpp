@@ -11,6 +11,8 @@
 // closest pair in the committed results, V1 rows 12 and 10, is 4 % apart).
 #include <catch2/catch.hpp>
 
+#include <cmath>
+
 #include <fstream>
 #include <map>
 #include <sstream>
@@ -62,16 +64,22 @@ TEST_CASE("Table 6 reproduces the committed results", "[table6][regression]") {
     const Row& ref = committed.at(key);
     CHECK(to_string(c.result.status) == ref.status);
     if (c.result.status != RunStatus::Armed) continue;
-    if (c.restitution == 0.0) {
+    // Every cell that runs without a tooth skip (all but the runaways of rows 10) is a regular
+    // escapement: its arming time is fixed to the integrator's tolerance (rel_tol 1e-9; the
+    // spread column shows < 1e-7 at 1/100 of it), so 1e-6 catches any change of the model.
+    if (c.result.tooth_skips == 0)
       CHECK(c.result.arming_time_s == Approx(ref.t).epsilon(1e-6));
-    } else {
+    else
       CHECK(c.result.arming_time_s > 0);
-      // Rows 5, 6, 11, 12 repeat the designs of rows 3, 4, 9, 10 with e_r = 0.3.
-      const int plastic_row = c.row - 2;
-      for (const app::Table6Cell& p : rep.cells)
-        if (p.variant == c.variant && p.row == plastic_row && p.result.status == RunStatus::Armed)
-          CHECK(c.result.arming_time_s <= 1.25 * p.result.arming_time_s);
-    }
+  }
+  // The paper's law (the study's) reproduces the e_r = 0.3 cells as measured when committed:
+  // every paper cell arms without a skip within 10 % of the paper.
+  for (const app::Table6Cell& c : rep.cells) {
+    if (!c.has_paper) continue;
+    INFO("cell " << c.variant << "/" << c.row);
+    CHECK(c.result.status == RunStatus::Armed);
+    CHECK(c.result.tooth_skips == 0);
+    CHECK(std::abs(c.err_t) <= 0.10);
   }
 }
 
