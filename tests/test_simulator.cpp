@@ -188,3 +188,42 @@ TEST_CASE("bounded and stalled runs", "[simulator][limits]") {
     CHECK(r.cycles == 0);
   }
 }
+
+// The paper's impact law in a whole run (eq. (P1), (P2)), e_r = 0.3 on the nominal design: every
+// logged impact has vn_after = +0.3 vn_before (eq. (17)); the ledger, which books the pallet-rate
+// change on entering coupled motion with the impact loss, closes to 1e-6 (the defaults' bound);
+// N_p does not depend on the spin rate (1e-9); and the run differs from Newton's.
+TEST_CASE("the paper's impact law: eq. (17) in the log, energy ledger, spin invariance", "[simulator][impact][P1]") {
+  SimulationInput in;
+  in.model.restitution = 0.3;
+  in.model.impact_law = "paper";
+  RunOptions opt;
+  opt.record_history = true;
+  const SimulationResult r = simulate(in, opt);
+  REQUIRE(r.status == RunStatus::Armed);
+  REQUIRE(r.impacts > 20);
+  CHECK(r.tooth_skips == 0);
+  for (const ImpactRecord& rec : r.impact_log) {
+    const double kap = EscapementGeometry::kappa(rec.surface == "entrance" ? Surface::Entrance : Surface::Exit);
+    const double vnb = kap * (rec.vs_before_mps - rec.vp_before_mps), vna = kap * (rec.vs_after_mps - rec.vp_after_mps);
+    INFO("impact at t " << rec.t_s << ": vn " << vnb << " -> " << vna);
+    REQUIRE(vnb < 0);
+    CHECK(vna == Approx(0.3 * vnb).epsilon(1e-9));
+  }
+  const EnergyLedger& e = r.energy;
+  INFO("W " << e.drive_work_J << " KE " << e.kinetic_J << " friction " << e.friction_loss_J << " impacts "
+            << e.impact_loss_J << " balance " << e.balance_rel_error);
+  CHECK(std::abs(e.balance_rel_error) <= 1e-6);
+  CHECK(e.impact_loss_J > 0);
+  for (double rpm : {7000.0, 18000.0}) {
+    SimulationInput fast = in;
+    fast.launch.spin_rpm = rpm;
+    const SimulationResult rf = simulate(fast);
+    INFO("rpm " << rpm << ": N_p " << rf.revolutions_to_arm << " vs " << r.revolutions_to_arm);
+    REQUIRE(rf.status == RunStatus::Armed);
+    CHECK(std::abs(rf.revolutions_to_arm - r.revolutions_to_arm) <= 1e-9 * r.revolutions_to_arm);
+  }
+  in.model.impact_law = "newton";
+  const SimulationResult rn = simulate(in);
+  CHECK(std::abs(rn.arming_time_s - r.arming_time_s) > 1e-3 * r.arming_time_s);
+}
