@@ -82,6 +82,7 @@ ImpactOutput resolve_impact_paper(const ImpactInput& in) {
   out.psidot = in.psidot + w * (p.psidot - in.psidot);
   out.impulse_n = w * p.impulse_n;
   out.impulse_t = w * p.impulse_t;
+  out.sticking = p.sticking && in.e == 0.0;  // for e > 0 the tip still slides at e times its speed
   out.vn_after = in.kappa * (in.A * out.phidot - in.D * out.psidot);
   out.vs_after = -(in.Bw * out.phidot + in.Cp * out.psidot);
   const double Eb = 0.5 * (in.J * in.phidot * in.phidot + in.Ip * in.psidot * in.psidot);

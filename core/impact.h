@@ -28,7 +28,7 @@ struct ImpactOutput {
 ImpactOutput resolve_impact(const ImpactInput& in);
 
 /// The paper's impact law, eq. (16)-(17) with the powers of A' and D' that the print lost
-/// restored (docs/model.md 7.5): the gap rate after the impact is +e times the gap rate before,
+/// restored (docs/model.md (P1)): the gap rate after the impact is +e times the gap rate before,
 /// vn_after = e vn_before (eq. (17)), and the angular momentum balance about both pivots holds, so
 /// the impulses are (1 - e) times the plastic ones and both rates are the interpolation
 /// (1 - e) * plastic + e * before. For e = 0 this is the plastic impact of resolve_impact. The

@@ -41,6 +41,8 @@ using State = std::array<double, kStateDim>;
 
 /// Upper bound on System::num_guards(); guard values are kept in fixed-size arrays.
 constexpr int kMaxGuards = 48;
+/// Companions per guard (see EventIntegrator): the smooth parts of a guard that is their maximum.
+constexpr int kCompanions = 3;
 
 /// Direction of a guard crossing that counts as an event: a sign change from - to + is Rising.
 enum class Crossing { Rising, Falling, Either };
@@ -77,6 +79,9 @@ struct EventHit {
   int guard = -1;
   double t = 0;
   State y{};
+  /// The guard's companion whose zero crossing revealed the event (0..kCompanions-1), -1 when the
+  /// guard itself was seen to cross.
+  int companion = -1;
 };
 
 struct IntegratorStats {
@@ -93,15 +98,17 @@ struct IntegratorStats {
 ///   double guard(int i, const State& y, double t) const;
 ///   Crossing crossing(int i) const;
 ///
-/// Optionally a System offers companions, for guards that are not smooth (a maximum of smooth
-/// parts, such as a region indicator):
-///   void guards(const State& y, double t, double* g, double* companion) const;  // all at once
-///   double companion(int i, const State& y, double t) const;  // +inf: guard i has none
-/// A companion c_i is smooth and c_i <= g_i. A non-smooth guard can dip below zero and come back
-/// between two samples (a trajectory cutting the corner of the region), where the smooth companion
-/// still changes sign: when c_i falls through zero across a sub-interval whose end samples of g_i
-/// are both positive, the root of c_i is located and, if g_i <= 0 there, reported as guard i's
-/// event (docs/model.md, event location).
+/// Optionally a System offers companions, for guards that are not smooth: a guard that is the
+/// maximum of up to kCompanions smooth parts (a region indicator) gives the parts,
+///   void guards(const State& y, double t, double* g, double* companions) const;
+///       // companions[kCompanions*i + k], +inf where guard i has no part k
+///   double companion(int i, int k, const State& y, double t) const;
+/// Such a guard can dip below zero and come back between two samples (a trajectory that cuts a
+/// corner of the region), while the part through whose zero the trajectory entered still changes
+/// sign: when part k falls through zero across a sub-interval whose end samples of g_i are both
+/// positive, its root is located and, if g_i <= 0 there (to the restart tolerance), reported as
+/// guard i's event with EventHit::companion = k (docs/model.md, event location). The earliest such
+/// root over all guards and parts, and genuine crossings, wins.
 ///
 /// Usage: restart(sys, t0, y0); then repeatedly hit = advance(sys, t_end, observer); on an event
 /// apply the jump and call restart(new_sys, hit.t, y_after_jump).  Call restart whenever the system
@@ -139,12 +146,13 @@ class EventIntegrator {
     probe_pending_ = false;
     first_proposal_ = 0;
     const double zero_tol = guard_zero_tol(y);
-    std::array<double, kMaxGuards> gv{}, cv{};
+    std::array<double, kMaxGuards> gv{};
+    std::array<double, kMaxGuards * kCompanions> cv{};
     eval_guards(sys, y, t, gv, cv);
+    c_prev_ = cv;
     for (int i = 0; i < n; ++i) {
       const double g = gv[i];
       g_prev_[i] = g;
-      c_prev_[i] = cv[i];
       ref_[i] = std::fabs(g) <= zero_tol ? 0 : (g > 0 ? 1 : -1);
       if (ref_[i] == 0) probe_pending_ = true;
     }
@@ -249,7 +257,8 @@ class EventIntegrator {
                 const State* y_limit) {
     double s_a = t_;
     State ys{};
-    std::array<double, kMaxGuards> g{}, cg{};
+    std::array<double, kMaxGuards> g{};
+    std::array<double, kMaxGuards * kCompanions> cg{};
     for (int k = 0; k <= n_samples; ++k) {
       const double s_b = k < n_samples ? sample(k) : limit;
       if (k == n_samples && y_limit != nullptr)
@@ -264,24 +273,24 @@ class EventIntegrator {
         const Crossing c = sys.crossing(i);
         const bool rising = ref_[i] < 0 && g[i] >= 0 && c != Crossing::Falling;
         const bool falling = ref_[i] > 0 && g[i] <= 0 && c != Crossing::Rising;
-        double te;
         if (rising || falling) {
-          te = locate(sys, i, s_a, s_b, g_prev_[i], g[i], state_at);
-        } else if (ref_[i] > 0 && c != Crossing::Rising && c_prev_[i] > 0 && cg[i] <= 0) {
-          // Hidden crossing: the smooth companion fell through zero while both samples of the
-          // guard stayed positive; the guard is <= 0 at the companion's root when the trajectory
-          // entered the region there (companion <= guard, so no earlier entry is possible).
-          te = locate_companion(sys, i, s_a, s_b, c_prev_[i], cg[i], state_at);
-          State yr;
-          state_at(te, yr);
-          if (!(sys.guard(i, yr, te) <= guard_zero_tol(yr))) continue;
-        } else {
-          continue;
-        }
-        if (!best.found || te < best.t) {
-          best.found = true;
-          best.guard = i;
-          best.t = te;
+          const double te = locate(sys, i, s_a, s_b, g_prev_[i], g[i], state_at);
+          if (!best.found || te < best.t) best = EventHit{true, i, te, {}, -1};
+        } else if (ref_[i] > 0 && c != Crossing::Rising) {
+          // Hidden crossing: a smooth part fell through zero while both samples of the guard
+          // stayed positive. The trajectory entered the region there if the guard is <= 0 at the
+          // part's root (every part is <= the guard, so it cannot have entered before the first
+          // part reached zero; TOMS 748 finds a root of the part, the first one unless the part
+          // itself crosses three times within the sub-interval).
+          for (int k = 0; k < kCompanions; ++k) {
+            const int j = kCompanions * i + k;
+            if (!(c_prev_[j] > 0 && cg[j] <= 0)) continue;
+            const double te = locate_companion(sys, i, k, s_a, s_b, c_prev_[j], cg[j], state_at);
+            if (best.found && te >= best.t) continue;
+            State yr;
+            state_at(te, yr);
+            if (sys.guard(i, yr, te) <= guard_zero_tol(yr)) best = EventHit{true, i, te, {}, k};
+          }
         }
       }
       if (best.found) {
@@ -298,8 +307,8 @@ class EventIntegrator {
           ref_[i] = g[i] > 0 ? 1 : -1;
         }
         g_prev_[i] = g[i];
-        c_prev_[i] = cg[i];
       }
+      c_prev_ = cg;
       s_a = s_b;
     }
     return EventHit{false, -1, limit, ys};
@@ -310,8 +319,10 @@ class EventIntegrator {
   /// and their companions (+inf where a system or a guard has none).
   template <class Sys>
   void eval_guards(const Sys& sys, const State& y, double t, std::array<double, kMaxGuards>& g,
-                   std::array<double, kMaxGuards>& c) const {
+                   std::array<double, kMaxGuards * kCompanions>& c) const {
     if constexpr (requires { sys.guards(y, t, g.data(), c.data()); }) {
+      static_assert(requires { sys.companion(0, 0, y, t); },
+                    "a System that gives companions in guards() must also offer companion(i, k, y, t)");
       sys.guards(y, t, g.data(), c.data());
     } else {
       if constexpr (requires { sys.guards(y, t, g.data()); }) {
@@ -330,13 +341,15 @@ class EventIntegrator {
     return locate_root([&](const State& y, double s) { return sys.guard(i, y, s); }, a, b, ga, gb, state_at);
   }
 
-  /// The same for guard i's companion.
+  /// The same for part k of guard i (only reached for systems with companions: the others have
+  /// +inf everywhere, which never falls through zero).
   template <class Sys, class StateAt>
-  double locate_companion(const Sys& sys, int i, double a, double b, double ca, double cb, StateAt& state_at) const {
-    if constexpr (requires { sys.companion(i, y_, t_); }) {
-      return locate_root([&](const State& y, double s) { return sys.companion(i, y, s); }, a, b, ca, cb, state_at);
+  double locate_companion(const Sys& sys, int i, int k, double a, double b, double ca, double cb,
+                          StateAt& state_at) const {
+    if constexpr (requires { sys.companion(i, k, y_, t_); }) {
+      return locate_root([&](const State& y, double s) { return sys.companion(i, k, y, s); }, a, b, ca, cb, state_at);
     } else {
-      return b;  // unreachable: without companions every companion value is +inf
+      return b;
     }
   }
 
@@ -496,7 +509,7 @@ class EventIntegrator {
   // Guard values at the current point t_ and reference signs (-1, +1; 0 = not yet armed).
   int n_guards_ = 0;
   std::array<double, kMaxGuards> g_prev_{};
-  std::array<double, kMaxGuards> c_prev_{};  // companions at the current point (+inf: none)
+  std::array<double, kMaxGuards * kCompanions> c_prev_{};  // companions at the current point (+inf: none)
   std::array<signed char, kMaxGuards> ref_{};
 };
 

@@ -152,11 +152,13 @@ struct ModeSystem {
     return sh;
   }
 
-  /// Guard i at y (dimensionless), given what the guards share; with companion != nullptr also its
-  /// smooth companion (EventIntegrator): for Penetration the gap, whose zero is the surface line,
+  /// Guard i at y (dimensionless), given what the guards share; with companions != nullptr also its
+  /// kCompanions smooth parts (EventIntegrator): for Penetration the three parts of
+  /// penetration_guard (gap, -g, g - face: the surface line, the arm-tip line, the far-end line),
   /// +inf for the other guards.
-  double value(int i, const State& y, const Shared& sh, double* companion = nullptr) const {
-    if (companion) *companion = std::numeric_limits<double>::infinity();
+  double value(int i, const State& y, const Shared& sh, double* companions = nullptr) const {
+    if (companions)
+      for (int k = 0; k < kCompanions; ++k) companions[k] = std::numeric_limits<double>::infinity();
     const GuardSpec& s = g[i];
     const EscapementGeometry& E = m->esc;
     const SurfaceContact& k = sh.c.contact;
@@ -186,7 +188,11 @@ struct ModeSystem {
         const double cj = tooth_cos[s.tooth_mod], sj = tooth_sin[s.tooth_mod];
         const double spj = sh.sp * cj + sh.cp * sj, cpj = sh.cp * cj - sh.sp * sj;  // phi + j*pitch
         const SurfaceContact kt = surface_contact(E, s.surface, sh.st[si], sh.ct[si], spj, cpj);
-        if (companion) *companion = kt.gap / E.b;
+        if (companions) {
+          companions[0] = kt.gap / E.b;
+          companions[1] = -kt.g / E.b;
+          companions[2] = (kt.g - E.face_length(s.surface)) / E.b;
+        }
         return penetration_guard(E, s.surface, kt) / E.b;
       }
       case GuardKind::Refresh: return (y[0] - phi_ref) - 25.0 * deg;
@@ -197,17 +203,17 @@ struct ModeSystem {
   /// All guards and companions at once (the integrator prefers this, so they share one Shared).
   void guards(const State& y, double, double* out, double* companions) const {
     const Shared sh = shared(y);
-    for (int i = 0; i < n; ++i) out[i] = value(i, y, sh, &companions[i]);
+    for (int i = 0; i < n; ++i) out[i] = value(i, y, sh, &companions[kCompanions * i]);
   }
 
   /// One guard (used when the integrator locates a root).
   double guard(int i, const State& y, double) const { return value(i, y, shared(y)); }
 
-  /// One guard's companion (located when the guard may have dipped below zero between samples).
-  double companion(int i, const State& y, double) const {
-    double c;
-    value(i, y, shared(y), &c);
-    return c;
+  /// Part k of guard i (located when the guard may have dipped below zero between samples).
+  double companion(int i, int k, const State& y, double) const {
+    double c[kCompanions];
+    value(i, y, shared(y), c);
+    return c[k];
   }
 };
 
@@ -425,16 +431,10 @@ bool HybridRun::handle_impact(Surface s, int tooth, State& y, double tau, std::s
   ii.e = plastic && !paper_law ? 0.0 : in_.model.restitution;
   const ImpactOutput io = paper_law ? resolve_impact_paper(ii) : resolve_impact(ii);
   ++res_.impacts;
-  impact_loss_ += io.energy_lost;
-  if (opt_.record_history) {
-    // Normal velocities of the contact points along the surface normal n = (-sin theta, cos theta),
-    // VS = A phidot, VP = D psidot (eq. (I6)); the paper's sign statements hold in this convention.
-    res_.impact_log.push_back(ImpactRecord{tau / w_, to_string(s), tooth, sc.A * ii.phidot, sc.D * ii.psidot,
-                                           sc.A * io.phidot, sc.D * io.psidot, io.energy_lost});
-  }
   y[1] = snap_zero(io.phidot / w_);
   y[3] = snap_zero(io.psidot / w_);
   touched_[ring(tooth)] = true;
+  double lost = io.energy_lost;
   if (plastic) {
     rebounds_ = 0;
     // Coupled motion continues from the wheel rate (eq. (16)); the pallet rate becomes psi' phidot.
@@ -443,7 +443,18 @@ bool HybridRun::handle_impact(Surface s, int tooth, State& y, double tau, std::s
     const double psid_impact = y[3] * w_;
     enter_coupled(s, tooth, y);
     const double psid_coupled = y[3] * w_;
-    impact_loss_ += 0.5 * m_.mass.Ip * (psid_impact * psid_impact - psid_coupled * psid_coupled);
+    lost += 0.5 * m_.mass.Ip * (psid_impact * psid_impact - psid_coupled * psid_coupled);
+  }
+  impact_loss_ += lost;
+  if (opt_.record_history) {
+    // Normal velocities of the contact points along the surface normal n = (-sin theta, cos theta),
+    // VS = A phidot, VP = D psidot (eq. (I6)); the paper's sign statements hold in this convention.
+    // "After" is the impact law's result (for the paper's law eq. (16)-(17), before the pallet rate
+    // is set to psi' phidot); the loss is the whole kinetic energy the event removes, (P2) included.
+    res_.impact_log.push_back(ImpactRecord{tau / w_, to_string(s), tooth, sc.A * ii.phidot, sc.D * ii.psidot,
+                                           sc.A * io.phidot, sc.D * io.psidot, lost});
+  }
+  if (plastic) {
     const int d = y[1] > 0 ? 1 : (y[1] < 0 ? -1 : start_direction(br_, y));
     if (d == 0) {
       why = "the drive cannot overcome friction after the impact";
@@ -599,9 +610,13 @@ SimulationResult HybridRun::run() {
         return done();
       }
       case GuardKind::Penetration: {
-        int comp = 0;
-        const double psi = br_.coupled ? solve_constraint(E, br_.surface, y[0] + br_.tooth * E.pitch).psi : y[2];
-        penetration_guard(E, gs.surface, y[0] + gs.tooth * E.pitch, psi, &comp);
+        // Which line the tip crossed: the part whose crossing revealed the event, else the active
+        // part at the event (0 the face: impact; 1 the arm-tip line, 2 the far-end line: jam).
+        int comp = hit.companion;
+        if (comp < 0) {
+          const double psi = br_.coupled ? solve_constraint(E, br_.surface, y[0] + br_.tooth * E.pitch).psi : y[2];
+          penetration_guard(E, gs.surface, y[0] + gs.tooth * E.pitch, psi, &comp);
+        }
         std::ostringstream os;
         if (br_.coupled) {
           os << "tooth " << gs.tooth << " struck the " << to_string(gs.surface) << " surface while tooth " << br_.tooth

@@ -447,52 +447,101 @@ TEST_CASE("restart and advance do not allocate", "[integrator][alloc]") {
 
 namespace {
 
-/// Clock-only system (tau' = 1) with one non-smooth guard g = max(3 - tau, tau - far), the
-/// indicator of a region entered at tau = 3 and left at tau = far, and its smooth companion
-/// c = 3 - tau <= g. With far = 3.2 the trajectory cuts through the region's corner between two
-/// samples; with far = 2.9 it passes beside it (g > 0 throughout, min 0.05 at 2.95).
+/// Clock-only system (tau' = 1) with one non-smooth guard g = max(p0, p1), p0 = enter - tau and
+/// p1 = tau - leave: the indicator of a region entered at tau = enter and left at tau = leave,
+/// with its two smooth parts as companions (0 and 1; part 2 absent). With enter = 3, leave = 3.2
+/// the trajectory cuts through the region between two samples; with leave = 2.9 < enter it
+/// passes beside it (g > 0 throughout, min 0.05 at 2.95). An optional second, smooth guard
+/// tau - other crosses at `other`.
 struct Corner {
-  double far = 3.2;
-  bool with_companion = true;
-  void rhs(const State&, State& dydt, double) const { dydt = State{0.0, 0.0, 0.0, 1.0, 0.0}; }
-  int num_guards() const { return 1; }
-  double guard(int, const State& y, double) const { return std::max(3.0 - y[3], y[3] - far); }
-  Crossing crossing(int) const { return Crossing::Falling; }
-  double companion(int, const State& y, double) const { return with_companion ? 3.0 - y[3] : kInf; }
-  void guards(const State& y, double t, double* g, double* c) const {
-    g[0] = guard(0, y, t);
-    c[0] = companion(0, y, t);
-  }
+  double enter = 3.0, leave = 3.2, other = 1e9;
+  bool with_companions = true;
+  bool swap_parts = false;  ///< report the parts in the other order (entry through part 1)
   static constexpr double kInf = std::numeric_limits<double>::infinity();
+  void rhs(const State&, State& dydt, double) const { dydt = State{0.0, 0.0, 0.0, 1.0, 0.0}; }
+  int num_guards() const { return 2; }
+  double guard(int i, const State& y, double) const {
+    return i == 0 ? std::max(enter - y[3], y[3] - leave) : other - y[3];
+  }
+  Crossing crossing(int) const { return Crossing::Falling; }
+  double companion(int i, int k, const State& y, double) const {
+    if (!with_companions || i != 0 || k == 2) return kInf;
+    const int part = swap_parts ? 1 - k : k;
+    return part == 0 ? enter - y[3] : y[3] - leave;
+  }
+  void guards(const State& y, double t, double* g, double* c) const {
+    for (int i = 0; i < 2; ++i) {
+      g[i] = guard(i, y, t);
+      for (int k = 0; k < sadfor::kCompanions; ++k) c[sadfor::kCompanions * i + k] = companion(i, k, y, t);
+    }
+  }
 };
 
 }  // namespace
 
-TEST_CASE("a non-smooth guard that dips below zero between samples is found through its companion",
+TEST_CASE("a non-smooth guard that dips below zero between samples is found through its companions",
           "[integrator][events][companion]") {
-  // As above, step 2 is [1, 5.5]; its samples (1.9, 2.8, 3.7, 4.6, 5.5) all see g > 0.
+  // As above, step 2 is long (it starts at 1 and covers 3-3.2); its samples all see g > 0.
   IntegratorSettings s;
   s.max_step = 0;
   s.initial_step = 1.0;
   Corner sys;
-  SECTION("the companion's root, where the guard is zero, is the event") {
+  SECTION("the root of the part that fell through zero, where the guard is zero, is the event") {
     EventIntegrator integ(s);
     integ.restart(sys, 0.0, kY0);
     const auto h = integ.advance(sys, 100.0);
     REQUIRE(h.found);
+    CHECK(h.guard == 0);
+    CHECK(h.companion == 0);
     CHECK(integ.stats().steps == 2);
     CHECK(std::fabs(h.t - 3.0) < 1e-10);
+    CHECK(h.t >= 3.0);  // post-crossing side: the part has its new sign at the restart point
     CHECK(sys.guard(0, h.y, h.t) <= 1e-12);
+    // No repeat at the restart point; the region is left at 3.2 and never re-entered.
+    integ.restart(sys, h.t, h.y);
+    const auto h2 = integ.advance(sys, 6.0);
+    CHECK_FALSE(h2.found);
   }
-  SECTION("without the companion the samples miss the region") {
-    sys.with_companion = false;
+  SECTION("entry through the other part is reported with that part's index") {
+    sys.swap_parts = true;
+    EventIntegrator integ(s);
+    integ.restart(sys, 0.0, kY0);
+    const auto h = integ.advance(sys, 100.0);
+    REQUIRE(h.found);
+    CHECK(h.companion == 1);
+    CHECK(std::fabs(h.t - 3.0) < 1e-10);
+  }
+  SECTION("an earlier crossing of another guard in the same sub-interval wins, a later one loses") {
+    for (double other : {2.95, 3.05}) {
+      sys.other = other;
+      EventIntegrator integ(s);
+      integ.restart(sys, 0.0, kY0);
+      const auto h = integ.advance(sys, 100.0);
+      REQUIRE(h.found);
+      INFO("other guard at " << other);
+      CHECK(h.guard == (other < 3.0 ? 1 : 0));
+      CHECK(std::fabs(h.t - std::min(other, 3.0)) < 1e-10);
+    }
+  }
+  SECTION("the RK4 baseline, which samples only step ends, finds it the same way") {
+    s.method = IntegratorSettings::Method::RK4;
+    s.rk4_step = 0.7;  // step ends 2.8 and 3.5 straddle the region
+    EventIntegrator integ(s);
+    integ.restart(sys, 0.0, kY0);
+    const auto h = integ.advance(sys, 100.0);
+    REQUIRE(h.found);
+    CHECK(h.companion == 0);
+    CHECK(std::fabs(h.t - 3.0) < 1e-10);
+  }
+  SECTION("without companions the samples miss the region") {
+    sys.with_companions = false;
     EventIntegrator integ(s);
     integ.restart(sys, 0.0, kY0);
     const auto h = integ.advance(sys, 6.0);
     CHECK_FALSE(h.found);
   }
-  SECTION("a companion crossing beside the region (the guard positive at its root) is no event") {
-    sys.far = 2.9;
+  SECTION("a part crossing beside the region (the guard positive at its root) is no event") {
+    sys.leave = 2.9;
     EventIntegrator integ(s);
     integ.restart(sys, 0.0, kY0);
     const auto h = integ.advance(sys, 6.0);

@@ -190,8 +190,9 @@ TEST_CASE("bounded and stalled runs", "[simulator][limits]") {
 }
 
 // The paper's impact law in a whole run (eq. (P1), (P2)), e_r = 0.3 on the nominal design: every
-// logged impact has vn_after = +0.3 vn_before (eq. (17)); the ledger, which books the pallet-rate
-// change on entering coupled motion with the impact loss, closes to 1e-6 (the defaults' bound);
+// logged impact has vn_after = +0.3 vn_before (eq. (17)); the logged losses, which include the
+// pallet-rate change on entering coupled motion, sum to the ledger's impact loss, and the ledger
+// closes to 1e-6 (the defaults' bound; about 1e-9 is reached);
 // N_p does not depend on the spin rate (1e-9); and the run differs from Newton's.
 TEST_CASE("the paper's impact law: eq. (17) in the log, energy ledger, spin invariance", "[simulator][impact][P1]") {
   SimulationInput in;
@@ -203,13 +204,17 @@ TEST_CASE("the paper's impact law: eq. (17) in the log, energy ledger, spin inva
   REQUIRE(r.status == RunStatus::Armed);
   REQUIRE(r.impacts > 20);
   CHECK(r.tooth_skips == 0);
+  double logged = 0;
   for (const ImpactRecord& rec : r.impact_log) {
     const double kap = EscapementGeometry::kappa(rec.surface == "entrance" ? Surface::Entrance : Surface::Exit);
     const double vnb = kap * (rec.vs_before_mps - rec.vp_before_mps), vna = kap * (rec.vs_after_mps - rec.vp_after_mps);
     INFO("impact at t " << rec.t_s << ": vn " << vnb << " -> " << vna);
     REQUIRE(vnb < 0);
     CHECK(vna == Approx(0.3 * vnb).epsilon(1e-9));
+    CHECK(rec.energy_lost_J >= 0);  // measured: the (P2) term never outweighs the impact's own loss here
+    logged += rec.energy_lost_J;
   }
+  CHECK(logged == Approx(r.energy.impact_loss_J).epsilon(1e-12));
   const EnergyLedger& e = r.energy;
   INFO("W " << e.drive_work_J << " KE " << e.kinetic_J << " friction " << e.friction_loss_J << " impacts "
             << e.impact_loss_J << " balance " << e.balance_rel_error);

@@ -3,12 +3,10 @@
 // Tolerance: with plastic impacts (e_r = 0) the arming time converges smoothly with the integrator
 // tolerance (measured: 1e-9 relative between rel_tol 1e-9 and the converged value for the nominal
 // design, and < 1e-7 for every e_r = 0 cell between rel_tol 1e-9 and 1e-11), so 1e-6 guards against
-// any change of the model while allowing compiler and FMA differences between builds. With
-// e_r = 0.3 the rebound sequences are irregular (sensitive to the last digit: the same tolerance
-// change moves those arming times by 0.2 % to 120 % and the count of skipped teeth from 2 to 55,
-// results/table6.md), so for them only the status is compared and the arming time is checked to be
-// positive and not more than 25 % later than the plastic (e_r = 0) run of the same design (the
-// closest pair in the committed results, V1 rows 12 and 10, is 4 % apart).
+// any change of the model while allowing compiler and FMA differences between builds. The e_r = 0.3
+// cells use the paper's impact law (studies/table6.json) and are as regular (V3 row 12, the most
+// sensitive, varies by about 1e-8 between rel_tol 1e-6 and 1e-11). Only the runaways of row 10
+// (tooth skips) are compared by status alone.
 #include <catch2/catch.hpp>
 
 #include <cmath>
