@@ -47,6 +47,10 @@ Model make_model(const SimulationInput& in) {
     m.cos_pc[static_cast<int>(s)] = std::cos(off);
   }
   m.J_train = m.mass.I3 + m.mass.I2 / (m.N32 * m.N32) + m.mass.I1 / (m.N31 * m.N31);
+  m.r_O1 = m.layout.O1.norm();
+  m.r_O2 = m.layout.O2.norm();
+  m.r_O3 = m.layout.O3.norm();
+  m.r_O4 = m.layout.O4.norm();
   return m;
 }
 
@@ -75,7 +79,7 @@ Dynamics evaluate(const Model& m, const Branch& br, const Kinematics& kin, doubl
   // Rotor: eq. (D1), centrifugal torque about its pivot, and its centre of mass in the plate frame.
   const double th1 = rotor_angle(m, phi);
   const double th1d = phid / m.N31, th2d = phid / m.N32;
-  const double R1 = L.O1.norm();
+  const double R1 = m.r_O1;
   const double s_th1 = std::sin(th1), c_th1 = std::cos(th1);
   d.drive_torque = -B.m1 * w2 * R1 * B.rcr * s_th1;
   const double sr = L.s_rotor;
@@ -144,26 +148,33 @@ Dynamics evaluate(const Model& m, const Branch& br, const Kinematics& kin, doubl
   const double Mc = d.drive_torque;
   // Accelerations and normal forces for given bearing friction torques: affine in them, eq. (E5),
   // (D4). c = 1 gives the full solution, c = 0 only the part linear in the torques (no load terms).
+  // Every solve divides by the same den1, den2 and determinant: their reciprocals are formed once.
   struct Solution {
     double phidd, psidd, P, F12, F23;
   };
+  const double inv_den1 = 1.0 / den1, inv_den2 = 1.0 / den2;
+  const double u1 = num1 * inv_den1, u2 = num2 * inv_den2;
+  const double I1r = B.I1 / m.N31, I2r = B.I2 / m.N32;
+  const double Ip_dpsi = B.Ip * dpsi, ddpsi_phid2 = ddpsi * phid * phid;
+  const double rhs2_load = -B.Ip * ddpsi_phid2 + M_pc;
+  const double inv_det = br.coupled ? 1.0 / (-J * q_psi + q_phi * Ip_dpsi) : 0.0;
+  const double inv_J = 1.0 / J, inv_Ip = 1.0 / B.Ip;
   auto solve = [&](double c, double t1, double t2, double t3, double tp) {
     Solution s{};
-    const double Mtr = num2 * ((c * Mc - dir * t1) * num1 / den1 - dir * t2) / den2 - dir * t3;
+    const double Mtr = u2 * ((c * Mc - dir * t1) * u1 - dir * t2) - dir * t3;
     if (br.coupled) {
       // eq. (E5): J phidd - q_phi P = Mtr ; Ip psi' phidd - q_psi P = -Ip psi'' phid^2 - dirp Tp + M_pc
-      const double rhs2 = c * (-B.Ip * ddpsi * phid * phid + M_pc) - dirp * tp;
-      const double det = -J * q_psi + q_phi * B.Ip * dpsi;
-      s.phidd = (-Mtr * q_psi + q_phi * rhs2) / det;
-      s.P = (J * rhs2 - B.Ip * dpsi * Mtr) / det;
-      s.psidd = dpsi * s.phidd + c * ddpsi * phid * phid;
+      const double rhs2 = c * rhs2_load - dirp * tp;
+      s.phidd = (q_phi * rhs2 - Mtr * q_psi) * inv_det;
+      s.P = (J * rhs2 - Ip_dpsi * Mtr) * inv_det;
+      s.psidd = dpsi * s.phidd + c * ddpsi_phid2;
     } else {
       s.P = 0;
-      s.phidd = Mtr / J;
-      s.psidd = br.dir_pallet == 0 ? 0.0 : (c * M_pc - dirp * tp) / B.Ip;
+      s.phidd = Mtr * inv_J;
+      s.psidd = br.dir_pallet == 0 ? 0.0 : (c * M_pc - dirp * tp) * inv_Ip;
     }
-    s.F12 = (c * Mc - dir * t1 - B.I1 * s.phidd / m.N31) / den1;
-    s.F23 = (s.F12 * num1 - dir * t2 - B.I2 * s.phidd / m.N32) / den2;
+    s.F12 = (c * Mc - dir * t1 - I1r * s.phidd) * inv_den1;
+    s.F23 = (s.F12 * num1 - dir * t2 - I2r * s.phidd) * inv_den2;
     return s;
   };
   // Contact force on the wheel per unit normal force (escapement frame -> plate): normal kappa*n
@@ -198,15 +209,27 @@ Dynamics evaluate(const Model& m, const Branch& br, const Kinematics& kin, doubl
   const Reactions S[4] = {reactions(0.0, solve(0.0, 1, 0, 0, 0)), reactions(0.0, solve(0.0, 0, 1, 0, 0)),
                           reactions(0.0, solve(0.0, 0, 0, 1, 0)), reactions(0.0, solve(0.0, 0, 0, 0, 1))};
   const double k[4] = {mu * m.rho1, mu * m.rho2, mu * m.rho3, mu1 * m.rhop};
-  double T[4] = {k[0] * f_cf1.norm(), k[1] * B.m2 * w2 * L.O2.norm(), k[2] * B.m3 * w2 * L.O3.norm(),
-                 k[3] * f_cfp.norm()};
+  double T[4] = {k[0] * f_cf1.norm(), k[1] * B.m2 * w2 * m.r_O2, k[2] * B.m3 * w2 * m.r_O3, k[3] * f_cfp.norm()};
+  // Components by body (structure of arrays), so the four reactions of an iteration vectorise.
+  double r0x[4], r0y[4], sx[4][4], sy[4][4];
+  for (int i = 0; i < 4; ++i) {
+    r0x[i] = R0.r[i].x();
+    r0y[i] = R0.r[i].y();
+    for (int j = 0; j < 4; ++j) {
+      sx[j][i] = S[j].r[i].x();
+      sy[j][i] = S[j].r[i].y();
+    }
+  }
   double Rn[4] = {};
   for (int it = 0; it < 40; ++it) {
     double change = 0, scale = 0;
     double Tn[4];
     for (int i = 0; i < 4; ++i) {
-      const Vec Ri = R0.r[i] + T[0] * S[0].r[i] + T[1] * S[1].r[i] + T[2] * S[2].r[i] + T[3] * S[3].r[i];
-      Rn[i] = Ri.norm();
+      const double rx = r0x[i] + (T[0] * sx[0][i] + T[1] * sx[1][i]) + (T[2] * sx[2][i] + T[3] * sx[3][i]);
+      const double ry = r0y[i] + (T[0] * sy[0][i] + T[1] * sy[1][i]) + (T[2] * sy[2][i] + T[3] * sy[3][i]);
+      Rn[i] = std::sqrt(rx * rx + ry * ry);
+    }
+    for (int i = 0; i < 4; ++i) {
       Tn[i] = k[i] * Rn[i];
       change += std::abs(Tn[i] - T[i]);
       scale += Tn[i];

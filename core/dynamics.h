@@ -33,6 +33,7 @@ struct Model {
   double psi_c;                ///< direction of the pallet centre of mass from the entrance arm
   double sin_pc[2], cos_pc[2]; ///< of psi_c - alpha - arm offset per surface: the centre of mass from theta
   double J_train;              ///< frictionless train inertia reduced to the wheel (I_STOR)
+  double r_O1, r_O2, r_O3, r_O4;  ///< distances of the four pivots from the spin axis, m
 };
 
 Model make_model(const SimulationInput& in);
