@@ -105,6 +105,8 @@ json result_to_json(const SimulationResult& r, const SimulationInput& in) {
   out["tooth_skips"] = r.tooth_skips;
   out["events"] = r.events;
   out["steps"] = r.steps;
+  out["rejected_steps"] = r.rejected_steps;
+  out["rhs_evals"] = r.rhs_evals;
   out["max_force_N"] = {{"F12", r.max_F12_N}, {"F23", r.max_F23_N}, {"Pn", r.max_Pn_N}};
   out["energy"] = {{"drive_work_J", r.energy.drive_work_J},
                    {"kinetic_J", r.energy.kinetic_J},

@@ -7,14 +7,17 @@
 // Two methods:
 //  * DormandPrince: adaptive DOPRI5(4) (Dormand & Prince 1980) with its 4th-order continuous
 //    extension (Hairer, Norsett & Wanner, Solving ODEs I, sec. II.6).  The Butcher tableau, the
-//    embedded error estimate, the step-size controller and the continuous extension are Boost.Odeint's
-//    (runge_kutta_dopri5 driven by controlled_runge_kutta, interpolated with its calc_state).  The
-//    small dense-output loop around them (what odeint's dense_output_runge_kutta does) is written
-//    here rather than used from odeint because we need (a) counts of accepted and rejected trials and
-//    of right-hand-side evaluations, (b) to continue inside an already accepted step after stopping
-//    at t_end (history output must not shorten steps), (c) a clean restart that always recomputes the
-//    first-same-as-last derivative but keeps the controller's step-size proposal.  All state lives in
-//    std::array members: the stepping loop does not allocate.
+//    embedded error estimate and the continuous extension are Boost.Odeint's (runge_kutta_dopri5,
+//    interpolated with its calc_state).  The step-size controller is the one of Hairer's DOPRI5 code
+//    (with Lund's stabilisation, ibid. sec. IV.2), a few lines in dopri_step: odeint's
+//    controlled_runge_kutta (growth up to 5x whenever err < 0.5, no memory) rejected about one
+//    trial in five on the escapement.  The small dense-output loop around them (what odeint's
+//    dense_output_runge_kutta does) is written here rather than used from odeint because we need
+//    (a) counts of accepted and rejected trials and of right-hand-side evaluations, (b) to continue
+//    inside an already accepted step after stopping at t_end (history output must not shorten
+//    steps), (c) a clean restart that always recomputes the first-same-as-last derivative but keeps
+//    the controller's step-size proposal.  All state lives in std::array members: the stepping loop
+//    does not allocate.
 //  * RK4: the paper's baseline, classical fixed-step Runge-Kutta 4 with events detected only between
 //    steps and located on the step length h* of an RK4 step from the step start.
 //
@@ -31,7 +34,6 @@
 #include <utility>
 
 #include <boost/math/tools/toms748_solve.hpp>
-#include <boost/numeric/odeint/stepper/controlled_runge_kutta.hpp>
 #include <boost/numeric/odeint/stepper/runge_kutta_dopri5.hpp>
 
 namespace sadfor {
@@ -201,12 +203,11 @@ class EventIntegrator {
   };
 
   using Dopri = boost::numeric::odeint::runge_kutta_dopri5<State>;
-  using ErrorChecker =
-      boost::numeric::odeint::default_error_checker<double, Dopri::algebra_type, Dopri::operations_type>;
-  using StepAdjuster = boost::numeric::odeint::default_step_adjuster<double, double>;
-  using Controlled = boost::numeric::odeint::controlled_runge_kutta<Dopri, ErrorChecker, StepAdjuster>;
 
   static constexpr int kMaxTrials = 500;  // consecutive rejections before giving up (as odeint)
+  // Controller constants of Hairer's DOPRI5 code: safety factor, step ratio bounds, Lund's beta.
+  static constexpr double kSafe = 0.9, kFacMin = 0.2, kFacMax = 10.0, kBeta = 0.04;
+  static constexpr double kExpo1 = 0.2 - 0.75 * kBeta;
 
   /// DOPRI5 only: when a guard is left unarmed at a restart (at zero there), the first sub-interval
   /// after the restart gets extra samples at these fractions of its length.  Without them a guard
@@ -220,11 +221,6 @@ class EventIntegrator {
     return settings_.guard_zero_tol * (1 + m);
   }
 
-  Controlled make_controlled() const {
-    const double max_dt = settings_.max_step > 0 ? settings_.max_step : 0.0;
-    // a_x = 1, a_dxdt = 0: the error scale is abs_tol + rel_tol*|y_i| (no dt*|dy/dt| term).
-    return Controlled(ErrorChecker(settings_.abs_tol, settings_.rel_tol, 1.0, 0.0), StepAdjuster(max_dt));
-  }
 
   /// Scans the part (t_, limit] of the current step for guard crossings, at the sample points
   /// `sample(k)`, k = 0..n_samples-1 (increasing, all in (t_, limit)), and at limit.  state_at(s, y)
@@ -319,23 +315,37 @@ class EventIntegrator {
       ++evals;
       step_rhs.rhs(y, dydt, t);
     };
-    double dt = dt_;
-    if (settings_.max_step > 0) dt = std::min(dt, settings_.max_step);
-    State out, dxdt_out;
+    const double max_dt = settings_.max_step > 0 ? settings_.max_step : std::numeric_limits<double>::infinity();
+    double dt = std::min(dt_, max_dt);
+    State out, dxdt_out, xerr;
+    bool rejected = false;
     for (int trial = 0;; ++trial) {
-      double t = t_new_;
-      const auto res = controlled_.try_step(f, x_new_, dxdt_new_, t, out, dxdt_out, dt);
-      if (res == boost::numeric::odeint::success) {
+      stepper_.do_step(f, x_new_, dxdt_new_, t_new_, out, dxdt_out, dt, xerr);
+      const double err = error_norm(x_new_, xerr);
+      // Step-size controller of Hairer's DOPRI5 (Hairer, Norsett & Wanner, sec. II.4 and IV.2):
+      // h_new = h / fac, fac = clamp(err^(1/5 - 0.75 beta) / err_prev^beta / 0.9, 1/10, 5), with
+      // Lund's stabilisation beta = 0.04; a rejected step shrinks by at least err^(0.17)/0.9 and the
+      // step after a rejection does not grow.
+      const double fac11 = std::pow(err, kExpo1);
+      if (err <= 1.0) {
+        double fac = fac11 / std::pow(err_prev_, kBeta);
+        fac = std::clamp(fac / kSafe, 1.0 / kFacMax, 1.0 / kFacMin);
+        double dt_next = std::min(dt / fac, max_dt);
+        if (rejected) dt_next = std::min(dt_next, dt);
+        err_prev_ = std::max(err, 1e-4);
         t_old_ = t_new_;
         x_old_ = x_new_;
         dxdt_old_ = dxdt_new_;
-        t_new_ = t;
+        t_new_ = t_new_ + dt;
         x_new_ = out;
         dxdt_new_ = dxdt_out;
+        dt = dt_next;
         break;
       }
+      rejected = true;
       ++stats_.rejected;
-      if (trial >= kMaxTrials || !(t_new_ + dt > t_new_)) {
+      dt = std::min(dt / std::min(1.0 / kFacMin, fac11 / kSafe), max_dt);
+      if (trial >= kMaxTrials || !(t_new_ + dt > t_new_) || !std::isfinite(err)) {
         stats_.rhs_evals += evals;
         throw std::runtime_error("EventIntegrator: DOPRI5 step size underflow");
       }
@@ -347,11 +357,19 @@ class EventIntegrator {
     have_step_ = true;
   }
 
+  /// max_i |err_i| / (abs_tol + rel_tol |y_i|), y at the step start.
+  double error_norm(const State& y, const State& err) const {
+    double e = 0;
+    for (int i = 0; i < kStateDim; ++i)
+      e = std::max(e, std::fabs(err[i]) / (settings_.abs_tol + settings_.rel_tol * std::fabs(y[i])));
+    return e;
+  }
+
   template <class Sys, class Obs>
   EventHit advance_dopri(const Sys& sys, double t_end, Obs& observer) {
     const int n = settings_.samples_per_step;
     auto state_at = [this](double s, State& y) {
-      controlled_.stepper().calc_state(s, y, x_old_, dxdt_old_, t_old_, x_new_, dxdt_new_, t_new_);
+      stepper_.calc_state(s, y, x_old_, dxdt_old_, t_old_, x_new_, dxdt_new_, t_new_);
     };
     for (;;) {
       if (!have_step_ || !(t_ < t_new_)) dopri_step(sys);
@@ -432,7 +450,8 @@ class EventIntegrator {
 
   IntegratorSettings settings_;
   IntegratorStats stats_;
-  Controlled controlled_ = make_controlled();
+  Dopri stepper_;
+  double err_prev_ = 1e-4;  // error of the last accepted step (Lund's stabilisation), as Hairer starts it
 
   bool started_ = false;
   bool pending_restart_ = false;  // the current point is an event point; next advance restarts there

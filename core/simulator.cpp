@@ -488,6 +488,8 @@ SimulationResult HybridRun::run() {
   auto obs = [this](double t, const State& s) { observe(t, s); };
   auto done = [this]() {
     res_.steps = static_cast<int>(integ_.stats().steps);
+    res_.rejected_steps = static_cast<int>(integ_.stats().rejected);
+    res_.rhs_evals = integ_.stats().rhs_evals;
     return res_;
   };
 

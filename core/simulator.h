@@ -48,7 +48,9 @@ struct SimulationResult {
   int impacts = 0;
   int tooth_skips = 0;              ///< teeth that left the pallet without touching a surface
   int events = 0;
-  int steps = 0;
+  int steps = 0;                    ///< accepted integrator steps
+  int rejected_steps = 0;           ///< rejected DOPRI5 trial steps
+  long rhs_evals = 0;               ///< evaluations of the right-hand side
   double max_F12_N = 0, max_F23_N = 0, max_Pn_N = 0;
   double final_phi_cum_deg = 0;
   EnergyLedger energy;
