@@ -195,9 +195,9 @@ TEST_CASE("stopping at t_end inside a step and continuing equals one long advanc
 }
 
 TEST_CASE("two crossings of one guard inside one large step are both found, in order", "[integrator][events]") {
-  // tau' = 1 exactly, so the error estimate is zero and the controller grows the step fivefold:
-  // step 1 is [0, 1], step 2 is [1, 5.5] and contains both roots of (tau - 2.3)(tau - 3.6), while
-  // the guard is positive at both step ends.
+  // tau' = 1 exactly, so the error estimate is round-off and the controller grows the step by
+  // err^-0.17 (Hairer's controller, 3.9x here): step 1 is [0, 1], step 2 is [1, 4.89] and contains
+  // both roots of (tau - 2.3)(tau - 3.6), while the guard is positive at both step ends.
   IntegratorSettings s;
   s.max_step = 0;
   s.initial_step = 1.0;
@@ -232,9 +232,10 @@ TEST_CASE("two crossings of one guard inside one large step are both found, in o
     s.samples_per_step = 0;
     EventIntegrator integ(s);
     integ.restart(sys, 0.0, kY0);
-    integ.advance(sys, 5.0);
+    const auto h = integ.advance(sys, 4.5);
+    CHECK_FALSE(h.found);
     CHECK(integ.stats().steps == 2);
-    CHECK(integ.t() == 5.0);
+    CHECK(integ.t() == 4.5);
   }
 }
 
