@@ -67,7 +67,9 @@ void freeze_mesh_branch(const Model& m, Branch& br, double phi) {
   br.mesh_frozen = true;
 }
 
-Dynamics evaluate(const Model& m, const Branch& br, const Kinematics& kin, double w) {
+namespace {
+
+Dynamics evaluate_with(const Model& m, const Branch& br, const Kinematics& kin, double w, const Constraint* pre) {
   const BodyMasses& B = m.mass;
   const PlateLayout& L = m.layout;
   const EscapementGeometry& E = m.esc;
@@ -114,7 +116,7 @@ Dynamics evaluate(const Model& m, const Branch& br, const Kinematics& kin, doubl
   double q_phi = 0, q_psi = 0, s_t = 0;
   if (br.coupled) {
     // Only sines and cosines of psi enter, those of theta = psi + arm offset + alpha.
-    const Constraint c = solve_constraint(E, surf, phi + br.tooth * E.pitch, false);
+    const Constraint c = pre != nullptr ? *pre : solve_constraint(E, surf, phi + br.tooth * E.pitch, false);
     dpsi = c.dpsi;
     ddpsi = c.ddpsi;
     psid = dpsi * phid;
@@ -258,6 +260,16 @@ Dynamics evaluate(const Model& m, const Branch& br, const Kinematics& kin, doubl
   const double pw_contact = br.coupled ? d.Ft * (sc.Bw * phid + sc.Cp * psid) : 0.0;
   d.friction_power = pw_mesh + pw_bear + pw_contact;
   return d;
+}
+
+}  // namespace
+
+Dynamics evaluate(const Model& m, const Branch& br, const Kinematics& kin, double w) {
+  return evaluate_with(m, br, kin, w, nullptr);
+}
+
+Dynamics evaluate(const Model& m, const Branch& br, const Kinematics& kin, double w, const Constraint& c) {
+  return evaluate_with(m, br, kin, w, &c);
 }
 
 double kinetic_energy(const Model& m, const Kinematics& k) {

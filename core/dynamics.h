@@ -85,6 +85,9 @@ void freeze_mesh_branch(const Model& m, Branch& br, double phi);
 /// Evaluates the equations of motion. In coupled motion psi and psidot are taken from the
 /// constraint (k.psi, k.psidot are ignored). omega: spin rate, rad/s.
 Dynamics evaluate(const Model& m, const Branch& br, const Kinematics& k, double omega);
+/// The same with the coupled constraint already solved: c = solve_constraint(m.esc, br.surface,
+/// k.phi + br.tooth * pitch) (its angle is not needed); ignored in free motion.
+Dynamics evaluate(const Model& m, const Branch& br, const Kinematics& k, double omega, const Constraint& c);
 
 /// Kinetic energy in the rotating frame (J) and the work done by the centrifugal field since t = 0.
 double kinetic_energy(const Model& m, const Kinematics& k);

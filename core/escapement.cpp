@@ -103,31 +103,41 @@ double penetration_guard(const EscapementGeometry& G, Surface s, const SurfaceCo
   return parts[i];
 }
 
-Constraint solve_constraint(const EscapementGeometry& G, Surface s, double phi, bool with_angle) {
+namespace {
+Constraint solve_constraint_at(const EscapementGeometry& G, Surface s, double sp, double cp, bool with_angle) {
   Constraint r{};
-  const double sp = std::sin(phi), cp = std::cos(phi);
   const double tx = G.a + G.b * cp, ty = G.b * sp;
-  const double rho = std::sqrt(tx * tx + ty * ty);
-  const double q = G.c * G.sin_alpha(s) / rho;
+  const double rho = std::sqrt(tx * tx + ty * ty), inv_rho = 1.0 / rho;
+  const double q = G.c * G.sin_alpha(s) * inv_rho;
   if (!(q < 1.0)) {
     r.valid = false;
     return r;
   }
   // eq. (M5): rho sin(beta - theta) + c sin(alpha) = 0, branch with D = rho cos(theta - beta) > 0,
   // so theta = beta + asin(q); its sine and cosine follow from those of beta and of asin(q).
-  const double sb = ty / rho, cb = tx / rho, cq = std::sqrt(1.0 - q * q);
+  const double sb = ty * inv_rho, cb = tx * inv_rho, cq = std::sqrt(1.0 - q * q);
   const double st = sb * cq + cb * q, ct = cb * cq - sb * q;
   if (with_angle) r.psi = std::atan2(ty, tx) + std::asin(q) - G.alpha(s) - G.arm_offset(s);
   r.contact = surface_contact(G, s, st, ct, sp, cp);
   const SurfaceContact& k = r.contact;
   // eq. (M7): psi' = A/D; eq. (M8): psi'' from differentiating A/D with theta' = psi'.
-  r.dpsi = k.A / k.D;
+  const double inv_D = 1.0 / k.D;
+  r.dpsi = k.A * inv_D;
   const double one_m = 1.0 - r.dpsi;
   const double dA = -k.Bw * one_m;
   const double dD = -G.a * st * r.dpsi - k.Bw * one_m;
-  r.ddpsi = (dA * k.D - k.A * dD) / (k.D * k.D);
+  r.ddpsi = (dA - r.dpsi * dD) * inv_D;  // (dA D - A dD) / D^2
   r.valid = true;
   return r;
+}
+}  // namespace
+
+Constraint solve_constraint(const EscapementGeometry& G, Surface s, double phi, bool with_angle) {
+  return solve_constraint_at(G, s, std::sin(phi), std::cos(phi), with_angle);
+}
+
+Constraint solve_constraint_from(const EscapementGeometry& G, Surface s, double sin_phi, double cos_phi) {
+  return solve_constraint_at(G, s, sin_phi, cos_phi, false);
 }
 
 }  // namespace sadfor

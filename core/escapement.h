@@ -92,5 +92,7 @@ struct Constraint {
 /// with_angle = false skips the angle psi itself (left 0; an atan2 and an asin): the equations of
 /// motion and the guards need only its sine and cosine (contact.sin_theta, cos_theta) and rates.
 Constraint solve_constraint(const EscapementGeometry& g, Surface s, double phi_tip, bool with_angle = true);
+/// solve_constraint without the angle, from the sine and cosine of phi_tip (callers that have them).
+Constraint solve_constraint_from(const EscapementGeometry& g, Surface s, double sin_phi, double cos_phi);
 
 }  // namespace sadfor

@@ -139,7 +139,10 @@ struct ModeSystem {
     const Surface s0 = br.coupled ? br.surface : Surface::Entrance;
     const int i0 = static_cast<int>(s0), i1 = 1 - i0;
     if (br.coupled) {
-      sh.c = solve_constraint(E, br.surface, y[0] + br.tooth * E.pitch, false);
+      // The engaged tip at phi + tooth*pitch, by angle addition.
+      const int j = ((br.tooth % E.n_teeth) + E.n_teeth) % E.n_teeth;
+      const double sj = tooth_sin[j], cj = tooth_cos[j];
+      sh.c = solve_constraint_from(E, br.surface, sh.sp * cj + sh.cp * sj, sh.cp * cj - sh.sp * sj);
       sh.st[i0] = sh.c.contact.sin_theta;
       sh.ct[i0] = sh.c.contact.cos_theta;
     } else {
@@ -171,8 +174,8 @@ struct ModeSystem {
       case GuardKind::FaceEnd: return k.g / E.b;
       case GuardKind::FaceFar: return (k.g - E.face_length(br.surface)) / E.b;
       case GuardKind::Separation: {
-        const Dynamics d = evaluate(*m, br, kin(y), w);
-        return d.Pn / (w * w * m->mass.mp * m->layout.O4.norm());
+        const Dynamics d = evaluate(*m, br, kin(y), w, sh.c);
+        return d.Pn / (w * w * m->mass.mp * m->r_O4);
       }
       case GuardKind::SlideFlip: return (k.Bw + sh.c.dpsi * k.Cp) / E.b;
       case GuardKind::LeverFlip: return k.A / E.b;
@@ -195,8 +198,19 @@ struct ModeSystem {
     for (int i = 0; i < n; ++i) out[i] = value(i, y, sh);
   }
 
-  /// One guard (used when the integrator locates a root).
-  double guard(int i, const State& y, double) const { return value(i, y, shared(y)); }
+  /// One guard (used when the integrator locates a root); the shared part only for the guards that
+  /// use it.
+  double guard(int i, const State& y, double) const {
+    switch (g[i].kind) {
+      case GuardKind::Arming:
+      case GuardKind::MeshHandOver:
+      case GuardKind::MeshPitch:
+      case GuardKind::TrainStop:
+      case GuardKind::PalletStop:
+      case GuardKind::Refresh: return value(i, y, Shared{});
+      default: return value(i, y, shared(y));
+    }
+  }
 };
 
 /// Post-impact rates within round-off of zero (a sticking plastic impact stops both bodies) are
