@@ -228,15 +228,33 @@ class EventIntegrator {
   /// crossing guard is located with TOMS 748 on the same solution; the earliest root is returned with
   /// its time on the post-crossing side of the final bracket (so the guard already has its new sign
   /// there and cannot fire again after a restart at that point).  Without a crossing g_prev_/ref_ are
-  /// advanced to limit.
+  /// advanced to limit.  The first n_probe samples are probes (see kProbeFractions): only the guards
+  /// not yet armed are evaluated there, one by one, to arm them; the armed ones are checked from
+  /// their last value at the first regular sample, so each guard keeps its own bracket start.
   template <class Sys, class StateAt, class Sample>
-  EventHit scan(const Sys& sys, double limit, int n_samples, Sample&& sample, StateAt&& state_at,
+  EventHit scan(const Sys& sys, double limit, int n_samples, int n_probe, Sample&& sample, StateAt&& state_at,
                 const State* y_limit) {
-    double s_a = t_;
+    std::array<double, kMaxGuards> s_a;
+    s_a.fill(t_);
     State ys{};
     std::array<double, kMaxGuards> g{};
     for (int k = 0; k <= n_samples; ++k) {
       const double s_b = k < n_samples ? sample(k) : limit;
+      if (k < n_probe) {
+        bool any = false;
+        for (int i = 0; i < n_guards_ && !any; ++i) any = ref_[i] == 0;
+        if (!any) continue;
+        state_at(s_b, ys);
+        const double zero_tol = guard_zero_tol(ys);
+        for (int i = 0; i < n_guards_; ++i) {
+          if (ref_[i] != 0) continue;
+          const double gi = sys.guard(i, ys, s_b);
+          if (std::fabs(gi) > zero_tol) ref_[i] = gi > 0 ? 1 : -1;
+          g_prev_[i] = gi;
+          s_a[i] = s_b;
+        }
+        continue;
+      }
       if (k == n_samples && y_limit != nullptr)
         ys = *y_limit;
       else
@@ -250,7 +268,7 @@ class EventIntegrator {
         const bool rising = ref_[i] < 0 && g[i] >= 0 && c != Crossing::Falling;
         const bool falling = ref_[i] > 0 && g[i] <= 0 && c != Crossing::Rising;
         if (!rising && !falling) continue;
-        const double te = locate(sys, i, s_a, s_b, g_prev_[i], g[i], state_at);
+        const double te = locate(sys, i, s_a[i], s_b, g_prev_[i], g[i], state_at);
         if (!best.found || te < best.t) {
           best.found = true;
           best.guard = i;
@@ -271,8 +289,8 @@ class EventIntegrator {
           ref_[i] = g[i] > 0 ? 1 : -1;
         }
         g_prev_[i] = g[i];
+        s_a[i] = s_b;
       }
-      s_a = s_b;
     }
     return EventHit{false, -1, limit, ys};
   }
@@ -390,7 +408,7 @@ class EventIntegrator {
         return t_old_ + h * (k0 + k - n_probe) / (n + 1);
       };
       const EventHit hit =
-          scan(sys, limit, n_probe + k1 - k0, sample, state_at, limit == t_new_ ? &x_new_ : nullptr);
+          scan(sys, limit, n_probe + k1 - k0, n_probe, sample, state_at, limit == t_new_ ? &x_new_ : nullptr);
       EventHit out;
       if (settle(hit, limit, t_end, observer, out)) return out;
     }
@@ -442,7 +460,7 @@ class EventIntegrator {
       const State y1 = rk4_step(step_rhs, t0, y0, t1 - t0);
       ++stats_.steps;
       auto no_sample = [](int) { return 0.0; };
-      const EventHit hit = scan(sys, t1, 0, no_sample, state_at, &y1);
+      const EventHit hit = scan(sys, t1, 0, 0, no_sample, state_at, &y1);
       EventHit out;
       if (settle(hit, t1, t_end, observer, out)) return out;
     }
