@@ -249,3 +249,27 @@ TEST_CASE("power balance with friction", "[dynamics][E5][D9][energy]") {
     CHECK(std::abs(b.dke - b.drive - b.friction) <= 1e-7 * b.scale);
   }
 }
+
+// Guards the overload of evaluate that takes the coupled constraint already solved (the Separation
+// guard's path): given solve_constraint's result it returns exactly what evaluate does.
+TEST_CASE("evaluate with a solved constraint equals evaluate", "[dynamics][E5]") {
+  const Model m = make_model(SimulationInput{});
+  const double w = 3200 * kRpm;
+  int n = 0;
+  for (const Sample& x : samples(300, 5u)) {
+    if (!x.coupled) continue;
+    const Kinematics k = kin_of(x, w);
+    const Branch br = consistent_branch(m, true, x.s, k);
+    const Constraint c = solve_constraint(m.esc, x.s, k.phi + br.tooth * m.esc.pitch, false);
+    const Dynamics a = evaluate(m, br, k, w), b = evaluate(m, br, k, w, c);
+    INFO(to_string(x.s) << " phi " << x.phi / kDeg);
+    CHECK(a.phidd == b.phidd);
+    CHECK(a.psidd == b.psidd);
+    CHECK(a.Pn == b.Pn);
+    CHECK(a.F12 == b.F12);
+    CHECK(a.F23 == b.F23);
+    CHECK(a.friction_power == b.friction_power);
+    ++n;
+  }
+  CHECK(n > 100);
+}

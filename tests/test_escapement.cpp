@@ -287,3 +287,28 @@ TEST_CASE("penetration_guard is negative only behind the working face", "[escape
   CHECK(inside > 50);
   CHECK(outside > 50);
 }
+
+// Guards solve_constraint_from (the guards' path, from the sine and cosine of the tip angle): the
+// same contact and rates as solve_constraint, bit for bit when the sine and cosine are the same.
+TEST_CASE("solve_constraint_from equals solve_constraint", "[escapement][M5]") {
+  const EscapementGeometry G = nominal();
+  for (Surface s : {Surface::Entrance, Surface::Exit}) {
+    for (double phid = 120.0; phid <= 235.0; phid += 0.7) {
+      const double phi = phid * kDeg;
+      const Constraint a = solve_constraint(G, s, phi, false);
+      const Constraint b = solve_constraint_from(G, s, std::sin(phi), std::cos(phi));
+      INFO(to_string(s) << " phi " << phid);
+      REQUIRE(a.valid == b.valid);
+      if (!a.valid) continue;
+      CHECK(a.dpsi == b.dpsi);
+      CHECK(a.ddpsi == b.ddpsi);
+      CHECK(a.contact.sin_theta == b.contact.sin_theta);
+      CHECK(a.contact.cos_theta == b.contact.cos_theta);
+      CHECK(a.contact.A == b.contact.A);
+      CHECK(a.contact.D == b.contact.D);
+      CHECK(a.contact.g == b.contact.g);
+      CHECK(a.contact.Bw == b.contact.Bw);
+      CHECK(a.contact.Cp == b.contact.Cp);
+    }
+  }
+}
