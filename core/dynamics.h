@@ -33,6 +33,7 @@ struct Model {
   double psi_c;                ///< direction of the pallet centre of mass from the entrance arm
   double sin_pc[2], cos_pc[2]; ///< of psi_c - alpha - arm offset per surface: the centre of mass from theta
   double J_train;              ///< frictionless train inertia reduced to the wheel (I_STOR)
+  double r_O1, r_O2, r_O3, r_O4;  ///< distances of the four pivots from the spin axis, m
 };
 
 Model make_model(const SimulationInput& in);
@@ -84,6 +85,9 @@ void freeze_mesh_branch(const Model& m, Branch& br, double phi);
 /// Evaluates the equations of motion. In coupled motion psi and psidot are taken from the
 /// constraint (k.psi, k.psidot are ignored). omega: spin rate, rad/s.
 Dynamics evaluate(const Model& m, const Branch& br, const Kinematics& k, double omega);
+/// The same with the coupled constraint already solved: c = solve_constraint(m.esc, br.surface,
+/// k.phi + br.tooth * pitch) (its angle is not needed); ignored in free motion.
+Dynamics evaluate(const Model& m, const Branch& br, const Kinematics& k, double omega, const Constraint& c);
 
 /// Kinetic energy in the rotating frame (J) and the work done by the centrifugal field since t = 0.
 double kinetic_energy(const Model& m, const Kinematics& k);

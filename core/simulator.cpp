@@ -140,7 +140,10 @@ struct ModeSystem {
     const Surface s0 = br.coupled ? br.surface : Surface::Entrance;
     const int i0 = static_cast<int>(s0), i1 = 1 - i0;
     if (br.coupled) {
-      sh.c = solve_constraint(E, br.surface, y[0] + br.tooth * E.pitch, false);
+      // The engaged tip at phi + tooth*pitch, by angle addition.
+      const int j = ((br.tooth % E.n_teeth) + E.n_teeth) % E.n_teeth;
+      const double sj = tooth_sin[j], cj = tooth_cos[j];
+      sh.c = solve_constraint_from(E, br.surface, sh.sp * cj + sh.cp * sj, sh.cp * cj - sh.sp * sj);
       sh.st[i0] = sh.c.contact.sin_theta;
       sh.ct[i0] = sh.c.contact.cos_theta;
     } else {
@@ -177,8 +180,8 @@ struct ModeSystem {
       case GuardKind::FaceEnd: return k.g / E.b;
       case GuardKind::FaceFar: return (k.g - E.face_length(br.surface)) / E.b;
       case GuardKind::Separation: {
-        const Dynamics d = evaluate(*m, br, kin(y), w);
-        return d.Pn / (w * w * m->mass.mp * m->layout.O4.norm());
+        const Dynamics d = evaluate(*m, br, kin(y), w, sh.c);
+        return d.Pn / (w * w * m->mass.mp * m->r_O4);
       }
       case GuardKind::SlideFlip: return (k.Bw + sh.c.dpsi * k.Cp) / E.b;
       case GuardKind::LeverFlip: return k.A / E.b;
@@ -206,8 +209,19 @@ struct ModeSystem {
     for (int i = 0; i < n; ++i) out[i] = value(i, y, sh, &companions[kCompanions * i]);
   }
 
-  /// One guard (used when the integrator locates a root).
-  double guard(int i, const State& y, double) const { return value(i, y, shared(y)); }
+  /// One guard (used when the integrator locates a root); the shared part only for the guards that
+  /// use it.
+  double guard(int i, const State& y, double) const {
+    switch (g[i].kind) {
+      case GuardKind::Arming:
+      case GuardKind::MeshHandOver:
+      case GuardKind::MeshPitch:
+      case GuardKind::TrainStop:
+      case GuardKind::PalletStop:
+      case GuardKind::Refresh: return value(i, y, Shared{});
+      default: return value(i, y, shared(y));
+    }
+  }
 
   /// Part k of guard i (located when the guard may have dipped below zero between samples).
   double companion(int i, int k, const State& y, double) const {
@@ -519,6 +533,8 @@ SimulationResult HybridRun::run() {
   auto obs = [this](double t, const State& s) { observe(t, s); };
   auto done = [this]() {
     res_.steps = static_cast<int>(integ_.stats().steps);
+    res_.rejected_steps = static_cast<int>(integ_.stats().rejected);
+    res_.rhs_evals = integ_.stats().rhs_evals;
     return res_;
   };
 
