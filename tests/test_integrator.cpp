@@ -503,11 +503,15 @@ TEST_CASE("a non-smooth guard that dips below zero between samples is found thro
     const auto h2 = integ.advance(sys, 6.0);
     CHECK_FALSE(h2.found);
   }
-  SECTION("entry through the other part is reported with that part's index") {
-    sys.swap_parts = true;
+  // From rest at 0 to the first event or t_end, with the settings and system as the section left them.
+  auto first_event = [&](double t_end) {
     EventIntegrator integ(s);
     integ.restart(sys, 0.0, kY0);
-    const auto h = integ.advance(sys, 100.0);
+    return integ.advance(sys, t_end);
+  };
+  SECTION("entry through the other part is reported with that part's index") {
+    sys.swap_parts = true;
+    const auto h = first_event(100.0);
     REQUIRE(h.found);
     CHECK(h.companion == 1);
     CHECK(std::fabs(h.t - 3.0) < 1e-10);
@@ -515,9 +519,7 @@ TEST_CASE("a non-smooth guard that dips below zero between samples is found thro
   SECTION("an earlier crossing of another guard in the same sub-interval wins, a later one loses") {
     for (double other : {2.95, 3.05}) {
       sys.other = other;
-      EventIntegrator integ(s);
-      integ.restart(sys, 0.0, kY0);
-      const auto h = integ.advance(sys, 100.0);
+      const auto h = first_event(100.0);
       REQUIRE(h.found);
       INFO("other guard at " << other);
       CHECK(h.guard == (other < 3.0 ? 1 : 0));
@@ -527,19 +529,14 @@ TEST_CASE("a non-smooth guard that dips below zero between samples is found thro
   SECTION("the RK4 baseline, which samples only step ends, finds it the same way") {
     s.method = IntegratorSettings::Method::RK4;
     s.rk4_step = 0.7;  // step ends 2.8 and 3.5 straddle the region
-    EventIntegrator integ(s);
-    integ.restart(sys, 0.0, kY0);
-    const auto h = integ.advance(sys, 100.0);
+    const auto h = first_event(100.0);
     REQUIRE(h.found);
     CHECK(h.companion == 0);
     CHECK(std::fabs(h.t - 3.0) < 1e-10);
   }
   SECTION("without companions the samples miss the region") {
     sys.with_companions = false;
-    EventIntegrator integ(s);
-    integ.restart(sys, 0.0, kY0);
-    const auto h = integ.advance(sys, 6.0);
-    CHECK_FALSE(h.found);
+    CHECK_FALSE(first_event(6.0).found);
   }
   SECTION("a part crossing beside the region (the guard positive at its root) is no event") {
     sys.leave = 2.9;
