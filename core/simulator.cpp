@@ -438,18 +438,20 @@ bool HybridRun::handle_impact(Surface s, int tooth, State& y, double tau, std::s
   ii.mu1 = in_.model.mu1;
   const double vn_scale = w_ * E.b;
   const double vn0 = ii.kappa * (ii.A * ii.phidot - ii.D * ii.psidot);
-  // The paper's law keeps the contact (coupled motion follows at once) whatever e_r is.
+  // Newton's law rebounds unless the impact is plastic (e_r = 0, a slow approach, or the rebound
+  // limit); the paper's law keeps the contact whatever e_r is (coupled motion follows at once).
   const bool paper_law = in_.model.impact_law == "paper";
-  const bool plastic = paper_law || in_.model.restitution == 0.0 ||
-                       std::abs(vn0) / vn_scale < in_.model.rest_velocity || rebounds_ >= in_.model.max_rebounds;
-  ii.e = plastic && !paper_law ? 0.0 : in_.model.restitution;
+  const bool newton_plastic = in_.model.restitution == 0.0 || std::abs(vn0) / vn_scale < in_.model.rest_velocity ||
+                              rebounds_ >= in_.model.max_rebounds;
+  const bool keeps_contact = paper_law || newton_plastic;
+  ii.e = paper_law ? in_.model.restitution : (newton_plastic ? 0.0 : in_.model.restitution);
   const ImpactOutput io = paper_law ? resolve_impact_paper(ii) : resolve_impact(ii);
   ++res_.impacts;
   y[1] = snap_zero(io.phidot / w_);
   y[3] = snap_zero(io.psidot / w_);
   touched_[ring(tooth)] = true;
   double lost = io.energy_lost;
-  if (plastic) {
+  if (keeps_contact) {
     rebounds_ = 0;
     // Coupled motion continues from the wheel rate (eq. (16)); the pallet rate becomes psi' phidot.
     // For the paper's law with e_r > 0 that differs from eq. (17)'s pallet rate: the kinetic energy
@@ -468,7 +470,7 @@ bool HybridRun::handle_impact(Surface s, int tooth, State& y, double tau, std::s
     res_.impact_log.push_back(ImpactRecord{tau / w_, to_string(s), tooth, sc.A * ii.phidot, sc.D * ii.psidot,
                                            sc.A * io.phidot, sc.D * io.psidot, lost});
   }
-  if (plastic) {
+  if (keeps_contact) {
     const int d = y[1] > 0 ? 1 : (y[1] < 0 ? -1 : start_direction(br_, y));
     if (d == 0) {
       why = "the drive cannot overcome friction after the impact";
