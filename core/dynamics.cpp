@@ -69,7 +69,8 @@ void freeze_mesh_branch(const Model& m, Branch& br, double phi) {
 
 namespace {
 
-Dynamics evaluate_with(const Model& m, const Branch& br, const Kinematics& kin, double w, const Constraint* pre) {
+Dynamics evaluate_with(const Model& m, const Branch& br, const Kinematics& kin, double w, const Constraint* pre,
+                       bool bound_only = false) {
   const BodyMasses& B = m.mass;
   const PlateLayout& L = m.layout;
   const EscapementGeometry& E = m.esc;
@@ -207,10 +208,39 @@ Dynamics evaluate_with(const Model& m, const Branch& br, const Kinematics& kin, 
   // contact forces, which depend on T_i. The reactions are affine in T, R_i = R0_i + sum_j T_j S_ij,
   // so R0 and the columns S_j are formed once and the fixed point is iterated on them alone.
   // Contraction factor ~ mu rho / r_b.
-  const Reactions R0 = reactions(1.0, solve(1.0, 0, 0, 0, 0));
-  const Reactions S[4] = {reactions(0.0, solve(0.0, 1, 0, 0, 0)), reactions(0.0, solve(0.0, 0, 1, 0, 0)),
-                          reactions(0.0, solve(0.0, 0, 0, 1, 0)), reactions(0.0, solve(0.0, 0, 0, 0, 1))};
+  const Solution s0 = solve(1.0, 0, 0, 0, 0);
+  const Solution sj[4] = {solve(0.0, 1, 0, 0, 0), solve(0.0, 0, 1, 0, 0), solve(0.0, 0, 0, 1, 0), solve(0.0, 0, 0, 0, 1)};
+  const Reactions R0 = reactions(1.0, s0);
+  const Reactions S[4] = {reactions(0.0, sj[0]), reactions(0.0, sj[1]), reactions(0.0, sj[2]), reactions(0.0, sj[3])};
   const double k[4] = {mu * m.rho1, mu * m.rho2, mu * m.rho3, mu1 * m.rhop};
+  if (bound_only && br.coupled) {
+    // eq. (D10): P = P0 + sum_j p_j T_j with 0 <= T_j <= Tbar_j, Tbar from |R| <= |R_x| + |R_y|.
+    double a[4], row[4], beta = 0, a_max = 0;
+    for (int i = 0; i < 4; ++i) {
+      a[i] = k[i] * (std::abs(R0.r[i].x()) + std::abs(R0.r[i].y()));
+      double r = 0;
+      for (int j = 0; j < 4; ++j) r += std::abs(S[j].r[i].x()) + std::abs(S[j].r[i].y());
+      row[i] = k[i] * r;
+      beta = std::max(beta, row[i]);
+      a_max = std::max(a_max, a[i]);
+    }
+    if (beta < 1.0) {
+      const double tau = a_max / (1.0 - beta);
+      double low = s0.P, spread = std::abs(s0.P);
+      for (int j = 0; j < 4; ++j) {
+        const double tbar = a[j] + row[j] * tau;
+        low += std::min(sj[j].P, 0.0) * tbar;
+        spread += std::abs(sj[j].P) * tbar;
+      }
+      // The margin covers the fixed point's own tolerance: the evaluated P is within ~1e-13 of the
+      // exact one, so a bound this far above zero also proves the evaluated P positive.
+      if (low > 1e-9 * spread) {
+        d.Pn = low;
+        d.pn_is_bound = true;
+        return d;
+      }
+    }
+  }
   double T[4] = {k[0] * f_cf1.norm(), k[1] * B.m2 * w2 * m.r_O2, k[2] * B.m3 * w2 * m.r_O3, k[3] * f_cfp.norm()};
   // Components by body (structure of arrays), so the four reactions of an iteration vectorise.
   double r0x[4], r0y[4], sx[4][4], sy[4][4];
@@ -270,6 +300,13 @@ Dynamics evaluate(const Model& m, const Branch& br, const Kinematics& kin, doubl
 
 Dynamics evaluate(const Model& m, const Branch& br, const Kinematics& kin, double w, const Constraint& c) {
   return evaluate_with(m, br, kin, w, &c);
+}
+
+double separation_force(const Model& m, const Branch& br, const Kinematics& kin, double w, const Constraint& c,
+                        bool* is_bound) {
+  const Dynamics d = evaluate_with(m, br, kin, w, &c, true);
+  if (is_bound) *is_bound = d.pn_is_bound;
+  return d.Pn;
 }
 
 double kinetic_energy(const Model& m, const Kinematics& k) {

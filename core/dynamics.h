@@ -69,6 +69,7 @@ struct Dynamics {
   double slide_rate = 0;            ///< coupled: Bw + psi' Cp (m), whose sign is the sliding direction
   double dpsi = 0, ddpsi = 0;        ///< coupled: constraint rates (psi itself: solve_constraint)
   int iterations = 0;
+  bool pn_is_bound = false;  ///< separation_force only: Pn holds the lower bound (D10), the rest is unset
 };
 
 /// Mesh contact arcs for the current wheel angle.
@@ -88,6 +89,13 @@ Dynamics evaluate(const Model& m, const Branch& br, const Kinematics& k, double 
 /// The same with the coupled constraint already solved: c = solve_constraint(m.esc, br.surface,
 /// k.phi + br.tooth * pitch) (its angle is not needed); ignored in free motion.
 Dynamics evaluate(const Model& m, const Branch& br, const Kinematics& k, double omega, const Constraint& c);
+
+/// Coupled motion: the contact normal force P (N) as the Separation guard needs it. Where the lower
+/// bound of docs/model.md (D10), formed without resolving the bearing friction, already proves
+/// P > 0, that bound (<= P; *is_bound = true); else P itself from evaluate. So the value has P's
+/// sign everywhere and equals P wherever the bound cannot decide (in particular near P = 0).
+double separation_force(const Model& m, const Branch& br, const Kinematics& k, double omega, const Constraint& c,
+                        bool* is_bound = nullptr);
 
 /// Kinetic energy in the rotating frame (J) and the work done by the centrifugal field since t = 0.
 double kinetic_energy(const Model& m, const Kinematics& k);

@@ -180,8 +180,8 @@ struct ModeSystem {
       case GuardKind::FaceEnd: return k.g / E.b;
       case GuardKind::FaceFar: return (k.g - E.face_length(br.surface)) / E.b;
       case GuardKind::Separation: {
-        const Dynamics d = evaluate(*m, br, kin(y), w, sh.c);
-        return d.Pn / (w * w * m->mass.mp * m->r_O4);
+        // Sign-exact and cheap where the contact is clearly compressive (D10).
+        return separation_force(*m, br, kin(y), w, sh.c) / (w * w * m->mass.mp * m->r_O4);
       }
       case GuardKind::SlideFlip: return (k.Bw + sh.c.dpsi * k.Cp) / E.b;
       case GuardKind::LeverFlip: return k.A / E.b;

@@ -273,3 +273,44 @@ TEST_CASE("evaluate with a solved constraint equals evaluate", "[dynamics][E5]")
   }
   CHECK(n > 100);
 }
+
+// eq. (D10): the separation force is a lower bound of P formed without the bearing-friction fixed
+// point. It must never exceed P, must have P's sign everywhere, and must equal P wherever it does
+// not certify P > 0. The sampled states include tensile ones (at the larger friction), and the
+// bound must certify most compressive states at the nominal friction (385 of 400 when written) and
+// a fair share at three times that friction (138 of 382), so that both paths are exercised.
+TEST_CASE("separation force: a lower bound of P with P's sign", "[dynamics][D10]") {
+  int tensile = 0;
+  for (double mu : {0.1, 0.3}) {
+    SimulationInput in;
+    in.model.mu = mu;
+    in.model.mu1 = mu;
+    const Model m = make_model(in);
+    const double w = 7000 * kRpm;
+    int compressive = 0, certified = 0;
+    for (const Sample& x : samples(600, 11u)) {
+      if (!x.coupled) continue;
+      const Kinematics k = kin_of(x, w);
+      const Branch br = consistent_branch(m, true, x.s, k);
+      const Constraint c = solve_constraint(m.esc, x.s, k.phi + br.tooth * m.esc.pitch, false);
+      const double P = evaluate(m, br, k, w, c).Pn;
+      bool is_bound = false;
+      const double low = separation_force(m, br, k, w, c, &is_bound);
+      INFO("mu " << mu << ", " << to_string(x.s) << " phi " << x.phi / kDeg << ", P " << P << ", bound " << low);
+      if (is_bound) {
+        CHECK(low > 0);
+        CHECK(low <= P);
+        ++certified;
+      } else {
+        CHECK(low == P);
+      }
+      CHECK((low > 0) == (P > 0));
+      if (P > 0) ++compressive;
+      else ++tensile;
+    }
+    INFO("mu " << mu << ": " << certified << " of " << compressive << " compressive states certified");
+    CHECK(compressive > 300);
+    CHECK(certified > (mu < 0.2 ? 0.9 : 0.25) * compressive);
+  }
+  CHECK(tensile > 10);
+}
