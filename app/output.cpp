@@ -11,6 +11,8 @@
 #include <unistd.h>
 
 #include "app/config_json.h"
+#include "app/study_outputs.h"
+#include "core/escapement.h"
 
 namespace sadfor::app {
 
@@ -113,6 +115,14 @@ json result_to_json(const SimulationResult& r, const SimulationInput& in) {
                    {"friction_loss_J", r.energy.friction_loss_J},
                    {"impact_loss_J", r.energy.impact_loss_J},
                    {"balance_rel_error", r.energy.balance_rel_error}};
+  // What the input left to the model: the pallet (constructed from lambda and L', or as given) and
+  // NT, so that a designer sees the geometry that was simulated.
+  const ResolvedPallet pal = resolved_pallet(in);
+  out["geometry"] = {{"c_mm", pal.c_mm},
+                     {"alpha_en_deg", pal.alpha_en_deg},
+                     {"alpha_ex_deg", pal.alpha_ex_deg},
+                     {"pallet", pal.constructed ? "constructed" : "given"},
+                     {"teeth_between", make_escapement(in.design).teeth_between}};
   out["input"] = input_to_json(in);
   return out;
 }

@@ -53,7 +53,6 @@ EscapementGeometry make_escapement(const EscapementDesign& d) {
   g.alpha_en = aen * deg;
   g.alpha_ex = aex * deg;
   g.n_teeth = d.n_teeth;
-  g.teeth_between = d.teeth_between;
   g.pitch = 2.0 * units::pi / d.n_teeth;
   g.face_en = d.face_length_en_mm * mm;
   g.face_ex = d.face_length_ex_mm * mm;
@@ -64,6 +63,7 @@ EscapementGeometry make_escapement(const EscapementDesign& d) {
   g.cos_ex = std::cos(g.alpha_ex);
   g.sin_dth = std::sin(g.alpha_ex - g.lambda - g.alpha_en);
   g.cos_dth = std::cos(g.alpha_ex - g.lambda - g.alpha_en);
+  g.teeth_between = d.teeth_between != 0 ? d.teeth_between : tooth_pitches_between(g);
   return g;
 }
 
@@ -88,6 +88,15 @@ SurfaceContact surface_contact(const EscapementGeometry& G, Surface s, double st
 SurfaceContact surface_contact(const EscapementGeometry& G, Surface s, double phi, double psi) {
   const double theta = psi + G.arm_offset(s) + G.alpha(s);
   return surface_contact(G, s, std::sin(theta), std::cos(theta), std::sin(phi), std::cos(phi));
+}
+
+double tip_crossing_half_angle(const EscapementGeometry& G) {
+  return std::acos((G.a * G.a + G.b * G.b - G.c * G.c) / (2.0 * G.a * G.b));
+}
+
+int tooth_pitches_between(const EscapementGeometry& G) {
+  const double pitches = 2.0 * tip_crossing_half_angle(G) / G.pitch;
+  return std::isfinite(pitches) ? static_cast<int>(std::floor(pitches)) : 0;  // 0: the circles do not cross
 }
 
 double penetration_guard(const EscapementGeometry& G, Surface s, double phi, double psi, int* active) {

@@ -25,7 +25,8 @@ PalletConstruction construct_pallet(double lambda_deg, double L_prime_mm);
 struct EscapementGeometry {
   double a, b, c, lambda, alpha_en, alpha_ex;  ///< m, rad
   double pitch;                                ///< 2*pi/N, rad
-  int n_teeth, teeth_between;
+  int n_teeth;
+  int teeth_between;  ///< NT: as given, or tooth_pitches_between when the design leaves it 0
   double face_en, face_ex;                     ///< usable surface lengths from the arm tip, m
   double phi_start;                            ///< rad
   double sin_en, cos_en, sin_ex, cos_ex;       ///< sines and cosines of alpha_en, alpha_ex
@@ -74,6 +75,15 @@ inline void other_surface_direction(const EscapementGeometry& g, Surface from, d
   sin_to = sin_from * g.cos_dth + cos_from * sd;
   cos_to = cos_from * g.cos_dth - sin_from * sd;
 }
+
+/// Half the angle, seen from the wheel pivot, between the two crossings of the tip circle (radius b
+/// about O_S) with the arm-tip circle (radius c about O_P): the crossings are at phi = pi -+ this
+/// (law of cosines in the triangle O_P O_S T). NaN when the circles do not cross.
+double tip_crossing_half_angle(const EscapementGeometry& g);
+/// NT: the whole tooth pitches between the two crossings (the entrance and exit working regions),
+/// floor(2 * tip_crossing_half_angle / pitch); 4 for the paper's design (71.8 deg = 4.39 pitches);
+/// 0 when the circles do not cross.
+int tooth_pitches_between(const EscapementGeometry& g);
 
 /// Penetration guard: max(gap, -g, g - face_length); negative iff the tip is inside the region
 /// behind the working face. Continuous, so its zero crossings can be located by bracketing.

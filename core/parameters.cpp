@@ -5,6 +5,7 @@
 
 #include "core/escapement.h"
 #include "core/layout.h"
+#include "core/units.h"
 
 #include <charconv>
 #include <cmath>
@@ -111,9 +112,10 @@ void check_design(Checker& c, const EscapementDesign& d, const TrainDesign& t) {
     c.open("design.alpha_ex_deg", d.alpha_ex_deg, 0, 90);
   }
   c.at_least("design.n_teeth", d.n_teeth, 6);
-  if (c.ok() && (d.teeth_between < 1 || d.teeth_between > d.n_teeth - 2))
+  if (c.ok() && d.teeth_between != 0 && (d.teeth_between < 1 || d.teeth_between > d.n_teeth - 2))
     c.fail("design.teeth_between", std::to_string(d.teeth_between),
-           "must be in [1, design.n_teeth - 2] = [1, " + std::to_string(d.n_teeth - 2) + "]");
+           "must be 0 (derived from the geometry) or in [1, design.n_teeth - 2] = [1, " +
+               std::to_string(d.n_teeth - 2) + "]");
   c.positive("design.face_length_en_mm", d.face_length_en_mm);
   c.positive("design.face_length_ex_mm", d.face_length_ex_mm);
   c.open("design.phi_start_deg", d.phi_start_deg, 90, 180);
@@ -254,6 +256,14 @@ void check_geometry(Checker& c, const SimulationInput& in) {
     }
   }
   const EscapementGeometry g = make_escapement(d);
+  // The wheel reaches the arm tips here (checked above), so the two crossings exist.
+  if (d.teeth_between != 0 && d.teeth_between != tooth_pitches_between(g)) {
+    c.fail("design.teeth_between", std::to_string(d.teeth_between),
+           "must equal " + std::to_string(tooth_pitches_between(g)) +
+               ", the whole tooth pitches between the crossings of the tip circle with the arm-tip circle (" +
+               format_bound(2.0 * tip_crossing_half_angle(g) / units::deg) + " deg for this geometry), or be 0 to derive it");
+    return;
+  }
   const Constraint k = solve_constraint(g, Surface::Entrance, g.phi_start);
   if (!k.valid || !(k.contact.g > 0 && k.contact.g < g.face_en)) {
     c.fail("design.phi_start_deg", format_number(d.phi_start_deg),

@@ -24,7 +24,9 @@ struct EscapementDesign {
   double alpha_en_deg = 42.7131;   ///< inclination of the entrance working surface to its arm
   double alpha_ex_deg = 30.2869;   ///< inclination of the exit working surface to its arm
   int n_teeth = 22;                ///< escape-wheel teeth N
-  int teeth_between = 4;           ///< NT, teeth between the entrance and exit working surfaces
+  /// NT, whole tooth pitches between the two working regions (docs/model.md 2.5). It follows from
+  /// the geometry (tooth_pitches_between); 0 means "derive it", a given value must agree.
+  int teeth_between = 0;
   double face_length_en_mm = 1.6;  ///< usable length of the entrance working surface from the arm tip
   double face_length_ex_mm = 1.6;  ///< usable length of the exit working surface from the arm tip
   double phi_start_deg = 139.0;    ///< PHID: wheel angle of the engaged tooth at t = 0 (entrance contact)

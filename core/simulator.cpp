@@ -521,7 +521,7 @@ SimulationResult HybridRun::run() {
   // Exit crossing of the tip circle (radius b about O_S) with the arm-tip circle (radius c about O_P).
   // The tip circle meets the arm-tip circle at pi -+ acos((a^2 + b^2 - c^2) / (2ab)) (the point of
   // the wheel nearest the pallet is phi = pi); the exit crossing is the later one.
-  exit_crossing_ = pi + std::acos((E.a * E.a + E.b * E.b - E.c * E.c) / (2.0 * E.a * E.b));
+  exit_crossing_ = pi + tip_crossing_half_angle(E);
   next_to_leave_ = static_cast<int>(std::floor((exit_crossing_ - y[0]) / E.pitch));
   for (int j = next_to_leave_; j >= 0; --j) touched_[ring(j)] = true;  // inside the pallet at t = 0
   double tau = 0;

@@ -305,8 +305,9 @@ TEST_CASE("validate names the key path of each rule class") {
       {"launch.caliber_mm=-1", "launch.caliber_mm: "},
       // counts and enumerations
       {"design.n_teeth=5", "design.n_teeth: value 5: must be >= 6"},
-      {"design.teeth_between=0", "design.teeth_between: "},
+      {"design.teeth_between=-1", "design.teeth_between: value -1: must be 0 (derived from the geometry) or in [1, "},
       {"design.teeth_between=21", "design.teeth_between: "},
+      {"design.teeth_between=5", "design.teeth_between: value 5: must equal 4, the whole tooth pitches between"},
       {"design.variant=V4", "design.variant: value \"V4\": "},
       {"train.rotor_sense=0", "train.rotor_sense: "},
       {"train.mesh1_phase=1", "train.mesh1_phase: "},
@@ -352,6 +353,15 @@ TEST_CASE("validate checks given pallet angles and the wheel reaching the pallet
   SimulationInput constructed;
   constructed.design.c_mm = 0.5;
   CHECK(validate(constructed).empty());
+
+  // NT: left to the geometry (0) or given in agreement with it; a smaller wheel changes it.
+  SimulationInput nt;
+  nt.design.teeth_between = 4;
+  CHECK(validate(nt).empty());
+  nt.design.b_mm = 3.2;
+  CHECK(starts_with(validate(nt), "design.teeth_between: value 4: must equal 3, "));
+  nt.design.teeth_between = 3;
+  CHECK(validate(nt).empty());
 }
 
 TEST_CASE("validate rejects non-finite values set programmatically") {

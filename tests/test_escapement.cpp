@@ -199,6 +199,34 @@ TEST_CASE("g vanishes at the tip-circle / arm-circle crossing", "[escapement][M6
   CHECK(solve_constraint(G, Surface::Exit, kPi + x + 1 * kDeg).contact.g < 0);
 }
 
+// NT (docs/model.md 2.5): the crossings 71.8 deg = 4.39 pitches apart give NT = 4 (model-notes
+// section 3); a given value is kept; the half angle is the law-of-cosines one, recomputed here from
+// raw vectors; a smaller wheel, whose tips meet the arm-tip circle over a shorter arc, has fewer
+// teeth between the regions; circles that do not cross give 0.
+TEST_CASE("tooth_pitches_between: NT from the geometry", "[escapement][NT]") {
+  const EscapementGeometry G = nominal();
+  const double x = tip_crossing_half_angle(G);
+  const V2 T{G.a + G.b * std::cos(kPi - x), G.b * std::sin(kPi - x)};
+  CHECK(std::sqrt(dot(T, T)) == Approx(G.c).epsilon(1e-12));  // the crossing lies on the arm-tip circle
+  CHECK(2 * x / G.pitch == Approx(71.8 / (360.0 / 22)).margin(0.01));
+  CHECK(tooth_pitches_between(G) == 4);
+  CHECK(G.teeth_between == 4);  // the nominal design leaves NT to the geometry
+
+  EscapementDesign given;
+  given.teeth_between = 3;
+  CHECK(make_escapement(given).teeth_between == 3);
+
+  EscapementDesign small;
+  small.b_mm = 3.2;
+  const EscapementGeometry S = make_escapement(small);
+  CHECK(tooth_pitches_between(S) == 3);
+  CHECK(S.teeth_between == 3);
+
+  EscapementGeometry far = G;
+  far.c = G.a + G.b + 1e-3;  // the arm tips beyond the wheel's reach
+  CHECK(tooth_pitches_between(far) == 0);
+}
+
 // Guards construct_pallet (docs/model.md 2.3, the Table 5 rules alpha_en = 90 - lambda/2,
 // alpha_ex = lambda/2 - delta(L'), c cos(lambda/2) = k(L')) against paper Table 5 rows 1-4 and
 // Table 1.  Tolerances: c printed to 0.01 mm (+-0.005); the angles printed to 0.001 deg but
