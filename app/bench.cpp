@@ -19,6 +19,10 @@ constexpr double kRk4StartStep = 0.2;  // coarse enough that the search, not the
 constexpr double kRk4FloorStep = 1e-5;
 constexpr double kAccuracy = 1e-6;    ///< required |relative error| of the arming time
 constexpr double kErrorFloor = 1e-7;  ///< below this the comparison is limited by the reference itself
+/// Geometric bisections of a bracket [accurate setting, inaccurate one twice or ten times coarser]:
+/// four locate the coarsest accurate setting to 4 % (RK4 step) or 15 % (DOPRI5 tolerance), so that
+/// neither method is timed at a setting finer than the accuracy needs.
+constexpr int kRefineSteps = 4;
 // Target wall time of all timed batches of one method; together with the step search and the
 // reference this keeps the default bench in the 2-5 s range.
 constexpr double kDopriBudget_s = 1.0;
@@ -49,6 +53,21 @@ TimedRun timed_run(const SimulationInput& in) {
 }
 
 double rel_error(const SimulationResult& r, double reference_s) { return (r.arming_time_s - reference_s) / reference_s; }
+
+/// Coarsest setting found between `ok` (accurate) and `bad` (not) by kRefineSteps geometric
+/// bisections. The error is not monotone in the setting (events shift), so this is a boundary, not
+/// necessarily the coarsest accurate setting of all; every setting it returns was run and is accurate.
+template <class Accurate>
+double refine(double ok, double bad, Accurate&& accurate) {
+  for (int i = 0; i < kRefineSteps; ++i) {
+    const double mid = std::sqrt(ok * bad);
+    if (accurate(mid))
+      ok = mid;
+    else
+      bad = mid;
+  }
+  return ok;
+}
 
 /// Median over batches of the wall time of `repeats` runs, as runs per second. The arming times are
 /// summed and checked so the runs cannot be optimised away.
@@ -85,28 +104,41 @@ BenchReport run_bench(const SimulationInput& nominal, const BenchOptions& opt) {
   rep.reference_arming_time_s = reference.result.arming_time_s;
 
   // Loosest DOPRI5 tolerance whose arming time is within kAccuracy of the reference (the target of
-  // the benchmark: arming time within 1e-6 of its converged value).
-  SimulationInput dopri;
-  TimedRun dopri_run;
-  for (double tol : {1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10}) {
-    dopri = with_dopri(nominal, tol, 1e-3 * tol);
-    dopri_run = timed_run(dopri);
-    rep.dopri_rel_tol = tol;
-    rep.arming_time_rel_error = rel_error(dopri_run.result, rep.reference_arming_time_s);
-    if (dopri_run.result.status == RunStatus::Armed && std::abs(rep.arming_time_rel_error) <= kAccuracy) break;
+  // the benchmark: arming time within 1e-6 of its converged value): decades first, then refined.
+  auto dopri_at = [&](double tol) { return with_dopri(nominal, tol, 1e-3 * tol); };
+  auto dopri_accurate = [&](double tol) {
+    const SimulationResult r = simulate(dopri_at(tol));
+    return r.status == RunStatus::Armed && std::abs(rel_error(r, rep.reference_arming_time_s)) <= kAccuracy;
+  };
+  double tol = 0, looser = 0;
+  bool found = false;
+  for (double t : {1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10}) {
+    tol = t;
+    if ((found = dopri_accurate(t))) break;
+    looser = t;
   }
+  if (found && looser > 0) tol = refine(tol, looser, dopri_accurate);
+  const SimulationInput dopri = dopri_at(tol);
+  const TimedRun dopri_run = timed_run(dopri);
+  rep.dopri_rel_tol = tol;
+  rep.arming_time_rel_error = rel_error(dopri_run.result, rep.reference_arming_time_s);
 
-  // Coarsest step whose accuracy matches the event-driven core (or the floor, if none does).
+  // Coarsest step whose accuracy matches the event-driven core (or the floor, if none does):
+  // halvings first, then refined between the accurate step and the inaccurate one before it.
   const double target = std::max(std::abs(rep.arming_time_rel_error), kErrorFloor);
-  double step = kRk4StartStep;
-  TimedRun rk4_run;
+  auto rk4_accurate = [&](double h) {
+    const SimulationResult r = simulate(with_rk4(nominal, h));
+    return r.status == RunStatus::Armed && std::abs(rel_error(r, rep.reference_arming_time_s)) <= target;
+  };
+  double step = kRk4StartStep, coarser = 0;
   for (;;) {
-    rk4_run = timed_run(with_rk4(nominal, step));
-    rep.rk4_arming_time_rel_error = rel_error(rk4_run.result, rep.reference_arming_time_s);
-    const bool accurate = rk4_run.result.status == RunStatus::Armed && std::abs(rep.rk4_arming_time_rel_error) <= target;
-    if (accurate || step <= kRk4FloorStep) break;
+    if ((found = rk4_accurate(step)) || step <= kRk4FloorStep) break;
+    coarser = step;
     step = std::max(step / 2, kRk4FloorStep);
   }
+  if (found && coarser > 0) step = refine(step, coarser, rk4_accurate);
+  const TimedRun rk4_run = timed_run(with_rk4(nominal, step));
+  rep.rk4_arming_time_rel_error = rel_error(rk4_run.result, rep.reference_arming_time_s);
   rep.rk4_step = step;
 
   rep.repeats = opt.repeats > 0 ? opt.repeats

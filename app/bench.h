@@ -30,9 +30,12 @@ struct BenchReport {
 /// Runs the benchmark on `nominal` (its model options are overridden per method). Throws
 /// std::runtime_error when the reference run does not arm, since no error can then be measured.
 ///
+/// DOPRI5 tolerance choice: the first of 1e-4, 1e-5, ..., 1e-10 whose arming time is within 1e-6 of
+/// the reference, refined towards the next looser decade by four geometric bisections.
 /// RK4 step choice: starting at 0.2, the step is halved until |rk4 error| <= max(|DOPRI5 error|, 1e-7)
-/// or the step reaches the floor 1e-5 (the floor is tried last), so the speedup compares runs of
-/// matched accuracy where RK4 can reach it.
+/// or the step reaches the floor 1e-5 (the floor is tried last), then refined towards the last
+/// inaccurate step by four geometric bisections. So the speedup compares the two methods at the
+/// coarsest settings (to 4-15 %) that meet the same accuracy.
 BenchReport run_bench(const SimulationInput& nominal, const BenchOptions& opt);
 
 /// The report as one JSON object with the BenchReport member names as keys.
