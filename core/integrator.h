@@ -105,12 +105,15 @@ struct IntegratorStats {
 ///   void guards(const State& y, double t, double* g, double* companions) const;
 ///       // companions[kCompanions*i + k], +inf where guard i has no part k
 ///   double companion(int i, int k, const State& y, double t) const;
+///   bool has_companions(int i) const;              // optional: false where guard i is smooth
 /// Such a guard can dip below zero and come back between two samples (a trajectory that cuts a
 /// corner of the region), while the part through whose zero the trajectory entered still changes
 /// sign: when part k falls through zero across a sub-interval whose end samples of g_i are both
 /// positive, its root is located and, if g_i <= 0 there (to the restart tolerance), reported as
 /// guard i's event with EventHit::companion = k (docs/model.md, event location). The earliest such
-/// root over all guards and parts, and genuine crossings, wins.
+/// root over all guards and parts, and genuine crossings, wins (on equal times the lower guard index).
+/// Only the guards with has_companions(i) (all guards, when the system does not say) are watched
+/// this way, and guards() needs to write companions only for those.
 ///
 /// Usage: restart(sys, t0, y0); then repeatedly hit = advance(sys, t_end, observer); on an event
 /// apply the jump and call restart(new_sys, hit.t, y_after_jump).  Call restart whenever the system
@@ -147,14 +150,18 @@ class EventIntegrator {
     have_step_ = false;
     probe_pending_ = false;
     first_proposal_ = 0;
-    const double zero_tol = guard_zero_tol(y);
-    std::array<double, kMaxGuards> gv{};
-    std::array<double, kMaxGuards * kCompanions> cv{};
-    eval_guards(sys, y, t, gv, cv);
-    c_prev_ = cv;
+    n_with_companions_ = 0;
     for (int i = 0; i < n; ++i) {
-      const double g = gv[i];
-      g_prev_[i] = g;
+      const Crossing c = sys.crossing(i);
+      fires_rising_[i] = c != Crossing::Falling;
+      fires_falling_[i] = c != Crossing::Rising;
+      has_companions_[i] = guard_has_companions(sys, i);
+      if (has_companions_[i]) with_companions_[n_with_companions_++] = i;
+    }
+    const double zero_tol = guard_zero_tol(y);
+    eval_guards(sys, y, t, g_prev_, companions_[c_now_].data());
+    for (int i = 0; i < n; ++i) {
+      const double g = g_prev_[i];
       ref_[i] = std::fabs(g) <= zero_tol ? 0 : (g > 0 ? 1 : -1);
       if (ref_[i] == 0) probe_pending_ = true;
     }
@@ -234,6 +241,23 @@ class EventIntegrator {
   /// is carried over) would be armed only after its genuine crossing and miss it.
   static constexpr std::array<double, 3> kProbeFractions{1e-6, 1e-4, 1e-2};
 
+  /// Systems whose guards() gives companions (see the class comment).
+  template <class Sys>
+  static constexpr bool kGivesCompanions =
+      requires(const Sys& sys, const State& y, double t, double* g) { sys.guards(y, t, g, g); };
+
+  /// Whether the integrator watches guard i's companions (see the class comment).
+  template <class Sys>
+  static bool guard_has_companions(const Sys& sys, int i) {
+    if constexpr (!kGivesCompanions<Sys>) {
+      return false;
+    } else if constexpr (requires { sys.has_companions(i); }) {
+      return sys.has_companions(i);
+    } else {
+      return true;
+    }
+  }
+
   double guard_zero_tol(const State& y) const {
     double m = 0;
     for (double v : y) m = std::max(m, std::fabs(v));
@@ -253,28 +277,36 @@ class EventIntegrator {
   template <class Sys, class StateAt, class Sample>
   EventHit scan(const Sys& sys, double limit, int n_samples, int n_probe, Sample&& sample, StateAt&& state_at,
                 const State* y_limit) {
+    // Only the entries of the n_guards_ guards (and of their companions) are ever read: the
+    // buffers are not initialised, this runs at every sample.
     std::array<double, kMaxGuards> s_a;
-    s_a.fill(t_);
+    std::fill_n(s_a.begin(), n_guards_, t_);
     State ys{};
-    std::array<double, kMaxGuards> g{};
-    std::array<double, kMaxGuards * kCompanions> cg{};
+    std::array<double, kMaxGuards> g;
+    // Companions at the last sample and at this one: the two buffers swap roles after each sample.
+    double* c_prev = companions_[c_now_].data();
+    double* cg = companions_[1 - c_now_].data();
+    bool unarmed = n_probe > 0;  // probes are scheduled only when a guard is unarmed
     for (int k = 0; k <= n_samples; ++k) {
       const double s_b = k < n_samples ? sample(k) : limit;
       if (k < n_probe) {
-        bool any = false;
-        for (int i = 0; i < n_guards_ && !any; ++i) any = ref_[i] == 0;
-        if (!any) continue;
+        if (!unarmed) continue;
+        unarmed = false;
         state_at(s_b, ys);
         const double zero_tol = guard_zero_tol(ys);
         for (int i = 0; i < n_guards_; ++i) {
           if (ref_[i] != 0) continue;
           const double gi = sys.guard(i, ys, s_b);
-          if (std::fabs(gi) > zero_tol) ref_[i] = gi > 0 ? 1 : -1;
+          if (std::fabs(gi) > zero_tol)
+            ref_[i] = gi > 0 ? 1 : -1;
+          else
+            unarmed = true;
           g_prev_[i] = gi;
           s_a[i] = s_b;
           // The companions' bracket starts at this probe too.
-          if constexpr (requires { sys.companion(i, 0, ys, s_b); })
-            for (int q = 0; q < kCompanions; ++q) c_prev_[kCompanions * i + q] = sys.companion(i, q, ys, s_b);
+          if constexpr (kGivesCompanions<Sys>)
+            if (has_companions_[i])
+              for (int q = 0; q < kCompanions; ++q) c_prev[kCompanions * i + q] = sys.companion(i, q, ys, s_b);
         }
         continue;
       }
@@ -284,30 +316,35 @@ class EventIntegrator {
         state_at(s_b, ys);
       const double zero_tol = guard_zero_tol(ys);
       EventHit best;
+      // Earliest event first, the lower guard index on equal times (the order of the guards).
+      auto earlier = [&best](double te, int i) {
+        return !best.found || te < best.t || (te == best.t && i < best.guard);
+      };
       eval_guards(sys, ys, s_b, g, cg);
       for (int i = 0; i < n_guards_; ++i) {
-        if (ref_[i] == 0) continue;
-        const Crossing c = sys.crossing(i);
-        const bool rising = ref_[i] < 0 && g[i] >= 0 && c != Crossing::Falling;
-        const bool falling = ref_[i] > 0 && g[i] <= 0 && c != Crossing::Rising;
+        const bool rising = ref_[i] < 0 && g[i] >= 0 && fires_rising_[i];
+        const bool falling = ref_[i] > 0 && g[i] <= 0 && fires_falling_[i];
         if (rising || falling) {
           const double te = locate(sys, i, s_a[i], s_b, g_prev_[i], g[i], state_at);
-          if (!best.found || te < best.t) best = EventHit{true, i, te, {}, -1};
-        } else if (ref_[i] > 0 && c != Crossing::Rising) {
-          // Hidden crossing: a smooth part fell through zero while both samples of the guard
-          // stayed positive. The trajectory entered the region there if the guard is <= 0 at the
-          // part's root (every part is <= the guard, so it cannot have entered before the first
-          // part reached zero; TOMS 748 finds a root of the part, the first one unless the part
-          // itself crosses three times within the sub-interval).
-          for (int k = 0; k < kCompanions; ++k) {
-            const int j = kCompanions * i + k;
-            if (!(c_prev_[j] > 0 && cg[j] <= 0)) continue;
-            const double te = locate_companion(sys, i, k, s_a[i], s_b, c_prev_[j], cg[j], state_at);
-            if (best.found && te >= best.t) continue;
-            State yr;
-            state_at(te, yr);
-            if (sys.guard(i, yr, te) <= guard_zero_tol(yr)) best = EventHit{true, i, te, {}, k};
-          }
+          if (earlier(te, i)) best = EventHit{true, i, te, {}, -1};
+        }
+      }
+      for (int m = 0; m < n_with_companions_; ++m) {
+        // Hidden crossing: a smooth part fell through zero while both samples of the guard
+        // stayed positive. The trajectory entered the region there if the guard is <= 0 at the
+        // part's root (every part is <= the guard, so it cannot have entered before the first
+        // part reached zero; TOMS 748 finds a root of the part, the first one unless the part
+        // itself crosses three times within the sub-interval).
+        const int i = with_companions_[m];
+        if (!(ref_[i] > 0 && fires_falling_[i]) || g[i] <= 0) continue;  // unarmed, or a genuine crossing
+        for (int q = 0; q < kCompanions; ++q) {
+          const int j = kCompanions * i + q;
+          if (!(c_prev[j] > 0 && cg[j] <= 0)) continue;
+          const double te = locate_companion(sys, i, q, s_a[i], s_b, c_prev[j], cg[j], state_at);
+          if (!earlier(te, i)) continue;
+          State yr;
+          state_at(te, yr);
+          if (sys.guard(i, yr, te) <= guard_zero_tol(yr)) best = EventHit{true, i, te, {}, q};
         }
       }
       if (best.found) {
@@ -326,28 +363,25 @@ class EventIntegrator {
         g_prev_[i] = g[i];
         s_a[i] = s_b;
       }
-      c_prev_ = cg;
+      std::swap(c_prev, cg);
+      c_now_ = 1 - c_now_;
     }
     return EventHit{false, -1, limit, ys};
   }
 
   /// All guard values at (t, y): through System::guards(y, t, out) when the system offers it (so
-  /// guards can share work, e.g. one constraint solve), else one System::guard call per guard.
-  /// and their companions (+inf where a system or a guard has none).
+  /// guards can share work, e.g. one constraint solve), else one System::guard call per guard;
+  /// and the companions of the guards that have them (the other entries of c are left as they are).
   template <class Sys>
-  void eval_guards(const Sys& sys, const State& y, double t, std::array<double, kMaxGuards>& g,
-                   std::array<double, kMaxGuards * kCompanions>& c) const {
-    if constexpr (requires { sys.guards(y, t, g.data(), c.data()); }) {
+  void eval_guards(const Sys& sys, const State& y, double t, std::array<double, kMaxGuards>& g, double* c) const {
+    if constexpr (kGivesCompanions<Sys>) {
       static_assert(requires { sys.companion(0, 0, y, t); },
                     "a System that gives companions in guards() must also offer companion(i, k, y, t)");
-      sys.guards(y, t, g.data(), c.data());
+      sys.guards(y, t, g.data(), c);
+    } else if constexpr (requires { sys.guards(y, t, g.data()); }) {
+      sys.guards(y, t, g.data());
     } else {
-      if constexpr (requires { sys.guards(y, t, g.data()); }) {
-        sys.guards(y, t, g.data());
-      } else {
-        for (int i = 0; i < n_guards_; ++i) g[i] = sys.guard(i, y, t);
-      }
-      c.fill(std::numeric_limits<double>::infinity());
+      for (int i = 0; i < n_guards_; ++i) g[i] = sys.guard(i, y, t);
     }
   }
 
@@ -549,8 +583,15 @@ class EventIntegrator {
   // Guard values at the current point t_ and reference signs (-1, +1; 0 = not yet armed).
   int n_guards_ = 0;
   std::array<double, kMaxGuards> g_prev_{};
-  std::array<double, kMaxGuards * kCompanions> c_prev_{};  // companions at the current point (+inf: none)
+  // Companions at the current point (companions_[c_now_]; the other buffer is scratch for scan).
+  std::array<std::array<double, kMaxGuards * kCompanions>, 2> companions_{};
+  int c_now_ = 0;
   std::array<signed char, kMaxGuards> ref_{};
+  // Per guard, fixed at restart: which crossings count (System::crossing) and whether its
+  // companions are watched; with_companions_ lists those guards.
+  std::array<bool, kMaxGuards> fires_rising_{}, fires_falling_{}, has_companions_{};
+  int n_with_companions_ = 0;
+  std::array<int, kMaxGuards> with_companions_{};
 };
 
 }  // namespace sadfor

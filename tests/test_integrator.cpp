@@ -478,6 +478,12 @@ struct Corner {
   }
 };
 
+/// Corner that says which guards have companions (the integrator then watches only those).
+struct DeclaredCorner : Corner {
+  bool corner_has_parts = true;
+  bool has_companions(int i) const { return i == 0 && corner_has_parts; }
+};
+
 }  // namespace
 
 TEST_CASE("a non-smooth guard that dips below zero between samples is found through its companions",
@@ -537,6 +543,18 @@ TEST_CASE("a non-smooth guard that dips below zero between samples is found thro
   SECTION("without companions the samples miss the region") {
     sys.with_companions = false;
     CHECK_FALSE(first_event(6.0).found);
+  }
+  SECTION("a system may declare which guards have companions; only those are watched") {
+    DeclaredCorner declared;
+    EventIntegrator integ(s);
+    integ.restart(declared, 0.0, kY0);
+    const auto h = integ.advance(declared, 100.0);
+    REQUIRE(h.found);
+    CHECK(h.companion == 0);
+    CHECK(std::fabs(h.t - 3.0) < 1e-10);
+    declared.corner_has_parts = false;  // guards() still gives the parts, but they are not watched
+    integ.restart(declared, 0.0, kY0);
+    CHECK_FALSE(integ.advance(declared, 6.0).found);
   }
   SECTION("a part crossing beside the region (the guard positive at its root) is no event") {
     sys.leave = 2.9;
