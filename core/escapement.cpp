@@ -67,24 +67,6 @@ EscapementGeometry make_escapement(const EscapementDesign& d) {
   return g;
 }
 
-SurfaceContact surface_contact(const EscapementGeometry& G, Surface s, double st, double ct, double sp, double cp) {
-  SurfaceContact k{};
-  k.sin_theta = st;
-  k.cos_theta = ct;
-  const double s_pt = sp * ct - cp * st;  // sin(phi - theta)
-  const double c_pt = cp * ct + sp * st;  // cos(phi - theta)
-  const double ca = G.cos_alpha(s), sa = G.sin_alpha(s);
-  // eq. (M4): f = n.T - n.P with n = (-sin theta, cos theta), P the arm tip.
-  k.f = G.b * s_pt - G.a * st + G.c * sa;
-  k.gap = EscapementGeometry::kappa(s) * k.f;
-  k.A = G.b * c_pt;
-  k.D = G.a * ct + G.b * c_pt;
-  k.g = EscapementGeometry::sigma(s) * (k.D - G.c * ca);  // eq. (M6): D = c cos(alpha) + sigma*g
-  k.Bw = G.b * s_pt;
-  k.Cp = G.c * sa - k.f;
-  return k;
-}
-
 SurfaceContact surface_contact(const EscapementGeometry& G, Surface s, double phi, double psi) {
   const double theta = psi + G.arm_offset(s) + G.alpha(s);
   return surface_contact(G, s, std::sin(theta), std::cos(theta), std::sin(phi), std::cos(phi));

@@ -62,9 +62,26 @@ struct SurfaceContact {
 SurfaceContact surface_contact(const EscapementGeometry& g, Surface s, double phi_tip, double psi);
 
 /// surface_contact with the sines and cosines of phi_tip and of the surface angle theta already
-/// known (callers evaluating many teeth share them).
-SurfaceContact surface_contact(const EscapementGeometry& g, Surface s, double sin_theta, double cos_theta,
-                               double sin_phi, double cos_phi);
+/// known (callers evaluating many teeth share them). Inline: a caller that needs only some of the
+/// fields (the guards: gap and g for each candidate tooth) gets only those computed.
+inline SurfaceContact surface_contact(const EscapementGeometry& G, Surface s, double st, double ct, double sp,
+                                      double cp) {
+  SurfaceContact k{};
+  k.sin_theta = st;
+  k.cos_theta = ct;
+  const double s_pt = sp * ct - cp * st;  // sin(phi - theta)
+  const double c_pt = cp * ct + sp * st;  // cos(phi - theta)
+  const double ca = G.cos_alpha(s), sa = G.sin_alpha(s);
+  // eq. (M4): f = n.T - n.P with n = (-sin theta, cos theta), P the arm tip.
+  k.f = G.b * s_pt - G.a * st + G.c * sa;
+  k.gap = EscapementGeometry::kappa(s) * k.f;
+  k.A = G.b * c_pt;
+  k.D = G.a * ct + G.b * c_pt;
+  k.g = EscapementGeometry::sigma(s) * (k.D - G.c * ca);  // eq. (M6): D = c cos(alpha) + sigma*g
+  k.Bw = G.b * s_pt;
+  k.Cp = G.c * sa - k.f;
+  return k;
+}
 
 /// Sine and cosine of the direction angle of surface `to` from those of surface `from` at the same
 /// pallet angle (angle addition with sin_dth, cos_dth).

@@ -155,13 +155,14 @@ struct ModeSystem {
     return sh;
   }
 
-  /// Guard i at y (dimensionless), given what the guards share; with companions != nullptr also its
-  /// kCompanions smooth parts (EventIntegrator): for Penetration the three parts of
-  /// penetration_guard (gap, -g, g - face: the surface line, the arm-tip line, the far-end line),
-  /// +inf for the other guards.
+  /// Only the Penetration guards are not smooth (EventIntegrator companions).
+  bool has_companions(int i) const { return g[i].kind == GuardKind::Penetration; }
+
+  /// Guard i at y (dimensionless), given what the guards share; for a Penetration guard with
+  /// companions != nullptr also its kCompanions smooth parts (EventIntegrator), the three parts of
+  /// penetration_guard (gap, -g, g - face: the surface line, the arm-tip line, the far-end line).
+  /// The other guards have none and leave companions alone.
   double value(int i, const State& y, const Shared& sh, double* companions = nullptr) const {
-    if (companions)
-      for (int k = 0; k < kCompanions; ++k) companions[k] = std::numeric_limits<double>::infinity();
     const GuardSpec& s = g[i];
     const EscapementGeometry& E = m->esc;
     const SurfaceContact& k = sh.c.contact;
@@ -190,13 +191,11 @@ struct ModeSystem {
         const int si = static_cast<int>(s.surface);
         const double cj = tooth_cos[s.tooth_mod], sj = tooth_sin[s.tooth_mod];
         const double spj = sh.sp * cj + sh.cp * sj, cpj = sh.cp * cj - sh.sp * sj;  // phi + j*pitch
-        const SurfaceContact kt = surface_contact(E, s.surface, sh.st[si], sh.ct[si], spj, cpj);
-        if (companions) {
-          companions[0] = kt.gap / E.b;
-          companions[1] = -kt.g / E.b;
-          companions[2] = (kt.g - E.face_length(s.surface)) / E.b;
-        }
-        return penetration_guard(E, s.surface, kt) / E.b;
+        const SurfaceContact kt = surface_contact(E, s.surface, sh.st[si], sh.ct[si], spj, cpj);  // gap, g only
+        const double parts[kCompanions] = {kt.gap / E.b, -kt.g / E.b, (kt.g - E.face_length(s.surface)) / E.b};
+        if (companions) std::copy(parts, parts + kCompanions, companions);
+        // penetration_guard(E, s.surface, kt) / E.b: dividing by b > 0 commutes with the maximum.
+        return std::max(std::max(parts[0], parts[1]), parts[2]);
       }
       case GuardKind::Refresh: return (y[0] - phi_ref) - 25.0 * deg;
     }
@@ -225,7 +224,8 @@ struct ModeSystem {
 
   /// Part k of guard i (located when the guard may have dipped below zero between samples).
   double companion(int i, int k, const State& y, double) const {
-    double c[kCompanions];
+    double c[kCompanions] = {std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity(),
+                             std::numeric_limits<double>::infinity()};  // guards without parts
     value(i, y, shared(y), c);
     return c[k];
   }
