@@ -158,6 +158,19 @@ struct ModeSystem {
   /// Only the Penetration guards are not smooth (EventIntegrator companions).
   bool has_companions(int i) const { return g[i].kind == GuardKind::Penetration; }
 
+  /// The Penetration guard of spec s (and its parts, when companions != nullptr; see value).
+  double penetration(const GuardSpec& s, const Shared& sh, double* companions) const {
+    const EscapementGeometry& E = m->esc;
+    const int si = static_cast<int>(s.surface);
+    const double cj = tooth_cos[s.tooth_mod], sj = tooth_sin[s.tooth_mod];
+    const double spj = sh.sp * cj + sh.cp * sj, cpj = sh.cp * cj - sh.sp * sj;  // phi + j*pitch
+    const SurfaceContact kt = surface_contact(E, s.surface, sh.st[si], sh.ct[si], spj, cpj);  // gap, g only
+    const double parts[kCompanions] = {kt.gap / E.b, -kt.g / E.b, (kt.g - E.face_length(s.surface)) / E.b};
+    if (companions) std::copy(parts, parts + kCompanions, companions);
+    // penetration_guard(E, s.surface, kt) / E.b: dividing by b > 0 commutes with the maximum.
+    return std::max(std::max(parts[0], parts[1]), parts[2]);
+  }
+
   /// Guard i at y (dimensionless), given what the guards share; for a Penetration guard with
   /// companions != nullptr also its kCompanions smooth parts (EventIntegrator), the three parts of
   /// penetration_guard (gap, -g, g - face: the surface line, the arm-tip line, the far-end line).
@@ -187,16 +200,7 @@ struct ModeSystem {
       case GuardKind::SlideFlip: return (k.Bw + sh.c.dpsi * k.Cp) / E.b;
       case GuardKind::LeverFlip: return k.A / E.b;
       case GuardKind::Wedge: return k.D / E.b - kWedgeRatio;
-      case GuardKind::Penetration: {
-        const int si = static_cast<int>(s.surface);
-        const double cj = tooth_cos[s.tooth_mod], sj = tooth_sin[s.tooth_mod];
-        const double spj = sh.sp * cj + sh.cp * sj, cpj = sh.cp * cj - sh.sp * sj;  // phi + j*pitch
-        const SurfaceContact kt = surface_contact(E, s.surface, sh.st[si], sh.ct[si], spj, cpj);  // gap, g only
-        const double parts[kCompanions] = {kt.gap / E.b, -kt.g / E.b, (kt.g - E.face_length(s.surface)) / E.b};
-        if (companions) std::copy(parts, parts + kCompanions, companions);
-        // penetration_guard(E, s.surface, kt) / E.b: dividing by b > 0 commutes with the maximum.
-        return std::max(std::max(parts[0], parts[1]), parts[2]);
-      }
+      case GuardKind::Penetration: return penetration(s, sh, companions);
       case GuardKind::Refresh: return (y[0] - phi_ref) - 25.0 * deg;
     }
     return 1.0;
@@ -205,7 +209,10 @@ struct ModeSystem {
   /// All guards and companions at once (the integrator prefers this, so they share one Shared).
   void guards(const State& y, double, double* out, double* companions) const {
     const Shared sh = shared(y);
-    for (int i = 0; i < n; ++i) out[i] = value(i, y, sh, &companions[kCompanions * i]);
+    // The candidate teeth are half of the guards: their loop body is the penetration guard itself.
+    for (int i = 0; i < n; ++i)
+      out[i] = g[i].kind == GuardKind::Penetration ? penetration(g[i], sh, &companions[kCompanions * i])
+                                                   : value(i, y, sh);
   }
 
   /// One guard (used when the integrator locates a root); the shared part only for the guards that
