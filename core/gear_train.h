@@ -8,6 +8,10 @@
 // gear, with L_d = R_b tan(nu), L_p = r_b tan(nu) the tangency-to-pitch-point distances.
 #pragma once
 
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
 #include <Eigen/Core>
 
 namespace sadfor {
@@ -42,6 +46,20 @@ inline MeshPoint mesh_point(const MeshGeometry& m, double s, int k) {
 
 /// Cell index of arc s: floor((s - x_cell) / p_b).
 int mesh_cell(const MeshGeometry& m, double s);
+
+/// Guard of the mesh-branch boundaries at x = k p_b, k integer (x = s - x_cell: the hand-overs;
+/// x = s: the pitch points): pi times the distance of u = x/p_b from the nearest integer, with the
+/// sign alternating from one unit interval to the next. This triangle wave has the zeros and signs
+/// of sin(pi u) and its slope +-pi at the zeros (the restart tolerance sees the same band around
+/// a zero), is continuous (the integrator brackets its zeros) and costs a floor, not a sine: it is
+/// evaluated at every sample of every step.
+inline double mesh_boundary_guard(double x, double p_b) {
+  const double u = x / p_b;
+  const double k = std::floor(u);
+  const double d = std::min(u - k, (k + 1) - u);  // exact near both ends of the interval
+  // k counts teeth passed, far inside the range of long long.
+  return static_cast<long long>(k) % 2 == 0 ? std::numbers::pi * d : -std::numbers::pi * d;
+}
 
 /// Sign factor sigma of the tooth friction (docs eq. (G3)): the friction moment is
 /// +sigma*mu*F*l_d on the driver and -sigma*mu*F*l_p on the driven gear (forward senses).

@@ -187,7 +187,7 @@ struct ModeSystem {
         const MeshGeometry& mg = s.mesh == 1 ? m->mesh1 : m->mesh2;
         const double arc = s.mesh == 1 ? mesh1_arc(*m, y[0]) : mesh2_arc(*m, y[0]);
         const double x = s.kind == GuardKind::MeshHandOver ? arc - mg.x_cell : arc;
-        return std::sin(pi * x / mg.p_b);
+        return mesh_boundary_guard(x, mg.p_b);
       }
       case GuardKind::TrainStop: return y[1];
       case GuardKind::PalletStop: return y[3];

@@ -1,7 +1,7 @@
 // Tests of core/gear_train.{h,cpp}: the involute meshes built from paper Table 4 (contact ratio,
 // path of contact, pitch-point distances), the tooth-friction sign and power around the pitch
-// point, and the plate-frame mesh directions.  Reference values are hand computations written out
-// here from the Table 4 data.
+// point, the mesh boundary guard, and the plate-frame mesh directions.  Reference values are hand
+// computations written out here from the Table 4 data.
 #include <catch2/catch.hpp>
 
 #include <cmath>
@@ -178,5 +178,36 @@ TEST_CASE("MeshFrame directions and arms", "[gear][frame]") {
       CHECK(mom == Approx(m.r_b).epsilon(3e-5));
     }
     CHECK(c.s_n == -c.s_d);
+  }
+}
+
+// Guards mesh_boundary_guard, the MeshHandOver/MeshPitch guard function (docs/model.md §9.2): a
+// triangle wave in u = x/p_b with the zeros and signs of sin(pi u), slope +-pi at the zeros (as
+// the sine's) and continuous (|change| <= pi |du| everywhere, also across its zeros and peaks).
+TEST_CASE("the mesh boundary guard has the zeros and signs of sin(pi x / p_b)", "[gear][guard]") {
+  for (const Table4Mesh* t : {&kMesh1, &kMesh2}) {
+    const double p = build(*t).p_b;
+    INFO("p_b = " << p);
+    for (int k = -6; k <= 6; ++k) {
+      CHECK(std::fabs(mesh_boundary_guard(k * p, p)) <= 1e-14);
+      // Either side of the zero: the sine's sign and, to first order, its value.
+      for (double du : {1e-9, 1e-6, 1e-3}) {
+        for (double side : {-1.0, 1.0}) {
+          const double x = (k + side * du) * p;
+          const double tri = mesh_boundary_guard(x, p), sine = std::sin(kPi * x / p);
+          CHECK((tri > 0) == (sine > 0));
+          CHECK(tri == Approx(sine).epsilon(1e-6 + du * du * 2));
+        }
+      }
+    }
+    const double du = 1e-3;
+    double prev = mesh_boundary_guard(-6.0 * p, p);
+    for (double u = -6.0 + du; u <= 6.0; u += du) {
+      const double tri = mesh_boundary_guard(u * p, p), sine = std::sin(kPi * u);
+      if (std::fabs(sine) > 1e-9) CHECK((tri > 0) == (sine > 0));
+      CHECK(std::fabs(tri - prev) <= kPi * du * (1 + 1e-9));
+      CHECK(std::fabs(tri) <= kPi / 2 + 1e-12);
+      prev = tri;
+    }
   }
 }
