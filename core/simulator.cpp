@@ -242,13 +242,17 @@ struct ModeSystem {
 /// exactly zero, so that the direction of the next motion is decided by the forces, not by noise.
 double snap_zero(double rate_per_omega) { return std::abs(rate_per_omega) < 1e-12 ? 0.0 : rate_per_omega; }
 
-/// Teeth whose tips lie in the sector [lo, hi] (rad, escapement frame) for tooth-0 angle phi.
+/// Teeth whose tips lie in the sector [lo, hi] (rad, escapement frame) for tooth-0 angle phi, among
+/// the N + 1 teeth from the one just before lo. The tip angle phi + j*pitch does not decrease with j
+/// (also in floating point), so the teeth in the sector are consecutive and the first one past hi
+/// ends the search.
 template <class F>
 void for_teeth_in(const EscapementGeometry& E, double phi, double lo, double hi, F&& f) {
   const int base = static_cast<int>(std::floor((lo - phi) / E.pitch));
   for (int j = base; j <= base + E.n_teeth; ++j) {
     const double a = phi + j * E.pitch;
-    if (a >= lo && a <= hi) f(j);
+    if (a > hi) break;
+    if (a >= lo) f(j);
   }
 }
 
