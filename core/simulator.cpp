@@ -155,13 +155,27 @@ struct ModeSystem {
     return sh;
   }
 
-  /// Guard i at y (dimensionless), given what the guards share; with companions != nullptr also its
-  /// kCompanions smooth parts (EventIntegrator): for Penetration the three parts of
-  /// penetration_guard (gap, -g, g - face: the surface line, the arm-tip line, the far-end line),
-  /// +inf for the other guards.
+  /// Only the Penetration guards are not smooth (EventIntegrator companions).
+  bool has_companions(int i) const { return g[i].kind == GuardKind::Penetration; }
+
+  /// The Penetration guard of spec s (and its parts, when companions != nullptr; see value).
+  double penetration(const GuardSpec& s, const Shared& sh, double* companions) const {
+    const EscapementGeometry& E = m->esc;
+    const int si = static_cast<int>(s.surface);
+    const double cj = tooth_cos[s.tooth_mod], sj = tooth_sin[s.tooth_mod];
+    const double spj = sh.sp * cj + sh.cp * sj, cpj = sh.cp * cj - sh.sp * sj;  // phi + j*pitch
+    const SurfaceContact kt = surface_contact(E, s.surface, sh.st[si], sh.ct[si], spj, cpj);  // gap, g only
+    const double parts[kCompanions] = {kt.gap / E.b, -kt.g / E.b, (kt.g - E.face_length(s.surface)) / E.b};
+    if (companions) std::copy(parts, parts + kCompanions, companions);
+    // penetration_guard(E, s.surface, kt) / E.b: dividing by b > 0 commutes with the maximum.
+    return std::max(std::max(parts[0], parts[1]), parts[2]);
+  }
+
+  /// Guard i at y (dimensionless), given what the guards share; for a Penetration guard with
+  /// companions != nullptr also its kCompanions smooth parts (EventIntegrator), the three parts of
+  /// penetration_guard (gap, -g, g - face: the surface line, the arm-tip line, the far-end line).
+  /// The other guards have none and leave companions alone.
   double value(int i, const State& y, const Shared& sh, double* companions = nullptr) const {
-    if (companions)
-      for (int k = 0; k < kCompanions; ++k) companions[k] = std::numeric_limits<double>::infinity();
     const GuardSpec& s = g[i];
     const EscapementGeometry& E = m->esc;
     const SurfaceContact& k = sh.c.contact;
@@ -173,7 +187,7 @@ struct ModeSystem {
         const MeshGeometry& mg = s.mesh == 1 ? m->mesh1 : m->mesh2;
         const double arc = s.mesh == 1 ? mesh1_arc(*m, y[0]) : mesh2_arc(*m, y[0]);
         const double x = s.kind == GuardKind::MeshHandOver ? arc - mg.x_cell : arc;
-        return std::sin(pi * x / mg.p_b);
+        return mesh_boundary_guard(x, mg.p_b);
       }
       case GuardKind::TrainStop: return y[1];
       case GuardKind::PalletStop: return y[3];
@@ -186,18 +200,7 @@ struct ModeSystem {
       case GuardKind::SlideFlip: return (k.Bw + sh.c.dpsi * k.Cp) / E.b;
       case GuardKind::LeverFlip: return k.A / E.b;
       case GuardKind::Wedge: return k.D / E.b - kWedgeRatio;
-      case GuardKind::Penetration: {
-        const int si = static_cast<int>(s.surface);
-        const double cj = tooth_cos[s.tooth_mod], sj = tooth_sin[s.tooth_mod];
-        const double spj = sh.sp * cj + sh.cp * sj, cpj = sh.cp * cj - sh.sp * sj;  // phi + j*pitch
-        const SurfaceContact kt = surface_contact(E, s.surface, sh.st[si], sh.ct[si], spj, cpj);
-        if (companions) {
-          companions[0] = kt.gap / E.b;
-          companions[1] = -kt.g / E.b;
-          companions[2] = (kt.g - E.face_length(s.surface)) / E.b;
-        }
-        return penetration_guard(E, s.surface, kt) / E.b;
-      }
+      case GuardKind::Penetration: return penetration(s, sh, companions);
       case GuardKind::Refresh: return (y[0] - phi_ref) - 25.0 * deg;
     }
     return 1.0;
@@ -206,7 +209,10 @@ struct ModeSystem {
   /// All guards and companions at once (the integrator prefers this, so they share one Shared).
   void guards(const State& y, double, double* out, double* companions) const {
     const Shared sh = shared(y);
-    for (int i = 0; i < n; ++i) out[i] = value(i, y, sh, &companions[kCompanions * i]);
+    // The candidate teeth are half of the guards: their loop body is the penetration guard itself.
+    for (int i = 0; i < n; ++i)
+      out[i] = g[i].kind == GuardKind::Penetration ? penetration(g[i], sh, &companions[kCompanions * i])
+                                                   : value(i, y, sh);
   }
 
   /// One guard (used when the integrator locates a root); the shared part only for the guards that
@@ -225,7 +231,8 @@ struct ModeSystem {
 
   /// Part k of guard i (located when the guard may have dipped below zero between samples).
   double companion(int i, int k, const State& y, double) const {
-    double c[kCompanions];
+    double c[kCompanions] = {std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity(),
+                             std::numeric_limits<double>::infinity()};  // guards without parts
     value(i, y, shared(y), c);
     return c[k];
   }
@@ -235,13 +242,17 @@ struct ModeSystem {
 /// exactly zero, so that the direction of the next motion is decided by the forces, not by noise.
 double snap_zero(double rate_per_omega) { return std::abs(rate_per_omega) < 1e-12 ? 0.0 : rate_per_omega; }
 
-/// Teeth whose tips lie in the sector [lo, hi] (rad, escapement frame) for tooth-0 angle phi.
+/// Teeth whose tips lie in the sector [lo, hi] (rad, escapement frame) for tooth-0 angle phi, among
+/// the N + 1 teeth from the one just before lo. The tip angle phi + j*pitch does not decrease with j
+/// (also in floating point), so the teeth in the sector are consecutive and the first one past hi
+/// ends the search.
 template <class F>
 void for_teeth_in(const EscapementGeometry& E, double phi, double lo, double hi, F&& f) {
   const int base = static_cast<int>(std::floor((lo - phi) / E.pitch));
   for (int j = base; j <= base + E.n_teeth; ++j) {
     const double a = phi + j * E.pitch;
-    if (a >= lo && a <= hi) f(j);
+    if (a > hi) break;
+    if (a >= lo) f(j);
   }
 }
 
