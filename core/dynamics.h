@@ -52,6 +52,8 @@ struct Branch {
   /// from the contact arcs.
   bool mesh_frozen = false;
   int k1 = 0, k2 = 0, side1 = -1, side2 = -1;
+
+  bool operator==(const Branch&) const = default;
 };
 
 struct Kinematics {

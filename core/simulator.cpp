@@ -74,23 +74,39 @@ struct GuardSpec {
 };
 
 /// Right-hand side of one mode in dimensionless time tau = omega t (rates divided by omega).
-void mode_rhs(const Model& m, const Branch& br, double w, const State& y, State& dy) {
-  const Dynamics d = evaluate(m, br, {y[0], y[1] * w, y[2], y[3] * w}, w);
+Dynamics mode_rhs(const Model& m, const Branch& br, double w, const State& y, State& dy) {
+  Dynamics d = evaluate(m, br, {y[0], y[1] * w, y[2], y[3] * w}, w);
   const double w2 = w * w;
   dy[0] = y[1];
   dy[1] = d.phidd / w2;
   dy[2] = br.coupled ? d.dpsi * y[1] : y[3];
   dy[3] = d.psidd / w2;
   dy[4] = -d.friction_power / (w2 * w * kEnergyScale);
+  return d;
 }
 
 /// The right-hand side with the mesh branch held for one step (see EventIntegrator::frozen): the
 /// hand-overs and pitch points are discontinuities at known wheel angles, stopped at by guards.
+/// The last right-hand side a run's steps evaluated, with its inputs. DOPRI5's last stage of an
+/// accepted step is its end point, which the observer is then called at: the observer reuses the
+/// evaluation when the state and the branch are exactly those (so the forces are bit-identical)
+/// instead of evaluating the same point again. One per run (HybridRun), never shared.
+struct LastEvaluation {
+  bool valid = false;
+  State y{};
+  Branch br;
+  Dynamics d;
+};
+
 struct FrozenRhs {
   const Model* m;
   Branch br;
   double w;
-  void rhs(const State& y, State& dy, double) const { mode_rhs(*m, br, w, y, dy); }
+  LastEvaluation* last = nullptr;  ///< where each evaluation is recorded (may be null)
+  void rhs(const State& y, State& dy, double) const {
+    const Dynamics d = mode_rhs(*m, br, w, y, dy);
+    if (last) *last = LastEvaluation{true, y, br, d};
+  }
 };
 
 /// One smooth mode of the hybrid system, as seen by the integrator. Pure: all members const.
@@ -103,6 +119,7 @@ struct ModeSystem {
   std::array<GuardSpec, kMaxGuards> g{};
   const double* tooth_cos = nullptr;  ///< cos(j*pitch), j = 0..N-1
   const double* tooth_sin = nullptr;
+  LastEvaluation* last = nullptr;  ///< handed to each step's FrozenRhs (a memo, see LastEvaluation)
 
   void add(GuardKind k, Crossing c, int mesh = 0, Surface s = Surface::Entrance, int tooth = 0) {
     const int N = m->esc.n_teeth;
@@ -114,7 +131,7 @@ struct ModeSystem {
   void rhs(const State& y, State& dy, double) const { mode_rhs(*m, br, w, y, dy); }
 
   FrozenRhs frozen_at(const State& y) const {
-    FrozenRhs f{m, br, w};
+    FrozenRhs f{m, br, w, last};
     freeze_mesh_branch(*m, f.br, y[0]);
     return f;
   }
@@ -299,6 +316,9 @@ class HybridRun {
   const SimulationInput& in_;
   RunOptions opt_;
   Model m_;
+  /// Written by the steps' right-hand sides, read by observe (mutable: make_system, const, hands
+  /// its address to the mode).
+  mutable LastEvaluation last_;
   std::vector<double> tooth_cos_, tooth_sin_;
   double w_;
   EventIntegrator integ_;
@@ -330,6 +350,7 @@ ModeSystem HybridRun::make_system(const State& y) const {
   ModeSystem s{&m_, br_, w_, y[0]};
   s.tooth_cos = tooth_cos_.data();
   s.tooth_sin = tooth_sin_.data();
+  s.last = &last_;
   const EscapementGeometry& E = m_.esc;
   s.add(GuardKind::Arming, Crossing::Rising);
   for (int mesh = 1; mesh <= 2; ++mesh) {
@@ -396,7 +417,11 @@ bool HybridRun::check_passage(double phi, int& skipped) {
 }
 
 void HybridRun::observe(double tau, const State& y) {
-  const Dynamics d = eval(br_, y);
+  // evaluate() would look the mesh branch up at y the same way, so with an equal branch and state
+  // the recorded step-end evaluation is the very result it would return.
+  Branch br = br_;
+  freeze_mesh_branch(m_, br, y[0]);
+  const Dynamics d = last_.valid && last_.y == y && last_.br == br ? last_.d : evaluate(m_, br, kin(y), w_);
   res_.max_F12_N = std::max(res_.max_F12_N, d.F12);
   res_.max_F23_N = std::max(res_.max_F23_N, d.F23);
   res_.max_Pn_N = std::max(res_.max_Pn_N, d.Pn);
