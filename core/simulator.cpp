@@ -335,12 +335,14 @@ class HybridRun {
   std::array<bool, 64> touched_{};
   double exit_crossing_ = 0;
   double psi0_ = 0;
-  // First step after an impact. The step proposal carried over from the free flight before it
-  // (often max_step) suits the new segment badly and is rejected once or twice; the segment after
-  // the previous impact of the same class (surface, plastic or rebound) is a far better guess, the
-  // escapement repeats its cycle. Indexed by surface + 2*(rebound); 0 = none yet.
-  std::array<double, 4> impact_step_{};
-  int impact_class_ = -1;  ///< class of the current post-impact segment, -1 if it is not one
+  // First step after an impact or a train stop. The step proposal carried over from the segment
+  // before (often max_step after a free flight, or a coupled phase's long step before the recoil
+  // reverses) suits the new segment badly and is rejected once or twice; the segment after the
+  // previous event of the same class is a far better guess, the escapement repeats its cycle.
+  // Classes: impacts surface + 2*(rebound), 0..3; train stops 4 + surface while coupled, 6 free.
+  // 0 = none yet.
+  std::array<double, 7> restart_step_{};
+  int restart_class_ = -1;  ///< class of the current segment, -1 if it is not one of these
   static int ring(int j) { return ((j % 64) + 64) % 64; }
   /// Advances next_to_leave_ past every tooth whose tip has left; false (with the tooth) on a skip.
   bool check_passage(double phi, int& skipped);
@@ -603,9 +605,9 @@ SimulationResult HybridRun::run() {
       return done();
     }
     const GuardSpec gs = sys.g[hit.guard];
-    if (impact_class_ >= 0) {
-      impact_step_[impact_class_] = integ_.first_step_proposal();
-      impact_class_ = -1;
+    if (restart_class_ >= 0) {
+      restart_step_[restart_class_] = integ_.first_step_proposal();
+      restart_class_ = -1;
     }
     double first_step = 0;  // keep the integrator's proposal
     std::string why;
@@ -632,6 +634,8 @@ SimulationResult HybridRun::run() {
           return done();
         }
         br_.dir_train = d;
+        restart_class_ = br_.coupled ? 4 + static_cast<int>(br_.surface) : 6;
+        first_step = restart_step_[restart_class_];
         break;
       }
       case GuardKind::PalletStop:
@@ -691,8 +695,8 @@ SimulationResult HybridRun::run() {
           finish(res_, RunStatus::Stalled, why, tau, y);
           return done();
         }
-        impact_class_ = static_cast<int>(gs.surface) + (br_.coupled ? 0 : 2);
-        first_step = impact_step_[impact_class_];
+        restart_class_ = static_cast<int>(gs.surface) + (br_.coupled ? 0 : 2);
+        first_step = restart_step_[restart_class_];
         break;
       }
       case GuardKind::Refresh:
