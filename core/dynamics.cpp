@@ -70,7 +70,7 @@ void freeze_mesh_branch(const Model& m, Branch& br, double phi) {
 namespace {
 
 Dynamics evaluate_with(const Model& m, const Branch& br, const Kinematics& kin, double w, const Constraint* pre,
-                       bool bound_only = false) {
+                       bool bound_only = false, double* torque_bounds = nullptr) {
   const BodyMasses& B = m.mass;
   const PlateLayout& L = m.layout;
   const EscapementGeometry& E = m.esc;
@@ -224,16 +224,18 @@ Dynamics evaluate_with(const Model& m, const Branch& br, const Kinematics& kin, 
       beta = std::max(beta, row[i]);
       a_max = std::max(a_max, a[i]);
     }
-    if (beta < 1.0) {
+    // beta <= 1/2 also bounds the fixed point's own error (D8): after stopping at a change of
+    // 1e-13 sum T it is within beta/(1 - beta) * 1e-13 sum T <= 1e-13 sum T of the exact torques,
+    // so the evaluated P is within ~1e-13 spread of the exact P and the margin below covers it.
+    if (beta <= 0.5) {
       const double tau = a_max / (1.0 - beta);
       double low = s0.P, spread = std::abs(s0.P);
       for (int j = 0; j < 4; ++j) {
         const double tbar = a[j] + row[j] * tau;
+        if (torque_bounds) torque_bounds[j] = tbar;
         low += std::min(sj[j].P, 0.0) * tbar;
         spread += std::abs(sj[j].P) * tbar;
       }
-      // The margin covers the fixed point's own tolerance: the evaluated P is within ~1e-13 of the
-      // exact one, so a bound this far above zero also proves the evaluated P positive.
       if (low > 1e-9 * spread) {
         d.Pn = low;
         d.pn_is_bound = true;
@@ -303,8 +305,8 @@ Dynamics evaluate(const Model& m, const Branch& br, const Kinematics& kin, doubl
 }
 
 double separation_force(const Model& m, const Branch& br, const Kinematics& kin, double w, const Constraint& c,
-                        bool* is_bound) {
-  const Dynamics d = evaluate_with(m, br, kin, w, &c, true);
+                        bool* is_bound, double* torque_bounds) {
+  const Dynamics d = evaluate_with(m, br, kin, w, &c, true, torque_bounds);
   if (is_bound) *is_bound = d.pn_is_bound;
   return d.Pn;
 }

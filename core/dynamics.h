@@ -96,8 +96,11 @@ Dynamics evaluate(const Model& m, const Branch& br, const Kinematics& k, double 
 /// bound of docs/model.md (D10), formed without resolving the bearing friction, already proves
 /// P > 0, that bound (<= P; *is_bound = true); else P itself from evaluate. So the value has P's
 /// sign everywhere and equals P wherever the bound cannot decide (in particular near P = 0).
+/// torque_bounds (4 values, N*m; rotor, gear 2, wheel, pallet) receives the upper bounds Tbar of
+/// the bearing-friction torques whenever they were formed (beta <= 1/2), whether or not they
+/// certified P > 0; it is left alone otherwise.
 double separation_force(const Model& m, const Branch& br, const Kinematics& k, double omega, const Constraint& c,
-                        bool* is_bound = nullptr);
+                        bool* is_bound = nullptr, double* torque_bounds = nullptr);
 
 /// Kinetic energy in the rotating frame (J) and the work done by the centrifugal field since t = 0.
 double kinetic_energy(const Model& m, const Kinematics& k);

@@ -281,6 +281,7 @@ TEST_CASE("evaluate with a solved constraint equals evaluate", "[dynamics][E5]")
 // a fair share at three times that friction (138 of 382), so that both paths are exercised.
 TEST_CASE("separation force: a lower bound of P with P's sign", "[dynamics][D10]") {
   int tensile = 0;
+  double max_ratio = 0;  // largest T / Tbar: how tight the bound gets
   for (double mu : {0.1, 0.3}) {
     SimulationInput in;
     in.model.mu = mu;
@@ -293,10 +294,20 @@ TEST_CASE("separation force: a lower bound of P with P's sign", "[dynamics][D10]
       const Kinematics k = kin_of(x, w);
       const Branch br = consistent_branch(m, true, x.s, k);
       const Constraint c = solve_constraint(m.esc, x.s, k.phi + br.tooth * m.esc.pitch, false);
-      const double P = evaluate(m, br, k, w, c).Pn;
+      const Dynamics full = evaluate(m, br, k, w, c);
+      const double P = full.Pn;
       bool is_bound = false;
-      const double low = separation_force(m, br, k, w, c, &is_bound);
+      double tbar[4] = {-1, -1, -1, -1};
+      const double low = separation_force(m, br, k, w, c, &is_bound, tbar);
       INFO("mu " << mu << ", " << to_string(x.s) << " phi " << x.phi / kDeg << ", P " << P << ", bound " << low);
+      // The torque bounds the certificate rests on hold for the resolved torques T = mu rho |R|.
+      const double T[4] = {mu * m.rho1 * full.R1, mu * m.rho2 * full.R2, mu * m.rho3 * full.R3, mu * m.rhop * full.Rp};
+      for (int i = 0; i < 4; ++i) {
+        INFO("bearing " << i << ": T " << T[i] << ", Tbar " << tbar[i]);
+        CHECK(tbar[i] >= 0);  // formed (beta <= 1/2 at these frictions)
+        CHECK(T[i] <= tbar[i] * (1 + 1e-12));
+        max_ratio = std::max(max_ratio, T[i] / tbar[i]);
+      }
       if (is_bound) {
         CHECK(low > 0);
         CHECK(low <= P);
@@ -313,4 +324,6 @@ TEST_CASE("separation force: a lower bound of P with P's sign", "[dynamics][D10]
     CHECK(certified > (mu < 0.2 ? 0.9 : 0.25) * compressive);
   }
   CHECK(tensile > 10);
+  INFO("largest T / Tbar " << max_ratio);
+  CHECK(max_ratio > 0.5);  // the bound is not vacuous: some torque comes within a factor 2 of it
 }
