@@ -166,7 +166,7 @@ std::string bench_to_text(const BenchReport& r) {
   char buf[1024];
   std::snprintf(buf, sizeof buf,
                 "reference arming time   %.12g s (DOPRI5, rel_tol 1e-12, abs_tol 1e-15)\n"
-                "event-driven DOPRI5     %.4g sims/s, arming-time rel. error %.3g (rel_tol %.0e)\n"
+                "event-driven DOPRI5     %.4g sims/s, arming-time rel. error %.3g (rel_tol %.3g)\n"
                 "RK4 baseline            %.4g sims/s, arming-time rel. error %.3g, step %.6g (tau)\n"
                 "speedup                 %.3g x\n"
                 "repeats per batch       %d (median of batches)\n",

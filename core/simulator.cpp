@@ -109,7 +109,9 @@ struct FrozenRhs {
   }
 };
 
-/// One smooth mode of the hybrid system, as seen by the integrator. Pure: all members const.
+/// One smooth mode of the hybrid system, as seen by the integrator. All members are const; the only
+/// thing its use writes is the run's LastEvaluation memo, through `last`, from each step's
+/// right-hand side.
 struct ModeSystem {
   const Model* m;
   Branch br;

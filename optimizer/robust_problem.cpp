@@ -63,6 +63,7 @@ SimulationInput RobustPalletProblem::input_for(const std::vector<double>& x, std
   in.design.lambda_deg = x.at(1);
   in.design.L_prime_mm = x.at(2);
   in.design.has_pallet_angles = false;
+  in.design.teeth_between = 0;  // NT follows each candidate's own geometry (docs/model.md 2.5)
   in.launch = spec_.scenarios.at(k).launch;
   in.model.restitution = spec_.scenarios.at(k).restitution;
   return in;
