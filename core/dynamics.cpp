@@ -41,7 +41,7 @@ Model make_model(const SimulationInput& in) {
   m.s1_0 = m.mesh1.x_cell + t.mesh1_phase * m.mesh1.p_b;
   m.s2_0 = m.mesh2.x_cell + t.mesh2_phase * m.mesh2.p_b;
   m.psi_c = t.pallet_com_angle_deg * deg;
-  for (Surface s : {Surface::Entrance, Surface::Exit}) {
+  for (Surface s : {Surface::Entrance, Surface::Exit, Surface::EntranceEnd, Surface::ExitEnd}) {
     const double off = m.psi_c - m.esc.alpha(s) - m.esc.arm_offset(s);
     m.sin_pc[static_cast<int>(s)] = std::sin(off);
     m.cos_pc[static_cast<int>(s)] = std::cos(off);

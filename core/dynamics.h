@@ -31,7 +31,7 @@ struct Model {
   double phi_cut;              ///< PHICUTD = working angle * N31, rad
   double s1_0, s2_0;           ///< contact arcs of the two meshes at phi = phi0
   double psi_c;                ///< direction of the pallet centre of mass from the entrance arm
-  double sin_pc[2], cos_pc[2]; ///< of psi_c - alpha - arm offset per surface: the centre of mass from theta
+  double sin_pc[4], cos_pc[4]; ///< of psi_c - alpha - arm offset per surface: the centre of mass from theta
   double J_train;              ///< frictionless train inertia reduced to the wheel (I_STOR)
   double r_O1, r_O2, r_O3, r_O4;  ///< distances of the four pivots from the spin axis, m
 };

@@ -7,7 +7,25 @@
 
 namespace sadfor {
 
-const char* to_string(Surface s) { return s == Surface::Entrance ? "entrance" : "exit"; }
+const char* to_string(Surface s) {
+  switch (s) {
+    case Surface::Entrance: return "entrance";
+    case Surface::Exit: return "exit";
+    case Surface::EntranceEnd: return "entrance_end";
+    case Surface::ExitEnd: return "exit_end";
+  }
+  return "unknown";
+}
+
+const char* describe(Surface s) {
+  switch (s) {
+    case Surface::Entrance: return "entrance working face";
+    case Surface::Exit: return "exit working face";
+    case Surface::EntranceEnd: return "end of the entrance arm";
+    case Surface::ExitEnd: return "end of the exit arm";
+  }
+  return "unknown surface";
+}
 
 namespace {
 // Anchor points of the construction (docs/model.md 2.3): Table 1 (L' = 2.30 mm, lambda = 94.574 deg,
@@ -56,6 +74,7 @@ EscapementGeometry make_escapement(const EscapementDesign& d) {
   g.pitch = 2.0 * units::pi / d.n_teeth;
   g.face_en = d.face_length_en_mm * mm;
   g.face_ex = d.face_length_ex_mm * mm;
+  g.end_depth = d.arm_end_depth_mm * mm;
   g.phi_start = d.phi_start_deg * deg;
   g.sin_en = std::sin(g.alpha_en);
   g.cos_en = std::cos(g.alpha_en);
@@ -92,6 +111,18 @@ double penetration_guard(const EscapementGeometry& G, Surface s, const SurfaceCo
   if (parts[2] > parts[i]) i = 2;
   if (active) *active = i;
   return parts[i];
+}
+
+double penetration_depth(const EscapementGeometry& G, Surface s, double phi, double psi) {
+  return std::max(0.0, -penetration_guard(G, arm_of(s), phi, psi));
+}
+
+double gap_acceleration(const EscapementGeometry& G, Surface s, const SurfaceContact& k, double phidot,
+                        double psidot, double phidd, double psidd) {
+  // eq. (E6): d/dt of f' = A phi' - D psi' with dA = -Bw (dphi - dpsi), dD = dA - a sin(theta) dpsi.
+  const double rel = phidot - psidot;
+  const double fdd = k.A * phidd - k.D * psidd - k.Bw * rel * rel + G.a * k.sin_theta * psidot * psidot;
+  return EscapementGeometry::kappa(s) * fdd;
 }
 
 namespace {

@@ -12,8 +12,19 @@
 
 namespace sadfor {
 
-enum class Surface { Entrance = 0, Exit = 1 };
+/// The contact surfaces of the pallet. Each arm has its working face (the line through its arm tip
+/// inclined at alpha to the arm) and its end face: the line through the same arm tip perpendicular
+/// to the working face, which closes the arm's solid at the tip (docs/model.md 2.6). A tooth that
+/// reaches an arm from beyond its tip strikes the end face.
+enum class Surface { Entrance = 0, Exit = 1, EntranceEnd = 2, ExitEnd = 3 };
 const char* to_string(Surface s);
+/// A phrase for messages: "entrance working face", "end of the exit arm", ...
+const char* describe(Surface s);
+/// The arm a surface belongs to: its working face (Entrance or Exit).
+constexpr Surface arm_of(Surface s) { return s == Surface::EntranceEnd ? Surface::Entrance : (s == Surface::ExitEnd ? Surface::Exit : s); }
+/// The end face of an arm (of its working face or of itself).
+constexpr Surface end_of(Surface s) { return arm_of(s) == Surface::Entrance ? Surface::EntranceEnd : Surface::ExitEnd; }
+constexpr bool is_end_face(Surface s) { return s == Surface::EntranceEnd || s == Surface::ExitEnd; }
 
 /// Pallet dimensions constructed from lambda and L' (docs/model.md section 2.3, fitted to Table 5).
 struct PalletConstruction {
@@ -28,23 +39,60 @@ struct EscapementGeometry {
   int n_teeth;
   int teeth_between;  ///< NT: as given, or tooth_pitches_between when the design leaves it 0
   double face_en, face_ex;                     ///< usable surface lengths from the arm tip, m
+  double end_depth;                            ///< depth of the arms' end faces behind the working faces, m
   double phi_start;                            ///< rad
   double sin_en, cos_en, sin_ex, cos_ex;       ///< sines and cosines of alpha_en, alpha_ex
   /// Sine and cosine of theta_exit - theta_entrance = alpha_ex - lambda - alpha_en, the angle between
   /// the two surface directions (the same at every psi).
   double sin_dth, cos_dth;
 
-  double sin_alpha(Surface s) const { return s == Surface::Entrance ? sin_en : sin_ex; }
-  double cos_alpha(Surface s) const { return s == Surface::Entrance ? cos_en : cos_ex; }
+  // An end face is a surface line through the same arm tip at alpha' = alpha - 90 deg (direction
+  // u' = -n of its working face, normal n' = u), docs/model.md 2.6: sin alpha' = -cos alpha,
+  // cos alpha' = sin alpha.
+  double sin_alpha(Surface s) const {
+    switch (s) {
+      case Surface::Entrance: return sin_en;
+      case Surface::Exit: return sin_ex;
+      case Surface::EntranceEnd: return -cos_en;
+      case Surface::ExitEnd: return -cos_ex;
+    }
+    return 0;
+  }
+  double cos_alpha(Surface s) const {
+    switch (s) {
+      case Surface::Entrance: return cos_en;
+      case Surface::Exit: return cos_ex;
+      case Surface::EntranceEnd: return sin_en;
+      case Surface::ExitEnd: return sin_ex;
+    }
+    return 0;
+  }
 
-  double alpha(Surface s) const { return s == Surface::Entrance ? alpha_en : alpha_ex; }
+  double alpha(Surface s) const {
+    const double a = arm_of(s) == Surface::Entrance ? alpha_en : alpha_ex;
+    return is_end_face(s) ? a - 0.5 * 3.14159265358979323846 : a;
+  }
   /// Arm angle offset from psi: 0 for the entrance arm, -lambda for the exit arm.
-  double arm_offset(Surface s) const { return s == Surface::Entrance ? 0.0 : -lambda; }
-  double face_length(Surface s) const { return s == Surface::Entrance ? face_en : face_ex; }
-  /// kappa: sign that turns the signed distance f into a gap (> 0 on the wheel's free side).
-  static double kappa(Surface s) { return s == Surface::Entrance ? -1.0 : 1.0; }
-  /// sigma: the contact lies beyond the arm tip (+1, entrance) or inside it (-1, exit) along u.
-  static double sigma(Surface s) { return s == Surface::Entrance ? 1.0 : -1.0; }
+  double arm_offset(Surface s) const { return arm_of(s) == Surface::Entrance ? 0.0 : -lambda; }
+  /// Length of a surface from its arm tip: the working faces' usable lengths, the end faces' depth.
+  double face_length(Surface s) const {
+    if (is_end_face(s)) return end_depth;
+    return s == Surface::Entrance ? face_en : face_ex;
+  }
+  /// kappa: sign that turns the signed distance f into a gap (> 0 on the wheel's free side). An end
+  /// face has its arm's kappa (docs/model.md 2.6).
+  static double kappa(Surface s) { return arm_of(s) == Surface::Entrance ? -1.0 : 1.0; }
+  /// sigma: the contact lies beyond the arm tip (+1, entrance) or inside it (-1, exit) along u; an
+  /// end face runs along -u' at the entrance and +u' at the exit.
+  static double sigma(Surface s) {
+    switch (s) {
+      case Surface::Entrance: return 1.0;
+      case Surface::Exit: return -1.0;
+      case Surface::EntranceEnd: return -1.0;
+      case Surface::ExitEnd: return 1.0;
+    }
+    return 0;
+  }
 };
 
 EscapementGeometry make_escapement(const EscapementDesign& d);
@@ -84,8 +132,8 @@ inline SurfaceContact surface_contact(const EscapementGeometry& G, Surface s, do
   return k;
 }
 
-/// Sine and cosine of the direction angle of surface `to` from those of surface `from` at the same
-/// pallet angle (angle addition with sin_dth, cos_dth).
+/// Sine and cosine of the direction angle of the other working face from those of working face
+/// `from` at the same pallet angle (angle addition with sin_dth, cos_dth).
 inline void other_surface_direction(const EscapementGeometry& g, Surface from, double sin_from, double cos_from,
                                     double& sin_to, double& cos_to) {
   const double sd = from == Surface::Entrance ? g.sin_dth : -g.sin_dth;
@@ -102,13 +150,25 @@ double tip_crossing_half_angle(const EscapementGeometry& g);
 /// 0 when the circles do not cross.
 int tooth_pitches_between(const EscapementGeometry& g);
 
-/// Penetration guard: max(gap, -g, g - face_length); negative iff the tip is inside the region
-/// behind the working face. Continuous, so its zero crossings can be located by bracketing.
+/// Penetration guard of a working face: max(gap, -g, g - face_length); negative iff the tip is
+/// inside the region behind the working face (the arm's solid). Its parts are the working face
+/// (0), the arm's end face (1) and the far-end line (2). Continuous, so its zero crossings can be
+/// located by bracketing.
 double penetration_guard(const EscapementGeometry& g, Surface s, double phi_tip, double psi,
                          int* active_component = nullptr);
 /// The same from a contact already computed for surface s.
 double penetration_guard(const EscapementGeometry& g, Surface s, const SurfaceContact& k,
                          int* active_component = nullptr);
+
+/// Depth of a tooth tip inside the solid of the arm of surface s (m): the distance to the nearest
+/// boundary of the region behind the working face, -penetration_guard, and 0 outside it.
+double penetration_depth(const EscapementGeometry& g, Surface s, double phi_tip, double psi);
+
+/// Second time derivative of the gap kappa*f of a tip against surface s in free motion (m/s^2),
+/// from the rates and accelerations of both bodies (docs/model.md (E6)):
+/// f'' = A phi'' - D psi'' - Bw (phi' - psi')^2 + a sin(theta) psi'^2.
+double gap_acceleration(const EscapementGeometry& g, Surface s, const SurfaceContact& k, double phidot,
+                        double psidot, double phidd, double psidd);
 
 /// The coupled-motion constraint f(phi, psi) = 0 solved for psi, with d psi/d phi and d2 psi/d phi2.
 struct Constraint {

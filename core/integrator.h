@@ -99,6 +99,8 @@ struct IntegratorStats {
 ///   int num_guards() const;                        // 0..kMaxGuards
 ///   double guard(int i, const State& y, double t) const;
 ///   Crossing crossing(int i) const;
+/// and optionally
+///   double step_bound(const State& y) const;       // largest DOPRI5 step from y (with max_step)
 ///
 /// Optionally a System offers companions, for guards that are not smooth: a guard that is the
 /// maximum of up to kCompanions smooth parts (a region indicator) gives the parts,
@@ -429,7 +431,10 @@ class EventIntegrator {
       ++evals;
       step_rhs.rhs(y, dydt, t);
     };
-    const double max_dt = settings_.max_step > 0 ? settings_.max_step : std::numeric_limits<double>::infinity();
+    double max_dt = settings_.max_step > 0 ? settings_.max_step : std::numeric_limits<double>::infinity();
+    // A system may bound the step from its state (the simulator: how far its bodies may move
+    // between two guard samples, so that no guard can enter and leave a region unseen).
+    if constexpr (requires { sys.step_bound(x_new_); }) max_dt = std::min(max_dt, sys.step_bound(x_new_));
     double dt = std::min(dt_, max_dt);
     State out, dxdt_out, xerr;
     bool rejected = false;

@@ -118,6 +118,7 @@ void check_design(Checker& c, const EscapementDesign& d, const TrainDesign& t) {
                std::to_string(d.n_teeth - 2) + "]");
   c.positive("design.face_length_en_mm", d.face_length_en_mm);
   c.positive("design.face_length_ex_mm", d.face_length_ex_mm);
+  c.positive("design.arm_end_depth_mm", d.arm_end_depth_mm);
   c.open("design.phi_start_deg", d.phi_start_deg, 90, 180);
 
   // The pallet pivot journal must stay clear of the wheel's tip circle, whatever the pallet shape.
@@ -215,7 +216,7 @@ void check_model(Checker& c, const ModelOptions& o) {
   c.open_closed("model.rel_tol", o.rel_tol, 0, 1e-2);
   c.positive("model.abs_tol", o.abs_tol);
   c.open_closed("model.rk4_step", o.rk4_step, 0, 0.1);
-  c.non_negative("model.rest_velocity", o.rest_velocity);
+  c.open("model.rest_gap_nm", o.rest_gap_nm, 1e-3, 1e3);
   c.at_least("model.max_rebounds", o.max_rebounds, 0);
   c.at_least("model.max_events", o.max_events, 1);
   c.positive("model.max_revolutions", o.max_revolutions);

@@ -29,6 +29,9 @@ struct EscapementDesign {
   int teeth_between = 0;
   double face_length_en_mm = 1.6;  ///< usable length of the entrance working surface from the arm tip
   double face_length_ex_mm = 1.6;  ///< usable length of the exit working surface from the arm tip
+  /// Depth of each arm's end face (the flat closing the arm at its tip, perpendicular to the working
+  /// face) behind the working face; a tooth sliding down an end face that far locks (jam).
+  double arm_end_depth_mm = 0.5;
   double phi_start_deg = 139.0;    ///< PHID: wheel angle of the engaged tooth at t = 0 (entrance contact)
 };
 
@@ -97,8 +100,11 @@ struct ModelOptions {
   double rel_tol = 1e-9;      ///< DOPRI5 relative tolerance
   double abs_tol = 1e-12;     ///< DOPRI5 absolute tolerance (dimensionless state, see docs/model.md)
   double rk4_step = 2e-3;     ///< RK4 fixed step in dimensionless time tau = omega*t
-  double rest_velocity = 1e-6;  ///< rebound approach speed (dimensionless, v/(omega*b)) below which an impact is plastic
-  int max_rebounds = 60;      ///< rebounds of one contact before it is treated as plastic (no Zeno)
+  /// A Newton rebound whose predicted flight would rise less than this above the face (nm) ends the
+  /// rebound sequence: the Zeno sequence it starts is over within the event resolution and the
+  /// contact continues coupled, as after a plastic impact (docs/model.md 7, rebound sequences).
+  double rest_gap_nm = 1.0;
+  int max_rebounds = 200;     ///< rebounds of one contact before it is treated as plastic (e_r near 1)
   int max_events = 200000;    ///< event limit per run
   double max_revolutions = 2000.0;  ///< time limit in projectile revolutions
   /// true: a tooth that leaves the pallet without touching a surface ends the run (status

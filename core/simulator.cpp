@@ -9,6 +9,7 @@
 #include "core/dynamics.h"
 #include "core/impact.h"
 #include "core/integrator.h"
+#include "core/rebound.h"
 #include "core/units.h"
 
 namespace sadfor {
@@ -16,9 +17,11 @@ namespace sadfor {
 const char* to_string(RunStatus s) {
   switch (s) {
     case RunStatus::Armed: return "armed";
+    case RunStatus::Runaway: return "runaway";
     case RunStatus::Stalled: return "stalled";
     case RunStatus::ToothSkip: return "tooth_skip";
     case RunStatus::Jam: return "jam";
+    case RunStatus::Penetration: return "penetration";
     case RunStatus::EventLimit: return "event_limit";
     case RunStatus::TimeLimit: return "time_limit";
   }
@@ -30,6 +33,8 @@ const char* to_string(Phase p) {
     case Phase::EntranceCoupled: return "entrance_coupled";
     case Phase::ExitCoupled: return "exit_coupled";
     case Phase::Free: return "free";
+    case Phase::EntranceEndCoupled: return "entrance_end_coupled";
+    case Phase::ExitEndCoupled: return "exit_end_coupled";
   }
   return "unknown";
 }
@@ -138,6 +143,17 @@ struct ModeSystem {
     return f;
   }
 
+  /// Largest step from y (docs/model.md 11, sampling): between two guard samples (a third of a
+  /// step) no tooth tip may move relative to the pallet by more than a quarter of the shorter
+  /// working face, so that no tip can pass through an arm's solid between samples. The tip's
+  /// speed relative to the pallet, per omega, is at most b |phi'| + (a + b) |psi'|.
+  double step_bound(const State& y) const {
+    const EscapementGeometry& E = m->esc;
+    const double speed = E.b * std::abs(y[1]) + (E.a + E.b) * std::abs(y[3]);
+    const double travel = 0.25 * std::min(E.face_en, E.face_ex);
+    return speed > 0 ? 3.0 * travel / speed : std::numeric_limits<double>::infinity();
+  }
+
   int num_guards() const { return n; }
   Crossing crossing(int i) const { return g[i].crossing; }
 
@@ -154,17 +170,23 @@ struct ModeSystem {
     Shared sh;
     sh.sp = std::sin(y[0]);
     sh.cp = std::cos(y[0]);
-    // One surface direction from the constraint (coupled: the engaged surface) or from psi (free:
-    // the entrance surface), the other from it by angle addition.
-    const Surface s0 = br.coupled ? br.surface : Surface::Entrance;
+    // One working-face direction from the constraint (coupled: the engaged surface's arm) or from
+    // psi (free: the entrance face), the other from it by angle addition.
+    const Surface s0 = br.coupled ? arm_of(br.surface) : Surface::Entrance;
     const int i0 = static_cast<int>(s0), i1 = 1 - i0;
     if (br.coupled) {
       // The engaged tip at phi + tooth*pitch, by angle addition.
       const int j = ((br.tooth % E.n_teeth) + E.n_teeth) % E.n_teeth;
       const double sj = tooth_sin[j], cj = tooth_cos[j];
       sh.c = solve_constraint_from(E, br.surface, sh.sp * cj + sh.cp * sj, sh.cp * cj - sh.sp * sj);
-      sh.st[i0] = sh.c.contact.sin_theta;
-      sh.ct[i0] = sh.c.contact.cos_theta;
+      if (is_end_face(br.surface)) {
+        // An end face runs at theta - 90 deg (docs/model.md 2.6): theta = theta' + 90 deg.
+        sh.st[i0] = sh.c.contact.cos_theta;
+        sh.ct[i0] = -sh.c.contact.sin_theta;
+      } else {
+        sh.st[i0] = sh.c.contact.sin_theta;
+        sh.ct[i0] = sh.c.contact.cos_theta;
+      }
     } else {
       const double th = y[2] + E.arm_offset(s0) + E.alpha(s0);
       sh.st[i0] = std::sin(th);
@@ -257,6 +279,10 @@ struct ModeSystem {
   }
 };
 
+/// With RK4 a rebound flight must span this many fixed steps to be resolved (its guards are checked
+/// at step ends only); a shorter one ends the rebound sequence like a flight below rest_gap.
+constexpr double kRk4FlightSteps = 4.0;
+
 /// Post-impact rates within round-off of zero (a sticking plastic impact stops both bodies) are
 /// exactly zero, so that the direction of the next motion is decided by the forces, not by noise.
 double snap_zero(double rate_per_omega) { return std::abs(rate_per_omega) < 1e-12 ? 0.0 : rate_per_omega; }
@@ -310,6 +336,11 @@ class HybridRun {
   int start_direction(Branch br, const State& y) const;
   int pallet_start_direction(Branch br, const State& y) const;
   void observe(double tau, const State& y);
+  /// Deepest tip inside a pallet solid at y (m), with the tooth and arm (contact invariant, 9.6).
+  double deepest_penetration(const State& y, int& tooth, Surface& arm) const;
+  /// The gap rate (per omega b) and gap acceleration (per omega^2 b) of tooth `tooth` against
+  /// surface s in free motion at y (after an impact: the rebound flight's start, (E6)).
+  void free_gap_motion(Surface s, int tooth, const State& y, double& rate, double& accel) const;
   void finish(SimulationResult& r, RunStatus st, const std::string& msg, double tau, const State& y);
   void enter_coupled(Surface s, int tooth, State& y);
   void enter_free(State& y);
@@ -328,6 +359,15 @@ class HybridRun {
   SimulationResult res_;
   double impact_loss_ = 0;
   int rebounds_ = 0;
+  /// Set by a rebound the integrator must see (0: none): the time from the impact to its flight's
+  /// apex, where the first step after it ends so that the struck contact's guard is armed there.
+  double rebound_apex_tau_ = 0;
+  /// Contact invariant (9.6): tolerance (m) and the first sample that exceeded it.
+  double pen_tol_ = 0;
+  bool violated_ = false;
+  double violation_tau_ = 0, violation_depth_ = 0;
+  int violation_tooth_ = 0;
+  Surface violation_arm_ = Surface::Entrance;
   // Tooth-skip detection: every tooth must touch a working surface before its tip leaves the pallet
   // (passes the exit crossing of the tip circle and the arm-tip circle). Teeth leave in decreasing
   // index order; touched_ is a ring of flags indexed by tooth mod 64.
@@ -341,13 +381,13 @@ class HybridRun {
   // before (often max_step after a free flight, or a coupled phase's long step before the recoil
   // reverses) suits the new segment badly and is rejected once or twice; the segment after the
   // previous event of the same class is a far better guess, the escapement repeats its cycle.
-  // Classes: impacts surface + 2*(rebound), 0..3; train stops 4 + surface while coupled, 6 free.
+  // Classes: impacts surface + 4*(rebound), 0..7; train stops 8 + surface while coupled, 12 free.
   // 0 = none yet.
-  std::array<double, 7> restart_step_{};
+  std::array<double, 13> restart_step_{};
   int restart_class_ = -1;  ///< class of the current segment, -1 if it is not one of these
   static int ring(int j) { return ((j % 64) + 64) % 64; }
   /// Advances next_to_leave_ past every tooth whose tip has left; false (with the tooth) on a skip.
-  bool check_passage(double phi, int& skipped);
+  bool check_passage(double phi, double tau, int& skipped);
 };
 
 ModeSystem HybridRun::make_system(const State& y) const {
@@ -375,7 +415,7 @@ ModeSystem HybridRun::make_system(const State& y) const {
     for (Surface surf : {Surface::Entrance, Surface::Exit}) {
       const double lo = surf == Surface::Entrance ? en_lo : ex_lo, hi = surf == Surface::Entrance ? en_hi : ex_hi;
       for_teeth_in(E, y[0], lo, hi, [&](int j) {
-        if (!(surf == br_.surface && j == br_.tooth)) s.add(GuardKind::Penetration, Crossing::Falling, 0, surf, j);
+        if (!(surf == arm_of(br_.surface) && j == br_.tooth)) s.add(GuardKind::Penetration, Crossing::Falling, 0, surf, j);
       });
     }
   } else {
@@ -403,10 +443,14 @@ int HybridRun::pallet_start_direction(Branch br, const State& y) const {
   return 0;
 }
 
-bool HybridRun::check_passage(double phi, int& skipped) {
+bool HybridRun::check_passage(double phi, double tau, int& skipped) {
   const EscapementGeometry& E = m_.esc;
   while (phi + next_to_leave_ * E.pitch > exit_crossing_) {
     if (!touched_[ring(next_to_leave_)]) {
+      if (res_.tooth_skips == 0) {
+        res_.first_skip_time_s = tau / w_;
+        res_.first_skip_cycle = res_.cycles;
+      }
       ++res_.tooth_skips;
       if (in_.model.stop_on_tooth_skip) {
         skipped = next_to_leave_;
@@ -429,14 +473,64 @@ void HybridRun::observe(double tau, const State& y) {
   res_.max_F12_N = std::max(res_.max_F12_N, d.F12);
   res_.max_F23_N = std::max(res_.max_F23_N, d.F23);
   res_.max_Pn_N = std::max(res_.max_Pn_N, d.Pn);
+  int tooth = 0;
+  Surface arm = Surface::Entrance;
+  const double depth = deepest_penetration(y, tooth, arm);
+  res_.max_penetration_mm = std::max(res_.max_penetration_mm, depth * 1e3);
+  if (depth > pen_tol_ && !violated_) {
+    violated_ = true;
+    violation_tau_ = tau;
+    violation_depth_ = depth;
+    violation_tooth_ = tooth;
+    violation_arm_ = arm;
+  }
   if (opt_.record_history) {
-    const Phase ph = !br_.coupled ? Phase::Free
-                                  : (br_.surface == Surface::Entrance ? Phase::EntranceCoupled : Phase::ExitCoupled);
+    Phase ph = Phase::Free;
+    if (br_.coupled) {
+      switch (br_.surface) {
+        case Surface::Entrance: ph = Phase::EntranceCoupled; break;
+        case Surface::Exit: ph = Phase::ExitCoupled; break;
+        case Surface::EntranceEnd: ph = Phase::EntranceEndCoupled; break;
+        case Surface::ExitEnd: ph = Phase::ExitEndCoupled; break;
+      }
+    }
     const double psi = br_.coupled ? solve_constraint(m_.esc, br_.surface, y[0] + br_.tooth * m_.esc.pitch).psi : y[2];
     const double psid = br_.coupled ? d.dpsi * y[1] * w_ : y[3] * w_;
     res_.history.push_back(HistoryRow{tau / w_, y[0], y[1] * w_, psi, psid, y[0] - m_.phi0, d.F12, d.F23, d.Pn, ph,
-                                      br_.coupled ? br_.tooth : -1});
+                                      br_.coupled ? br_.tooth : -1, depth * 1e3});
   }
+}
+
+double HybridRun::deepest_penetration(const State& y, int& tooth, Surface& arm) const {
+  // Every tooth in the candidate sectors against both arms' solids, from the state alone (not from
+  // the guards): the engaged tooth of a coupled phase sits on its face (depth 0 to round-off).
+  const EscapementGeometry& E = m_.esc;
+  const double psi = br_.coupled ? solve_constraint(E, br_.surface, y[0] + br_.tooth * E.pitch).psi : y[2];
+  double deepest = 0;
+  for (Surface s : {Surface::Entrance, Surface::Exit}) {
+    const double lo = s == Surface::Entrance ? 95 * deg : 175 * deg, hi = s == Surface::Entrance ? 185 * deg : 265 * deg;
+    for_teeth_in(E, y[0], lo, hi, [&](int j) {
+      const double dj = penetration_depth(E, s, y[0] + j * E.pitch, psi);
+      if (dj > deepest) {
+        deepest = dj;
+        tooth = j;
+        arm = s;
+      }
+    });
+  }
+  return deepest;
+}
+
+void HybridRun::free_gap_motion(Surface s, int tooth, const State& y, double& rate, double& accel) const {
+  Branch fb = br_;
+  fb.coupled = false;
+  fb.dir_train = y[1] > 0 ? 1 : (y[1] < 0 ? -1 : br_.dir_train);
+  fb.dir_pallet = y[3] > 0 ? 1 : (y[3] < 0 ? -1 : 0);
+  const Dynamics d = eval(fb, y);
+  const SurfaceContact sc = surface_contact(m_.esc, s, y[0] + tooth * m_.esc.pitch, y[2]);
+  const double kap = EscapementGeometry::kappa(s), phid = y[1] * w_, psid = y[3] * w_;
+  rate = kap * (sc.A * phid - sc.D * psid) / (w_ * m_.esc.b);  // (E1)
+  accel = gap_acceleration(m_.esc, s, sc, phid, psid, d.phidd, d.psidd) / (w_ * w_ * m_.esc.b);  // (E6)
 }
 
 void HybridRun::enter_coupled(Surface s, int tooth, State& y) {
@@ -476,20 +570,47 @@ bool HybridRun::handle_impact(Surface s, int tooth, State& y, double tau, std::s
   ii.phidot = y[1] * w_;
   ii.psidot = y[3] * w_;
   ii.mu1 = in_.model.mu1;
-  const double vn_scale = w_ * E.b;
-  const double vn0 = ii.kappa * (ii.A * ii.phidot - ii.D * ii.psidot);
-  // Newton's law rebounds unless the impact is plastic (e_r = 0, a slow approach, or the rebound
-  // limit); the paper's law keeps the contact whatever e_r is (coupled motion follows at once).
+  // Newton's law rebounds unless the impact is plastic (e_r = 0 or the rebound limit) or the rebound
+  // ends its sequence (below); the paper's law keeps the contact whatever e_r is (coupled motion
+  // follows at once).
   const bool paper_law = in_.model.impact_law == "paper";
-  const bool newton_plastic = in_.model.restitution == 0.0 || std::abs(vn0) / vn_scale < in_.model.rest_velocity ||
-                              rebounds_ >= in_.model.max_rebounds;
-  const bool keeps_contact = paper_law || newton_plastic;
+  bool newton_plastic = in_.model.restitution == 0.0 || rebounds_ >= in_.model.max_rebounds;
   ii.e = paper_law ? in_.model.restitution : (newton_plastic ? 0.0 : in_.model.restitution);
-  const ImpactOutput io = paper_law ? resolve_impact_paper(ii) : resolve_impact(ii);
+  ImpactOutput io = paper_law ? resolve_impact_paper(ii) : resolve_impact(ii);
+  rebound_apex_tau_ = 0;
+  if (!paper_law && !newton_plastic) {
+    // Rebound sequences (docs/model.md 7): the flight after this rebound, from the gap rate and the
+    // free-motion gap acceleration just after it. A flight that rises less than rest_gap above the
+    // face starts a Zeno sequence that accumulates within the event resolution (and, with RK4, a
+    // flight shorter than a few steps cannot be resolved by its step-end checks): the sequence is
+    // over, and its limit is the plastic impact, so the contact continues coupled.
+    State yr = y;
+    yr[1] = io.phidot / w_;
+    yr[3] = io.psidot / w_;
+    double rate = 0, accel = 0;
+    free_gap_motion(s, tooth, yr, rate, accel);
+    const ReboundFlight f = predict_rebound_flight(rate, accel, ii.e);
+    const bool rk4 = in_.model.integrator == "rk4";
+    const bool unresolved = !(rate > 0) ||
+                            (f.returns && (f.apex * E.b < in_.model.rest_gap_nm * 1e-9 ||
+                                           (rk4 && f.flight < kRk4FlightSteps * in_.model.rk4_step)));
+    if (unresolved) {
+      newton_plastic = true;
+      ii.e = 0.0;
+      io = resolve_impact(ii);
+    } else if (f.returns) {
+      rebound_apex_tau_ = f.apex_time;
+    }
+  }
+  const bool keeps_contact = paper_law || newton_plastic;
   ++res_.impacts;
   y[1] = snap_zero(io.phidot / w_);
   y[3] = snap_zero(io.psidot / w_);
-  touched_[ring(tooth)] = true;
+  // Only a working face regulates the tooth; a strike on an arm's end does not (9.3).
+  if (is_end_face(s))
+    ++res_.end_face_impacts;
+  else
+    touched_[ring(tooth)] = true;
   double lost = io.energy_lost;
   if (keeps_contact) {
     rebounds_ = 0;
@@ -531,6 +652,16 @@ bool HybridRun::handle_impact(Surface s, int tooth, State& y, double tau, std::s
 void HybridRun::finish(SimulationResult& r, RunStatus st, const std::string& msg, double tau, const State& y) {
   r.status = st;
   r.message = msg;
+  r.penetration_tol_mm = pen_tol_ * 1e3;
+  if (st == RunStatus::Armed && r.tooth_skips > 0) {
+    // The arming angle was reached, but not under the escapement's regulation: early arming.
+    std::ostringstream os;
+    os << "the escapement ran away: armed after " << r.tooth_skips << " tooth skip" << (r.tooth_skips > 1 ? "s" : "")
+       << ", the first after " << r.first_skip_cycle << " regular cycle" << (r.first_skip_cycle == 1 ? "" : "s")
+       << " at t = " << r.first_skip_time_s << " s";
+    r.status = RunStatus::Runaway;
+    r.message = os.str();
+  }
   r.arming_time_s = tau / w_;
   r.revolutions_to_arm = tau / (2.0 * pi);
   r.safety_distance_m = in_.launch.muzzle_velocity_mps * r.arming_time_s;
@@ -571,6 +702,10 @@ SimulationResult HybridRun::run() {
     return res_;
   }
   br_.dir_train = d0;
+  // Contact invariant (9.6): legitimate depths are those of located events (the event time is on
+  // the post-crossing side of a 1e-13 bracket, so about 1e-13 b); anything beyond 100 times the
+  // integrator's tolerances (within [1e-9, 1e-6] b) is a contact the event detection lost.
+  pen_tol_ = E.b * std::clamp(100.0 * (in_.model.rel_tol + in_.model.abs_tol), 1e-9, 1e-6);
   const double tau_end = in_.model.max_revolutions * 2.0 * pi;
   auto obs = [this](double t, const State& s) { observe(t, s); };
   auto done = [this]() {
@@ -598,6 +733,14 @@ SimulationResult HybridRun::run() {
     }
     tau = hit.t;
     y = hit.y;
+    if (violated_) {
+      std::ostringstream os;
+      os << "contact invariant violated: tooth " << violation_tooth_ << " was " << violation_depth_ * 1e6
+         << " um inside the " << to_string(violation_arm_) << " arm at t = " << violation_tau_ / w_
+         << " s (tolerance " << pen_tol_ * 1e6 << " um)";
+      finish(res_, RunStatus::Penetration, os.str(), violation_tau_, y);
+      return done();
+    }
     if (!hit.found) {
       finish(res_, RunStatus::TimeLimit, "time limit reached before arming", tau, y);
       return done();
@@ -614,7 +757,7 @@ SimulationResult HybridRun::run() {
     double first_step = 0;  // keep the integrator's proposal
     std::string why;
     int skipped = 0;
-    if (!check_passage(y[0], skipped)) {
+    if (!check_passage(y[0], tau, skipped)) {
       std::ostringstream os;
       os << "tooth " << skipped << " left the pallet without touching a working surface";
       finish(res_, RunStatus::ToothSkip, os.str(), tau, y);
@@ -636,7 +779,7 @@ SimulationResult HybridRun::run() {
           return done();
         }
         br_.dir_train = d;
-        restart_class_ = br_.coupled ? 4 + static_cast<int>(br_.surface) : 6;
+        restart_class_ = br_.coupled ? 8 + static_cast<int>(br_.surface) : 12;
         first_step = restart_step_[restart_class_];
         break;
       }
@@ -649,7 +792,8 @@ SimulationResult HybridRun::run() {
         break;
       case GuardKind::FaceFar: {
         std::ostringstream os;
-        os << "tooth " << br_.tooth << " slid past the far end of the " << to_string(br_.surface) << " working surface";
+        os << "tooth " << br_.tooth << " slid along the " << describe(br_.surface)
+           << " into the pallet body at its far end (a lock)";
         finish(res_, RunStatus::Jam, os.str(), tau, y);
         return done();
       }
@@ -664,8 +808,8 @@ SimulationResult HybridRun::run() {
         break;
       case GuardKind::Wedge: {
         std::ostringstream os;
-        os << "tooth " << br_.tooth << " wedges against the " << to_string(br_.surface)
-           << " surface (the contact normal passes through the pallet pivot)";
+        os << "tooth " << br_.tooth << " wedges against the " << describe(br_.surface)
+           << " (the contact normal passes through the pallet pivot: a lock)";
         finish(res_, RunStatus::Jam, os.str(), tau, y);
         return done();
       }
@@ -679,26 +823,32 @@ SimulationResult HybridRun::run() {
         }
         std::ostringstream os;
         if (br_.coupled) {
-          os << "tooth " << gs.tooth << " struck the " << to_string(gs.surface) << " surface while tooth " << br_.tooth
-             << " is engaged on the " << to_string(br_.surface) << " surface (interference)";
+          os << "tooth " << gs.tooth << " struck the " << to_string(gs.surface) << " arm while tooth " << br_.tooth
+             << " is engaged on the " << describe(br_.surface) << " (two teeth interfere: a lock)";
           finish(res_, RunStatus::Jam, os.str(), tau, y);
           return done();
         }
-        if (comp != 0) {
-          os << "tooth " << gs.tooth << " struck the " << (comp == 1 ? "tip" : "far end") << " of the "
-             << to_string(gs.surface) << " arm";
+        if (comp == 2) {
+          os << "tooth " << gs.tooth << " struck the pallet body beyond the far end of the " << describe(gs.surface)
+             << " (a lock)";
           finish(res_, RunStatus::Jam, os.str(), tau, y);
           return done();
         }
-        if (!(gs.surface == last_surface_ && gs.tooth == last_tooth_)) rebounds_ = 0;
-        last_surface_ = gs.surface;
+        // Through the working face (part 0) an impact on it; through the arm-tip line (part 1) an
+        // impact on the arm's end face, a corner contact with the end face's own normal (2.6).
+        const Surface struck = comp == 1 ? end_of(gs.surface) : gs.surface;
+        if (!(struck == last_surface_ && gs.tooth == last_tooth_)) rebounds_ = 0;
+        last_surface_ = struck;
         last_tooth_ = gs.tooth;
-        if (!handle_impact(gs.surface, gs.tooth, y, tau, why)) {
+        if (!handle_impact(struck, gs.tooth, y, tau, why)) {
           finish(res_, RunStatus::Stalled, why, tau, y);
           return done();
         }
-        restart_class_ = static_cast<int>(gs.surface) + (br_.coupled ? 0 : 2);
+        restart_class_ = static_cast<int>(struck) + (br_.coupled ? 0 : 4);
         first_step = restart_step_[restart_class_];
+        // A rebound's first step ends no later than its flight's apex, where the struck contact's
+        // guard is clearly positive and armed, however slow the rebound (7, rebound sequences).
+        if (rebound_apex_tau_ > 0 && (first_step == 0 || first_step > rebound_apex_tau_)) first_step = rebound_apex_tau_;
         break;
       }
       case GuardKind::Refresh:

@@ -8,10 +8,25 @@
 
 namespace sadfor {
 
-enum class RunStatus { Armed, Stalled, ToothSkip, Jam, EventLimit, TimeLimit };
+/// How a run ended (docs/model.md 9.4). Only Armed is a regular arming: the escapement regulated
+/// the whole run, every tooth touched a working face and no tip entered a pallet solid.
+enum class RunStatus {
+  Armed,        ///< reached the arming angle, fully regulated
+  Runaway,      ///< reached the arming angle after one or more tooth skips: early arming, a failure
+  Stalled,      ///< friction holds the train
+  ToothSkip,    ///< a tooth passed the pallet untouched (model.stop_on_tooth_skip: the run ends there)
+  Jam,          ///< a demonstrated lock: a wedge, two teeth interfering, a tip driven into the pallet body
+  Penetration,  ///< the contact invariant failed: a tip went deeper into a pallet solid than the tolerance
+  EventLimit,
+  TimeLimit,
+};
 const char* to_string(RunStatus s);
+/// Every status, in the order of the enum (for parsers and per-status counts).
+inline constexpr RunStatus kAllRunStatuses[] = {RunStatus::Armed,      RunStatus::Runaway,     RunStatus::Stalled,
+                                                RunStatus::ToothSkip,  RunStatus::Jam,         RunStatus::Penetration,
+                                                RunStatus::EventLimit, RunStatus::TimeLimit};
 
-enum class Phase { EntranceCoupled, ExitCoupled, Free };
+enum class Phase { EntranceCoupled, ExitCoupled, Free, EntranceEndCoupled, ExitEndCoupled };
 const char* to_string(Phase p);
 
 /// One row of the optional time history (SI units, angles in rad).
@@ -20,6 +35,7 @@ struct HistoryRow {
   double F12_N, F23_N, Pn_N;
   Phase phase;
   int tooth;
+  double penetration_mm;  ///< deepest tip inside a pallet solid at this row (0 when none is)
 };
 
 /// One impact of the log.
@@ -46,7 +62,14 @@ struct SimulationResult {
   double safety_distance_calibers = 0;  ///< s / caliber, 0 when no caliber given
   int cycles = 0;                   ///< full pallet cycles (teeth passed)
   int impacts = 0;
-  int tooth_skips = 0;              ///< teeth that left the pallet without touching a surface
+  int tooth_skips = 0;              ///< teeth that left the pallet without touching a working face
+  double first_skip_time_s = -1;    ///< when the first of them left (-1: none)
+  int first_skip_cycle = -1;        ///< teeth that had passed regularly before it (-1: none)
+  /// Contact invariant (docs/model.md 9.6): the deepest any tooth tip was inside a pallet solid at
+  /// the step ends and events, and the tolerance beyond which the run ends as Penetration.
+  double max_penetration_mm = 0;
+  double penetration_tol_mm = 0;
+  int end_face_impacts = 0;         ///< impacts on the end of an arm (corner contacts)
   int events = 0;
   int steps = 0;                    ///< accepted integrator steps
   int rejected_steps = 0;           ///< rejected DOPRI5 trial steps
