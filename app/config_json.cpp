@@ -33,6 +33,7 @@ void for_each_field(SimulationInput& in, Visit&& f) {
   f("design.teeth_between", d.teeth_between);
   f("design.face_length_en_mm", d.face_length_en_mm);
   f("design.face_length_ex_mm", d.face_length_ex_mm);
+  f("design.arm_end_depth_mm", d.arm_end_depth_mm);
   f("design.phi_start_deg", d.phi_start_deg);
 
   TrainDesign& t = in.train;
@@ -104,7 +105,7 @@ void for_each_field(SimulationInput& in, Visit&& f) {
   f("model.rel_tol", o.rel_tol);
   f("model.abs_tol", o.abs_tol);
   f("model.rk4_step", o.rk4_step);
-  f("model.rest_velocity", o.rest_velocity);
+  f("model.rest_gap_nm", o.rest_gap_nm);
   f("model.max_rebounds", o.max_rebounds);
   f("model.max_events", o.max_events);
   f("model.max_revolutions", o.max_revolutions);

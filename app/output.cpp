@@ -105,6 +105,10 @@ json result_to_json(const SimulationResult& r, const SimulationInput& in) {
   out["cycles"] = r.cycles;
   out["impacts"] = r.impacts;
   out["tooth_skips"] = r.tooth_skips;
+  if (r.tooth_skips > 0) out["first_skip"] = {{"t_s", r.first_skip_time_s}, {"after_cycles", r.first_skip_cycle}};
+  out["end_face_impacts"] = r.end_face_impacts;
+  out["max_penetration_mm"] = r.max_penetration_mm;
+  out["penetration_tol_mm"] = r.penetration_tol_mm;
   out["events"] = r.events;
   out["steps"] = r.steps;
   out["rejected_steps"] = r.rejected_steps;
@@ -128,7 +132,7 @@ json result_to_json(const SimulationResult& r, const SimulationInput& in) {
 }
 
 std::string history_csv(const SimulationResult& r) {
-  std::string out = "t_s,phi_rad,phidot_rad_s,psi_rad,psidot_rad_s,phi_cum_rad,F12_N,F23_N,Pn_N,phase,tooth\n";
+  std::string out = "t_s,phi_rad,phidot_rad_s,psi_rad,psidot_rad_s,phi_cum_rad,F12_N,F23_N,Pn_N,phase,tooth,penetration_mm\n";
   for (const HistoryRow& h : r.history) {
     for (const double v : {h.t_s, h.phi_rad, h.phidot_rad_s, h.psi_rad, h.psidot_rad_s, h.phi_cum_rad, h.F12_N,
                            h.F23_N, h.Pn_N}) {
@@ -138,6 +142,8 @@ std::string history_csv(const SimulationResult& r) {
     out += to_string(h.phase);
     out += ',';
     append_number(out, h.tooth);
+    out += ',';
+    append_number(out, h.penetration_mm);
     out += '\n';
   }
   return out;

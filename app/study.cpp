@@ -354,7 +354,7 @@ std::string evaluations_csv(const StudyPlan& plan, const std::vector<SimulationR
   os << "index,design,row,variant,b_mm,L_prime_mm,lambda_deg,alpha_en_deg,alpha_ex_deg,c_mm,restitution,mu,mu1";
   for (const std::string& k : extra) os << "," << k;
   os << ",case,spin_rpm,muzzle_velocity_mps,caliber_mm,status,arming_time_s,revolutions_to_arm,safety_distance_m,"
-        "safety_distance_calibers,cycles,impacts,tooth_skips,max_F12_N,max_F23_N,max_Pn_N,key,message\n";
+        "safety_distance_calibers,cycles,impacts,tooth_skips,end_face_impacts,max_penetration_mm,max_F12_N,max_F23_N,max_Pn_N,key,message\n";
   for (std::size_t i = 0; i < plan.evaluations.size(); ++i) {
     const StudyEvaluation& e = plan.evaluations[i];
     const SimulationInput& in = e.input;
@@ -372,7 +372,7 @@ std::string evaluations_csv(const StudyPlan& plan, const std::vector<SimulationR
        << num(in.launch.muzzle_velocity_mps) << "," << num(in.launch.caliber_mm) << "," << to_string(r.status) << ","
        << num(r.arming_time_s) << "," << num(r.revolutions_to_arm) << "," << num(r.safety_distance_m) << ","
        << num(r.safety_distance_calibers) << "," << r.cycles << "," << r.impacts << "," << r.tooth_skips << ","
-       << num(r.max_F12_N) << "," << num(r.max_F23_N) << "," << num(r.max_Pn_N) << "," << e.key << ","
+       << r.end_face_impacts << "," << num(r.max_penetration_mm) << "," << num(r.max_F12_N) << "," << num(r.max_F23_N) << "," << num(r.max_Pn_N) << "," << e.key << ","
        << csv_text(r.message) << "\n";
   }
   return os.str();

@@ -29,8 +29,7 @@ std::string key_hex(std::uint64_t h) {
 }
 
 bool parse_status(const std::string& s, RunStatus& out) {
-  for (RunStatus st : {RunStatus::Armed, RunStatus::Stalled, RunStatus::ToothSkip, RunStatus::Jam, RunStatus::EventLimit,
-                       RunStatus::TimeLimit}) {
+  for (RunStatus st : kAllRunStatuses) {
     if (s == to_string(st)) {
       out = st;
       return true;
@@ -49,6 +48,11 @@ nlohmann::json summary_to_json(const SimulationResult& r) {
           {"cycles", r.cycles},
           {"impacts", r.impacts},
           {"tooth_skips", r.tooth_skips},
+          {"first_skip_time_s", r.first_skip_time_s},
+          {"first_skip_cycle", r.first_skip_cycle},
+          {"end_face_impacts", r.end_face_impacts},
+          {"max_penetration_mm", r.max_penetration_mm},
+          {"penetration_tol_mm", r.penetration_tol_mm},
           {"events", r.events},
           {"steps", r.steps},
           {"max_F12_N", r.max_F12_N},
@@ -95,6 +99,12 @@ SimulationResult summary_from_json(const nlohmann::json& j) {
     r.cycles = count_field(j, "cycles");
     r.impacts = count_field(j, "impacts");
     r.tooth_skips = count_field(j, "tooth_skips");
+    r.first_skip_time_s = real_field(j, "first_skip_time_s", true);
+    r.first_skip_cycle = j.at("first_skip_cycle").is_number_integer() ? j.at("first_skip_cycle").get<int>() : -2;
+    if (r.first_skip_cycle < -1) throw std::invalid_argument("malformed evaluation record: first_skip_cycle");
+    r.end_face_impacts = count_field(j, "end_face_impacts");
+    r.max_penetration_mm = real_field(j, "max_penetration_mm");
+    r.penetration_tol_mm = real_field(j, "penetration_tol_mm");
     r.events = count_field(j, "events");
     r.steps = count_field(j, "steps");
     r.max_F12_N = real_field(j, "max_F12_N");

@@ -174,12 +174,12 @@ TEST_CASE("cli: --history writes both CSV files with headers") {
   REQUIRE(r.status == 0);
   const std::string h = read(history);
   const std::string imp = read(s.path("h.impacts.csv"));
-  CHECK(h.rfind("t_s,phi_rad,phidot_rad_s,psi_rad,psidot_rad_s,phi_cum_rad,F12_N,F23_N,Pn_N,phase,tooth\n", 0) == 0);
+  CHECK(h.rfind("t_s,phi_rad,phidot_rad_s,psi_rad,psidot_rad_s,phi_cum_rad,F12_N,F23_N,Pn_N,phase,tooth,penetration_mm\n", 0) == 0);
   CHECK(imp.rfind("t_s,surface,tooth,vs_before_mps,vp_before_mps,vs_after_mps,vp_after_mps,energy_lost_J\n", 0) == 0);
   // Every row is complete: as many fields as the header.
   std::istringstream rows(h);
   std::string line;
-  while (std::getline(rows, line)) CHECK(std::count(line.begin(), line.end(), ',') == 10);
+  while (std::getline(rows, line)) CHECK(std::count(line.begin(), line.end(), ',') == 11);
   // No temporary file is left behind.
   int entries = 0;
   for ([[maybe_unused]] const auto& e : fs::directory_iterator(s.dir())) ++entries;
