@@ -60,3 +60,12 @@ foreach(src ${SADFOR_TEST_SOURCES})
   add_dependencies(${name} sadfor)
   catch_discover_tests(${name} TEST_PREFIX "${name}:" PROPERTIES TIMEOUT 900)
 endforeach()
+
+# The independent contact-invariant checker as a command line for scripts/contact_sweep.sh. Not a
+# test itself; it needs nothing of the simulator, on purpose (tests/penetration_checker.h).
+add_executable(check_penetration tests/check_penetration_main.cpp)
+target_include_directories(check_penetration PRIVATE ${CMAKE_SOURCE_DIR})
+target_link_libraries(check_penetration PRIVATE nlohmann_json::nlohmann_json)
+target_compile_options(check_penetration PRIVATE -Wall -Wextra -Wpedantic)
+add_dependencies(test_contact_invariant check_penetration)
+target_compile_definitions(test_contact_invariant PRIVATE CHECK_PENETRATION_BINARY="$<TARGET_FILE:check_penetration>")
