@@ -11,6 +11,9 @@
 // along the face g = sigma u.(T - P) (sigma_en = +1, sigma_ex = -1). The solid behind a face is the
 // half-strip {gap < 0, 0 < g < l}, l the face length.
 //
+// The check sees the recorded rows only: a tip that enters and leaves a solid between two rows is
+// missed, so a clean report bounds the violation at the sampled instants, not in between.
+//
 // Lengths are in mm, angles in rad, throughout.
 #pragma once
 
