@@ -33,7 +33,6 @@ void for_each_field(SimulationInput& in, Visit&& f) {
   f("design.teeth_between", d.teeth_between);
   f("design.face_length_en_mm", d.face_length_en_mm);
   f("design.face_length_ex_mm", d.face_length_ex_mm);
-  f("design.arm_end_depth_mm", d.arm_end_depth_mm);
   f("design.phi_start_deg", d.phi_start_deg);
 
   TrainDesign& t = in.train;

@@ -74,7 +74,6 @@ EscapementGeometry make_escapement(const EscapementDesign& d) {
   g.pitch = 2.0 * units::pi / d.n_teeth;
   g.face_en = d.face_length_en_mm * mm;
   g.face_ex = d.face_length_ex_mm * mm;
-  g.end_depth = d.arm_end_depth_mm * mm;
   g.phi_start = d.phi_start_deg * deg;
   g.sin_en = std::sin(g.alpha_en);
   g.cos_en = std::cos(g.alpha_en);

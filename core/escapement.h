@@ -8,6 +8,8 @@
 // u = (cos theta, sin theta), theta = arm angle + alpha. All lengths in m, angles in rad.
 #pragma once
 
+#include <limits>
+
 #include "core/parameters.h"
 
 namespace sadfor {
@@ -39,7 +41,6 @@ struct EscapementGeometry {
   int n_teeth;
   int teeth_between;  ///< NT: as given, or tooth_pitches_between when the design leaves it 0
   double face_en, face_ex;                     ///< usable surface lengths from the arm tip, m
-  double end_depth;                            ///< depth of the arms' end faces behind the working faces, m
   double phi_start;                            ///< rad
   double sin_en, cos_en, sin_ex, cos_ex;       ///< sines and cosines of alpha_en, alpha_ex
   /// Sine and cosine of theta_exit - theta_entrance = alpha_ex - lambda - alpha_en, the angle between
@@ -74,9 +75,10 @@ struct EscapementGeometry {
   }
   /// Arm angle offset from psi: 0 for the entrance arm, -lambda for the exit arm.
   double arm_offset(Surface s) const { return arm_of(s) == Surface::Entrance ? 0.0 : -lambda; }
-  /// Length of a surface from its arm tip: the working faces' usable lengths, the end faces' depth.
+  /// Length of a surface from its arm tip: the working faces' usable lengths; an end face is a
+  /// half-line, as the arm's solid is unbounded behind its working face (docs/model.md 2.6).
   double face_length(Surface s) const {
-    if (is_end_face(s)) return end_depth;
+    if (is_end_face(s)) return std::numeric_limits<double>::infinity();
     return s == Surface::Entrance ? face_en : face_ex;
   }
   /// kappa: sign that turns the signed distance f into a gap (> 0 on the wheel's free side). An end

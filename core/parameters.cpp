@@ -118,7 +118,6 @@ void check_design(Checker& c, const EscapementDesign& d, const TrainDesign& t) {
                std::to_string(d.n_teeth - 2) + "]");
   c.positive("design.face_length_en_mm", d.face_length_en_mm);
   c.positive("design.face_length_ex_mm", d.face_length_ex_mm);
-  c.positive("design.arm_end_depth_mm", d.arm_end_depth_mm);
   c.open("design.phi_start_deg", d.phi_start_deg, 90, 180);
 
   // The pallet pivot journal must stay clear of the wheel's tip circle, whatever the pallet shape.

@@ -29,9 +29,6 @@ struct EscapementDesign {
   int teeth_between = 0;
   double face_length_en_mm = 1.6;  ///< usable length of the entrance working surface from the arm tip
   double face_length_ex_mm = 1.6;  ///< usable length of the exit working surface from the arm tip
-  /// Depth of each arm's end face (the flat closing the arm at its tip, perpendicular to the working
-  /// face) behind the working face; a tooth sliding down an end face that far locks (jam).
-  double arm_end_depth_mm = 0.5;
   double phi_start_deg = 139.0;    ///< PHID: wheel angle of the engaged tooth at t = 0 (entrance contact)
 };
 

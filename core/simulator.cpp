@@ -406,7 +406,7 @@ ModeSystem HybridRun::make_system(const State& y) const {
   const double en_lo = 95 * deg, en_hi = 185 * deg, ex_lo = 175 * deg, ex_hi = 265 * deg;
   if (br_.coupled) {
     s.add(GuardKind::FaceEnd, Crossing::Falling);
-    s.add(GuardKind::FaceFar, Crossing::Rising);
+    if (!is_end_face(br_.surface)) s.add(GuardKind::FaceFar, Crossing::Rising);
     s.add(GuardKind::Separation, Crossing::Falling);
     s.add(GuardKind::SlideFlip, Crossing::Either);
     s.add(GuardKind::LeverFlip, Crossing::Either);

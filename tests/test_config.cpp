@@ -84,7 +84,7 @@ TEST_CASE("the document has the expected keys in every section") {
   in.design.has_pallet_angles = true;
   const json doc = input_to_json(in);
   CHECK(doc.size() == 5);
-  CHECK(doc.at("design").size() == 14);
+  CHECK(doc.at("design").size() == 13);
   CHECK(doc.at("train").size() == 44);
   CHECK(doc.at("model").size() == 13);
   CHECK(doc.at("model").at("impact_law") == "newton");
