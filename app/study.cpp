@@ -410,11 +410,16 @@ int run_study_command(const std::string& file, const std::string& out_dir, const
   write_file_atomically(path_in(out_dir, "study.resolved.json"), resolved.dump(2) + "\n");
   write_file_atomically(path_in(out_dir, "evaluations.csv"), evaluations_csv(plan, results));
   std::vector<std::string> written = write_study_outputs(plan, results, out_dir);
-  std::size_t armed = 0;
-  for (const SimulationResult& r : results) armed += r.status == RunStatus::Armed;
-  std::printf("study %s: %zu evaluations (%zu designs x %zu cases), %zu armed; %zu run, %zu reused from the log; %.2f s on %d thread(s)\n",
-              plan.name.c_str(), plan.evaluations.size(), plan.designs, plan.cases.size(), armed, run.ran, run.reused, run.seconds,
-              run.threads);
+  // Evaluations by status: only "armed" is a regular arming, every other count is a failure mode.
+  std::string by_status;
+  for (RunStatus st : kAllRunStatuses) {
+    std::size_t n = 0;
+    for (const SimulationResult& r : results) n += r.status == st;
+    if (n > 0 || st == RunStatus::Armed) by_status += (by_status.empty() ? "" : ", ") + std::to_string(n) + " " + to_string(st);
+  }
+  std::printf("study %s: %zu evaluations (%zu designs x %zu cases), %s; %zu run, %zu reused from the log; %.2f s on %d thread(s)\n",
+              plan.name.c_str(), plan.evaluations.size(), plan.designs, plan.cases.size(), by_status.c_str(), run.ran,
+              run.reused, run.seconds, run.threads);
   std::printf("wrote %s", path_in(out_dir, "evaluations.csv").c_str());
   for (const std::string& w : written) std::printf(", %s", w.c_str());
   std::printf("\n");
