@@ -502,15 +502,23 @@ void HybridRun::observe(double tau, const State& y) {
 }
 
 double HybridRun::deepest_penetration(const State& y, int& tooth, Surface& arm) const {
-  // Every tooth in the candidate sectors against both arms' solids, from the state alone (not from
-  // the guards): the engaged tooth of a coupled phase sits on its face (depth 0 to round-off).
+  // Every tooth in the candidate sectors against both arms' solids, at the state itself: the same
+  // shared directions and tooth tables the guards use (cheap: angle addition, no trigonometry per
+  // tooth), evaluated at every sample, whatever guards the integrator watches and however they are
+  // armed. The engaged tooth of a coupled phase sits on its face (depth 0 to round-off).
+  // tests/penetration_checker.h recomputes the same depths independently from a history.
+  ModeSystem sys{&m_, br_, w_, y[0]};
+  sys.tooth_cos = tooth_cos_.data();
+  sys.tooth_sin = tooth_sin_.data();
+  const ModeSystem::Shared sh = sys.shared(y);
   const EscapementGeometry& E = m_.esc;
-  const double psi = br_.coupled ? solve_constraint(E, br_.surface, y[0] + br_.tooth * E.pitch).psi : y[2];
+  const int N = E.n_teeth;
   double deepest = 0;
   for (Surface s : {Surface::Entrance, Surface::Exit}) {
     const double lo = s == Surface::Entrance ? 95 * deg : 175 * deg, hi = s == Surface::Entrance ? 185 * deg : 265 * deg;
     for_teeth_in(E, y[0], lo, hi, [&](int j) {
-      const double dj = penetration_depth(E, s, y[0] + j * E.pitch, psi);
+      const GuardSpec spec{GuardKind::Penetration, Crossing::Falling, 0, s, j, ((j % N) + N) % N};
+      const double dj = -sys.penetration(spec, sh, nullptr) * E.b;  // eq. 9.6: -max(gap, -g, g - l)
       if (dj > deepest) {
         deepest = dj;
         tooth = j;
