@@ -41,7 +41,8 @@ json outcome_cases(const opt::RobustPalletProblem& p, const opt::RobustOutcome& 
                      {"safety_distance_calibers", so.safety_distance_m / (sc.launch.caliber_mm * 1e-3)},
                      {"peak_force_N", so.peak_force_N},
                      {"max_force_N", {{"F12", so.max_F12_N}, {"F23", so.max_F23_N}, {"Pn", so.max_Pn_N}}},
-                     {"tooth_skips", so.tooth_skips}});
+                     {"tooth_skips", so.tooth_skips},
+                     {"max_penetration_mm", so.max_penetration_mm}});
   }
   return cases;
 }

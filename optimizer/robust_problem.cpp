@@ -89,6 +89,7 @@ RobustOutcome RobustPalletProblem::evaluate(const std::vector<double>& x) const 
       so.revolutions_to_arm = r.revolutions_to_arm;
       so.safety_distance_m = r.safety_distance_m;
       so.tooth_skips = r.tooth_skips;
+      so.max_penetration_mm = r.max_penetration_mm;
       so.max_F12_N = r.max_F12_N;
       so.max_F23_N = r.max_F23_N;
       so.max_Pn_N = r.max_Pn_N;

@@ -51,6 +51,7 @@ struct ScenarioOutcome {
   double arming_time_s = 0, revolutions_to_arm = 0, safety_distance_m = 0, peak_force_N = 0;
   double max_F12_N = 0, max_F23_N = 0, max_Pn_N = 0;
   int tooth_skips = 0;  ///< teeth that passed the pallet untouched (counted when model.stop_on_tooth_skip is false)
+  double max_penetration_mm = 0;  ///< the contact invariant of the run (docs/model.md 9.6)
   bool armed() const { return valid && status == RunStatus::Armed; }
 };
 
