@@ -5,6 +5,7 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <random>
 #include <vector>
 
 #include "core/escapement.h"
@@ -339,4 +340,223 @@ TEST_CASE("solve_constraint_from equals solve_constraint", "[escapement][M5]") {
       CHECK(a.contact.Cp == b.contact.Cp);
     }
   }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Arm end faces (docs/model.md 2.6). The references below are written from the working face's raw
+// vectors only: the end face of an arm is the line through the arm tip P with direction u_e = -n
+// (n the working face's normal), its normal n_e = u. The arm's solid lies behind the working face
+// (gap = kappa_w f < 0) and beyond the arm tip along the face (g = sigma_w (T - P).u > 0), so the
+// end face's outward normal (towards the free side) is -sigma_w u and the depth of a point behind
+// the working face, measured along the end face from the arm tip, is (T - P).(-kappa_w n), with
+// the working-face signs written out here: entrance sigma_w = +1, kappa_w = -1; exit -1, +1.
+
+namespace {
+
+struct RawEnd {
+  V2 T, P, u, n;  ///< of the WORKING face of the arm
+  V2 ue, ne;      ///< end face: direction -n, normal u
+  double gap;     ///< (T - P).(-sigma_w u): > 0 on the free side of the end face
+  double depth;   ///< (T - P).(-kappa_w n): position along the end face into the solid
+  double fe;      ///< cross(ue, T - P): signed distance from the end line with the core's orientation
+};
+
+double sigma_w(Surface arm) { return arm == Surface::Entrance ? 1.0 : -1.0; }
+double kappa_w(Surface arm) { return arm == Surface::Entrance ? -1.0 : 1.0; }
+
+RawEnd raw_end(const EscapementGeometry& G, Surface arm, double phi, double psi) {
+  const Raw w = raw(G, arm, phi, psi);
+  RawEnd r;
+  r.T = w.T;
+  r.P = w.P;
+  r.u = w.u;
+  r.n = w.n;
+  r.ue = {-w.n.x, -w.n.y};
+  r.ne = w.u;
+  const V2 d = w.T - w.P;
+  r.gap = -sigma_w(arm) * dot(d, w.u);
+  r.depth = -kappa_w(arm) * dot(d, w.n);
+  r.fe = cross(r.ue, d);
+  return r;
+}
+
+/// Raw gap of a tip against any of the four surfaces (for the trajectory test).
+double raw_gap(const EscapementGeometry& G, Surface s, double phi, double psi) {
+  if (is_end_face(s)) return raw_end(G, arm_of(s), phi, psi).gap;
+  return kappa_w(s) * raw(G, s, phi, psi).f;
+}
+
+/// Independent solve of the tip on the end line: scan + bisection of (T - P).u over a full turn of
+/// psi, on the branch where the tip lies ahead of the pallet pivot along the end face's direction.
+std::vector<double> raw_end_roots(const EscapementGeometry& G, Surface arm, double phi) {
+  std::vector<double> roots;
+  const int n = 7200;
+  auto f = [&](double psi) { return raw_end(G, arm, phi, psi).fe; };
+  for (int i = 0; i < n; ++i) {
+    double lo = -kPi + 2 * kPi * i / n, hi = -kPi + 2 * kPi * (i + 1) / n;
+    double flo = f(lo), fhi = f(hi);
+    if (flo * fhi > 0) continue;
+    for (int it = 0; it < 200 && hi - lo > 1e-16; ++it) {
+      const double mid = 0.5 * (lo + hi);
+      const double fm = f(mid);
+      if ((fm < 0) == (flo < 0)) {
+        lo = mid;
+        flo = fm;
+      } else {
+        hi = mid;
+      }
+    }
+    const double r = 0.5 * (lo + hi);
+    const RawEnd e = raw_end(G, arm, phi, r);
+    if (dot(e.T, e.ue) > 0) roots.push_back(r);
+  }
+  return roots;
+}
+
+}  // namespace
+
+// Guards the end-face surface lines (Surface::EntranceEnd/ExitEnd; sin_alpha, cos_alpha, kappa,
+// sigma of an end face): at random (phi, psi) near both arms, the core's gap and g of an end face
+// equal the raw outward distance (T - P).(-sigma_w u) and the raw depth (T - P).(-kappa_w n); the
+// claimed identities gap_end = -g_arm and g_end = -gap_arm hold; the moment arms of the end face
+// equal the raw cross products with its own direction u_e = -n and normal n_e = u (A = (T - O_S) x
+// n_e, D = (T - O_P) x n_e, Cp = (T - O_P) x u_e, Bw = -(T - O_S) x u_e) and A = df/dphi,
+// D = -df/dpsi by finite differences of the raw signed distance.
+TEST_CASE("end faces: gap, g and moment arms equal the raw vector geometry", "[escapement][end_face][M4][M6]") {
+  const EscapementGeometry G = nominal();
+  const V2 OS{G.a, 0.0}, OP{0.0, 0.0};
+  const double L = G.b;
+  std::mt19937 rng(20261215);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  int n = 0;
+  for (Surface arm : {Surface::Entrance, Surface::Exit}) {
+    const Surface end = end_of(arm);
+    REQUIRE(is_end_face(end));
+    REQUIRE(arm_of(end) == arm);
+    CHECK(std::isinf(G.face_length(end)));
+    // alpha' = alpha - 90 deg: sin alpha' = -cos alpha, cos alpha' = sin alpha.
+    const double al = arm == Surface::Entrance ? G.alpha_en : G.alpha_ex;
+    CHECK(G.sin_alpha(end) == Approx(-std::cos(al)).epsilon(1e-15));
+    CHECK(G.cos_alpha(end) == Approx(std::sin(al)).epsilon(1e-15));
+    for (int trial = 0; trial < 400; ++trial) {
+      const double phid = arm == Surface::Entrance ? 128.0 + 24.0 * U(rng) : 200.0 + 25.0 * U(rng);
+      const double psid = 28.0 + 32.0 * U(rng);
+      const double phi = phid * kDeg, psi = psid * kDeg;
+      const RawEnd r = raw_end(G, arm, phi, psi);
+      const SurfaceContact ke = surface_contact(G, end, phi, psi);
+      const SurfaceContact kw = surface_contact(G, arm, phi, psi);
+      INFO(to_string(end) << " phi " << phid << " psi " << psid << ": gap " << ke.gap << " raw " << r.gap << ", g "
+                          << ke.g << " raw " << r.depth);
+      CHECK(std::abs(ke.gap - r.gap) < 1e-12 * L);
+      CHECK(std::abs(ke.g - r.depth) < 1e-12 * L);
+      CHECK(std::abs(ke.gap + kw.g) < 1e-12 * L);
+      CHECK(std::abs(ke.g + kw.gap) < 1e-12 * L);
+      CHECK(std::abs(ke.f - r.fe) < 1e-12 * L);
+      CHECK(std::abs(ke.A - cross(r.T - OS, r.ne)) < 1e-12 * L);
+      CHECK(std::abs(ke.D - cross(r.T - OP, r.ne)) < 1e-12 * L);
+      CHECK(std::abs(ke.Cp - cross(r.T - OP, r.ue)) < 1e-12 * L);
+      CHECK(std::abs(ke.Bw + cross(r.T - OS, r.ue)) < 1e-12 * L);
+      // The surface angle of the end face is the working face's minus 90 deg.
+      CHECK(std::abs(ke.cos_theta - r.ue.x) < 1e-14);
+      CHECK(std::abs(ke.sin_theta - r.ue.y) < 1e-14);
+      const double h = 1e-6;
+      const double dfdphi = (raw_end(G, arm, phi + h, psi).fe - raw_end(G, arm, phi - h, psi).fe) / (2 * h);
+      const double dfdpsi = (raw_end(G, arm, phi, psi + h).fe - raw_end(G, arm, phi, psi - h).fe) / (2 * h);
+      CHECK(std::abs(ke.A - dfdphi) < 1e-7 * L);
+      CHECK(std::abs(ke.D + dfdpsi) < 1e-7 * L);
+      ++n;
+    }
+  }
+  CHECK(n == 800);
+}
+
+// Guards solve_constraint for end faces (eq. (M5), (M7), (M8) with alpha' = alpha - 90 deg): near
+// each arm's corner the solved psi puts the tip on the end line (raw (T - P).u = 0), equals the
+// single root of an independent scan + bisection on the branch T.u_e > 0, has D > 0 there (the
+// branch the core selects), and psi' and psi'' match Richardson-extrapolated central differences.
+// The tip circle crosses the arm-tip circle at phi = pi -+ x: there the end-face solution is the
+// working-face solution (both put the tip at the arm tip).
+TEST_CASE("end faces: solve_constraint puts the tip on the end line; rates match finite differences",
+          "[escapement][end_face][M5][M7][M8]") {
+  const EscapementGeometry G = nominal();
+  const double x = tip_crossing_half_angle(G);
+  for (Surface arm : {Surface::Entrance, Surface::Exit}) {
+    const Surface end = end_of(arm);
+    const double corner = arm == Surface::Entrance ? kPi - x : kPi + x;
+    {
+      const Constraint ce = solve_constraint(G, end, corner);
+      const Constraint cw = solve_constraint(G, arm, corner);
+      REQUIRE(ce.valid);
+      REQUIRE(cw.valid);
+      CHECK(std::abs(wrap(ce.psi - cw.psi)) < 1e-9);
+    }
+    int deep = 0;
+    for (double dphid : {-3.0, -2.0, -1.0, -0.5, 0.5, 1.0, 2.0, 3.0}) {
+      const double phi = corner + dphid * kDeg;
+      const Constraint c = solve_constraint(G, end, phi);
+      INFO(to_string(end) << " phi = corner + " << dphid << " deg");
+      REQUIRE(c.valid);
+      const RawEnd r = raw_end(G, arm, phi, c.psi);
+      CHECK(std::abs(dot(r.T - r.P, r.u)) < 1e-15);  // the tip on the end line
+      CHECK(std::abs(c.contact.f) < 1e-15);
+      CHECK(std::abs(c.contact.gap) < 1e-15);
+      CHECK(std::abs(c.contact.g - r.depth) < 1e-12 * G.b);
+      CHECK(c.contact.D > 0);
+      CHECK(dot(r.T, r.ue) > 0);
+      if (r.depth > 0) ++deep;
+      const std::vector<double> roots = raw_end_roots(G, arm, phi);
+      REQUIRE(roots.size() == 1);
+      CHECK(std::abs(wrap(c.psi - roots[0])) < 1e-12);
+      auto psi = [&](double p) { return solve_constraint(G, end, p).psi; };
+      auto d1 = [&](double h) { return (psi(phi + h) - psi(phi - h)) / (2 * h); };
+      auto d2 = [&](double h) { return (psi(phi + h) - 2 * psi(phi) + psi(phi - h)) / (h * h); };
+      const double h = 2e-3;
+      const double fd1 = (4 * d1(h / 2) - d1(h)) / 3;
+      const double fd2 = (4 * d2(h / 2) - d2(h)) / 3;
+      INFO("dpsi " << c.dpsi << " fd " << fd1 << ", ddpsi " << c.ddpsi << " fd " << fd2);
+      CHECK(std::abs(c.dpsi - c.contact.A / c.contact.D) <= 1e-14 * std::abs(c.dpsi));
+      CHECK(std::abs(c.dpsi - fd1) <= 1e-6 * std::max(std::abs(fd1), 1e-3));
+      CHECK(std::abs(c.ddpsi - fd2) <= 1e-6 * std::max(std::abs(fd2), std::abs(fd1)));
+    }
+    // On one side of the corner the tip on the end line is inside the arm's depth.
+    CHECK(deep >= 3);
+  }
+}
+
+// Guards gap_acceleration (docs/model.md (E6)) for working and end faces: along a constant-
+// acceleration trajectory phi(t) = phi0 + phid t + phidd t^2/2, psi(t) likewise, the raw gap
+// (working: kappa_w cross(u, T - P); end: (T - P).(-sigma_w u)) has first derivative
+// kappa (A phid - D psid) and second derivative gap_acceleration at t = 0, by Richardson-
+// extrapolated central differences. Random states near both arms, rates and accelerations of
+// either sign (time in arbitrary units).
+TEST_CASE("gap_acceleration is the second time derivative of the raw gap", "[escapement][end_face][E6]") {
+  const EscapementGeometry G = nominal();
+  std::mt19937 rng(77);
+  std::uniform_real_distribution<double> U(-1.0, 1.0);
+  int n = 0;
+  for (Surface s : {Surface::Entrance, Surface::Exit, Surface::EntranceEnd, Surface::ExitEnd}) {
+    for (int trial = 0; trial < 100; ++trial) {
+      const double phi0 = (arm_of(s) == Surface::Entrance ? 140.0 + 8.0 * U(rng) : 212.0 + 8.0 * U(rng)) * kDeg;
+      const double psi0 = (44.0 + 10.0 * U(rng)) * kDeg;
+      const double phid = 2.0 * U(rng), psid = 3.0 * U(rng), phidd = 5.0 * U(rng), psidd = 5.0 * U(rng);
+      auto gap_at = [&](double t) {
+        return raw_gap(G, s, phi0 + phid * t + 0.5 * phidd * t * t, psi0 + psid * t + 0.5 * psidd * t * t);
+      };
+      auto d1 = [&](double h) { return (gap_at(h) - gap_at(-h)) / (2 * h); };
+      auto d2 = [&](double h) { return (gap_at(h) - 2 * gap_at(0) + gap_at(-h)) / (h * h); };
+      const double h = 2e-3;
+      const double fd1 = (4 * d1(h / 2) - d1(h)) / 3;
+      const double fd2 = (4 * d2(h / 2) - d2(h)) / 3;
+      const SurfaceContact k = surface_contact(G, s, phi0, psi0);
+      const double acc = gap_acceleration(G, s, k, phid, psid, phidd, psidd);
+      const double rate = EscapementGeometry::kappa(s) * (k.A * phid - k.D * psid);
+      const double scale = G.a * (std::abs(phidd) + std::abs(psidd) + phid * phid + psid * psid);
+      INFO(to_string(s) << " phi " << phi0 / kDeg << " psi " << psi0 / kDeg << " rates " << phid << ", " << psid
+                        << " accelerations " << phidd << ", " << psidd << ": gap'' " << acc << " fd " << fd2);
+      CHECK(std::abs(rate - fd1) <= 1e-9 * G.a * (std::abs(phid) + std::abs(psid)));
+      CHECK(std::abs(acc - fd2) <= 1e-7 * scale);
+      ++n;
+    }
+  }
+  CHECK(n == 400);
 }
