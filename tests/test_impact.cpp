@@ -322,3 +322,117 @@ TEST_CASE("the paper's impact law: eq. (16) with its powers restored; friction i
         CHECK(pf.impulse_t == Approx(0.7 * plf.impulse_t).margin(1e-18));
       }
 }
+
+// A corner impact: a tooth tip strikes the END face of an arm (Surface::EntranceEnd, and ExitEnd
+// the same way; docs/model.md 2.6). The pose is nominal, the tip on the end line 1 deg of wheel
+// angle past the tip-circle / arm-tip-circle crossing (pi - x at the entrance, pi + x at the exit),
+// where it lies ~0.11 mm (entrance) / ~0.14 mm (exit) behind the working face, inside the arm's
+// depth. Every reference is written from raw vectors of the WORKING face at the tip (T the tip, P
+// the arm tip, u the face direction, n = (-u_y, u_x)): the end face's outward normal is -sigma_w u
+// (sigma_w = +1 at the entrance: the solid lies along +u from the arm tip; -1 at the exit), its
+// direction (along which the core's tangential impulse acts on the pallet) is u_e = -n.
+// Guards resolve_impact fed from surface_contact(EntranceEnd / ExitEnd): the wheel's angular momentum change
+// J dphidot is the moment about O_S of the impulse on the tip, Ln (-sigma_w u) - Lt u_e, the
+// pallet's Ip dpsidot the moment about O_P of its reaction; Newton's law on the raw normal rate of
+// the tip relative to the pallet's material point at T (vn_after = -e vn_before); the raw sliding
+// rate along u_e is the reported vs; with mu1 = 0.2 the impulse lies in the Coulomb cone; with
+// mu1 = 0 the loss is (1 - e^2)/2 vn^2 / a_nn, a_nn from the raw moment arms.
+TEST_CASE("corner impact on an arm's end face: raw momentum balance and restitution",
+          "[impact][end_face][I1][I2][I3]") {
+  struct V2 {
+    double x, y;
+  };
+  auto sub = [](V2 a, V2 b) { return V2{a.x - b.x, a.y - b.y}; };
+  auto dot = [](V2 a, V2 b) { return a.x * b.x + a.y * b.y; };
+  auto cross = [](V2 a, V2 b) { return a.x * b.y - a.y * b.x; };
+  auto zcross = [](double w, V2 r) { return V2{-w * r.y, w * r.x}; };  // velocity w z x r
+
+  const Model m = make_model(SimulationInput{});  // J_train and Ip of the nominal model
+  const EscapementGeometry G = make_escapement(EscapementDesign{});
+  const double x = tip_crossing_half_angle(G);
+  for (Surface end : {Surface::EntranceEnd, Surface::ExitEnd}) {
+    const bool entrance = end == Surface::EntranceEnd;
+    const double phi = std::acos(-1.0) + (entrance ? -x : x) + 1.0 * kDeg;
+    const Constraint c = solve_constraint(G, end, phi);
+    REQUIRE(c.valid);
+    const double psi = c.psi;
+
+    // Raw geometry of the arm's working face at (phi, psi).
+    const double arm = entrance ? psi : psi - G.lambda, alpha = entrance ? G.alpha_en : G.alpha_ex;
+    const V2 OS{G.a, 0.0}, OP{0.0, 0.0};
+    const V2 T{G.a + G.b * std::cos(phi), G.b * std::sin(phi)};
+    const V2 P{G.c * std::cos(arm), G.c * std::sin(arm)};
+    const V2 u{std::cos(arm + alpha), std::sin(arm + alpha)};
+    const V2 n{-u.y, u.x};
+    const double sigma_w = entrance ? 1.0 : -1.0, kappa_w = entrance ? -1.0 : 1.0;
+    const V2 n_out{-sigma_w * u.x, -sigma_w * u.y};
+    const V2 u_e{-n.x, -n.y};
+    const V2 d = sub(T, P);
+    // The tip is on the end line, inside the arm's depth (behind the working face, within 0.5 mm).
+    REQUIRE(std::abs(dot(d, n_out)) < 1e-15);
+    const double depth = -kappa_w * dot(d, n);
+    INFO(to_string(end) << " pose: phi " << phi / kDeg << " deg, psi " << psi / kDeg << " deg, depth " << depth * 1e3
+                        << " mm");
+    REQUIRE(depth > 0.05e-3);
+    REQUIRE(depth < 0.5e-3);
+
+    const SurfaceContact k = surface_contact(G, end, phi, psi);
+    const double arm_S = cross(sub(T, OS), n_out), arm_P = cross(sub(T, OP), n_out);
+    const double a_nn = arm_S * arm_S / m.J_train + arm_P * arm_P / m.mass.Ip;
+    int n_cases = 0, n_slide = 0;
+    for (double pd : {-80.0, -10.0, 0.0, 30.0, 120.0}) {
+      for (double sd : {-200.0, -60.0, -5.0, 0.0, 40.0}) {
+        auto rel = [&](double phidot, double psidot) {
+          const V2 vt = zcross(phidot, sub(T, OS)), vp = zcross(psidot, sub(T, OP));
+          return sub(vt, vp);
+        };
+        const double vn0 = dot(rel(pd, sd), n_out);
+        if (!(vn0 < -1e-6)) continue;  // not closing the end-face gap
+        for (double mu1 : {0.0, 0.2}) {
+          for (double e : {0.0, 0.3, 1.0}) {
+            ImpactInput in;
+            in.J = m.J_train;
+            in.Ip = m.mass.Ip;
+            in.A = k.A;
+            in.D = k.D;
+            in.Bw = k.Bw;
+            in.Cp = k.Cp;
+            in.kappa = EscapementGeometry::kappa(end);
+            in.phidot = pd;
+            in.psidot = sd;
+            in.e = e;
+            in.mu1 = mu1;
+            const ImpactOutput o = resolve_impact(in);
+            INFO("phidot " << pd << " psidot " << sd << " mu1 " << mu1 << " e " << e << ": Ln " << o.impulse_n << " Lt "
+                           << o.impulse_t << " vn " << o.vn_before << " -> " << o.vn_after);
+            CHECK(o.vn_before == Approx(vn0).epsilon(1e-12));
+            CHECK(o.vs_before == Approx(dot(rel(pd, sd), u_e)).epsilon(1e-12).margin(1e-12 * std::abs(vn0)));
+            CHECK(o.impulse_n >= 0);
+            CHECK(std::abs(o.impulse_t) <= mu1 * o.impulse_n * (1 + 1e-12));
+            // Impulse on the tip (the wheel) and its reaction on the pallet, both at T.
+            const V2 Pw{o.impulse_n * n_out.x - o.impulse_t * u_e.x, o.impulse_n * n_out.y - o.impulse_t * u_e.y};
+            const double scaleJ = m.J_train * (std::abs(pd) + std::abs(o.phidot));
+            const double scaleP = m.mass.Ip * (std::abs(sd) + std::abs(o.psidot));
+            CHECK(std::abs(m.J_train * (o.phidot - pd) - cross(sub(T, OS), Pw)) <= 1e-12 * scaleJ);
+            CHECK(std::abs(m.mass.Ip * (o.psidot - sd) - cross(sub(T, OP), V2{-Pw.x, -Pw.y})) <= 1e-12 * scaleP);
+            // Newton's law on the raw end-face normal rate.
+            const double vn1 = dot(rel(o.phidot, o.psidot), n_out);
+            CHECK(std::abs(vn1 + e * vn0) <= 1e-10 * std::abs(vn0));
+            CHECK(o.vn_after == Approx(vn1).margin(1e-12 * std::abs(vn0)));
+            const double E0 = ke(in, pd, sd), E1 = ke(in, o.phidot, o.psidot);
+            CHECK(o.energy_lost == Approx(E0 - E1).margin(1e-14 * E0));
+            if (mu1 == 0.0) {
+              CHECK(o.impulse_t == 0.0);
+              CHECK(std::abs(o.energy_lost - 0.5 * (1 - e * e) * vn0 * vn0 / a_nn) <= 1e-12 * E0);
+            } else if (!o.sticking) {
+              ++n_slide;
+            }
+            ++n_cases;
+          }
+        }
+      }
+    }
+    CHECK(n_cases >= 30);
+    CHECK(n_slide > 0);
+  }
+}
