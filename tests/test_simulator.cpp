@@ -232,3 +232,133 @@ TEST_CASE("the paper's impact law: eq. (17) in the log, energy ledger, spin inva
   const SimulationResult rn = simulate(in);
   CHECK(std::abs(rn.arming_time_s - r.arming_time_s) > 1e-3 * r.arming_time_s);
 }
+
+// Guards RunStatus::Runaway and the first-skip report (docs/model.md 9.4) on Table 6 row 10 of
+// variant 2, the cell the paper prints as '-': design as in studies/table5.json row 10 (b 4.175,
+// L' 2.25, lambda 95.49, alpha_en 42.25, alpha_ex 30.43, c 3.25 given, so has_pallet_angles),
+// e_r = 0, the paper's impact law and stop_on_tooth_skip = false as in studies/table6.json, at
+// minimum acceleration (3200 rpm, 207 m/s). The run reaches the arming angle after tooth skips:
+// Runaway, with the first skip after >= 0 regular cycles at a time inside (0, arming time). With
+// stop_on_tooth_skip = true the same run ends as ToothSkip at that first skip (same time, same
+// cycle count).
+TEST_CASE("Table 6 row 10 of V2 runs away; with stop_on_tooth_skip it ends at its first skip",
+          "[simulator][runaway][table6]") {
+  SimulationInput in;
+  in.design.variant = "V2";
+  in.design.b_mm = 4.175;
+  in.design.L_prime_mm = 2.25;
+  in.design.lambda_deg = 95.49;
+  in.design.has_pallet_angles = true;
+  in.design.alpha_en_deg = 42.25;
+  in.design.alpha_ex_deg = 30.43;
+  in.design.c_mm = 3.25;
+  in.launch.spin_rpm = 3200;
+  in.launch.muzzle_velocity_mps = 207;
+  in.model.restitution = 0;
+  in.model.impact_law = "paper";
+  in.model.stop_on_tooth_skip = false;
+  REQUIRE(validate(in).empty());
+  const SimulationResult r = simulate(in);
+  INFO("status " << to_string(r.status) << " (" << r.message << "), skips " << r.tooth_skips << ", first after "
+                 << r.first_skip_cycle << " cycles at " << r.first_skip_time_s << " s, armed at " << r.arming_time_s);
+  CHECK(r.status == RunStatus::Runaway);
+  CHECK(r.tooth_skips > 0);
+  CHECK(r.first_skip_cycle >= 0);
+  CHECK(r.first_skip_time_s > 0);
+  CHECK(r.arming_time_s > 0);
+  CHECK(r.first_skip_time_s < r.arming_time_s);
+  CHECK(r.final_phi_cum_deg >= 46.76 * 32 * (1 - 1e-12));  // it did reach the arming angle
+
+  in.model.stop_on_tooth_skip = true;
+  const SimulationResult s = simulate(in);
+  INFO("stop: status " << to_string(s.status) << " (" << s.message << "), skips " << s.tooth_skips << ", first after "
+                       << s.first_skip_cycle << " cycles at " << s.first_skip_time_s << " s, end " << s.arming_time_s);
+  CHECK(s.status == RunStatus::ToothSkip);
+  CHECK(s.tooth_skips == 1);
+  CHECK(s.first_skip_cycle == r.first_skip_cycle);
+  CHECK(s.first_skip_time_s == Approx(r.first_skip_time_s).epsilon(1e-12));
+  CHECK(s.arming_time_s == Approx(s.first_skip_time_s).epsilon(1e-12));
+}
+
+namespace {
+
+/// The contact invariant and the regular outcome of one nominal run (docs/model.md 9.4, 9.6).
+void check_regular(const SimulationResult& r) {
+  CHECK(r.status != RunStatus::Jam);
+  CHECK(r.status != RunStatus::Penetration);
+  CHECK(r.status == RunStatus::Armed);
+  CHECK(r.tooth_skips == 0);
+  CHECK(r.penetration_tol_mm > 0);
+  CHECK(r.max_penetration_mm >= 0);
+  CHECK(r.max_penetration_mm <= r.penetration_tol_mm);
+}
+
+}  // namespace
+
+// Guards the nominal design under Newton restitution e_r = 0, 0.1, ..., 1.0 (rebounds, Zeno
+// sequences ended at rest_gap, corner strikes on the arm ends, the lossless e_r = 1): every run
+// arms regularly (no Jam, no Penetration, no skip) with the deepest tip inside a pallet solid within
+// the reported tolerance; from e_r = 0.8 on the rebounding pallet strikes arm ends
+// (end_face_impacts > 0; measured 23, 49, 69 at e_r = 0.8, 0.9, 1.0); e_r = 0 has none.
+TEST_CASE("nominal design under Newton restitution 0..1: armed, contact invariant holds",
+          "[simulator][impact][end_face][penetration]") {
+  for (int k = 0; k <= 10; ++k) {
+    SimulationInput in;
+    in.model.restitution = k / 10.0;
+    in.model.impact_law = "newton";
+    const SimulationResult r = simulate(in);
+    INFO("e_r " << in.model.restitution << ": status " << to_string(r.status) << " (" << r.message << "), max depth "
+                << r.max_penetration_mm << " mm (tol " << r.penetration_tol_mm << "), end-face impacts "
+                << r.end_face_impacts << ", impacts " << r.impacts);
+    check_regular(r);
+    if (k >= 8) CHECK(r.end_face_impacts > 0);
+    if (k == 0) CHECK(r.end_face_impacts == 0);
+    CHECK(r.end_face_impacts <= r.impacts);
+  }
+}
+
+// The same for the paper's impact law (eq. (P1): coupled motion at once after every impact), e_r =
+// 0, 0.1, ..., 1.0: armed, no Jam/Penetration, depth within the tolerance, and no strike on an arm
+// end (the paper's law never rebounds).
+TEST_CASE("nominal design under the paper's impact law 0..1: armed, contact invariant holds",
+          "[simulator][impact][P1][penetration]") {
+  for (int k = 0; k <= 10; ++k) {
+    SimulationInput in;
+    in.model.restitution = k / 10.0;
+    in.model.impact_law = "paper";
+    const SimulationResult r = simulate(in);
+    INFO("e_r " << in.model.restitution << ": status " << to_string(r.status) << " (" << r.message << "), max depth "
+                << r.max_penetration_mm << " mm (tol " << r.penetration_tol_mm << "), end-face impacts "
+                << r.end_face_impacts);
+    check_regular(r);
+    CHECK(r.end_face_impacts == 0);
+  }
+}
+
+// Guards that the end of a rebound sequence at rest_gap (the plastic limit of its Zeno sequence)
+// and the integration tolerance are numerical, not physical: the nominal Newton e_r = 0.3 run arms
+// within 1e-5 relative of the default (rest_gap 1 nm, rel_tol 1e-9) with rest_gap 0.1 nm and 10 nm,
+// and with rel_tol 1e-7 (measured: -1.1e-6, +3.9e-6, -8e-9).
+TEST_CASE("Newton e_r = 0.3: arming time insensitive to rest_gap and rel_tol", "[simulator][impact][zeno]") {
+  SimulationInput in;
+  in.model.restitution = 0.3;
+  in.model.impact_law = "newton";
+  const SimulationResult base = simulate(in);
+  REQUIRE(base.status == RunStatus::Armed);
+  auto check_close = [&](const SimulationInput& v, const char* what) {
+    const SimulationResult r = simulate(v);
+    const double rel = (r.arming_time_s - base.arming_time_s) / base.arming_time_s;
+    INFO(what << ": status " << to_string(r.status) << ", t " << r.arming_time_s << " vs " << base.arming_time_s
+              << " (relative " << rel << ")");
+    CHECK(r.status == RunStatus::Armed);
+    CHECK(std::abs(rel) <= 1e-5);
+  };
+  for (double gap : {0.1, 10.0}) {
+    SimulationInput v = in;
+    v.model.rest_gap_nm = gap;
+    check_close(v, gap == 0.1 ? "rest_gap 0.1 nm" : "rest_gap 10 nm");
+  }
+  SimulationInput v = in;
+  v.model.rel_tol = 1e-7;
+  check_close(v, "rel_tol 1e-7");
+}
