@@ -242,6 +242,8 @@ class EventIntegrator {
   /// that leaves zero and comes back within the first sub-interval (which can be long, the step size
   /// is carried over) would be armed only after its genuine crossing and miss it.
   static constexpr std::array<double, 3> kProbeFractions{1e-6, 1e-4, 1e-2};
+  /// Rechecks of the guards at a located event point (scan): each finds an earlier root or stops.
+  static constexpr int kRecheckPasses = 4;
 
   /// Systems whose guards() gives companions (see the class comment).
   template <class Sys>
@@ -350,6 +352,35 @@ class EventIntegrator {
         }
       }
       if (best.found) {
+        // No guard may change sign before the reported event unseen. A guard that has the sign
+        // opposite to its reference at the event point crossed between its last sample and the
+        // event, though it was back on its old side at s_b (a tip that follows a reversing wheel
+        // into a face and out again): its root is earlier, and it is the event. Repeated, since
+        // the earlier point is checked in turn.
+        for (int pass = 0; pass < kRecheckPasses; ++pass) {
+          State ye;
+          if (best.t == s_b)
+            ye = ys;
+          else
+            state_at(best.t, ye);
+          std::array<double, kMaxGuards> ge;
+          std::array<double, kMaxGuards * kCompanions> ce;  // not read: the companions are not rechecked
+          eval_guards(sys, ye, best.t, ge, ce.data());
+          const double tol_e = guard_zero_tol(ye);
+          bool earlier_found = false;
+          for (int i = 0; i < n_guards_; ++i) {
+            if (i == best.guard || !(s_a[i] < best.t)) continue;
+            const bool rose = ref_[i] < 0 && ge[i] > tol_e && fires_rising_[i] && g_prev_[i] < 0;
+            const bool fell = ref_[i] > 0 && ge[i] < -tol_e && fires_falling_[i] && g_prev_[i] > 0;
+            if (!rose && !fell) continue;
+            const double te = locate(sys, i, s_a[i], best.t, g_prev_[i], ge[i], state_at);
+            if (te < best.t) {
+              best = EventHit{true, i, te, {}, -1};
+              earlier_found = true;
+            }
+          }
+          if (!earlier_found) break;
+        }
         if (best.t == s_b)
           best.y = ys;
         else

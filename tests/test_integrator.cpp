@@ -565,3 +565,33 @@ TEST_CASE("a non-smooth guard that dips below zero between samples is found thro
     CHECK(integ.t() == 6.0);
   }
 }
+
+TEST_CASE("a guard that changed sign before another guard's event is reported first (recheck at the event)",
+          "[integrator][events][recheck]") {
+  // Step 2 is [1, 4.89] (see the two-crossings case); without interior samples only its end is
+  // sampled. Guard 0 dips below zero on (2.3, 2.6) and is positive again at the step end, so the
+  // samples never see it; guard 1 rises through zero at 2.5, inside the dip. At guard 1's located
+  // event guard 0 is negative: it crossed at 2.3, unseen, and that is the event.
+  IntegratorSettings s;
+  s.max_step = 0;
+  s.initial_step = 1.0;
+  s.samples_per_step = 0;
+  Oscillator sys;
+  sys.clock_only = true;
+  sys.g0 = [](const State& y, double) { return (y[3] - 2.3) * (y[3] - 2.6); };
+  sys.dir0 = Crossing::Falling;
+  sys.g1 = [](const State& y, double) { return y[3] - 2.5; };
+  sys.dir1 = Crossing::Rising;
+  EventIntegrator integ(s);
+  integ.restart(sys, 0.0, kY0);
+  const auto h = integ.advance(sys, 100.0);
+  REQUIRE(h.found);
+  CHECK(h.guard == 0);
+  CHECK(std::fabs(h.t - 2.3) < 1e-10);
+  // After the restart there, guard 1's own crossing follows.
+  integ.restart(sys, h.t, h.y);
+  const auto h2 = integ.advance(sys, 100.0);
+  REQUIRE(h2.found);
+  CHECK(h2.guard == 1);
+  CHECK(std::fabs(h2.t - 2.5) < 1e-10);
+}
