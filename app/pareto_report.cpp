@@ -94,6 +94,23 @@ int run_pareto(const OptimizeFile& f, const std::string& out, const OptimizeOpti
     md << "- scenario " << k + 1 << ": " << sc.name << " (n = " << fixed(sc.launch.spin_rpm, 0) << " rev/min, v0 = "
        << fixed(sc.launch.muzzle_velocity_mps, 0) << " m/s), e_r = " << num(sc.restitution) << "\n";
   }
+  // Every scenario run by status: only "armed" is a regular arming; a design with any other
+  // status in any scenario is not a candidate.
+  md << "\nScenario runs by status (" << samples.size() << " designs x " << spec0.scenarios.size() << " scenarios):";
+  std::size_t invalid = 0;
+  for (const Sample& s : samples)
+    for (const opt::ScenarioOutcome& so : s.outcome.scenarios) invalid += !so.valid;
+  bool first = true;
+  for (RunStatus st : kAllRunStatuses) {
+    std::size_t n = 0;
+    for (const Sample& s : samples)
+      for (const opt::ScenarioOutcome& so : s.outcome.scenarios) n += so.valid && so.status == st;
+    if (n == 0 && st != RunStatus::Armed) continue;
+    md << (first ? " " : ", ") << n << " " << to_string(st);
+    first = false;
+  }
+  if (invalid > 0) md << ", " << invalid << " invalid geometry";
+  md << ".\n";
   md << "\n| No. | variant | b (mm) | L' (mm) | lambda (deg) | alpha_en (deg) | alpha_ex (deg) | c (mm)";
   for (std::size_t k = 0; k < spec0.scenarios.size(); ++k) md << " | t (s) [" << k + 1 << "] | N_p [" << k + 1 << "] | s (m) [" << k + 1 << "]";
   md << " | margin | s_max (m) | peak " << opt::to_string(spec0.force_measure) << " (N) |\n|---|---|---|---|---|---|---|---|";
