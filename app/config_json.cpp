@@ -1,5 +1,9 @@
 #include "app/config_json.h"
 
+#include "app/bounded_json.h"
+#include "app/plausibility.h"
+#include "app/text_format.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -13,6 +17,8 @@
 namespace sadfor::app {
 
 using nlohmann::json;
+
+InputError::InputError(const std::string& message) : std::runtime_error(message_line(message)) {}
 
 namespace {
 
@@ -142,7 +148,16 @@ std::string describe(const json& j) {
   return text;
 }
 
-std::string quote(const std::string& s) { return json(s).dump(-1, ' ', false, json::error_handler_t::replace); }
+/// s as a JSON string for messages, cut to 60 bytes like describe().
+std::string quote(const std::string& s) {
+  constexpr std::size_t kMax = 60;
+  const std::string text = json(s.size() > kMax ? s.substr(0, kMax) + "..." : s).dump(-1, ' ', false, json::error_handler_t::replace);
+  return text;
+}
+
+/// A --set KEY: the document's keys nest at most 3 deep, far below the parser's depth limit.
+constexpr std::size_t kMaxKeyParts = 16;
+constexpr std::size_t kMaxKeyPathBytes = 1024;
 
 [[noreturn]] void fail(const std::string& path, const std::string& value, const std::string& rule) {
   throw InputError(path + ": value " + value + ": " + rule);
@@ -312,7 +327,12 @@ void apply_override(json& doc, const std::string& key_eq_value) {
   const std::string key = key_eq_value.substr(0, eq);
   const std::string text = key_eq_value.substr(eq + 1);
   if (key.empty()) fail("--set", quote(key_eq_value), "KEY must not be empty (expected KEY=VALUE)");
+  if (key.size() > kMaxKeyPathBytes)
+    fail("--set", quote(key.substr(0, 40) + "..."), "KEY is limited to " + std::to_string(kMaxKeyPathBytes) + " bytes");
   const std::vector<std::string> parts = split(key, '.');
+  if (parts.size() > kMaxKeyParts)
+    fail("--set", quote(key.substr(0, 40) + "..."), "KEY has " + std::to_string(parts.size()) + " parts; at most " +
+                                                      std::to_string(kMaxKeyParts) + " are allowed");
   if (std::any_of(parts.begin(), parts.end(), [](const std::string& p) { return p.empty(); }))
     fail("--set", quote(key_eq_value), "KEY " + key + " has an empty path component");
   if (!doc.is_object()) fail("--set", quote(key_eq_value), "the input document is not a JSON object");
@@ -328,52 +348,23 @@ void apply_override(json& doc, const std::string& key_eq_value) {
   }
   // Numbers, booleans, null and objects are given as JSON; anything that is not JSON (V3, rk4) is a
   // string, so users need not quote strings through the shell.
-  json value = json::parse(text, nullptr, false);
-  if (value.is_discarded()) value = text;
-  (*node)[parts.back()] = std::move(value);
+  JsonParse parsed = parse_bounded_json(text);
+  if (parsed.outcome == JsonOutcome::Limit)
+    fail("--set", quote(key + "=" + text), "VALUE " + (parsed.path.empty() ? "" : parsed.path + ": ") + parsed.detail);
+  if (parsed.outcome == JsonOutcome::Syntax) {
+    if (text.size() > kInputLimits.max_string_bytes)
+      fail("--set", quote(key + "=" + text), "VALUE is limited to " + std::to_string(kInputLimits.max_string_bytes) + " bytes");
+    parsed.value = text;
+  }
+  (*node)[parts.back()] = std::move(parsed.value);
 }
 
-json read_input_file(const std::string& path) {
-  std::error_code ec;
-  const auto status = std::filesystem::status(path, ec);
-  if (!std::filesystem::exists(status)) fail(path, "(input file)", "does not exist");
-  if (!std::filesystem::is_regular_file(status)) fail(path, "(input file)", "is not a regular file");
-  std::ifstream file(path, std::ios::binary);
-  std::ostringstream text;
-  if (!file || !(text << file.rdbuf())) fail(path, "(input file)", "cannot be read");
-  // Keys on the way to the value being parsed, so a number JSON cannot represent as a double
-  // (1e999) is reported at its key path rather than as a bare parse failure.
-  std::vector<std::string> keys;
-  const json::parser_callback_t track_keys = [&keys](int depth, json::parse_event_t event, json& parsed) {
-    if (event == json::parse_event_t::key && depth >= 1) {
-      keys.resize(static_cast<std::size_t>(depth));
-      keys.back() = parsed.get<std::string>();
-    }
-    return true;
-  };
-  try {
-    return json::parse(text.str(), track_keys);
-  } catch (const json::out_of_range& e) {
-    std::string where;
-    for (const std::string& k : keys) where += (where.empty() ? "" : ".") + k;
-    std::string number = e.what();
-    if (const auto open = number.find('\''), close = number.rfind('\'');
-        open != std::string::npos && close > open)
-      number = number.substr(open + 1, close - open - 1);
-    fail(where.empty() ? path : where, number, "must be a finite number (outside the range of a double)");
-  } catch (const json::parse_error& e) {
-    // Drop nlohmann's "[json.exception.parse_error.101] " prefix; the byte offset is reported first.
-    std::string detail = e.what();
-    if (const auto pos = detail.find("] "); pos != std::string::npos) detail = detail.substr(pos + 2);
-    throw InputError(path + ": malformed JSON at byte " + std::to_string(e.byte) + ": " + detail);
-  } catch (const json::exception& e) {
-    throw InputError(path + ": malformed JSON: " + e.what());
-  }
-}
+json read_input_file(const std::string& path) { return read_document_file(path); }
 
 SimulationInput checked_input(const json& doc) {
   SimulationInput in = input_from_json(doc);
   if (std::string message = validate(in); !message.empty()) throw InputError(message);
+  if (std::string message = check_plausibility(in); !message.empty()) throw InputError(message);
   return in;
 }
 

@@ -23,9 +23,10 @@ namespace sadfor::app {
 
 /// Bad user input. what() is exactly one line: "key.path: value V: rule" (the key path may be an
 /// option name such as --set or a file name when the problem is not inside the document).
+/// The text is passed through message_line, so no byte of user input can break or flood the line.
 class InputError : public std::runtime_error {
  public:
-  using std::runtime_error::runtime_error;
+  explicit InputError(const std::string& message);
 };
 
 /// Maps a document to the input. Checks structure and types only, not physical sense (see
@@ -45,11 +46,13 @@ nlohmann::json default_input_json();
 /// key or path component) or when the path runs through a non-object.
 void apply_override(nlohmann::json& doc, const std::string& key_eq_value);
 
-/// Reads and parses an input file. Throws InputError when the file cannot be read, and
-/// InputError "FILE: malformed JSON at byte N: ..." when it does not parse.
+/// Reads and parses an input file under the input limits (bounded_json.h). Throws InputError when
+/// the file cannot be read, is empty or too large, and "FILE: malformed JSON at byte N: ..." or
+/// "FILE: key.path: value V: rule" when it does not parse or breaks a limit.
 nlohmann::json read_input_file(const std::string& path);
 
-/// input_from_json followed by sadfor::validate; throws InputError with validate's message.
+/// input_from_json, sadfor::validate and check_plausibility (plausibility.h); throws InputError
+/// with the first message.
 SimulationInput checked_input(const nlohmann::json& doc);
 
 }  // namespace sadfor::app

@@ -7,7 +7,11 @@
 namespace sadfor::app {
 
 void reject(const std::string& where, const nlohmann::json& value, const std::string& rule) {
-  throw InputError(where + ": value " + value.dump() + ": " + rule);
+  // A value is shown as far as a reader needs it to find it, never echoed whole.
+  constexpr std::size_t kMax = 60;
+  std::string text = value.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+  if (text.size() > kMax) text = text.substr(0, kMax) + "...";
+  throw InputError(where + ": value " + text + ": " + rule);
 }
 
 const nlohmann::json& required(const nlohmann::json& j, const std::string& key, const std::string& where) {

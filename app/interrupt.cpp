@@ -2,6 +2,8 @@
 
 #include <csignal>
 
+#include "app/safe_output.h"
+
 namespace sadfor::app {
 
 namespace {
@@ -11,7 +13,8 @@ static_assert(std::atomic<bool>::is_always_lock_free, "the flag is set from a si
 
 extern "C" void on_sigint(int) {
   g_interrupted.store(true);
-  std::signal(SIGINT, SIG_DFL);  // a second Ctrl-C ends the process at once
+  // A second Ctrl-C ends the process at once, removing the temporaries of files being written.
+  std::signal(SIGINT, sadfor_remove_temporaries_and_reraise);
 }
 
 }  // namespace

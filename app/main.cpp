@@ -18,8 +18,10 @@
 #include "app/interrupt.h"
 #include "app/optimize.h"
 #include "app/output.h"
+#include "app/safe_output.h"
 #include "app/study.h"
 #include "app/study_bench.h"
+#include "app/text_format.h"
 #include "core/simulator.h"
 
 namespace {
@@ -62,8 +64,8 @@ int run_simulate(const SimulateArgs& args) {
   };
   if (want_history) {
     try {
-      check_writable(args.history);
-      check_writable(impacts_path_for(args.history));
+      check_output_target(args.history);
+      check_output_target(impacts_path_for(args.history));
     } catch (const OutputError& e) {
       throw history_error(e);
     }
@@ -204,16 +206,15 @@ Command add_optimize_command(CLI::App& app) {
 
 /// Messages go to stderr as exactly one line whatever they contain.
 int fail(const std::string& message) {
-  std::string line = message;
-  for (char& c : line)
-    if (c == '\n' || c == '\r') c = ' ';
-  std::cerr << line << '\n';
+  std::cerr << message_line(message) << '\n';
   return kExitBadInput;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
+  // Before anything is written: a fatal signal then removes the temporaries it would leave.
+  install_temporary_cleanup();
   try {
     CLI::App app{"sadfor: clockwork timer of a spin-stabilised fuze safety-and-arming device"};
     app.require_subcommand(1);

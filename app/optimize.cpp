@@ -1,6 +1,10 @@
 #include "app/optimize.h"
 
 #include <chrono>
+#include <condition_variable>
+#include <mutex>
+#include <optional>
+#include <thread>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -13,7 +17,10 @@
 #include "app/doc_rules.h"
 #include "app/output.h"
 #include "app/pareto_report.h"
+#include "app/plausibility.h"
 #include "app/progress.h"
+#include "app/safe_output.h"
+#include "app/study.h"
 #include "app/study_outputs.h"
 #include "app/text_format.h"
 #include "optimizer/evaluator.h"
@@ -130,6 +137,18 @@ OptimizeFile load_optimize_file(const std::string& path) {
       proto.lower[i] = finite_number(r[0], w + "[0]");
       proto.upper[i] = finite_number(r[1], w + "[1]");
       if (!(proto.upper[i] > proto.lower[i])) reject(w, r, "max must be greater than min");
+      // The box must lie inside the inputs' own ranges: NLopt is handed only a box every point of
+      // which is a plausible design (a huge box makes COBYLA loop without end).
+      double lo = 60, hi = 130;  // design.lambda_deg, an open interval in sadfor::validate
+      bool open = true;
+      for (const PlausibleRange& pr : plausible_ranges())
+        if (std::string(pr.key) == std::string("design.") + keys[i]) lo = pr.min, hi = pr.max, open = false;
+      for (int k = 0; k < 2; ++k) {
+        const double v = k == 0 ? proto.lower[i] : proto.upper[i];
+        if (open ? !(v > lo && v < hi) : !(v >= lo && v <= hi))
+          reject(w + "[" + std::to_string(k) + "]", r[k],
+                 std::string("must be in ") + (open ? "(" : "[") + num(lo) + ", " + num(hi) + (open ? ")" : "]") + ", the range of design." + keys[i]);
+      }
     }
   }
   const json& req = required(d, "requirement", W);
@@ -164,8 +183,8 @@ OptimizeFile load_optimize_file(const std::string& path) {
   if (d.contains("optimizer")) {
     const json& o = d.at("optimizer");
     const std::string w = W + " optimizer";
-    only_keys(o, w, {"algorithm", "local_algorithm", "starts", "max_evaluations", "xtol_rel", "ftol_rel", "constraint_tol",
-                     "initial_step_fraction", "seed"});
+    only_keys(o, w, {"algorithm", "local_algorithm", "starts", "max_evaluations", "max_seconds", "xtol_rel", "ftol_rel",
+                     "constraint_tol", "initial_step_fraction", "seed"});
     opt::NloptSettings& s = f.settings.nlopt;
     if (o.contains("algorithm")) {
       if (!o.at("algorithm").is_string()) reject(w + ".algorithm", o.at("algorithm"), "must be a string");
@@ -183,6 +202,7 @@ OptimizeFile load_optimize_file(const std::string& path) {
     };
     if (o.contains("starts")) f.settings.starts = integer("starts", 1, 1000);
     if (o.contains("max_evaluations")) s.max_evaluations = integer("max_evaluations", 1, 1000000);
+    if (o.contains("max_seconds")) s.max_seconds = finite_number(o.at("max_seconds"), w + ".max_seconds");
     if (o.contains("xtol_rel")) s.xtol_rel = finite_number(o.at("xtol_rel"), w + ".xtol_rel");
     if (o.contains("ftol_rel")) s.ftol_rel = finite_number(o.at("ftol_rel"), w + ".ftol_rel");
     if (o.contains("constraint_tol")) s.constraint_tol = finite_number(o.at("constraint_tol"), w + ".constraint_tol");
@@ -318,15 +338,53 @@ int run_optimization(const OptimizeFile& f, const std::string& out, const Optimi
 
 int run_optimize_command(const std::string& file, const std::string& out_dir, const OptimizeOptions& opt) {
   const OptimizeFile f = load_optimize_file(file);
-  std::error_code ec;
-  std::filesystem::create_directories(out_dir, ec);
-  if (ec) throw InputError("--out: value " + json(out_dir).dump() + ": cannot create the directory: " + ec.message());
+  std::optional<OutputDirectoryLock> lock;
   try {
-    check_writable(path_in(out_dir, f.mode == "pareto" ? "pareto.json" : "best.json"));
+    lock.emplace(out_dir);
   } catch (const OutputError& e) {
     throw InputError("--out: value " + json(out_dir).dump() + ": " + e.what());
   }
-  const int rc = f.mode == "pareto" ? run_pareto(f, out_dir, opt) : run_optimization(f, out_dir, opt);
+  const std::vector<std::string> files =
+      f.mode == "pareto"
+          ? std::vector<std::string>{"pareto.json", "pareto.csv", "pareto.md", "pareto_samples.dat", "pareto_front.dat",
+                                     "pareto.png", "pareto.svg", "pareto.png.gp", "pareto.svg.gp", "pareto.png.gp.err",
+                                     "pareto.svg.gp.err"}
+          : std::vector<std::string>{"best.json", "history.csv"};
+  claim_output_directory(out_dir, f.mode == "pareto" ? "Pareto study" : "optimization", f.name, files);
+  // An NLopt run polls the interrupt only when it evaluates a point; should it be stuck inside the
+  // algorithm, the first Ctrl-C still ends the command after a grace period (nothing is written
+  // before the optimization ends, so there is nothing to leave half done).
+  std::mutex m;
+  std::condition_variable cv;
+  bool done = false;
+  std::thread watchdog([&] {
+    std::unique_lock<std::mutex> lk(m);
+    while (!done) {
+      cv.wait_for(lk, std::chrono::milliseconds(100));
+      if (done || !opt.cancel || !opt.cancel->load()) continue;
+      if (cv.wait_for(lk, std::chrono::seconds(5), [&] { return done; })) break;
+      std::fputs("sadfor: interrupted; the optimizer did not stop within 5 s, nothing was written\n", stderr);
+      std::_Exit(130);
+    }
+  });
+  int rc = 0;
+  try {
+    rc = f.mode == "pareto" ? run_pareto(f, out_dir, opt) : run_optimization(f, out_dir, opt);
+  } catch (...) {
+    {
+      std::lock_guard<std::mutex> lk(m);
+      done = true;
+    }
+    cv.notify_all();
+    watchdog.join();
+    throw;
+  }
+  {
+    std::lock_guard<std::mutex> lk(m);
+    done = true;
+  }
+  cv.notify_all();
+  watchdog.join();
   return rc;
 }
 

@@ -1,14 +1,7 @@
 #include "app/output.h"
 
-#include <cerrno>
 #include <charconv>
-#include <cstring>
 #include <filesystem>
-#include <vector>
-
-#include <fcntl.h>
-#include <sys/stat.h>
-#include <unistd.h>
 
 #include "app/config_json.h"
 #include "app/study_outputs.h"
@@ -28,69 +21,6 @@ void append_number(std::string& out, double v) {
 }
 
 void append_number(std::string& out, int v) { out += std::to_string(v); }
-
-std::string directory_of(const std::string& path) {
-  const std::filesystem::path parent = std::filesystem::path(path).parent_path();
-  return parent.empty() ? std::string(".") : parent.string();
-}
-
-std::string errno_text(int err) { return std::strerror(err); }
-
-/// A complete temporary copy of one destination file, removed unless committed.
-class StagedFile {
- public:
-  StagedFile(const std::string& path, const std::string& content) : path_(path) {
-    std::vector<char> name(path.begin(), path.end());
-    const std::string suffix = ".tmpXXXXXX";
-    name.insert(name.end(), suffix.begin(), suffix.end());
-    name.push_back('\0');
-    const int fd = ::mkstemp(name.data());
-    if (fd < 0) throw OutputError("cannot create a file in " + directory_of(path) + " (" + errno_text(errno) + ")");
-    temp_ = name.data();
-    // mkstemp creates 0600; results are meant to be shared like any other output file.
-    ::fchmod(fd, 0644);
-    const char* data = content.data();
-    std::size_t left = content.size();
-    while (left > 0) {
-      const ssize_t n = ::write(fd, data, left);
-      if (n < 0 && errno == EINTR) continue;
-      if (n <= 0) {
-        const int err = errno;
-        ::close(fd);
-        discard();
-        throw OutputError("cannot write " + path + " (" + errno_text(err) + ")");
-      }
-      data += n;
-      left -= static_cast<std::size_t>(n);
-    }
-    if (::close(fd) != 0) {
-      const int err = errno;
-      discard();
-      throw OutputError("cannot write " + path + " (" + errno_text(err) + ")");
-    }
-  }
-  StagedFile(const StagedFile&) = delete;
-  StagedFile& operator=(const StagedFile&) = delete;
-  ~StagedFile() { discard(); }
-
-  void commit() {
-    std::error_code ec;
-    std::filesystem::rename(temp_, path_, ec);
-    if (ec) throw OutputError("cannot write " + path_ + " (" + ec.message() + ")");
-    temp_.clear();
-  }
-
- private:
-  void discard() {
-    if (temp_.empty()) return;
-    std::error_code ec;
-    std::filesystem::remove(temp_, ec);
-    temp_.clear();
-  }
-
-  std::string path_;
-  std::string temp_;
-};
 
 }  // namespace
 
@@ -164,25 +94,12 @@ std::string impacts_path_for(const std::string& history_path) {
   return p.string();
 }
 
-void check_writable(const std::string& path) {
-  const std::string dir = directory_of(path);
-  std::error_code ec;
-  if (!std::filesystem::is_directory(dir, ec))
-    throw OutputError("directory " + dir + " does not exist");
-  if (std::filesystem::is_directory(path, ec)) throw OutputError(path + " is a directory");
-  if (::access(dir.c_str(), W_OK | X_OK) != 0)
-    throw OutputError("cannot create a file in " + dir + " (" + errno_text(errno) + ")");
-}
-
-void write_file_atomically(const std::string& path, const std::string& content) {
-  StagedFile staged(path, content);
-  staged.commit();
-}
-
 void write_history_files(const std::string& history_path, const SimulationResult& r) {
   const std::string impacts_path = impacts_path_for(history_path);
-  StagedFile history(history_path, history_csv(r));
-  StagedFile impacts(impacts_path, impacts_csv(r));
+  StagedFile history(history_path);
+  history.write(history_csv(r));
+  StagedFile impacts(impacts_path);
+  impacts.write(impacts_csv(r));
   impacts.commit();
   history.commit();
 }

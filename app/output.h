@@ -7,16 +7,11 @@
 
 #include <nlohmann/json.hpp>
 
+#include "app/safe_output.h"
 #include "core/parameters.h"
 #include "core/simulator.h"
 
 namespace sadfor::app {
-
-/// A file could not be written. what() is one line naming the file and the reason.
-class OutputError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
 
 /// The summary object: status, message, arming_time_s, revolutions_to_arm, safety_distance_m,
 /// safety_distance_calibers (only when in.launch.caliber_mm > 0), cycles, impacts, events, steps,
@@ -34,14 +29,6 @@ std::string impacts_csv(const SimulationResult& r);
 
 /// The impact-log path that goes with a history path: h.csv -> h.impacts.csv (h -> h.impacts.csv).
 std::string impacts_path_for(const std::string& history_path);
-
-/// Throws OutputError unless a file can be created at path (its directory exists and is writable);
-/// lets a run fail before the simulation rather than after it.
-void check_writable(const std::string& path);
-
-/// Writes content to a temporary file in path's directory and renames it onto path, so readers see
-/// either the old file or the complete new one. Throws OutputError; leaves no temporary behind.
-void write_file_atomically(const std::string& path, const std::string& content);
 
 /// Writes history_csv to history_path and impacts_csv to impacts_path_for(history_path). Both are
 /// complete before either is renamed into place. Throws OutputError.

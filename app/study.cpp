@@ -16,6 +16,7 @@
 #include "app/doc_rules.h"
 #include "app/output.h"
 #include "app/progress.h"
+#include "app/safe_output.h"
 #include "app/study_outputs.h"
 #include "app/text_format.h"
 #include "core/escapement.h"
@@ -32,6 +33,7 @@ using nlohmann::json;
 const std::set<std::string> kTopKeys = {"name", "title", "note", "base", "rows", "rows_from", "variables", "sampling",
                                         "cases", "layout", "paper", "figure"};
 const std::set<std::string> kSections = {"design", "model", "launch", "train", "materials"};
+constexpr std::size_t kMaxStudyNameLength = 200;
 
 /// Writes value at a dotted path (section.field[.sub...]) of a simulate document; a path that runs
 /// through a value that is not an object is rejected at `where`.
@@ -130,7 +132,7 @@ std::vector<StudyCase> parse_cases(const json& cases, const std::string& where) 
 
 }  // namespace
 
-StudyPlan load_study_plan(const std::string& path) {
+StudyPlan load_study_plan(const std::string& path, bool progress) {
   StudyPlan plan;
   plan.file = path;
   json doc = read_input_file(path);
@@ -158,6 +160,9 @@ StudyPlan load_study_plan(const std::string& path) {
                          std::string::npos && plan.name.find("..") == std::string::npos && plan.name.front() != '.';
   if (!plain || plan.name == "evaluations" || plan.name == "study.resolved")
     reject(W + ": name", name, "must be letters, digits, '_', '-', '.' (no '..', not evaluations or study.resolved): it names the output files");
+  // NAME.svg.gp.err plus a temporary's suffix must fit in one file-name component (255 bytes).
+  if (plan.name.size() > kMaxStudyNameLength)
+    reject(W + ": name", name, "must be at most " + std::to_string(kMaxStudyNameLength) + " characters: it names the output files");
   for (const char* k : {"title", "note"})
     if (doc.contains(k) && !doc.at(k).is_string()) reject(W + ": " + k, doc.at(k), "must be a string");
   plan.title = doc.value("title", plan.name);
@@ -254,6 +259,8 @@ StudyPlan load_study_plan(const std::string& path) {
   if (plan.sampling == "lhs") unit = opt::latin_hypercube(plan.samples, sampled_vars.size(), plan.seed);
   if (plan.sampling == "sobol") unit = opt::sobol(plan.samples, sampled_vars.size(), 0, plan.seed);
   const std::size_t n_samples = unit.empty() ? 1 : unit.size();
+  // Each evaluation's input is resolved and validated here, which takes a while for a large study.
+  Progress planning("planning study " + plan.name + " (evaluations checked)", evaluations, progress && evaluations >= 10000);
 
   for (const auto& g : grid) {
     for (std::size_t r = 0; r < n_rows; ++r) {
@@ -287,12 +294,14 @@ StudyPlan load_study_plan(const std::string& path) {
             if (!values.empty()) what += " " + values.dump();
             throw InputError(what + ", case \"" + plan.cases[c].name + "\": " + err.what());
           }
-          e.key = opt::key_hex(opt::fnv1a64(input_to_json(e.input).dump()));
+          e.key = opt::evaluation_key(input_to_json(e.input).dump());
           plan.evaluations.push_back(std::move(e));
+          planning.tick();
         }
       }
     }
   }
+  planning.finish();
   if (doc.contains("paper") && plan.layout != "variants") reject(W + ": paper", doc.at("paper"), "paper values need layout \"variants\"");
   plan.doc = std::move(doc);
   check_study_outputs(plan);  // layout and figure declarations (study_outputs.cpp)
@@ -308,9 +317,9 @@ StudyRun evaluate_study(const StudyPlan& plan, const std::string& out_dir, const
   run.results.assign(n, std::nullopt);
   std::vector<std::size_t> todo;
   for (std::size_t i = 0; i < n; ++i) {
-    const auto it = log.finished().find(plan.evaluations[i].key);
-    if (it != log.finished().end()) {
-      run.results[i] = it->second;
+    const SimulationResult* found = log.size() > 0 ? log.find(input_to_json(plan.evaluations[i].input).dump()) : nullptr;
+    if (found != nullptr) {
+      run.results[i] = *found;
       ++run.reused;
     } else {
       todo.push_back(i);
@@ -324,7 +333,7 @@ StudyRun evaluate_study(const StudyPlan& plan, const std::string& out_dir, const
   run.ran = opt::for_each_index(todo.size(), eo, [&](std::size_t j) {
     const std::size_t i = todo[j];
     SimulationResult r = simulate(plan.evaluations[i].input);
-    log.append(plan.evaluations[i].key, r);
+    log.append(input_to_json(plan.evaluations[i].input).dump(), r);
     run.results[i] = std::move(r);
     progress.tick();
   });
@@ -378,15 +387,63 @@ std::string evaluations_csv(const StudyPlan& plan, const std::vector<SimulationR
   return os.str();
 }
 
+namespace {
+
+/// The name recorded in a previous run's outputs in dir ("" when there is none), so that a second,
+/// different study or optimization cannot mix its files with the first one's.
+std::string previous_owner(const std::string& dir, std::string& kind) {
+  const std::pair<const char*, const char*> markers[] = {
+      {"study.resolved.json", "study"}, {"best.json", "optimization"}, {"pareto.json", "Pareto study"}};
+  for (const auto& [file, what] : markers) {
+    const std::string p = path_in(dir, file);
+    std::error_code ec;
+    if (!std::filesystem::exists(std::filesystem::symlink_status(p, ec))) continue;
+    kind = what;
+    try {
+      const nlohmann::json j = read_input_file(p);
+      const nlohmann::json* name = nullptr;
+      if (j.contains("study") && j.at("study").contains("name")) name = &j.at("study").at("name");
+      if (j.contains("input") && j.at("input").contains("optimize") && j.at("input").at("optimize").contains("name"))
+        name = &j.at("input").at("optimize").at("name");
+      if (name != nullptr && name->is_string()) return name->get<std::string>();
+    } catch (const InputError&) {
+    }
+    return "(unreadable " + std::string(file) + ")";
+  }
+  return "";
+}
+
+}  // namespace
+
+void claim_output_directory(const std::string& out_dir, const std::string& kind, const std::string& name,
+                            const std::vector<std::string>& files) {
+  const std::string where = "--out: value " + nlohmann::json(out_dir).dump() + ": ";
+  std::string previous_kind;
+  const std::string previous = previous_owner(out_dir, previous_kind);
+  if (!previous.empty() && (previous != name || previous_kind != kind))
+    throw InputError(where + "holds the outputs of the " + previous_kind + " " + nlohmann::json(previous).dump() +
+                     "; the " + kind + " " + nlohmann::json(name).dump() + " needs a directory of its own");
+  try {
+    for (const std::string& f : files) check_output_target(path_in(out_dir, f));
+  } catch (const OutputError& e) {
+    throw InputError(where + e.what());
+  }
+}
+
 int run_study_command(const std::string& file, const std::string& out_dir, const StudyRunOptions& opt) {
-  const StudyPlan plan = load_study_plan(file);
+  const StudyPlan plan = load_study_plan(file, opt.progress);
   if (out_dir.empty()) throw InputError("--out: value \"\": required (the output directory)");
-  std::error_code ec;
-  std::filesystem::create_directories(out_dir, ec);
-  if (ec) throw InputError("--out: value " + nlohmann::json(out_dir).dump() + ": cannot create the directory: " + ec.message());
+  std::optional<OutputDirectoryLock> lock;
+  try {
+    lock.emplace(out_dir);
+  } catch (const OutputError& e) {
+    throw InputError("--out: value " + nlohmann::json(out_dir).dump() + ": " + e.what());
+  }
+  std::vector<std::string> files = {"evaluations.csv", "evaluations.log", "study.resolved.json"};
+  for (const std::string& f : study_output_names(plan)) files.push_back(f);
+  claim_output_directory(out_dir, "study", plan.name, files);
   StudyRun run;
   try {
-    check_writable(path_in(out_dir, "evaluations.csv"));
     run = evaluate_study(plan, out_dir, opt);
   } catch (const OutputError& e) {
     throw InputError("--out: value " + nlohmann::json(out_dir).dump() + ": " + e.what());

@@ -34,7 +34,7 @@ struct StudyCase {
 struct StudyEvaluation {
   std::size_t design = 0, case_index = 0;
   SimulationInput input;
-  std::string key;  ///< key_hex(fnv1a64(resolved input document)): identity in the evaluation log
+  std::string key;  ///< opt::evaluation_key(resolved input document): identity in the evaluation log
 };
 
 struct StudyPlan {
@@ -57,7 +57,8 @@ struct StudyPlan {
 /// (first variable slowest), then the rows, then the samples. Throws InputError naming
 /// "FILE: key.path: value V: rule" for any structural error and for a design whose resolved input
 /// fails validation.
-StudyPlan load_study_plan(const std::string& path);
+/// With progress, planning a large study shows its progress on stderr.
+StudyPlan load_study_plan(const std::string& path, bool progress = false);
 
 struct StudyRunOptions {
   int threads = 0;  ///< 0 = all hardware threads
@@ -80,7 +81,13 @@ StudyRun evaluate_study(const StudyPlan& plan, const std::string& out_dir, const
 /// DIR/evaluations.csv: one row per evaluation in plan order. Every result must be present.
 std::string evaluations_csv(const StudyPlan& plan, const std::vector<SimulationResult>& results);
 
-/// `sadfor study FILE --out DIR`: evaluates, then writes evaluations.csv, study.resolved.json, the
+/// Checks, before a run starts, that out_dir holds no outputs of another study or optimization
+/// (study.resolved.json, best.json, pareto.json name their owner) and that each of files can be
+/// written there (check_output_target). Throws InputError naming --out.
+void claim_output_directory(const std::string& out_dir, const std::string& kind, const std::string& name,
+                            const std::vector<std::string>& files);
+
+/// `sadfor study FILE --out DIR`: locks DIR (OutputDirectoryLock), claims it, evaluates, then writes evaluations.csv, study.resolved.json, the
 /// layout's table (.md, .csv) and the figure (.csv, .png, .svg) when the study declares one.
 /// Returns 0, or 130 when interrupted (finished evaluations stay in the log for --resume).
 int run_study_command(const std::string& file, const std::string& out_dir, const StudyRunOptions& opt);

@@ -365,6 +365,15 @@ void check_study_outputs(const StudyPlan& plan) {
   }
 }
 
+std::vector<std::string> study_output_names(const StudyPlan& plan) {
+  std::vector<std::string> names;
+  if (plan.layout != "list") names = {plan.name + ".md", plan.name + ".csv"};
+  if (plan.doc.contains("figure"))
+    for (const char* ext : {".csv", ".dat", ".png", ".svg", ".png.gp", ".svg.gp", ".png.gp.err", ".svg.gp.err"})
+      names.push_back(plan.name + ext);
+  return names;
+}
+
 std::vector<std::string> write_study_outputs(const StudyPlan& plan, const std::vector<SimulationResult>& results,
                                              const std::string& out_dir) {
   std::vector<std::string> written;

@@ -21,6 +21,10 @@ struct ResolvedPallet {
 };
 ResolvedPallet resolved_pallet(const SimulationInput& in);
 
+/// The names (in the output directory) of every file write_study_outputs may write for this plan,
+/// so that a run can check them all before it starts.
+std::vector<std::string> study_output_names(const StudyPlan& plan);
+
 /// Writes the layout table and the figure into out_dir; returns the paths written. Plots need
 /// gnuplot; without it the figure data is still written and a one-line notice goes to stderr.
 std::vector<std::string> write_study_outputs(const StudyPlan& plan, const std::vector<SimulationResult>& results,

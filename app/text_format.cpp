@@ -17,6 +17,25 @@ std::string num(double v) {
   return buf;
 }
 
+std::string message_line(std::string_view message, std::size_t max_bytes) {
+  std::string line;
+  line.reserve(message.size());
+  for (const char ch : message) {
+    const auto c = static_cast<unsigned char>(ch);
+    if (c < 0x20 || c == 0x7f) {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\x%02x", c);
+      line += buf;
+    } else {
+      line += ch;
+    }
+  }
+  if (line.size() <= max_bytes) return line;
+  const std::size_t keep_end = max_bytes / 4, keep_start = max_bytes - keep_end;
+  return line.substr(0, keep_start) + " [... " + std::to_string(line.size() - keep_start - keep_end) + " bytes ...] " +
+         line.substr(line.size() - keep_end);
+}
+
 std::string path_in(const std::string& dir, const std::string& name) { return (std::filesystem::path(dir) / name).string(); }
 
 }  // namespace sadfor::app

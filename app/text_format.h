@@ -1,7 +1,9 @@
 // Number and path formatting shared by the table, CSV and report writers.
 #pragma once
 
+#include <cstddef>
 #include <string>
+#include <string_view>
 
 namespace sadfor::app {
 
@@ -9,6 +11,10 @@ namespace sadfor::app {
 std::string fixed(double v, int prec);
 /// v with 10 significant digits ("%.10g"), for CSV files.
 std::string num(double v);
+/// A message made safe for one terminal line: control bytes (NUL, ESC, line breaks, DEL) become
+/// \xNN escapes, so nothing in user input can cut the message short or drive the terminal, and a
+/// message longer than max_bytes keeps its start and its end (the rule) around a "[... N bytes ...]".
+std::string message_line(std::string_view message, std::size_t max_bytes = 2000);
 /// dir/name as a string.
 std::string path_in(const std::string& dir, const std::string& name);
 

@@ -1,12 +1,12 @@
 #include "optimizer/evaluation_log.h"
 
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cerrno>
 #include <cmath>
 #include <cstring>
-#include <fstream>
 #include <sstream>
 #include <stdexcept>
 
@@ -26,6 +26,13 @@ std::string key_hex(std::uint64_t h) {
   std::string s(16, '0');
   for (int i = 15; i >= 0; --i, h >>= 4) s[static_cast<std::size_t>(i)] = kDigits[h & 0xf];
   return s;
+}
+
+std::string evaluation_key(const std::string& input_document) {
+  std::string bytes(kModelVersion);
+  bytes += '\n';
+  bytes += input_document;
+  return key_hex(fnv1a64(bytes));
 }
 
 bool parse_status(const std::string& s, RunStatus& out) {
@@ -113,23 +120,97 @@ SimulationResult summary_from_json(const nlohmann::json& j) {
   }
 }
 
+namespace {
+
+/// A checksum over everything a record says, so a record edited by hand or by a broken tool (but
+/// still parseable) is run again rather than reused.
+std::string record_check(const std::string& key, const std::string& input, const std::string& result) {
+  return key_hex(fnv1a64(std::string(kModelVersion) + '\n' + key + '\n' + input + '\n' + result));
+}
+
+/// True when brackets in line nest deeper than max_depth. nlohmann::json dumps and compares
+/// recursively, so a deep (tampered) record must be skipped before it is parsed into a value.
+bool nests_deeper_than(const std::string& line, int max_depth) {
+  int depth = 0;
+  bool in_string = false, escaped = false;
+  for (const char c : line) {
+    if (in_string) {
+      if (escaped) escaped = false;
+      else if (c == '\\') escaped = true;
+      else if (c == '"') in_string = false;
+    } else if (c == '"') {
+      in_string = true;
+    } else if (c == '[' || c == '{') {
+      if (++depth > max_depth) return true;
+    } else if (c == ']' || c == '}') {
+      --depth;
+    }
+  }
+  return false;
+}
+
+/// The whole file behind fd, read from its start.
+std::string read_all(int fd, const std::string& path) {
+  std::string text;
+  char buf[65536];
+  for (off_t at = 0;;) {
+    const ssize_t n = ::pread(fd, buf, sizeof buf, at);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) throw LogError(path + ": cannot read the evaluation log: " + std::strerror(errno));
+    if (n == 0) return text;
+    text.append(buf, static_cast<std::size_t>(n));
+    at += n;
+  }
+}
+
+}  // namespace
+
 EvaluationLog::EvaluationLog(const std::string& path, bool resume) : path_(path) {
+  // No O_TRUNC here: the file is truncated only once it is known to be the log's own regular file.
+  fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_APPEND | O_NOFOLLOW | O_CLOEXEC, 0644);
+  if (fd_ < 0) {
+    const int err = errno;
+    throw LogError(path + ": cannot open the evaluation log: " +
+                   (err == ELOOP ? std::string("it is a symbolic link; sadfor does not write through links")
+                                 : std::string(std::strerror(err))));
+  }
+  struct stat st {};
+  std::string refusal;
+  if (::fstat(fd_, &st) != 0) refusal = std::strerror(errno);
+  else if (!S_ISREG(st.st_mode)) refusal = "it is not a regular file";
+  else if (st.st_nlink != 1) refusal = "it has other hard links; sadfor writes only a file of its own";
+  if (!refusal.empty()) {
+    ::close(fd_);
+    fd_ = -1;
+    throw LogError(path + ": cannot open the evaluation log: " + refusal);
+  }
   bool needs_newline = false;
   if (resume) {
-    std::ifstream in(path, std::ios::binary);
+    const std::string text = read_all(fd_, path);
+    needs_newline = !text.empty() && text.back() != '\n';  // the last line had no newline: torn write
+    std::istringstream in(text);
     std::string line;
     while (std::getline(in, line)) {
-      if (in.eof()) needs_newline = !line.empty();  // the last line had no newline: torn write
+      if (nests_deeper_than(line, 32)) continue;
       try {
         const nlohmann::json j = nlohmann::json::parse(line);
-        finished_[j.at("key").get<std::string>()] = summary_from_json(j.at("result"));
+        if (j.at("version").get<std::string>() != kModelVersion) continue;
+        const std::string key = j.at("key").get<std::string>();
+        const std::string input = j.at("input").dump();
+        const nlohmann::json& result = j.at("result");
+        if (evaluation_key(input) != key || j.at("check").get<std::string>() != record_check(key, input, result.dump()))
+          continue;
+        finished_[key] = {input, summary_from_json(result)};
       } catch (const std::exception&) {
         // A torn or foreign line carries no finished evaluation; it is simply run again.
       }
     }
+  } else if (::ftruncate(fd_, 0) != 0) {
+    const int err = errno;
+    ::close(fd_);
+    fd_ = -1;
+    throw LogError(path + ": cannot truncate the evaluation log: " + std::strerror(err));
   }
-  fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | (resume ? 0 : O_TRUNC) | O_CLOEXEC, 0644);
-  if (fd_ < 0) throw LogError(path + ": cannot open the evaluation log: " + std::strerror(errno));
   if (needs_newline && ::write(fd_, "\n", 1) != 1) {
     ::close(fd_);
     throw LogError(path + ": cannot write the evaluation log: " + std::strerror(errno));
@@ -140,8 +221,21 @@ EvaluationLog::~EvaluationLog() {
   if (fd_ >= 0) ::close(fd_);
 }
 
-void EvaluationLog::append(const std::string& key, const SimulationResult& r) {
-  const std::string line = nlohmann::json{{"key", key}, {"result", summary_to_json(r)}}.dump() + "\n";
+const SimulationResult* EvaluationLog::find(const std::string& input_document) const {
+  const auto it = finished_.find(evaluation_key(input_document));
+  if (it == finished_.end() || it->second.input != input_document) return nullptr;
+  return &it->second.result;
+}
+
+void EvaluationLog::append(const std::string& input_document, const SimulationResult& r) {
+  const std::string key = evaluation_key(input_document);
+  const nlohmann::json summary = summary_to_json(r);
+  nlohmann::json record = {{"key", key},
+                           {"version", kModelVersion},
+                           {"input", nlohmann::json::parse(input_document)},
+                           {"result", summary}};
+  record["check"] = record_check(key, record.at("input").dump(), summary.dump());
+  const std::string line = record.dump() + "\n";
   std::lock_guard<std::mutex> lock(mutex_);
   std::size_t done = 0;
   while (done < line.size()) {

@@ -1,5 +1,6 @@
-// Crash-safe record of finished evaluations: one JSON line per simulation, keyed by a hash of its
-// resolved input, appended as soon as the simulation ends. A study restarted with --resume reads the
+// Crash-safe record of finished evaluations: one JSON line per simulation, keyed by a hash of the
+// model version and its resolved input, appended as soon as the simulation ends. A record carries
+// its input and a checksum, and is reused only for exactly that input under exactly this version. A study restarted with --resume reads the
 // log and repeats no finished evaluation; since a record holds every number at full precision, the
 // outputs written after a resume are identical to those of an uninterrupted run.
 #pragma once
@@ -23,6 +24,15 @@ std::uint64_t fnv1a64(std::string_view bytes);
 /// The hash as 16 lower-case hex digits.
 std::string key_hex(std::uint64_t h);
 
+/// The model and record-format version that every evaluation key covers. Change it whenever the
+/// physics or the result summary changes: records of another version then no longer match and are
+/// run again instead of being reused.
+inline constexpr std::string_view kModelVersion = "sadfor-0.1 model-2026-12 log-2";
+
+/// The identity of one evaluation in the log and in evaluations.csv: key_hex(fnv1a64(kModelVersion,
+/// a newline, the resolved input document as compact JSON)).
+std::string evaluation_key(const std::string& input_document);
+
 /// The summary of a result (everything except history and impact log) as a JSON object. Doubles
 /// are written by nlohmann's shortest round-trip formatting, so summary_from_json restores them bit
 /// for bit.
@@ -42,28 +52,39 @@ class LogError : public std::runtime_error {
 
 class EvaluationLog {
  public:
-  /// Opens (creating) the log at path. With resume, reads the records already there first; lines
-  /// that do not parse (the torn last line of a killed run) are ignored and a missing final newline
-  /// is added so the next record starts on a line of its own. Without resume the file is truncated.
-  /// Throws LogError naming the path when it cannot be opened.
+  /// Opens (creating) the log at path, never through a symbolic link (O_NOFOLLOW) and only when it
+  /// is a regular file with a single link, so the log cannot be pointed at another file. With
+  /// resume, reads the records already there first; lines that do not parse (the torn last line of
+  /// a killed run), records of another kModelVersion and records whose key or checksum does not
+  /// match their content are ignored, and a missing final newline is added so the next record
+  /// starts on a line of its own. Without resume the file is truncated. Throws LogError naming the
+  /// path when it cannot be opened.
   EvaluationLog(const std::string& path, bool resume);
   ~EvaluationLog();
   EvaluationLog(const EvaluationLog&) = delete;
   EvaluationLog& operator=(const EvaluationLog&) = delete;
 
-  /// Records found at open time, by key.
-  const std::unordered_map<std::string, SimulationResult>& finished() const { return finished_; }
+  /// Number of valid records found at open time.
+  std::size_t size() const { return finished_.size(); }
 
-  /// Appends {"key": key, "result": summary} and a newline with one write(2) on an O_APPEND
-  /// descriptor, so a killed process leaves whole lines plus at most one torn last line. Safe to
-  /// call from several threads. Throws LogError when the write fails.
-  void append(const std::string& key, const SimulationResult& r);
+  /// The result recorded for input_document (compact JSON of the resolved input), or nullptr when
+  /// there is none: a record is reused only when its stored input equals input_document.
+  const SimulationResult* find(const std::string& input_document) const;
+
+  /// Appends {"key", "version", "input", "result", "check"} and a newline with one write(2) on an
+  /// O_APPEND descriptor, so a killed process leaves whole lines plus at most one torn last line.
+  /// Safe to call from several threads. Throws LogError when the write fails.
+  void append(const std::string& input_document, const SimulationResult& r);
 
  private:
   std::string path_;
   int fd_ = -1;
   std::mutex mutex_;
-  std::unordered_map<std::string, SimulationResult> finished_;
+  struct Record {
+    std::string input;  ///< compact JSON of the input the result belongs to
+    SimulationResult result;
+  };
+  std::unordered_map<std::string, Record> finished_;
 };
 
 }  // namespace sadfor::opt

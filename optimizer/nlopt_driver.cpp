@@ -114,6 +114,8 @@ void check_settings(const NloptSettings& s, std::size_t n_constraints) {
   if (a == NLOPT_GN_ISRES && s.max_evaluations < 100)
     bad("optimizer.max_evaluations", std::to_string(s.max_evaluations), "GN_ISRES is a population method; give at least 100");
   if (s.max_evaluations < 1) bad("optimizer.max_evaluations", std::to_string(s.max_evaluations), "must be >= 1");
+  if (!(s.max_seconds > 0 && s.max_seconds <= 86400))
+    bad("optimizer.max_seconds", g10(s.max_seconds), "must be in (0, 86400] (a wall-clock limit per run)");
   if (!(s.xtol_rel > 0)) bad("optimizer.xtol_rel", g10(s.xtol_rel), "must be > 0");
   if (!(s.ftol_rel >= 0)) bad("optimizer.ftol_rel", g10(s.ftol_rel), "must be >= 0");
   if (!(s.constraint_tol >= 0)) bad("optimizer.constraint_tol", g10(s.constraint_tol), "must be >= 0");
@@ -129,6 +131,15 @@ NloptRun minimize(const EvaluateFn& f, std::size_t n_constraints, const std::vec
                   const std::vector<double>& upper, const std::vector<double>& x0, const NloptSettings& s) {
   const std::size_t n = lower.size();
   NloptRun run;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!(std::isfinite(lower[i]) && std::isfinite(upper[i]) && lower[i] < upper[i] && i < upper.size())) {
+      run.code = NLOPT_INVALID_ARGS;
+      run.code_name = result_name(run.code);
+      run.message = "bound " + std::to_string(i) + " is [" + g10(lower[i]) + ", " + g10(upper[i]) +
+                    "]; the bounds must be finite with lower < upper";
+      return run;
+    }
+  }
   nlopt::opt o(static_cast<nlopt::algorithm>(nlopt_algorithm_from_string(s.algorithm.c_str())), static_cast<unsigned>(n));
   Context ctx{&f, n_constraints, &run, &o, s.cancel, {}, {}, false};
   if (!s.local_algorithm.empty()) {
@@ -146,6 +157,7 @@ NloptRun minimize(const EvaluateFn& f, std::size_t n_constraints, const std::vec
   if (n_constraints > 0)
     o.add_inequality_mconstraint(constraints_cb, &ctx, std::vector<double>(n_constraints, s.constraint_tol));
   o.set_maxeval(s.max_evaluations);
+  o.set_maxtime(s.max_seconds);
   o.set_xtol_rel(s.xtol_rel);
   o.set_ftol_rel(s.ftol_rel);
   std::vector<double> x = x0;

@@ -29,6 +29,8 @@ struct NloptSettings {
   std::string algorithm = "LN_COBYLA";  ///< NLopt name without the NLOPT_ prefix
   std::string local_algorithm;          ///< for AUGLAG / LN_AUGLAG: the subsidiary derivative-free method
   int max_evaluations = 100;            ///< per run (objective evaluations)
+  /// Wall-clock limit of one run (NLopt's maxtime; the run then ends with MAXTIME_REACHED).
+  double max_seconds = 3600;
   double xtol_rel = 1e-4;
   double ftol_rel = 1e-8;
   double constraint_tol = 1e-6;         ///< tolerance of each inequality constraint
@@ -68,6 +70,8 @@ using EvaluateFn = std::function<Evaluation(const std::vector<double>&)>;
 
 /// Minimises f from x0 inside [lower, upper] with n_constraints inequality constraints.
 /// check_settings must have passed. Never throws for NLopt failures: they are reported in the run.
+/// Bounds that are not finite with lower < upper are refused before NLopt starts (some algorithms
+/// loop without end on a huge or infinite box): the run then reports INVALID_ARGS and a message.
 NloptRun minimize(const EvaluateFn& f, std::size_t n_constraints, const std::vector<double>& lower,
                   const std::vector<double>& upper, const std::vector<double>& x0, const NloptSettings& s);
 

@@ -72,35 +72,101 @@ TEST_CASE("evaluation log: a summary survives the JSON round trip bit for bit") 
 
 TEST_CASE("evaluation log: resume keeps whole records, drops a torn line, and continues on a new line") {
   const fs::path p = fs::temp_directory_path() / ("sadfor_test_log_" + std::to_string(::getpid()) + ".log");
+  const std::string in1 = R"({"x":1})", in2 = R"({"x":2})", in3 = R"({"x":3})";
   {
     opt::EvaluationLog log(p.string(), false);
-    log.append("k1", sample_result(0.5));
-    log.append("k2", sample_result(0.25));
+    log.append(in1, sample_result(0.5));
+    log.append(in2, sample_result(0.25));
   }
   // A killed process: half of a third record without its newline.
   const std::string whole = slurp(p);
   {
-    std::ofstream(p, std::ios::binary | std::ios::app) << "{\"key\":\"k3\",\"result\":{\"status\":\"ar";
+    std::ofstream(p, std::ios::binary | std::ios::app) << "{\"key\":\"" << opt::evaluation_key(in3) << "\",\"result\":{\"status\":\"ar";
   }
   {
     opt::EvaluationLog log(p.string(), true);
-    REQUIRE(log.finished().size() == 2);
-    CHECK(log.finished().at("k1").arming_time_s == 0.5);
-    CHECK(log.finished().at("k2").arming_time_s == 0.25);
-    CHECK(log.finished().count("k3") == 0);
-    log.append("k3", sample_result(0.125));
+    REQUIRE(log.size() == 2);
+    REQUIRE(log.find(in1) != nullptr);
+    CHECK(log.find(in1)->arming_time_s == 0.5);
+    CHECK(log.find(in2)->arming_time_s == 0.25);
+    CHECK(log.find(in3) == nullptr);
+    log.append(in3, sample_result(0.125));
   }
   {
     opt::EvaluationLog log(p.string(), true);
-    CHECK(log.finished().size() == 3);
-    CHECK(log.finished().at("k3").arming_time_s == 0.125);
+    CHECK(log.size() == 3);
+    REQUIRE(log.find(in3) != nullptr);
+    CHECK(log.find(in3)->arming_time_s == 0.125);
   }
   {
     opt::EvaluationLog log(p.string(), false);  // a fresh run truncates
-    CHECK(log.finished().empty());
+    CHECK(log.size() == 0);
   }
   CHECK(slurp(p).empty());
   CHECK(whole.find('\n') != std::string::npos);
   fs::remove(p);
   CHECK_THROWS_AS(opt::EvaluationLog("/nonexistent_dir_sadfor/x.log", false), std::runtime_error);
+}
+
+TEST_CASE("evaluation log: the key covers the model version and the input") {
+  const std::string in = R"({"design":{"b_mm":4.25}})";
+  CHECK(opt::evaluation_key(in) == opt::key_hex(opt::fnv1a64(std::string(opt::kModelVersion) + "\n" + in)));
+  CHECK(opt::evaluation_key(in) != opt::key_hex(opt::fnv1a64(in)));
+  CHECK(opt::evaluation_key(in) != opt::evaluation_key(R"({"design":{"b_mm":4.2}})"));
+}
+
+TEST_CASE("evaluation log: tampered, foreign-version and mismatched records are not reused") {
+  const fs::path p = fs::temp_directory_path() / ("sadfor_test_log_tamper_" + std::to_string(::getpid()) + ".log");
+  const std::string in1 = R"({"x":1})", in2 = R"({"x":2})";
+  {
+    opt::EvaluationLog log(p.string(), false);
+    log.append(in1, sample_result(0.5));
+  }
+  const std::string good = slurp(p);
+  auto reopen_with = [&](const std::string& text) {
+    std::ofstream(p, std::ios::binary | std::ios::trunc) << text;
+    opt::EvaluationLog log(p.string(), true);
+    return log.size();
+  };
+  REQUIRE(reopen_with(good) == 1);
+  // The result edited by hand: still parseable, but the checksum no longer matches.
+  nlohmann::json j = nlohmann::json::parse(good);
+  j["result"]["arming_time_s"] = 0.75;
+  CHECK(reopen_with(j.dump() + "\n") == 0);
+  // Another model version: its records are run again.
+  j = nlohmann::json::parse(good);
+  j["version"] = "sadfor-0.0 an older model";
+  CHECK(reopen_with(j.dump() + "\n") == 0);
+  // A record moved to another input's key: the stored input does not hash to it.
+  j = nlohmann::json::parse(good);
+  j["key"] = opt::evaluation_key(in2);
+  CHECK(reopen_with(j.dump() + "\n") == 0);
+  // A deeply nested line is skipped, not a crash.
+  CHECK(reopen_with(std::string(100000, '[') + "\n" + good) == 1);
+  CHECK(reopen_with(good.substr(0, good.size() - 2) + ",\"extra\":" + std::string(100000, '[') + std::string(100000, ']') + "}\n") == 0);
+  REQUIRE(reopen_with(good) == 1);
+  {
+    opt::EvaluationLog log(p.string(), true);
+    CHECK(log.find(in2) == nullptr);
+    REQUIRE(log.find(in1) != nullptr);
+  }
+  fs::remove(p);
+}
+
+TEST_CASE("evaluation log: never written through a symbolic link or a hard link") {
+  const fs::path dir = fs::temp_directory_path() / ("sadfor_test_log_links_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const fs::path victim = dir / "victim";
+  std::ofstream(victim) << "precious\n";
+  fs::create_symlink(victim, dir / "sym.log");
+  fs::create_hard_link(victim, dir / "hard.log");
+  for (const bool resume : {false, true}) {
+    CHECK_THROWS_AS(opt::EvaluationLog((dir / "sym.log").string(), resume), opt::LogError);
+    CHECK_THROWS_AS(opt::EvaluationLog((dir / "hard.log").string(), resume), opt::LogError);
+  }
+  CHECK(slurp(victim) == "precious\n");
+  fs::create_directory(dir / "d.log");
+  CHECK_THROWS_AS(opt::EvaluationLog((dir / "d.log").string(), false), opt::LogError);
+  fs::remove_all(dir);
 }

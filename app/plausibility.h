@@ -1,0 +1,44 @@
+// Physical plausibility of an input and the work bound of its run. sadfor::validate (core) checks
+// what the model needs to be well defined (positive lengths, ordered radii, closing geometry); this
+// adds what keeps a run meaningful and finite on real hardware: every numeric input lies in a
+// documented range around the paper's clockwork (README, "Input document"), and the run's worst-case
+// work, derived from the inputs before it starts, stays under documented limits. Without them a
+// well-defined but absurd input (spin_rpm = 1e200, n_teeth = 2^31 - 1, rk4_step = 1e-300) overflows
+// to null outputs or runs for hours.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "core/parameters.h"
+
+namespace sadfor::app {
+
+/// One numeric input's documented range [min, max] (both ends allowed).
+struct PlausibleRange {
+  const char* key;  ///< dotted key of the simulate document
+  double min, max;
+  const char* unit;
+};
+
+/// The ranges of every numeric input key (materials.densities.* share one entry per material).
+const std::vector<PlausibleRange>& plausible_ranges();
+
+/// Work limits of one run (README, "Work bound").
+inline constexpr double kMaxRk4Steps = 2e7;     ///< 2 pi max_revolutions / rk4_step
+inline constexpr double kMaxDopriSteps = 2e7;   ///< max_revolutions x dopri_steps_per_revolution(rel_tol)
+inline constexpr int kMaxEvents = 2000000;      ///< model.max_events
+
+/// The DOPRI5 steps per projectile revolution a run may take at rel_tol: 2.6e3 at 1e-12, scaling as
+/// rel_tol^(-1/5) like the method's step size (a generous multiple of the nominal run's rate).
+double dopri_steps_per_revolution(double rel_tol);
+
+/// The worst-case integrator steps of the run: for RK4 2 pi max_revolutions / rk4_step, for DOPRI5
+/// max_revolutions x dopri_steps_per_revolution(rel_tol).
+double worst_case_steps(const ModelOptions& m);
+
+/// "" when every value is in range and the work bound holds, else one line
+/// "key.path: value V: rule". Call after sadfor::validate passed.
+std::string check_plausibility(const SimulationInput& in);
+
+}  // namespace sadfor::app
