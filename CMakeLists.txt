@@ -14,6 +14,17 @@ if(SADFOR_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+# libFuzzer harnesses of the input layer (fuzz/): clang only; everything is built with ASan and UBSan
+# and instrumented for coverage, and only the fuzz targets are meant to be built in such a tree.
+option(SADFOR_FUZZ "Build the libFuzzer harnesses in fuzz/ (needs clang)" OFF)
+if(SADFOR_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "SADFOR_FUZZ needs clang++ (libFuzzer): configure with -DCMAKE_CXX_COMPILER=clang++")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.11 REQUIRED)
 find_package(Boost 1.74 REQUIRED)
@@ -44,6 +55,14 @@ target_compile_options(sadfor_app PRIVATE -Wall -Wextra)
 
 add_executable(sadfor app/main.cpp)
 target_link_libraries(sadfor PRIVATE sadfor_app)
+
+if(SADFOR_FUZZ)
+  foreach(target fuzz_simulate_input fuzz_study)
+    add_executable(${target} fuzz/${target}.cpp)
+    target_link_libraries(${target} PRIVATE sadfor_app)
+    target_link_options(${target} PRIVATE -fsanitize=fuzzer)
+  endforeach()
+endif()
 
 # Tests: one executable per tests/test_<concept>.cpp, sharing one Catch2 main.
 enable_testing()

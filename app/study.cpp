@@ -132,7 +132,7 @@ std::vector<StudyCase> parse_cases(const json& cases, const std::string& where) 
 
 }  // namespace
 
-StudyPlan load_study_plan(const std::string& path, bool progress) {
+StudyPlan load_study_plan(const std::string& path, bool progress, std::size_t max_evaluations) {
   StudyPlan plan;
   plan.file = path;
   json doc = read_input_file(path);
@@ -244,15 +244,16 @@ StudyPlan load_study_plan(const std::string& path, bool progress) {
   const std::size_t n_rows = rows.empty() ? 1 : rows.size();
   const std::size_t n_samples_planned = plan.sampling == "grid" ? 1 : plan.samples;
   // The study's size, checked before anything is allocated (the product cannot overflow: each
-  // factor is at most 1e6 and the running product stays below the 2e6 limit).
+  // factor is at most 1e6 and the running product stops growing once it passes the limit).
   std::size_t evaluations = plan.cases.size() * n_rows * n_samples_planned;
   for (std::size_t k : grid_vars) {
     levels.push_back(plan.variables[k].values.size());
-    evaluations = evaluations > 2000000 ? evaluations : evaluations * levels.back();
+    evaluations = evaluations > max_evaluations ? evaluations : evaluations * levels.back();
   }
-  if (evaluations > 2000000)
-    reject(W + ": variables", "more than 2000000 evaluations",
-           "a study may expand to at most 2e6 evaluations (grid levels x rows x samples x cases)");
+  if (evaluations > max_evaluations)
+    reject(W + ": variables", "more than " + std::to_string(max_evaluations) + " evaluations",
+           "a study may expand to at most " + std::to_string(max_evaluations) +
+               " evaluations (grid levels x rows x samples x cases)");
   // No listed or gridded variable: a single grid point (the rows or samples alone span the designs).
   const auto grid = levels.empty() ? std::vector<std::vector<std::size_t>>{{}} : opt::grid_indices(levels);
   std::vector<std::vector<double>> unit;

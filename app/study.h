@@ -57,8 +57,10 @@ struct StudyPlan {
 /// (first variable slowest), then the rows, then the samples. Throws InputError naming
 /// "FILE: key.path: value V: rule" for any structural error and for a design whose resolved input
 /// fails validation.
-/// With progress, planning a large study shows its progress on stderr.
-StudyPlan load_study_plan(const std::string& path, bool progress = false);
+/// With progress, planning a large study shows its progress on stderr. max_evaluations caps the
+/// study's size (the documented limit is 2e6; the fuzz harness uses a smaller one).
+inline constexpr std::size_t kMaxStudyEvaluations = 2000000;
+StudyPlan load_study_plan(const std::string& path, bool progress = false, std::size_t max_evaluations = kMaxStudyEvaluations);
 
 struct StudyRunOptions {
   int threads = 0;  ///< 0 = all hardware threads

@@ -59,15 +59,19 @@ struct Run {
   std::string out, err;
 };
 
-/// Runs `sadfor ARGS` with stdout and stderr captured in the scratch directory.
-Run run_sadfor(const Scratch& s, const std::string& args) {
+/// Runs `sadfor ARGS` with stdout and stderr captured in the scratch directory. With a hang guard
+/// (seconds > 0) the process is killed after that long, which shows as status -1 (not a timing
+/// assertion: the guard is far above any expected run time, it only turns a hang into a failure).
+Run run_sadfor(const Scratch& s, const std::string& args, int hang_guard_seconds = 0) {
   const fs::path out = s.path("stdout.txt");
   const fs::path err = s.path("stderr.txt");
-  const std::string cmd = std::string("'") + SADFOR_BINARY + "' " + args + " >'" + out.string() + "' 2>'" +
+  const std::string guard = hang_guard_seconds > 0 ? "timeout -s KILL " + std::to_string(hang_guard_seconds) + " " : "";
+  const std::string cmd = guard + "'" + SADFOR_BINARY + "' " + args + " >'" + out.string() + "' 2>'" +
                           err.string() + "' </dev/null";
   const int raw = std::system(cmd.c_str());
   Run r;
   r.status = (raw != -1 && WIFEXITED(raw)) ? WEXITSTATUS(raw) : -1;
+  if (!guard.empty() && r.status == 128 + 9) r.status = -1;  // timeout's report of the KILL
   r.out = read(out);
   r.err = read(err);
   fs::remove(out);

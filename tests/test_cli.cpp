@@ -9,6 +9,8 @@
 #include <sstream>
 #include <string>
 
+#include <sys/stat.h>
+#include <sys/sysmacros.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -206,4 +208,89 @@ TEST_CASE("cli: bench --json prints exactly the report keys") {
   CHECK(j["reference_arming_time_s"].get<double>() > 0);
   CHECK(j["speedup"].get<double>() ==
         Approx(j["sims_per_second"].get<double>() / j["rk4_sims_per_second"].get<double>()));
+}
+
+// ---- reproducers of the adversarial pass (issue 13) --------------------------------------------
+
+TEST_CASE("cli: --history refuses FIFOs, devices and links instead of replacing them") {
+  Scratch s("history_special");
+  REQUIRE(::mkfifo(s.path("fifo.csv").c_str(), 0644) == 0);
+  check_rejected(run_sadfor(s, "simulate --history '" + s.path("fifo.csv").string() + "'"), "FIFO");
+  CHECK(fs::is_fifo(s.path("fifo.csv")));
+  if (::mknod(s.path("null.csv").c_str(), S_IFCHR | 0666, makedev(1, 3)) == 0) {
+    check_rejected(run_sadfor(s, "simulate --history '" + s.path("null.csv").string() + "'"), "character device");
+    CHECK(fs::is_character_file(s.path("null.csv")));
+  }
+  const std::string victim = s.write("victim", "precious\n");
+  fs::create_symlink(victim, s.path("link.csv"));
+  check_rejected(run_sadfor(s, "simulate --history '" + s.path("link.csv").string() + "'"), "symbolic link");
+  CHECK(read(victim) == "precious\n");
+  for (const auto& e : fs::directory_iterator(s.dir())) CHECK(e.path().filename().string().find(".tmp") == std::string::npos);
+}
+
+TEST_CASE("cli: deep nesting in a value or a --set key is one error line, not a crash") {
+  Scratch s("deep_nesting");
+  const std::string deep = std::string(100000, '[');
+  const Run file = run_sadfor(s, "simulate '" + s.write("deep.json", "{\"design\": {\"b_mm\": " + deep + "}}") + "'");
+  check_rejected(file, "design.b_mm");
+  CHECK(file.err.size() < 1000);
+  check_rejected(run_sadfor(s, "simulate --set 'design.b_mm=" + deep + "'"), "--set");
+  std::string key = "a";
+  for (int i = 1; i < 60000; ++i) key += ".a";
+  check_rejected(run_sadfor(s, "simulate --set '" + key + "=1'"), "--set");
+}
+
+TEST_CASE("cli: runs whose work is unbounded are rejected before they start") {
+  Scratch s("unbounded_runs");
+  // Each took 12 s to forever before; `timeout` only guards against a hang (status 124).
+  const char* sets[] = {"--set model.integrator=rk4 --set model.rk4_step=1e-5",
+                        "--set model.integrator=rk4 --set model.rk4_step=1e-300",
+                        "--set model.rel_tol=1e-20 --set model.abs_tol=1e-25",
+                        "--set design.n_teeth=2147483647",
+                        "--set design.n_teeth=100000000"};
+  const char* keys[] = {"model.rk4_step", "model.rk4_step", "model.rel_tol", "design.n_teeth", "design.n_teeth"};
+  for (int i = 0; i < 5; ++i) {
+    INFO(sets[i]);
+    check_rejected(run_sadfor(s, std::string("simulate ") + sets[i], 120), keys[i]);
+  }
+}
+
+TEST_CASE("cli: overflowing launch and inertia values are rejected") {
+  Scratch s("overflow_values");
+  check_rejected(run_sadfor(s, "simulate --set launch.spin_rpm=1e200"), "launch.spin_rpm");
+  check_rejected(run_sadfor(s, "simulate --set launch.spin_rpm=4.9e-324"), "launch.spin_rpm");
+  check_rejected(run_sadfor(s, "simulate --set train.wheel_inertia_g_mm2=1e300"), "train.wheel_inertia_g_mm2");
+}
+
+TEST_CASE("cli: an unknown key holding 400000 objects is rejected in one pass") {
+  Scratch s("many_objects");
+  std::string text = "{\"design\": {}, \"model\": {}, \"launch\": {}, \"junk\": [";
+  for (int i = 0; i < 400000; ++i) text += i ? ",{\"a\":1}" : "{\"a\":1}";
+  const Run r = run_sadfor(s, "simulate '" + s.write("junk.json", text + "]}") + "'", 120);
+  check_rejected(r, "junk: value");
+  CHECK(r.err.size() < 300);
+}
+
+TEST_CASE("cli: messages survive NUL bytes, escape sequences, huge values and empty files") {
+  Scratch s("message_hygiene");
+  const Run nul = run_sadfor(s, "simulate '" + s.write("nul.json", std::string("{\"design\": {\"b\\u0000x\": 1}, \"model\": {}, \"launch\": {}}")) + "'");
+  check_rejected(nul, "design.b\\x00x");
+  const Run esc = run_sadfor(s, "simulate '" + s.write("esc.json", "{\"design\": {\"\\u001b[31mred\": 1}, \"model\": {}, \"launch\": {}}") + "'");
+  check_rejected(esc, "\\x1b[31mred");
+  CHECK(esc.err.find('\x1b') == std::string::npos);
+  const Run huge = run_sadfor(s, "simulate '" + s.write("huge.json", "{\"design\": {\"variant\": \"" + std::string(20 << 20, 'x') + "\"}}") + "'");
+  check_rejected(huge, "huge.json");
+  CHECK(huge.err.size() < 1000);
+  const Run big_string = run_sadfor(s, "simulate '" + s.write("str.json", "{\"design\": {\"variant\": \"" + std::string(1 << 20, 'x') + "\"}}") + "'");
+  check_rejected(big_string, "design.variant");
+  CHECK(big_string.err.size() < 1000);
+  const Run empty = run_sadfor(s, "simulate '" + s.write("empty.json", "") + "'");
+  check_rejected(empty, "empty.json");
+  CHECK(empty.err.find("is empty") != std::string::npos);
+}
+
+TEST_CASE("cli: duplicate keys are rejected") {
+  Scratch s("duplicate_keys");
+  check_rejected(run_sadfor(s, "simulate '" + s.write("dup.json", "{\"design\": {\"b_mm\": 4.2, \"b_mm\": 4.3}, \"model\": {}, \"launch\": {}}") + "'"),
+                 "design.b_mm: value \"b_mm\": duplicate key");
 }

@@ -6,6 +6,8 @@
 
 #include "optimizer/nlopt_driver.h"
 
+#include <nlopt.h>
+
 using namespace sadfor::opt;
 
 namespace {
@@ -118,4 +120,22 @@ TEST_CASE("nlopt driver: an infeasible problem reports its least-violating point
   CHECK(better(Evaluation{5, {0}}, Evaluation{1, {0.1}}));   // feasible beats infeasible
   CHECK(better(Evaluation{1, {-1}}, Evaluation{2, {0}}));    // then objective
   CHECK_FALSE(better(Evaluation{1, {0}}, Evaluation{1, {0}}));  // ties keep the earlier
+}
+
+TEST_CASE("nlopt driver: non-finite or empty bounds are refused before NLopt starts") {
+  NloptSettings s;
+  int calls = 0;
+  const EvaluateFn f = [&calls](const std::vector<double>& x) {
+    ++calls;
+    return Evaluation{x[0] * x[0], {}};
+  };
+  for (const double hi : {double(INFINITY), double(NAN), -1.0}) {
+    const NloptRun r = minimize(f, 0, {0.0}, {hi}, {0.5}, s);
+    CHECK(r.code == NLOPT_INVALID_ARGS);
+    CHECK_FALSE(r.success);
+    CHECK(r.message.find("finite") != std::string::npos);
+  }
+  CHECK(calls == 0);
+  s.max_seconds = 0;
+  CHECK_THROWS_AS(check_settings(s, 0), std::invalid_argument);
 }

@@ -139,3 +139,20 @@ TEST_CASE("optimize: a Pareto front is mutually non-dominated and lists its obje
   const std::string csv = read(s.path("p/pareto.csv"));
   CHECK(static_cast<std::size_t>(std::count(csv.begin(), csv.end(), '\n')) == pts.size() + 1);
 }
+
+TEST_CASE("optimize: an unbounded box is rejected before NLopt starts") {
+  Scratch s("optimize_huge_box");
+  json d = example_76mm();
+  d["bounds"]["b_mm"] = {4.15, 1e155};  // COBYLA looped for ever on this box, ignoring SIGINT
+  const Run r = run_sadfor(s, "optimize '" + s.write("huge.json", d.dump()) + "' --out '" + s.path("o").string() + "'", 120);
+  check_rejected(r, "bounds.b_mm[1]");
+  d = example_76mm();
+  d["bounds"]["lambda_deg"] = {50, 96};
+  check_rejected(run_sadfor(s, "optimize '" + s.write("lambda.json", d.dump()) + "' --out '" + s.path("o").string() + "'"),
+                 "bounds.lambda_deg[0]");
+  d = example_76mm();
+  d["optimizer"]["max_seconds"] = 0;
+  check_rejected(run_sadfor(s, "optimize '" + s.write("t.json", d.dump()) + "' --out '" + s.path("o").string() + "'"),
+                 "optimizer.max_seconds");
+  CHECK_FALSE(fs::exists(s.path("o/best.json")));
+}

@@ -5,6 +5,7 @@
 
 #include <csignal>
 #include <fcntl.h>
+#include <sys/file.h>
 #include <thread>
 
 #include <nlohmann/json.hpp>
@@ -303,4 +304,99 @@ TEST_CASE("study: a figure writes its data and, with gnuplot, a PNG and an SVG")
   const std::string err = read(s.path("g.err"));
   CHECK(err.find("gnuplot not found") != std::string::npos);
   CHECK(std::count(err.begin(), err.end(), '\n') == 1);
+}
+
+// ---- reproducers of the adversarial pass (issue 13) --------------------------------------------
+
+namespace {
+
+/// One design, one case: the cheapest study that writes every kind of output file.
+json tiny_study(const std::string& name) {
+  return json{{"name", name},
+              {"base", {{"model", {{"rel_tol", 1e-6}}}}},
+              {"cases", json::array({{{"name", "c"}, {"launch", {{"spin_rpm", 3200}, {"muzzle_velocity_mps", 207}}}}})}};
+}
+
+}  // namespace
+
+TEST_CASE("study: the evaluation log is never written through a symbolic link") {
+  Scratch s("study_log_link");
+  const std::string victim = s.write("victim", "precious\n");
+  fs::create_directories(s.path("o"));
+  fs::create_symlink(victim, s.path("o/evaluations.log"));
+  const std::string f = study_with(s, "tiny.json", tiny_study("tiny"));
+  check_rejected(run_sadfor(s, "study '" + f + "' --out '" + s.path("o").string() + "' --quiet"), "evaluations.log");
+  check_rejected(run_sadfor(s, "study '" + f + "' --out '" + s.path("o").string() + "' --quiet --resume"), "evaluations.log");
+  CHECK(read(victim) == "precious\n");
+  CHECK_FALSE(fs::exists(s.path("o/evaluations.csv")));
+}
+
+TEST_CASE("study: an output that cannot be written is found before the run") {
+  Scratch s("study_preflight");
+  fs::create_directories(s.path("o/study.resolved.json"));
+  const std::string f = study_with(s, "tiny.json", tiny_study("tiny"));
+  check_rejected(run_sadfor(s, "study '" + f + "' --out '" + s.path("o").string() + "' --quiet"), "study.resolved.json");
+  CHECK_FALSE(fs::exists(s.path("o/evaluations.log")));
+  CHECK_FALSE(fs::exists(s.path("o/evaluations.csv")));
+}
+
+TEST_CASE("study: a name too long for a file name is rejected before the run, naming the key") {
+  Scratch s("study_long_name");
+  const std::string f = study_with(s, "long.json", tiny_study(std::string(250, 'n')));
+  const Run r = run_sadfor(s, "study '" + f + "' --out '" + s.path("o").string() + "' --quiet");
+  check_rejected(r, ": name: value");
+  CHECK_FALSE(fs::exists(s.path("o/evaluations.log")));
+}
+
+TEST_CASE("study: two different studies cannot share an output directory") {
+  Scratch s("study_two_in_one");
+  const std::string out = s.path("o").string();
+  REQUIRE(run_sadfor(s, "study '" + study_with(s, "a.json", tiny_study("first")) + "' --out '" + out + "' --quiet").status == 0);
+  const std::string csv = read(s.path("o/evaluations.csv"));
+  check_rejected(run_sadfor(s, "study '" + study_with(s, "b.json", tiny_study("second")) + "' --out '" + out + "' --quiet"),
+                 "holds the outputs of the study \"first\"");
+  CHECK(read(s.path("o/evaluations.csv")) == csv);
+  // The same study again is a rerun and may overwrite its own outputs.
+  CHECK(run_sadfor(s, "study '" + study_with(s, "a.json", tiny_study("first")) + "' --out '" + out + "' --quiet").status == 0);
+}
+
+TEST_CASE("study: an output directory in use by another run is refused") {
+  Scratch s("study_locked");
+  fs::create_directories(s.path("o"));
+  const int fd = ::open(s.path("o").c_str(), O_RDONLY | O_DIRECTORY);
+  REQUIRE(fd >= 0);
+  REQUIRE(::flock(fd, LOCK_EX | LOCK_NB) == 0);
+  const std::string f = study_with(s, "tiny.json", tiny_study("tiny"));
+  check_rejected(run_sadfor(s, "study '" + f + "' --out '" + s.path("o").string() + "' --quiet"), "in use by another sadfor run");
+  ::close(fd);
+  CHECK(run_sadfor(s, "study '" + f + "' --out '" + s.path("o").string() + "' --quiet").status == 0);
+}
+
+TEST_CASE("study: a tampered log record is run again on --resume, not reused") {
+  Scratch s("study_tampered");
+  const std::string f = study_with(s, "tiny.json", tiny_study("tiny"));
+  const std::string out = s.path("o").string();
+  REQUIRE(run_sadfor(s, "study '" + f + "' --out '" + out + "' --quiet").status == 0);
+  const std::string csv = read(s.path("o/evaluations.csv"));
+  json rec = json::parse(read(s.path("o/evaluations.log")));
+  rec["result"]["arming_time_s"] = 1.0;
+  s.write("o/evaluations.log", rec.dump() + "\n");
+  const Run r = run_sadfor(s, "study '" + f + "' --out '" + out + "' --quiet --resume");
+  REQUIRE(r.status == 0);
+  CHECK(r.out.find("1 run, 0 reused") != std::string::npos);
+  CHECK(read(s.path("o/evaluations.csv")) == csv);
+}
+
+TEST_CASE("study: planning a large study shows its progress") {
+  Scratch s("study_planning");
+  json d = tiny_study("planned");
+  d["variables"] = json::array({{{"key", "design.lambda_deg"}, {"min", 93.0}, {"max", 95.0}, {"count", 10000}}});
+  const std::string f = study_with(s, "big.json", d);
+  // The run itself is not wanted: --out names a path below a regular file, which fails after planning.
+  s.write("file", "x");
+  const Run r = run_sadfor(s, "study '" + f + "' --out '" + s.path("file/o").string() + "'");
+  INFO(r.err);
+  CHECK(r.status == 2);
+  CHECK(r.err.find("planning study planned") != std::string::npos);
+  CHECK(r.err.find("--out") != std::string::npos);
 }

@@ -1,0 +1,123 @@
+// Tests of app/plausibility: each documented range admits its end points and rejects values beyond
+// them naming the key, the work bound rejects step/revolution combinations whose worst case is too
+// large, and every committed study and optimize file still passes.
+#include <catch2/catch.hpp>
+
+#include <filesystem>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "app/config_json.h"
+#include "app/optimize.h"
+#include "app/plausibility.h"
+#include "app/study.h"
+
+using namespace sadfor;
+using namespace sadfor::app;
+using nlohmann::json;
+
+namespace {
+
+/// The default document with one dotted key set.
+std::string check_with(const std::string& key, const json& value) {
+  json doc = default_input_json();
+  // c_mm is given together with the two angles, or not at all.
+  if (key == "design.c_mm") doc["design"].update({{"alpha_en_deg", 42.7}, {"alpha_ex_deg", 30.3}});
+  doc[json::json_pointer("/" + [&] {
+    std::string p = key;
+    for (char& c : p)
+      if (c == '.') c = '/';
+    return p;
+  }())] = value;
+  return check_plausibility(input_from_json(doc));
+}
+
+bool starts_with(const std::string& s, const std::string& p) { return s.rfind(p, 0) == 0; }
+
+}  // namespace
+
+TEST_CASE("plausibility: the default input passes") { CHECK(check_plausibility(input_from_json(default_input_json())).empty()); }
+
+TEST_CASE("plausibility: every range admits its end points and rejects what lies beyond") {
+  const json defaults = default_input_json();
+  for (const PlausibleRange& r : plausible_ranges()) {
+    std::string key = r.key;
+    if (key == "materials.densities.*") key = "materials.densities.brass";
+    INFO(key);
+    const json::json_pointer ptr("/" + [&] {
+      std::string p = key;
+      for (char& c : p)
+        if (c == '.') c = '/';
+      return p;
+    }());
+    const bool integer = defaults.contains(ptr) && defaults.at(ptr).is_number_integer();
+    if (integer) {
+      CHECK(check_with(key, static_cast<long long>(r.min)).empty());
+      CHECK(check_with(key, static_cast<long long>(r.max)).empty());
+      CHECK(starts_with(check_with(key, static_cast<long long>(r.max) + 1), key + ": value "));
+      if (r.min > 0) CHECK(starts_with(check_with(key, static_cast<long long>(r.min) - 1), key + ": value "));
+    } else {
+      // rk4_step and the tolerances at their ends may break the work bound instead; both name a key.
+      const bool work = key == "model.rk4_step" || key == "model.rel_tol" || key == "model.max_revolutions";
+      if (!work) CHECK(check_with(key, r.min).empty());
+      CHECK(check_with(key, r.max).empty());
+      CHECK(starts_with(check_with(key, r.max * 1.5 + 1e-300), key + ": value "));
+      if (r.min > 0) CHECK(starts_with(check_with(key, r.min / 1.5), key + ": value "));
+    }
+  }
+}
+
+TEST_CASE("plausibility: overflowing launch and inertia values of the adversarial pass are rejected") {
+  CHECK(starts_with(check_with("launch.spin_rpm", 1e200), "launch.spin_rpm: value 1e+200"));
+  CHECK(starts_with(check_with("launch.spin_rpm", 4.9e-324), "launch.spin_rpm: value"));
+  CHECK(starts_with(check_with("train.wheel_inertia_g_mm2", 1e300), "train.wheel_inertia_g_mm2: value 1e+300"));
+  CHECK(starts_with(check_with("design.n_teeth", 2147483647), "design.n_teeth: value 2147483647"));
+  CHECK(starts_with(check_with("design.n_teeth", 100000000), "design.n_teeth"));
+}
+
+TEST_CASE("plausibility: the work bound follows from the step and the time limit") {
+  ModelOptions m;
+  m.integrator = "rk4";
+  m.rk4_step = 1e-3;
+  m.max_revolutions = 2000;
+  CHECK(worst_case_steps(m) == Approx(2 * M_PI * 2000 / 1e-3));
+  json doc = default_input_json();
+  doc["model"]["integrator"] = "rk4";
+  doc["model"]["rk4_step"] = 1e-4;
+  const std::string msg = check_plausibility(input_from_json(doc));
+  CHECK(starts_with(msg, "model.rk4_step: value 1e-04: with model.max_revolutions = 2000"));
+  doc["model"]["max_revolutions"] = 100;
+  CHECK(check_plausibility(input_from_json(doc)).empty());
+  // The adversarial pass's runs: 49 s, endless, > 20 s; now rejected before they start.
+  doc = default_input_json();
+  doc["model"]["integrator"] = "rk4";
+  doc["model"]["rk4_step"] = 1e-5;
+  CHECK(starts_with(check_plausibility(input_from_json(doc)), "model.rk4_step: value 1e-05"));
+  doc["model"]["rk4_step"] = 1e-300;
+  CHECK(starts_with(check_plausibility(input_from_json(doc)), "model.rk4_step"));
+  doc = default_input_json();
+  doc["model"]["rel_tol"] = 1e-20;
+  doc["model"]["abs_tol"] = 1e-25;
+  CHECK(starts_with(check_plausibility(input_from_json(doc)), "model.rel_tol"));
+  doc = default_input_json();
+  doc["model"]["rel_tol"] = 1e-12;
+  doc["model"]["abs_tol"] = 1e-15;
+  CHECK(check_plausibility(input_from_json(doc)).empty());
+  doc["model"]["max_revolutions"] = 10000;
+  CHECK(starts_with(check_plausibility(input_from_json(doc)), "model.rel_tol: value 1e-12: with model.max_revolutions = 10000"));
+}
+
+TEST_CASE("plausibility: every committed study and optimize file is inside the ranges") {
+  namespace fs = std::filesystem;
+  int files = 0;
+  for (const auto& e : fs::directory_iterator(fs::path(SADFOR_SOURCE_DIR) / "studies")) {
+    const std::string path = e.path().string();
+    INFO(path);
+    const json doc = read_input_file(path);
+    if (doc.contains("mode")) CHECK_NOTHROW(load_optimize_file(path));
+    else CHECK_NOTHROW(load_study_plan(path));
+    ++files;
+  }
+  CHECK(files >= 11);
+}

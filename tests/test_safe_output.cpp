@@ -1,0 +1,146 @@
+// Tests of app/safe_output: a target is replaced only when it is absent or a regular file (never
+// through a link, never a directory, FIFO or device), temporaries live in the target's directory and
+// vanish on failure, on destruction and on a fatal signal, and an output directory admits one run.
+#include <catch2/catch.hpp>
+
+#include <csignal>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include <sys/stat.h>
+#include <sys/sysmacros.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include "app/safe_output.h"
+#include "tests/cli_support.h"
+
+using namespace sadfor::app;
+using namespace sadfor_test;
+namespace fs = std::filesystem;
+
+namespace {
+
+/// Files in dir whose name contains ".tmp" (the temporaries' marker).
+int temporaries_in(const fs::path& dir) {
+  int n = 0;
+  for (const auto& e : fs::directory_iterator(dir)) n += e.path().filename().string().find(".tmp") != std::string::npos;
+  return n;
+}
+
+}  // namespace
+
+TEST_CASE("safe output: a regular file is replaced atomically, leaving no temporary") {
+  Scratch s("safe_regular");
+  const std::string target = s.write("out.txt", "old\n");
+  write_file_atomically(target, "new\n");
+  CHECK(read(target) == "new\n");
+  write_file_atomically(s.path("fresh.txt").string(), "x");
+  CHECK(read(s.path("fresh.txt")) == "x");
+  CHECK(temporaries_in(s.dir()) == 0);
+  CHECK(live_temporaries() == 0);
+}
+
+TEST_CASE("safe output: links, directories, FIFOs and devices are refused and left as they are") {
+  Scratch s("safe_refused");
+  const std::string victim = s.write("victim", "precious\n");
+  fs::create_symlink(victim, s.path("link.csv"));
+  fs::create_directory(s.path("dir.csv"));
+  REQUIRE(::mkfifo(s.path("fifo.csv").c_str(), 0644) == 0);
+  std::vector<std::string> targets = {"link.csv", "dir.csv", "fifo.csv"};
+  // A character device like /dev/null (needs root, which is how the tool runs in CI).
+  if (::mknod(s.path("dev.csv").c_str(), S_IFCHR | 0666, makedev(1, 3)) == 0) targets.push_back("dev.csv");
+  for (const std::string& t : targets) {
+    INFO(t);
+    CHECK_THROWS_AS(check_output_target(s.path(t).string()), OutputError);
+    CHECK_THROWS_AS(write_file_atomically(s.path(t).string(), "overwritten\n"), OutputError);
+  }
+  CHECK(read(victim) == "precious\n");
+  CHECK(fs::is_symlink(s.path("link.csv")));
+  CHECK(fs::is_directory(s.path("dir.csv")));
+  CHECK(fs::is_fifo(s.path("fifo.csv")));
+  if (targets.size() == 4) CHECK(fs::is_character_file(s.path("dev.csv")));
+  CHECK(temporaries_in(s.dir()) == 0);
+  CHECK_THROWS_AS(check_output_target(s.path("missing/x.csv").string()), OutputError);
+}
+
+TEST_CASE("safe output: a staged file that is not committed leaves nothing behind") {
+  Scratch s("safe_discard");
+  {
+    StagedFile f(s.path("a.csv").string());
+    f.write("partial");
+    CHECK(fs::exists(f.temporary()));
+    CHECK(fs::path(f.temporary()).parent_path() == s.dir());
+    CHECK(live_temporaries() == 1);
+  }
+  CHECK(live_temporaries() == 0);
+  CHECK(temporaries_in(s.dir()) == 0);
+  CHECK_FALSE(fs::exists(s.path("a.csv")));
+}
+
+TEST_CASE("safe output: a target that turns into a link before the rename is still refused") {
+  Scratch s("safe_race");
+  const std::string victim = s.write("victim", "precious\n");
+  StagedFile f(s.path("a.csv").string());
+  f.write("data");
+  fs::create_symlink(victim, s.path("a.csv"));
+  CHECK_THROWS_AS(f.commit(), OutputError);
+  CHECK(read(victim) == "precious\n");
+  CHECK(temporaries_in(s.dir()) == 0);
+}
+
+TEST_CASE("safe output: a fatal signal removes the temporaries of files being written") {
+  Scratch s("safe_signal");
+  for (const int sig : {SIGTERM, SIGINT, SIGHUP}) {
+    INFO("signal " << sig);
+    const pid_t child = ::fork();
+    REQUIRE(child >= 0);
+    if (child == 0) {
+      // Catch2 has its own handlers; the tool starts from the default dispositions.
+      for (const int d : {SIGTERM, SIGINT, SIGHUP, SIGQUIT}) std::signal(d, SIG_DFL);
+      install_temporary_cleanup();
+      StagedFile big(s.path("history.csv").string());
+      big.write(std::string(1 << 20, 'x'));
+      StagingDirectory plots(s.dir().string());
+      std::ofstream(plots.path() + "/x.png") << "half an image";
+      ::raise(sig);
+      ::_exit(0);  // not reached: the handler re-raises with the default action
+    }
+    int status = 0;
+    REQUIRE(::waitpid(child, &status, 0) == child);
+    CHECK(WIFSIGNALED(status));
+    if (WIFSIGNALED(status)) CHECK(WTERMSIG(status) == sig);
+    CHECK(temporaries_in(s.dir()) == 0);
+    CHECK_FALSE(fs::exists(s.path("history.csv")));
+  }
+}
+
+TEST_CASE("safe output: a staging directory publishes a file and is removed") {
+  Scratch s("safe_staging");
+  std::string dir;
+  {
+    StagingDirectory st(s.dir().string());
+    dir = st.path();
+    std::ofstream(st.path() + "/img.png") << "png";
+    st.publish("img.png", s.path("fig.png").string());
+    fs::create_symlink(s.path("fig.png"), s.path("link.svg"));
+    std::ofstream(st.path() + "/img.svg") << "svg";
+    CHECK_THROWS_AS(st.publish("img.svg", s.path("link.svg").string()), OutputError);
+  }
+  CHECK(read(s.path("fig.png")) == "png");
+  CHECK_FALSE(fs::exists(dir));
+}
+
+TEST_CASE("safe output: an output directory admits one run at a time") {
+  Scratch s("safe_lock");
+  const std::string dir = s.path("out").string();
+  {
+    OutputDirectoryLock first(dir);
+    CHECK(fs::is_directory(dir));
+    CHECK_THROWS_AS(OutputDirectoryLock(dir), OutputError);
+  }
+  CHECK_NOTHROW(OutputDirectoryLock(dir));
+  s.write("file", "x");
+  CHECK_THROWS_AS(OutputDirectoryLock(s.path("file").string()), OutputError);
+}
