@@ -64,7 +64,11 @@ if(SADFOR_FUZZ)
   endforeach()
 endif()
 
-# Tests: one executable per tests/test_<concept>.cpp, sharing one Catch2 main.
+# Tests: one executable per tests/test_<concept>.cpp, sharing one Catch2 main (not in a fuzz tree,
+# whose instrumentation is for the harnesses only).
+if(SADFOR_FUZZ)
+  return()
+endif()
 enable_testing()
 include(Catch)
 add_library(sadfor_catch_main OBJECT tests/catch_main.cpp)

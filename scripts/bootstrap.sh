@@ -4,12 +4,15 @@
 
 SADFOR_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 SADFOR_PACKAGES=(build-essential cmake libeigen3-dev nlohmann-json3-dev catch2 libboost-dev libcli11-dev libtbb-dev libnlopt-cxx-dev gnuplot-nox)
+# Only the fuzz step of .ci/run needs these (clang and its runtime with libFuzzer).
+SADFOR_FUZZ_PACKAGES=(clang libclang-rt-14-dev)
 
-# Installs whichever of SADFOR_PACKAGES is missing. Needs root; otherwise prints the command to run
-# and exits 1, so nothing half-installed is left behind.
+# Installs whichever of SADFOR_PACKAGES (or of the packages given) is missing. Needs root; otherwise
+# prints the command to run and exits 1, so nothing half-installed is left behind.
 sadfor_install_packages() {
-  local missing=() p
-  for p in "${SADFOR_PACKAGES[@]}"; do
+  local missing=() p wanted=("$@")
+  [ "${#wanted[@]}" -gt 0 ] || wanted=("${SADFOR_PACKAGES[@]}")
+  for p in "${wanted[@]}"; do
     dpkg -s "$p" 2>/dev/null | grep -q '^Status: install ok installed' || missing+=("$p")
   done
   if [ "${#missing[@]}" -eq 0 ]; then
@@ -32,4 +35,19 @@ sadfor_build() {
   shift 2
   cmake -S "$SADFOR_ROOT" -B "$SADFOR_ROOT/$dir" -DCMAKE_BUILD_TYPE="$type" "$@"
   cmake --build "$SADFOR_ROOT/$dir" -j2
+}
+
+# sadfor_fuzz SECONDS: builds the libFuzzer harnesses (fuzz/) in build-fuzz/ with clang and runs each
+# for SECONDS, seeded from fuzz/seeds_simulate/ and studies/. A crash, a sanitizer report, a leak or
+# an input that runs longer than 10 s makes libFuzzer exit non-zero, and so the caller fail.
+sadfor_fuzz() {
+  local seconds="$1" target
+  sadfor_install_packages "${SADFOR_FUZZ_PACKAGES[@]}"
+  sadfor_build build-fuzz RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++ -DSADFOR_FUZZ=ON
+  for target in fuzz_simulate_input fuzz_study; do
+    mkdir -p "$SADFOR_ROOT/build-fuzz/corpus_$target"
+    "$SADFOR_ROOT/build-fuzz/$target" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 -max_len=65536 \
+      -print_final_stats=1 -artifact_prefix="$SADFOR_ROOT/build-fuzz/$target-" \
+      "$SADFOR_ROOT/build-fuzz/corpus_$target" "$SADFOR_ROOT/fuzz/seeds_simulate" "$SADFOR_ROOT/studies" </dev/null
+  done
 }
