@@ -87,7 +87,7 @@ const std::vector<PlausibleRange>& plausible_ranges() {
       {"materials.densities.*", 0.1, 25, "g/cm^3"},
       {"model.rel_tol", 1e-12, 1e-2, ""},
       {"model.abs_tol", 1e-15, 1e-2, ""},
-      {"model.rk4_step", 1e-4, 0.1, ""},
+      {"model.rk4_step", 1e-3, 0.1, ""},
       {"model.rest_velocity", 0, 1, ""},
       {"model.max_rebounds", 0, 1000, ""},
       {"model.max_events", 1, kMaxEvents, ""},

@@ -50,7 +50,7 @@ def random_document(rng):
             train[part + "_inertia_g_mm2"] = log_uniform(rng, 1e-4, 1e5)
         model["rel_tol"] = log_uniform(rng, 1e-12, 1e-2)
         model["abs_tol"] = log_uniform(rng, 1e-15, 1e-2)
-        model["rk4_step"] = log_uniform(rng, 1e-4, 0.1)
+        model["rk4_step"] = log_uniform(rng, 1e-3, 0.1)
         model["max_revolutions"] = log_uniform(rng, 1e-3, 10000)
         model["max_rebounds"] = rng.randint(0, 1000)
         model["rest_velocity"] = log_uniform(rng, 1e-9, 1)

@@ -84,10 +84,11 @@ TEST_CASE("plausibility: the work bound follows from the step and the time limit
   CHECK(worst_case_steps(m) == Approx(2 * M_PI * 2000 / 1e-3));
   json doc = default_input_json();
   doc["model"]["integrator"] = "rk4";
-  doc["model"]["rk4_step"] = 1e-4;
+  doc["model"]["rk4_step"] = 1e-3;
+  doc["model"]["max_revolutions"] = 10000;
   const std::string msg = check_plausibility(input_from_json(doc));
-  CHECK(starts_with(msg, "model.rk4_step: value 1e-04: with model.max_revolutions = 2000"));
-  doc["model"]["max_revolutions"] = 100;
+  CHECK(starts_with(msg, "model.rk4_step: value 0.001: with model.max_revolutions = 10000"));
+  doc["model"]["max_revolutions"] = 3000;
   CHECK(check_plausibility(input_from_json(doc)).empty());
   // The adversarial pass's runs: 49 s, endless, > 20 s; now rejected before they start.
   doc = default_input_json();
