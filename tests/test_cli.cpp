@@ -230,11 +230,13 @@ TEST_CASE("cli: --history refuses FIFOs, devices and links instead of replacing 
 
 TEST_CASE("cli: deep nesting in a value or a --set key is one error line, not a crash") {
   Scratch s("deep_nesting");
-  const std::string deep = std::string(100000, '[');
-  const Run file = run_sadfor(s, "simulate '" + s.write("deep.json", "{\"design\": {\"b_mm\": " + deep + "}}") + "'");
+  // Well-formed nesting: it used to parse, and then overflow the stack in the error path's dump.
+  const std::string deep = std::string(100000, '[') + std::string(100000, ']');
+  const Run file = run_sadfor(s, "simulate '" + s.write("deep.json", "{\"design\": {\"b_mm\": " + deep + "}, \"model\": {}, \"launch\": {}}") + "'");
   check_rejected(file, "design.b_mm");
   CHECK(file.err.size() < 1000);
-  check_rejected(run_sadfor(s, "simulate --set 'design.b_mm=" + deep + "'"), "--set");
+  // 60000 levels: as deep as one command-line argument (at most 128 KiB) allows.
+  check_rejected(run_sadfor(s, "simulate --set 'design.b_mm=" + std::string(60000, '[') + std::string(60000, ']') + "'"), "--set");
   std::string key = "a";
   for (int i = 1; i < 60000; ++i) key += ".a";
   check_rejected(run_sadfor(s, "simulate --set '" + key + "=1'"), "--set");
@@ -262,10 +264,12 @@ TEST_CASE("cli: overflowing launch and inertia values are rejected") {
   check_rejected(run_sadfor(s, "simulate --set train.wheel_inertia_g_mm2=1e300"), "train.wheel_inertia_g_mm2");
 }
 
-TEST_CASE("cli: an unknown key holding 400000 objects is rejected in one pass") {
+TEST_CASE("cli: an unknown key holding a million objects is rejected in one pass") {
+  // 400000 objects took 42 s in the quadratic callback parser, so a million would take minutes:
+  // the hang guard, far above the linear parser's time, turns that into a failure.
   Scratch s("many_objects");
   std::string text = "{\"design\": {}, \"model\": {}, \"launch\": {}, \"junk\": [";
-  for (int i = 0; i < 400000; ++i) text += i ? ",{\"a\":1}" : "{\"a\":1}";
+  for (int i = 0; i < 1000000; ++i) text += i ? ",{\"a\":1}" : "{\"a\":1}";
   const Run r = run_sadfor(s, "simulate '" + s.write("junk.json", text + "]}") + "'", 120);
   check_rejected(r, "junk: value");
   CHECK(r.err.size() < 300);
