@@ -1,5 +1,7 @@
 #include "app/study_bench.h"
 
+#include "app/safe_output.h"
+
 #include <unistd.h>
 
 #include <algorithm>
@@ -31,8 +33,10 @@ StudyBenchReport run_study_bench(const std::vector<std::string>& files, int thre
     plans.push_back(load_study_plan(f));
     rep.evaluations += plans.back().evaluations.size();
   }
-  const std::filesystem::path tmp =
-      std::filesystem::temp_directory_path() / ("sadfor_bench_" + std::to_string(::getpid()));
+  // A private directory from mkdtemp: a predictable name in /tmp could be planted as a link by
+  // another user. It is removed at the end and on a fatal signal.
+  const StagingDirectory scratch(std::filesystem::temp_directory_path().string());
+  const std::filesystem::path tmp = scratch.path();
   std::vector<double> t1, tn;
   std::vector<std::string> csv1, csvn;
   for (int r = 0; r < repeats; ++r) {
@@ -53,8 +57,6 @@ StudyBenchReport run_study_bench(const std::vector<std::string>& files, int thre
       (th == 1 ? csv1 : csvn) = csv;
     }
   }
-  std::error_code ec;
-  std::filesystem::remove_all(tmp, ec);
   rep.seconds_1 = median(t1);
   rep.seconds_n = median(tn);
   rep.speedup = rep.seconds_1 / rep.seconds_n;
