@@ -1,0 +1,35 @@
+// Tests of app/text_format's message_line: control bytes are escaped (a NUL no longer cuts the
+// message, an escape sequence no longer reaches the terminal) and a long message keeps its start
+// and its rule at the end.
+#include <catch2/catch.hpp>
+
+#include <string>
+
+#include "app/config_json.h"
+#include "app/text_format.h"
+
+using namespace sadfor::app;
+
+TEST_CASE("text format: message_line escapes control bytes and keeps one line") {
+  const std::string raw = std::string("design.b") + '\0' + "x: value 1\n\x1b[31m: rule\x7f";
+  const std::string line = message_line(raw);
+  CHECK(line == "design.b\\x00x: value 1\\x0a\\x1b[31m: rule\\x7f");
+  CHECK(line.find('\n') == std::string::npos);
+  CHECK(message_line("plain: value 2: must be > 0") == "plain: value 2: must be > 0");
+  // Bytes of UTF-8 text are not control bytes.
+  CHECK(message_line("\xc2\xb5m") == "\xc2\xb5m");
+}
+
+TEST_CASE("text format: a long message keeps its start and its rule") {
+  const std::string raw = "design.variant: value \"" + std::string(100000, 'x') + "\": must be one of V1, V2, V3";
+  const std::string line = message_line(raw, 2000);
+  CHECK(line.size() < 2100);
+  CHECK(line.rfind("design.variant: value \"xxx", 0) == 0);
+  CHECK(line.find("must be one of V1, V2, V3") != std::string::npos);
+  CHECK(line.find("bytes ...]") != std::string::npos);
+}
+
+TEST_CASE("text format: an InputError carries the escaped line") {
+  const InputError e(std::string("k") + '\0' + "ey: value 1: rule");
+  CHECK(std::string(e.what()) == "k\\x00ey: value 1: rule");
+}
