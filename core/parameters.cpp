@@ -215,7 +215,7 @@ void check_model(Checker& c, const ModelOptions& o) {
   c.open_closed("model.rel_tol", o.rel_tol, 0, 1e-2);
   c.positive("model.abs_tol", o.abs_tol);
   c.open_closed("model.rk4_step", o.rk4_step, 0, 0.1);
-  c.open("model.rest_gap_nm", o.rest_gap_nm, 1e-3, 1e3);
+  c.positive("model.rest_gap_nm", o.rest_gap_nm);
   c.at_least("model.max_rebounds", o.max_rebounds, 0);
   c.at_least("model.max_events", o.max_events, 1);
   c.positive("model.max_revolutions", o.max_revolutions);

@@ -90,7 +90,7 @@ TEST_CASE("energy ledger balances", "[simulator][energy]") {
 
 // Guards each logged impact (eq. (I2), (I3), (I6)) with e = 0.3 and mu1 = 0: the log's normal
 // velocities obey Newton's law (vn_after = -e vn_before with vn = v_pallet - v_wheel, e = 0.3 or 0
-// once the rebound is below rest_velocity / the rebound limit), and the logged loss equals the
+// once the rebound flight is below rest_gap_nm / the rebound limit), and the logged loss equals the
 // analytic (1 - e^2)/2 vn^2 / a_nn with a_nn = A^2/J + D^2/Ip, A, D recomputed from the pre-impact
 // history row (same time stamp) with surface_contact.  The losses are >= 0 and sum to the ledger's
 // impact loss.
