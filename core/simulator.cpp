@@ -283,6 +283,25 @@ struct ModeSystem {
 /// at step ends only); a shorter one ends the rebound sequence like a flight below rest_gap.
 constexpr double kRk4FlightSteps = 4.0;
 
+/// A tooth for messages. The run tracks tooth j as a signed count of pitches from the tooth
+/// engaged at t = 0 (docs/model.md 2.5); a user needs the physical tooth and its place in the run:
+/// "tooth 17 of 22 (the 6th to reach the pallet)", or, for a tooth already past the entrance at
+/// the start, "tooth 18 of 22 (4 ahead of the starting tooth)". Wheel teeth are numbered 0..N-1
+/// from the starting tooth against the sense of rotation, the order in which they arrive.
+std::string tooth_name(int j, int n) {
+  const int physical = ((-j % n) + n) % n;
+  std::ostringstream os;
+  os << "tooth " << physical << " of " << n << " (";
+  if (j <= 0) {
+    const long k = 1L - j;  // 1 for the starting tooth
+    const char* suffix = (k % 100 >= 11 && k % 100 <= 13) ? "th" : k % 10 == 1 ? "st" : k % 10 == 2 ? "nd" : k % 10 == 3 ? "rd" : "th";
+    os << "the " << k << suffix << " to reach the pallet)";
+  } else {
+    os << j << " ahead of the starting tooth)";
+  }
+  return os.str();
+}
+
 /// Post-impact rates within round-off of zero (a sticking plastic impact stops both bodies) are
 /// exactly zero, so that the direction of the next motion is decided by the forces, not by noise.
 double snap_zero(double rate_per_omega) { return std::abs(rate_per_omega) < 1e-12 ? 0.0 : rate_per_omega; }
@@ -743,7 +762,7 @@ SimulationResult HybridRun::run() {
     y = hit.y;
     if (violated_) {
       std::ostringstream os;
-      os << "contact invariant violated: tooth " << violation_tooth_ << " was " << violation_depth_ * 1e6
+      os << "contact invariant violated: " << tooth_name(violation_tooth_, E.n_teeth) << " was " << violation_depth_ * 1e6
          << " um inside the " << to_string(violation_arm_) << " arm at t = " << violation_tau_ / w_
          << " s (tolerance " << pen_tol_ * 1e6 << " um)";
       finish(res_, RunStatus::Penetration, os.str(), violation_tau_, y);
@@ -767,7 +786,7 @@ SimulationResult HybridRun::run() {
     int skipped = 0;
     if (!check_passage(y[0], tau, skipped)) {
       std::ostringstream os;
-      os << "tooth " << skipped << " left the pallet without touching a working surface";
+      os << tooth_name(skipped, E.n_teeth) << " left the pallet without touching a working face";
       finish(res_, RunStatus::ToothSkip, os.str(), tau, y);
       return done();
     }
@@ -800,7 +819,7 @@ SimulationResult HybridRun::run() {
         break;
       case GuardKind::FaceFar: {
         std::ostringstream os;
-        os << "tooth " << br_.tooth << " slid along the " << describe(br_.surface)
+        os << tooth_name(br_.tooth, E.n_teeth) << " slid along the " << describe(br_.surface)
            << " into the pallet body at its far end (a lock)";
         finish(res_, RunStatus::Jam, os.str(), tau, y);
         return done();
@@ -816,7 +835,7 @@ SimulationResult HybridRun::run() {
         break;
       case GuardKind::Wedge: {
         std::ostringstream os;
-        os << "tooth " << br_.tooth << " wedges against the " << describe(br_.surface)
+        os << tooth_name(br_.tooth, E.n_teeth) << " wedges against the " << describe(br_.surface)
            << " (the contact normal passes through the pallet pivot: a lock)";
         finish(res_, RunStatus::Jam, os.str(), tau, y);
         return done();
@@ -831,13 +850,14 @@ SimulationResult HybridRun::run() {
         }
         std::ostringstream os;
         if (br_.coupled) {
-          os << "tooth " << gs.tooth << " struck the " << to_string(gs.surface) << " arm while tooth " << br_.tooth
+          os << tooth_name(gs.tooth, E.n_teeth) << " struck the " << to_string(gs.surface) << " arm while "
+             << tooth_name(br_.tooth, E.n_teeth)
              << " is engaged on the " << describe(br_.surface) << " (two teeth interfere: a lock)";
           finish(res_, RunStatus::Jam, os.str(), tau, y);
           return done();
         }
         if (comp == 2) {
-          os << "tooth " << gs.tooth << " struck the pallet body beyond the far end of the " << describe(gs.surface)
+          os << tooth_name(gs.tooth, E.n_teeth) << " struck the pallet body beyond the far end of the " << describe(gs.surface)
              << " (a lock)";
           finish(res_, RunStatus::Jam, os.str(), tau, y);
           return done();
