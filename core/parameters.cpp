@@ -270,6 +270,27 @@ void check_geometry(Checker& c, const SimulationInput& in) {
            "the engaged tooth must start on the entrance surface (contact position " +
                (k.valid ? format_bound(k.contact.g * 1e3) + " mm" : std::string("undefined")) + ", face length " +
                format_bound(d.face_length_en_mm) + " mm)");
+    return;
+  }
+  // No other tooth may start inside an arm's solid (docs/model.md 9.6): the contact invariant must
+  // hold at t = 0, or the run would report as a dynamic failure what is an impossible drawing.
+  // Teeth in the simulator's candidate sectors (95-185 deg entrance, 175-265 deg exit). Bounded:
+  // a wheel of more than kMaxCheckedTeeth teeth is left to the plausibility range of n_teeth.
+  constexpr int kMaxCheckedTeeth = 1000;
+  for (int j = 1; j < g.n_teeth && g.n_teeth <= kMaxCheckedTeeth; ++j) {
+    const double tip = std::remainder(g.phi_start + j * g.pitch - units::pi, 2 * units::pi) + units::pi;
+    for (Surface s : {Surface::Entrance, Surface::Exit}) {
+      const double lo = (s == Surface::Entrance ? 95.0 : 175.0) * units::deg, hi = lo + 90.0 * units::deg;
+      if (tip < lo || tip > hi) continue;
+      const double depth = penetration_depth(g, s, tip, k.psi);
+      if (depth > 1e-9 * g.b) {
+        c.fail("design.phi_start_deg", format_number(d.phi_start_deg),
+               "at the start the tooth " + std::to_string(j) + (j == 1 ? " pitch" : " pitches") + " ahead of the engaged one lies " +
+                   format_bound(depth * 1e6) + " um inside the " + to_string(s) +
+                   " arm (the wheel and the pallet overlap: change the geometry or the start angle)");
+        return;
+      }
+    }
   }
 }
 

@@ -387,13 +387,14 @@ class HybridRun {
   double violation_tau_ = 0, violation_depth_ = 0;
   int violation_tooth_ = 0;
   Surface violation_arm_ = Surface::Entrance;
-  // Tooth-skip detection: every tooth must touch a working surface before its tip leaves the pallet
-  // (passes the exit crossing of the tip circle and the arm-tip circle). Teeth leave in decreasing
-  // index order; touched_ is a ring of flags indexed by tooth mod 64.
+  // Tooth-skip detection: every tooth must touch both working faces, the entrance face and then the
+  // exit face, before its tip leaves the pallet (passes the exit crossing of the tip circle and the
+  // arm-tip circle); a tooth that passes either arm untouched was not regulated by it. Teeth leave
+  // in decreasing index order; touched_[arm] is a ring of flags indexed by tooth mod 64.
   Surface last_surface_ = Surface::Entrance;
   int last_tooth_ = 0;
   int next_to_leave_ = 0;
-  std::array<bool, 64> touched_{};
+  std::array<std::array<bool, 64>, 2> touched_{};
   double exit_crossing_ = 0;
   double psi0_ = 0;
   // First step after an impact or a train stop. The step proposal carried over from the segment
@@ -405,8 +406,9 @@ class HybridRun {
   std::array<double, 13> restart_step_{};
   int restart_class_ = -1;  ///< class of the current segment, -1 if it is not one of these
   static int ring(int j) { return ((j % 64) + 64) % 64; }
-  /// Advances next_to_leave_ past every tooth whose tip has left; false (with the tooth) on a skip.
-  bool check_passage(double phi, double tau, int& skipped);
+  /// Advances next_to_leave_ past every tooth whose tip has left; false (with the tooth and the
+  /// working face it passed untouched) on a skip.
+  bool check_passage(double phi, double tau, int& skipped, Surface& untouched);
 };
 
 ModeSystem HybridRun::make_system(const State& y) const {
@@ -462,10 +464,12 @@ int HybridRun::pallet_start_direction(Branch br, const State& y) const {
   return 0;
 }
 
-bool HybridRun::check_passage(double phi, double tau, int& skipped) {
+bool HybridRun::check_passage(double phi, double tau, int& skipped, Surface& untouched) {
   const EscapementGeometry& E = m_.esc;
   while (phi + next_to_leave_ * E.pitch > exit_crossing_) {
-    if (!touched_[ring(next_to_leave_)]) {
+    const int r = ring(next_to_leave_);
+    if (!touched_[0][r] || !touched_[1][r]) {
+      untouched = touched_[0][r] ? Surface::Exit : Surface::Entrance;
       if (res_.tooth_skips == 0) {
         res_.first_skip_time_s = tau / w_;
         res_.first_skip_cycle = res_.cycles;
@@ -476,7 +480,7 @@ bool HybridRun::check_passage(double phi, double tau, int& skipped) {
         return false;
       }
     }
-    touched_[ring(next_to_leave_)] = false;
+    touched_[0][r] = touched_[1][r] = false;
     --next_to_leave_;
     ++res_.cycles;
   }
@@ -637,7 +641,7 @@ bool HybridRun::handle_impact(Surface s, int tooth, State& y, double tau, std::s
   if (is_end_face(s))
     ++res_.end_face_impacts;
   else
-    touched_[ring(tooth)] = true;
+    touched_[static_cast<int>(s)][ring(tooth)] = true;
   double lost = io.energy_lost;
   if (keeps_contact) {
     rebounds_ = 0;
@@ -721,7 +725,8 @@ SimulationResult HybridRun::run() {
   // the wheel nearest the pallet is phi = pi); the exit crossing is the later one.
   exit_crossing_ = pi + tip_crossing_half_angle(E);
   next_to_leave_ = static_cast<int>(std::floor((exit_crossing_ - y[0]) / E.pitch));
-  for (int j = next_to_leave_; j >= 0; --j) touched_[ring(j)] = true;  // inside the pallet at t = 0
+  // The teeth inside the pallet at t = 0 are exempt: the run starts in the middle of their passage.
+  for (int j = next_to_leave_; j >= 0; --j) touched_[0][ring(j)] = touched_[1][ring(j)] = true;
   double tau = 0;
   const int d0 = start_direction(br_, y);
   if (d0 <= 0) {
@@ -784,9 +789,10 @@ SimulationResult HybridRun::run() {
     double first_step = 0;  // keep the integrator's proposal
     std::string why;
     int skipped = 0;
-    if (!check_passage(y[0], tau, skipped)) {
+    Surface untouched = Surface::Entrance;
+    if (!check_passage(y[0], tau, skipped, untouched)) {
       std::ostringstream os;
-      os << tooth_name(skipped, E.n_teeth) << " left the pallet without touching a working face";
+      os << tooth_name(skipped, E.n_teeth) << " left the pallet without touching the " << describe(untouched);
       finish(res_, RunStatus::ToothSkip, os.str(), tau, y);
       return done();
     }
@@ -850,9 +856,19 @@ SimulationResult HybridRun::run() {
         }
         std::ostringstream os;
         if (br_.coupled) {
-          os << tooth_name(gs.tooth, E.n_teeth) << " struck the " << to_string(gs.surface) << " arm while "
-             << tooth_name(br_.tooth, E.n_teeth)
-             << " is engaged on the " << describe(br_.surface) << " (two teeth interfere: a lock)";
+          // A second contact while one is held. On a working face the pallet is then caught
+          // between two teeth, a lock; on an arm's end face it is a double contact that the model,
+          // which resolves one contact at a time, does not follow: the run stops there as a jam.
+          os << tooth_name(gs.tooth, E.n_teeth) << " struck the ";
+          if (comp == 1)
+            os << describe(end_of(gs.surface));
+          else if (comp == 2)
+            os << "pallet body beyond the far end of the " << describe(gs.surface);
+          else
+            os << describe(gs.surface);
+          os << " while " << tooth_name(br_.tooth, E.n_teeth) << " is engaged on the " << describe(br_.surface)
+             << (comp == 1 ? " (two teeth in contact at once, not resolved by the model: stopped as a jam)"
+                           : " (two teeth interfere: a lock)");
           finish(res_, RunStatus::Jam, os.str(), tau, y);
           return done();
         }

@@ -364,6 +364,20 @@ TEST_CASE("validate checks given pallet angles and the wheel reaching the pallet
   CHECK(validate(nt).empty());
 }
 
+TEST_CASE("validate rejects a start where another tooth already lies inside an arm") {
+  // b 4.3744, lambda 95.381, L' 2.3951: the tooth 5 pitches ahead of the engaged one starts 27.8 um
+  // inside the exit arm (found by an adversarial sweep; the run used to end as a contact-invariant
+  // failure 3 us after the start). The nominal design starts clear.
+  SimulationInput in;
+  in.design.b_mm = 4.3744;
+  in.design.lambda_deg = 95.381;
+  in.design.L_prime_mm = 2.3951;
+  const std::string why = validate(in);
+  CHECK(starts_with(why, "design.phi_start_deg: value 139: at the start the tooth 5 pitches ahead of the engaged one lies 27.8"));
+  CHECK(why.find("inside the exit arm") != std::string::npos);
+  CHECK(validate(SimulationInput{}).empty());
+}
+
 TEST_CASE("validate rejects non-finite values set programmatically") {
   SimulationInput in;
   in.model.mu = std::numeric_limits<double>::quiet_NaN();

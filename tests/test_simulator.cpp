@@ -362,3 +362,28 @@ TEST_CASE("Newton e_r = 0.3: arming time insensitive to rest_gap and rel_tol", "
   v.model.rel_tol = 1e-7;
   check_close(v, "rel_tol 1e-7");
 }
+
+// A regime found by an adversarial sweep: the wheel advances two pitches per pallet beat, so every
+// tooth touches only one of the two working faces (91 impacts for 91 cycles instead of 182) and
+// the rotor arms 21 % early. Each tooth must touch both faces (docs/model.md 9.3): the run is a
+// tooth skip (stop_on_tooth_skip) or a runaway, never armed.
+TEST_CASE("a tooth that passes one arm untouched is a skip (one-face regime)", "[simulator][skip]") {
+  SimulationInput in;
+  in.design.b_mm = 4.14;
+  in.design.lambda_deg = 94.396;
+  in.design.L_prime_mm = 2.25;
+  REQUIRE(validate(in).empty());
+  const SimulationResult stop = simulate(in);
+  CHECK(stop.status == RunStatus::ToothSkip);
+  CHECK(stop.message.find("without touching the entrance working face") != std::string::npos);
+  in.model.stop_on_tooth_skip = false;
+  const SimulationResult on = simulate(in);
+  CHECK(on.status == RunStatus::Runaway);
+  CHECK(on.tooth_skips > 0);
+  CHECK(on.impacts < 2 * on.cycles);
+  // The regular design next to it (L' 2.30) touches both faces with every tooth.
+  in.design.L_prime_mm = 2.30;
+  const SimulationResult regular = simulate(in);
+  CHECK(regular.status == RunStatus::Armed);
+  CHECK(regular.tooth_skips == 0);
+}
