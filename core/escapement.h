@@ -152,6 +152,16 @@ double tip_crossing_half_angle(const EscapementGeometry& g);
 /// 0 when the circles do not cross.
 int tooth_pitches_between(const EscapementGeometry& g);
 
+/// The sector of tooth-tip angles (rad, escapement frame, as phi + j*pitch) in which a tooth is a
+/// contact candidate of an arm: 95-185 deg for the entrance, 175-265 deg for the exit (docs/model.md
+/// 9.2). The guards, the contact invariant and the start check all use it.
+inline void candidate_sector(Surface arm, double& lo, double& hi) {
+  constexpr double deg = 3.14159265358979323846 / 180.0;
+  const double lo_deg = arm_of(arm) == Surface::Entrance ? 95.0 : 175.0;
+  lo = lo_deg * deg;
+  hi = (lo_deg + 90.0) * deg;
+}
+
 /// Penetration guard of a working face: max(gap, -g, g - face_length); negative iff the tip is
 /// inside the region behind the working face (the arm's solid). Its parts are the working face
 /// (0), the arm's end face (1) and the far-end line (2). Continuous, so its zero crossings can be

@@ -280,7 +280,8 @@ void check_geometry(Checker& c, const SimulationInput& in) {
   for (int j = 1; j < g.n_teeth && g.n_teeth <= kMaxCheckedTeeth; ++j) {
     const double tip = std::remainder(g.phi_start + j * g.pitch - units::pi, 2 * units::pi) + units::pi;
     for (Surface s : {Surface::Entrance, Surface::Exit}) {
-      const double lo = (s == Surface::Entrance ? 95.0 : 175.0) * units::deg, hi = lo + 90.0 * units::deg;
+      double lo = 0, hi = 0;
+      candidate_sector(s, lo, hi);
       if (tip < lo || tip > hi) continue;
       const double depth = penetration_depth(g, s, tip, k.psi);
       if (depth > 1e-9 * g.b) {

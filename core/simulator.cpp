@@ -424,7 +424,6 @@ ModeSystem HybridRun::make_system(const State& y) const {
   }
   s.add(GuardKind::TrainStop, br_.dir_train > 0 ? Crossing::Falling : Crossing::Rising);
   // Candidate teeth for contact: every tooth whose tip is in a sector around a working face.
-  const double en_lo = 95 * deg, en_hi = 185 * deg, ex_lo = 175 * deg, ex_hi = 265 * deg;
   if (br_.coupled) {
     s.add(GuardKind::FaceEnd, Crossing::Falling);
     if (!is_end_face(br_.surface)) s.add(GuardKind::FaceFar, Crossing::Rising);
@@ -434,15 +433,19 @@ ModeSystem HybridRun::make_system(const State& y) const {
     s.add(GuardKind::Wedge, Crossing::Falling);
     // Interference: any other tooth entering either face while this contact holds is a jam.
     for (Surface surf : {Surface::Entrance, Surface::Exit}) {
-      const double lo = surf == Surface::Entrance ? en_lo : ex_lo, hi = surf == Surface::Entrance ? en_hi : ex_hi;
+      double lo = 0, hi = 0;
+      candidate_sector(surf, lo, hi);
       for_teeth_in(E, y[0], lo, hi, [&](int j) {
         if (!(surf == arm_of(br_.surface) && j == br_.tooth)) s.add(GuardKind::Penetration, Crossing::Falling, 0, surf, j);
       });
     }
   } else {
     if (br_.dir_pallet != 0) s.add(GuardKind::PalletStop, br_.dir_pallet > 0 ? Crossing::Falling : Crossing::Rising);
-    for_teeth_in(E, y[0], en_lo, en_hi, [&](int j) { s.add(GuardKind::Penetration, Crossing::Falling, 0, Surface::Entrance, j); });
-    for_teeth_in(E, y[0], ex_lo, ex_hi, [&](int j) { s.add(GuardKind::Penetration, Crossing::Falling, 0, Surface::Exit, j); });
+    for (Surface surf : {Surface::Entrance, Surface::Exit}) {
+      double lo = 0, hi = 0;
+      candidate_sector(surf, lo, hi);
+      for_teeth_in(E, y[0], lo, hi, [&](int j) { s.add(GuardKind::Penetration, Crossing::Falling, 0, surf, j); });
+    }
     s.add(GuardKind::Refresh, Crossing::Rising);
   }
   return s;
@@ -538,7 +541,8 @@ double HybridRun::deepest_penetration(const State& y, int& tooth, Surface& arm) 
   const int N = E.n_teeth;
   double deepest = 0;
   for (Surface s : {Surface::Entrance, Surface::Exit}) {
-    const double lo = s == Surface::Entrance ? 95 * deg : 175 * deg, hi = s == Surface::Entrance ? 185 * deg : 265 * deg;
+    double lo = 0, hi = 0;
+    candidate_sector(s, lo, hi);
     for_teeth_in(E, y[0], lo, hi, [&](int j) {
       const GuardSpec spec{GuardKind::Penetration, Crossing::Falling, 0, s, j, ((j % N) + N) % N};
       const double dj = -sys.penetration(spec, sh, nullptr) * E.b;  // eq. 9.6: -max(gap, -g, g - l)
