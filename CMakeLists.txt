@@ -46,11 +46,18 @@ add_library(sadfor_optimizer STATIC ${SADFOR_OPT_SOURCES})
 target_link_libraries(sadfor_optimizer PUBLIC sadfor_core nlohmann_json::nlohmann_json TBB::tbb NLopt::nlopt)
 target_compile_options(sadfor_optimizer PRIVATE -Wall -Wextra -Wpedantic)
 
+# Uncertainty and reliability: input distributions, sample designs, estimators, subset simulation
+# and Sobol indices. Pure numerics on top of the optimizer layer's samplers; no threads of its own.
+file(GLOB SADFOR_UQ_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/uq/*.cpp)
+add_library(sadfor_uq STATIC ${SADFOR_UQ_SOURCES})
+target_link_libraries(sadfor_uq PUBLIC sadfor_optimizer Eigen3::Eigen Boost::boost)
+target_compile_options(sadfor_uq PRIVATE -Wall -Wextra -Wpedantic)
+
 # Input/output and the command line.
 file(GLOB SADFOR_APP_LIB_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/app/*.cpp)
 list(FILTER SADFOR_APP_LIB_SOURCES EXCLUDE REGEX ".*/main\\.cpp$")
 add_library(sadfor_app STATIC ${SADFOR_APP_LIB_SOURCES})
-target_link_libraries(sadfor_app PUBLIC sadfor_core sadfor_optimizer nlohmann_json::nlohmann_json CLI11::CLI11)
+target_link_libraries(sadfor_app PUBLIC sadfor_core sadfor_optimizer sadfor_uq nlohmann_json::nlohmann_json CLI11::CLI11)
 target_compile_options(sadfor_app PRIVATE -Wall -Wextra)
 
 add_executable(sadfor app/main.cpp)
