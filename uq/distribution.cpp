@@ -110,7 +110,9 @@ std::optional<std::string> DistributionSpec::validate() const {
                     "must have as many entries as values (" + std::to_string(values.size()) + ")");
       double sum = 0.0;
       for (std::size_t i = 0; i < values.size(); ++i) {
-        const std::string at = "[" + std::to_string(i) + "]";
+        std::string at = "[";
+        at += std::to_string(i);
+        at += "]";
         if (!finite(values[i])) return rule("values" + at, values[i], "must be finite");
         if (i > 0 && !(values[i] > values[i - 1]))
           return rule("values" + at, values[i], "values must be strictly increasing");
