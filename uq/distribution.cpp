@@ -56,7 +56,7 @@ std::optional<DistributionKind> parse_distribution_kind(std::string_view name) {
   return std::nullopt;
 }
 
-// Phi(z) = erfc(-z / sqrt 2) / 2; erfc keeps the lower tail accurate far below -1.
+// (U2) Phi(z) = erfc(-z / sqrt 2) / 2; erfc keeps the lower tail accurate far below -1.
 double standard_normal_cdf(double z) { return 0.5 * boost::math::erfc(-z / std::sqrt(2.0)); }
 
 // Phi^-1(p) = -sqrt 2 erfc^-1(2p), evaluated on the nearer tail so that the result is
@@ -130,7 +130,7 @@ Distribution::Distribution(const DistributionSpec& spec) : spec_(spec) {
   if (auto err = spec_.validate()) throw std::invalid_argument(*err);
   switch (spec_.kind) {
     case DistributionKind::Lognormal: {
-      // Moments of X = exp(Y), Y ~ N(mu, sigma^2): E X = exp(mu + sigma^2/2),
+      // (U3) Moments of X = exp(Y), Y ~ N(mu, sigma^2): E X = exp(mu + sigma^2/2),
       // Var X = (exp(sigma^2) - 1) (E X)^2, solved for mu and sigma.
       const double r = spec_.std / spec_.mean;
       log_sigma_ = std::sqrt(std::log1p(r * r));
@@ -164,7 +164,7 @@ double Distribution::quantile(double u) const {
     case DistributionKind::Uniform: return std::lerp(s.lower, s.upper, u);
     case DistributionKind::Normal: return s.mean + s.std * standard_normal_quantile(u);
     case DistributionKind::TruncatedNormal: {
-      // Inverse of the truncated CDF (Phi(z) - Phi(zl)) / (Phi(zu) - Phi(zl)). When the interval
+      // (U4) Inverse of the truncated CDF (Phi(z) - Phi(zl)) / (Phi(zu) - Phi(zl)). When the interval
       // lies above the mean, the mirror image is sampled instead, so that the CDF differences are
       // taken in the lower tail where Phi has full relative precision.
       const double zl = (s.lower - s.mean) / s.std, zu = (s.upper - s.mean) / s.std;
@@ -224,7 +224,7 @@ double Distribution::mean() const {
     case DistributionKind::Normal:
     case DistributionKind::Lognormal: return s.mean;
     case DistributionKind::TruncatedNormal: {
-      // E X = mu + sigma (phi(zl) - phi(zu)) / Z, Z the parent mass inside.
+      // (U4) E X = mu + sigma (phi(zl) - phi(zu)) / Z, Z the parent mass inside.
       const double zl = (s.lower - s.mean) / s.std, zu = (s.upper - s.mean) / s.std;
       const double pdf_l = std::exp(-0.5 * zl * zl), pdf_u = std::exp(-0.5 * zu * zu);
       const double mass = zl > 0.0 ? standard_normal_cdf(-zl) - standard_normal_cdf(-zu) : cdf_upper_ - cdf_lower_;
@@ -250,7 +250,7 @@ double Distribution::stddev() const {
     case DistributionKind::Normal:
     case DistributionKind::Lognormal: return s.std;
     case DistributionKind::TruncatedNormal: {
-      // Var X = sigma^2 [1 + (zl phi(zl) - zu phi(zu)) / Z - ((phi(zl) - phi(zu)) / Z)^2].
+      // (U4) Var X = sigma^2 [1 + (zl phi(zl) - zu phi(zu)) / Z - ((phi(zl) - phi(zu)) / Z)^2].
       const double zl = (s.lower - s.mean) / s.std, zu = (s.upper - s.mean) / s.std;
       const double c = 1.0 / std::sqrt(2.0 * std::numbers::pi);
       const double pl = c * std::exp(-0.5 * zl * zl), pu = c * std::exp(-0.5 * zu * zu);

@@ -83,7 +83,7 @@ std::vector<double> InputModel::from_standard_normal(std::span<const double> z) 
                                                  " for " + std::to_string(d) + " inputs");
   std::vector<double> x(d);
   for (std::size_t i = 0; i < d; ++i) {
-    // z'_i = sum_k L_ik z_k (Gaussian copula), then x_i = F_i^-1(Phi(z'_i)).
+    // (U5) z'_i = sum_k L_ik z_k (Gaussian copula), then x_i = F_i^-1(Phi(z'_i)).
     double zi = z[i];
     if (correlated_) {
       zi = 0.0;

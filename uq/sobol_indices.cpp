@@ -17,7 +17,7 @@ struct Estimate {
   std::vector<double> first, total;
 };
 
-// Jansen's estimators on the rows `rows` (a bootstrap resample, or 0..N-1).
+// (U12) Jansen's estimators on the rows `rows` (a bootstrap resample, or 0..N-1).
 Estimate estimate(const SaltelliDesign& d, const std::vector<double>& f, const std::vector<std::size_t>& rows) {
   const std::size_t n = d.n, m = rows.size();
   double sum = 0.0;
@@ -100,7 +100,7 @@ std::vector<SobolIndex> sobol_indices(const SaltelliDesign& design, const std::v
     out[i].total_ci95 = {point.total[i], point.total[i]};
   }
   if (options.bootstrap == 0) return out;
-  // Bootstrap over the N rows (each row carries its A, B and AB_i values together), percentile
+  // (U13) Bootstrap over the N rows (each row carries its A, B and AB_i values together), percentile
   // intervals.
   std::mt19937_64 rng(options.seed);
   std::vector<std::vector<double>> first(k), total(k);

@@ -18,7 +18,7 @@ Interval clopper_pearson(std::size_t failures, std::size_t n, double confidence)
   const double k = static_cast<double>(failures), nn = static_cast<double>(n);
   Interval out;
   out.estimate = k / nn;
-  // P(X >= k | p) = I_p(k, n - k + 1) and P(X <= k | p) = 1 - I_p(k + 1, n - k): the bounds are the
+  // (U7) P(X >= k | p) = I_p(k, n - k + 1) and P(X <= k | p) = 1 - I_p(k + 1, n - k): the bounds are the
   // p at which these equal alpha/2, i.e. quantiles of the corresponding beta distributions.
   out.lower = failures == 0 ? 0.0 : boost::math::ibeta_inv(k, nn - k + 1.0, alpha / 2.0);
   out.upper = failures == n ? 1.0 : boost::math::ibeta_inv(k + 1.0, nn - k, 1.0 - alpha / 2.0);
@@ -28,6 +28,7 @@ Interval clopper_pearson(std::size_t failures, std::size_t n, double confidence)
 double quantile_sorted(const std::vector<double>& sorted, double p) {
   if (sorted.empty()) throw std::invalid_argument("quantile_sorted: no values");
   if (!(p >= 0.0 && p <= 1.0)) throw std::invalid_argument("quantile_sorted: p must lie in [0, 1]");
+  // (U6) Hyndman-Fan type 7.
   const double h = static_cast<double>(sorted.size() - 1) * p;
   const std::size_t lo = static_cast<std::size_t>(std::floor(h));
   if (lo + 1 >= sorted.size()) return sorted.back();

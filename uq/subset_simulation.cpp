@@ -40,7 +40,7 @@ std::vector<double> evaluate(const BatchLimitState& g, const std::vector<std::ve
   return out;
 }
 
-// Au & Beck (2001), eq. (29): the correlation factor of the indicator I{g <= b} along the chains.
+// (U10) Au & Beck (2001), eq. (29): the correlation factor of the indicator I{g <= b} along the chains.
 // chains[j][k] is g of state k of chain j; p the level's conditional probability estimate.
 double chain_correlation_factor(const std::vector<std::vector<double>>& chains, double b, double p) {
   const std::size_t nc = chains.size(), ns = chains.front().size(), n = nc * ns;
@@ -103,7 +103,7 @@ SubsetResult subset_simulation(std::size_t dim, const BatchLimitState& g, const 
   double cov2 = 0.0;
 
   for (std::size_t level = 0;; ++level) {
-    // The next threshold: the midpoint between the nc-th and (nc+1)-th smallest g (the p0-quantile).
+    // (U8) The next threshold: the midpoint between the nc-th and (nc+1)-th smallest g (the p0-quantile).
     std::vector<std::size_t> order(n);
     std::iota(order.begin(), order.end(), std::size_t{0});
     std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return gz[a] < gz[b]; });
@@ -121,7 +121,7 @@ SubsetResult subset_simulation(std::size_t dim, const BatchLimitState& g, const 
     info.conditional_probability = p;
     info.gamma = level == 0 ? 0.0 : chain_correlation_factor(chain_g, threshold, p);
     info.acceptance_rate = acceptance;
-    // Au & Beck (2001), eq. (28): delta^2 = (1 - P) / (P N) (1 + gamma); a last level without a
+    // (U10) Au & Beck (2001), eq. (28): delta^2 = (1 - P) / (P N) (1 + gamma); a last level without a
     // single failure has no c.o.v. (the estimate is 0).
     info.cov = p > 0.0 ? std::sqrt((1.0 - p) / (p * static_cast<double>(n)) * (1.0 + info.gamma))
                        : std::numeric_limits<double>::infinity();
@@ -134,7 +134,7 @@ SubsetResult subset_simulation(std::size_t dim, const BatchLimitState& g, const 
     }
     product *= options.p0;
     if (level + 1 > options.max_levels) {
-      // Out of levels before reaching g <= 0: the probability of the last intermediate domain bounds
+      // (U11) Out of levels before reaching g <= 0: the probability of the last intermediate domain bounds
       // P(F) from above, which is what is reported (conservative).
       result.probability = product;
       result.reached_failure_domain = false;
@@ -160,7 +160,7 @@ SubsetResult subset_simulation(std::size_t dim, const BatchLimitState& g, const 
       for (std::size_t j = 0; j < nc; ++j) {
         candidates[j] = state[j];
         for (std::size_t k = 0; k < dim; ++k) {
-          // Component-wise proposal xi ~ N(z_k, s^2), accepted with min(1, phi(xi) / phi(z_k)):
+          // (U9) Component-wise proposal xi ~ N(z_k, s^2), accepted with min(1, phi(xi) / phi(z_k)):
           // the chain's stationary law is the standard normal restricted to F.
           const double xi = state[j][k] + options.proposal_std * stream.normal();
           const double ratio = std::exp(-0.5 * (xi * xi - state[j][k] * state[j][k]));
