@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs the dependencies, builds build/ (Release) and regenerates every result in results/:
-# Tables 5-8, Figures 5, 6 and 9, the two worked optimizations and the 76 mm Pareto front.
+# Tables 5-8, Figures 5, 6 and 9, the two worked optimizations, the 76 mm Pareto front and the
+# uncertainty examples (sadfor uq: uq_76mm, uq_76mm_subset, sensitivity_76mm).
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/scripts/bootstrap.sh"
 sadfor_install_packages
@@ -12,4 +13,7 @@ for s in table7 table8 figure5 figure6 figure9; do
 done
 for s in optimize_76mm optimize_105mm pareto_76mm; do
   build/sadfor optimize "studies/$s.json" --out "results/$s" --quiet
+done
+for s in uq_76mm uq_76mm_subset sensitivity_76mm; do
+  build/sadfor uq "studies/$s.json" --out "results/$s" --quiet
 done

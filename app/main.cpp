@@ -22,6 +22,7 @@
 #include "app/study.h"
 #include "app/study_bench.h"
 #include "app/text_format.h"
+#include "app/uq.h"
 #include "core/simulator.h"
 
 namespace {
@@ -202,6 +203,23 @@ Command add_optimize_command(CLI::App& app) {
           }};
 }
 
+// ---- uq ----------------------------------------------------------------------------------------
+
+Command add_uq_command(CLI::App& app) {
+  auto args = std::make_shared<StudyArgs>();
+  CLI::App* sub = app.add_subcommand("uq", "Uncertainty and reliability of a design: P(s outside the requirement), Sobol indices, corners");
+  add_batch_options(sub, *args, "uq file", "Output directory (samples.csv, summary.json, summary.md, evaluations.log, plots)");
+  sub->add_flag("--resume", args->resume, "Reuse the finished evaluations in DIR/evaluations.log");
+  return {sub, [args] {
+            UqRunOptions opt;
+            opt.threads = args->threads;
+            opt.resume = args->resume;
+            opt.progress = !args->quiet;
+            opt.cancel = &install_interrupt_flag();
+            return run_uq_command(args->file, args->out, opt);
+          }};
+}
+
 // ---- the edge ----------------------------------------------------------------------------------
 
 /// Messages go to stderr as exactly one line whatever they contain.
@@ -225,6 +243,7 @@ int main(int argc, char** argv) {
     commands.push_back(add_calibrate_command(app));
     commands.push_back(add_study_command(app));
     commands.push_back(add_optimize_command(app));
+    commands.push_back(add_uq_command(app));
 
     // CLI11 reports an unknown first word only as "a subcommand is required"; name it instead.
     const auto names_command = [&argv](const Command& c) { return c.sub->check_name(argv[1]); };

@@ -1,0 +1,124 @@
+// `sadfor uq`: uncertainty and reliability of one design. A uq file names a base simulate document,
+// launch cases, the requirement window on the safety distance and the uncertain inputs (any numeric
+// key of the simulate document with a marginal distribution, optionally coupled by a Gaussian
+// copula), and one method: sampling (monte_carlo, lhs, sobol), subset simulation, variance-based
+// sensitivity or a deterministic tolerance stack (corners). This is the one place where a uq
+// document maps to options (load_uq_options); the numerics live in uq/, the outputs in uq_outputs.
+#pragma once
+
+#include <atomic>
+#include <cstddef>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Dense>
+#include <nlohmann/json.hpp>
+
+#include "core/simulator.h"
+#include "uq/input_model.h"
+#include "uq/sample_design.h"
+#include "uq/sobol_indices.h"
+#include "uq/subset_simulation.h"
+
+namespace sadfor::app {
+
+/// The window the safety distance s must fall in, in calibres of each launch case. A run whose
+/// status is not `armed` is a failure and counts as below the minimum (it may have armed early or
+/// not be regulated at all: safety first); it never counts as above the maximum.
+struct UqRequirement {
+  double min_calibers = 400;
+  double margin = 0;  ///< relative margin on the minimum: the threshold is min_calibers (1 + margin)
+  std::optional<double> max_calibers;
+  double threshold_calibers() const { return min_calibers * (1.0 + margin); }
+};
+
+enum class UqMethod { MonteCarlo, Lhs, Sobol, Subset, Sensitivity, Corners };
+const char* to_string(UqMethod m);
+
+struct UqCase {
+  std::string name;
+  nlohmann::json launch;  ///< LaunchConditions fields; caliber_mm > 0 is required
+  double caliber_mm = 0;
+};
+
+struct UqOptions {
+  std::string file, name, title, note;
+  nlohmann::json doc;   ///< the uq document as read
+  nlohmann::json base;  ///< the resolved base simulate document (design, model, train, materials)
+  std::vector<UqCase> cases;
+  UqRequirement requirement;
+  std::vector<uq::UncertainInput> inputs;
+  std::vector<double> base_values;   ///< value of each input's key in the base document
+  std::vector<bool> integer_input;   ///< the key holds an integer (a discrete distribution of integers)
+  Eigen::MatrixXd correlation;       ///< empty: independent
+  UqMethod method = UqMethod::MonteCarlo;
+  std::size_t samples = 0;      ///< sampling: points per replicate; sensitivity: N of the Saltelli design
+  std::size_t replicates = 1;   ///< sampling only
+  std::uint64_t seed = 1;
+  uq::SubsetOptions subset;     ///< subset only (seed copied from seed)
+  std::size_t bootstrap = 1000; ///< sensitivity only
+  bool corners_one_at_a_time = false;  ///< corners: one-at-a-time +- instead of every vertex
+  double corners_sigmas = 3;    ///< corners: half-width of the box of an unbounded marginal, in std
+};
+
+/// Reads and checks a uq file. Throws InputError "FILE: key.path: value V: rule" for any structural
+/// error, an unknown distribution, an invalid marginal (sigma <= 0, ...), a correlation matrix that
+/// is not a positive-definite correlation, an input key that is absent from the base document or
+/// not numeric, and a base design that fails validation in any launch case.
+UqOptions load_uq_options(const std::string& path);
+
+/// The box of a marginal used by the corners method: its support where bounded, else mean +- sigmas std.
+std::pair<double, double> corner_box(const uq::Distribution& d, double sigmas);
+
+struct UqRunOptions {
+  int threads = 0;
+  bool resume = false;
+  bool progress = true;
+  const std::atomic<bool>* cancel = nullptr;
+};
+
+/// Status of an evaluation: a RunStatus name, or "invalid_input" when the sampled document fails
+/// the simulate input checks (a failure too, never a crash).
+inline constexpr const char* kInvalidInput = "invalid_input";
+
+/// One simulation of the uq run: input point `point` (x in input order) under case `case_index`.
+struct UqEvaluation {
+  std::size_t point = 0, case_index = 0;
+  std::size_t group = 0;  ///< replicate (sampling), level (subset), block (sensitivity: 0 A, 1 B, 2+i AB_i), 0 otherwise
+  std::size_t run = 0;    ///< subset: which limit state (see UqRun::subset_runs); 0 otherwise
+  std::vector<double> x;
+  std::string status;
+  std::string message;
+  std::string key;        ///< evaluation key of the resolved input ("" for invalid_input)
+  SimulationResult result;  ///< meaningful only when status is not invalid_input
+  bool armed() const { return status == "armed"; }
+};
+
+/// One subset-simulation run and what it estimates.
+struct UqSubsetRun {
+  std::string event;        ///< "below_min" | "above_max"
+  std::optional<std::size_t> case_index;  ///< empty: every case (g is the minimum over the cases)
+  uq::SubsetResult result;
+};
+
+struct UqRun {
+  std::vector<UqEvaluation> evaluations;  ///< in evaluation order
+  std::size_t points = 0;
+  std::vector<UqSubsetRun> subset_runs;
+  std::vector<std::vector<double>> corner_points;  ///< corners: the points, in order
+  std::size_t reused = 0, ran = 0;
+  bool interrupted = false;
+  double seconds = 0;
+  int threads = 0;
+};
+
+/// Runs the method with the crash-safe log DIR/evaluations.log. Deterministic for any thread count.
+UqRun run_uq(const UqOptions& o, const std::string& out_dir, const UqRunOptions& opt);
+
+/// `sadfor uq FILE --out DIR`: locks and claims DIR, runs, writes samples.csv, summary.json,
+/// summary.md and the plots. Returns 0, or 130 when interrupted (the log keeps what finished).
+int run_uq_command(const std::string& file, const std::string& out_dir, const UqRunOptions& opt);
+
+}  // namespace sadfor::app

@@ -1,0 +1,246 @@
+// End-to-end tests of `sadfor uq` (app/uq, app/uq_outputs) on tiny samples of the realised 76 mm
+// design: the summary's keys and counts, failures (a stalled run, an invalid sampled input) counted
+// below the minimum, bit-identical outputs for 1 and 2 threads and after --resume, each method's
+// own entries, and bad uq files rejected with exit 2 and one line naming the key path.
+#include <catch2/catch.hpp>
+
+#include <nlohmann/json.hpp>
+
+#include "tests/cli_support.h"
+
+using namespace sadfor_test;
+using nlohmann::json;
+
+namespace {
+
+/// Two uncertain inputs on the realised design, 16 Monte Carlo points: about 0.3 s of simulation.
+json small_uq() {
+  return json::parse(R"({
+    "name": "small",
+    "base": {"design": {"variant": "V2", "b_mm": 4.25, "L_prime_mm": 2.3, "lambda_deg": 94.57,
+                        "alpha_en_deg": 42.71, "alpha_ex_deg": 30.28, "c_mm": 3.33},
+             "model": {"restitution": 0.3, "impact_law": "paper", "stop_on_tooth_skip": false}},
+    "cases": [{"name": "min", "launch": {"spin_rpm": 7000, "muzzle_velocity_mps": 222, "caliber_mm": 76}}],
+    "requirement": {"min_calibers": 400},
+    "inputs": [{"key": "design.b_mm", "distribution": "normal", "tolerance_3sigma": 0.01},
+               {"key": "model.restitution", "distribution": "uniform", "lower": 0.0, "upper": 0.4}],
+    "method": {"name": "monte_carlo", "samples": 16, "seed": 3}
+  })");
+}
+
+Run run_uq(const Scratch& s, const json& doc, const std::string& out, const std::string& extra = "") {
+  const std::string file = s.write(out + ".json", doc.dump());
+  return run_sadfor(s, "uq '" + file + "' --out '" + s.path(out).string() + "' --quiet " + extra, 300);
+}
+
+json summary_of(const Scratch& s, const std::string& out) { return json::parse(read(s.path(out + "/summary.json"))); }
+
+std::size_t csv_rows(const Scratch& s, const std::string& out) {
+  const std::string t = read(s.path(out + "/samples.csv"));
+  return static_cast<std::size_t>(std::count(t.begin(), t.end(), '\n')) - 1;
+}
+
+void check_probability(const json& p) {
+  for (const char* k : {"estimate", "lower95", "upper95", "method"}) CHECK(p.contains(k));
+  CHECK(p.at("lower95").get<double>() <= p.at("estimate").get<double>());
+  CHECK(p.at("estimate").get<double>() <= p.at("upper95").get<double>());
+}
+
+}  // namespace
+
+TEST_CASE("uq: a Monte Carlo run writes the documented summary keys") {
+  Scratch s("uq_keys");
+  const Run r = run_uq(s, small_uq(), "o");
+  INFO(r.err);
+  REQUIRE(r.status == 0);
+  const json j = summary_of(s, "o");
+  CHECK(j.at("evaluations") == 16);
+  CHECK(csv_rows(s, "o") == 16);
+  CHECK(j.at("input").at("uq").at("name") == "small");
+  CHECK(j.at("method").at("seed") == 3);
+  CHECK(j.at("requirement").at("non_armed_counts_below_min") == true);
+  for (const json* b : {&j.at("cases")[0], &j.at("all_cases")}) {
+    CHECK(b->at("evaluations") == 16);
+    std::size_t total = 0;
+    for (const auto& [k, v] : b->at("statuses").items()) total += v.get<std::size_t>();
+    CHECK(total == 16);
+    for (const char* q : {"safety_distance_m", "arming_time_s", "revolutions_to_arm"}) {
+      const json& m = b->at("statistics").at(q);
+      CHECK(m.contains("mean"));
+      CHECK(m.contains("std"));
+      for (const char* p : {"0.001", "0.01", "0.05", "0.5", "0.95", "0.99"}) CHECK(m.at("quantiles").contains(p));
+    }
+    for (const char* p : {"below_min", "above_max", "failure"}) check_probability(b->at("probabilities").at(p));
+  }
+  // The estimate is the fraction of rows of samples.csv that fail, recounted here.
+  const std::string csv = read(s.path("o/samples.csv"));
+  std::istringstream lines(csv);
+  std::string line;
+  std::getline(lines, line);
+  std::size_t below = 0;
+  while (std::getline(lines, line)) {
+    std::vector<std::string> f;
+    std::stringstream ls(line);
+    for (std::string x; std::getline(ls, x, ',');) f.push_back(x);
+    const bool armed = f.at(7) == "armed";
+    below += !armed || std::stod(f.at(11)) < 400.0;
+  }
+  CHECK(j.at("cases")[0].at("probabilities").at("below_min").at("estimate").get<double>() == Approx(below / 16.0));
+  CHECK(fs::exists(s.path("o/summary.md")));
+}
+
+TEST_CASE("uq: outputs are identical on 1 and 2 threads and after --resume") {
+  Scratch s("uq_threads");
+  json d = small_uq();
+  REQUIRE(run_uq(s, d, "one", "--threads 1").status == 0);
+  REQUIRE(run_uq(s, d, "two", "--threads 2").status == 0);
+  CHECK(read(s.path("one/summary.json")).size() > 100);
+  const auto strip = [](std::string t) {  // the file name differs (one.json, two.json)
+    for (const char* n : {"one.json", "two.json"})
+      for (std::size_t p; (p = t.find(n)) != std::string::npos;) t.replace(p, 8, "X.json");
+    return t;
+  };
+  CHECK(strip(read(s.path("one/summary.json"))) == strip(read(s.path("two/summary.json"))));
+  CHECK(read(s.path("one/samples.csv")) == read(s.path("two/samples.csv")));
+
+  // Resume: the log holds every evaluation, nothing is run again and the outputs do not change.
+  const std::string before = read(s.path("two/summary.json"));
+  const Run again = run_uq(s, d, "two", "--threads 2 --resume");
+  REQUIRE(again.status == 0);
+  CHECK(again.out.find("0 run, 16 reused") != std::string::npos);
+  CHECK(read(s.path("two/summary.json")) == before);
+}
+
+TEST_CASE("uq: a stalled run and an invalid sampled input are failures below the minimum") {
+  Scratch s("uq_failures");
+  json d = small_uq();
+  // mu in [0.45, 1.2): runs with mu >= 1 fail the input checks (invalid_input); mu 0.5 stalls.
+  d["inputs"][1] = json::parse(R"({"key": "model.mu", "distribution": "uniform", "lower": 0.45, "upper": 1.2})");
+  d["method"]["samples"] = 12;
+  const Run r = run_uq(s, d, "o");
+  INFO(r.err);
+  REQUIRE(r.status == 0);
+  const json j = summary_of(s, "o");
+  const json& st = j.at("cases")[0].at("statuses");
+  CHECK(st.value("invalid_input", 0) > 0);
+  std::size_t armed = st.value("armed", 0);
+  const json& p = j.at("cases")[0].at("probabilities");
+  // Every run that is not armed counts below the minimum and as a failure, never above a maximum.
+  CHECK(p.at("below_min").at("count").get<std::size_t>() >= 12 - armed);
+  CHECK(p.at("failure").at("estimate").get<double>() >= p.at("below_min").at("estimate").get<double>());
+  CHECK(j.at("cases")[0].at("statistics").at("safety_distance_m").at("count") == armed);
+  CHECK(csv_rows(s, "o") == 12);
+}
+
+TEST_CASE("uq: subset simulation reports its c.o.v. and evaluations") {
+  Scratch s("uq_subset");
+  json d = small_uq();
+  // A threshold that about 40 % of the runs miss: level 0 alone reaches the failure domain.
+  d["requirement"]["min_calibers"] = 500;
+  d["method"] = json::parse(R"({"name": "subset", "samples_per_level": 20, "p0": 0.1, "max_levels": 3, "seed": 5})");
+  const Run r = run_uq(s, d, "o");
+  INFO(r.err);
+  REQUIRE(r.status == 0);
+  const json j = summary_of(s, "o");
+  const json& p = j.at("cases")[0].at("probabilities").at("below_min");
+  check_probability(p);
+  CHECK(p.contains("cov"));
+  CHECK(p.at("evaluations").get<std::size_t>() == j.at("evaluations").get<std::size_t>());
+  CHECK(csv_rows(s, "o") == j.at("evaluations").get<std::size_t>());
+}
+
+TEST_CASE("uq: sensitivity gives first and total indices with intervals per input") {
+  Scratch s("uq_sensitivity");
+  json d = small_uq();
+  d["method"] = json::parse(R"({"name": "sensitivity", "samples": 8, "bootstrap": 50, "seed": 1})");
+  const Run r = run_uq(s, d, "o");
+  INFO(r.err);
+  REQUIRE(r.status == 0);
+  const json j = summary_of(s, "o");
+  CHECK(j.at("evaluations") == 8 * (2 + 2));
+  const json& idx = j.at("cases")[0].at("indices");
+  REQUIRE(idx.is_object());
+  for (const char* k : {"design.b_mm", "model.restitution"})
+    for (const char* f : {"first", "total", "first_ci95", "total_ci95"}) CHECK(idx.at(k).contains(f));
+  // Restitution moves s by about 60 % over its range, b by a few percent: it dominates.
+  CHECK(idx.at("model.restitution").at("total").get<double>() > idx.at("design.b_mm").at("total").get<double>());
+}
+
+TEST_CASE("uq: corners evaluate every vertex and report the worst") {
+  Scratch s("uq_corners");
+  json d = small_uq();
+  d["method"] = json::parse(R"({"name": "corners"})");
+  const Run r = run_uq(s, d, "o");
+  INFO(r.err);
+  REQUIRE(r.status == 0);
+  const json j = summary_of(s, "o");
+  CHECK(j.at("evaluations") == 4);
+  const json& w = j.at("cases")[0].at("corners").at("worst");
+  // The shortest distance comes with the largest restitution (0.4, the top of its support).
+  CHECK(w.at("inputs").at("model.restitution").get<double>() == Approx(0.4));
+  // And it is the shortest distance of the four rows of samples.csv.
+  std::istringstream lines(read(s.path("o/samples.csv")));
+  std::string line;
+  std::getline(lines, line);
+  double shortest = 1e300;
+  while (std::getline(lines, line)) {
+    std::vector<std::string> f;
+    std::stringstream ls(line);
+    for (std::string x; std::getline(ls, x, ',');) f.push_back(x);
+    REQUIRE(f.at(7) == "armed");
+    shortest = std::min(shortest, std::stod(f.at(10)));
+  }
+  CHECK(w.at("safety_distance_m").get<double>() == Approx(shortest).epsilon(1e-9));
+}
+
+TEST_CASE("uq: bad uq files exit 2 naming the key path") {
+  Scratch s("uq_errors");
+  auto rejected = [&](const json& doc, const std::string& what) {
+    INFO(doc.dump());
+    check_rejected(run_uq(s, doc, "bad"), what);
+    CHECK_FALSE(fs::exists(s.path("bad/summary.json")));
+  };
+  json d = small_uq();
+  d["inputs"][0]["distribution"] = "gaussian";
+  rejected(d, "inputs[0].distribution");
+  d = small_uq();
+  d["inputs"][0] = json::parse(R"({"key": "design.b_mm", "distribution": "normal", "std": -0.01})");
+  rejected(d, "inputs[0].std");
+  d = small_uq();
+  d["inputs"][0] = json::parse(R"({"key": "design.b_mm", "distribution": "normal", "std": 0})");
+  rejected(d, "inputs[0].std");
+  d = small_uq();
+  d["correlation"] = json::parse("[[1, 1.5], [1.5, 1]]");
+  rejected(d, "correlation");
+  d = small_uq();
+  d["inputs"].push_back(json::parse(R"({"key": "model.mu", "distribution": "uniform", "lower": 0.05, "upper": 0.15})"));
+  d["correlation"] = json::parse("[[1, 0.9, 0.9], [0.9, 1, -0.9], [0.9, -0.9, 1]]");  // symmetric, unit diagonal, not positive definite
+  rejected(d, "correlation");
+  d = small_uq();
+  d["inputs"][0]["key"] = "design.variant";
+  rejected(d, "inputs[0].key");
+  d = small_uq();
+  d["inputs"][0]["key"] = "design.no_such_length_mm";
+  rejected(d, "inputs[0].key");
+  d = small_uq();
+  d["base"]["design"].erase("c_mm");
+  d["base"]["design"].erase("alpha_en_deg");
+  d["base"]["design"].erase("alpha_ex_deg");
+  d["inputs"][0]["key"] = "design.c_mm";
+  rejected(d, "inputs[0].key");
+  d = small_uq();
+  d["inputs"][1]["upper"] = -1.0;
+  rejected(d, "inputs[1]");
+  d = small_uq();
+  d["method"]["name"] = "importance";
+  rejected(d, "method.name");
+  d = small_uq();
+  d["cases"][0]["launch"].erase("caliber_mm");
+  rejected(d, "cases[0].launch.caliber_mm");
+  d = small_uq();
+  d["requirement"]["max_calibers"] = 300;
+  rejected(d, "requirement.max_calibers");
+  d = small_uq();
+  d["base"]["design"]["b_mm"] = -4.0;
+  rejected(d, "design.b_mm");
+}
