@@ -23,7 +23,7 @@ namespace {
 
 const char* const kQuantiles[] = {"0.001", "0.01", "0.05", "0.5", "0.95", "0.99"};
 constexpr const char* kNonArmedRule =
-    "a run whose status is not armed (any failure status, invalid_input included) is a failure and is counted below "
+    "A run whose status is not armed (any failure status, invalid_input included) is a failure and is counted below "
     "the minimum (below_min) and in failure, never above the maximum";
 
 double s_calibers(const UqOptions& o, const UqEvaluation& e) {
@@ -661,7 +661,7 @@ void write_plots(const UqOptions& o, const UqRun& run, const json& s, const std:
     std::ostringstream gb;
     gb << "set multiplot layout " << shown << ",1 title " << title
        << "set style data histograms\nset style histogram errorbars gap 2 lw 1\nset style fill solid 0.6 border -1\n"
-          "set yrange [0:*]\nset grid y\nset key top right noenhanced\nset xtics rotate by -30 noenhanced\nset ylabel 'Sobol index'\n";
+          "set xzeroaxis\nset grid y\nset key top right noenhanced\nset xtics rotate by -30 noenhanced\nset ylabel 'Sobol index'\n";
     std::size_t k = 0;
     for (const auto& [name, b] : blocks) {
       const bool on_s = !b->at("indices").is_null();

@@ -109,6 +109,17 @@ TEST_CASE("uq: outputs are identical on 1 and 2 threads and after --resume") {
   REQUIRE(again.status == 0);
   CHECK(again.out.find("0 run, 16 reused") != std::string::npos);
   CHECK(read(s.path("two/summary.json")) == before);
+
+  // A killed run: 8 whole records and a torn ninth line. The 8 are reused, the rest run again.
+  const std::string log = read(s.path("two/evaluations.log"));
+  std::size_t cut = 0;
+  for (int k = 0; k < 8; ++k) cut = log.find('\n', cut) + 1;
+  std::ofstream(s.path("two/evaluations.log"), std::ios::binary | std::ios::trunc) << log.substr(0, cut) << log.substr(cut, 40);
+  const Run torn = run_uq(s, d, "two", "--threads 2 --resume");
+  REQUIRE(torn.status == 0);
+  CHECK(torn.out.find("8 run, 8 reused") != std::string::npos);
+  CHECK(read(s.path("two/summary.json")) == before);
+  CHECK(read(s.path("one/samples.csv")) == read(s.path("two/samples.csv")));
 }
 
 TEST_CASE("uq: a stalled run and an invalid sampled input are failures below the minimum") {
@@ -147,6 +158,35 @@ TEST_CASE("uq: subset simulation reports its c.o.v. and evaluations") {
   CHECK(p.contains("cov"));
   CHECK(p.at("evaluations").get<std::size_t>() == j.at("evaluations").get<std::size_t>());
   CHECK(csv_rows(s, "o") == j.at("evaluations").get<std::size_t>());
+}
+
+TEST_CASE("uq: several cases: per case and over all cases, a point failing in any case fails") {
+  Scratch s("uq_cases");
+  json d = small_uq();
+  d["cases"].push_back(json::parse(R"({"name": "105", "launch": {"spin_rpm": 5120, "muzzle_velocity_mps": 201, "caliber_mm": 105}})"));
+  d["requirement"]["min_calibers"] = 480;
+  d["method"]["samples"] = 8;
+  const Run r = run_uq(s, d, "o");
+  INFO(r.err);
+  REQUIRE(r.status == 0);
+  const json j = summary_of(s, "o");
+  CHECK(j.at("evaluations") == 16);
+  CHECK(j.at("cases").size() == 2);
+  const json& all = j.at("all_cases").at("probabilities").at("below_min");
+  CHECK(all.at("points") == 8);
+  const std::size_t c0 = j.at("cases")[0].at("probabilities").at("below_min").at("count");
+  const std::size_t c1 = j.at("cases")[1].at("probabilities").at("below_min").at("count");
+  CHECK(all.at("count").get<std::size_t>() >= std::max(c0, c1));
+  CHECK(all.at("count").get<std::size_t>() <= c0 + c1);
+
+  // Subset simulation: one run per case and one on the worst of both.
+  d["method"] = json::parse(R"({"name": "subset", "samples_per_level": 20, "p0": 0.1, "max_levels": 2, "seed": 5})");
+  const Run rs = run_uq(s, d, "subset");
+  INFO(rs.err);
+  REQUIRE(rs.status == 0);
+  const json js = summary_of(s, "subset");
+  CHECK(js.at("subset_runs").size() == 3);
+  check_probability(js.at("all_cases").at("probabilities").at("below_min"));
 }
 
 TEST_CASE("uq: sensitivity gives first and total indices with intervals per input") {
