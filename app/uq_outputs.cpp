@@ -587,7 +587,7 @@ void write_plots(const UqOptions& o, const UqRun& run, const json& s, const std:
   write_file_atomically(path_in(out, "uq_histogram.dat"), hist.str());
   std::ostringstream gp;
   gp << "set title " << title << "set xlabel 'safety distance s (calibres), armed runs; " << req_label << "' noenhanced\n"
-     << "set ylabel 'runs per bin' noenhanced\nset grid\nset key top left noenhanced\nset style fill transparent solid 0.4\n" << lines
+     << "set ylabel 'runs per bin' noenhanced\nset grid\nset key top right noenhanced\nset style fill transparent solid 0.4\n" << lines
      << "set boxwidth " << num(width) << "\nplot ";
   for (std::size_t c = 0; c < samples.size(); ++c)
     gp << (c ? ", " : "") << gp_quote(path_in(out, "uq_histogram.dat")) << " index " << c << " using 1:2 with boxes title " << gp_quote(o.cases[c].name);
