@@ -233,6 +233,25 @@ TEST_CASE("uq: corners evaluate every vertex and report the worst") {
   CHECK(w.at("safety_distance_m").get<double>() == Approx(shortest).epsilon(1e-9));
 }
 
+TEST_CASE("uq: base_from takes an optimization's design with its pallet as given values; one-at-a-time corners") {
+  Scratch s("uq_base_from");
+  const json best = json::parse(read(fs::path(SADFOR_SOURCE_DIR) / "results/optimize_76mm/best.json"));
+  s.write("best.json", best.dump());
+  json d = small_uq();
+  d.erase("base");
+  d["base_from"] = "best.json";
+  d["inputs"][0] = json::parse(R"({"key": "design.c_mm", "distribution": "normal", "tolerance_3sigma": 0.01})");
+  d["method"] = json::parse(R"({"name": "corners", "mode": "one_at_a_time"})");
+  const Run r = run_uq(s, d, "o");
+  INFO(r.err);
+  REQUIRE(r.status == 0);
+  const json j = summary_of(s, "o");
+  CHECK(j.at("evaluations") == 2 * 2 + 1);
+  CHECK(j.at("input").at("base").at("design").at("c_mm") == best.at("pallet").at("c_mm"));
+  CHECK(j.at("input").at("base").at("design").at("b_mm") == best.at("design").at("b_mm"));
+  CHECK(j.at("input").at("inputs")[0].at("mean") == best.at("pallet").at("c_mm"));
+}
+
 TEST_CASE("uq: bad uq files exit 2 naming the key path") {
   Scratch s("uq_errors");
   auto rejected = [&](const json& doc, const std::string& what) {
