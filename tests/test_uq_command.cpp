@@ -134,6 +134,7 @@ TEST_CASE("uq: a stalled run and an invalid sampled input are failures below the
   const json j = summary_of(s, "o");
   const json& st = j.at("cases")[0].at("statuses");
   CHECK(st.value("invalid_input", 0) > 0);
+  CHECK(st.value("stalled", 0) > 0);
   std::size_t armed = st.value("armed", 0);
   const json& p = j.at("cases")[0].at("probabilities");
   // Every run that is not armed counts below the minimum and as a failure, never above a maximum.
