@@ -47,6 +47,13 @@ const std::set<std::string> kBaseSections = {"design", "model", "train", "materi
 constexpr std::size_t kMaxEvaluations = 2000000;
 
 /// The node at a dotted path of a document, or nullptr.
+// A missing top-level key: "FILE: key: value missing: required" (required() joins nested paths
+// with a dot, which at the top level would read "FILE:.key").
+const json& required_top(const json& doc, const std::string& key, const std::string& file) {
+  if (!doc.is_object() || !doc.contains(key)) throw InputError(file + ": " + key + ": value missing: required");
+  return doc.at(key);
+}
+
 const json* find_path(const json& doc, const std::string& key) {
   const json* node = &doc;
   std::size_t start = 0;
@@ -243,7 +250,7 @@ UqOptions load_uq_options(const std::string& path) {
   if (!doc.is_object()) reject(W, doc, "a uq file must be a JSON object");
   for (const auto& [k, v] : doc.items())
     if (!kTopKeys.count(k)) reject(W + ": " + k, v, "unknown key");
-  const json& name = required(doc, "name", W + ":");
+  const json& name = required_top(doc, "name", W);
   if (!name.is_string() || name.get<std::string>().empty() || name.get<std::string>().size() > 200)
     reject(W + ": name", name, "must be a non-empty string of at most 200 characters");
   o.name = name.get<std::string>();
@@ -280,7 +287,7 @@ UqOptions load_uq_options(const std::string& path) {
   }
   o.base = base;
 
-  const json& cases = required(doc, "cases", W + ":");
+  const json& cases = required_top(doc, "cases", W);
   if (!cases.is_array() || cases.empty() || cases.size() > 100) reject(W + ": cases", cases, "must be an array of 1 to 100 launch cases {name, launch}");
   std::set<std::string> names;
   for (std::size_t i = 0; i < cases.size(); ++i) {
@@ -306,7 +313,7 @@ UqOptions load_uq_options(const std::string& path) {
   }
 
   const std::string wr = W + ": requirement";
-  const json& req = required(doc, "requirement", W + ":");
+  const json& req = required_top(doc, "requirement", W);
   only_keys(req, wr, {"min_calibers", "margin", "max_calibers"});
   o.requirement.min_calibers = finite_number(required(req, "min_calibers", wr), wr + ".min_calibers");
   if (!(o.requirement.min_calibers > 0)) reject(wr + ".min_calibers", req.at("min_calibers"), "must be > 0");
@@ -320,7 +327,7 @@ UqOptions load_uq_options(const std::string& path) {
       reject(wr + ".max_calibers", req.at("max_calibers"), "must be greater than min_calibers (1 + margin)");
   }
 
-  const json& inputs = required(doc, "inputs", W + ":");
+  const json& inputs = required_top(doc, "inputs", W);
   if (!inputs.is_array() || inputs.empty() || inputs.size() > 64) reject(W + ": inputs", inputs, "must be an array of 1 to 64 uncertain inputs");
   for (std::size_t i = 0; i < inputs.size(); ++i) parse_input(inputs[i], W + ": inputs[" + std::to_string(i) + "]", base, o);
   if (doc.contains("correlation")) o.correlation = parse_correlation(doc.at("correlation"), W + ": correlation", o.inputs.size());
@@ -332,7 +339,7 @@ UqOptions load_uq_options(const std::string& path) {
     throw InputError(W + ": " + (what.rfind("correlation", 0) == 0 ? "" : "inputs: ") + what);
   }
 
-  parse_method(required(doc, "method", W + ":"), W + ": method", o);
+  parse_method(required_top(doc, "method", W), W + ": method", o);
   const std::size_t d = o.inputs.size();
   std::size_t points = 0;
   switch (o.method) {
