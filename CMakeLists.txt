@@ -33,6 +33,14 @@ find_package(Catch2 2.13 REQUIRED)
 find_package(TBB REQUIRED)
 find_package(NLopt REQUIRED)
 
+# Distributed runs: MPI is optional. Without it (or with -DSADFOR_MPI=OFF) cluster/ builds as a
+# single process and sadfor behaves exactly as before.
+option(SADFOR_MPI "Use MPI for distributed runs when an MPI library is found" ON)
+if(SADFOR_MPI AND NOT SADFOR_FUZZ)
+  set(MPI_CXX_SKIP_MPICXX ON)  # the C API only; not the deprecated C++ bindings
+  find_package(MPI COMPONENTS CXX)
+endif()
+
 # Simulation core: thread-agnostic physics, integration and the hybrid run.
 file(GLOB SADFOR_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/core/*.cpp)
 add_library(sadfor_core STATIC ${SADFOR_CORE_SOURCES})
@@ -46,11 +54,24 @@ add_library(sadfor_optimizer STATIC ${SADFOR_OPT_SOURCES})
 target_link_libraries(sadfor_optimizer PUBLIC sadfor_core nlohmann_json::nlohmann_json TBB::tbb NLopt::nlopt)
 target_compile_options(sadfor_optimizer PRIVATE -Wall -Wextra -Wpedantic)
 
+# Distributed evaluation over MPI ranks (rank 0 schedules and writes); a single process without MPI.
+file(GLOB SADFOR_CLUSTER_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/cluster/*.cpp)
+add_library(sadfor_cluster STATIC ${SADFOR_CLUSTER_SOURCES})
+target_link_libraries(sadfor_cluster PUBLIC sadfor_optimizer)
+target_compile_options(sadfor_cluster PRIVATE -Wall -Wextra -Wpedantic)
+if(MPI_CXX_FOUND)
+  target_link_libraries(sadfor_cluster PUBLIC MPI::MPI_CXX)
+  target_compile_definitions(sadfor_cluster PRIVATE SADFOR_HAVE_MPI)
+  message(STATUS "sadfor: MPI ${MPI_CXX_VERSION} found; distributed runs enabled")
+else()
+  message(STATUS "sadfor: no MPI; distributed runs disabled")
+endif()
+
 # Input/output and the command line.
 file(GLOB SADFOR_APP_LIB_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/app/*.cpp)
 list(FILTER SADFOR_APP_LIB_SOURCES EXCLUDE REGEX ".*/main\\.cpp$")
 add_library(sadfor_app STATIC ${SADFOR_APP_LIB_SOURCES})
-target_link_libraries(sadfor_app PUBLIC sadfor_core sadfor_optimizer nlohmann_json::nlohmann_json CLI11::CLI11)
+target_link_libraries(sadfor_app PUBLIC sadfor_core sadfor_optimizer sadfor_cluster nlohmann_json::nlohmann_json CLI11::CLI11)
 target_compile_options(sadfor_app PRIVATE -Wall -Wextra)
 
 add_executable(sadfor app/main.cpp)
@@ -92,3 +113,15 @@ target_link_libraries(check_penetration PRIVATE nlohmann_json::nlohmann_json)
 target_compile_options(check_penetration PRIVATE -Wall -Wextra -Wpedantic)
 add_dependencies(test_contact_invariant check_penetration)
 target_compile_definitions(test_contact_invariant PRIVATE CHECK_PENETRATION_BINARY="$<TARGET_FILE:check_penetration>")
+
+# The distributed evaluator on 2 ranks (the single-process path is tests/test_distributed_map.cpp).
+if(MPI_CXX_FOUND)
+  add_executable(mpi_selftest tests/mpi_selftest_main.cpp)
+  target_link_libraries(mpi_selftest PRIVATE sadfor_cluster)
+  add_test(NAME mpi_selftest_2_ranks
+           COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} 2 --oversubscribe $<TARGET_FILE:mpi_selftest>)
+  # Root in CI containers, and no ptrace-based single copy there; leaks inside the MPI library are
+  # not ours to report.
+  set_tests_properties(mpi_selftest_2_ranks PROPERTIES TIMEOUT 300 ENVIRONMENT
+    "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_btl_vader_single_copy_mechanism=none;ASAN_OPTIONS=detect_leaks=0")
+endif()

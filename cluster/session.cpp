@@ -1,0 +1,94 @@
+#include "cluster/session.h"
+
+#include <cstdlib>
+#include <limits>
+#include <stdexcept>
+
+#ifdef SADFOR_HAVE_MPI
+#include <mpi.h>
+#endif
+
+namespace sadfor::cluster {
+namespace {
+
+// An MPI launcher (Open MPI's mpirun, or a PMI/PMIx scheduler such as Slurm's srun) sets one of
+// these in every process it starts. A plain start of sadfor must not initialise MPI: a singleton
+// MPI_Init would spawn a runtime daemon and refuse to run as root.
+bool launched_by_mpi() {
+  for (const char* var : {"OMPI_COMM_WORLD_SIZE", "PMIX_RANK", "PMI_RANK"})
+    if (std::getenv(var) != nullptr) return true;
+  return false;
+}
+
+}  // namespace
+
+bool built_with_mpi() {
+#ifdef SADFOR_HAVE_MPI
+  return true;
+#else
+  return false;
+#endif
+}
+
+Session::Session(int* argc, char*** argv) {
+#ifdef SADFOR_HAVE_MPI
+  if (!launched_by_mpi()) return;
+  int provided = 0;
+  if (MPI_Init_thread(argc, argv, MPI_THREAD_FUNNELED, &provided) != MPI_SUCCESS)
+    throw std::runtime_error("MPI_Init_thread failed");
+  if (provided < MPI_THREAD_FUNNELED) {
+    MPI_Finalize();
+    throw std::runtime_error("the MPI library does not provide MPI_THREAD_FUNNELED");
+  }
+  mpi_ = true;
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank_);
+  MPI_Comm_size(MPI_COMM_WORLD, &size_);
+#else
+  (void)argc;
+  (void)argv;
+  (void)launched_by_mpi;
+#endif
+}
+
+Session::~Session() {
+#ifdef SADFOR_HAVE_MPI
+  if (mpi_) MPI_Finalize();
+#endif
+}
+
+std::string Session::describe() const {
+  if (!mpi_) return "1 process";
+  return "MPI, " + std::to_string(size_) + (size_ == 1 ? " rank" : " ranks");
+}
+
+void Session::broadcast(std::string& s) const {
+#ifdef SADFOR_HAVE_MPI
+  if (!mpi_ || size_ == 1) return;
+  unsigned long long length = s.size();
+  MPI_Bcast(&length, 1, MPI_UNSIGNED_LONG_LONG, 0, MPI_COMM_WORLD);
+  if (!root()) s.assign(static_cast<std::size_t>(length), '\0');
+  // MPI counts are int: send in pieces of at most 1 GiB.
+  constexpr std::size_t kPiece = std::size_t{1} << 30;
+  for (std::size_t off = 0; off < s.size(); off += kPiece) {
+    const std::size_t len = std::min(kPiece, s.size() - off);
+    MPI_Bcast(s.data() + off, static_cast<int>(len), MPI_CHAR, 0, MPI_COMM_WORLD);
+  }
+#else
+  (void)s;
+#endif
+}
+
+void Session::barrier() const {
+#ifdef SADFOR_HAVE_MPI
+  if (mpi_) MPI_Barrier(MPI_COMM_WORLD);
+#endif
+}
+
+void Session::abort(int code) const {
+#ifdef SADFOR_HAVE_MPI
+  if (mpi_ && size_ > 1) MPI_Abort(MPI_COMM_WORLD, code);
+#endif
+  std::exit(code);
+}
+
+}  // namespace sadfor::cluster

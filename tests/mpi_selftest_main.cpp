@@ -1,0 +1,79 @@
+// Run under mpirun with any number of ranks (ctest runs it on 2): distributed_map must return, on
+// every rank, exactly what the single-process evaluator returns, call on_result once per index on
+// rank 0 only, and turn a task's exception on any rank into the same error on every rank.
+#include <atomic>
+#include <cstdio>
+#include <mutex>
+#include <set>
+#include <stdexcept>
+#include <string>
+
+#include "cluster/distributed_map.h"
+
+namespace {
+
+// A deterministic result whose cost varies with i (a slow design now and then), so the dynamic
+// schedule hands out an uneven load.
+std::string work(std::size_t i) {
+  std::uint64_t h = 1469598103934665603ULL ^ i;
+  const std::size_t rounds = 2000 + 50000 * (i % 17 == 0);
+  for (std::size_t k = 0; k < rounds; ++k) h = (h ^ k) * 1099511628211ULL;
+  return std::to_string(i) + ":" + std::to_string(h);
+}
+
+int fail(const sadfor::cluster::Session& s, const std::string& what) {
+  std::fprintf(stderr, "rank %d: FAILED: %s\n", s.rank(), what.c_str());
+  return 1;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  sadfor::cluster::Session session(&argc, &argv);
+  if (!session.distributed()) {
+    std::fprintf(stderr, "mpi_selftest must run under mpirun with at least 2 ranks\n");
+    return 1;
+  }
+  using sadfor::cluster::distributed_map;
+  sadfor::cluster::MapOptions options;
+  options.evaluator.threads = 1;
+  const std::size_t n = 1003;
+  std::mutex m;
+  std::multiset<std::size_t> seen;
+  const auto result = distributed_map(session, n, work, options, [&](std::size_t i, const std::string& s) {
+    std::lock_guard<std::mutex> lock(m);
+    if (s != work(i)) throw std::runtime_error("on_result got a wrong value");
+    seen.insert(i);
+  });
+  if (result.ran != n || result.cancelled) return fail(session, "not every index ran");
+  for (std::size_t i = 0; i < n; ++i)
+    if (!result.present[i] || result.results[i] != work(i)) return fail(session, "result " + std::to_string(i));
+  if (session.root()) {
+    if (seen.size() != n) return fail(session, "on_result called " + std::to_string(seen.size()) + " times");
+    for (std::size_t i = 0; i < n; ++i)
+      if (seen.count(i) != 1) return fail(session, "on_result for " + std::to_string(i));
+  } else if (!seen.empty()) {
+    return fail(session, "on_result called on a worker rank");
+  }
+  // Small chunks and an empty batch.
+  options.chunk = 1;
+  if (distributed_map(session, 0, work, options).ran != 0) return fail(session, "empty batch");
+  const auto small = distributed_map(session, 5, work, options);
+  for (std::size_t i = 0; i < 5; ++i)
+    if (small.results[i] != work(i)) return fail(session, "small batch");
+  // An exception on whichever rank has index 37 reaches every rank with its message.
+  try {
+    distributed_map(session, 100, [](std::size_t i) -> std::string {
+      if (i == 37) throw std::runtime_error("design 37 failed");
+      return std::to_string(i);
+    }, options);
+    return fail(session, "no exception");
+  } catch (const std::runtime_error& e) {
+    if (std::string(e.what()) != "design 37 failed") return fail(session, std::string("wrong message: ") + e.what());
+  }
+  // The session is still usable after an error.
+  const auto after = distributed_map(session, 50, work, options);
+  if (after.ran != 50 || after.results[49] != work(49)) return fail(session, "batch after an error");
+  if (session.root()) std::printf("mpi_selftest: %s: all checks passed\n", session.describe().c_str());
+  return 0;
+}
