@@ -5,6 +5,7 @@
 #include <functional>
 #include <iostream>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -22,6 +23,7 @@
 #include "app/study.h"
 #include "app/study_bench.h"
 #include "app/text_format.h"
+#include "cluster/session.h"
 #include "core/simulator.h"
 
 namespace {
@@ -172,17 +174,18 @@ void add_batch_options(CLI::App* sub, StudyArgs& args, const std::string& file_w
   sub->add_flag("--quiet", args.quiet, "No progress output on stderr");
 }
 
-Command add_study_command(CLI::App& app) {
+Command add_study_command(CLI::App& app, const cluster::Session& session) {
   auto args = std::make_shared<StudyArgs>();
   CLI::App* sub = app.add_subcommand("study", "Evaluate every design x launch case of a study file in parallel");
   add_batch_options(sub, *args, "Study file", "Output directory (evaluations.csv, evaluations.log, tables, figures)");
   sub->add_flag("--resume", args->resume, "Reuse the finished evaluations in DIR/evaluations.log");
-  return {sub, [args] {
+  return {sub, [args, &session] {
             StudyRunOptions opt;
             opt.threads = args->threads;
             opt.resume = args->resume;
             opt.progress = !args->quiet;
             opt.cancel = &install_interrupt_flag();
+            opt.session = &session;
             return run_study_command(args->file, args->out, opt);
           }};
 }
@@ -215,6 +218,17 @@ int fail(const std::string& message) {
 int main(int argc, char** argv) {
   // Before anything is written: a fatal signal then removes the temporaries it would leave.
   install_temporary_cleanup();
+  // Under an MPI launcher every rank runs this main; only rank 0 reports (every rank reaches the
+  // same verdict on the same input, and one line is wanted, not one per rank).
+  std::optional<cluster::Session> session;
+  try {
+    session.emplace(&argc, &argv);
+  } catch (const std::exception& e) {
+    return fail(std::string("sadfor: error: ") + e.what());
+  }
+  const auto report = [&session](const std::string& message) {
+    return session->root() ? fail(message) : kExitBadInput;
+  };
   try {
     CLI::App app{"sadfor: clockwork timer of a spin-stabilised fuze safety-and-arming device"};
     app.require_subcommand(1);
@@ -223,7 +237,7 @@ int main(int argc, char** argv) {
     commands.push_back(add_bench_command(app));
     commands.push_back(add_reproduce_command(app));
     commands.push_back(add_calibrate_command(app));
-    commands.push_back(add_study_command(app));
+    commands.push_back(add_study_command(app, *session));
     commands.push_back(add_optimize_command(app));
 
     // CLI11 reports an unknown first word only as "a subcommand is required"; name it instead.
@@ -231,22 +245,29 @@ int main(int argc, char** argv) {
     if (argc > 1 && argv[1][0] != '-' && std::none_of(commands.begin(), commands.end(), names_command)) {
       std::string known;
       for (const Command& c : commands) known += (known.empty() ? "" : ", ") + c.sub->get_name();
-      return fail("subcommand: value " + nlohmann::json(argv[1]).dump() + ": unknown (expected one of " + known + ")");
+      return report("subcommand: value " + nlohmann::json(argv[1]).dump() + ": unknown (expected one of " + known + ")");
     }
     try {
       app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
       if (e.get_exit_code() == 0) return app.exit(e);  // --help: usage on stdout, success
-      return fail(std::string("sadfor: ") + e.what());
+      return report(std::string("sadfor: ") + e.what());
     }
-    for (const Command& c : commands)
-      if (c.sub->parsed()) return c.run();
-    return fail("sadfor: no subcommand given");
+    for (const Command& c : commands) {
+      if (!c.sub->parsed()) continue;
+      // Only study shares its work over MPI ranks so far; any other command on several ranks would
+      // run R times over one --out.
+      if (session->distributed() && c.sub->get_name() != "study")
+        return report(c.sub->get_name() + ": runs in one process; under MPI (" + session->describe() +
+                      ") only study is distributed so far: start it without mpirun");
+      return c.run();
+    }
+    return report("sadfor: no subcommand given");
   } catch (const InputError& e) {
-    return fail(e.what());
+    return report(e.what());
   } catch (const std::exception& e) {
-    return fail(std::string("sadfor: error: ") + e.what());
+    return report(std::string("sadfor: error: ") + e.what());
   } catch (...) {
-    return fail("sadfor: error: unknown exception");
+    return report("sadfor: error: unknown exception");
   }
 }

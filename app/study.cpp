@@ -19,6 +19,7 @@
 #include "app/safe_output.h"
 #include "app/study_outputs.h"
 #include "app/text_format.h"
+#include "cluster/distributed_map.h"
 #include "core/escapement.h"
 #include "optimizer/evaluation_log.h"
 #include "optimizer/evaluator.h"
@@ -309,36 +310,112 @@ StudyPlan load_study_plan(const std::string& path, bool progress, std::size_t ma
   return plan;
 }
 
-StudyRun evaluate_study(const StudyPlan& plan, const std::string& out_dir, const StudyRunOptions& opt) {
-  StudyRun run;
-  const auto t0 = std::chrono::steady_clock::now();
-  std::filesystem::create_directories(out_dir);
-  opt::EvaluationLog log(path_in(out_dir, "evaluations.log"), opt.resume);
+namespace {
+
+// The distributed evaluation of a study: rank 0 reads the log and tells every rank which results
+// it holds, the ranks share the rest, and each result travels as its log record's summary, which
+// restores it bit for bit (the same guarantee --resume rests on), so the outputs equal those of a
+// single process.
+void evaluate_distributed(const StudyPlan& plan, const std::string& out_dir, const StudyRunOptions& opt,
+                          const cluster::Session& session, StudyRun& run) {
   const std::size_t n = plan.evaluations.size();
-  run.results.assign(n, std::nullopt);
+  std::optional<opt::EvaluationLog> log;
+  std::vector<std::string> reused(n);
+  std::vector<bool> found(n, false);
+  std::string status;  // rank 0's failure to open the log, shared so that every rank stops alike
+  if (session.root()) {
+    try {
+      std::filesystem::create_directories(out_dir);
+      log.emplace(path_in(out_dir, "evaluations.log"), opt.resume);
+      for (std::size_t i = 0; i < n; ++i) {
+        const SimulationResult* r = log->size() > 0 ? log->find(input_to_json(plan.evaluations[i].input).dump()) : nullptr;
+        if (r != nullptr) {
+          reused[i] = opt::summary_to_json(*r).dump();
+          found[i] = true;
+        }
+      }
+      status = "R" + cluster::pack_results(reused, found);
+    } catch (const std::exception& e) {
+      status = std::string("E") + e.what();
+    }
+  }
+  session.broadcast(status);
+  if (status.empty() || status[0] != 'R') throw opt::LogError(status.empty() ? "no log status" : status.substr(1));
+  cluster::unpack_results(status.substr(1), reused, found);
   std::vector<std::size_t> todo;
   for (std::size_t i = 0; i < n; ++i) {
-    const SimulationResult* found = log.size() > 0 ? log.find(input_to_json(plan.evaluations[i].input).dump()) : nullptr;
-    if (found != nullptr) {
-      run.results[i] = *found;
+    if (found[i]) {
+      run.results[i] = opt::summary_from_json(nlohmann::json::parse(reused[i]));
       ++run.reused;
     } else {
       todo.push_back(i);
     }
   }
-  opt::EvaluatorOptions eo;
-  eo.threads = opt.threads;
-  eo.cancel = opt.cancel;
-  run.threads = opt::resolved_threads(eo);
-  Progress progress("study " + plan.name, todo.size(), opt.progress);
-  run.ran = opt::for_each_index(todo.size(), eo, [&](std::size_t j) {
-    const std::size_t i = todo[j];
-    SimulationResult r = simulate(plan.evaluations[i].input);
-    log.append(input_to_json(plan.evaluations[i].input).dump(), r);
-    run.results[i] = std::move(r);
-    progress.tick();
-  });
+  cluster::MapOptions mo;
+  mo.evaluator.threads = opt.threads;
+  mo.evaluator.cancel = opt.cancel;
+  run.threads = opt::resolved_threads(mo.evaluator) * session.size();
+  Progress progress("study " + plan.name, todo.size(), opt.progress && session.root());
+  // Each rank builds the log records of its own evaluations; rank 0 only writes them (one write(2)
+  // each), so its serial work per evaluation stays a few microseconds however many ranks there are.
+  mo.results_on_every_rank = false;
+  const cluster::MapResult m = cluster::distributed_map(
+      session, todo.size(),
+      [&](std::size_t j) {
+        const SimulationInput& in = plan.evaluations[todo[j]].input;
+        return opt::EvaluationLog::record_line(input_to_json(in).dump(), simulate(in));
+      },
+      mo,
+      [&](std::size_t, const std::string& line) {
+        log->append_line(line);
+        progress.tick();
+      });
   progress.finish();
+  run.ran = m.ran;
+  if (!session.root()) return;
+  opt::EvaluatorOptions decode;
+  decode.threads = opt.threads;
+  opt::for_each_index(todo.size(), decode, [&](std::size_t j) {
+    if (m.present[j]) run.results[todo[j]] = opt::EvaluationLog::result_of_line(m.results[j]);
+  });
+}
+
+}  // namespace
+
+StudyRun evaluate_study(const StudyPlan& plan, const std::string& out_dir, const StudyRunOptions& opt) {
+  StudyRun run;
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::size_t n = plan.evaluations.size();
+  run.results.assign(n, std::nullopt);
+  if (opt.session != nullptr && opt.session->distributed()) {
+    evaluate_distributed(plan, out_dir, opt, *opt.session, run);
+  } else {
+    std::filesystem::create_directories(out_dir);
+    opt::EvaluationLog log(path_in(out_dir, "evaluations.log"), opt.resume);
+    std::vector<std::size_t> todo;
+    for (std::size_t i = 0; i < n; ++i) {
+      const SimulationResult* found = log.size() > 0 ? log.find(input_to_json(plan.evaluations[i].input).dump()) : nullptr;
+      if (found != nullptr) {
+        run.results[i] = *found;
+        ++run.reused;
+      } else {
+        todo.push_back(i);
+      }
+    }
+    opt::EvaluatorOptions eo;
+    eo.threads = opt.threads;
+    eo.cancel = opt.cancel;
+    run.threads = opt::resolved_threads(eo);
+    Progress progress("study " + plan.name, todo.size(), opt.progress);
+    run.ran = opt::for_each_index(todo.size(), eo, [&](std::size_t j) {
+      const std::size_t i = todo[j];
+      SimulationResult r = simulate(plan.evaluations[i].input);
+      log.append(input_to_json(plan.evaluations[i].input).dump(), r);
+      run.results[i] = std::move(r);
+      progress.tick();
+    });
+    progress.finish();
+  }
   run.interrupted = run.reused + run.ran < n;
   run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return run;
@@ -432,17 +509,29 @@ void claim_output_directory(const std::string& out_dir, const std::string& kind,
 }
 
 int run_study_command(const std::string& file, const std::string& out_dir, const StudyRunOptions& opt) {
-  const StudyPlan plan = load_study_plan(file, opt.progress);
+  const bool writer = opt.session == nullptr || opt.session->root();
+  const StudyPlan plan = load_study_plan(file, opt.progress && writer);
   if (out_dir.empty()) throw InputError("--out: value \"\": required (the output directory)");
   std::optional<OutputDirectoryLock> lock;
-  try {
-    lock.emplace(out_dir);
-  } catch (const OutputError& e) {
-    throw InputError("--out: value " + nlohmann::json(out_dir).dump() + ": " + e.what());
+  // Rank 0 alone locks and claims the directory; the other ranks learn its verdict, so that a
+  // refused --out stops every rank with the same message.
+  std::string verdict;
+  if (writer) {
+    try {
+      try {
+        lock.emplace(out_dir);
+      } catch (const OutputError& e) {
+        throw InputError("--out: value " + nlohmann::json(out_dir).dump() + ": " + e.what());
+      }
+      std::vector<std::string> files = {"evaluations.csv", "evaluations.log", "study.resolved.json"};
+      for (const std::string& f : study_output_names(plan)) files.push_back(f);
+      claim_output_directory(out_dir, "study", plan.name, files);
+    } catch (const InputError& e) {
+      verdict = e.what();
+    }
   }
-  std::vector<std::string> files = {"evaluations.csv", "evaluations.log", "study.resolved.json"};
-  for (const std::string& f : study_output_names(plan)) files.push_back(f);
-  claim_output_directory(out_dir, "study", plan.name, files);
+  if (opt.session != nullptr) opt.session->broadcast(verdict);
+  if (!verdict.empty()) throw InputError(verdict);
   StudyRun run;
   try {
     run = evaluate_study(plan, out_dir, opt);
@@ -452,10 +541,12 @@ int run_study_command(const std::string& file, const std::string& out_dir, const
     throw InputError("--out: value " + nlohmann::json(out_dir).dump() + ": " + e.what());
   }
   if (run.interrupted) {
-    std::cerr << "sadfor: interrupted: " << run.reused + run.ran << " of " << plan.evaluations.size()
-              << " evaluations are kept in " << path_in(out_dir, "evaluations.log") << "; rerun with --resume to finish\n";
+    if (writer)
+      std::cerr << "sadfor: interrupted: " << run.reused + run.ran << " of " << plan.evaluations.size()
+                << " evaluations are kept in " << path_in(out_dir, "evaluations.log") << "; rerun with --resume to finish\n";
     return 130;
   }
+  if (!writer) return 0;
   std::vector<SimulationResult> results;
   results.reserve(run.results.size());
   for (const auto& r : run.results) results.push_back(*r);

@@ -12,6 +12,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "cluster/session.h"
 #include "core/simulator.h"
 
 namespace sadfor::app {
@@ -67,6 +68,10 @@ struct StudyRunOptions {
   bool resume = false;
   bool progress = true;  ///< progress on stderr (bar on a terminal, a line per 10 % otherwise)
   const std::atomic<bool>* cancel = nullptr;
+  /// The process group; nullptr or a single process: evaluated here. Distributed: every rank calls
+  /// evaluate_study, the ranks share the evaluations (cluster/distributed_map), rank 0 alone opens
+  /// the log and writes outputs, and every rank receives every result.
+  const cluster::Session* session = nullptr;
 };
 
 struct StudyRun {

@@ -279,13 +279,22 @@ MapResult distributed_map(const Session& session, std::size_t n, const std::func
       buffer.push_back('R');
       buffer.push_back(mine.cancelled ? 1 : 0);
       put_u64(buffer, mine.ran);
-      buffer += pack_results(mine.results, mine.present);
+      if (options.results_on_every_rank) buffer += pack_results(mine.results, mine.present);
     }
   }
   session.broadcast(buffer);
   if (buffer.empty()) throw std::runtime_error("distributed_map: empty broadcast");
   if (buffer[0] == 'E') throw std::runtime_error(buffer.substr(1));
+  if (session.root()) return mine;
   MapResult out;
+  if (!options.results_on_every_rank) {
+    out.cancelled = buffer.at(1) != 0;
+    std::size_t at = 2;
+    out.ran = static_cast<std::size_t>(get_u64(buffer, at));
+    out.results.assign(n, std::string());
+    out.present.assign(n, false);
+    return out;
+  }
   out.cancelled = buffer.at(1) != 0;
   std::size_t pos = 2;
   out.ran = static_cast<std::size_t>(get_u64(buffer, pos));

@@ -32,6 +32,10 @@ struct MapOptions {
   opt::EvaluatorOptions evaluator;  ///< threads per rank; cancel is read on rank 0 only
   /// Indices handed to another rank at a time; 0 = twice the rank's threads.
   std::size_t chunk = 0;
+  /// true: every rank receives every result (an algorithm whose next batch depends on this one).
+  /// false: only rank 0 does (a study, where only rank 0 writes); the other ranks then get the
+  /// counts and the cancelled flag only, and empty results.
+  bool results_on_every_rank = true;
 };
 
 /// Runs task(i) once for every i in [0, n) over the session (collective: every rank calls it with

@@ -237,7 +237,7 @@ const SimulationResult* EvaluationLog::find(const std::string& input_document) c
   return &it->second.result;
 }
 
-void EvaluationLog::append(const std::string& input_document, const SimulationResult& r) {
+std::string EvaluationLog::record_line(const std::string& input_document, const SimulationResult& r) {
   const std::string key = evaluation_key(input_document);
   const nlohmann::json summary = summary_to_json(r);
   nlohmann::json record = {{"key", key},
@@ -245,7 +245,20 @@ void EvaluationLog::append(const std::string& input_document, const SimulationRe
                            {"input", nlohmann::json::parse(input_document)},
                            {"result", summary}};
   record["check"] = record_check(key, record.at("input").dump(), summary.dump());
-  const std::string line = record.dump() + "\n";
+  return record.dump() + "\n";
+}
+
+SimulationResult EvaluationLog::result_of_line(const std::string& line) {
+  return summary_from_json(nlohmann::json::parse(line).at("result"));
+}
+
+void EvaluationLog::append(const std::string& input_document, const SimulationResult& r) {
+  append_line(record_line(input_document, r));
+}
+
+void EvaluationLog::append_line(const std::string& line) {
+  if (line.empty() || line.back() != '\n' || line.find('\n') != line.size() - 1)
+    throw LogError(path_ + ": a log record must be one line ending in a newline");
   std::lock_guard<std::mutex> lock(mutex_);
   std::size_t done = 0;
   while (done < line.size()) {

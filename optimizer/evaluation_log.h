@@ -76,6 +76,15 @@ class EvaluationLog {
   /// Safe to call from several threads. Throws LogError when the write fails.
   void append(const std::string& input_document, const SimulationResult& r);
 
+  /// The record append writes, built without touching the file (pure, thread-safe): in a
+  /// distributed run each rank builds the records of its own evaluations and rank 0 appends them.
+  static std::string record_line(const std::string& input_document, const SimulationResult& r);
+  /// The result of a record made by record_line. Throws on a malformed line.
+  static SimulationResult result_of_line(const std::string& line);
+  /// Appends a record made by record_line, as append does (one write(2), thread-safe). Throws
+  /// LogError when the line is not exactly one newline-terminated line or the write fails.
+  void append_line(const std::string& line);
+
  private:
   std::string path_;
   int fd_ = -1;

@@ -2,13 +2,16 @@
 // every rank, exactly what the single-process evaluator returns, call on_result once per index on
 // rank 0 only, and turn a task's exception on any rank into the same error on every rank.
 #include <atomic>
+#include <chrono>
 #include <cstdio>
 #include <mutex>
+#include <optional>
 #include <set>
 #include <stdexcept>
 #include <string>
 
 #include "cluster/distributed_map.h"
+#include "optimizer/evaluation_log.h"
 
 namespace {
 
@@ -28,12 +31,46 @@ int fail(const sadfor::cluster::Session& s, const std::string& what) {
 
 }  // namespace
 
+// --overhead N: times N empty tasks, i.e. what the scheduler, the result messages and the final
+// broadcast cost per evaluation (the weak-scaling model in the README uses it).
+// With a log path, each task builds a real log record, as a study's ranks do, and rank 0 appends
+// it to the crash-safe log: the serial work rank 0 does per evaluation.
+int overhead(const sadfor::cluster::Session& session, std::size_t n, const char* log_path) {
+  sadfor::cluster::MapOptions options;
+  options.evaluator.threads = 1;
+  std::optional<sadfor::opt::EvaluationLog> log;
+  if (log_path != nullptr && session.root()) log.emplace(log_path, false);
+  sadfor::SimulationResult sample;
+  sample.message = "armed";
+  const std::string input = "{\"design\":{}}";
+  double in_log = 0.0;  // rank 0's time in on_result (appending), called from its main thread
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto r = sadfor::cluster::distributed_map(
+      session, n,
+      [&](std::size_t i) {
+        return log_path != nullptr ? sadfor::opt::EvaluationLog::record_line(input, sample) : std::to_string(i);
+      },
+      options, [&](std::size_t, const std::string& s) {
+        const auto a = std::chrono::steady_clock::now();
+        if (log) log->append_line(s);
+        in_log += std::chrono::duration<double>(std::chrono::steady_clock::now() - a).count();
+      });
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (session.root())
+    std::printf("mpi_selftest: %s: %zu %s in %.4f s: %.2f us per evaluation, of which rank 0 appended for %.2f us\n",
+                session.describe().c_str(), r.ran, log_path != nullptr ? "log records built and appended" : "empty tasks", s,
+                1e6 * s / static_cast<double>(n), 1e6 * in_log / static_cast<double>(n));
+  return r.ran == n ? 0 : 1;
+}
+
 int main(int argc, char** argv) {
   sadfor::cluster::Session session(&argc, &argv);
   if (!session.distributed()) {
     std::fprintf(stderr, "mpi_selftest must run under mpirun with at least 2 ranks\n");
     return 1;
   }
+  if (argc >= 3 && std::string(argv[1]) == "--overhead")
+    return overhead(session, std::stoul(argv[2]), argc >= 4 ? argv[3] : nullptr);
   using sadfor::cluster::distributed_map;
   sadfor::cluster::MapOptions options;
   options.evaluator.threads = 1;

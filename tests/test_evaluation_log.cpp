@@ -170,3 +170,32 @@ TEST_CASE("evaluation log: never written through a symbolic link or a hard link"
   CHECK_THROWS_AS(opt::EvaluationLog((dir / "d.log").string(), false), opt::LogError);
   fs::remove_all(dir);
 }
+
+TEST_CASE("evaluation log: a record built elsewhere (record_line) appends and resumes like append's own") {
+  const fs::path p = fs::temp_directory_path() / ("sadfor_test_log_lines_" + std::to_string(::getpid()) + ".log");
+  const std::string in1 = R"({"x":1})", in2 = R"({"x":2})";
+  const SimulationResult r1 = sample_result(0.1 + 0.2);
+  const std::string line = opt::EvaluationLog::record_line(in1, r1);
+  CHECK(line.back() == '\n');
+  CHECK(line.find('\n') == line.size() - 1);
+  const SimulationResult back = opt::EvaluationLog::result_of_line(line);
+  CHECK(same_bits(back.arming_time_s, r1.arming_time_s));
+  CHECK(back.message == r1.message);
+  {
+    opt::EvaluationLog log(p.string(), false);
+    log.append_line(line);
+    log.append(in2, sample_result(0.25));
+    CHECK_THROWS_AS(log.append_line("{}"), opt::LogError);
+    CHECK_THROWS_AS(log.append_line("{}\n{}\n"), opt::LogError);
+  }
+  // The same bytes as append writes, so a resumed run cannot tell the two apart.
+  const std::string text = slurp(p);
+  CHECK(text.rfind(line, 0) == 0);
+  {
+    opt::EvaluationLog log(p.string(), true);
+    CHECK(log.size() == 2);
+    REQUIRE(log.find(in1) != nullptr);
+    CHECK(same_bits(log.find(in1)->arming_time_s, r1.arming_time_s));
+  }
+  fs::remove(p);
+}
