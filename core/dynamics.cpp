@@ -70,7 +70,7 @@ void freeze_mesh_branch(const Model& m, Branch& br, double phi) {
 namespace {
 
 Dynamics evaluate_with(const Model& m, const Branch& br, const Kinematics& kin, double w, const Constraint* pre,
-                       bool bound_only = false, double* torque_bounds = nullptr) {
+                       const double* T_start = nullptr, bool bound_only = false, double* torque_bounds = nullptr) {
   const BodyMasses& B = m.mass;
   const PlateLayout& L = m.layout;
   const EscapementGeometry& E = m.esc;
@@ -243,7 +243,18 @@ Dynamics evaluate_with(const Model& m, const Branch& br, const Kinematics& kin, 
       }
     }
   }
-  double T[4] = {k[0] * f_cf1.norm(), k[1] * B.m2 * w2 * m.r_O2, k[2] * B.m3 * w2 * m.r_O3, k[3] * f_cfp.norm()};
+  // Start: the caller's torques (a run passes those of its previous evaluation, a state close to
+  // this one, so only the change has to be contracted away), else the torques of the centrifugal
+  // loads alone.
+  double T[4];
+  if (T_start != nullptr) {
+    for (int i = 0; i < 4; ++i) T[i] = T_start[i];
+  } else {
+    T[0] = k[0] * f_cf1.norm();
+    T[1] = k[1] * B.m2 * w2 * m.r_O2;
+    T[2] = k[2] * B.m3 * w2 * m.r_O3;
+    T[3] = k[3] * f_cfp.norm();
+  }
   // Components by body (structure of arrays), so the four reactions of an iteration vectorise.
   double r0x[4], r0y[4], sx[4][4], sy[4][4];
   for (int i = 0; i < 4; ++i) {
@@ -254,6 +265,18 @@ Dynamics evaluate_with(const Model& m, const Branch& br, const Kinematics& kin, 
       sy[j][i] = S[j].r[i].y();
     }
   }
+  // Contraction factor of the map T -> k |R0 + S T| in the 1-norm (D8): |dT_i| <= k_i sum_j
+  // |S_ij| |dT_j|, so q = max_j sum_i k_i |S_ij| (with |v| <= |v_x| + |v_y|). After a pass that
+  // changed T by `change`, the fixed point is within q/(1-q) change of it: the iteration stops when
+  // that bound is <= 1e-13 sum T (q < 1/2 is required for the bound; otherwise the plain test
+  // change <= 1e-13 sum T).
+  double q = 0;
+  for (int j = 0; j < 4; ++j) {
+    double col = 0;
+    for (int i = 0; i < 4; ++i) col += k[i] * (std::abs(sx[j][i]) + std::abs(sy[j][i]));
+    q = std::max(q, col);
+  }
+  const double err_factor = q < 0.5 ? q / (1.0 - q) : 1.0;
   double Rn[4] = {};
   for (int it = 0; it < 40; ++it) {
     double change = 0, scale = 0;
@@ -270,7 +293,7 @@ Dynamics evaluate_with(const Model& m, const Branch& br, const Kinematics& kin, 
     }
     for (int i = 0; i < 4; ++i) T[i] = Tn[i];
     d.iterations = it + 1;
-    if (change <= 1e-13 * scale || scale == 0.0) break;
+    if (err_factor * change <= 1e-13 * scale || scale == 0.0) break;
   }
   const double T1 = T[0], T2 = T[1], T3 = T[2], Tp = T[3];
   // Final pass with the converged friction torques, so forces, accelerations and powers agree.
@@ -286,6 +309,7 @@ Dynamics evaluate_with(const Model& m, const Branch& br, const Kinematics& kin, 
   d.R2 = Rn[1];
   d.R3 = Rn[2];
   d.Rp = Rn[3];
+  for (int i = 0; i < 4; ++i) d.T[i] = T[i];
   // Power of every friction term (eq. (D9)); <= 0 by construction of the signs.
   const double pw_mesh = sg1 * mu * F12 * (p1.l_d * th1d - p1.l_p * th2d) + sg2 * mu * F23 * (p2.l_d * th2d - p2.l_p * phid);
   const double pw_bear = -dir * (T1 * th1d + T2 * th2d + T3 * phid) - (br.coupled || br.dir_pallet != 0 ? dirp * Tp * psid : 0.0);
@@ -304,9 +328,13 @@ Dynamics evaluate(const Model& m, const Branch& br, const Kinematics& kin, doubl
   return evaluate_with(m, br, kin, w, &c);
 }
 
+Dynamics evaluate_from(const Model& m, const Branch& br, const Kinematics& kin, double w, const double* T_start) {
+  return evaluate_with(m, br, kin, w, nullptr, T_start);
+}
+
 double separation_force(const Model& m, const Branch& br, const Kinematics& kin, double w, const Constraint& c,
                         bool* is_bound, double* torque_bounds) {
-  const Dynamics d = evaluate_with(m, br, kin, w, &c, true, torque_bounds);
+  const Dynamics d = evaluate_with(m, br, kin, w, &c, nullptr, true, torque_bounds);
   if (is_bound) *is_bound = d.pn_is_bound;
   return d.Pn;
 }

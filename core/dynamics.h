@@ -68,6 +68,7 @@ struct Dynamics {
   double friction_power = 0;        ///< W, <= 0
   double drive_torque = 0;          ///< centrifugal torque on the rotor, N*m (forward sense)
   double R1 = 0, R2 = 0, R3 = 0, Rp = 0;  ///< bearing reaction magnitudes, N
+  double T[4] = {};                 ///< bearing friction torques (D8): rotor, gear 2, wheel, pallet, N*m
   double slide_rate = 0;            ///< coupled: Bw + psi' Cp (m), whose sign is the sliding direction
   double dpsi = 0, ddpsi = 0;        ///< coupled: constraint rates (psi itself: solve_constraint)
   int iterations = 0;
@@ -91,6 +92,12 @@ Dynamics evaluate(const Model& m, const Branch& br, const Kinematics& k, double 
 /// The same with the coupled constraint already solved: c = solve_constraint(m.esc, br.surface,
 /// k.phi + br.tooth * pitch) (its angle is not needed); ignored in free motion.
 Dynamics evaluate(const Model& m, const Branch& br, const Kinematics& k, double omega, const Constraint& c);
+
+/// The same, with the bearing-friction fixed point (D8) started from the torques T_start (4 values,
+/// N*m, as Dynamics::T; null: the default start). The result does not depend on the start beyond the
+/// fixed point's tolerance (1e-13 of the torques' sum); a run passes its previous evaluation's
+/// torques, which are close, and so needs fewer passes.
+Dynamics evaluate_from(const Model& m, const Branch& br, const Kinematics& k, double omega, const double* T_start);
 
 /// Coupled motion: the contact normal force P (N) as the Separation guard needs it. Where the lower
 /// bound of docs/model.md (D10), formed without resolving the bearing friction, already proves

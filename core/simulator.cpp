@@ -79,8 +79,9 @@ struct GuardSpec {
 };
 
 /// Right-hand side of one mode in dimensionless time tau = omega t (rates divided by omega).
-Dynamics mode_rhs(const Model& m, const Branch& br, double w, const State& y, State& dy) {
-  Dynamics d = evaluate(m, br, {y[0], y[1] * w, y[2], y[3] * w}, w);
+/// T_start: where the bearing-friction fixed point starts (see evaluate_from; may be null).
+Dynamics mode_rhs(const Model& m, const Branch& br, double w, const State& y, State& dy, const double* T_start = nullptr) {
+  Dynamics d = evaluate_from(m, br, {y[0], y[1] * w, y[2], y[3] * w}, w, T_start);
   const double w2 = w * w;
   dy[0] = y[1];
   dy[1] = d.phidd / w2;
@@ -108,8 +109,10 @@ struct FrozenRhs {
   Branch br;
   double w;
   LastEvaluation* last = nullptr;  ///< where each evaluation is recorded (may be null)
+  /// The bearing-friction fixed point starts from the run's previous evaluation (its torques are
+  /// those of a nearby state: the previous stage or step), a warm start kept per run, in the memo.
   void rhs(const State& y, State& dy, double) const {
-    const Dynamics d = mode_rhs(*m, br, w, y, dy);
+    const Dynamics d = mode_rhs(*m, br, w, y, dy, last && last->valid ? last->d.T : nullptr);
     if (last) *last = LastEvaluation{true, y, br, d};
   }
 };
