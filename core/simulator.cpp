@@ -129,7 +129,9 @@ struct ModeSystem {
   std::array<GuardSpec, kMaxGuards> g{};
   const double* tooth_cos = nullptr;  ///< cos(j*pitch), j = 0..N-1
   const double* tooth_sin = nullptr;
-  LastEvaluation* last = nullptr;  ///< handed to each step's FrozenRhs (a memo, see LastEvaluation)
+  /// Handed to each step's FrozenRhs (a memo, see LastEvaluation); the Separation guard reads it at
+  /// step ends.
+  LastEvaluation* last = nullptr;
 
   void add(GuardKind k, Crossing c, int mesh = 0, Surface s = Surface::Entrance, int tooth = 0) {
     const int N = m->esc.n_teeth;
@@ -238,8 +240,16 @@ struct ModeSystem {
       case GuardKind::FaceEnd: return k.g / E.b;
       case GuardKind::FaceFar: return (k.g - E.face_length(br.surface)) / E.b;
       case GuardKind::Separation: {
-        // Sign-exact and cheap where the contact is clearly compressive (D10).
-        return separation_force(*m, br, kin(y), w, sh.c) / (w * w * m->mass.mp * m->r_O4);
+        // At a step end the step's last stage evaluated the full dynamics at this very state (DOPRI5
+        // is first-same-as-last): its normal force is P itself. Elsewhere the bound (D10), sign-exact
+        // and cheap where the contact is clearly compressive.
+        const double scale = 1.0 / (w * w * m->mass.mp * m->r_O4);
+        if (last != nullptr && last->valid && last->y == y) {
+          Branch b = br;
+          freeze_mesh_branch(*m, b, y[0]);
+          if (b == last->br) return last->d.Pn * scale;
+        }
+        return separation_force(*m, br, kin(y), w, sh.c) * scale;
       }
       case GuardKind::SlideFlip: return (k.Bw + sh.c.dpsi * k.Cp) / E.b;
       case GuardKind::LeverFlip: return k.A / E.b;
@@ -353,7 +363,10 @@ class HybridRun {
 
   ModeSystem make_system(const State& y) const;
   Kinematics kin(const State& y) const { return {y[0], y[1] * w_, y[2], y[3] * w_}; }
-  Dynamics eval(const Branch& br, const State& y) const { return evaluate(m_, br, kin(y), w_); }
+  /// The dynamics at y, the bearing friction warm-started from the run's last evaluation.
+  Dynamics eval(const Branch& br, const State& y) const {
+    return evaluate_from(m_, br, kin(y), w_, last_.valid ? last_.d.T : nullptr);
+  }
   /// Direction the train takes from rest (phidot = 0): +1, -1, or 0 when friction holds it.
   int start_direction(Branch br, const State& y) const;
   int pallet_start_direction(Branch br, const State& y) const;
@@ -498,7 +511,7 @@ void HybridRun::observe(double tau, const State& y) {
   // the recorded step-end evaluation is the very result it would return.
   Branch br = br_;
   freeze_mesh_branch(m_, br, y[0]);
-  const Dynamics d = last_.valid && last_.y == y && last_.br == br ? last_.d : evaluate(m_, br, kin(y), w_);
+  const Dynamics d = last_.valid && last_.y == y && last_.br == br ? last_.d : eval(br, y);
   res_.max_F12_N = std::max(res_.max_F12_N, d.F12);
   res_.max_F23_N = std::max(res_.max_F23_N, d.F23);
   res_.max_Pn_N = std::max(res_.max_Pn_N, d.Pn);
