@@ -101,6 +101,8 @@ struct IntegratorStats {
 ///   Crossing crossing(int i) const;
 /// and optionally
 ///   double step_bound(const State& y) const;       // largest DOPRI5 step from y (with max_step)
+///   int guard_samples(const State& y, double h) const;  // interior samples that a DOPRI5 step of
+///       // length h from y needs; the integrator takes min(this, samples_per_step) (at least 0)
 ///
 /// Optionally a System offers companions, for guards that are not smooth: a guard that is the
 /// maximum of up to kCompanions smooth parts (a region indicator) gives the parts,
@@ -517,7 +519,6 @@ class EventIntegrator {
 
   template <class Sys, class Obs>
   EventHit advance_dopri(const Sys& sys, double t_end, Obs& observer) {
-    const int n = settings_.samples_per_step;
     auto state_at = [this](double s, State& y) {
       stepper_.calc_state(s, y, x_old_, dxdt_old_, t_old_, x_new_, dxdt_new_, t_new_);
     };
@@ -525,6 +526,10 @@ class EventIntegrator {
       if (!have_step_ || !(t_ < t_new_)) dopri_step(sys);
       const double limit = std::min(t_end, t_new_);
       const double h = t_new_ - t_old_;
+      // The sample grid belongs to the accepted step (a step continued after t_end keeps it).
+      int n = settings_.samples_per_step;
+      if constexpr (requires { sys.guard_samples(x_old_, h); })
+        n = std::clamp(sys.guard_samples(x_old_, h), 0, settings_.samples_per_step);
       // Interior grid points of the step strictly inside (t_, limit).
       int k0 = 1;
       while (k0 <= n && t_old_ + h * k0 / (n + 1) <= t_) ++k0;

@@ -149,14 +149,24 @@ struct ModeSystem {
   }
 
   /// Largest step from y (docs/model.md 11, sampling): between two guard samples (a third of a
-  /// step) no tooth tip may move relative to the pallet by more than a quarter of the shorter
-  /// working face, so that no tip can pass through an arm's solid between samples. The tip's
-  /// speed relative to the pallet, per omega, is at most b |phi'| + (a + b) |psi'|.
-  double step_bound(const State& y) const {
+  /// step, with the two interior samples of guard_samples) no tooth tip may move relative to the
+  /// pallet by more than a quarter of the shorter working face, so that no tip can pass through an
+  /// arm's solid between samples.
+  double step_bound(const State& y) const { return 3.0 * sample_travel_bound(y); }
+
+  /// Interior guard samples a step of length h from y needs (the integrator takes at most the two of
+  /// its settings): one where the half step keeps the quarter-face travel bound of step_bound, two
+  /// otherwise. Both grids bound the travel between samples by the same quarter face.
+  int guard_samples(const State& y, double h) const { return h <= 2.0 * sample_travel_bound(y) ? 1 : 2; }
+
+  /// The time (per omega) in which a tooth tip moves by a quarter of the shorter working face
+  /// relative to the pallet, at the rates of y: the tip's speed relative to the pallet, per omega,
+  /// is at most b |phi'| + (a + b) |psi'|.
+  double sample_travel_bound(const State& y) const {
     const EscapementGeometry& E = m->esc;
     const double speed = E.b * std::abs(y[1]) + (E.a + E.b) * std::abs(y[3]);
     const double travel = 0.25 * std::min(E.face_en, E.face_ex);
-    return speed > 0 ? 3.0 * travel / speed : std::numeric_limits<double>::infinity();
+    return speed > 0 ? travel / speed : std::numeric_limits<double>::infinity();
   }
 
   int num_guards() const { return n; }
@@ -355,8 +365,8 @@ class HybridRun {
     s.rk4_step = mo.rk4_step;
     s.max_step = 0.25;
     s.initial_step = 1e-3;
-    // Two interior samples per step: a step spans a fraction of a phase, so a guard that crosses
-    // twice inside one step does so in different thirds of it (tested in test_integrator).
+    // At most two interior samples per step (ModeSystem::guard_samples: one where the half step
+    // already keeps the travel between samples below a quarter face, see step_bound).
     s.samples_per_step = 2;
     return s;
   }
