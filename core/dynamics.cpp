@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "core/trig.h"
 #include "core/units.h"
 
 namespace sadfor {
@@ -83,7 +84,8 @@ Dynamics evaluate_with(const Model& m, const Branch& br, const Kinematics& kin, 
   const double th1 = rotor_angle(m, phi);
   const double th1d = phid / m.N31, th2d = phid / m.N32;
   const double R1 = m.r_O1;
-  const double s_th1 = std::sin(th1), c_th1 = std::cos(th1);
+  const SinCos sc_th1 = sincos(th1);
+  const double s_th1 = sc_th1.s, c_th1 = sc_th1.c;
   d.drive_torque = -B.m1 * w2 * R1 * B.rcr * s_th1;
   const double sr = L.s_rotor;
   const Vec e1 = L.O1 / R1;
@@ -139,8 +141,15 @@ Dynamics evaluate_with(const Model& m, const Branch& br, const Kinematics& kin, 
   Vec rcp(0, 0);
   if (B.rcp > 0) {
     const int si = static_cast<int>(surf);
-    const double c_pc = br.coupled ? sc.cos_theta * m.cos_pc[si] - sc.sin_theta * m.sin_pc[si] : std::cos(kin.psi + m.psi_c);
-    const double s_pc = br.coupled ? sc.sin_theta * m.cos_pc[si] + sc.cos_theta * m.sin_pc[si] : std::sin(kin.psi + m.psi_c);
+    double c_pc, s_pc;
+    if (br.coupled) {
+      c_pc = sc.cos_theta * m.cos_pc[si] - sc.sin_theta * m.sin_pc[si];
+      s_pc = sc.sin_theta * m.cos_pc[si] + sc.cos_theta * m.sin_pc[si];
+    } else {
+      const SinCos e = sincos(kin.psi + m.psi_c);
+      c_pc = e.c;
+      s_pc = e.s;
+    }
     rcp = L.to_plate(B.rcp * c_pc, B.rcp * s_pc);
   }
   const double M_pc = sw * B.mp * w2 * cross(rcp, L.O4);  // eq. (D7), centrifugal torque on the pallet

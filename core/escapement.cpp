@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "core/trig.h"
 #include "core/units.h"
 
 namespace sadfor {
@@ -87,7 +88,8 @@ EscapementGeometry make_escapement(const EscapementDesign& d) {
 
 SurfaceContact surface_contact(const EscapementGeometry& G, Surface s, double phi, double psi) {
   const double theta = psi + G.arm_offset(s) + G.alpha(s);
-  return surface_contact(G, s, std::sin(theta), std::cos(theta), std::sin(phi), std::cos(phi));
+  const SinCos t = sincos(theta), p = sincos(phi);
+  return surface_contact(G, s, t.s, t.c, p.s, p.c);
 }
 
 double tip_crossing_half_angle(const EscapementGeometry& G) {
@@ -154,7 +156,8 @@ Constraint solve_constraint_at(const EscapementGeometry& G, Surface s, double sp
 }  // namespace
 
 Constraint solve_constraint(const EscapementGeometry& G, Surface s, double phi, bool with_angle) {
-  return solve_constraint_at(G, s, std::sin(phi), std::cos(phi), with_angle);
+  const SinCos p = sincos(phi);
+  return solve_constraint_at(G, s, p.s, p.c, with_angle);
 }
 
 Constraint solve_constraint_from(const EscapementGeometry& G, Surface s, double sin_phi, double cos_phi) {

@@ -10,6 +10,7 @@
 #include "core/impact.h"
 #include "core/integrator.h"
 #include "core/rebound.h"
+#include "core/trig.h"
 #include "core/units.h"
 
 namespace sadfor {
@@ -183,8 +184,9 @@ struct ModeSystem {
   Shared shared(const State& y) const {
     const EscapementGeometry& E = m->esc;
     Shared sh;
-    sh.sp = std::sin(y[0]);
-    sh.cp = std::cos(y[0]);
+    const SinCos p = sincos(y[0]);
+    sh.sp = p.s;
+    sh.cp = p.c;
     // One working-face direction from the constraint (coupled: the engaged surface's arm) or from
     // psi (free: the entrance face), the other from it by angle addition.
     const Surface s0 = br.coupled ? arm_of(br.surface) : Surface::Entrance;
@@ -204,8 +206,9 @@ struct ModeSystem {
       }
     } else {
       const double th = y[2] + E.arm_offset(s0) + E.alpha(s0);
-      sh.st[i0] = std::sin(th);
-      sh.ct[i0] = std::cos(th);
+      const SinCos t = sincos(th);
+      sh.st[i0] = t.s;
+      sh.ct[i0] = t.c;
     }
     other_surface_direction(E, s0, sh.st[i0], sh.ct[i0], sh.st[i1], sh.ct[i1]);
     return sh;

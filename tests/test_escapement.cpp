@@ -10,6 +10,7 @@
 
 #include "core/escapement.h"
 #include "core/parameters.h"
+#include "core/trig.h"
 
 using namespace sadfor;
 
@@ -325,7 +326,9 @@ TEST_CASE("solve_constraint_from equals solve_constraint", "[escapement][M5]") {
     for (double phid = 120.0; phid <= 235.0; phid += 0.7) {
       const double phi = phid * kDeg;
       const Constraint a = solve_constraint(G, s, phi, false);
-      const Constraint b = solve_constraint_from(G, s, std::sin(phi), std::cos(phi));
+      // solve_constraint takes the sine and cosine of phi from sadfor::sincos (core/trig.h).
+      const SinCos p = sincos(phi);
+      const Constraint b = solve_constraint_from(G, s, p.s, p.c);
       INFO(to_string(s) << " phi " << phid);
       REQUIRE(a.valid == b.valid);
       if (!a.valid) continue;
