@@ -264,15 +264,12 @@ Dynamics evaluate_with(const Model& m, const Branch& br, const Kinematics& kin, 
     T[2] = k[2] * B.m3 * w2 * m.r_O3;
     T[3] = k[3] * f_cfp.norm();
   }
-  // Components by body (structure of arrays), so the four reactions of an iteration vectorise.
-  double r0x[4], r0y[4], sx[4][4], sy[4][4];
+  // Reactions as (x, y) pairs (two-lane vectors: one multiply-add per term and lane pair).
+  using V2 = double __attribute__((vector_size(16)));
+  V2 r0[4], sv[4][4];
   for (int i = 0; i < 4; ++i) {
-    r0x[i] = R0.r[i].x();
-    r0y[i] = R0.r[i].y();
-    for (int j = 0; j < 4; ++j) {
-      sx[j][i] = S[j].r[i].x();
-      sy[j][i] = S[j].r[i].y();
-    }
+    r0[i] = V2{R0.r[i].x(), R0.r[i].y()};
+    for (int j = 0; j < 4; ++j) sv[j][i] = V2{S[j].r[i].x(), S[j].r[i].y()};
   }
   // Contraction factor of the map T -> k |R0 + S T| in the 1-norm (D8): |dT_i| <= k_i sum_j
   // |S_ij| |dT_j|, so q = max_j sum_i k_i |S_ij| (with |v| <= |v_x| + |v_y|). After a pass that
@@ -282,7 +279,7 @@ Dynamics evaluate_with(const Model& m, const Branch& br, const Kinematics& kin, 
   double q = 0;
   for (int j = 0; j < 4; ++j) {
     double col = 0;
-    for (int i = 0; i < 4; ++i) col += k[i] * (std::abs(sx[j][i]) + std::abs(sy[j][i]));
+    for (int i = 0; i < 4; ++i) col += k[i] * (std::abs(sv[j][i][0]) + std::abs(sv[j][i][1]));
     q = std::max(q, col);
   }
   const double err_factor = q < 0.5 ? q / (1.0 - q) : 1.0;
@@ -291,9 +288,9 @@ Dynamics evaluate_with(const Model& m, const Branch& br, const Kinematics& kin, 
     double change = 0, scale = 0;
     double Tn[4];
     for (int i = 0; i < 4; ++i) {
-      const double rx = r0x[i] + (T[0] * sx[0][i] + T[1] * sx[1][i]) + (T[2] * sx[2][i] + T[3] * sx[3][i]);
-      const double ry = r0y[i] + (T[0] * sy[0][i] + T[1] * sy[1][i]) + (T[2] * sy[2][i] + T[3] * sy[3][i]);
-      Rn[i] = std::sqrt(rx * rx + ry * ry);
+      const V2 r = r0[i] + (T[0] * sv[0][i] + T[1] * sv[1][i]) + (T[2] * sv[2][i] + T[3] * sv[3][i]);
+      const V2 r2 = r * r;
+      Rn[i] = std::sqrt(r2[0] + r2[1]);
     }
     for (int i = 0; i < 4; ++i) {
       Tn[i] = k[i] * Rn[i];
