@@ -61,6 +61,16 @@ struct IntegratorSettings {
   double max_step = 0.05;
   /// Fixed step of the RK4 baseline (the step before t_end is shortened to hit it).
   double rk4_step = 1e-3;
+  /// How the RK4 baseline places an event whose guard changed sign over a step [t0, t1]:
+  /// RootFind: the root of the guard on RK4(y0, h*), h* in [0, h] (TOMS 748, event_time_tol);
+  /// Linear: t* where the straight line through the guard's two step-end values is zero, with the
+  /// state RK4(y0, t* - t0) (no iteration; the step-end location error is O(h^2 g''));
+  /// StepEnd: at t1 with the step-end state, the first step end past the crossing, as a fixed-step
+  /// program that switches phase when a control quantity has changed sign does (the paper's).
+  /// Linear and StepEnd see only crossings between step ends (no companions, no recheck): they are
+  /// the benchmark's weaker baselines (sadfor bench), not event location the simulator relies on.
+  enum class Rk4Events { RootFind, Linear, StepEnd };
+  Rk4Events rk4_events = Rk4Events::RootFind;
   /// Interior sample points of each DOPRI5 step (equally spaced, plus the step end) at which the
   /// guards are evaluated on the dense output, so that a guard crossing zero twice inside one step
   /// is still seen as long as the two roots are in different sub-intervals.
@@ -597,11 +607,56 @@ class EventIntegrator {
       const State y1 = rk4_step(step_rhs, t0, y0, t1 - t0);
       ++stats_.steps;
       auto no_sample = [](int) { return 0.0; };
-      const EventHit hit = scan(sys, t1, 0, 0, no_sample, state_at, &y1);
+      const EventHit hit = settings_.rk4_events == IntegratorSettings::Rk4Events::RootFind
+                               ? scan(sys, t1, 0, 0, no_sample, state_at, &y1)
+                               : scan_step_end(sys, t0, t1, y1, state_at);
       EventHit out;
       if (settle(hit, t1, t_end, observer, out)) return out;
     }
   }
+
+  /// RK4 with Rk4Events::Linear or StepEnd: the guards at the step end t1 against their values at
+  /// t0 (g_prev_); the earliest crossing in its declared direction (lower index on equal times) is
+  /// the event, at t1 (StepEnd) or at the zero of the guard's chord (Linear). Without a crossing
+  /// the guards' values and reference signs advance to t1 as in scan.
+  template <class Sys, class StateAt>
+  EventHit scan_step_end(const Sys& sys, double t0, double t1, const State& y1, StateAt& state_at) {
+    std::array<double, kMaxGuards> g;
+    double* cg = companions_[1 - c_now_].data();
+    eval_guards(sys, y1, t1, g, cg);
+    const double zero_tol = guard_zero_tol(y1);
+    EventHit best;
+    for (int i = 0; i < n_guards_; ++i) {
+      const bool rising = ref_[i] < 0 && g[i] >= 0 && fires_rising_[i];
+      const bool falling = ref_[i] > 0 && g[i] <= 0 && fires_falling_[i];
+      if (!rising && !falling) continue;
+      double te = t1;
+      if (settings_.rk4_events == IntegratorSettings::Rk4Events::Linear && g_prev_[i] != g[i]) {
+        const double f = g_prev_[i] / (g_prev_[i] - g[i]);
+        // The chord's zero, kept inside (t0, t1] so the event lies past the step start.
+        te = std::clamp(t0 + (t1 - t0) * f, std::nextafter(t0, t1), t1);
+      }
+      if (!best.found || te < best.t) best = EventHit{true, i, te, {}, -1};
+    }
+    if (best.found) {
+      if (best.t == t1)
+        best.y = y1;
+      else
+        state_at(best.t, best.y);
+      return best;
+    }
+    for (int i = 0; i < n_guards_; ++i) {
+      if (ref_[i] == 0) {
+        if (std::fabs(g[i]) > zero_tol) ref_[i] = g[i] > 0 ? 1 : -1;
+      } else if (g[i] != 0) {
+        ref_[i] = g[i] > 0 ? 1 : -1;
+      }
+      g_prev_[i] = g[i];
+    }
+    c_now_ = 1 - c_now_;
+    return EventHit{false, -1, t1, y1};
+  }
+
 
   IntegratorSettings settings_;
   IntegratorStats stats_;

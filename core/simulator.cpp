@@ -350,7 +350,7 @@ class HybridRun {
  public:
   HybridRun(const SimulationInput& in, const RunOptions& opt)
       : in_(in), opt_(opt), m_(make_model(in)), w_(in.launch.spin_rpm * units::rpm),
-        integ_(settings(in.model)) {
+        integ_(settings(in.model, opt.rk4_events)) {
     for (int j = 0; j < m_.esc.n_teeth; ++j) {
       tooth_cos_.push_back(std::cos(j * m_.esc.pitch));
       tooth_sin_.push_back(std::sin(j * m_.esc.pitch));
@@ -360,8 +360,13 @@ class HybridRun {
   SimulationResult run();
 
  private:
-  static IntegratorSettings settings(const ModelOptions& mo) {
+  static IntegratorSettings settings(const ModelOptions& mo, Rk4EventLocation rk4_events) {
     IntegratorSettings s;
+    switch (rk4_events) {
+      case Rk4EventLocation::RootFind: s.rk4_events = IntegratorSettings::Rk4Events::RootFind; break;
+      case Rk4EventLocation::Linear: s.rk4_events = IntegratorSettings::Rk4Events::Linear; break;
+      case Rk4EventLocation::StepEnd: s.rk4_events = IntegratorSettings::Rk4Events::StepEnd; break;
+    }
     s.method = mo.integrator == "rk4" ? IntegratorSettings::Method::RK4 : IntegratorSettings::Method::DormandPrince;
     s.rel_tol = mo.rel_tol;
     s.abs_tol = mo.abs_tol;
@@ -771,6 +776,9 @@ SimulationResult HybridRun::run() {
   // the post-crossing side of a 1e-13 bracket, so about 1e-13 b); anything beyond 100 times the
   // integrator's tolerances (within [1e-9, 1e-6] b) is a contact the event detection lost.
   pen_tol_ = E.b * std::clamp(100.0 * (in_.model.rel_tol + in_.model.abs_tol), 1e-9, 1e-6);
+  // The bench's weaker RK4 baselines see a crossing only at the step end after it (RunOptions).
+  if (in_.model.integrator == "rk4" && opt_.rk4_events != Rk4EventLocation::RootFind)
+    pen_tol_ = std::max(pen_tol_, 10.0 * in_.model.rk4_step * E.b);
   const double tau_end = in_.model.max_revolutions * 2.0 * pi;
   auto obs = [this](double t, const State& s) { observe(t, s); };
   auto done = [this]() {

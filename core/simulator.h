@@ -81,8 +81,17 @@ struct SimulationResult {
   std::vector<ImpactRecord> impact_log;  ///< filled only when requested
 };
 
+/// Where the RK4 baseline (model.integrator "rk4") places an event that a guard's sign change
+/// between two step ends shows (IntegratorSettings::Rk4Events): RootFind, the simulator's own (the
+/// root on the RK4 step length); Linear (the zero of the guard's chord between the step ends) and
+/// StepEnd (the step end itself, the paper's fixed-step program) exist for `sadfor bench` only.
+/// With Linear and StepEnd a tip may overshoot a face by up to a step's travel before the impact
+/// is seen, so the contact invariant's tolerance becomes 10 rk4_step b (at least the usual one).
+enum class Rk4EventLocation { RootFind, Linear, StepEnd };
+
 struct RunOptions {
   bool record_history = false;
+  Rk4EventLocation rk4_events = Rk4EventLocation::RootFind;  ///< RK4 only, see Rk4EventLocation
 };
 
 /// Runs one simulation. Never throws for physical outcomes; the input must be valid (validate()).

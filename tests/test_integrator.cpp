@@ -382,6 +382,42 @@ TEST_CASE("RK4 baseline: event time error is O(h^4)", "[integrator][rk4]") {
   CHECK(observed_order(e1, e3) / 2 == Approx(4.0).margin(0.3));
 }
 
+TEST_CASE("RK4 weaker baselines: chord (Linear) within h^2/8 |g''|/|g'|, step end (StepEnd) within one step after the root",
+          "[integrator][rk4]") {
+  // g = x - 0.5 with x = cos t rises through zero at t = 5 pi/3 (g' = sin(pi/3), |g''| <= 0.5 there).
+  Oscillator sys;
+  sys.g0 = [](const State& y, double) { return y[0] - 0.5; };
+  sys.dir0 = Crossing::Rising;
+  const double t_root = 5.0 * kPi / 3.0;
+  auto event = [&](double h, IntegratorSettings::Rk4Events mode) {
+    IntegratorSettings s;
+    s.method = IntegratorSettings::Method::RK4;
+    s.rk4_step = h;
+    s.rk4_events = mode;
+    EventIntegrator integ(s);
+    integ.restart(sys, 0.0, kY0);
+    const auto hit = integ.advance(sys, 10.0);
+    REQUIRE(hit.found);
+    REQUIRE(hit.guard == 0);
+    // The event state is the RK4 solution at the event time (the exact one to RK4's error).
+    CHECK(std::fabs(hit.y[0] - std::cos(hit.t)) < 1e-3 * h);
+    return hit.t;
+  };
+  for (double h : {0.1, 0.037, 0.01}) {
+    INFO("h = " << h);
+    const double t_lin = event(h, IntegratorSettings::Rk4Events::Linear);
+    CHECK(std::fabs(t_lin - t_root) <= (0.5 / (8.0 * std::sin(kPi / 3.0)) + 0.01) * h * h);
+    const double t_end = event(h, IntegratorSettings::Rk4Events::StepEnd);
+    CHECK(t_end >= t_root);
+    CHECK(t_end < t_root + h * (1 + 1e-9));
+    // A step end: the step grid from t = 0.
+    CHECK(std::fabs(t_end / h - std::round(t_end / h)) < 1e-9);
+    // Root finding is far closer than either.
+    const double t_rf = event(h, IntegratorSettings::Rk4Events::RootFind);
+    CHECK(std::fabs(t_rf - t_root) < 0.1 * std::pow(h, 4) + 1e-12);
+  }
+}
+
 TEST_CASE("restart after a jump recomputes the FSAL derivative and keeps the step size", "[integrator][fsal]") {
   IntegratorSettings s;
   s.rel_tol = 1e-8;
