@@ -1,44 +1,64 @@
-// `sadfor bench`: speed and accuracy of the event-driven DOPRI5 core against a fixed-step RK4
-// baseline of matched accuracy, on the nominal design and one thread.
+// `sadfor bench`: speed and accuracy of the event-driven DOPRI5 core on the nominal design and one
+// thread, in accuracy classes of the arming time, against three fixed-step RK4 baselines of matched
+// accuracy: the project's (events root-found on the RK4 step), events at the zero of the guard's
+// chord between step ends, and events taken at the step end after the crossing (the paper's own
+// program).
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
 #include "core/parameters.h"
+#include "core/simulator.h"
 
 namespace sadfor::app {
 
 struct BenchOptions {
-  int repeats = 0;  ///< simulations per timed batch; 0 = chosen so the whole bench takes a few seconds
-  int batches = 5;  ///< timed batches per method; the median batch is reported
+  int repeats = 0;  ///< simulations per timed batch; 0 = chosen from a time budget per method
+  int batches = 5;  ///< timed batches per method (fewer for runs slower than the budget); the median is reported
+  /// Accuracy classes: required |relative error| of the arming time against the reference.
+  std::vector<double> classes{1e-6, 1e-4};
+  /// A baseline's step search stops refining once one run takes longer than this (s): the finest
+  /// step tried is then reported with the accuracy it reached (matched = false when it misses).
+  double max_run_seconds = 2.0;
+};
+
+/// One method timed at its coarsest setting found to meet an accuracy class.
+struct BenchMethod {
+  std::string name;          ///< "dopri5", "rk4_root", "rk4_linear", "rk4_step_end"
+  double setting = 0;        ///< dopri5: rel_tol (abs_tol = 1e-3 rel_tol); RK4: step in tau = omega t
+  double rel_error = 0;      ///< (t - t_ref) / t_ref at that setting
+  bool matched = false;      ///< |rel_error| <= the class (else: the most accurate setting tried)
+  double sims_per_second = 0;
+  long rhs_evals = 0;        ///< right-hand sides of one run at that setting
+  int repeats = 0, batches = 0;  ///< runs per timed batch and timed batches (median reported)
+  double speedup = 0;        ///< DOPRI5's sims/s over this method's (1 for dopri5)
+};
+
+struct BenchClass {
+  double accuracy = 0;
+  std::vector<BenchMethod> methods;  ///< dopri5 first, then the three RK4 baselines
 };
 
 struct BenchReport {
-  double reference_arming_time_s = 0;    ///< DOPRI5 at rel_tol 1e-12, abs_tol 1e-15
-  double sims_per_second = 0;            ///< event-driven core at its default tolerances
-  double arming_time_rel_error = 0;      ///< (t - t_ref) / t_ref of the core at default tolerances
-  double rk4_step = 0;                   ///< chosen RK4 step in dimensionless time tau = omega*t
-  double dopri_rel_tol = 0;              ///< loosest DOPRI5 rel_tol meeting the 1e-6 accuracy target
-  double rk4_sims_per_second = 0;
-  double rk4_arming_time_rel_error = 0;  ///< (t - t_ref) / t_ref of RK4 at rk4_step
-  double speedup = 0;                    ///< sims_per_second / rk4_sims_per_second
-  int repeats = 0;                       ///< simulations per timed batch (both methods)
+  double reference_arming_time_s = 0;  ///< DOPRI5 at rel_tol 1e-12, abs_tol 1e-15
+  std::vector<BenchClass> classes;
 };
 
 /// Runs the benchmark on `nominal` (its model options are overridden per method). Throws
 /// std::runtime_error when the reference run does not arm, since no error can then be measured.
 ///
-/// DOPRI5 tolerance choice: the first of 1e-4, 1e-5, ..., 1e-10 whose arming time is within 1e-6 of
-/// the reference, refined towards the next looser decade by four geometric bisections.
-/// RK4 step choice: starting at 0.2, the step is halved until |rk4 error| <= max(|DOPRI5 error|, 1e-7)
-/// or the step reaches the floor 1e-5 (the floor is tried last), then refined towards the last
-/// inaccurate step by four geometric bisections. So the speedup compares the two methods at the
-/// coarsest settings (to 4-15 %) that meet the same accuracy.
+/// Per class: DOPRI5 at the first of rel_tol 1e-2, 1e-3, ..., 1e-10 whose arming time is within the
+/// class, refined towards the next looser decade by four geometric bisections. Each RK4 baseline
+/// starts at step 0.2 and is halved until it is within the class, the step reaches the floor 1e-6
+/// or a run takes longer than max_run_seconds, then refined towards the last inaccurate step by
+/// four geometric bisections (when it matched). Only runs with status armed count as accurate.
 BenchReport run_bench(const SimulationInput& nominal, const BenchOptions& opt);
 
-/// The report as one JSON object with the BenchReport member names as keys.
+/// The report as one JSON object: reference_arming_time_s and classes, each with accuracy and
+/// methods (the BenchMethod member names as keys).
 nlohmann::json bench_to_json(const BenchReport& r);
 
 /// The report as human-readable lines.

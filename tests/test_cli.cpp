@@ -190,24 +190,41 @@ TEST_CASE("cli: --history writes both CSV files with headers") {
 
 TEST_CASE("cli: bench --json prints exactly the report keys") {
   Scratch s("bench");
-  const Run r = run_sadfor(s, "bench --json --repeats 1");
+  // --max-run-seconds keeps the slow baselines' step searches short (they then report matched false).
+  const Run r = run_sadfor(s, "bench --json --repeats 1 --max-run-seconds 0.05");
   INFO("stderr: " << r.err);
   REQUIRE(r.status == 0);
   const nlohmann::json j = nlohmann::json::parse(r.out);
-  const nlohmann::json::object_t expected_keys = {
-      {"sims_per_second", 0}, {"rk4_sims_per_second", 0}, {"arming_time_rel_error", 0},
-      {"rk4_arming_time_rel_error", 0}, {"speedup", 0}, {"rk4_step", 0},
-      {"reference_arming_time_s", 0}, {"repeats", 0}, {"dopri_rel_tol", 0}};
-  CHECK(j.size() == expected_keys.size());
-  for (const auto& [key, unused] : expected_keys) CHECK(j.contains(key));
-  CHECK(j["repeats"] == 1);
-  // The RK4 step is one of the halvings of 0.2, or the 1e-5 floor.
-  const double step = j["rk4_step"].get<double>();
-  CHECK(step <= 0.2);
-  CHECK(step >= 1e-5);
+  CHECK(j.size() == 2);
   CHECK(j["reference_arming_time_s"].get<double>() > 0);
-  CHECK(j["speedup"].get<double>() ==
-        Approx(j["sims_per_second"].get<double>() / j["rk4_sims_per_second"].get<double>()));
+  REQUIRE(j["classes"].size() == 2);
+  CHECK(j["classes"][0]["accuracy"] == 1e-6);
+  CHECK(j["classes"][1]["accuracy"] == 1e-4);
+  const nlohmann::json::object_t expected_keys = {{"name", 0},     {"setting", 0},         {"rel_error", 0},
+                                                  {"matched", 0},  {"sims_per_second", 0}, {"rhs_evals", 0},
+                                                  {"repeats", 0},  {"batches", 0},         {"speedup", 0}};
+  for (const auto& c : j["classes"]) {
+    const double accuracy = c["accuracy"].get<double>();
+    REQUIRE(c["methods"].size() == 4);
+    const char* names[] = {"dopri5", "rk4_root", "rk4_linear", "rk4_step_end"};
+    for (int i = 0; i < 4; ++i) {
+      const auto& m = c["methods"][i];
+      CHECK(m["name"] == names[i]);
+      CHECK(m.size() == expected_keys.size());
+      for (const auto& [key, unused] : expected_keys) CHECK(m.contains(key));
+      CHECK(m["repeats"] == 1);
+      // A method reported as matched met the class; the speed-up is DOPRI5's rate over its own.
+      if (m["matched"].get<bool>()) CHECK(std::abs(m["rel_error"].get<double>()) <= accuracy);
+      CHECK(m["speedup"].get<double>() ==
+            Approx(c["methods"][0]["sims_per_second"].get<double>() / m["sims_per_second"].get<double>()));
+    }
+    // DOPRI5 and the root-found RK4 reach both classes on the nominal design.
+    CHECK(c["methods"][0]["matched"].get<bool>());
+    CHECK(c["methods"][1]["matched"].get<bool>());
+    const double step = c["methods"][1]["setting"].get<double>();
+    CHECK(step <= 0.2);
+    CHECK(step >= 1e-6);
+  }
 }
 
 // ---- reproducers of the adversarial pass (issue 13) --------------------------------------------
