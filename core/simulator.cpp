@@ -895,8 +895,8 @@ SimulationResult HybridRun::run() {
           const double psi = br_.coupled ? solve_constraint(E, br_.surface, y[0] + br_.tooth * E.pitch).psi : y[2];
           penetration_guard(E, gs.surface, y[0] + gs.tooth * E.pitch, psi, &comp);
         }
-        std::ostringstream os;
         if (br_.coupled) {
+          std::ostringstream os;
           // A second contact while one is held. On a working face the pallet is then caught
           // between two teeth, a lock; on an arm's end face it is a double contact that the model,
           // which resolves one contact at a time, does not follow: the run stops there as a jam.
@@ -914,6 +914,7 @@ SimulationResult HybridRun::run() {
           return done();
         }
         if (comp == 2) {
+          std::ostringstream os;
           os << tooth_name(gs.tooth, E.n_teeth) << " struck the pallet body beyond the far end of the " << describe(gs.surface)
              << " (a lock)";
           finish(res_, RunStatus::Jam, os.str(), tau, y);
