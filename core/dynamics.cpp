@@ -276,11 +276,13 @@ Dynamics evaluate_with(const Model& m, const Branch& br, const Kinematics& kin, 
   // changed T by `change`, the fixed point is within q/(1-q) change of it: the iteration stops when
   // that bound is <= 1e-13 sum T (q < 1/2 is required for the bound; otherwise the plain test
   // change <= 1e-13 sum T).
+  using I2 = long long __attribute__((vector_size(16)));
+  const I2 abs_mask = {0x7fffffffffffffffLL, 0x7fffffffffffffffLL};  // clears the sign bits
   double q = 0;
   for (int j = 0; j < 4; ++j) {
-    double col = 0;
-    for (int i = 0; i < 4; ++i) col += k[i] * (std::abs(sv[j][i][0]) + std::abs(sv[j][i][1]));
-    q = std::max(q, col);
+    V2 col = k[0] * reinterpret_cast<V2>(reinterpret_cast<I2>(sv[j][0]) & abs_mask);
+    for (int i = 1; i < 4; ++i) col += k[i] * reinterpret_cast<V2>(reinterpret_cast<I2>(sv[j][i]) & abs_mask);
+    q = std::max(q, col[0] + col[1]);
   }
   const double err_factor = q < 0.5 ? q / (1.0 - q) : 1.0;
   double Rn[4] = {};

@@ -113,8 +113,14 @@ struct FrozenRhs {
   /// The bearing-friction fixed point starts from the run's previous evaluation (its torques are
   /// those of a nearby state: the previous stage or step), a warm start kept per run, in the memo.
   void rhs(const State& y, State& dy, double) const {
-    const Dynamics d = mode_rhs(*m, br, w, y, dy, last && last->valid ? last->d.T : nullptr);
-    if (last) *last = LastEvaluation{true, y, br, d};
+    if (last == nullptr) {
+      mode_rhs(*m, br, w, y, dy);
+      return;
+    }
+    last->d = mode_rhs(*m, br, w, y, dy, last->valid ? last->d.T : nullptr);
+    last->valid = true;
+    last->y = y;
+    last->br = br;
   }
 };
 
