@@ -11,7 +11,6 @@ and are reported separately). Status columns must match exactly. Every other num
 reported (largest relative difference) but not checked. Exit status 1 when a check fails.
 """
 import csv
-import json
 import math
 import os
 import sys
@@ -50,7 +49,7 @@ def newton_rows(path, header, rows):
     out = set()
     if law != "newton":
         return out
-    cols = [i for i, h in enumerate(header) if h.startswith("restitution") or "e_r=0.3" in h or "e_r = 0.3" in h]
+    cols = [i for i, h in enumerate(header) if h.startswith("restitution")]
     for r, row in enumerate(rows):
         for i in cols:
             x = to_float(row[i]) if i < len(row) else None
@@ -75,8 +74,9 @@ def compare_csv(old, new, tol):
         return False, ["  header differs"]
     header, ro, rn = ro[0], ro[1:], rn[1:]
     if len(ro) != len(rn):
-        lines.append(f"  row count differs: {len(ro)} vs {len(rn)}")
-        ok = False
+        # An optimizer's path (history, front) diverged: rows no longer correspond.
+        lines.append(f"  row count differs: {len(ro)} vs {len(rn)} (rows not compared)")
+        return False, lines
     nrows = newton_rows(old, header, ro)
     ncols = newton_columns(header)
     stats = {}

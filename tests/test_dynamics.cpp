@@ -327,3 +327,45 @@ TEST_CASE("separation force: a lower bound of P with P's sign", "[dynamics][D10]
   INFO("largest T / Tbar " << max_ratio);
   CHECK(max_ratio > 0.5);  // the bound is not vacuous: some torque comes within a factor 2 of it
 }
+
+TEST_CASE("the bearing-friction fixed point does not depend on its start (D8)", "[dynamics][D8]") {
+  // evaluate_from starts the fixed point from given torques (a run passes its previous
+  // evaluation's). Whatever the start (the converged torques, a nearby state's, far-off ones, zero),
+  // it stops within 1e-13 of the torques' sum of the same fixed point, so every output agrees with
+  // the default start to ~1e-12 relative, and the torques are mu_i rho_i |R_i| of the result.
+  const Model m = make_model(SimulationInput{});
+  const double w = 3200 * kRpm;
+  const double k[4] = {m.mu * m.rho1, m.mu * m.rho2, m.mu * m.rho3, m.mu1 * m.rhop};
+  int n = 0;
+  for (const Sample& x : samples(300, 11u)) {
+    const Kinematics kin = kin_of(x, w);
+    const Branch br = consistent_branch(m, x.coupled, x.s, kin);
+    const Dynamics ref = evaluate(m, br, kin, w);
+    Kinematics near = kin;
+    near.phi += 1e-3;
+    near.phidot *= 1.01;
+    const Dynamics d_near = evaluate(m, br, near, w);
+    const double scaled[4] = {3 * ref.T[0], 0.1 * ref.T[1], 2 * ref.T[2], 5 * ref.T[3]};
+    const double zero[4] = {0, 0, 0, 0};
+    const double sumT = ref.T[0] + ref.T[1] + ref.T[2] + ref.T[3];
+    REQUIRE(sumT > 0);
+    CHECK(std::abs(ref.T[0] - k[0] * ref.R1) <= 1e-15 * sumT);
+    CHECK(std::abs(ref.T[3] - k[3] * ref.Rp) <= 1e-15 * sumT);
+    for (const double* start : {static_cast<const double*>(ref.T), static_cast<const double*>(d_near.T),
+                                static_cast<const double*>(scaled), static_cast<const double*>(zero)}) {
+      const Dynamics d = evaluate_from(m, br, kin, w, start);
+      INFO((x.coupled ? to_string(x.s) : "free") << " phi " << x.phi / kDeg);
+      double dT = 0;
+      for (int i = 0; i < 4; ++i) dT += std::abs(d.T[i] - ref.T[i]);
+      CHECK(dT <= 3e-13 * sumT);
+      CHECK(d.phidd == Approx(ref.phidd).epsilon(1e-11).margin(1e-9 * std::abs(ref.phidd) + 1e-12));
+      CHECK(d.Pn == Approx(ref.Pn).epsilon(1e-11).margin(1e-12));
+      CHECK(d.F23 == Approx(ref.F23).epsilon(1e-11));
+      CHECK(d.friction_power == Approx(ref.friction_power).epsilon(1e-10));
+      // Started at the converged torques, one pass confirms them.
+      if (start == ref.T) CHECK(d.iterations <= 2);
+    }
+    ++n;
+  }
+  CHECK(n == 300);
+}
