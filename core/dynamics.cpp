@@ -52,6 +52,13 @@ Model make_model(const SimulationInput& in) {
   m.r_O2 = m.layout.O2.norm();
   m.r_O3 = m.layout.O3.norm();
   m.r_O4 = m.layout.O4.norm();
+  m.inv_N31 = 1.0 / m.N31;
+  m.inv_N32 = 1.0 / m.N32;
+  m.I1r = m.mass.I1 / m.N31;
+  m.I2r = m.mass.I2 / m.N32;
+  m.inv_Ip = 1.0 / m.mass.Ip;
+  m.e_O1 = m.layout.O1 / m.r_O1;
+  m.e_O1p = Eigen::Vector2d(-m.e_O1.y(), m.e_O1.x());
   return m;
 }
 
@@ -82,14 +89,14 @@ Dynamics evaluate_with(const Model& m, const Branch& br, const Kinematics& kin, 
 
   // Rotor: eq. (D1), centrifugal torque about its pivot, and its centre of mass in the plate frame.
   const double th1 = rotor_angle(m, phi);
-  const double th1d = phid / m.N31, th2d = phid / m.N32;
+  const double th1d = phid * m.inv_N31, th2d = phid * m.inv_N32;
   const double R1 = m.r_O1;
   const SinCos sc_th1 = sincos(th1);
   const double s_th1 = sc_th1.s, c_th1 = sc_th1.c;
   d.drive_torque = -B.m1 * w2 * R1 * B.rcr * s_th1;
   const double sr = L.s_rotor;
-  const Vec e1 = L.O1 / R1;
-  const Vec e1p(-e1.y(), e1.x());
+  const Vec& e1 = m.e_O1;
+  const Vec& e1p = m.e_O1p;
   const Vec rcm = B.rcr * (c_th1 * e1 + (sr * s_th1) * e1p);  // at angle s_r*theta1 from the radial
   const Vec f_cf1 = B.m1 * w2 * (L.O1 + rcm);
   const double wb1 = sr * th1d;
@@ -110,7 +117,8 @@ Dynamics evaluate_with(const Model& m, const Branch& br, const Kinematics& kin, 
   const double den2 = m.mesh2.R_b - sg2 * mu * p2.l_d, num2 = m.mesh2.r_b - sg2 * mu * p2.l_p;
   const double arm1 = m.frame1.arm0_driven + p1.x, arm2 = m.frame2.arm0_driven + p2.x;
   // eq. (D3): the train reduced to the wheel coordinate.
-  const double J = B.I3 + num2 * (B.I1 * num1 / (m.N31 * den1 * den2) + B.I2 / (m.N32 * den2));
+  const double inv_den1 = 1.0 / den1, inv_den2 = 1.0 / den2;
+  const double J = B.I3 + num2 * inv_den2 * (m.I1r * num1 * inv_den1 + m.I2r);
 
   // Pallet-wheel contact (coupled motion), escapement frame.
   Surface surf = br.surface;
@@ -164,13 +172,12 @@ Dynamics evaluate_with(const Model& m, const Branch& br, const Kinematics& kin, 
   struct Solution {
     double phidd, psidd, P, F12, F23;
   };
-  const double inv_den1 = 1.0 / den1, inv_den2 = 1.0 / den2;
   const double u1 = num1 * inv_den1, u2 = num2 * inv_den2;
-  const double I1r = B.I1 / m.N31, I2r = B.I2 / m.N32;
+  const double I1r = m.I1r, I2r = m.I2r;
   const double Ip_dpsi = B.Ip * dpsi, ddpsi_phid2 = ddpsi * phid * phid;
   const double rhs2_load = -B.Ip * ddpsi_phid2 + M_pc;
   const double inv_det = br.coupled ? 1.0 / (-J * q_psi + q_phi * Ip_dpsi) : 0.0;
-  const double inv_J = 1.0 / J, inv_Ip = 1.0 / B.Ip;
+  const double inv_J = 1.0 / J, inv_Ip = m.inv_Ip;
   auto solve = [&](double c, double t1, double t2, double t3, double tp) {
     Solution s{};
     const double Mtr = u2 * ((c * Mc - dir * t1) * u1 - dir * t2) - dir * t3;
@@ -201,7 +208,7 @@ Dynamics evaluate_with(const Model& m, const Branch& br, const Kinematics& kin, 
   // its moment on the driven gear.
   const Vec g1 = m.frame1.line + (L.s_gear2 * (-sg1 * mu * p1.l_p) / arm1) * m.frame1.perp;
   const Vec g2 = m.frame2.line + (L.s_wheel * (-sg2 * mu * p2.l_p) / arm2) * m.frame2.perp;
-  const Vec a1 = B.m1 * zcross(sr / m.N31, rcm), ap = B.mp * zcross(sw, rcp);
+  const Vec a1 = B.m1 * zcross(sr * m.inv_N31, rcm), ap = B.mp * zcross(sw, rcp);
   const Vec load1 = -B.m1 * wb1 * wb1 * rcm - f_cf1 - f_cor1, load2 = -B.m2 * w2 * L.O2;
   const Vec load3 = -B.m3 * w2 * L.O3, loadp = -B.mp * wbp * wbp * rcp - f_cfp - f_corp;
   struct Reactions {

@@ -34,6 +34,10 @@ struct Model {
   double sin_pc[4], cos_pc[4]; ///< of psi_c - alpha - arm offset per surface: the centre of mass from theta
   double J_train;              ///< frictionless train inertia reduced to the wheel (I_STOR)
   double r_O1, r_O2, r_O3, r_O4;  ///< distances of the four pivots from the spin axis, m
+  // Per-model constants of the right-hand side, formed once (reciprocals: a multiply per use).
+  double inv_N31, inv_N32;     ///< 1/N31, 1/N32
+  double I1r, I2r, inv_Ip;     ///< I1/N31, I2/N32 (kg m^2), 1/Ip
+  Eigen::Vector2d e_O1, e_O1p; ///< unit vector from the spin axis to the rotor pivot, and it turned +90 deg
 };
 
 Model make_model(const SimulationInput& in);

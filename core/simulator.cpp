@@ -83,12 +83,12 @@ struct GuardSpec {
 /// T_start: where the bearing-friction fixed point starts (see evaluate_from; may be null).
 Dynamics mode_rhs(const Model& m, const Branch& br, double w, const State& y, State& dy, const double* T_start = nullptr) {
   Dynamics d = evaluate_from(m, br, {y[0], y[1] * w, y[2], y[3] * w}, w, T_start);
-  const double w2 = w * w;
+  const double inv_w2 = 1.0 / (w * w);
   dy[0] = y[1];
-  dy[1] = d.phidd / w2;
+  dy[1] = d.phidd * inv_w2;
   dy[2] = br.coupled ? d.dpsi * y[1] : y[3];
-  dy[3] = d.psidd / w2;
-  dy[4] = -d.friction_power / (w2 * w * kEnergyScale);
+  dy[3] = d.psidd * inv_w2;
+  dy[4] = -d.friction_power * inv_w2 / (w * kEnergyScale);
   return d;
 }
 
