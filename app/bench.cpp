@@ -87,7 +87,7 @@ double sims_per_second(const Setup& s, int repeats, int batches) {
 }
 
 /// Coarsest accurate setting of one method for one class, by the search of run_bench.
-Trial search(const SimulationInput& nominal, const Method& m, double accuracy, double reference_s, double max_run_s) {
+Trial search(const SimulationInput& nominal, const Method& m, double accuracy, double reference_s, long max_run_rhs) {
   auto run = [&](double setting) {
     Trial t = trial(setup(nominal, m, setting), reference_s);
     t.setting = setting;
@@ -115,7 +115,7 @@ Trial search(const SimulationInput& nominal, const Method& m, double accuracy, d
     for (double h = kRk4StartStep;; h = std::max(h / 2, kRk4FloorStep)) {
       last = run(h);
       consider(last);
-      if ((found = accurate(last)) || h <= kRk4FloorStep || last.seconds > max_run_s) break;
+      if ((found = accurate(last)) || h <= kRk4FloorStep || 2 * last.rhs_evals > max_run_rhs) break;
       coarser = h;
     }
   }
@@ -152,7 +152,7 @@ BenchReport run_bench(const SimulationInput& nominal, const BenchOptions& opt) {
     BenchClass cls;
     cls.accuracy = accuracy;
     for (const Method& m : kMethods) {
-      const Trial t = search(nominal, m, accuracy, rep.reference_arming_time_s, opt.max_run_seconds);
+      const Trial t = search(nominal, m, accuracy, rep.reference_arming_time_s, opt.max_run_rhs);
       BenchMethod bm;
       bm.name = m.name;
       bm.setting = t.setting;
@@ -219,8 +219,8 @@ std::string bench_to_text(const BenchReport& r) {
     }
   }
   out += "\nsetting: DOPRI5 rel_tol (abs_tol = 1e-3 rel_tol); RK4 step in tau = omega t. matched NO: the\n"
-         "class was not reached within the step floor or the per-run time limit; the most accurate step\n"
-         "tried is timed and its error shown.\n";
+         "class was not reached within the step floor or the per-run limit of right-hand sides\n"
+         "(--max-run-rhs); the most accurate step tried is timed and its error shown.\n";
   return out;
 }
 

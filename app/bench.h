@@ -20,9 +20,11 @@ struct BenchOptions {
   int batches = 5;  ///< timed batches per method (fewer for runs slower than the budget); the median is reported
   /// Accuracy classes: required |relative error| of the arming time against the reference.
   std::vector<double> classes{1e-6, 1e-4};
-  /// A baseline's step search stops refining once one run takes longer than this (s): the finest
-  /// step tried is then reported with the accuracy it reached (matched = false when it misses).
-  double max_run_seconds = 2.0;
+  /// A baseline's step search stops halving once one run takes more right-hand sides than half
+  /// this (the next halving would double them): the finest step tried is then reported with the
+  /// accuracy it reached (matched = false when it misses). A count, not a time, so that the
+  /// bench's choices are the same on every machine.
+  long max_run_rhs = 4000000;
 };
 
 /// One method timed at its coarsest setting found to meet an accuracy class.
@@ -53,7 +55,7 @@ struct BenchReport {
 /// Per class: DOPRI5 at the first of rel_tol 1e-2, 1e-3, ..., 1e-10 whose arming time is within the
 /// class, refined towards the next looser decade by four geometric bisections. Each RK4 baseline
 /// starts at step 0.2 and is halved until it is within the class, the step reaches the floor 1e-6
-/// or a run takes longer than max_run_seconds, then refined towards the last inaccurate step by
+/// or a run takes more than max_run_rhs / 2 right-hand sides, then refined towards the last inaccurate step by
 /// four geometric bisections (when it matched). Only runs with status armed count as accurate.
 BenchReport run_bench(const SimulationInput& nominal, const BenchOptions& opt);
 

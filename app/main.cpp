@@ -104,7 +104,7 @@ struct BenchArgs {
   int repeats = 0;  ///< 0 = automatic (core bench), 1 (study bench)
   std::vector<std::string> studies;  ///< --study FILE...: time whole studies on 1 and N threads instead
   int threads = 2;
-  double max_run_seconds = 2.0;
+  long max_run_rhs = 4000000;
 };
 
 int run_bench_command(const BenchArgs& args) {
@@ -115,7 +115,7 @@ int run_bench_command(const BenchArgs& args) {
   }
   BenchOptions opt;
   opt.repeats = args.repeats;
-  opt.max_run_seconds = args.max_run_seconds;
+  opt.max_run_rhs = args.max_run_rhs;
   const BenchReport report = run_bench(checked_input(default_input_json()), opt);
   print(args.json ? dump(bench_to_json(report)) + "\n" : bench_to_text(report));
   return 0;
@@ -128,8 +128,9 @@ Command add_bench_command(CLI::App& app) {
   sub->add_option("--repeats", args->repeats,
                   "Simulations per timed batch (default: automatic); with --study, timed runs per thread count (default 1)")
       ->check(CLI::PositiveNumber);
-  sub->add_option("--max-run-seconds", args->max_run_seconds,
-                  "Stop refining an RK4 baseline's step once one run takes longer (default 2 s)")
+  sub->add_option("--max-run-rhs", args->max_run_rhs,
+                  "Stop halving an RK4 baseline's step once one run takes more than half this many right-hand "
+                  "sides (default 4000000)")
       ->check(CLI::PositiveNumber);
   sub->add_option("--study", args->studies, "Time these study files on 1 thread and on --threads threads");
   sub->add_option("--threads", args->threads, "Threads of the parallel study run (default 2)")->check(CLI::Range(2, 256));

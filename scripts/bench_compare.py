@@ -6,7 +6,7 @@ usage: scripts/bench_compare.py OLD_SADFOR NEW_SADFOR [--rounds N] [--studies DI
 1. Nominal runs per second at the 1e-6 accuracy class: `sadfor bench --json` of each binary, the two
    interleaved (old, new, old, new, ...) N rounds so a drift in the machine's load hits both alike.
    The old bench reports the class as its top-level sims_per_second; the new one as the dopri5 entry
-   of its 1e-6 class (run with --max-run-seconds 0.05: only DOPRI5 is compared here).
+   of its 1e-6 class (run with --max-run-rhs 200000: only DOPRI5 is compared here).
 2. Figures 5 + 6 on 2 threads: wall time of `sadfor study figure5.json` plus figure6.json of each
    binary, interleaved the same way, outputs in a temporary directory.
 3. Instructions of one nominal run (rel_tol 1e-5, abs_tol 1e-8) under callgrind, simulate() only
@@ -25,7 +25,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 
 
 def bench_rate(binary, new):
-    cmd = [binary, "bench", "--json"] + (["--max-run-seconds", "0.05"] if new else [])
+    cmd = [binary, "bench", "--json"] + (["--max-run-rhs", "200000"] if new else [])
     out = json.loads(subprocess.run(cmd, check=True, capture_output=True, text=True).stdout)
     if "classes" in out:
         for c in out["classes"]:

@@ -190,8 +190,9 @@ TEST_CASE("cli: --history writes both CSV files with headers") {
 
 TEST_CASE("cli: bench --json prints exactly the report keys") {
   Scratch s("bench");
-  // --max-run-seconds keeps the slow baselines' step searches short (they then report matched false).
-  const Run r = run_sadfor(s, "bench --json --repeats 1 --max-run-seconds 0.05");
+  // --max-run-rhs keeps the slow baselines' step searches short (they then report matched false);
+  // the root-found RK4 needs about 30000 right-hand sides a run and is not cut.
+  const Run r = run_sadfor(s, "bench --json --repeats 1 --max-run-rhs 200000");
   INFO("stderr: " << r.err);
   REQUIRE(r.status == 0);
   const nlohmann::json j = nlohmann::json::parse(r.out);
