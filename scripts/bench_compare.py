@@ -7,14 +7,16 @@ usage: scripts/bench_compare.py OLD_SADFOR NEW_SADFOR [--rounds N] [--studies DI
    interleaved (old, new, old, new, ...) N rounds so a drift in the machine's load hits both alike.
    The old bench reports the class as its top-level sims_per_second; the new one as the dopri5 entry
    of its 1e-6 class (run with --max-run-rhs 200000: only DOPRI5 is compared here).
-2. Figures 5 + 6 on 2 threads: wall time of `sadfor study figure5.json` plus figure6.json of each
-   binary, interleaved the same way, outputs in a temporary directory.
+2. Figures 5 + 6 on 2 threads: wall time and CPU time (user + system) of `sadfor study
+   figure5.json` plus figure6.json of each binary, interleaved the same way, outputs in a
+   temporary directory.
 3. Instructions of one nominal run (rel_tol 1e-5, abs_tol 1e-8) under callgrind, simulate() only
    (scripts/profile_nominal.sh), deterministic.
 Prints medians, the new/old ratios and the individual samples.
 """
 import json
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -36,13 +38,19 @@ def bench_rate(binary, new):
     return out["sims_per_second"], out["dopri_rel_tol"], out["arming_time_rel_error"]
 
 
+def children_cpu():
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
 def figures_time(binary, studies):
+    """Wall time and CPU time (user + system of the child processes) of Figures 5 + 6 on 2 threads."""
     with tempfile.TemporaryDirectory() as tmp:
-        start = time.monotonic()
+        start, cpu0 = time.monotonic(), children_cpu()
         for name in ("figure5", "figure6"):
             subprocess.run([binary, "study", os.path.join(studies, name + ".json"), "--out", os.path.join(tmp, name),
                             "--threads", "2", "--quiet"], check=True, capture_output=True)
-        return time.monotonic() - start
+        return time.monotonic() - start, children_cpu() - cpu0
 
 
 def callgrind(binary):
@@ -67,13 +75,16 @@ def main():
     rates = {"old": [], "new": []}
     tols = {}
     figs = {"old": [], "new": []}
+    cpus = {"old": [], "new": []}
     for _ in range(rounds):
         for tag, binary in (("old", old), ("new", new)):
             r, tol, err = bench_rate(binary, tag == "new")
             rates[tag].append(r)
             tols[tag] = (tol, err)
         for tag, binary in (("old", old), ("new", new)):
-            figs[tag].append(figures_time(binary, studies))
+            wall, cpu = figures_time(binary, studies)
+            figs[tag].append(wall)
+            cpus[tag].append(cpu)
     mo, mn = statistics.median(rates["old"]), statistics.median(rates["new"])
     print(f"nominal runs/s at the 1e-6 class (median of {rounds}, interleaved):")
     print(f"  old {mo:.4g} (rel_tol {tols['old'][0]:.4g}, error {tols['old'][1]:+.3g}) samples {[round(x, 1) for x in rates['old']]}")
@@ -84,6 +95,11 @@ def main():
     print(f"  old {fo:.3f} samples {[round(x, 2) for x in figs['old']]}")
     print(f"  new {fn:.3f} samples {[round(x, 2) for x in figs['new']]}")
     print(f"  old/new {fo / fn:.3f}")
+    co_, cn_ = statistics.median(cpus["old"]), statistics.median(cpus["new"])
+    print(f"figures 5 + 6, CPU s (user + system, both threads; less sensitive to other jobs than wall time):")
+    print(f"  old {co_:.3f} samples {[round(x, 2) for x in cpus['old']]}")
+    print(f"  new {cn_:.3f} samples {[round(x, 2) for x in cpus['new']]}")
+    print(f"  old/new {co_ / cn_:.3f}")
     if not skip_cg:
         co, cn = callgrind(old), callgrind(new)
         print("instructions of one nominal run (callgrind, simulate(), rel_tol 1e-5, abs_tol 1e-8):")
