@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "core/trig.h"
 #include "core/units.h"
 
 namespace sadfor {
@@ -51,6 +52,13 @@ Model make_model(const SimulationInput& in) {
   m.r_O2 = m.layout.O2.norm();
   m.r_O3 = m.layout.O3.norm();
   m.r_O4 = m.layout.O4.norm();
+  m.inv_N31 = 1.0 / m.N31;
+  m.inv_N32 = 1.0 / m.N32;
+  m.I1r = m.mass.I1 / m.N31;
+  m.I2r = m.mass.I2 / m.N32;
+  m.inv_Ip = 1.0 / m.mass.Ip;
+  m.e_O1 = m.layout.O1 / m.r_O1;
+  m.e_O1p = Eigen::Vector2d(-m.e_O1.y(), m.e_O1.x());
   return m;
 }
 
@@ -70,7 +78,7 @@ void freeze_mesh_branch(const Model& m, Branch& br, double phi) {
 namespace {
 
 Dynamics evaluate_with(const Model& m, const Branch& br, const Kinematics& kin, double w, const Constraint* pre,
-                       bool bound_only = false, double* torque_bounds = nullptr) {
+                       const double* T_start = nullptr, bool bound_only = false, double* torque_bounds = nullptr) {
   const BodyMasses& B = m.mass;
   const PlateLayout& L = m.layout;
   const EscapementGeometry& E = m.esc;
@@ -81,13 +89,14 @@ Dynamics evaluate_with(const Model& m, const Branch& br, const Kinematics& kin, 
 
   // Rotor: eq. (D1), centrifugal torque about its pivot, and its centre of mass in the plate frame.
   const double th1 = rotor_angle(m, phi);
-  const double th1d = phid / m.N31, th2d = phid / m.N32;
+  const double th1d = phid * m.inv_N31, th2d = phid * m.inv_N32;
   const double R1 = m.r_O1;
-  const double s_th1 = std::sin(th1), c_th1 = std::cos(th1);
+  const SinCos sc_th1 = sincos(th1);
+  const double s_th1 = sc_th1.s, c_th1 = sc_th1.c;
   d.drive_torque = -B.m1 * w2 * R1 * B.rcr * s_th1;
   const double sr = L.s_rotor;
-  const Vec e1 = L.O1 / R1;
-  const Vec e1p(-e1.y(), e1.x());
+  const Vec& e1 = m.e_O1;
+  const Vec& e1p = m.e_O1p;
   const Vec rcm = B.rcr * (c_th1 * e1 + (sr * s_th1) * e1p);  // at angle s_r*theta1 from the radial
   const Vec f_cf1 = B.m1 * w2 * (L.O1 + rcm);
   const double wb1 = sr * th1d;
@@ -108,7 +117,8 @@ Dynamics evaluate_with(const Model& m, const Branch& br, const Kinematics& kin, 
   const double den2 = m.mesh2.R_b - sg2 * mu * p2.l_d, num2 = m.mesh2.r_b - sg2 * mu * p2.l_p;
   const double arm1 = m.frame1.arm0_driven + p1.x, arm2 = m.frame2.arm0_driven + p2.x;
   // eq. (D3): the train reduced to the wheel coordinate.
-  const double J = B.I3 + num2 * (B.I1 * num1 / (m.N31 * den1 * den2) + B.I2 / (m.N32 * den2));
+  const double inv_den1 = 1.0 / den1, inv_den2 = 1.0 / den2;
+  const double J = B.I3 + num2 * inv_den2 * (m.I1r * num1 * inv_den1 + m.I2r);
 
   // Pallet-wheel contact (coupled motion), escapement frame.
   Surface surf = br.surface;
@@ -139,8 +149,15 @@ Dynamics evaluate_with(const Model& m, const Branch& br, const Kinematics& kin, 
   Vec rcp(0, 0);
   if (B.rcp > 0) {
     const int si = static_cast<int>(surf);
-    const double c_pc = br.coupled ? sc.cos_theta * m.cos_pc[si] - sc.sin_theta * m.sin_pc[si] : std::cos(kin.psi + m.psi_c);
-    const double s_pc = br.coupled ? sc.sin_theta * m.cos_pc[si] + sc.cos_theta * m.sin_pc[si] : std::sin(kin.psi + m.psi_c);
+    double c_pc, s_pc;
+    if (br.coupled) {
+      c_pc = sc.cos_theta * m.cos_pc[si] - sc.sin_theta * m.sin_pc[si];
+      s_pc = sc.sin_theta * m.cos_pc[si] + sc.cos_theta * m.sin_pc[si];
+    } else {
+      const SinCos e = sincos(kin.psi + m.psi_c);
+      c_pc = e.c;
+      s_pc = e.s;
+    }
     rcp = L.to_plate(B.rcp * c_pc, B.rcp * s_pc);
   }
   const double M_pc = sw * B.mp * w2 * cross(rcp, L.O4);  // eq. (D7), centrifugal torque on the pallet
@@ -155,13 +172,12 @@ Dynamics evaluate_with(const Model& m, const Branch& br, const Kinematics& kin, 
   struct Solution {
     double phidd, psidd, P, F12, F23;
   };
-  const double inv_den1 = 1.0 / den1, inv_den2 = 1.0 / den2;
   const double u1 = num1 * inv_den1, u2 = num2 * inv_den2;
-  const double I1r = B.I1 / m.N31, I2r = B.I2 / m.N32;
+  const double I1r = m.I1r, I2r = m.I2r;
   const double Ip_dpsi = B.Ip * dpsi, ddpsi_phid2 = ddpsi * phid * phid;
   const double rhs2_load = -B.Ip * ddpsi_phid2 + M_pc;
   const double inv_det = br.coupled ? 1.0 / (-J * q_psi + q_phi * Ip_dpsi) : 0.0;
-  const double inv_J = 1.0 / J, inv_Ip = 1.0 / B.Ip;
+  const double inv_J = 1.0 / J, inv_Ip = m.inv_Ip;
   auto solve = [&](double c, double t1, double t2, double t3, double tp) {
     Solution s{};
     const double Mtr = u2 * ((c * Mc - dir * t1) * u1 - dir * t2) - dir * t3;
@@ -192,7 +208,7 @@ Dynamics evaluate_with(const Model& m, const Branch& br, const Kinematics& kin, 
   // its moment on the driven gear.
   const Vec g1 = m.frame1.line + (L.s_gear2 * (-sg1 * mu * p1.l_p) / arm1) * m.frame1.perp;
   const Vec g2 = m.frame2.line + (L.s_wheel * (-sg2 * mu * p2.l_p) / arm2) * m.frame2.perp;
-  const Vec a1 = B.m1 * zcross(sr / m.N31, rcm), ap = B.mp * zcross(sw, rcp);
+  const Vec a1 = B.m1 * zcross(sr * m.inv_N31, rcm), ap = B.mp * zcross(sw, rcp);
   const Vec load1 = -B.m1 * wb1 * wb1 * rcm - f_cf1 - f_cor1, load2 = -B.m2 * w2 * L.O2;
   const Vec load3 = -B.m3 * w2 * L.O3, loadp = -B.mp * wbp * wbp * rcp - f_cfp - f_corp;
   struct Reactions {
@@ -243,25 +259,47 @@ Dynamics evaluate_with(const Model& m, const Branch& br, const Kinematics& kin, 
       }
     }
   }
-  double T[4] = {k[0] * f_cf1.norm(), k[1] * B.m2 * w2 * m.r_O2, k[2] * B.m3 * w2 * m.r_O3, k[3] * f_cfp.norm()};
-  // Components by body (structure of arrays), so the four reactions of an iteration vectorise.
-  double r0x[4], r0y[4], sx[4][4], sy[4][4];
-  for (int i = 0; i < 4; ++i) {
-    r0x[i] = R0.r[i].x();
-    r0y[i] = R0.r[i].y();
-    for (int j = 0; j < 4; ++j) {
-      sx[j][i] = S[j].r[i].x();
-      sy[j][i] = S[j].r[i].y();
-    }
+  // Start: the caller's torques (a run passes those of its previous evaluation, a state close to
+  // this one, so only the change has to be contracted away), else the torques of the centrifugal
+  // loads alone.
+  double T[4];
+  if (T_start != nullptr) {
+    for (int i = 0; i < 4; ++i) T[i] = T_start[i];
+  } else {
+    T[0] = k[0] * f_cf1.norm();
+    T[1] = k[1] * B.m2 * w2 * m.r_O2;
+    T[2] = k[2] * B.m3 * w2 * m.r_O3;
+    T[3] = k[3] * f_cfp.norm();
   }
+  // Reactions as (x, y) pairs (two-lane vectors: one multiply-add per term and lane pair).
+  using V2 = double __attribute__((vector_size(16)));
+  V2 r0[4], sv[4][4];
+  for (int i = 0; i < 4; ++i) {
+    r0[i] = V2{R0.r[i].x(), R0.r[i].y()};
+    for (int j = 0; j < 4; ++j) sv[j][i] = V2{S[j].r[i].x(), S[j].r[i].y()};
+  }
+  // Contraction factor of the map T -> k |R0 + S T| in the 1-norm (D8): |dT_i| <= k_i sum_j
+  // |S_ij| |dT_j|, so q = max_j sum_i k_i |S_ij| (with |v| <= |v_x| + |v_y|). After a pass that
+  // changed T by `change`, the fixed point is within q/(1-q) change of it: the iteration stops when
+  // that bound is <= 1e-13 sum T (q < 1/2 is required for the bound; otherwise the plain test
+  // change <= 1e-13 sum T).
+  using I2 = long long __attribute__((vector_size(16)));
+  const I2 abs_mask = {0x7fffffffffffffffLL, 0x7fffffffffffffffLL};  // clears the sign bits
+  double q = 0;
+  for (int j = 0; j < 4; ++j) {
+    V2 col = k[0] * reinterpret_cast<V2>(reinterpret_cast<I2>(sv[j][0]) & abs_mask);
+    for (int i = 1; i < 4; ++i) col += k[i] * reinterpret_cast<V2>(reinterpret_cast<I2>(sv[j][i]) & abs_mask);
+    q = std::max(q, col[0] + col[1]);
+  }
+  const double err_factor = q < 0.5 ? q / (1.0 - q) : 1.0;
   double Rn[4] = {};
   for (int it = 0; it < 40; ++it) {
     double change = 0, scale = 0;
     double Tn[4];
     for (int i = 0; i < 4; ++i) {
-      const double rx = r0x[i] + (T[0] * sx[0][i] + T[1] * sx[1][i]) + (T[2] * sx[2][i] + T[3] * sx[3][i]);
-      const double ry = r0y[i] + (T[0] * sy[0][i] + T[1] * sy[1][i]) + (T[2] * sy[2][i] + T[3] * sy[3][i]);
-      Rn[i] = std::sqrt(rx * rx + ry * ry);
+      const V2 r = r0[i] + (T[0] * sv[0][i] + T[1] * sv[1][i]) + (T[2] * sv[2][i] + T[3] * sv[3][i]);
+      const V2 r2 = r * r;
+      Rn[i] = std::sqrt(r2[0] + r2[1]);
     }
     for (int i = 0; i < 4; ++i) {
       Tn[i] = k[i] * Rn[i];
@@ -270,7 +308,7 @@ Dynamics evaluate_with(const Model& m, const Branch& br, const Kinematics& kin, 
     }
     for (int i = 0; i < 4; ++i) T[i] = Tn[i];
     d.iterations = it + 1;
-    if (change <= 1e-13 * scale || scale == 0.0) break;
+    if (err_factor * change <= 1e-13 * scale || scale == 0.0) break;
   }
   const double T1 = T[0], T2 = T[1], T3 = T[2], Tp = T[3];
   // Final pass with the converged friction torques, so forces, accelerations and powers agree.
@@ -286,6 +324,7 @@ Dynamics evaluate_with(const Model& m, const Branch& br, const Kinematics& kin, 
   d.R2 = Rn[1];
   d.R3 = Rn[2];
   d.Rp = Rn[3];
+  for (int i = 0; i < 4; ++i) d.T[i] = T[i];
   // Power of every friction term (eq. (D9)); <= 0 by construction of the signs.
   const double pw_mesh = sg1 * mu * F12 * (p1.l_d * th1d - p1.l_p * th2d) + sg2 * mu * F23 * (p2.l_d * th2d - p2.l_p * phid);
   const double pw_bear = -dir * (T1 * th1d + T2 * th2d + T3 * phid) - (br.coupled || br.dir_pallet != 0 ? dirp * Tp * psid : 0.0);
@@ -304,9 +343,13 @@ Dynamics evaluate(const Model& m, const Branch& br, const Kinematics& kin, doubl
   return evaluate_with(m, br, kin, w, &c);
 }
 
+Dynamics evaluate_from(const Model& m, const Branch& br, const Kinematics& kin, double w, const double* T_start) {
+  return evaluate_with(m, br, kin, w, nullptr, T_start);
+}
+
 double separation_force(const Model& m, const Branch& br, const Kinematics& kin, double w, const Constraint& c,
                         bool* is_bound, double* torque_bounds) {
-  const Dynamics d = evaluate_with(m, br, kin, w, &c, true, torque_bounds);
+  const Dynamics d = evaluate_with(m, br, kin, w, &c, nullptr, true, torque_bounds);
   if (is_bound) *is_bound = d.pn_is_bound;
   return d.Pn;
 }

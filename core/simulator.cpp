@@ -10,6 +10,7 @@
 #include "core/impact.h"
 #include "core/integrator.h"
 #include "core/rebound.h"
+#include "core/trig.h"
 #include "core/units.h"
 
 namespace sadfor {
@@ -79,14 +80,15 @@ struct GuardSpec {
 };
 
 /// Right-hand side of one mode in dimensionless time tau = omega t (rates divided by omega).
-Dynamics mode_rhs(const Model& m, const Branch& br, double w, const State& y, State& dy) {
-  Dynamics d = evaluate(m, br, {y[0], y[1] * w, y[2], y[3] * w}, w);
-  const double w2 = w * w;
+/// T_start: where the bearing-friction fixed point starts (see evaluate_from; may be null).
+Dynamics mode_rhs(const Model& m, const Branch& br, double w, const State& y, State& dy, const double* T_start = nullptr) {
+  Dynamics d = evaluate_from(m, br, {y[0], y[1] * w, y[2], y[3] * w}, w, T_start);
+  const double inv_w2 = 1.0 / (w * w);
   dy[0] = y[1];
-  dy[1] = d.phidd / w2;
+  dy[1] = d.phidd * inv_w2;
   dy[2] = br.coupled ? d.dpsi * y[1] : y[3];
-  dy[3] = d.psidd / w2;
-  dy[4] = -d.friction_power / (w2 * w * kEnergyScale);
+  dy[3] = d.psidd * inv_w2;
+  dy[4] = -d.friction_power * inv_w2 / (w * kEnergyScale);
   return d;
 }
 
@@ -108,9 +110,17 @@ struct FrozenRhs {
   Branch br;
   double w;
   LastEvaluation* last = nullptr;  ///< where each evaluation is recorded (may be null)
+  /// The bearing-friction fixed point starts from the run's previous evaluation (its torques are
+  /// those of a nearby state: the previous stage or step), a warm start kept per run, in the memo.
   void rhs(const State& y, State& dy, double) const {
-    const Dynamics d = mode_rhs(*m, br, w, y, dy);
-    if (last) *last = LastEvaluation{true, y, br, d};
+    if (last == nullptr) {
+      mode_rhs(*m, br, w, y, dy);
+      return;
+    }
+    last->d = mode_rhs(*m, br, w, y, dy, last->valid ? last->d.T : nullptr);
+    last->valid = true;
+    last->y = y;
+    last->br = br;
   }
 };
 
@@ -126,7 +136,9 @@ struct ModeSystem {
   std::array<GuardSpec, kMaxGuards> g{};
   const double* tooth_cos = nullptr;  ///< cos(j*pitch), j = 0..N-1
   const double* tooth_sin = nullptr;
-  LastEvaluation* last = nullptr;  ///< handed to each step's FrozenRhs (a memo, see LastEvaluation)
+  /// Handed to each step's FrozenRhs (a memo, see LastEvaluation); the Separation guard reads it at
+  /// step ends.
+  LastEvaluation* last = nullptr;
 
   void add(GuardKind k, Crossing c, int mesh = 0, Surface s = Surface::Entrance, int tooth = 0) {
     const int N = m->esc.n_teeth;
@@ -144,14 +156,24 @@ struct ModeSystem {
   }
 
   /// Largest step from y (docs/model.md 11, sampling): between two guard samples (a third of a
-  /// step) no tooth tip may move relative to the pallet by more than a quarter of the shorter
-  /// working face, so that no tip can pass through an arm's solid between samples. The tip's
-  /// speed relative to the pallet, per omega, is at most b |phi'| + (a + b) |psi'|.
-  double step_bound(const State& y) const {
+  /// step, with the two interior samples of guard_samples) no tooth tip may move relative to the
+  /// pallet by more than a quarter of the shorter working face, so that no tip can pass through an
+  /// arm's solid between samples.
+  double step_bound(const State& y) const { return 3.0 * sample_travel_bound(y); }
+
+  /// Interior guard samples a step of length h from y needs (the integrator takes at most the two of
+  /// its settings): one where the half step keeps the quarter-face travel bound of step_bound, two
+  /// otherwise. Both grids bound the travel between samples by the same quarter face.
+  int guard_samples(const State& y, double h) const { return h <= 2.0 * sample_travel_bound(y) ? 1 : 2; }
+
+  /// The time (per omega) in which a tooth tip moves by a quarter of the shorter working face
+  /// relative to the pallet, at the rates of y: the tip's speed relative to the pallet, per omega,
+  /// is at most b |phi'| + (a + b) |psi'|.
+  double sample_travel_bound(const State& y) const {
     const EscapementGeometry& E = m->esc;
     const double speed = E.b * std::abs(y[1]) + (E.a + E.b) * std::abs(y[3]);
     const double travel = 0.25 * std::min(E.face_en, E.face_ex);
-    return speed > 0 ? 3.0 * travel / speed : std::numeric_limits<double>::infinity();
+    return speed > 0 ? travel / speed : std::numeric_limits<double>::infinity();
   }
 
   int num_guards() const { return n; }
@@ -168,8 +190,9 @@ struct ModeSystem {
   Shared shared(const State& y) const {
     const EscapementGeometry& E = m->esc;
     Shared sh;
-    sh.sp = std::sin(y[0]);
-    sh.cp = std::cos(y[0]);
+    const SinCos p = sincos(y[0]);
+    sh.sp = p.s;
+    sh.cp = p.c;
     // One working-face direction from the constraint (coupled: the engaged surface's arm) or from
     // psi (free: the entrance face), the other from it by angle addition.
     const Surface s0 = br.coupled ? arm_of(br.surface) : Surface::Entrance;
@@ -189,8 +212,9 @@ struct ModeSystem {
       }
     } else {
       const double th = y[2] + E.arm_offset(s0) + E.alpha(s0);
-      sh.st[i0] = std::sin(th);
-      sh.ct[i0] = std::cos(th);
+      const SinCos t = sincos(th);
+      sh.st[i0] = t.s;
+      sh.ct[i0] = t.c;
     }
     other_surface_direction(E, s0, sh.st[i0], sh.ct[i0], sh.st[i1], sh.ct[i1]);
     return sh;
@@ -235,8 +259,16 @@ struct ModeSystem {
       case GuardKind::FaceEnd: return k.g / E.b;
       case GuardKind::FaceFar: return (k.g - E.face_length(br.surface)) / E.b;
       case GuardKind::Separation: {
-        // Sign-exact and cheap where the contact is clearly compressive (D10).
-        return separation_force(*m, br, kin(y), w, sh.c) / (w * w * m->mass.mp * m->r_O4);
+        // At a step end the step's last stage evaluated the full dynamics at this very state (DOPRI5
+        // is first-same-as-last): its normal force is P itself. Elsewhere the bound (D10), sign-exact
+        // and cheap where the contact is clearly compressive.
+        const double scale = 1.0 / (w * w * m->mass.mp * m->r_O4);
+        if (last != nullptr && last->valid && last->y == y) {
+          Branch b = br;
+          freeze_mesh_branch(*m, b, y[0]);
+          if (b == last->br) return last->d.Pn * scale;
+        }
+        return separation_force(*m, br, kin(y), w, sh.c) * scale;
       }
       case GuardKind::SlideFlip: return (k.Bw + sh.c.dpsi * k.Cp) / E.b;
       case GuardKind::LeverFlip: return k.A / E.b;
@@ -324,7 +356,7 @@ class HybridRun {
  public:
   HybridRun(const SimulationInput& in, const RunOptions& opt)
       : in_(in), opt_(opt), m_(make_model(in)), w_(in.launch.spin_rpm * units::rpm),
-        integ_(settings(in.model)) {
+        integ_(settings(in.model, opt.rk4_events)) {
     for (int j = 0; j < m_.esc.n_teeth; ++j) {
       tooth_cos_.push_back(std::cos(j * m_.esc.pitch));
       tooth_sin_.push_back(std::sin(j * m_.esc.pitch));
@@ -334,23 +366,31 @@ class HybridRun {
   SimulationResult run();
 
  private:
-  static IntegratorSettings settings(const ModelOptions& mo) {
+  static IntegratorSettings settings(const ModelOptions& mo, Rk4EventLocation rk4_events) {
     IntegratorSettings s;
+    switch (rk4_events) {
+      case Rk4EventLocation::RootFind: s.rk4_events = IntegratorSettings::Rk4Events::RootFind; break;
+      case Rk4EventLocation::Linear: s.rk4_events = IntegratorSettings::Rk4Events::Linear; break;
+      case Rk4EventLocation::StepEnd: s.rk4_events = IntegratorSettings::Rk4Events::StepEnd; break;
+    }
     s.method = mo.integrator == "rk4" ? IntegratorSettings::Method::RK4 : IntegratorSettings::Method::DormandPrince;
     s.rel_tol = mo.rel_tol;
     s.abs_tol = mo.abs_tol;
     s.rk4_step = mo.rk4_step;
     s.max_step = 0.25;
     s.initial_step = 1e-3;
-    // Two interior samples per step: a step spans a fraction of a phase, so a guard that crosses
-    // twice inside one step does so in different thirds of it (tested in test_integrator).
+    // At most two interior samples per step (ModeSystem::guard_samples: one where the half step
+    // already keeps the travel between samples below a quarter face, see step_bound).
     s.samples_per_step = 2;
     return s;
   }
 
   ModeSystem make_system(const State& y) const;
   Kinematics kin(const State& y) const { return {y[0], y[1] * w_, y[2], y[3] * w_}; }
-  Dynamics eval(const Branch& br, const State& y) const { return evaluate(m_, br, kin(y), w_); }
+  /// The dynamics at y, the bearing friction warm-started from the run's last evaluation.
+  Dynamics eval(const Branch& br, const State& y) const {
+    return evaluate_from(m_, br, kin(y), w_, last_.valid ? last_.d.T : nullptr);
+  }
   /// Direction the train takes from rest (phidot = 0): +1, -1, or 0 when friction holds it.
   int start_direction(Branch br, const State& y) const;
   int pallet_start_direction(Branch br, const State& y) const;
@@ -495,7 +535,7 @@ void HybridRun::observe(double tau, const State& y) {
   // the recorded step-end evaluation is the very result it would return.
   Branch br = br_;
   freeze_mesh_branch(m_, br, y[0]);
-  const Dynamics d = last_.valid && last_.y == y && last_.br == br ? last_.d : evaluate(m_, br, kin(y), w_);
+  const Dynamics d = last_.valid && last_.y == y && last_.br == br ? last_.d : eval(br, y);
   res_.max_F12_N = std::max(res_.max_F12_N, d.F12);
   res_.max_F23_N = std::max(res_.max_F23_N, d.F23);
   res_.max_Pn_N = std::max(res_.max_Pn_N, d.Pn);
@@ -742,6 +782,9 @@ SimulationResult HybridRun::run() {
   // the post-crossing side of a 1e-13 bracket, so about 1e-13 b); anything beyond 100 times the
   // integrator's tolerances (within [1e-9, 1e-6] b) is a contact the event detection lost.
   pen_tol_ = E.b * std::clamp(100.0 * (in_.model.rel_tol + in_.model.abs_tol), 1e-9, 1e-6);
+  // The bench's weaker RK4 baselines see a crossing only at the step end after it (RunOptions).
+  if (in_.model.integrator == "rk4" && opt_.rk4_events != Rk4EventLocation::RootFind)
+    pen_tol_ = std::max(pen_tol_, 10.0 * in_.model.rk4_step * E.b);
   const double tau_end = in_.model.max_revolutions * 2.0 * pi;
   auto obs = [this](double t, const State& s) { observe(t, s); };
   auto done = [this]() {
@@ -858,8 +901,8 @@ SimulationResult HybridRun::run() {
           const double psi = br_.coupled ? solve_constraint(E, br_.surface, y[0] + br_.tooth * E.pitch).psi : y[2];
           penetration_guard(E, gs.surface, y[0] + gs.tooth * E.pitch, psi, &comp);
         }
-        std::ostringstream os;
         if (br_.coupled) {
+          std::ostringstream os;
           // A second contact while one is held. On a working face the pallet is then caught
           // between two teeth, a lock; on an arm's end face it is a double contact that the model,
           // which resolves one contact at a time, does not follow: the run stops there as a jam.
@@ -877,6 +920,7 @@ SimulationResult HybridRun::run() {
           return done();
         }
         if (comp == 2) {
+          std::ostringstream os;
           os << tooth_name(gs.tooth, E.n_teeth) << " struck the pallet body beyond the far end of the " << describe(gs.surface)
              << " (a lock)";
           finish(res_, RunStatus::Jam, os.str(), tau, y);
