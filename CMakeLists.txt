@@ -53,6 +53,16 @@ add_library(sadfor_app STATIC ${SADFOR_APP_LIB_SOURCES})
 target_link_libraries(sadfor_app PUBLIC sadfor_core sadfor_optimizer nlohmann_json::nlohmann_json CLI11::CLI11)
 target_compile_options(sadfor_app PRIVATE -Wall -Wextra)
 
+# The version and the git revision the tree was configured from, for `sadfor --version` and every
+# output's metadata (app/version.cpp only, so a new revision rebuilds one file).
+execute_process(COMMAND git -C ${CMAKE_SOURCE_DIR} rev-parse --short=12 HEAD OUTPUT_VARIABLE SADFOR_GIT_REVISION
+                OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET RESULT_VARIABLE SADFOR_GIT_RC)
+if(NOT SADFOR_GIT_RC EQUAL 0 OR SADFOR_GIT_REVISION STREQUAL "")
+  set(SADFOR_GIT_REVISION "unknown")
+endif()
+set_source_files_properties(${CMAKE_SOURCE_DIR}/app/version.cpp PROPERTIES COMPILE_DEFINITIONS
+                            "SADFOR_VERSION=\"${PROJECT_VERSION}\";SADFOR_GIT_REVISION=\"${SADFOR_GIT_REVISION}\"")
+
 add_executable(sadfor app/main.cpp)
 target_link_libraries(sadfor PRIVATE sadfor_app)
 

@@ -8,8 +8,8 @@ sadfor_build build Release
 cd "$SADFOR_ROOT"
 build/sadfor reproduce --out results
 for s in table7 table8 figure5 figure6 figure9; do
-  build/sadfor study "studies/$s.json" --out "results/$s" --quiet
+  build/sadfor study "studies/$s.json" --out "results/$s" --quiet --restart
 done
 for s in optimize_76mm optimize_105mm pareto_76mm; do
-  build/sadfor optimize "studies/$s.json" --out "results/$s" --quiet
+  build/sadfor optimize "studies/$s.json" --out "results/$s" --quiet --restart
 done

@@ -22,6 +22,7 @@
 #include "app/study.h"
 #include "app/study_bench.h"
 #include "app/text_format.h"
+#include "app/version.h"
 #include "core/simulator.h"
 
 namespace {
@@ -55,6 +56,9 @@ struct SimulateArgs {
 
 int run_simulate(const SimulateArgs& args) {
   nlohmann::json doc = args.file.empty() ? default_input_json() : read_input_file(args.file);
+  if (doc.is_object() && doc.contains("cases") && doc.contains("nlopt_runs"))
+    throw InputError(args.file + ": an optimize result (best.json), not a simulate input: simulate its best.input.json, or the "
+                                 "\"input\" of one of its cases");
   for (const std::string& s : args.sets) apply_override(doc, s);
   const SimulationInput in = checked_input(doc);
 
@@ -161,6 +165,7 @@ struct StudyArgs {
   std::string out;
   int threads = 0;
   bool resume = false;
+  bool restart = false;
   bool quiet = false;
 };
 
@@ -177,10 +182,12 @@ Command add_study_command(CLI::App& app) {
   CLI::App* sub = app.add_subcommand("study", "Evaluate every design x launch case of a study file in parallel");
   add_batch_options(sub, *args, "Study file", "Output directory (evaluations.csv, evaluations.log, tables, figures)");
   sub->add_flag("--resume", args->resume, "Reuse the finished evaluations in DIR/evaluations.log");
+  sub->add_flag("--restart", args->restart, "Discard DIR/evaluations.log of an earlier run and start over");
   return {sub, [args] {
             StudyRunOptions opt;
             opt.threads = args->threads;
             opt.resume = args->resume;
+            opt.restart = args->restart;
             opt.progress = !args->quiet;
             opt.cancel = &install_interrupt_flag();
             return run_study_command(args->file, args->out, opt);
@@ -192,10 +199,14 @@ Command add_study_command(CLI::App& app) {
 Command add_optimize_command(CLI::App& app) {
   auto args = std::make_shared<StudyArgs>();
   CLI::App* sub = app.add_subcommand("optimize", "Robust NLopt optimization of the pallet geometry, or a Pareto front");
-  add_batch_options(sub, *args, "Optimize file", "Output directory (best.json and history.csv, or pareto.*)");
+  add_batch_options(sub, *args, "Optimize file", "Output directory (best.json, best.input.json and history.csv, or pareto.*)");
+  sub->add_flag("--resume", args->resume, "Reuse the simulations in DIR/evaluations.log (the runs repeat exactly)");
+  sub->add_flag("--restart", args->restart, "Discard DIR/evaluations.log of an earlier run and start over");
   return {sub, [args] {
             OptimizeOptions opt;
             opt.threads = args->threads;
+            opt.resume = args->resume;
+            opt.restart = args->restart;
             opt.progress = !args->quiet;
             opt.cancel = &install_interrupt_flag();
             return run_optimize_command(args->file, args->out, opt);
@@ -218,6 +229,7 @@ int main(int argc, char** argv) {
   try {
     CLI::App app{"sadfor: clockwork timer of a spin-stabilised fuze safety-and-arming device"};
     app.require_subcommand(1);
+    app.set_version_flag("--version", version_text(), "Print the version, git revision and library versions");
     std::vector<Command> commands;
     commands.push_back(add_simulate_command(app));
     commands.push_back(add_bench_command(app));

@@ -1,6 +1,8 @@
 #include "app/optimize.h"
 
+#include <algorithm>
 #include <chrono>
+#include <map>
 #include <condition_variable>
 #include <mutex>
 #include <optional>
@@ -23,6 +25,8 @@
 #include "app/study.h"
 #include "app/study_outputs.h"
 #include "app/text_format.h"
+#include "app/version.h"
+#include "optimizer/evaluation_log.h"
 #include "optimizer/evaluator.h"
 
 namespace sadfor::app {
@@ -31,27 +35,50 @@ namespace {
 
 using nlohmann::json;
 
-json outcome_cases(const opt::RobustPalletProblem& p, const opt::RobustOutcome& o) {
-  json cases = json::array();
-  for (std::size_t k = 0; k < o.scenarios.size(); ++k) {
-    const opt::Scenario& sc = p.spec().scenarios[k];
-    const opt::ScenarioOutcome& so = o.scenarios[k];
-    cases.push_back({{"name", sc.name},
-                     {"launch", {{"spin_rpm", sc.launch.spin_rpm}, {"muzzle_velocity_mps", sc.launch.muzzle_velocity_mps},
-                                 {"caliber_mm", sc.launch.caliber_mm}}},
-                     {"restitution", sc.restitution},
-                     {"status", so.valid ? to_string(so.status) : "invalid"},
-                     {"message", so.message},
-                     {"arming_time_s", so.arming_time_s},
-                     {"revolutions_to_arm", so.revolutions_to_arm},
-                     {"safety_distance_m", so.safety_distance_m},
-                     {"safety_distance_calibers", so.safety_distance_m / (sc.launch.caliber_mm * 1e-3)},
-                     {"peak_force_N", so.peak_force_N},
-                     {"max_force_N", {{"F12", so.max_F12_N}, {"F23", so.max_F23_N}, {"Pn", so.max_Pn_N}}},
-                     {"tooth_skips", so.tooth_skips},
-                     {"max_penetration_mm", so.max_penetration_mm}});
+/// The geometry and plausibility rules of `simulate` at the box's edges, at parse time, in every
+/// scenario. The reference point is base's design clamped into the box; first the reference, then
+/// each bound with the other variables at the reference (the message then names that bound), then
+/// every corner of the box. The interior is not searched: an interior design that still fails is
+/// reported per evaluation (status "invalid") and counted in the run's summary.
+void check_box(const opt::RobustSpec& spec, const json& bounds, const std::string& W, const std::string& variant) {
+  const opt::RobustPalletProblem p(spec);
+  const std::size_t n = spec.variables.size();
+  std::vector<double> ref(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::string& v = spec.variables[i];
+    const double base = v == "b_mm" ? spec.base.design.b_mm : v == "lambda_deg" ? spec.base.design.lambda_deg : spec.base.design.L_prime_mm;
+    ref[i] = std::clamp(base, spec.lower[i], spec.upper[i]);
   }
-  return cases;
+  auto why_not = [&](const std::vector<double>& x) {
+    for (std::size_t k = 0; k < spec.scenarios.size(); ++k) {
+      const SimulationInput in = p.input_for(x, k);
+      std::string why = validate(in);
+      if (why.empty()) why = check_plausibility(in);
+      if (!why.empty()) return why + " (case " + json(spec.scenarios[k].name).dump() + ")";
+    }
+    return std::string();
+  };
+  auto at = [&](const std::vector<double>& x) {
+    std::string s = "variant " + variant;
+    for (std::size_t i = 0; i < n; ++i) s += ", " + spec.variables[i] + " = " + num(x[i]);
+    return s;
+  };
+  if (const std::string why = why_not(ref); !why.empty())
+    reject(W + "bounds", bounds, "base's design clamped into the box (" + at(ref) + ") is not a valid design: " + why);
+  for (std::size_t i = 0; i < n; ++i)
+    for (int k = 0; k < 2; ++k) {
+      std::vector<double> x = ref;
+      x[i] = k == 0 ? spec.lower[i] : spec.upper[i];
+      if (const std::string why = why_not(x); !why.empty())
+        reject(W + "bounds." + spec.variables[i], bounds.at(spec.variables[i]),
+               "the " + std::string(k == 0 ? "lower" : "upper") + " bound gives an invalid design (" + at(x) + "): " + why);
+    }
+  for (std::size_t mask = 0; mask < (std::size_t{1} << n); ++mask) {
+    std::vector<double> x(n);
+    for (std::size_t i = 0; i < n; ++i) x[i] = (mask >> i & 1) ? spec.upper[i] : spec.lower[i];
+    if (const std::string why = why_not(x); !why.empty())
+      reject(W + "bounds", bounds, "the corner (" + at(x) + ") is not a valid design: " + why);
+  }
 }
 
 json design_object(const opt::RobustPalletProblem& p, const std::vector<double>& x) {
@@ -66,6 +93,9 @@ OptimizeFile load_optimize_file(const std::string& path) {
   f.doc = read_input_file(path);
   const json& d = f.doc;
   const std::string W = path + ":";
+  if (d.is_object() && !d.contains("mode") && !d.contains("bounds") && (d.contains("variables") || d.contains("rows") ||
+                                                                       d.contains("rows_from") || d.contains("sampling")))
+    reject(path, "study file", "is a study file (it has variables/rows/sampling and no mode or bounds): run it with `sadfor study " + path + " --out DIR`");
   only_keys(d, path, {"name", "title", "note", "mode", "base", "variants", "caliber_mm", "cases", "restitution", "bounds",
                       "requirement", "optimizer", "pareto"});
   const json& name = required(d, "name", W);
@@ -85,8 +115,22 @@ OptimizeFile load_optimize_file(const std::string& path) {
       overlay(base[k], v);
     }
   }
-  const double caliber = finite_number(required(d, "caliber_mm", W), W + " caliber_mm");
-  if (!(caliber > 0)) reject(W + " caliber_mm", d.at("caliber_mm"), "must be > 0");
+  // The calibre sits at the top level or, as in study files, in every case's launch (one value).
+  const json& cases = required(d, "cases", W);
+  if (!cases.is_array() || cases.empty()) reject(W + " cases", cases, "must be a non-empty array of {name, launch}");
+  json caliber_json;
+  std::string caliber_where = W + " caliber_mm";
+  if (d.contains("caliber_mm")) {
+    caliber_json = d.at("caliber_mm");
+  } else if (cases[0].is_object() && cases[0].contains("launch") && cases[0].at("launch").is_object() &&
+             cases[0].at("launch").contains("caliber_mm")) {
+    caliber_json = cases[0].at("launch").at("caliber_mm");
+    caliber_where = W + " cases[0].launch.caliber_mm";
+  } else {
+    reject(W + " caliber_mm", nullptr, "is required (at the top level or in every case's launch)");
+  }
+  const double caliber = finite_number(caliber_json, caliber_where);
+  if (!(caliber > 0)) reject(caliber_where, caliber_json, "must be > 0");
 
   const json& variants = required(d, "variants", W);
   if (!variants.is_array() || variants.empty()) reject(W + " variants", variants, "must be a non-empty array such as [\"V2\"]");
@@ -96,8 +140,6 @@ OptimizeFile load_optimize_file(const std::string& path) {
   }
   const json& er = required(d, "restitution", W);
   if (!er.is_array() || er.empty()) reject(W + " restitution", er, "must be a non-empty array of e_r values, e.g. [0, 0.3]");
-  const json& cases = required(d, "cases", W);
-  if (!cases.is_array() || cases.empty()) reject(W + " cases", cases, "must be a non-empty array of {name, launch}");
 
   opt::RobustSpec proto;
   proto.caliber_mm = caliber;
@@ -108,8 +150,10 @@ OptimizeFile load_optimize_file(const std::string& path) {
     if (!cn.is_string()) reject(w + ".name", cn, "must be a string");
     json launch = required(cases[c], "launch", w);
     if (!launch.is_object()) reject(w + ".launch", launch, "must be an object");
-    if (launch.contains("caliber_mm") && launch.at("caliber_mm") != d.at("caliber_mm"))
-      reject(w + ".launch.caliber_mm", launch.at("caliber_mm"), "must equal the file's caliber_mm (one calibre per optimization)");
+    if (launch.contains("caliber_mm") && launch.at("caliber_mm") != caliber_json)
+      reject(w + ".launch.caliber_mm", launch.at("caliber_mm"), "must equal " + caliber_where.substr(W.size() + 1) + " (one calibre per optimization)");
+    if (!launch.contains("caliber_mm") && !d.contains("caliber_mm"))
+      reject(w + ".launch.caliber_mm", nullptr, "is required in every case when the file has no top-level caliber_mm");
     launch["caliber_mm"] = caliber;
     json probe = base;
     overlay(probe["launch"], launch);
@@ -126,34 +170,39 @@ OptimizeFile load_optimize_file(const std::string& path) {
     }
   }
 
-  if (d.contains("bounds")) {
-    const json& b = d.at("bounds");
-    only_keys(b, W + " bounds", {"b_mm", "lambda_deg", "L_prime_mm"});
-    const char* keys[3] = {"b_mm", "lambda_deg", "L_prime_mm"};
-    for (int i = 0; i < 3; ++i) {
-      if (!b.contains(keys[i])) continue;
-      const json& r = b.at(keys[i]);
-      const std::string w = W + " bounds." + keys[i];
-      if (!r.is_array() || r.size() != 2) reject(w, r, "must be [min, max]");
-      proto.lower[i] = finite_number(r[0], w + "[0]");
-      proto.upper[i] = finite_number(r[1], w + "[1]");
-      if (!(proto.upper[i] > proto.lower[i])) reject(w, r, "max must be greater than min");
-      // The box must lie inside the inputs' own ranges: NLopt is handed only a box every point of
-      // which is a plausible design (a huge box makes COBYLA loop without end).
-      double lo = 60, hi = 130;  // design.lambda_deg, an open interval in sadfor::validate
-      bool open = true;
-      for (const PlausibleRange& pr : plausible_ranges())
-        if (std::string(pr.key) == std::string("design.") + keys[i]) lo = pr.min, hi = pr.max, open = false;
-      for (int k = 0; k < 2; ++k) {
-        const double v = k == 0 ? proto.lower[i] : proto.upper[i];
-        if (open ? !(v > lo && v < hi) : !(v >= lo && v <= hi))
-          reject(w + "[" + std::to_string(k) + "]", r[k],
-                 std::string("must be in ") + (open ? "(" : "[") + num(lo) + ", " + num(hi) + (open ? ")" : "]") + ", the range of design." + keys[i]);
-      }
+  // Every varied variable is declared with its bounds; the others keep base's value.
+  const json& b = required(d, "bounds", W);
+  if (!b.is_object() || b.empty())
+    reject(W + " bounds", b, "must declare at least one of b_mm, lambda_deg, L_prime_mm as [min, max] (undeclared ones keep base.design's value)");
+  only_keys(b, W + " bounds", {"b_mm", "lambda_deg", "L_prime_mm"});
+  proto.variables.clear();
+  proto.lower.clear();
+  proto.upper.clear();
+  for (const std::string& key : opt::design_variable_keys()) {
+    if (!b.contains(key)) continue;
+    const json& r = b.at(key);
+    const std::string w = W + " bounds." + key;
+    if (!r.is_array() || r.size() != 2) reject(w, r, "must be [min, max]");
+    const double lo_v = finite_number(r[0], w + "[0]"), hi_v = finite_number(r[1], w + "[1]");
+    if (!(hi_v > lo_v)) reject(w, r, "max must be greater than min");
+    // The box must lie inside the inputs' own ranges: NLopt is handed only a box every point of
+    // which is a plausible design (a huge box makes COBYLA loop without end).
+    double lo = 60, hi = 130;  // design.lambda_deg, an open interval in sadfor::validate
+    bool open = true;
+    for (const PlausibleRange& pr : plausible_ranges())
+      if (std::string(pr.key) == "design." + key) lo = pr.min, hi = pr.max, open = false;
+    for (int k = 0; k < 2; ++k) {
+      const double v = k == 0 ? lo_v : hi_v;
+      if (open ? !(v > lo && v < hi) : !(v >= lo && v <= hi))
+        reject(w + "[" + std::to_string(k) + "]", r[k],
+               std::string("must be in ") + (open ? "(" : "[") + num(lo) + ", " + num(hi) + (open ? ")" : "]") + ", the range of design." + key);
     }
+    proto.variables.push_back(key);
+    proto.lower.push_back(lo_v);
+    proto.upper.push_back(hi_v);
   }
   const json& req = required(d, "requirement", W);
-  only_keys(req, W + " requirement", {"min_calibers", "margin_m", "target_distance_m", "max_force_N", "force"});
+  only_keys(req, W + " requirement", {"min_calibers", "margin_m", "max_calibers", "target_distance_m", "max_force_N", "force"});
   if (req.contains("force")) {
     const json& fm = req.at("force");
     if (!fm.is_string() || !opt::parse_force_measure(fm.get<std::string>(), proto.force_measure))
@@ -161,6 +210,10 @@ OptimizeFile load_optimize_file(const std::string& path) {
   }
   if (req.contains("min_calibers")) proto.min_calibers = finite_number(req.at("min_calibers"), W + " requirement.min_calibers");
   if (req.contains("margin_m")) proto.margin_m = finite_number(req.at("margin_m"), W + " requirement.margin_m");
+  if (req.contains("max_calibers")) {
+    proto.max_calibers = finite_number(req.at("max_calibers"), W + " requirement.max_calibers");
+    if (!(proto.max_calibers > 0)) reject(W + " requirement.max_calibers", req.at("max_calibers"), "must be > 0 (leave it out for no upper limit)");
+  }
   proto.target_distance_m = finite_number(required(req, "target_distance_m", W + " requirement"), W + " requirement.target_distance_m");
   proto.max_force_N = finite_number(required(req, "max_force_N", W + " requirement"), W + " requirement.max_force_N");
 
@@ -178,6 +231,7 @@ OptimizeFile load_optimize_file(const std::string& path) {
     } catch (const std::invalid_argument& e) {
       throw InputError(W + " " + e.what());
     }
+    check_box(spec, b, W + " ", v);
     f.specs.push_back(std::move(spec));
   }
 
@@ -214,7 +268,7 @@ OptimizeFile load_optimize_file(const std::string& path) {
     }
   }
   try {
-    opt::check_settings(f.settings.nlopt, 3);
+    opt::check_settings(f.settings.nlopt, opt::RobustPalletProblem(f.specs.front()).constraint_count());
   } catch (const std::invalid_argument& e) {
     throw InputError(W + " " + e.what());
   }
@@ -242,15 +296,107 @@ OptimizeFile load_optimize_file(const std::string& path) {
 
 namespace {
 
+}  // namespace
+
+std::string scenario_status(const opt::ScenarioOutcome& so) { return so.valid ? to_string(so.status) : "invalid"; }
+
+json outcome_cases(const opt::RobustPalletProblem& p, const opt::RobustOutcome& o, const std::vector<double>& x) {
+  json cases = json::array();
+  const opt::RobustSpec& spec = p.spec();
+  for (std::size_t k = 0; k < o.scenarios.size(); ++k) {
+    const opt::Scenario& sc = spec.scenarios[k];
+    const opt::ScenarioOutcome& so = o.scenarios[k];
+    const double s = so.safety_distance_m;
+    // A case passes when it arms regularly inside the window and under the force limit.
+    const bool pass = so.armed() && s >= spec.required_distance_m() && (!spec.has_max_distance() || s <= spec.allowed_distance_m()) &&
+                      so.peak_force_N <= spec.max_force_N;
+    cases.push_back({{"name", sc.name},
+                     {"launch", {{"spin_rpm", sc.launch.spin_rpm}, {"muzzle_velocity_mps", sc.launch.muzzle_velocity_mps},
+                                 {"caliber_mm", sc.launch.caliber_mm}}},
+                     {"restitution", sc.restitution},
+                     {"status", scenario_status(so)},
+                     {"message", so.message},
+                     {"arming_time_s", so.arming_time_s},
+                     {"revolutions_to_arm", so.revolutions_to_arm},
+                     {"safety_distance_m", s},
+                     {"safety_distance_calibers", s / (sc.launch.caliber_mm * 1e-3)},
+                     {"peak_force_N", so.peak_force_N},
+                     {"max_force_N", {{"F12", so.max_F12_N}, {"F23", so.max_F23_N}, {"Pn", so.max_Pn_N}}},
+                     {"tooth_skips", so.tooth_skips},
+                     {"max_penetration_mm", so.max_penetration_mm},
+                     {"pass", pass},
+                     {"input", input_to_json(p.input_for(x, k))}});
+  }
+  return cases;
+}
+
+void add_requirement_report(json& j, const opt::RobustPalletProblem& p, const opt::RobustOutcome& o) {
+  const opt::RobustSpec& spec = p.spec();
+  const std::vector<opt::ConstraintValue> cv = p.constraint_values(o);
+  json cs = json::array();
+  for (const opt::ConstraintValue& c : cv)
+    cs.push_back({{"name", c.name}, {"relation", c.relation}, {"value", c.value}, {"limit", c.limit}, {"normalized", c.normalized},
+                  {"satisfied", c.satisfied()}});
+  j["constraints"] = cs;
+  j["active_constraint"] = opt::RobustPalletProblem::active_constraint(cv);
+  j["min_distance_m"] = o.s_min_m;
+  j["max_distance_m"] = o.s_max_m;
+  j["min_distance_calibers"] = o.s_min_m / (spec.caliber_mm * 1e-3);
+  j["max_distance_calibers"] = o.s_max_m / (spec.caliber_mm * 1e-3);
+  j["required_distance_m"] = spec.required_distance_m();
+  j["allowed_distance_m"] = spec.has_max_distance() ? json(spec.allowed_distance_m()) : json(nullptr);
+  j["target_distance_m"] = spec.target_distance_m;
+  j["peak_force_N"] = o.peak_force_N;
+  j["max_force_N"] = spec.max_force_N;
+  j["force_measure"] = opt::to_string(spec.force_measure);
+}
+
+opt::RobustPalletProblem::SimulateFn logged_simulate(opt::EvaluationLog& log) {
+  return [&log](const SimulationInput& in) {
+    const std::string doc = input_to_json(in).dump();
+    if (const SimulationResult* r = log.find(doc)) return *r;
+    SimulationResult r = simulate(in);
+    log.append(doc, r);
+    return r;
+  };
+}
+
+namespace {
+
+json variables_object(const opt::RobustPalletProblem& p, const std::vector<double>& x) {
+  json v = json::object();
+  for (std::size_t i = 0; i < x.size(); ++i) v[p.spec().variables[i]] = x[i];
+  return v;
+}
+
+std::string variables_text(const opt::RobustPalletProblem& p, const std::vector<double>& x) {
+  std::string s;
+  for (std::size_t i = 0; i < x.size(); ++i) s += (i ? ", " : "") + p.spec().variables[i] + " = " + fixed(x[i], 4);
+  return s;
+}
+
 int run_optimization(const OptimizeFile& f, const std::string& out, const OptimizeOptions& oo) {
   std::vector<opt::RobustPalletProblem> problems;
   for (const opt::RobustSpec& s : f.specs) problems.emplace_back(s);
+  opt::EvaluationLog log(path_in(out, "evaluations.log"), oo.resume);
+  const std::size_t logged = log.size();
+  const opt::RobustPalletProblem::SimulateFn sim = logged_simulate(log);
   const std::size_t per_start = static_cast<std::size_t>(f.settings.nlopt.max_evaluations);
   Progress progress("optimize " + f.name + " (evaluations, at most)", problems.size() * f.settings.starts * per_start, oo.progress);
+  // Every outcome by (problem, x), so that history.csv can show each scenario of each evaluation;
+  // an x met twice is the same deterministic outcome.
+  std::mutex outcomes_mutex;
+  std::vector<std::map<std::vector<double>, opt::RobustOutcome>> outcomes(problems.size());
   std::vector<opt::BoxProblem> boxes;
-  for (const auto& p : problems) {
-    boxes.push_back({[&p, &progress](const std::vector<double>& x) {
-                       opt::Evaluation e = p.evaluate_for_optimizer(x);
+  for (std::size_t pi = 0; pi < problems.size(); ++pi) {
+    const opt::RobustPalletProblem& p = problems[pi];
+    boxes.push_back({[&p, pi, &progress, &sim, &outcomes, &outcomes_mutex](const std::vector<double>& x) {
+                       opt::RobustOutcome o = p.evaluate(x, sim);
+                       const opt::Evaluation e = opt::RobustPalletProblem::to_evaluation(o);
+                       {
+                         std::lock_guard<std::mutex> lk(outcomes_mutex);
+                         outcomes[pi].emplace(x, std::move(o));
+                       }
                        progress.tick();
                        return e;
                      },
@@ -264,7 +410,8 @@ int run_optimization(const OptimizeFile& f, const std::string& out, const Optimi
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   progress.finish();
   if (oo.cancel && oo.cancel->load()) {
-    std::cerr << "sadfor: interrupted; an optimization is not resumable, nothing was written\n";
+    std::cerr << "sadfor: interrupted; the finished simulations are in " << path_in(out, "evaluations.log")
+              << ": rerun with --resume to continue (no other file was written)\n";
     return 130;
   }
   const std::size_t b = opt::best_start(runs);
@@ -275,16 +422,44 @@ int run_optimization(const OptimizeFile& f, const std::string& out, const Optimi
   const opt::RobustOutcome best = bp.evaluate(x);
 
   std::ostringstream hist;
-  hist << "variant,start,evaluation,b_mm,lambda_deg,L_prime_mm,objective,c_distance,c_force,c_not_armed,feasible\n";
+  const opt::RobustSpec& spec0 = problems.front().spec();
+  hist << "variant,start,evaluation";
+  for (const std::string& v : spec0.variables) hist << "," << v;
+  hist << ",objective";
+  for (const std::string& c : problems.front().constraint_names()) hist << ",c_" << c;
+  hist << ",feasible,active_constraint,not_armed,min_distance_m,max_distance_m,peak_force_N";
+  for (const opt::Scenario& sc : spec0.scenarios) {
+    const std::string tag = " [" + sc.name + " e_r=" + num(sc.restitution) + "]";
+    for (const char* col : {"status", "message", "s_m", "s_calibers", "Pn_N", "F12_N", "F23_N", "tooth_skips"}) hist << "," << col << tag;
+  }
+  hist << "\n";
   json nlopt_runs = json::array();
-  std::size_t evaluations = 0;
+  std::size_t evaluations = 0, feasible_evals = 0, failed_evals = 0;
+  std::map<std::string, std::size_t> scenario_runs;
   for (const opt::StartResult& r : runs) {
     evaluations += r.run.history.size();
+    const opt::RobustPalletProblem& p = problems[r.problem];
     for (std::size_t k = 0; k < r.run.history.size(); ++k) {
       const auto& h = r.run.history[k];
-      hist << f.variants[r.problem] << "," << r.start << "," << k << "," << num(h.x[0]) << "," << num(h.x[1]) << "," << num(h.x[2])
-           << "," << num(h.eval.objective) << "," << num(h.eval.constraints[0]) << "," << num(h.eval.constraints[1]) << ","
-           << num(h.eval.constraints[2]) << "," << (h.eval.violation() == 0 ? 1 : 0) << "\n";
+      const opt::RobustOutcome& o = outcomes[r.problem].at(h.x);
+      const auto cv = p.constraint_values(o);
+      feasible_evals += o.feasible();
+      failed_evals += o.not_armed > 0;
+      hist << f.variants[r.problem] << "," << r.start << "," << k;
+      for (double xi : h.x) hist << "," << num(xi);
+      hist << "," << num(h.eval.objective);
+      for (double c : h.eval.constraints) hist << "," << num(c);
+      hist << "," << (h.eval.violation() == 0 ? 1 : 0) << "," << opt::RobustPalletProblem::active_constraint(cv) << "," << o.not_armed
+           << "," << num(o.s_min_m) << "," << num(o.s_max_m) << "," << num(o.peak_force_N);
+      for (std::size_t s = 0; s < o.scenarios.size(); ++s) {
+        const opt::ScenarioOutcome& so = o.scenarios[s];
+        const std::string st = scenario_status(so);
+        ++scenario_runs[st];
+        hist << "," << st << "," << csv_text(so.message) << "," << num(so.safety_distance_m) << ","
+             << num(so.safety_distance_m / (p.spec().caliber_mm * 1e-3)) << "," << num(so.max_Pn_N) << "," << num(so.max_F12_N) << ","
+             << num(so.max_F23_N) << "," << so.tooth_skips;
+      }
+      hist << "\n";
     }
     nlopt_runs.push_back({{"variant", f.variants[r.problem]},
                           {"start", r.start},
@@ -299,39 +474,57 @@ int run_optimization(const OptimizeFile& f, const std::string& out, const Optimi
                           {"best_objective", r.run.best.objective},
                           {"best_violation", r.run.best.violation()}});
   }
+  const double failed_share = evaluations > 0 ? static_cast<double>(failed_evals) / static_cast<double>(evaluations) : 0.0;
   const opt::RobustSpec& spec = bp.spec();
   const ResolvedPallet pallet = resolved_pallet(bp.input_for(x, 0));
   json result = {{"design", design_object(bp, x)},
+                 {"variables", variables_object(bp, x)},
                  {"pallet", {{"c_mm", pallet.c_mm}, {"alpha_en_deg", pallet.alpha_en_deg}, {"alpha_ex_deg", pallet.alpha_ex_deg}}},
-                 {"cases", outcome_cases(bp, best)},
+                 {"cases", outcome_cases(bp, best, x)},
                  {"feasible", best.feasible()},
-                 {"objective", best.objective},
-                 {"constraints", {{"distance", best.constraints[0]}, {"force", best.constraints[1]}, {"not_armed", best.constraints[2]}}},
-                 {"worst_case_distance_m", best.s_min_m},
-                 {"largest_distance_m", best.s_max_m},
-                 {"required_distance_m", spec.required_distance_m()},
-                 {"target_distance_m", spec.target_distance_m},
-                 {"peak_force_N", best.peak_force_N},
-                 {"max_force_N", spec.max_force_N},
-                 {"force_measure", opt::to_string(spec.force_measure)},
-                 {"seed", f.settings.seed},
-                 {"algorithm", f.settings.nlopt.algorithm},
-                 {"local_algorithm", f.settings.nlopt.local_algorithm},
-                 {"nlopt_runs", nlopt_runs},
-                 {"evaluations", evaluations},
-                 {"input", {{"file", f.file}, {"optimize", f.doc}, {"base_input", input_to_json(bp.input_for(x, 0))}}}};
+                 {"objective", best.objective}};
+  add_requirement_report(result, bp, best);
+  result.update(json{{"seed", f.settings.seed},
+                     {"algorithm", f.settings.nlopt.algorithm},
+                     {"local_algorithm", f.settings.nlopt.local_algorithm},
+                     {"nlopt_runs", nlopt_runs},
+                     {"evaluations", evaluations},
+                     {"evaluation_summary",
+                      {{"evaluations", evaluations},
+                       {"feasible", feasible_evals},
+                       {"with_a_failed_scenario", failed_evals},
+                       {"failed_share", failed_share},
+                       {"scenario_runs_by_status", scenario_runs}}},
+                     {"sadfor", version_json()},
+                     {"input", {{"file", f.file}, {"optimize", f.doc}, {"base_input", input_to_json(bp.input_for(x, 0))}}}});
+  // The ready simulate document of the case that sets min_distance_m (the least armed distance, or
+  // the first case that did not arm).
+  std::size_t worst = 0;
+  for (std::size_t k = 0; k < best.scenarios.size(); ++k) {
+    const auto& a = best.scenarios[k];
+    const auto& w = best.scenarios[worst];
+    if (w.armed() && (!a.armed() || a.safety_distance_m < w.safety_distance_m)) worst = k;
+  }
+  result["best_input_case"] = worst;
   write_file_atomically(path_in(out, "history.csv"), hist.str());
+  write_file_atomically(path_in(out, "best.input.json"), input_to_json(bp.input_for(x, worst)).dump(2) + "\n");
   write_file_atomically(path_in(out, "best.json"), result.dump(2) + "\n");
-  std::printf("optimize %s: best %s b = %.4f mm, lambda = %.3f deg, L' = %.4f mm: %s, worst-case s = %.2f m (required %.2f m, target %.2f m), "
+  std::printf("optimize %s: best %s %s: %s (active constraint %s), s from %.2f to %.2f m (window %.2f to %s m, target %.2f m), "
               "peak %s %.3g N (limit %.3g N)\n",
-              f.name.c_str(), f.variants[runs[b].problem].c_str(), x[0], x[1], x[2], best.feasible() ? "feasible" : "INFEASIBLE",
-              best.s_min_m, spec.required_distance_m(), spec.target_distance_m, opt::to_string(spec.force_measure), best.peak_force_N,
-              spec.max_force_N);
+              f.name.c_str(), f.variants[runs[b].problem].c_str(), variables_text(bp, x).c_str(), best.feasible() ? "feasible" : "INFEASIBLE",
+              result.at("active_constraint").get<std::string>().c_str(), best.s_min_m, best.s_max_m, spec.required_distance_m(),
+              spec.has_max_distance() ? fixed(spec.allowed_distance_m(), 2).c_str() : "inf", spec.target_distance_m,
+              opt::to_string(spec.force_measure), best.peak_force_N, spec.max_force_N);
   for (const opt::StartResult& r : runs)
     std::printf("  %s start %zu: %s after %zu evaluations%s%s\n", f.variants[r.problem].c_str(), r.start, r.run.code_name.c_str(),
                 r.run.history.size(), r.run.message.empty() ? "" : ": ", r.run.message.c_str());
-  std::printf("  %zu evaluations in %.1f s on %d thread(s); wrote %s, %s\n", evaluations, seconds, opt::resolved_threads({oo.threads, nullptr}),
-              path_in(out, "best.json").c_str(), path_in(out, "history.csv").c_str());
+  std::printf("  %zu evaluations (%zu feasible; %zu = %.1f %% with a scenario that did not arm) in %.1f s on %d thread(s)%s; wrote %s, %s, %s\n",
+              evaluations, feasible_evals, failed_evals, 100.0 * failed_share, seconds, opt::resolved_threads({oo.threads, nullptr}),
+              logged > 0 ? (", " + std::to_string(logged) + " simulations reused from the log").c_str() : "",
+              path_in(out, "best.json").c_str(), path_in(out, "best.input.json").c_str(), path_in(out, "history.csv").c_str());
+  if (failed_share > 0.5)
+    std::fprintf(stderr, "sadfor: warning: %.0f %% of the evaluations had a scenario that did not arm (history.csv says why)\n",
+                 100.0 * failed_share);
   return 0;
 }
 
@@ -348,13 +541,14 @@ int run_optimize_command(const std::string& file, const std::string& out_dir, co
   const std::vector<std::string> files =
       f.mode == "pareto"
           ? std::vector<std::string>{"pareto.json", "pareto.csv", "pareto.md", "pareto_samples.dat", "pareto_front.dat",
-                                     "pareto.png", "pareto.svg", "pareto.png.gp", "pareto.svg.gp", "pareto.png.gp.err",
-                                     "pareto.svg.gp.err"}
-          : std::vector<std::string>{"best.json", "history.csv"};
+                                     "pareto_outside.dat", "pareto.png", "pareto.svg", "pareto.png.gp", "pareto.svg.gp", "pareto.png.gp.err",
+                                     "pareto.svg.gp.err", "evaluations.log"}
+          : std::vector<std::string>{"best.json", "best.input.json", "history.csv", "evaluations.log"};
   claim_output_directory(out_dir, f.mode == "pareto" ? "Pareto study" : "optimization", f.name, files);
+  refuse_to_truncate_log(out_dir, opt.resume, opt.restart);
   // An NLopt run polls the interrupt only when it evaluates a point; should it be stuck inside the
-  // algorithm, the first Ctrl-C still ends the command after a grace period (nothing is written
-  // before the optimization ends, so there is nothing to leave half done).
+  // algorithm, the first Ctrl-C still ends the command after a grace period (only the append-only
+  // log is written before the optimization ends, so there is nothing to leave half done).
   std::mutex m;
   std::condition_variable cv;
   bool done = false;

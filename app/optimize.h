@@ -10,6 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "optimizer/evaluation_log.h"
 #include "optimizer/multistart.h"
 #include "optimizer/robust_problem.h"
 
@@ -31,13 +32,32 @@ OptimizeFile load_optimize_file(const std::string& path);
 
 struct OptimizeOptions {
   int threads = 0;
+  bool resume = false;   ///< reuse the simulations in DIR/evaluations.log (the runs then repeat exactly)
+  bool restart = false;  ///< discard DIR/evaluations.log; without either, a non-empty log is refused
   bool progress = true;
   const std::atomic<bool>* cancel = nullptr;
 };
 
-/// Runs the file and writes DIR/best.json and DIR/history.csv (optimize), or DIR/pareto.json, .csv,
-/// .md and the front's plot (pareto); best.json and pareto.json echo the resolved input. Returns 0,
-/// or 130 when interrupted (nothing but a notice is written then).
+/// "invalid" for a geometry that failed validation, else the run status's name.
+std::string scenario_status(const opt::ScenarioOutcome& so);
+
+/// best.json's and pareto.json's per-case objects: launch, status, s in metres and calibres, forces,
+/// pass (armed inside the window and under the force limit) and the ready simulate document "input".
+nlohmann::json outcome_cases(const opt::RobustPalletProblem& p, const opt::RobustOutcome& o, const std::vector<double>& x);
+
+/// Adds the requirement's report of o to j: "constraints" (name, relation, value, limit,
+/// normalized, satisfied), "active_constraint", min/max_distance_m and _calibers, the window and
+/// the force limit.
+void add_requirement_report(nlohmann::json& j, const opt::RobustPalletProblem& p, const opt::RobustOutcome& o);
+
+/// A simulate function that returns the log's record of an input when there is one and otherwise
+/// simulates and appends the result (thread-safe: the log is).
+opt::RobustPalletProblem::SimulateFn logged_simulate(opt::EvaluationLog& log);
+
+/// Runs the file and writes DIR/best.json, DIR/best.input.json and DIR/history.csv (optimize), or
+/// DIR/pareto.json, .csv, .md and the front's plot (pareto); best.json and pareto.json echo the
+/// resolved input and sadfor's version. Every simulation is appended to DIR/evaluations.log.
+/// Returns 0, or 130 when interrupted (only the log is written then; --resume continues).
 int run_optimize_command(const std::string& file, const std::string& out_dir, const OptimizeOptions& opt);
 
 }  // namespace sadfor::app

@@ -139,6 +139,10 @@ StudyPlan load_study_plan(const std::string& path, bool progress, std::size_t ma
   const std::string& W = path;
   std::string rows_where = path + ":";  // where the rows come from (the rows_from file, if any)
   if (!doc.is_object()) reject(W, doc, "a study file must be a JSON object");
+  if (doc.contains("mode") || doc.contains("bounds") || doc.contains("optimizer") || doc.contains("pareto"))
+    reject(W + ": " + std::string(doc.contains("mode") ? "mode" : doc.contains("bounds") ? "bounds" : doc.contains("optimizer") ? "optimizer" : "pareto"),
+           doc.value("mode", json("optimize file")),
+           "this is an optimize file (mode/bounds/optimizer/pareto): run it with `sadfor optimize " + path + " --out DIR`");
   for (const auto& [k, v] : doc.items())
     if (!kTopKeys.count(k)) reject(W + ": " + k, v, "unknown key");
   if (doc.contains("rows_from")) {
@@ -431,6 +435,18 @@ void claim_output_directory(const std::string& out_dir, const std::string& kind,
   }
 }
 
+void refuse_to_truncate_log(const std::string& out_dir, bool resume, bool restart) {
+  const std::string path = path_in(out_dir, "evaluations.log");
+  std::error_code ec;
+  if (resume && restart) throw InputError("--restart: value true: give --resume or --restart, not both");
+  if (resume || restart || !std::filesystem::is_regular_file(path, ec) || std::filesystem::file_size(path, ec) == 0) {
+    if (restart) std::filesystem::remove(path, ec);
+    return;
+  }
+  throw InputError("--out: value " + nlohmann::json(out_dir).dump() + ": " + path +
+                   " holds the evaluations of an earlier run: pass --resume to reuse them or --restart to discard them");
+}
+
 int run_study_command(const std::string& file, const std::string& out_dir, const StudyRunOptions& opt) {
   const StudyPlan plan = load_study_plan(file, opt.progress);
   if (out_dir.empty()) throw InputError("--out: value \"\": required (the output directory)");
@@ -443,6 +459,7 @@ int run_study_command(const std::string& file, const std::string& out_dir, const
   std::vector<std::string> files = {"evaluations.csv", "evaluations.log", "study.resolved.json"};
   for (const std::string& f : study_output_names(plan)) files.push_back(f);
   claim_output_directory(out_dir, "study", plan.name, files);
+  refuse_to_truncate_log(out_dir, opt.resume, opt.restart);
   StudyRun run;
   try {
     run = evaluate_study(plan, out_dir, opt);

@@ -65,6 +65,7 @@ StudyPlan load_study_plan(const std::string& path, bool progress = false, std::s
 struct StudyRunOptions {
   int threads = 0;  ///< 0 = all hardware threads
   bool resume = false;
+  bool restart = false;  ///< discard DIR/evaluations.log (see refuse_to_truncate_log)
   bool progress = true;  ///< progress on stderr (bar on a terminal, a line per 10 % otherwise)
   const std::atomic<bool>* cancel = nullptr;
 };
@@ -88,6 +89,11 @@ std::string evaluations_csv(const StudyPlan& plan, const std::vector<SimulationR
 /// written there (check_output_target). Throws InputError naming --out.
 void claim_output_directory(const std::string& out_dir, const std::string& kind, const std::string& name,
                             const std::vector<std::string>& files);
+
+/// Throws InputError naming --out when DIR/evaluations.log holds records and neither resume nor
+/// restart is set, so that a rerun never silently discards an earlier run; with restart the log is
+/// removed.
+void refuse_to_truncate_log(const std::string& out_dir, bool resume, bool restart);
 
 /// `sadfor study FILE --out DIR`: locks DIR (OutputDirectoryLock), claims it, evaluates, then writes evaluations.csv, study.resolved.json, the
 /// layout's table (.md, .csv) and the figure (.csv, .png, .svg) when the study declares one.

@@ -102,10 +102,126 @@ TEST_CASE("optimize: the 76 mm example's best design re-simulates inside its con
     CHECK(run.at("success") == true);
   }
   CHECK(fs::exists(s.path("t2/history.csv")));
+  // The round trip: best.input.json is a ready simulate document that reproduces its case bit for
+  // bit, and so does every case's own "input".
+  const Run sim = run_sadfor(s, "simulate '" + s.path("t2/best.input.json").string() + "'");
+  REQUIRE(sim.status == 0);
+  const json r = json::parse(sim.out);
+  const json& bc = best.at("cases").at(best.at("best_input_case").get<std::size_t>());
+  CHECK(r.at("arming_time_s") == bc.at("arming_time_s"));
+  CHECK(r.at("safety_distance_m") == bc.at("safety_distance_m"));
+  CHECK(r.at("revolutions_to_arm") == bc.at("revolutions_to_arm"));
+  CHECK(r.at("max_force_N") == bc.at("max_force_N"));
+  CHECK(r.at("safety_distance_m") == best.at("min_distance_m"));
+  for (const json& c : best.at("cases")) {
+    const Run ci = run_sadfor(s, "simulate '" + s.write("ci.json", c.at("input").dump()) + "'");
+    REQUIRE(ci.status == 0);
+    CHECK(json::parse(ci.out).at("arming_time_s") == c.at("arming_time_s"));
+    CHECK(c.at("pass") == true);
+  }
+  check_rejected(run_sadfor(s, "simulate '" + s.path("t2/best.json").string() + "'"), "best.input.json");
+  // The requirement's report: each constraint with its value and limit, and the active one.
+  REQUIRE(best.at("constraints").size() == 3);
+  CHECK(best["constraints"][0]["name"] == "min_distance");
+  CHECK(best["constraints"][0]["value"] == best.at("min_distance_m"));
+  CHECK(best.at("active_constraint") == "min_distance");
+  CHECK(best.at("max_distance_m").get<double>() >= best.at("min_distance_m").get<double>());
+  CHECK(best.at("sadfor").contains("git_revision"));
+  // history.csv: per scenario status, message, s in m and calibres, forces and skips.
+  const std::string hist = read(s.path("t2/history.csv"));
+  for (const char* col : {"status [min acceleration e_r=0]", "message [max acceleration e_r=0.3]", "s_calibers [min acceleration e_r=0.3]",
+                          "Pn_N [max acceleration e_r=0]", "tooth_skips [max acceleration e_r=0]", "active_constraint"})
+    CHECK(hist.find(col) != std::string::npos);
+  CHECK(best.at("evaluation_summary").at("evaluations") == best.at("evaluations"));
+  CHECK(best.at("evaluation_summary").contains("failed_share"));
   const Run one = run_sadfor(s, "optimize '" + file + "' --out '" + s.path("t1").string() + "' --threads 1 --quiet");
   REQUIRE(one.status == 0);
   CHECK(read(s.path("t1/best.json")) == read(s.path("t2/best.json")));
   CHECK(read(s.path("t1/history.csv")) == read(s.path("t2/history.csv")));
+  // A rerun without --resume is refused and leaves the log alone; --resume repeats the runs from the
+  // log and writes the same files.
+  const std::string log = read(s.path("t1/evaluations.log"));
+  check_rejected(run_sadfor(s, "optimize '" + file + "' --out '" + s.path("t1").string() + "' --quiet"), "--resume");
+  CHECK(read(s.path("t1/evaluations.log")) == log);
+  const Run resumed = run_sadfor(s, "optimize '" + file + "' --out '" + s.path("t1").string() + "' --resume");
+  INFO(resumed.out << resumed.err);
+  REQUIRE(resumed.status == 0);
+  CHECK(resumed.out.find("simulations reused from the log") != std::string::npos);
+  CHECK(read(s.path("t1/best.json")) == read(s.path("t2/best.json")));
+  CHECK(read(s.path("t1/history.csv")) == read(s.path("t2/history.csv")));
+  CHECK(read(s.path("t1/evaluations.log")) == log);  // nothing was simulated again
+}
+
+TEST_CASE("optimize: a two-sided window and a force limit are constraints of the optimization") {
+  Scratch s("optimize_window");
+  json d = example_76mm();
+  d["requirement"] = {{"min_calibers", 400}, {"margin_m", 0.0}, {"max_calibers", 500}, {"target_distance_m", 35.0}, {"max_force_N", 1.5}};
+  d["optimizer"]["starts"] = 2;
+  d["optimizer"]["max_evaluations"] = 20;
+  // The calibre may sit in each case's launch, as in study files.
+  d.erase("caliber_mm");
+  for (json& c : d["cases"]) c["launch"]["caliber_mm"] = 76;
+  const Run r = run_sadfor(s, "optimize '" + s.write("w.json", d.dump()) + "' --out '" + s.path("o").string() + "' --quiet");
+  INFO(r.out << r.err);
+  REQUIRE(r.status == 0);
+  const json best = json::parse(read(s.path("o/best.json")));
+  REQUIRE(best.at("constraints").size() == 4);
+  CHECK(best["constraints"][1]["name"] == "max_distance");
+  CHECK(best["constraints"][1]["limit"].get<double>() == Approx(38.0));
+  CHECK(best.at("allowed_distance_m").get<double>() == Approx(38.0));
+  CHECK(best.at("feasible") == true);
+  for (const json& c : best.at("cases")) {
+    CHECK(c.at("safety_distance_calibers").get<double>() >= 400);
+    CHECK(c.at("safety_distance_calibers").get<double>() <= 500);
+    CHECK(c.at("peak_force_N").get<double>() <= 1.5);
+  }
+  const std::string hist = read(s.path("o/history.csv"));
+  CHECK(hist.find("c_max_distance") != std::string::npos);
+}
+
+TEST_CASE("optimize: bounds are checked at parse time against simulate's rules; undeclared variables come from base") {
+  Scratch s("optimize_bounds");
+  auto rejected = [&](const json& d, const std::string& what) {
+    check_rejected(run_sadfor(s, "optimize '" + s.write("b.json", d.dump()) + "' --out '" + s.path("o").string() + "'"), what);
+  };
+  json d = example_76mm();
+  d["bounds"]["b_mm"] = {4.2, 5.5};  // the wheel would overlap the pallet pivot at 5.5 mm
+  rejected(d, "bounds.b_mm: value [4.2,5.5]: the upper bound gives an invalid design");
+  d = example_76mm();
+  d["bounds"]["L_prime_mm"] = {1, 4};
+  rejected(d, "bounds.L_prime_mm: value [1,4]: the lower bound gives an invalid design");
+  d = example_76mm();
+  d["bounds"] = json::object();
+  rejected(d, "bounds: value {}: must declare at least one");
+  d.erase("bounds");
+  rejected(d, "bounds: value missing");
+  CHECK_FALSE(fs::exists(s.path("o/best.json")));
+  // L_prime_mm left out: it keeps base.design.L_prime_mm in every evaluation.
+  d = example_76mm();
+  d["bounds"].erase("L_prime_mm");
+  d["base"]["design"] = {{"L_prime_mm", 2.28}};
+  d["optimizer"]["starts"] = 1;
+  d["optimizer"]["max_evaluations"] = 6;
+  const Run r = run_sadfor(s, "optimize '" + s.write("fixed.json", d.dump()) + "' --out '" + s.path("f").string() + "' --quiet");
+  INFO(r.out << r.err);
+  REQUIRE(r.status == 0);
+  const json best = json::parse(read(s.path("f/best.json")));
+  CHECK(best.at("design").at("L_prime_mm") == 2.28);
+  CHECK_FALSE(best.at("variables").contains("L_prime_mm"));
+  const std::string hist = read(s.path("f/history.csv"));
+  CHECK(hist.find("L_prime_mm") == std::string::npos);
+}
+
+TEST_CASE("optimize and study say what a file of the other command is") {
+  Scratch s("optimize_kind");
+  const std::string opt_file = std::string(SADFOR_SOURCE_DIR) + "/studies/optimize_76mm.json";
+  const std::string study_file = std::string(SADFOR_SOURCE_DIR) + "/studies/table7.json";
+  check_rejected(run_sadfor(s, "optimize '" + study_file + "' --out '" + s.path("o").string() + "'"), "is a study file");
+  check_rejected(run_sadfor(s, "study '" + opt_file + "' --out '" + s.path("o").string() + "'"), "this is an optimize file");
+  const Run v = run_sadfor(s, "--version");
+  CHECK(v.status == 0);
+  CHECK(v.out.find("git revision") != std::string::npos);
+  CHECK(v.out.find("nlopt") != std::string::npos);
 }
 
 TEST_CASE("optimize: a Pareto front is mutually non-dominated and lists its objectives") {
@@ -114,6 +230,8 @@ TEST_CASE("optimize: a Pareto front is mutually non-dominated and lists its obje
   json d = json::parse(in);
   d["pareto"]["samples"] = 24;
   d["variants"] = {"V1"};
+  d["requirement"]["max_calibers"] = 650;
+  d["requirement"]["max_force_N"] = 0.72;
   const Run r = run_sadfor(s, "optimize '" + s.write("p.json", d.dump()) + "' --out '" + s.path("p").string() + "' --quiet");
   INFO(r.out << r.err);
   REQUIRE(r.status == 0);
@@ -130,12 +248,24 @@ TEST_CASE("optimize: a Pareto front is mutually non-dominated and lists its obje
   };
   for (const json& a : pts) {
     CHECK(a.at("objectives")[0].get<double>() >= 1.0);  // every front point meets 400 calibres
+    // ... and the rest of the requirement: the window's upper end and the force limit.
+    CHECK(a.at("max_distance_m").get<double>() <= 650 * 0.076);
+    CHECK(a.at("peak_force_N").get<double>() <= 0.72);
+    CHECK(a.at("objectives")[1] == a.at("max_distance_m"));
+    CHECK(a.at("constraints").size() == 4);
+    CHECK(a.at("active_constraint").is_string());
+    for (const json& c : a.at("cases")) {
+      CHECK(c.at("pass") == true);
+      CHECK(c.at("input").contains("design"));
+    }
     CHECK(a.contains("design"));
     CHECK(a.at("cases").size() == 4);
     for (const json& b : pts) CHECK_FALSE(dominates(a.at("objectives"), b.at("objectives")));
   }
   const std::string md = read(s.path("p/pareto.md"));
-  CHECK(md.find("| No. | variant | b (mm) | L' (mm) | lambda (deg) | alpha_en (deg) | alpha_ex (deg) | c (mm)") != std::string::npos);
+  CHECK(md.find("| No. | variant | b_mm | lambda_deg | L_prime_mm | alpha_en (deg) | alpha_ex (deg) | c (mm)") != std::string::npos);
+  CHECK(md.find("s (cal) [1]") != std::string::npos);
+  CHECK(p.at("designs_outside_the_window_or_force_limit").get<int>() > 0);  // the limits took designs off
   const std::string csv = read(s.path("p/pareto.csv"));
   CHECK(static_cast<std::size_t>(std::count(csv.begin(), csv.end(), '\n')) == pts.size() + 1);
 }

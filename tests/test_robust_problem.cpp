@@ -99,3 +99,57 @@ TEST_CASE("robust problem: a geometry that fails validation is infeasible, not a
   CHECK(m == ForceMeasure::Largest);
   CHECK_FALSE(parse_force_measure("pn", m));
 }
+
+TEST_CASE("robust problem: the window's upper end is a constraint of its own, reported with its value and limit") {
+  RobustSpec s = spec_76mm();
+  const RobustPalletProblem open(s);
+  CHECK(open.constraint_names() == std::vector<std::string>{"min_distance", "force", "not_armed"});
+  s.max_calibers = 480;  // 36.48 m
+  s.target_distance_m = 35;
+  const RobustPalletProblem p(s);
+  REQUIRE(p.constraint_names() == std::vector<std::string>{"min_distance", "max_distance", "force", "not_armed"});
+  const std::vector<double> x{4.25, 94.0, 2.3};
+  const RobustOutcome a = open.evaluate(x), o = p.evaluate(x);
+  REQUIRE(o.not_armed == 0);
+  REQUIRE(o.constraints.size() == 4);
+  // The other constraints are unchanged by the window's upper end.
+  CHECK(o.constraints[0] == a.constraints[0]);
+  CHECK(o.constraints[2] == a.constraints[1]);
+  CHECK(o.constraints[3] == a.constraints[2]);
+  const double allowed = 480 * 0.076;
+  CHECK(o.constraints[1] == Approx((o.s_max_m - allowed) / allowed));
+  const std::vector<ConstraintValue> cv = p.constraint_values(o);
+  REQUIRE(cv.size() == 4);
+  CHECK(cv[1].name == "max_distance");
+  CHECK(cv[1].value == o.s_max_m);
+  CHECK(cv[1].limit == Approx(allowed));
+  CHECK(cv[1].satisfied() == (o.s_max_m <= allowed));
+  // The active constraint is the one nearest to (or furthest past) its limit; not_armed only when violated.
+  std::string expect = "min_distance";
+  double worst = o.constraints[0];
+  if (o.constraints[1] > worst) expect = "max_distance", worst = o.constraints[1];
+  if (o.constraints[2] > worst) expect = "force";
+  CHECK(RobustPalletProblem::active_constraint(cv) == expect);
+  CHECK(o.feasible() == (o.s_min_m >= 33.4 && o.s_max_m <= allowed && o.peak_force_N <= 2.0));
+  s.max_calibers = 400;  // the window would be empty
+  CHECK_THROWS_WITH(RobustPalletProblem(s), Catch::Contains("requirement.max_calibers"));
+}
+
+TEST_CASE("robust problem: undeclared design variables keep base's value") {
+  RobustSpec s = spec_76mm();
+  s.base.design.L_prime_mm = 2.3;
+  s.base.design.lambda_deg = 93.5;
+  s.variables = {"b_mm"};
+  s.lower = {4.15};
+  s.upper = {4.3};
+  const RobustPalletProblem p(s);
+  CHECK(p.dimension() == 1);
+  const SimulationInput in = p.input_for({4.2}, 0);
+  CHECK(in.design.b_mm == 4.2);
+  CHECK(in.design.L_prime_mm == 2.3);
+  CHECK(in.design.lambda_deg == 93.5);
+  s.variables = {"b_mm", "mu"};
+  s.lower = {4.15, 0};
+  s.upper = {4.3, 1};
+  CHECK_THROWS_WITH(RobustPalletProblem(s), Catch::Contains("bounds.mu"));
+}

@@ -238,9 +238,13 @@ TEST_CASE("study: resume after a torn log repeats no finished evaluation and end
   REQUIRE(r.status == 0);
   CHECK(r.out.find("5 run, 3 reused") != std::string::npos);
   CHECK(read(s.path("cut/evaluations.csv")) == read(s.path("ref/evaluations.csv")));
-  // Without --resume the log starts over.
-  const Run again = run_sadfor(s, "study '" + f + "' --out '" + s.path("cut").string() + "' --quiet");
+  // Without --resume a rerun is refused (the log is kept), and --restart starts over.
+  const std::string kept = read(s.path("cut/evaluations.log"));
+  check_rejected(run_sadfor(s, "study '" + f + "' --out '" + s.path("cut").string() + "' --quiet"), "pass --resume to reuse them or --restart");
+  CHECK(read(s.path("cut/evaluations.log")) == kept);
+  const Run again = run_sadfor(s, "study '" + f + "' --out '" + s.path("cut").string() + "' --quiet --restart");
   CHECK(again.out.find("8 run, 0 reused") != std::string::npos);
+  CHECK(read(s.path("cut/evaluations.csv")) == read(s.path("ref/evaluations.csv")));
 }
 
 TEST_CASE("study: SIGINT stops cleanly, keeps finished evaluations, and --resume completes identically") {
@@ -356,8 +360,8 @@ TEST_CASE("study: two different studies cannot share an output directory") {
   check_rejected(run_sadfor(s, "study '" + study_with(s, "b.json", tiny_study("second")) + "' --out '" + out + "' --quiet"),
                  "holds the outputs of the study \"first\"");
   CHECK(read(s.path("o/evaluations.csv")) == csv);
-  // The same study again is a rerun and may overwrite its own outputs.
-  CHECK(run_sadfor(s, "study '" + study_with(s, "a.json", tiny_study("first")) + "' --out '" + out + "' --quiet").status == 0);
+  // The same study again is a rerun and may overwrite its own outputs (--restart: its log is not kept).
+  CHECK(run_sadfor(s, "study '" + study_with(s, "a.json", tiny_study("first")) + "' --out '" + out + "' --quiet --restart").status == 0);
 }
 
 TEST_CASE("study: an output directory in use by another run is refused") {
