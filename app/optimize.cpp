@@ -138,16 +138,20 @@ OptimizeFile load_optimize_file(const std::string& path) {
     if (!v.is_string()) reject(W + " variants", v, "must be variant names");
     f.variants.push_back(v.get<std::string>());
   }
-  const json& er = required(d, "restitution", W);
+  // The restitution list crosses every case that does not set model.restitution itself; without
+  // the list, base's restitution is the one value.
+  json er = d.contains("restitution") ? d.at("restitution") : json::array({base["model"].value("restitution", 0.0)});
   if (!er.is_array() || er.empty()) reject(W + " restitution", er, "must be a non-empty array of e_r values, e.g. [0, 0.3]");
 
   opt::RobustSpec proto;
   proto.caliber_mm = caliber;
+  std::set<std::string> case_names;
   for (std::size_t c = 0; c < cases.size(); ++c) {
     const std::string w = W + " cases[" + std::to_string(c) + "]";
-    only_keys(cases[c], w, {"name", "launch"});
+    only_keys(cases[c], w, {"name", "launch", "model"});
     const json& cn = required(cases[c], "name", w);
     if (!cn.is_string()) reject(w + ".name", cn, "must be a string");
+    if (!case_names.insert(cn.get<std::string>()).second) reject(w + ".name", cn, "case name used twice");
     json launch = required(cases[c], "launch", w);
     if (!launch.is_object()) reject(w + ".launch", launch, "must be an object");
     if (launch.contains("caliber_mm") && launch.at("caliber_mm") != caliber_json)
@@ -157,16 +161,28 @@ OptimizeFile load_optimize_file(const std::string& path) {
     launch["caliber_mm"] = caliber;
     json probe = base;
     overlay(probe["launch"], launch);
+    // A case may override any model key (mu, mu1, restitution, impact_law, ...) over base.model.
+    const bool own_model = cases[c].contains("model");
+    if (own_model) {
+      if (!cases[c].at("model").is_object()) reject(w + ".model", cases[c].at("model"), "must be an object of model keys");
+      overlay(probe["model"], cases[c].at("model"));
+    }
     SimulationInput in;
     try {
       in = checked_input(probe);
     } catch (const InputError& e) {
       throw InputError(w + ": " + e.what());
     }
+    std::optional<ModelOptions> model;
+    if (own_model) model = in.model;
+    if (own_model && cases[c].at("model").contains("restitution")) {
+      proto.scenarios.push_back({cn.get<std::string>(), in.launch, in.model.restitution, model});
+      continue;
+    }
     for (std::size_t k = 0; k < er.size(); ++k) {
       const double e = finite_number(er[k], W + " restitution[" + std::to_string(k) + "]");
       if (!(e >= 0 && e <= 1)) reject(W + " restitution[" + std::to_string(k) + "]", er[k], "must be in [0, 1]");
-      proto.scenarios.push_back({cn.get<std::string>(), in.launch, e});
+      proto.scenarios.push_back({cn.get<std::string>(), in.launch, e, model});
     }
   }
 
@@ -430,7 +446,7 @@ int run_optimization(const OptimizeFile& f, const std::string& out, const Optimi
   hist << ",feasible,active_constraint,not_armed,min_distance_m,max_distance_m,peak_force_N";
   for (const opt::Scenario& sc : spec0.scenarios) {
     const std::string tag = " [" + sc.name + " e_r=" + num(sc.restitution) + "]";
-    for (const char* col : {"status", "message", "s_m", "s_calibers", "Pn_N", "F12_N", "F23_N", "tooth_skips"}) hist << "," << col << tag;
+    for (const char* col : {"status", "message", "s_m", "s_calibers", "Pn_N", "F12_N", "F23_N", "tooth_skips"}) hist << "," << csv_field(std::string(col) + tag);
   }
   hist << "\n";
   json nlopt_runs = json::array();

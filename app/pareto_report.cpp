@@ -111,7 +111,7 @@ int run_pareto(const OptimizeFile& f, const std::string& out, const OptimizeOpti
   csv << ",alpha_en_deg,alpha_ex_deg,c_mm";
   for (const opt::Scenario& sc : spec0.scenarios) {
     const std::string tag = " [" + sc.name + " e_r=" + num(sc.restitution) + "]";
-    for (const char* col : {"status", "t_s", "Np", "s_m", "s_calibers", "peak_force_N", "tooth_skips", "pass"}) csv << "," << col << tag;
+    for (const char* col : {"status", "t_s", "Np", "s_m", "s_calibers", "peak_force_N", "tooth_skips", "pass"}) csv << "," << csv_field(std::string(col) + tag);
   }
   for (const std::string& n : names) csv << "," << n;
   csv << ",min_distance_m,active_constraint";
@@ -127,7 +127,10 @@ int run_pareto(const OptimizeFile& f, const std::string& out, const OptimizeOpti
   for (std::size_t k = 0; k < spec0.scenarios.size(); ++k) {
     const opt::Scenario& sc = spec0.scenarios[k];
     md << "- scenario " << k + 1 << ": " << sc.name << " (n = " << fixed(sc.launch.spin_rpm, 0) << " rev/min, v0 = "
-       << fixed(sc.launch.muzzle_velocity_mps, 0) << " m/s), e_r = " << num(sc.restitution) << "\n";
+       << fixed(sc.launch.muzzle_velocity_mps, 0) << " m/s), e_r = " << num(sc.restitution);
+    if (sc.model)
+      md << ", own model: mu = " << num(sc.model->mu) << ", mu1 = " << num(sc.model->mu1) << ", impact law " << sc.model->impact_law;
+    md << "\n";
   }
   // Every scenario run by status: only "armed" is a regular arming; a design with any other
   // status in any scenario is not a candidate.

@@ -19,6 +19,7 @@
 #include "app/safe_output.h"
 #include "app/study_outputs.h"
 #include "app/text_format.h"
+#include "app/version.h"
 #include "core/escapement.h"
 #include "optimizer/evaluation_log.h"
 #include "optimizer/evaluator.h"
@@ -478,6 +479,7 @@ int run_study_command(const std::string& file, const std::string& out_dir, const
   for (const auto& r : run.results) results.push_back(*r);
   nlohmann::json resolved = {{"study", plan.doc},
                              {"file", plan.file},
+                             {"sadfor", version_json()},
                              {"sampling", {{"method", plan.sampling}, {"samples", plan.samples}, {"seed", plan.seed}}},
                              {"designs", plan.designs},
                              {"evaluations", plan.evaluations.size()},

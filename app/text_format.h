@@ -15,6 +15,9 @@ std::string num(double v);
 /// \xNN escapes, so nothing in user input can cut the message short or drive the terminal, and a
 /// message longer than max_bytes keeps its start and its end (the rule) around a "[... N bytes ...]".
 std::string message_line(std::string_view message, std::size_t max_bytes = 2000);
+/// s as one CSV field: unchanged when it holds no comma, quote or line break, else in double
+/// quotes with inner quotes doubled (RFC 4180), so a case name with a comma keeps the columns.
+std::string csv_field(const std::string& s);
 /// dir/name as a string.
 std::string path_in(const std::string& dir, const std::string& name);
 

@@ -107,8 +107,10 @@ SimulationInput RobustPalletProblem::input_for(const std::vector<double>& x, std
   }
   in.design.has_pallet_angles = false;
   in.design.teeth_between = 0;  // NT follows each candidate's own geometry (docs/model.md 2.5)
-  in.launch = spec_.scenarios.at(k).launch;
-  in.model.restitution = spec_.scenarios.at(k).restitution;
+  const Scenario& sc = spec_.scenarios.at(k);
+  in.launch = sc.launch;
+  if (sc.model) in.model = *sc.model;
+  in.model.restitution = sc.restitution;
   return in;
 }
 

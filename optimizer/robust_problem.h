@@ -7,6 +7,7 @@
 #pragma once
 
 #include <functional>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -16,11 +17,14 @@
 
 namespace sadfor::opt {
 
-/// One launch case at one restitution coefficient.
+/// One launch case at one restitution coefficient, optionally with model options of its own.
 struct Scenario {
   std::string name;          ///< case name, e.g. "min acceleration"
   LaunchConditions launch;   ///< spin, muzzle velocity, calibre
   double restitution = 0;
+  /// The case's model options (friction, impact law, ...) instead of the spec's base.model; the
+  /// restitution above replaces theirs. Empty: base.model.
+  std::optional<ModelOptions> model;
 };
 
 /// Which peak force the limit and the Pareto objective use: the pallet-wheel contact normal force

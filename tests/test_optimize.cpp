@@ -286,3 +286,27 @@ TEST_CASE("optimize: an unbounded box is rejected before NLopt starts") {
                  "optimizer.max_seconds");
   CHECK_FALSE(fs::exists(s.path("o/best.json")));
 }
+
+TEST_CASE("optimize: a case may set any model key (friction, impact law, restitution) as a robust scenario") {
+  Scratch s("optimize_case_model");
+  json d = example_76mm();
+  d["cases"].push_back({{"name", "min acceleration, rough pallet"},
+                        {"launch", {{"spin_rpm", 7000}, {"muzzle_velocity_mps", 222}}},
+                        {"model", {{"mu1", 0.15}, {"restitution", 0.1}, {"impact_law", "paper"}}}});
+  d["optimizer"]["starts"] = 1;
+  d["optimizer"]["max_evaluations"] = 4;
+  const Run r = run_sadfor(s, "optimize '" + s.write("m.json", d.dump()) + "' --out '" + s.path("o").string() + "' --quiet");
+  INFO(r.out << r.err);
+  REQUIRE(r.status == 0);
+  const json best = json::parse(read(s.path("o/best.json")));
+  REQUIRE(best.at("cases").size() == 5);  // 2 cases x 2 restitution values + the case with its own e_r
+  const json& c = best["cases"][4];
+  CHECK(c.at("name") == "min acceleration, rough pallet");
+  CHECK(c.at("restitution") == 0.1);
+  CHECK(c.at("input").at("model").at("mu1") == 0.15);
+  CHECK(c.at("input").at("model").at("impact_law") == "paper");
+  CHECK(best["cases"][0].at("input").at("model").at("impact_law") == "newton");
+  CHECK(read(s.path("o/history.csv")).find("status [min acceleration, rough pallet e_r=0.1]") != std::string::npos);
+  d["cases"][2]["model"] = {{"mu_typo", 0.15}};
+  check_rejected(run_sadfor(s, "optimize '" + s.write("bad.json", d.dump()) + "' --out '" + s.path("b").string() + "'"), "cases[2]");
+}

@@ -153,3 +153,23 @@ TEST_CASE("robust problem: undeclared design variables keep base's value") {
   s.upper = {4.3, 1};
   CHECK_THROWS_WITH(RobustPalletProblem(s), Catch::Contains("bounds.mu"));
 }
+
+TEST_CASE("robust problem: a scenario's own model options replace base.model, its restitution kept") {
+  RobustSpec s = spec_76mm();
+  ModelOptions rough = s.base.model;
+  rough.mu1 = 0.2;
+  rough.restitution = 0.9;  // replaced by the scenario's restitution
+  s.scenarios.push_back({"min, rough pallet", s.scenarios[0].launch, 0.0, rough});
+  const RobustPalletProblem p(s);
+  const std::vector<double> x{4.25, 94.0, 2.3};
+  const SimulationInput plain = p.input_for(x, 0), own = p.input_for(x, 2);
+  CHECK(plain.model.mu1 == s.base.model.mu1);
+  CHECK(own.model.mu1 == 0.2);
+  CHECK(own.model.restitution == 0.0);
+  CHECK(own.model.rel_tol == s.base.model.rel_tol);
+  const RobustOutcome o = p.evaluate(x);
+  REQUIRE(o.scenarios.size() == 3);
+  const SimulationResult direct = simulate(own);
+  CHECK(o.scenarios[2].arming_time_s == direct.arming_time_s);
+  CHECK(o.scenarios[2].arming_time_s != o.scenarios[0].arming_time_s);  // more pallet friction changes the run
+}

@@ -33,3 +33,9 @@ TEST_CASE("text format: an InputError carries the escaped line") {
   const InputError e(std::string("k") + '\0' + "ey: value 1: rule");
   CHECK(std::string(e.what()) == "k\\x00ey: value 1: rule");
 }
+
+TEST_CASE("text format: csv_field quotes only the fields that need it") {
+  CHECK(csv_field("status [min e_r=0]") == "status [min e_r=0]");
+  CHECK(csv_field("status [min, rough e_r=0]") == "\"status [min, rough e_r=0]\"");
+  CHECK(csv_field("say \"hi\"") == "\"say \"\"hi\"\"\"");
+}
