@@ -32,7 +32,7 @@ namespace {
 using nlohmann::json;
 
 const std::set<std::string> kTopKeys = {"name", "title", "note", "base", "rows", "rows_from", "variables", "sampling",
-                                        "cases", "layout", "paper", "figure"};
+                                        "cases", "layout", "paper", "figure", "requirement"};
 const std::set<std::string> kSections = {"design", "model", "launch", "train", "materials"};
 constexpr std::size_t kMaxStudyNameLength = 200;
 
@@ -179,6 +179,31 @@ StudyPlan load_study_plan(const std::string& path, bool progress, std::size_t ma
     plan.layout = l.get<std::string>();
   }
 
+  if (doc.contains("requirement")) {
+    const json& rq = doc.at("requirement");
+    const std::string w = W + ": requirement";
+    only_keys(rq, w, {"min_calibers", "margin_m", "max_calibers", "max_force_N", "force"});
+    StudyRequirement r;
+    auto positive = [&](const char* k, double& out, bool allow_zero) {
+      if (!rq.contains(k)) return;
+      out = finite_number(rq.at(k), w + "." + k);
+      if (allow_zero ? !(out >= 0) : !(out > 0)) reject(w + "." + k, rq.at(k), allow_zero ? "must be >= 0" : "must be > 0");
+    };
+    positive("min_calibers", r.min_calibers, false);
+    positive("margin_m", r.margin_m, true);
+    positive("max_calibers", r.max_calibers, false);
+    positive("max_force_N", r.max_force_N, false);
+    if (r.max_calibers > 0 && !(r.max_calibers > r.min_calibers))
+      reject(w + ".max_calibers", rq.at("max_calibers"), "must be greater than min_calibers");
+    if (rq.contains("force")) {
+      const json& fm = rq.at("force");
+      if (!fm.is_string() || (fm != "Pn" && fm != "F12" && fm != "F23" && fm != "largest"))
+        reject(w + ".force", fm, "must be \"Pn\", \"F12\", \"F23\" or \"largest\"");
+      r.force = fm.get<std::string>();
+    }
+    plan.requirement = r;
+  }
+
   json base = default_input_json();
   if (doc.contains("base")) merge_sections(base, doc.at("base"), W + ": base", {"design", "model", "train", "materials"});
 
@@ -309,6 +334,11 @@ StudyPlan load_study_plan(const std::string& path, bool progress, std::size_t ma
   }
   planning.finish();
   if (doc.contains("paper") && plan.layout != "variants") reject(W + ": paper", doc.at("paper"), "paper values need layout \"variants\"");
+  if (plan.requirement)
+    for (const StudyEvaluation& e : plan.evaluations)
+      if (!(e.input.launch.caliber_mm > 0))
+        reject(W + ": requirement", plan.doc.is_null() ? doc.at("requirement") : plan.doc.at("requirement"),
+               "needs launch.caliber_mm in every case (the calibre the requirement counts in)");
   plan.doc = std::move(doc);
   check_study_outputs(plan);  // layout and figure declarations (study_outputs.cpp)
   return plan;
@@ -361,6 +391,22 @@ const std::set<std::string> kStandardColumns = {"design.variant", "design.b_mm",
 
 }  // namespace
 
+double StudyRequirement::peak_force_N(const SimulationResult& r) const {
+  if (force == "F12") return r.max_F12_N;
+  if (force == "F23") return r.max_F23_N;
+  if (force == "largest") return std::max({r.max_F12_N, r.max_F23_N, r.max_Pn_N});
+  return r.max_Pn_N;
+}
+
+std::string StudyRequirement::failure(const SimulationResult& r, double caliber_mm) const {
+  if (r.status != RunStatus::Armed) return "not armed";
+  const double d = caliber_mm * 1e-3;
+  if (r.safety_distance_m < min_calibers * d + margin_m) return "below min_calibers";
+  if (max_calibers > 0 && r.safety_distance_m > max_calibers * d) return "beyond max_calibers";
+  if (max_force_N > 0 && peak_force_N(r) > max_force_N) return "force over max_force_N";
+  return "";
+}
+
 std::string evaluations_csv(const StudyPlan& plan, const std::vector<SimulationResult>& results) {
   std::ostringstream os;
   std::vector<std::string> extra;
@@ -369,7 +415,9 @@ std::string evaluations_csv(const StudyPlan& plan, const std::vector<SimulationR
   os << "index,design,row,variant,b_mm,L_prime_mm,lambda_deg,alpha_en_deg,alpha_ex_deg,c_mm,restitution,mu,mu1";
   for (const std::string& k : extra) os << "," << k;
   os << ",case,spin_rpm,muzzle_velocity_mps,caliber_mm,status,arming_time_s,revolutions_to_arm,safety_distance_m,"
-        "safety_distance_calibers,cycles,impacts,tooth_skips,end_face_impacts,max_penetration_mm,max_F12_N,max_F23_N,max_Pn_N,key,message\n";
+        "safety_distance_calibers,cycles,impacts,tooth_skips,end_face_impacts,max_penetration_mm,max_F12_N,max_F23_N,max_Pn_N,key,message";
+  if (plan.requirement) os << ",pass,failed_rule";
+  os << "\n";
   for (std::size_t i = 0; i < plan.evaluations.size(); ++i) {
     const StudyEvaluation& e = plan.evaluations[i];
     const SimulationInput& in = e.input;
@@ -388,7 +436,12 @@ std::string evaluations_csv(const StudyPlan& plan, const std::vector<SimulationR
        << num(r.arming_time_s) << "," << num(r.revolutions_to_arm) << "," << num(r.safety_distance_m) << ","
        << num(r.safety_distance_calibers) << "," << r.cycles << "," << r.impacts << "," << r.tooth_skips << ","
        << r.end_face_impacts << "," << num(r.max_penetration_mm) << "," << num(r.max_F12_N) << "," << num(r.max_F23_N) << "," << num(r.max_Pn_N) << "," << e.key << ","
-       << csv_text(r.message) << "\n";
+       << csv_text(r.message);
+    if (plan.requirement) {
+      const std::string why = plan.requirement->failure(r, in.launch.caliber_mm);
+      os << "," << (why.empty() ? "pass" : "fail") << "," << why;
+    }
+    os << "\n";
   }
   return os.str();
 }

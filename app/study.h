@@ -37,6 +37,17 @@ struct StudyEvaluation {
   std::string key;  ///< opt::evaluation_key(resolved input document): identity in the evaluation log
 };
 
+/// A study's optional requirement (the optimize file's, as a filter): a run passes when it arms
+/// (status armed) inside [min_calibers d + margin_m, max_calibers d] and its peak force is at most
+/// max_force_N; max_calibers and max_force_N 0 mean no limit.
+struct StudyRequirement {
+  double min_calibers = 400, margin_m = 0, max_calibers = 0, max_force_N = 0;
+  std::string force = "Pn";  ///< "Pn", "F12", "F23" or "largest"
+  double peak_force_N(const SimulationResult& r) const;
+  /// "" when r passes, else the first rule it breaks ("not armed", "below", "beyond", "force").
+  std::string failure(const SimulationResult& r, double caliber_mm) const;
+};
+
 struct StudyPlan {
   std::string file, name, title, layout;  ///< layout: "list" | "designs" | "variants" | "cases"
   nlohmann::json doc;                     ///< the study document, rows_from resolved
@@ -45,6 +56,7 @@ struct StudyPlan {
   std::string sampling = "grid";          ///< "grid" | "lhs" | "sobol"
   std::size_t samples = 0;
   std::uint64_t seed = 0;
+  std::optional<StudyRequirement> requirement;
   std::size_t designs = 0;
   /// Per design: the row number ("no" of its row, or 0 when the study has no rows) and the value
   /// of every variable, by key.

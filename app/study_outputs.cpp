@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <iostream>
 #include <map>
+#include <set>
 #include <sstream>
 
 #include "app/config_json.h"
@@ -66,6 +67,23 @@ std::string design_cells_csv(const SimulationInput& in) {
 const char* kDesignHeadMd = "b (mm) | L' (mm) | lambda (deg) | alpha_en (deg) | alpha_ex (deg) | c (mm) | e_r";
 const char* kDesignHeadCsv = "b_mm,L_prime_mm,lambda_deg,alpha_en_deg,alpha_ex_deg,c_mm,restitution";
 
+/// The varied inputs the paper's design columns do not show (model.mu, model.mu1, launch or any
+/// other key), so that a sampled study's table keeps every input it varied.
+std::vector<std::string> extra_keys(const StudyPlan& plan) {
+  static const std::set<std::string> shown = {"design.variant", "design.b_mm", "design.L_prime_mm", "design.lambda_deg",
+                                              "design.alpha_en_deg", "design.alpha_ex_deg", "design.c_mm", "model.restitution"};
+  std::vector<std::string> keys;
+  for (const StudyVariable& v : plan.variables)
+    if (!shown.count(v.key)) keys.push_back(v.key);
+  return keys;
+}
+std::string extra_cell(const StudyPlan& plan, std::size_t d, const std::string& key, bool md) {
+  const json& v = plan.design_values[d].at(key);
+  if (v.is_number()) return md ? fixed(v.get<double>(), 4) : num(v.get<double>());
+  if (v.is_string()) return md ? v.get<std::string>() : csv_text(v.get<std::string>());
+  return md ? v.dump() : csv_text(v.dump());
+}
+
 /// t, N_p, s of one run; a run that did not arm shows its status, one with tooth skips their count
 /// (a skipped tooth is an escapement that let the wheel run, not a regular arming).
 std::string tnp_md(const SimulationResult& r) {
@@ -115,37 +133,79 @@ void write_designs(const StudyPlan& plan, const std::string& out, std::vector<st
   write_table(plan, out, md.str(), csv.str(), written);
 }
 
-/// Table 8 layout: one row per design, t, N_p, s per case.
+/// Table 8 layout: one row per design, t, N_p, s (m and calibres) per case; with a requirement also
+/// the peak force and pass/fail per case and for the design.
 void write_cases(const StudyPlan& plan, const std::vector<SimulationResult>& results, const std::string& out,
                  std::vector<std::string>& written) {
   std::ostringstream md, csv;
+  const std::vector<std::string> extra = extra_keys(plan);
+  const bool req = plan.requirement.has_value();
   md << "# " << plan.title << "\n\n" << header_note(plan);
   for (std::size_t c = 0; c < plan.cases.size(); ++c)
     md << "- case " << c + 1 << ": " << case_heading(plan.cases[c], plan.evaluations[c].input) << "\n";
+  if (req) {
+    const StudyRequirement& r = *plan.requirement;
+    md << "- requirement: armed beyond " << num(r.min_calibers) << " calibres + " << num(r.margin_m) << " m"
+       << (r.max_calibers > 0 ? ", before " + num(r.max_calibers) + " calibres" : std::string())
+       << (r.max_force_N > 0 ? ", peak " + r.force + " <= " + num(r.max_force_N) + " N" : std::string()) << "\n";
+  }
   md << "\n| No. | " << kDesignHeadMd;
   csv << "no,variant," << kDesignHeadCsv;
+  for (const std::string& k : extra) {
+    md << " | " << k;
+    csv << "," << csv_field(k);
+  }
   for (std::size_t c = 0; c < plan.cases.size(); ++c) {
-    md << " | t (s) [" << c + 1 << "] | N_p [" << c + 1 << "] | s (m) [" << c + 1 << "]";
+    md << " | t (s) [" << c + 1 << "] | N_p [" << c + 1 << "] | s (m) [" << c + 1 << "] | s (cal) [" << c + 1 << "]";
+    if (req) md << " | peak " << plan.requirement->force << " (N) [" << c + 1 << "] | pass [" << c + 1 << "]";
     const std::string n = plan.cases[c].name;
     csv << "," << csv_text("status [" + n + "]") << "," << csv_text("tooth_skips [" + n + "]") << "," << csv_text("t_s [" + n + "]")
-        << "," << csv_text("Np [" + n + "]") << "," << csv_text("s_m [" + n + "]");
+        << "," << csv_text("Np [" + n + "]") << "," << csv_text("s_m [" + n + "]") << "," << csv_text("s_calibers [" + n + "]");
+    if (req) csv << "," << csv_text("peak_force_N [" + n + "]") << "," << csv_text("pass [" + n + "]");
+  }
+  if (req) {
+    md << " | pass";
+    csv << ",pass";
   }
   md << " |\n|---|---|---|---|---|---|---|---|";
-  for (std::size_t c = 0; c < plan.cases.size(); ++c) md << "---|---|---|";
+  for (std::size_t i = 0; i < extra.size(); ++i) md << "---|";
+  for (std::size_t c = 0; c < plan.cases.size(); ++c) md << (req ? "---|---|---|---|---|---|" : "---|---|---|---|");
+  if (req) md << "---|";
   md << "\n";
   csv << "\n";
+  std::size_t passing = 0;
   for (std::size_t d = 0; d < plan.designs; ++d) {
     const SimulationInput& in = plan.evaluations[d * plan.cases.size()].input;
     const int no = plan.design_row[d] > 0 ? plan.design_row[d] : static_cast<int>(d + 1);
     md << "| " << no << " | " << design_cells_md(in);
     csv << no << "," << in.design.variant << "," << design_cells_csv(in);
+    for (const std::string& k : extra) {
+      md << " | " << extra_cell(plan, d, k, true);
+      csv << "," << extra_cell(plan, d, k, false);
+    }
+    bool all = true;
     for (std::size_t c = 0; c < plan.cases.size(); ++c) {
-      md << " | " << tnp_md(result_of(results, plan, d, c));
-      csv << "," << tnp_csv(result_of(results, plan, d, c));
+      const SimulationResult& r = result_of(results, plan, d, c);
+      const bool armed = r.status == RunStatus::Armed;
+      md << " | " << tnp_md(r) << " | " << (armed ? fixed(r.safety_distance_calibers, 0) : std::string("-"));
+      csv << "," << tnp_csv(r) << "," << num(r.safety_distance_calibers);
+      if (req) {
+        const double cal = plan.evaluations[d * plan.cases.size() + c].input.launch.caliber_mm;
+        const std::string why = plan.requirement->failure(r, cal);
+        all = all && why.empty();
+        md << " | " << fixed(plan.requirement->peak_force_N(r), 3) << " | " << (why.empty() ? "pass" : "FAIL (" + why + ")");
+        csv << "," << num(plan.requirement->peak_force_N(r)) << "," << (why.empty() ? "pass" : "fail");
+      }
+    }
+    if (req) {
+      passing += all;
+      md << " | " << (all ? "pass" : "FAIL");
+      csv << "," << (all ? "pass" : "fail");
     }
     md << " |\n";
     csv << "\n";
   }
+  if (req) md << "\n" << passing << " of " << plan.designs << " designs pass the requirement in every case.\n";
   write_table(plan, out, md.str(), csv.str(), written);
 }
 

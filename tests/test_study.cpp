@@ -404,3 +404,44 @@ TEST_CASE("study: planning a large study shows its progress") {
   CHECK(r.err.find("planning study planned") != std::string::npos);
   CHECK(r.err.find("--out") != std::string::npos);
 }
+
+TEST_CASE("study: a sampled study's table keeps the sampled inputs, s in calibres and pass/fail against its requirement") {
+  Scratch s("study_requirement");
+  const json doc = json::parse(R"({
+    "name": "window",
+    "base": {"model": {"rel_tol": 1e-6}},
+    "variables": [{"key": "design.lambda_deg", "min": 93.0, "max": 95.0},
+                  {"key": "model.mu1", "min": 0.08, "max": 0.14}],
+    "sampling": {"method": "lhs", "samples": 6, "seed": 3},
+    "cases": [{"name": "min", "launch": {"spin_rpm": 3200, "muzzle_velocity_mps": 207, "caliber_mm": 76}}],
+    "requirement": {"min_calibers": 1450, "max_calibers": 1550},
+    "layout": "cases"
+  })");
+  const Run r = run_sadfor(s, "study '" + study_with(s, "w.json", doc) + "' --out '" + s.path("o").string() + "' --quiet");
+  INFO(r.out << r.err);
+  REQUIRE(r.status == 0);
+  const std::string md = read(s.path("o/window.md"));
+  CHECK(md.find("| model.mu1") != std::string::npos);
+  CHECK(md.find("s (cal) [1]") != std::string::npos);
+  CHECK(md.find("designs pass the requirement in every case") != std::string::npos);
+  // Every row's verdict follows the rule from its own numbers in evaluations.csv.
+  std::istringstream csv(read(s.path("o/evaluations.csv")));
+  std::string header, line;
+  std::getline(csv, header);
+  CHECK(header.find(",pass,failed_rule") != std::string::npos);
+  int rows = 0, passes = 0;
+  while (std::getline(csv, line)) {
+    ++rows;
+    const bool pass = line.find(",pass,") != std::string::npos;
+    passes += pass;
+    CHECK((pass || line.find(",fail,") != std::string::npos));
+  }
+  CHECK(rows == 6);
+  CHECK(passes > 0);  // the window [1450, 1550] calibres splits this sample
+  CHECK(passes < 6);
+  CHECK(md.find(std::to_string(passes) + " of 6 designs pass") != std::string::npos);
+  json bad = doc;
+  bad["requirement"]["max_calibers"] = 1000;
+  check_rejected(run_sadfor(s, "study '" + study_with(s, "bad.json", bad) + "' --out '" + s.path("b").string() + "'"),
+                 "requirement.max_calibers");
+}
