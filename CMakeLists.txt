@@ -32,6 +32,7 @@ find_package(CLI11 REQUIRED)
 find_package(Catch2 2.13 REQUIRED)
 find_package(TBB REQUIRED)
 find_package(NLopt REQUIRED)
+find_package(Pagmo REQUIRED)
 
 # Simulation core: thread-agnostic physics, integration and the hybrid run.
 file(GLOB SADFOR_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/core/*.cpp)
@@ -43,7 +44,7 @@ target_compile_options(sadfor_core PRIVATE -Wall -Wextra -Wpedantic)
 # Studies and optimization: the only place with threads (oneTBB) and NLopt.
 file(GLOB SADFOR_OPT_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/optimizer/*.cpp)
 add_library(sadfor_optimizer STATIC ${SADFOR_OPT_SOURCES})
-target_link_libraries(sadfor_optimizer PUBLIC sadfor_core nlohmann_json::nlohmann_json TBB::tbb NLopt::nlopt)
+target_link_libraries(sadfor_optimizer PUBLIC sadfor_core nlohmann_json::nlohmann_json TBB::tbb NLopt::nlopt Pagmo::pagmo)
 target_compile_options(sadfor_optimizer PRIVATE -Wall -Wextra -Wpedantic)
 
 # Input/output and the command line.

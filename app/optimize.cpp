@@ -292,7 +292,38 @@ OptimizeFile load_optimize_file(const std::string& path) {
   if (f.mode == "pareto") {
     const json& p = required(d, "pareto", W);
     const std::string w = W + " pareto";
-    only_keys(p, w, {"method", "samples", "seed"});
+    only_keys(p, w, {"method", "samples", "seed", "nsga2", "reference_point"});
+    if (p.contains("reference_point")) {
+      const json& rp = p.at("reference_point");
+      only_keys(rp, w + ".reference_point", {"safety_margin", "max_distance_m", "peak_force_N"});
+      const char* keys[3] = {"safety_margin", "max_distance_m", "peak_force_N"};
+      for (int k = 0; k < 3; ++k)
+        if (rp.contains(keys[k])) f.pareto_reference[k] = finite_number(rp.at(keys[k]), w + ".reference_point." + keys[k]);
+    }
+    if (p.contains("nsga2")) {
+      const json& g = p.at("nsga2");
+      const std::string wg = w + ".nsga2";
+      only_keys(g, wg, {"population", "generations", "seed", "crossover", "eta_c", "mutation", "eta_m"});
+      opt::Nsga2Settings ns;
+      auto uint_of = [&](const char* k, unsigned hi) {
+        const json& x = g.at(k);
+        if (!x.is_number_unsigned() || x.get<std::uint64_t>() > hi) reject(wg + "." + k, x, "must be an integer from 0 to " + std::to_string(hi));
+        return x.get<unsigned>();
+      };
+      if (g.contains("population")) ns.population = uint_of("population", 10000);
+      if (g.contains("generations")) ns.generations = uint_of("generations", 10000);
+      if (g.contains("seed")) ns.seed = uint_of("seed", 1000000);
+      if (g.contains("crossover")) ns.crossover = finite_number(g.at("crossover"), wg + ".crossover");
+      if (g.contains("eta_c")) ns.eta_c = finite_number(g.at("eta_c"), wg + ".eta_c");
+      if (g.contains("mutation")) ns.mutation = finite_number(g.at("mutation"), wg + ".mutation");
+      if (g.contains("eta_m")) ns.eta_m = finite_number(g.at("eta_m"), wg + ".eta_m");
+      try {
+        opt::check_nsga2_settings(ns);
+      } catch (const std::invalid_argument& e) {
+        throw InputError(W + " pareto." + e.what());
+      }
+      f.nsga2 = ns;
+    }
     if (p.contains("method")) {
       if (p.at("method") != "sobol" && p.at("method") != "lhs") reject(w + ".method", p.at("method"), "must be \"sobol\" or \"lhs\"");
       f.pareto_method = p.at("method").get<std::string>();
@@ -558,7 +589,9 @@ int run_optimize_command(const std::string& file, const std::string& out_dir, co
       f.mode == "pareto"
           ? std::vector<std::string>{"pareto.json", "pareto.csv", "pareto.md", "pareto_samples.dat", "pareto_front.dat",
                                      "pareto_outside.dat", "pareto.png", "pareto.svg", "pareto.png.gp", "pareto.svg.gp", "pareto.png.gp.err",
-                                     "pareto.svg.gp.err", "evaluations.log"}
+                                     "pareto.svg.gp.err", "pareto_nsga2.json", "pareto_nsga2.csv", "pareto_nsga2.md",
+                                     "pareto_nsga2_samples.dat", "pareto_nsga2_front.dat", "pareto_nsga2_outside.dat", "pareto_nsga2.png",
+                                     "pareto_nsga2.svg", "evaluations.log"}
           : std::vector<std::string>{"best.json", "best.input.json", "history.csv", "evaluations.log"};
   claim_output_directory(out_dir, f.mode == "pareto" ? "Pareto study" : "optimization", f.name, files);
   refuse_to_truncate_log(out_dir, opt.resume, opt.restart);

@@ -4,7 +4,9 @@
 // place where it maps to the optimizer's value types.
 #pragma once
 
+#include <array>
 #include <atomic>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -12,6 +14,7 @@
 
 #include "optimizer/evaluation_log.h"
 #include "optimizer/multistart.h"
+#include "optimizer/nsga2.h"
 #include "optimizer/robust_problem.h"
 
 namespace sadfor::app {
@@ -25,6 +28,8 @@ struct OptimizeFile {
   std::string pareto_method = "sobol";  ///< pareto mode: "sobol" | "lhs"
   std::size_t pareto_samples = 0;
   std::uint64_t pareto_seed = 1;
+  std::optional<opt::Nsga2Settings> nsga2;                ///< pareto mode: NSGA-II after the sample
+  std::array<std::optional<double>, 3> pareto_reference;  ///< hypervolume reference (safety_margin, max_distance_m, peak_force_N)
 };
 
 /// Reads and checks an optimize file. Throws InputError ("FILE: key.path: value V: rule").

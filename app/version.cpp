@@ -5,6 +5,7 @@
 #include <CLI/Version.hpp>
 #include <nlopt.hpp>
 #include <oneapi/tbb/version.h>
+#include <pagmo/config.hpp>
 
 #include "optimizer/evaluation_log.h"
 
@@ -34,6 +35,7 @@ nlohmann::json version_json() {
       {"boost", dotted(BOOST_VERSION / 100000, BOOST_VERSION / 100 % 1000, BOOST_VERSION % 100)},
       {"nlohmann_json", dotted(NLOHMANN_JSON_VERSION_MAJOR, NLOHMANN_JSON_VERSION_MINOR, NLOHMANN_JSON_VERSION_PATCH)},
       {"cli11", CLI11_VERSION},
+      {"pagmo", PAGMO_VERSION},
   };
   return {{"version", SADFOR_VERSION},
           {"git_revision", SADFOR_GIT_REVISION},

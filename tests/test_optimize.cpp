@@ -229,6 +229,7 @@ TEST_CASE("optimize: a Pareto front is mutually non-dominated and lists its obje
   std::ifstream in(std::string(SADFOR_SOURCE_DIR) + "/studies/pareto_76mm.json");
   json d = json::parse(in);
   d["pareto"]["samples"] = 24;
+  d["pareto"].erase("nsga2");  // the sampled front alone
   d["variants"] = {"V1"};
   d["requirement"]["max_calibers"] = 650;
   d["requirement"]["max_force_N"] = 0.72;
@@ -309,4 +310,39 @@ TEST_CASE("optimize: a case may set any model key (friction, impact law, restitu
   CHECK(read(s.path("o/history.csv")).find("status [min acceleration, rough pallet e_r=0.1]") != std::string::npos);
   d["cases"][2]["model"] = {{"mu_typo", 0.15}};
   check_rejected(run_sadfor(s, "optimize '" + s.write("bad.json", d.dump()) + "' --out '" + s.path("b").string() + "'"), "cases[2]");
+}
+
+TEST_CASE("optimize: NSGA-II's front sits next to the sampled one, both with their hypervolume at one reference point") {
+  Scratch s("optimize_nsga2");
+  std::ifstream in(std::string(SADFOR_SOURCE_DIR) + "/studies/pareto_76mm.json");
+  json d = json::parse(in);
+  d["pareto"]["samples"] = 24;
+  d["pareto"]["nsga2"] = {{"population", 8}, {"generations", 2}, {"seed", 3}};
+  d["pareto"]["reference_point"] = {{"max_distance_m", 80.0}};
+  d["variants"] = {"V1"};
+  const std::string f = s.write("n.json", d.dump());
+  const Run r = run_sadfor(s, "optimize '" + f + "' --out '" + s.path("a").string() + "' --quiet --threads 2");
+  INFO(r.out << r.err);
+  REQUIRE(r.status == 0);
+  const json sampled = json::parse(read(s.path("a/pareto.json")));
+  const json moo = json::parse(read(s.path("a/pareto_nsga2.json")));
+  CHECK(moo.at("evaluated") == 24);  // population 8 x (1 + 2 generations): the sample's budget
+  const json& ref = moo.at("hypervolume").at("reference_point");
+  CHECK(ref.at("safety_margin") == 1.0);  // from the requirement
+  CHECK(ref.at("max_distance_m") == 80.0);  // from the file
+  CHECK(ref.at("peak_force_N") == 2.0);
+  CHECK(sampled.at("hypervolume").at("reference_point") == ref);
+  CHECK(moo.at("baseline").at("hypervolume") == sampled.at("hypervolume").at("value"));
+  CHECK(moo.at("hypervolume").at("value").get<double>() > 0);
+  for (const json& p : moo.at("points")) {
+    CHECK(p.at("feasible").get<bool>() == true);
+    CHECK(p.at("objectives")[0].get<double>() >= 1.0);
+  }
+  // Independent of the thread count (every generation is one batch of the evaluator).
+  const Run one = run_sadfor(s, "optimize '" + f + "' --out '" + s.path("b").string() + "' --quiet --threads 1");
+  REQUIRE(one.status == 0);
+  CHECK(read(s.path("a/pareto_nsga2.json")) == read(s.path("b/pareto_nsga2.json")));
+  d["pareto"]["nsga2"]["population"] = 10;
+  check_rejected(run_sadfor(s, "optimize '" + s.write("bad.json", d.dump()) + "' --out '" + s.path("c").string() + "'"),
+                 "pareto.nsga2.population");
 }
