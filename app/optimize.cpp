@@ -292,7 +292,27 @@ OptimizeFile load_optimize_file(const std::string& path) {
   if (f.mode == "pareto") {
     const json& p = required(d, "pareto", W);
     const std::string w = W + " pareto";
-    only_keys(p, w, {"method", "samples", "seed", "nsga2", "reference_point"});
+    only_keys(p, w, {"method", "samples", "seed", "nsga2", "epsilon", "reference_point"});
+    if (p.contains("epsilon")) {
+      const json& g = p.at("epsilon");
+      const std::string we = w + ".epsilon";
+      only_keys(g, we, {"levels", "starts", "max_evaluations", "seed"});
+      EpsilonSettings es;
+      auto integer = [&](const char* k, int lo, int hi) {
+        const json& x = g.at(k);
+        if (!x.is_number_integer() || x.get<long long>() < lo || x.get<long long>() > hi)
+          reject(we + "." + k, x, "must be an integer from " + std::to_string(lo) + " to " + std::to_string(hi));
+        return x.get<int>();
+      };
+      if (g.contains("levels")) es.levels = integer("levels", 1, 100);
+      if (g.contains("starts")) es.starts = integer("starts", 1, 100);
+      if (g.contains("max_evaluations")) es.max_evaluations = integer("max_evaluations", 1, 100000);
+      if (g.contains("seed")) {
+        if (!g.at("seed").is_number_unsigned()) reject(we + ".seed", g.at("seed"), "must be a non-negative integer");
+        es.seed = g.at("seed").get<std::uint64_t>();
+      }
+      f.epsilon = es;
+    }
     if (p.contains("reference_point")) {
       const json& rp = p.at("reference_point");
       only_keys(rp, w + ".reference_point", {"safety_margin", "max_distance_m", "peak_force_N"});
@@ -591,7 +611,9 @@ int run_optimize_command(const std::string& file, const std::string& out_dir, co
                                      "pareto_outside.dat", "pareto.png", "pareto.svg", "pareto.png.gp", "pareto.svg.gp", "pareto.png.gp.err",
                                      "pareto.svg.gp.err", "pareto_nsga2.json", "pareto_nsga2.csv", "pareto_nsga2.md",
                                      "pareto_nsga2_samples.dat", "pareto_nsga2_front.dat", "pareto_nsga2_outside.dat", "pareto_nsga2.png",
-                                     "pareto_nsga2.svg", "evaluations.log"}
+                                     "pareto_nsga2.svg", "pareto_epsilon.json", "pareto_epsilon.csv", "pareto_epsilon.md",
+                                     "pareto_epsilon_samples.dat", "pareto_epsilon_front.dat", "pareto_epsilon_outside.dat", "pareto_epsilon.png",
+                                     "pareto_epsilon.svg", "evaluations.log"}
           : std::vector<std::string>{"best.json", "best.input.json", "history.csv", "evaluations.log"};
   claim_output_directory(out_dir, f.mode == "pareto" ? "Pareto study" : "optimization", f.name, files);
   refuse_to_truncate_log(out_dir, opt.resume, opt.restart);

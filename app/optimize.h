@@ -19,6 +19,12 @@
 
 namespace sadfor::app {
 
+/// pareto.epsilon: the epsilon-constraint sweep's levels and the NLopt budget per level.
+struct EpsilonSettings {
+  int levels = 6, starts = 2, max_evaluations = 30;
+  std::uint64_t seed = 1;
+};
+
 struct OptimizeFile {
   std::string file, name, title, mode;  ///< mode "optimize" | "pareto"
   nlohmann::json doc;
@@ -29,6 +35,7 @@ struct OptimizeFile {
   std::size_t pareto_samples = 0;
   std::uint64_t pareto_seed = 1;
   std::optional<opt::Nsga2Settings> nsga2;                ///< pareto mode: NSGA-II after the sample
+  std::optional<EpsilonSettings> epsilon;                 ///< pareto mode: epsilon-constraint sweep after the sample
   std::array<std::optional<double>, 3> pareto_reference;  ///< hypervolume reference (safety_margin, max_distance_m, peak_force_N)
 };
 

@@ -1,6 +1,8 @@
 #include "app/pareto_report.h"
 
 #include <chrono>
+#include <map>
+#include <mutex>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -19,6 +21,7 @@
 #include "optimizer/evaluation_log.h"
 #include "optimizer/evaluator.h"
 #include "optimizer/hypervolume.h"
+#include "optimizer/multistart.h"
 #include "optimizer/nsga2.h"
 #include "optimizer/pareto.h"
 #include "optimizer/sampling.h"
@@ -339,6 +342,67 @@ int run_pareto(const OptimizeFile& f, const std::string& out, const OptimizeOpti
                 f.name.c_str(), evolved.size(), seconds2, moo.candidates, moo.front, num(moo.hypervolume).c_str(),
                 num(sampled.hypervolume).c_str(), sampled.evaluated, num(reference[0]).c_str(), num(reference[1]).c_str(),
                 num(reference[2]).c_str());
+  }
+  if (f.epsilon) {
+    // The epsilon-constraint sweep: per variant and level eps_j, maximise the safety margin subject
+    // to the requirement and s_max <= eps_j (NLopt multistart); every design any run evaluated
+    // enters the front's candidates, as the sample's do.
+    const EpsilonSettings& es = *f.epsilon;
+    std::vector<double> levels;
+    const double lo_eps = problems.front().spec().required_distance_m(), hi_eps = reference[1];
+    for (int j = 0; j < es.levels; ++j) levels.push_back(lo_eps + (hi_eps - lo_eps) * (j + 1) / es.levels);
+    std::mutex m;
+    std::map<std::pair<std::size_t, std::vector<double>>, opt::RobustOutcome> seen;
+    std::vector<opt::BoxProblem> boxes;
+    std::vector<std::size_t> box_problem;
+    for (std::size_t p = 0; p < problems.size(); ++p)
+      for (double eps : levels) {
+        const opt::RobustPalletProblem& prob = problems[p];
+        boxes.push_back({[&prob, p, eps, &m, &seen, &sim](const std::vector<double>& x) {
+                           opt::RobustOutcome o = prob.evaluate(x, sim);
+                           opt::Evaluation e = opt::RobustPalletProblem::to_evaluation(o);
+                           // Objective: -margin (1 + failed share above 0 when a scenario fails, as in §4).
+                           e.objective = o.not_armed > 0 ? e.objective : -pareto_objectives(prob.spec(), o)[0];
+                           e.constraints.push_back((o.s_max_m - eps) / eps);
+                           {
+                             std::lock_guard<std::mutex> lk(m);
+                             seen.emplace(std::make_pair(p, x), std::move(o));
+                           }
+                           return e;
+                         },
+                         prob.constraint_count() + 1, prob.bounds().first, prob.bounds().second});
+        box_problem.push_back(p);
+      }
+    opt::MultistartSettings ms;
+    ms.nlopt = f.settings.nlopt;
+    ms.nlopt.max_evaluations = es.max_evaluations;
+    ms.starts = es.starts;
+    ms.seed = es.seed;
+    ms.threads = oo.threads;
+    ms.cancel = oo.cancel;
+    const auto t2 = std::chrono::steady_clock::now();
+    const std::vector<opt::StartResult> runs = opt::multistart(boxes, ms);
+    if (oo.cancel && oo.cancel->load()) {
+      std::cerr << "sadfor: interrupted during the epsilon-constraint sweep; rerun with --resume to continue\n";
+      return 130;
+    }
+    const double seconds3 = std::chrono::duration<double>(std::chrono::steady_clock::now() - t2).count();
+    std::vector<Sample> swept;
+    for (auto& [key, o] : seen) swept.push_back({key.first, key.second, std::move(o)});
+    std::size_t evaluations = 0;
+    for (const opt::StartResult& r : runs) evaluations += r.run.history.size();
+    const std::string how3 = "NLopt " + ms.nlopt.algorithm + " epsilon-constraint sweep, " + std::to_string(es.levels) +
+                             " levels of s_max from " + fixed(lo_eps, 1) + " to " + fixed(hi_eps, 1) + " m, " + std::to_string(es.starts) +
+                             " starts x at most " + std::to_string(es.max_evaluations) + " evaluations each, seed " + std::to_string(es.seed) +
+                             "; " + std::to_string(evaluations) + " evaluations, " + std::to_string(swept.size()) + " distinct designs";
+    const json baseline = {{"baseline", {{"file", "pareto.json"}, {"method", how}, {"evaluated", sampled.evaluated},
+                                         {"front", sampled.front}, {"hypervolume", sampled.hypervolume}}},
+                           {"evaluations", evaluations}};
+    const FrontSummary eps = write_front(f, problems, swept, how3, "pareto_epsilon", reference, baseline, out, written);
+    std::printf("pareto %s epsilon-constraint: %zu evaluations (%zu distinct designs) in %.1f s, %zu meet the requirement, %zu on the "
+                "front, hypervolume %s (sampled front: %s)\n",
+                f.name.c_str(), evaluations, swept.size(), seconds3, eps.candidates, eps.front, num(eps.hypervolume).c_str(),
+                num(sampled.hypervolume).c_str());
   }
   std::printf("wrote");
   for (const std::string& w : written) std::printf(" %s", w.c_str());

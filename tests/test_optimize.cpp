@@ -346,3 +346,26 @@ TEST_CASE("optimize: NSGA-II's front sits next to the sampled one, both with the
   check_rejected(run_sadfor(s, "optimize '" + s.write("bad.json", d.dump()) + "' --out '" + s.path("c").string() + "'"),
                  "pareto.nsga2.population");
 }
+
+TEST_CASE("optimize: the epsilon-constraint sweep's front meets the requirement and reports its hypervolume") {
+  Scratch s("optimize_epsilon");
+  std::ifstream in(std::string(SADFOR_SOURCE_DIR) + "/studies/pareto_76mm.json");
+  json d = json::parse(in);
+  d["pareto"]["samples"] = 8;
+  d["pareto"].erase("nsga2");
+  d["pareto"]["epsilon"] = {{"levels", 3}, {"starts", 1}, {"max_evaluations", 8}};
+  d["variants"] = {"V1"};
+  const std::string f = s.write("e.json", d.dump());
+  const Run r = run_sadfor(s, "optimize '" + f + "' --out '" + s.path("a").string() + "' --quiet --threads 2");
+  INFO(r.out << r.err);
+  REQUIRE(r.status == 0);
+  const json e = json::parse(read(s.path("a/pareto_epsilon.json")));
+  CHECK(e.at("evaluations").get<int>() <= 3 * 8);
+  CHECK(e.at("evaluations").get<int>() >= 3);
+  CHECK(e.at("hypervolume").contains("value"));
+  REQUIRE(e.at("points").size() >= 1);
+  for (const json& p : e.at("points")) CHECK(p.at("feasible") == true);
+  const Run one = run_sadfor(s, "optimize '" + f + "' --out '" + s.path("b").string() + "' --quiet --threads 1");
+  REQUIRE(one.status == 0);
+  CHECK(read(s.path("a/pareto_epsilon.json")) == read(s.path("b/pareto_epsilon.json")));
+}
