@@ -7,7 +7,7 @@ sadfor_install_packages
 sadfor_build build Release
 cd "$SADFOR_ROOT"
 build/sadfor reproduce --out results
-for s in table7 table8 figure5 figure6 figure9; do
+for s in table7 table8 figure5 figure6 figure9 map_76mm; do
   build/sadfor study "studies/$s.json" --out "results/$s" --quiet --restart
 done
 for s in optimize_76mm optimize_105mm pareto_76mm; do

@@ -285,11 +285,112 @@ std::string curve_part(const std::string& key, const json& v) {
   return name + " = " + text + unit;
 }
 
+/// Twelve colours that stay apart on screen and paper, each with its own point type; past twelve
+/// curves the dash pattern changes too, so no two curves look alike.
+std::string distinct_styles(std::size_t n) {
+  static const char* colours[] = {"#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b",
+                                  "#e377c2", "#17becf", "#bcbd22", "#000000", "#7f7f7f", "#aec7e8"};
+  static const int points[] = {7, 5, 9, 11, 13, 15, 4, 6, 8, 10, 12, 14};
+  std::string s;
+  for (std::size_t i = 0; i < n; ++i)
+    s += "set linetype " + std::to_string(i + 1) + " lc rgb '" + colours[i % 12] + "' lw 2 pt " + std::to_string(points[i % 12]) +
+         " dt " + std::to_string(1 + (i / 12) % 5) + "\n";
+  return s;
+}
+
+/// The requirement's distances for a case: [s_req, s_allow] (s_allow only with max_calibers).
+std::vector<std::pair<double, std::string>> requirement_levels(const StudyPlan& plan, const SimulationInput& in) {
+  std::vector<std::pair<double, std::string>> levels;
+  if (!plan.requirement || !(in.launch.caliber_mm > 0)) return levels;
+  const StudyRequirement& r = *plan.requirement;
+  const double d = in.launch.caliber_mm * 1e-3;
+  levels.push_back({r.min_calibers * d + r.margin_m, "s = " + fixed(r.min_calibers * d + r.margin_m, 1) + " m (" + num(r.min_calibers) + " cal + " + num(r.margin_m) + " m)"});
+  if (r.max_calibers > 0) levels.push_back({r.max_calibers * d, "s = " + fixed(r.max_calibers * d, 1) + " m (" + num(r.max_calibers) + " cal)"});
+  return levels;
+}
+
+/// figure.type "map": a heat map (gnuplot pm3d) of z over the grid of the two variables x and y,
+/// with the requirement's distances as contour lines and the designs that did not arm as crosses.
+void write_map(const StudyPlan& plan, const std::vector<SimulationResult>& results, const std::string& out,
+               std::vector<std::string>& written) {
+  const json& f = plan.doc.at("figure");
+  const std::string x = f.at("x").get<std::string>(), y = f.at("y").get<std::string>();
+  const std::string z = f.value("z", std::string("safety_distance_m"));
+  // Grid order: the first variable varies slowest; group rows by x for gnuplot's scan lines.
+  std::vector<std::size_t> order(plan.designs);
+  for (std::size_t d = 0; d < plan.designs; ++d) order[d] = d;
+  auto val = [&](std::size_t d, const std::string& k) { return plan.design_values[d].at(k).get<double>(); };
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    return val(a, x) < val(b, x) || (val(a, x) == val(b, x) && val(a, y) < val(b, y));
+  });
+  std::ostringstream csv, grid, failed;
+  csv << x << "," << y << "," << z << ",status\n";
+  double last_x = NAN;
+  std::size_t n_failed = 0;
+  for (std::size_t d : order) {
+    const SimulationResult& r = result_of(results, plan, d, 0);
+    const bool armed = r.status == RunStatus::Armed;
+    if (!std::isnan(last_x) && val(d, x) != last_x) grid << "\n";
+    last_x = val(d, x);
+    grid << num(val(d, x)) << " " << num(val(d, y)) << " " << (armed ? num(output_value(r, z)) : std::string("NaN")) << "\n";
+    if (!armed) {
+      failed << num(val(d, x)) << " " << num(val(d, y)) << "\n";
+      ++n_failed;
+    }
+    csv << num(val(d, x)) << "," << num(val(d, y)) << "," << (armed ? num(output_value(r, z)) : "") << "," << to_string(r.status) << "\n";
+  }
+  const std::string base = plan.name;
+  written.push_back(path_in(out, base + ".csv"));
+  write_file_atomically(written.back(), csv.str());
+  if (!have_gnuplot()) {
+    std::cerr << "sadfor: gnuplot not found; wrote " << written.back() << " but no plot\n";
+    return;
+  }
+  const std::string dat_path = path_in(out, base + ".dat"), failed_path = path_in(out, base + "_failed.dat");
+  write_file_atomically(dat_path, grid.str());
+  write_file_atomically(failed_path, failed.str() + "\n");
+  std::ostringstream gp;
+  gp << "set title " << gp_quote(f.value("title", plan.title)) << " noenhanced\n"
+     << "set xlabel " << gp_quote(f.value("xlabel", x)) << " noenhanced\n"
+     << "set ylabel " << gp_quote(f.value("ylabel", y)) << " noenhanced\n"
+     << "set cblabel " << gp_quote(f.value("zlabel", z)) << " noenhanced\n"
+     << "set key outside below center vertical noenhanced box opaque\nset bmargin 9\nset palette rgb 33,13,10\n";
+  const auto levels = requirement_levels(plan, plan.evaluations[0].input);
+  std::string contour_plots;
+  if (!levels.empty()) {
+    // The contours are traced into a data block first, then drawn over the heat map.
+    gp << "set contour base\nset cntrparam linear\nunset surface\nset view map\n";
+    for (std::size_t i = 0; i < levels.size(); ++i) {
+      gp << "set cntrparam levels discrete " << num(levels[i].first) << "\nset table $C" << i << "\nsplot " << gp_quote(dat_path)
+         << " using 1:2:3 with lines notitle\nunset table\n";
+      contour_plots += ", $C" + std::to_string(i) + " using 1:2 with lines lw 3 dt " + std::to_string(i + 1) + " lc rgb '" +
+                       (i == 0 ? "#000000" : "#4d4d4d") + "' title " + gp_quote("contour " + levels[i].second);
+    }
+    gp << "unset contour\nset surface\n";
+  }
+  // The heat map proper: one cell per grid point centred on it (plot with image); a run that did not
+  // arm leaves its cell blank and is marked with a cross.
+  gp << "set view map\nset size ratio 0\nset tics out\nset autoscale fix\n";
+  gp << "plot " << gp_quote(dat_path) << " using 1:2:3 with image title " << gp_quote(z + " (colour; blank: did not arm)") << contour_plots;
+  if (n_failed > 0) gp << ", " << gp_quote(failed_path) << " using 1:2 with points pt 2 ps 1.5 lw 2 lc rgb '#d62728' title 'did not arm'";
+  gp << "\n";
+  render_plot(path_in(out, base), gp.str(), written);
+}
+
 void write_figure(const StudyPlan& plan, const std::vector<SimulationResult>& results, const std::string& out,
                   std::vector<std::string>& written) {
   const json& f = plan.doc.at("figure");
+  if (f.value("type", std::string("curves")) == "map") {
+    write_map(plan, results, out, written);
+    return;
+  }
   const std::string x = f.at("x").get<std::string>();
   const std::string y = f.value("y", std::string("safety_distance_m"));
+  bool sampled_x = false;
+  for (const StudyVariable& v : plan.variables) sampled_x = sampled_x || (v.key == x && v.sampled);
+  // Sampled x: a scatter (points joined in sample order mean nothing); a grid: lines.
+  const std::string style = f.value("style", std::string(sampled_x ? "points" : "lines"));
+  const std::string color = f.value("color", std::string());
   std::vector<std::string> curve_keys;
   if (f.contains("curves"))
     for (const json& k : f.at("curves")) curve_keys.push_back(k.get<std::string>());
@@ -305,7 +406,9 @@ void write_figure(const StudyPlan& plan, const std::vector<SimulationResult>& re
       points[label].push_back({d, c});
     }
   }
-  std::ostringstream csv, dat;
+  std::ostringstream csv, dat, failed;
+  std::size_t n_failed = 0;
+  double y_floor = INFINITY;  // where the runs that did not arm are drawn: the least y of the others
   csv << "curve," << x << "," << y << ",status,case\n";
   for (std::size_t i = 0; i < labels.size(); ++i) {
     dat << "# " << labels[i] << "\n";
@@ -319,7 +422,17 @@ void write_figure(const StudyPlan& plan, const std::vector<SimulationResult>& re
       const bool armed = r.status == RunStatus::Armed;
       csv << csv_text(labels[i]) << "," << num(xv) << "," << (armed ? num(output_value(r, y)) : "") << "," << to_string(r.status)
           << "," << csv_text(plan.cases[c].name) << "\n";
-      if (armed) dat << num(xv) << " " << num(output_value(r, y)) << "\n";
+      if (armed) {
+        // Third column: the colour value (figure.color: a numeric variable or an output), else 0.
+        double cv = 0;
+        if (!color.empty()) cv = is_variable(plan, color) ? plan.design_values[d].at(color).get<double>() : output_value(r, color);
+        dat << num(xv) << " " << num(output_value(r, y)) << " " << num(cv) << "\n";
+      }
+      if (armed) y_floor = std::min(y_floor, output_value(r, y));
+      if (!armed) {
+        failed << num(xv) << "\n";
+        ++n_failed;
+      }
     }
     dat << "\n\n";  // gnuplot data-set separator (index i)
   }
@@ -336,11 +449,23 @@ void write_figure(const StudyPlan& plan, const std::vector<SimulationResult>& re
   gp << "set title " << gp_quote(f.value("title", plan.title)) << " noenhanced\n";
   gp << "set xlabel " << gp_quote(f.value("xlabel", x)) << " noenhanced\n";
   gp << "set ylabel " << gp_quote(f.value("ylabel", y)) << " noenhanced\n";
-  gp << "set grid\nset key outside right top noenhanced\n";
+  gp << "set grid\nset key outside right top noenhanced\n" << distinct_styles(labels.size());
+  if (!color.empty()) gp << "set palette rgb 33,13,10\nset cblabel " << gp_quote(color) << " noenhanced\nset colorbox user origin 0.9, 0.1 size 0.02, 0.4\n";
   std::string plot = "plot ";
+  const std::string with = style == "points" ? "with points ps 0.8" : style == "linespoints" ? "with linespoints ps 0.6" : "with lines";
   for (std::size_t i = 0; i < labels.size(); ++i) {
     if (i > 0) plot += ", ";
-    plot += gp_quote(dat_path) + " index " + std::to_string(i) + " using 1:2 with lines lw 2 title " + gp_quote(labels[i]);
+    // With figure.color the curves keep their point types and take their colour from the palette.
+    plot += gp_quote(dat_path) + " index " + std::to_string(i) + (color.empty() ? " using 1:2 " : " using 1:2:3 ") + with + " lt " +
+            std::to_string(i + 1) + (color.empty() ? "" : " lc palette") + " title " + gp_quote(labels[i]);
+  }
+  // Runs that did not arm have no y: a marker class of their own along the bottom of the plot.
+  if (n_failed > 0) {
+    const std::string failed_path = path_in(out, base + "_failed.dat");
+    write_file_atomically(failed_path, failed.str());
+    plot += ", " + gp_quote(failed_path) + " using 1:(" + num(std::isfinite(y_floor) ? y_floor : 0.0) +
+            ") with points pt 2 ps 1.2 lc rgb '#000000' title " +
+            gp_quote(std::to_string(n_failed) + " runs that did not arm (drawn at the least y)");
   }
   if (f.contains("hlines"))
     for (const json& h : f.at("hlines"))
@@ -392,7 +517,42 @@ void check_study_outputs(const StudyPlan& plan) {
   const std::string w = W + ": figure";
   if (plan.layout != "list") reject(w, f, "a figure study has layout \"list\" (its files share the study's name)");
   if (!f.is_object()) reject(w, f, "must be an object {x, y, curves, title, xlabel, ylabel, hlines}");
-  only_keys(f, w, {"x", "y", "curves", "title", "xlabel", "ylabel", "hlines"});
+  only_keys(f, w, {"type", "x", "y", "z", "curves", "style", "color", "title", "xlabel", "ylabel", "zlabel", "hlines"});
+  if (f.contains("color")) {
+    const json& c = f.at("color");
+    bool ok = c.is_string() && std::find(kFigureY.begin(), kFigureY.end(), c.get<std::string>()) != kFigureY.end();
+    for (const StudyVariable& v : plan.variables)
+      if (c.is_string() && v.key == c.get<std::string>() && (v.sampled || (!v.values.empty() && v.values.front().is_number()))) ok = true;
+    if (!ok) reject(w + ".color", c, "must be a numeric variable of the study or an output (safety_distance_m, arming_time_s, revolutions_to_arm, safety_distance_calibers)");
+  }
+  const std::string type = f.value("type", std::string("curves"));
+  if (f.contains("type") && (!f.at("type").is_string() || (type != "curves" && type != "map")))
+    reject(w + ".type", f.at("type"), "must be \"curves\" or \"map\"");
+  if (f.contains("style") && (!f.at("style").is_string() || (f.at("style") != "lines" && f.at("style") != "points" && f.at("style") != "linespoints")))
+    reject(w + ".style", f.at("style"), "must be \"lines\", \"points\" or \"linespoints\"");
+  if (type == "map") {
+    // A map: exactly two numeric grid variables (x and y), one case, z an output.
+    for (const char* k : {"x", "y"}) {
+      if (!f.contains(k)) throw InputError(w + "." + k + ": value missing: required (a gridded variable key)");
+      const json& v = f.at(k);
+      bool ok = false;
+      for (const StudyVariable& sv : plan.variables)
+        if (v.is_string() && sv.key == v.get<std::string>() && !sv.sampled && !sv.values.empty() && sv.values.front().is_number()) ok = true;
+      if (!ok) reject(w + "." + k, v, "must be the key of a numeric listed or gridded variable of the study");
+    }
+    if (f.at("x") == f.at("y")) reject(w + ".y", f.at("y"), "must differ from figure.x");
+    if (plan.variables.size() != 2 || plan.doc.contains("rows") || plan.samples > 0)
+      reject(w + ".type", f.at("type"), "a map needs a study of exactly its two gridded variables (no rows, no samples)");
+    if (plan.cases.size() != 1) reject(w + ".type", f.at("type"), "a map needs exactly one case");
+    if (f.contains("z")) {
+      const json& z = f.at("z");
+      if (!z.is_string() || std::find(kFigureY.begin(), kFigureY.end(), z.get<std::string>()) == kFigureY.end())
+        reject(w + ".z", z, "must be safety_distance_m, arming_time_s, revolutions_to_arm or safety_distance_calibers");
+    }
+    for (const char* k : {"title", "xlabel", "ylabel", "zlabel"})
+      if (f.contains(k) && !f.at(k).is_string()) reject(w + "." + k, f.at(k), "must be a string");
+    return;
+  }
   if (!f.contains("x")) throw InputError(w + ".x: value missing: required (a variable key)");
   const json& x = f.at("x");
   if (!x.is_string() || !is_variable(plan, x.get<std::string>())) reject(w + ".x", x, "must be the key of a numeric variable of the study");
@@ -429,7 +589,7 @@ std::vector<std::string> study_output_names(const StudyPlan& plan) {
   std::vector<std::string> names;
   if (plan.layout != "list") names = {plan.name + ".md", plan.name + ".csv"};
   if (plan.doc.contains("figure"))
-    for (const char* ext : {".csv", ".dat", ".png", ".svg", ".png.gp", ".svg.gp", ".png.gp.err", ".svg.gp.err"})
+    for (const char* ext : {".csv", ".dat", "_failed.dat", ".png", ".svg", ".png.gp", ".svg.gp", ".png.gp.err", ".svg.gp.err"})
       names.push_back(plan.name + ext);
   return names;
 }

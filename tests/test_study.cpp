@@ -445,3 +445,71 @@ TEST_CASE("study: a sampled study's table keeps the sampled inputs, s in calibre
   check_rejected(run_sadfor(s, "study '" + study_with(s, "bad.json", bad) + "' --out '" + s.path("b").string() + "'"),
                  "requirement.max_calibers");
 }
+
+namespace {
+
+/// gnuplot wrote both images and reported no error (render_plot leaves NAME.png.gp.err only when
+/// gnuplot exited non-zero).
+void check_plot(const Scratch& s, const std::string& dir, const std::string& name, const Run& r) {
+  INFO(r.out << r.err);
+  CHECK(r.err.find("gnuplot failed") == std::string::npos);
+  for (const char* ext : {".png", ".svg"}) {
+    CHECK(fs::exists(s.path(dir + "/" + name + ext)));
+    CHECK(fs::file_size(s.path(dir + "/" + name + ext)) > 1000);
+    CHECK_FALSE(fs::exists(s.path(dir + "/" + name + ext + ".gp.err")));
+  }
+}
+
+}  // namespace
+
+TEST_CASE("study: a 2-D grid gives a heat map with the requirement's contours and the failed cells marked") {
+  Scratch s("study_map");
+  const json doc = json::parse(R"({
+    "name": "map",
+    "base": {"model": {"rel_tol": 1e-6, "stop_on_tooth_skip": false}, "design": {"variant": "V2", "L_prime_mm": 2.3}},
+    "variables": [{"key": "design.b_mm", "min": 4.15, "max": 4.3, "count": 4},
+                  {"key": "design.lambda_deg", "min": 92.0, "max": 96.0, "count": 5}],
+    "cases": [{"name": "min", "launch": {"spin_rpm": 7000, "muzzle_velocity_mps": 222, "caliber_mm": 76}}],
+    "requirement": {"min_calibers": 400, "margin_m": 3, "max_calibers": 500},
+    "figure": {"type": "map", "x": "design.b_mm", "y": "design.lambda_deg"}
+  })");
+  const Run r = run_sadfor(s, "study '" + study_with(s, "m.json", doc) + "' --out '" + s.path("o").string() + "' --quiet");
+  REQUIRE(r.status == 0);
+  check_plot(s, "o", "map", r);
+  const std::string csv = read(s.path("o/map.csv"));
+  CHECK(static_cast<int>(std::count(csv.begin(), csv.end(), '\n')) == 21);  // header + 4 x 5 cells
+  const std::string gp_data = read(s.path("o/map.dat"));
+  CHECK(gp_data.find("\n\n") != std::string::npos);  // scan lines per b
+  json bad = doc;
+  bad["figure"]["y"] = "design.b_mm";
+  check_rejected(run_sadfor(s, "study '" + study_with(s, "bad.json", bad) + "' --out '" + s.path("b").string() + "'"), "figure.y");
+  bad = doc;
+  bad["variables"][1] = {{"key", "design.lambda_deg"}, {"min", 92.0}, {"max", 96.0}};
+  bad["sampling"] = {{"method", "lhs"}, {"samples", 4}};
+  check_rejected(run_sadfor(s, "study '" + study_with(s, "bad2.json", bad) + "' --out '" + s.path("b").string() + "'"), "figure.y");
+}
+
+TEST_CASE("study: a sampled x is drawn as a scatter, coloured by a chosen input, failed runs as their own markers") {
+  Scratch s("study_scatter");
+  const json doc = json::parse(R"({
+    "name": "scatter",
+    "base": {"model": {"rel_tol": 1e-6, "stop_on_tooth_skip": false}, "design": {"L_prime_mm": 2.3, "b_mm": 4.16}},
+    "variables": [{"key": "design.variant", "values": ["V2", "V3"]},
+                  {"key": "design.lambda_deg", "min": 94.5, "max": 97},
+                  {"key": "model.mu1", "min": 0.05, "max": 0.15}],
+    "sampling": {"method": "sobol", "samples": 8, "seed": 2},
+    "cases": [{"name": "min", "launch": {"spin_rpm": 7000, "muzzle_velocity_mps": 222, "caliber_mm": 76}}],
+    "figure": {"x": "design.lambda_deg", "curves": ["design.variant"], "color": "model.mu1"}
+  })");
+  const Run r = run_sadfor(s, "study '" + study_with(s, "sc.json", doc) + "' --out '" + s.path("o").string() + "' --quiet");
+  REQUIRE(r.status == 0);
+  check_plot(s, "o", "scatter", r);
+  // This sample has runs that did not arm (V2 at large lambda): they get a data file of their own.
+  const std::string evals = read(s.path("o/evaluations.csv"));
+  const bool any_failed = evals.find(",runaway,") != std::string::npos || evals.find(",jam,") != std::string::npos;
+  CHECK(any_failed);
+  CHECK(fs::exists(s.path("o/scatter_failed.dat")) == any_failed);
+  json bad = doc;
+  bad["figure"]["color"] = "design.variant";
+  check_rejected(run_sadfor(s, "study '" + study_with(s, "bad.json", bad) + "' --out '" + s.path("b").string() + "'"), "figure.color");
+}
