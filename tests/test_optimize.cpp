@@ -3,6 +3,10 @@
 // depend on the thread count, and a Pareto front is mutually non-dominated.
 #include <catch2/catch.hpp>
 
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
 #include <nlohmann/json.hpp>
 
 #include "tests/cli_support.h"
@@ -368,4 +372,16 @@ TEST_CASE("optimize: the epsilon-constraint sweep's front meets the requirement 
   const Run one = run_sadfor(s, "optimize '" + f + "' --out '" + s.path("b").string() + "' --quiet --threads 1");
   REQUIRE(one.status == 0);
   CHECK(read(s.path("a/pareto_epsilon.json")) == read(s.path("b/pareto_epsilon.json")));
+}
+
+TEST_CASE("optimize: an output directory in use by another run is refused") {
+  Scratch s("optimize_locked");
+  fs::create_directories(s.path("o"));
+  const int fd = ::open(s.path("o").c_str(), O_RDONLY | O_DIRECTORY);
+  REQUIRE(fd >= 0);
+  REQUIRE(::flock(fd, LOCK_EX | LOCK_NB) == 0);
+  const std::string file = std::string(SADFOR_SOURCE_DIR) + "/studies/optimize_76mm.json";
+  check_rejected(run_sadfor(s, "optimize '" + file + "' --out '" + s.path("o").string() + "' --quiet"), "in use by another sadfor run");
+  ::close(fd);
+  CHECK_FALSE(fs::exists(s.path("o/evaluations.log")));
 }
