@@ -449,8 +449,8 @@ void write_figure(const StudyPlan& plan, const std::vector<SimulationResult>& re
   gp << "set title " << gp_quote(f.value("title", plan.title)) << " noenhanced\n";
   gp << "set xlabel " << gp_quote(f.value("xlabel", x)) << " noenhanced\n";
   gp << "set ylabel " << gp_quote(f.value("ylabel", y)) << " noenhanced\n";
-  gp << "set grid\nset key outside right top noenhanced\n" << distinct_styles(labels.size());
-  if (!color.empty()) gp << "set palette rgb 33,13,10\nset cblabel " << gp_quote(color) << " noenhanced\nset colorbox user origin 0.9, 0.1 size 0.02, 0.4\n";
+  gp << "set grid\nset key outside below center horizontal maxcols 3 noenhanced\n" << distinct_styles(labels.size());
+  if (!color.empty()) gp << "set palette rgb 33,13,10\nset cblabel " << gp_quote(color) << " noenhanced\nset colorbox default\nset rmargin 14\n";
   std::string plot = "plot ";
   const std::string with = style == "points" ? "with points ps 0.8" : style == "linespoints" ? "with linespoints ps 0.6" : "with lines";
   for (std::size_t i = 0; i < labels.size(); ++i) {
