@@ -355,7 +355,13 @@ void write_map(const StudyPlan& plan, const std::vector<SimulationResult>& resul
      << "set ylabel " << gp_quote(f.value("ylabel", y)) << " noenhanced\n"
      << "set cblabel " << gp_quote(f.value("zlabel", z)) << " noenhanced\n"
      << "set key outside below center vertical noenhanced box opaque\nset bmargin 9\nset palette rgb 33,13,10\n";
-  const auto levels = requirement_levels(plan, plan.evaluations[0].input);
+  // The requirement's distances as contours, in the map's unit (metres or calibres); none for a
+  // time or revolution map.
+  auto levels = requirement_levels(plan, plan.evaluations[0].input);
+  if (z == "safety_distance_calibers")
+    for (auto& l : levels) l.first /= plan.evaluations[0].input.launch.caliber_mm * 1e-3;
+  else if (z != "safety_distance_m")
+    levels.clear();
   std::string contour_plots;
   if (!levels.empty()) {
     // The contours are traced into a data block first, then drawn over the heat map.
