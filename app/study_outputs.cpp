@@ -235,20 +235,28 @@ void write_variants(const StudyPlan& plan, const std::vector<SimulationResult>& 
     design_of[id][v] = d;
   }
   std::ostringstream md, csv;
+  const std::vector<std::string> extra = extra_keys(plan);  // design.variant is shown as the columns
   md << "# " << plan.title << "\n\n" << header_note(plan);
   csv << "case,no," << kDesignHeadCsv;
+  for (const std::string& k : extra) csv << "," << csv_field(k);
   for (const std::string& v : variants) csv << ",status " << v << ",tooth_skips " << v << ",t_s " << v << ",Np " << v << ",s_m " << v;
   csv << "\n";
   for (std::size_t c = 0; c < plan.cases.size(); ++c) {
     md << "## " << case_heading(plan.cases[c], plan.evaluations[c].input) << "\n\n| No. | " << kDesignHeadMd;
+    for (const std::string& k : extra) md << " | " << k;
     for (const std::string& v : variants) md << " | t (s) " << v << " | N_p " << v << " | s (m) " << v;
     md << " |\n|---|---|---|---|---|---|---|---|";
+    for (std::size_t k = 0; k < extra.size(); ++k) md << "---|";
     for (std::size_t k = 0; k < variants.size(); ++k) md << "---|---|---|";
     md << "\n";
     for (const std::string& id : row_ids) {
       const SimulationInput& in = plan.evaluations[design_of[id].begin()->second * plan.cases.size() + c].input;
       md << "| " << row_no[id] << " | " << design_cells_md(in);
       csv << csv_text(plan.cases[c].name) << "," << row_no[id] << "," << design_cells_csv(in);
+      for (const std::string& k : extra) {
+        md << " | " << extra_cell(plan, design_of[id].begin()->second, k, true);
+        csv << "," << extra_cell(plan, design_of[id].begin()->second, k, false);
+      }
       for (const std::string& v : variants) {
         const auto it = design_of[id].find(v);
         if (it == design_of[id].end()) {

@@ -513,3 +513,20 @@ TEST_CASE("study: a sampled x is drawn as a scatter, coloured by a chosen input,
   bad["figure"]["color"] = "design.variant";
   check_rejected(run_sadfor(s, "study '" + study_with(s, "bad.json", bad) + "' --out '" + s.path("b").string() + "'"), "figure.color");
 }
+
+TEST_CASE("study: the variants table keeps a sampled input as a column of its own") {
+  Scratch s("study_variants_extra");
+  const json doc = json::parse(R"({
+    "name": "vs", "base": {"model": {"rel_tol": 1e-6}},
+    "variables": [{"key": "design.variant", "values": ["V1", "V2"]}, {"key": "model.mu", "min": 0.08, "max": 0.12}],
+    "sampling": {"method": "lhs", "samples": 3, "seed": 1},
+    "cases": [{"name": "min", "launch": {"spin_rpm": 3200, "muzzle_velocity_mps": 207}}], "layout": "variants"
+  })");
+  const Run r = run_sadfor(s, "study '" + study_with(s, "v.json", doc) + "' --out '" + s.path("o").string() + "' --quiet");
+  INFO(r.out << r.err);
+  REQUIRE(r.status == 0);
+  CHECK(read(s.path("o/vs.md")).find("| e_r | model.mu | t (s) V1") != std::string::npos);
+  const std::string csv = read(s.path("o/vs.csv"));
+  CHECK(csv.find("restitution,model.mu,status V1") != std::string::npos);
+  CHECK(static_cast<int>(std::count(csv.begin(), csv.end(), '\n')) == 4);  // header + one row per sampled mu
+}
