@@ -32,6 +32,7 @@ find_package(CLI11 REQUIRED)
 find_package(Catch2 2.13 REQUIRED)
 find_package(TBB REQUIRED)
 find_package(NLopt REQUIRED)
+find_package(Pagmo REQUIRED)
 
 # Distributed runs: MPI is optional. Without it (or with -DSADFOR_MPI=OFF) cluster/ builds as a
 # single process and sadfor behaves exactly as before.
@@ -51,7 +52,7 @@ target_compile_options(sadfor_core PRIVATE -Wall -Wextra -Wpedantic)
 # Studies and optimization: the only place with threads (oneTBB) and NLopt.
 file(GLOB SADFOR_OPT_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/optimizer/*.cpp)
 add_library(sadfor_optimizer STATIC ${SADFOR_OPT_SOURCES})
-target_link_libraries(sadfor_optimizer PUBLIC sadfor_core nlohmann_json::nlohmann_json TBB::tbb NLopt::nlopt)
+target_link_libraries(sadfor_optimizer PUBLIC sadfor_core nlohmann_json::nlohmann_json TBB::tbb NLopt::nlopt Pagmo::pagmo)
 target_compile_options(sadfor_optimizer PRIVATE -Wall -Wextra -Wpedantic)
 
 # Uncertainty and reliability: input distributions, sample designs, estimators, subset simulation
@@ -80,6 +81,16 @@ list(FILTER SADFOR_APP_LIB_SOURCES EXCLUDE REGEX ".*/main\\.cpp$")
 add_library(sadfor_app STATIC ${SADFOR_APP_LIB_SOURCES})
 target_link_libraries(sadfor_app PUBLIC sadfor_core sadfor_optimizer sadfor_uq sadfor_cluster nlohmann_json::nlohmann_json CLI11::CLI11)
 target_compile_options(sadfor_app PRIVATE -Wall -Wextra)
+
+# The version and the git revision the tree was configured from, for `sadfor --version` and every
+# output's metadata (app/version.cpp only, so a new revision rebuilds one file).
+execute_process(COMMAND git -C ${CMAKE_SOURCE_DIR} rev-parse --short=12 HEAD OUTPUT_VARIABLE SADFOR_GIT_REVISION
+                OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET RESULT_VARIABLE SADFOR_GIT_RC)
+if(NOT SADFOR_GIT_RC EQUAL 0 OR SADFOR_GIT_REVISION STREQUAL "")
+  set(SADFOR_GIT_REVISION "unknown")
+endif()
+set_source_files_properties(${CMAKE_SOURCE_DIR}/app/version.cpp PROPERTIES COMPILE_DEFINITIONS
+                            "SADFOR_VERSION=\"${PROJECT_VERSION}\";SADFOR_GIT_REVISION=\"${SADFOR_GIT_REVISION}\"")
 
 add_executable(sadfor app/main.cpp)
 target_link_libraries(sadfor PRIVATE sadfor_app)

@@ -19,6 +19,7 @@
 #include "app/safe_output.h"
 #include "app/study_outputs.h"
 #include "app/text_format.h"
+#include "app/version.h"
 #include "cluster/distributed_map.h"
 #include "core/escapement.h"
 #include "optimizer/evaluation_log.h"
@@ -32,7 +33,7 @@ namespace {
 using nlohmann::json;
 
 const std::set<std::string> kTopKeys = {"name", "title", "note", "base", "rows", "rows_from", "variables", "sampling",
-                                        "cases", "layout", "paper", "figure"};
+                                        "cases", "layout", "paper", "figure", "requirement"};
 const std::set<std::string> kSections = {"design", "model", "launch", "train", "materials"};
 constexpr std::size_t kMaxStudyNameLength = 200;
 
@@ -140,6 +141,10 @@ StudyPlan load_study_plan(const std::string& path, bool progress, std::size_t ma
   const std::string& W = path;
   std::string rows_where = path + ":";  // where the rows come from (the rows_from file, if any)
   if (!doc.is_object()) reject(W, doc, "a study file must be a JSON object");
+  if (doc.contains("mode") || doc.contains("bounds") || doc.contains("optimizer") || doc.contains("pareto"))
+    reject(W + ": " + std::string(doc.contains("mode") ? "mode" : doc.contains("bounds") ? "bounds" : doc.contains("optimizer") ? "optimizer" : "pareto"),
+           doc.value("mode", json("optimize file")),
+           "this is an optimize file (mode/bounds/optimizer/pareto): run it with `sadfor optimize " + path + " --out DIR`");
   for (const auto& [k, v] : doc.items())
     if (!kTopKeys.count(k)) reject(W + ": " + k, v, "unknown key");
   if (doc.contains("rows_from")) {
@@ -173,6 +178,31 @@ StudyPlan load_study_plan(const std::string& path, bool progress, std::size_t ma
     if (!l.is_string() || (l != "list" && l != "designs" && l != "variants" && l != "cases"))
       reject(W + ": layout", l, "must be \"list\", \"designs\", \"variants\" or \"cases\"");
     plan.layout = l.get<std::string>();
+  }
+
+  if (doc.contains("requirement")) {
+    const json& rq = doc.at("requirement");
+    const std::string w = W + ": requirement";
+    only_keys(rq, w, {"min_calibers", "margin_m", "max_calibers", "max_force_N", "force"});
+    StudyRequirement r;
+    auto positive = [&](const char* k, double& out, bool allow_zero) {
+      if (!rq.contains(k)) return;
+      out = finite_number(rq.at(k), w + "." + k);
+      if (allow_zero ? !(out >= 0) : !(out > 0)) reject(w + "." + k, rq.at(k), allow_zero ? "must be >= 0" : "must be > 0");
+    };
+    positive("min_calibers", r.min_calibers, false);
+    positive("margin_m", r.margin_m, true);
+    positive("max_calibers", r.max_calibers, false);
+    positive("max_force_N", r.max_force_N, false);
+    if (r.max_calibers > 0 && !(r.max_calibers > r.min_calibers))
+      reject(w + ".max_calibers", rq.at("max_calibers"), "must be greater than min_calibers");
+    if (rq.contains("force")) {
+      const json& fm = rq.at("force");
+      if (!fm.is_string() || (fm != "Pn" && fm != "F12" && fm != "F23" && fm != "largest"))
+        reject(w + ".force", fm, "must be \"Pn\", \"F12\", \"F23\" or \"largest\"");
+      r.force = fm.get<std::string>();
+    }
+    plan.requirement = r;
   }
 
   json base = default_input_json();
@@ -305,6 +335,11 @@ StudyPlan load_study_plan(const std::string& path, bool progress, std::size_t ma
   }
   planning.finish();
   if (doc.contains("paper") && plan.layout != "variants") reject(W + ": paper", doc.at("paper"), "paper values need layout \"variants\"");
+  if (plan.requirement)
+    for (const StudyEvaluation& e : plan.evaluations)
+      if (!(e.input.launch.caliber_mm > 0))
+        reject(W + ": requirement", plan.doc.is_null() ? doc.at("requirement") : plan.doc.at("requirement"),
+               "needs launch.caliber_mm in every case (the calibre the requirement counts in)");
   plan.doc = std::move(doc);
   check_study_outputs(plan);  // layout and figure declarations (study_outputs.cpp)
   return plan;
@@ -433,6 +468,22 @@ const std::set<std::string> kStandardColumns = {"design.variant", "design.b_mm",
 
 }  // namespace
 
+double StudyRequirement::peak_force_N(const SimulationResult& r) const {
+  if (force == "F12") return r.max_F12_N;
+  if (force == "F23") return r.max_F23_N;
+  if (force == "largest") return std::max({r.max_F12_N, r.max_F23_N, r.max_Pn_N});
+  return r.max_Pn_N;
+}
+
+std::string StudyRequirement::failure(const SimulationResult& r, double caliber_mm) const {
+  if (r.status != RunStatus::Armed) return "not armed";
+  const double d = caliber_mm * 1e-3;
+  if (r.safety_distance_m < min_calibers * d + margin_m) return "below min_calibers";
+  if (max_calibers > 0 && r.safety_distance_m > max_calibers * d) return "beyond max_calibers";
+  if (max_force_N > 0 && peak_force_N(r) > max_force_N) return "force over max_force_N";
+  return "";
+}
+
 std::string evaluations_csv(const StudyPlan& plan, const std::vector<SimulationResult>& results) {
   std::ostringstream os;
   std::vector<std::string> extra;
@@ -441,7 +492,9 @@ std::string evaluations_csv(const StudyPlan& plan, const std::vector<SimulationR
   os << "index,design,row,variant,b_mm,L_prime_mm,lambda_deg,alpha_en_deg,alpha_ex_deg,c_mm,restitution,mu,mu1";
   for (const std::string& k : extra) os << "," << k;
   os << ",case,spin_rpm,muzzle_velocity_mps,caliber_mm,status,arming_time_s,revolutions_to_arm,safety_distance_m,"
-        "safety_distance_calibers,cycles,impacts,tooth_skips,end_face_impacts,max_penetration_mm,max_F12_N,max_F23_N,max_Pn_N,key,message\n";
+        "safety_distance_calibers,cycles,impacts,tooth_skips,end_face_impacts,max_penetration_mm,max_F12_N,max_F23_N,max_Pn_N,key,message";
+  if (plan.requirement) os << ",pass,failed_rule";
+  os << "\n";
   for (std::size_t i = 0; i < plan.evaluations.size(); ++i) {
     const StudyEvaluation& e = plan.evaluations[i];
     const SimulationInput& in = e.input;
@@ -460,7 +513,12 @@ std::string evaluations_csv(const StudyPlan& plan, const std::vector<SimulationR
        << num(r.arming_time_s) << "," << num(r.revolutions_to_arm) << "," << num(r.safety_distance_m) << ","
        << num(r.safety_distance_calibers) << "," << r.cycles << "," << r.impacts << "," << r.tooth_skips << ","
        << r.end_face_impacts << "," << num(r.max_penetration_mm) << "," << num(r.max_F12_N) << "," << num(r.max_F23_N) << "," << num(r.max_Pn_N) << "," << e.key << ","
-       << csv_text(r.message) << "\n";
+       << csv_text(r.message);
+    if (plan.requirement) {
+      const std::string why = plan.requirement->failure(r, in.launch.caliber_mm);
+      os << "," << (why.empty() ? "pass" : "fail") << "," << why;
+    }
+    os << "\n";
   }
   return os.str();
 }
@@ -508,6 +566,18 @@ void claim_output_directory(const std::string& out_dir, const std::string& kind,
   }
 }
 
+void refuse_to_truncate_log(const std::string& out_dir, bool resume, bool restart) {
+  const std::string path = path_in(out_dir, "evaluations.log");
+  std::error_code ec;
+  if (resume && restart) throw InputError("--restart: value true: give --resume or --restart, not both");
+  if (resume || restart || !std::filesystem::is_regular_file(path, ec) || std::filesystem::file_size(path, ec) == 0) {
+    if (restart) std::filesystem::remove(path, ec);
+    return;
+  }
+  throw InputError("--out: value " + nlohmann::json(out_dir).dump() + ": " + path +
+                   " holds the evaluations of an earlier run: pass --resume to reuse them or --restart to discard them");
+}
+
 int run_study_command(const std::string& file, const std::string& out_dir, const StudyRunOptions& opt) {
   const bool writer = opt.session == nullptr || opt.session->root();
   const StudyPlan plan = load_study_plan(file, opt.progress && writer);
@@ -526,6 +596,7 @@ int run_study_command(const std::string& file, const std::string& out_dir, const
       std::vector<std::string> files = {"evaluations.csv", "evaluations.log", "study.resolved.json"};
       for (const std::string& f : study_output_names(plan)) files.push_back(f);
       claim_output_directory(out_dir, "study", plan.name, files);
+      refuse_to_truncate_log(out_dir, opt.resume, opt.restart);
     } catch (const InputError& e) {
       verdict = e.what();
     }
@@ -552,6 +623,7 @@ int run_study_command(const std::string& file, const std::string& out_dir, const
   for (const auto& r : run.results) results.push_back(*r);
   nlohmann::json resolved = {{"study", plan.doc},
                              {"file", plan.file},
+                             {"sadfor", version_json()},
                              {"sampling", {{"method", plan.sampling}, {"samples", plan.samples}, {"seed", plan.seed}}},
                              {"designs", plan.designs},
                              {"evaluations", plan.evaluations.size()},

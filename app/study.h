@@ -38,6 +38,17 @@ struct StudyEvaluation {
   std::string key;  ///< opt::evaluation_key(resolved input document): identity in the evaluation log
 };
 
+/// A study's optional requirement (the optimize file's, as a filter): a run passes when it arms
+/// (status armed) inside [min_calibers d + margin_m, max_calibers d] and its peak force is at most
+/// max_force_N; max_calibers and max_force_N 0 mean no limit.
+struct StudyRequirement {
+  double min_calibers = 400, margin_m = 0, max_calibers = 0, max_force_N = 0;
+  std::string force = "Pn";  ///< "Pn", "F12", "F23" or "largest"
+  double peak_force_N(const SimulationResult& r) const;
+  /// "" when r passes, else the first rule it breaks ("not armed", "below", "beyond", "force").
+  std::string failure(const SimulationResult& r, double caliber_mm) const;
+};
+
 struct StudyPlan {
   std::string file, name, title, layout;  ///< layout: "list" | "designs" | "variants" | "cases"
   nlohmann::json doc;                     ///< the study document, rows_from resolved
@@ -46,6 +57,7 @@ struct StudyPlan {
   std::string sampling = "grid";          ///< "grid" | "lhs" | "sobol"
   std::size_t samples = 0;
   std::uint64_t seed = 0;
+  std::optional<StudyRequirement> requirement;
   std::size_t designs = 0;
   /// Per design: the row number ("no" of its row, or 0 when the study has no rows) and the value
   /// of every variable, by key.
@@ -66,6 +78,7 @@ StudyPlan load_study_plan(const std::string& path, bool progress = false, std::s
 struct StudyRunOptions {
   int threads = 0;  ///< 0 = all hardware threads
   bool resume = false;
+  bool restart = false;  ///< discard DIR/evaluations.log (see refuse_to_truncate_log)
   bool progress = true;  ///< progress on stderr (bar on a terminal, a line per 10 % otherwise)
   const std::atomic<bool>* cancel = nullptr;
   /// The process group; nullptr or a single process: evaluated here. Distributed: every rank calls
@@ -93,6 +106,11 @@ std::string evaluations_csv(const StudyPlan& plan, const std::vector<SimulationR
 /// written there (check_output_target). Throws InputError naming --out.
 void claim_output_directory(const std::string& out_dir, const std::string& kind, const std::string& name,
                             const std::vector<std::string>& files);
+
+/// Throws InputError naming --out when DIR/evaluations.log holds records and neither resume nor
+/// restart is set, so that a rerun never silently discards an earlier run; with restart the log is
+/// removed.
+void refuse_to_truncate_log(const std::string& out_dir, bool resume, bool restart);
 
 /// `sadfor study FILE --out DIR`: locks DIR (OutputDirectoryLock), claims it, evaluates, then writes evaluations.csv, study.resolved.json, the
 /// layout's table (.md, .csv) and the figure (.csv, .png, .svg) when the study declares one.

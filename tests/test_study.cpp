@@ -238,9 +238,13 @@ TEST_CASE("study: resume after a torn log repeats no finished evaluation and end
   REQUIRE(r.status == 0);
   CHECK(r.out.find("5 run, 3 reused") != std::string::npos);
   CHECK(read(s.path("cut/evaluations.csv")) == read(s.path("ref/evaluations.csv")));
-  // Without --resume the log starts over.
-  const Run again = run_sadfor(s, "study '" + f + "' --out '" + s.path("cut").string() + "' --quiet");
+  // Without --resume a rerun is refused (the log is kept), and --restart starts over.
+  const std::string kept = read(s.path("cut/evaluations.log"));
+  check_rejected(run_sadfor(s, "study '" + f + "' --out '" + s.path("cut").string() + "' --quiet"), "pass --resume to reuse them or --restart");
+  CHECK(read(s.path("cut/evaluations.log")) == kept);
+  const Run again = run_sadfor(s, "study '" + f + "' --out '" + s.path("cut").string() + "' --quiet --restart");
   CHECK(again.out.find("8 run, 0 reused") != std::string::npos);
+  CHECK(read(s.path("cut/evaluations.csv")) == read(s.path("ref/evaluations.csv")));
 }
 
 TEST_CASE("study: SIGINT stops cleanly, keeps finished evaluations, and --resume completes identically") {
@@ -356,8 +360,8 @@ TEST_CASE("study: two different studies cannot share an output directory") {
   check_rejected(run_sadfor(s, "study '" + study_with(s, "b.json", tiny_study("second")) + "' --out '" + out + "' --quiet"),
                  "holds the outputs of the study \"first\"");
   CHECK(read(s.path("o/evaluations.csv")) == csv);
-  // The same study again is a rerun and may overwrite its own outputs.
-  CHECK(run_sadfor(s, "study '" + study_with(s, "a.json", tiny_study("first")) + "' --out '" + out + "' --quiet").status == 0);
+  // The same study again is a rerun and may overwrite its own outputs (--restart: its log is not kept).
+  CHECK(run_sadfor(s, "study '" + study_with(s, "a.json", tiny_study("first")) + "' --out '" + out + "' --quiet --restart").status == 0);
 }
 
 TEST_CASE("study: an output directory in use by another run is refused") {
@@ -399,4 +403,130 @@ TEST_CASE("study: planning a large study shows its progress") {
   CHECK(r.status == 2);
   CHECK(r.err.find("planning study planned") != std::string::npos);
   CHECK(r.err.find("--out") != std::string::npos);
+}
+
+TEST_CASE("study: a sampled study's table keeps the sampled inputs, s in calibres and pass/fail against its requirement") {
+  Scratch s("study_requirement");
+  const json doc = json::parse(R"({
+    "name": "window",
+    "base": {"model": {"rel_tol": 1e-6}},
+    "variables": [{"key": "design.lambda_deg", "min": 93.0, "max": 95.0},
+                  {"key": "model.mu1", "min": 0.08, "max": 0.14}],
+    "sampling": {"method": "lhs", "samples": 6, "seed": 3},
+    "cases": [{"name": "min", "launch": {"spin_rpm": 3200, "muzzle_velocity_mps": 207, "caliber_mm": 76}}],
+    "requirement": {"min_calibers": 1450, "max_calibers": 1550},
+    "layout": "cases"
+  })");
+  const Run r = run_sadfor(s, "study '" + study_with(s, "w.json", doc) + "' --out '" + s.path("o").string() + "' --quiet");
+  INFO(r.out << r.err);
+  REQUIRE(r.status == 0);
+  const std::string md = read(s.path("o/window.md"));
+  CHECK(md.find("| model.mu1") != std::string::npos);
+  CHECK(md.find("s (cal) [1]") != std::string::npos);
+  CHECK(md.find("designs pass the requirement in every case") != std::string::npos);
+  // Every row's verdict follows the rule from its own numbers in evaluations.csv.
+  std::istringstream csv(read(s.path("o/evaluations.csv")));
+  std::string header, line;
+  std::getline(csv, header);
+  CHECK(header.find(",pass,failed_rule") != std::string::npos);
+  int rows = 0, passes = 0;
+  while (std::getline(csv, line)) {
+    ++rows;
+    const bool pass = line.find(",pass,") != std::string::npos;
+    passes += pass;
+    CHECK((pass || line.find(",fail,") != std::string::npos));
+  }
+  CHECK(rows == 6);
+  CHECK(passes > 0);  // the window [1450, 1550] calibres splits this sample
+  CHECK(passes < 6);
+  CHECK(md.find(std::to_string(passes) + " of 6 designs pass") != std::string::npos);
+  json bad = doc;
+  bad["requirement"]["max_calibers"] = 1000;
+  check_rejected(run_sadfor(s, "study '" + study_with(s, "bad.json", bad) + "' --out '" + s.path("b").string() + "'"),
+                 "requirement.max_calibers");
+}
+
+namespace {
+
+/// gnuplot wrote both images and reported no error (render_plot leaves NAME.png.gp.err only when
+/// gnuplot exited non-zero).
+void check_plot(const Scratch& s, const std::string& dir, const std::string& name, const Run& r) {
+  INFO(r.out << r.err);
+  CHECK(r.err.find("gnuplot failed") == std::string::npos);
+  for (const char* ext : {".png", ".svg"}) {
+    CHECK(fs::exists(s.path(dir + "/" + name + ext)));
+    CHECK(fs::file_size(s.path(dir + "/" + name + ext)) > 1000);
+    CHECK_FALSE(fs::exists(s.path(dir + "/" + name + ext + ".gp.err")));
+  }
+}
+
+}  // namespace
+
+TEST_CASE("study: a 2-D grid gives a heat map with the requirement's contours and the failed cells marked") {
+  Scratch s("study_map");
+  const json doc = json::parse(R"({
+    "name": "map",
+    "base": {"model": {"rel_tol": 1e-6, "stop_on_tooth_skip": false}, "design": {"variant": "V2", "L_prime_mm": 2.3}},
+    "variables": [{"key": "design.b_mm", "min": 4.15, "max": 4.3, "count": 4},
+                  {"key": "design.lambda_deg", "min": 92.0, "max": 96.0, "count": 5}],
+    "cases": [{"name": "min", "launch": {"spin_rpm": 7000, "muzzle_velocity_mps": 222, "caliber_mm": 76}}],
+    "requirement": {"min_calibers": 400, "margin_m": 3, "max_calibers": 500},
+    "figure": {"type": "map", "x": "design.b_mm", "y": "design.lambda_deg"}
+  })");
+  const Run r = run_sadfor(s, "study '" + study_with(s, "m.json", doc) + "' --out '" + s.path("o").string() + "' --quiet");
+  REQUIRE(r.status == 0);
+  check_plot(s, "o", "map", r);
+  const std::string csv = read(s.path("o/map.csv"));
+  CHECK(static_cast<int>(std::count(csv.begin(), csv.end(), '\n')) == 21);  // header + 4 x 5 cells
+  const std::string gp_data = read(s.path("o/map.dat"));
+  CHECK(gp_data.find("\n\n") != std::string::npos);  // scan lines per b
+  json bad = doc;
+  bad["figure"]["y"] = "design.b_mm";
+  check_rejected(run_sadfor(s, "study '" + study_with(s, "bad.json", bad) + "' --out '" + s.path("b").string() + "'"), "figure.y");
+  bad = doc;
+  bad["variables"][1] = {{"key", "design.lambda_deg"}, {"min", 92.0}, {"max", 96.0}};
+  bad["sampling"] = {{"method", "lhs"}, {"samples", 4}};
+  check_rejected(run_sadfor(s, "study '" + study_with(s, "bad2.json", bad) + "' --out '" + s.path("b").string() + "'"), "figure.y");
+}
+
+TEST_CASE("study: a sampled x is drawn as a scatter, coloured by a chosen input, failed runs as their own markers") {
+  Scratch s("study_scatter");
+  const json doc = json::parse(R"({
+    "name": "scatter",
+    "base": {"model": {"rel_tol": 1e-6, "stop_on_tooth_skip": false}, "design": {"L_prime_mm": 2.3, "b_mm": 4.16}},
+    "variables": [{"key": "design.variant", "values": ["V2", "V3"]},
+                  {"key": "design.lambda_deg", "min": 94.5, "max": 97},
+                  {"key": "model.mu1", "min": 0.05, "max": 0.15}],
+    "sampling": {"method": "sobol", "samples": 8, "seed": 2},
+    "cases": [{"name": "min", "launch": {"spin_rpm": 7000, "muzzle_velocity_mps": 222, "caliber_mm": 76}}],
+    "figure": {"x": "design.lambda_deg", "curves": ["design.variant"], "color": "model.mu1"}
+  })");
+  const Run r = run_sadfor(s, "study '" + study_with(s, "sc.json", doc) + "' --out '" + s.path("o").string() + "' --quiet");
+  REQUIRE(r.status == 0);
+  check_plot(s, "o", "scatter", r);
+  // This sample has runs that did not arm (V2 at large lambda): they get a data file of their own.
+  const std::string evals = read(s.path("o/evaluations.csv"));
+  const bool any_failed = evals.find(",runaway,") != std::string::npos || evals.find(",jam,") != std::string::npos;
+  CHECK(any_failed);
+  CHECK(fs::exists(s.path("o/scatter_failed.dat")) == any_failed);
+  json bad = doc;
+  bad["figure"]["color"] = "design.variant";
+  check_rejected(run_sadfor(s, "study '" + study_with(s, "bad.json", bad) + "' --out '" + s.path("b").string() + "'"), "figure.color");
+}
+
+TEST_CASE("study: the variants table keeps a sampled input as a column of its own") {
+  Scratch s("study_variants_extra");
+  const json doc = json::parse(R"({
+    "name": "vs", "base": {"model": {"rel_tol": 1e-6}},
+    "variables": [{"key": "design.variant", "values": ["V1", "V2"]}, {"key": "model.mu", "min": 0.08, "max": 0.12}],
+    "sampling": {"method": "lhs", "samples": 3, "seed": 1},
+    "cases": [{"name": "min", "launch": {"spin_rpm": 3200, "muzzle_velocity_mps": 207}}], "layout": "variants"
+  })");
+  const Run r = run_sadfor(s, "study '" + study_with(s, "v.json", doc) + "' --out '" + s.path("o").string() + "' --quiet");
+  INFO(r.out << r.err);
+  REQUIRE(r.status == 0);
+  CHECK(read(s.path("o/vs.md")).find("| e_r | model.mu | t (s) V1") != std::string::npos);
+  const std::string csv = read(s.path("o/vs.csv"));
+  CHECK(csv.find("restitution,model.mu,status V1") != std::string::npos);
+  CHECK(static_cast<int>(std::count(csv.begin(), csv.end(), '\n')) == 4);  // header + one row per sampled mu
 }
