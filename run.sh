@@ -15,5 +15,5 @@ for s in optimize_76mm optimize_105mm pareto_76mm; do
   build/sadfor optimize "studies/$s.json" --out "results/$s" --quiet --restart
 done
 for s in uq_76mm uq_76mm_subset sensitivity_76mm; do
-  build/sadfor uq "studies/$s.json" --out "results/$s" --quiet
+  build/sadfor uq "studies/$s.json" --out "results/$s" --quiet --restart
 done

@@ -230,10 +230,12 @@ Command add_uq_command(CLI::App& app) {
   CLI::App* sub = app.add_subcommand("uq", "Uncertainty and reliability of a design: P(s outside the requirement), Sobol indices, corners");
   add_batch_options(sub, *args, "uq file", "Output directory (samples.csv, summary.json, summary.md, evaluations.log, plots)");
   sub->add_flag("--resume", args->resume, "Reuse the finished evaluations in DIR/evaluations.log");
+  sub->add_flag("--restart", args->restart, "Discard DIR/evaluations.log of an earlier run and start over");
   return {sub, [args] {
             UqRunOptions opt;
             opt.threads = args->threads;
             opt.resume = args->resume;
+            opt.restart = args->restart;
             opt.progress = !args->quiet;
             opt.cancel = &install_interrupt_flag();
             return run_uq_command(args->file, args->out, opt);

@@ -604,6 +604,8 @@ int run_uq_command(const std::string& file, const std::string& out_dir, const Uq
                        " needs a directory of its own");
   }
   claim_output_directory(out_dir, "uq study", o.name, uq_output_names(o));
+  // An earlier run's log is reused (--resume) or discarded (--restart), never truncated silently.
+  refuse_to_truncate_log(out_dir, opt.resume, opt.restart);
   UqRun run;
   try {
     run = run_uq(o, out_dir, opt);

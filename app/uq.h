@@ -75,6 +75,7 @@ std::pair<double, double> corner_box(const uq::Distribution& d, double sigmas);
 struct UqRunOptions {
   int threads = 0;
   bool resume = false;
+  bool restart = false;  ///< discard DIR/evaluations.log of an earlier run (as study and optimize)
   bool progress = true;
   const std::atomic<bool>* cancel = nullptr;
 };

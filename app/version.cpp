@@ -7,6 +7,7 @@
 #include <oneapi/tbb/version.h>
 #include <pagmo/config.hpp>
 
+#include "cluster/session.h"
 #include "optimizer/evaluation_log.h"
 
 // CMake passes both at configure time (CMakeLists.txt); a build outside CMake says so.
@@ -36,6 +37,7 @@ nlohmann::json version_json() {
       {"nlohmann_json", dotted(NLOHMANN_JSON_VERSION_MAJOR, NLOHMANN_JSON_VERSION_MINOR, NLOHMANN_JSON_VERSION_PATCH)},
       {"cli11", CLI11_VERSION},
       {"pagmo", PAGMO_VERSION},
+      {"mpi", cluster::mpi_library_version()},
   };
   return {{"version", SADFOR_VERSION},
           {"git_revision", SADFOR_GIT_REVISION},

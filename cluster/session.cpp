@@ -30,6 +30,18 @@ bool built_with_mpi() {
 #endif
 }
 
+std::string mpi_library_version() {
+#ifdef SADFOR_HAVE_MPI
+  char text[MPI_MAX_LIBRARY_VERSION_STRING];
+  int length = 0;
+  if (MPI_Get_library_version(text, &length) != MPI_SUCCESS) return "unknown";
+  std::string s(text, static_cast<std::size_t>(length));
+  return s.substr(0, s.find_first_of(",\n"));
+#else
+  return "none";
+#endif
+}
+
 Session::Session(int* argc, char*** argv) {
 #ifdef SADFOR_HAVE_MPI
   if (!launched_by_mpi()) return;

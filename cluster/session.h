@@ -43,4 +43,8 @@ class Session {
 /// True when this binary was built with MPI support (SADFOR_MPI).
 bool built_with_mpi();
 
+/// The MPI library this binary was built with, e.g. "Open MPI v4.1.4" (MPI_Get_library_version,
+/// which MPI allows before initialisation), or "none".
+std::string mpi_library_version();
+
 }  // namespace sadfor::cluster

@@ -120,6 +120,15 @@ TEST_CASE("uq: outputs are identical on 1 and 2 threads and after --resume") {
   CHECK(torn.out.find("8 run, 8 reused") != std::string::npos);
   CHECK(read(s.path("two/summary.json")) == before);
   CHECK(read(s.path("one/samples.csv")) == read(s.path("two/samples.csv")));
+
+  // A rerun that gives neither --resume nor --restart would truncate the log: refused.
+  const Run plain = run_uq(s, d, "two", "--threads 2");
+  CHECK(plain.status == 2);
+  CHECK(plain.err.find("pass --resume to reuse them or --restart to discard them") != std::string::npos);
+  const Run restart = run_uq(s, d, "two", "--threads 2 --restart");
+  REQUIRE(restart.status == 0);
+  CHECK(restart.out.find("16 run, 0 reused") != std::string::npos);
+  CHECK(read(s.path("two/summary.json")) == before);
 }
 
 TEST_CASE("uq: a stalled run and an invalid sampled input are failures below the minimum") {
