@@ -47,11 +47,18 @@ add_library(sadfor_optimizer STATIC ${SADFOR_OPT_SOURCES})
 target_link_libraries(sadfor_optimizer PUBLIC sadfor_core nlohmann_json::nlohmann_json TBB::tbb NLopt::nlopt Pagmo::pagmo)
 target_compile_options(sadfor_optimizer PRIVATE -Wall -Wextra -Wpedantic)
 
+# Uncertainty and reliability: input distributions, sample designs, estimators, subset simulation
+# and Sobol indices. Pure numerics on top of the optimizer layer's samplers; no threads of its own.
+file(GLOB SADFOR_UQ_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/uq/*.cpp)
+add_library(sadfor_uq STATIC ${SADFOR_UQ_SOURCES})
+target_link_libraries(sadfor_uq PUBLIC sadfor_optimizer Eigen3::Eigen Boost::boost)
+target_compile_options(sadfor_uq PRIVATE -Wall -Wextra -Wpedantic)
+
 # Input/output and the command line.
 file(GLOB SADFOR_APP_LIB_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/app/*.cpp)
 list(FILTER SADFOR_APP_LIB_SOURCES EXCLUDE REGEX ".*/main\\.cpp$")
 add_library(sadfor_app STATIC ${SADFOR_APP_LIB_SOURCES})
-target_link_libraries(sadfor_app PUBLIC sadfor_core sadfor_optimizer nlohmann_json::nlohmann_json CLI11::CLI11)
+target_link_libraries(sadfor_app PUBLIC sadfor_core sadfor_optimizer sadfor_uq nlohmann_json::nlohmann_json CLI11::CLI11)
 target_compile_options(sadfor_app PRIVATE -Wall -Wextra)
 
 # The version and the git revision the tree was configured from, for `sadfor --version` and every
@@ -85,13 +92,24 @@ include(Catch)
 add_library(sadfor_catch_main OBJECT tests/catch_main.cpp)
 target_link_libraries(sadfor_catch_main PUBLIC Catch2::Catch2)
 file(GLOB SADFOR_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/test_*.cpp)
+# The uq layer's own tests need only that layer: they link sadfor_uq, not the command line.
+file(GLOB SADFOR_UQ_HEADERS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/uq/*.h)
+set(SADFOR_UQ_TESTS "")
+foreach(header ${SADFOR_UQ_HEADERS})
+  get_filename_component(concept ${header} NAME_WE)
+  list(APPEND SADFOR_UQ_TESTS test_${concept})
+endforeach()
 foreach(src ${SADFOR_TEST_SOURCES})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src} $<TARGET_OBJECTS:sadfor_catch_main>)
-  target_link_libraries(${name} PRIVATE sadfor_app Catch2::Catch2)
-  target_compile_definitions(${name} PRIVATE SADFOR_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
-                                             SADFOR_BINARY="$<TARGET_FILE:sadfor>")
-  add_dependencies(${name} sadfor)
+  if(name IN_LIST SADFOR_UQ_TESTS)
+    target_link_libraries(${name} PRIVATE sadfor_uq Catch2::Catch2)
+  else()
+    target_link_libraries(${name} PRIVATE sadfor_app Catch2::Catch2)
+    target_compile_definitions(${name} PRIVATE SADFOR_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+                                               SADFOR_BINARY="$<TARGET_FILE:sadfor>")
+    add_dependencies(${name} sadfor)
+  endif()
   catch_discover_tests(${name} TEST_PREFIX "${name}:" PROPERTIES TIMEOUT 900)
 endforeach()
 
