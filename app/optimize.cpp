@@ -21,6 +21,7 @@
 #include "app/pareto_report.h"
 #include "app/plausibility.h"
 #include "app/progress.h"
+#include "app/rbdo.h"
 #include "app/safe_output.h"
 #include "app/study.h"
 #include "app/study_outputs.h"
@@ -97,7 +98,7 @@ OptimizeFile load_optimize_file(const std::string& path) {
                                                                        d.contains("rows_from") || d.contains("sampling")))
     reject(path, "study file", "is a study file (it has variables/rows/sampling and no mode or bounds): run it with `sadfor study " + path + " --out DIR`");
   only_keys(d, path, {"name", "title", "note", "mode", "base", "variants", "caliber_mm", "cases", "restitution", "bounds",
-                      "requirement", "optimizer", "pareto"});
+                      "requirement", "optimizer", "pareto", "inputs", "correlation"});
   const json& name = required(d, "name", W);
   if (!name.is_string() || name.get<std::string>().empty()) reject(W + " name", name, "must be a non-empty string");
   f.name = name.get<std::string>();
@@ -218,7 +219,7 @@ OptimizeFile load_optimize_file(const std::string& path) {
     proto.upper.push_back(hi_v);
   }
   const json& req = required(d, "requirement", W);
-  only_keys(req, W + " requirement", {"min_calibers", "margin_m", "max_calibers", "target_distance_m", "max_force_N", "force"});
+  only_keys(req, W + " requirement", {"min_calibers", "margin_m", "max_calibers", "target_distance_m", "max_force_N", "force", "probability"});
   if (req.contains("force")) {
     const json& fm = req.at("force");
     if (!fm.is_string() || !opt::parse_force_measure(fm.get<std::string>(), proto.force_measure))
@@ -230,7 +231,11 @@ OptimizeFile load_optimize_file(const std::string& path) {
     proto.max_calibers = finite_number(req.at("max_calibers"), W + " requirement.max_calibers");
     if (!(proto.max_calibers > 0)) reject(W + " requirement.max_calibers", req.at("max_calibers"), "must be > 0 (leave it out for no upper limit)");
   }
-  proto.target_distance_m = finite_number(required(req, "target_distance_m", W + " requirement"), W + " requirement.target_distance_m");
+  // A reliability requirement (app/rbdo.h) minimises the median distance and needs no target.
+  if (req.contains("probability") && !req.contains("target_distance_m"))
+    proto.target_distance_m = proto.required_distance_m();
+  else
+    proto.target_distance_m = finite_number(required(req, "target_distance_m", W + " requirement"), W + " requirement.target_distance_m");
   proto.max_force_N = finite_number(required(req, "max_force_N", W + " requirement"), W + " requirement.max_force_N");
 
   for (const std::string& v : f.variants) {
@@ -579,6 +584,7 @@ int run_optimization(const OptimizeFile& f, const std::string& out, const Optimi
 
 int run_optimize_command(const std::string& file, const std::string& out_dir, const OptimizeOptions& opt) {
   const OptimizeFile f = load_optimize_file(file);
+  const std::optional<RbdoOptions> rbdo = load_rbdo_options(f);
   std::optional<OutputDirectoryLock> lock;
   try {
     lock.emplace(out_dir);
@@ -613,7 +619,7 @@ int run_optimize_command(const std::string& file, const std::string& out_dir, co
   });
   int rc = 0;
   try {
-    rc = f.mode == "pareto" ? run_pareto(f, out_dir, opt) : run_optimization(f, out_dir, opt);
+    rc = f.mode == "pareto" ? run_pareto(f, out_dir, opt) : rbdo ? run_rbdo(f, *rbdo, out_dir, opt) : run_optimization(f, out_dir, opt);
   } catch (...) {
     {
       std::lock_guard<std::mutex> lk(m);

@@ -235,6 +235,23 @@ void parse_method(const json& m, const std::string& w, UqOptions& o) {
 
 }  // namespace
 
+const json* find_key_path(const json& doc, const std::string& key) { return find_path(doc, key); }
+
+void set_key_path(json& doc, const std::string& key, const json& value) { set_existing_path(doc, key, value); }
+
+void load_uq_inputs(const json& inputs, const json* correlation, const std::string& W, const json& base, UqOptions& o) {
+  if (!inputs.is_array() || inputs.empty() || inputs.size() > 64) reject(W + ": inputs", inputs, "must be an array of 1 to 64 uncertain inputs");
+  for (std::size_t i = 0; i < inputs.size(); ++i) parse_input(inputs[i], W + ": inputs[" + std::to_string(i) + "]", base, o);
+  if (correlation != nullptr) o.correlation = parse_correlation(*correlation, W + ": correlation", o.inputs.size());
+  try {
+    (void)uq::InputModel(o.inputs, o.correlation);
+  } catch (const std::invalid_argument& e) {
+    // The model names the correlation entry ("correlation[i][j]: ...") or the input key.
+    const std::string what = e.what();
+    throw InputError(W + ": " + (what.rfind("correlation", 0) == 0 ? "" : "inputs: ") + what);
+  }
+}
+
 std::pair<double, double> corner_box(const uq::Distribution& d, double sigmas) {
   double lo = d.support_lower(), hi = d.support_upper();
   if (!std::isfinite(lo)) lo = d.mean() - sigmas * d.stddev();
@@ -327,17 +344,7 @@ UqOptions load_uq_options(const std::string& path) {
       reject(wr + ".max_calibers", req.at("max_calibers"), "must be greater than min_calibers (1 + margin)");
   }
 
-  const json& inputs = required_top(doc, "inputs", W);
-  if (!inputs.is_array() || inputs.empty() || inputs.size() > 64) reject(W + ": inputs", inputs, "must be an array of 1 to 64 uncertain inputs");
-  for (std::size_t i = 0; i < inputs.size(); ++i) parse_input(inputs[i], W + ": inputs[" + std::to_string(i) + "]", base, o);
-  if (doc.contains("correlation")) o.correlation = parse_correlation(doc.at("correlation"), W + ": correlation", o.inputs.size());
-  try {
-    (void)uq::InputModel(o.inputs, o.correlation);
-  } catch (const std::invalid_argument& e) {
-    // The model names the correlation entry ("correlation[i][j]: ...") or the input key.
-    const std::string what = e.what();
-    throw InputError(W + ": " + (what.rfind("correlation", 0) == 0 ? "" : "inputs: ") + what);
-  }
+  load_uq_inputs(required_top(doc, "inputs", W), doc.contains("correlation") ? &doc.at("correlation") : nullptr, W, base, o);
 
   parse_method(required_top(doc, "method", W), W + ": method", o);
   const std::size_t d = o.inputs.size();

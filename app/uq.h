@@ -69,6 +69,18 @@ struct UqOptions {
 /// not numeric, and a base design that fails validation in any launch case.
 UqOptions load_uq_options(const std::string& path);
 
+/// Parses the uncertain inputs (a uq file's "inputs" array and optional "correlation") against the
+/// base simulate document into o.inputs, o.base_values, o.integer_input and o.correlation, and checks
+/// that they form a valid input model. W is the file name that prefixes every message. The one
+/// parser of uncertain inputs: `sadfor uq` and the reliability requirement of `sadfor optimize`.
+void load_uq_inputs(const nlohmann::json& inputs, const nlohmann::json* correlation, const std::string& W,
+                    const nlohmann::json& base, UqOptions& o);
+
+/// The node at a dotted key path ("design.b_mm") of a document, or nullptr.
+const nlohmann::json* find_key_path(const nlohmann::json& doc, const std::string& key);
+/// Writes value at a dotted key path that find_key_path finds.
+void set_key_path(nlohmann::json& doc, const std::string& key, const nlohmann::json& value);
+
 /// The box of a marginal used by the corners method: its support where bounded, else mean +- sigmas std.
 std::pair<double, double> corner_box(const uq::Distribution& d, double sigmas);
 

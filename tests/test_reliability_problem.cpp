@@ -1,0 +1,132 @@
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <stdexcept>
+#include <vector>
+
+#include "optimizer/nlopt_driver.h"
+#include "uq/reliability_problem.h"
+
+using namespace sadfor::uq;
+
+namespace {
+
+// Standard normal quantile by bisection on erfc, independent of the Boost route the code takes.
+double phi_inv(double p) {
+  double lo = -10, hi = 10;
+  for (int i = 0; i < 200; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (0.5 * std::erfc(-mid / std::sqrt(2.0)) < p ? lo : hi) = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+
+ReliabilitySpec spec_1d(std::size_t n, TailEstimator e) {
+  ReliabilitySpec s;
+  s.lower = {0.0};
+  s.upper = {1.0};
+  s.samples = n;
+  s.threshold_calibers = 400;
+  s.p_target = 1e-3;
+  s.estimator = e;
+  return s;
+}
+
+// A stub mechanism with a fixed sample e_j (the common random numbers): s_j(x) = 400 + 100 x + 10 e_j,
+// e_j the normal scores Phi^-1((j + 0.5) / N). Its exact normal-tail optimum is where
+// mean - z std = 400, i.e. x* = (z std_s - 10 mean_e) / 100.
+struct Stub {
+  std::vector<double> e;
+  explicit Stub(std::size_t n) {
+    for (std::size_t j = 0; j < n; ++j) e.push_back(phi_inv((j + 0.5) / static_cast<double>(n)));
+  }
+  std::vector<SampleRun> operator()(const std::vector<double>& x) const {
+    std::vector<SampleRun> r;
+    for (double ej : e) r.push_back({true, 400 + 100 * x[0] + 10 * ej, 1.0});
+    return r;
+  }
+};
+
+double mean_of(const std::vector<double>& v) {
+  double s = 0;
+  for (double x : v) s += x;
+  return s / v.size();
+}
+double std_of(const std::vector<double>& v) {
+  const double m = mean_of(v);
+  double s = 0;
+  for (double x : v) s += (x - m) * (x - m);
+  return std::sqrt(s / (v.size() - 1));
+}
+
+}  // namespace
+
+TEST_CASE("normal tail: quantile and probability of a hand-computed sample", "[reliability_problem]") {
+  const ReliabilitySpec s = spec_1d(4, TailEstimator::Normal);
+  const std::vector<SampleRun> runs = {{true, 420, 0.5}, {true, 430, 2.0}, {true, 440, 1.0}, {true, 450, 0.1}};
+  const CaseTail t = case_tail(runs, s);
+  const double sd = std::sqrt((225.0 + 25 + 25 + 225) / 3.0);
+  CHECK(t.mean_calibers == Approx(435));
+  CHECK(t.std_calibers == Approx(sd));
+  CHECK(t.median_calibers == Approx(435));
+  CHECK(t.q_low_calibers == Approx(435 - phi_inv(1 - 1e-3) * sd).epsilon(1e-9));
+  CHECK(t.p_below_model == Approx(0.5 * std::erfc((435 - 400) / sd / std::sqrt(2.0))).epsilon(1e-9));
+  CHECK(t.peak_force_N == 2.0);
+  CHECK(t.below == 0);
+}
+
+TEST_CASE("a run that does not arm counts below the minimum and against the not_armed constraint", "[reliability_problem]") {
+  for (TailEstimator e : {TailEstimator::Normal, TailEstimator::Empirical, TailEstimator::Count}) {
+    ReliabilitySpec s = spec_1d(4, e);
+    s.max_calibers = 600;
+    const ReliabilityProblem p(s, [](const std::vector<double>&) {
+      return std::vector<SampleRun>{{false, 900, 0}, {true, 500, 0}, {true, 510, 0}, {true, 520, 0}};
+    });
+    const ReliabilityOutcome o = p.evaluate({0.5});
+    CHECK(o.cases[0].failed == 1);
+    CHECK(o.cases[0].below == 1);
+    CHECK(o.cases[0].above == 0);  // the failed run's s = 900 is never counted above the maximum
+    REQUIRE(p.constraint_names() == std::vector<std::string>{"below_min", "above_max", "not_armed"});
+    CHECK(o.constraints[2] == Approx((0.25 - 1e-3) / 1e-3));
+    CHECK_FALSE(o.feasible());
+    CHECK(o.objective == Approx(510.0 / 400));  // median of the armed runs
+    CHECK(o.cases[0].p_below_model >= 0.25);
+  }
+}
+
+TEST_CASE("count estimator: k/N and a constraint that is flat between sample crossings", "[reliability_problem]") {
+  const Stub stub(64);
+  const ReliabilityProblem p(spec_1d(64, TailEstimator::Count), stub);
+  // At x = 0.2 the points with e_j < -2 fall below 400: count them by hand.
+  std::size_t k = 0;
+  for (double e : stub.e) k += 400 + 100 * 0.2 + 10 * e < 400;
+  const ReliabilityOutcome o = p.evaluate({0.2});
+  CHECK(o.cases[0].below == k);
+  CHECK(o.constraints[0] == Approx((k / 64.0 - 1e-3) / 1e-3));
+  // A small move that crosses no sample point leaves the constraint unchanged: no slope for COBYLA.
+  CHECK(p.evaluate({0.2001}).constraints[0] == o.constraints[0]);
+}
+
+TEST_CASE("COBYLA on the normal-tail constraint finds the analytic reliability optimum of the stub", "[reliability_problem]") {
+  const std::size_t n = 128;
+  const Stub stub(n);
+  const ReliabilityProblem p(spec_1d(n, TailEstimator::Normal), stub);
+  sadfor::opt::NloptSettings s;
+  s.max_evaluations = 200;
+  s.xtol_rel = 1e-8;
+  const sadfor::opt::NloptRun r = sadfor::opt::minimize_problem(p, {0.9}, s);
+  std::vector<double> sv;
+  for (double e : stub.e) sv.push_back(10 * e);
+  const double x_star = (phi_inv(1 - 1e-3) * std_of(sv) - mean_of(sv)) / 100;
+  REQUIRE(r.success);
+  CHECK(r.best_x[0] == Approx(x_star).margin(1e-4));
+  CHECK(x_star == Approx(0.30).margin(0.02));  // z_0.999 = 3.09 times the spread 10 over the slope 100
+}
+
+TEST_CASE("judge refuses a batch of the wrong size; the spec refuses a bad target", "[reliability_problem]") {
+  const ReliabilityProblem p(spec_1d(4, TailEstimator::Normal), [](const std::vector<double>&) { return std::vector<SampleRun>(3); });
+  CHECK_THROWS_AS(p.evaluate({0.5}), std::runtime_error);
+  ReliabilitySpec bad = spec_1d(4, TailEstimator::Normal);
+  bad.p_target = 0.7;
+  CHECK_THROWS_WITH(bad.validate(), Catch::Contains("below_min_max"));
+}

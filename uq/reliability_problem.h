@@ -1,0 +1,99 @@
+// Reliability-based design (RBDO) of a design vector x in a box: every candidate is judged on one
+// fixed common-random-number (CRN) sample of the uncertain inputs, so that the judgement is a
+// deterministic function of x. Objective: the largest median safety distance over the cases (arm as
+// early as the requirement allows), normalised by the threshold. Constraints: the lower tail of s
+// reaches the threshold with probability at most p_target (a tail quantile q_p(s) >= threshold, or
+// the indicator count), the same for the window's upper end when set, the share of runs that do not
+// arm at most p_target, and the largest peak force under its limit. docs/reliability.md section 6
+// derives the estimators and says why the quantile forms suit COBYLA better than the count.
+//
+// A value type: evaluate(x) calls the batch function once (samples x cases runs at x) and is pure
+// otherwise; the caller's batch function decides how the runs are parallelised and logged.
+#pragma once
+
+#include <cstddef>
+#include <functional>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "optimizer/nlopt_driver.h"
+
+namespace sadfor::uq {
+
+/// How the tail of s at one design is estimated from the CRN sample (docs/reliability.md 6.2).
+enum class TailEstimator {
+  Normal,     ///< q_p = mean - z_{1-p} std of the armed runs (smooth in x; assumes a normal tail)
+  Empirical,  ///< q_p = the type-7 empirical quantile, failures as s = 0 (continuous; needs N p >~ 1)
+  Count       ///< the indicator count k/N (piecewise constant in x)
+};
+const char* to_string(TailEstimator e);
+std::optional<TailEstimator> parse_tail_estimator(const std::string& s);
+
+/// One simulation of the sample: a run that does not arm (any status but armed, or an input that
+/// fails the checks) is a failure and counts below the minimum, never above the maximum.
+struct SampleRun {
+  bool armed = false;
+  double s_calibers = 0;    ///< safety distance in calibres (meaningful when armed)
+  double peak_force_N = 0;  ///< peak contact force of the measure the requirement limits
+};
+
+struct ReliabilitySpec {
+  std::vector<double> lower, upper;  ///< the design box
+  std::size_t samples = 0;           ///< CRN sample size N
+  std::size_t cases = 1;             ///< launch cases x restitution; each sample point runs in every case
+  double threshold_calibers = 400;   ///< s must not fall below this (min_calibers plus margin)
+  std::optional<double> max_calibers;
+  double p_target = 1e-3;            ///< allowed P(s < threshold), and P(s > max) when a max is set
+  TailEstimator estimator = TailEstimator::Normal;
+  std::optional<double> max_force_N;  ///< limit on the largest peak force over the sample
+  /// Throws std::invalid_argument "field: value V: rule".
+  void validate() const;
+};
+
+/// What the sample says about one case at one design.
+struct CaseTail {
+  std::size_t samples = 0, failed = 0, below = 0, above = 0;  ///< below counts the failures too
+  double mean_calibers = 0, std_calibers = 0, median_calibers = 0;  ///< over the armed runs
+  double q_low_calibers = 0;   ///< estimated p_target quantile of s (failures as 0 for Empirical)
+  double q_high_calibers = 0;  ///< estimated 1 - p_target quantile of the armed runs
+  double peak_force_N = 0;     ///< largest over the sample
+  /// The estimate the estimator implies for P(s < threshold): k/N for Count and Empirical; for
+  /// Normal failed/N + (armed/N) Phi((threshold - mean) / std).
+  double p_below_model = 0;
+};
+
+/// Tail statistics of the runs of one case (pure; runs may be in any order).
+CaseTail case_tail(const std::vector<SampleRun>& runs, const ReliabilitySpec& spec);
+
+struct ReliabilityOutcome {
+  std::vector<CaseTail> cases;
+  std::vector<SampleRun> runs;  ///< sample-major: runs[j * cases + k]
+  double objective = 0;
+  std::vector<double> constraints;  ///< in ReliabilityProblem::constraint_names() order; <= 0 holds
+  bool feasible() const;
+};
+
+class ReliabilityProblem {
+ public:
+  /// All samples x cases runs at x, sample-major (index j * cases + k).
+  using BatchFn = std::function<std::vector<SampleRun>(const std::vector<double>& x)>;
+  ReliabilityProblem(ReliabilitySpec spec, BatchFn batch);  ///< validates the spec
+  const ReliabilitySpec& spec() const { return spec_; }
+  std::pair<std::vector<double>, std::vector<double>> bounds() const { return {spec_.lower, spec_.upper}; }
+  std::size_t dimension() const { return spec_.lower.size(); }
+  std::vector<std::string> constraint_names() const;
+  std::size_t constraint_count() const { return constraint_names().size(); }
+  ReliabilityOutcome evaluate(const std::vector<double>& x) const;
+  /// Objective and constraints of the runs of one design (what evaluate does after the batch).
+  ReliabilityOutcome judge(std::vector<SampleRun> runs) const;
+  opt::Evaluation evaluate_for_optimizer(const std::vector<double>& x) const { return to_evaluation(evaluate(x)); }
+  static opt::Evaluation to_evaluation(const ReliabilityOutcome& o) { return {o.objective, o.constraints}; }
+
+ private:
+  ReliabilitySpec spec_;
+  BatchFn batch_;
+};
+
+}  // namespace sadfor::uq
