@@ -162,8 +162,10 @@ json sample_report(const std::vector<uq::SampleRun>& runs, std::size_t nc, const
     any_below += b;
     any_above += a;
   }
-  uq::ReliabilitySpec normal = spec;
+  uq::ReliabilitySpec normal = spec, lower = spec, lognormal = spec;
+  lognormal.estimator = uq::TailEstimator::Lognormal;
   normal.estimator = uq::TailEstimator::Normal;
+  lower.estimator = uq::TailEstimator::LowerNormal;
   for (std::size_t k = 0; k < nc; ++k) {
     std::vector<uq::SampleRun> rk;
     std::vector<double> s_all;
@@ -174,6 +176,8 @@ json sample_report(const std::vector<uq::SampleRun>& runs, std::size_t nc, const
     std::sort(s_all.begin(), s_all.end());
     const uq::CaseTail t = uq::case_tail(rk, spec);
     const uq::CaseTail tn = uq::case_tail(rk, normal);
+    const uq::CaseTail tl = uq::case_tail(rk, lower);
+    const uq::CaseTail tg = uq::case_tail(rk, lognormal);
     json q = json::object();
     for (const char* p : {"0.001", "0.01", "0.05", "0.5"}) q[p] = uq::quantile_sorted(s_all, std::stod(p));
     json c = {{"samples", ns},
@@ -181,11 +185,15 @@ json sample_report(const std::vector<uq::SampleRun>& runs, std::size_t nc, const
               {"below", t.below},
               {"p_below_min", interval_json(uq::clopper_pearson(t.below, ns), "clopper_pearson")},
               {"p_below_min_normal_tail", tn.p_below_model},
+              {"p_below_min_lower_normal_tail", tl.p_below_model},
+              {"p_below_min_lognormal_tail", tg.p_below_model},
               {"median_calibers", t.median_calibers},
               {"mean_calibers", t.mean_calibers},
               {"std_calibers", t.std_calibers},
               {"q_low_calibers", t.q_low_calibers},
               {"q_low_normal_calibers", tn.q_low_calibers},
+              {"q_low_lower_normal_calibers", tl.q_low_calibers},
+              {"q_low_lognormal_calibers", tg.q_low_calibers},
               {"quantiles_calibers", q},
               {"peak_force_N", t.peak_force_N}};
     if (spec.max_calibers) {
@@ -234,7 +242,7 @@ std::optional<RbdoOptions> load_rbdo_options(const OptimizeFile& f) {
   if (pr.contains("estimator")) {
     const json& e = pr.at("estimator");
     const auto te = e.is_string() ? uq::parse_tail_estimator(e.get<std::string>()) : std::nullopt;
-    if (!te) reject(w + ".estimator", e, "must be \"normal\", \"empirical\" or \"count\"");
+    if (!te) reject(w + ".estimator", e, "must be \"normal\", \"lognormal\", \"lower_normal\", \"empirical\" or \"count\"");
     r.estimator = *te;
   }
   if (pr.contains("force")) {

@@ -75,8 +75,31 @@ TEST_CASE("normal tail: quantile and probability of a hand-computed sample", "[r
   CHECK(t.below == 0);
 }
 
+TEST_CASE("lognormal tail: the normal form in log s", "[reliability_problem]") {
+  const std::vector<SampleRun> runs = {{true, 400, 0}, {true, 500, 0}, {true, 625, 0}};
+  const CaseTail t = case_tail(runs, spec_1d(3, TailEstimator::Lognormal));
+  // log s = log 500 + (-1, 0, 1) log 1.25: mean log 500, std log 1.25.
+  const double z = phi_inv(1 - 1e-3);
+  CHECK(t.q_low_calibers == Approx(500 * std::pow(1.25, -z)).epsilon(1e-9));
+  CHECK(t.q_high_calibers == Approx(500 * std::pow(1.25, z)).epsilon(1e-9));
+  CHECK(t.p_below_model == Approx(0.5 * std::erfc(1.0 / std::sqrt(2.0))).epsilon(1e-9));  // Phi(-1)
+}
+
+TEST_CASE("lower_normal tail: read from the median and the 10 % quantile only", "[reliability_problem]") {
+  // s = 400 + j for j = 0..10 and one far upper outlier: type-7 q_0.5 = 405.5, q_0.1 = 401.1 (h = 1.1).
+  std::vector<SampleRun> runs;
+  for (int j = 0; j <= 10; ++j) runs.push_back({true, 400.0 + j, 0});
+  runs.push_back({true, 5000.0, 0});
+  const ReliabilitySpec s = spec_1d(runs.size(), TailEstimator::LowerNormal);
+  const CaseTail t = case_tail(runs, s);
+  const double sigma = (405.5 - 401.1) / phi_inv(0.9);
+  CHECK(t.q_low_calibers == Approx(405.5 - phi_inv(1 - 1e-3) * sigma).epsilon(1e-9));
+  // The outlier widens the plain normal fit (std > 1000) but not this one.
+  CHECK(case_tail(runs, spec_1d(runs.size(), TailEstimator::Normal)).q_low_calibers < 0);
+}
+
 TEST_CASE("a run that does not arm counts below the minimum and against the not_armed constraint", "[reliability_problem]") {
-  for (TailEstimator e : {TailEstimator::Normal, TailEstimator::Empirical, TailEstimator::Count}) {
+  for (TailEstimator e : {TailEstimator::Normal, TailEstimator::Lognormal, TailEstimator::LowerNormal, TailEstimator::Empirical, TailEstimator::Count}) {
     ReliabilitySpec s = spec_1d(4, e);
     s.max_calibers = 600;
     const ReliabilityProblem p(s, [](const std::vector<double>&) {

@@ -28,6 +28,8 @@ constexpr double kNoArmingObjective = 10.0;
 const char* to_string(TailEstimator e) {
   switch (e) {
     case TailEstimator::Normal: return "normal";
+    case TailEstimator::Lognormal: return "lognormal";
+    case TailEstimator::LowerNormal: return "lower_normal";
     case TailEstimator::Empirical: return "empirical";
     case TailEstimator::Count: return "count";
   }
@@ -35,7 +37,7 @@ const char* to_string(TailEstimator e) {
 }
 
 std::optional<TailEstimator> parse_tail_estimator(const std::string& s) {
-  for (TailEstimator e : {TailEstimator::Normal, TailEstimator::Empirical, TailEstimator::Count})
+  for (TailEstimator e : {TailEstimator::Normal, TailEstimator::Lognormal, TailEstimator::LowerNormal, TailEstimator::Empirical, TailEstimator::Count})
     if (s == to_string(e)) return e;
   return std::nullopt;
 }
@@ -96,6 +98,37 @@ CaseTail case_tail(const std::vector<SampleRun>& runs, const ReliabilitySpec& sp
       else if (!armed.empty())
         tail = t.mean_calibers < spec.threshold_calibers ? 1.0 : 0.0;
       t.p_below_model = (static_cast<double>(t.failed) + static_cast<double>(armed.size()) * tail) / n;
+      break;
+    }
+    case TailEstimator::Lognormal: {
+      // The normal form in log s (every armed run has s > 0: it armed after leaving the muzzle).
+      std::vector<double> logs;
+      for (double v : armed) logs.push_back(std::log(std::max(v, 1e-12)));
+      const double z = boost::math::quantile(boost::math::normal(), 1.0 - p);
+      double tail = 0;
+      if (logs.size() >= 2) {
+        const double m = mean(logs), sd = stddev(logs);
+        t.q_low_calibers = std::exp(m - z * sd);
+        t.q_high_calibers = std::exp(m + z * sd);
+        tail = sd > 0 ? boost::math::cdf(boost::math::normal(), (std::log(spec.threshold_calibers) - m) / sd) : (m < std::log(spec.threshold_calibers) ? 1.0 : 0.0);
+      } else if (logs.size() == 1) {
+        t.q_high_calibers = armed.front();
+        tail = armed.front() < spec.threshold_calibers ? 1.0 : 0.0;
+      }
+      t.p_below_model = (static_cast<double>(t.failed) + static_cast<double>(armed.size()) * tail) / n;
+      break;
+    }
+    case TailEstimator::LowerNormal: {
+      // The half-spreads below and above the median, read at the 10 % and 90 % quantiles
+      // (z_0.9 = 1.2816), scaled to the p-quantile of a normal with those half-spreads.
+      const boost::math::normal n01;
+      const double z = boost::math::quantile(n01, 1.0 - p), z90 = boost::math::quantile(n01, 0.9);
+      const double med = quantile_sorted(with_failures, 0.5);
+      const double sigma_low = (med - quantile_sorted(with_failures, 0.1)) / z90;
+      t.q_low_calibers = med - z * sigma_low;
+      if (!armed.empty()) t.q_high_calibers = t.median_calibers + z * (quantile_sorted(armed, 0.9) - t.median_calibers) / z90;
+      const double tail = sigma_low > 0 ? boost::math::cdf(n01, (spec.threshold_calibers - med) / sigma_low) : (med < spec.threshold_calibers ? 1.0 : 0.0);
+      t.p_below_model = std::max(static_cast<double>(t.below) / n, tail);
       break;
     }
     case TailEstimator::Empirical:

@@ -25,6 +25,13 @@ namespace sadfor::uq {
 /// How the tail of s at one design is estimated from the CRN sample (docs/reliability.md 6.2).
 enum class TailEstimator {
   Normal,     ///< q_p = mean - z_{1-p} std of the armed runs (smooth in x; assumes a normal tail)
+  /// q_p = exp(mean - z_{1-p} std) of log s over the armed runs: a lognormal tail, for an s that
+  /// is a product of spread factors (friction, restitution) and so skewed upward (smooth in x)
+  Lognormal,
+  /// q_p = q_0.5 - z_{1-p} (q_0.5 - q_0.1) / z_0.9 from the type-7 sample quantiles (failures as
+  /// s = 0): a normal tail matched to the lower half of the sample only, so a long upper tail does
+  /// not widen it (continuous in x; assumes the lower tail keeps the shape of its body)
+  LowerNormal,
   Empirical,  ///< q_p = the type-7 empirical quantile, failures as s = 0 (continuous; needs N p >~ 1)
   Count       ///< the indicator count k/N (piecewise constant in x)
 };
