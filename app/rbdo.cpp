@@ -516,13 +516,14 @@ int run_rbdo(const OptimizeFile& f, const RbdoOptions& r, const std::string& out
   std::printf("optimize %s (reliability, %s estimator): best %s %s: %s; median s %.1f calibres (objective %.4f)\n", f.name.c_str(),
               uq::to_string(r.estimator), f.variants[bpi].c_str(), vars.c_str(), best.feasible() ? "feasible" : "INFEASIBLE",
               best.cases.front().median_calibers, best.objective);
-  std::printf("  P(s < %.0f calibres): in-sample (%s, N = %zu, seed %llu) %zu below = %.3g [%.3g, %.3g], normal tail %.3g; "
-              "fresh (%s, seed %llu) %.3g [%.3g, %.3g] (target %.3g)\n",
+  const bool bound_only = vp.contains("reached_failure_domain") && !vp.at("reached_failure_domain").get<bool>();
+  std::printf("  P(s < %.0f calibres): in-sample (%s, N = %zu, seed %llu) %zu below = %.3g [%.3g, %.3g], %s estimate %.3g; "
+              "fresh (%s, seed %llu) %.3g [%.3g, %.3g]%s (target %.3g)\n",
               rp.spec().threshold_calibers, uq::to_string(r.method), r.samples, static_cast<unsigned long long>(r.seed),
               in_sample.at("cases")[0].at("below").get<std::size_t>(), ip.at("estimate").get<double>(), ip.at("lower95").get<double>(),
-              ip.at("upper95").get<double>(), in_sample.at("cases")[0].at("p_below_min_normal_tail").get<double>(), r.verify_method.c_str(),
+              ip.at("upper95").get<double>(), uq::to_string(r.estimator), best.cases.front().p_below_model, r.verify_method.c_str(),
               static_cast<unsigned long long>(r.verify_seed), vp.at("estimate").get<double>(), vp.at("lower95").get<double>(),
-              vp.at("upper95").get<double>(), r.p_target);
+              vp.at("upper95").get<double>(), bound_only ? " (an upper bound: the failure domain was not reached)" : "", r.p_target);
   std::printf("  %zu designs x %zu simulations (%zu feasible) in %.1f s, verification %.1f s, on %d thread(s)%s; wrote %s, %s, %s\n",
               evaluations, r.samples * nc, feasible_evals, optimize_seconds, verify_seconds, opt::resolved_threads(eo),
               logged > 0 ? (", " + std::to_string(logged) + " simulations reused from the log").c_str() : "",

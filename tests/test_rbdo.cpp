@@ -90,6 +90,26 @@ TEST_CASE("rbdo: a tiny reliability optimization reports in-sample and fresh pro
   CHECK(without_timing(json::parse(read(s.path("t1/best.json")))) == without_timing(b1));
 }
 
+TEST_CASE("rbdo: subset simulation as the verification of the chosen design") {
+  Scratch s("rbdo_subset");
+  json d = tiny();
+  d["requirement"]["probability"]["verify"] = {{"method", "subset"}, {"samples_per_level", 20}, {"max_levels", 2}, {"seed", 7}};
+  const Run r = run_sadfor(s, "optimize '" + s.write("t.json", d.dump()) + "' --out '" + s.path("o").string() + "' --quiet", 120);
+  INFO(r.err);
+  REQUIRE(r.status == 0);
+  const json v = json::parse(read(s.path("o/best.json"))).at("reliability").at("verification");
+  CHECK(v.at("method") == "subset");
+  CHECK(v.at("seed") == 7);
+  const json& p = v.at("p_below_min");
+  CHECK(p.at("method") == "subset");
+  CHECK(p.at("evaluations").get<int>() >= 20);
+  CHECK(p.at("evaluations").get<int>() <= 20 + 2 * 18);
+  CHECK(p.contains("cov"));
+  CHECK(p.at("upper95").get<double>() >= p.at("estimate").get<double>());
+  // Without reaching the failure domain the estimate is only an upper bound, and says so.
+  if (!p.at("reached_failure_domain").get<bool>()) CHECK(r.out.find("upper bound") != std::string::npos);
+}
+
 TEST_CASE("rbdo: bad reliability input exits 2 naming the key path") {
   Scratch s("rbdo_errors");
   auto rejected = [&](const json& doc, const std::string& what) {
