@@ -146,7 +146,7 @@ TEST_CASE("COBYLA on the normal-tail constraint finds the analytic reliability o
   CHECK(x_star == Approx(0.30).margin(0.02));  // z_0.999 = 3.09 times the spread 10 over the slope 100
 }
 
-TEST_CASE("judge refuses a batch of the wrong size; the spec refuses a bad target", "[reliability_problem]") {
+TEST_CASE("judge refuses a batch of the wrong size, and the spec a bad target", "[reliability_problem]") {
   const ReliabilityProblem p(spec_1d(4, TailEstimator::Normal), [](const std::vector<double>&) { return std::vector<SampleRun>(3); });
   CHECK_THROWS_AS(p.evaluate({0.5}), std::runtime_error);
   ReliabilitySpec bad = spec_1d(4, TailEstimator::Normal);
