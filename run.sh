@@ -1,7 +1,6 @@
 #!/usr/bin/env bash
 # Installs the dependencies, builds build/ (Release) and regenerates every result in results/:
-# Tables 5-8, Figures 5, 6 and 9, the two worked optimizations, the 76 mm Pareto front, the 76 mm
-# reliability-based design (rbdo_76mm) and the
+# Tables 5-8, Figures 5, 6 and 9, the two worked optimizations, the 76 mm Pareto front and the
 # uncertainty examples (sadfor uq: uq_76mm, uq_76mm_subset, sensitivity_76mm).
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/scripts/bootstrap.sh"
@@ -12,7 +11,7 @@ build/sadfor reproduce --out results
 for s in table7 table8 figure5 figure6 figure9; do
   build/sadfor study "studies/$s.json" --out "results/$s" --quiet --restart
 done
-for s in optimize_76mm optimize_105mm pareto_76mm rbdo_76mm; do
+for s in optimize_76mm optimize_105mm pareto_76mm; do
   build/sadfor optimize "studies/$s.json" --out "results/$s" --quiet --restart
 done
 for s in uq_76mm uq_76mm_subset sensitivity_76mm; do

@@ -19,7 +19,7 @@ json example() {
   return json::parse(in);
 }
 
-/// The worked example cut down to three inputs, 8 sample points, 4 designs and 16 fresh points.
+/// The worked example cut down to three inputs, 8 sample points, 1 start of 4 designs and 16 fresh points.
 json tiny() {
   json d = example();
   json inputs = json::array();
@@ -29,6 +29,7 @@ json tiny() {
   d["requirement"]["probability"]["samples"] = 8;
   d["requirement"]["probability"]["verify"]["samples"] = 16;
   d["optimizer"]["max_evaluations"] = 4;
+  d["optimizer"]["starts"] = 1;
   return d;
 }
 
