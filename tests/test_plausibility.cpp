@@ -12,6 +12,7 @@
 #include "app/optimize.h"
 #include "app/plausibility.h"
 #include "app/study.h"
+#include "app/uq.h"
 
 using namespace sadfor;
 using namespace sadfor::app;
@@ -116,7 +117,10 @@ TEST_CASE("plausibility: every committed study and optimize file is inside the r
     const std::string path = e.path().string();
     INFO(path);
     const json doc = read_input_file(path);
+    // The three kinds of committed input: optimize files have a mode, uq files uncertain inputs
+    // and a method, everything else is a study. Each loader checks every design against the ranges.
     if (doc.contains("mode")) CHECK_NOTHROW(load_optimize_file(path));
+    else if (doc.contains("inputs") && doc.contains("method")) CHECK_NOTHROW(load_uq_options(path));
     else CHECK_NOTHROW(load_study_plan(path));
     ++files;
   }
