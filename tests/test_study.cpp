@@ -530,3 +530,40 @@ TEST_CASE("study: the variants table keeps a sampled input as a column of its ow
   CHECK(csv.find("restitution,model.mu,status V1") != std::string::npos);
   CHECK(static_cast<int>(std::count(csv.begin(), csv.end(), '\n')) == 4);  // header + one row per sampled mu
 }
+
+TEST_CASE("study: the variants table gives s in calibres when the case has a calibre") {
+  Scratch s("study_variants_calibres");
+  json doc = json::parse(R"({
+    "name": "vc", "base": {"model": {"rel_tol": 1e-6}},
+    "variables": [{"key": "design.variant", "values": ["V1", "V2"]}],
+    "cases": [{"name": "76 mm", "launch": {"spin_rpm": 7000, "muzzle_velocity_mps": 222, "caliber_mm": 76}}],
+    "layout": "variants"
+  })");
+  Run r = run_sadfor(s, "study '" + study_with(s, "v.json", doc) + "' --out '" + s.path("o").string() + "' --quiet");
+  INFO(r.out << r.err);
+  REQUIRE(r.status == 0);
+  CHECK(read(s.path("o/vc.md")).find("| s (m) V1 | s (cal) V1 | t (s) V2") != std::string::npos);
+  const std::string csv = read(s.path("o/vc.csv"));
+  CHECK(csv.find("s_m V1,s_cal V1,status V2") != std::string::npos);
+  // The calibre column is s / d of the same run: read both back from the one data row.
+  const std::string row = csv.substr(csv.find('\n') + 1);
+  std::vector<std::string> cells;
+  std::stringstream ss(row.substr(0, row.find('\n')));
+  for (std::string c; std::getline(ss, c, ',');) cells.push_back(c);
+  const std::string header = csv.substr(0, csv.find('\n'));
+  std::vector<std::string> names;
+  std::stringstream hs(header);
+  for (std::string c; std::getline(hs, c, ',');) names.push_back(c);
+  REQUIRE(names.size() == cells.size());
+  const auto at = [&](const std::string& n) {
+    return std::stod(cells[static_cast<std::size_t>(std::find(names.begin(), names.end(), n) - names.begin())]);
+  };
+  CHECK(at("s_cal V2") == Approx(at("s_m V2") / 0.076).epsilon(1e-9));
+  // Without a calibre the Markdown table has no calibre columns and the CSV's are empty.
+  doc["cases"][0]["launch"].erase("caliber_mm");
+  doc["name"] = "vn";
+  r = run_sadfor(s, "study '" + study_with(s, "n.json", doc) + "' --out '" + s.path("n").string() + "' --quiet");
+  REQUIRE(r.status == 0);
+  CHECK(read(s.path("n/vn.md")).find("s (cal)") == std::string::npos);
+  CHECK(read(s.path("n/vn.csv")).find(",armed,0,") != std::string::npos);
+}
