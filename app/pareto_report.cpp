@@ -255,7 +255,6 @@ int run_pareto(const OptimizeFile& f, const std::string& out, const OptimizeOpti
   std::vector<opt::RobustPalletProblem> problems;
   for (const opt::RobustSpec& s : f.specs) problems.emplace_back(s);
   opt::EvaluationLog log(path_in(out, "evaluations.log"), oo.resume);
-  const std::size_t logged = log.size();
   const opt::RobustPalletProblem::SimulateFn sim = logged_simulate(log);
   const std::size_t dim = problems.front().dimension();
   const auto unit = f.pareto_method == "lhs" ? opt::latin_hypercube(f.pareto_samples, dim, f.pareto_seed)
