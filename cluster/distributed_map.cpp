@@ -79,6 +79,12 @@ std::vector<std::string> run_chunk(std::size_t begin, std::size_t end, const std
   std::vector<std::string> r(end - begin);
   opt::EvaluatorOptions eo = options.evaluator;
   eo.cancel = nullptr;  // only rank 0's flag decides, and only about handing out chunks
+  if (opt::resolved_threads(eo) == 1) {
+    // One thread per rank: no arena at all. An arena per chunk wakes oneTBB's worker pool, whose
+    // spinning threads then compete with this one for the rank's core.
+    for (std::size_t j = 0; j < r.size(); ++j) r[j] = task(begin + j);
+    return r;
+  }
   opt::for_each_index(end - begin, eo, [&](std::size_t j) { r[j] = task(begin + j); });
   return r;
 }
