@@ -603,6 +603,8 @@ int run_optimization(const OptimizeFile& f, const std::string& out, const Optimi
 }  // namespace
 
 int run_optimize_command(const std::string& file, const std::string& out_dir, const OptimizeOptions& opt) {
+  // Before anything is created: a flag conflict is bad usage, not a reason to make --out.
+  if (opt.resume && opt.restart) throw InputError("--restart: value true: give --resume or --restart, not both");
   const OptimizeFile f = load_optimize_file(file);
   const std::optional<RbdoOptions> rbdo = load_rbdo_options(f);
   std::optional<OutputDirectoryLock> lock;

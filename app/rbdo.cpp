@@ -501,8 +501,6 @@ int run_rbdo(const OptimizeFile& f, const RbdoOptions& r, const std::string& out
       {"evaluations", evaluations},
       {"feasible_evaluations", feasible_evals},
       {"simulations_per_evaluation", r.samples * nc},
-      {"seconds", {{"optimize", optimize_seconds}, {"verification", verify_seconds}}},
-      {"threads", opt::resolved_threads(eo)},
       {"sadfor", version_json()},
       {"input", {{"file", f.file}, {"optimize", f.doc}, {"base_input", input_to_json(bp.input_for(x, 0))}}}};
   write_file_atomically(path_in(out, "history.csv"), hist.str());

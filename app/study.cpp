@@ -529,7 +529,8 @@ namespace {
 /// different study or optimization cannot mix its files with the first one's.
 std::string previous_owner(const std::string& dir, std::string& kind) {
   const std::pair<const char*, const char*> markers[] = {
-      {"study.resolved.json", "study"}, {"best.json", "optimization"}, {"pareto.json", "Pareto study"}};
+      {"study.resolved.json", "study"}, {"best.json", "optimization"}, {"pareto.json", "Pareto study"},
+      {"summary.json", "uq study"}};
   for (const auto& [file, what] : markers) {
     const std::string p = path_in(dir, file);
     std::error_code ec;
@@ -541,6 +542,7 @@ std::string previous_owner(const std::string& dir, std::string& kind) {
       if (j.contains("study") && j.at("study").contains("name")) name = &j.at("study").at("name");
       if (j.contains("input") && j.at("input").contains("optimize") && j.at("input").at("optimize").contains("name"))
         name = &j.at("input").at("optimize").at("name");
+      if (j.contains("name") && j.at("name").is_string() && std::string(file) == "summary.json") name = &j.at("name");
       if (name != nullptr && name->is_string()) return name->get<std::string>();
     } catch (const InputError&) {
     }
@@ -579,6 +581,8 @@ void refuse_to_truncate_log(const std::string& out_dir, bool resume, bool restar
 }
 
 int run_study_command(const std::string& file, const std::string& out_dir, const StudyRunOptions& opt) {
+  // Before anything is created: a flag conflict is bad usage, not a reason to make --out.
+  if (opt.resume && opt.restart) throw InputError("--restart: value true: give --resume or --restart, not both");
   const bool writer = opt.session == nullptr || opt.session->root();
   const StudyPlan plan = load_study_plan(file, opt.progress && writer);
   if (out_dir.empty()) throw InputError("--out: value \"\": required (the output directory)");

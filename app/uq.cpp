@@ -211,7 +211,7 @@ void parse_method(const json& m, const std::string& w, UqOptions& o) {
   if (m.contains("seed")) o.seed = unsigned_integer(m.at("seed"), w + ".seed", 0, std::numeric_limits<std::uint64_t>::max());
   if (allowed.count("samples")) o.samples = unsigned_integer(required(m, "samples", w), w + ".samples", o.method == UqMethod::Sensitivity ? 2 : 1, 1000000);
   if (m.contains("replicates")) o.replicates = unsigned_integer(m.at("replicates"), w + ".replicates", 1, 1000);
-  if (m.contains("bootstrap")) o.bootstrap = unsigned_integer(m.at("bootstrap"), w + ".bootstrap", 0, 100000);
+  if (m.contains("bootstrap")) o.bootstrap = unsigned_integer(m.at("bootstrap"), w + ".bootstrap", 100, 100000);
   if (o.method == UqMethod::Subset) {
     if (m.contains("samples_per_level")) o.subset.samples_per_level = unsigned_integer(m.at("samples_per_level"), w + ".samples_per_level", 10, 1000000);
     if (m.contains("p0")) o.subset.p0 = finite_number(m.at("p0"), w + ".p0");
@@ -589,6 +589,8 @@ UqRun run_uq(const UqOptions& o, const std::string& out_dir, const UqRunOptions&
 }
 
 int run_uq_command(const std::string& file, const std::string& out_dir, const UqRunOptions& opt) {
+  // Before anything is created: a flag conflict is bad usage, not a reason to make --out.
+  if (opt.resume && opt.restart) throw InputError("--restart: value true: give --resume or --restart, not both");
   const UqOptions o = load_uq_options(file);
   if (out_dir.empty()) throw InputError("--out: value \"\": required (the output directory)");
   const std::string where = "--out: value " + json(out_dir).dump() + ": ";
@@ -628,6 +630,16 @@ int run_uq_command(const std::string& file, const std::string& out_dir, const Uq
   }
   const json summary = uq_summary(o, run);
   const std::vector<std::string> written = write_uq_outputs(o, run, summary, out_dir);
+  // One directory holds one run's outputs: a figure that an earlier run of this study wrote and this
+  // run did not (no armed run to draw, another method) is removed, not left beside the new summary.
+  for (const char* plot : {"uq_histogram", "uq_cdf", "uq_scatter", "uq_sensitivity"}) {
+    const std::string png = path_in(out_dir, std::string(plot) + ".png");
+    if (std::find(written.begin(), written.end(), png) != written.end()) continue;
+    for (const char* ext : {".png", ".svg", ".dat"}) {
+      std::error_code ec;
+      std::filesystem::remove(path_in(out_dir, std::string(plot) + ext), ec);
+    }
+  }
   std::printf("uq %s (%s): %zu evaluations (%zu points x %zu cases); %zu run, %zu reused from the log; %.2f s on %d thread(s)\n",
               o.name.c_str(), to_string(o.method), run.evaluations.size(), run.points, o.cases.size(), run.ran, run.reused, run.seconds,
               run.threads);

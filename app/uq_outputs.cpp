@@ -196,9 +196,12 @@ json subset_probabilities(const UqOptions& o, const UqRun& run, std::optional<st
   const double sd = std::hypot(p1 * below->result.cov, p2 * above->result.cov);
   const double cov = p > 0 ? sd / p : 0.0;
   const double w = 1.96 * std::sqrt(std::log1p(cov * cov));
-  j["failure"] = {{"estimate", p}, {"lower95", p * std::exp(-w)}, {"upper95", p * std::exp(w)},
+  const bool finite = std::isfinite(w);
+  j["failure"] = {{"estimate", p}, {"lower95", finite ? p * std::exp(-w) : 0.0},
+                  {"upper95", finite ? std::min(1.0, p * std::exp(w)) : 1.0},
                   {"method", "sum of the below_min and above_max subset simulations (disjoint events)"},
-                  {"cov", cov}, {"evaluations", below->result.evaluations + above->result.evaluations}};
+                  {"cov", finite ? json(cov) : json(nullptr)},
+                  {"evaluations", below->result.evaluations + above->result.evaluations}};
   return j;
 }
 

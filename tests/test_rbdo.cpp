@@ -33,12 +33,6 @@ json tiny() {
   return d;
 }
 
-json without_timing(json b) {
-  b.erase("seconds");
-  b.erase("threads");
-  return b;
-}
-
 }  // namespace
 
 TEST_CASE("rbdo: a tiny reliability optimization reports in-sample and fresh probabilities, thread-count independent") {
@@ -50,8 +44,9 @@ TEST_CASE("rbdo: a tiny reliability optimization reports in-sample and fresh pro
   const Run r2 = run_sadfor(s, "optimize '" + file + "' --out '" + s.path("t2").string() + "' --threads 2 --quiet", 120);
   REQUIRE(r2.status == 0);
   const json b1 = json::parse(read(s.path("t1/best.json")));
-  const json b2 = json::parse(read(s.path("t2/best.json")));
-  CHECK(without_timing(b1) == without_timing(b2));
+  // Byte-identical apart from nothing: timings and the thread count are printed, not written.
+  CHECK(read(s.path("t1/best.json")) == read(s.path("t2/best.json")));
+  CHECK_FALSE(b1.contains("seconds"));
   CHECK(read(s.path("t1/history.csv")) == read(s.path("t2/history.csv")));
 
   const json& rel = b1.at("reliability");
@@ -88,7 +83,7 @@ TEST_CASE("rbdo: a tiny reliability optimization reports in-sample and fresh pro
   const Run r3 = run_sadfor(s, "optimize '" + file + "' --out '" + s.path("t1").string() + "' --threads 2 --resume", 120);
   REQUIRE(r3.status == 0);
   CHECK(r3.out.find("reused from the log") != std::string::npos);
-  CHECK(without_timing(json::parse(read(s.path("t1/best.json")))) == without_timing(b1));
+  CHECK(json::parse(read(s.path("t1/best.json"))) == b1);
 }
 
 TEST_CASE("rbdo: subset simulation as the verification of the chosen design") {

@@ -126,6 +126,21 @@ TEST_CASE("subset simulation: definite failures at -inf, determinism, and the le
   CHECK(bound.evaluations > 2000 + 1800);
 }
 
+TEST_CASE("subset simulation with few, short chains keeps gamma >= 0 and a finite c.o.v.", "[subset_simulation]") {
+  // N = 20, p0 = 0.1: two chains of ten states, where the sample estimate of gamma can fall below -1.
+  const auto g = pointwise([](const std::vector<double>& z) { return 2.5 - z[0]; });
+  for (std::uint64_t seed = 1; seed <= 30; ++seed) {
+    SubsetOptions opt;
+    opt.samples_per_level = 20;
+    opt.seed = seed;
+    const SubsetResult r = subset_simulation(1, g, opt);
+    for (const auto& level : r.levels) CHECK(level.gamma >= 0.0);
+    CHECK(std::isfinite(r.cov));
+    CHECK(r.lower95 <= r.probability);
+    CHECK(r.upper95 >= r.probability);
+  }
+}
+
 TEST_CASE("subset options are validated; a NaN limit state is an error", "[subset_simulation]") {
   SubsetOptions opt;
   opt.p0 = 0.3;

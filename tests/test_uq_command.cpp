@@ -202,7 +202,7 @@ TEST_CASE("uq: several cases: per case and over all cases, a point failing in an
 TEST_CASE("uq: sensitivity gives first and total indices with intervals per input") {
   Scratch s("uq_sensitivity");
   json d = small_uq();
-  d["method"] = json::parse(R"({"name": "sensitivity", "samples": 8, "bootstrap": 50, "seed": 1})");
+  d["method"] = json::parse(R"({"name": "sensitivity", "samples": 8, "bootstrap": 100, "seed": 1})");
   const Run r = run_uq(s, d, "o");
   INFO(r.err);
   REQUIRE(r.status == 0);
@@ -312,4 +312,32 @@ TEST_CASE("uq: bad uq files exit 2 naming the key path") {
   d = small_uq();
   d["base"]["design"]["b_mm"] = -4.0;
   rejected(d, "design.b_mm");
+  d = small_uq();
+  d["method"] = json::parse(R"({"name": "sensitivity", "samples": 4, "bootstrap": 0, "seed": 1})");
+  rejected(d, "method.bootstrap");  // zero resamples would report zero-width intervals
+  // Conflicting flags are refused before --out is created.
+  const Run both = run_uq(s, small_uq(), "flags", "--resume --restart");
+  CHECK(both.status == 2);
+  CHECK_FALSE(fs::exists(s.path("flags")));
+}
+
+TEST_CASE("uq: one directory holds one run: a restart removes figures it no longer draws; optimize refuses it") {
+  Scratch s("uq_directory");
+  json d = small_uq();
+  REQUIRE(run_uq(s, d, "o").status == 0);
+  REQUIRE(fs::exists(s.path("o/uq_histogram.png")));
+  REQUIRE(fs::exists(s.path("o/uq_histogram.dat")));
+  // The same study with every sampled b invalid: no armed run, no histogram to draw.
+  d["inputs"][0] = json::parse(R"({"key": "design.b_mm", "distribution": "uniform", "lower": 60, "upper": 70})");
+  const Run again = run_uq(s, d, "o", "--restart");
+  INFO(again.out << again.err);
+  REQUIRE(again.status == 0);
+  CHECK_FALSE(fs::exists(s.path("o/uq_histogram.png")));
+  CHECK_FALSE(fs::exists(s.path("o/uq_histogram.dat")));
+  CHECK(fs::exists(s.path("o/summary.json")));
+  // Another command's outputs need a directory of their own.
+  const std::string opt_file = (fs::path(SADFOR_SOURCE_DIR) / "studies" / "optimize_76mm.json").string();
+  const Run o = run_sadfor(s, "optimize '" + opt_file + "' --out '" + s.path("o").string() + "' --restart --quiet");
+  CHECK(o.status == 2);
+  CHECK(o.err.find("holds the outputs of the uq study") != std::string::npos);
 }

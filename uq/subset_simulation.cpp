@@ -54,7 +54,10 @@ double chain_correlation_factor(const std::vector<std::vector<double>>& chains, 
     const double r = sum / static_cast<double>(n - lag * nc) - p * p;
     gamma += 2.0 * (1.0 - static_cast<double>(lag * nc) / static_cast<double>(n)) * (r / r0);
   }
-  return gamma;
+  // The sample estimate of gamma can fall below 0 (down to -1 and beyond with few, short chains),
+  // which would report the level more precise than independent sampling, or a negative variance.
+  // A chain started in its stationary law is not counted as better than independent draws.
+  return std::max(0.0, gamma);
 }
 
 }  // namespace

@@ -36,7 +36,7 @@ struct SubsetLevel {
   double threshold = 0.0;           ///< g-threshold b_i that defines F_i = {g <= b_i}; 0 at the last
   double conditional_probability = 0.0;
   double cov = 0.0;                 ///< c.o.v. of this level's conditional estimate
-  double gamma = 0.0;               ///< chain correlation factor (0 at level 0)
+  double gamma = 0.0;               ///< chain correlation factor, clamped at 0 (0 at level 0)
   double acceptance_rate = 0.0;     ///< MCMC acceptance (0 at level 0)
 };
 
