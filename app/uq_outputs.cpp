@@ -437,6 +437,10 @@ std::string uq_samples_csv(const UqOptions& o, const UqRun& run) {
     os << "," << e.status;
     if (e.status == kInvalidInput) {
       os << ",,,,,,,";
+    } else if (!e.armed()) {
+      // Not a regular arming: no arming time or safety distance is written (a stall's zeros would
+      // read as an arming at the muzzle); the message says how the run ended.
+      os << ",,,," << "," << e.result.tooth_skips << "," << e.result.cycles << "," << e.key;
     } else {
       os << "," << num(e.result.arming_time_s) << "," << num(e.result.revolutions_to_arm) << "," << num(e.result.safety_distance_m) << ","
          << num(s_calibers(o, e)) << "," << e.result.tooth_skips << "," << e.result.cycles << "," << e.key;

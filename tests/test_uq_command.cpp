@@ -151,6 +151,10 @@ TEST_CASE("uq: a stalled run and an invalid sampled input are failures below the
   CHECK(p.at("failure").at("estimate").get<double>() >= p.at("below_min").at("estimate").get<double>());
   CHECK(j.at("cases")[0].at("statistics").at("safety_distance_m").at("count") == armed);
   CHECK(csv_rows(s, "o") == 12);
+  // A stalled row carries no arming time or distance (zeros would read as an arming at the muzzle).
+  const std::string csv = read(s.path("o/samples.csv"));
+  CHECK(csv.find(",stalled,,,,,") != std::string::npos);
+  CHECK(csv.find(",stalled,0,") == std::string::npos);
 }
 
 TEST_CASE("uq: subset simulation reports its c.o.v. and evaluations") {
