@@ -45,10 +45,15 @@ std::string g10(double v) {
   throw std::invalid_argument(key + ": value " + value + ": " + rule);
 }
 
+// A search over NLopt's own names rather than nlopt_algorithm_from_string: that returns -1 for an
+// unknown name, which is outside the enum's range (undefined behaviour once loaded as one).
 nlopt_algorithm parse_algorithm(const std::string& key, const std::string& name) {
-  const nlopt_algorithm a = nlopt_algorithm_from_string(name.c_str());
-  if (static_cast<int>(a) < 0) bad(key, "\"" + name + "\"", "not an NLopt algorithm name (e.g. LN_COBYLA, AUGLAG)");
-  return a;
+  for (int i = 0; i < NLOPT_NUM_ALGORITHMS; ++i) {
+    const auto a = static_cast<nlopt_algorithm>(i);
+    const char* known = nlopt_algorithm_to_string(a);
+    if (known != nullptr && name == known) return a;
+  }
+  bad(key, "\"" + name + "\"", "not an NLopt algorithm name (e.g. LN_COBYLA, AUGLAG)");
 }
 
 struct Context {
