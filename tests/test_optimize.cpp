@@ -77,7 +77,13 @@ TEST_CASE("optimize: bad optimize files exit 2 naming the key path") {
 
 TEST_CASE("optimize: the 76 mm example's best design re-simulates inside its constraints, on 1 and 2 threads alike") {
   Scratch s("optimize_76mm");
-  const std::string file = std::string(SADFOR_SOURCE_DIR) + "/studies/optimize_76mm.json";
+  // The committed example with a smaller budget (3 starts of at most 20 evaluations, against 8 of
+  // 50 in ./run.sh): the same cases, bounds and requirement, so the same checks apply, at a cost the
+  // sanitizer run can afford.
+  json reduced = example_76mm();
+  reduced["optimizer"]["starts"] = 3;
+  reduced["optimizer"]["max_evaluations"] = 20;
+  const std::string file = s.write("optimize_76mm.json", reduced.dump(2));
   const Run two = run_sadfor(s, "optimize '" + file + "' --out '" + s.path("t2").string() + "' --threads 2 --quiet");
   INFO(two.out << two.err);
   REQUIRE(two.status == 0);
