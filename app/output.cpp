@@ -1,10 +1,10 @@
 #include "app/output.h"
 
-#include <charconv>
 #include <filesystem>
 
 #include "app/config_json.h"
 #include "app/study_outputs.h"
+#include "app/text_format.h"
 #include "core/escapement.h"
 
 namespace sadfor::app {
@@ -14,11 +14,7 @@ using nlohmann::json;
 namespace {
 
 /// Shortest round-trip decimal form: CSV files stay compact and lose nothing.
-void append_number(std::string& out, double v) {
-  char buf[32];
-  const auto res = std::to_chars(buf, buf + sizeof buf, v);
-  out.append(buf, res.ptr);
-}
+void append_number(std::string& out, double v) { out += shortest(v); }
 
 void append_number(std::string& out, int v) { out += std::to_string(v); }
 

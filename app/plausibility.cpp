@@ -6,16 +6,11 @@
 #include <nlohmann/json.hpp>
 
 #include "app/config_json.h"
+#include "app/text_format.h"
 
 namespace sadfor::app {
 
 namespace {
-
-std::string format_number(double v) {
-  char buf[32];
-  const auto res = std::to_chars(buf, buf + sizeof buf, v);
-  return std::string(buf, res.ptr);
-}
 
 std::string format_bound(double v) {
   char buf[32];
@@ -109,7 +104,7 @@ double worst_case_steps(const ModelOptions& m) {
 std::string check_plausibility(const SimulationInput& in) {
   const nlohmann::json doc = input_to_json(in);
   auto out_of_range = [](const std::string& key, double v, const PlausibleRange& r) {
-    return key + ": value " + format_number(v) + ": must be in [" + format_number(r.min) + ", " + format_number(r.max) + "]" +
+    return key + ": value " + shortest(v) + ": must be in [" + shortest(r.min) + ", " + shortest(r.max) + "]" +
            (r.unit[0] ? std::string(" ") + r.unit : std::string()) + " (the plausible range, README \"Input document\")";
   };
   for (const PlausibleRange& r : plausible_ranges()) {
@@ -131,11 +126,11 @@ std::string check_plausibility(const SimulationInput& in) {
   const ModelOptions& m = in.model;
   const double steps = worst_case_steps(m);
   if (m.integrator == "rk4" && steps > kMaxRk4Steps)
-    return "model.rk4_step: value " + format_number(m.rk4_step) + ": with model.max_revolutions = " + format_number(m.max_revolutions) +
+    return "model.rk4_step: value " + shortest(m.rk4_step) + ": with model.max_revolutions = " + shortest(m.max_revolutions) +
            " the run may take 2 pi max_revolutions / rk4_step = " + format_bound(steps) + " RK4 steps; at most " +
            format_bound(kMaxRk4Steps) + " are allowed (raise model.rk4_step or lower model.max_revolutions)";
   if (m.integrator != "rk4" && steps > kMaxDopriSteps)
-    return "model.rel_tol: value " + format_number(m.rel_tol) + ": with model.max_revolutions = " + format_number(m.max_revolutions) +
+    return "model.rel_tol: value " + shortest(m.rel_tol) + ": with model.max_revolutions = " + shortest(m.max_revolutions) +
            " the run may take about " + format_bound(steps) + " DOPRI5 steps; at most " + format_bound(kMaxDopriSteps) +
            " are allowed (raise model.rel_tol or lower model.max_revolutions)";
   return "";

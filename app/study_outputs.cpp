@@ -333,6 +333,17 @@ std::vector<std::pair<double, std::string>> requirement_levels(const StudyPlan& 
 
 /// figure.type "map": a heat map (gnuplot pm3d) of z over the grid of the two variables x and y,
 /// with the requirement's distances as contour lines and the designs that did not arm as crosses.
+/// Writes the figure's data table DIR/BASE.csv; false (after saying so) when gnuplot is missing, so
+/// the caller writes the table but no plot.
+bool write_figure_csv(const std::string& out, const std::string& base, const std::string& csv,
+                      std::vector<std::string>& written) {
+  written.push_back(path_in(out, base + ".csv"));
+  write_file_atomically(written.back(), csv);
+  if (have_gnuplot()) return true;
+  std::cerr << "sadfor: gnuplot not found; wrote " << written.back() << " but no plot\n";
+  return false;
+}
+
 void write_map(const StudyPlan& plan, const std::vector<SimulationResult>& results, const std::string& out,
                std::vector<std::string>& written) {
   const json& f = plan.doc.at("figure");
@@ -362,12 +373,7 @@ void write_map(const StudyPlan& plan, const std::vector<SimulationResult>& resul
     csv << num(val(d, x)) << "," << num(val(d, y)) << "," << (armed ? num(output_value(r, z)) : "") << "," << to_string(r.status) << "\n";
   }
   const std::string base = plan.name;
-  written.push_back(path_in(out, base + ".csv"));
-  write_file_atomically(written.back(), csv.str());
-  if (!have_gnuplot()) {
-    std::cerr << "sadfor: gnuplot not found; wrote " << written.back() << " but no plot\n";
-    return;
-  }
+  if (!write_figure_csv(out, base, csv.str(), written)) return;
   const std::string dat_path = path_in(out, base + ".dat"), failed_path = path_in(out, base + "_failed.dat");
   write_file_atomically(dat_path, grid.str());
   write_file_atomically(failed_path, failed.str() + "\n");
@@ -465,12 +471,7 @@ void write_figure(const StudyPlan& plan, const std::vector<SimulationResult>& re
     dat << "\n\n";  // gnuplot data-set separator (index i)
   }
   const std::string base = plan.name;
-  written.push_back(path_in(out, base + ".csv"));
-  write_file_atomically(written.back(), csv.str());
-  if (!have_gnuplot()) {
-    std::cerr << "sadfor: gnuplot not found; wrote " << written.back() << " but no plot\n";
-    return;
-  }
+  if (!write_figure_csv(out, base, csv.str(), written)) return;
   const std::string dat_path = path_in(out, base + ".dat");
   write_file_atomically(dat_path, dat.str());
   std::ostringstream gp;

@@ -1,5 +1,6 @@
 #include "app/text_format.h"
 
+#include <charconv>
 #include <cstdio>
 #include <filesystem>
 
@@ -15,6 +16,12 @@ std::string num(double v) {
   char buf[64];
   std::snprintf(buf, sizeof buf, "%.10g", v);
   return buf;
+}
+
+std::string shortest(double v) {
+  char buf[32];
+  const auto res = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, res.ptr);
 }
 
 std::string message_line(std::string_view message, std::size_t max_bytes) {

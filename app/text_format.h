@@ -11,6 +11,9 @@ namespace sadfor::app {
 std::string fixed(double v, int prec);
 /// v with 10 significant digits ("%.10g"), for CSV files.
 std::string num(double v);
+/// v in the shortest decimal form that reads back to the same double (std::to_chars), for
+/// messages that quote an input value and for lossless CSV columns.
+std::string shortest(double v);
 /// A message made safe for one terminal line: control bytes (NUL, ESC, line breaks, DEL) become
 /// \xNN escapes, so nothing in user input can cut the message short or drive the terminal, and a
 /// message longer than max_bytes keeps its start and its end (the rule) around a "[... N bytes ...]".

@@ -1,6 +1,6 @@
-// Tests of app/text_format's message_line: control bytes are escaped (a NUL no longer cuts the
-// message, an escape sequence no longer reaches the terminal) and a long message keeps its start
-// and its rule at the end.
+// Tests of app/text_format: message_line escapes control bytes (a NUL no longer cuts the message, an
+// escape sequence no longer reaches the terminal) and keeps a long message's start and its rule at
+// the end; csv_field quotes only where needed; shortest round-trips a double.
 #include <catch2/catch.hpp>
 
 #include <string>
@@ -38,4 +38,13 @@ TEST_CASE("text format: csv_field quotes only the fields that need it") {
   CHECK(csv_field("status [min e_r=0]") == "status [min e_r=0]");
   CHECK(csv_field("status [min, rough e_r=0]") == "\"status [min, rough e_r=0]\"");
   CHECK(csv_field("say \"hi\"") == "\"say \"\"hi\"\"\"");
+}
+
+TEST_CASE("text format: shortest reads back to the same double") {
+  CHECK(sadfor::app::shortest(0.1) == "0.1");
+  CHECK(sadfor::app::shortest(-2.5e-7) == "-2.5e-07");
+  CHECK(sadfor::app::shortest(400) == "400");
+  for (const double v : {1.0 / 3.0, 6.02214076e23, -0.0, 123456789.125}) {
+    CHECK(std::stod(sadfor::app::shortest(v)) == v);
+  }
 }
