@@ -9,19 +9,21 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 
 option(SADFOR_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
-if(SADFOR_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
-  add_link_options(-fsanitize=address,undefined)
-endif()
-
-# libFuzzer harnesses of the input layer (fuzz/): clang only; everything is built with ASan and UBSan
-# and instrumented for coverage, and only the fuzz targets are meant to be built in such a tree.
-option(SADFOR_FUZZ "Build the libFuzzer harnesses in fuzz/ (needs clang)" OFF)
+# libFuzzer harnesses of the input layer (fuzz/): clang only. Everything is then instrumented for
+# coverage as well, so one sanitizer tree (.ci/run's build-asan/) serves both the sanitized test
+# suite and the fuzzers, instead of compiling the project twice under ASan.
+option(SADFOR_FUZZ "Also build the libFuzzer harnesses in fuzz/ (needs clang and SADFOR_SANITIZE)" OFF)
 if(SADFOR_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
     message(FATAL_ERROR "SADFOR_FUZZ needs clang++ (libFuzzer): configure with -DCMAKE_CXX_COMPILER=clang++")
   endif()
-  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  if(NOT SADFOR_SANITIZE)
+    message(FATAL_ERROR "SADFOR_FUZZ needs -DSADFOR_SANITIZE=ON (a fuzzer without ASan and UBSan finds only crashes)")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
+if(SADFOR_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
@@ -37,7 +39,7 @@ find_package(Pagmo REQUIRED)
 # Distributed runs: MPI is optional. Without it (or with -DSADFOR_MPI=OFF) cluster/ builds as a
 # single process and sadfor behaves exactly as before.
 option(SADFOR_MPI "Use MPI for distributed runs when an MPI library is found" ON)
-if(SADFOR_MPI AND NOT SADFOR_FUZZ)
+if(SADFOR_MPI)
   set(MPI_CXX_SKIP_MPICXX ON)  # the C API only; not the deprecated C++ bindings
   find_package(MPI COMPONENTS CXX)
 endif()
@@ -103,11 +105,7 @@ if(SADFOR_FUZZ)
   endforeach()
 endif()
 
-# Tests: one executable per tests/test_<concept>.cpp, sharing one Catch2 main (not in a fuzz tree,
-# whose instrumentation is for the harnesses only).
-if(SADFOR_FUZZ)
-  return()
-endif()
+# Tests: one executable per tests/test_<concept>.cpp, sharing one Catch2 main.
 enable_testing()
 include(Catch)
 add_library(sadfor_catch_main OBJECT tests/catch_main.cpp)

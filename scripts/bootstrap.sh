@@ -4,8 +4,8 @@
 
 SADFOR_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 SADFOR_PACKAGES=(build-essential cmake libeigen3-dev nlohmann-json3-dev catch2 libboost-dev libcli11-dev libtbb-dev libnlopt-cxx-dev libpagmo-dev gnuplot-nox libopenmpi-dev openmpi-bin)
-# Only the fuzz step of .ci/run needs these (clang and its runtime with libFuzzer).
-SADFOR_FUZZ_PACKAGES=(clang libclang-rt-14-dev)
+# Only the sanitizer tree of .ci/run needs these (clang and its runtime with libFuzzer).
+SADFOR_SANITIZER_PACKAGES=(clang libclang-rt-14-dev)
 
 # Installs whichever of SADFOR_PACKAGES (or of the packages given) is missing. Needs root; otherwise
 # prints the command to run and exits 1, so nothing half-installed is left behind.
@@ -37,17 +37,25 @@ sadfor_build() {
   cmake --build "$SADFOR_ROOT/$dir" -j2
 }
 
-# sadfor_fuzz SECONDS: builds the libFuzzer harnesses (fuzz/) in build-fuzz/ with clang and runs each
-# for SECONDS, seeded from fuzz/seeds_simulate/ and studies/. A crash, a sanitizer report, a leak or
-# an input that runs longer than 10 s makes libFuzzer exit non-zero, and so the caller fail.
+# sadfor_sanitizer_build DIR: configures and builds DIR with clang under AddressSanitizer and
+# UndefinedBehaviorSanitizer, with the libFuzzer harnesses (fuzz/) and coverage instrumentation, so
+# the sanitized test suite and the fuzzers share one build. Line tables only: enough for symbolised
+# sanitizer reports at a fraction of the compile time of full debug information.
+sadfor_sanitizer_build() {
+  sadfor_install_packages "${SADFOR_SANITIZER_PACKAGES[@]}"
+  sadfor_build "$1" RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++ -DSADFOR_SANITIZE=ON -DSADFOR_FUZZ=ON \
+    "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O2 -gline-tables-only -DNDEBUG"
+}
+
+# sadfor_fuzz DIR SECONDS: runs each libFuzzer harness of the sanitizer tree DIR for SECONDS, seeded
+# from fuzz/seeds_simulate/ and studies/. A crash, a sanitizer report, a leak or an input that runs
+# longer than 10 s makes libFuzzer exit non-zero, and so the caller fail.
 sadfor_fuzz() {
-  local seconds="$1" target
-  sadfor_install_packages "${SADFOR_FUZZ_PACKAGES[@]}"
-  sadfor_build build-fuzz RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++ -DSADFOR_FUZZ=ON
+  local dir="$SADFOR_ROOT/$1" seconds="$2" target
   for target in fuzz_simulate_input fuzz_study; do
-    mkdir -p "$SADFOR_ROOT/build-fuzz/corpus_$target"
-    "$SADFOR_ROOT/build-fuzz/$target" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 -max_len=65536 \
-      -print_final_stats=1 -artifact_prefix="$SADFOR_ROOT/build-fuzz/$target-" \
-      "$SADFOR_ROOT/build-fuzz/corpus_$target" "$SADFOR_ROOT/fuzz/seeds_simulate" "$SADFOR_ROOT/studies" </dev/null
+    mkdir -p "$dir/corpus_$target"
+    "$dir/$target" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 -max_len=65536 \
+      -print_final_stats=1 -artifact_prefix="$dir/$target-" \
+      "$dir/corpus_$target" "$SADFOR_ROOT/fuzz/seeds_simulate" "$SADFOR_ROOT/studies" </dev/null
   done
 }
