@@ -124,6 +124,11 @@ std::string check_plausibility(const SimulationInput& in) {
     if (!(v >= r.min && v <= r.max)) return out_of_range(key, v, r);
   }
   const ModelOptions& m = in.model;
+  if (m.impact_law == "newton" && m.mu1 > 0 && m.restitution > kMaxRestitutionWithFriction)
+    return "model.restitution: value " + shortest(m.restitution) + ": must be at most " + shortest(kMaxRestitutionWithFriction) +
+           " with friction (model.mu1 = " + shortest(m.mu1) +
+           ") under the newton impact law: above that, Newton restitution with Coulomb friction can create energy in an "
+           "impact (docs/model.md 15)";
   const double steps = worst_case_steps(m);
   if (m.integrator == "rk4" && steps > kMaxRk4Steps)
     return "model.rk4_step: value " + shortest(m.rk4_step) + ": with model.max_revolutions = " + shortest(m.max_revolutions) +

@@ -29,6 +29,11 @@ inline constexpr double kMaxRk4Steps = 2e7;     ///< 2 pi max_revolutions / rk4_
 inline constexpr double kMaxDopriSteps = 2e7;   ///< max_revolutions x dopri_steps_per_revolution(rel_tol)
 inline constexpr int kMaxEvents = 2000000;      ///< model.max_events
 
+/// The largest model.restitution accepted with friction (model.mu1 > 0) under the newton impact
+/// law: Newton restitution with Coulomb friction can create energy above it (docs/model.md 15;
+/// none measured up to 0.75, 6.7 % of the kinetic energy at 0.78, 53 % at 1).
+inline constexpr double kMaxRestitutionWithFriction = 0.7;
+
 /// The DOPRI5 steps per projectile revolution a run may take at rel_tol: 2.6e3 at 1e-12, scaling as
 /// rel_tol^(-1/5) like the method's step size (a generous multiple of the nominal run's rate).
 double dopri_steps_per_revolution(double rel_tol);

@@ -232,11 +232,11 @@ TEST_CASE("full-cone friction impulse opposes the initial sliding", "[impact][I4
   CHECK(wrong == 0);
 }
 
-// Guards dissipation of the impact with friction for e in {0, 0.3}: the kinetic energy after the
-// impact never exceeds the energy before (the impulses of a plastic or partly elastic impact with
-// Coulomb friction do net negative work).
-TEST_CASE("impact with friction does not create energy (e = 0, 0.3)", "[impact][I4][energy]") {
-  for (const FrictionSample& fs : friction_samples({0.0, 0.3}, {0.05, 0.1, 0.3, 0.7}, 6000)) {
+// Guards dissipation of the impact with friction up to e = 0.7, the largest restitution the input
+// checks accept with friction (app/plausibility, docs/model.md 15): the kinetic energy after the
+// impact never exceeds the energy before, over mu1 up to the end of its range.
+TEST_CASE("impact with friction does not create energy (e <= 0.7)", "[impact][I4][energy]") {
+  for (const FrictionSample& fs : friction_samples({0.0, 0.3, 0.5, 0.7}, {0.05, 0.1, 0.3, 0.7, 0.999}, 40000)) {
     const ImpactOutput o = resolve_impact(fs.in);
     INFO("kappa " << fs.in.kappa << " phidot " << fs.in.phidot << " psidot " << fs.in.psidot << " e " << fs.in.e
                   << " mu1 " << fs.in.mu1 << " lost " << o.energy_lost << " of " << fs.E0);
@@ -245,18 +245,19 @@ TEST_CASE("impact with friction does not create energy (e = 0, 0.3)", "[impact][
   }
 }
 
-// The same for e = 1.  Newton's (kinematic) restitution combined with Coulomb friction is known to
-// gain energy in some sliding-reversal cases even when friction is treated correctly (Kane's
-// paradox; a Routh two-phase treatment of these samples gains up to ~9 % of the kinetic energy),
-// so this case is reported but may fail ([!mayfail]).
-TEST_CASE("impact with friction and e = 1: energy gain (reported)", "[impact][I4][energy][!mayfail]") {
+// Why that limit exists: with friction, Newton's kinematic restitution on the normal can create
+// energy (Kane's paradox; here mostly sticking impacts, where the tangential stop feeds the normal
+// rebound through the coupled inverse mass). Measured on these samples: none up to e = 0.75, 6.7 %
+// at e = 0.78 (mu1 >= 0.5), 53 % at e = 1 (mu1 = 0.3). If this fails, the impact law changed and
+// the input limit may be revisited.
+TEST_CASE("impact with friction: Newton restitution near e = 1 can create energy", "[impact][I4][energy]") {
   double worst = 0;
-  for (const FrictionSample& fs : friction_samples({1.0}, {0.05, 0.1, 0.3}, 6000)) {
+  for (const FrictionSample& fs : friction_samples({1.0}, {0.3}, 6000)) {
     const ImpactOutput o = resolve_impact(fs.in);
     worst = std::max(worst, -o.energy_lost / fs.E0);
   }
   INFO("worst relative energy gain " << worst);
-  CHECK(worst <= 1e-14);
+  CHECK(worst > 0.1);
 }
 
 // Guards eq. (P1), the paper's law (eq. (16)-(17) restored): the paper's eq. (17) written out,

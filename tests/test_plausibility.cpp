@@ -77,6 +77,19 @@ TEST_CASE("plausibility: overflowing launch and inertia values of the adversaria
   CHECK(starts_with(check_with("design.n_teeth", 100000000), "design.n_teeth"));
 }
 
+TEST_CASE("plausibility: restitution above 0.7 needs a frictionless contact or the paper's law") {
+  json doc = default_input_json();
+  doc["model"]["restitution"] = 0.7;
+  CHECK(check_plausibility(input_from_json(doc)).empty());
+  doc["model"]["restitution"] = 0.8;
+  CHECK(starts_with(check_plausibility(input_from_json(doc)), "model.restitution: value 0.8: must be at most 0.7 with friction (model.mu1 = 0.1)"));
+  doc["model"]["mu1"] = 0.0;
+  CHECK(check_plausibility(input_from_json(doc)).empty());
+  doc["model"]["mu1"] = 0.1;
+  doc["model"]["impact_law"] = "paper";
+  CHECK(check_plausibility(input_from_json(doc)).empty());
+}
+
 TEST_CASE("plausibility: the work bound follows from the step and the time limit") {
   ModelOptions m;
   m.integrator = "rk4";
