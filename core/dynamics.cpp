@@ -2,6 +2,10 @@
 
 #include <cmath>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 #include "core/trig.h"
 #include "core/units.h"
 
@@ -167,7 +171,7 @@ Dynamics evaluate_with(const Model& m, const Branch& br, const Kinematics& kin, 
 
   const double Mc = d.drive_torque;
   // Accelerations and normal forces for given bearing friction torques: affine in them, eq. (E5),
-  // (D4). c = 1 gives the full solution, c = 0 only the part linear in the torques (no load terms).
+  // (D4). solve gives the full solution; unit(j) below the part linear in the torques, per unit T_j.
   // Every solve divides by the same den1, den2 and determinant: their reciprocals are formed once.
   struct Solution {
     double phidd, psidd, P, F12, F23;
@@ -178,22 +182,46 @@ Dynamics evaluate_with(const Model& m, const Branch& br, const Kinematics& kin, 
   const double rhs2_load = -B.Ip * ddpsi_phid2 + M_pc;
   const double inv_det = br.coupled ? 1.0 / (-J * q_psi + q_phi * Ip_dpsi) : 0.0;
   const double inv_J = 1.0 / J, inv_Ip = m.inv_Ip;
-  auto solve = [&](double c, double t1, double t2, double t3, double tp) {
+  auto solve = [&](double t1, double t2, double t3, double tp) {
     Solution s{};
-    const double Mtr = u2 * ((c * Mc - dir * t1) * u1 - dir * t2) - dir * t3;
+    const double Mtr = u2 * ((Mc - dir * t1) * u1 - dir * t2) - dir * t3;
     if (br.coupled) {
       // eq. (E5): J phidd - q_phi P = Mtr ; Ip psi' phidd - q_psi P = -Ip psi'' phid^2 - dirp Tp + M_pc
-      const double rhs2 = c * rhs2_load - dirp * tp;
+      const double rhs2 = rhs2_load - dirp * tp;
       s.phidd = (q_phi * rhs2 - Mtr * q_psi) * inv_det;
       s.P = (J * rhs2 - Ip_dpsi * Mtr) * inv_det;
-      s.psidd = dpsi * s.phidd + c * ddpsi_phid2;
+      s.psidd = dpsi * s.phidd + ddpsi_phid2;
     } else {
       s.P = 0;
       s.phidd = Mtr * inv_J;
-      s.psidd = br.dir_pallet == 0 ? 0.0 : (c * M_pc - dirp * tp) * inv_Ip;
+      s.psidd = br.dir_pallet == 0 ? 0.0 : (M_pc - dirp * tp) * inv_Ip;
     }
-    s.F12 = (c * Mc - dir * t1 - I1r * s.phidd) * inv_den1;
+    s.F12 = (Mc - dir * t1 - I1r * s.phidd) * inv_den1;
     s.F23 = (s.F12 * num1 - dir * t2 - I2r * s.phidd) * inv_den2;
+    return s;
+  };
+  // The same equations with no loads and a unit torque T_j alone, written out: a unit torque enters
+  // (D3) as Mtr = -dir u2 u1 (rotor), -dir u2 (gear 2), -dir (wheel), and (E5)'s second row as
+  // -dirp (pallet); every other term of solve is then zero.
+  auto unit = [&](int j) {
+    Solution s{};
+    const double Mtr = j == 0 ? u2 * (-dir * u1) : (j == 1 ? u2 * -dir : (j == 2 ? -dir : 0.0));
+    if (br.coupled) {
+      if (j < 3) {
+        s.phidd = -(Mtr * q_psi) * inv_det;
+        s.P = -(Ip_dpsi * Mtr) * inv_det;
+      } else {
+        s.phidd = (q_phi * -dirp) * inv_det;
+        s.P = (J * -dirp) * inv_det;
+      }
+      s.psidd = dpsi * s.phidd;
+    } else {
+      s.P = 0;
+      s.phidd = Mtr * inv_J;
+      s.psidd = br.dir_pallet == 0 || j < 3 ? 0.0 : -dirp * inv_Ip;
+    }
+    s.F12 = ((j == 0 ? -dir : 0.0) - I1r * s.phidd) * inv_den1;
+    s.F23 = (s.F12 * num1 - (j == 1 ? dir : 0.0) - I2r * s.phidd) * inv_den2;
     return s;
   };
   // Contact force on the wheel per unit normal force (escapement frame -> plate): normal kappa*n
@@ -204,38 +232,49 @@ Dynamics evaluate_with(const Model& m, const Branch& br, const Kinematics& kin, 
     const double kap = EscapementGeometry::kappa(surf);
     fw_unit = L.to_plate(-kap * st - mu1 * s_t * ct, kap * ct - mu1 * s_t * st);
   }
-  // Bearing reactions, eq. (D5), affine in the solution (c as in solve). Tooth friction force from
-  // its moment on the driven gear.
+  // Bearing reactions, eq. (D5), affine in the solution. Tooth friction force from its moment on
+  // the driven gear. Stored per component over the four bodies (rotor, gear 2, wheel, pallet):
+  // rx[i], ry[i].
   const Vec g1 = m.frame1.line + (L.s_gear2 * (-sg1 * mu * p1.l_p) / arm1) * m.frame1.perp;
   const Vec g2 = m.frame2.line + (L.s_wheel * (-sg2 * mu * p2.l_p) / arm2) * m.frame2.perp;
   const Vec a1 = B.m1 * zcross(sr * m.inv_N31, rcm), ap = B.mp * zcross(sw, rcp);
   const Vec load1 = -B.m1 * wb1 * wb1 * rcm - f_cf1 - f_cor1, load2 = -B.m2 * w2 * L.O2;
   const Vec load3 = -B.m3 * w2 * L.O3, loadp = -B.mp * wbp * wbp * rcp - f_cfp - f_corp;
   struct Reactions {
-    Vec r[4];
+    alignas(16) double x[4];
+    alignas(16) double y[4];
   };
-  auto reactions = [&](double c, const Solution& s) {
+  auto reactions_of = [&](const Solution& s, Reactions& r) {
     const Vec G1 = s.F12 * g1, G2 = s.F23 * g2, Fw = s.P * fw_unit;
-    return Reactions{{c * load1 + s.phidd * a1 + G1, c * load2 - G1 + G2, c * load3 - G2 - Fw,
-                      c * loadp + s.psidd * ap + Fw}};
+    const Vec r0 = s.phidd * a1 + G1, r1 = -G1 + G2, r2 = -G2 - Fw, r3 = s.psidd * ap + Fw;
+    r.x[0] = r0.x(), r.x[1] = r1.x(), r.x[2] = r2.x(), r.x[3] = r3.x();
+    r.y[0] = r0.y(), r.y[1] = r1.y(), r.y[2] = r2.y(), r.y[3] = r3.y();
   };
 
   // Bearing friction, eq. (D8): T_i = mu_i rho_i |R_i| where the reactions depend on the mesh and
   // contact forces, which depend on T_i. The reactions are affine in T, R_i = R0_i + sum_j T_j S_ij,
   // so R0 and the columns S_j are formed once and the fixed point is iterated on them alone.
   // Contraction factor ~ mu rho / r_b.
-  const Solution s0 = solve(1.0, 0, 0, 0, 0);
-  const Solution sj[4] = {solve(0.0, 1, 0, 0, 0), solve(0.0, 0, 1, 0, 0), solve(0.0, 0, 0, 1, 0), solve(0.0, 0, 0, 0, 1)};
-  const Reactions R0 = reactions(1.0, s0);
-  const Reactions S[4] = {reactions(0.0, sj[0]), reactions(0.0, sj[1]), reactions(0.0, sj[2]), reactions(0.0, sj[3])};
+  const Solution s0 = solve(0, 0, 0, 0);
+  Reactions R0;
+  {
+    const Vec G1 = s0.F12 * g1, G2 = s0.F23 * g2, Fw = s0.P * fw_unit;
+    const Vec r0 = load1 + s0.phidd * a1 + G1, r1 = load2 - G1 + G2, r2 = load3 - G2 - Fw,
+              r3 = loadp + s0.psidd * ap + Fw;
+    R0.x[0] = r0.x(), R0.x[1] = r1.x(), R0.x[2] = r2.x(), R0.x[3] = r3.x();
+    R0.y[0] = r0.y(), R0.y[1] = r1.y(), R0.y[2] = r2.y(), R0.y[3] = r3.y();
+  }
+  const Solution sj[4] = {unit(0), unit(1), unit(2), unit(3)};
+  Reactions S[4];
+  for (int j = 0; j < 4; ++j) reactions_of(sj[j], S[j]);
   const double k[4] = {mu * m.rho1, mu * m.rho2, mu * m.rho3, mu1 * m.rhop};
   if (bound_only && br.coupled) {
     // eq. (D10): P = P0 + sum_j p_j T_j with 0 <= T_j <= Tbar_j, Tbar from |R| <= |R_x| + |R_y|.
     double a[4], row[4], beta = 0, a_max = 0;
     for (int i = 0; i < 4; ++i) {
-      a[i] = k[i] * (std::abs(R0.r[i].x()) + std::abs(R0.r[i].y()));
+      a[i] = k[i] * (std::abs(R0.x[i]) + std::abs(R0.y[i]));
       double r = 0;
-      for (int j = 0; j < 4; ++j) r += std::abs(S[j].r[i].x()) + std::abs(S[j].r[i].y());
+      for (int j = 0; j < 4; ++j) r += std::abs(S[j].x[i]) + std::abs(S[j].y[i]);
       row[i] = k[i] * r;
       beta = std::max(beta, row[i]);
       a_max = std::max(a_max, a[i]);
@@ -271,48 +310,64 @@ Dynamics evaluate_with(const Model& m, const Branch& br, const Kinematics& kin, 
     T[2] = k[2] * B.m3 * w2 * m.r_O3;
     T[3] = k[3] * f_cfp.norm();
   }
-  // Reactions as (x, y) pairs (two-lane vectors: one multiply-add per term and lane pair).
+  // The fixed point on two-lane vectors over the bodies: lane pair (rotor, gear 2) and (wheel,
+  // pallet), x and y components apart, so that a pass is 32 multiply-adds, two square roots of two
+  // lanes each and the sums of the change.
   using V2 = double __attribute__((vector_size(16)));
-  V2 r0[4], sv[4][4];
-  for (int i = 0; i < 4; ++i) {
-    r0[i] = V2{R0.r[i].x(), R0.r[i].y()};
-    for (int j = 0; j < 4; ++j) sv[j][i] = V2{S[j].r[i].x(), S[j].r[i].y()};
+  using I2 = long long __attribute__((vector_size(16)));
+  const I2 abs_mask = {0x7fffffffffffffffLL, 0x7fffffffffffffffLL};  // clears the sign bits
+  auto vabs = [&abs_mask](V2 v) { return reinterpret_cast<V2>(reinterpret_cast<I2>(v) & abs_mask); };
+  auto load = [](const double* p) {
+    V2 v;
+    __builtin_memcpy(&v, p, sizeof v);
+    return v;
+  };
+  auto vsqrt = [](V2 v) {
+#if defined(__SSE2__)
+    return reinterpret_cast<V2>(_mm_sqrt_pd(reinterpret_cast<__m128d>(v)));
+#else
+    return V2{std::sqrt(v[0]), std::sqrt(v[1])};
+#endif
+  };
+  const V2 r0x[2] = {load(R0.x), load(R0.x + 2)}, r0y[2] = {load(R0.y), load(R0.y + 2)};
+  V2 sx[4][2], sy[4][2];
+  for (int j = 0; j < 4; ++j) {
+    sx[j][0] = load(S[j].x);
+    sx[j][1] = load(S[j].x + 2);
+    sy[j][0] = load(S[j].y);
+    sy[j][1] = load(S[j].y + 2);
   }
+  const V2 kv[2] = {V2{k[0], k[1]}, V2{k[2], k[3]}};
   // Contraction factor of the map T -> k |R0 + S T| in the 1-norm (D8): |dT_i| <= k_i sum_j
   // |S_ij| |dT_j|, so q = max_j sum_i k_i |S_ij| (with |v| <= |v_x| + |v_y|). After a pass that
   // changed T by `change`, the fixed point is within q/(1-q) change of it: the iteration stops when
   // that bound is <= 1e-13 sum T (q < 1/2 is required for the bound; otherwise the plain test
   // change <= 1e-13 sum T).
-  using I2 = long long __attribute__((vector_size(16)));
-  const I2 abs_mask = {0x7fffffffffffffffLL, 0x7fffffffffffffffLL};  // clears the sign bits
   double q = 0;
   for (int j = 0; j < 4; ++j) {
-    V2 col = k[0] * reinterpret_cast<V2>(reinterpret_cast<I2>(sv[j][0]) & abs_mask);
-    for (int i = 1; i < 4; ++i) col += k[i] * reinterpret_cast<V2>(reinterpret_cast<I2>(sv[j][i]) & abs_mask);
+    const V2 col = kv[0] * (vabs(sx[j][0]) + vabs(sy[j][0])) + kv[1] * (vabs(sx[j][1]) + vabs(sy[j][1]));
     q = std::max(q, col[0] + col[1]);
   }
   const double err_factor = q < 0.5 ? q / (1.0 - q) : 1.0;
-  double Rn[4] = {};
+  V2 Rn[2] = {};
   for (int it = 0; it < 40; ++it) {
-    double change = 0, scale = 0;
-    double Tn[4];
-    for (int i = 0; i < 4; ++i) {
-      const V2 r = r0[i] + (T[0] * sv[0][i] + T[1] * sv[1][i]) + (T[2] * sv[2][i] + T[3] * sv[3][i]);
-      const V2 r2 = r * r;
-      Rn[i] = std::sqrt(r2[0] + r2[1]);
+    V2 Tn[2];
+    for (int h = 0; h < 2; ++h) {
+      const V2 rx = r0x[h] + (T[0] * sx[0][h] + T[1] * sx[1][h]) + (T[2] * sx[2][h] + T[3] * sx[3][h]);
+      const V2 ry = r0y[h] + (T[0] * sy[0][h] + T[1] * sy[1][h]) + (T[2] * sy[2][h] + T[3] * sy[3][h]);
+      Rn[h] = vsqrt(rx * rx + ry * ry);
+      Tn[h] = kv[h] * Rn[h];
     }
-    for (int i = 0; i < 4; ++i) {
-      Tn[i] = k[i] * Rn[i];
-      change += std::abs(Tn[i] - T[i]);
-      scale += Tn[i];
-    }
-    for (int i = 0; i < 4; ++i) T[i] = Tn[i];
+    const V2 c0 = vabs(Tn[0] - V2{T[0], T[1]}), c1 = vabs(Tn[1] - V2{T[2], T[3]});
+    const double change = ((c0[0] + c0[1]) + c1[0]) + c1[1];
+    const double scale = ((Tn[0][0] + Tn[0][1]) + Tn[1][0]) + Tn[1][1];
+    T[0] = Tn[0][0], T[1] = Tn[0][1], T[2] = Tn[1][0], T[3] = Tn[1][1];
     d.iterations = it + 1;
     if (err_factor * change <= 1e-13 * scale || scale == 0.0) break;
   }
   const double T1 = T[0], T2 = T[1], T3 = T[2], Tp = T[3];
   // Final pass with the converged friction torques, so forces, accelerations and powers agree.
-  const Solution fin = solve(1.0, T1, T2, T3, Tp);
+  const Solution fin = solve(T1, T2, T3, Tp);
   const double phidd = fin.phidd, psidd = fin.psidd, P = fin.P, F12 = fin.F12, F23 = fin.F23;
   d.phidd = phidd;
   d.psidd = psidd;
@@ -320,10 +375,10 @@ Dynamics evaluate_with(const Model& m, const Branch& br, const Kinematics& kin, 
   d.F23 = F23;
   d.Pn = P;
   d.Ft = mu1 * s_t * P;
-  d.R1 = Rn[0];
-  d.R2 = Rn[1];
-  d.R3 = Rn[2];
-  d.Rp = Rn[3];
+  d.R1 = Rn[0][0];
+  d.R2 = Rn[0][1];
+  d.R3 = Rn[1][0];
+  d.Rp = Rn[1][1];
   for (int i = 0; i < 4; ++i) d.T[i] = T[i];
   // Power of every friction term (eq. (D9)); <= 0 by construction of the signs.
   const double pw_mesh = sg1 * mu * F12 * (p1.l_d * th1d - p1.l_p * th2d) + sg2 * mu * F23 * (p2.l_d * th2d - p2.l_p * phid);

@@ -399,15 +399,8 @@ class EventIntegrator {
           state_at(best.t, best.y);
         return best;
       }
-      for (int i = 0; i < n_guards_; ++i) {
-        if (ref_[i] == 0) {
-          if (std::fabs(g[i]) > zero_tol) ref_[i] = g[i] > 0 ? 1 : -1;
-        } else if (g[i] != 0) {
-          ref_[i] = g[i] > 0 ? 1 : -1;
-        }
-        g_prev_[i] = g[i];
-        s_a[i] = s_b;
-      }
+      advance_references(g, zero_tol);
+      std::fill_n(s_a.begin(), n_guards_, s_b);
       std::swap(c_prev, cg);
       c_now_ = 1 - c_now_;
     }
@@ -645,6 +638,15 @@ class EventIntegrator {
         state_at(best.t, best.y);
       return best;
     }
+    advance_references(g, zero_tol);
+    c_now_ = 1 - c_now_;
+    return EventHit{false, -1, t1, y1};
+  }
+
+  /// A sample without an event: each guard's value there becomes its last value, and its sign its
+  /// reference (an unarmed guard is armed once it is clearly non-zero; an exact zero keeps the old
+  /// reference).
+  void advance_references(const std::array<double, kMaxGuards>& g, double zero_tol) {
     for (int i = 0; i < n_guards_; ++i) {
       if (ref_[i] == 0) {
         if (std::fabs(g[i]) > zero_tol) ref_[i] = g[i] > 0 ? 1 : -1;
@@ -653,8 +655,6 @@ class EventIntegrator {
       }
       g_prev_[i] = g[i];
     }
-    c_now_ = 1 - c_now_;
-    return EventHit{false, -1, t1, y1};
   }
 
 
