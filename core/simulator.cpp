@@ -240,7 +240,10 @@ struct ModeSystem {
   /// companions != nullptr also its kCompanions smooth parts (EventIntegrator), the three parts of
   /// penetration_guard (gap, -g, g - face: the surface line, the arm-tip line, the far-end line).
   /// The other guards have none and leave companions alone.
-  double value(int i, const State& y, const Shared& sh, double* companions = nullptr) const {
+  /// Inlined into guards(), which runs at every sample: the switch is cheap, the Separation guard's
+  /// equations of motion are out of line (separation).
+  [[gnu::always_inline]] inline double value(int i, const State& y, const Shared& sh,
+                                             double* companions = nullptr) const {
     const GuardSpec& s = g[i];
     const EscapementGeometry& E = m->esc;
     const SurfaceContact& k = sh.c.contact;
@@ -258,18 +261,7 @@ struct ModeSystem {
       case GuardKind::PalletStop: return y[3];
       case GuardKind::FaceEnd: return k.g / E.b;
       case GuardKind::FaceFar: return (k.g - E.face_length(br.surface)) / E.b;
-      case GuardKind::Separation: {
-        // At a step end the step's last stage evaluated the full dynamics at this very state (DOPRI5
-        // is first-same-as-last): its normal force is P itself. Elsewhere the bound (D10), sign-exact
-        // and cheap where the contact is clearly compressive.
-        const double scale = 1.0 / (w * w * m->mass.mp * m->r_O4);
-        if (last != nullptr && last->valid && last->y == y) {
-          Branch b = br;
-          freeze_mesh_branch(*m, b, y[0]);
-          if (b == last->br) return last->d.Pn * scale;
-        }
-        return separation_force(*m, br, kin(y), w, sh.c) * scale;
-      }
+      case GuardKind::Separation: return separation(y, sh);
       case GuardKind::SlideFlip: return (k.Bw + sh.c.dpsi * k.Cp) / E.b;
       case GuardKind::LeverFlip: return k.A / E.b;
       case GuardKind::Wedge: return k.D / E.b - kWedgeRatio;
@@ -277,6 +269,19 @@ struct ModeSystem {
       case GuardKind::Refresh: return (y[0] - phi_ref) - 25.0 * deg;
     }
     return 1.0;
+  }
+
+  /// The Separation guard: P / (m_p omega^2 R_4). At a step end the step's last stage evaluated the
+  /// full dynamics at this very state (DOPRI5 is first-same-as-last): its normal force is P itself.
+  /// Elsewhere the bound (D10), sign-exact and cheap where the contact is clearly compressive.
+  [[gnu::noinline]] double separation(const State& y, const Shared& sh) const {
+    const double scale = 1.0 / (w * w * m->mass.mp * m->r_O4);
+    if (last != nullptr && last->valid && last->y == y) {
+      Branch b = br;
+      freeze_mesh_branch(*m, b, y[0]);
+      if (b == last->br) return last->d.Pn * scale;
+    }
+    return separation_force(*m, br, kin(y), w, sh.c) * scale;
   }
 
   /// All guards and companions at once (the integrator prefers this, so they share one Shared).
@@ -385,7 +390,9 @@ class HybridRun {
     return s;
   }
 
-  ModeSystem make_system(const State& y) const;
+  /// Fills s (this run's mode object, reused: its guard table is not cleared or copied) with the
+  /// mode of br_ at y.
+  void make_system(const State& y, ModeSystem& s) const;
   Kinematics kin(const State& y) const { return {y[0], y[1] * w_, y[2], y[3] * w_}; }
   /// The dynamics at y, the bearing friction warm-started from the run's last evaluation.
   Dynamics eval(const Branch& br, const State& y) const {
@@ -411,6 +418,9 @@ class HybridRun {
   /// Written by the steps' right-hand sides, read by observe (mutable: make_system, const, hands
   /// its address to the mode).
   mutable LastEvaluation last_;
+  /// The mode object deepest_penetration evaluates the tip geometry with (no guards; only its
+  /// branch and tables are set): kept so that its guard table is not built at every sample.
+  mutable ModeSystem probe_{};
   std::vector<double> tooth_cos_, tooth_sin_;
   double w_;
   EventIntegrator integ_;
@@ -451,8 +461,12 @@ class HybridRun {
   bool check_passage(double phi, double tau, int& skipped, Surface& untouched);
 };
 
-ModeSystem HybridRun::make_system(const State& y) const {
-  ModeSystem s{&m_, br_, w_, y[0]};
+void HybridRun::make_system(const State& y, ModeSystem& s) const {
+  s.m = &m_;
+  s.br = br_;
+  s.w = w_;
+  s.phi_ref = y[0];
+  s.n = 0;
   s.tooth_cos = tooth_cos_.data();
   s.tooth_sin = tooth_sin_.data();
   s.last = &last_;
@@ -488,7 +502,6 @@ ModeSystem HybridRun::make_system(const State& y) const {
     }
     s.add(GuardKind::Refresh, Crossing::Rising);
   }
-  return s;
 }
 
 int HybridRun::start_direction(Branch br, const State& y) const {
@@ -573,7 +586,10 @@ double HybridRun::deepest_penetration(const State& y, int& tooth, Surface& arm) 
   // tooth), evaluated at every sample, whatever guards the integrator watches and however they are
   // armed. The engaged tooth of a coupled phase sits on its face (depth 0 to round-off).
   // tests/penetration_checker.h recomputes the same depths independently from a history.
-  ModeSystem sys{&m_, br_, w_, y[0]};
+  ModeSystem& sys = probe_;
+  sys.m = &m_;
+  sys.br = br_;
+  sys.w = w_;
   sys.tooth_cos = tooth_cos_.data();
   sys.tooth_sin = tooth_sin_.data();
   const ModeSystem::Shared sh = sys.shared(y);
@@ -794,7 +810,8 @@ SimulationResult HybridRun::run() {
     return res_;
   };
 
-  ModeSystem sys = make_system(y);
+  ModeSystem sys{};
+  make_system(y, sys);
   integ_.restart(sys, tau, y);
   for (;;) {
     EventHit hit;
@@ -946,7 +963,7 @@ SimulationResult HybridRun::run() {
       case GuardKind::Refresh:
         break;
     }
-    sys = make_system(y);
+    make_system(y, sys);
     integ_.restart(sys, tau, y, first_step);
   }
 }
