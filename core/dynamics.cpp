@@ -358,9 +358,8 @@ Dynamics evaluate_with(const Model& m, const Branch& br, const Kinematics& kin, 
       Rn[h] = vsqrt(rx * rx + ry * ry);
       Tn[h] = kv[h] * Rn[h];
     }
-    const V2 c0 = vabs(Tn[0] - V2{T[0], T[1]}), c1 = vabs(Tn[1] - V2{T[2], T[3]});
-    const double change = ((c0[0] + c0[1]) + c1[0]) + c1[1];
-    const double scale = ((Tn[0][0] + Tn[0][1]) + Tn[1][0]) + Tn[1][1];
+    const V2 c = vabs(Tn[0] - V2{T[0], T[1]}) + vabs(Tn[1] - V2{T[2], T[3]}), t = Tn[0] + Tn[1];
+    const double change = c[0] + c[1], scale = t[0] + t[1];
     T[0] = Tn[0][0], T[1] = Tn[0][1], T[2] = Tn[1][0], T[3] = Tn[1][1];
     d.iterations = it + 1;
     if (err_factor * change <= 1e-13 * scale || scale == 0.0) break;
