@@ -81,14 +81,19 @@ struct GuardSpec {
 
 /// Right-hand side of one mode in dimensionless time tau = omega t (rates divided by omega).
 /// T_start: where the bearing-friction fixed point starts (see evaluate_from; may be null).
-Dynamics mode_rhs(const Model& m, const Branch& br, double w, const State& y, State& dy, const double* T_start = nullptr) {
-  Dynamics d = evaluate_from(m, br, {y[0], y[1] * w, y[2], y[3] * w}, w, T_start);
+/// The state derivative (per omega) from an evaluation of the dynamics at y.
+void state_rate(const Branch& br, double w, const State& y, const Dynamics& d, State& dy) {
   const double inv_w2 = 1.0 / (w * w);
   dy[0] = y[1];
   dy[1] = d.phidd * inv_w2;
   dy[2] = br.coupled ? d.dpsi * y[1] : y[3];
   dy[3] = d.psidd * inv_w2;
   dy[4] = -d.friction_power * inv_w2 / (w * kEnergyScale);
+}
+
+Dynamics mode_rhs(const Model& m, const Branch& br, double w, const State& y, State& dy, const double* T_start = nullptr) {
+  Dynamics d = evaluate_from(m, br, {y[0], y[1] * w, y[2], y[3] * w}, w, T_start);
+  state_rate(br, w, y, d, dy);
   return d;
 }
 
@@ -105,11 +110,33 @@ struct LastEvaluation {
   Dynamics d;
 };
 
+/// The simulator's last own evaluation of the dynamics at an event (the peak forces, a start
+/// direction, the contact check after an impact), with everything it depended on: the state, the
+/// branch with its mesh branch looked up at y, and the warm start of the fixed point. The restart's
+/// first-same-as-last derivative is often that very evaluation (after a mesh hand-over the state and
+/// the branch are unchanged; after an impact that keeps the contact, the check was made in the new
+/// branch): equal inputs give the same bits, so it is taken from here. One per run, never shared.
+struct EventEvaluation {
+  bool valid = false;
+  State y{};
+  Branch br;
+  bool warm = false;
+  double T_start[4] = {};
+  Dynamics d;
+  /// Whether an evaluation at y in branch br (mesh branch frozen at y) started from T_start
+  /// (null: the default start) would be this one.
+  bool matches(const State& yy, const Branch& b, const double* Ts) const {
+    if (!valid || !(yy == y) || !(b == br) || warm != (Ts != nullptr)) return false;
+    return Ts == nullptr || std::equal(T_start, T_start + 4, Ts);
+  }
+};
+
 struct FrozenRhs {
   const Model* m;
   Branch br;
   double w;
   LastEvaluation* last = nullptr;  ///< where each evaluation is recorded (may be null)
+  const EventEvaluation* event = nullptr;  ///< the simulator's last evaluation at an event (may be null)
   /// The bearing-friction fixed point starts from the run's previous evaluation (its torques are
   /// those of a nearby state: the previous stage or step), a warm start kept per run, in the memo.
   void rhs(const State& y, State& dy, double) const {
@@ -117,7 +144,13 @@ struct FrozenRhs {
       mode_rhs(*m, br, w, y, dy);
       return;
     }
-    last->d = mode_rhs(*m, br, w, y, dy, last->valid ? last->d.T : nullptr);
+    const double* Ts = last->valid ? last->d.T : nullptr;
+    if (event != nullptr && event->matches(y, br, Ts)) {
+      last->d = event->d;
+      state_rate(br, w, y, last->d, dy);
+    } else {
+      last->d = mode_rhs(*m, br, w, y, dy, Ts);
+    }
     last->valid = true;
     last->y = y;
     last->br = br;
@@ -139,6 +172,7 @@ struct ModeSystem {
   /// Handed to each step's FrozenRhs (a memo, see LastEvaluation); the Separation guard reads it at
   /// step ends.
   LastEvaluation* last = nullptr;
+  const EventEvaluation* event = nullptr;  ///< handed to each step's FrozenRhs (see EventEvaluation)
 
   void add(GuardKind k, Crossing c, int mesh = 0, Surface s = Surface::Entrance, int tooth = 0) {
     const int N = m->esc.n_teeth;
@@ -150,7 +184,7 @@ struct ModeSystem {
   void rhs(const State& y, State& dy, double) const { mode_rhs(*m, br, w, y, dy); }
 
   FrozenRhs frozen_at(const State& y) const {
-    FrozenRhs f{m, br, w, last};
+    FrozenRhs f{m, br, w, last, event};
     freeze_mesh_branch(*m, f.br, y[0]);
     return f;
   }
@@ -395,8 +429,18 @@ class HybridRun {
   void make_system(const State& y, ModeSystem& s) const;
   Kinematics kin(const State& y) const { return {y[0], y[1] * w_, y[2], y[3] * w_}; }
   /// The dynamics at y, the bearing friction warm-started from the run's last evaluation.
+  /// Recorded in event_eval_ (the next restart's first derivative may be this evaluation).
   Dynamics eval(const Branch& br, const State& y) const {
-    return evaluate_from(m_, br, kin(y), w_, last_.valid ? last_.d.T : nullptr);
+    const double* Ts = last_.valid ? last_.d.T : nullptr;
+    EventEvaluation& e = event_eval_;
+    e.d = evaluate_from(m_, br, kin(y), w_, Ts);
+    e.valid = true;
+    e.y = y;
+    e.br = br;
+    freeze_mesh_branch(m_, e.br, y[0]);  // what evaluate looked up, as FrozenRhs holds it
+    e.warm = Ts != nullptr;
+    if (Ts != nullptr) std::copy(Ts, Ts + 4, e.T_start);
+    return e.d;
   }
   /// Direction the train takes from rest (phidot = 0): +1, -1, or 0 when friction holds it.
   int start_direction(Branch br, const State& y) const;
@@ -418,6 +462,8 @@ class HybridRun {
   /// Written by the steps' right-hand sides, read by observe (mutable: make_system, const, hands
   /// its address to the mode).
   mutable LastEvaluation last_;
+  /// The last evaluation by eval (mutable: eval is const), offered to the restarts' FrozenRhs.
+  mutable EventEvaluation event_eval_;
   /// The mode object deepest_penetration evaluates the tip geometry with (no guards; only its
   /// branch and tables are set): kept so that its guard table is not built at every sample.
   mutable ModeSystem probe_{};
@@ -470,6 +516,7 @@ void HybridRun::make_system(const State& y, ModeSystem& s) const {
   s.tooth_cos = tooth_cos_.data();
   s.tooth_sin = tooth_sin_.data();
   s.last = &last_;
+  s.event = &event_eval_;
   const EscapementGeometry& E = m_.esc;
   s.add(GuardKind::Arming, Crossing::Rising);
   for (int mesh = 1; mesh <= 2; ++mesh) {
