@@ -157,6 +157,30 @@ struct FrozenRhs {
   }
 };
 
+/// What the guards of one state share: the coupled contact (one constraint solve) and the sines
+/// and cosines of phi and of both surface angles (each candidate tooth by angle addition).
+struct GuardShared {
+  Constraint c{};
+  double sp = 0, cp = 0;
+  double st[2]{}, ct[2]{};
+};
+
+/// The guard values of the last full guard evaluation (ModeSystem::guards) with its state and mode.
+/// The observer's contact-invariant check runs at step ends and events, where the integrator has
+/// just evaluated every guard at that very state: the depths of the teeth that are guards of the
+/// mode are those values (the same function of the same inputs). One per run, never shared.
+struct GuardMemo {
+  bool valid = false;
+  long mode = -1;  ///< ModeSystem::mode_id of the evaluation
+  State y{};
+  std::array<double, kMaxGuards> g{};
+  GuardShared sh;  ///< what the guards shared at y (guards() forms it here)
+};
+
+/// Candidate teeth per sector that the guard table maps (a 90 degree sector holds at most
+/// 90/pitch + 1 teeth; more would simply not be mapped, see pen_index).
+constexpr int kSectorSlots = 32;
+
 /// One smooth mode of the hybrid system, as seen by the integrator. All members are const; the only
 /// thing its use writes is the run's LastEvaluation memo, through `last`, from each step's
 /// right-hand side.
@@ -173,6 +197,19 @@ struct ModeSystem {
   /// step ends.
   LastEvaluation* last = nullptr;
   const EventEvaluation* event = nullptr;  ///< handed to each step's FrozenRhs (see EventEvaluation)
+  /// Where guards() records its values (may be null), and this mode's number (HybridRun counts them).
+  GuardMemo* memo = nullptr;
+  long mode_id = 0;
+  /// Penetration guards by arm: pen_index[arm][j - pen_lo[arm]] is the guard index of candidate
+  /// tooth j, -1 where tooth j is not a guard (the engaged tooth) or outside the table.
+  int pen_lo[2] = {0, 0};
+  std::array<std::array<signed char, kSectorSlots>, 2> pen_index{};
+
+  /// The guard index of the Penetration guard of tooth j against arm s, or -1.
+  int penetration_guard_index(Surface s, int j) const {
+    const int si = static_cast<int>(s), off = j - pen_lo[si];
+    return off >= 0 && off < kSectorSlots ? pen_index[si][off] : -1;
+  }
 
   void add(GuardKind k, Crossing c, int mesh = 0, Surface s = Surface::Entrance, int tooth = 0) {
     const int N = m->esc.n_teeth;
@@ -213,13 +250,7 @@ struct ModeSystem {
   int num_guards() const { return n; }
   Crossing crossing(int i) const { return g[i].crossing; }
 
-  /// What the guards of one state share: the coupled contact (one constraint solve) and the sines
-  /// and cosines of phi and of both surface angles (each candidate tooth by angle addition).
-  struct Shared {
-    Constraint c{};
-    double sp = 0, cp = 0;
-    double st[2]{}, ct[2]{};
-  };
+  using Shared = GuardShared;
 
   Shared shared(const State& y) const {
     const EscapementGeometry& E = m->esc;
@@ -320,11 +351,19 @@ struct ModeSystem {
 
   /// All guards and companions at once (the integrator prefers this, so they share one Shared).
   void guards(const State& y, double, double* out, double* companions) const {
-    const Shared sh = shared(y);
+    Shared local;
+    Shared& sh = memo != nullptr ? memo->sh : local;
+    sh = shared(y);
     // The candidate teeth are half of the guards: their loop body is the penetration guard itself.
     for (int i = 0; i < n; ++i)
       out[i] = g[i].kind == GuardKind::Penetration ? penetration(g[i], sh, &companions[kCompanions * i])
                                                    : value(i, y, sh);
+    if (memo != nullptr) {
+      memo->valid = true;
+      memo->mode = mode_id;
+      memo->y = y;
+      std::copy(out, out + n, memo->g.begin());
+    }
   }
 
   /// One guard (used when the integrator locates a root); the shared part only for the guards that
@@ -426,7 +465,7 @@ class HybridRun {
 
   /// Fills s (this run's mode object, reused: its guard table is not cleared or copied) with the
   /// mode of br_ at y.
-  void make_system(const State& y, ModeSystem& s) const;
+  void make_system(const State& y, ModeSystem& s);
   Kinematics kin(const State& y) const { return {y[0], y[1] * w_, y[2], y[3] * w_}; }
   /// The dynamics at y, the bearing friction warm-started from the run's last evaluation.
   /// Recorded in event_eval_ (the next restart's first derivative may be this evaluation).
@@ -467,6 +506,10 @@ class HybridRun {
   /// The mode object deepest_penetration evaluates the tip geometry with (no guards; only its
   /// branch and tables are set): kept so that its guard table is not built at every sample.
   mutable ModeSystem probe_{};
+  /// The integrator's last full guard evaluation (see GuardMemo), and the mode it is read for.
+  mutable GuardMemo guard_memo_;
+  const ModeSystem* current_ = nullptr;
+  long modes_ = 0;  ///< modes built so far (ModeSystem::mode_id)
   std::vector<double> tooth_cos_, tooth_sin_;
   double w_;
   EventIntegrator integ_;
@@ -507,7 +550,7 @@ class HybridRun {
   bool check_passage(double phi, double tau, int& skipped, Surface& untouched);
 };
 
-void HybridRun::make_system(const State& y, ModeSystem& s) const {
+void HybridRun::make_system(const State& y, ModeSystem& s) {
   s.m = &m_;
   s.br = br_;
   s.w = w_;
@@ -517,6 +560,23 @@ void HybridRun::make_system(const State& y, ModeSystem& s) const {
   s.tooth_sin = tooth_sin_.data();
   s.last = &last_;
   s.event = &event_eval_;
+  s.memo = &guard_memo_;
+  s.mode_id = ++modes_;
+  for (auto& row : s.pen_index) row.fill(-1);
+  bool first_tooth[2] = {true, true};
+  // Adds the Penetration guard of tooth j against arm surf (unless skip) and maps it.
+  auto add_tooth = [&](Surface surf, int j, bool skip) {
+    const int si = static_cast<int>(surf);
+    if (first_tooth[si]) {
+      s.pen_lo[si] = j;
+      first_tooth[si] = false;
+    }
+    if (skip) return;
+    const int before = s.n;
+    s.add(GuardKind::Penetration, Crossing::Falling, 0, surf, j);
+    const int off = j - s.pen_lo[si];
+    if (s.n > before && off >= 0 && off < kSectorSlots) s.pen_index[si][off] = static_cast<signed char>(before);
+  };
   const EscapementGeometry& E = m_.esc;
   s.add(GuardKind::Arming, Crossing::Rising);
   for (int mesh = 1; mesh <= 2; ++mesh) {
@@ -536,16 +596,14 @@ void HybridRun::make_system(const State& y, ModeSystem& s) const {
     for (Surface surf : {Surface::Entrance, Surface::Exit}) {
       double lo = 0, hi = 0;
       candidate_sector(surf, lo, hi);
-      for_teeth_in(E, y[0], lo, hi, [&](int j) {
-        if (!(surf == arm_of(br_.surface) && j == br_.tooth)) s.add(GuardKind::Penetration, Crossing::Falling, 0, surf, j);
-      });
+      for_teeth_in(E, y[0], lo, hi, [&](int j) { add_tooth(surf, j, surf == arm_of(br_.surface) && j == br_.tooth); });
     }
   } else {
     if (br_.dir_pallet != 0) s.add(GuardKind::PalletStop, br_.dir_pallet > 0 ? Crossing::Falling : Crossing::Rising);
     for (Surface surf : {Surface::Entrance, Surface::Exit}) {
       double lo = 0, hi = 0;
       candidate_sector(surf, lo, hi);
-      for_teeth_in(E, y[0], lo, hi, [&](int j) { s.add(GuardKind::Penetration, Crossing::Falling, 0, surf, j); });
+      for_teeth_in(E, y[0], lo, hi, [&](int j) { add_tooth(surf, j, false); });
     }
     s.add(GuardKind::Refresh, Crossing::Rising);
   }
@@ -633,13 +691,18 @@ double HybridRun::deepest_penetration(const State& y, int& tooth, Surface& arm) 
   // tooth), evaluated at every sample, whatever guards the integrator watches and however they are
   // armed. The engaged tooth of a coupled phase sits on its face (depth 0 to round-off).
   // tests/penetration_checker.h recomputes the same depths independently from a history.
+  // Where the integrator's last full guard evaluation was at y in the current mode, a tooth that is
+  // one of its Penetration guards takes that value (GuardMemo); the others are evaluated here.
   ModeSystem& sys = probe_;
   sys.m = &m_;
   sys.br = br_;
   sys.w = w_;
   sys.tooth_cos = tooth_cos_.data();
   sys.tooth_sin = tooth_sin_.data();
-  const ModeSystem::Shared sh = sys.shared(y);
+  const bool memo = current_ != nullptr && guard_memo_.valid && guard_memo_.mode == current_->mode_id &&
+                    guard_memo_.y == y;
+  ModeSystem::Shared local;
+  const ModeSystem::Shared* sh = memo ? &guard_memo_.sh : nullptr;
   const EscapementGeometry& E = m_.esc;
   const int N = E.n_teeth;
   double deepest = 0;
@@ -647,8 +710,19 @@ double HybridRun::deepest_penetration(const State& y, int& tooth, Surface& arm) 
     double lo = 0, hi = 0;
     candidate_sector(s, lo, hi);
     for_teeth_in(E, y[0], lo, hi, [&](int j) {
-      const GuardSpec spec{GuardKind::Penetration, Crossing::Falling, 0, s, j, ((j % N) + N) % N};
-      const double dj = -sys.penetration(spec, sh, nullptr) * E.b;  // eq. 9.6: -max(gap, -g, g - l)
+      const int gi = memo ? current_->penetration_guard_index(s, j) : -1;
+      double pen = 0;
+      if (gi >= 0) {
+        pen = guard_memo_.g[gi];
+      } else {
+        if (sh == nullptr) {
+          local = sys.shared(y);
+          sh = &local;
+        }
+        const GuardSpec spec{GuardKind::Penetration, Crossing::Falling, 0, s, j, ((j % N) + N) % N};
+        pen = sys.penetration(spec, *sh, nullptr);
+      }
+      const double dj = -pen * E.b;  // eq. 9.6: -max(gap, -g, g - l)
       if (dj > deepest) {
         deepest = dj;
         tooth = j;
@@ -859,6 +933,7 @@ SimulationResult HybridRun::run() {
 
   ModeSystem sys{};
   make_system(y, sys);
+  current_ = &sys;
   integ_.restart(sys, tau, y);
   for (;;) {
     EventHit hit;
