@@ -369,3 +369,57 @@ TEST_CASE("the bearing-friction fixed point does not depend on its start (D8)", 
   }
   CHECK(n == 300);
 }
+
+TEST_CASE("the affine bearing reactions of (D8) equal (D5) recomputed from the final forces", "[dynamics][D8][D5]") {
+  // evaluate forms the reactions as R0 + sum_j T_j S_j, with the unit-torque columns S_j written out
+  // (docs/model.md (D8)), and reports |R_i| from its last pass. Here (D5) is evaluated directly from
+  // the returned accelerations and forces: both must agree to the fixed point's tolerance. A wrong
+  // column or load term would show up as a difference of the order of the friction torques.
+  const Model m = make_model(SimulationInput{});
+  REQUIRE(m.mass.rcp == 0.0);  // the pallet's centre of mass on its pivot (Table 3): R_p has no inertial term
+  const double w = 3200 * kRpm;
+  const BodyMasses& B = m.mass;
+  const PlateLayout& L = m.layout;
+  using V = Eigen::Vector2d;
+  int n = 0;
+  for (const Sample& x : samples(200, 5u)) {
+    const Kinematics kin = kin_of(x, w);
+    Branch br = consistent_branch(m, x.coupled, x.s, kin);
+    const Dynamics d = evaluate(m, br, kin, w);
+    freeze_mesh_branch(m, br, kin.phi);  // the mesh branch evaluate looked up
+    // (D1), (D6): the rotor's centre of mass and its loads.
+    const double th1 = rotor_angle(m, kin.phi), wb1 = L.s_rotor * kin.phidot / m.N31;
+    const V e1 = L.O1 / L.O1.norm(), e1p(-e1.y(), e1.x());
+    const V rcm = B.rcr * (std::cos(th1) * e1 + L.s_rotor * std::sin(th1) * e1p);
+    const V zr(-rcm.y(), rcm.x());
+    const V acm = (L.s_rotor * d.phidd / m.N31) * zr - wb1 * wb1 * rcm;
+    // (G4): the mesh forces on the driven gears, normal along the line of action plus friction.
+    auto mesh_force = [&](const MeshGeometry& mg, const MeshFrame& fr, double arc, int k, int side, int s_driven, double F) {
+      const MeshPoint p = mesh_point(mg, arc, k);
+      const double sg = mesh_friction_sign(side, br.dir_train);
+      return V(F * (fr.line + (s_driven * (-sg * m.mu * p.l_p) / (fr.arm0_driven + p.x)) * fr.perp));
+    };
+    const V G1 = mesh_force(m.mesh1, m.frame1, mesh1_arc(m, kin.phi), br.k1, br.side1, L.s_gear2, d.F12);
+    const V G2 = mesh_force(m.mesh2, m.frame2, mesh2_arc(m, kin.phi), br.k2, br.side2, L.s_wheel, d.F23);
+    // (E3): the contact force on the wheel, P (kappa n - mu1 s_t u), escapement frame -> plate.
+    V Fw(0, 0);
+    if (x.coupled) {
+      const Constraint c = solve_constraint(m.esc, x.s, kin.phi);
+      const double kap = EscapementGeometry::kappa(x.s), s_t = -br.dir_train * br.slide;
+      const double st = c.contact.sin_theta, ct = c.contact.cos_theta;
+      Fw = d.Pn * L.to_plate(-kap * st - m.mu1 * s_t * ct, kap * ct - m.mu1 * s_t * st);
+    }
+    const V R1 = B.m1 * acm - B.m1 * w * w * (L.O1 + rcm) - 2.0 * B.m1 * w * wb1 * rcm + G1;
+    const V R2 = -B.m2 * w * w * L.O2 - G1 + G2;
+    const V R3 = -B.m3 * w * w * L.O3 - G2 - Fw;
+    const V Rp = -B.mp * w * w * L.O4 + Fw;
+    INFO((x.coupled ? to_string(x.s) : "free") << " phi " << x.phi / kDeg);
+    const double scale = R1.norm() + R2.norm() + R3.norm() + Rp.norm();
+    CHECK(std::abs(R1.norm() - d.R1) <= 1e-11 * scale);
+    CHECK(std::abs(R2.norm() - d.R2) <= 1e-11 * scale);
+    CHECK(std::abs(R3.norm() - d.R3) <= 1e-11 * scale);
+    CHECK(std::abs(Rp.norm() - d.Rp) <= 1e-11 * scale);
+    ++n;
+  }
+  CHECK(n == 200);
+}
