@@ -393,11 +393,7 @@ class EventIntegrator {
           }
           if (!earlier_found) break;
         }
-        if (best.t == s_b)
-          best.y = ys;
-        else
-          state_at(best.t, best.y);
-        return best;
+        return with_event_state(best, s_b, ys, state_at);
       }
       advance_references(g, zero_tol);
       std::fill_n(s_a.begin(), n_guards_, s_b);
@@ -631,16 +627,21 @@ class EventIntegrator {
       }
       if (!best.found || te < best.t) best = EventHit{true, i, te, {}, -1};
     }
-    if (best.found) {
-      if (best.t == t1)
-        best.y = y1;
-      else
-        state_at(best.t, best.y);
-      return best;
-    }
+    if (best.found) return with_event_state(best, t1, y1, state_at);
     advance_references(g, zero_tol);
     c_now_ = 1 - c_now_;
     return EventHit{false, -1, t1, y1};
+  }
+
+  /// The event with its state: the sample's own state when the event is at the sample (t_b, y_b),
+  /// else the step's solution at the event time.
+  template <class StateAt>
+  static EventHit with_event_state(EventHit best, double t_b, const State& y_b, StateAt& state_at) {
+    if (best.t == t_b)
+      best.y = y_b;
+    else
+      state_at(best.t, best.y);
+    return best;
   }
 
   /// A sample without an event: each guard's value there becomes its last value, and its sign its
