@@ -473,10 +473,11 @@ class HybridRun {
     const double* Ts = last_.valid ? last_.d.T : nullptr;
     EventEvaluation& e = event_eval_;
     e.d = evaluate_from(m_, br, kin(y), w_, Ts);
-    e.valid = true;
     e.y = y;
     e.br = br;
     freeze_mesh_branch(m_, e.br, y[0]);  // what evaluate looked up, as FrozenRhs holds it
+    // A branch frozen elsewhere was evaluated with its own mesh branch: recorded only if that is y's.
+    e.valid = !br.mesh_frozen || e.br == br;
     e.warm = Ts != nullptr;
     if (Ts != nullptr) std::copy(Ts, Ts + 4, e.T_start);
     return e.d;
