@@ -1,5 +1,6 @@
 #include "core/dynamics.h"
 
+#include <algorithm>
 #include <cmath>
 
 #if defined(__SSE2__)
@@ -81,15 +82,20 @@ void freeze_mesh_branch(const Model& m, Branch& br, double phi) {
 
 namespace {
 
-Dynamics evaluate_with(const Model& m, const Branch& br, const Kinematics& kin, double w, const Constraint* pre,
-                       const double* T_start = nullptr, bool bound_only = false, double* torque_bounds = nullptr) {
+/// Writes every member of d (bound_only: Pn and pn_is_bound only, where the bound decides). d may
+/// hold T_start (a run's memo): the start is read before d is written.
+void evaluate_with(const Model& m, const Branch& br, const Kinematics& kin, double w, const Constraint* pre,
+                   const double* T_start, bool bound_only, double* torque_bounds, Dynamics& d) {
   const BodyMasses& B = m.mass;
   const PlateLayout& L = m.layout;
   const EscapementGeometry& E = m.esc;
   const double w2 = w * w;
   const double phi = kin.phi, phid = kin.phidot;
   const double dir = br.dir_train;
-  Dynamics d{};
+  double T[4];
+  if (T_start != nullptr) std::copy(T_start, T_start + 4, T);
+  d.pn_is_bound = false;
+  d.slide_rate = 0;
 
   // Rotor: eq. (D1), centrifugal torque about its pivot, and its centre of mass in the plate frame.
   const double th1 = rotor_angle(m, phi);
@@ -294,17 +300,14 @@ Dynamics evaluate_with(const Model& m, const Branch& br, const Kinematics& kin, 
       if (low > 1e-9 * spread) {
         d.Pn = low;
         d.pn_is_bound = true;
-        return d;
+        return;
       }
     }
   }
   // Start: the caller's torques (a run passes those of its previous evaluation, a state close to
   // this one, so only the change has to be contracted away), else the torques of the centrifugal
   // loads alone.
-  double T[4];
-  if (T_start != nullptr) {
-    for (int i = 0; i < 4; ++i) T[i] = T_start[i];
-  } else {
+  if (T_start == nullptr) {
     T[0] = k[0] * f_cf1.norm();
     T[1] = k[1] * B.m2 * w2 * m.r_O2;
     T[2] = k[2] * B.m3 * w2 * m.r_O3;
@@ -384,26 +387,37 @@ Dynamics evaluate_with(const Model& m, const Branch& br, const Kinematics& kin, 
   const double pw_bear = -dir * (T1 * th1d + T2 * th2d + T3 * phid) - (br.coupled || br.dir_pallet != 0 ? dirp * Tp * psid : 0.0);
   const double pw_contact = br.coupled ? d.Ft * (sc.Bw * phid + sc.Cp * psid) : 0.0;
   d.friction_power = pw_mesh + pw_bear + pw_contact;
-  return d;
 }
 
 }  // namespace
 
 Dynamics evaluate(const Model& m, const Branch& br, const Kinematics& kin, double w) {
-  return evaluate_with(m, br, kin, w, nullptr);
+  Dynamics d;
+  evaluate_with(m, br, kin, w, nullptr, nullptr, false, nullptr, d);
+  return d;
 }
 
 Dynamics evaluate(const Model& m, const Branch& br, const Kinematics& kin, double w, const Constraint& c) {
-  return evaluate_with(m, br, kin, w, &c);
+  Dynamics d;
+  evaluate_with(m, br, kin, w, &c, nullptr, false, nullptr, d);
+  return d;
 }
 
 Dynamics evaluate_from(const Model& m, const Branch& br, const Kinematics& kin, double w, const double* T_start) {
-  return evaluate_with(m, br, kin, w, nullptr, T_start);
+  Dynamics d;
+  evaluate_with(m, br, kin, w, nullptr, T_start, false, nullptr, d);
+  return d;
+}
+
+void evaluate_from(const Model& m, const Branch& br, const Kinematics& kin, double w, const double* T_start,
+                   Dynamics& out) {
+  evaluate_with(m, br, kin, w, nullptr, T_start, false, nullptr, out);
 }
 
 double separation_force(const Model& m, const Branch& br, const Kinematics& kin, double w, const Constraint& c,
                         bool* is_bound, double* torque_bounds) {
-  const Dynamics d = evaluate_with(m, br, kin, w, &c, nullptr, true, torque_bounds);
+  Dynamics d;
+  evaluate_with(m, br, kin, w, &c, nullptr, true, torque_bounds, d);
   if (is_bound) *is_bound = d.pn_is_bound;
   return d.Pn;
 }

@@ -102,6 +102,10 @@ Dynamics evaluate(const Model& m, const Branch& br, const Kinematics& k, double 
 /// fixed point's tolerance (1e-13 of the torques' sum); a run passes its previous evaluation's
 /// torques, which are close, and so needs fewer passes.
 Dynamics evaluate_from(const Model& m, const Branch& br, const Kinematics& k, double omega, const double* T_start);
+/// The same into out, which may hold T_start (a run's memo of its previous evaluation: the start
+/// is read first); every member of out is written.
+void evaluate_from(const Model& m, const Branch& br, const Kinematics& k, double omega, const double* T_start,
+                   Dynamics& out);
 
 /// Coupled motion: the contact normal force P (N) as the Separation guard needs it. Where the lower
 /// bound of docs/model.md (D10), formed without resolving the bearing friction, already proves

@@ -149,7 +149,8 @@ struct FrozenRhs {
       last->d = event->d;
       state_rate(br, w, y, last->d, dy);
     } else {
-      last->d = mode_rhs(*m, br, w, y, dy, Ts);
+      evaluate_from(*m, br, {y[0], y[1] * w, y[2], y[3] * w}, w, Ts, last->d);  // Ts may point into last->d
+      state_rate(br, w, y, last->d, dy);
     }
     last->valid = true;
     last->y = y;
@@ -472,7 +473,7 @@ class HybridRun {
   Dynamics eval(const Branch& br, const State& y) const {
     const double* Ts = last_.valid ? last_.d.T : nullptr;
     EventEvaluation& e = event_eval_;
-    e.d = evaluate_from(m_, br, kin(y), w_, Ts);
+    evaluate_from(m_, br, kin(y), w_, Ts, e.d);
     e.y = y;
     e.br = br;
     freeze_mesh_branch(m_, e.br, y[0]);  // what evaluate looked up, as FrozenRhs holds it
