@@ -393,21 +393,10 @@ class EventIntegrator {
           }
           if (!earlier_found) break;
         }
-        if (best.t == s_b)
-          best.y = ys;
-        else
-          state_at(best.t, best.y);
-        return best;
+        return with_event_state(best, s_b, ys, state_at);
       }
-      for (int i = 0; i < n_guards_; ++i) {
-        if (ref_[i] == 0) {
-          if (std::fabs(g[i]) > zero_tol) ref_[i] = g[i] > 0 ? 1 : -1;
-        } else if (g[i] != 0) {
-          ref_[i] = g[i] > 0 ? 1 : -1;
-        }
-        g_prev_[i] = g[i];
-        s_a[i] = s_b;
-      }
+      advance_references(g, zero_tol);
+      std::fill_n(s_a.begin(), n_guards_, s_b);
       std::swap(c_prev, cg);
       c_now_ = 1 - c_now_;
     }
@@ -638,13 +627,27 @@ class EventIntegrator {
       }
       if (!best.found || te < best.t) best = EventHit{true, i, te, {}, -1};
     }
-    if (best.found) {
-      if (best.t == t1)
-        best.y = y1;
-      else
-        state_at(best.t, best.y);
-      return best;
-    }
+    if (best.found) return with_event_state(best, t1, y1, state_at);
+    advance_references(g, zero_tol);
+    c_now_ = 1 - c_now_;
+    return EventHit{false, -1, t1, y1};
+  }
+
+  /// The event with its state: the sample's own state when the event is at the sample (t_b, y_b),
+  /// else the step's solution at the event time.
+  template <class StateAt>
+  static EventHit with_event_state(EventHit best, double t_b, const State& y_b, StateAt& state_at) {
+    if (best.t == t_b)
+      best.y = y_b;
+    else
+      state_at(best.t, best.y);
+    return best;
+  }
+
+  /// A sample without an event: each guard's value there becomes its last value, and its sign its
+  /// reference (an unarmed guard is armed once it is clearly non-zero; an exact zero keeps the old
+  /// reference).
+  void advance_references(const std::array<double, kMaxGuards>& g, double zero_tol) {
     for (int i = 0; i < n_guards_; ++i) {
       if (ref_[i] == 0) {
         if (std::fabs(g[i]) > zero_tol) ref_[i] = g[i] > 0 ? 1 : -1;
@@ -653,8 +656,6 @@ class EventIntegrator {
       }
       g_prev_[i] = g[i];
     }
-    c_now_ = 1 - c_now_;
-    return EventHit{false, -1, t1, y1};
   }
 
 

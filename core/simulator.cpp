@@ -81,14 +81,19 @@ struct GuardSpec {
 
 /// Right-hand side of one mode in dimensionless time tau = omega t (rates divided by omega).
 /// T_start: where the bearing-friction fixed point starts (see evaluate_from; may be null).
-Dynamics mode_rhs(const Model& m, const Branch& br, double w, const State& y, State& dy, const double* T_start = nullptr) {
-  Dynamics d = evaluate_from(m, br, {y[0], y[1] * w, y[2], y[3] * w}, w, T_start);
+/// The state derivative (per omega) from an evaluation of the dynamics at y.
+void state_rate(const Branch& br, double w, const State& y, const Dynamics& d, State& dy) {
   const double inv_w2 = 1.0 / (w * w);
   dy[0] = y[1];
   dy[1] = d.phidd * inv_w2;
   dy[2] = br.coupled ? d.dpsi * y[1] : y[3];
   dy[3] = d.psidd * inv_w2;
   dy[4] = -d.friction_power * inv_w2 / (w * kEnergyScale);
+}
+
+Dynamics mode_rhs(const Model& m, const Branch& br, double w, const State& y, State& dy, const double* T_start = nullptr) {
+  Dynamics d = evaluate_from(m, br, {y[0], y[1] * w, y[2], y[3] * w}, w, T_start);
+  state_rate(br, w, y, d, dy);
   return d;
 }
 
@@ -105,11 +110,33 @@ struct LastEvaluation {
   Dynamics d;
 };
 
+/// The simulator's last own evaluation of the dynamics at an event (the peak forces, a start
+/// direction, the contact check after an impact), with everything it depended on: the state, the
+/// branch with its mesh branch looked up at y, and the warm start of the fixed point. The restart's
+/// first-same-as-last derivative is often that very evaluation (after a mesh hand-over the state and
+/// the branch are unchanged; after an impact that keeps the contact, the check was made in the new
+/// branch): equal inputs give the same bits, so it is taken from here. One per run, never shared.
+struct EventEvaluation {
+  bool valid = false;
+  State y{};
+  Branch br;
+  bool warm = false;
+  double T_start[4] = {};
+  Dynamics d;
+  /// Whether an evaluation at y in branch br (mesh branch frozen at y) started from T_start
+  /// (null: the default start) would be this one.
+  bool matches(const State& yy, const Branch& b, const double* Ts) const {
+    if (!valid || !(yy == y) || !(b == br) || warm != (Ts != nullptr)) return false;
+    return Ts == nullptr || std::equal(T_start, T_start + 4, Ts);
+  }
+};
+
 struct FrozenRhs {
   const Model* m;
   Branch br;
   double w;
   LastEvaluation* last = nullptr;  ///< where each evaluation is recorded (may be null)
+  const EventEvaluation* event = nullptr;  ///< the simulator's last evaluation at an event (may be null)
   /// The bearing-friction fixed point starts from the run's previous evaluation (its torques are
   /// those of a nearby state: the previous stage or step), a warm start kept per run, in the memo.
   void rhs(const State& y, State& dy, double) const {
@@ -117,12 +144,43 @@ struct FrozenRhs {
       mode_rhs(*m, br, w, y, dy);
       return;
     }
-    last->d = mode_rhs(*m, br, w, y, dy, last->valid ? last->d.T : nullptr);
+    const double* Ts = last->valid ? last->d.T : nullptr;
+    if (event != nullptr && event->matches(y, br, Ts)) {
+      last->d = event->d;
+      state_rate(br, w, y, last->d, dy);
+    } else {
+      evaluate_from(*m, br, {y[0], y[1] * w, y[2], y[3] * w}, w, Ts, last->d);  // Ts may point into last->d
+      state_rate(br, w, y, last->d, dy);
+    }
     last->valid = true;
     last->y = y;
     last->br = br;
   }
 };
+
+/// What the guards of one state share: the coupled contact (one constraint solve) and the sines
+/// and cosines of phi and of both surface angles (each candidate tooth by angle addition).
+struct GuardShared {
+  Constraint c{};
+  double sp = 0, cp = 0;
+  double st[2]{}, ct[2]{};
+};
+
+/// The guard values of the last full guard evaluation (ModeSystem::guards) with its state and mode.
+/// The observer's contact-invariant check runs at step ends and events, where the integrator has
+/// just evaluated every guard at that very state: the depths of the teeth that are guards of the
+/// mode are those values (the same function of the same inputs). One per run, never shared.
+struct GuardMemo {
+  bool valid = false;
+  long mode = -1;  ///< ModeSystem::mode_id of the evaluation
+  State y{};
+  std::array<double, kMaxGuards> g{};
+  GuardShared sh;  ///< what the guards shared at y (guards() forms it here)
+};
+
+/// Candidate teeth per sector that the guard table maps (a 90 degree sector holds at most
+/// 90/pitch + 1 teeth; more would simply not be mapped, see pen_index).
+constexpr int kSectorSlots = 32;
 
 /// One smooth mode of the hybrid system, as seen by the integrator. All members are const; the only
 /// thing its use writes is the run's LastEvaluation memo, through `last`, from each step's
@@ -139,6 +197,20 @@ struct ModeSystem {
   /// Handed to each step's FrozenRhs (a memo, see LastEvaluation); the Separation guard reads it at
   /// step ends.
   LastEvaluation* last = nullptr;
+  const EventEvaluation* event = nullptr;  ///< handed to each step's FrozenRhs (see EventEvaluation)
+  /// Where guards() records its values (may be null), and this mode's number (HybridRun counts them).
+  GuardMemo* memo = nullptr;
+  long mode_id = 0;
+  /// Penetration guards by arm: pen_index[arm][j - pen_lo[arm]] is the guard index of candidate
+  /// tooth j, -1 where tooth j is not a guard (the engaged tooth) or outside the table.
+  int pen_lo[2] = {0, 0};
+  std::array<std::array<signed char, kSectorSlots>, 2> pen_index{};
+
+  /// The guard index of the Penetration guard of tooth j against arm s, or -1.
+  int penetration_guard_index(Surface s, int j) const {
+    const int si = static_cast<int>(s), off = j - pen_lo[si];
+    return off >= 0 && off < kSectorSlots ? pen_index[si][off] : -1;
+  }
 
   void add(GuardKind k, Crossing c, int mesh = 0, Surface s = Surface::Entrance, int tooth = 0) {
     const int N = m->esc.n_teeth;
@@ -150,7 +222,7 @@ struct ModeSystem {
   void rhs(const State& y, State& dy, double) const { mode_rhs(*m, br, w, y, dy); }
 
   FrozenRhs frozen_at(const State& y) const {
-    FrozenRhs f{m, br, w, last};
+    FrozenRhs f{m, br, w, last, event};
     freeze_mesh_branch(*m, f.br, y[0]);
     return f;
   }
@@ -179,13 +251,7 @@ struct ModeSystem {
   int num_guards() const { return n; }
   Crossing crossing(int i) const { return g[i].crossing; }
 
-  /// What the guards of one state share: the coupled contact (one constraint solve) and the sines
-  /// and cosines of phi and of both surface angles (each candidate tooth by angle addition).
-  struct Shared {
-    Constraint c{};
-    double sp = 0, cp = 0;
-    double st[2]{}, ct[2]{};
-  };
+  using Shared = GuardShared;
 
   Shared shared(const State& y) const {
     const EscapementGeometry& E = m->esc;
@@ -240,7 +306,10 @@ struct ModeSystem {
   /// companions != nullptr also its kCompanions smooth parts (EventIntegrator), the three parts of
   /// penetration_guard (gap, -g, g - face: the surface line, the arm-tip line, the far-end line).
   /// The other guards have none and leave companions alone.
-  double value(int i, const State& y, const Shared& sh, double* companions = nullptr) const {
+  /// Inlined into guards(), which runs at every sample: the switch is cheap, the Separation guard's
+  /// equations of motion are out of line (separation).
+  [[gnu::always_inline]] inline double value(int i, const State& y, const Shared& sh,
+                                             double* companions = nullptr) const {
     const GuardSpec& s = g[i];
     const EscapementGeometry& E = m->esc;
     const SurfaceContact& k = sh.c.contact;
@@ -258,18 +327,7 @@ struct ModeSystem {
       case GuardKind::PalletStop: return y[3];
       case GuardKind::FaceEnd: return k.g / E.b;
       case GuardKind::FaceFar: return (k.g - E.face_length(br.surface)) / E.b;
-      case GuardKind::Separation: {
-        // At a step end the step's last stage evaluated the full dynamics at this very state (DOPRI5
-        // is first-same-as-last): its normal force is P itself. Elsewhere the bound (D10), sign-exact
-        // and cheap where the contact is clearly compressive.
-        const double scale = 1.0 / (w * w * m->mass.mp * m->r_O4);
-        if (last != nullptr && last->valid && last->y == y) {
-          Branch b = br;
-          freeze_mesh_branch(*m, b, y[0]);
-          if (b == last->br) return last->d.Pn * scale;
-        }
-        return separation_force(*m, br, kin(y), w, sh.c) * scale;
-      }
+      case GuardKind::Separation: return separation(y, sh);
       case GuardKind::SlideFlip: return (k.Bw + sh.c.dpsi * k.Cp) / E.b;
       case GuardKind::LeverFlip: return k.A / E.b;
       case GuardKind::Wedge: return k.D / E.b - kWedgeRatio;
@@ -279,13 +337,34 @@ struct ModeSystem {
     return 1.0;
   }
 
+  /// The Separation guard: P / (m_p omega^2 R_4). At a step end the step's last stage evaluated the
+  /// full dynamics at this very state (DOPRI5 is first-same-as-last): its normal force is P itself.
+  /// Elsewhere the bound (D10), sign-exact and cheap where the contact is clearly compressive.
+  [[gnu::noinline]] double separation(const State& y, const Shared& sh) const {
+    const double scale = 1.0 / (w * w * m->mass.mp * m->r_O4);
+    if (last != nullptr && last->valid && last->y == y) {
+      Branch b = br;
+      freeze_mesh_branch(*m, b, y[0]);
+      if (b == last->br) return last->d.Pn * scale;
+    }
+    return separation_force(*m, br, kin(y), w, sh.c) * scale;
+  }
+
   /// All guards and companions at once (the integrator prefers this, so they share one Shared).
   void guards(const State& y, double, double* out, double* companions) const {
-    const Shared sh = shared(y);
+    Shared local;
+    Shared& sh = memo != nullptr ? memo->sh : local;
+    sh = shared(y);
     // The candidate teeth are half of the guards: their loop body is the penetration guard itself.
     for (int i = 0; i < n; ++i)
       out[i] = g[i].kind == GuardKind::Penetration ? penetration(g[i], sh, &companions[kCompanions * i])
                                                    : value(i, y, sh);
+    if (memo != nullptr) {
+      memo->valid = true;
+      memo->mode = mode_id;
+      memo->y = y;
+      std::copy(out, out + n, memo->g.begin());
+    }
   }
 
   /// One guard (used when the integrator locates a root); the shared part only for the guards that
@@ -385,11 +464,24 @@ class HybridRun {
     return s;
   }
 
-  ModeSystem make_system(const State& y) const;
+  /// Fills s (this run's mode object, reused: its guard table is not cleared or copied) with the
+  /// mode of br_ at y.
+  void make_system(const State& y, ModeSystem& s);
   Kinematics kin(const State& y) const { return {y[0], y[1] * w_, y[2], y[3] * w_}; }
   /// The dynamics at y, the bearing friction warm-started from the run's last evaluation.
+  /// Recorded in event_eval_ (the next restart's first derivative may be this evaluation).
   Dynamics eval(const Branch& br, const State& y) const {
-    return evaluate_from(m_, br, kin(y), w_, last_.valid ? last_.d.T : nullptr);
+    const double* Ts = last_.valid ? last_.d.T : nullptr;
+    EventEvaluation& e = event_eval_;
+    evaluate_from(m_, br, kin(y), w_, Ts, e.d);
+    e.y = y;
+    e.br = br;
+    freeze_mesh_branch(m_, e.br, y[0]);  // what evaluate looked up, as FrozenRhs holds it
+    // A branch frozen elsewhere was evaluated with its own mesh branch: recorded only if that is y's.
+    e.valid = !br.mesh_frozen || e.br == br;
+    e.warm = Ts != nullptr;
+    if (Ts != nullptr) std::copy(Ts, Ts + 4, e.T_start);
+    return e.d;
   }
   /// Direction the train takes from rest (phidot = 0): +1, -1, or 0 when friction holds it.
   int start_direction(Branch br, const State& y) const;
@@ -411,6 +503,15 @@ class HybridRun {
   /// Written by the steps' right-hand sides, read by observe (mutable: make_system, const, hands
   /// its address to the mode).
   mutable LastEvaluation last_;
+  /// The last evaluation by eval (mutable: eval is const), offered to the restarts' FrozenRhs.
+  mutable EventEvaluation event_eval_;
+  /// The mode object deepest_penetration evaluates the tip geometry with (no guards; only its
+  /// branch and tables are set): kept so that its guard table is not built at every sample.
+  mutable ModeSystem probe_{};
+  /// The integrator's last full guard evaluation (see GuardMemo), and the mode it is read for.
+  mutable GuardMemo guard_memo_;
+  const ModeSystem* current_ = nullptr;
+  long modes_ = 0;  ///< modes built so far (ModeSystem::mode_id)
   std::vector<double> tooth_cos_, tooth_sin_;
   double w_;
   EventIntegrator integ_;
@@ -451,11 +552,33 @@ class HybridRun {
   bool check_passage(double phi, double tau, int& skipped, Surface& untouched);
 };
 
-ModeSystem HybridRun::make_system(const State& y) const {
-  ModeSystem s{&m_, br_, w_, y[0]};
+void HybridRun::make_system(const State& y, ModeSystem& s) {
+  s.m = &m_;
+  s.br = br_;
+  s.w = w_;
+  s.phi_ref = y[0];
+  s.n = 0;
   s.tooth_cos = tooth_cos_.data();
   s.tooth_sin = tooth_sin_.data();
   s.last = &last_;
+  s.event = &event_eval_;
+  s.memo = &guard_memo_;
+  s.mode_id = ++modes_;
+  for (auto& row : s.pen_index) row.fill(-1);
+  bool first_tooth[2] = {true, true};
+  // Adds the Penetration guard of tooth j against arm surf (unless skip) and maps it.
+  auto add_tooth = [&](Surface surf, int j, bool skip) {
+    const int si = static_cast<int>(surf);
+    if (first_tooth[si]) {
+      s.pen_lo[si] = j;
+      first_tooth[si] = false;
+    }
+    if (skip) return;
+    const int before = s.n;
+    s.add(GuardKind::Penetration, Crossing::Falling, 0, surf, j);
+    const int off = j - s.pen_lo[si];
+    if (s.n > before && off >= 0 && off < kSectorSlots) s.pen_index[si][off] = static_cast<signed char>(before);
+  };
   const EscapementGeometry& E = m_.esc;
   s.add(GuardKind::Arming, Crossing::Rising);
   for (int mesh = 1; mesh <= 2; ++mesh) {
@@ -475,20 +598,17 @@ ModeSystem HybridRun::make_system(const State& y) const {
     for (Surface surf : {Surface::Entrance, Surface::Exit}) {
       double lo = 0, hi = 0;
       candidate_sector(surf, lo, hi);
-      for_teeth_in(E, y[0], lo, hi, [&](int j) {
-        if (!(surf == arm_of(br_.surface) && j == br_.tooth)) s.add(GuardKind::Penetration, Crossing::Falling, 0, surf, j);
-      });
+      for_teeth_in(E, y[0], lo, hi, [&](int j) { add_tooth(surf, j, surf == arm_of(br_.surface) && j == br_.tooth); });
     }
   } else {
     if (br_.dir_pallet != 0) s.add(GuardKind::PalletStop, br_.dir_pallet > 0 ? Crossing::Falling : Crossing::Rising);
     for (Surface surf : {Surface::Entrance, Surface::Exit}) {
       double lo = 0, hi = 0;
       candidate_sector(surf, lo, hi);
-      for_teeth_in(E, y[0], lo, hi, [&](int j) { s.add(GuardKind::Penetration, Crossing::Falling, 0, surf, j); });
+      for_teeth_in(E, y[0], lo, hi, [&](int j) { add_tooth(surf, j, false); });
     }
     s.add(GuardKind::Refresh, Crossing::Rising);
   }
-  return s;
 }
 
 int HybridRun::start_direction(Branch br, const State& y) const {
@@ -573,10 +693,18 @@ double HybridRun::deepest_penetration(const State& y, int& tooth, Surface& arm) 
   // tooth), evaluated at every sample, whatever guards the integrator watches and however they are
   // armed. The engaged tooth of a coupled phase sits on its face (depth 0 to round-off).
   // tests/penetration_checker.h recomputes the same depths independently from a history.
-  ModeSystem sys{&m_, br_, w_, y[0]};
+  // Where the integrator's last full guard evaluation was at y in the current mode, a tooth that is
+  // one of its Penetration guards takes that value (GuardMemo); the others are evaluated here.
+  ModeSystem& sys = probe_;
+  sys.m = &m_;
+  sys.br = br_;
+  sys.w = w_;
   sys.tooth_cos = tooth_cos_.data();
   sys.tooth_sin = tooth_sin_.data();
-  const ModeSystem::Shared sh = sys.shared(y);
+  const bool memo = current_ != nullptr && guard_memo_.valid && guard_memo_.mode == current_->mode_id &&
+                    guard_memo_.y == y;
+  ModeSystem::Shared local;
+  const ModeSystem::Shared* sh = memo ? &guard_memo_.sh : nullptr;
   const EscapementGeometry& E = m_.esc;
   const int N = E.n_teeth;
   double deepest = 0;
@@ -584,8 +712,19 @@ double HybridRun::deepest_penetration(const State& y, int& tooth, Surface& arm) 
     double lo = 0, hi = 0;
     candidate_sector(s, lo, hi);
     for_teeth_in(E, y[0], lo, hi, [&](int j) {
-      const GuardSpec spec{GuardKind::Penetration, Crossing::Falling, 0, s, j, ((j % N) + N) % N};
-      const double dj = -sys.penetration(spec, sh, nullptr) * E.b;  // eq. 9.6: -max(gap, -g, g - l)
+      const int gi = memo ? current_->penetration_guard_index(s, j) : -1;
+      double pen = 0;
+      if (gi >= 0) {
+        pen = guard_memo_.g[gi];
+      } else {
+        if (sh == nullptr) {
+          local = sys.shared(y);
+          sh = &local;
+        }
+        const GuardSpec spec{GuardKind::Penetration, Crossing::Falling, 0, s, j, ((j % N) + N) % N};
+        pen = sys.penetration(spec, *sh, nullptr);
+      }
+      const double dj = -pen * E.b;  // eq. 9.6: -max(gap, -g, g - l)
       if (dj > deepest) {
         deepest = dj;
         tooth = j;
@@ -794,7 +933,9 @@ SimulationResult HybridRun::run() {
     return res_;
   };
 
-  ModeSystem sys = make_system(y);
+  ModeSystem sys{};
+  make_system(y, sys);
+  current_ = &sys;
   integ_.restart(sys, tau, y);
   for (;;) {
     EventHit hit;
@@ -946,7 +1087,7 @@ SimulationResult HybridRun::run() {
       case GuardKind::Refresh:
         break;
     }
-    sys = make_system(y);
+    make_system(y, sys);
     integ_.restart(sys, tau, y, first_step);
   }
 }
