@@ -151,9 +151,20 @@ if(MPI_CXX_FOUND)
            COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} 2 --oversubscribe $<TARGET_FILE:mpi_selftest>)
   # Root in CI containers, and no ptrace-based single copy there; leaks inside the MPI library are
   # not ours to report.
+  # Each distributed command against its single-process run, and a killed worker rank resumed.
+  set(SADFOR_MPI_RUN ${CMAKE_SOURCE_DIR}/tests/mpi_run_test.sh)
   add_test(NAME mpi_study_2_ranks
-           COMMAND ${CMAKE_SOURCE_DIR}/tests/mpi_study_test.sh $<TARGET_FILE:sadfor> ${MPIEXEC_EXECUTABLE}
-                   ${CMAKE_SOURCE_DIR}/tests/data/mpi_study.json ${CMAKE_BINARY_DIR}/mpi_study_test)
-  set_tests_properties(mpi_selftest_2_ranks mpi_study_2_ranks PROPERTIES TIMEOUT 600 ENVIRONMENT
+           COMMAND ${SADFOR_MPI_RUN} study $<TARGET_FILE:sadfor> ${MPIEXEC_EXECUTABLE}
+                   ${CMAKE_SOURCE_DIR}/tests/data/mpi_study.json ${CMAKE_BINARY_DIR}/mpi_study_test kill)
+  add_test(NAME mpi_optimize_2_ranks
+           COMMAND ${SADFOR_MPI_RUN} optimize $<TARGET_FILE:sadfor> ${MPIEXEC_EXECUTABLE}
+                   ${CMAKE_SOURCE_DIR}/tests/data/mpi_optimize.json ${CMAKE_BINARY_DIR}/mpi_optimize_test kill threads)
+  add_test(NAME mpi_uq_subset_2_ranks
+           COMMAND ${SADFOR_MPI_RUN} uq $<TARGET_FILE:sadfor> ${MPIEXEC_EXECUTABLE}
+                   ${CMAKE_SOURCE_DIR}/tests/data/mpi_uq_subset.json ${CMAKE_BINARY_DIR}/mpi_uq_subset_test kill threads)
+  add_test(NAME mpi_uq_lhs_2_ranks
+           COMMAND ${SADFOR_MPI_RUN} uq $<TARGET_FILE:sadfor> ${MPIEXEC_EXECUTABLE}
+                   ${CMAKE_SOURCE_DIR}/tests/data/mpi_uq_lhs.json ${CMAKE_BINARY_DIR}/mpi_uq_lhs_test)
+  set_tests_properties(mpi_selftest_2_ranks mpi_study_2_ranks mpi_optimize_2_ranks mpi_uq_subset_2_ranks mpi_uq_lhs_2_ranks PROPERTIES TIMEOUT 600 ENVIRONMENT
     "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_btl_vader_single_copy_mechanism=none;ASAN_OPTIONS=detect_leaks=0")
 endif()

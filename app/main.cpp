@@ -186,60 +186,52 @@ void add_batch_options(CLI::App* sub, StudyArgs& args, const std::string& file_w
   sub->add_flag("--quiet", args.quiet, "No progress output on stderr");
 }
 
-Command add_study_command(CLI::App& app, const cluster::Session& session) {
+/// The options of the commands that keep a crash-safe log (study, optimize, uq): --resume and
+/// --restart besides add_batch_options'. Each run gets them in its own option struct, with the
+/// interrupt flag and the process group.
+template <class RunOptions>
+Command add_logged_batch_command(CLI::App& app, const cluster::Session& session, const std::string& name, const std::string& what,
+                                 const std::string& file_what, const std::string& out_what, const std::string& resume_what,
+                                 int (*run)(const std::string&, const std::string&, const RunOptions&)) {
   auto args = std::make_shared<StudyArgs>();
-  CLI::App* sub = app.add_subcommand("study", "Evaluate every design x launch case of a study file in parallel");
-  add_batch_options(sub, *args, "Study file", "Output directory (evaluations.csv, evaluations.log, tables, figures)");
-  sub->add_flag("--resume", args->resume, "Reuse the finished evaluations in DIR/evaluations.log");
+  CLI::App* sub = app.add_subcommand(name, what);
+  add_batch_options(sub, *args, file_what, out_what);
+  sub->add_flag("--resume", args->resume, resume_what);
   sub->add_flag("--restart", args->restart, "Discard DIR/evaluations.log of an earlier run and start over");
-  return {sub, [args, &session] {
-            StudyRunOptions opt;
+  return {sub, [args, &session, run] {
+            RunOptions opt;
             opt.threads = args->threads;
             opt.resume = args->resume;
             opt.restart = args->restart;
             opt.progress = !args->quiet;
             opt.cancel = &install_interrupt_flag();
             opt.session = &session;
-            return run_study_command(args->file, args->out, opt);
+            return run(args->file, args->out, opt);
           }};
+}
+
+Command add_study_command(CLI::App& app, const cluster::Session& session) {
+  return add_logged_batch_command<StudyRunOptions>(app, session, "study", "Evaluate every design x launch case of a study file in parallel",
+                                                   "Study file", "Output directory (evaluations.csv, evaluations.log, tables, figures)",
+                                                   "Reuse the finished evaluations in DIR/evaluations.log", &run_study_command);
 }
 
 // ---- optimize ---------------------------------------------------------------------------------
 
-Command add_optimize_command(CLI::App& app) {
-  auto args = std::make_shared<StudyArgs>();
-  CLI::App* sub = app.add_subcommand("optimize", "Robust NLopt optimization of the pallet geometry, or a Pareto front");
-  add_batch_options(sub, *args, "Optimize file", "Output directory (best.json, best.input.json and history.csv, or pareto.*)");
-  sub->add_flag("--resume", args->resume, "Reuse the simulations in DIR/evaluations.log (the runs repeat exactly)");
-  sub->add_flag("--restart", args->restart, "Discard DIR/evaluations.log of an earlier run and start over");
-  return {sub, [args] {
-            OptimizeOptions opt;
-            opt.threads = args->threads;
-            opt.resume = args->resume;
-            opt.restart = args->restart;
-            opt.progress = !args->quiet;
-            opt.cancel = &install_interrupt_flag();
-            return run_optimize_command(args->file, args->out, opt);
-          }};
+Command add_optimize_command(CLI::App& app, const cluster::Session& session) {
+  return add_logged_batch_command<OptimizeOptions>(
+      app, session, "optimize", "Robust NLopt optimization of the pallet geometry, or a Pareto front", "Optimize file",
+      "Output directory (best.json, best.input.json and history.csv, or pareto.*)",
+      "Reuse the simulations in DIR/evaluations.log (the runs repeat exactly)", &run_optimize_command);
 }
 
 // ---- uq ----------------------------------------------------------------------------------------
 
-Command add_uq_command(CLI::App& app) {
-  auto args = std::make_shared<StudyArgs>();
-  CLI::App* sub = app.add_subcommand("uq", "Uncertainty and reliability of a design: P(s outside the requirement), Sobol indices, corners");
-  add_batch_options(sub, *args, "uq file", "Output directory (samples.csv, summary.json, summary.md, evaluations.log, plots)");
-  sub->add_flag("--resume", args->resume, "Reuse the finished evaluations in DIR/evaluations.log");
-  sub->add_flag("--restart", args->restart, "Discard DIR/evaluations.log of an earlier run and start over");
-  return {sub, [args] {
-            UqRunOptions opt;
-            opt.threads = args->threads;
-            opt.resume = args->resume;
-            opt.restart = args->restart;
-            opt.progress = !args->quiet;
-            opt.cancel = &install_interrupt_flag();
-            return run_uq_command(args->file, args->out, opt);
-          }};
+Command add_uq_command(CLI::App& app, const cluster::Session& session) {
+  return add_logged_batch_command<UqRunOptions>(
+      app, session, "uq", "Uncertainty and reliability of a design: P(s outside the requirement), Sobol indices, corners", "uq file",
+      "Output directory (samples.csv, summary.json, summary.md, evaluations.log, plots)",
+      "Reuse the finished evaluations in DIR/evaluations.log", &run_uq_command);
 }
 
 // ---- the edge ----------------------------------------------------------------------------------
@@ -276,8 +268,8 @@ int main(int argc, char** argv) {
     commands.push_back(add_reproduce_command(app));
     commands.push_back(add_calibrate_command(app));
     commands.push_back(add_study_command(app, *session));
-    commands.push_back(add_optimize_command(app));
-    commands.push_back(add_uq_command(app));
+    commands.push_back(add_optimize_command(app, *session));
+    commands.push_back(add_uq_command(app, *session));
 
     // CLI11 reports an unknown first word only as "a subcommand is required"; name it instead.
     const auto names_command = [&argv](const Command& c) { return c.sub->check_name(argv[1]); };
@@ -294,11 +286,12 @@ int main(int argc, char** argv) {
     }
     for (const Command& c : commands) {
       if (!c.sub->parsed()) continue;
-      // Only study shares its work over MPI ranks so far; any other command on several ranks would
-      // run R times over one --out.
-      if (session->distributed() && c.sub->get_name() != "study")
-        return report(c.sub->get_name() + ": runs in one process; under MPI (" + session->describe() +
-                      ") only study is distributed so far: start it without mpirun");
+      // study, optimize and uq share their work over MPI ranks; any other command on several ranks
+      // would run R times over one output.
+      const std::string name = c.sub->get_name();
+      if (session->distributed() && name != "study" && name != "optimize" && name != "uq")
+        return report(name + ": runs in one process; under MPI (" + session->describe() +
+                      ") only study, optimize and uq are distributed: start it without mpirun");
       return c.run();
     }
     return report("sadfor: no subcommand given");

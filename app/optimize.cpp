@@ -14,6 +14,7 @@
 #include <iostream>
 #include <set>
 #include <sstream>
+#include <unordered_map>
 
 #include "app/config_json.h"
 #include "app/doc_rules.h"
@@ -27,6 +28,8 @@
 #include "app/study_outputs.h"
 #include "app/text_format.h"
 #include "app/version.h"
+#include "cluster/distributed_multistart.h"
+#include "cluster/shared_log.h"
 #include "optimizer/evaluation_log.h"
 #include "optimizer/evaluator.h"
 
@@ -447,45 +450,72 @@ std::string variables_text(const opt::RobustPalletProblem& p, const std::vector<
   return s;
 }
 
-int run_optimization(const OptimizeFile& f, const std::string& out, const OptimizeOptions& oo) {
+int run_optimization(const OptimizeFile& f, const std::string& out, const OptimizeOptions& oo, const cluster::Session& session) {
   std::vector<opt::RobustPalletProblem> problems;
   for (const opt::RobustSpec& s : f.specs) problems.emplace_back(s);
-  opt::EvaluationLog log(path_in(out, "evaluations.log"), oo.resume);
+  // Rank 0 opens and alone writes the log; every rank replays what it held at the start.
+  cluster::SharedLog log(session, path_in(out, "evaluations.log"), oo.resume);
   const std::size_t logged = log.size();
-  const opt::RobustPalletProblem::SimulateFn sim = logged_simulate(log);
   const std::size_t per_start = static_cast<std::size_t>(f.settings.nlopt.max_evaluations);
-  Progress progress("optimize " + f.name + " (evaluations, at most)", problems.size() * f.settings.starts * per_start, oo.progress);
-  // Every outcome by (problem, x), so that history.csv can show each scenario of each evaluation;
-  // an x met twice is the same deterministic outcome.
-  std::mutex outcomes_mutex;
-  std::vector<std::map<std::vector<double>, opt::RobustOutcome>> outcomes(problems.size());
+  Progress progress("optimize " + f.name + " (evaluations, at most)", problems.size() * f.settings.starts * per_start,
+                    oo.progress && session.root());
+  OutcomeMemo<opt::RobustOutcome> outcomes(problems.size());
+  // Rank 0: the results of the simulations other ranks ran, from their log records, so that their
+  // evaluations' outcomes can be rebuilt for history.csv without simulating again.
+  std::mutex remote_mutex;
+  std::unordered_map<std::string, SimulationResult> remote;
   std::vector<opt::BoxProblem> boxes;
-  for (std::size_t pi = 0; pi < problems.size(); ++pi) {
+  for (const opt::RobustPalletProblem& p : problems) boxes.push_back({nullptr, p.constraint_count(), p.bounds().first, p.bounds().second});
+  // A start's objective: a logged simulation is replayed, a new one runs here and its record goes
+  // to rank 0 at once (cluster::TaskContext::emit), which appends it to the log.
+  const cluster::EvaluateFactory make_f = [&](std::size_t pi, cluster::TaskContext& ctx) {
     const opt::RobustPalletProblem& p = problems[pi];
-    boxes.push_back({[&p, pi, &progress, &sim, &outcomes, &outcomes_mutex](const std::vector<double>& x) {
-                       opt::RobustOutcome o = p.evaluate(x, sim);
-                       const opt::Evaluation e = opt::RobustPalletProblem::to_evaluation(o);
-                       {
-                         std::lock_guard<std::mutex> lk(outcomes_mutex);
-                         outcomes[pi].emplace(x, std::move(o));
-                       }
-                       progress.tick();
-                       return e;
-                     },
-                     p.constraint_count(), p.bounds().first, p.bounds().second});
-  }
+    const opt::RobustPalletProblem::SimulateFn sim = [&log, &ctx](const SimulationInput& in) {
+      const std::string doc = input_to_json(in).dump();
+      if (const SimulationResult* r = log.find(doc)) {
+        ctx.poll();
+        return *r;
+      }
+      SimulationResult r = simulate(in);
+      ctx.emit(opt::EvaluationLog::record_line(doc, r));
+      return r;
+    };
+    return memoised_objective(pi, [&p, sim](const std::vector<double>& x) { return p.evaluate(x, sim); },
+                              &opt::RobustPalletProblem::to_evaluation, outcomes, progress);
+  };
+  const auto on_emit = [&](const std::string& line) {
+    log.append_line(line);
+    if (!session.distributed()) return;
+    const nlohmann::json record = nlohmann::json::parse(line);
+    SimulationResult r = opt::EvaluationLog::result_of_line(line);
+    std::lock_guard<std::mutex> lk(remote_mutex);
+    remote.emplace(record.at("input").dump(), std::move(r));
+  };
   opt::MultistartSettings ms = f.settings;
   ms.threads = oo.threads;
   ms.cancel = oo.cancel;
   const auto t0 = std::chrono::steady_clock::now();
-  const std::vector<opt::StartResult> runs = opt::multistart(boxes, ms);
+  std::vector<opt::StartResult> runs = cluster::distributed_multistart(session, boxes, ms, make_f, on_emit);
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   progress.finish();
   if (oo.cancel && oo.cancel->load()) {
-    std::cerr << "sadfor: interrupted; the finished simulations are in " << path_in(out, "evaluations.log")
-              << ": rerun with --resume to continue (no other file was written)\n";
+    if (session.root())
+      std::cerr << "sadfor: interrupted; the finished simulations are in " << path_in(out, "evaluations.log")
+                << ": rerun with --resume to continue (no other file was written)\n";
     return 130;
   }
+  if (!session.root()) return 0;
+  // The outcomes of the evaluations other ranks made, from the records they sent (the same numbers
+  // bit for bit, as on --resume).
+  const opt::RobustPalletProblem::SimulateFn replay = [&](const SimulationInput& in) {
+    const std::string doc = input_to_json(in).dump();
+    if (const SimulationResult* r = log.find(doc)) return *r;
+    if (const auto it = remote.find(doc); it != remote.end()) return it->second;
+    return simulate(in);
+  };
+  for (const opt::StartResult& r : runs)
+    for (const opt::EvaluationRecord& h : r.run.history)
+      if (!outcomes.contains(r.problem, h.x)) outcomes.record(r.problem, h.x, problems[r.problem].evaluate(h.x, replay));
   const std::size_t b = opt::best_start(runs);
   if (b == runs.size()) throw std::runtime_error("no optimization run produced a point");
   const opt::RobustPalletProblem& bp = problems[runs[b].problem];
@@ -513,7 +543,7 @@ int run_optimization(const OptimizeFile& f, const std::string& out, const Optimi
     const opt::RobustPalletProblem& p = problems[r.problem];
     for (std::size_t k = 0; k < r.run.history.size(); ++k) {
       const auto& h = r.run.history[k];
-      const opt::RobustOutcome& o = outcomes[r.problem].at(h.x);
+      const opt::RobustOutcome& o = outcomes.at(r.problem, h.x);
       const auto cv = p.constraint_values(o);
       feasible_evals += o.feasible();
       failed_evals += o.not_armed > 0;
@@ -591,7 +621,8 @@ int run_optimization(const OptimizeFile& f, const std::string& out, const Optimi
     std::printf("  %s start %zu: %s after %zu evaluations%s%s\n", f.variants[r.problem].c_str(), r.start, r.run.code_name.c_str(),
                 r.run.history.size(), r.run.message.empty() ? "" : ": ", r.run.message.c_str());
   std::printf("  %zu evaluations (%zu feasible; %zu = %.1f %% with a scenario that did not arm) in %.1f s on %d thread(s)%s; wrote %s, %s, %s\n",
-              evaluations, feasible_evals, failed_evals, 100.0 * failed_share, seconds, opt::resolved_threads({oo.threads, nullptr}),
+              evaluations, feasible_evals, failed_evals, 100.0 * failed_share, seconds,
+              opt::resolved_threads({oo.threads, nullptr}) * session.size(),
               logged > 0 ? (", " + std::to_string(logged) + " simulations reused from the log").c_str() : "",
               path_in(out, "best.json").c_str(), path_in(out, "best.input.json").c_str(), path_in(out, "history.csv").c_str());
   if (failed_share > 0.5)
@@ -607,24 +638,44 @@ int run_optimize_command(const std::string& file, const std::string& out_dir, co
   if (opt.resume && opt.restart) throw InputError("--restart: value true: give --resume or --restart, not both");
   const OptimizeFile f = load_optimize_file(file);
   const std::optional<RbdoOptions> rbdo = load_rbdo_options(f);
+  const cluster::Session one_process;
+  const cluster::Session& session = opt.session != nullptr ? *opt.session : one_process;
+  // Under MPI only the multistart of mode "optimize" is shared; the other modes would run once per
+  // rank over one --out.
+  if (session.distributed() && (f.mode == "pareto" || rbdo))
+    throw InputError(file + ": " + (rbdo ? "requirement.probability" : "mode") + ": value " +
+                     (rbdo ? f.doc.at("requirement").at("probability").dump() : json(f.mode).dump()) + ": " +
+                     (rbdo ? "a reliability-based optimization" : "a Pareto study") + " runs in one process, not under MPI (" +
+                     session.describe() + "): start it without mpirun");
+  // Rank 0 alone locks and claims the directory; the other ranks learn its verdict, so that a
+  // refused --out stops every rank with the same message.
   std::optional<OutputDirectoryLock> lock;
-  try {
-    lock.emplace(out_dir);
-  } catch (const OutputError& e) {
-    throw InputError("--out: value " + json(out_dir).dump() + ": " + e.what());
+  std::string verdict;
+  if (session.root()) {
+    try {
+      try {
+        lock.emplace(out_dir);
+      } catch (const OutputError& e) {
+        throw InputError("--out: value " + json(out_dir).dump() + ": " + e.what());
+      }
+      const std::vector<std::string> files =
+          f.mode == "pareto"
+              ? std::vector<std::string>{"pareto.json", "pareto.csv", "pareto.md", "pareto_samples.dat", "pareto_front.dat",
+                                         "pareto_outside.dat", "pareto.png", "pareto.svg", "pareto.png.gp", "pareto.svg.gp", "pareto.png.gp.err",
+                                         "pareto.svg.gp.err", "pareto_nsga2.json", "pareto_nsga2.csv", "pareto_nsga2.md",
+                                         "pareto_nsga2_samples.dat", "pareto_nsga2_front.dat", "pareto_nsga2_outside.dat", "pareto_nsga2.png",
+                                         "pareto_nsga2.svg", "pareto_epsilon.json", "pareto_epsilon.csv", "pareto_epsilon.md",
+                                         "pareto_epsilon_samples.dat", "pareto_epsilon_front.dat", "pareto_epsilon_outside.dat", "pareto_epsilon.png",
+                                         "pareto_epsilon.svg", "evaluations.log"}
+              : std::vector<std::string>{"best.json", "best.input.json", "history.csv", "evaluations.log"};
+      claim_output_directory(out_dir, f.mode == "pareto" ? "Pareto study" : "optimization", f.name, files);
+      refuse_to_truncate_log(out_dir, opt.resume, opt.restart);
+    } catch (const InputError& e) {
+      verdict = e.what();
+    }
   }
-  const std::vector<std::string> files =
-      f.mode == "pareto"
-          ? std::vector<std::string>{"pareto.json", "pareto.csv", "pareto.md", "pareto_samples.dat", "pareto_front.dat",
-                                     "pareto_outside.dat", "pareto.png", "pareto.svg", "pareto.png.gp", "pareto.svg.gp", "pareto.png.gp.err",
-                                     "pareto.svg.gp.err", "pareto_nsga2.json", "pareto_nsga2.csv", "pareto_nsga2.md",
-                                     "pareto_nsga2_samples.dat", "pareto_nsga2_front.dat", "pareto_nsga2_outside.dat", "pareto_nsga2.png",
-                                     "pareto_nsga2.svg", "pareto_epsilon.json", "pareto_epsilon.csv", "pareto_epsilon.md",
-                                     "pareto_epsilon_samples.dat", "pareto_epsilon_front.dat", "pareto_epsilon_outside.dat", "pareto_epsilon.png",
-                                     "pareto_epsilon.svg", "evaluations.log"}
-          : std::vector<std::string>{"best.json", "best.input.json", "history.csv", "evaluations.log"};
-  claim_output_directory(out_dir, f.mode == "pareto" ? "Pareto study" : "optimization", f.name, files);
-  refuse_to_truncate_log(out_dir, opt.resume, opt.restart);
+  session.broadcast(verdict);
+  if (!verdict.empty()) throw InputError(verdict);
   // An NLopt run polls the interrupt only when it evaluates a point; should it be stuck inside the
   // algorithm, the first Ctrl-C still ends the command after a grace period (only the append-only
   // log is written before the optimization ends, so there is nothing to leave half done).
@@ -643,7 +694,7 @@ int run_optimize_command(const std::string& file, const std::string& out_dir, co
   });
   int rc = 0;
   try {
-    rc = f.mode == "pareto" ? run_pareto(f, out_dir, opt) : rbdo ? run_rbdo(f, *rbdo, out_dir, opt) : run_optimization(f, out_dir, opt);
+    rc = f.mode == "pareto" ? run_pareto(f, out_dir, opt) : rbdo ? run_rbdo(f, *rbdo, out_dir, opt) : run_optimization(f, out_dir, opt, session);
   } catch (...) {
     {
       std::lock_guard<std::mutex> lk(m);

@@ -6,12 +6,17 @@
 
 #include <array>
 #include <atomic>
+#include <cstddef>
+#include <map>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
+#include "app/progress.h"
+#include "cluster/session.h"
 #include "optimizer/evaluation_log.h"
 #include "optimizer/multistart.h"
 #include "optimizer/nsga2.h"
@@ -48,7 +53,43 @@ struct OptimizeOptions {
   bool restart = false;  ///< discard DIR/evaluations.log; without either, a non-empty log is refused
   bool progress = true;
   const std::atomic<bool>* cancel = nullptr;
+  /// The process group (null: one process). Under MPI only mode "optimize" without a reliability
+  /// requirement is distributed: its multistarts (cluster/distributed_multistart).
+  const cluster::Session* session = nullptr;
 };
+
+/// The outcome of every evaluation of a multistart by (problem, x), recorded from several threads,
+/// so that history.csv and best.json can show each evaluation's scenarios; an x met twice is the
+/// same deterministic outcome (the first one is kept).
+template <class Outcome>
+class OutcomeMemo {
+ public:
+  explicit OutcomeMemo(std::size_t problems) : by_problem_(problems) {}
+  void record(std::size_t problem, const std::vector<double>& x, Outcome o) {
+    std::lock_guard<std::mutex> lk(mutex_);
+    by_problem_[problem].emplace(x, std::move(o));
+  }
+  bool contains(std::size_t problem, const std::vector<double>& x) const { return by_problem_[problem].count(x) > 0; }
+  const Outcome& at(std::size_t problem, const std::vector<double>& x) const { return by_problem_[problem].at(x); }
+
+ private:
+  std::mutex mutex_;
+  std::vector<std::map<std::vector<double>, Outcome>> by_problem_;
+};
+
+/// The function NLopt minimises for problem `problem`: evaluate(x) gives the outcome, which is
+/// recorded in memo, counted on progress and mapped to the optimizer's Evaluation by to_evaluation.
+template <class Outcome, class Evaluate, class ToEvaluation>
+opt::EvaluateFn memoised_objective(std::size_t problem, Evaluate evaluate, ToEvaluation to_evaluation, OutcomeMemo<Outcome>& memo,
+                                   Progress& progress) {
+  return [problem, evaluate, to_evaluation, &memo, &progress](const std::vector<double>& x) {
+    Outcome o = evaluate(x);
+    const opt::Evaluation e = to_evaluation(o);
+    memo.record(problem, x, std::move(o));
+    progress.tick();
+    return e;
+  };
+}
 
 /// "invalid" for a geometry that failed validation, else the run status's name.
 std::string scenario_status(const opt::ScenarioOutcome& so);

@@ -341,21 +341,12 @@ int run_rbdo(const OptimizeFile& f, const RbdoOptions& r, const std::string& out
 
   const std::size_t per_start = static_cast<std::size_t>(f.settings.nlopt.max_evaluations);
   Progress progress("optimize " + f.name + " (reliability: designs, at most)", problems.size() * f.settings.starts * per_start, oo.progress);
-  std::mutex outcomes_mutex;
-  std::vector<std::map<std::vector<double>, uq::ReliabilityOutcome>> outcomes(problems.size());
+  OutcomeMemo<uq::ReliabilityOutcome> outcomes(problems.size());
   std::vector<opt::BoxProblem> boxes;
   for (std::size_t pi = 0; pi < problems.size(); ++pi) {
     const uq::ReliabilityProblem& p = problems[pi];
-    boxes.push_back({[&p, pi, &progress, &outcomes, &outcomes_mutex](const std::vector<double>& x) {
-                       uq::ReliabilityOutcome o = p.evaluate(x);
-                       const opt::Evaluation e = uq::ReliabilityProblem::to_evaluation(o);
-                       {
-                         std::lock_guard<std::mutex> lk(outcomes_mutex);
-                         outcomes[pi].emplace(x, std::move(o));
-                       }
-                       progress.tick();
-                       return e;
-                     },
+    boxes.push_back({memoised_objective(pi, [&p](const std::vector<double>& x) { return p.evaluate(x); },
+                                        &uq::ReliabilityProblem::to_evaluation, outcomes, progress),
                      p.constraint_count(), p.bounds().first, p.bounds().second});
   }
   opt::MultistartSettings ms = f.settings;
@@ -377,7 +368,7 @@ int run_rbdo(const OptimizeFile& f, const RbdoOptions& r, const std::string& out
   const opt::RobustPalletProblem& bp = robust[bpi];
   const uq::ReliabilityProblem& rp = problems[bpi];
   const std::vector<double> x = runs[b].run.best_x;
-  const uq::ReliabilityOutcome& best = outcomes[bpi].at(x);
+  const uq::ReliabilityOutcome& best = outcomes.at(bpi, x);
   const std::size_t nc = bp.spec().scenarios.size();
 
   // The fresh sample: another seed (and usually more points), never seen by the optimizer.
@@ -441,7 +432,7 @@ int run_rbdo(const OptimizeFile& f, const RbdoOptions& r, const std::string& out
     evaluations += sr.run.history.size();
     for (std::size_t k = 0; k < sr.run.history.size(); ++k) {
       const auto& h = sr.run.history[k];
-      const uq::ReliabilityOutcome& o = outcomes[sr.problem].at(h.x);
+      const uq::ReliabilityOutcome& o = outcomes.at(sr.problem, h.x);
       feasible_evals += o.feasible();
       hist << f.variants[sr.problem] << "," << sr.start << "," << k;
       for (double xi : h.x) hist << "," << num(xi);

@@ -16,6 +16,8 @@
 #include "app/study.h"
 #include "app/text_format.h"
 #include "app/uq_outputs.h"
+#include "cluster/distributed_map.h"
+#include "cluster/shared_log.h"
 #include "optimizer/evaluation_log.h"
 #include "optimizer/evaluator.h"
 #include "uq/corners.h"
@@ -391,14 +393,19 @@ namespace {
 /// Thrown out of a batch when the interrupt flag stopped it; run_uq turns it into interrupted.
 struct Interrupted {};
 
-/// Runs batches of points under chosen cases through the one evaluator and the crash-safe log.
+/// Runs batches of points under chosen cases through the one evaluator (cluster::distributed_map:
+/// the ranks of a distributed run share each batch) and the crash-safe log, which rank 0 writes.
 class BatchRunner {
  public:
-  BatchRunner(const UqOptions& o, opt::EvaluationLog& log, const UqRunOptions& ro, UqRun& run, std::size_t planned)
-      : o_(o), log_(log), run_(run), progress_("uq " + o.name, planned, ro.progress) {
-    eo_.threads = ro.threads;
-    eo_.cancel = ro.cancel;
-    run_.threads = opt::resolved_threads(eo_);
+  BatchRunner(const UqOptions& o, const cluster::Session& session, cluster::SharedLog& log, const UqRunOptions& ro, UqRun& run,
+              std::size_t planned)
+      : o_(o), session_(session), log_(log), run_(run), progress_("uq " + o.name, planned, ro.progress && session.root()) {
+    mo_.evaluator.threads = ro.threads;
+    mo_.evaluator.cancel = ro.cancel;
+    // Subset simulation picks its next level's seeds from this one's results, on every rank; the
+    // other methods need the results on rank 0 only.
+    mo_.results_on_every_rank = o.method == UqMethod::Subset;
+    run_.threads = opt::resolved_threads(mo_.evaluator) * session.size();
   }
 
   /// Evaluates every x under each of cases; returns the index of the first new evaluation. The
@@ -419,41 +426,69 @@ class BatchRunner {
       }
     }
     const std::size_t n = run_.evaluations.size() - first;
-    std::atomic<std::size_t> reused{0}, ran{0};
-    const std::size_t done = opt::for_each_index(n, eo_, [&](std::size_t j) {
+    // An evaluation travels as a tag and, but for an invalid input, its log record: 'I' and the
+    // message (invalid input), 'L' (replayed from the log) or 'N' (simulated now; rank 0 appends
+    // it). The rank that ran it fills its UqEvaluation at once; the others decode the record, which
+    // restores the result bit for bit (as --resume does).
+    std::vector<char> here(n, 0);
+    const cluster::MapResult m = cluster::distributed_map(
+        session_, n,
+        [&](std::size_t j) {
+          UqEvaluation& e = run_.evaluations[first + j];
+          here[j] = 1;
+          json doc = o_.base;
+          for (std::size_t i = 0; i < o_.inputs.size(); ++i) {
+            const json value = o_.integer_input[i] ? json(static_cast<long long>(std::llround(e.x[i]))) : json(e.x[i]);
+            set_existing_path(doc, o_.inputs[i].key, value);
+          }
+          doc["launch"] = o_.cases[e.case_index].launch;
+          SimulationInput in;
+          try {
+            in = checked_input(doc);
+          } catch (const InputError& err) {
+            e.status = kInvalidInput;
+            e.message = err.what();
+            return "I" + e.message;
+          }
+          const std::string input_doc = input_to_json(in).dump();
+          e.key = opt::evaluation_key(input_doc);
+          const SimulationResult* found = log_.find(input_doc);
+          e.result = found != nullptr ? *found : simulate(in);
+          e.status = sadfor::to_string(e.result.status);
+          e.message = e.result.message;
+          return (found != nullptr ? "L" : "N") + opt::EvaluationLog::record_line(input_doc, e.result);
+        },
+        mo_,
+        [&](std::size_t, const std::string& r) {
+          if (r[0] == 'N') log_.append_line(r.substr(1));
+          progress_.tick();
+        });
+    std::vector<char> decode(n, 0);
+    for (std::size_t j = 0; j < n; ++j) decode[j] = m.present[j] && !here[j] && !m.results[j].empty();
+    opt::EvaluatorOptions eo;
+    eo.threads = mo_.evaluator.threads;
+    opt::for_each_index(n, eo, [&](std::size_t j) {
+      if (!decode[j]) return;
       UqEvaluation& e = run_.evaluations[first + j];
-      json doc = o_.base;
-      for (std::size_t i = 0; i < o_.inputs.size(); ++i) {
-        const json value = o_.integer_input[i] ? json(static_cast<long long>(std::llround(e.x[i]))) : json(e.x[i]);
-        set_existing_path(doc, o_.inputs[i].key, value);
-      }
-      doc["launch"] = o_.cases[e.case_index].launch;
-      SimulationInput in;
-      try {
-        in = checked_input(doc);
-      } catch (const InputError& err) {
+      const std::string& r = m.results[j];
+      if (r[0] == 'I') {
         e.status = kInvalidInput;
-        e.message = err.what();
-        progress_.tick();
+        e.message = r.substr(1);
         return;
       }
-      const std::string input_doc = input_to_json(in).dump();
-      e.key = opt::evaluation_key(input_doc);
-      if (const SimulationResult* found = log_.size() > 0 ? log_.find(input_doc) : nullptr) {
-        e.result = *found;
-        ++reused;
-      } else {
-        e.result = simulate(in);
-        log_.append(input_doc, e.result);
-        ++ran;
-      }
+      const json record = json::parse(r.begin() + 1, r.end());
+      e.key = record.at("key").get<std::string>();
+      e.result = opt::summary_from_json(record.at("result"));
       e.status = sadfor::to_string(e.result.status);
       e.message = e.result.message;
-      progress_.tick();
     });
-    run_.reused += reused;
-    run_.ran += ran;
-    if (done < n) throw Interrupted{};
+    if (session_.root()) {
+      for (std::size_t j = 0; j < n; ++j) {
+        if (!m.present[j] || m.results[j][0] == 'I') continue;
+        ++(m.results[j][0] == 'L' ? run_.reused : run_.ran);
+      }
+    }
+    if (m.cancelled || m.ran < n) throw Interrupted{};
     return first;
   }
 
@@ -461,10 +496,11 @@ class BatchRunner {
 
  private:
   const UqOptions& o_;
-  opt::EvaluationLog& log_;
+  const cluster::Session& session_;
+  cluster::SharedLog& log_;
   UqRun& run_;
   Progress progress_;
-  opt::EvaluatorOptions eo_;
+  cluster::MapOptions mo_;
 };
 
 std::vector<std::size_t> all_cases(const UqOptions& o) {
@@ -488,8 +524,10 @@ double limit_state(const UqEvaluation& e, const UqOptions& o, const std::string&
 UqRun run_uq(const UqOptions& o, const std::string& out_dir, const UqRunOptions& opt) {
   UqRun run;
   const auto t0 = std::chrono::steady_clock::now();
-  std::filesystem::create_directories(out_dir);
-  opt::EvaluationLog log(path_in(out_dir, "evaluations.log"), opt.resume);
+  const cluster::Session one_process;
+  const cluster::Session& session = opt.session != nullptr ? *opt.session : one_process;
+  if (session.root()) std::filesystem::create_directories(out_dir);
+  cluster::SharedLog log(session, path_in(out_dir, "evaluations.log"), opt.resume);
   const uq::InputModel model(o.inputs, o.correlation);
   const std::size_t d = model.dim();
   const std::vector<std::size_t> every_case = all_cases(o);
@@ -502,7 +540,7 @@ UqRun run_uq(const UqOptions& o, const std::string& out_dir, const UqRunOptions&
     case UqMethod::Corners: planned = (o.corners_one_at_a_time ? 2 * d + 1 : std::size_t{1} << d) * o.cases.size(); break;
     case UqMethod::Subset: planned = 0; break;  // unknown in advance: levels end when the failure domain is reached
   }
-  BatchRunner runner(o, log, opt, run, planned);
+  BatchRunner runner(o, session, log, opt, run, planned);
   try {
     switch (o.method) {
       case UqMethod::MonteCarlo:
@@ -594,27 +632,39 @@ int run_uq_command(const std::string& file, const std::string& out_dir, const Uq
   const UqOptions o = load_uq_options(file);
   if (out_dir.empty()) throw InputError("--out: value \"\": required (the output directory)");
   const std::string where = "--out: value " + json(out_dir).dump() + ": ";
+  const bool writer = opt.session == nullptr || opt.session->root();
+  // Rank 0 alone locks and claims the directory; the other ranks learn its verdict, so that a
+  // refused --out stops every rank with the same message.
   std::optional<OutputDirectoryLock> lock;
-  try {
-    lock.emplace(out_dir);
-  } catch (const OutputError& e) {
-    throw InputError(where + e.what());
-  }
-  // A summary.json names the uq study that wrote it: another one needs a directory of its own.
-  if (std::filesystem::exists(std::filesystem::symlink_status(path_in(out_dir, "summary.json")))) {
-    std::string previous = "(unreadable summary.json)";
+  std::string verdict;
+  if (writer) {
     try {
-      const json s = read_input_file(path_in(out_dir, "summary.json"));
-      if (s.is_object() && s.contains("name") && s.at("name").is_string()) previous = s.at("name").get<std::string>();
-    } catch (const InputError&) {
+      try {
+        lock.emplace(out_dir);
+      } catch (const OutputError& e) {
+        throw InputError(where + e.what());
+      }
+      // A summary.json names the uq study that wrote it: another one needs a directory of its own.
+      if (std::filesystem::exists(std::filesystem::symlink_status(path_in(out_dir, "summary.json")))) {
+        std::string previous = "(unreadable summary.json)";
+        try {
+          const json s = read_input_file(path_in(out_dir, "summary.json"));
+          if (s.is_object() && s.contains("name") && s.at("name").is_string()) previous = s.at("name").get<std::string>();
+        } catch (const InputError&) {
+        }
+        if (previous != o.name)
+          throw InputError(where + "holds the outputs of the uq study " + json(previous).dump() + "; the uq study " + json(o.name).dump() +
+                           " needs a directory of its own");
+      }
+      claim_output_directory(out_dir, "uq study", o.name, uq_output_names(o));
+      // An earlier run's log is reused (--resume) or discarded (--restart), never truncated silently.
+      refuse_to_truncate_log(out_dir, opt.resume, opt.restart);
+    } catch (const InputError& e) {
+      verdict = e.what();
     }
-    if (previous != o.name)
-      throw InputError(where + "holds the outputs of the uq study " + json(previous).dump() + "; the uq study " + json(o.name).dump() +
-                       " needs a directory of its own");
   }
-  claim_output_directory(out_dir, "uq study", o.name, uq_output_names(o));
-  // An earlier run's log is reused (--resume) or discarded (--restart), never truncated silently.
-  refuse_to_truncate_log(out_dir, opt.resume, opt.restart);
+  if (opt.session != nullptr) opt.session->broadcast(verdict);
+  if (!verdict.empty()) throw InputError(verdict);
   UqRun run;
   try {
     run = run_uq(o, out_dir, opt);
@@ -624,10 +674,12 @@ int run_uq_command(const std::string& file, const std::string& out_dir, const Uq
     throw InputError(where + e.what());
   }
   if (run.interrupted) {
-    std::cerr << "sadfor: interrupted: " << run.reused + run.ran << " evaluations are kept in " << path_in(out_dir, "evaluations.log")
-              << "; rerun with --resume to finish\n";
+    if (writer)
+      std::cerr << "sadfor: interrupted: " << run.reused + run.ran << " evaluations are kept in " << path_in(out_dir, "evaluations.log")
+                << "; rerun with --resume to finish\n";
     return 130;
   }
+  if (!writer) return 0;
   const json summary = uq_summary(o, run);
   const std::vector<std::string> written = write_uq_outputs(o, run, summary, out_dir);
   // One directory holds one run's outputs: a figure that an earlier run of this study wrote and this

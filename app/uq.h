@@ -16,6 +16,7 @@
 #include <Eigen/Dense>
 #include <nlohmann/json.hpp>
 
+#include "cluster/session.h"
 #include "core/simulator.h"
 #include "uq/input_model.h"
 #include "uq/sample_design.h"
@@ -90,6 +91,9 @@ struct UqRunOptions {
   bool restart = false;  ///< discard DIR/evaluations.log of an earlier run (as study and optimize)
   bool progress = true;
   const std::atomic<bool>* cancel = nullptr;
+  /// The process group (null: one process). Under MPI every batch (a replicate's sample, a Saltelli
+  /// block, the corners, a subset-simulation level) is shared among the ranks; rank 0 writes.
+  const cluster::Session* session = nullptr;
 };
 
 /// Status of an evaluation: a RunStatus name, or "invalid_input" when the sampled document fails
@@ -127,7 +131,8 @@ struct UqRun {
   int threads = 0;
 };
 
-/// Runs the method with the crash-safe log DIR/evaluations.log. Deterministic for any thread count.
+/// Runs the method with the crash-safe log DIR/evaluations.log. Deterministic for any thread count
+/// and number of ranks (collective under MPI; the evaluations' results are complete on rank 0).
 UqRun run_uq(const UqOptions& o, const std::string& out_dir, const UqRunOptions& opt);
 
 /// `sadfor uq FILE --out DIR`: locks and claims DIR, runs, writes samples.csv, summary.json,

@@ -7,6 +7,7 @@
 #include <cstring>
 #include <exception>
 #include <limits>
+#include <mutex>
 #include <stdexcept>
 
 #ifdef SADFOR_HAVE_MPI
@@ -30,15 +31,31 @@ std::uint64_t get_u64(const std::string& in, std::size_t& pos) {
   return v;
 }
 
+using Task = std::function<std::string(std::size_t, TaskContext&)>;
+using OnResult = std::function<void(std::size_t, const std::string&)>;
+using OnEmit = std::function<void(const std::string&)>;
+
+// A task's messages go straight to on_emit: the calling process is rank 0.
+class DirectContext final : public TaskContext {
+ public:
+  explicit DirectContext(const OnEmit& on_emit) : on_emit_(on_emit) {}
+  void emit(std::string bytes) override {
+    if (on_emit_) on_emit_(bytes);
+  }
+
+ private:
+  const OnEmit& on_emit_;
+};
+
 // The single-process path: the ordinary evaluator, results into their slots.
-MapResult local_map(std::size_t n, const std::function<std::string(std::size_t)>& task, const MapOptions& options,
-                    const std::function<void(std::size_t, const std::string&)>& on_result) {
+MapResult local_map(std::size_t n, const Task& task, const MapOptions& options, const OnResult& on_result, const OnEmit& on_emit) {
   MapResult out;
   out.results.assign(n, std::string());
   std::vector<char> done(n, 0);
+  DirectContext ctx(on_emit);
   try {
     out.ran = opt::for_each_index(n, options.evaluator, [&](std::size_t i) {
-      out.results[i] = task(i);
+      out.results[i] = task(i, ctx);
       done[i] = 1;
       if (on_result) on_result(i, out.results[i]);
     });
@@ -54,7 +71,7 @@ MapResult local_map(std::size_t n, const std::function<std::string(std::size_t)>
 
 constexpr int kTagToRoot = 11;  // worker -> rank 0: results, a request, or an error
 constexpr int kTagWork = 12;    // rank 0 -> worker: [begin, end), empty when there is no more
-constexpr char kRequest = 0, kResults = 1, kError = 2;
+constexpr char kRequest = 0, kResults = 1, kError = 2, kEmit = 3;
 
 void send_bytes(const std::string& bytes, int dest, int tag) {
   if (bytes.size() > static_cast<std::size_t>(std::numeric_limits<int>::max()))
@@ -74,24 +91,58 @@ std::string recv_bytes(int source, int tag, int* from) {
 }
 
 // Runs task over [begin, end) on this rank's arena; results in order, or the first error.
-std::vector<std::string> run_chunk(std::size_t begin, std::size_t end, const std::function<std::string(std::size_t)>& task,
-                                   const MapOptions& options) {
+std::vector<std::string> run_chunk(std::size_t begin, std::size_t end, const Task& task, const MapOptions& options, TaskContext& ctx) {
   std::vector<std::string> r(end - begin);
   opt::EvaluatorOptions eo = options.evaluator;
   eo.cancel = nullptr;  // only rank 0's flag decides, and only about handing out chunks
   if (opt::resolved_threads(eo) == 1) {
     // One thread per rank: no arena at all. An arena per chunk wakes oneTBB's worker pool, whose
     // spinning threads then compete with this one for the rank's core.
-    for (std::size_t j = 0; j < r.size(); ++j) r[j] = task(begin + j);
+    for (std::size_t j = 0; j < r.size(); ++j) r[j] = task(begin + j, ctx);
     return r;
   }
-  opt::for_each_index(end - begin, eo, [&](std::size_t j) { r[j] = task(begin + j); });
+  opt::for_each_index(end - begin, eo, [&](std::size_t j) { r[j] = task(begin + j, ctx); });
   return r;
 }
 
-void worker(const std::function<std::string(std::size_t)>& task, const MapOptions& options) {
+// A worker's task messages. MPI is called from the main thread only (MPI_THREAD_FUNNELED): a
+// message emitted there is sent at once, one emitted on another arena thread waits in a queue that
+// the main thread empties at its next emit and before the chunk's results leave.
+class WorkerContext final : public TaskContext {
+ public:
+  WorkerContext() : main_(std::this_thread::get_id()) {}
+  void emit(std::string bytes) override {
+    bytes.insert(bytes.begin(), kEmit);
+    if (std::this_thread::get_id() != main_) {
+      std::lock_guard<std::mutex> lk(mutex_);
+      queue_.push_back(std::move(bytes));
+      return;
+    }
+    flush();
+    send_bytes(bytes, 0, kTagToRoot);
+  }
+  void poll() override {
+    if (std::this_thread::get_id() == main_) flush();
+  }
+  void flush() {
+    std::vector<std::string> q;
+    {
+      std::lock_guard<std::mutex> lk(mutex_);
+      q.swap(queue_);
+    }
+    for (const std::string& m : q) send_bytes(m, 0, kTagToRoot);
+  }
+
+ private:
+  std::thread::id main_;
+  std::mutex mutex_;
+  std::vector<std::string> queue_;
+};
+
+void worker(const Task& task, const MapOptions& options) {
+  WorkerContext ctx;
   int outstanding = 0;
-  for (int k = 0; k < 2; ++k) {
+  for (int k = 0; k < std::max(1, options.requests_in_flight); ++k) {
     send_bytes(std::string(1, kRequest), 0, kTagToRoot);
     ++outstanding;
   }
@@ -103,7 +154,7 @@ void worker(const std::function<std::string(std::size_t)>& task, const MapOption
     if (begin == end) continue;
     std::string reply;
     try {
-      const std::vector<std::string> r = run_chunk(begin, end, task, options);
+      const std::vector<std::string> r = run_chunk(begin, end, task, options, ctx);
       reply.push_back(kResults);
       for (std::size_t j = 0; j < r.size(); ++j) {
         put_u64(reply, begin + j);
@@ -114,6 +165,7 @@ void worker(const std::function<std::string(std::size_t)>& task, const MapOption
       reply.assign(1, kError);
       reply += *e.what() != '\0' ? e.what() : "a task failed";
     }
+    ctx.flush();  // a task's messages reach rank 0 before its result
     send_bytes(reply, 0, kTagToRoot);
     ++outstanding;
   }
@@ -126,7 +178,7 @@ struct RootState {
   MapResult out;
 };
 
-void store(RootState& st, std::size_t i, std::string s, const std::function<void(std::size_t, const std::string&)>& on_result) {
+void store(RootState& st, std::size_t i, std::string s, const OnResult& on_result) {
   if (i >= st.n || st.out.present[i]) throw std::runtime_error("distributed_map: index " + std::to_string(i) + " returned twice");
   st.out.results[i] = std::move(s);
   st.out.present[i] = true;
@@ -151,41 +203,74 @@ std::string next_work(RootState& st, const MapOptions& options) {
   return w;
 }
 
-MapResult root(std::string& error, const Session& session, std::size_t n, const std::function<std::string(std::size_t)>& task,
-               const MapOptions& options, const std::function<void(std::size_t, const std::string&)>& on_result) {
-  RootState st;
-  st.n = n;
-  st.out.results.assign(n, std::string());
-  st.out.present.assign(n, false);
-  const std::size_t threads = static_cast<std::size_t>(opt::resolved_threads(options.evaluator));
-  st.chunk = options.chunk > 0 ? options.chunk : 2 * threads;
-  std::vector<int> empties(static_cast<std::size_t>(session.size()), 0);
-  int finished = 0;
-  const int workers = session.size() - 1;
+// Rank 0: serves the other ranks' messages and computes chunks of its own in between.
+class Root final : public TaskContext {
+ public:
+  Root(const Session& session, std::size_t n, const Task& task, const MapOptions& options, const OnResult& on_result,
+       const OnEmit& on_emit)
+      : session_(session), task_(task), options_(options), on_result_(on_result), on_emit_(on_emit), main_(std::this_thread::get_id()) {
+    st_.n = n;
+    st_.out.results.assign(n, std::string());
+    st_.out.present.assign(n, false);
+    threads_ = static_cast<std::size_t>(opt::resolved_threads(options.evaluator));
+    st_.chunk = options.chunk > 0 ? options.chunk : 2 * threads_;
+    empties_.assign(static_cast<std::size_t>(session.size()), 0);
+    requests_ = std::max(1, options.requests_in_flight);
+  }
 
-  auto handle = [&](const std::string& msg, int from) {
-    if (msg.empty()) throw std::runtime_error("distributed_map: empty message from rank " + std::to_string(from));
-    if (msg[0] == kResults) {
-      std::size_t pos = 1;
-      while (pos < msg.size()) {
-        const std::uint64_t i = get_u64(msg, pos), len = get_u64(msg, pos);
-        if (len > msg.size() - pos) throw std::runtime_error("distributed_map: truncated result from rank " + std::to_string(from));
-        store(st, static_cast<std::size_t>(i), msg.substr(pos, len), on_result);
-        pos += len;
+  // Rank 0's own task messages: to on_emit at once; from the main thread, also a chance to serve.
+  void emit(std::string bytes) override {
+    if (on_emit_) on_emit_(bytes);
+    poll();
+  }
+  void poll() override {
+    if (std::this_thread::get_id() == main_ && !serving_) serve_waiting();
+  }
+
+  MapResult run(std::string& error) {
+    const std::size_t n = st_.n;
+    const int workers = session_.size() - 1;
+    for (;;) {
+      serve_waiting();
+      if (!st_.stop && options_.evaluator.cancel != nullptr && options_.evaluator.cancel->load()) {
+        st_.stop = true;
+        st_.out.cancelled = true;
       }
-    } else if (msg[0] == kError) {
-      if (st.error.empty()) st.error = msg.substr(1);
-      st.stop = true;
+      if (!st_.stop && st_.next < n) {
+        // Rank 0's own share: one index per thread at a time, short enough to keep answering requests.
+        const std::size_t b = st_.next, e = std::min(n, st_.next + threads_);
+        st_.next = e;
+        try {
+          std::vector<std::string> r = run_chunk(b, e, task_, options_, *this);
+          for (std::size_t j = 0; j < r.size(); ++j) store(st_, b + j, std::move(r[j]), on_result_);
+        } catch (const std::exception& ex) {
+          if (st_.error.empty()) st_.error = *ex.what() != '\0' ? ex.what() : "a task failed";
+          st_.stop = true;
+        }
+        continue;
+      }
+      if (finished_ == workers) break;
+      // Nothing of its own left: wait for the next message without spinning a core (Open MPI's
+      // blocking calls busy-poll), so that an oversubscribed node keeps its cores for the workers.
+      int flag = 0;
+      for (;;) {
+        MPI_Iprobe(MPI_ANY_SOURCE, kTagToRoot, MPI_COMM_WORLD, &flag, MPI_STATUS_IGNORE);
+        if (flag) break;
+        std::this_thread::sleep_for(std::chrono::microseconds(200));
+      }
+      int from = 0;
+      const std::string msg = recv_bytes(MPI_ANY_SOURCE, kTagToRoot, &from);
+      handle(msg, from);
     }
-    const std::string w = next_work(st, options);
-    std::size_t pos = 0;
-    const std::uint64_t b = get_u64(w, pos), e = get_u64(w, pos);
-    send_bytes(w, from, kTagWork);
-    if (b == e && ++empties[static_cast<std::size_t>(from)] == 2) ++finished;
-  };
+    if (st_.out.ran < n) st_.out.cancelled = true;
+    error = st_.error;
+    return std::move(st_.out);
+  }
 
-  for (;;) {
-    // Answer every request that is waiting, so no other rank idles while rank 0 computes.
+ private:
+  // Answers every message that is waiting, so no other rank idles while rank 0 computes.
+  void serve_waiting() {
+    serving_ = true;
     for (;;) {
       int flag = 0;
       MPI_Iprobe(MPI_ANY_SOURCE, kTagToRoot, MPI_COMM_WORLD, &flag, MPI_STATUS_IGNORE);
@@ -194,40 +279,46 @@ MapResult root(std::string& error, const Session& session, std::size_t n, const 
       const std::string msg = recv_bytes(MPI_ANY_SOURCE, kTagToRoot, &from);
       handle(msg, from);
     }
-    if (!st.stop && options.evaluator.cancel != nullptr && options.evaluator.cancel->load()) {
-      st.stop = true;
-      st.out.cancelled = true;
-    }
-    if (!st.stop && st.next < n) {
-      // Rank 0's own share: one index per thread at a time, short enough to keep answering requests.
-      const std::size_t b = st.next, e = std::min(n, st.next + threads);
-      st.next = e;
-      try {
-        std::vector<std::string> r = run_chunk(b, e, task, options);
-        for (std::size_t j = 0; j < r.size(); ++j) store(st, b + j, std::move(r[j]), on_result);
-      } catch (const std::exception& ex) {
-        if (st.error.empty()) st.error = *ex.what() != '\0' ? ex.what() : "a task failed";
-        st.stop = true;
-      }
-      continue;
-    }
-    if (finished == workers) break;
-    // Nothing of its own left: wait for the next message without spinning a core (Open MPI's
-    // blocking calls busy-poll), so that an oversubscribed node keeps its cores for the workers.
-    int flag = 0;
-    for (;;) {
-      MPI_Iprobe(MPI_ANY_SOURCE, kTagToRoot, MPI_COMM_WORLD, &flag, MPI_STATUS_IGNORE);
-      if (flag) break;
-      std::this_thread::sleep_for(std::chrono::microseconds(200));
-    }
-    int from = 0;
-    const std::string msg = recv_bytes(MPI_ANY_SOURCE, kTagToRoot, &from);
-    handle(msg, from);
+    serving_ = false;
   }
-  if (st.out.ran < n) st.out.cancelled = true;
-  error = st.error;
-  return st.out;
-}
+
+  void handle(const std::string& msg, int from) {
+    if (msg.empty()) throw std::runtime_error("distributed_map: empty message from rank " + std::to_string(from));
+    if (msg[0] == kEmit) {
+      if (on_emit_) on_emit_(msg.substr(1));
+      return;  // not a request: the sender is still running its task
+    }
+    if (msg[0] == kResults) {
+      std::size_t pos = 1;
+      while (pos < msg.size()) {
+        const std::uint64_t i = get_u64(msg, pos), len = get_u64(msg, pos);
+        if (len > msg.size() - pos) throw std::runtime_error("distributed_map: truncated result from rank " + std::to_string(from));
+        store(st_, static_cast<std::size_t>(i), msg.substr(pos, len), on_result_);
+        pos += len;
+      }
+    } else if (msg[0] == kError) {
+      if (st_.error.empty()) st_.error = msg.substr(1);
+      st_.stop = true;
+    }
+    const std::string w = next_work(st_, options_);
+    std::size_t pos = 0;
+    const std::uint64_t b = get_u64(w, pos), e = get_u64(w, pos);
+    send_bytes(w, from, kTagWork);
+    if (b == e && ++empties_[static_cast<std::size_t>(from)] == requests_) ++finished_;
+  }
+
+  const Session& session_;
+  const Task& task_;
+  const MapOptions& options_;
+  const OnResult& on_result_;
+  const OnEmit& on_emit_;
+  std::thread::id main_;
+  RootState st_;
+  std::size_t threads_ = 1;
+  std::vector<int> empties_;
+  int requests_ = 2, finished_ = 0;
+  bool serving_ = false;
+};
 
 #endif  // SADFOR_HAVE_MPI
 
@@ -263,14 +354,18 @@ void unpack_results(const std::string& buffer, std::vector<std::string>& results
 }
 
 MapResult distributed_map(const Session& session, std::size_t n, const std::function<std::string(std::size_t)>& task,
-                          const MapOptions& options,
-                          const std::function<void(std::size_t, const std::string&)>& on_result) {
-  if (!session.distributed()) return local_map(n, task, options, on_result);
+                          const MapOptions& options, const OnResult& on_result) {
+  return distributed_map(session, n, [&task](std::size_t i, TaskContext&) { return task(i); }, options, on_result, OnEmit());
+}
+
+MapResult distributed_map(const Session& session, std::size_t n, const Task& task, const MapOptions& options,
+                          const OnResult& on_result, const OnEmit& on_emit) {
+  if (!session.distributed()) return local_map(n, task, options, on_result, on_emit);
 #ifdef SADFOR_HAVE_MPI
   MapResult mine;
   std::string error;  // rank 0: the first task error, if any
   if (session.root()) {
-    mine = root(error, session, n, task, options, on_result);
+    mine = Root(session, n, task, options, on_result, on_emit).run(error);
   } else {
     worker(task, options);
   }
@@ -308,6 +403,7 @@ MapResult distributed_map(const Session& session, std::size_t n, const std::func
   return out;
 #else
   (void)on_result;
+  (void)on_emit;
   throw std::logic_error("distributed_map: a distributed session without MPI");
 #endif
 }

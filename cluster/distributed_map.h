@@ -36,6 +36,23 @@ struct MapOptions {
   /// false: only rank 0 does (a study, where only rank 0 writes); the other ranks then get the
   /// counts and the cancelled flag only, and empty results.
   bool results_on_every_rank = true;
+  /// Requests each other rank keeps outstanding: 2 (the default) has the next chunk there when one
+  /// ends; 1 suits long tasks (an optimizer start), where a prefetched one would wait on a busy rank.
+  int requests_in_flight = 2;
+};
+
+/// What a running task may do besides returning its result: send rank 0 a message at once (a log
+/// record of a finished simulation, so that a killed job loses nothing that finished). The messages
+/// of one task reach on_emit before its result reaches on_result.
+class TaskContext {
+ public:
+  virtual void emit(std::string bytes) = 0;
+  /// Lets the rank serve the others' requests now (rank 0's main thread; a no-op elsewhere): a task
+  /// that may run long without emitting (replaying a log) calls it between steps.
+  virtual void poll() {}
+
+ protected:
+  ~TaskContext() = default;
 };
 
 /// Runs task(i) once for every i in [0, n) over the session (collective: every rank calls it with
@@ -47,6 +64,14 @@ struct MapOptions {
 MapResult distributed_map(const Session& session, std::size_t n, const std::function<std::string(std::size_t)>& task,
                           const MapOptions& options,
                           const std::function<void(std::size_t, const std::string&)>& on_result = {});
+
+/// The same with a task that may emit messages while it runs: on_emit(bytes) is called on rank 0
+/// only (possibly from several threads at once), for rank 0's own tasks as they emit and for the
+/// other ranks' as their messages arrive. Rank 0 also answers the other ranks' requests whenever
+/// one of its own tasks emits from its main thread, so a long task there does not idle them.
+MapResult distributed_map(const Session& session, std::size_t n, const std::function<std::string(std::size_t, TaskContext&)>& task,
+                          const MapOptions& options, const std::function<void(std::size_t, const std::string&)>& on_result,
+                          const std::function<void(const std::string&)>& on_emit);
 
 /// Packing of a batch's results for one broadcast: for each index a present flag and the bytes.
 /// Exposed for testing; unpack throws std::invalid_argument on a malformed buffer.

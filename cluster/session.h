@@ -16,6 +16,8 @@ class Session {
   /// or PMI_RANK); otherwise a single-process session. At most one session may exist per process,
   /// and only on the main thread (MPI can be initialised once).
   Session(int* argc, char*** argv);
+  /// A one-process session that never touches MPI (for callers run outside main's session).
+  Session() = default;
   ~Session();
   Session(const Session&) = delete;
   Session& operator=(const Session&) = delete;

@@ -23,24 +23,32 @@ std::vector<std::vector<double>> start_points(const BoxProblem& p, int starts, s
   return pts;
 }
 
-std::vector<StartResult> multistart(const std::vector<BoxProblem>& problems, const MultistartSettings& s) {
+std::vector<StartResult> plan_starts(const std::vector<BoxProblem>& problems, const MultistartSettings& s) {
   std::vector<StartResult> out;
   for (std::size_t p = 0; p < problems.size(); ++p) {
     const auto pts = start_points(problems[p], s.starts, s.seed, p);
     for (std::size_t k = 0; k < pts.size(); ++k) out.push_back({p, k, pts[k], {}, false});
   }
+  return out;
+}
+
+void run_start(const EvaluateFn& f, const BoxProblem& p, StartResult& r, const MultistartSettings& s) {
+  NloptSettings ns = s.nlopt;
+  ns.cancel = s.cancel;
+  // One seed per (problem, start) from the study seed, so each run is reproducible on its own.
+  ns.random_seed = static_cast<unsigned long>(s.seed * 1000003ull + r.problem * 7919ull + r.start + 1);
+  r.run = minimize(f, p.n_constraints, p.lower, p.upper, r.x0, ns);
+  r.ran = true;
+}
+
+std::vector<StartResult> multistart(const std::vector<BoxProblem>& problems, const MultistartSettings& s) {
+  std::vector<StartResult> out = plan_starts(problems, s);
   EvaluatorOptions eo;
   eo.threads = s.threads;
   eo.cancel = s.cancel;
   for_each_index(out.size(), eo, [&](std::size_t i) {
-    StartResult& r = out[i];
-    const BoxProblem& p = problems[r.problem];
-    NloptSettings ns = s.nlopt;
-    ns.cancel = s.cancel;
-    // One seed per (problem, start) from the study seed, so each run is reproducible on its own.
-    ns.random_seed = static_cast<unsigned long>(s.seed * 1000003ull + r.problem * 7919ull + r.start + 1);
-    r.run = minimize(p.f, p.n_constraints, p.lower, p.upper, r.x0, ns);
-    r.ran = true;
+    const BoxProblem& p = problems[out[i].problem];
+    run_start(p.f, p, out[i], s);
   });
   return out;
 }

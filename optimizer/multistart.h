@@ -36,6 +36,13 @@ struct StartResult {
 /// Start points of one problem: the centre, then starts - 1 Latin-hypercube points (seed, problem).
 std::vector<std::vector<double>> start_points(const BoxProblem& p, int starts, std::uint64_t seed, std::size_t problem_index);
 
+/// Every (problem, start) pair, in (problem, start) order, with its start point and not yet run.
+std::vector<StartResult> plan_starts(const std::vector<BoxProblem>& problems, const MultistartSettings& s);
+
+/// Runs one planned start r of its problem with f (the problem's own f, or a stand-in that computes
+/// the same function, e.g. on another MPI rank), exactly as multistart runs it.
+void run_start(const EvaluateFn& f, const BoxProblem& p, StartResult& r, const MultistartSettings& s);
+
 /// Runs every (problem, start) pair; results in (problem, start) order.
 std::vector<StartResult> multistart(const std::vector<BoxProblem>& problems, const MultistartSettings& s);
 

@@ -1,0 +1,66 @@
+#include "cluster/shared_log.h"
+
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+#include <unordered_set>
+
+#include <nlohmann/json.hpp>
+
+namespace sadfor::cluster {
+
+std::string canonical_records(const opt::EvaluationLog& log, const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::string line, out;
+  std::unordered_set<std::string> seen;
+  // Only what the log itself accepted (find) is sent, rebuilt from its parsed result: a torn, foreign
+  // or tampered line never reaches another rank, and every rank replays the very numbers rank 0 does.
+  while (std::getline(in, line)) {
+    std::string input;
+    try {
+      input = nlohmann::json::parse(line).at("input").dump();
+    } catch (const std::exception&) {
+      continue;
+    }
+    const SimulationResult* r = log.find(input);
+    if (r == nullptr || !seen.insert(input).second) continue;
+    out += opt::EvaluationLog::record_line(input, *r);
+  }
+  return out;
+}
+
+SharedLog::SharedLog(const Session& session, const std::string& path, bool resume) {
+  std::string message;  // rank 0: 'R' and the records, or 'E' and why the log cannot be opened
+  if (session.root()) {
+    try {
+      log_.emplace(path, resume);
+      size_ = log_->size();
+      message = "R";
+      if (session.distributed() && size_ > 0) message += canonical_records(*log_, path);
+    } catch (const std::exception& e) {
+      message = std::string("E") + e.what();
+    }
+  }
+  session.broadcast(message);
+  if (message.empty() || message[0] != 'R') throw opt::LogError(message.empty() ? "no log status from rank 0" : message.substr(1));
+  if (session.root()) return;
+  std::istringstream in(message.substr(1));
+  std::string line;
+  while (std::getline(in, line)) {
+    replay_.emplace(nlohmann::json::parse(line).at("input").dump(), opt::EvaluationLog::result_of_line(line));
+  }
+  size_ = replay_.size();
+}
+
+const SimulationResult* SharedLog::find(const std::string& input_document) const {
+  if (log_) return log_->size() > 0 ? log_->find(input_document) : nullptr;
+  const auto it = replay_.find(input_document);
+  return it == replay_.end() ? nullptr : &it->second;
+}
+
+void SharedLog::append_line(const std::string& line) {
+  if (!log_) throw std::logic_error("SharedLog::append_line: only rank 0 writes the log");
+  log_->append_line(line);
+}
+
+}  // namespace sadfor::cluster
