@@ -148,7 +148,7 @@ if(MPI_CXX_FOUND)
   add_executable(mpi_selftest tests/mpi_selftest_main.cpp)
   target_link_libraries(mpi_selftest PRIVATE sadfor_cluster)
   add_test(NAME mpi_selftest_2_ranks
-           COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} 2 --oversubscribe $<TARGET_FILE:mpi_selftest>)
+           COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} 2 --oversubscribe --bind-to none $<TARGET_FILE:mpi_selftest>)
   # Root in CI containers, and no ptrace-based single copy there; leaks inside the MPI library are
   # not ours to report.
   # Each distributed command against its single-process run, and a killed worker rank resumed.

@@ -11,6 +11,7 @@
 #include <string>
 
 #include "cluster/distributed_map.h"
+#include "cluster/distributed_multistart.h"
 #include "optimizer/evaluation_log.h"
 
 namespace {
@@ -111,6 +112,81 @@ int main(int argc, char** argv) {
   // The session is still usable after an error.
   const auto after = distributed_map(session, 50, work, options);
   if (after.ran != 50 || after.results[49] != work(49)) return fail(session, "batch after an error");
+  // Messages a task emits reach rank 0's on_emit, every one once and before that task's result, on
+  // 1 thread per rank (sent at once) and on 2 (queued from the arena threads).
+  for (int threads : {1, 2}) {
+    sadfor::cluster::MapOptions eo;
+    eo.evaluator.threads = threads;
+    eo.requests_in_flight = 1;
+    eo.chunk = 1;
+    std::multiset<std::string> emitted;
+    std::string order_error;
+    const std::size_t ne = 60;
+    const auto r = distributed_map(
+        session, ne,
+        [](std::size_t i, sadfor::cluster::TaskContext& ctx) {
+          for (int k = 0; k < 3; ++k) {
+            ctx.emit(std::to_string(i) + "/" + std::to_string(k));
+            ctx.poll();
+            work(i);
+          }
+          return work(i);
+        },
+        eo,
+        [&](std::size_t i, const std::string& s) {
+          std::lock_guard<std::mutex> lock(m);
+          if (s != work(i)) order_error = "wrong result";
+          for (int k = 0; k < 3; ++k)
+            if (emitted.count(std::to_string(i) + "/" + std::to_string(k)) != 1) order_error = "a message after its result";
+        },
+        [&](const std::string& msg) {
+          std::lock_guard<std::mutex> lock(m);
+          emitted.insert(msg);
+        });
+    if (r.ran != ne) return fail(session, "emitting batch: not every index ran");
+    if (session.root()) {
+      if (!order_error.empty()) return fail(session, "emitting batch: " + order_error);
+      if (emitted.size() != 3 * ne) return fail(session, "emitting batch: " + std::to_string(emitted.size()) + " messages");
+    } else if (!emitted.empty()) {
+      return fail(session, "on_emit called on a worker rank");
+    }
+  }
+  // Multistart over the ranks: every start's result equals opt::multistart's in one process.
+  {
+    const auto f = [](const std::vector<double>& x) {
+      work(static_cast<std::size_t>(1000 * x[0]) % 17);  // uneven cost
+      return sadfor::opt::Evaluation{(x[0] - 0.3) * (x[0] - 0.3) + (x[1] + 0.2) * (x[1] + 0.2) + 0.1 * x[0] * x[1], {x[0] + x[1] - 0.5}};
+    };
+    const std::vector<sadfor::opt::BoxProblem> problems = {{f, 1, {-1, -1}, {1, 1}}, {f, 1, {-0.5, -2}, {2, 0.5}}};
+    sadfor::opt::MultistartSettings ms;
+    ms.starts = 5;
+    ms.seed = 9;
+    ms.threads = 1;
+    ms.nlopt.max_evaluations = 40;
+    std::atomic<std::size_t> emits{0};
+    const auto got = sadfor::cluster::distributed_multistart(
+        session, problems, ms,
+        [&](std::size_t pi, sadfor::cluster::TaskContext& ctx) -> sadfor::opt::EvaluateFn {
+          return [&, pi](const std::vector<double>& x) {
+            ctx.emit("p" + std::to_string(pi));
+            return problems[pi].f(x);
+          };
+        },
+        [&](const std::string&) { ++emits; });
+    if (session.root()) {
+      const auto want = sadfor::opt::multistart(problems, ms);
+      if (got.size() != want.size()) return fail(session, "multistart: result count");
+      std::size_t evaluations = 0;
+      for (std::size_t i = 0; i < want.size(); ++i) {
+        evaluations += want[i].run.history.size();
+        if (sadfor::cluster::pack_start(got[i]) != sadfor::cluster::pack_start(want[i])) return fail(session, "multistart: start " + std::to_string(i));
+      }
+      if (sadfor::opt::best_start(got) != sadfor::opt::best_start(want)) return fail(session, "multistart: best start");
+      if (emits != evaluations) return fail(session, "multistart: " + std::to_string(emits.load()) + " records for " + std::to_string(evaluations) + " evaluations");
+    } else if (!got.empty()) {
+      return fail(session, "multistart: results on a worker rank");
+    }
+  }
   if (session.root()) std::printf("mpi_selftest: %s: all checks passed\n", session.describe().c_str());
   return 0;
 }
