@@ -71,7 +71,9 @@ MapResult local_map(std::size_t n, const Task& task, const MapOptions& options, 
 
 constexpr int kTagToRoot = 11;  // worker -> rank 0: results, a request, or an error
 constexpr int kTagWork = 12;    // rank 0 -> worker: [begin, end), empty when there is no more
-constexpr char kRequest = 0, kResults = 1, kError = 2, kEmit = 3;
+// kResult: one index's result, no request; kRequest: asks for the next chunk; kError: a task failed
+// (also a request, answered with an empty chunk); kEmit: a task's message.
+constexpr char kRequest = 0, kResult = 1, kError = 2, kEmit = 3;
 
 void send_bytes(const std::string& bytes, int dest, int tag) {
   if (bytes.size() > static_cast<std::size_t>(std::numeric_limits<int>::max()))
@@ -139,6 +141,16 @@ class WorkerContext final : public TaskContext {
   std::vector<std::string> queue_;
 };
 
+// The next chunk from rank 0. Polled with short sleeps rather than a blocking receive, which Open
+// MPI busy-polls: a rank that ran dry then leaves its core to whatever else runs there.
+std::string wait_for_work() {
+  for (int flag = 0;;) {
+    MPI_Iprobe(0, kTagWork, MPI_COMM_WORLD, &flag, MPI_STATUS_IGNORE);
+    if (flag) return recv_bytes(0, kTagWork, nullptr);
+    std::this_thread::sleep_for(std::chrono::microseconds(50));
+  }
+}
+
 void worker(const Task& task, const MapOptions& options) {
   WorkerContext ctx;
   int outstanding = 0;
@@ -147,26 +159,34 @@ void worker(const Task& task, const MapOptions& options) {
     ++outstanding;
   }
   while (outstanding > 0) {
-    const std::string work = recv_bytes(0, kTagWork, nullptr);
+    const std::string work = wait_for_work();
     --outstanding;
     std::size_t pos = 0;
     const std::uint64_t begin = get_u64(work, pos), end = get_u64(work, pos);
     if (begin == end) continue;
-    std::string reply;
+    std::vector<std::string> r;
+    std::string error;
     try {
-      const std::vector<std::string> r = run_chunk(begin, end, task, options, ctx);
-      reply.push_back(kResults);
-      for (std::size_t j = 0; j < r.size(); ++j) {
-        put_u64(reply, begin + j);
-        put_u64(reply, r[j].size());
-        reply += r[j];
-      }
+      r = run_chunk(begin, end, task, options, ctx);
     } catch (const std::exception& e) {
-      reply.assign(1, kError);
-      reply += *e.what() != '\0' ? e.what() : "a task failed";
+      error = *e.what() != '\0' ? e.what() : "a task failed";
     }
     ctx.flush();  // a task's messages reach rank 0 before its result
-    send_bytes(reply, 0, kTagToRoot);
+    // One message per result, then the request: a record of a few kB stays under the eager limit
+    // (4 kB on shared memory), so MPI_Send returns at once. A whole chunk in one message would go
+    // by rendezvous, and this rank would wait in MPI_Send until rank 0 finished the evaluation it
+    // is busy with: a quarter of the worker's time on bench_parallel.json.
+    if (error.empty()) {
+      for (std::size_t j = 0; j < r.size(); ++j) {
+        std::string msg(1, kResult);
+        put_u64(msg, begin + j);
+        msg += r[j];
+        send_bytes(msg, 0, kTagToRoot);
+      }
+      send_bytes(std::string(1, kRequest), 0, kTagToRoot);
+    } else {
+      send_bytes(std::string(1, kError) + error, 0, kTagToRoot);
+    }
     ++outstanding;
   }
 }
@@ -288,17 +308,17 @@ class Root final : public TaskContext {
       if (on_emit_) on_emit_(msg.substr(1));
       return;  // not a request: the sender is still running its task
     }
-    if (msg[0] == kResults) {
+    if (msg[0] == kResult) {
       std::size_t pos = 1;
-      while (pos < msg.size()) {
-        const std::uint64_t i = get_u64(msg, pos), len = get_u64(msg, pos);
-        if (len > msg.size() - pos) throw std::runtime_error("distributed_map: truncated result from rank " + std::to_string(from));
-        store(st_, static_cast<std::size_t>(i), msg.substr(pos, len), on_result_);
-        pos += len;
-      }
-    } else if (msg[0] == kError) {
+      const std::uint64_t i = get_u64(msg, pos);
+      store(st_, static_cast<std::size_t>(i), msg.substr(pos), on_result_);
+      return;  // not a request: the chunk's request follows its results
+    }
+    if (msg[0] == kError) {
       if (st_.error.empty()) st_.error = msg.substr(1);
       st_.stop = true;
+    } else if (msg[0] != kRequest) {
+      throw std::runtime_error("distributed_map: unknown message from rank " + std::to_string(from));
     }
     const std::string w = next_work(st_, options_);
     std::size_t pos = 0;
