@@ -1,8 +1,10 @@
 #include "cluster/session.h"
 
+#include <chrono>
 #include <cstdlib>
 #include <limits>
 #include <stdexcept>
+#include <thread>
 
 #ifdef SADFOR_HAVE_MPI
 #include <mpi.h>
@@ -19,6 +21,19 @@ bool launched_by_mpi() {
     if (std::getenv(var) != nullptr) return true;
   return false;
 }
+
+#ifdef SADFOR_HAVE_MPI
+// Completes a nonblocking collective with short sleeps between tests. Open MPI's blocking calls
+// busy-poll: a rank that waits (for rank 0 to finish its last evaluation, or to write the outputs
+// before MPI_Finalize) would otherwise take a whole core from the ranks that still compute.
+void wait_quietly(MPI_Request& request) {
+  for (int done = 0;;) {
+    MPI_Test(&request, &done, MPI_STATUS_IGNORE);
+    if (done) return;
+    std::this_thread::sleep_for(std::chrono::microseconds(100));
+  }
+}
+#endif
 
 }  // namespace
 
@@ -64,7 +79,13 @@ Session::Session(int* argc, char*** argv) {
 
 Session::~Session() {
 #ifdef SADFOR_HAVE_MPI
-  if (mpi_) MPI_Finalize();
+  if (!mpi_) return;
+  if (size_ > 1) {
+    MPI_Request request;
+    MPI_Ibarrier(MPI_COMM_WORLD, &request);
+    wait_quietly(request);
+  }
+  MPI_Finalize();
 #endif
 }
 
@@ -77,13 +98,16 @@ void Session::broadcast(std::string& s) const {
 #ifdef SADFOR_HAVE_MPI
   if (!mpi_ || size_ == 1) return;
   unsigned long long length = s.size();
-  MPI_Bcast(&length, 1, MPI_UNSIGNED_LONG_LONG, 0, MPI_COMM_WORLD);
+  MPI_Request request;
+  MPI_Ibcast(&length, 1, MPI_UNSIGNED_LONG_LONG, 0, MPI_COMM_WORLD, &request);
+  wait_quietly(request);
   if (!root()) s.assign(static_cast<std::size_t>(length), '\0');
   // MPI counts are int: send in pieces of at most 1 GiB.
   constexpr std::size_t kPiece = std::size_t{1} << 30;
   for (std::size_t off = 0; off < s.size(); off += kPiece) {
     const std::size_t len = std::min(kPiece, s.size() - off);
-    MPI_Bcast(s.data() + off, static_cast<int>(len), MPI_CHAR, 0, MPI_COMM_WORLD);
+    MPI_Ibcast(s.data() + off, static_cast<int>(len), MPI_CHAR, 0, MPI_COMM_WORLD, &request);
+    wait_quietly(request);
   }
 #else
   (void)s;
@@ -92,7 +116,10 @@ void Session::broadcast(std::string& s) const {
 
 void Session::barrier() const {
 #ifdef SADFOR_HAVE_MPI
-  if (mpi_) MPI_Barrier(MPI_COMM_WORLD);
+  if (!mpi_) return;
+  MPI_Request request;
+  MPI_Ibarrier(MPI_COMM_WORLD, &request);
+  wait_quietly(request);
 #endif
 }
 
