@@ -134,8 +134,10 @@ std::vector<opt::StartResult> distributed_multistart(const Session& session, con
   MapOptions mo;
   mo.evaluator.threads = s.threads;
   mo.evaluator.cancel = s.cancel;
-  mo.chunk = 1;                  // one start per request: starts are long and few
-  mo.requests_in_flight = 1;     // a start prefetched by a busy rank would wait while another is free
+  // One start per thread of the asking rank, and no chunk prefetched: starts are long and few, and
+  // a start waiting on a busy rank would leave another idle.
+  mo.chunk = static_cast<std::size_t>(opt::resolved_threads(mo.evaluator));
+  mo.requests_in_flight = 1;
   mo.results_on_every_rank = false;
   std::vector<opt::StartResult> out;
   if (session.root()) out = planned;
