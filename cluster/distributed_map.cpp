@@ -7,6 +7,7 @@
 #include <cstring>
 #include <exception>
 #include <limits>
+#include <list>
 #include <mutex>
 #include <stdexcept>
 
@@ -75,12 +76,6 @@ constexpr int kTagWork = 12;    // rank 0 -> worker: [begin, end), empty when th
 // (also a request, answered with an empty chunk); kEmit: a task's message.
 constexpr char kRequest = 0, kResult = 1, kError = 2, kEmit = 3;
 
-void send_bytes(const std::string& bytes, int dest, int tag) {
-  if (bytes.size() > static_cast<std::size_t>(std::numeric_limits<int>::max()))
-    throw std::runtime_error("distributed_map: a chunk's results exceed 2 GiB");
-  MPI_Send(bytes.data(), static_cast<int>(bytes.size()), MPI_BYTE, dest, tag, MPI_COMM_WORLD);
-}
-
 std::string recv_bytes(int source, int tag, int* from) {
   MPI_Status status;
   MPI_Probe(source, tag, MPI_COMM_WORLD, &status);
@@ -100,19 +95,57 @@ std::vector<std::string> run_chunk(std::size_t begin, std::size_t end, const Tas
   if (opt::resolved_threads(eo) == 1) {
     // One thread per rank: no arena at all. An arena per chunk wakes oneTBB's worker pool, whose
     // spinning threads then compete with this one for the rank's core.
-    for (std::size_t j = 0; j < r.size(); ++j) r[j] = task(begin + j, ctx);
+    for (std::size_t j = 0; j < r.size(); ++j) {
+      r[j] = task(begin + j, ctx);
+      ctx.poll();  // rank 0: serve the others; a worker: move its posted messages on
+    }
     return r;
   }
   opt::for_each_index(end - begin, eo, [&](std::size_t j) { r[j] = task(begin + j, ctx); });
   return r;
 }
 
+// A worker's messages to rank 0, sent without waiting (MPI_Isend) and completed later. A blocking
+// MPI_Send of even a small message waited, on shared memory, until rank 0 took it, i.e. until rank
+// 0 had finished the evaluation it was busy with: half of a worker's time on bench_parallel.json.
+// Messages arrive in the order they were posted (MPI's non-overtaking rule).
+class Outbox {
+ public:
+  void post(std::string bytes, int dest = 0, int tag = kTagToRoot) {
+    if (bytes.size() > static_cast<std::size_t>(std::numeric_limits<int>::max()))
+      throw std::runtime_error("distributed_map: a message exceeds 2 GiB");
+    pending_.emplace_back();
+    Pending& p = pending_.back();
+    p.bytes = std::move(bytes);
+    MPI_Isend(p.bytes.data(), static_cast<int>(p.bytes.size()), MPI_BYTE, dest, tag, MPI_COMM_WORLD, &p.request);
+  }
+  /// Completes what has gone (and lets MPI push what has not).
+  void progress() {
+    for (auto it = pending_.begin(); it != pending_.end();) {
+      int done = 0;
+      MPI_Test(&it->request, &done, MPI_STATUS_IGNORE);
+      it = done ? pending_.erase(it) : std::next(it);
+    }
+  }
+  /// Waits, without spinning a core, until every message has gone.
+  void drain() {
+    for (progress(); !pending_.empty(); progress()) std::this_thread::sleep_for(std::chrono::microseconds(50));
+  }
+
+ private:
+  struct Pending {
+    std::string bytes;  // the buffer must live until the send completes: a list node never moves
+    MPI_Request request = MPI_REQUEST_NULL;
+  };
+  std::list<Pending> pending_;
+};
+
 // A worker's task messages. MPI is called from the main thread only (MPI_THREAD_FUNNELED): a
-// message emitted there is sent at once, one emitted on another arena thread waits in a queue that
-// the main thread empties at its next emit and before the chunk's results leave.
+// message emitted there is posted at once, one emitted on another arena thread waits in a queue that
+// the main thread empties at its next emit or poll and before the chunk's results leave.
 class WorkerContext final : public TaskContext {
  public:
-  WorkerContext() : main_(std::this_thread::get_id()) {}
+  explicit WorkerContext(Outbox& outbox) : outbox_(outbox), main_(std::this_thread::get_id()) {}
   void emit(std::string bytes) override {
     bytes.insert(bytes.begin(), kEmit);
     if (std::this_thread::get_id() != main_) {
@@ -121,10 +154,12 @@ class WorkerContext final : public TaskContext {
       return;
     }
     flush();
-    send_bytes(bytes, 0, kTagToRoot);
+    outbox_.post(std::move(bytes));
   }
   void poll() override {
-    if (std::this_thread::get_id() == main_) flush();
+    if (std::this_thread::get_id() != main_) return;
+    flush();
+    outbox_.progress();
   }
   void flush() {
     std::vector<std::string> q;
@@ -132,10 +167,11 @@ class WorkerContext final : public TaskContext {
       std::lock_guard<std::mutex> lk(mutex_);
       q.swap(queue_);
     }
-    for (const std::string& m : q) send_bytes(m, 0, kTagToRoot);
+    for (std::string& m : q) outbox_.post(std::move(m));
   }
 
  private:
+  Outbox& outbox_;
   std::thread::id main_;
   std::mutex mutex_;
   std::vector<std::string> queue_;
@@ -143,8 +179,9 @@ class WorkerContext final : public TaskContext {
 
 // The next chunk from rank 0. Polled with short sleeps rather than a blocking receive, which Open
 // MPI busy-polls: a rank that ran dry then leaves its core to whatever else runs there.
-std::string wait_for_work() {
+std::string wait_for_work(Outbox& outbox) {
   for (int flag = 0;;) {
+    outbox.progress();
     MPI_Iprobe(0, kTagWork, MPI_COMM_WORLD, &flag, MPI_STATUS_IGNORE);
     if (flag) return recv_bytes(0, kTagWork, nullptr);
     std::this_thread::sleep_for(std::chrono::microseconds(50));
@@ -152,14 +189,15 @@ std::string wait_for_work() {
 }
 
 void worker(const Task& task, const MapOptions& options) {
-  WorkerContext ctx;
+  Outbox outbox;
+  WorkerContext ctx(outbox);
   int outstanding = 0;
   for (int k = 0; k < std::max(1, options.requests_in_flight); ++k) {
-    send_bytes(std::string(1, kRequest), 0, kTagToRoot);
+    outbox.post(std::string(1, kRequest));
     ++outstanding;
   }
   while (outstanding > 0) {
-    const std::string work = wait_for_work();
+    const std::string work = wait_for_work(outbox);
     --outstanding;
     std::size_t pos = 0;
     const std::uint64_t begin = get_u64(work, pos), end = get_u64(work, pos);
@@ -172,23 +210,22 @@ void worker(const Task& task, const MapOptions& options) {
       error = *e.what() != '\0' ? e.what() : "a task failed";
     }
     ctx.flush();  // a task's messages reach rank 0 before its result
-    // One message per result, then the request: a record of a few kB stays under the eager limit
-    // (4 kB on shared memory), so MPI_Send returns at once. A whole chunk in one message would go
-    // by rendezvous, and this rank would wait in MPI_Send until rank 0 finished the evaluation it
-    // is busy with: a quarter of the worker's time on bench_parallel.json.
+    // One message per result, then the request, all posted without waiting for rank 0.
     if (error.empty()) {
       for (std::size_t j = 0; j < r.size(); ++j) {
         std::string msg(1, kResult);
         put_u64(msg, begin + j);
         msg += r[j];
-        send_bytes(msg, 0, kTagToRoot);
+        outbox.post(std::move(msg));
       }
-      send_bytes(std::string(1, kRequest), 0, kTagToRoot);
+      outbox.post(std::string(1, kRequest));
     } else {
-      send_bytes(std::string(1, kError) + error, 0, kTagToRoot);
+      outbox.post(std::string(1, kError) + error);
     }
+    outbox.progress();
     ++outstanding;
   }
+  outbox.drain();
 }
 
 struct RootState {
@@ -274,6 +311,7 @@ class Root final : public TaskContext {
       // blocking calls busy-poll), so that an oversubscribed node keeps its cores for the workers.
       int flag = 0;
       for (;;) {
+        outbox_.progress();
         MPI_Iprobe(MPI_ANY_SOURCE, kTagToRoot, MPI_COMM_WORLD, &flag, MPI_STATUS_IGNORE);
         if (flag) break;
         std::this_thread::sleep_for(std::chrono::microseconds(200));
@@ -282,6 +320,7 @@ class Root final : public TaskContext {
       const std::string msg = recv_bytes(MPI_ANY_SOURCE, kTagToRoot, &from);
       handle(msg, from);
     }
+    outbox_.drain();
     if (st_.out.ran < n) st_.out.cancelled = true;
     error = st_.error;
     return std::move(st_.out);
@@ -291,6 +330,7 @@ class Root final : public TaskContext {
   // Answers every message that is waiting, so no other rank idles while rank 0 computes.
   void serve_waiting() {
     serving_ = true;
+    outbox_.progress();
     for (;;) {
       int flag = 0;
       MPI_Iprobe(MPI_ANY_SOURCE, kTagToRoot, MPI_COMM_WORLD, &flag, MPI_STATUS_IGNORE);
@@ -323,7 +363,7 @@ class Root final : public TaskContext {
     const std::string w = next_work(st_, options_);
     std::size_t pos = 0;
     const std::uint64_t b = get_u64(w, pos), e = get_u64(w, pos);
-    send_bytes(w, from, kTagWork);
+    outbox_.post(w, from, kTagWork);  // without waiting for that rank, which may be computing
     if (b == e && ++empties_[static_cast<std::size_t>(from)] == requests_) ++finished_;
   }
 
@@ -338,6 +378,7 @@ class Root final : public TaskContext {
   std::vector<int> empties_;
   int requests_ = 2, finished_ = 0;
   bool serving_ = false;
+  Outbox outbox_;
 };
 
 #endif  // SADFOR_HAVE_MPI

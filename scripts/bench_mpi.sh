@@ -37,13 +37,17 @@ run_config() {  # run_config K OUT: prints "WALL EVAL" of configuration K
   eval=$(printf '%s\n' "$text" | sed -n 's/.*; \([0-9.]*\) s on [0-9]* thread(s).*/\1/p' | head -1)
   echo "$(echo "$t1 - $t0" | bc -l) ${eval:-0}"
 }
-declare -A wall evalt
+declare -A wall evalt rounds
 uptime
 for r in $(seq 1 "$repeats"); do
   for k in 0 1 2 3 4; do
     read -r w e < <(run_config "$k" "$work/out$k")
     wall[$k]+="$w "
     evalt[$k]+="$e "
+    [ "$k" -eq 0 ] && { w0=$w; e0=$e; }
+    # The ratio within one round, whose runs follow each other closely: robust to a load that
+    # changes over the whole benchmark.
+    rounds[$k]+="$(echo "$w / $w0" | bc -l) $(echo "$e / $e0" | bc -l);"
   done
 done
 uptime
@@ -57,8 +61,10 @@ for k in 0 1 2 3 4; do
   if [ "$k" -eq 4 ]; then
     printf '  %-38s %6.2f s               (%s)\n' "${names[$k]}" "$mw" "${wall[$k]}"
   else
-    printf '  %-38s %6.2f s | %5.2f s   ratio %.3f | %.3f   (%s| %s)\n' "${names[$k]}" "$mw" "$me" "$(echo "$mw / $base" | bc -l)" \
-      "$(echo "$me / $base_e" | bc -l)" "${wall[$k]}" "${evalt[$k]}"
+    rw=$(printf '%s' "${rounds[$k]}" | tr ';' '\n' | awk 'NF {print $1}' | median)
+    re=$(printf '%s' "${rounds[$k]}" | tr ';' '\n' | awk 'NF {print $2}' | median)
+    printf '  %-38s %6.2f s | %5.2f s   ratio of medians %.3f | %.3f, median ratio per round %.3f | %.3f   (%s| %s)\n' "${names[$k]}" \
+      "$mw" "$me" "$(echo "$mw / $base" | bc -l)" "$(echo "$me / $base_e" | bc -l)" "$rw" "$re" "${wall[$k]}" "${evalt[$k]}"
   fi
 done
 printf '  time per evaluation on one thread: %.3f ms\n' "$(echo "2000 * $base_e / $n" | bc -l)"
