@@ -111,6 +111,11 @@ std::vector<std::string> run_chunk(std::size_t begin, std::size_t end, const Tas
 // Messages arrive in the order they were posted (MPI's non-overtaking rule).
 class Outbox {
  public:
+  Outbox() = default;
+  Outbox(const Outbox&) = delete;
+  Outbox& operator=(const Outbox&) = delete;
+  /// Also on an error path: MPI may still read a buffer until its send completes.
+  ~Outbox() { drain(); }
   void post(std::string bytes, int dest = 0, int tag = kTagToRoot) {
     if (bytes.size() > static_cast<std::size_t>(std::numeric_limits<int>::max()))
       throw std::runtime_error("distributed_map: a message exceeds 2 GiB");

@@ -7,9 +7,9 @@
 //
 // Scheduling: rank 0 hands out chunks of indices on request and computes chunks of its own between
 // requests; each other rank keeps two requests outstanding, so its next chunk is already there when
-// it finishes one. A slow design delays only the rank that has it. A worker sends each result as a
-// message of its own and then its request, so that a result of a few kB goes eagerly and the worker
-// never waits for rank 0 to finish its own evaluation before it can go on.
+// it finishes one. A slow design delays only the rank that has it. Every message goes by MPI_Isend
+// and completes between evaluations: no rank waits for another to finish the evaluation it is
+// busy with before it can go on.
 #pragma once
 
 #include <cstddef>
