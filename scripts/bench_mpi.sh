@@ -4,7 +4,8 @@
 # mpi_yield_when_idle=1), interleaved REPEATS times (default 5) so that every configuration sees
 # the same machine load. For each: the median wall time and the median evaluation phase (the
 # "X s on N thread(s)" the study prints: planning, start-up and writing excluded), and mpirun's own
-# start-up (2 ranks of `sadfor --version`). Then the scheduler's own cost per evaluation (empty
+# start-up (2 ranks of `sadfor --version`), and 1 rank x 2 threads under mpirun (the same start-up as
+# the 2-rank runs, so their ratio to it is the distribution's cost alone). Then the scheduler's own cost per evaluation (empty
 # tasks) and rank 0's serial cost per evaluation (log records appended).
 # Usage: scripts/bench_mpi.sh [STUDY] [REPEATS]
 set -euo pipefail
@@ -20,7 +21,7 @@ work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
 median() { sort -g | awk '{a[NR]=$1} END {print (NR % 2) ? a[(NR+1)/2] : (a[NR/2] + a[NR/2+1]) / 2}'; }
 
-names=("1 process x 2 threads" "2 ranks x 1 thread, bound" "2 ranks x 1 thread, --bind-to none" "  the same, mpi_yield_when_idle=1" "mpirun start-up (sadfor --version)")
+names=("1 process x 2 threads" "2 ranks x 1 thread, bound" "2 ranks x 1 thread, --bind-to none" "  the same, mpi_yield_when_idle=1" "mpirun start-up (sadfor --version)" "1 rank x 2 threads (mpirun -n 1)")
 run_config() {  # run_config K OUT: prints "WALL EVAL" of configuration K
   local k="$1" out="$2" t0 t1 text
   rm -rf "$out"
@@ -31,6 +32,7 @@ run_config() {  # run_config K OUT: prints "WALL EVAL" of configuration K
     2) text=$(mpirun -n 2 --oversubscribe --bind-to none "$sadfor" study "$study" --out "$out" --threads 1 --quiet) ;;
     3) text=$(OMPI_MCA_mpi_yield_when_idle=1 mpirun -n 2 --oversubscribe --bind-to none "$sadfor" study "$study" --out "$out" --threads 1 --quiet) ;;
     4) text=$(mpirun -n 2 --oversubscribe --bind-to none "$sadfor" --version) ;;
+    5) text=$(mpirun -n 1 --oversubscribe --bind-to none "$sadfor" study "$study" --out "$out" --threads 2 --quiet) ;;
   esac
   t1=$(date +%s.%N)
   local eval
@@ -40,7 +42,7 @@ run_config() {  # run_config K OUT: prints "WALL EVAL" of configuration K
 declare -A wall evalt rounds
 uptime
 for r in $(seq 1 "$repeats"); do
-  for k in 0 1 2 3 4; do
+  for k in 0 1 2 3 4 5; do
     read -r w e < <(run_config "$k" "$work/out$k")
     wall[$k]+="$w "
     evalt[$k]+="$e "
@@ -55,7 +57,7 @@ n=$(grep -c . "$work/out0/evaluations.log")
 printf '%s: %d evaluations, medians of %d interleaved runs (wall | evaluation phase)\n' "$(basename "$study")" "$n" "$repeats"
 base=$(printf '%s\n' ${wall[0]} | median)
 base_e=$(printf '%s\n' ${evalt[0]} | median)
-for k in 0 1 2 3 4; do
+for k in 0 1 2 3 4 5; do
   mw=$(printf '%s\n' ${wall[$k]} | median)
   me=$(printf '%s\n' ${evalt[$k]} | median)
   if [ "$k" -eq 4 ]; then
