@@ -510,11 +510,12 @@ std::vector<std::size_t> all_cases(const UqOptions& o) {
 }
 
 /// Limit state of one evaluation for an event (docs/uq.md): below_min g = s/d - min (1 + margin),
-/// -inf for a run that is not armed (a definite failure); above_max g = max - s/d, +inf for a run
-/// that is not armed (it is counted below the minimum, never above the maximum).
+/// -inf for a run that is not armed (a definite failure); above_max g = max - s/d, and for a run
+/// that is not armed the largest finite double (it is counted below the minimum, never above the
+/// maximum; subset simulation takes -inf as certain failure but no +inf).
 double limit_state(const UqEvaluation& e, const UqOptions& o, const std::string& event) {
   const bool below = event == "below_min";
-  if (!e.armed()) return below ? -std::numeric_limits<double>::infinity() : std::numeric_limits<double>::infinity();
+  if (!e.armed()) return below ? -std::numeric_limits<double>::infinity() : std::numeric_limits<double>::max();
   const double s_cal = e.result.safety_distance_m * 1000.0 / o.cases[e.case_index].caliber_mm;
   return below ? s_cal - o.requirement.threshold_calibers() : *o.requirement.max_calibers - s_cal;
 }

@@ -157,6 +157,25 @@ TEST_CASE("uq: a stalled run and an invalid sampled input are failures below the
   CHECK(csv.find(",stalled,0,") == std::string::npos);
 }
 
+TEST_CASE("uq: subset simulation of both tails with runs that do not arm") {
+  Scratch s("uq_subset_failures");
+  json d = small_uq();
+  // mu up to 0.6 stalls some runs: below the minimum they are certain failures, above the maximum
+  // never (an adversarial review found this aborting on the upper tail's limit state).
+  d["inputs"][1] = json::parse(R"({"key": "model.mu", "distribution": "uniform", "lower": 0.3, "upper": 0.6})");
+  d["requirement"]["max_calibers"] = 1500;
+  d["method"] = json::parse(R"({"name": "subset", "samples_per_level": 10, "p0": 0.2, "max_levels": 2, "seed": 5})");
+  const Run r = run_uq(s, d, "o");
+  INFO(r.out << r.err);
+  REQUIRE(r.status == 0);
+  const json j = summary_of(s, "o");
+  const json& c = j.at("cases")[0];
+  REQUIRE(c.at("statuses").value("stalled", 0) > 0);
+  check_probability(c.at("probabilities").at("below_min"));
+  check_probability(c.at("probabilities").at("above_max"));
+  CHECK(c.at("probabilities").at("below_min").at("estimate").get<double>() > 0);
+}
+
 TEST_CASE("uq: subset simulation reports its c.o.v. and evaluations") {
   Scratch s("uq_subset");
   json d = small_uq();
