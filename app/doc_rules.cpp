@@ -25,9 +25,11 @@ double finite_number(const nlohmann::json& j, const std::string& where) {
 }
 
 void only_keys(const nlohmann::json& j, const std::string& where, const std::set<std::string>& keys) {
-  if (!j.is_object()) reject(where, j, "must be an object");
+  // "FILE:" is a document's top level: its keys read "FILE: key", nested ones "FILE: a.key".
+  const bool top = !where.empty() && where.back() == ':';
+  if (!j.is_object()) reject(top ? where.substr(0, where.size() - 1) : where, j, "must be an object");
   for (const auto& [k, v] : j.items())
-    if (!keys.count(k)) reject(where + "." + k, v, "unknown key");
+    if (!keys.count(k)) reject(top ? where + " " + k : where + "." + k, v, "unknown key");
 }
 
 void overlay(nlohmann::json& dst, const nlohmann::json& src) {

@@ -14,7 +14,8 @@ namespace sadfor::app {
 const nlohmann::json& required(const nlohmann::json& j, const std::string& key, const std::string& where);
 /// A finite JSON number.
 double finite_number(const nlohmann::json& j, const std::string& where);
-/// j is an object with no key outside `keys`.
+/// j is an object with no key outside `keys`; an unknown key is named where.key, or "FILE: key"
+/// when where is a document's top level "FILE:".
 void only_keys(const nlohmann::json& j, const std::string& where, const std::set<std::string>& keys);
 
 /// Writes src over dst: objects merge key by key (recursively); any other value replaces what dst

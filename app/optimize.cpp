@@ -100,7 +100,7 @@ OptimizeFile load_optimize_file(const std::string& path) {
   if (d.is_object() && !d.contains("mode") && !d.contains("bounds") && (d.contains("variables") || d.contains("rows") ||
                                                                        d.contains("rows_from") || d.contains("sampling")))
     reject(path, "study file", "is a study file (it has variables/rows/sampling and no mode or bounds): run it with `sadfor study " + path + " --out DIR`");
-  only_keys(d, path, {"name", "title", "note", "mode", "base", "variants", "caliber_mm", "cases", "restitution", "bounds",
+  only_keys(d, W, {"name", "title", "note", "mode", "base", "variants", "caliber_mm", "cases", "restitution", "bounds",
                       "requirement", "optimizer", "pareto", "inputs", "correlation"});
   const json& name = required(d, "name", W);
   if (!name.is_string() || name.get<std::string>().empty()) reject(W + " name", name, "must be a non-empty string");

@@ -73,6 +73,9 @@ TEST_CASE("optimize: bad optimize files exit 2 naming the key path") {
   d = example_76mm();
   d["optimizer"]["xtol_rel"] = -1e-9;
   rejected(d, "optimizer.xtol_rel: value -1e-09");
+  d = example_76mm();
+  d["bogus"] = 1;
+  rejected(d, "bad.json: bogus: value 1: unknown key");
 }
 
 TEST_CASE("optimize: the 76 mm example's best design re-simulates inside its constraints, on 1 and 2 threads alike") {
