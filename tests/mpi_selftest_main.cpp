@@ -3,6 +3,7 @@
 // rank 0 only, and turn a task's exception on any rank into the same error on every rank.
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <mutex>
 #include <optional>
@@ -154,7 +155,7 @@ int main(int argc, char** argv) {
   // Multistart over the ranks: every start's result equals opt::multistart's in one process.
   {
     const auto f = [](const std::vector<double>& x) {
-      work(static_cast<std::size_t>(1000 * x[0]) % 17);  // uneven cost
+      work(static_cast<std::size_t>(std::abs(1000 * x[0])) % 17);  // uneven cost (x[0] may be negative)
       return sadfor::opt::Evaluation{(x[0] - 0.3) * (x[0] - 0.3) + (x[1] + 0.2) * (x[1] + 0.2) + 0.1 * x[0] * x[1], {x[0] + x[1] - 0.5}};
     };
     const std::vector<sadfor::opt::BoxProblem> problems = {{f, 1, {-1, -1}, {1, 1}}, {f, 1, {-0.5, -2}, {2, 0.5}}};
