@@ -647,35 +647,20 @@ int run_optimize_command(const std::string& file, const std::string& out_dir, co
                      (rbdo ? f.doc.at("requirement").at("probability").dump() : json(f.mode).dump()) + ": " +
                      (rbdo ? "a reliability-based optimization" : "a Pareto study") + " runs in one process, not under MPI (" +
                      session.describe() + "): start it without mpirun");
-  // Rank 0 alone locks and claims the directory; the other ranks learn its verdict, so that a
-  // refused --out stops every rank with the same message.
   std::optional<OutputDirectoryLock> lock;
-  std::string verdict;
-  if (session.root()) {
-    try {
-      try {
-        lock.emplace(out_dir);
-      } catch (const OutputError& e) {
-        throw InputError("--out: value " + json(out_dir).dump() + ": " + e.what());
-      }
-      const std::vector<std::string> files =
-          f.mode == "pareto"
-              ? std::vector<std::string>{"pareto.json", "pareto.csv", "pareto.md", "pareto_samples.dat", "pareto_front.dat",
-                                         "pareto_outside.dat", "pareto.png", "pareto.svg", "pareto.png.gp", "pareto.svg.gp", "pareto.png.gp.err",
-                                         "pareto.svg.gp.err", "pareto_nsga2.json", "pareto_nsga2.csv", "pareto_nsga2.md",
-                                         "pareto_nsga2_samples.dat", "pareto_nsga2_front.dat", "pareto_nsga2_outside.dat", "pareto_nsga2.png",
-                                         "pareto_nsga2.svg", "pareto_epsilon.json", "pareto_epsilon.csv", "pareto_epsilon.md",
-                                         "pareto_epsilon_samples.dat", "pareto_epsilon_front.dat", "pareto_epsilon_outside.dat", "pareto_epsilon.png",
-                                         "pareto_epsilon.svg", "evaluations.log"}
-              : std::vector<std::string>{"best.json", "best.input.json", "history.csv", "evaluations.log"};
-      claim_output_directory(out_dir, f.mode == "pareto" ? "Pareto study" : "optimization", f.name, files);
-      refuse_to_truncate_log(out_dir, opt.resume, opt.restart);
-    } catch (const InputError& e) {
-      verdict = e.what();
-    }
-  }
-  session.broadcast(verdict);
-  if (!verdict.empty()) throw InputError(verdict);
+  claim_on_writer(&session, out_dir, opt.resume, opt.restart, lock, [&] {
+    const std::vector<std::string> files =
+        f.mode == "pareto"
+            ? std::vector<std::string>{"pareto.json", "pareto.csv", "pareto.md", "pareto_samples.dat", "pareto_front.dat",
+                                       "pareto_outside.dat", "pareto.png", "pareto.svg", "pareto.png.gp", "pareto.svg.gp", "pareto.png.gp.err",
+                                       "pareto.svg.gp.err", "pareto_nsga2.json", "pareto_nsga2.csv", "pareto_nsga2.md",
+                                       "pareto_nsga2_samples.dat", "pareto_nsga2_front.dat", "pareto_nsga2_outside.dat", "pareto_nsga2.png",
+                                       "pareto_nsga2.svg", "pareto_epsilon.json", "pareto_epsilon.csv", "pareto_epsilon.md",
+                                       "pareto_epsilon_samples.dat", "pareto_epsilon_front.dat", "pareto_epsilon_outside.dat", "pareto_epsilon.png",
+                                       "pareto_epsilon.svg", "evaluations.log"}
+            : std::vector<std::string>{"best.json", "best.input.json", "history.csv", "evaluations.log"};
+    claim_output_directory(out_dir, f.mode == "pareto" ? "Pareto study" : "optimization", f.name, files);
+  });
   // An NLopt run polls the interrupt only when it evaluates a point; should it be stuck inside the
   // algorithm, the first Ctrl-C still ends the command after a grace period (only the append-only
   // log is written before the optimization ends, so there is nothing to leave half done).

@@ -580,6 +580,26 @@ void refuse_to_truncate_log(const std::string& out_dir, bool resume, bool restar
                    " holds the evaluations of an earlier run: pass --resume to reuse them or --restart to discard them");
 }
 
+void claim_on_writer(const cluster::Session* session, const std::string& out_dir, bool resume, bool restart,
+                     std::optional<OutputDirectoryLock>& lock, const std::function<void()>& claim) {
+  std::string verdict;
+  if (session == nullptr || session->root()) {
+    try {
+      try {
+        lock.emplace(out_dir);
+      } catch (const OutputError& e) {
+        throw InputError("--out: value " + nlohmann::json(out_dir).dump() + ": " + e.what());
+      }
+      claim();
+      refuse_to_truncate_log(out_dir, resume, restart);
+    } catch (const InputError& e) {
+      verdict = e.what();
+    }
+  }
+  if (session != nullptr) session->broadcast(verdict);
+  if (!verdict.empty()) throw InputError(verdict);
+}
+
 int run_study_command(const std::string& file, const std::string& out_dir, const StudyRunOptions& opt) {
   // Before anything is created: a flag conflict is bad usage, not a reason to make --out.
   if (opt.resume && opt.restart) throw InputError("--restart: value true: give --resume or --restart, not both");
@@ -587,26 +607,11 @@ int run_study_command(const std::string& file, const std::string& out_dir, const
   const StudyPlan plan = load_study_plan(file, opt.progress && writer);
   if (out_dir.empty()) throw InputError("--out: value \"\": required (the output directory)");
   std::optional<OutputDirectoryLock> lock;
-  // Rank 0 alone locks and claims the directory; the other ranks learn its verdict, so that a
-  // refused --out stops every rank with the same message.
-  std::string verdict;
-  if (writer) {
-    try {
-      try {
-        lock.emplace(out_dir);
-      } catch (const OutputError& e) {
-        throw InputError("--out: value " + nlohmann::json(out_dir).dump() + ": " + e.what());
-      }
-      std::vector<std::string> files = {"evaluations.csv", "evaluations.log", "study.resolved.json"};
-      for (const std::string& f : study_output_names(plan)) files.push_back(f);
-      claim_output_directory(out_dir, "study", plan.name, files);
-      refuse_to_truncate_log(out_dir, opt.resume, opt.restart);
-    } catch (const InputError& e) {
-      verdict = e.what();
-    }
-  }
-  if (opt.session != nullptr) opt.session->broadcast(verdict);
-  if (!verdict.empty()) throw InputError(verdict);
+  claim_on_writer(opt.session, out_dir, opt.resume, opt.restart, lock, [&] {
+    std::vector<std::string> files = {"evaluations.csv", "evaluations.log", "study.resolved.json"};
+    for (const std::string& f : study_output_names(plan)) files.push_back(f);
+    claim_output_directory(out_dir, "study", plan.name, files);
+  });
   StudyRun run;
   try {
     run = evaluate_study(plan, out_dir, opt);

@@ -6,12 +6,14 @@
 
 #include <atomic>
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
+#include "app/safe_output.h"
 #include "cluster/session.h"
 #include "core/simulator.h"
 
@@ -111,6 +113,13 @@ void claim_output_directory(const std::string& out_dir, const std::string& kind,
 /// restart is set, so that a rerun never silently discards an earlier run; with restart the log is
 /// removed.
 void refuse_to_truncate_log(const std::string& out_dir, bool resume, bool restart);
+
+/// The start of every logged command (study, optimize, uq): the writing process (rank 0 under MPI,
+/// or the one process; session may be null) locks out_dir into lock, runs claim (the command's own
+/// checks of the directory, throwing InputError) and then refuse_to_truncate_log. Every rank gets
+/// the writer's verdict, so a refused --out stops every rank with the same single InputError.
+void claim_on_writer(const cluster::Session* session, const std::string& out_dir, bool resume, bool restart,
+                     std::optional<OutputDirectoryLock>& lock, const std::function<void()>& claim);
 
 /// `sadfor study FILE --out DIR`: locks DIR (OutputDirectoryLock), claims it, evaluates, then writes evaluations.csv, study.resolved.json, the
 /// layout's table (.md, .csv) and the figure (.csv, .png, .svg) when the study declares one.

@@ -634,38 +634,22 @@ int run_uq_command(const std::string& file, const std::string& out_dir, const Uq
   if (out_dir.empty()) throw InputError("--out: value \"\": required (the output directory)");
   const std::string where = "--out: value " + json(out_dir).dump() + ": ";
   const bool writer = opt.session == nullptr || opt.session->root();
-  // Rank 0 alone locks and claims the directory; the other ranks learn its verdict, so that a
-  // refused --out stops every rank with the same message.
   std::optional<OutputDirectoryLock> lock;
-  std::string verdict;
-  if (writer) {
-    try {
+  claim_on_writer(opt.session, out_dir, opt.resume, opt.restart, lock, [&] {
+    // A summary.json names the uq study that wrote it: another one needs a directory of its own.
+    if (std::filesystem::exists(std::filesystem::symlink_status(path_in(out_dir, "summary.json")))) {
+      std::string previous = "(unreadable summary.json)";
       try {
-        lock.emplace(out_dir);
-      } catch (const OutputError& e) {
-        throw InputError(where + e.what());
+        const json s = read_input_file(path_in(out_dir, "summary.json"));
+        if (s.is_object() && s.contains("name") && s.at("name").is_string()) previous = s.at("name").get<std::string>();
+      } catch (const InputError&) {
       }
-      // A summary.json names the uq study that wrote it: another one needs a directory of its own.
-      if (std::filesystem::exists(std::filesystem::symlink_status(path_in(out_dir, "summary.json")))) {
-        std::string previous = "(unreadable summary.json)";
-        try {
-          const json s = read_input_file(path_in(out_dir, "summary.json"));
-          if (s.is_object() && s.contains("name") && s.at("name").is_string()) previous = s.at("name").get<std::string>();
-        } catch (const InputError&) {
-        }
-        if (previous != o.name)
-          throw InputError(where + "holds the outputs of the uq study " + json(previous).dump() + "; the uq study " + json(o.name).dump() +
-                           " needs a directory of its own");
-      }
-      claim_output_directory(out_dir, "uq study", o.name, uq_output_names(o));
-      // An earlier run's log is reused (--resume) or discarded (--restart), never truncated silently.
-      refuse_to_truncate_log(out_dir, opt.resume, opt.restart);
-    } catch (const InputError& e) {
-      verdict = e.what();
+      if (previous != o.name)
+        throw InputError(where + "holds the outputs of the uq study " + json(previous).dump() + "; the uq study " + json(o.name).dump() +
+                         " needs a directory of its own");
     }
-  }
-  if (opt.session != nullptr) opt.session->broadcast(verdict);
-  if (!verdict.empty()) throw InputError(verdict);
+    claim_output_directory(out_dir, "uq study", o.name, uq_output_names(o));
+  });
   UqRun run;
   try {
     run = run_uq(o, out_dir, opt);
