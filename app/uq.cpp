@@ -11,6 +11,7 @@
 
 #include "app/config_json.h"
 #include "app/doc_rules.h"
+#include "app/plausibility.h"
 #include "app/progress.h"
 #include "app/safe_output.h"
 #include "app/study.h"
@@ -168,9 +169,27 @@ void parse_input(const json& v, const std::string& w, const json& base, UqOption
   }
   if (const auto message = spec.validate()) throw InputError(w + "." + *message);
   if (integer) {
-    const bool integral = *kind == uq::DistributionKind::Discrete &&
-                          std::all_of(spec.values.begin(), spec.values.end(), [](double x) { return x == std::round(x) && std::abs(x) < 1e9; });
-    if (!integral) reject(w + ".distribution", dist, "the key " + k + " holds an integer: it takes a discrete distribution of integer values");
+    if (*kind != uq::DistributionKind::Discrete)
+      reject(w + ".distribution", dist, "the key " + k + " holds an integer: it takes a discrete distribution of integer values");
+    // A sampled value is written back as an integer, which the simulate document reads as a
+    // 32-bit int (app/config_json) and checks against the key's plausible range: a value outside
+    // either would make every point that draws it an invalid input, so it is refused here.
+    double lo = std::numeric_limits<int>::min(), hi = std::numeric_limits<int>::max();
+    std::string range = "a 32-bit int";
+    for (const PlausibleRange& r : plausible_ranges())
+      if (k == r.key) {
+        lo = std::max(lo, std::ceil(r.min));
+        hi = std::min(hi, std::floor(r.max));
+        range = "the plausible range of " + k + ", README \"Input document\"";
+      }
+    for (std::size_t i = 0; i < spec.values.size(); ++i) {
+      const double x = spec.values[i];
+      if (!(x == std::round(x) && x >= lo && x <= hi))
+        reject(w + ".values[" + std::to_string(i) + "]", v.at("values")[i],
+               "the key " + k + " holds an integer: each value must be a whole number from " + std::to_string(static_cast<long long>(lo)) + " to " +
+                   std::to_string(static_cast<long long>(hi)) + " (" +
+                   range + ")");
+    }
   }
   o.inputs.push_back({k, spec});
   o.base_values.push_back(base_value);

@@ -320,6 +320,17 @@ TEST_CASE("uq: bad uq files exit 2 naming the key path") {
   d["base"]["design"].erase("alpha_ex_deg");
   d["inputs"][0]["key"] = "design.c_mm";
   rejected(d, "inputs[0].key");
+  // An integer key takes whole values inside its plausible range; the message names the value.
+  d = small_uq();
+  d["inputs"].push_back(json::parse(R"({"key": "model.max_events", "distribution": "discrete", "values": [200000, 1000000000]})"));
+  rejected(d, "inputs[2].values[1]: value 1000000000: the key model.max_events holds an integer: each value must be a whole "
+              "number from 1 to 2000000 (the plausible range of model.max_events");
+  d["inputs"][2] = json::parse(R"({"key": "design.n_teeth", "distribution": "discrete", "values": [22, 3000000000]})");
+  rejected(d, "inputs[2].values[1]: value 3000000000: the key design.n_teeth holds an integer: each value must be a whole number from 6 to 200");
+  d["inputs"][2]["values"] = json::parse("[22, 22.5]");
+  rejected(d, "inputs[2].values[1]: value 22.5: the key design.n_teeth holds an integer");
+  d["inputs"][2] = json::parse(R"({"key": "design.n_teeth", "distribution": "uniform", "lower": 20, "upper": 24})");
+  rejected(d, "inputs[2].distribution: value \"uniform\": the key design.n_teeth holds an integer: it takes a discrete distribution");
   d = small_uq();
   d["inputs"][1]["upper"] = -1.0;
   rejected(d, "inputs[1]");
