@@ -301,6 +301,15 @@ OptimizeFile load_optimize_file(const std::string& path) {
     const json& p = required(d, "pareto", W);
     const std::string w = W + " pareto";
     only_keys(p, w, {"method", "samples", "seed", "nsga2", "epsilon", "reference_point"});
+    // Only the epsilon-constraint sweep runs NLopt, with the optimizer's algorithm and tolerances;
+    // its budget and seed are pareto.epsilon's. Anything else in optimizer would do nothing.
+    if (d.contains("optimizer")) {
+      const json& o = d.at("optimizer");
+      if (!p.contains("epsilon"))
+        reject(W + " optimizer", o, "mode \"pareto\" runs NLopt only in the pareto.epsilon sweep: give optimizer with pareto.epsilon or leave it out");
+      for (const char* k : {"starts", "max_evaluations", "seed"})
+        if (o.contains(k)) reject(W + " optimizer." + k, o.at(k), std::string("mode \"pareto\" takes it from pareto.epsilon.") + k);
+    }
     if (p.contains("epsilon")) {
       const json& g = p.at("epsilon");
       const std::string we = w + ".epsilon";
@@ -327,6 +336,19 @@ OptimizeFile load_optimize_file(const std::string& path) {
       const char* keys[3] = {"safety_margin", "max_distance_m", "peak_force_N"};
       for (int k = 0; k < 3; ++k)
         if (rp.contains(keys[k])) f.pareto_reference[k] = finite_number(rp.at(keys[k]), w + ".reference_point." + keys[k]);
+      // r must lie where a front can be: a design on it meets the requirement, so its margin is
+      // >= 0, its s_max >= s_min >= s_req and its peak force > 0; an r outside bounds no volume
+      // (or, for the margin, only volume that no design can reach), and the epsilon sweep's levels
+      // run from s_req up to r's s_max.
+      const std::string wr = w + ".reference_point.";
+      if (f.pareto_reference[0] && !(*f.pareto_reference[0] >= 0))
+        reject(wr + "safety_margin", rp.at("safety_margin"), "must be >= 0 (the margin s_min / (min_calibers d) is never negative)");
+      if (f.pareto_reference[1] && !(*f.pareto_reference[1] > proto.required_distance_m()))
+        reject(wr + "max_distance_m", rp.at("max_distance_m"),
+               "must be greater than the requirement's s_req = " + num(proto.required_distance_m()) +
+                   " m (min_calibers x caliber + margin_m): every design on the front has s_max >= s_req");
+      if (f.pareto_reference[2] && !(*f.pareto_reference[2] > 0))
+        reject(wr + "peak_force_N", rp.at("peak_force_N"), "must be > 0 (a peak contact force)");
     }
     if (p.contains("nsga2")) {
       const json& g = p.at("nsga2");

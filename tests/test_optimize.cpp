@@ -383,6 +383,43 @@ TEST_CASE("optimize: the epsilon-constraint sweep's front meets the requirement 
   CHECK(read(s.path("a/pareto_epsilon.json")) == read(s.path("b/pareto_epsilon.json")));
 }
 
+TEST_CASE("optimize: mode pareto refuses optimizer settings it would not use") {
+  Scratch s("optimize_pareto_optimizer");
+  std::ifstream in(std::string(SADFOR_SOURCE_DIR) + "/studies/pareto_76mm.json");
+  const json pareto = json::parse(in);
+  auto rejected = [&](const json& doc, const std::string& what) {
+    INFO(doc.dump());
+    check_rejected(run_sadfor(s, "optimize '" + s.write("bad.json", doc.dump()) + "' --out '" + s.path("o").string() + "'"), what);
+  };
+  json d = pareto;
+  d["optimizer"] = {{"algorithm", "GN_ISRES"}, {"max_evaluations", 200}};
+  rejected(d, "bad.json: optimizer: value {\"algorithm\":\"GN_ISRES\",\"max_evaluations\":200}: mode \"pareto\" runs NLopt only in the pareto.epsilon sweep");
+  // With the epsilon sweep the algorithm and tolerances apply, its budget and seed do not.
+  d["pareto"]["epsilon"] = {{"levels", 2}};
+  rejected(d, "bad.json: optimizer.max_evaluations: value 200: mode \"pareto\" takes it from pareto.epsilon.max_evaluations");
+  d["optimizer"] = {{"seed", 4}};
+  rejected(d, "optimizer.seed: value 4");
+  d["optimizer"] = {{"starts", 4}};
+  rejected(d, "optimizer.starts: value 4");
+}
+
+TEST_CASE("optimize: a Pareto reference point must lie where a front can be") {
+  Scratch s("optimize_pareto_reference");
+  std::ifstream in(std::string(SADFOR_SOURCE_DIR) + "/studies/pareto_76mm.json");
+  const json pareto = json::parse(in);
+  auto rejected = [&](const json& reference, const std::string& what) {
+    json d = pareto;
+    d["pareto"]["reference_point"] = reference;
+    INFO(d.dump());
+    check_rejected(run_sadfor(s, "optimize '" + s.write("bad.json", d.dump()) + "' --out '" + s.path("o").string() + "'"), what);
+  };
+  rejected({{"safety_margin", -2}}, "pareto.reference_point.safety_margin: value -2: must be >= 0");
+  rejected({{"max_distance_m", -5}}, "pareto.reference_point.max_distance_m: value -5: must be greater than the requirement's s_req = 30.4 m");
+  rejected({{"max_distance_m", 30.4}}, "pareto.reference_point.max_distance_m: value 30.4");  // 400 calibres of 76 mm
+  rejected({{"peak_force_N", 0}}, "pareto.reference_point.peak_force_N: value 0: must be > 0");
+  rejected({{"peak_force_N", -1.5}}, "pareto.reference_point.peak_force_N: value -1.5");
+}
+
 TEST_CASE("optimize: an output directory in use by another run is refused") {
   Scratch s("optimize_locked");
   fs::create_directories(s.path("o"));
