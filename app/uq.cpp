@@ -393,6 +393,12 @@ UqOptions load_uq_options(const std::string& path) {
   }
   if (o.method == UqMethod::Sensitivity && o.correlation.size() != 0)
     reject(W + ": correlation", doc.at("correlation"), "the Saltelli estimators assume independent inputs: sensitivity takes no correlation");
+  // The corners are the box of the marginals, drawn from nothing: a correlation or a seed would
+  // change nothing in them.
+  if (o.method == UqMethod::Corners && o.correlation.size() != 0)
+    reject(W + ": correlation", doc.at("correlation"), "corners span the box of each input's marginal alone: corners takes no correlation");
+  if (o.method == UqMethod::Corners && doc.at("method").contains("seed"))
+    reject(W + ": method.seed", doc.at("method").at("seed"), "corners draw no random numbers: corners takes no seed");
   if (o.method == UqMethod::Sobol || o.method == UqMethod::Sensitivity) {
     try {
       (void)uq::unit_sample(uq::SamplingMethod::Sobol, 1, o.method == UqMethod::Sobol ? d : 2 * d, 0, 0);

@@ -349,6 +349,14 @@ TEST_CASE("uq: bad uq files exit 2 naming the key path") {
   d = small_uq();
   d["method"] = json::parse(R"({"name": "sensitivity", "samples": 4, "bootstrap": 0, "seed": 1})");
   rejected(d, "method.bootstrap");  // zero resamples would report zero-width intervals
+  // Corners take neither a correlation nor a seed: neither would change a corner.
+  d = small_uq();
+  d["method"] = json::parse(R"({"name": "corners"})");
+  d["correlation"] = json::parse("[[1, 0.5], [0.5, 1]]");
+  rejected(d, "correlation: value [[1,0.5],[0.5,1]]: corners span the box of each input's marginal alone");
+  d.erase("correlation");
+  d["method"]["seed"] = 7;
+  rejected(d, "method.seed: value 7: corners draw no random numbers");
   // Conflicting flags are refused before --out is created.
   const Run both = run_uq(s, small_uq(), "flags", "--resume --restart");
   CHECK(both.status == 2);
