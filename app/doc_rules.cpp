@@ -32,6 +32,17 @@ void only_keys(const nlohmann::json& j, const std::string& where, const std::set
     if (!keys.count(k)) reject(top ? where + " " + k : where + "." + k, v, "unknown key");
 }
 
+void distinct_values(const nlohmann::json& list, const std::string& where) {
+  if (!list.is_array()) return;
+  // The list's own path without the file ("FILE: variables[0].values" -> "variables[0].values").
+  const std::string name = where.substr(where.rfind(' ') == std::string::npos ? 0 : where.rfind(' ') + 1);
+  for (std::size_t i = 1; i < list.size(); ++i)
+    for (std::size_t j = 0; j < i; ++j)
+      if (list[i] == list[j])
+        reject(where + "[" + std::to_string(i) + "]", list[i],
+               "repeats " + name + "[" + std::to_string(j) + "]: each value is listed once (a repeat would run the same designs twice)");
+}
+
 void overlay(nlohmann::json& dst, const nlohmann::json& src) {
   if (!src.is_object() || !dst.is_object()) {
     dst = src;

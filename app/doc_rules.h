@@ -18,6 +18,12 @@ double finite_number(const nlohmann::json& j, const std::string& where);
 /// when where is a document's top level "FILE:".
 void only_keys(const nlohmann::json& j, const std::string& where, const std::set<std::string>& keys);
 
+/// A list of design values (a study variable's values, an optimize file's restitution or variants)
+/// names each value once: a repeated one would run the same designs twice. The first entry equal
+/// to an earlier one is rejected at "WHERE[i]" with the index it repeats. Numbers compare by value
+/// (0.3 and 0.30, 1 and 1.0 are one value).
+void distinct_values(const nlohmann::json& list, const std::string& where);
+
 /// Writes src over dst: objects merge key by key (recursively); any other value replaces what dst
 /// held, so a type mismatch is left for the simulate-input mapping to report with its key path.
 void overlay(nlohmann::json& dst, const nlohmann::json& src);

@@ -142,10 +142,12 @@ OptimizeFile load_optimize_file(const std::string& path) {
     if (!v.is_string()) reject(W + " variants", v, "must be variant names");
     f.variants.push_back(v.get<std::string>());
   }
+  distinct_values(variants, W + " variants");
   // The restitution list crosses every case that does not set model.restitution itself; without
   // the list, base's restitution is the one value.
   json er = d.contains("restitution") ? d.at("restitution") : json::array({base["model"].value("restitution", 0.0)});
   if (!er.is_array() || er.empty()) reject(W + " restitution", er, "must be a non-empty array of e_r values, e.g. [0, 0.3]");
+  distinct_values(er, W + " restitution");
 
   opt::RobustSpec proto;
   proto.caliber_mm = caliber;

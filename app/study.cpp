@@ -92,9 +92,9 @@ std::vector<StudyVariable> parse_variables(const json& vars, const std::string& 
       if (!vals.is_array() || vals.empty()) reject(w + ".values", vals, "must be a non-empty array");
       for (const json& x : vals) {
         if (!x.is_number() && !x.is_string() && !x.is_boolean()) reject(w + ".values", x, "must be numbers, strings or booleans");
-        if (std::find(sv.values.begin(), sv.values.end(), x) != sv.values.end()) reject(w + ".values", x, "value listed twice");
         sv.values.push_back(x);
       }
+      distinct_values(vals, w + ".values");
     } else {
       sv.min = finite_number(required(v, "min", w), w + ".min");
       sv.max = finite_number(required(v, "max", w), w + ".max");

@@ -46,6 +46,16 @@ TEST_CASE("optimize: bad optimize files exit 2 naming the key path") {
   d = example_76mm();
   d["restitution"] = {0, 1.3};
   rejected(d, "restitution[1]");
+  // A repeated restitution value or variant would run every design of it twice.
+  d = example_76mm();
+  d["restitution"] = {0.3, 0, 0.3};
+  rejected(d, "bad.json: restitution[2]: value 0.3: repeats restitution[0]: each value is listed once");
+  d = example_76mm();
+  d["restitution"] = {1, 1.0};
+  rejected(d, "restitution[1]: value 1.0: repeats restitution[0]");
+  d = example_76mm();
+  d["variants"] = {"V2", "V2"};
+  rejected(d, "bad.json: variants[1]: value \"V2\": repeats variants[0]");
   d = example_76mm();
   d["cases"][0]["launch"]["caliber_mm"] = 105;
   rejected(d, "cases[0].launch.caliber_mm");

@@ -71,6 +71,12 @@ TEST_CASE("study: bad study files exit 2 naming the key path") {
   d = small_study();
   d["cases"][1]["name"] = "min";
   rejected(d, "cases[1].name");
+  // A value listed twice would run the same designs twice; numbers compare by value.
+  d = small_study();
+  d["variables"][1] = json::parse(R"({"key": "model.restitution", "values": [0.3, 0, 0.30]})");
+  rejected(d, "bad.json: variables[1].values[2]: value 0.3: repeats variables[1].values[0]");
+  d["variables"][0]["values"] = {"V1", "V2", "V1"};
+  rejected(d, "variables[0].values[2]: value \"V1\": repeats variables[0].values[0]");
   d = small_study();
   d.erase("cases");
   rejected(d, "cases");
