@@ -32,6 +32,19 @@ void only_keys(const nlohmann::json& j, const std::string& where, const std::set
     if (!keys.count(k)) reject(top ? where + " " + k : where + "." + k, v, "unknown key");
 }
 
+std::string checked_name(const nlohmann::json& name, const std::string& where) {
+  // NAME.svg.gp.err plus a temporary's suffix must fit in one file-name component (255 bytes).
+  constexpr std::size_t kMaxLength = 200;
+  const std::string s = name.is_string() ? name.get<std::string>() : std::string();
+  const bool plain = !s.empty() && s.size() <= kMaxLength &&
+                     s.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_.-") == std::string::npos &&
+                     s.find("..") == std::string::npos && s.front() != '.';
+  if (!plain)
+    reject(where, name, "must be 1 to " + std::to_string(kMaxLength) +
+                            " letters, digits, '_', '-', '.' (no '..', no leading '.'): it names output files and heads one-line reports");
+  return s;
+}
+
 void distinct_values(const nlohmann::json& list, const std::string& where) {
   if (!list.is_array()) return;
   // The list's own path without the file ("FILE: variables[0].values" -> "variables[0].values").

@@ -18,6 +18,12 @@ double finite_number(const nlohmann::json& j, const std::string& where);
 /// when where is a document's top level "FILE:".
 void only_keys(const nlohmann::json& j, const std::string& where, const std::set<std::string>& keys);
 
+/// The top-level name of a study, optimize or uq file, checked at `where` ("FILE: name"): 1 to 200
+/// letters, digits, '_', '-' and '.', with no ".." and no leading '.'. A study's name becomes its
+/// output files' names, and every name heads one-line reports, progress lines and the CSV and
+/// Markdown outputs, so none may carry a space, a separator or a control byte.
+std::string checked_name(const nlohmann::json& name, const std::string& where);
+
 /// A list of design values (a study variable's values, an optimize file's restitution or variants)
 /// names each value once: a repeated one would run the same designs twice. The first entry equal
 /// to an earlier one is rejected at "WHERE[i]" with the index it repeats. Numbers compare by value

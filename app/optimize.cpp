@@ -102,9 +102,7 @@ OptimizeFile load_optimize_file(const std::string& path) {
     reject(path, "study file", "is a study file (it has variables/rows/sampling and no mode or bounds): run it with `sadfor study " + path + " --out DIR`");
   only_keys(d, W, {"name", "title", "note", "mode", "base", "variants", "caliber_mm", "cases", "restitution", "bounds",
                       "requirement", "optimizer", "pareto", "inputs", "correlation"});
-  const json& name = required(d, "name", W);
-  if (!name.is_string() || name.get<std::string>().empty()) reject(W + " name", name, "must be a non-empty string");
-  f.name = name.get<std::string>();
+  f.name = checked_name(required(d, "name", W), W + " name");
   for (const char* k : {"title", "note", "mode"})
     if (d.contains(k) && !d.at(k).is_string()) reject(W + " " + k, d.at(k), "must be a string");
   f.title = d.value("title", f.name);

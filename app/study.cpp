@@ -35,7 +35,6 @@ using nlohmann::json;
 const std::set<std::string> kTopKeys = {"name", "title", "note", "base", "rows", "rows_from", "variables", "sampling",
                                         "cases", "layout", "paper", "figure", "requirement"};
 const std::set<std::string> kSections = {"design", "model", "launch", "train", "materials"};
-constexpr std::size_t kMaxStudyNameLength = 200;
 
 /// Writes value at a dotted path (section.field[.sub...]) of a simulate document; a path that runs
 /// through a value that is not an object is rejected at `where`.
@@ -159,16 +158,11 @@ StudyPlan load_study_plan(const std::string& path, bool progress, std::size_t ma
     rows_where = rows_path + ":";
   }
   const json& name = required(doc, "name", W + ":");
-  if (!name.is_string() || name.get<std::string>().empty()) reject(W + ": name", name, "must be a non-empty string");
-  plan.name = name.get<std::string>();
-  // The name becomes file names in --out (NAME.md, NAME.csv, ...): one plain component.
-  const bool plain = plan.name.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_.-") ==
-                         std::string::npos && plan.name.find("..") == std::string::npos && plan.name.front() != '.';
-  if (!plain || plan.name == "evaluations" || plan.name == "study.resolved")
-    reject(W + ": name", name, "must be letters, digits, '_', '-', '.' (no '..', not evaluations or study.resolved): it names the output files");
-  // NAME.svg.gp.err plus a temporary's suffix must fit in one file-name component (255 bytes).
-  if (plan.name.size() > kMaxStudyNameLength)
-    reject(W + ": name", name, "must be at most " + std::to_string(kMaxStudyNameLength) + " characters: it names the output files");
+  // The name becomes file names in --out (NAME.md, NAME.csv, ...): one plain component, and not
+  // the name of the study's own log or resolved input.
+  plan.name = checked_name(name, W + ": name");
+  if (plan.name == "evaluations" || plan.name == "study.resolved")
+    reject(W + ": name", name, "must not be evaluations or study.resolved: NAME.csv and NAME.json would overwrite the study's own files");
   for (const char* k : {"title", "note"})
     if (doc.contains(k) && !doc.at(k).is_string()) reject(W + ": " + k, doc.at(k), "must be a string");
   plan.title = doc.value("title", plan.name);

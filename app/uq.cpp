@@ -288,10 +288,7 @@ UqOptions load_uq_options(const std::string& path) {
   if (!doc.is_object()) reject(W, doc, "a uq file must be a JSON object");
   for (const auto& [k, v] : doc.items())
     if (!kTopKeys.count(k)) reject(W + ": " + k, v, "unknown key");
-  const json& name = required_top(doc, "name", W);
-  if (!name.is_string() || name.get<std::string>().empty() || name.get<std::string>().size() > 200)
-    reject(W + ": name", name, "must be a non-empty string of at most 200 characters");
-  o.name = name.get<std::string>();
+  o.name = checked_name(required_top(doc, "name", W), W + ": name");
   for (const char* k : {"title", "note"})
     if (doc.contains(k) && !doc.at(k).is_string()) reject(W + ": " + k, doc.at(k), "must be a string");
   o.title = doc.value("title", o.name);

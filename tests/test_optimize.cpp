@@ -86,6 +86,12 @@ TEST_CASE("optimize: bad optimize files exit 2 naming the key path") {
   d = example_76mm();
   d["bogus"] = 1;
   rejected(d, "bad.json: bogus: value 1: unknown key");
+  // The name heads the one-line reports: study's rule (tests/test_study), no line break or separator.
+  for (const char* name : {"a\nb", "a,b", "a b", "../up", ""}) {
+    d = example_76mm();
+    d["name"] = name;
+    rejected(d, "bad.json: name: value");
+  }
 }
 
 TEST_CASE("optimize: the 76 mm example's best design re-simulates inside its constraints, on 1 and 2 threads alike") {

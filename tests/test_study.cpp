@@ -111,7 +111,7 @@ TEST_CASE("study: bad study files exit 2 naming the key path") {
   d = small_study();
   d["variables"][1]["key"] = "design.b_mm.x";
   rejected(d, "design.b_mm.x");
-  for (const char* name : {"../escaped", "a/b", "evaluations", ""}) {
+  for (const char* name : {"../escaped", "a/b", "evaluations", "", "a\nb", "a b"}) {
     d = small_study();
     d["name"] = name;
     rejected(d, "name");

@@ -349,6 +349,11 @@ TEST_CASE("uq: bad uq files exit 2 naming the key path") {
   d = small_uq();
   d["method"] = json::parse(R"({"name": "sensitivity", "samples": 4, "bootstrap": 0, "seed": 1})");
   rejected(d, "method.bootstrap");  // zero resamples would report zero-width intervals
+  for (const char* name : {"a\nb", "a,b", "a b", "../up", ""}) {
+    d = small_uq();
+    d["name"] = name;
+    rejected(d, "name: value");
+  }
   // Corners take neither a correlation nor a seed: neither would change a corner.
   d = small_uq();
   d["method"] = json::parse(R"({"name": "corners"})");
