@@ -1,5 +1,6 @@
 #include "optimizer/nsga2.h"
 
+#include <charconv>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -63,15 +64,24 @@ struct Bfe {
 }  // namespace
 
 void check_nsga2_settings(const Nsga2Settings& s) {
-  auto bad = [](const std::string& k, double v, const std::string& rule) {
-    throw std::invalid_argument("nsga2." + k + ": value " + std::to_string(v) + ": " + rule);
+  // The value as the file gave it: an integer setting as an integer, a real one in the shortest
+  // form that reads back to the same double (as app/text_format's shortest; "%f" would show 10 as
+  // "10.000000" and 1e-7 as "0.000000").
+  auto bad = [](const std::string& k, const std::string& value, const std::string& rule) {
+    throw std::invalid_argument("nsga2." + k + ": value " + value + ": " + rule);
   };
-  if (s.population < 8 || s.population % 4 != 0 || s.population > 10000) bad("population", s.population, "must be a multiple of 4 from 8 to 10000");
-  if (s.generations < 1 || s.generations > 10000) bad("generations", s.generations, "must be an integer from 1 to 10000");
-  if (!(s.crossover >= 0 && s.crossover < 1)) bad("crossover", s.crossover, "must be in [0, 1)");
-  if (!(s.eta_c >= 1 && s.eta_c < 100)) bad("eta_c", s.eta_c, "must be in [1, 100)");
-  if (!(s.mutation >= 0 && s.mutation <= 1)) bad("mutation", s.mutation, "must be in [0, 1] (0: 1 / dimension)");
-  if (!(s.eta_m >= 1 && s.eta_m < 100)) bad("eta_m", s.eta_m, "must be in [1, 100)");
+  auto real = [](double v) {
+    char buf[32];
+    const auto res = std::to_chars(buf, buf + sizeof buf, v);
+    return std::string(buf, res.ptr);
+  };
+  if (s.population < 8 || s.population % 4 != 0 || s.population > 10000)
+    bad("population", std::to_string(s.population), "must be a multiple of 4 from 8 to 10000");
+  if (s.generations < 1 || s.generations > 10000) bad("generations", std::to_string(s.generations), "must be an integer from 1 to 10000");
+  if (!(s.crossover >= 0 && s.crossover < 1)) bad("crossover", real(s.crossover), "must be in [0, 1)");
+  if (!(s.eta_c >= 1 && s.eta_c < 100)) bad("eta_c", real(s.eta_c), "must be in [1, 100)");
+  if (!(s.mutation >= 0 && s.mutation <= 1)) bad("mutation", real(s.mutation), "must be in [0, 1] (0: 1 / dimension)");
+  if (!(s.eta_m >= 1 && s.eta_m < 100)) bad("eta_m", real(s.eta_m), "must be in [1, 100)");
 }
 
 std::size_t nsga2(const std::vector<double>& lower, const std::vector<double>& upper, std::size_t n_objectives,

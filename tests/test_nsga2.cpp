@@ -90,3 +90,27 @@ TEST_CASE("nsga2: the same seed gives the same run; constraint violators stay be
   bad.population = 10;
   CHECK_THROWS_WITH(check_nsga2_settings(bad), Catch::Contains("nsga2.population"));
 }
+
+TEST_CASE("nsga2: a bad setting is named with its value as given: integers as integers, reals in shortest form") {
+  auto message = [](const Nsga2Settings& s) {
+    try {
+      check_nsga2_settings(s);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  Nsga2Settings s;
+  s.population = 10;
+  CHECK(message(s) == "nsga2.population: value 10: must be a multiple of 4 from 8 to 10000");
+  s = Nsga2Settings{};
+  s.generations = 0;
+  CHECK(message(s) == "nsga2.generations: value 0: must be an integer from 1 to 10000");
+  s = Nsga2Settings{};
+  s.eta_c = 1e-7;
+  CHECK(message(s) == "nsga2.eta_c: value 1e-07: must be in [1, 100)");
+  s = Nsga2Settings{};
+  s.crossover = 1.5;
+  CHECK(message(s) == "nsga2.crossover: value 1.5: must be in [0, 1)");
+  CHECK(message(Nsga2Settings{}) == "accepted");
+}
