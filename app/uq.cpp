@@ -699,9 +699,8 @@ int run_uq_command(const std::string& file, const std::string& out_dir, const Uq
       std::filesystem::remove(path_in(out_dir, std::string(plot) + ext), ec);
     }
   }
-  std::printf("uq %s (%s): %zu evaluations (%zu points x %zu cases); %zu run, %zu reused from the log; %.2f s on %d thread(s)\n",
-              o.name.c_str(), to_string(o.method), run.evaluations.size(), run.points, o.cases.size(), run.ran, run.reused, run.seconds,
-              run.threads);
+  std::printf("uq %s (%s): %s; %zu run, %zu reused from the log; %.2f s on %d thread(s)\n", o.name.c_str(), to_string(o.method),
+              uq_evaluation_count(run).c_str(), run.ran, run.reused, run.seconds, run.threads);
   std::printf("%s", uq_console_summary(summary).c_str());
   std::printf("wrote");
   for (const std::string& w : written) std::printf(" %s", w.c_str());

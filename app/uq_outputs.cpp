@@ -698,6 +698,19 @@ std::vector<std::string> write_uq_outputs(const UqOptions& o, const UqRun& run, 
   return written;
 }
 
+std::string uq_evaluation_count(const UqRun& run) {
+  std::map<std::size_t, std::size_t> cases_of_point;  // point -> the cases it ran under
+  for (const UqEvaluation& e : run.evaluations) ++cases_of_point[e.point];
+  std::map<std::size_t, std::size_t> points_with;  // number of cases -> points run under that many
+  for (const auto& [point, cases] : cases_of_point) ++points_with[cases];
+  std::string s = std::to_string(run.evaluations.size()) + " evaluations (";
+  if (points_with.empty()) s += "0 points";
+  for (auto it = points_with.begin(); it != points_with.end(); ++it)
+    s += (it == points_with.begin() ? "" : " + ") + std::to_string(it->second) + " points x " + std::to_string(it->first) +
+         (it->first == 1 ? " case" : " cases");
+  return s + ")";
+}
+
 std::string uq_console_summary(const json& s) {
   std::ostringstream os;
   auto line = [&](const std::string& name, const json& b) {

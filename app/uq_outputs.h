@@ -26,6 +26,12 @@ std::string uq_samples_csv(const UqOptions& o, const UqRun& run);
 std::vector<std::string> write_uq_outputs(const UqOptions& o, const UqRun& run, const nlohmann::json& summary,
                                           const std::string& out_dir);
 
+/// The stdout line's count: "E evaluations (P points x C cases)". Subset simulation with several
+/// cases runs each case on points of its own and the worst case on points under every case, so
+/// its points are counted by how many cases each ran under: "E evaluations (P1 points x 1 case +
+/// P2 points x C cases)"; the products always add up to E.
+std::string uq_evaluation_count(const UqRun& run);
+
 /// A few lines for stdout: the probabilities of each case and of all cases.
 std::string uq_console_summary(const nlohmann::json& summary);
 

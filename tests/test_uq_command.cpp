@@ -4,6 +4,8 @@
 // own entries, and bad uq files rejected with exit 2 and one line naming the key path.
 #include <catch2/catch.hpp>
 
+#include <cstdio>
+
 #include <nlohmann/json.hpp>
 
 #include "tests/cli_support.h"
@@ -204,6 +206,7 @@ TEST_CASE("uq: several cases: per case and over all cases, a point failing in an
   REQUIRE(r.status == 0);
   const json j = summary_of(s, "o");
   CHECK(j.at("evaluations") == 16);
+  CHECK(r.out.find(": 16 evaluations (8 points x 2 cases); ") != std::string::npos);
   CHECK(j.at("cases").size() == 2);
   const json& all = j.at("all_cases").at("probabilities").at("below_min");
   CHECK(all.at("points") == 8);
@@ -219,6 +222,14 @@ TEST_CASE("uq: several cases: per case and over all cases, a point failing in an
   REQUIRE(rs.status == 0);
   const json js = summary_of(s, "subset");
   CHECK(js.at("subset_runs").size() == 3);
+  // The stdout count: the per-case runs' points ran under one case, the worst case's under both.
+  INFO(rs.out);
+  std::size_t e = 0, p1 = 0, p2 = 0;
+  REQUIRE(std::sscanf(rs.out.c_str(), "uq small (subset): %zu evaluations (%zu points x 1 case + %zu points x 2 cases);", &e, &p1, &p2) == 3);
+  CHECK(e == js.at("evaluations").get<std::size_t>());
+  CHECK(p1 + 2 * p2 == e);
+  CHECK(p1 > 0);
+  CHECK(p2 > 0);
   check_probability(js.at("all_cases").at("probabilities").at("below_min"));
 }
 
