@@ -9,6 +9,8 @@
 #include <sstream>
 #include <string>
 
+#include <fcntl.h>
+#include <sys/file.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -78,6 +80,26 @@ Run run_sadfor(const Scratch& s, const std::string& args, int hang_guard_seconds
   fs::remove(err);
   return r;
 }
+
+/// An exclusive flock on a directory, as a running sadfor holds on its --out, from construction
+/// until release() or the end of the scope.
+class HeldDirectoryLock {
+ public:
+  explicit HeldDirectoryLock(const fs::path& dir) : fd_(::open(dir.c_str(), O_RDONLY | O_DIRECTORY)) {
+    REQUIRE(fd_ >= 0);
+    REQUIRE(::flock(fd_, LOCK_EX | LOCK_NB) == 0);
+  }
+  ~HeldDirectoryLock() { release(); }
+  HeldDirectoryLock(const HeldDirectoryLock&) = delete;
+  HeldDirectoryLock& operator=(const HeldDirectoryLock&) = delete;
+  void release() {
+    if (fd_ >= 0) ::close(fd_);
+    fd_ = -1;
+  }
+
+ private:
+  int fd_;
+};
 
 /// The contract for bad input: exit 2, nothing on stdout, one stderr line that names `what`.
 void check_rejected(const Run& r, const std::string& what) {

@@ -3,10 +3,6 @@
 // depend on the thread count, and a Pareto front is mutually non-dominated.
 #include <catch2/catch.hpp>
 
-#include <fcntl.h>
-#include <sys/file.h>
-#include <unistd.h>
-
 #include <nlohmann/json.hpp>
 
 #include "tests/cli_support.h"
@@ -20,6 +16,18 @@ namespace {
 json example_76mm() {
   std::ifstream in(std::string(SADFOR_SOURCE_DIR) + "/studies/optimize_76mm.json");
   return json::parse(in);
+}
+
+json pareto_76mm() {
+  std::ifstream in(std::string(SADFOR_SOURCE_DIR) + "/studies/pareto_76mm.json");
+  return json::parse(in);
+}
+
+/// `sadfor optimize FILE --out S/OUT --quiet --threads N`, which must succeed.
+void optimize_ok(const Scratch& s, const std::string& file, const std::string& out, int threads) {
+  const Run r = run_sadfor(s, "optimize '" + file + "' --out '" + s.path(out).string() + "' --quiet --threads " + std::to_string(threads));
+  INFO(r.out << r.err);
+  REQUIRE(r.status == 0);
 }
 
 }  // namespace
@@ -255,8 +263,7 @@ TEST_CASE("optimize and study say what a file of the other command is") {
 
 TEST_CASE("optimize: a Pareto front is mutually non-dominated and lists its objectives") {
   Scratch s("optimize_pareto");
-  std::ifstream in(std::string(SADFOR_SOURCE_DIR) + "/studies/pareto_76mm.json");
-  json d = json::parse(in);
+  json d = pareto_76mm();
   d["pareto"]["samples"] = 24;
   d["pareto"].erase("nsga2");  // the sampled front alone
   d["variants"] = {"V1"};
@@ -343,16 +350,13 @@ TEST_CASE("optimize: a case may set any model key (friction, impact law, restitu
 
 TEST_CASE("optimize: NSGA-II's front sits next to the sampled one, both with their hypervolume at one reference point") {
   Scratch s("optimize_nsga2");
-  std::ifstream in(std::string(SADFOR_SOURCE_DIR) + "/studies/pareto_76mm.json");
-  json d = json::parse(in);
+  json d = pareto_76mm();
   d["pareto"]["samples"] = 24;
   d["pareto"]["nsga2"] = {{"population", 8}, {"generations", 2}, {"seed", 3}};
   d["pareto"]["reference_point"] = {{"max_distance_m", 80.0}};
   d["variants"] = {"V1"};
   const std::string f = s.write("n.json", d.dump());
-  const Run r = run_sadfor(s, "optimize '" + f + "' --out '" + s.path("a").string() + "' --quiet --threads 2");
-  INFO(r.out << r.err);
-  REQUIRE(r.status == 0);
+  optimize_ok(s, f, "a", 2);
   const json sampled = json::parse(read(s.path("a/pareto.json")));
   const json moo = json::parse(read(s.path("a/pareto_nsga2.json")));
   CHECK(moo.at("evaluated") == 24);  // population 8 x (1 + 2 generations): the sample's budget
@@ -368,8 +372,7 @@ TEST_CASE("optimize: NSGA-II's front sits next to the sampled one, both with the
     CHECK(p.at("objectives")[0].get<double>() >= 1.0);
   }
   // Independent of the thread count (every generation is one batch of the evaluator).
-  const Run one = run_sadfor(s, "optimize '" + f + "' --out '" + s.path("b").string() + "' --quiet --threads 1");
-  REQUIRE(one.status == 0);
+  optimize_ok(s, f, "b", 1);
   CHECK(read(s.path("a/pareto_nsga2.json")) == read(s.path("b/pareto_nsga2.json")));
   d["pareto"]["nsga2"]["population"] = 10;
   check_rejected(run_sadfor(s, "optimize '" + s.write("bad.json", d.dump()) + "' --out '" + s.path("c").string() + "'"),
@@ -378,31 +381,26 @@ TEST_CASE("optimize: NSGA-II's front sits next to the sampled one, both with the
 
 TEST_CASE("optimize: the epsilon-constraint sweep's front meets the requirement and reports its hypervolume") {
   Scratch s("optimize_epsilon");
-  std::ifstream in(std::string(SADFOR_SOURCE_DIR) + "/studies/pareto_76mm.json");
-  json d = json::parse(in);
+  json d = pareto_76mm();
   d["pareto"]["samples"] = 8;
   d["pareto"].erase("nsga2");
   d["pareto"]["epsilon"] = {{"levels", 3}, {"starts", 1}, {"max_evaluations", 8}};
   d["variants"] = {"V1"};
   const std::string f = s.write("e.json", d.dump());
-  const Run r = run_sadfor(s, "optimize '" + f + "' --out '" + s.path("a").string() + "' --quiet --threads 2");
-  INFO(r.out << r.err);
-  REQUIRE(r.status == 0);
+  optimize_ok(s, f, "a", 2);
   const json e = json::parse(read(s.path("a/pareto_epsilon.json")));
   CHECK(e.at("evaluations").get<int>() <= 3 * 8);
   CHECK(e.at("evaluations").get<int>() >= 3);
   CHECK(e.at("hypervolume").contains("value"));
   REQUIRE(e.at("points").size() >= 1);
   for (const json& p : e.at("points")) CHECK(p.at("feasible") == true);
-  const Run one = run_sadfor(s, "optimize '" + f + "' --out '" + s.path("b").string() + "' --quiet --threads 1");
-  REQUIRE(one.status == 0);
+  optimize_ok(s, f, "b", 1);
   CHECK(read(s.path("a/pareto_epsilon.json")) == read(s.path("b/pareto_epsilon.json")));
 }
 
 TEST_CASE("optimize: mode pareto refuses optimizer settings it would not use") {
   Scratch s("optimize_pareto_optimizer");
-  std::ifstream in(std::string(SADFOR_SOURCE_DIR) + "/studies/pareto_76mm.json");
-  const json pareto = json::parse(in);
+  const json pareto = pareto_76mm();
   auto rejected = [&](const json& doc, const std::string& what) {
     INFO(doc.dump());
     check_rejected(run_sadfor(s, "optimize '" + s.write("bad.json", doc.dump()) + "' --out '" + s.path("o").string() + "'"), what);
@@ -421,8 +419,7 @@ TEST_CASE("optimize: mode pareto refuses optimizer settings it would not use") {
 
 TEST_CASE("optimize: a Pareto reference point must lie where a front can be") {
   Scratch s("optimize_pareto_reference");
-  std::ifstream in(std::string(SADFOR_SOURCE_DIR) + "/studies/pareto_76mm.json");
-  const json pareto = json::parse(in);
+  const json pareto = pareto_76mm();
   auto rejected = [&](const json& reference, const std::string& what) {
     json d = pareto;
     d["pareto"]["reference_point"] = reference;
@@ -439,11 +436,9 @@ TEST_CASE("optimize: a Pareto reference point must lie where a front can be") {
 TEST_CASE("optimize: an output directory in use by another run is refused") {
   Scratch s("optimize_locked");
   fs::create_directories(s.path("o"));
-  const int fd = ::open(s.path("o").c_str(), O_RDONLY | O_DIRECTORY);
-  REQUIRE(fd >= 0);
-  REQUIRE(::flock(fd, LOCK_EX | LOCK_NB) == 0);
+  HeldDirectoryLock lock(s.path("o"));
   const std::string file = std::string(SADFOR_SOURCE_DIR) + "/studies/optimize_76mm.json";
   check_rejected(run_sadfor(s, "optimize '" + file + "' --out '" + s.path("o").string() + "' --quiet"), "in use by another sadfor run");
-  ::close(fd);
+  lock.release();
   CHECK_FALSE(fs::exists(s.path("o/evaluations.log")));
 }

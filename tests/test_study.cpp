@@ -5,7 +5,6 @@
 
 #include <csignal>
 #include <fcntl.h>
-#include <sys/file.h>
 #include <thread>
 
 #include <nlohmann/json.hpp>
@@ -373,12 +372,10 @@ TEST_CASE("study: two different studies cannot share an output directory") {
 TEST_CASE("study: an output directory in use by another run is refused") {
   Scratch s("study_locked");
   fs::create_directories(s.path("o"));
-  const int fd = ::open(s.path("o").c_str(), O_RDONLY | O_DIRECTORY);
-  REQUIRE(fd >= 0);
-  REQUIRE(::flock(fd, LOCK_EX | LOCK_NB) == 0);
+  HeldDirectoryLock lock(s.path("o"));
   const std::string f = study_with(s, "tiny.json", tiny_study("tiny"));
   check_rejected(run_sadfor(s, "study '" + f + "' --out '" + s.path("o").string() + "' --quiet"), "in use by another sadfor run");
-  ::close(fd);
+  lock.release();
   CHECK(run_sadfor(s, "study '" + f + "' --out '" + s.path("o").string() + "' --quiet").status == 0);
 }
 
