@@ -302,8 +302,9 @@ OptimizeFile load_optimize_file(const std::string& path) {
     const std::string w = W + " pareto";
     only_keys(p, w, {"method", "samples", "seed", "nsga2", "epsilon", "reference_point"});
     // Only the epsilon-constraint sweep runs NLopt, with the optimizer's algorithm and tolerances;
-    // its budget and seed are pareto.epsilon's. Anything else in optimizer would do nothing.
-    if (d.contains("optimizer")) {
+    // its budget and seed are pareto.epsilon's. Anything else in optimizer would do nothing. (A
+    // reliability requirement is refused in this mode by load_rbdo_options, which says why.)
+    if (d.contains("optimizer") && !req.contains("probability")) {
       const json& o = d.at("optimizer");
       if (!p.contains("epsilon"))
         reject(W + " optimizer", o, "mode \"pareto\" runs NLopt only in the pareto.epsilon sweep: give optimizer with pareto.epsilon or leave it out");
