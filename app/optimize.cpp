@@ -102,9 +102,7 @@ OptimizeFile load_optimize_file(const std::string& path) {
     reject(path, "study file", "is a study file (it has variables/rows/sampling and no mode or bounds): run it with `sadfor study " + path + " --out DIR`");
   only_keys(d, W, {"name", "title", "note", "mode", "base", "variants", "caliber_mm", "cases", "restitution", "bounds",
                       "requirement", "optimizer", "pareto", "inputs", "correlation"});
-  const json& name = required(d, "name", W);
-  if (!name.is_string() || name.get<std::string>().empty()) reject(W + " name", name, "must be a non-empty string");
-  f.name = name.get<std::string>();
+  f.name = checked_name(required(d, "name", W), W + " name");
   for (const char* k : {"title", "note", "mode"})
     if (d.contains(k) && !d.at(k).is_string()) reject(W + " " + k, d.at(k), "must be a string");
   f.title = d.value("title", f.name);
@@ -142,10 +140,12 @@ OptimizeFile load_optimize_file(const std::string& path) {
     if (!v.is_string()) reject(W + " variants", v, "must be variant names");
     f.variants.push_back(v.get<std::string>());
   }
+  distinct_values(variants, W + " variants");
   // The restitution list crosses every case that does not set model.restitution itself; without
   // the list, base's restitution is the one value.
   json er = d.contains("restitution") ? d.at("restitution") : json::array({base["model"].value("restitution", 0.0)});
   if (!er.is_array() || er.empty()) reject(W + " restitution", er, "must be a non-empty array of e_r values, e.g. [0, 0.3]");
+  distinct_values(er, W + " restitution");
 
   opt::RobustSpec proto;
   proto.caliber_mm = caliber;
@@ -301,6 +301,16 @@ OptimizeFile load_optimize_file(const std::string& path) {
     const json& p = required(d, "pareto", W);
     const std::string w = W + " pareto";
     only_keys(p, w, {"method", "samples", "seed", "nsga2", "epsilon", "reference_point"});
+    // Only the epsilon-constraint sweep runs NLopt, with the optimizer's algorithm and tolerances;
+    // its budget and seed are pareto.epsilon's. Anything else in optimizer would do nothing. (A
+    // reliability requirement is refused in this mode by load_rbdo_options, which says why.)
+    if (d.contains("optimizer") && !req.contains("probability")) {
+      const json& o = d.at("optimizer");
+      if (!p.contains("epsilon"))
+        reject(W + " optimizer", o, "mode \"pareto\" runs NLopt only in the pareto.epsilon sweep: give optimizer with pareto.epsilon or leave it out");
+      for (const char* k : {"starts", "max_evaluations", "seed"})
+        if (o.contains(k)) reject(W + " optimizer." + k, o.at(k), std::string("mode \"pareto\" takes it from pareto.epsilon.") + k);
+    }
     if (p.contains("epsilon")) {
       const json& g = p.at("epsilon");
       const std::string we = w + ".epsilon";
@@ -327,6 +337,19 @@ OptimizeFile load_optimize_file(const std::string& path) {
       const char* keys[3] = {"safety_margin", "max_distance_m", "peak_force_N"};
       for (int k = 0; k < 3; ++k)
         if (rp.contains(keys[k])) f.pareto_reference[k] = finite_number(rp.at(keys[k]), w + ".reference_point." + keys[k]);
+      // r must lie where a front can be: a design on it meets the requirement, so its margin is
+      // >= 0, its s_max >= s_min >= s_req and its peak force > 0; an r outside bounds no volume
+      // (or, for the margin, only volume that no design can reach), and the epsilon sweep's levels
+      // run from s_req up to r's s_max.
+      const std::string wr = w + ".reference_point.";
+      if (f.pareto_reference[0] && !(*f.pareto_reference[0] >= 0))
+        reject(wr + "safety_margin", rp.at("safety_margin"), "must be >= 0 (the margin s_min / (min_calibers d) is never negative)");
+      if (f.pareto_reference[1] && !(*f.pareto_reference[1] > proto.required_distance_m()))
+        reject(wr + "max_distance_m", rp.at("max_distance_m"),
+               "must be greater than the requirement's s_req = " + num(proto.required_distance_m()) +
+                   " m (min_calibers x caliber + margin_m): every design on the front has s_max >= s_req");
+      if (f.pareto_reference[2] && !(*f.pareto_reference[2] > 0))
+        reject(wr + "peak_force_N", rp.at("peak_force_N"), "must be > 0 (a peak contact force)");
     }
     if (p.contains("nsga2")) {
       const json& g = p.at("nsga2");

@@ -11,6 +11,7 @@
 
 #include "app/config_json.h"
 #include "app/doc_rules.h"
+#include "app/plausibility.h"
 #include "app/progress.h"
 #include "app/safe_output.h"
 #include "app/study.h"
@@ -168,9 +169,27 @@ void parse_input(const json& v, const std::string& w, const json& base, UqOption
   }
   if (const auto message = spec.validate()) throw InputError(w + "." + *message);
   if (integer) {
-    const bool integral = *kind == uq::DistributionKind::Discrete &&
-                          std::all_of(spec.values.begin(), spec.values.end(), [](double x) { return x == std::round(x) && std::abs(x) < 1e9; });
-    if (!integral) reject(w + ".distribution", dist, "the key " + k + " holds an integer: it takes a discrete distribution of integer values");
+    if (*kind != uq::DistributionKind::Discrete)
+      reject(w + ".distribution", dist, "the key " + k + " holds an integer: it takes a discrete distribution of integer values");
+    // A sampled value is written back as an integer, which the simulate document reads as a
+    // 32-bit int (app/config_json) and checks against the key's plausible range: a value outside
+    // either would make every point that draws it an invalid input, so it is refused here.
+    double lo = std::numeric_limits<int>::min(), hi = std::numeric_limits<int>::max();
+    std::string range = "a 32-bit int";
+    for (const PlausibleRange& r : plausible_ranges())
+      if (k == r.key) {
+        lo = std::max(lo, std::ceil(r.min));
+        hi = std::min(hi, std::floor(r.max));
+        range = "the plausible range of " + k + ", README \"Input document\"";
+      }
+    for (std::size_t i = 0; i < spec.values.size(); ++i) {
+      const double x = spec.values[i];
+      if (!(x == std::round(x) && x >= lo && x <= hi))
+        reject(w + ".values[" + std::to_string(i) + "]", v.at("values")[i],
+               "the key " + k + " holds an integer: each value must be a whole number from " + std::to_string(static_cast<long long>(lo)) + " to " +
+                   std::to_string(static_cast<long long>(hi)) + " (" +
+                   range + ")");
+    }
   }
   o.inputs.push_back({k, spec});
   o.base_values.push_back(base_value);
@@ -269,10 +288,7 @@ UqOptions load_uq_options(const std::string& path) {
   if (!doc.is_object()) reject(W, doc, "a uq file must be a JSON object");
   for (const auto& [k, v] : doc.items())
     if (!kTopKeys.count(k)) reject(W + ": " + k, v, "unknown key");
-  const json& name = required_top(doc, "name", W);
-  if (!name.is_string() || name.get<std::string>().empty() || name.get<std::string>().size() > 200)
-    reject(W + ": name", name, "must be a non-empty string of at most 200 characters");
-  o.name = name.get<std::string>();
+  o.name = checked_name(required_top(doc, "name", W), W + ": name");
   for (const char* k : {"title", "note"})
     if (doc.contains(k) && !doc.at(k).is_string()) reject(W + ": " + k, doc.at(k), "must be a string");
   o.title = doc.value("title", o.name);
@@ -374,6 +390,12 @@ UqOptions load_uq_options(const std::string& path) {
   }
   if (o.method == UqMethod::Sensitivity && o.correlation.size() != 0)
     reject(W + ": correlation", doc.at("correlation"), "the Saltelli estimators assume independent inputs: sensitivity takes no correlation");
+  // The corners are the box of the marginals, drawn from nothing: a correlation or a seed would
+  // change nothing in them.
+  if (o.method == UqMethod::Corners && o.correlation.size() != 0)
+    reject(W + ": correlation", doc.at("correlation"), "corners span the box of each input's marginal alone: corners takes no correlation");
+  if (o.method == UqMethod::Corners && doc.at("method").contains("seed"))
+    reject(W + ": method.seed", doc.at("method").at("seed"), "corners draw no random numbers: corners takes no seed");
   if (o.method == UqMethod::Sobol || o.method == UqMethod::Sensitivity) {
     try {
       (void)uq::unit_sample(uq::SamplingMethod::Sobol, 1, o.method == UqMethod::Sobol ? d : 2 * d, 0, 0);
@@ -677,9 +699,8 @@ int run_uq_command(const std::string& file, const std::string& out_dir, const Uq
       std::filesystem::remove(path_in(out_dir, std::string(plot) + ext), ec);
     }
   }
-  std::printf("uq %s (%s): %zu evaluations (%zu points x %zu cases); %zu run, %zu reused from the log; %.2f s on %d thread(s)\n",
-              o.name.c_str(), to_string(o.method), run.evaluations.size(), run.points, o.cases.size(), run.ran, run.reused, run.seconds,
-              run.threads);
+  std::printf("uq %s (%s): %s; %zu run, %zu reused from the log; %.2f s on %d thread(s)\n", o.name.c_str(), to_string(o.method),
+              uq_evaluation_count(run).c_str(), run.ran, run.reused, run.seconds, run.threads);
   std::printf("%s", uq_console_summary(summary).c_str());
   std::printf("wrote");
   for (const std::string& w : written) std::printf(" %s", w.c_str());

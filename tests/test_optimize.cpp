@@ -3,10 +3,6 @@
 // depend on the thread count, and a Pareto front is mutually non-dominated.
 #include <catch2/catch.hpp>
 
-#include <fcntl.h>
-#include <sys/file.h>
-#include <unistd.h>
-
 #include <nlohmann/json.hpp>
 
 #include "tests/cli_support.h"
@@ -20,6 +16,18 @@ namespace {
 json example_76mm() {
   std::ifstream in(std::string(SADFOR_SOURCE_DIR) + "/studies/optimize_76mm.json");
   return json::parse(in);
+}
+
+json pareto_76mm() {
+  std::ifstream in(std::string(SADFOR_SOURCE_DIR) + "/studies/pareto_76mm.json");
+  return json::parse(in);
+}
+
+/// `sadfor optimize FILE --out S/OUT --quiet --threads N`, which must succeed.
+void optimize_ok(const Scratch& s, const std::string& file, const std::string& out, int threads) {
+  const Run r = run_sadfor(s, "optimize '" + file + "' --out '" + s.path(out).string() + "' --quiet --threads " + std::to_string(threads));
+  INFO(r.out << r.err);
+  REQUIRE(r.status == 0);
 }
 
 }  // namespace
@@ -46,6 +54,16 @@ TEST_CASE("optimize: bad optimize files exit 2 naming the key path") {
   d = example_76mm();
   d["restitution"] = {0, 1.3};
   rejected(d, "restitution[1]");
+  // A repeated restitution value or variant would run every design of it twice.
+  d = example_76mm();
+  d["restitution"] = {0.3, 0, 0.3};
+  rejected(d, "bad.json: restitution[2]: value 0.3: repeats restitution[0]: each value is listed once");
+  d = example_76mm();
+  d["restitution"] = {1, 1.0};
+  rejected(d, "restitution[1]: value 1.0: repeats restitution[0]");
+  d = example_76mm();
+  d["variants"] = {"V2", "V2"};
+  rejected(d, "bad.json: variants[1]: value \"V2\": repeats variants[0]");
   d = example_76mm();
   d["cases"][0]["launch"]["caliber_mm"] = 105;
   rejected(d, "cases[0].launch.caliber_mm");
@@ -76,6 +94,12 @@ TEST_CASE("optimize: bad optimize files exit 2 naming the key path") {
   d = example_76mm();
   d["bogus"] = 1;
   rejected(d, "bad.json: bogus: value 1: unknown key");
+  // The name heads the one-line reports: study's rule (tests/test_study), no line break or separator.
+  for (const char* name : {"a\nb", "a,b", "a b", "../up", ""}) {
+    d = example_76mm();
+    d["name"] = name;
+    rejected(d, "bad.json: name: value");
+  }
 }
 
 TEST_CASE("optimize: the 76 mm example's best design re-simulates inside its constraints, on 1 and 2 threads alike") {
@@ -239,8 +263,7 @@ TEST_CASE("optimize and study say what a file of the other command is") {
 
 TEST_CASE("optimize: a Pareto front is mutually non-dominated and lists its objectives") {
   Scratch s("optimize_pareto");
-  std::ifstream in(std::string(SADFOR_SOURCE_DIR) + "/studies/pareto_76mm.json");
-  json d = json::parse(in);
+  json d = pareto_76mm();
   d["pareto"]["samples"] = 24;
   d["pareto"].erase("nsga2");  // the sampled front alone
   d["variants"] = {"V1"};
@@ -327,16 +350,13 @@ TEST_CASE("optimize: a case may set any model key (friction, impact law, restitu
 
 TEST_CASE("optimize: NSGA-II's front sits next to the sampled one, both with their hypervolume at one reference point") {
   Scratch s("optimize_nsga2");
-  std::ifstream in(std::string(SADFOR_SOURCE_DIR) + "/studies/pareto_76mm.json");
-  json d = json::parse(in);
+  json d = pareto_76mm();
   d["pareto"]["samples"] = 24;
   d["pareto"]["nsga2"] = {{"population", 8}, {"generations", 2}, {"seed", 3}};
   d["pareto"]["reference_point"] = {{"max_distance_m", 80.0}};
   d["variants"] = {"V1"};
   const std::string f = s.write("n.json", d.dump());
-  const Run r = run_sadfor(s, "optimize '" + f + "' --out '" + s.path("a").string() + "' --quiet --threads 2");
-  INFO(r.out << r.err);
-  REQUIRE(r.status == 0);
+  optimize_ok(s, f, "a", 2);
   const json sampled = json::parse(read(s.path("a/pareto.json")));
   const json moo = json::parse(read(s.path("a/pareto_nsga2.json")));
   CHECK(moo.at("evaluated") == 24);  // population 8 x (1 + 2 generations): the sample's budget
@@ -352,8 +372,7 @@ TEST_CASE("optimize: NSGA-II's front sits next to the sampled one, both with the
     CHECK(p.at("objectives")[0].get<double>() >= 1.0);
   }
   // Independent of the thread count (every generation is one batch of the evaluator).
-  const Run one = run_sadfor(s, "optimize '" + f + "' --out '" + s.path("b").string() + "' --quiet --threads 1");
-  REQUIRE(one.status == 0);
+  optimize_ok(s, f, "b", 1);
   CHECK(read(s.path("a/pareto_nsga2.json")) == read(s.path("b/pareto_nsga2.json")));
   d["pareto"]["nsga2"]["population"] = 10;
   check_rejected(run_sadfor(s, "optimize '" + s.write("bad.json", d.dump()) + "' --out '" + s.path("c").string() + "'"),
@@ -362,35 +381,64 @@ TEST_CASE("optimize: NSGA-II's front sits next to the sampled one, both with the
 
 TEST_CASE("optimize: the epsilon-constraint sweep's front meets the requirement and reports its hypervolume") {
   Scratch s("optimize_epsilon");
-  std::ifstream in(std::string(SADFOR_SOURCE_DIR) + "/studies/pareto_76mm.json");
-  json d = json::parse(in);
+  json d = pareto_76mm();
   d["pareto"]["samples"] = 8;
   d["pareto"].erase("nsga2");
   d["pareto"]["epsilon"] = {{"levels", 3}, {"starts", 1}, {"max_evaluations", 8}};
   d["variants"] = {"V1"};
   const std::string f = s.write("e.json", d.dump());
-  const Run r = run_sadfor(s, "optimize '" + f + "' --out '" + s.path("a").string() + "' --quiet --threads 2");
-  INFO(r.out << r.err);
-  REQUIRE(r.status == 0);
+  optimize_ok(s, f, "a", 2);
   const json e = json::parse(read(s.path("a/pareto_epsilon.json")));
   CHECK(e.at("evaluations").get<int>() <= 3 * 8);
   CHECK(e.at("evaluations").get<int>() >= 3);
   CHECK(e.at("hypervolume").contains("value"));
   REQUIRE(e.at("points").size() >= 1);
   for (const json& p : e.at("points")) CHECK(p.at("feasible") == true);
-  const Run one = run_sadfor(s, "optimize '" + f + "' --out '" + s.path("b").string() + "' --quiet --threads 1");
-  REQUIRE(one.status == 0);
+  optimize_ok(s, f, "b", 1);
   CHECK(read(s.path("a/pareto_epsilon.json")) == read(s.path("b/pareto_epsilon.json")));
+}
+
+TEST_CASE("optimize: mode pareto refuses optimizer settings it would not use") {
+  Scratch s("optimize_pareto_optimizer");
+  const json pareto = pareto_76mm();
+  auto rejected = [&](const json& doc, const std::string& what) {
+    INFO(doc.dump());
+    check_rejected(run_sadfor(s, "optimize '" + s.write("bad.json", doc.dump()) + "' --out '" + s.path("o").string() + "'"), what);
+  };
+  json d = pareto;
+  d["optimizer"] = {{"algorithm", "GN_ISRES"}, {"max_evaluations", 200}};
+  rejected(d, "bad.json: optimizer: value {\"algorithm\":\"GN_ISRES\",\"max_evaluations\":200}: mode \"pareto\" runs NLopt only in the pareto.epsilon sweep");
+  // With the epsilon sweep the algorithm and tolerances apply, its budget and seed do not.
+  d["pareto"]["epsilon"] = {{"levels", 2}};
+  rejected(d, "bad.json: optimizer.max_evaluations: value 200: mode \"pareto\" takes it from pareto.epsilon.max_evaluations");
+  d["optimizer"] = {{"seed", 4}};
+  rejected(d, "optimizer.seed: value 4");
+  d["optimizer"] = {{"starts", 4}};
+  rejected(d, "optimizer.starts: value 4");
+}
+
+TEST_CASE("optimize: a Pareto reference point must lie where a front can be") {
+  Scratch s("optimize_pareto_reference");
+  const json pareto = pareto_76mm();
+  auto rejected = [&](const json& reference, const std::string& what) {
+    json d = pareto;
+    d["pareto"]["reference_point"] = reference;
+    INFO(d.dump());
+    check_rejected(run_sadfor(s, "optimize '" + s.write("bad.json", d.dump()) + "' --out '" + s.path("o").string() + "'"), what);
+  };
+  rejected({{"safety_margin", -2}}, "pareto.reference_point.safety_margin: value -2: must be >= 0");
+  rejected({{"max_distance_m", -5}}, "pareto.reference_point.max_distance_m: value -5: must be greater than the requirement's s_req = 30.4 m");
+  rejected({{"max_distance_m", 30.4}}, "pareto.reference_point.max_distance_m: value 30.4");  // 400 calibres of 76 mm
+  rejected({{"peak_force_N", 0}}, "pareto.reference_point.peak_force_N: value 0: must be > 0");
+  rejected({{"peak_force_N", -1.5}}, "pareto.reference_point.peak_force_N: value -1.5");
 }
 
 TEST_CASE("optimize: an output directory in use by another run is refused") {
   Scratch s("optimize_locked");
   fs::create_directories(s.path("o"));
-  const int fd = ::open(s.path("o").c_str(), O_RDONLY | O_DIRECTORY);
-  REQUIRE(fd >= 0);
-  REQUIRE(::flock(fd, LOCK_EX | LOCK_NB) == 0);
+  HeldDirectoryLock lock(s.path("o"));
   const std::string file = std::string(SADFOR_SOURCE_DIR) + "/studies/optimize_76mm.json";
   check_rejected(run_sadfor(s, "optimize '" + file + "' --out '" + s.path("o").string() + "' --quiet"), "in use by another sadfor run");
-  ::close(fd);
+  lock.release();
   CHECK_FALSE(fs::exists(s.path("o/evaluations.log")));
 }

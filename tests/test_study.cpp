@@ -5,7 +5,6 @@
 
 #include <csignal>
 #include <fcntl.h>
-#include <sys/file.h>
 #include <thread>
 
 #include <nlohmann/json.hpp>
@@ -71,6 +70,12 @@ TEST_CASE("study: bad study files exit 2 naming the key path") {
   d = small_study();
   d["cases"][1]["name"] = "min";
   rejected(d, "cases[1].name");
+  // A value listed twice would run the same designs twice; numbers compare by value.
+  d = small_study();
+  d["variables"][1] = json::parse(R"({"key": "model.restitution", "values": [0.3, 0, 0.30]})");
+  rejected(d, "bad.json: variables[1].values[2]: value 0.3: repeats variables[1].values[0]");
+  d["variables"][0]["values"] = {"V1", "V2", "V1"};
+  rejected(d, "variables[0].values[2]: value \"V1\": repeats variables[0].values[0]");
   d = small_study();
   d.erase("cases");
   rejected(d, "cases");
@@ -105,7 +110,7 @@ TEST_CASE("study: bad study files exit 2 naming the key path") {
   d = small_study();
   d["variables"][1]["key"] = "design.b_mm.x";
   rejected(d, "design.b_mm.x");
-  for (const char* name : {"../escaped", "a/b", "evaluations", ""}) {
+  for (const char* name : {"../escaped", "a/b", "evaluations", "", "a\nb", "a b"}) {
     d = small_study();
     d["name"] = name;
     rejected(d, "name");
@@ -367,12 +372,10 @@ TEST_CASE("study: two different studies cannot share an output directory") {
 TEST_CASE("study: an output directory in use by another run is refused") {
   Scratch s("study_locked");
   fs::create_directories(s.path("o"));
-  const int fd = ::open(s.path("o").c_str(), O_RDONLY | O_DIRECTORY);
-  REQUIRE(fd >= 0);
-  REQUIRE(::flock(fd, LOCK_EX | LOCK_NB) == 0);
+  HeldDirectoryLock lock(s.path("o"));
   const std::string f = study_with(s, "tiny.json", tiny_study("tiny"));
   check_rejected(run_sadfor(s, "study '" + f + "' --out '" + s.path("o").string() + "' --quiet"), "in use by another sadfor run");
-  ::close(fd);
+  lock.release();
   CHECK(run_sadfor(s, "study '" + f + "' --out '" + s.path("o").string() + "' --quiet").status == 0);
 }
 

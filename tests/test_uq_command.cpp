@@ -4,6 +4,8 @@
 // own entries, and bad uq files rejected with exit 2 and one line naming the key path.
 #include <catch2/catch.hpp>
 
+#include <cstdio>
+
 #include <nlohmann/json.hpp>
 
 #include "tests/cli_support.h"
@@ -204,6 +206,7 @@ TEST_CASE("uq: several cases: per case and over all cases, a point failing in an
   REQUIRE(r.status == 0);
   const json j = summary_of(s, "o");
   CHECK(j.at("evaluations") == 16);
+  CHECK(r.out.find(": 16 evaluations (8 points x 2 cases); ") != std::string::npos);
   CHECK(j.at("cases").size() == 2);
   const json& all = j.at("all_cases").at("probabilities").at("below_min");
   CHECK(all.at("points") == 8);
@@ -219,6 +222,14 @@ TEST_CASE("uq: several cases: per case and over all cases, a point failing in an
   REQUIRE(rs.status == 0);
   const json js = summary_of(s, "subset");
   CHECK(js.at("subset_runs").size() == 3);
+  // The stdout count: the per-case runs' points ran under one case, the worst case's under both.
+  INFO(rs.out);
+  std::size_t e = 0, p1 = 0, p2 = 0;
+  REQUIRE(std::sscanf(rs.out.c_str(), "uq small (subset): %zu evaluations (%zu points x 1 case + %zu points x 2 cases);", &e, &p1, &p2) == 3);
+  CHECK(e == js.at("evaluations").get<std::size_t>());
+  CHECK(p1 + 2 * p2 == e);
+  CHECK(p1 > 0);
+  CHECK(p2 > 0);
   check_probability(js.at("all_cases").at("probabilities").at("below_min"));
 }
 
@@ -320,6 +331,17 @@ TEST_CASE("uq: bad uq files exit 2 naming the key path") {
   d["base"]["design"].erase("alpha_ex_deg");
   d["inputs"][0]["key"] = "design.c_mm";
   rejected(d, "inputs[0].key");
+  // An integer key takes whole values inside its plausible range; the message names the value.
+  d = small_uq();
+  d["inputs"].push_back(json::parse(R"({"key": "model.max_events", "distribution": "discrete", "values": [200000, 1000000000]})"));
+  rejected(d, "inputs[2].values[1]: value 1000000000: the key model.max_events holds an integer: each value must be a whole "
+              "number from 1 to 2000000 (the plausible range of model.max_events");
+  d["inputs"][2] = json::parse(R"({"key": "design.n_teeth", "distribution": "discrete", "values": [22, 3000000000]})");
+  rejected(d, "inputs[2].values[1]: value 3000000000: the key design.n_teeth holds an integer: each value must be a whole number from 6 to 200");
+  d["inputs"][2]["values"] = json::parse("[22, 22.5]");
+  rejected(d, "inputs[2].values[1]: value 22.5: the key design.n_teeth holds an integer");
+  d["inputs"][2] = json::parse(R"({"key": "design.n_teeth", "distribution": "uniform", "lower": 20, "upper": 24})");
+  rejected(d, "inputs[2].distribution: value \"uniform\": the key design.n_teeth holds an integer: it takes a discrete distribution");
   d = small_uq();
   d["inputs"][1]["upper"] = -1.0;
   rejected(d, "inputs[1]");
@@ -338,6 +360,19 @@ TEST_CASE("uq: bad uq files exit 2 naming the key path") {
   d = small_uq();
   d["method"] = json::parse(R"({"name": "sensitivity", "samples": 4, "bootstrap": 0, "seed": 1})");
   rejected(d, "method.bootstrap");  // zero resamples would report zero-width intervals
+  for (const char* name : {"a\nb", "a,b", "a b", "../up", ""}) {
+    d = small_uq();
+    d["name"] = name;
+    rejected(d, "name: value");
+  }
+  // Corners take neither a correlation nor a seed: neither would change a corner.
+  d = small_uq();
+  d["method"] = json::parse(R"({"name": "corners"})");
+  d["correlation"] = json::parse("[[1, 0.5], [0.5, 1]]");
+  rejected(d, "correlation: value [[1,0.5],[0.5,1]]: corners span the box of each input's marginal alone");
+  d.erase("correlation");
+  d["method"]["seed"] = 7;
+  rejected(d, "method.seed: value 7: corners draw no random numbers");
   // Conflicting flags are refused before --out is created.
   const Run both = run_uq(s, small_uq(), "flags", "--resume --restart");
   CHECK(both.status == 2);
