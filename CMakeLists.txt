@@ -163,6 +163,16 @@ if(MPI_CXX_FOUND)
   add_test(NAME mpi_uq_lhs_2_ranks
            COMMAND ${SADFOR_MPI_RUN} uq $<TARGET_FILE:sadfor> ${MPIEXEC_EXECUTABLE}
                    ${CMAKE_SOURCE_DIR}/tests/data/mpi_uq_lhs.json ${CMAKE_BINARY_DIR}/mpi_uq_lhs_test)
-  set_tests_properties(mpi_selftest_2_ranks mpi_study_2_ranks mpi_optimize_2_ranks mpi_uq_subset_2_ranks mpi_uq_lhs_2_ranks PROPERTIES TIMEOUT 600 ENVIRONMENT
+  # Ranks with different command lines or inputs stop at the start agreement (exit 2, no hang).
+  set(SADFOR_MPI_AGREEMENT_TESTS "")
+  foreach(case differing_file missing_file missing_on_rank_0 other_command other_options bad_command_line)
+    add_test(NAME mpi_start_agreement_${case}
+             COMMAND ${CMAKE_SOURCE_DIR}/tests/mpi_agreement_test.sh $<TARGET_FILE:sadfor> ${MPIEXEC_EXECUTABLE}
+                     ${CMAKE_SOURCE_DIR}/tests/data/mpi_study.json ${CMAKE_SOURCE_DIR}/tests/data/mpi_uq_lhs.json
+                     ${CMAKE_BINARY_DIR}/mpi_agreement_test_${case} ${case})
+    list(APPEND SADFOR_MPI_AGREEMENT_TESTS mpi_start_agreement_${case})
+  endforeach()
+  set_tests_properties(mpi_selftest_2_ranks mpi_study_2_ranks mpi_optimize_2_ranks mpi_uq_subset_2_ranks mpi_uq_lhs_2_ranks
+                       ${SADFOR_MPI_AGREEMENT_TESTS} PROPERTIES TIMEOUT 600 ENVIRONMENT
     "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_btl_vader_single_copy_mechanism=none;ASAN_OPTIONS=detect_leaks=0")
 endif()

@@ -25,6 +25,7 @@
 #include "app/text_format.h"
 #include "app/uq.h"
 #include "app/version.h"
+#include "cluster/agreement.h"
 #include "cluster/session.h"
 #include "core/simulator.h"
 
@@ -258,6 +259,14 @@ int main(int argc, char** argv) {
   const auto report = [&session](const std::string& message) {
     return session->root() ? fail(message) : kExitBadInput;
   };
+  // A failure before a command runs. Under MPI the other ranks may be in the start agreement of a
+  // distributed command (another command line on this rank): take part in it as a failed rank, so
+  // that they stop with this rank's message instead of waiting for it.
+  const auto report_before_start = [&session, &report, argc, argv](const std::string& message) {
+    if (!session->distributed()) return report(message);
+    const cluster::StartRecord failed = cluster::start_record(argc > 1 ? argv[1] : "", false, cluster::usable_cores(), 0, 0, 0);
+    return report(cluster::agree_on_start(*session, failed, message, {}).message);
+  };
   try {
     CLI::App app{"sadfor: clockwork timer of a spin-stabilised fuze safety-and-arming device"};
     app.require_subcommand(1);
@@ -276,13 +285,13 @@ int main(int argc, char** argv) {
     if (argc > 1 && argv[1][0] != '-' && std::none_of(commands.begin(), commands.end(), names_command)) {
       std::string known;
       for (const Command& c : commands) known += (known.empty() ? "" : ", ") + c.sub->get_name();
-      return report("subcommand: value " + nlohmann::json(argv[1]).dump() + ": unknown (expected one of " + known + ")");
+      return report_before_start("subcommand: value " + nlohmann::json(argv[1]).dump() + ": unknown (expected one of " + known + ")");
     }
     try {
       app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
       if (e.get_exit_code() == 0) return app.exit(e);  // --help: usage on stdout, success
-      return report(std::string("sadfor: ") + e.what());
+      return report_before_start(std::string("sadfor: ") + e.what());
     }
     for (const Command& c : commands) {
       if (!c.sub->parsed()) continue;
@@ -290,11 +299,11 @@ int main(int argc, char** argv) {
       // would run R times over one output.
       const std::string name = c.sub->get_name();
       if (session->distributed() && name != "study" && name != "optimize" && name != "uq")
-        return report(name + ": runs in one process; under MPI (" + session->describe() +
+        return report_before_start(name + ": runs in one process; under MPI (" + session->describe() +
                       ") only study, optimize and uq are distributed: start it without mpirun");
       return c.run();
     }
-    return report("sadfor: no subcommand given");
+    return report_before_start("sadfor: no subcommand given");
   } catch (const InputError& e) {
     return report(e.what());
   } catch (const std::exception& e) {

@@ -450,7 +450,8 @@ std::string variables_text(const opt::RobustPalletProblem& p, const std::vector<
   return s;
 }
 
-int run_optimization(const OptimizeFile& f, const std::string& out, const OptimizeOptions& oo, const cluster::Session& session) {
+int run_optimization(const OptimizeFile& f, const std::string& out, const OptimizeOptions& oo, const cluster::Session& session,
+                     int threads) {
   std::vector<opt::RobustPalletProblem> problems;
   for (const opt::RobustSpec& s : f.specs) problems.emplace_back(s);
   // Rank 0 opens and alone writes the log; every rank replays what it held at the start.
@@ -622,7 +623,7 @@ int run_optimization(const OptimizeFile& f, const std::string& out, const Optimi
                 r.run.history.size(), r.run.message.empty() ? "" : ": ", r.run.message.c_str());
   std::printf("  %zu evaluations (%zu feasible; %zu = %.1f %% with a scenario that did not arm) in %.1f s on %d thread(s)%s; wrote %s, %s, %s\n",
               evaluations, feasible_evals, failed_evals, 100.0 * failed_share, seconds,
-              opt::resolved_threads({oo.threads, nullptr}) * session.size(),
+              threads,
               logged > 0 ? (", " + std::to_string(logged) + " simulations reused from the log").c_str() : "",
               path_in(out, "best.json").c_str(), path_in(out, "best.input.json").c_str(), path_in(out, "history.csv").c_str());
   if (failed_share > 0.5)
@@ -634,19 +635,25 @@ int run_optimization(const OptimizeFile& f, const std::string& out, const Optimi
 }  // namespace
 
 int run_optimize_command(const std::string& file, const std::string& out_dir, const OptimizeOptions& opt) {
-  // Before anything is created: a flag conflict is bad usage, not a reason to make --out.
-  if (opt.resume && opt.restart) throw InputError("--restart: value true: give --resume or --restart, not both");
-  const OptimizeFile f = load_optimize_file(file);
-  const std::optional<RbdoOptions> rbdo = load_rbdo_options(f);
   const cluster::Session one_process;
   const cluster::Session& session = opt.session != nullptr ? *opt.session : one_process;
-  // Under MPI only the multistart of mode "optimize" is shared; the other modes would run once per
-  // rank over one --out.
-  if (session.distributed() && (f.mode == "pareto" || rbdo))
-    throw InputError(file + ": " + (rbdo ? "requirement.probability" : "mode") + ": value " +
-                     (rbdo ? f.doc.at("requirement").at("probability").dump() : json(f.mode).dump()) + ": " +
-                     (rbdo ? "a reliability-based optimization" : "a Pareto study") + " runs in one process, not under MPI (" +
-                     session.describe() + "): start it without mpirun");
+  OptimizeFile f;
+  std::optional<RbdoOptions> rbdo;
+  const int threads = parse_and_agree(&session, {"optimize", file, out_dir, opt.resume, opt.restart, opt.threads}, [&] {
+    // Before anything is created: a flag conflict is bad usage, not a reason to make --out.
+    if (opt.resume && opt.restart) throw InputError("--restart: value true: give --resume or --restart, not both");
+    f = load_optimize_file(file);
+    rbdo = load_rbdo_options(f);
+    // Under MPI only the multistart of mode "optimize" is shared; the other modes would run once per
+    // rank over one --out.
+    if (session.distributed() && (f.mode == "pareto" || rbdo))
+      throw InputError(file + ": " + (rbdo ? "requirement.probability" : "mode") + ": value " +
+                       (rbdo ? f.doc.at("requirement").at("probability").dump() : json(f.mode).dump()) + ": " +
+                       (rbdo ? "a reliability-based optimization" : "a Pareto study") + " runs in one process, not under MPI (" +
+                       session.describe() + "): start it without mpirun");
+    // The optimize document fixes the work (its base input is embedded in it).
+    return f.doc.dump();
+  });
   std::optional<OutputDirectoryLock> lock;
   claim_on_writer(&session, out_dir, opt.resume, opt.restart, lock, [&] {
     const std::vector<std::string> files =
@@ -679,7 +686,7 @@ int run_optimize_command(const std::string& file, const std::string& out_dir, co
   });
   int rc = 0;
   try {
-    rc = f.mode == "pareto" ? run_pareto(f, out_dir, opt) : rbdo ? run_rbdo(f, *rbdo, out_dir, opt) : run_optimization(f, out_dir, opt, session);
+    rc = f.mode == "pareto" ? run_pareto(f, out_dir, opt) : rbdo ? run_rbdo(f, *rbdo, out_dir, opt) : run_optimization(f, out_dir, opt, session, threads);
   } catch (...) {
     {
       std::lock_guard<std::mutex> lk(m);

@@ -20,7 +20,9 @@
 #include "app/study_outputs.h"
 #include "app/text_format.h"
 #include "app/version.h"
+#include "cluster/agreement.h"
 #include "cluster/distributed_map.h"
+#include "cluster/rank_threads.h"
 #include "core/escapement.h"
 #include "optimizer/evaluation_log.h"
 #include "optimizer/evaluator.h"
@@ -580,6 +582,37 @@ void refuse_to_truncate_log(const std::string& out_dir, bool resume, bool restar
                    " holds the evaluations of an earlier run: pass --resume to reuse them or --restart to discard them");
 }
 
+int parse_and_agree(const cluster::Session* session, const StartCheck& check, const std::function<std::string()>& parse) {
+  const int threads = opt::resolved_threads({check.threads, nullptr});
+  if (session == nullptr || !session->distributed()) {
+    parse();
+    return threads;
+  }
+  std::string plan, failure;
+  bool ok = true;
+  try {
+    plan = parse();
+  } catch (const InputError& e) {
+    ok = false;
+    failure = e.what();
+  } catch (const std::exception& e) {
+    ok = false;
+    failure = std::string("sadfor: error: ") + e.what();
+  }
+  const std::string options = nlohmann::json{{"out", check.out_dir}, {"resume", check.resume}, {"restart", check.restart}}.dump();
+  const cluster::StartRecord mine =
+      cluster::start_record(check.command, ok, cluster::usable_cores(), cluster::fingerprint(version_text()),
+                            cluster::fingerprint(plan), cluster::fingerprint(options));
+  const cluster::StartLabels labels{"input file " + nlohmann::json(check.file).dump(), "--out, --resume, --restart"};
+  const cluster::StartAgreement agreement = cluster::agree_on_start(*session, mine, failure, labels);
+  if (!agreement.agreed) throw InputError(agreement.message);
+  if (session->root()) {
+    const std::string warning = cluster::binding_warning(agreement.usable_cores, threads);
+    if (!warning.empty()) std::cerr << warning << '\n';
+  }
+  return cluster::threads_available(agreement.usable_cores, threads);
+}
+
 void claim_on_writer(const cluster::Session* session, const std::string& out_dir, bool resume, bool restart,
                      std::optional<OutputDirectoryLock>& lock, const std::function<void()>& claim) {
   std::string verdict;
@@ -601,11 +634,18 @@ void claim_on_writer(const cluster::Session* session, const std::string& out_dir
 }
 
 int run_study_command(const std::string& file, const std::string& out_dir, const StudyRunOptions& opt) {
-  // Before anything is created: a flag conflict is bad usage, not a reason to make --out.
-  if (opt.resume && opt.restart) throw InputError("--restart: value true: give --resume or --restart, not both");
   const bool writer = opt.session == nullptr || opt.session->root();
-  const StudyPlan plan = load_study_plan(file, opt.progress && writer);
-  if (out_dir.empty()) throw InputError("--out: value \"\": required (the output directory)");
+  StudyPlan plan;
+  const int threads = parse_and_agree(opt.session, {"study", file, out_dir, opt.resume, opt.restart, opt.threads}, [&] {
+    // Before anything is created: a flag conflict is bad usage, not a reason to make --out.
+    if (opt.resume && opt.restart) throw InputError("--restart: value true: give --resume or --restart, not both");
+    plan = load_study_plan(file, opt.progress && writer);
+    if (out_dir.empty()) throw InputError("--out: value \"\": required (the output directory)");
+    // The resolved study document and every evaluation's key (its resolved input) fix the work.
+    std::string text = plan.doc.dump();
+    for (const StudyEvaluation& e : plan.evaluations) text += "\n" + e.key;
+    return text;
+  });
   std::optional<OutputDirectoryLock> lock;
   claim_on_writer(opt.session, out_dir, opt.resume, opt.restart, lock, [&] {
     std::vector<std::string> files = {"evaluations.csv", "evaluations.log", "study.resolved.json"};
@@ -649,7 +689,7 @@ int run_study_command(const std::string& file, const std::string& out_dir, const
   }
   std::printf("study %s: %zu evaluations (%zu designs x %zu cases), %s; %zu run, %zu reused from the log; %.2f s on %d thread(s)\n",
               plan.name.c_str(), plan.evaluations.size(), plan.designs, plan.cases.size(), by_status.c_str(), run.ran,
-              run.reused, run.seconds, run.threads);
+              run.reused, run.seconds, threads);
   std::printf("wrote %s", path_in(out_dir, "evaluations.csv").c_str());
   for (const std::string& w : written) std::printf(", %s", w.c_str());
   std::printf("\n");

@@ -114,6 +114,26 @@ void claim_output_directory(const std::string& out_dir, const std::string& kind,
 /// removed.
 void refuse_to_truncate_log(const std::string& out_dir, bool resume, bool restart);
 
+/// What the ranks of a logged command (study, optimize, uq) must agree on before any work.
+struct StartCheck {
+  std::string command;  ///< "study", "optimize" or "uq"
+  std::string file;     ///< the input file as given (named in rank 0's message)
+  std::string out_dir;
+  bool resume = false, restart = false;
+  int threads = 0;  ///< --threads (0 = all hardware threads); not agreed on, it does not change results
+};
+
+/// The start of every logged command, before claim_on_writer. Runs parse: the command's reading and
+/// checking of its input, returning the text that determines its work (the resolved plan). In one
+/// process that is all (an exception from parse goes on unchanged) and the result is the threads
+/// of the run. Under MPI every rank then takes part in the start agreement (cluster/agreement)
+/// whether parse succeeded or threw: its build, the plan text and the options --out, --resume and
+/// --restart must match rank 0's, and every rank's parse must have succeeded; otherwise every rank
+/// throws InputError with one message naming the first offending rank. The result is then the
+/// threads the job has (cluster/rank_threads), and rank 0 warns on stderr when a rank has fewer
+/// cores than --threads.
+int parse_and_agree(const cluster::Session* session, const StartCheck& check, const std::function<std::string()>& parse);
+
 /// The start of every logged command (study, optimize, uq): the writing process (rank 0 under MPI,
 /// or the one process; session may be null) locks out_dir into lock, runs claim (the command's own
 /// checks of the directory, throwing InputError) and then refuse_to_truncate_log. Every rank gets

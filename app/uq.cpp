@@ -628,10 +628,15 @@ UqRun run_uq(const UqOptions& o, const std::string& out_dir, const UqRunOptions&
 }
 
 int run_uq_command(const std::string& file, const std::string& out_dir, const UqRunOptions& opt) {
-  // Before anything is created: a flag conflict is bad usage, not a reason to make --out.
-  if (opt.resume && opt.restart) throw InputError("--restart: value true: give --resume or --restart, not both");
-  const UqOptions o = load_uq_options(file);
-  if (out_dir.empty()) throw InputError("--out: value \"\": required (the output directory)");
+  UqOptions o;
+  const int threads = parse_and_agree(opt.session, {"uq", file, out_dir, opt.resume, opt.restart, opt.threads}, [&] {
+    // Before anything is created: a flag conflict is bad usage, not a reason to make --out.
+    if (opt.resume && opt.restart) throw InputError("--restart: value true: give --resume or --restart, not both");
+    o = load_uq_options(file);
+    if (out_dir.empty()) throw InputError("--out: value \"\": required (the output directory)");
+    // The uq document and its resolved base simulate document (which may come from another file).
+    return o.doc.dump() + "\n" + o.base.dump();
+  });
   const std::string where = "--out: value " + json(out_dir).dump() + ": ";
   const bool writer = opt.session == nullptr || opt.session->root();
   std::optional<OutputDirectoryLock> lock;
@@ -679,7 +684,7 @@ int run_uq_command(const std::string& file, const std::string& out_dir, const Uq
   }
   std::printf("uq %s (%s): %zu evaluations (%zu points x %zu cases); %zu run, %zu reused from the log; %.2f s on %d thread(s)\n",
               o.name.c_str(), to_string(o.method), run.evaluations.size(), run.points, o.cases.size(), run.ran, run.reused, run.seconds,
-              run.threads);
+              threads);
   std::printf("%s", uq_console_summary(summary).c_str());
   std::printf("wrote");
   for (const std::string& w : written) std::printf(" %s", w.c_str());

@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cstdlib>
+#include <cstring>
 #include <limits>
 #include <stdexcept>
 #include <thread>
@@ -111,6 +112,31 @@ void Session::broadcast(std::string& s) const {
   }
 #else
   (void)s;
+#endif
+}
+
+void Session::all_gather(const void* mine, std::size_t bytes, void* all) const {
+#ifdef SADFOR_HAVE_MPI
+  if (mpi_ && size_ > 1) {
+    MPI_Request request;
+    MPI_Iallgather(mine, static_cast<int>(bytes), MPI_BYTE, all, static_cast<int>(bytes), MPI_BYTE, MPI_COMM_WORLD, &request);
+    wait_quietly(request);
+    return;
+  }
+#endif
+  std::memcpy(all, mine, bytes);
+}
+
+void Session::broadcast_from(int from, void* data, std::size_t bytes) const {
+#ifdef SADFOR_HAVE_MPI
+  if (!mpi_ || size_ == 1) return;
+  MPI_Request request;
+  MPI_Ibcast(data, static_cast<int>(bytes), MPI_BYTE, from, MPI_COMM_WORLD, &request);
+  wait_quietly(request);
+#else
+  (void)from;
+  (void)data;
+  (void)bytes;
 #endif
 }
 

@@ -5,6 +5,7 @@
 // build without MPI.
 #pragma once
 
+#include <cstddef>
 #include <string>
 
 namespace sadfor::cluster {
@@ -31,6 +32,12 @@ class Session {
 
   /// Replaces s on every rank by rank 0's s (one collective call on every rank).
   void broadcast(std::string& s) const;
+  /// Gathers bytes bytes from every rank into all (size() * bytes, in rank order): one collective
+  /// call on every rank, each with the same bytes. One process: copies mine into all.
+  void all_gather(const void* mine, std::size_t bytes, void* all) const;
+  /// Replaces the bytes bytes at data on every rank by those of rank from (one collective call on
+  /// every rank, each with the same from and bytes).
+  void broadcast_from(int from, void* data, std::size_t bytes) const;
   /// Blocks until every rank has called it.
   void barrier() const;
   /// Ends every rank with exit status code (MPI_Abort when distributed).
