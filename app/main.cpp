@@ -264,7 +264,7 @@ int main(int argc, char** argv) {
   // that they stop with this rank's message instead of waiting for it.
   const auto report_before_start = [&session, &report, argc, argv](const std::string& message) {
     if (!session->distributed()) return report(message);
-    const cluster::StartRecord failed = cluster::start_record(argc > 1 ? argv[1] : "", false, cluster::usable_cores(), 0, 0, 0);
+    const cluster::StartRecord failed = cluster::start_record(argc > 1 ? argv[1] : "", false, {}, 0, 0, 0);
     return report(cluster::agree_on_start(*session, failed, message, {}).message);
   };
   try {

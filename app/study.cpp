@@ -601,16 +601,16 @@ int parse_and_agree(const cluster::Session* session, const StartCheck& check, co
   }
   const std::string options = nlohmann::json{{"out", check.out_dir}, {"resume", check.resume}, {"restart", check.restart}}.dump();
   const cluster::StartRecord mine =
-      cluster::start_record(check.command, ok, cluster::usable_cores(), cluster::fingerprint(version_text()),
+      cluster::start_record(check.command, ok, {threads, cluster::usable_cores()}, cluster::fingerprint(version_text()),
                             cluster::fingerprint(plan), cluster::fingerprint(options));
   const cluster::StartLabels labels{"input file " + nlohmann::json(check.file).dump(), "--out, --resume, --restart"};
   const cluster::StartAgreement agreement = cluster::agree_on_start(*session, mine, failure, labels);
   if (!agreement.agreed) throw InputError(agreement.message);
   if (session->root()) {
-    const std::string warning = cluster::binding_warning(agreement.usable_cores, threads);
+    const std::string warning = cluster::binding_warning(agreement.threads);
     if (!warning.empty()) std::cerr << warning << '\n';
   }
-  return cluster::threads_available(agreement.usable_cores, threads);
+  return cluster::threads_available(agreement.threads);
 }
 
 void claim_on_writer(const cluster::Session* session, const std::string& out_dir, bool resume, bool restart,

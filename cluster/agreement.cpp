@@ -3,11 +3,6 @@
 #include <algorithm>
 #include <cstdio>
 #include <cstring>
-#include <thread>
-
-#ifdef __linux__
-#include <sched.h>
-#endif
 
 namespace sadfor::cluster {
 namespace {
@@ -33,12 +28,13 @@ std::uint64_t fingerprint(std::string_view bytes, std::uint64_t seed) {
   return h;
 }
 
-StartRecord start_record(std::string_view command, bool ok, int usable_cores, std::uint64_t build, std::uint64_t plan,
+StartRecord start_record(std::string_view command, bool ok, RankThreads threads, std::uint64_t build, std::uint64_t plan,
                          std::uint64_t options) {
   StartRecord r;
   std::memcpy(r.command, command.data(), std::min(command.size(), sizeof r.command - 1));
   r.ok = ok ? 1 : 0;
-  r.usable_cores = usable_cores;
+  r.threads = threads.threads;
+  r.usable_cores = threads.cores;
   if (ok) {
     r.build = build;
     r.plan = plan;
@@ -95,12 +91,14 @@ std::string start_message(const StartVerdict& v, const std::vector<StartRecord>&
   return "";
 }
 
+static_assert(sizeof(StartRecord) == 24 + 4 * 4 + 3 * 8, "a start record has no padding");
+
 StartAgreement agree_on_start(const Session& session, const StartRecord& mine, const std::string& failure_message,
                               const StartLabels& labels) {
   StartAgreement result;
   std::vector<StartRecord> records(static_cast<std::size_t>(session.size()));
   session.all_gather(&mine, sizeof mine, records.data());
-  for (const StartRecord& r : records) result.usable_cores.push_back(r.usable_cores);
+  for (const StartRecord& r : records) result.threads.push_back({r.threads, r.usable_cores});
   const StartVerdict verdict = judge_start(records);
   if (verdict.kind == StartVerdict::Kind::Agreed) return result;
   std::string message;
@@ -115,15 +113,6 @@ StartAgreement agree_on_start(const Session& session, const StartRecord& mine, c
   result.agreed = false;
   result.message = start_message(verdict, records, message, labels);
   return result;
-}
-
-int usable_cores() {
-#ifdef __linux__
-  cpu_set_t set;
-  CPU_ZERO(&set);
-  if (sched_getaffinity(0, sizeof set, &set) == 0) return std::max(1, CPU_COUNT(&set));
-#endif
-  return static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
 }
 
 }  // namespace sadfor::cluster

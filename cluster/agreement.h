@@ -1,6 +1,7 @@
 // The start agreement of a distributed command: before any work, every rank states what it is about
 // to run (its command, fingerprints of its build, of its parsed plan and of the options that change
-// results or outputs, and whether its own parsing succeeded) in one fixed-size record, and the ranks
+// results or outputs, whether its own parsing succeeded, and its threads and usable cores, which
+// are reported, not agreed on: cluster/rank_threads) in one fixed-size record, and the ranks
 // gather all records in one collective call. A rank that runs another subcommand, read another copy
 // of the input or failed to read it therefore meets the others in the same call instead of leaving
 // them waiting in a different one, and every rank reaches the same verdict: go on, or stop with one
@@ -12,6 +13,7 @@
 #include <string_view>
 #include <vector>
 
+#include "cluster/rank_threads.h"
 #include "cluster/session.h"
 
 namespace sadfor::cluster {
@@ -24,12 +26,14 @@ std::uint64_t fingerprint(std::string_view bytes, std::uint64_t seed = 0xcbf29ce
 struct StartRecord {
   char command[24] = {};   ///< the subcommand, NUL-padded (longer names are cut)
   std::int32_t ok = 0;     ///< 1: this rank's parsing succeeded; 0: it failed (its message follows)
+  std::int32_t threads = 0;       ///< this rank's --threads, resolved (not agreed on: ranks may differ)
   std::int32_t usable_cores = 0;  ///< cores this rank may run on (its CPU affinity)
+  std::int32_t unused = 0;        ///< explicit, so that no byte sent is uninitialised padding
   std::uint64_t build = 0, plan = 0, options = 0;  ///< fingerprints; meaningful only when ok
 };
 
 /// A record of command with the given fingerprints (ok) or of a rank whose parsing failed.
-StartRecord start_record(std::string_view command, bool ok, int usable_cores, std::uint64_t build, std::uint64_t plan,
+StartRecord start_record(std::string_view command, bool ok, RankThreads threads, std::uint64_t build, std::uint64_t plan,
                          std::uint64_t options);
 
 /// How rank 0 names the parts of its own command line in a message, e.g. plan "input file
@@ -61,7 +65,7 @@ constexpr std::size_t kStartMessageBytes = 1024;
 struct StartAgreement {
   bool agreed = true;
   std::string message;            ///< when not agreed: the line for rank 0 to print (every rank gets it)
-  std::vector<int> usable_cores;  ///< per rank, from the records
+  std::vector<RankThreads> threads;  ///< per rank, from the records
 };
 
 /// The collective: every rank of session calls it exactly once, with its own record and, when its
@@ -69,8 +73,5 @@ struct StartAgreement {
 /// not asked (its own record decides: agreed exactly when ok, with failure_message unchanged).
 StartAgreement agree_on_start(const Session& session, const StartRecord& mine, const std::string& failure_message,
                               const StartLabels& labels);
-
-/// The number of cores this process may run on (sched_getaffinity), at least 1.
-int usable_cores();
 
 }  // namespace sadfor::cluster

@@ -10,11 +10,20 @@
 
 namespace sadfor::cluster {
 
-/// The sum over ranks of min(threads, usable_cores[r]): the threads the run has.
-int threads_available(const std::vector<int>& usable_cores, int threads);
+/// One rank's threads: those --threads asks for (resolved) and the cores it may use.
+struct RankThreads {
+  int threads = 0;
+  int cores = 0;
+};
 
-/// "" when every rank has at least threads cores; otherwise one warning line naming the first rank
-/// with fewer, its cores, how many ranks are short, and the fix (mpirun --bind-to none).
-std::string binding_warning(const std::vector<int>& usable_cores, int threads);
+/// The sum over ranks of min(threads, cores): the threads the run has.
+int threads_available(const std::vector<RankThreads>& ranks);
+
+/// "" when every rank has at least as many cores as threads; otherwise one warning line naming the
+/// first rank with fewer, its cores, how many ranks are short, and the fix (mpirun --bind-to none).
+std::string binding_warning(const std::vector<RankThreads>& ranks);
+
+/// The number of cores this process may run on (its CPU affinity, sched_getaffinity), at least 1.
+int usable_cores();
 
 }  // namespace sadfor::cluster

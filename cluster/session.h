@@ -1,8 +1,8 @@
 // The process group a sadfor command runs in. Started by mpirun (and built with MPI), it is the
-// MPI world: every rank parses the same input and follows the same control flow, the ranks share
-// the simulations (cluster/distributed_map), and rank 0 alone writes outputs. Started directly, or
-// built without MPI, it is one process, and nothing of MPI is touched: sadfor behaves exactly as a
-// build without MPI.
+// MPI world: every rank parses the same input (the start agreement, cluster/agreement, checks it)
+// and follows the same control flow, the ranks share the simulations (cluster/distributed_map), and
+// rank 0 alone writes outputs. Started directly, or built without MPI, it is one process, and
+// nothing of MPI is touched: sadfor behaves exactly as a build without MPI.
 #pragma once
 
 #include <cstddef>

@@ -11,10 +11,10 @@ using Kind = StartVerdict::Kind;
 namespace {
 
 StartRecord study(std::uint64_t plan = 7, std::uint64_t options = 9, std::uint64_t build = 5) {
-  return start_record("study", true, 2, build, plan, options);
+  return start_record("study", true, {2, 2}, build, plan, options);
 }
 
-StartRecord failed(const char* command = "study") { return start_record(command, false, 2, 0, 0, 0); }
+StartRecord failed(const char* command = "study") { return start_record(command, false, {2, 2}, 0, 0, 0); }
 
 const StartLabels kLabels{"input file \"studies/x.json\"", "--out, --resume, --restart"};
 
@@ -29,12 +29,13 @@ TEST_CASE("fingerprint is 64-bit FNV-1a and can be continued", "[agreement]") {
 }
 
 TEST_CASE("a start record is fixed-size plain bytes; a failed one carries no fingerprints", "[agreement]") {
-  const StartRecord r = start_record("a-command-name-longer-than-the-field", true, 3, 1, 2, 3);
+  const StartRecord r = start_record("a-command-name-longer-than-the-field", true, {4, 3}, 1, 2, 3);
   CHECK(std::string(r.command) == std::string("a-command-name-longer-than-the-field").substr(0, sizeof r.command - 1));
   CHECK(r.ok == 1);
+  CHECK(r.threads == 4);
   CHECK(r.usable_cores == 3);
   CHECK(r.plan == 2);
-  const StartRecord f = start_record("uq", false, 1, 1, 2, 3);
+  const StartRecord f = start_record("uq", false, {1, 1}, 1, 2, 3);
   CHECK(f.ok == 0);
   CHECK(f.build == 0);
   CHECK(f.plan == 0);
@@ -46,14 +47,14 @@ TEST_CASE("judge_start: agreement needs every rank ok and equal to rank 0", "[ag
   CHECK(judge_start({study(), study(), study()}).kind == Kind::Agreed);
 
   // A failed rank comes first, whatever else differs, and the first failed one is named.
-  StartVerdict v = judge_start({study(), start_record("uq", true, 2, 5, 1, 1), failed(), failed()});
+  StartVerdict v = judge_start({study(), start_record("uq", true, {2, 2}, 5, 1, 1), failed(), failed()});
   CHECK(v.kind == Kind::Failed);
   CHECK(v.rank == 2);
   v = judge_start({failed(), study()});
   CHECK(v.kind == Kind::Failed);
   CHECK(v.rank == 0);
 
-  v = judge_start({study(), study(), start_record("uq", true, 2, 5, 7, 9)});
+  v = judge_start({study(), study(), start_record("uq", true, {2, 2}, 5, 7, 9)});
   CHECK(v.kind == Kind::Command);
   CHECK(v.rank == 2);
   v = judge_start({study(), study(7, 9, 6)});
@@ -66,11 +67,11 @@ TEST_CASE("judge_start: agreement needs every rank ok and equal to rank 0", "[ag
   CHECK(v.kind == Kind::Options);
   CHECK(v.rank == 1);
   // The lowest offending rank, with its most basic difference (the command before the plan).
-  v = judge_start({study(), study(), start_record("optimize", true, 2, 5, 8, 9), study(8)});
+  v = judge_start({study(), study(), start_record("optimize", true, {2, 2}, 5, 8, 9), study(8)});
   CHECK(v.kind == Kind::Command);
   CHECK(v.rank == 2);
-  // Usable cores are reported, not agreed on.
-  CHECK(judge_start({study(), start_record("study", true, 1, 5, 7, 9)}).kind == Kind::Agreed);
+  // Threads and usable cores are reported, not agreed on.
+  CHECK(judge_start({study(), start_record("study", true, {8, 1}, 5, 7, 9)}).kind == Kind::Agreed);
 }
 
 TEST_CASE("start_message names the offending rank and what differs", "[agreement]") {
@@ -79,7 +80,7 @@ TEST_CASE("start_message names the offending rank and what differs", "[agreement
         "sadfor: rank 1: input file \"studies/x.json\": differs from rank 0's (fingerprint 000000000000abcd, rank 0's "
         "0000000000001234): every rank must read identical inputs");
 
-  const std::vector<StartRecord> command = {study(), start_record("uq", true, 2, 5, 7, 9)};
+  const std::vector<StartRecord> command = {study(), start_record("uq", true, {2, 2}, 5, 7, 9)};
   CHECK(start_message(judge_start(command), command, "", kLabels) ==
         "sadfor: rank 1: command \"uq\": differs from rank 0's \"study\": every rank must run the same command line");
 
@@ -107,15 +108,11 @@ TEST_CASE("one process: the agreement is its own record, with the failure messag
   const Session one;
   StartAgreement a = agree_on_start(one, study(), "", kLabels);
   CHECK(a.agreed);
-  CHECK(a.usable_cores == std::vector<int>{2});
+  REQUIRE(a.threads.size() == 1);
+  CHECK(a.threads[0].threads == 2);
+  CHECK(a.threads[0].cores == 2);
   const std::string long_message(3 * kStartMessageBytes, 'x');
   a = agree_on_start(one, failed(), long_message, kLabels);
   CHECK_FALSE(a.agreed);
   CHECK(a.message == long_message);
-}
-
-TEST_CASE("usable_cores counts this process's CPU affinity", "[agreement]") {
-  const int cores = usable_cores();
-  CHECK(cores >= 1);
-  CHECK(cores <= 4096);
 }
