@@ -165,7 +165,8 @@ if(MPI_CXX_FOUND)
                    ${CMAKE_SOURCE_DIR}/tests/data/mpi_uq_lhs.json ${CMAKE_BINARY_DIR}/mpi_uq_lhs_test)
   # Ranks with different command lines or inputs stop at the start agreement (exit 2, no hang).
   set(SADFOR_MPI_AGREEMENT_TESTS "")
-  foreach(case differing_file missing_file missing_on_rank_0 other_command other_options bad_command_line)
+  foreach(case differing_file missing_file missing_on_rank_0 other_command other_options bad_command_line
+               version_on_rank_1)
     add_test(NAME mpi_start_agreement_${case}
              COMMAND ${CMAKE_SOURCE_DIR}/tests/mpi_agreement_test.sh $<TARGET_FILE:sadfor> ${MPIEXEC_EXECUTABLE}
                      ${CMAKE_SOURCE_DIR}/tests/data/mpi_study.json ${CMAKE_SOURCE_DIR}/tests/data/mpi_uq_lhs.json

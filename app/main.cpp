@@ -290,7 +290,14 @@ int main(int argc, char** argv) {
     try {
       app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
-      if (e.get_exit_code() == 0) return app.exit(e);  // --help: usage on stdout, success
+      if (e.get_exit_code() == 0) {  // --help or --version: the answer on stdout, success
+        const int rc = app.exit(e);
+        if (!session->distributed()) return rc;
+        // Under MPI it agrees with ranks that ask the same, and stops the ranks of another command.
+        const std::string asked = e.get_name() == "CallForVersion" ? "--version" : "--help";
+        const cluster::StartAgreement a = cluster::agree_on_start(*session, cluster::start_record(asked, true, {}, 0, 0, 0), "", {});
+        return a.agreed ? rc : report(a.message);
+      }
       return report_before_start(std::string("sadfor: ") + e.what());
     }
     for (const Command& c : commands) {

@@ -35,7 +35,7 @@ expect() {
   [ "$(printf '%s\n' "$lines" | grep -c .)" -eq 1 ] || fail "$name: expected one line on stderr, got: $lines"
   printf '%s\n' "$lines" | grep -qE "$pattern" || fail "$name: the line does not match /$pattern/: $lines"
   [ ! -e "$work/out" ] || fail "$name: $work/out was created"
-  [ ! -s "$work/$name.out" ] || fail "$name: wrote to stdout: $(head -3 "$work/$name.out")"
+  [ -n "${ANSWERS_ON_STDOUT:-}" ] || [ ! -s "$work/$name.out" ] || fail "$name: wrote to stdout: $(head -3 "$work/$name.out")"
   echo "$name: exit 2: $lines"
 }
 
@@ -59,5 +59,8 @@ case "$case" in
   bad_command_line)
     expect bad_command_line '^sadfor: rank 1: --out is required$' \
       study "$study" --out "$out" --quiet -- study "$study" --quiet ;;
+  version_on_rank_1)  # rank 1 answers --version (on stdout) and still takes part
+    ANSWERS_ON_STDOUT=1 expect version_on_rank_1 '^sadfor: rank 1: command "--version": differs from rank 0.s "study": every rank must run the same command line$' \
+      study "$study" --out "$out" --quiet -- --version ;;
   *) fail "unknown case $case" ;;
 esac
