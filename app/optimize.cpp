@@ -28,6 +28,7 @@
 #include "app/study_outputs.h"
 #include "app/text_format.h"
 #include "app/version.h"
+#include "cluster/agreement.h"
 #include "cluster/distributed_multistart.h"
 #include "cluster/shared_log.h"
 #include "optimizer/evaluation_log.h"
@@ -651,8 +652,9 @@ int run_optimize_command(const std::string& file, const std::string& out_dir, co
                        (rbdo ? f.doc.at("requirement").at("probability").dump() : json(f.mode).dump()) + ": " +
                        (rbdo ? "a reliability-based optimization" : "a Pareto study") + " runs in one process, not under MPI (" +
                        session.describe() + "): start it without mpirun");
+  }, [&] {
     // The optimize document fixes the work (its base input is embedded in it).
-    return f.doc.dump();
+    return cluster::fingerprint(f.doc.dump());
   });
   std::optional<OutputDirectoryLock> lock;
   claim_on_writer(&session, out_dir, opt.resume, opt.restart, lock, [&] {

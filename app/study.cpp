@@ -582,16 +582,19 @@ void refuse_to_truncate_log(const std::string& out_dir, bool resume, bool restar
                    " holds the evaluations of an earlier run: pass --resume to reuse them or --restart to discard them");
 }
 
-int parse_and_agree(const cluster::Session* session, const StartCheck& check, const std::function<std::string()>& parse) {
+int parse_and_agree(const cluster::Session* session, const StartCheck& check, const std::function<void()>& parse,
+                    const std::function<std::uint64_t()>& plan_fingerprint) {
   const int threads = opt::resolved_threads({check.threads, nullptr});
   if (session == nullptr || !session->distributed()) {
     parse();
     return threads;
   }
-  std::string plan, failure;
+  std::string failure;
+  std::uint64_t plan = 0;
   bool ok = true;
   try {
-    plan = parse();
+    parse();
+    plan = plan_fingerprint();
   } catch (const InputError& e) {
     ok = false;
     failure = e.what();
@@ -602,7 +605,7 @@ int parse_and_agree(const cluster::Session* session, const StartCheck& check, co
   const std::string options = nlohmann::json{{"out", check.out_dir}, {"resume", check.resume}, {"restart", check.restart}}.dump();
   const cluster::StartRecord mine =
       cluster::start_record(check.command, ok, {threads, cluster::usable_cores()}, cluster::fingerprint(version_text()),
-                            cluster::fingerprint(plan), cluster::fingerprint(options));
+                            plan, cluster::fingerprint(options));
   const cluster::StartLabels labels{"input file " + nlohmann::json(check.file).dump(), "--out, --resume, --restart"};
   const cluster::StartAgreement agreement = cluster::agree_on_start(*session, mine, failure, labels);
   if (!agreement.agreed) throw InputError(agreement.message);
@@ -641,10 +644,11 @@ int run_study_command(const std::string& file, const std::string& out_dir, const
     if (opt.resume && opt.restart) throw InputError("--restart: value true: give --resume or --restart, not both");
     plan = load_study_plan(file, opt.progress && writer);
     if (out_dir.empty()) throw InputError("--out: value \"\": required (the output directory)");
+  }, [&] {
     // The resolved study document and every evaluation's key (its resolved input) fix the work.
-    std::string text = plan.doc.dump();
-    for (const StudyEvaluation& e : plan.evaluations) text += "\n" + e.key;
-    return text;
+    std::uint64_t h = cluster::fingerprint(plan.doc.dump());
+    for (const StudyEvaluation& e : plan.evaluations) h = cluster::fingerprint(e.key, cluster::fingerprint("\n", h));
+    return h;
   });
   std::optional<OutputDirectoryLock> lock;
   claim_on_writer(opt.session, out_dir, opt.resume, opt.restart, lock, [&] {

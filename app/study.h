@@ -124,15 +124,16 @@ struct StartCheck {
 };
 
 /// The start of every logged command, before claim_on_writer. Runs parse: the command's reading and
-/// checking of its input, returning the text that determines its work (the resolved plan). In one
-/// process that is all (an exception from parse goes on unchanged) and the result is the threads
-/// of the run. Under MPI every rank then takes part in the start agreement (cluster/agreement)
-/// whether parse succeeded or threw: its build, the plan text and the options --out, --resume and
-/// --restart must match rank 0's, and every rank's parse must have succeeded; otherwise every rank
-/// throws InputError with one message naming the first offending rank. The result is then the
-/// threads the job has (cluster/rank_threads), and rank 0 warns on stderr when a rank has fewer
-/// cores than --threads.
-int parse_and_agree(const cluster::Session* session, const StartCheck& check, const std::function<std::string()>& parse);
+/// checking of its input. In one process that is all (an exception from parse goes on unchanged)
+/// and the result is the threads of the run. Under MPI every rank then takes part in the start
+/// agreement (cluster/agreement) whether parse succeeded or threw: its build, plan_fingerprint()
+/// (called after a successful parse: a cluster::fingerprint of what determines the work, the
+/// resolved plan) and the options --out, --resume and --restart must match rank 0's, and every
+/// rank's parse must have succeeded; otherwise every rank throws InputError with one message naming
+/// the first offending rank. The result is then the threads the job has (cluster/rank_threads), and
+/// rank 0 warns on stderr when a rank has fewer cores than --threads.
+int parse_and_agree(const cluster::Session* session, const StartCheck& check, const std::function<void()>& parse,
+                    const std::function<std::uint64_t()>& plan_fingerprint);
 
 /// The start of every logged command (study, optimize, uq): the writing process (rank 0 under MPI,
 /// or the one process; session may be null) locks out_dir into lock, runs claim (the command's own

@@ -16,6 +16,7 @@
 #include "app/study.h"
 #include "app/text_format.h"
 #include "app/uq_outputs.h"
+#include "cluster/agreement.h"
 #include "cluster/distributed_map.h"
 #include "cluster/shared_log.h"
 #include "optimizer/evaluation_log.h"
@@ -634,8 +635,9 @@ int run_uq_command(const std::string& file, const std::string& out_dir, const Uq
     if (opt.resume && opt.restart) throw InputError("--restart: value true: give --resume or --restart, not both");
     o = load_uq_options(file);
     if (out_dir.empty()) throw InputError("--out: value \"\": required (the output directory)");
+  }, [&] {
     // The uq document and its resolved base simulate document (which may come from another file).
-    return o.doc.dump() + "\n" + o.base.dump();
+    return cluster::fingerprint(o.base.dump(), cluster::fingerprint(o.doc.dump() + "\n"));
   });
   const std::string where = "--out: value " + json(out_dir).dump() + ": ";
   const bool writer = opt.session == nullptr || opt.session->root();

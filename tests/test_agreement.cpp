@@ -28,7 +28,7 @@ TEST_CASE("fingerprint is 64-bit FNV-1a and can be continued", "[agreement]") {
   CHECK(fingerprint("{\"b_mm\":4.2}") != fingerprint("{\"b_mm\":4.3}"));
 }
 
-TEST_CASE("a start record is fixed-size plain bytes; a failed one carries no fingerprints", "[agreement]") {
+TEST_CASE("a start record is fixed-size plain bytes, and a failed one carries no fingerprints", "[agreement]") {
   const StartRecord r = start_record("a-command-name-longer-than-the-field", true, {4, 3}, 1, 2, 3);
   CHECK(std::string(r.command) == std::string("a-command-name-longer-than-the-field").substr(0, sizeof r.command - 1));
   CHECK(r.ok == 1);
