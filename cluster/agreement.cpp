@@ -31,7 +31,7 @@ std::uint64_t fingerprint(std::string_view bytes, std::uint64_t seed) {
 StartRecord start_record(std::string_view command, bool ok, RankThreads threads, std::uint64_t build, std::uint64_t plan,
                          std::uint64_t options) {
   StartRecord r;
-  std::memcpy(r.command, command.data(), std::min(command.size(), sizeof r.command - 1));
+  if (!command.empty()) std::memcpy(r.command, command.data(), std::min(command.size(), sizeof r.command - 1));
   r.ok = ok ? 1 : 0;
   r.threads = threads.threads;
   r.usable_cores = threads.cores;

@@ -1,6 +1,7 @@
 #include <catch2/catch.hpp>
 
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "cluster/agreement.h"
@@ -35,6 +36,7 @@ TEST_CASE("a start record is fixed-size plain bytes, and a failed one carries no
   CHECK(r.threads == 4);
   CHECK(r.usable_cores == 3);
   CHECK(r.plan == 2);
+  CHECK(std::string(start_record(std::string_view(), false, {}, 0, 0, 0).command).empty());
   const StartRecord f = start_record("uq", false, {1, 1}, 1, 2, 3);
   CHECK(f.ok == 0);
   CHECK(f.build == 0);
