@@ -1,10 +1,11 @@
 // The process group a sadfor command runs in. Started by mpirun (and built with MPI), it is the
-// MPI world: every rank parses the same input and follows the same control flow, the ranks share
-// the simulations (cluster/distributed_map), and rank 0 alone writes outputs. Started directly, or
-// built without MPI, it is one process, and nothing of MPI is touched: sadfor behaves exactly as a
-// build without MPI.
+// MPI world: every rank parses the same input (the start agreement, cluster/agreement, checks it)
+// and follows the same control flow, the ranks share the simulations (cluster/distributed_map), and
+// rank 0 alone writes outputs. Started directly, or built without MPI, it is one process, and
+// nothing of MPI is touched: sadfor behaves exactly as a build without MPI.
 #pragma once
 
+#include <cstddef>
 #include <string>
 
 namespace sadfor::cluster {
@@ -31,6 +32,12 @@ class Session {
 
   /// Replaces s on every rank by rank 0's s (one collective call on every rank).
   void broadcast(std::string& s) const;
+  /// Gathers bytes bytes from every rank into all (size() * bytes, in rank order): one collective
+  /// call on every rank, each with the same bytes. One process: copies mine into all.
+  void all_gather(const void* mine, std::size_t bytes, void* all) const;
+  /// Replaces the bytes bytes at data on every rank by those of rank from (one collective call on
+  /// every rank, each with the same from and bytes).
+  void broadcast_from(int from, void* data, std::size_t bytes) const;
   /// Blocks until every rank has called it.
   void barrier() const;
   /// Ends every rank with exit status code (MPI_Abort when distributed).
