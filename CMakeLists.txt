@@ -129,7 +129,9 @@ foreach(src ${SADFOR_TEST_SOURCES})
                                                SADFOR_BINARY="$<TARGET_FILE:sadfor>")
     add_dependencies(${name} sadfor)
   endif()
-  catch_discover_tests(${name} TEST_PREFIX "${name}:" PROPERTIES TIMEOUT 900)
+  # -w NoTests: a test name that Catch cannot match as a filter (a ";" or "," in it) fails instead of
+  # passing with no test run.
+  catch_discover_tests(${name} TEST_PREFIX "${name}:" EXTRA_ARGS -w NoTests PROPERTIES TIMEOUT 900)
 endforeach()
 
 # The independent contact-invariant checker as a command line for scripts/contact_sweep.sh. Not a

@@ -44,7 +44,7 @@ TEST_CASE("single-process map: results by index for any thread count, on_result 
   }
 }
 
-TEST_CASE("single-process map: a task's exception becomes a runtime_error; cancel stops the batch", "[distributed_map]") {
+TEST_CASE("single-process map: a task's exception becomes a runtime_error - cancel stops the batch", "[distributed_map]") {
   int argc = 0;
   char** argv = nullptr;
   const Session s(&argc, &argv);
@@ -63,7 +63,7 @@ TEST_CASE("single-process map: a task's exception becomes a runtime_error; cance
   CHECK_FALSE(r.present[0]);
 }
 
-TEST_CASE("packed results round-trip, including empty and absent entries; malformed buffers are refused",
+TEST_CASE("packed results round-trip, including empty and absent entries - malformed buffers are refused",
           "[distributed_map]") {
   using sadfor::cluster::pack_results;
   using sadfor::cluster::unpack_results;

@@ -479,7 +479,7 @@ TEST_CASE("end faces: gap, g and moment arms equal the raw vector geometry", "[e
 // branch the core selects), and psi' and psi'' match Richardson-extrapolated central differences.
 // The tip circle crosses the arm-tip circle at phi = pi -+ x: there the end-face solution is the
 // working-face solution (both put the tip at the arm tip).
-TEST_CASE("end faces: solve_constraint puts the tip on the end line; rates match finite differences",
+TEST_CASE("end faces: solve_constraint puts the tip on the end line - rates match finite differences",
           "[escapement][end_face][M5][M7][M8]") {
   const EscapementGeometry G = nominal();
   const double x = tip_crossing_half_angle(G);

@@ -302,7 +302,7 @@ TEST_CASE("the paper's impact law: eq. (17), momentum balance, plastic limit", "
 // eq. (16) restored: the paper's wheel rate with I_3 read as the reduced train inertia (I_STOR, as
 // in eq. (21)), phidot_f = [phidot_i (J D^2 + e Ip A^2) + (1 - e) Ip A D psidot_i] / (Ip A^2 + J D^2),
 // with friction the same interpolation of the plastic impact.
-TEST_CASE("the paper's impact law: eq. (16) with its powers restored; friction interpolated", "[impact][P1]") {
+TEST_CASE("the paper's impact law: eq. (16) with its powers restored - friction interpolated", "[impact][P1]") {
   for (Surface s : {Surface::Entrance, Surface::Exit})
     for (double phi : s == Surface::Entrance ? kEntrancePhis : kExitPhis)
       for (auto [pd, sd] : approaching(s, phi)) {

@@ -69,7 +69,7 @@ TEST_CASE("nsga2: on ZDT1 the front approaches the true one and beats a Sobol sa
   CHECK(hv > sample.front_hypervolume());
 }
 
-TEST_CASE("nsga2: the same seed gives the same run; constraint violators stay behind the feasible points") {
+TEST_CASE("nsga2: the same seed gives the same run - constraint violators stay behind the feasible points") {
   Nsga2Settings s;
   s.population = 16;
   s.generations = 10;
@@ -82,10 +82,12 @@ TEST_CASE("nsga2: the same seed gives the same run; constraint violators stay be
   s.seed = 8;
   nsga2({0, 0}, {1, 1}, 2, {10, 10}, c.fn(), s);
   CHECK(a.xs != c.xs);
-  // The last generation's offspring are mostly feasible: the penalty drives the search there.
-  std::size_t feasible_last = 0;
-  for (std::size_t i = a.xs.size() - 16; i < a.xs.size(); ++i) feasible_last += a.xs[i][0] >= 0.5;
-  CHECK(feasible_last >= 12);
+  // The offspring of the last five generations are mostly feasible: the penalty drives the search
+  // there, against f1 = x0, which alone would pull it to x0 = 0 (a uniform sample is half feasible).
+  // Over seeds 1-60 this count is 66-80 of 80; one generation alone (16 points) is too few to test.
+  std::size_t feasible_late = 0;
+  for (std::size_t i = a.xs.size() - 5 * 16; i < a.xs.size(); ++i) feasible_late += a.xs[i][0] >= 0.5;
+  CHECK(feasible_late >= 60);
   Nsga2Settings bad;
   bad.population = 10;
   CHECK_THROWS_WITH(check_nsga2_settings(bad), Catch::Contains("nsga2.population"));

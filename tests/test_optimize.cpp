@@ -216,7 +216,7 @@ TEST_CASE("optimize: a two-sided window and a force limit are constraints of the
   CHECK(hist.find("c_max_distance") != std::string::npos);
 }
 
-TEST_CASE("optimize: bounds are checked at parse time against simulate's rules; undeclared variables come from base") {
+TEST_CASE("optimize: bounds are checked at parse time against simulate's rules - undeclared variables come from base") {
   Scratch s("optimize_bounds");
   auto rejected = [&](const json& d, const std::string& what) {
     check_rejected(run_sadfor(s, "optimize '" + s.write("b.json", d.dump()) + "' --out '" + s.path("o").string() + "'"), what);

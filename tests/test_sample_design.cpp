@@ -28,7 +28,7 @@ TEST_CASE("unit samples are seeded, replicates are independent randomisations", 
   }
 }
 
-TEST_CASE("Latin hypercube replicates keep one point per stratum; Sobol replicates keep the net property",
+TEST_CASE("Latin hypercube replicates keep one point per stratum - Sobol replicates keep the net property",
           "[sample_design]") {
   const auto lhs = unit_sample(SamplingMethod::LatinHypercube, 50, 3, 5, 2);
   for (std::size_t k = 0; k < 3; ++k) {

@@ -45,7 +45,7 @@ TEST_CASE("one process: the shared log is the evaluation log (fresh, appended, r
   CHECK(again.find(b) == nullptr);
 }
 
-TEST_CASE("the records rank 0 sends: each valid record once, rebuilt from the log's own parse; torn and foreign lines dropped",
+TEST_CASE("the records rank 0 sends: each valid record once, rebuilt from the log's own parse - torn and foreign lines dropped",
           "[shared_log]") {
   const std::string path = (scratch("canonical") / "evaluations.log").string();
   const std::string a = R"({"design":{"b_mm":4.2}})", b = R"({"design":{"b_mm":4.3}})";

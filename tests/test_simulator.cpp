@@ -241,7 +241,7 @@ TEST_CASE("the paper's impact law: eq. (17) in the log, energy ledger, spin inva
 // Runaway, with the first skip after >= 0 regular cycles at a time inside (0, arming time). With
 // stop_on_tooth_skip = true the same run ends as ToothSkip at that first skip (same time, same
 // cycle count).
-TEST_CASE("Table 6 row 10 of V2 runs away; with stop_on_tooth_skip it ends at its first skip",
+TEST_CASE("Table 6 row 10 of V2 runs away - with stop_on_tooth_skip it ends at its first skip",
           "[simulator][runaway][table6]") {
   SimulationInput in;
   in.design.variant = "V2";

@@ -153,7 +153,7 @@ TEST_CASE("study: bad study files exit 2 naming the key path") {
                  "--out");
 }
 
-TEST_CASE("study: design order is grid (first variable slowest), then rows, then samples; cases innermost") {
+TEST_CASE("study: design order is grid (first variable slowest), then rows, then samples - cases innermost") {
   Scratch s("study_order");
   json d = json::parse(R"({
     "name": "order",

@@ -141,7 +141,7 @@ TEST_CASE("subset simulation with few, short chains keeps gamma >= 0 and a finit
   }
 }
 
-TEST_CASE("subset options are validated; a NaN limit state is an error", "[subset_simulation]") {
+TEST_CASE("subset options are validated - a NaN limit state is an error", "[subset_simulation]") {
   SubsetOptions opt;
   opt.p0 = 0.3;
   CHECK(opt.validate()->rfind("p0: 0.29999999999999999: p0 * samples_per_level", 0) == 0);

@@ -277,7 +277,7 @@ TEST_CASE("uq: corners evaluate every vertex and report the worst") {
   CHECK(w.at("safety_distance_m").get<double>() == Approx(shortest).epsilon(1e-9));
 }
 
-TEST_CASE("uq: base_from takes an optimization's design with its pallet as given values; one-at-a-time corners") {
+TEST_CASE("uq: base_from takes an optimization's design with its pallet as given values - one-at-a-time corners") {
   Scratch s("uq_base_from");
   const json best = json::parse(read(fs::path(SADFOR_SOURCE_DIR) / "results/optimize_76mm/best.json"));
   s.write("best.json", best.dump());
@@ -379,7 +379,7 @@ TEST_CASE("uq: bad uq files exit 2 naming the key path") {
   CHECK_FALSE(fs::exists(s.path("flags")));
 }
 
-TEST_CASE("uq: one directory holds one run: a restart removes figures it no longer draws; optimize refuses it") {
+TEST_CASE("uq: one directory holds one run: a restart removes figures it no longer draws - optimize refuses it") {
   Scratch s("uq_directory");
   json d = small_uq();
   REQUIRE(run_uq(s, d, "o").status == 0);
