@@ -259,6 +259,10 @@ TEST_CASE("uq: corners evaluate every vertex and report the worst") {
   REQUIRE(r.status == 0);
   const json j = summary_of(s, "o");
   CHECK(j.at("evaluations") == 4);
+  // Corners draw no random numbers, so no seed is echoed as if it had been used.
+  CHECK(j.at("seed").is_null());
+  CHECK(j.at("method").at("seed").is_null());
+  CHECK(read(s.path("o/summary.md")).find("seed") == std::string::npos);
   const json& w = j.at("cases")[0].at("corners").at("worst");
   // The shortest distance comes with the largest restitution (0.4, the top of its support).
   CHECK(w.at("inputs").at("model.restitution").get<double>() == Approx(0.4));
