@@ -664,8 +664,6 @@ int run_optimize_command(const std::string& file, const std::string& out_dir, co
   OptimizeFile f;
   std::optional<RbdoOptions> rbdo;
   const int threads = parse_and_agree(&session, {"optimize", file, out_dir, opt.resume, opt.restart, opt.threads}, [&] {
-    // Before anything is created: a flag conflict is bad usage, not a reason to make --out.
-    if (opt.resume && opt.restart) throw InputError("--restart: value true: give --resume or --restart, not both");
     f = load_optimize_file(file);
     rbdo = load_rbdo_options(f);
     // Under MPI only the multistart of mode "optimize" is shared; the other modes would run once per

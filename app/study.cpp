@@ -564,10 +564,19 @@ void claim_output_directory(const std::string& out_dir, const std::string& kind,
   }
 }
 
+namespace {
+
+/// Both --resume and --restart: bad usage, refused before anything is created.
+void refuse_resume_with_restart(bool resume, bool restart) {
+  if (resume && restart) throw InputError("--restart: value true: give --resume or --restart, not both");
+}
+
+}  // namespace
+
 void refuse_to_truncate_log(const std::string& out_dir, bool resume, bool restart) {
   const std::string path = path_in(out_dir, "evaluations.log");
   std::error_code ec;
-  if (resume && restart) throw InputError("--restart: value true: give --resume or --restart, not both");
+  refuse_resume_with_restart(resume, restart);
   if (resume || restart || !std::filesystem::is_regular_file(path, ec) || std::filesystem::file_size(path, ec) == 0) {
     if (restart) std::filesystem::remove(path, ec);
     return;
@@ -579,15 +588,20 @@ void refuse_to_truncate_log(const std::string& out_dir, bool resume, bool restar
 int parse_and_agree(const cluster::Session* session, const StartCheck& check, const std::function<void()>& parse,
                     const std::function<std::uint64_t()>& plan_fingerprint) {
   const int threads = opt::resolved_threads({check.threads, nullptr});
-  if (session == nullptr || !session->distributed()) {
+  // Before anything is created: a flag conflict is bad usage, not a reason to make --out.
+  const auto checked_parse = [&] {
+    refuse_resume_with_restart(check.resume, check.restart);
     parse();
+  };
+  if (session == nullptr || !session->distributed()) {
+    checked_parse();
     return threads;
   }
   std::string failure;
   std::uint64_t plan = 0;
   bool ok = true;
   try {
-    parse();
+    checked_parse();
     plan = plan_fingerprint();
   } catch (const InputError& e) {
     ok = false;
@@ -634,8 +648,6 @@ int run_study_command(const std::string& file, const std::string& out_dir, const
   const bool writer = opt.session == nullptr || opt.session->root();
   StudyPlan plan;
   const int threads = parse_and_agree(opt.session, {"study", file, out_dir, opt.resume, opt.restart, opt.threads}, [&] {
-    // Before anything is created: a flag conflict is bad usage, not a reason to make --out.
-    if (opt.resume && opt.restart) throw InputError("--restart: value true: give --resume or --restart, not both");
     plan = load_study_plan(file, opt.progress && writer);
     if (out_dir.empty()) throw InputError("--out: value \"\": required (the output directory)");
   }, [&] {

@@ -123,9 +123,9 @@ struct StartCheck {
   int threads = 0;  ///< --threads (0 = all hardware threads); not agreed on, it does not change results
 };
 
-/// The start of every logged command, before claim_on_writer. Runs parse: the command's reading and
-/// checking of its input. In one process that is all (an exception from parse goes on unchanged)
-/// and the result is the threads of the run. Under MPI every rank then takes part in the start
+/// The start of every logged command, before claim_on_writer. Refuses --resume with --restart, then
+/// runs parse: the command's reading and checking of its input. In one process that is all (an
+/// exception from parse goes on unchanged) and the result is the threads of the run. Under MPI every rank then takes part in the start
 /// agreement (cluster/agreement) whether parse succeeded or threw: its build, plan_fingerprint()
 /// (called after a successful parse: a cluster::fingerprint of what determines the work, the
 /// resolved plan) and the options --out, --resume and --restart must match rank 0's, and every

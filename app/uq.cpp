@@ -653,8 +653,6 @@ UqRun run_uq(const UqOptions& o, const std::string& out_dir, const UqRunOptions&
 int run_uq_command(const std::string& file, const std::string& out_dir, const UqRunOptions& opt) {
   UqOptions o;
   const int threads = parse_and_agree(opt.session, {"uq", file, out_dir, opt.resume, opt.restart, opt.threads}, [&] {
-    // Before anything is created: a flag conflict is bad usage, not a reason to make --out.
-    if (opt.resume && opt.restart) throw InputError("--restart: value true: give --resume or --restart, not both");
     o = load_uq_options(file);
     if (out_dir.empty()) throw InputError("--out: value \"\": required (the output directory)");
   }, [&] {

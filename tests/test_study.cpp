@@ -570,3 +570,15 @@ TEST_CASE("study: the variants table gives s in calibres when the case has a cal
   CHECK(read(s.path("n/vn.md")).find("s (cal)") == std::string::npos);
   CHECK(read(s.path("n/vn.csv")).find(",armed,0,") != std::string::npos);
 }
+
+TEST_CASE("logged commands: --resume with --restart is refused before the input is read or --out is made") {
+  Scratch s("resume_with_restart");
+  for (const std::string command : {"study", "optimize", "uq"}) {
+    INFO(command);
+    // The input does not exist: the flag conflict is found first, as bad usage.
+    const Run r = run_sadfor(s, command + " '" + s.path("missing.json").string() + "' --out '" + s.path("o").string() +
+                                    "' --resume --restart --quiet");
+    check_rejected(r, "--restart: value true: give --resume or --restart, not both");
+    CHECK_FALSE(fs::exists(s.path("o")));
+  }
+}
