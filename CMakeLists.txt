@@ -64,43 +64,67 @@ add_library(sadfor_uq STATIC ${SADFOR_UQ_SOURCES})
 target_link_libraries(sadfor_uq PUBLIC sadfor_optimizer Eigen3::Eigen Boost::boost)
 target_compile_options(sadfor_uq PRIVATE -Wall -Wextra -Wpedantic)
 
-# Distributed evaluation over MPI ranks (rank 0 schedules and writes); a single process without MPI.
+# Distributed evaluation over MPI ranks (rank 0 schedules and writes). Built twice from the same
+# sources: sadfor_cluster as one process that never touches MPI (linked into `sadfor`, the tests and
+# the fuzzers), and sadfor_cluster_mpi with MPI (linked into `sadfor-mpi` only), so that a command
+# run without mpirun loads no MPI library. Only cluster/*.cpp see SADFOR_HAVE_MPI; its headers are
+# the same for both, so the layers above compile once.
 file(GLOB SADFOR_CLUSTER_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/cluster/*.cpp)
 add_library(sadfor_cluster STATIC ${SADFOR_CLUSTER_SOURCES})
 target_link_libraries(sadfor_cluster PUBLIC sadfor_optimizer)
 target_compile_options(sadfor_cluster PRIVATE -Wall -Wextra -Wpedantic)
 if(MPI_CXX_FOUND)
-  target_link_libraries(sadfor_cluster PUBLIC MPI::MPI_CXX)
-  target_compile_definitions(sadfor_cluster PRIVATE SADFOR_HAVE_MPI)
-  message(STATUS "sadfor: MPI ${MPI_CXX_VERSION} found; distributed runs enabled")
+  add_library(sadfor_cluster_mpi STATIC ${SADFOR_CLUSTER_SOURCES})
+  target_link_libraries(sadfor_cluster_mpi PUBLIC sadfor_optimizer MPI::MPI_CXX)
+  target_compile_definitions(sadfor_cluster_mpi PRIVATE SADFOR_HAVE_MPI)
+  target_compile_options(sadfor_cluster_mpi PRIVATE -Wall -Wextra -Wpedantic)
+  message(STATUS "sadfor: MPI ${MPI_CXX_VERSION} found; distributed runs enabled (sadfor-mpi)")
 else()
-  message(STATUS "sadfor: no MPI; distributed runs disabled")
+  message(STATUS "sadfor: no MPI; distributed runs disabled (no sadfor-mpi)")
 endif()
 
-# Input/output and the command line.
-file(GLOB SADFOR_APP_LIB_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/app/*.cpp)
-list(FILTER SADFOR_APP_LIB_SOURCES EXCLUDE REGEX ".*/main\\.cpp$")
-add_library(sadfor_app STATIC ${SADFOR_APP_LIB_SOURCES})
-target_link_libraries(sadfor_app PUBLIC sadfor_core sadfor_optimizer sadfor_uq sadfor_cluster nlohmann_json::nlohmann_json CLI11::CLI11)
-target_compile_options(sadfor_app PRIVATE -Wall -Wextra)
+# Input and output: the bounded JSON reader, the input document and its checks, document rules,
+# safe output, text formatting and plots. Depends on the core only.
+file(GLOB SADFOR_IO_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/io/*.cpp)
+add_library(sadfor_io STATIC ${SADFOR_IO_SOURCES})
+target_link_libraries(sadfor_io PUBLIC sadfor_core nlohmann_json::nlohmann_json)
+target_compile_options(sadfor_io PRIVATE -Wall -Wextra)
+
+# The commands (simulate, study, optimize, uq, paper, bench and their common pipeline), on top of
+# io, the optimizer and uq layers. The cluster layer is chosen at the final link (sadfor_cluster or
+# sadfor_cluster_mpi), which is why it is not linked here.
+file(GLOB SADFOR_COMMANDS_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/commands/*/*.cpp)
+add_library(sadfor_commands STATIC ${SADFOR_COMMANDS_SOURCES})
+target_link_libraries(sadfor_commands PUBLIC sadfor_io sadfor_optimizer sadfor_uq nlohmann_json::nlohmann_json)
+target_compile_options(sadfor_commands PRIVATE -Wall -Wextra)
 
 # The version and the git revision the tree was configured from, for `sadfor --version` and every
-# output's metadata (app/version.cpp only, so a new revision rebuilds one file).
+# output's metadata (commands/common/version.cpp only, so a new revision rebuilds one file).
 execute_process(COMMAND git -C ${CMAKE_SOURCE_DIR} rev-parse --short=12 HEAD OUTPUT_VARIABLE SADFOR_GIT_REVISION
                 OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET RESULT_VARIABLE SADFOR_GIT_RC)
 if(NOT SADFOR_GIT_RC EQUAL 0 OR SADFOR_GIT_REVISION STREQUAL "")
   set(SADFOR_GIT_REVISION "unknown")
 endif()
-set_source_files_properties(${CMAKE_SOURCE_DIR}/app/version.cpp PROPERTIES COMPILE_DEFINITIONS
+set_source_files_properties(${CMAKE_SOURCE_DIR}/commands/common/version.cpp PROPERTIES COMPILE_DEFINITIONS
                             "SADFOR_VERSION=\"${PROJECT_VERSION}\";SADFOR_GIT_REVISION=\"${SADFOR_GIT_REVISION}\"")
 
-add_executable(sadfor app/main.cpp)
-target_link_libraries(sadfor PRIVATE sadfor_app)
+# The command line: argument parsing, exit codes and signals. One set of objects, two programs:
+# `sadfor` (one process) and, with MPI, `sadfor-mpi` for mpirun.
+file(GLOB SADFOR_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/cli/*.cpp)
+add_library(sadfor_cli OBJECT ${SADFOR_CLI_SOURCES})
+target_link_libraries(sadfor_cli PUBLIC sadfor_commands CLI11::CLI11)
+target_compile_options(sadfor_cli PRIVATE -Wall -Wextra)
+add_executable(sadfor $<TARGET_OBJECTS:sadfor_cli>)
+target_link_libraries(sadfor PRIVATE sadfor_commands sadfor_cluster CLI11::CLI11)
+if(MPI_CXX_FOUND)
+  add_executable(sadfor-mpi $<TARGET_OBJECTS:sadfor_cli>)
+  target_link_libraries(sadfor-mpi PRIVATE sadfor_commands sadfor_cluster_mpi CLI11::CLI11)
+endif()
 
 if(SADFOR_FUZZ)
   foreach(target fuzz_simulate_input fuzz_study)
     add_executable(${target} fuzz/${target}.cpp)
-    target_link_libraries(${target} PRIVATE sadfor_app)
+    target_link_libraries(${target} PRIVATE sadfor_commands sadfor_cluster)
     target_link_options(${target} PRIVATE -fsanitize=fuzzer)
   endforeach()
 endif()
@@ -124,7 +148,7 @@ foreach(src ${SADFOR_TEST_SOURCES})
   if(name IN_LIST SADFOR_UQ_TESTS)
     target_link_libraries(${name} PRIVATE sadfor_uq Catch2::Catch2)
   else()
-    target_link_libraries(${name} PRIVATE sadfor_app Catch2::Catch2)
+    target_link_libraries(${name} PRIVATE sadfor_commands sadfor_cluster Catch2::Catch2)
     target_compile_definitions(${name} PRIVATE SADFOR_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
                                                SADFOR_BINARY="$<TARGET_FILE:sadfor>")
     add_dependencies(${name} sadfor)
@@ -146,7 +170,7 @@ target_compile_definitions(test_contact_invariant PRIVATE CHECK_PENETRATION_BINA
 # The distributed evaluator on 2 ranks (the single-process path is tests/test_distributed_map.cpp).
 if(MPI_CXX_FOUND)
   add_executable(mpi_selftest tests/mpi_selftest_main.cpp)
-  target_link_libraries(mpi_selftest PRIVATE sadfor_cluster)
+  target_link_libraries(mpi_selftest PRIVATE sadfor_cluster_mpi)
   add_test(NAME mpi_selftest_2_ranks
            COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} 2 --oversubscribe --bind-to none $<TARGET_FILE:mpi_selftest>)
   # Root in CI containers, and no ptrace-based single copy there; leaks inside the MPI library are
@@ -154,23 +178,28 @@ if(MPI_CXX_FOUND)
   # Each distributed command against its single-process run, and a killed worker rank resumed.
   set(SADFOR_MPI_RUN ${CMAKE_SOURCE_DIR}/tests/mpi_run_test.sh)
   add_test(NAME mpi_study_2_ranks
-           COMMAND ${SADFOR_MPI_RUN} study $<TARGET_FILE:sadfor> ${MPIEXEC_EXECUTABLE}
+           COMMAND ${SADFOR_MPI_RUN} study $<TARGET_FILE:sadfor-mpi> ${MPIEXEC_EXECUTABLE}
                    ${CMAKE_SOURCE_DIR}/tests/data/mpi_study.json ${CMAKE_BINARY_DIR}/mpi_study_test kill)
   add_test(NAME mpi_optimize_2_ranks
-           COMMAND ${SADFOR_MPI_RUN} optimize $<TARGET_FILE:sadfor> ${MPIEXEC_EXECUTABLE}
+           COMMAND ${SADFOR_MPI_RUN} optimize $<TARGET_FILE:sadfor-mpi> ${MPIEXEC_EXECUTABLE}
                    ${CMAKE_SOURCE_DIR}/tests/data/mpi_optimize.json ${CMAKE_BINARY_DIR}/mpi_optimize_test kill threads)
   add_test(NAME mpi_uq_subset_2_ranks
-           COMMAND ${SADFOR_MPI_RUN} uq $<TARGET_FILE:sadfor> ${MPIEXEC_EXECUTABLE}
+           COMMAND ${SADFOR_MPI_RUN} uq $<TARGET_FILE:sadfor-mpi> ${MPIEXEC_EXECUTABLE}
                    ${CMAKE_SOURCE_DIR}/tests/data/mpi_uq_subset.json ${CMAKE_BINARY_DIR}/mpi_uq_subset_test kill threads)
   add_test(NAME mpi_uq_lhs_2_ranks
-           COMMAND ${SADFOR_MPI_RUN} uq $<TARGET_FILE:sadfor> ${MPIEXEC_EXECUTABLE}
+           COMMAND ${SADFOR_MPI_RUN} uq $<TARGET_FILE:sadfor-mpi> ${MPIEXEC_EXECUTABLE}
                    ${CMAKE_SOURCE_DIR}/tests/data/mpi_uq_lhs.json ${CMAKE_BINARY_DIR}/mpi_uq_lhs_test)
-  # Ranks with different command lines or inputs stop at the start agreement (exit 2, no hang).
   set(SADFOR_MPI_AGREEMENT_TESTS "")
+  # The one-process `sadfor` started on several ranks refuses (each copy would run the whole command
+  # over one --out) and names sadfor-mpi.
+  add_test(NAME mpi_serial_binary_refuses_ranks
+           COMMAND ${CMAKE_SOURCE_DIR}/tests/mpi_serial_refusal_test.sh $<TARGET_FILE:sadfor> ${MPIEXEC_EXECUTABLE})
+  list(APPEND SADFOR_MPI_AGREEMENT_TESTS mpi_serial_binary_refuses_ranks)
+  # Ranks with different command lines or inputs stop at the start agreement (exit 2, no hang).
   foreach(case differing_file missing_file missing_on_rank_0 other_command other_options bad_command_line
                version_on_rank_1)
     add_test(NAME mpi_start_agreement_${case}
-             COMMAND ${CMAKE_SOURCE_DIR}/tests/mpi_agreement_test.sh $<TARGET_FILE:sadfor> ${MPIEXEC_EXECUTABLE}
+             COMMAND ${CMAKE_SOURCE_DIR}/tests/mpi_agreement_test.sh $<TARGET_FILE:sadfor-mpi> ${MPIEXEC_EXECUTABLE}
                      ${CMAKE_SOURCE_DIR}/tests/data/mpi_study.json ${CMAKE_SOURCE_DIR}/tests/data/mpi_uq_lhs.json
                      ${CMAKE_BINARY_DIR}/mpi_agreement_test_${case} ${case})
     list(APPEND SADFOR_MPI_AGREEMENT_TESTS mpi_start_agreement_${case})

@@ -1,10 +1,12 @@
 #include "cluster/session.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <cstring>
 #include <limits>
 #include <stdexcept>
+#include <string>
 #include <thread>
 
 #ifdef SADFOR_HAVE_MPI
@@ -21,6 +23,14 @@ bool launched_by_mpi() {
   for (const char* var : {"OMPI_COMM_WORLD_SIZE", "PMIX_RANK", "PMI_RANK"})
     if (std::getenv(var) != nullptr) return true;
   return false;
+}
+
+// The number of processes the launcher started, where it says so (Open MPI, PMI-1/2; PMIx states it
+// only through its library); 1 otherwise.
+[[maybe_unused]] long launcher_world_size() {
+  for (const char* var : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE"})
+    if (const char* v = std::getenv(var)) return std::max(1L, std::strtol(v, nullptr, 10));
+  return 1;
 }
 
 #ifdef SADFOR_HAVE_MPI
@@ -74,7 +84,10 @@ Session::Session(int* argc, char*** argv) {
 #else
   (void)argc;
   (void)argv;
-  (void)launched_by_mpi;
+  // Several copies of a binary without MPI would each run the whole command over one --out.
+  if (launched_by_mpi() && launcher_world_size() > 1)
+    throw std::runtime_error("this sadfor has no MPI (" + std::to_string(launcher_world_size()) +
+                             " processes were started): run sadfor-mpi under mpirun");
 #endif
 }
 

@@ -54,6 +54,12 @@ PalletConstruction construct_pallet(double lambda_deg, double L_prime_mm) {
   return p;
 }
 
+ResolvedPallet resolved_pallet(const SimulationInput& in) {
+  if (in.design.has_pallet_angles) return {in.design.c_mm, in.design.alpha_en_deg, in.design.alpha_ex_deg, false};
+  const PalletConstruction p = construct_pallet(in.design.lambda_deg, in.design.L_prime_mm);
+  return {p.c_mm, p.alpha_en_deg, p.alpha_ex_deg, true};
+}
+
 EscapementGeometry make_escapement(const EscapementDesign& d) {
   using units::deg;
   using units::mm;

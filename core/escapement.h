@@ -34,6 +34,13 @@ struct PalletConstruction {
 };
 PalletConstruction construct_pallet(double lambda_deg, double L_prime_mm);
 
+/// Pallet dimensions of an input as simulated: the given ones, or the construction from lambda, L'.
+struct ResolvedPallet {
+  double c_mm, alpha_en_deg, alpha_ex_deg;
+  bool constructed;
+};
+ResolvedPallet resolved_pallet(const SimulationInput& in);
+
 /// Resolved escapement geometry in SI units.
 struct EscapementGeometry {
   double a, b, c, lambda, alpha_en, alpha_ex;  ///< m, rad

@@ -1,6 +1,6 @@
 // Validation of a SimulationInput: the single gate between user input and the physics, so the core
 // may assume finite, positive, consistent data. Messages are one line in the form
-// "key.path: value V: rule", with key paths spelled as in the input JSON (see app/config_json.h).
+// "key.path: value V: rule", with key paths spelled as in the input JSON (see io/config_json.h).
 #include "core/parameters.h"
 
 #include "core/escapement.h"

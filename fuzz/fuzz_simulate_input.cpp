@@ -8,8 +8,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "app/bounded_json.h"
-#include "app/config_json.h"
+#include "io/bounded_json.h"
+#include "io/config_json.h"
 
 using namespace sadfor::app;
 

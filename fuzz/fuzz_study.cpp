@@ -11,8 +11,8 @@
 
 #include <unistd.h>
 
-#include "app/config_json.h"
-#include "app/study.h"
+#include "commands/study/study.h"
+#include "io/config_json.h"
 
 using namespace sadfor::app;
 

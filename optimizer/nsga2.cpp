@@ -65,7 +65,7 @@ struct Bfe {
 
 void check_nsga2_settings(const Nsga2Settings& s) {
   // The value as the file gave it: an integer setting as an integer, a real one in the shortest
-  // form that reads back to the same double (as app/text_format's shortest; "%f" would show 10 as
+  // form that reads back to the same double (as io/text_format's shortest; "%f" would show 10 as
   // "10.000000" and 1e-7 as "0.000000").
   auto bad = [](const std::string& k, const std::string& value, const std::string& rule) {
     throw std::invalid_argument("nsga2." + k + ": value " + value + ": " + rule);

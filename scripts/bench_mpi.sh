@@ -4,7 +4,7 @@
 # mpi_yield_when_idle=1), interleaved REPEATS times (default 5) so that every configuration sees
 # the same machine load. For each: the median wall time and the median evaluation phase (the
 # "X s on N thread(s)" the study prints: planning, start-up and writing excluded), and mpirun's own
-# start-up (2 ranks of `sadfor --version`), and 1 rank x 2 threads under mpirun (the same start-up as
+# start-up (2 ranks of `sadfor-mpi --version`), and 1 rank x 2 threads under mpirun (the same start-up as
 # the 2-rank runs, so their ratio to it is the distribution's cost alone). Then the scheduler's own cost per evaluation (empty
 # tasks) and rank 0's serial cost per evaluation (log records appended).
 # Usage: scripts/bench_mpi.sh [STUDY] [REPEATS]
@@ -14,25 +14,26 @@ study="${1:-$root/studies/bench_parallel.json}"
 repeats="${2:-5}"
 sadfor="$root/build/sadfor"
 selftest="$root/build/mpi_selftest"
-[ -x "$sadfor" ] && [ -x "$selftest" ] || { echo "build/ with MPI first (./run.sh)" >&2; exit 1; }
+sadfor_mpi="$root/build/sadfor-mpi"
+[ -x "$sadfor" ] && [ -x "$sadfor_mpi" ] && [ -x "$selftest" ] || { echo "build/ with MPI first (./run.sh)" >&2; exit 1; }
 export OMPI_MCA_btl_vader_single_copy_mechanism=none
 if [ "$(id -u)" -eq 0 ]; then export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1; fi
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
 median() { sort -g | awk '{a[NR]=$1} END {print (NR % 2) ? a[(NR+1)/2] : (a[NR/2] + a[NR/2+1]) / 2}'; }
 
-names=("1 process x 2 threads" "2 ranks x 1 thread, bound" "2 ranks x 1 thread, --bind-to none" "  the same, mpi_yield_when_idle=1" "mpirun start-up (sadfor --version)" "1 rank x 2 threads (mpirun -n 1)")
+names=("1 process x 2 threads" "2 ranks x 1 thread, bound" "2 ranks x 1 thread, --bind-to none" "  the same, mpi_yield_when_idle=1" "mpirun start-up (sadfor-mpi --version)" "1 rank x 2 threads (mpirun -n 1)")
 run_config() {  # run_config K OUT: prints "WALL EVAL" of configuration K
   local k="$1" out="$2" t0 t1 text
   rm -rf "$out"
   t0=$(date +%s.%N)
   case "$k" in
     0) text=$("$sadfor" study "$study" --out "$out" --threads 2 --quiet) ;;
-    1) text=$(mpirun -n 2 --oversubscribe "$sadfor" study "$study" --out "$out" --threads 1 --quiet) ;;
-    2) text=$(mpirun -n 2 --oversubscribe --bind-to none "$sadfor" study "$study" --out "$out" --threads 1 --quiet) ;;
-    3) text=$(OMPI_MCA_mpi_yield_when_idle=1 mpirun -n 2 --oversubscribe --bind-to none "$sadfor" study "$study" --out "$out" --threads 1 --quiet) ;;
-    4) text=$(mpirun -n 2 --oversubscribe --bind-to none "$sadfor" --version) ;;
-    5) text=$(mpirun -n 1 --oversubscribe --bind-to none "$sadfor" study "$study" --out "$out" --threads 2 --quiet) ;;
+    1) text=$(mpirun -n 2 --oversubscribe "$sadfor_mpi" study "$study" --out "$out" --threads 1 --quiet) ;;
+    2) text=$(mpirun -n 2 --oversubscribe --bind-to none "$sadfor_mpi" study "$study" --out "$out" --threads 1 --quiet) ;;
+    3) text=$(OMPI_MCA_mpi_yield_when_idle=1 mpirun -n 2 --oversubscribe --bind-to none "$sadfor_mpi" study "$study" --out "$out" --threads 1 --quiet) ;;
+    4) text=$(mpirun -n 2 --oversubscribe --bind-to none "$sadfor_mpi" --version) ;;
+    5) text=$(mpirun -n 1 --oversubscribe --bind-to none "$sadfor_mpi" study "$study" --out "$out" --threads 2 --quiet) ;;
   esac
   t1=$(date +%s.%N)
   local eval

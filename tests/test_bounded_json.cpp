@@ -1,4 +1,4 @@
-// Tests of app/bounded_json: the limits are enforced while parsing (depth, size, key and string
+// Tests of io/bounded_json: the limits are enforced while parsing (depth, size, key and string
 // length, duplicate keys, doubles out of range) with the key path of the offending value, a
 // document far larger than any study parses in work proportional to its size, and files that are
 // empty, too large or not regular are refused before they are read.
@@ -8,8 +8,8 @@
 
 #include <sys/stat.h>
 
-#include "app/bounded_json.h"
-#include "app/config_json.h"
+#include "io/bounded_json.h"
+#include "io/config_json.h"
 #include "tests/cli_support.h"
 
 using namespace sadfor::app;

@@ -6,8 +6,8 @@
 #include <utility>
 #include <vector>
 
-#include "app/config_json.h"
 #include "core/parameters.h"
+#include "io/config_json.h"
 
 using nlohmann::json;
 using sadfor::SimulationInput;

@@ -233,7 +233,7 @@ TEST_CASE("full-cone friction impulse opposes the initial sliding", "[impact][I4
 }
 
 // Guards dissipation of the impact with friction up to e = 0.7, the largest restitution the input
-// checks accept with friction (app/plausibility, docs/model.md 15): the kinetic energy after the
+// checks accept with friction (io/plausibility, docs/model.md 15): the kinetic energy after the
 // impact never exceeds the energy before, over mu1 up to the end of its range.
 TEST_CASE("impact with friction does not create energy (e <= 0.7)", "[impact][I4][energy]") {
   for (const FrictionSample& fs : friction_samples({0.0, 0.3, 0.5, 0.7}, {0.05, 0.1, 0.3, 0.7, 0.999}, 40000)) {

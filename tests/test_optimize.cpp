@@ -1,4 +1,4 @@
-// Tests of app/optimize and app/pareto_report end to end: optimize-file errors exit 2 with the key
+// Tests of commands/optimize/optimize and commands/optimize/pareto_report end to end: optimize-file errors exit 2 with the key
 // path, the 76 mm worked example's best design re-simulates inside its constraints and does not
 // depend on the thread count, and a Pareto front is mutually non-dominated.
 #include <catch2/catch.hpp>

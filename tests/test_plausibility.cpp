@@ -1,4 +1,4 @@
-// Tests of app/plausibility: each documented range admits its end points and rejects values beyond
+// Tests of io/plausibility: each documented range admits its end points and rejects values beyond
 // them naming the key, the work bound rejects step/revolution combinations whose worst case is too
 // large, and every committed study and optimize file still passes.
 #include <catch2/catch.hpp>
@@ -8,11 +8,11 @@
 
 #include <nlohmann/json.hpp>
 
-#include "app/config_json.h"
-#include "app/optimize.h"
-#include "app/plausibility.h"
-#include "app/study.h"
-#include "app/uq.h"
+#include "commands/optimize/optimize.h"
+#include "commands/study/study.h"
+#include "commands/uq/uq.h"
+#include "io/config_json.h"
+#include "io/plausibility.h"
 
 using namespace sadfor;
 using namespace sadfor::app;

@@ -1,4 +1,4 @@
-// End-to-end tests of the reliability requirement of `sadfor optimize` (app/rbdo): a tiny
+// End-to-end tests of the reliability requirement of `sadfor optimize` (commands/optimize/rbdo): a tiny
 // reliability optimization reports the in-sample and the fresh probability with their seeds and
 // intervals, gives the same files on 1 and 2 threads and after --resume, and bad reliability input
 // exits 2 naming the key path.

@@ -1,4 +1,4 @@
-// Tests of app/safe_output: a target is replaced only when it is absent or a regular file (never
+// Tests of io/safe_output: a target is replaced only when it is absent or a regular file (never
 // through a link, never a directory, FIFO or device), temporaries live in the target's directory and
 // vanish on failure, on destruction and on a fatal signal, and an output directory admits one run.
 #include <catch2/catch.hpp>
@@ -13,7 +13,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include "app/safe_output.h"
+#include "io/safe_output.h"
 #include "tests/cli_support.h"
 
 using namespace sadfor::app;

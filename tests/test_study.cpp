@@ -1,4 +1,4 @@
-// Tests of app/study and app/study_outputs: study-file errors (exit 2, one line naming the key
+// Tests of commands/study/study and commands/study/study_outputs: study-file errors (exit 2, one line naming the key
 // path), the expansion order of a design space, seeded sampling, bit-identical results for 1 and 2
 // threads, resume after a torn log and after SIGINT, and the table and figure outputs.
 #include <catch2/catch.hpp>
@@ -9,8 +9,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "app/config_json.h"
-#include "app/study.h"
+#include "commands/study/study.h"
+#include "io/config_json.h"
 #include "tests/cli_support.h"
 
 using namespace sadfor_test;

@@ -17,9 +17,9 @@
 #include <string>
 #include <vector>
 
-#include "app/config_json.h"
-#include "app/reproduce.h"
-#include "app/study.h"
+#include "commands/paper/reproduce.h"
+#include "commands/study/study.h"
+#include "io/config_json.h"
 
 using namespace sadfor;
 

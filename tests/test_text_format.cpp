@@ -1,12 +1,12 @@
-// Tests of app/text_format: message_line escapes control bytes (a NUL no longer cuts the message, an
+// Tests of io/text_format: message_line escapes control bytes (a NUL no longer cuts the message, an
 // escape sequence no longer reaches the terminal) and keeps a long message's start and its rule at
 // the end; csv_field quotes only where needed; shortest round-trips a double.
 #include <catch2/catch.hpp>
 
 #include <string>
 
-#include "app/config_json.h"
-#include "app/text_format.h"
+#include "io/config_json.h"
+#include "io/text_format.h"
 
 using namespace sadfor::app;
 

@@ -1,4 +1,4 @@
-// End-to-end tests of `sadfor uq` (app/uq, app/uq_outputs) on tiny samples of the realised 76 mm
+// End-to-end tests of `sadfor uq` (commands/uq/uq, commands/uq/uq_outputs) on tiny samples of the realised 76 mm
 // design: the summary's keys and counts, failures (a stalled run, an invalid sampled input) counted
 // below the minimum, bit-identical outputs for 1 and 2 threads and after --resume, each method's
 // own entries, and bad uq files rejected with exit 2 and one line naming the key path.

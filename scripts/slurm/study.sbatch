@@ -21,4 +21,4 @@ resume=()
 [ "${RESUME:-0}" = 1 ] && resume=(--resume)
 # --out must be on a file system that rank 0's node can write and that survives the job.
 mkdir -p "$(dirname "$out")"
-srun --mpi=pmix build/sadfor "$command" "$study" --out "$out" --threads "$SLURM_CPUS_PER_TASK" --quiet "${resume[@]}"
+srun --mpi=pmix build/sadfor-mpi "$command" "$study" --out "$out" --threads "$SLURM_CPUS_PER_TASK" --quiet "${resume[@]}"

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The DOPRI5 tolerance search of app/bench.cpp (decades 1e-2..1e-10, then four geometric bisections
+"""The DOPRI5 tolerance search of commands/bench/bench.cpp (decades 1e-2..1e-10, then four geometric bisections
 towards the looser decade; abs_tol = 1e-3 rel_tol) for one prototype variant, per accuracy class.
 Usage: search.py LABEL [PROTO_K=.. PROTO_MAXSTEP=..]; the binary is $SADFOR_BIN or build/sadfor."""
 import json,subprocess,sys,math,os

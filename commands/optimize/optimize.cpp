@@ -1,0 +1,732 @@
+#include "commands/optimize/optimize.h"
+
+#include <algorithm>
+#include <chrono>
+#include <map>
+#include <condition_variable>
+#include <mutex>
+#include <optional>
+#include <thread>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <iostream>
+#include <set>
+#include <sstream>
+#include <unordered_map>
+
+#include "cluster/agreement.h"
+#include "cluster/distributed_multistart.h"
+#include "cluster/shared_log.h"
+#include "commands/common/progress.h"
+#include "commands/common/version.h"
+#include "commands/optimize/pareto_report.h"
+#include "commands/optimize/rbdo.h"
+#include "commands/study/study.h"
+#include "commands/study/study_outputs.h"
+#include "core/escapement.h"
+#include "io/config_json.h"
+#include "io/doc_rules.h"
+#include "io/output.h"
+#include "io/plausibility.h"
+#include "io/safe_output.h"
+#include "io/text_format.h"
+#include "optimizer/evaluation_log.h"
+#include "optimizer/evaluator.h"
+
+namespace sadfor::app {
+
+namespace {
+
+using nlohmann::json;
+
+/// The geometry and plausibility rules of `simulate` at the box's edges, at parse time, in every
+/// scenario. The reference point is base's design clamped into the box; first the reference, then
+/// each bound with the other variables at the reference (the message then names that bound), then
+/// every corner of the box. The interior is not searched: an interior design that still fails is
+/// reported per evaluation (status "invalid") and counted in the run's summary.
+void check_box(const opt::RobustSpec& spec, const json& bounds, const std::string& W, const std::string& variant) {
+  const opt::RobustPalletProblem p(spec);
+  const std::size_t n = spec.variables.size();
+  std::vector<double> ref(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::string& v = spec.variables[i];
+    const double base = v == "b_mm" ? spec.base.design.b_mm : v == "lambda_deg" ? spec.base.design.lambda_deg : spec.base.design.L_prime_mm;
+    ref[i] = std::clamp(base, spec.lower[i], spec.upper[i]);
+  }
+  auto why_not = [&](const std::vector<double>& x) {
+    for (std::size_t k = 0; k < spec.scenarios.size(); ++k) {
+      const SimulationInput in = p.input_for(x, k);
+      std::string why = validate(in);
+      if (why.empty()) why = check_plausibility(in);
+      if (!why.empty()) return why + " (case " + json(spec.scenarios[k].name).dump() + ")";
+    }
+    return std::string();
+  };
+  auto at = [&](const std::vector<double>& x) {
+    std::string s = "variant " + variant;
+    for (std::size_t i = 0; i < n; ++i) s += ", " + spec.variables[i] + " = " + num(x[i]);
+    return s;
+  };
+  if (const std::string why = why_not(ref); !why.empty())
+    reject(W + "bounds", bounds, "base's design clamped into the box (" + at(ref) + ") is not a valid design: " + why);
+  for (std::size_t i = 0; i < n; ++i)
+    for (int k = 0; k < 2; ++k) {
+      std::vector<double> x = ref;
+      x[i] = k == 0 ? spec.lower[i] : spec.upper[i];
+      if (const std::string why = why_not(x); !why.empty())
+        reject(W + "bounds." + spec.variables[i], bounds.at(spec.variables[i]),
+               "the " + std::string(k == 0 ? "lower" : "upper") + " bound gives an invalid design (" + at(x) + "): " + why);
+    }
+  for (std::size_t mask = 0; mask < (std::size_t{1} << n); ++mask) {
+    std::vector<double> x(n);
+    for (std::size_t i = 0; i < n; ++i) x[i] = (mask >> i & 1) ? spec.upper[i] : spec.lower[i];
+    if (const std::string why = why_not(x); !why.empty())
+      reject(W + "bounds", bounds, "the corner (" + at(x) + ") is not a valid design: " + why);
+  }
+}
+
+json design_object(const opt::RobustPalletProblem& p, const std::vector<double>& x) {
+  return input_to_json(p.input_for(x, 0)).at("design");
+}
+
+}  // namespace
+
+OptimizeFile load_optimize_file(const std::string& path) {
+  OptimizeFile f;
+  f.file = path;
+  f.doc = read_input_file(path);
+  const json& d = f.doc;
+  const std::string W = path + ":";
+  if (d.is_object() && !d.contains("mode") && !d.contains("bounds") && (d.contains("variables") || d.contains("rows") ||
+                                                                       d.contains("rows_from") || d.contains("sampling")))
+    reject(path, "study file", "is a study file (it has variables/rows/sampling and no mode or bounds): run it with `sadfor study " + path + " --out DIR`");
+  only_keys(d, W, {"name", "title", "note", "mode", "base", "variants", "caliber_mm", "cases", "restitution", "bounds",
+                      "requirement", "optimizer", "pareto", "inputs", "correlation"});
+  f.name = checked_name(required(d, "name", W), W + " name");
+  for (const char* k : {"title", "note", "mode"})
+    if (d.contains(k) && !d.at(k).is_string()) reject(W + " " + k, d.at(k), "must be a string");
+  f.title = d.value("title", f.name);
+  f.mode = d.value("mode", std::string("optimize"));
+  if (f.mode != "optimize" && f.mode != "pareto") reject(W + " mode", d.at("mode"), "must be \"optimize\" or \"pareto\"");
+
+  json base = default_input_json();
+  if (d.contains("base")) {
+    only_keys(d.at("base"), W + " base", {"design", "model", "train", "materials"});
+    for (const auto& [k, v] : d.at("base").items()) {
+      if (!v.is_object()) reject(W + " base." + k, v, "must be an object");
+      overlay(base[k], v);
+    }
+  }
+  // The calibre sits at the top level or, as in study files, in every case's launch (one value).
+  const json& cases = required(d, "cases", W);
+  if (!cases.is_array() || cases.empty()) reject(W + " cases", cases, "must be a non-empty array of {name, launch}");
+  json caliber_json;
+  std::string caliber_where = W + " caliber_mm";
+  if (d.contains("caliber_mm")) {
+    caliber_json = d.at("caliber_mm");
+  } else if (cases[0].is_object() && cases[0].contains("launch") && cases[0].at("launch").is_object() &&
+             cases[0].at("launch").contains("caliber_mm")) {
+    caliber_json = cases[0].at("launch").at("caliber_mm");
+    caliber_where = W + " cases[0].launch.caliber_mm";
+  } else {
+    reject(W + " caliber_mm", nullptr, "is required (at the top level or in every case's launch)");
+  }
+  const double caliber = finite_number(caliber_json, caliber_where);
+  if (!(caliber > 0)) reject(caliber_where, caliber_json, "must be > 0");
+
+  const json& variants = required(d, "variants", W);
+  if (!variants.is_array() || variants.empty()) reject(W + " variants", variants, "must be a non-empty array such as [\"V2\"]");
+  for (const json& v : variants) {
+    if (!v.is_string()) reject(W + " variants", v, "must be variant names");
+    f.variants.push_back(v.get<std::string>());
+  }
+  distinct_values(variants, W + " variants");
+  // The restitution list crosses every case that does not set model.restitution itself; without
+  // the list, base's restitution is the one value.
+  json er = d.contains("restitution") ? d.at("restitution") : json::array({base["model"].value("restitution", 0.0)});
+  if (!er.is_array() || er.empty()) reject(W + " restitution", er, "must be a non-empty array of e_r values, e.g. [0, 0.3]");
+  distinct_values(er, W + " restitution");
+
+  opt::RobustSpec proto;
+  proto.caliber_mm = caliber;
+  std::set<std::string> case_names;
+  for (std::size_t c = 0; c < cases.size(); ++c) {
+    const std::string w = W + " cases[" + std::to_string(c) + "]";
+    only_keys(cases[c], w, {"name", "launch", "model"});
+    const json& cn = required(cases[c], "name", w);
+    if (!cn.is_string()) reject(w + ".name", cn, "must be a string");
+    if (!case_names.insert(cn.get<std::string>()).second) reject(w + ".name", cn, "case name used twice");
+    json launch = required(cases[c], "launch", w);
+    if (!launch.is_object()) reject(w + ".launch", launch, "must be an object");
+    if (launch.contains("caliber_mm") && launch.at("caliber_mm") != caliber_json)
+      reject(w + ".launch.caliber_mm", launch.at("caliber_mm"), "must equal " + caliber_where.substr(W.size() + 1) + " (one calibre per optimization)");
+    if (!launch.contains("caliber_mm") && !d.contains("caliber_mm"))
+      reject(w + ".launch.caliber_mm", nullptr, "is required in every case when the file has no top-level caliber_mm");
+    launch["caliber_mm"] = caliber;
+    json probe = base;
+    overlay(probe["launch"], launch);
+    // A case may override any model key (mu, mu1, restitution, impact_law, ...) over base.model.
+    const bool own_model = cases[c].contains("model");
+    if (own_model) {
+      if (!cases[c].at("model").is_object()) reject(w + ".model", cases[c].at("model"), "must be an object of model keys");
+      overlay(probe["model"], cases[c].at("model"));
+    }
+    SimulationInput in;
+    try {
+      in = checked_input(probe);
+    } catch (const InputError& e) {
+      throw InputError(w + ": " + e.what());
+    }
+    std::optional<ModelOptions> model;
+    if (own_model) model = in.model;
+    if (own_model && cases[c].at("model").contains("restitution")) {
+      proto.scenarios.push_back({cn.get<std::string>(), in.launch, in.model.restitution, model});
+      continue;
+    }
+    for (std::size_t k = 0; k < er.size(); ++k) {
+      const double e = finite_number(er[k], W + " restitution[" + std::to_string(k) + "]");
+      if (!(e >= 0 && e <= 1)) reject(W + " restitution[" + std::to_string(k) + "]", er[k], "must be in [0, 1]");
+      proto.scenarios.push_back({cn.get<std::string>(), in.launch, e, model});
+    }
+  }
+
+  // Every varied variable is declared with its bounds; the others keep base's value.
+  const json& b = required(d, "bounds", W);
+  if (!b.is_object() || b.empty())
+    reject(W + " bounds", b, "must declare at least one of b_mm, lambda_deg, L_prime_mm as [min, max] (undeclared ones keep base.design's value)");
+  only_keys(b, W + " bounds", {"b_mm", "lambda_deg", "L_prime_mm"});
+  proto.variables.clear();
+  proto.lower.clear();
+  proto.upper.clear();
+  for (const std::string& key : opt::design_variable_keys()) {
+    if (!b.contains(key)) continue;
+    const json& r = b.at(key);
+    const std::string w = W + " bounds." + key;
+    if (!r.is_array() || r.size() != 2) reject(w, r, "must be [min, max]");
+    const double lo_v = finite_number(r[0], w + "[0]"), hi_v = finite_number(r[1], w + "[1]");
+    if (!(hi_v > lo_v)) reject(w, r, "max must be greater than min");
+    // The box must lie inside the inputs' own ranges: NLopt is handed only a box every point of
+    // which is a plausible design (a huge box makes COBYLA loop without end).
+    double lo = 60, hi = 130;  // design.lambda_deg, an open interval in sadfor::validate
+    bool open = true;
+    for (const PlausibleRange& pr : plausible_ranges())
+      if (std::string(pr.key) == "design." + key) lo = pr.min, hi = pr.max, open = false;
+    for (int k = 0; k < 2; ++k) {
+      const double v = k == 0 ? lo_v : hi_v;
+      if (open ? !(v > lo && v < hi) : !(v >= lo && v <= hi))
+        reject(w + "[" + std::to_string(k) + "]", r[k],
+               std::string("must be in ") + (open ? "(" : "[") + num(lo) + ", " + num(hi) + (open ? ")" : "]") + ", the range of design." + key);
+    }
+    proto.variables.push_back(key);
+    proto.lower.push_back(lo_v);
+    proto.upper.push_back(hi_v);
+  }
+  const json& req = required(d, "requirement", W);
+  only_keys(req, W + " requirement", {"min_calibers", "margin_m", "max_calibers", "target_distance_m", "max_force_N", "force", "probability"});
+  if (req.contains("force")) {
+    const json& fm = req.at("force");
+    if (!fm.is_string() || !opt::parse_force_measure(fm.get<std::string>(), proto.force_measure))
+      reject(W + " requirement.force", fm, "must be \"Pn\", \"F12\", \"F23\" or \"largest\"");
+  }
+  if (req.contains("min_calibers")) proto.min_calibers = finite_number(req.at("min_calibers"), W + " requirement.min_calibers");
+  if (req.contains("margin_m")) proto.margin_m = finite_number(req.at("margin_m"), W + " requirement.margin_m");
+  if (req.contains("max_calibers")) {
+    proto.max_calibers = finite_number(req.at("max_calibers"), W + " requirement.max_calibers");
+    if (!(proto.max_calibers > 0)) reject(W + " requirement.max_calibers", req.at("max_calibers"), "must be > 0 (leave it out for no upper limit)");
+  }
+  // A reliability requirement (commands/optimize/rbdo.h) minimises the median distance and needs no target.
+  if (req.contains("probability") && !req.contains("target_distance_m"))
+    proto.target_distance_m = proto.required_distance_m();
+  else
+    proto.target_distance_m = finite_number(required(req, "target_distance_m", W + " requirement"), W + " requirement.target_distance_m");
+  proto.max_force_N = finite_number(required(req, "max_force_N", W + " requirement"), W + " requirement.max_force_N");
+
+  for (const std::string& v : f.variants) {
+    opt::RobustSpec spec = proto;
+    json doc = base;
+    doc["design"]["variant"] = v;
+    try {
+      spec.base = checked_input(doc);
+    } catch (const InputError& e) {
+      throw InputError(W + " variants: " + e.what());
+    }
+    try {
+      spec.validate();
+    } catch (const std::invalid_argument& e) {
+      throw InputError(W + " " + e.what());
+    }
+    check_box(spec, b, W + " ", v);
+    f.specs.push_back(std::move(spec));
+  }
+
+  if (d.contains("optimizer")) {
+    const json& o = d.at("optimizer");
+    const std::string w = W + " optimizer";
+    only_keys(o, w, {"algorithm", "local_algorithm", "starts", "max_evaluations", "max_seconds", "xtol_rel", "ftol_rel",
+                     "constraint_tol", "initial_step_fraction", "seed"});
+    opt::NloptSettings& s = f.settings.nlopt;
+    if (o.contains("algorithm")) {
+      if (!o.at("algorithm").is_string()) reject(w + ".algorithm", o.at("algorithm"), "must be a string");
+      s.algorithm = o.at("algorithm").get<std::string>();
+    }
+    if (o.contains("local_algorithm")) {
+      if (!o.at("local_algorithm").is_string()) reject(w + ".local_algorithm", o.at("local_algorithm"), "must be a string");
+      s.local_algorithm = o.at("local_algorithm").get<std::string>();
+    }
+    auto integer = [&](const char* k, int lo, int hi) {
+      const json& x = o.at(k);
+      if (!x.is_number_integer() || x.get<long long>() < lo || x.get<long long>() > hi)
+        reject(w + "." + k, x, "must be an integer from " + std::to_string(lo) + " to " + std::to_string(hi));
+      return x.get<int>();
+    };
+    if (o.contains("starts")) f.settings.starts = integer("starts", 1, 1000);
+    if (o.contains("max_evaluations")) s.max_evaluations = integer("max_evaluations", 1, 1000000);
+    if (o.contains("max_seconds")) s.max_seconds = finite_number(o.at("max_seconds"), w + ".max_seconds");
+    if (o.contains("xtol_rel")) s.xtol_rel = finite_number(o.at("xtol_rel"), w + ".xtol_rel");
+    if (o.contains("ftol_rel")) s.ftol_rel = finite_number(o.at("ftol_rel"), w + ".ftol_rel");
+    if (o.contains("constraint_tol")) s.constraint_tol = finite_number(o.at("constraint_tol"), w + ".constraint_tol");
+    if (o.contains("initial_step_fraction")) s.initial_step_fraction = finite_number(o.at("initial_step_fraction"), w + ".initial_step_fraction");
+    if (o.contains("seed")) {
+      if (!o.at("seed").is_number_unsigned()) reject(w + ".seed", o.at("seed"), "must be a non-negative integer");
+      f.settings.seed = o.at("seed").get<std::uint64_t>();
+    }
+  }
+  try {
+    opt::check_settings(f.settings.nlopt, opt::RobustPalletProblem(f.specs.front()).constraint_count());
+  } catch (const std::invalid_argument& e) {
+    throw InputError(W + " " + e.what());
+  }
+
+  if (f.mode == "pareto") {
+    const json& p = required(d, "pareto", W);
+    const std::string w = W + " pareto";
+    only_keys(p, w, {"method", "samples", "seed", "nsga2", "epsilon", "reference_point"});
+    // Only the epsilon-constraint sweep runs NLopt, with the optimizer's algorithm and tolerances;
+    // its budget and seed are pareto.epsilon's. Anything else in optimizer would do nothing. (A
+    // reliability requirement is refused in this mode by load_rbdo_options, which says why.)
+    if (d.contains("optimizer") && !req.contains("probability")) {
+      const json& o = d.at("optimizer");
+      if (!p.contains("epsilon"))
+        reject(W + " optimizer", o, "mode \"pareto\" runs NLopt only in the pareto.epsilon sweep: give optimizer with pareto.epsilon or leave it out");
+      for (const char* k : {"starts", "max_evaluations", "seed"})
+        if (o.contains(k)) reject(W + " optimizer." + k, o.at(k), std::string("mode \"pareto\" takes it from pareto.epsilon.") + k);
+    }
+    if (p.contains("epsilon")) {
+      const json& g = p.at("epsilon");
+      const std::string we = w + ".epsilon";
+      only_keys(g, we, {"levels", "starts", "max_evaluations", "seed"});
+      EpsilonSettings es;
+      auto integer = [&](const char* k, int lo, int hi) {
+        const json& x = g.at(k);
+        if (!x.is_number_integer() || x.get<long long>() < lo || x.get<long long>() > hi)
+          reject(we + "." + k, x, "must be an integer from " + std::to_string(lo) + " to " + std::to_string(hi));
+        return x.get<int>();
+      };
+      if (g.contains("levels")) es.levels = integer("levels", 1, 100);
+      if (g.contains("starts")) es.starts = integer("starts", 1, 100);
+      if (g.contains("max_evaluations")) es.max_evaluations = integer("max_evaluations", 1, 100000);
+      if (g.contains("seed")) {
+        if (!g.at("seed").is_number_unsigned()) reject(we + ".seed", g.at("seed"), "must be a non-negative integer");
+        es.seed = g.at("seed").get<std::uint64_t>();
+      }
+      f.epsilon = es;
+    }
+    if (p.contains("reference_point")) {
+      const json& rp = p.at("reference_point");
+      only_keys(rp, w + ".reference_point", {"safety_margin", "max_distance_m", "peak_force_N"});
+      const char* keys[3] = {"safety_margin", "max_distance_m", "peak_force_N"};
+      for (int k = 0; k < 3; ++k)
+        if (rp.contains(keys[k])) f.pareto_reference[k] = finite_number(rp.at(keys[k]), w + ".reference_point." + keys[k]);
+      // r must lie where a front can be: a design on it meets the requirement, so its margin is
+      // >= 0, its s_max >= s_min >= s_req and its peak force > 0; an r outside bounds no volume
+      // (or, for the margin, only volume that no design can reach), and the epsilon sweep's levels
+      // run from s_req up to r's s_max.
+      const std::string wr = w + ".reference_point.";
+      if (f.pareto_reference[0] && !(*f.pareto_reference[0] >= 0))
+        reject(wr + "safety_margin", rp.at("safety_margin"), "must be >= 0 (the margin s_min / (min_calibers d) is never negative)");
+      if (f.pareto_reference[1] && !(*f.pareto_reference[1] > proto.required_distance_m()))
+        reject(wr + "max_distance_m", rp.at("max_distance_m"),
+               "must be greater than the requirement's s_req = " + num(proto.required_distance_m()) +
+                   " m (min_calibers x caliber + margin_m): every design on the front has s_max >= s_req");
+      if (f.pareto_reference[2] && !(*f.pareto_reference[2] > 0))
+        reject(wr + "peak_force_N", rp.at("peak_force_N"), "must be > 0 (a peak contact force)");
+    }
+    if (p.contains("nsga2")) {
+      const json& g = p.at("nsga2");
+      const std::string wg = w + ".nsga2";
+      only_keys(g, wg, {"population", "generations", "seed", "crossover", "eta_c", "mutation", "eta_m"});
+      opt::Nsga2Settings ns;
+      auto uint_of = [&](const char* k, unsigned hi) {
+        const json& x = g.at(k);
+        if (!x.is_number_unsigned() || x.get<std::uint64_t>() > hi) reject(wg + "." + k, x, "must be an integer from 0 to " + std::to_string(hi));
+        return x.get<unsigned>();
+      };
+      if (g.contains("population")) ns.population = uint_of("population", 10000);
+      if (g.contains("generations")) ns.generations = uint_of("generations", 10000);
+      if (g.contains("seed")) ns.seed = uint_of("seed", 1000000);
+      if (g.contains("crossover")) ns.crossover = finite_number(g.at("crossover"), wg + ".crossover");
+      if (g.contains("eta_c")) ns.eta_c = finite_number(g.at("eta_c"), wg + ".eta_c");
+      if (g.contains("mutation")) ns.mutation = finite_number(g.at("mutation"), wg + ".mutation");
+      if (g.contains("eta_m")) ns.eta_m = finite_number(g.at("eta_m"), wg + ".eta_m");
+      try {
+        opt::check_nsga2_settings(ns);
+      } catch (const std::invalid_argument& e) {
+        throw InputError(W + " pareto." + e.what());
+      }
+      f.nsga2 = ns;
+    }
+    if (p.contains("method")) {
+      if (p.at("method") != "sobol" && p.at("method") != "lhs") reject(w + ".method", p.at("method"), "must be \"sobol\" or \"lhs\"");
+      f.pareto_method = p.at("method").get<std::string>();
+    }
+    const json& n = required(p, "samples", w);
+    if (!n.is_number_integer() || n.get<long long>() < 1 || n.get<long long>() > 100000) reject(w + ".samples", n, "must be an integer from 1 to 100000");
+    f.pareto_samples = n.get<std::size_t>();
+    if (p.contains("seed")) {
+      if (!p.at("seed").is_number_unsigned()) reject(w + ".seed", p.at("seed"), "must be a non-negative integer");
+      f.pareto_seed = p.at("seed").get<std::uint64_t>();
+    }
+  } else if (d.contains("pareto")) {
+    reject(W + " pareto", d.at("pareto"), "only with mode \"pareto\"");
+  }
+  return f;
+}
+
+namespace {
+
+}  // namespace
+
+std::string scenario_status(const opt::ScenarioOutcome& so) { return so.valid ? to_string(so.status) : "invalid"; }
+
+json outcome_cases(const opt::RobustPalletProblem& p, const opt::RobustOutcome& o, const std::vector<double>& x) {
+  json cases = json::array();
+  const opt::RobustSpec& spec = p.spec();
+  for (std::size_t k = 0; k < o.scenarios.size(); ++k) {
+    const opt::Scenario& sc = spec.scenarios[k];
+    const opt::ScenarioOutcome& so = o.scenarios[k];
+    const double s = so.safety_distance_m;
+    // A case passes when it arms regularly inside the window and under the force limit.
+    const bool pass = so.armed() && s >= spec.required_distance_m() && (!spec.has_max_distance() || s <= spec.allowed_distance_m()) &&
+                      so.peak_force_N <= spec.max_force_N;
+    cases.push_back({{"name", sc.name},
+                     {"launch", {{"spin_rpm", sc.launch.spin_rpm}, {"muzzle_velocity_mps", sc.launch.muzzle_velocity_mps},
+                                 {"caliber_mm", sc.launch.caliber_mm}}},
+                     {"restitution", sc.restitution},
+                     {"status", scenario_status(so)},
+                     {"message", so.message},
+                     {"arming_time_s", so.arming_time_s},
+                     {"revolutions_to_arm", so.revolutions_to_arm},
+                     {"safety_distance_m", s},
+                     {"safety_distance_calibers", s / (sc.launch.caliber_mm * 1e-3)},
+                     {"peak_force_N", so.peak_force_N},
+                     {"max_force_N", {{"F12", so.max_F12_N}, {"F23", so.max_F23_N}, {"Pn", so.max_Pn_N}}},
+                     {"tooth_skips", so.tooth_skips},
+                     {"max_penetration_mm", so.max_penetration_mm},
+                     {"pass", pass},
+                     {"input", input_to_json(p.input_for(x, k))}});
+  }
+  return cases;
+}
+
+void add_requirement_report(json& j, const opt::RobustPalletProblem& p, const opt::RobustOutcome& o) {
+  const opt::RobustSpec& spec = p.spec();
+  const std::vector<opt::ConstraintValue> cv = p.constraint_values(o);
+  json cs = json::array();
+  for (const opt::ConstraintValue& c : cv)
+    cs.push_back({{"name", c.name}, {"relation", c.relation}, {"value", c.value}, {"limit", c.limit}, {"normalized", c.normalized},
+                  {"satisfied", c.satisfied()}});
+  j["constraints"] = cs;
+  j["active_constraint"] = opt::RobustPalletProblem::active_constraint(cv);
+  j["min_distance_m"] = o.s_min_m;
+  j["max_distance_m"] = o.s_max_m;
+  j["min_distance_calibers"] = o.s_min_m / (spec.caliber_mm * 1e-3);
+  j["max_distance_calibers"] = o.s_max_m / (spec.caliber_mm * 1e-3);
+  j["required_distance_m"] = spec.required_distance_m();
+  j["allowed_distance_m"] = spec.has_max_distance() ? json(spec.allowed_distance_m()) : json(nullptr);
+  j["target_distance_m"] = spec.target_distance_m;
+  j["peak_force_N"] = o.peak_force_N;
+  j["max_force_N"] = spec.max_force_N;
+  j["force_measure"] = opt::to_string(spec.force_measure);
+}
+
+opt::RobustPalletProblem::SimulateFn logged_simulate(opt::EvaluationLog& log) {
+  return [&log](const SimulationInput& in) {
+    const std::string doc = input_to_json(in).dump();
+    if (const SimulationResult* r = log.find(doc)) return *r;
+    SimulationResult r = simulate(in);
+    log.append(doc, r);
+    return r;
+  };
+}
+
+namespace {
+
+json variables_object(const opt::RobustPalletProblem& p, const std::vector<double>& x) {
+  json v = json::object();
+  for (std::size_t i = 0; i < x.size(); ++i) v[p.spec().variables[i]] = x[i];
+  return v;
+}
+
+std::string variables_text(const opt::RobustPalletProblem& p, const std::vector<double>& x) {
+  std::string s;
+  for (std::size_t i = 0; i < x.size(); ++i) s += (i ? ", " : "") + p.spec().variables[i] + " = " + fixed(x[i], 4);
+  return s;
+}
+
+int run_optimization(const OptimizeFile& f, const std::string& out, const OptimizeOptions& oo, const cluster::Session& session,
+                     int threads) {
+  std::vector<opt::RobustPalletProblem> problems;
+  for (const opt::RobustSpec& s : f.specs) problems.emplace_back(s);
+  // Rank 0 opens and alone writes the log; every rank replays what it held at the start.
+  cluster::SharedLog log(session, path_in(out, "evaluations.log"), oo.resume);
+  const std::size_t logged = log.size();
+  const std::size_t per_start = static_cast<std::size_t>(f.settings.nlopt.max_evaluations);
+  Progress progress("optimize " + f.name + " (evaluations, at most)", problems.size() * f.settings.starts * per_start,
+                    oo.progress && session.root());
+  OutcomeMemo<opt::RobustOutcome> outcomes(problems.size());
+  // Rank 0: the results of the simulations other ranks ran, from their log records, so that their
+  // evaluations' outcomes can be rebuilt for history.csv without simulating again.
+  std::mutex remote_mutex;
+  std::unordered_map<std::string, SimulationResult> remote;
+  std::vector<opt::BoxProblem> boxes;
+  for (const opt::RobustPalletProblem& p : problems) boxes.push_back({nullptr, p.constraint_count(), p.bounds().first, p.bounds().second});
+  // A start's objective: a logged simulation is replayed, a new one runs here and its record goes
+  // to rank 0 at once (cluster::TaskContext::emit), which appends it to the log.
+  const cluster::EvaluateFactory make_f = [&](std::size_t pi, cluster::TaskContext& ctx) {
+    const opt::RobustPalletProblem& p = problems[pi];
+    const opt::RobustPalletProblem::SimulateFn sim = [&log, &ctx](const SimulationInput& in) {
+      const std::string doc = input_to_json(in).dump();
+      if (const SimulationResult* r = log.find(doc)) {
+        ctx.poll();
+        return *r;
+      }
+      SimulationResult r = simulate(in);
+      ctx.emit(opt::EvaluationLog::record_line(doc, r));
+      return r;
+    };
+    return memoised_objective(pi, [&p, sim](const std::vector<double>& x) { return p.evaluate(x, sim); },
+                              &opt::RobustPalletProblem::to_evaluation, outcomes, progress);
+  };
+  const auto on_emit = [&](const std::string& line) {
+    log.append_line(line);
+    if (!session.distributed()) return;
+    const nlohmann::json record = nlohmann::json::parse(line);
+    SimulationResult r = opt::EvaluationLog::result_of_line(line);
+    std::lock_guard<std::mutex> lk(remote_mutex);
+    remote.emplace(record.at("input").dump(), std::move(r));
+  };
+  opt::MultistartSettings ms = f.settings;
+  ms.threads = oo.threads;
+  ms.cancel = oo.cancel;
+  const auto t0 = std::chrono::steady_clock::now();
+  std::vector<opt::StartResult> runs = cluster::distributed_multistart(session, boxes, ms, make_f, on_emit);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  progress.finish();
+  if (oo.cancel && oo.cancel->load()) {
+    if (session.root())
+      std::cerr << "sadfor: interrupted; the finished simulations are in " << path_in(out, "evaluations.log")
+                << ": rerun with --resume to continue (no other file was written)\n";
+    return 130;
+  }
+  if (!session.root()) return 0;
+  // The outcomes of the evaluations other ranks made, from the records they sent (the same numbers
+  // bit for bit, as on --resume).
+  const opt::RobustPalletProblem::SimulateFn replay = [&](const SimulationInput& in) {
+    const std::string doc = input_to_json(in).dump();
+    if (const SimulationResult* r = log.find(doc)) return *r;
+    if (const auto it = remote.find(doc); it != remote.end()) return it->second;
+    return simulate(in);
+  };
+  for (const opt::StartResult& r : runs)
+    for (const opt::EvaluationRecord& h : r.run.history)
+      if (!outcomes.contains(r.problem, h.x)) outcomes.record(r.problem, h.x, problems[r.problem].evaluate(h.x, replay));
+  const std::size_t b = opt::best_start(runs);
+  if (b == runs.size()) throw std::runtime_error("no optimization run produced a point");
+  const opt::RobustPalletProblem& bp = problems[runs[b].problem];
+  const std::vector<double>& x = runs[b].run.best_x;
+  // Re-simulate the chosen design from scratch, so best.json reports fresh runs of the saved design.
+  const opt::RobustOutcome best = bp.evaluate(x);
+
+  std::ostringstream hist;
+  const opt::RobustSpec& spec0 = problems.front().spec();
+  hist << "variant,start,evaluation";
+  for (const std::string& v : spec0.variables) hist << "," << v;
+  hist << ",objective";
+  for (const std::string& c : problems.front().constraint_names()) hist << ",c_" << c;
+  hist << ",feasible,active_constraint,not_armed,min_distance_m,max_distance_m,peak_force_N";
+  for (const opt::Scenario& sc : spec0.scenarios) {
+    const std::string tag = " [" + sc.name + " e_r=" + num(sc.restitution) + "]";
+    for (const char* col : {"status", "message", "s_m", "s_calibers", "Pn_N", "F12_N", "F23_N", "tooth_skips"}) hist << "," << csv_field(std::string(col) + tag);
+  }
+  hist << "\n";
+  json nlopt_runs = json::array();
+  std::size_t evaluations = 0, feasible_evals = 0, failed_evals = 0;
+  std::map<std::string, std::size_t> scenario_runs;
+  for (const opt::StartResult& r : runs) {
+    evaluations += r.run.history.size();
+    const opt::RobustPalletProblem& p = problems[r.problem];
+    for (std::size_t k = 0; k < r.run.history.size(); ++k) {
+      const auto& h = r.run.history[k];
+      const opt::RobustOutcome& o = outcomes.at(r.problem, h.x);
+      const auto cv = p.constraint_values(o);
+      feasible_evals += o.feasible();
+      failed_evals += o.not_armed > 0;
+      hist << f.variants[r.problem] << "," << r.start << "," << k;
+      for (double xi : h.x) hist << "," << num(xi);
+      hist << "," << num(h.eval.objective);
+      for (double c : h.eval.constraints) hist << "," << num(c);
+      hist << "," << (h.eval.violation() == 0 ? 1 : 0) << "," << opt::RobustPalletProblem::active_constraint(cv) << "," << o.not_armed
+           << "," << num(o.s_min_m) << "," << num(o.s_max_m) << "," << num(o.peak_force_N);
+      for (std::size_t s = 0; s < o.scenarios.size(); ++s) {
+        const opt::ScenarioOutcome& so = o.scenarios[s];
+        const std::string st = scenario_status(so);
+        ++scenario_runs[st];
+        hist << "," << st << "," << csv_text(so.message) << "," << num(so.safety_distance_m) << ","
+             << num(so.safety_distance_m / (p.spec().caliber_mm * 1e-3)) << "," << num(so.max_Pn_N) << "," << num(so.max_F12_N) << ","
+             << num(so.max_F23_N) << "," << so.tooth_skips;
+      }
+      hist << "\n";
+    }
+    nlopt_runs.push_back({{"variant", f.variants[r.problem]},
+                          {"start", r.start},
+                          {"x0", r.x0},
+                          {"ran", r.ran},
+                          {"return_code", r.run.code},
+                          {"return_name", r.run.code_name},
+                          {"success", r.run.success},
+                          {"message", r.run.message},
+                          {"evaluations", r.run.history.size()},
+                          {"best_x", r.run.best_x},
+                          {"best_objective", r.run.best.objective},
+                          {"best_violation", r.run.best.violation()}});
+  }
+  const double failed_share = evaluations > 0 ? static_cast<double>(failed_evals) / static_cast<double>(evaluations) : 0.0;
+  const opt::RobustSpec& spec = bp.spec();
+  const ResolvedPallet pallet = resolved_pallet(bp.input_for(x, 0));
+  json result = {{"design", design_object(bp, x)},
+                 {"variables", variables_object(bp, x)},
+                 {"pallet", {{"c_mm", pallet.c_mm}, {"alpha_en_deg", pallet.alpha_en_deg}, {"alpha_ex_deg", pallet.alpha_ex_deg}}},
+                 {"cases", outcome_cases(bp, best, x)},
+                 {"feasible", best.feasible()},
+                 {"objective", best.objective}};
+  add_requirement_report(result, bp, best);
+  result.update(json{{"seed", f.settings.seed},
+                     {"algorithm", f.settings.nlopt.algorithm},
+                     {"local_algorithm", f.settings.nlopt.local_algorithm},
+                     {"nlopt_runs", nlopt_runs},
+                     {"evaluations", evaluations},
+                     {"evaluation_summary",
+                      {{"evaluations", evaluations},
+                       {"feasible", feasible_evals},
+                       {"with_a_failed_scenario", failed_evals},
+                       {"failed_share", failed_share},
+                       {"scenario_runs_by_status", scenario_runs}}},
+                     {"sadfor", version_json()},
+                     {"input", {{"file", f.file}, {"optimize", f.doc}, {"base_input", input_to_json(bp.input_for(x, 0))}}}});
+  // The ready simulate document of the case that sets min_distance_m (the least armed distance, or
+  // the first case that did not arm).
+  std::size_t worst = 0;
+  for (std::size_t k = 0; k < best.scenarios.size(); ++k) {
+    const auto& a = best.scenarios[k];
+    const auto& w = best.scenarios[worst];
+    if (w.armed() && (!a.armed() || a.safety_distance_m < w.safety_distance_m)) worst = k;
+  }
+  result["best_input_case"] = worst;
+  write_file_atomically(path_in(out, "history.csv"), hist.str());
+  write_file_atomically(path_in(out, "best.input.json"), input_to_json(bp.input_for(x, worst)).dump(2) + "\n");
+  write_file_atomically(path_in(out, "best.json"), result.dump(2) + "\n");
+  std::printf("optimize %s: best %s %s: %s (active constraint %s), s from %.2f to %.2f m (window %.2f to %s m, target %.2f m), "
+              "peak %s %.3g N (limit %.3g N)\n",
+              f.name.c_str(), f.variants[runs[b].problem].c_str(), variables_text(bp, x).c_str(), best.feasible() ? "feasible" : "INFEASIBLE",
+              result.at("active_constraint").get<std::string>().c_str(), best.s_min_m, best.s_max_m, spec.required_distance_m(),
+              spec.has_max_distance() ? fixed(spec.allowed_distance_m(), 2).c_str() : "inf", spec.target_distance_m,
+              opt::to_string(spec.force_measure), best.peak_force_N, spec.max_force_N);
+  for (const opt::StartResult& r : runs)
+    std::printf("  %s start %zu: %s after %zu evaluations%s%s\n", f.variants[r.problem].c_str(), r.start, r.run.code_name.c_str(),
+                r.run.history.size(), r.run.message.empty() ? "" : ": ", r.run.message.c_str());
+  std::printf("  %zu evaluations (%zu feasible; %zu = %.1f %% with a scenario that did not arm) in %.1f s on %d thread(s)%s; wrote %s, %s, %s\n",
+              evaluations, feasible_evals, failed_evals, 100.0 * failed_share, seconds,
+              threads,
+              logged > 0 ? (", " + std::to_string(logged) + " simulations reused from the log").c_str() : "",
+              path_in(out, "best.json").c_str(), path_in(out, "best.input.json").c_str(), path_in(out, "history.csv").c_str());
+  if (failed_share > 0.5)
+    std::fprintf(stderr, "sadfor: warning: %.0f %% of the evaluations had a scenario that did not arm (history.csv says why)\n",
+                 100.0 * failed_share);
+  return 0;
+}
+
+}  // namespace
+
+int run_optimize_command(const std::string& file, const std::string& out_dir, const OptimizeOptions& opt) {
+  const cluster::Session one_process;
+  const cluster::Session& session = opt.session != nullptr ? *opt.session : one_process;
+  OptimizeFile f;
+  std::optional<RbdoOptions> rbdo;
+  const int threads = parse_and_agree(&session, {"optimize", file, out_dir, opt.resume, opt.restart, opt.threads}, [&] {
+    f = load_optimize_file(file);
+    rbdo = load_rbdo_options(f);
+    // Under MPI only the multistart of mode "optimize" is shared; the other modes would run once per
+    // rank over one --out.
+    if (session.distributed() && (f.mode == "pareto" || rbdo))
+      throw InputError(file + ": " + (rbdo ? "requirement.probability" : "mode") + ": value " +
+                       (rbdo ? f.doc.at("requirement").at("probability").dump() : json(f.mode).dump()) + ": " +
+                       (rbdo ? "a reliability-based optimization" : "a Pareto study") + " runs in one process, not under MPI (" +
+                       session.describe() + "): start it without mpirun");
+  }, [&] {
+    // The optimize document fixes the work (its base input is embedded in it).
+    return cluster::fingerprint(f.doc.dump());
+  });
+  std::optional<OutputDirectoryLock> lock;
+  claim_on_writer(&session, out_dir, opt.resume, opt.restart, lock, [&] {
+    const std::vector<std::string> files =
+        f.mode == "pareto"
+            ? std::vector<std::string>{"pareto.json", "pareto.csv", "pareto.md", "pareto_samples.dat", "pareto_front.dat",
+                                       "pareto_outside.dat", "pareto.png", "pareto.svg", "pareto.png.gp", "pareto.svg.gp", "pareto.png.gp.err",
+                                       "pareto.svg.gp.err", "pareto_nsga2.json", "pareto_nsga2.csv", "pareto_nsga2.md",
+                                       "pareto_nsga2_samples.dat", "pareto_nsga2_front.dat", "pareto_nsga2_outside.dat", "pareto_nsga2.png",
+                                       "pareto_nsga2.svg", "pareto_epsilon.json", "pareto_epsilon.csv", "pareto_epsilon.md",
+                                       "pareto_epsilon_samples.dat", "pareto_epsilon_front.dat", "pareto_epsilon_outside.dat", "pareto_epsilon.png",
+                                       "pareto_epsilon.svg", "evaluations.log"}
+            : std::vector<std::string>{"best.json", "best.input.json", "history.csv", "evaluations.log"};
+    claim_output_directory(out_dir, f.mode == "pareto" ? "Pareto study" : "optimization", f.name, files);
+  });
+  // An NLopt run polls the interrupt only when it evaluates a point; should it be stuck inside the
+  // algorithm, the first Ctrl-C still ends the command after a grace period (only the append-only
+  // log is written before the optimization ends, so there is nothing to leave half done).
+  std::mutex m;
+  std::condition_variable cv;
+  bool done = false;
+  std::thread watchdog([&] {
+    std::unique_lock<std::mutex> lk(m);
+    while (!done) {
+      cv.wait_for(lk, std::chrono::milliseconds(100));
+      if (done || !opt.cancel || !opt.cancel->load()) continue;
+      if (cv.wait_for(lk, std::chrono::seconds(5), [&] { return done; })) break;
+      std::fputs("sadfor: interrupted; the optimizer did not stop within 5 s, nothing was written\n", stderr);
+      std::_Exit(130);
+    }
+  });
+  int rc = 0;
+  try {
+    rc = f.mode == "pareto" ? run_pareto(f, out_dir, opt) : rbdo ? run_rbdo(f, *rbdo, out_dir, opt) : run_optimization(f, out_dir, opt, session, threads);
+  } catch (...) {
+    {
+      std::lock_guard<std::mutex> lk(m);
+      done = true;
+    }
+    cv.notify_all();
+    watchdog.join();
+    throw;
+  }
+  {
+    std::lock_guard<std::mutex> lk(m);
+    done = true;
+  }
+  cv.notify_all();
+  watchdog.join();
+  return rc;
+}
+
+}  // namespace sadfor::app

@@ -1,0 +1,45 @@
+#include "commands/simulate/simulate.h"
+
+#include "core/simulator.h"
+#include "io/config_json.h"
+#include "io/output.h"
+#include "io/safe_output.h"
+
+namespace sadfor::app {
+
+nlohmann::json run_simulate(const SimulateRequest& request) {
+  nlohmann::json doc = request.file.empty() ? default_input_json() : read_input_file(request.file);
+  if (doc.is_object() && doc.contains("cases") && doc.contains("nlopt_runs"))
+    throw InputError(request.file + ": an optimize result (best.json), not a simulate input: simulate its best.input.json, or the "
+                                    "\"input\" of one of its cases");
+  for (const std::string& s : request.sets) apply_override(doc, s);
+  const SimulationInput in = checked_input(doc);
+
+  const bool want_history = !request.history.empty();
+  auto history_error = [&request](const OutputError& e) {
+    return InputError("--history: value " + nlohmann::json(request.history).dump() + ": " + e.what());
+  };
+  if (want_history) {
+    try {
+      check_output_target(request.history);
+      check_output_target(impacts_path_for(request.history));
+    } catch (const OutputError& e) {
+      throw history_error(e);
+    }
+  }
+
+  RunOptions opt;
+  opt.record_history = want_history;
+  const SimulationResult result = simulate(in, opt);
+
+  if (want_history) {
+    try {
+      write_history_files(request.history, result);
+    } catch (const OutputError& e) {
+      throw history_error(e);
+    }
+  }
+  return result_to_json(result, in);
+}
+
+}  // namespace sadfor::app

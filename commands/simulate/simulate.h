@@ -1,0 +1,24 @@
+// The simulate command: one input document (a file or the embedded nominal design, with dotted
+// --set overrides applied in order) run once, its summary returned as JSON and, on request, its
+// time history and impact log written. Printing and exit codes belong to cli/.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+namespace sadfor::app {
+
+struct SimulateRequest {
+  std::string file;               ///< input document; empty = embedded default
+  std::vector<std::string> sets;  ///< KEY=VALUE overrides, applied in order
+  std::string history;            ///< FILE.csv for the history (and FILE.impacts.csv); empty = none
+};
+
+/// Runs the request and returns the result summary (io/output's result_to_json). Throws InputError
+/// for a bad document, override or --history target (checked before the run, so nothing is
+/// simulated for an unwritable target), with the key path, value and rule in one line.
+nlohmann::json run_simulate(const SimulateRequest& request);
+
+}  // namespace sadfor::app

@@ -1,0 +1,709 @@
+#include "commands/study/study.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include <unistd.h>
+
+#include "cluster/agreement.h"
+#include "cluster/distributed_map.h"
+#include "cluster/rank_threads.h"
+#include "commands/common/progress.h"
+#include "commands/common/version.h"
+#include "commands/study/study_outputs.h"
+#include "core/escapement.h"
+#include "io/config_json.h"
+#include "io/doc_rules.h"
+#include "io/output.h"
+#include "io/safe_output.h"
+#include "io/text_format.h"
+#include "optimizer/evaluation_log.h"
+#include "optimizer/evaluator.h"
+#include "optimizer/sampling.h"
+
+namespace sadfor::app {
+
+namespace {
+
+using nlohmann::json;
+
+const std::set<std::string> kTopKeys = {"name", "title", "note", "base", "rows", "rows_from", "variables", "sampling",
+                                        "cases", "layout", "paper", "figure", "requirement"};
+const std::set<std::string> kSections = {"design", "model", "launch", "train", "materials"};
+
+/// Writes value at a dotted path (section.field[.sub...]) of a simulate document; a path that runs
+/// through a value that is not an object is rejected at `where`.
+void set_path(json& doc, const std::string& key, const json& value, const std::string& where) {
+  json* node = &doc;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t dot = key.find('.', start);
+    const std::string part = key.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
+    if (part.empty()) reject(where, key, "a dotted key with non-empty parts");
+    if (!node->is_object() && !node->is_null())
+      reject(where, key, "runs through " + key.substr(0, start - 1) + ", which is not an object");
+    if (dot == std::string::npos) {
+      (*node)[part] = value;
+      return;
+    }
+    node = &(*node)[part];
+    start = dot + 1;
+  }
+}
+
+/// Merges a partial simulate document (sections only) into doc, naming bad structure at `where`.
+void merge_sections(json& doc, const json& part, const std::string& where, const std::set<std::string>& allowed) {
+  if (!part.is_object()) reject(where, part, "must be an object");
+  for (const auto& [k, v] : part.items()) {
+    if (!allowed.count(k)) reject(where + "." + k, v, "unknown section (expected one of design, model, train, materials" +
+                                                        std::string(allowed.count("launch") ? ", launch)" : ")"));
+    if (!v.is_object()) reject(where + "." + k, v, "must be an object");
+    overlay(doc[k], v);
+  }
+}
+
+std::vector<StudyVariable> parse_variables(const json& vars, const std::string& where) {
+  std::vector<StudyVariable> out;
+  if (!vars.is_array()) reject(where, vars, "must be an array of variables");
+  std::set<std::string> seen;
+  for (std::size_t i = 0; i < vars.size(); ++i) {
+    const std::string w = where + "[" + std::to_string(i) + "]";
+    const json& v = vars[i];
+    if (!v.is_object()) reject(w, v, "must be an object {key, values} or {key, min, max[, count]}");
+    only_keys(v, w, {"key", "values", "min", "max", "count"});
+    StudyVariable sv;
+    const json& key = required(v, "key", w);
+    if (!key.is_string()) reject(w + ".key", key, "must be a dotted key such as design.lambda_deg");
+    sv.key = key.get<std::string>();
+    const std::string section = sv.key.substr(0, sv.key.find('.'));
+    if (sv.key.find('.') == std::string::npos || !kSections.count(section) || section == "launch")
+      reject(w + ".key", key, "must start with design., model., train. or materials. (launch values belong to cases)");
+    if (!seen.insert(sv.key).second) reject(w + ".key", key, "variable declared twice");
+    if (v.contains("values")) {
+      const json& vals = v.at("values");
+      if (v.contains("min") || v.contains("max") || v.contains("count"))
+        reject(w, v, "give either values or min/max[/count], not both");
+      if (!vals.is_array() || vals.empty()) reject(w + ".values", vals, "must be a non-empty array");
+      for (const json& x : vals) {
+        if (!x.is_number() && !x.is_string() && !x.is_boolean()) reject(w + ".values", x, "must be numbers, strings or booleans");
+        sv.values.push_back(x);
+      }
+      distinct_values(vals, w + ".values");
+    } else {
+      sv.min = finite_number(required(v, "min", w), w + ".min");
+      sv.max = finite_number(required(v, "max", w), w + ".max");
+      if (!(sv.max > sv.min)) reject(w + ".max", v.at("max"), "must be greater than min");
+      if (v.contains("count")) {
+        const json& c = v.at("count");
+        if (!c.is_number_integer() || c.get<long long>() < 2 || c.get<long long>() > 100000)
+          reject(w + ".count", c, "must be an integer from 2 to 100000");
+        for (double x : opt::linspace(sv.min, sv.max, c.get<std::size_t>())) sv.values.push_back(x);
+      } else {
+        sv.sampled = true;
+      }
+    }
+    out.push_back(std::move(sv));
+  }
+  return out;
+}
+
+std::vector<StudyCase> parse_cases(const json& cases, const std::string& where) {
+  if (!cases.is_array() || cases.empty()) reject(where, cases, "must be a non-empty array of {name, launch}");
+  std::vector<StudyCase> out;
+  std::set<std::string> names;
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    const std::string w = where + "[" + std::to_string(i) + "]";
+    const json& c = cases[i];
+    if (!c.is_object()) reject(w, c, "must be an object {name, launch}");
+    only_keys(c, w, {"name", "launch"});
+    const json& name = required(c, "name", w);
+    if (!name.is_string() || name.get<std::string>().empty()) reject(w + ".name", name, "must be a non-empty string");
+    if (!names.insert(name.get<std::string>()).second) reject(w + ".name", name, "case name used twice");
+    const json& launch = required(c, "launch", w);
+    if (!launch.is_object()) reject(w + ".launch", launch, "must be an object");
+    out.push_back({name.get<std::string>(), launch});
+  }
+  return out;
+}
+
+}  // namespace
+
+StudyPlan load_study_plan(const std::string& path, bool progress, std::size_t max_evaluations) {
+  StudyPlan plan;
+  plan.file = path;
+  json doc = read_input_file(path);
+  const std::string& W = path;
+  std::string rows_where = path + ":";  // where the rows come from (the rows_from file, if any)
+  if (!doc.is_object()) reject(W, doc, "a study file must be a JSON object");
+  if (doc.contains("mode") || doc.contains("bounds") || doc.contains("optimizer") || doc.contains("pareto"))
+    reject(W + ": " + std::string(doc.contains("mode") ? "mode" : doc.contains("bounds") ? "bounds" : doc.contains("optimizer") ? "optimizer" : "pareto"),
+           doc.value("mode", json("optimize file")),
+           "this is an optimize file (mode/bounds/optimizer/pareto): run it with `sadfor optimize " + path + " --out DIR`");
+  for (const auto& [k, v] : doc.items())
+    if (!kTopKeys.count(k)) reject(W + ": " + k, v, "unknown key");
+  if (doc.contains("rows_from")) {
+    const json& from = doc.at("rows_from");
+    if (!from.is_string()) reject(W + ": rows_from", from, "must be a file name relative to the study file");
+    if (doc.contains("rows")) reject(W + ": rows_from", from, "give rows or rows_from, not both");
+    const std::string rows_path = (std::filesystem::path(path).parent_path() / from.get<std::string>()).string();
+    const json rows_doc = read_input_file(rows_path);
+    if (!rows_doc.is_object() || !rows_doc.contains("rows"))
+      throw InputError(rows_path + ": rows: value missing: required (an array of design rows)");
+    doc["rows"] = rows_doc.at("rows");
+    rows_where = rows_path + ":";
+  }
+  const json& name = required(doc, "name", W + ":");
+  // The name becomes file names in --out (NAME.md, NAME.csv, ...): one plain component, and not
+  // the name of the study's own log or resolved input.
+  plan.name = checked_name(name, W + ": name");
+  if (plan.name == "evaluations" || plan.name == "study.resolved")
+    reject(W + ": name", name, "must not be evaluations or study.resolved: NAME.csv and NAME.json would overwrite the study's own files");
+  for (const char* k : {"title", "note"})
+    if (doc.contains(k) && !doc.at(k).is_string()) reject(W + ": " + k, doc.at(k), "must be a string");
+  plan.title = doc.value("title", plan.name);
+  plan.layout = "list";
+  if (doc.contains("layout")) {
+    const json& l = doc.at("layout");
+    if (!l.is_string() || (l != "list" && l != "designs" && l != "variants" && l != "cases"))
+      reject(W + ": layout", l, "must be \"list\", \"designs\", \"variants\" or \"cases\"");
+    plan.layout = l.get<std::string>();
+  }
+
+  if (doc.contains("requirement")) {
+    const json& rq = doc.at("requirement");
+    const std::string w = W + ": requirement";
+    only_keys(rq, w, {"min_calibers", "margin_m", "max_calibers", "max_force_N", "force"});
+    StudyRequirement r;
+    auto positive = [&](const char* k, double& out, bool allow_zero) {
+      if (!rq.contains(k)) return;
+      out = finite_number(rq.at(k), w + "." + k);
+      if (allow_zero ? !(out >= 0) : !(out > 0)) reject(w + "." + k, rq.at(k), allow_zero ? "must be >= 0" : "must be > 0");
+    };
+    positive("min_calibers", r.min_calibers, false);
+    positive("margin_m", r.margin_m, true);
+    positive("max_calibers", r.max_calibers, false);
+    positive("max_force_N", r.max_force_N, false);
+    if (r.max_calibers > 0 && !(r.max_calibers > r.min_calibers))
+      reject(w + ".max_calibers", rq.at("max_calibers"), "must be greater than min_calibers");
+    if (rq.contains("force")) {
+      const json& fm = rq.at("force");
+      if (!fm.is_string() || (fm != "Pn" && fm != "F12" && fm != "F23" && fm != "largest"))
+        reject(w + ".force", fm, "must be \"Pn\", \"F12\", \"F23\" or \"largest\"");
+      r.force = fm.get<std::string>();
+    }
+    plan.requirement = r;
+  }
+
+  json base = default_input_json();
+  if (doc.contains("base")) merge_sections(base, doc.at("base"), W + ": base", {"design", "model", "train", "materials"});
+
+  std::vector<json> rows;
+  std::vector<int> row_no;
+  std::set<int> row_numbers;
+  if (doc.contains("rows")) {
+    const json& r = doc.at("rows");
+    if (!r.is_array() || r.empty()) reject(rows_where + " rows", r, "must be a non-empty array of design rows");
+    for (std::size_t i = 0; i < r.size(); ++i) {
+      const std::string w = rows_where + " rows[" + std::to_string(i) + "]";
+      if (!r[i].is_object()) reject(w, r[i], "must be an object");
+      json part = json::object();
+      for (const auto& [k, v] : r[i].items()) {
+        if (k == "no") {
+          if (!v.is_number_integer() || v.get<long long>() < 1 || v.get<long long>() > 1000000)
+            reject(w + ".no", v, "must be an integer from 1 to 1000000");
+        } else if (k != "label") {
+          part[k] = v;
+        }
+      }
+      json probe = json::object();
+      merge_sections(probe, part, w, {"design", "model", "train", "materials"});
+      rows.push_back(part);
+      row_no.push_back(r[i].contains("no") ? r[i].at("no").get<int>() : static_cast<int>(i + 1));
+      if (!row_numbers.insert(row_no.back()).second)
+        reject(w + ".no", row_no.back(), "row number used twice (a row without \"no\" is numbered by its position)");
+    }
+  }
+
+  plan.variables = doc.contains("variables") ? parse_variables(doc.at("variables"), W + ": variables") : std::vector<StudyVariable>{};
+  std::vector<std::size_t> grid_vars, sampled_vars;
+  for (std::size_t k = 0; k < plan.variables.size(); ++k) (plan.variables[k].sampled ? sampled_vars : grid_vars).push_back(k);
+
+  if (doc.contains("sampling")) {
+    const json& s = doc.at("sampling");
+    const std::string w = W + ": sampling";
+    if (!s.is_object()) reject(w, s, "must be an object {method, samples, seed}");
+    only_keys(s, w, {"method", "samples", "seed"});
+    const json& m = required(s, "method", w);
+    if (!m.is_string() || (m != "grid" && m != "lhs" && m != "sobol")) reject(w + ".method", m, "must be \"grid\", \"lhs\" or \"sobol\"");
+    plan.sampling = m.get<std::string>();
+    if (s.contains("samples")) {
+      const json& n = s.at("samples");
+      if (!n.is_number_integer() || n.get<long long>() < 1 || n.get<long long>() > 1000000)
+        reject(w + ".samples", n, "must be an integer from 1 to 1000000");
+      plan.samples = n.get<std::size_t>();
+    }
+    if (s.contains("seed")) {
+      const json& sd = s.at("seed");
+      if (!sd.is_number_unsigned()) reject(w + ".seed", sd, "must be a non-negative integer");
+      plan.seed = sd.get<std::uint64_t>();
+    }
+  }
+  if (plan.sampling == "grid" && doc.contains("sampling") && (plan.samples > 0 || doc.at("sampling").contains("seed")))
+    reject(W + ": sampling", doc.at("sampling"), "samples and seed belong to lhs and sobol; a grid has neither");
+  if (plan.sampling == "grid" && !sampled_vars.empty())
+    reject(W + ": variables[" + std::to_string(sampled_vars.front()) + "]", doc.at("variables")[sampled_vars.front()],
+         "a variable without values or count needs sampling.method \"lhs\" or \"sobol\"");
+  if (plan.sampling != "grid") {
+    if (sampled_vars.empty()) reject(W + ": sampling.method", plan.sampling, "needs at least one variable given by min and max only");
+    if (plan.samples == 0) reject(W + ": sampling.samples", nullptr, "required for lhs and sobol");
+  }
+  plan.cases = parse_cases(required(doc, "cases", W + ":"), W + ": cases");
+
+  // Design expansion: grid (first variable slowest) x rows x samples.
+  std::vector<std::size_t> levels;
+  const std::size_t n_rows = rows.empty() ? 1 : rows.size();
+  const std::size_t n_samples_planned = plan.sampling == "grid" ? 1 : plan.samples;
+  // The study's size, checked before anything is allocated (the product cannot overflow: each
+  // factor is at most 1e6 and the running product stops growing once it passes the limit).
+  std::size_t evaluations = plan.cases.size() * n_rows * n_samples_planned;
+  for (std::size_t k : grid_vars) {
+    levels.push_back(plan.variables[k].values.size());
+    evaluations = evaluations > max_evaluations ? evaluations : evaluations * levels.back();
+  }
+  if (evaluations > max_evaluations)
+    reject(W + ": variables", "more than " + std::to_string(max_evaluations) + " evaluations",
+           "a study may expand to at most " + std::to_string(max_evaluations) +
+               " evaluations (grid levels x rows x samples x cases)");
+  // No listed or gridded variable: a single grid point (the rows or samples alone span the designs).
+  const auto grid = levels.empty() ? std::vector<std::vector<std::size_t>>{{}} : opt::grid_indices(levels);
+  std::vector<std::vector<double>> unit;
+  if (plan.sampling == "lhs") unit = opt::latin_hypercube(plan.samples, sampled_vars.size(), plan.seed);
+  if (plan.sampling == "sobol") unit = opt::sobol(plan.samples, sampled_vars.size(), 0, plan.seed);
+  const std::size_t n_samples = unit.empty() ? 1 : unit.size();
+  // Each evaluation's input is resolved and validated here, which takes a while for a large study.
+  Progress planning("planning study " + plan.name + " (evaluations checked)", evaluations, progress && evaluations >= 10000);
+
+  for (const auto& g : grid) {
+    for (std::size_t r = 0; r < n_rows; ++r) {
+      for (std::size_t s = 0; s < n_samples; ++s) {
+        const std::size_t d = plan.designs++;
+        json design_doc = base;
+        if (!rows.empty()) merge_sections(design_doc, rows[r], W + ": rows[" + std::to_string(r) + "]", {"design", "model", "train", "materials"});
+        json values = json::object();
+        for (std::size_t j = 0; j < grid_vars.size(); ++j) {
+          const StudyVariable& v = plan.variables[grid_vars[j]];
+          values[v.key] = v.values[g[j]];
+        }
+        for (std::size_t j = 0; j < sampled_vars.size(); ++j) {
+          const StudyVariable& v = plan.variables[sampled_vars[j]];
+          values[v.key] = opt::scale(unit[s][j], v.min, v.max);
+        }
+        for (const auto& [k, x] : values.items()) set_path(design_doc, k, x, W + ": variables (" + k + ")");
+        plan.design_row.push_back(rows.empty() ? 0 : row_no[r]);
+        plan.design_values.push_back(values);
+        for (std::size_t c = 0; c < plan.cases.size(); ++c) {
+          json run = design_doc;
+          merge_sections(run, json{{"launch", plan.cases[c].launch}}, W + ": cases[" + std::to_string(c) + "]", kSections);
+          StudyEvaluation e;
+          e.design = d;
+          e.case_index = c;
+          try {
+            e.input = checked_input(run);
+          } catch (const InputError& err) {
+            std::string what = W + ": design " + std::to_string(d);
+            if (!rows.empty()) what += " (rows[" + std::to_string(r) + "])";
+            if (!values.empty()) what += " " + values.dump();
+            throw InputError(what + ", case \"" + plan.cases[c].name + "\": " + err.what());
+          }
+          e.key = opt::evaluation_key(input_to_json(e.input).dump());
+          plan.evaluations.push_back(std::move(e));
+          planning.tick();
+        }
+      }
+    }
+  }
+  planning.finish();
+  if (doc.contains("paper") && plan.layout != "variants") reject(W + ": paper", doc.at("paper"), "paper values need layout \"variants\"");
+  if (plan.requirement)
+    for (const StudyEvaluation& e : plan.evaluations)
+      if (!(e.input.launch.caliber_mm > 0))
+        reject(W + ": requirement", plan.doc.is_null() ? doc.at("requirement") : plan.doc.at("requirement"),
+               "needs launch.caliber_mm in every case (the calibre the requirement counts in)");
+  plan.doc = std::move(doc);
+  check_study_outputs(plan);  // layout and figure declarations (study_outputs.cpp)
+  return plan;
+}
+
+namespace {
+
+// The distributed evaluation of a study: rank 0 reads the log and tells every rank which results
+// it holds, the ranks share the rest, and each result travels as its log record's summary, which
+// restores it bit for bit (the same guarantee --resume rests on), so the outputs equal those of a
+// single process.
+void evaluate_distributed(const StudyPlan& plan, const std::string& out_dir, const StudyRunOptions& opt,
+                          const cluster::Session& session, StudyRun& run) {
+  const std::size_t n = plan.evaluations.size();
+  std::optional<opt::EvaluationLog> log;
+  std::vector<std::string> reused(n);
+  std::vector<bool> found(n, false);
+  std::string status;  // rank 0's failure to open the log, shared so that every rank stops alike
+  if (session.root()) {
+    try {
+      std::filesystem::create_directories(out_dir);
+      log.emplace(path_in(out_dir, "evaluations.log"), opt.resume);
+      for (std::size_t i = 0; i < n; ++i) {
+        const SimulationResult* r = log->size() > 0 ? log->find(input_to_json(plan.evaluations[i].input).dump()) : nullptr;
+        if (r != nullptr) {
+          reused[i] = opt::summary_to_json(*r).dump();
+          found[i] = true;
+        }
+      }
+      status = "R" + cluster::pack_results(reused, found);
+    } catch (const std::exception& e) {
+      status = std::string("E") + e.what();
+    }
+  }
+  session.broadcast(status);
+  if (status.empty() || status[0] != 'R') throw opt::LogError(status.empty() ? "no log status" : status.substr(1));
+  cluster::unpack_results(status.substr(1), reused, found);
+  std::vector<std::size_t> todo;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (found[i]) {
+      run.results[i] = opt::summary_from_json(nlohmann::json::parse(reused[i]));
+      ++run.reused;
+    } else {
+      todo.push_back(i);
+    }
+  }
+  cluster::MapOptions mo;
+  mo.evaluator.threads = opt.threads;
+  mo.evaluator.cancel = opt.cancel;
+  run.threads = opt::resolved_threads(mo.evaluator) * session.size();
+  Progress progress("study " + plan.name, todo.size(), opt.progress && session.root());
+  // Each rank builds the log records of its own evaluations; rank 0 only writes them (one write(2)
+  // each), so its serial work per evaluation stays a few microseconds however many ranks there are.
+  mo.results_on_every_rank = false;
+  const cluster::MapResult m = cluster::distributed_map(
+      session, todo.size(),
+      [&](std::size_t j) {
+        const SimulationInput& in = plan.evaluations[todo[j]].input;
+        return opt::EvaluationLog::record_line(input_to_json(in).dump(), simulate(in));
+      },
+      mo,
+      [&](std::size_t, const std::string& line) {
+        log->append_line(line);
+        progress.tick();
+      });
+  progress.finish();
+  run.ran = m.ran;
+  if (!session.root()) return;
+  opt::EvaluatorOptions decode;
+  decode.threads = opt.threads;
+  opt::for_each_index(todo.size(), decode, [&](std::size_t j) {
+    if (m.present[j]) run.results[todo[j]] = opt::EvaluationLog::result_of_line(m.results[j]);
+  });
+}
+
+}  // namespace
+
+StudyRun evaluate_study(const StudyPlan& plan, const std::string& out_dir, const StudyRunOptions& opt) {
+  StudyRun run;
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::size_t n = plan.evaluations.size();
+  run.results.assign(n, std::nullopt);
+  if (opt.session != nullptr && opt.session->distributed()) {
+    evaluate_distributed(plan, out_dir, opt, *opt.session, run);
+  } else {
+    std::filesystem::create_directories(out_dir);
+    opt::EvaluationLog log(path_in(out_dir, "evaluations.log"), opt.resume);
+    std::vector<std::size_t> todo;
+    for (std::size_t i = 0; i < n; ++i) {
+      const SimulationResult* found = log.size() > 0 ? log.find(input_to_json(plan.evaluations[i].input).dump()) : nullptr;
+      if (found != nullptr) {
+        run.results[i] = *found;
+        ++run.reused;
+      } else {
+        todo.push_back(i);
+      }
+    }
+    opt::EvaluatorOptions eo;
+    eo.threads = opt.threads;
+    eo.cancel = opt.cancel;
+    run.threads = opt::resolved_threads(eo);
+    Progress progress("study " + plan.name, todo.size(), opt.progress);
+    run.ran = opt::for_each_index(todo.size(), eo, [&](std::size_t j) {
+      const std::size_t i = todo[j];
+      SimulationResult r = simulate(plan.evaluations[i].input);
+      log.append(input_to_json(plan.evaluations[i].input).dump(), r);
+      run.results[i] = std::move(r);
+      progress.tick();
+    });
+    progress.finish();
+  }
+  run.interrupted = run.reused + run.ran < n;
+  run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return run;
+}
+
+}  // namespace sadfor::app
+
+namespace sadfor::app {
+
+namespace {
+
+const std::set<std::string> kStandardColumns = {"design.variant", "design.b_mm", "design.L_prime_mm", "design.lambda_deg",
+                                                "design.alpha_en_deg", "design.alpha_ex_deg", "design.c_mm",
+                                                "model.restitution", "model.mu", "model.mu1"};
+
+}  // namespace
+
+double StudyRequirement::peak_force_N(const SimulationResult& r) const {
+  if (force == "F12") return r.max_F12_N;
+  if (force == "F23") return r.max_F23_N;
+  if (force == "largest") return std::max({r.max_F12_N, r.max_F23_N, r.max_Pn_N});
+  return r.max_Pn_N;
+}
+
+std::string StudyRequirement::failure(const SimulationResult& r, double caliber_mm) const {
+  if (r.status != RunStatus::Armed) return "not armed";
+  const double d = caliber_mm * 1e-3;
+  if (r.safety_distance_m < min_calibers * d + margin_m) return "below min_calibers";
+  if (max_calibers > 0 && r.safety_distance_m > max_calibers * d) return "beyond max_calibers";
+  if (max_force_N > 0 && peak_force_N(r) > max_force_N) return "force over max_force_N";
+  return "";
+}
+
+std::string evaluations_csv(const StudyPlan& plan, const std::vector<SimulationResult>& results) {
+  std::ostringstream os;
+  std::vector<std::string> extra;
+  for (const StudyVariable& v : plan.variables)
+    if (!kStandardColumns.count(v.key)) extra.push_back(v.key);
+  os << "index,design,row,variant,b_mm,L_prime_mm,lambda_deg,alpha_en_deg,alpha_ex_deg,c_mm,restitution,mu,mu1";
+  for (const std::string& k : extra) os << "," << k;
+  os << ",case,spin_rpm,muzzle_velocity_mps,caliber_mm,status,arming_time_s,revolutions_to_arm,safety_distance_m,"
+        "safety_distance_calibers,cycles,impacts,tooth_skips,end_face_impacts,max_penetration_mm,max_F12_N,max_F23_N,max_Pn_N,key,message";
+  if (plan.requirement) os << ",pass,failed_rule";
+  os << "\n";
+  for (std::size_t i = 0; i < plan.evaluations.size(); ++i) {
+    const StudyEvaluation& e = plan.evaluations[i];
+    const SimulationInput& in = e.input;
+    const SimulationResult& r = results.at(i);
+    const ResolvedPallet p = resolved_pallet(in);
+    os << i << "," << e.design << "," << plan.design_row[e.design] << "," << in.design.variant << "," << num(in.design.b_mm)
+       << "," << num(in.design.L_prime_mm) << "," << num(in.design.lambda_deg) << "," << num(p.alpha_en_deg) << ","
+       << num(p.alpha_ex_deg) << "," << num(p.c_mm) << "," << num(in.model.restitution) << ","
+       << num(in.model.mu) << "," << num(in.model.mu1);
+    for (const std::string& k : extra) {
+      const nlohmann::json& v = plan.design_values[e.design].at(k);
+      os << "," << (v.is_number() ? num(v.get<double>()) : v.is_string() ? csv_text(v.get<std::string>()) : csv_text(v.dump()));
+    }
+    os << "," << csv_text(plan.cases[e.case_index].name) << "," << num(in.launch.spin_rpm) << ","
+       << num(in.launch.muzzle_velocity_mps) << "," << num(in.launch.caliber_mm) << "," << to_string(r.status) << ","
+       << num(r.arming_time_s) << "," << num(r.revolutions_to_arm) << "," << num(r.safety_distance_m) << ","
+       << num(r.safety_distance_calibers) << "," << r.cycles << "," << r.impacts << "," << r.tooth_skips << ","
+       << r.end_face_impacts << "," << num(r.max_penetration_mm) << "," << num(r.max_F12_N) << "," << num(r.max_F23_N) << "," << num(r.max_Pn_N) << "," << e.key << ","
+       << csv_text(r.message);
+    if (plan.requirement) {
+      const std::string why = plan.requirement->failure(r, in.launch.caliber_mm);
+      os << "," << (why.empty() ? "pass" : "fail") << "," << why;
+    }
+    os << "\n";
+  }
+  return os.str();
+}
+
+namespace {
+
+/// The name recorded in a previous run's outputs in dir ("" when there is none), so that a second,
+/// different study or optimization cannot mix its files with the first one's.
+std::string previous_owner(const std::string& dir, std::string& kind) {
+  const std::pair<const char*, const char*> markers[] = {
+      {"study.resolved.json", "study"}, {"best.json", "optimization"}, {"pareto.json", "Pareto study"},
+      {"summary.json", "uq study"}};
+  for (const auto& [file, what] : markers) {
+    const std::string p = path_in(dir, file);
+    std::error_code ec;
+    if (!std::filesystem::exists(std::filesystem::symlink_status(p, ec))) continue;
+    kind = what;
+    try {
+      const nlohmann::json j = read_input_file(p);
+      const nlohmann::json* name = nullptr;
+      if (j.contains("study") && j.at("study").contains("name")) name = &j.at("study").at("name");
+      if (j.contains("input") && j.at("input").contains("optimize") && j.at("input").at("optimize").contains("name"))
+        name = &j.at("input").at("optimize").at("name");
+      if (j.contains("name") && j.at("name").is_string() && std::string(file) == "summary.json") name = &j.at("name");
+      if (name != nullptr && name->is_string()) return name->get<std::string>();
+    } catch (const InputError&) {
+    }
+    return "(unreadable " + std::string(file) + ")";
+  }
+  return "";
+}
+
+}  // namespace
+
+void claim_output_directory(const std::string& out_dir, const std::string& kind, const std::string& name,
+                            const std::vector<std::string>& files) {
+  const std::string where = "--out: value " + nlohmann::json(out_dir).dump() + ": ";
+  std::string previous_kind;
+  const std::string previous = previous_owner(out_dir, previous_kind);
+  if (!previous.empty() && (previous != name || previous_kind != kind))
+    throw InputError(where + "holds the outputs of the " + previous_kind + " " + nlohmann::json(previous).dump() +
+                     "; the " + kind + " " + nlohmann::json(name).dump() + " needs a directory of its own");
+  try {
+    for (const std::string& f : files) check_output_target(path_in(out_dir, f));
+  } catch (const OutputError& e) {
+    throw InputError(where + e.what());
+  }
+}
+
+namespace {
+
+/// Both --resume and --restart: bad usage, refused before anything is created.
+void refuse_resume_with_restart(bool resume, bool restart) {
+  if (resume && restart) throw InputError("--restart: value true: give --resume or --restart, not both");
+}
+
+}  // namespace
+
+void refuse_to_truncate_log(const std::string& out_dir, bool resume, bool restart) {
+  const std::string path = path_in(out_dir, "evaluations.log");
+  std::error_code ec;
+  refuse_resume_with_restart(resume, restart);
+  if (resume || restart || !std::filesystem::is_regular_file(path, ec) || std::filesystem::file_size(path, ec) == 0) {
+    if (restart) std::filesystem::remove(path, ec);
+    return;
+  }
+  throw InputError("--out: value " + nlohmann::json(out_dir).dump() + ": " + path +
+                   " holds the evaluations of an earlier run: pass --resume to reuse them or --restart to discard them");
+}
+
+int parse_and_agree(const cluster::Session* session, const StartCheck& check, const std::function<void()>& parse,
+                    const std::function<std::uint64_t()>& plan_fingerprint) {
+  const int threads = opt::resolved_threads({check.threads, nullptr});
+  // Before anything is created: a flag conflict is bad usage, not a reason to make --out.
+  const auto checked_parse = [&] {
+    refuse_resume_with_restart(check.resume, check.restart);
+    parse();
+  };
+  if (session == nullptr || !session->distributed()) {
+    checked_parse();
+    return threads;
+  }
+  std::string failure;
+  std::uint64_t plan = 0;
+  bool ok = true;
+  try {
+    checked_parse();
+    plan = plan_fingerprint();
+  } catch (const InputError& e) {
+    ok = false;
+    failure = e.what();
+  } catch (const std::exception& e) {
+    ok = false;
+    failure = std::string("sadfor: error: ") + e.what();
+  }
+  const std::string options = nlohmann::json{{"out", check.out_dir}, {"resume", check.resume}, {"restart", check.restart}}.dump();
+  const cluster::StartRecord mine =
+      cluster::start_record(check.command, ok, {threads, cluster::usable_cores()}, cluster::fingerprint(version_text()),
+                            plan, cluster::fingerprint(options));
+  const cluster::StartLabels labels{"input file " + nlohmann::json(check.file).dump(), "--out, --resume, --restart"};
+  const cluster::StartAgreement agreement = cluster::agree_on_start(*session, mine, failure, labels);
+  if (!agreement.agreed) throw InputError(agreement.message);
+  if (session->root()) {
+    const std::string warning = cluster::binding_warning(agreement.threads);
+    if (!warning.empty()) std::cerr << warning << '\n';
+  }
+  return cluster::threads_available(agreement.threads);
+}
+
+void claim_on_writer(const cluster::Session* session, const std::string& out_dir, bool resume, bool restart,
+                     std::optional<OutputDirectoryLock>& lock, const std::function<void()>& claim) {
+  std::string verdict;
+  if (session == nullptr || session->root()) {
+    try {
+      try {
+        lock.emplace(out_dir);
+      } catch (const OutputError& e) {
+        throw InputError("--out: value " + nlohmann::json(out_dir).dump() + ": " + e.what());
+      }
+      claim();
+      refuse_to_truncate_log(out_dir, resume, restart);
+    } catch (const InputError& e) {
+      verdict = e.what();
+    }
+  }
+  if (session != nullptr) session->broadcast(verdict);
+  if (!verdict.empty()) throw InputError(verdict);
+}
+
+int run_study_command(const std::string& file, const std::string& out_dir, const StudyRunOptions& opt) {
+  const bool writer = opt.session == nullptr || opt.session->root();
+  StudyPlan plan;
+  const int threads = parse_and_agree(opt.session, {"study", file, out_dir, opt.resume, opt.restart, opt.threads}, [&] {
+    plan = load_study_plan(file, opt.progress && writer);
+    if (out_dir.empty()) throw InputError("--out: value \"\": required (the output directory)");
+  }, [&] {
+    // The resolved study document and every evaluation's key (its resolved input) fix the work.
+    std::uint64_t h = cluster::fingerprint(plan.doc.dump());
+    for (const StudyEvaluation& e : plan.evaluations) h = cluster::fingerprint(e.key, cluster::fingerprint("\n", h));
+    return h;
+  });
+  std::optional<OutputDirectoryLock> lock;
+  claim_on_writer(opt.session, out_dir, opt.resume, opt.restart, lock, [&] {
+    std::vector<std::string> files = {"evaluations.csv", "evaluations.log", "study.resolved.json"};
+    for (const std::string& f : study_output_names(plan)) files.push_back(f);
+    claim_output_directory(out_dir, "study", plan.name, files);
+  });
+  StudyRun run;
+  try {
+    run = evaluate_study(plan, out_dir, opt);
+  } catch (const OutputError& e) {
+    throw InputError("--out: value " + nlohmann::json(out_dir).dump() + ": " + e.what());
+  } catch (const opt::LogError& e) {
+    throw InputError("--out: value " + nlohmann::json(out_dir).dump() + ": " + e.what());
+  }
+  if (run.interrupted) {
+    if (writer)
+      std::cerr << "sadfor: interrupted: " << run.reused + run.ran << " of " << plan.evaluations.size()
+                << " evaluations are kept in " << path_in(out_dir, "evaluations.log") << "; rerun with --resume to finish\n";
+    return 130;
+  }
+  if (!writer) return 0;
+  std::vector<SimulationResult> results;
+  results.reserve(run.results.size());
+  for (const auto& r : run.results) results.push_back(*r);
+  nlohmann::json resolved = {{"study", plan.doc},
+                             {"file", plan.file},
+                             {"sadfor", version_json()},
+                             {"sampling", {{"method", plan.sampling}, {"samples", plan.samples}, {"seed", plan.seed}}},
+                             {"designs", plan.designs},
+                             {"evaluations", plan.evaluations.size()},
+                             {"base_input", input_to_json(plan.evaluations.front().input)}};
+  write_file_atomically(path_in(out_dir, "study.resolved.json"), resolved.dump(2) + "\n");
+  write_file_atomically(path_in(out_dir, "evaluations.csv"), evaluations_csv(plan, results));
+  std::vector<std::string> written = write_study_outputs(plan, results, out_dir);
+  // Evaluations by status: only "armed" is a regular arming, every other count is a failure mode.
+  std::string by_status;
+  for (RunStatus st : kAllRunStatuses) {
+    std::size_t n = 0;
+    for (const SimulationResult& r : results) n += r.status == st;
+    if (n > 0 || st == RunStatus::Armed) by_status += (by_status.empty() ? "" : ", ") + std::to_string(n) + " " + to_string(st);
+  }
+  std::printf("study %s: %zu evaluations (%zu designs x %zu cases), %s; %zu run, %zu reused from the log; %.2f s on %d thread(s)\n",
+              plan.name.c_str(), plan.evaluations.size(), plan.designs, plan.cases.size(), by_status.c_str(), run.ran,
+              run.reused, run.seconds, threads);
+  std::printf("wrote %s", path_in(out_dir, "evaluations.csv").c_str());
+  for (const std::string& w : written) std::printf(", %s", w.c_str());
+  std::printf("\n");
+  return 0;
+}
+
+}  // namespace sadfor::app

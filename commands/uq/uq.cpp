@@ -1,0 +1,716 @@
+#include "commands/uq/uq.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <iostream>
+#include <limits>
+#include <set>
+#include <stdexcept>
+
+#include "cluster/agreement.h"
+#include "cluster/distributed_map.h"
+#include "cluster/shared_log.h"
+#include "commands/common/progress.h"
+#include "commands/study/study.h"
+#include "commands/uq/uq_outputs.h"
+#include "io/config_json.h"
+#include "io/doc_rules.h"
+#include "io/plausibility.h"
+#include "io/safe_output.h"
+#include "io/text_format.h"
+#include "optimizer/evaluation_log.h"
+#include "optimizer/evaluator.h"
+#include "uq/corners.h"
+#include "uq/distribution.h"
+#include "uq/sobol_indices.h"
+
+namespace sadfor::app {
+
+using nlohmann::json;
+
+const char* to_string(UqMethod m) {
+  switch (m) {
+    case UqMethod::MonteCarlo: return "monte_carlo";
+    case UqMethod::Lhs: return "lhs";
+    case UqMethod::Sobol: return "sobol";
+    case UqMethod::Subset: return "subset";
+    case UqMethod::Sensitivity: return "sensitivity";
+    case UqMethod::Corners: return "corners";
+  }
+  return "?";
+}
+
+namespace {
+
+const std::set<std::string> kTopKeys = {"name", "title", "note", "base", "base_from", "cases",
+                                        "requirement", "inputs", "correlation", "method"};
+const std::set<std::string> kBaseSections = {"design", "model", "train", "materials"};
+/// The largest run a uq file may ask for (as for a study): points x cases.
+constexpr std::size_t kMaxEvaluations = 2000000;
+
+/// The node at a dotted path of a document, or nullptr.
+// A missing top-level key: "FILE: key: value missing: required" (required() joins nested paths
+// with a dot, which at the top level would read "FILE:.key").
+const json& required_top(const json& doc, const std::string& key, const std::string& file) {
+  if (!doc.is_object() || !doc.contains(key)) throw InputError(file + ": " + key + ": value missing: required");
+  return doc.at(key);
+}
+
+const json* find_path(const json& doc, const std::string& key) {
+  const json* node = &doc;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t dot = key.find('.', start);
+    const std::string part = key.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
+    if (part.empty() || !node->is_object()) return nullptr;
+    const auto it = node->find(part);
+    if (it == node->end()) return nullptr;
+    node = &*it;
+    if (dot == std::string::npos) return node;
+    start = dot + 1;
+  }
+}
+
+/// Writes value at a dotted path that find_path has found (so every part exists and is an object).
+void set_existing_path(json& doc, const std::string& key, const json& value) {
+  json* node = &doc;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t dot = key.find('.', start);
+    const std::string part = key.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
+    if (dot == std::string::npos) {
+      (*node)[part] = value;
+      return;
+    }
+    node = &(*node)[part];
+    start = dot + 1;
+  }
+}
+
+std::uint64_t unsigned_integer(const json& j, const std::string& where, std::uint64_t lo, std::uint64_t hi) {
+  if (!j.is_number_unsigned() || j.get<std::uint64_t>() < lo || j.get<std::uint64_t>() > hi)
+    reject(where, j, "must be an integer from " + std::to_string(lo) + " to " + std::to_string(hi));
+  return j.get<std::uint64_t>();
+}
+
+std::vector<double> number_array(const json& j, const std::string& where) {
+  if (!j.is_array() || j.empty()) reject(where, j, "must be a non-empty array of numbers");
+  std::vector<double> out;
+  for (std::size_t i = 0; i < j.size(); ++i) out.push_back(finite_number(j[i], where + "[" + std::to_string(i) + "]"));
+  return out;
+}
+
+/// One uncertain input: {key, distribution, and the distribution's parameters}. The centre of a
+/// normal, truncated normal or lognormal defaults to the base value; a normal may give its spread
+/// as tolerance_3sigma (the tolerance of a drawing, read as three standard deviations).
+void parse_input(const json& v, const std::string& w, const json& base, UqOptions& o) {
+  if (!v.is_object()) reject(w, v, "must be an object {key, distribution, ...}");
+  const json& key = required(v, "key", w);
+  if (!key.is_string()) reject(w + ".key", key, "must be a dotted key of the simulate document such as design.b_mm");
+  const std::string k = key.get<std::string>();
+  const std::string section = k.substr(0, k.find('.'));
+  if (k.find('.') == std::string::npos || !kBaseSections.count(section))
+    reject(w + ".key", key, "must start with design., model., train. or materials. (launch values belong to cases)");
+  const json* node = find_path(base, k);
+  if (node == nullptr) {
+    std::string rule = "is not a key of the base simulate document";
+    if (k == "design.c_mm" || k == "design.alpha_en_deg" || k == "design.alpha_ex_deg")
+      rule += " (give c_mm, alpha_en_deg and alpha_ex_deg in base.design, all three; sadfor simulate prints the "
+              "constructed values under geometry)";
+    reject(w + ".key", key, rule);
+  }
+  if (!node->is_number() || node->is_boolean())
+    reject(w + ".key", key, "must name a numeric key (the base value is " + node->dump() + ")");
+  for (const uq::UncertainInput& in : o.inputs)
+    if (in.key == k) reject(w + ".key", key, "input declared twice");
+  const bool integer = node->is_number_integer();
+  const double base_value = node->get<double>();
+
+  const json& dist = required(v, "distribution", w);
+  if (!dist.is_string()) reject(w + ".distribution", dist, "must be a string");
+  const auto kind = uq::parse_distribution_kind(dist.get<std::string>());
+  if (!kind)
+    reject(w + ".distribution", dist,
+           "unknown distribution (expected uniform, normal, truncated_normal, lognormal, triangular or discrete)");
+  uq::DistributionSpec spec;
+  spec.kind = *kind;
+  std::set<std::string> allowed = {"key", "distribution"};
+  switch (*kind) {
+    case uq::DistributionKind::Uniform: allowed.insert({"lower", "upper"}); break;
+    case uq::DistributionKind::Normal: allowed.insert({"mean", "std", "tolerance_3sigma"}); break;
+    case uq::DistributionKind::TruncatedNormal: allowed.insert({"mean", "std", "tolerance_3sigma", "lower", "upper"}); break;
+    case uq::DistributionKind::Lognormal: allowed.insert({"mean", "std"}); break;
+    case uq::DistributionKind::Triangular: allowed.insert({"lower", "mode", "upper"}); break;
+    case uq::DistributionKind::Discrete: allowed.insert({"values", "weights"}); break;
+  }
+  for (const auto& [name, x] : v.items())
+    if (!allowed.count(name)) reject(w + "." + name, x, "not a parameter of a " + dist.get<std::string>() + " distribution");
+  auto number = [&](const char* name) { return finite_number(required(v, name, w), w + "." + name); };
+  const bool centred = *kind == uq::DistributionKind::Normal || *kind == uq::DistributionKind::TruncatedNormal ||
+                       *kind == uq::DistributionKind::Lognormal;
+  if (centred) {
+    spec.mean = v.contains("mean") ? number("mean") : base_value;
+    if (v.contains("std") && v.contains("tolerance_3sigma")) reject(w + ".tolerance_3sigma", v.at("tolerance_3sigma"), "give std or tolerance_3sigma, not both");
+    if (v.contains("tolerance_3sigma")) {
+      const double t = number("tolerance_3sigma");
+      if (!(t > 0)) reject(w + ".tolerance_3sigma", v.at("tolerance_3sigma"), "must be > 0");
+      spec.std = t / 3.0;
+    } else {
+      spec.std = number("std");
+    }
+  }
+  if (allowed.count("lower")) spec.lower = number("lower");
+  if (allowed.count("upper")) spec.upper = number("upper");
+  if (allowed.count("mode")) spec.mode = number("mode");
+  if (*kind == uq::DistributionKind::Discrete) {
+    spec.values = number_array(required(v, "values", w), w + ".values");
+    spec.weights = v.contains("weights") ? number_array(v.at("weights"), w + ".weights") : std::vector<double>(spec.values.size(), 1.0);
+  }
+  if (const auto message = spec.validate()) throw InputError(w + "." + *message);
+  if (integer) {
+    if (*kind != uq::DistributionKind::Discrete)
+      reject(w + ".distribution", dist, "the key " + k + " holds an integer: it takes a discrete distribution of integer values");
+    // A sampled value is written back as an integer, which the simulate document reads as a
+    // 32-bit int (io/config_json) and checks against the key's plausible range: a value outside
+    // either would make every point that draws it an invalid input, so it is refused here.
+    double lo = std::numeric_limits<int>::min(), hi = std::numeric_limits<int>::max();
+    std::string range = "a 32-bit int";
+    for (const PlausibleRange& r : plausible_ranges())
+      if (k == r.key) {
+        lo = std::max(lo, std::ceil(r.min));
+        hi = std::min(hi, std::floor(r.max));
+        range = "the plausible range of " + k + ", README \"Input document\"";
+      }
+    for (std::size_t i = 0; i < spec.values.size(); ++i) {
+      const double x = spec.values[i];
+      if (!(x == std::round(x) && x >= lo && x <= hi))
+        reject(w + ".values[" + std::to_string(i) + "]", v.at("values")[i],
+               "the key " + k + " holds an integer: each value must be a whole number from " + std::to_string(static_cast<long long>(lo)) + " to " +
+                   std::to_string(static_cast<long long>(hi)) + " (" +
+                   range + ")");
+    }
+  }
+  o.inputs.push_back({k, spec});
+  o.base_values.push_back(base_value);
+  o.integer_input.push_back(integer);
+}
+
+Eigen::MatrixXd parse_correlation(const json& c, const std::string& w, std::size_t d) {
+  if (!c.is_array() || c.size() != d) reject(w, c, "must be a " + std::to_string(d) + " x " + std::to_string(d) + " matrix (one row per input)");
+  Eigen::MatrixXd r(d, d);
+  for (std::size_t i = 0; i < d; ++i) {
+    const std::string wi = w + "[" + std::to_string(i) + "]";
+    if (!c[i].is_array() || c[i].size() != d) reject(wi, c[i], "must be a row of " + std::to_string(d) + " numbers");
+    for (std::size_t j = 0; j < d; ++j) r(i, j) = finite_number(c[i][j], wi + "[" + std::to_string(j) + "]");
+  }
+  return r;
+}
+
+void parse_method(const json& m, const std::string& w, UqOptions& o) {
+  if (!m.is_object()) reject(w, m, "must be an object {name, ...}");
+  const json& name = required(m, "name", w);
+  const std::string n = name.is_string() ? name.get<std::string>() : "";
+  std::set<std::string> allowed = {"name", "seed"};
+  if (n == "monte_carlo" || n == "lhs" || n == "sobol") {
+    o.method = n == "monte_carlo" ? UqMethod::MonteCarlo : n == "lhs" ? UqMethod::Lhs : UqMethod::Sobol;
+    allowed.insert({"samples", "replicates"});
+  } else if (n == "subset") {
+    o.method = UqMethod::Subset;
+    allowed.insert({"samples_per_level", "p0", "max_levels", "proposal_std"});
+  } else if (n == "sensitivity") {
+    o.method = UqMethod::Sensitivity;
+    allowed.insert({"samples", "bootstrap"});
+  } else if (n == "corners") {
+    o.method = UqMethod::Corners;
+    allowed.insert({"mode", "sigmas"});
+  } else {
+    reject(w + ".name", name, "must be \"monte_carlo\", \"lhs\", \"sobol\", \"subset\", \"sensitivity\" or \"corners\"");
+  }
+  for (const auto& [k, v] : m.items())
+    if (!allowed.count(k)) reject(w + "." + k, v, "not a setting of the method " + n);
+  if (m.contains("seed")) o.seed = unsigned_integer(m.at("seed"), w + ".seed", 0, std::numeric_limits<std::uint64_t>::max());
+  if (allowed.count("samples")) o.samples = unsigned_integer(required(m, "samples", w), w + ".samples", o.method == UqMethod::Sensitivity ? 2 : 1, 1000000);
+  if (m.contains("replicates")) o.replicates = unsigned_integer(m.at("replicates"), w + ".replicates", 1, 1000);
+  if (m.contains("bootstrap")) o.bootstrap = unsigned_integer(m.at("bootstrap"), w + ".bootstrap", 100, 100000);
+  if (o.method == UqMethod::Subset) {
+    if (m.contains("samples_per_level")) o.subset.samples_per_level = unsigned_integer(m.at("samples_per_level"), w + ".samples_per_level", 10, 1000000);
+    if (m.contains("p0")) o.subset.p0 = finite_number(m.at("p0"), w + ".p0");
+    if (m.contains("max_levels")) o.subset.max_levels = unsigned_integer(m.at("max_levels"), w + ".max_levels", 1, 100);
+    if (m.contains("proposal_std")) o.subset.proposal_std = finite_number(m.at("proposal_std"), w + ".proposal_std");
+    o.subset.seed = o.seed;
+    if (const auto message = o.subset.validate()) throw InputError(w + "." + *message);
+  }
+  if (o.method == UqMethod::Corners) {
+    if (m.contains("mode")) {
+      const json& mode = m.at("mode");
+      if (mode != "vertices" && mode != "one_at_a_time") reject(w + ".mode", mode, "must be \"vertices\" or \"one_at_a_time\"");
+      o.corners_one_at_a_time = mode == "one_at_a_time";
+    }
+    if (m.contains("sigmas")) {
+      o.corners_sigmas = finite_number(m.at("sigmas"), w + ".sigmas");
+      if (!(o.corners_sigmas > 0 && o.corners_sigmas <= 10)) reject(w + ".sigmas", m.at("sigmas"), "must be in (0, 10]");
+    }
+  }
+}
+
+}  // namespace
+
+const json* find_key_path(const json& doc, const std::string& key) { return find_path(doc, key); }
+
+void set_key_path(json& doc, const std::string& key, const json& value) { set_existing_path(doc, key, value); }
+
+void load_uq_inputs(const json& inputs, const json* correlation, const std::string& W, const json& base, UqOptions& o) {
+  if (!inputs.is_array() || inputs.empty() || inputs.size() > 64) reject(W + ": inputs", inputs, "must be an array of 1 to 64 uncertain inputs");
+  for (std::size_t i = 0; i < inputs.size(); ++i) parse_input(inputs[i], W + ": inputs[" + std::to_string(i) + "]", base, o);
+  if (correlation != nullptr) o.correlation = parse_correlation(*correlation, W + ": correlation", o.inputs.size());
+  try {
+    (void)uq::InputModel(o.inputs, o.correlation);
+  } catch (const std::invalid_argument& e) {
+    // The model names the correlation entry ("correlation[i][j]: ...") or the input key.
+    const std::string what = e.what();
+    throw InputError(W + ": " + (what.rfind("correlation", 0) == 0 ? "" : "inputs: ") + what);
+  }
+}
+
+std::pair<double, double> corner_box(const uq::Distribution& d, double sigmas) {
+  double lo = d.support_lower(), hi = d.support_upper();
+  if (!std::isfinite(lo)) lo = d.mean() - sigmas * d.stddev();
+  if (!std::isfinite(hi)) hi = d.mean() + sigmas * d.stddev();
+  return {lo, hi};
+}
+
+UqOptions load_uq_options(const std::string& path) {
+  UqOptions o;
+  o.file = path;
+  const std::string& W = path;
+  json doc = read_input_file(path);
+  if (!doc.is_object()) reject(W, doc, "a uq file must be a JSON object");
+  for (const auto& [k, v] : doc.items())
+    if (!kTopKeys.count(k)) reject(W + ": " + k, v, "unknown key");
+  o.name = checked_name(required_top(doc, "name", W), W + ": name");
+  for (const char* k : {"title", "note"})
+    if (doc.contains(k) && !doc.at(k).is_string()) reject(W + ": " + k, doc.at(k), "must be a string");
+  o.title = doc.value("title", o.name);
+  o.note = doc.value("note", std::string());
+
+  // The base document: the defaults, then an optimization's best design, then the file's base.
+  json base = default_input_json();
+  base.erase("launch");
+  if (doc.contains("base_from")) {
+    const json& from = doc.at("base_from");
+    if (!from.is_string()) reject(W + ": base_from", from, "must be the path of an optimization's best.json, relative to the uq file");
+    const std::string best_path = (std::filesystem::path(path).parent_path() / from.get<std::string>()).string();
+    const json best = read_input_file(best_path);
+    const json* bi = find_path(best, "input.base_input");
+    if (bi == nullptr || !bi->is_object()) throw InputError(best_path + ": input.base_input: value missing: required (a best.json of sadfor optimize)");
+    for (const auto& [k, v] : bi->items())
+      if (kBaseSections.count(k)) base[k] = v;
+    // The constructed pallet becomes the given one, so that its dimensions can carry tolerances.
+    if (const json* p = find_path(best, "pallet"); p != nullptr && p->is_object() && !base["design"].contains("c_mm"))
+      for (const char* k : {"c_mm", "alpha_en_deg", "alpha_ex_deg"})
+        if (p->contains(k)) base["design"][k] = p->at(k);
+  }
+  if (doc.contains("base")) {
+    const json& b = doc.at("base");
+    if (!b.is_object()) reject(W + ": base", b, "must be an object of simulate sections");
+    for (const auto& [k, v] : b.items()) {
+      if (!kBaseSections.count(k)) reject(W + ": base." + k, v, "unknown section (expected one of design, model, train, materials; launch values belong to cases)");
+      if (!v.is_object()) reject(W + ": base." + k, v, "must be an object");
+      overlay(base[k], v);
+    }
+  }
+  o.base = base;
+
+  const json& cases = required_top(doc, "cases", W);
+  if (!cases.is_array() || cases.empty() || cases.size() > 100) reject(W + ": cases", cases, "must be an array of 1 to 100 launch cases {name, launch}");
+  std::set<std::string> names;
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    const std::string w = W + ": cases[" + std::to_string(i) + "]";
+    const json& c = cases[i];
+    only_keys(c, w, {"name", "launch"});
+    const json& cn = required(c, "name", w);
+    if (!cn.is_string() || cn.get<std::string>().empty()) reject(w + ".name", cn, "must be a non-empty string");
+    if (!names.insert(cn.get<std::string>()).second) reject(w + ".name", cn, "case name used twice");
+    const json& launch = required(c, "launch", w);
+    if (!launch.is_object()) reject(w + ".launch", launch, "must be an object");
+    const json& cal = required(launch, "caliber_mm", w + ".launch");
+    const double caliber = finite_number(cal, w + ".launch.caliber_mm");
+    if (!(caliber > 0)) reject(w + ".launch.caliber_mm", cal, "must be > 0 (the requirement is in calibres)");
+    json run = base;
+    run["launch"] = launch;
+    try {
+      (void)checked_input(run);
+    } catch (const InputError& e) {
+      throw InputError(W + ": base design in case \"" + cn.get<std::string>() + "\": " + e.what());
+    }
+    o.cases.push_back({cn.get<std::string>(), launch, caliber});
+  }
+
+  const std::string wr = W + ": requirement";
+  const json& req = required_top(doc, "requirement", W);
+  only_keys(req, wr, {"min_calibers", "margin", "max_calibers"});
+  o.requirement.min_calibers = finite_number(required(req, "min_calibers", wr), wr + ".min_calibers");
+  if (!(o.requirement.min_calibers > 0)) reject(wr + ".min_calibers", req.at("min_calibers"), "must be > 0");
+  if (req.contains("margin")) {
+    o.requirement.margin = finite_number(req.at("margin"), wr + ".margin");
+    if (!(o.requirement.margin >= 0 && o.requirement.margin < 1)) reject(wr + ".margin", req.at("margin"), "must be in [0, 1) (a fraction of min_calibers)");
+  }
+  if (req.contains("max_calibers")) {
+    o.requirement.max_calibers = finite_number(req.at("max_calibers"), wr + ".max_calibers");
+    if (!(*o.requirement.max_calibers > o.requirement.threshold_calibers()))
+      reject(wr + ".max_calibers", req.at("max_calibers"), "must be greater than min_calibers (1 + margin)");
+  }
+
+  load_uq_inputs(required_top(doc, "inputs", W), doc.contains("correlation") ? &doc.at("correlation") : nullptr, W, base, o);
+
+  parse_method(required_top(doc, "method", W), W + ": method", o);
+  const std::size_t d = o.inputs.size();
+  std::size_t points = 0;
+  switch (o.method) {
+    case UqMethod::MonteCarlo:
+    case UqMethod::Lhs:
+    case UqMethod::Sobol: points = o.samples * o.replicates; break;
+    case UqMethod::Subset: {
+      // Every run (per case, plus the worst case of several, for each event) at its largest.
+      const std::size_t runs = (o.requirement.max_calibers ? 2 : 1) * (o.cases.size() > 1 ? 2 : 1);
+      points = o.subset.samples_per_level * (1 + o.subset.max_levels) * runs;
+      break;
+    }
+    case UqMethod::Sensitivity: points = o.samples * (d + 2); break;
+    case UqMethod::Corners:
+      if (o.corners_one_at_a_time) {
+        points = 2 * d + 1;
+      } else if (d > 16) {
+        reject(W + ": method.mode", "vertices", "2^" + std::to_string(d) + " vertices: at most 16 inputs (65536 vertices); use \"one_at_a_time\"");
+      } else {
+        points = std::size_t{1} << d;
+      }
+      break;
+  }
+  if (o.method == UqMethod::Sensitivity && o.correlation.size() != 0)
+    reject(W + ": correlation", doc.at("correlation"), "the Saltelli estimators assume independent inputs: sensitivity takes no correlation");
+  // The corners are the box of the marginals, drawn from nothing: a correlation or a seed would
+  // change nothing in them.
+  if (o.method == UqMethod::Corners && o.correlation.size() != 0)
+    reject(W + ": correlation", doc.at("correlation"), "corners span the box of each input's marginal alone: corners takes no correlation");
+  if (o.method == UqMethod::Corners && doc.at("method").contains("seed"))
+    reject(W + ": method.seed", doc.at("method").at("seed"), "corners draw no random numbers: corners takes no seed");
+  if (o.method == UqMethod::Sobol || o.method == UqMethod::Sensitivity) {
+    try {
+      (void)uq::unit_sample(uq::SamplingMethod::Sobol, 1, o.method == UqMethod::Sobol ? d : 2 * d, 0, 0);
+    } catch (const std::invalid_argument& e) {
+      reject(W + ": inputs", std::to_string(d) + " inputs", std::string("too many for the Sobol sequence: ") + e.what());
+    }
+  }
+  if (points * o.cases.size() > kMaxEvaluations)
+    reject(W + ": method", std::to_string(points * o.cases.size()) + " evaluations",
+           "a uq run may plan at most " + std::to_string(kMaxEvaluations) + " evaluations (points x cases)");
+  o.doc = std::move(doc);
+  return o;
+}
+
+namespace {
+
+/// Thrown out of a batch when the interrupt flag stopped it; run_uq turns it into interrupted.
+struct Interrupted {};
+
+/// Runs batches of points under chosen cases through the one evaluator (cluster::distributed_map:
+/// the ranks of a distributed run share each batch) and the crash-safe log, which rank 0 writes.
+class BatchRunner {
+ public:
+  BatchRunner(const UqOptions& o, const cluster::Session& session, cluster::SharedLog& log, const UqRunOptions& ro, UqRun& run,
+              std::size_t planned)
+      : o_(o), session_(session), log_(log), run_(run), progress_("uq " + o.name, planned, ro.progress && session.root()) {
+    mo_.evaluator.threads = ro.threads;
+    mo_.evaluator.cancel = ro.cancel;
+    // Subset simulation picks its next level's seeds from this one's results, on every rank; the
+    // other methods need the results on rank 0 only.
+    mo_.results_on_every_rank = o.method == UqMethod::Subset;
+    run_.threads = opt::resolved_threads(mo_.evaluator) * session.size();
+  }
+
+  /// Evaluates every x under each of cases; returns the index of the first new evaluation. The
+  /// evaluations of point j under cases[c] are at first + j * cases.size() + c.
+  std::size_t evaluate(const std::vector<std::vector<double>>& xs, const std::vector<std::size_t>& cases, std::size_t group,
+                       std::size_t run_id) {
+    const std::size_t first = run_.evaluations.size();
+    for (const auto& x : xs) {
+      const std::size_t point = run_.points++;
+      for (std::size_t c : cases) {
+        UqEvaluation e;
+        e.point = point;
+        e.case_index = c;
+        e.group = group;
+        e.run = run_id;
+        e.x = x;
+        run_.evaluations.push_back(std::move(e));
+      }
+    }
+    const std::size_t n = run_.evaluations.size() - first;
+    // An evaluation travels as a tag and, but for an invalid input, its log record: 'I' and the
+    // message (invalid input), 'L' (replayed from the log) or 'N' (simulated now; rank 0 appends
+    // it). The rank that ran it fills its UqEvaluation at once; the others decode the record, which
+    // restores the result bit for bit (as --resume does).
+    std::vector<char> here(n, 0);
+    const cluster::MapResult m = cluster::distributed_map(
+        session_, n,
+        [&](std::size_t j) {
+          UqEvaluation& e = run_.evaluations[first + j];
+          here[j] = 1;
+          json doc = o_.base;
+          for (std::size_t i = 0; i < o_.inputs.size(); ++i) {
+            const json value = o_.integer_input[i] ? json(static_cast<long long>(std::llround(e.x[i]))) : json(e.x[i]);
+            set_existing_path(doc, o_.inputs[i].key, value);
+          }
+          doc["launch"] = o_.cases[e.case_index].launch;
+          SimulationInput in;
+          try {
+            in = checked_input(doc);
+          } catch (const InputError& err) {
+            e.status = kInvalidInput;
+            e.message = err.what();
+            return "I" + e.message;
+          }
+          const std::string input_doc = input_to_json(in).dump();
+          e.key = opt::evaluation_key(input_doc);
+          const SimulationResult* found = log_.find(input_doc);
+          e.result = found != nullptr ? *found : simulate(in);
+          e.status = sadfor::to_string(e.result.status);
+          e.message = e.result.message;
+          return (found != nullptr ? "L" : "N") + opt::EvaluationLog::record_line(input_doc, e.result);
+        },
+        mo_,
+        [&](std::size_t, const std::string& r) {
+          if (r[0] == 'N') log_.append_line(r.substr(1));
+          progress_.tick();
+        });
+    std::vector<char> decode(n, 0);
+    for (std::size_t j = 0; j < n; ++j) decode[j] = m.present[j] && !here[j] && !m.results[j].empty();
+    opt::EvaluatorOptions eo;
+    eo.threads = mo_.evaluator.threads;
+    opt::for_each_index(n, eo, [&](std::size_t j) {
+      if (!decode[j]) return;
+      UqEvaluation& e = run_.evaluations[first + j];
+      const std::string& r = m.results[j];
+      if (r[0] == 'I') {
+        e.status = kInvalidInput;
+        e.message = r.substr(1);
+        return;
+      }
+      const json record = json::parse(r.begin() + 1, r.end());
+      e.key = record.at("key").get<std::string>();
+      e.result = opt::summary_from_json(record.at("result"));
+      e.status = sadfor::to_string(e.result.status);
+      e.message = e.result.message;
+    });
+    if (session_.root()) {
+      for (std::size_t j = 0; j < n; ++j) {
+        if (!m.present[j] || m.results[j][0] == 'I') continue;
+        ++(m.results[j][0] == 'L' ? run_.reused : run_.ran);
+      }
+    }
+    if (m.cancelled || m.ran < n) throw Interrupted{};
+    return first;
+  }
+
+  void finish() { progress_.finish(); }
+
+ private:
+  const UqOptions& o_;
+  const cluster::Session& session_;
+  cluster::SharedLog& log_;
+  UqRun& run_;
+  Progress progress_;
+  cluster::MapOptions mo_;
+};
+
+std::vector<std::size_t> all_cases(const UqOptions& o) {
+  std::vector<std::size_t> c(o.cases.size());
+  for (std::size_t i = 0; i < c.size(); ++i) c[i] = i;
+  return c;
+}
+
+/// Limit state of one evaluation for an event (docs/uq.md): below_min g = s/d - min (1 + margin),
+/// -inf for a run that is not armed (a definite failure); above_max g = max - s/d, and for a run
+/// that is not armed the largest finite double (it is counted below the minimum, never above the
+/// maximum; subset simulation takes -inf as certain failure but no +inf).
+double limit_state(const UqEvaluation& e, const UqOptions& o, const std::string& event) {
+  const bool below = event == "below_min";
+  if (!e.armed()) return below ? -std::numeric_limits<double>::infinity() : std::numeric_limits<double>::max();
+  const double s_cal = e.result.safety_distance_m * 1000.0 / o.cases[e.case_index].caliber_mm;
+  return below ? s_cal - o.requirement.threshold_calibers() : *o.requirement.max_calibers - s_cal;
+}
+
+}  // namespace
+
+UqRun run_uq(const UqOptions& o, const std::string& out_dir, const UqRunOptions& opt) {
+  UqRun run;
+  const auto t0 = std::chrono::steady_clock::now();
+  const cluster::Session one_process;
+  const cluster::Session& session = opt.session != nullptr ? *opt.session : one_process;
+  if (session.root()) std::filesystem::create_directories(out_dir);
+  cluster::SharedLog log(session, path_in(out_dir, "evaluations.log"), opt.resume);
+  const uq::InputModel model(o.inputs, o.correlation);
+  const std::size_t d = model.dim();
+  const std::vector<std::size_t> every_case = all_cases(o);
+  std::size_t planned = 0;
+  switch (o.method) {
+    case UqMethod::MonteCarlo:
+    case UqMethod::Lhs:
+    case UqMethod::Sobol: planned = o.samples * o.replicates * o.cases.size(); break;
+    case UqMethod::Sensitivity: planned = o.samples * (d + 2) * o.cases.size(); break;
+    case UqMethod::Corners: planned = (o.corners_one_at_a_time ? 2 * d + 1 : std::size_t{1} << d) * o.cases.size(); break;
+    case UqMethod::Subset: planned = 0; break;  // unknown in advance: levels end when the failure domain is reached
+  }
+  BatchRunner runner(o, session, log, opt, run, planned);
+  try {
+    switch (o.method) {
+      case UqMethod::MonteCarlo:
+      case UqMethod::Lhs:
+      case UqMethod::Sobol: {
+        const uq::SamplingMethod sm = o.method == UqMethod::MonteCarlo ? uq::SamplingMethod::MonteCarlo
+                                      : o.method == UqMethod::Lhs      ? uq::SamplingMethod::LatinHypercube
+                                                                       : uq::SamplingMethod::Sobol;
+        for (std::size_t r = 0; r < o.replicates; ++r) {
+          std::vector<std::vector<double>> xs;
+          for (const auto& u : uq::unit_sample(sm, o.samples, d, o.seed, r)) xs.push_back(model.from_unit(u));
+          runner.evaluate(xs, every_case, r, 0);
+        }
+        break;
+      }
+      case UqMethod::Sensitivity: {
+        const uq::SaltelliDesign design = uq::saltelli_design(o.samples, d, o.seed);
+        for (std::size_t b = 0; b < d + 2; ++b) {
+          std::vector<std::vector<double>> xs;
+          for (std::size_t i = 0; i < o.samples; ++i) xs.push_back(model.from_unit(design.points[b * o.samples + i]));
+          runner.evaluate(xs, every_case, b, 0);
+        }
+        break;
+      }
+      case UqMethod::Corners: {
+        std::vector<double> lo, hi, centre;
+        for (std::size_t i = 0; i < d; ++i) {
+          const auto [a, b] = corner_box(model.marginal(i), o.corners_sigmas);
+          lo.push_back(a);
+          hi.push_back(b);
+          centre.push_back(o.base_values[i]);
+        }
+        run.corner_points = o.corners_one_at_a_time ? uq::one_at_a_time(centre, lo, hi) : uq::box_vertices(lo, hi);
+        runner.evaluate(run.corner_points, every_case, 0, 0);
+        break;
+      }
+      case UqMethod::Subset: {
+        // One run per case and, with several cases, one on the worst case (g the minimum over
+        // cases); each for below_min and, when a maximum is set, for above_max.
+        std::vector<std::optional<std::size_t>> targets;
+        for (std::size_t c = 0; c < o.cases.size(); ++c) targets.emplace_back(c);
+        if (o.cases.size() > 1) targets.emplace_back(std::nullopt);
+        std::vector<std::string> events = {"below_min"};
+        if (o.requirement.max_calibers) events.push_back("above_max");
+        for (const std::string& event : events) {
+          for (const auto& target : targets) {
+            const std::size_t run_id = run.subset_runs.size();
+            const std::vector<std::size_t> cases = target ? std::vector<std::size_t>{*target} : every_case;
+            const uq::BatchLimitState g = [&](const std::vector<std::vector<double>>& z) {
+              std::vector<std::vector<double>> xs;
+              for (const auto& zi : z) xs.push_back(model.from_standard_normal(zi));
+              const std::size_t first = runner.evaluate(xs, cases, 0, run_id);
+              std::vector<double> out(z.size());
+              for (std::size_t j = 0; j < z.size(); ++j) {
+                double worst = std::numeric_limits<double>::infinity();
+                for (std::size_t c = 0; c < cases.size(); ++c)
+                  worst = std::min(worst, limit_state(run.evaluations[first + j * cases.size() + c], o, event));
+                out[j] = worst;
+              }
+              return out;
+            };
+            uq::SubsetResult res = uq::subset_simulation(d, g, o.subset);
+            // The library records each point's level, in evaluation order (the order of the batches).
+            std::size_t k = 0;
+            for (std::size_t i = 0; i < run.evaluations.size(); ++i) {
+              UqEvaluation& e = run.evaluations[i];
+              if (e.run != run_id) continue;
+              const std::size_t point_in_run = k / cases.size();
+              if (point_in_run < res.level_of.size()) e.group = res.level_of[point_in_run];
+              ++k;
+            }
+            run.subset_runs.push_back({event, target, std::move(res)});
+          }
+        }
+        break;
+      }
+    }
+  } catch (const Interrupted&) {
+    run.interrupted = true;
+  }
+  runner.finish();
+  run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return run;
+}
+
+int run_uq_command(const std::string& file, const std::string& out_dir, const UqRunOptions& opt) {
+  UqOptions o;
+  const int threads = parse_and_agree(opt.session, {"uq", file, out_dir, opt.resume, opt.restart, opt.threads}, [&] {
+    o = load_uq_options(file);
+    if (out_dir.empty()) throw InputError("--out: value \"\": required (the output directory)");
+  }, [&] {
+    // The uq document and its resolved base simulate document (which may come from another file).
+    return cluster::fingerprint(o.base.dump(), cluster::fingerprint(o.doc.dump() + "\n"));
+  });
+  const std::string where = "--out: value " + json(out_dir).dump() + ": ";
+  const bool writer = opt.session == nullptr || opt.session->root();
+  std::optional<OutputDirectoryLock> lock;
+  claim_on_writer(opt.session, out_dir, opt.resume, opt.restart, lock, [&] {
+    // A summary.json names the uq study that wrote it: another one needs a directory of its own.
+    if (std::filesystem::exists(std::filesystem::symlink_status(path_in(out_dir, "summary.json")))) {
+      std::string previous = "(unreadable summary.json)";
+      try {
+        const json s = read_input_file(path_in(out_dir, "summary.json"));
+        if (s.is_object() && s.contains("name") && s.at("name").is_string()) previous = s.at("name").get<std::string>();
+      } catch (const InputError&) {
+      }
+      if (previous != o.name)
+        throw InputError(where + "holds the outputs of the uq study " + json(previous).dump() + "; the uq study " + json(o.name).dump() +
+                         " needs a directory of its own");
+    }
+    claim_output_directory(out_dir, "uq study", o.name, uq_output_names(o));
+  });
+  UqRun run;
+  try {
+    run = run_uq(o, out_dir, opt);
+  } catch (const OutputError& e) {
+    throw InputError(where + e.what());
+  } catch (const opt::LogError& e) {
+    throw InputError(where + e.what());
+  }
+  if (run.interrupted) {
+    if (writer)
+      std::cerr << "sadfor: interrupted: " << run.reused + run.ran << " evaluations are kept in " << path_in(out_dir, "evaluations.log")
+                << "; rerun with --resume to finish\n";
+    return 130;
+  }
+  if (!writer) return 0;
+  const json summary = uq_summary(o, run);
+  const std::vector<std::string> written = write_uq_outputs(o, run, summary, out_dir);
+  // One directory holds one run's outputs: a figure that an earlier run of this study wrote and this
+  // run did not (no armed run to draw, another method) is removed, not left beside the new summary.
+  for (const char* plot : {"uq_histogram", "uq_cdf", "uq_scatter", "uq_sensitivity"}) {
+    const std::string png = path_in(out_dir, std::string(plot) + ".png");
+    if (std::find(written.begin(), written.end(), png) != written.end()) continue;
+    for (const char* ext : {".png", ".svg", ".dat"}) {
+      std::error_code ec;
+      std::filesystem::remove(path_in(out_dir, std::string(plot) + ext), ec);
+    }
+  }
+  std::printf("uq %s (%s): %s; %zu run, %zu reused from the log; %.2f s on %d thread(s)\n", o.name.c_str(), to_string(o.method),
+              uq_evaluation_count(run).c_str(), run.ran, run.reused, run.seconds, threads);
+  std::printf("%s", uq_console_summary(summary).c_str());
+  std::printf("wrote");
+  for (const std::string& w : written) std::printf(" %s", w.c_str());
+  std::printf("\n");
+  return 0;
+}
+
+}  // namespace sadfor::app

@@ -1,0 +1,733 @@
+#include "commands/uq/uq_outputs.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <cmath>
+#include <iostream>
+#include <limits>
+#include <map>
+#include <sstream>
+
+#include "io/doc_rules.h"
+#include "io/plot.h"
+#include "io/safe_output.h"
+#include "io/text_format.h"
+#include "optimizer/evaluation_log.h"
+#include "uq/statistics.h"
+
+namespace sadfor::app {
+
+using nlohmann::json;
+
+namespace {
+
+const char* const kQuantiles[] = {"0.001", "0.01", "0.05", "0.5", "0.95", "0.99"};
+constexpr const char* kNonArmedRule =
+    "A run whose status is not armed (any failure status, invalid_input included) is a failure and is counted below "
+    "the minimum (below_min) and in failure, never above the maximum";
+
+double s_calibers(const UqOptions& o, const UqEvaluation& e) {
+  return e.result.safety_distance_m * 1000.0 / o.cases[e.case_index].caliber_mm;
+}
+bool below_min(const UqOptions& o, const UqEvaluation& e) { return !e.armed() || s_calibers(o, e) < o.requirement.threshold_calibers(); }
+bool above_max(const UqOptions& o, const UqEvaluation& e) {
+  return e.armed() && o.requirement.max_calibers && s_calibers(o, e) > *o.requirement.max_calibers;
+}
+
+using Evals = std::vector<const UqEvaluation*>;
+
+/// The evaluations that form a plain random sample of the inputs for a case (nullopt: every case):
+/// every evaluation for sampling and corners, the A and B blocks for sensitivity, level 0 of the
+/// below_min run of that target for subset simulation (later levels are conditional samples).
+Evals sample_of(const UqOptions& o, const UqRun& run, std::optional<std::size_t> c) {
+  std::optional<std::size_t> subset_run;
+  if (o.method == UqMethod::Subset) {
+    for (std::size_t r = 0; r < run.subset_runs.size(); ++r)
+      if (run.subset_runs[r].event == "below_min" && (run.subset_runs[r].case_index == c || (o.cases.size() == 1 && !c))) {
+        subset_run = r;
+        break;
+      }
+  }
+  Evals out;
+  for (const UqEvaluation& e : run.evaluations) {
+    if (c && e.case_index != *c) continue;
+    if (o.method == UqMethod::Sensitivity && e.group > 1) continue;
+    if (o.method == UqMethod::Subset && (!subset_run || e.run != *subset_run || e.group != 0)) continue;
+    out.push_back(&e);
+  }
+  return out;
+}
+
+json moments(std::vector<double> v) {
+  json j = {{"count", v.size()}};
+  if (v.empty()) {
+    j["mean"] = nullptr;
+    j["std"] = nullptr;
+    j["quantiles"] = nullptr;
+    return j;
+  }
+  std::sort(v.begin(), v.end());
+  j["mean"] = uq::mean(v);
+  j["std"] = uq::stddev(v);
+  json q = json::object();
+  for (const char* p : kQuantiles) q[p] = uq::quantile_sorted(v, std::stod(p));
+  j["quantiles"] = q;
+  return j;
+}
+
+json statistics(const UqOptions& o, const Evals& ev) {
+  std::vector<double> s, t, n, cal;
+  for (const UqEvaluation* e : ev) {
+    if (!e->armed()) continue;
+    s.push_back(e->result.safety_distance_m);
+    t.push_back(e->result.arming_time_s);
+    n.push_back(e->result.revolutions_to_arm);
+    cal.push_back(s_calibers(o, *e));
+  }
+  return {{"over", "runs with status armed only (count); the other runs are failures, see probabilities"},
+          {"safety_distance_m", moments(s)},
+          {"arming_time_s", moments(t)},
+          {"revolutions_to_arm", moments(n)},
+          {"safety_distance_calibers", moments(cal)}};
+}
+
+json statuses(const Evals& ev) {
+  std::map<std::string, std::size_t> counts;
+  for (const UqEvaluation* e : ev) ++counts[e->status];
+  json j = json::object();
+  for (const auto& [k, n] : counts) j[k] = n;
+  return j;
+}
+
+json interval_entry(const uq::Interval& i, const std::string& method) {
+  return {{"estimate", i.estimate}, {"lower95", i.lower}, {"upper95", i.upper}, {"method", method}};
+}
+
+json no_maximum() {
+  return {{"estimate", 0.0}, {"lower95", 0.0}, {"upper95", 0.0}, {"method", "none: no max_calibers (the event is empty)"}};
+}
+
+/// Points of a sample and whether each fails an event: a point (one draw of the inputs) fails over
+/// several cases when it fails in at least one of them.
+std::vector<std::array<bool, 3>> point_events(const UqOptions& o, const Evals& ev) {
+  std::map<std::size_t, std::array<bool, 3>> by_point;
+  for (const UqEvaluation* e : ev) {
+    auto& f = by_point[e->point];
+    f[0] = f[0] || below_min(o, *e);
+    f[1] = f[1] || above_max(o, *e);
+    f[2] = f[0] || f[1];
+  }
+  std::vector<std::array<bool, 3>> out;
+  for (const auto& [p, f] : by_point) out.push_back(f);
+  return out;
+}
+
+json sampled_probabilities(const UqOptions& o, const Evals& ev) {
+  const auto pts = point_events(o, ev);
+  json j = json::object();
+  const char* names[] = {"below_min", "above_max", "failure"};
+  std::string method = "clopper_pearson";
+  if (o.method == UqMethod::Lhs || o.method == UqMethod::Sobol)
+    method += " (pooled over the replicates of a randomised " + std::string(to_string(o.method)) + " design, treated as independent draws)";
+  if (o.method == UqMethod::Sensitivity) method += " (the A and B blocks of the Saltelli design, treated as independent draws)";
+  if (pts.empty()) return j;
+  for (int k = 0; k < 3; ++k) {
+    if (k == 1 && !o.requirement.max_calibers) {
+      j[names[k]] = no_maximum();
+      continue;
+    }
+    std::size_t fails = 0;
+    for (const auto& f : pts) fails += f[k];
+    json entry = interval_entry(uq::clopper_pearson(fails, pts.size()), method);
+    entry["count"] = fails;
+    entry["points"] = pts.size();
+    // Replicates of a randomised design: R independent estimates give their own error bar.
+    if ((o.method == UqMethod::Lhs || o.method == UqMethod::Sobol || o.method == UqMethod::MonteCarlo) && o.replicates >= 2) {
+      std::map<std::size_t, std::pair<std::size_t, std::size_t>> rep;  // replicate -> (fails, points)
+      std::map<std::size_t, std::array<bool, 3>> by_point;
+      std::map<std::size_t, std::size_t> group_of;
+      for (const UqEvaluation* e : ev) {
+        auto& f = by_point[e->point];
+        f[0] = f[0] || below_min(o, *e);
+        f[1] = f[1] || above_max(o, *e);
+        f[2] = f[0] || f[1];
+        group_of[e->point] = e->group;
+      }
+      for (const auto& [p, f] : by_point) {
+        rep[group_of[p]].first += f[k];
+        rep[group_of[p]].second += 1;
+      }
+      std::vector<double> est;
+      for (const auto& [r, c] : rep) est.push_back(static_cast<double>(c.first) / static_cast<double>(c.second));
+      entry["replicate_estimates"] = est;
+      entry["replicate_std_error"] = uq::stddev(est) / std::sqrt(static_cast<double>(est.size()));
+    }
+    j[names[k]] = entry;
+  }
+  return j;
+}
+
+json subset_entry(const uq::SubsetResult& r) {
+  json j = {{"estimate", r.probability}, {"lower95", r.lower95}, {"upper95", r.upper95},
+            {"method", r.reached_failure_domain ? "subset_simulation (lognormal interval from the c.o.v.)"
+                                                : "subset_simulation stopped at max_levels: the estimate is an upper bound"},
+            {"cov", r.cov}, {"evaluations", r.evaluations}, {"levels", r.levels.size()},
+            {"reached_failure_domain", r.reached_failure_domain}};
+  return j;
+}
+
+json subset_probabilities(const UqOptions& o, const UqRun& run, std::optional<std::size_t> c) {
+  const UqSubsetRun* below = nullptr;
+  const UqSubsetRun* above = nullptr;
+  for (const UqSubsetRun& r : run.subset_runs)
+    if (r.case_index == c || (o.cases.size() == 1 && !c)) (r.event == "below_min" ? below : above) = &r;
+  json j = json::object();
+  if (below == nullptr) return j;
+  j["below_min"] = subset_entry(below->result);
+  if (above == nullptr) {
+    j["above_max"] = no_maximum();
+    j["failure"] = j["below_min"];
+    return j;
+  }
+  j["above_max"] = subset_entry(above->result);
+  // The events are disjoint (above_max needs an armed run beyond a maximum above the minimum), so
+  // P(failure) is the sum, with the two runs' errors independent.
+  const double p1 = below->result.probability, p2 = above->result.probability, p = p1 + p2;
+  const double sd = std::hypot(p1 * below->result.cov, p2 * above->result.cov);
+  const double cov = p > 0 ? sd / p : 0.0;
+  const double w = 1.96 * std::sqrt(std::log1p(cov * cov));
+  const bool finite = std::isfinite(w);
+  j["failure"] = {{"estimate", p}, {"lower95", finite ? p * std::exp(-w) : 0.0},
+                  {"upper95", finite ? std::min(1.0, p * std::exp(w)) : 1.0},
+                  {"method", "sum of the below_min and above_max subset simulations (disjoint events)"},
+                  {"cov", finite ? json(cov) : json(nullptr)},
+                  {"evaluations", below->result.evaluations + above->result.evaluations}};
+  return j;
+}
+
+json index_entries(const UqOptions& o, const std::vector<uq::SobolIndex>& idx) {
+  json j = json::object();
+  for (std::size_t i = 0; i < idx.size(); ++i)
+    j[o.inputs[i].key] = {{"first", idx[i].first}, {"total", idx[i].total},
+                          {"first_ci95", {idx[i].first_ci95[0], idx[i].first_ci95[1]}},
+                          {"total_ci95", {idx[i].total_ci95[0], idx[i].total_ci95[1]}}};
+  return j;
+}
+
+/// Sobol indices of one target (a case, or the worst of all cases) on the safety distance and on
+/// the failure indicator. The first need every run of the design to arm: a failed run has no
+/// arming distance, and giving it one would invent data; they are refused (null, with the count)
+/// otherwise.
+void add_indices(const UqOptions& o, const UqRun& run, std::optional<std::size_t> c, json& block) {
+  const std::size_t d = o.inputs.size(), n = o.samples, cases = o.cases.size();
+  const uq::SaltelliDesign design = uq::saltelli_design(n, d, o.seed);
+  std::vector<double> s(design.points.size()), fail(design.points.size());
+  std::size_t failed = 0;
+  for (std::size_t p = 0; p < design.points.size(); ++p) {
+    double worst = std::numeric_limits<double>::infinity();
+    bool f = false, all_armed = true;
+    for (std::size_t k = 0; k < cases; ++k) {
+      if (c && k != *c) continue;
+      const UqEvaluation& e = run.evaluations[p * cases + k];
+      all_armed = all_armed && e.armed();
+      f = f || below_min(o, e) || above_max(o, e);
+      if (e.armed()) worst = std::min(worst, c ? e.result.safety_distance_m : s_calibers(o, e));
+    }
+    failed += !all_armed;
+    s[p] = worst;
+    fail[p] = f ? 1.0 : 0.0;
+  }
+  uq::SobolIndicesOptions so;
+  so.bootstrap = o.bootstrap;
+  so.seed = o.seed;
+  block["indices_output"] = c ? "safety_distance_m" : "minimum over the cases of safety_distance_calibers";
+  block["indices_failed_runs"] = failed;
+  if (failed > 0) {
+    block["indices"] = nullptr;
+    block["indices_note"] = std::to_string(failed) + " of " + std::to_string(design.points.size()) +
+                            " design points did not arm in every case: indices of s are not computed (a failed run has no arming distance)";
+  } else {
+    try {
+      block["indices"] = index_entries(o, uq::sobol_indices(design, s, so));
+    } catch (const std::invalid_argument& e) {
+      block["indices"] = nullptr;
+      block["indices_note"] = e.what();
+    }
+  }
+  try {
+    block["failure_indices"] = index_entries(o, uq::sobol_indices(design, fail, so));
+  } catch (const std::invalid_argument& e) {
+    block["failure_indices"] = nullptr;
+    block["failure_indices_note"] = std::string("indicator of failure: ") + e.what();
+  }
+}
+
+json corner_worst(const UqOptions& o, const Evals& ev) {
+  const UqEvaluation* worst = nullptr;
+  std::size_t failing = 0;
+  for (const UqEvaluation* e : ev) {
+    const bool f = below_min(o, *e) || above_max(o, *e);
+    failing += f;
+    // The worst corner: the first that does not arm, else the shortest arming distance.
+    if (worst == nullptr || (!e->armed() && worst->armed()) ||
+        (e->armed() && worst->armed() && s_calibers(o, *e) < s_calibers(o, *worst)))
+      worst = e;
+  }
+  json j = {{"failing_points", failing}, {"meets_requirement", failing == 0}};
+  if (worst != nullptr) {
+    json x = json::object();
+    for (std::size_t i = 0; i < o.inputs.size(); ++i) x[o.inputs[i].key] = worst->x[i];
+    j["worst"] = {{"point", worst->point}, {"case", o.cases[worst->case_index].name}, {"inputs", x}, {"status", worst->status},
+                  {"safety_distance_m", worst->armed() ? json(worst->result.safety_distance_m) : json(nullptr)},
+                  {"safety_distance_calibers", worst->armed() ? json(s_calibers(o, *worst)) : json(nullptr)},
+                  {"message", worst->message}};
+  }
+  return j;
+}
+
+json block_for(const UqOptions& o, const UqRun& run, std::optional<std::size_t> c) {
+  Evals every;
+  for (const UqEvaluation& e : run.evaluations)
+    if (!c || e.case_index == *c) every.push_back(&e);
+  const Evals sample = sample_of(o, run, c);
+  json b = {{"evaluations", every.size()}, {"statuses", statuses(every)}, {"statistics", statistics(o, sample)}};
+  b["statistics"]["sample"] = o.method == UqMethod::Subset ? "level 0 of the below_min subset simulation (crude Monte Carlo)"
+                              : o.method == UqMethod::Sensitivity ? "the A and B blocks of the Saltelli design"
+                              : o.method == UqMethod::Corners     ? "the corner points (descriptive only: no probability model)"
+                                                                  : "every evaluation";
+  if (o.method == UqMethod::Subset) {
+    b["probabilities"] = subset_probabilities(o, run, c);
+  } else if (o.method == UqMethod::Corners) {
+    b["corners"] = corner_worst(o, every);
+  } else {
+    b["probabilities"] = sampled_probabilities(o, sample);
+  }
+  if (o.method == UqMethod::Sensitivity) add_indices(o, run, c, b);
+  return b;
+}
+
+json distribution_json(const uq::DistributionSpec& s) {
+  json j = {{"distribution", uq::to_string(s.kind)}};
+  switch (s.kind) {
+    case uq::DistributionKind::Uniform: j["lower"] = s.lower; j["upper"] = s.upper; break;
+    case uq::DistributionKind::Normal:
+    case uq::DistributionKind::Lognormal: j["mean"] = s.mean; j["std"] = s.std; break;
+    case uq::DistributionKind::TruncatedNormal: j["mean"] = s.mean; j["std"] = s.std; j["lower"] = s.lower; j["upper"] = s.upper; break;
+    case uq::DistributionKind::Triangular: j["lower"] = s.lower; j["mode"] = s.mode; j["upper"] = s.upper; break;
+    case uq::DistributionKind::Discrete: j["values"] = s.values; j["weights"] = s.weights; break;
+  }
+  return j;
+}
+
+json method_json(const UqOptions& o) {
+  // Corners are deterministic (uq files refuse a method.seed there): no seed is echoed for them.
+  const json seed = o.method == UqMethod::Corners ? json() : json(o.seed);
+  json m = {{"name", to_string(o.method)}, {"seed", seed}};
+  switch (o.method) {
+    case UqMethod::MonteCarlo:
+    case UqMethod::Lhs:
+    case UqMethod::Sobol:
+      m["samples"] = o.samples;
+      m["replicates"] = o.replicates;
+      m["replicate_seeds"] = json::array();
+      for (std::size_t r = 0; r < o.replicates; ++r) m["replicate_seeds"].push_back(uq::replicate_seed(o.seed, r));
+      break;
+    case UqMethod::Subset:
+      m["samples_per_level"] = o.subset.samples_per_level;
+      m["p0"] = o.subset.p0;
+      m["max_levels"] = o.subset.max_levels;
+      m["proposal_std"] = o.subset.proposal_std;
+      m["limit_state"] = "below_min: g = s/d - min_calibers (1 + margin), g = -inf for a run that is not armed; above_max: g = max_calibers - s/d, "
+                         "g = the largest finite double for a run that is not armed (never above the maximum); several cases: g is the minimum over the cases; failure is g <= 0";
+      break;
+    case UqMethod::Sensitivity:
+      m["samples"] = o.samples;
+      m["bootstrap"] = o.bootstrap;
+      m["design"] = "Saltelli: A, B and AB_i blocks of N points each from a digitally shifted Sobol sequence; Jansen estimators";
+      break;
+    case UqMethod::Corners:
+      m["mode"] = o.corners_one_at_a_time ? "one_at_a_time" : "vertices";
+      m["sigmas"] = o.corners_sigmas;
+      m["box"] = "the support of a bounded marginal, mean +- sigmas std of an unbounded one; correlation is not used";
+      break;
+  }
+  return m;
+}
+
+}  // namespace
+
+std::vector<std::string> uq_output_names(const UqOptions& o) {
+  std::vector<std::string> names = {"samples.csv", "summary.json", "summary.md", "evaluations.log"};
+  std::vector<std::string> plots = {"uq_histogram", "uq_cdf", "uq_scatter"};
+  if (o.method == UqMethod::Sensitivity) plots.push_back("uq_sensitivity");
+  for (const std::string& p : plots)
+    for (const char* ext : {".png", ".svg", ".dat"}) names.push_back(p + ext);
+  return names;
+}
+
+json uq_summary(const UqOptions& o, const UqRun& run) {
+  json inputs = json::array();
+  for (std::size_t i = 0; i < o.inputs.size(); ++i) {
+    json in = distribution_json(o.inputs[i].distribution);
+    in["key"] = o.inputs[i].key;
+    in["base_value"] = o.base_values[i];
+    inputs.push_back(in);
+  }
+  json corr = nullptr;
+  if (o.correlation.size() > 0) {
+    corr = json::array();
+    for (Eigen::Index i = 0; i < o.correlation.rows(); ++i) {
+      json row = json::array();
+      for (Eigen::Index j = 0; j < o.correlation.cols(); ++j) row.push_back(o.correlation(i, j));
+      corr.push_back(row);
+    }
+  }
+  json req = {{"min_calibers", o.requirement.min_calibers}, {"margin", o.requirement.margin},
+              {"threshold_calibers", o.requirement.threshold_calibers()},
+              {"max_calibers", o.requirement.max_calibers ? json(*o.requirement.max_calibers) : json(nullptr)},
+              {"non_armed", kNonArmedRule},
+              {"non_armed_counts_below_min", true}};
+  json cases = json::array();
+  for (std::size_t c = 0; c < o.cases.size(); ++c) {
+    json b = block_for(o, run, c);
+    b["name"] = o.cases[c].name;
+    b["launch"] = o.cases[c].launch;
+    b["threshold_m"] = o.requirement.threshold_calibers() * o.cases[c].caliber_mm / 1000.0;
+    cases.push_back(b);
+  }
+  json s = {{"name", o.name},
+            {"title", o.title},
+            {"file", o.file},
+            {"model_version", opt::kModelVersion},
+            {"method", method_json(o)},
+            {"seed", o.method == UqMethod::Corners ? json() : json(o.seed)},
+            {"requirement", req},
+            {"evaluations", run.evaluations.size()},
+            {"points", run.points},
+            {"cases", cases},
+            {"all_cases", block_for(o, run, std::nullopt)},
+            {"input", {{"uq", o.doc}, {"base", o.base}, {"inputs", inputs}, {"correlation", corr}}}};
+  s["all_cases"]["rule"] = "one point (draw of the inputs) fails when it fails in at least one case; statistics pool every case";
+  if (o.method == UqMethod::Subset) {
+    json runs = json::array();
+    for (const UqSubsetRun& r : run.subset_runs) {
+      json levels = json::array();
+      for (const uq::SubsetLevel& l : r.result.levels)
+        levels.push_back({{"threshold", l.threshold}, {"conditional_probability", l.conditional_probability}, {"cov", l.cov},
+                          {"gamma", l.gamma}, {"acceptance_rate", l.acceptance_rate}});
+      json e = subset_entry(r.result);
+      e["event"] = r.event;
+      e["case"] = r.case_index ? json(o.cases[*r.case_index].name) : json("all cases (worst)");
+      e["level_details"] = levels;
+      runs.push_back(e);
+    }
+    s["subset_runs"] = runs;
+  }
+  return s;
+}
+
+std::string uq_samples_csv(const UqOptions& o, const UqRun& run) {
+  std::ostringstream os;
+  os << "index,point," << (o.method == UqMethod::Subset ? "level,run" : o.method == UqMethod::Sensitivity ? "block,run" : "replicate,run")
+     << ",case";
+  for (const uq::UncertainInput& in : o.inputs) os << "," << in.key;
+  os << ",status,arming_time_s,revolutions_to_arm,safety_distance_m,safety_distance_calibers,tooth_skips,cycles,key,message\n";
+  for (std::size_t i = 0; i < run.evaluations.size(); ++i) {
+    const UqEvaluation& e = run.evaluations[i];
+    os << i << "," << e.point << "," << e.group << "," << e.run << "," << csv_text(o.cases[e.case_index].name);
+    for (double x : e.x) os << "," << num(x);
+    os << "," << e.status;
+    if (e.status == kInvalidInput) {
+      os << ",,,,,,,";
+    } else if (!e.armed()) {
+      // Not a regular arming: no arming time or safety distance is written (a stall's zeros would
+      // read as an arming at the muzzle); the message says how the run ended.
+      os << ",,,," << "," << e.result.tooth_skips << "," << e.result.cycles << "," << e.key;
+    } else {
+      os << "," << num(e.result.arming_time_s) << "," << num(e.result.revolutions_to_arm) << "," << num(e.result.safety_distance_m) << ","
+         << num(s_calibers(o, e)) << "," << e.result.tooth_skips << "," << e.result.cycles << "," << e.key;
+    }
+    os << "," << csv_text(e.message) << "\n";
+  }
+  return os.str();
+}
+
+namespace {
+
+/// A probability with three significant digits (they span 1e-7 to 1).
+std::string g3(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3g", v);
+  return buf;
+}
+
+std::string prob_text(const json& p) {
+  if (!p.is_object() || !p.contains("estimate")) return "-";
+  return p.at("estimate").get<double>() == 0 && p.at("upper95").get<double>() == 0
+             ? "0"
+             : g3(p.at("estimate").get<double>()) + " [" + g3(p.at("lower95").get<double>()) + ", " + g3(p.at("upper95").get<double>()) + "]";
+}
+
+std::string stat_text(const json& st, const char* q) {
+  if (st.at("safety_distance_m").at("mean").is_null()) return "-";
+  const json& m = st.at("safety_distance_m");
+  return q == nullptr ? fixed(m.at("mean").get<double>(), 2) + " ± " + fixed(m.at("std").get<double>(), 2)
+                      : fixed(m.at("quantiles").at(q).get<double>(), 2);
+}
+
+std::string summary_md(const UqOptions& o, const json& s) {
+  std::ostringstream md;
+  md << "# " << o.title << "\n\nRegenerated by `sadfor uq " << o.file << "` (" << s.at("evaluations").get<std::size_t>()
+     << " evaluations, method " << to_string(o.method)
+     << (o.method == UqMethod::Corners ? std::string() : ", seed " + std::to_string(o.seed)) << "; every evaluation is in samples.csv).\n\n";
+  if (!o.note.empty()) md << o.note << "\n\n";
+  md << "Requirement: s >= " << num(o.requirement.threshold_calibers()) << " calibres (min_calibers " << num(o.requirement.min_calibers)
+     << ", margin " << num(o.requirement.margin) << ")";
+  if (o.requirement.max_calibers) md << " and s <= " << num(*o.requirement.max_calibers) << " calibres";
+  md << ". " << kNonArmedRule << ".\n\n## Uncertain inputs\n\n| key | base | distribution |\n|---|---|---|\n";
+  for (const json& in : s.at("input").at("inputs")) {
+    json p = in;
+    p.erase("key");
+    p.erase("base_value");
+    p.erase("distribution");
+    md << "| " << in.at("key").get<std::string>() << " | " << num(in.at("base_value").get<double>()) << " | "
+       << in.at("distribution").get<std::string>() << " " << p.dump() << " |\n";
+  }
+  md << "\n## Results\n\nProbabilities with their 95 % intervals (" << (o.method == UqMethod::Subset ? "subset simulation, lognormal interval from the c.o.v." : "Clopper-Pearson") << ");"
+     << " s statistics over the armed runs of the sample (" << s.at("all_cases").at("statistics").at("sample").get<std::string>() << ").\n\n";
+  md << "| case | evaluations | statuses | s mean ± std (m) | s q0.01 (m) | s q0.5 (m) | P(below min) | P(above max) | P(failure) |\n"
+        "|---|---|---|---|---|---|---|---|---|\n";
+  auto row = [&](const std::string& name, const json& b) {
+    std::string st;
+    for (const auto& [k, v] : b.at("statuses").items()) st += (st.empty() ? "" : ", ") + std::to_string(v.get<std::size_t>()) + " " + k;
+    md << "| " << name << " | " << b.at("evaluations").get<std::size_t>() << " | " << st << " | " << stat_text(b.at("statistics"), nullptr)
+       << " | " << stat_text(b.at("statistics"), "0.01") << " | " << stat_text(b.at("statistics"), "0.5") << " | ";
+    if (b.contains("probabilities"))
+      md << prob_text(b.at("probabilities").value("below_min", json())) << " | " << prob_text(b.at("probabilities").value("above_max", json()))
+         << " | " << prob_text(b.at("probabilities").value("failure", json())) << " |\n";
+    else
+      md << "- | - | - |\n";
+  };
+  for (const json& b : s.at("cases")) row(b.at("name").get<std::string>(), b);
+  if (o.cases.size() > 1) row("all cases", s.at("all_cases"));
+  if (o.method == UqMethod::Subset) {
+    md << "\n## Subset simulation runs\n\n| event | case | estimate | c.o.v. | evaluations | levels | conditional probabilities |\n|---|---|---|---|---|---|---|\n";
+    for (const json& r : s.at("subset_runs")) {
+      std::string cp;
+      for (const json& l : r.at("level_details")) cp += (cp.empty() ? "" : ", ") + fixed(l.at("conditional_probability").get<double>(), 3);
+      md << "| " << r.at("event").get<std::string>() << " | " << r.at("case").get<std::string>() << " | " << r.at("estimate").get<double>()
+         << " | " << fixed(r.at("cov").get<double>(), 3) << " | " << r.at("evaluations").get<std::size_t>() << " | " << r.at("levels").get<std::size_t>()
+         << " | " << cp << (r.at("reached_failure_domain").get<bool>() ? "" : " (max_levels reached: upper bound)") << " |\n";
+    }
+  }
+  if (o.method == UqMethod::Corners) {
+    md << "\n## Worst corner per case\n\n";
+    for (const json& b : s.at("cases")) {
+      const json& c = b.at("corners");
+      md << "- " << b.at("name").get<std::string>() << ": " << c.at("failing_points").get<std::size_t>() << " of "
+         << b.at("evaluations").get<std::size_t>() << " corners fail";
+      if (c.contains("worst")) {
+        const json& w = c.at("worst");
+        md << "; worst: status " << w.at("status").get<std::string>();
+        if (!w.at("safety_distance_m").is_null())
+          md << ", s = " << fixed(w.at("safety_distance_m").get<double>(), 2) << " m (" << fixed(w.at("safety_distance_calibers").get<double>(), 1) << " cal)";
+        md << " at " << w.at("inputs").dump();
+      }
+      md << "\n";
+    }
+  }
+  if (o.method == UqMethod::Sensitivity) {
+    auto table = [&](const std::string& name, const json& b) {
+      md << "\n### " << name << "\n\n";
+      for (const char* which : {"indices", "failure_indices"}) {
+        md << (std::string(which) == "indices" ? "Output " + b.at("indices_output").get<std::string>() : std::string("Output: failure indicator")) << ": ";
+        if (b.at(which).is_null()) {
+          md << "not computed: " << b.value(std::string(which) + "_note", std::string()) << "\n\n";
+          continue;
+        }
+        md << "\n\n| input | first order [95 %] | total [95 %] |\n|---|---|---|\n";
+        for (const auto& [k, v] : b.at(which).items())
+          md << "| " << k << " | " << fixed(v.at("first").get<double>(), 3) << " [" << fixed(v.at("first_ci95")[0].get<double>(), 3) << ", "
+             << fixed(v.at("first_ci95")[1].get<double>(), 3) << "] | " << fixed(v.at("total").get<double>(), 3) << " ["
+             << fixed(v.at("total_ci95")[0].get<double>(), 3) << ", " << fixed(v.at("total_ci95")[1].get<double>(), 3) << "] |\n";
+        md << "\n";
+      }
+    };
+    md << "\n## Sobol indices (Saltelli design, Jansen estimators, bootstrap intervals)\n";
+    for (const json& b : s.at("cases")) table(b.at("name").get<std::string>(), b);
+    if (o.cases.size() > 1) table("all cases", s.at("all_cases"));
+  }
+  return md.str();
+}
+
+/// The plots. s is shown in calibres, so that one requirement line serves every case.
+void write_plots(const UqOptions& o, const UqRun& run, const json& s, const std::string& out, std::vector<std::string>& written) {
+  const double thr = o.requirement.threshold_calibers();
+  std::string lines = "set arrow from " + num(thr) + ", graph 0 to " + num(thr) + ", graph 1 nohead dt 2 lw 2 lc rgb 'red'\n";
+  if (o.requirement.max_calibers)
+    lines += "set arrow from " + num(*o.requirement.max_calibers) + ", graph 0 to " + num(*o.requirement.max_calibers) +
+             ", graph 1 nohead dt 2 lw 2 lc rgb 'blue'\n";
+  std::vector<Evals> samples;
+  double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+  for (std::size_t c = 0; c < o.cases.size(); ++c) {
+    samples.push_back(sample_of(o, run, c));
+    for (const UqEvaluation* e : samples.back())
+      if (e->armed()) {
+        lo = std::min(lo, s_calibers(o, *e));
+        hi = std::max(hi, s_calibers(o, *e));
+      }
+  }
+  if (!(hi >= lo)) return;  // nothing armed: no distribution to draw
+  if (hi == lo) hi = lo + 1;
+  const std::string title = gp_quote(o.title) + " noenhanced\n";
+  const std::string req_label = "requirement " + num(thr) + " cal (dashed)";
+
+  // Histogram: 40 bins over the armed runs of each case's sample.
+  constexpr int kBins = 40;
+  const double width = (hi - lo) / kBins;
+  std::ostringstream hist;
+  for (std::size_t c = 0; c < samples.size(); ++c) {
+    std::vector<std::size_t> count(kBins, 0);
+    for (const UqEvaluation* e : samples[c])
+      if (e->armed()) ++count[std::min<int>(kBins - 1, static_cast<int>((s_calibers(o, *e) - lo) / width))];
+    hist << "# " << o.cases[c].name << "\n";
+    for (int b = 0; b < kBins; ++b) hist << num(lo + (b + 0.5) * width) << " " << count[b] << "\n";
+    hist << "\n\n";
+  }
+  write_file_atomically(path_in(out, "uq_histogram.dat"), hist.str());
+  std::ostringstream gp;
+  gp << "set title " << title << "set xlabel 'safety distance s (calibres), armed runs; " << req_label << "' noenhanced\n"
+     << "set ylabel 'runs per bin' noenhanced\nset grid\nset key top right noenhanced\nset style fill transparent solid 0.4\n" << lines
+     << "set boxwidth " << num(width) << "\nplot ";
+  for (std::size_t c = 0; c < samples.size(); ++c)
+    gp << (c ? ", " : "") << gp_quote(path_in(out, "uq_histogram.dat")) << " index " << c << " using 1:2 with boxes title " << gp_quote(o.cases[c].name);
+  render_plot(path_in(out, "uq_histogram"), gp.str(), written);
+
+  // Empirical CDF with the failures (not armed) at the left end: F(x) = P(not armed or s <= x).
+  std::ostringstream cdf;
+  for (std::size_t c = 0; c < samples.size(); ++c) {
+    std::vector<double> v;
+    std::size_t failed = 0;
+    for (const UqEvaluation* e : samples[c]) e->armed() ? v.push_back(s_calibers(o, *e)) : void(++failed);
+    std::sort(v.begin(), v.end());
+    const double n = static_cast<double>(samples[c].size());
+    cdf << "# " << o.cases[c].name << " (" << failed << " not armed, counted at the left end)\n";
+    for (std::size_t i = 0; i < v.size(); ++i) cdf << num(v[i]) << " " << num((failed + i + 1) / n) << "\n";
+    cdf << "\n\n";
+  }
+  write_file_atomically(path_in(out, "uq_cdf.dat"), cdf.str());
+  std::ostringstream gc;
+  gc << "set title " << title << "set xlabel 's (calibres); " << req_label << "' noenhanced\n"
+     << "set ylabel 'P(not armed or S <= s)' noenhanced\nset logscale y\nset grid\nset key top left noenhanced\n" << lines << "plot ";
+  for (std::size_t c = 0; c < samples.size(); ++c)
+    gc << (c ? ", " : "") << gp_quote(path_in(out, "uq_cdf.dat")) << " index " << c << " using 1:2 with steps lw 2 title " << gp_quote(o.cases[c].name);
+  render_plot(path_in(out, "uq_cdf"), gc.str(), written);
+
+  // s against each input, every evaluation; runs that did not arm are drawn below the lowest armed s.
+  const double floor_s = lo - 0.05 * (hi - lo);
+  std::ostringstream sc;
+  for (std::size_t i = 0; i < o.inputs.size(); ++i) {
+    sc << "# " << o.inputs[i].key << ": x s_cal armed(1/0) case\n";
+    for (const UqEvaluation& e : run.evaluations)
+      sc << num(e.x[i]) << " " << num(e.armed() ? s_calibers(o, e) : floor_s) << " " << (e.armed() ? 1 : 0) << " " << e.case_index << "\n";
+    sc << "\n\n";
+  }
+  write_file_atomically(path_in(out, "uq_scatter.dat"), sc.str());
+  const std::size_t d = o.inputs.size();
+  const std::size_t cols = static_cast<std::size_t>(std::ceil(std::sqrt(static_cast<double>(d))));
+  const std::size_t rows = (d + cols - 1) / cols;
+  std::ostringstream gs;
+  gs << "set multiplot layout " << rows << "," << cols << " title " << title
+     << "set grid\nunset key\nset xtics rotate by -35 font ',8'\nset format x '%.4g'\n";
+  for (std::size_t i = 0; i < d; ++i) {
+    gs << "set xlabel " << gp_quote(o.inputs[i].key) << " noenhanced\nset ylabel 's (cal)' noenhanced\n" << "unset arrow\n"
+       << "set arrow from graph 0, first " << num(thr) << " to graph 1, first " << num(thr) << " nohead dt 2 lc rgb 'red'\n"
+       << "plot " << gp_quote(path_in(out, "uq_scatter.dat")) << " index " << i
+       << " using 1:($3 == 1 ? $2 : 1/0) with points pt 7 ps 0.3 lc rgb '#3060a0', '' index " << i
+       << " using 1:($3 == 0 ? $2 : 1/0) with points pt 2 ps 0.6 lc rgb 'red'\n";
+  }
+  gs << "unset multiplot";
+  render_plot(path_in(out, "uq_scatter"), gs.str(), written);
+
+  if (o.method == UqMethod::Sensitivity) {
+    std::ostringstream si;
+    std::vector<std::pair<std::string, const json*>> blocks;
+    for (const json& b : s.at("cases")) blocks.emplace_back(b.at("name").get<std::string>(), &b);
+    std::size_t shown = 0;
+    for (const auto& [name, b] : blocks) {
+      const bool on_s = !b->at("indices").is_null();
+      const json& idx = on_s ? b->at("indices") : b->at("failure_indices");
+      if (idx.is_null()) continue;
+      si << "# " << name << (on_s ? " (output s)" : " (output: failure indicator)") << "\n";
+      for (const auto& [k, v] : idx.items())
+        si << gp_quote(k) << " " << num(v.at("first").get<double>()) << " " << num(v.at("first_ci95")[0].get<double>()) << " "
+           << num(v.at("first_ci95")[1].get<double>()) << " " << num(v.at("total").get<double>()) << " "
+           << num(v.at("total_ci95")[0].get<double>()) << " " << num(v.at("total_ci95")[1].get<double>()) << "\n";
+      si << "\n\n";
+      ++shown;
+    }
+    if (shown == 0) return;
+    write_file_atomically(path_in(out, "uq_sensitivity.dat"), si.str());
+    std::ostringstream gb;
+    gb << "set multiplot layout " << shown << ",1 title " << title
+       << "set style data histograms\nset style histogram errorbars gap 2 lw 1\nset style fill solid 0.6 border -1\n"
+          "set xzeroaxis\nset grid y\nset key top right noenhanced\nset xtics rotate by -30 noenhanced\nset ylabel 'Sobol index'\n";
+    std::size_t k = 0;
+    for (const auto& [name, b] : blocks) {
+      const bool on_s = !b->at("indices").is_null();
+      if (!on_s && b->at("failure_indices").is_null()) continue;
+      gb << "set title " << gp_quote(name + (on_s ? ": output s" : ": output failure indicator")) << " noenhanced\n"
+         << "plot " << gp_quote(path_in(out, "uq_sensitivity.dat")) << " index " << k << " using 2:3:4:xtic(1) title 'first order', '' index "
+         << k << " using 5:6:7 title 'total'\n";
+      ++k;
+    }
+    gb << "unset multiplot";
+    render_plot(path_in(out, "uq_sensitivity"), gb.str(), written);
+  }
+}
+
+}  // namespace
+
+std::vector<std::string> write_uq_outputs(const UqOptions& o, const UqRun& run, const json& summary, const std::string& out) {
+  std::vector<std::string> written = {path_in(out, "samples.csv"), path_in(out, "summary.json"), path_in(out, "summary.md")};
+  write_file_atomically(written[0], uq_samples_csv(o, run));
+  write_file_atomically(written[1], summary.dump(2) + "\n");
+  write_file_atomically(written[2], summary_md(o, summary));
+  if (!have_gnuplot()) {
+    std::cerr << "sadfor: gnuplot not found; wrote the data but no plots\n";
+    return written;
+  }
+  write_plots(o, run, summary, out, written);
+  return written;
+}
+
+std::string uq_evaluation_count(const UqRun& run) {
+  std::map<std::size_t, std::size_t> cases_of_point;  // point -> the cases it ran under
+  for (const UqEvaluation& e : run.evaluations) ++cases_of_point[e.point];
+  std::map<std::size_t, std::size_t> points_with;  // number of cases -> points run under that many
+  for (const auto& [point, cases] : cases_of_point) ++points_with[cases];
+  std::string s = std::to_string(run.evaluations.size()) + " evaluations (";
+  if (points_with.empty()) s += "0 points";
+  for (auto it = points_with.begin(); it != points_with.end(); ++it)
+    s += (it == points_with.begin() ? "" : " + ") + std::to_string(it->second) + " points x " + std::to_string(it->first) +
+         (it->first == 1 ? " case" : " cases");
+  return s + ")";
+}
+
+std::string uq_console_summary(const json& s) {
+  std::ostringstream os;
+  auto line = [&](const std::string& name, const json& b) {
+    os << "  " << name << ":";
+    for (const auto& [k, v] : b.at("statuses").items()) os << " " << v.get<std::size_t>() << " " << k;
+    if (b.contains("probabilities"))
+      for (const char* p : {"below_min", "above_max", "failure"})
+        if (b.at("probabilities").contains(p)) os << "; P(" << p << ") = " << prob_text(b.at("probabilities").at(p));
+    if (b.contains("corners")) os << "; " << b.at("corners").at("failing_points").get<std::size_t>() << " failing corners";
+    os << "\n";
+  };
+  for (const json& b : s.at("cases")) line(b.at("name").get<std::string>(), b);
+  if (s.at("cases").size() > 1) line("all cases", s.at("all_cases"));
+  return os.str();
+}
+
+}  // namespace sadfor::app

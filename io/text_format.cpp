@@ -1,0 +1,55 @@
+#include "io/text_format.h"
+
+#include <charconv>
+#include <cstdio>
+#include <filesystem>
+
+namespace sadfor::app {
+
+std::string fixed(double v, int prec) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", prec, v);
+  return buf;
+}
+
+std::string num(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.10g", v);
+  return buf;
+}
+
+std::string shortest(double v) {
+  char buf[32];
+  const auto res = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, res.ptr);
+}
+
+std::string message_line(std::string_view message, std::size_t max_bytes) {
+  std::string line;
+  line.reserve(message.size());
+  for (const char ch : message) {
+    const auto c = static_cast<unsigned char>(ch);
+    if (c < 0x20 || c == 0x7f) {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\x%02x", c);
+      line += buf;
+    } else {
+      line += ch;
+    }
+  }
+  if (line.size() <= max_bytes) return line;
+  const std::size_t keep_end = max_bytes / 4, keep_start = max_bytes - keep_end;
+  return line.substr(0, keep_start) + " [... " + std::to_string(line.size() - keep_start - keep_end) + " bytes ...] " +
+         line.substr(line.size() - keep_end);
+}
+
+std::string path_in(const std::string& dir, const std::string& name) { return (std::filesystem::path(dir) / name).string(); }
+
+std::string csv_field(const std::string& s) {
+  if (s.find_first_of(",\"\r\n") == std::string::npos) return s;
+  std::string q = "\"";
+  for (char c : s) q += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return q + "\"";
+}
+
+}  // namespace sadfor::app
