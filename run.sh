@@ -5,7 +5,7 @@
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/scripts/bootstrap.sh"
 sadfor_install_packages
-sadfor_build build Release
+SADFOR_TARGETS=sadfor sadfor_build build Release  # the program only; ./test.sh builds the tests
 cd "$SADFOR_ROOT"
 build/sadfor reproduce --out results
 for s in table7 table8 figure5 figure6 figure9 map_76mm; do

@@ -29,12 +29,13 @@ sadfor_install_packages() {
 }
 
 # sadfor_build DIR BUILD_TYPE [CMAKE_ARGS...]: configures DIR (relative to the repository root) and
-# builds it with two jobs.
+# builds it with two jobs: every target, or only those named in SADFOR_TARGETS (space-separated).
 sadfor_build() {
-  local dir="$1" type="$2"
+  local dir="$1" type="$2" targets=()
   shift 2
   cmake -S "$SADFOR_ROOT" -B "$SADFOR_ROOT/$dir" -DCMAKE_BUILD_TYPE="$type" "$@"
-  cmake --build "$SADFOR_ROOT/$dir" -j2
+  [ -z "${SADFOR_TARGETS:-}" ] || targets=(--target ${SADFOR_TARGETS})
+  cmake --build "$SADFOR_ROOT/$dir" -j2 "${targets[@]}"
 }
 
 # sadfor_sanitizer_build DIR: configures and builds DIR with clang under AddressSanitizer and
