@@ -179,3 +179,12 @@ if(MPI_CXX_FOUND)
                        ${SADFOR_MPI_AGREEMENT_TESTS} PROPERTIES TIMEOUT 600 ENVIRONMENT
     "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_btl_vader_single_copy_mechanism=none;ASAN_OPTIONS=detect_leaks=0")
 endif()
+
+# --- README tour -------------------------------------------------------------------------------
+# Runs the fenced sh blocks of README.md's "Ten-minute tour" as written (tests/readme_tour_test.sh),
+# in a scratch directory, and checks the output files they write.
+if(TARGET sadfor)
+  add_test(NAME readme_tour
+           COMMAND ${CMAKE_SOURCE_DIR}/tests/readme_tour_test.sh ${CMAKE_SOURCE_DIR} $<TARGET_FILE:sadfor>)
+  set_tests_properties(readme_tour PROPERTIES TIMEOUT 300)
+endif()
