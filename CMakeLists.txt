@@ -54,8 +54,21 @@ target_compile_options(sadfor_core PRIVATE -Wall -Wextra -Wpedantic)
 # Studies and optimization: the only place with threads (oneTBB) and NLopt.
 file(GLOB SADFOR_OPT_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/optimizer/*.cpp)
 add_library(sadfor_optimizer STATIC ${SADFOR_OPT_SOURCES})
-target_link_libraries(sadfor_optimizer PUBLIC sadfor_core nlohmann_json::nlohmann_json TBB::tbb NLopt::nlopt Pagmo::pagmo)
+target_link_libraries(sadfor_optimizer PUBLIC sadfor_core nlohmann_json::nlohmann_json TBB::tbb NLopt::nlopt ${CMAKE_DL_LIBS})
 target_compile_options(sadfor_optimizer PRIVATE -Wall -Wextra -Wpedantic)
+
+# pagmo2 (NSGA-II and the hypervolume) as a module next to the programs, loaded on first use
+# (optimizer/pagmo_api.h): linked into the programs, libpagmo and Boost.Serialization cost every
+# command about 23 M instructions of start-up although only `optimize` in Pareto mode needs them.
+# Built with the global flags, the sanitizers' included; only its entry point is exported.
+add_library(sadfor_pagmo MODULE ${CMAKE_SOURCE_DIR}/optimizer/pagmo/pagmo_module.cpp)
+target_include_directories(sadfor_pagmo PRIVATE ${CMAKE_SOURCE_DIR})
+target_link_libraries(sadfor_pagmo PRIVATE Pagmo::pagmo)
+target_compile_options(sadfor_pagmo PRIVATE -Wall -Wextra -Wpedantic)
+set_target_properties(sadfor_pagmo PROPERTIES CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON
+                                              LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+set_source_files_properties(${CMAKE_SOURCE_DIR}/optimizer/pagmo_loader.cpp PROPERTIES COMPILE_DEFINITIONS
+                            "SADFOR_PAGMO_MODULE=\"$<TARGET_FILE_NAME:sadfor_pagmo>\"")
 
 # Uncertainty and reliability: input distributions, sample designs, estimators, subset simulation
 # and Sobol indices. Pure numerics on top of the optimizer layer's samplers; no threads of its own.
@@ -96,6 +109,8 @@ target_compile_options(sadfor_io PRIVATE -Wall -Wextra)
 file(GLOB SADFOR_COMMANDS_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/commands/*/*.cpp)
 add_library(sadfor_commands STATIC ${SADFOR_COMMANDS_SOURCES})
 target_link_libraries(sadfor_commands PUBLIC sadfor_io sadfor_optimizer sadfor_uq nlohmann_json::nlohmann_json)
+# pagmo's headers only, for its version in commands/common/version.cpp; nothing links pagmo here.
+target_include_directories(sadfor_commands PRIVATE $<TARGET_PROPERTY:Pagmo::pagmo,INTERFACE_INCLUDE_DIRECTORIES>)
 target_compile_options(sadfor_commands PRIVATE -Wall -Wextra)
 
 # The version and the git revision the tree was configured from, for `sadfor --version` and every
@@ -116,9 +131,11 @@ target_link_libraries(sadfor_cli PUBLIC sadfor_commands CLI11::CLI11)
 target_compile_options(sadfor_cli PRIVATE -Wall -Wextra)
 add_executable(sadfor $<TARGET_OBJECTS:sadfor_cli>)
 target_link_libraries(sadfor PRIVATE sadfor_commands sadfor_cluster CLI11::CLI11)
+add_dependencies(sadfor sadfor_pagmo)
 if(MPI_CXX_FOUND)
   add_executable(sadfor-mpi $<TARGET_OBJECTS:sadfor_cli>)
   target_link_libraries(sadfor-mpi PRIVATE sadfor_commands sadfor_cluster_mpi CLI11::CLI11)
+  add_dependencies(sadfor-mpi sadfor_pagmo)
 endif()
 
 if(SADFOR_FUZZ)

@@ -3,7 +3,7 @@
 #include <cmath>
 #include <stdexcept>
 
-#include <pagmo/utils/hypervolume.hpp>
+#include "optimizer/pagmo_loader.h"
 
 namespace sadfor::opt {
 
@@ -27,7 +27,7 @@ double hypervolume(const std::vector<std::vector<double>>& points, const std::ve
     for (const auto& p : inside) best = std::min(best, p[0]);
     return reference[0] - best;
   }
-  return pagmo::hypervolume(inside, true).compute(reference);
+  return pagmo_api().hypervolume(inside, reference);
 }
 
 }  // namespace sadfor::opt
