@@ -59,7 +59,7 @@ target_compile_options(sadfor_optimizer PRIVATE -Wall -Wextra -Wpedantic)
 
 # pagmo2 (NSGA-II and the hypervolume) as a module next to the programs, loaded on first use
 # (optimizer/pagmo_api.h): linked into the programs, libpagmo and Boost.Serialization cost every
-# command about 23 M instructions of start-up although only `optimize` in Pareto mode needs them.
+# command about 19 M instructions of start-up although only `optimize` in Pareto mode needs them.
 # Built with the global flags, the sanitizers' included; only its entry point is exported.
 add_library(sadfor_pagmo MODULE ${CMAKE_SOURCE_DIR}/optimizer/pagmo/pagmo_module.cpp)
 target_include_directories(sadfor_pagmo PRIVATE ${CMAKE_SOURCE_DIR})

@@ -1,5 +1,5 @@
 // The interface between the program and its pagmo module (libsadfor_pagmo.so, optimizer/pagmo/).
-// pagmo2 and, through it, Boost.Serialization cost about 23 M instructions and 30 MiB at every
+// pagmo2 and, through it, Boost.Serialization cost about 19 M instructions and 33 MiB at every
 // start (their static initialisers and relocations) although only `sadfor optimize` in Pareto mode
 // runs pagmo code. So nsga2() and hypervolume() (optimizer/nsga2.h, optimizer/hypervolume.h) check
 // their arguments in the program and hand the pagmo part to the module, which is loaded on first
