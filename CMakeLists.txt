@@ -45,7 +45,7 @@ if(SADFOR_MPI)
 endif()
 
 # Simulation core: thread-agnostic physics, integration and the hybrid run.
-file(GLOB SADFOR_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/core/*.cpp)
+file(GLOB SADFOR_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/core/*.cpp ${CMAKE_SOURCE_DIR}/core/hybrid/*.cpp)
 add_library(sadfor_core STATIC ${SADFOR_CORE_SOURCES})
 target_include_directories(sadfor_core PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(sadfor_core PUBLIC Eigen3::Eigen Boost::boost)
