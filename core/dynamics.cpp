@@ -82,116 +82,153 @@ void freeze_mesh_branch(const Model& m, Branch& br, double phi) {
 
 namespace {
 
-/// Writes every member of d (bound_only: Pn and pn_is_bound only, where the bound decides). d may
-/// hold T_start (a run's memo): the start is read before d is written.
-void evaluate_with(const Model& m, const Branch& br, const Kinematics& kin, double w, const Constraint* pre,
-                   const double* T_start, bool bound_only, double* torque_bounds, Dynamics& d) {
+// evaluate_with in stages, one per group of equations of docs/model.md; each stage is a function of
+// the earlier stages' results only. Always inlined: together they are one evaluation, the hottest
+// code of a run.
+
+/// The rotor: eq. (D1), centrifugal torque about its pivot, its centre of mass in the plate frame
+/// and its loads, eq. (D6).
+struct RotorLoads {
+  double drive_torque;
+  double th1d, th2d;  ///< rotor and gear-2 rates
+  Vec rcm, f_cf1, f_cor1;
+  double wb1;         ///< rotor rate in the plate frame
+};
+
+[[gnu::always_inline]] inline RotorLoads rotor_loads(const Model& m, const Kinematics& kin, double w) {
   const BodyMasses& B = m.mass;
   const PlateLayout& L = m.layout;
-  const EscapementGeometry& E = m.esc;
   const double w2 = w * w;
-  const double phi = kin.phi, phid = kin.phidot;
-  const double dir = br.dir_train;
-  double T[4];
-  if (T_start != nullptr) std::copy(T_start, T_start + 4, T);
-  d.pn_is_bound = false;
-  d.slide_rate = 0;
-
-  // Rotor: eq. (D1), centrifugal torque about its pivot, and its centre of mass in the plate frame.
-  const double th1 = rotor_angle(m, phi);
-  const double th1d = phid * m.inv_N31, th2d = phid * m.inv_N32;
-  const double R1 = m.r_O1;
+  RotorLoads r;
+  const double th1 = rotor_angle(m, kin.phi);
+  r.th1d = kin.phidot * m.inv_N31;
+  r.th2d = kin.phidot * m.inv_N32;
   const SinCos sc_th1 = sincos(th1);
   const double s_th1 = sc_th1.s, c_th1 = sc_th1.c;
-  d.drive_torque = -B.m1 * w2 * R1 * B.rcr * s_th1;
+  r.drive_torque = -B.m1 * w2 * m.r_O1 * B.rcr * s_th1;
   const double sr = L.s_rotor;
-  const Vec& e1 = m.e_O1;
-  const Vec& e1p = m.e_O1p;
-  const Vec rcm = B.rcr * (c_th1 * e1 + (sr * s_th1) * e1p);  // at angle s_r*theta1 from the radial
-  const Vec f_cf1 = B.m1 * w2 * (L.O1 + rcm);
-  const double wb1 = sr * th1d;
-  const Vec f_cor1 = 2.0 * B.m1 * w * wb1 * rcm;  // eq. (D6), -2 m omega z x v_cm
+  r.rcm = B.rcr * (c_th1 * m.e_O1 + (sr * s_th1) * m.e_O1p);  // at angle s_r*theta1 from the radial
+  r.f_cf1 = B.m1 * w2 * (L.O1 + r.rcm);
+  r.wb1 = sr * r.th1d;
+  r.f_cor1 = 2.0 * B.m1 * w * r.wb1 * r.rcm;  // eq. (D6), -2 m omega z x v_cm
+  return r;
+}
 
-  // Meshes: contact points, friction signs, eq. (G3)-(G4).
-  // The loaded pair and the side of the pitch point follow from the arc alone; the simulator stops
-  // the integration at every hand-over and pitch-point crossing, so each step sees one branch.
+/// The two meshes: contact points and friction signs, eq. (G3)-(G4), and the train reduced to the
+/// wheel coordinate, eq. (D3). The loaded pair and the side of the pitch point follow from the arc
+/// alone; the simulator stops the integration at every hand-over and pitch-point crossing, so each
+/// step sees one branch.
+struct TrainMeshes {
+  MeshPoint p1, p2;
+  double sg1, sg2;  ///< friction signs
+  double den1, num1, den2, num2, arm1, arm2, inv_den1, inv_den2;
+  double J;         ///< eq. (D3)
+};
+
+[[gnu::always_inline]] inline TrainMeshes train_meshes(const Model& m, const Branch& br, double phi) {
+  TrainMeshes t;
   Branch mb = br;
   if (!br.mesh_frozen) freeze_mesh_branch(m, mb, phi);
-  const MeshPoint p1 = mesh_point(m.mesh1, mesh1_arc(m, phi), mb.k1);
-  const MeshPoint p2 = mesh_point(m.mesh2, mesh2_arc(m, phi), mb.k2);
-  const int side1 = mb.side1, side2 = mb.side2;
-  const double sg1 = mesh_friction_sign(side1, br.dir_train);
-  const double sg2 = mesh_friction_sign(side2, br.dir_train);
-  const double mu = m.mu, mu1 = m.mu1;
-  const double den1 = m.mesh1.R_b - sg1 * mu * p1.l_d, num1 = m.mesh1.r_b - sg1 * mu * p1.l_p;
-  const double den2 = m.mesh2.R_b - sg2 * mu * p2.l_d, num2 = m.mesh2.r_b - sg2 * mu * p2.l_p;
-  const double arm1 = m.frame1.arm0_driven + p1.x, arm2 = m.frame2.arm0_driven + p2.x;
-  // eq. (D3): the train reduced to the wheel coordinate.
-  const double inv_den1 = 1.0 / den1, inv_den2 = 1.0 / den2;
-  const double J = B.I3 + num2 * inv_den2 * (m.I1r * num1 * inv_den1 + m.I2r);
+  t.p1 = mesh_point(m.mesh1, mesh1_arc(m, phi), mb.k1);
+  t.p2 = mesh_point(m.mesh2, mesh2_arc(m, phi), mb.k2);
+  t.sg1 = mesh_friction_sign(mb.side1, br.dir_train);
+  t.sg2 = mesh_friction_sign(mb.side2, br.dir_train);
+  const double mu = m.mu;
+  t.den1 = m.mesh1.R_b - t.sg1 * mu * t.p1.l_d, t.num1 = m.mesh1.r_b - t.sg1 * mu * t.p1.l_p;
+  t.den2 = m.mesh2.R_b - t.sg2 * mu * t.p2.l_d, t.num2 = m.mesh2.r_b - t.sg2 * mu * t.p2.l_p;
+  t.arm1 = m.frame1.arm0_driven + t.p1.x, t.arm2 = m.frame2.arm0_driven + t.p2.x;
+  t.inv_den1 = 1.0 / t.den1, t.inv_den2 = 1.0 / t.den2;
+  t.J = m.mass.I3 + t.num2 * t.inv_den2 * (m.I1r * t.num1 * t.inv_den1 + m.I2r);
+  return t;
+}
 
-  // Pallet-wheel contact (coupled motion), escapement frame.
-  Surface surf = br.surface;
-  double psid = kin.psidot, dpsi = 0, ddpsi = 0;
+/// The pallet-wheel contact of coupled motion (escapement frame): the constraint rates and the
+/// generalised contact arms, eq. (E3)-(E4). Free motion: the pallet's own rate, no contact.
+struct PalletContact {
+  double psid, dpsi = 0, ddpsi = 0;
   SurfaceContact sc{};
-  double q_phi = 0, q_psi = 0, s_t = 0;
+  double q_phi = 0, q_psi = 0, s_t = 0;  ///< s_t: sign of the sliding velocity
+  double slide_rate = 0;                 ///< Bw + psi' Cp
+};
+
+[[gnu::always_inline]] inline PalletContact pallet_contact(const Model& m, const Branch& br, const Kinematics& kin,
+                                                           const Constraint* pre) {
+  const EscapementGeometry& E = m.esc;
+  PalletContact p;
+  p.psid = kin.psidot;
   if (br.coupled) {
     // Only sines and cosines of psi enter, those of theta = psi + arm offset + alpha.
-    const Constraint c = pre != nullptr ? *pre : solve_constraint(E, surf, phi + br.tooth * E.pitch, false);
-    dpsi = c.dpsi;
-    ddpsi = c.ddpsi;
-    psid = dpsi * phid;
-    sc = c.contact;
-    d.slide_rate = sc.Bw + dpsi * sc.Cp;
-    s_t = -dir * br.slide;  // sign of the sliding velocity v = -phidot (Bw + psi' Cp)
-    const double kap = EscapementGeometry::kappa(surf);
-    q_phi = kap * sc.A + mu1 * s_t * sc.Bw;   // eq. (E3)
-    q_psi = -kap * sc.D + mu1 * s_t * sc.Cp;  // eq. (E4)
+    const Constraint c = pre != nullptr ? *pre : solve_constraint(E, br.surface, kin.phi + br.tooth * E.pitch, false);
+    p.dpsi = c.dpsi;
+    p.ddpsi = c.ddpsi;
+    p.psid = p.dpsi * kin.phidot;
+    p.sc = c.contact;
+    p.slide_rate = p.sc.Bw + p.dpsi * p.sc.Cp;
+    const double dir = br.dir_train;
+    p.s_t = -dir * br.slide;  // sign of the sliding velocity v = -phidot (Bw + psi' Cp)
+    const double kap = EscapementGeometry::kappa(br.surface);
+    p.q_phi = kap * p.sc.A + m.mu1 * p.s_t * p.sc.Bw;   // eq. (E3)
+    p.q_psi = -kap * p.sc.D + m.mu1 * p.s_t * p.sc.Cp;  // eq. (E4)
   }
-  d.dpsi = dpsi;
-  d.ddpsi = ddpsi;
-  const double dirp = br.coupled ? br.lever * dir : br.dir_pallet;
+  return p;
+}
 
-  // Pallet centre of mass (eccentricity r_cp at psi + psi_c, escapement frame). Coupled: psi + psi_c
-  // is theta plus the constant psi_c - alpha - arm offset, so its sine and cosine follow by angle
-  // addition from those of theta.
+/// The pallet's centre of mass (eccentricity r_cp at psi + psi_c, escapement frame) and its loads,
+/// eq. (D7). Coupled: psi + psi_c is theta plus the constant psi_c - alpha - arm offset, so its sine
+/// and cosine follow by angle addition from those of theta.
+struct PalletLoads {
+  Vec rcp{0, 0};
+  double M_pc;  ///< centrifugal torque on the pallet
+  Vec f_cfp, f_corp;
+  double wbp;   ///< pallet rate in the plate frame
+};
+
+[[gnu::always_inline]] inline PalletLoads pallet_loads(const Model& m, const Branch& br, const Kinematics& kin,
+                                                       const PalletContact& pc, double w) {
+  const BodyMasses& B = m.mass;
+  const PlateLayout& L = m.layout;
+  const double w2 = w * w;
   const double sw = L.s_wheel;
-  Vec rcp(0, 0);
+  PalletLoads p;
   if (B.rcp > 0) {
-    const int si = static_cast<int>(surf);
+    const int si = static_cast<int>(br.surface);
     double c_pc, s_pc;
     if (br.coupled) {
-      c_pc = sc.cos_theta * m.cos_pc[si] - sc.sin_theta * m.sin_pc[si];
-      s_pc = sc.sin_theta * m.cos_pc[si] + sc.cos_theta * m.sin_pc[si];
+      c_pc = pc.sc.cos_theta * m.cos_pc[si] - pc.sc.sin_theta * m.sin_pc[si];
+      s_pc = pc.sc.sin_theta * m.cos_pc[si] + pc.sc.cos_theta * m.sin_pc[si];
     } else {
       const SinCos e = sincos(kin.psi + m.psi_c);
       c_pc = e.c;
       s_pc = e.s;
     }
-    rcp = L.to_plate(B.rcp * c_pc, B.rcp * s_pc);
+    p.rcp = L.to_plate(B.rcp * c_pc, B.rcp * s_pc);
   }
-  const double M_pc = sw * B.mp * w2 * cross(rcp, L.O4);  // eq. (D7), centrifugal torque on the pallet
-  const Vec f_cfp = B.mp * w2 * (L.O4 + rcp);
-  const double wbp = sw * psid;
-  const Vec f_corp = 2.0 * B.mp * w * wbp * rcp;
+  p.M_pc = sw * B.mp * w2 * cross(p.rcp, L.O4);  // eq. (D7)
+  p.f_cfp = B.mp * w2 * (L.O4 + p.rcp);
+  p.wbp = sw * pc.psid;
+  p.f_corp = 2.0 * B.mp * w * p.wbp * p.rcp;
+  return p;
+}
 
-  const double Mc = d.drive_torque;
-  // Accelerations and normal forces for given bearing friction torques: affine in them, eq. (E5),
-  // (D4). solve gives the full solution; unit(j) below the part linear in the torques, per unit T_j.
-  // Every solve divides by the same den1, den2 and determinant: their reciprocals are formed once.
-  struct Solution {
-    double phidd, psidd, P, F12, F23;
-  };
-  const double u1 = num1 * inv_den1, u2 = num2 * inv_den2;
-  const double I1r = m.I1r, I2r = m.I2r;
-  const double Ip_dpsi = B.Ip * dpsi, ddpsi_phid2 = ddpsi * phid * phid;
-  const double rhs2_load = -B.Ip * ddpsi_phid2 + M_pc;
-  const double inv_det = br.coupled ? 1.0 / (-J * q_psi + q_phi * Ip_dpsi) : 0.0;
-  const double inv_J = 1.0 / J, inv_Ip = m.inv_Ip;
-  auto solve = [&](double t1, double t2, double t3, double tp) {
+/// Accelerations and normal forces for given bearing friction torques.
+struct Solution {
+  double phidd, psidd, P, F12, F23;
+};
+
+/// The equations of motion for given bearing friction torques: affine in them, eq. (E5), (D4).
+/// solve gives the full solution; unit(j) the part linear in the torques, per unit T_j. Every solve
+/// divides by the same den1, den2 and determinant: their reciprocals are formed once.
+struct MotionEquations {
+  bool coupled;
+  int dir_pallet;
+  double dir, dirp, Mc;
+  double u1, u2, I1r, I2r, num1, inv_den1, inv_den2;
+  double J, q_phi, q_psi, dpsi, Ip_dpsi, ddpsi_phid2, rhs2_load, inv_det, inv_J, inv_Ip, M_pc;
+
+  [[gnu::always_inline]] inline Solution solve(double t1, double t2, double t3, double tp) const {
     Solution s{};
     const double Mtr = u2 * ((Mc - dir * t1) * u1 - dir * t2) - dir * t3;
-    if (br.coupled) {
+    if (coupled) {
       // eq. (E5): J phidd - q_phi P = Mtr ; Ip psi' phidd - q_psi P = -Ip psi'' phid^2 - dirp Tp + M_pc
       const double rhs2 = rhs2_load - dirp * tp;
       s.phidd = (q_phi * rhs2 - Mtr * q_psi) * inv_det;
@@ -200,19 +237,20 @@ void evaluate_with(const Model& m, const Branch& br, const Kinematics& kin, doub
     } else {
       s.P = 0;
       s.phidd = Mtr * inv_J;
-      s.psidd = br.dir_pallet == 0 ? 0.0 : (M_pc - dirp * tp) * inv_Ip;
+      s.psidd = dir_pallet == 0 ? 0.0 : (M_pc - dirp * tp) * inv_Ip;
     }
     s.F12 = (Mc - dir * t1 - I1r * s.phidd) * inv_den1;
     s.F23 = (s.F12 * num1 - dir * t2 - I2r * s.phidd) * inv_den2;
     return s;
-  };
-  // The same equations with no loads and a unit torque T_j alone, written out: a unit torque enters
-  // (D3) as Mtr = -dir u2 u1 (rotor), -dir u2 (gear 2), -dir (wheel), and (E5)'s second row as
-  // -dirp (pallet); every other term of solve is then zero.
-  auto unit = [&](int j) {
+  }
+
+  /// The same equations with no loads and a unit torque T_j alone, written out: a unit torque
+  /// enters (D3) as Mtr = -dir u2 u1 (rotor), -dir u2 (gear 2), -dir (wheel), and (E5)'s second
+  /// row as -dirp (pallet); every other term of solve is then zero.
+  [[gnu::always_inline]] inline Solution unit(int j) const {
     Solution s{};
     const double Mtr = j == 0 ? u2 * (-dir * u1) : (j == 1 ? u2 * -dir : (j == 2 ? -dir : 0.0));
-    if (br.coupled) {
+    if (coupled) {
       if (j < 3) {
         s.phidd = -(Mtr * q_psi) * inv_det;
         s.P = -(Ip_dpsi * Mtr) * inv_det;
@@ -224,98 +262,132 @@ void evaluate_with(const Model& m, const Branch& br, const Kinematics& kin, doub
     } else {
       s.P = 0;
       s.phidd = Mtr * inv_J;
-      s.psidd = br.dir_pallet == 0 || j < 3 ? 0.0 : -dirp * inv_Ip;
+      s.psidd = dir_pallet == 0 || j < 3 ? 0.0 : -dirp * inv_Ip;
     }
     s.F12 = ((j == 0 ? -dir : 0.0) - I1r * s.phidd) * inv_den1;
     s.F23 = (s.F12 * num1 - (j == 1 ? dir : 0.0) - I2r * s.phidd) * inv_den2;
     return s;
-  };
+  }
+};
+
+[[gnu::always_inline]] inline MotionEquations motion_equations(const Model& m, const Branch& br,
+                                                               const Kinematics& kin, const RotorLoads& rl,
+                                                               const TrainMeshes& t, const PalletContact& pc,
+                                                               const PalletLoads& pl) {
+  MotionEquations e;
+  e.coupled = br.coupled;
+  e.dir_pallet = br.dir_pallet;
+  e.dir = br.dir_train;
+  e.dirp = br.coupled ? br.lever * e.dir : br.dir_pallet;
+  e.Mc = rl.drive_torque;
+  e.u1 = t.num1 * t.inv_den1, e.u2 = t.num2 * t.inv_den2;
+  e.I1r = m.I1r, e.I2r = m.I2r;
+  e.num1 = t.num1, e.inv_den1 = t.inv_den1, e.inv_den2 = t.inv_den2;
+  e.J = t.J, e.q_phi = pc.q_phi, e.q_psi = pc.q_psi, e.dpsi = pc.dpsi;
+  e.Ip_dpsi = m.mass.Ip * pc.dpsi, e.ddpsi_phid2 = pc.ddpsi * kin.phidot * kin.phidot;
+  e.rhs2_load = -m.mass.Ip * e.ddpsi_phid2 + pl.M_pc;
+  e.inv_det = br.coupled ? 1.0 / (-t.J * pc.q_psi + pc.q_phi * e.Ip_dpsi) : 0.0;
+  e.inv_J = 1.0 / t.J, e.inv_Ip = m.inv_Ip;
+  e.M_pc = pl.M_pc;
+  return e;
+}
+
+/// The bearing reactions, per component over the four bodies (rotor, gear 2, wheel, pallet).
+struct Reactions {
+  alignas(16) double x[4];
+  alignas(16) double y[4];
+};
+
+/// The bearing reactions, eq. (D5), affine in the solution and so in the bearing friction torques:
+/// R_i = R0_i + sum_j T_j S_ij. R0 (from the solution s0 without friction torques), the columns S_j
+/// (from the unit solutions sj) and k_i = mu_i rho_i are formed once; the fixed point (D8) is
+/// iterated on them alone.
+struct BearingSystem {
+  Solution s0, sj[4];
+  Reactions R0, S[4];
+  double k[4];
+};
+
+[[gnu::always_inline]] inline BearingSystem bearing_system(const Model& m, const Branch& br, double w,
+                                                           const RotorLoads& rl, const TrainMeshes& t,
+                                                           const PalletContact& pc, const PalletLoads& pl,
+                                                           const MotionEquations& eq) {
+  const BodyMasses& B = m.mass;
+  const PlateLayout& L = m.layout;
+  const double w2 = w * w, mu = m.mu, mu1 = m.mu1;
   // Contact force on the wheel per unit normal force (escapement frame -> plate): normal kappa*n
   // with n = (-sin theta, cos theta), friction -mu1 s_t u.
   Vec fw_unit(0, 0);
   if (br.coupled) {
-    const double st = sc.sin_theta, ct = sc.cos_theta;
-    const double kap = EscapementGeometry::kappa(surf);
-    fw_unit = L.to_plate(-kap * st - mu1 * s_t * ct, kap * ct - mu1 * s_t * st);
+    const double st = pc.sc.sin_theta, ct = pc.sc.cos_theta;
+    const double kap = EscapementGeometry::kappa(br.surface);
+    fw_unit = L.to_plate(-kap * st - mu1 * pc.s_t * ct, kap * ct - mu1 * pc.s_t * st);
   }
-  // Bearing reactions, eq. (D5), affine in the solution. Tooth friction force from its moment on
-  // the driven gear. Stored per component over the four bodies (rotor, gear 2, wheel, pallet):
-  // rx[i], ry[i].
-  const Vec g1 = m.frame1.line + (L.s_gear2 * (-sg1 * mu * p1.l_p) / arm1) * m.frame1.perp;
-  const Vec g2 = m.frame2.line + (L.s_wheel * (-sg2 * mu * p2.l_p) / arm2) * m.frame2.perp;
-  const Vec a1 = B.m1 * zcross(sr * m.inv_N31, rcm), ap = B.mp * zcross(sw, rcp);
-  const Vec load1 = -B.m1 * wb1 * wb1 * rcm - f_cf1 - f_cor1, load2 = -B.m2 * w2 * L.O2;
-  const Vec load3 = -B.m3 * w2 * L.O3, loadp = -B.mp * wbp * wbp * rcp - f_cfp - f_corp;
-  struct Reactions {
-    alignas(16) double x[4];
-    alignas(16) double y[4];
-  };
+  // Tooth friction force from its moment on the driven gear.
+  const Vec g1 = m.frame1.line + (L.s_gear2 * (-t.sg1 * mu * t.p1.l_p) / t.arm1) * m.frame1.perp;
+  const Vec g2 = m.frame2.line + (L.s_wheel * (-t.sg2 * mu * t.p2.l_p) / t.arm2) * m.frame2.perp;
+  const Vec a1 = B.m1 * zcross(L.s_rotor * m.inv_N31, rl.rcm), ap = B.mp * zcross(L.s_wheel, pl.rcp);
+  const Vec load1 = -B.m1 * rl.wb1 * rl.wb1 * rl.rcm - rl.f_cf1 - rl.f_cor1, load2 = -B.m2 * w2 * L.O2;
+  const Vec load3 = -B.m3 * w2 * L.O3, loadp = -B.mp * pl.wbp * pl.wbp * pl.rcp - pl.f_cfp - pl.f_corp;
   auto reactions_of = [&](const Solution& s, Reactions& r) {
     const Vec G1 = s.F12 * g1, G2 = s.F23 * g2, Fw = s.P * fw_unit;
     const Vec r0 = s.phidd * a1 + G1, r1 = -G1 + G2, r2 = -G2 - Fw, r3 = s.psidd * ap + Fw;
     r.x[0] = r0.x(), r.x[1] = r1.x(), r.x[2] = r2.x(), r.x[3] = r3.x();
     r.y[0] = r0.y(), r.y[1] = r1.y(), r.y[2] = r2.y(), r.y[3] = r3.y();
   };
-
-  // Bearing friction, eq. (D8): T_i = mu_i rho_i |R_i| where the reactions depend on the mesh and
-  // contact forces, which depend on T_i. The reactions are affine in T, R_i = R0_i + sum_j T_j S_ij,
-  // so R0 and the columns S_j are formed once and the fixed point is iterated on them alone.
-  // Contraction factor ~ mu rho / r_b.
-  const Solution s0 = solve(0, 0, 0, 0);
-  Reactions R0;
+  BearingSystem bs;
+  bs.s0 = eq.solve(0, 0, 0, 0);
   {
+    const Solution& s0 = bs.s0;
     const Vec G1 = s0.F12 * g1, G2 = s0.F23 * g2, Fw = s0.P * fw_unit;
     const Vec r0 = load1 + s0.phidd * a1 + G1, r1 = load2 - G1 + G2, r2 = load3 - G2 - Fw,
               r3 = loadp + s0.psidd * ap + Fw;
-    R0.x[0] = r0.x(), R0.x[1] = r1.x(), R0.x[2] = r2.x(), R0.x[3] = r3.x();
-    R0.y[0] = r0.y(), R0.y[1] = r1.y(), R0.y[2] = r2.y(), R0.y[3] = r3.y();
+    bs.R0.x[0] = r0.x(), bs.R0.x[1] = r1.x(), bs.R0.x[2] = r2.x(), bs.R0.x[3] = r3.x();
+    bs.R0.y[0] = r0.y(), bs.R0.y[1] = r1.y(), bs.R0.y[2] = r2.y(), bs.R0.y[3] = r3.y();
   }
-  const Solution sj[4] = {unit(0), unit(1), unit(2), unit(3)};
-  Reactions S[4];
-  for (int j = 0; j < 4; ++j) reactions_of(sj[j], S[j]);
-  const double k[4] = {mu * m.rho1, mu * m.rho2, mu * m.rho3, mu1 * m.rhop};
-  if (bound_only && br.coupled) {
-    // eq. (D10): P = P0 + sum_j p_j T_j with 0 <= T_j <= Tbar_j, Tbar from |R| <= |R_x| + |R_y|.
-    double a[4], row[4], beta = 0, a_max = 0;
-    for (int i = 0; i < 4; ++i) {
-      a[i] = k[i] * (std::abs(R0.x[i]) + std::abs(R0.y[i]));
-      double r = 0;
-      for (int j = 0; j < 4; ++j) r += std::abs(S[j].x[i]) + std::abs(S[j].y[i]);
-      row[i] = k[i] * r;
-      beta = std::max(beta, row[i]);
-      a_max = std::max(a_max, a[i]);
-    }
-    // beta <= 1/2 also bounds the fixed point's own error (D8): after stopping at a change of
-    // 1e-13 sum T it is within beta/(1 - beta) * 1e-13 sum T <= 1e-13 sum T of the exact torques,
-    // so the evaluated P is within ~1e-13 spread of the exact P and the margin below covers it.
-    if (beta <= 0.5) {
-      const double tau = a_max / (1.0 - beta);
-      double low = s0.P, spread = std::abs(s0.P);
-      for (int j = 0; j < 4; ++j) {
-        const double tbar = a[j] + row[j] * tau;
-        if (torque_bounds) torque_bounds[j] = tbar;
-        low += std::min(sj[j].P, 0.0) * tbar;
-        spread += std::abs(sj[j].P) * tbar;
-      }
-      if (low > 1e-9 * spread) {
-        d.Pn = low;
-        d.pn_is_bound = true;
-        return;
-      }
-    }
+  for (int j = 0; j < 4; ++j) bs.sj[j] = eq.unit(j);
+  for (int j = 0; j < 4; ++j) reactions_of(bs.sj[j], bs.S[j]);
+  bs.k[0] = mu * m.rho1, bs.k[1] = mu * m.rho2, bs.k[2] = mu * m.rho3, bs.k[3] = mu1 * m.rhop;
+  return bs;
+}
+
+/// eq. (D10): P = P0 + sum_j p_j T_j with 0 <= T_j <= Tbar_j, Tbar from |R| <= |R_x| + |R_y|. True
+/// with the lower bound in low when it proves P > 0. torque_bounds (may be null) receives Tbar
+/// whenever it is formed (beta <= 1/2).
+[[gnu::always_inline]] inline bool separation_bound(const BearingSystem& bs, double* torque_bounds, double& low) {
+  double a[4], row[4], beta = 0, a_max = 0;
+  for (int i = 0; i < 4; ++i) {
+    a[i] = bs.k[i] * (std::abs(bs.R0.x[i]) + std::abs(bs.R0.y[i]));
+    double r = 0;
+    for (int j = 0; j < 4; ++j) r += std::abs(bs.S[j].x[i]) + std::abs(bs.S[j].y[i]);
+    row[i] = bs.k[i] * r;
+    beta = std::max(beta, row[i]);
+    a_max = std::max(a_max, a[i]);
   }
-  // Start: the caller's torques (a run passes those of its previous evaluation, a state close to
-  // this one, so only the change has to be contracted away), else the torques of the centrifugal
-  // loads alone.
-  if (T_start == nullptr) {
-    T[0] = k[0] * f_cf1.norm();
-    T[1] = k[1] * B.m2 * w2 * m.r_O2;
-    T[2] = k[2] * B.m3 * w2 * m.r_O3;
-    T[3] = k[3] * f_cfp.norm();
+  // beta <= 1/2 also bounds the fixed point's own error (D8): after stopping at a change of
+  // 1e-13 sum T it is within beta/(1 - beta) * 1e-13 sum T <= 1e-13 sum T of the exact torques,
+  // so the evaluated P is within ~1e-13 spread of the exact P and the margin below covers it.
+  if (!(beta <= 0.5)) return false;
+  const double tau = a_max / (1.0 - beta);
+  low = bs.s0.P;
+  double spread = std::abs(bs.s0.P);
+  for (int j = 0; j < 4; ++j) {
+    const double tbar = a[j] + row[j] * tau;
+    if (torque_bounds) torque_bounds[j] = tbar;
+    low += std::min(bs.sj[j].P, 0.0) * tbar;
+    spread += std::abs(bs.sj[j].P) * tbar;
   }
-  // The fixed point on two-lane vectors over the bodies: lane pair (rotor, gear 2) and (wheel,
-  // pallet), x and y components apart, so that a pass is 32 multiply-adds, two square roots of two
-  // lanes each and the sums of the change.
+  return low > 1e-9 * spread;
+}
+
+/// Bearing friction, eq. (D8): T_i = mu_i rho_i |R_i| where the reactions depend on the mesh and
+/// contact forces, which depend on T_i; iterated from T (the start, overwritten with the converged
+/// torques) on the affine reactions of bs. Contraction factor ~ mu rho / r_b. Rn: the reaction
+/// magnitudes (rotor, gear 2, wheel, pallet); returns the passes made.
+[[gnu::always_inline]] inline int bearing_fixed_point(const BearingSystem& bs, double* T, double (&Rn_out)[4]) {
+  // Two-lane vectors over the bodies: lane pair (rotor, gear 2) and (wheel, pallet), x and y
+  // components apart, so that a pass is 32 multiply-adds, two square roots of two lanes each and
+  // the sums of the change.
   using V2 = double __attribute__((vector_size(16)));
   using I2 = long long __attribute__((vector_size(16)));
   const I2 abs_mask = {0x7fffffffffffffffLL, 0x7fffffffffffffffLL};  // clears the sign bits
@@ -332,15 +404,15 @@ void evaluate_with(const Model& m, const Branch& br, const Kinematics& kin, doub
     return V2{std::sqrt(v[0]), std::sqrt(v[1])};
 #endif
   };
-  const V2 r0x[2] = {load(R0.x), load(R0.x + 2)}, r0y[2] = {load(R0.y), load(R0.y + 2)};
+  const V2 r0x[2] = {load(bs.R0.x), load(bs.R0.x + 2)}, r0y[2] = {load(bs.R0.y), load(bs.R0.y + 2)};
   V2 sx[4][2], sy[4][2];
   for (int j = 0; j < 4; ++j) {
-    sx[j][0] = load(S[j].x);
-    sx[j][1] = load(S[j].x + 2);
-    sy[j][0] = load(S[j].y);
-    sy[j][1] = load(S[j].y + 2);
+    sx[j][0] = load(bs.S[j].x);
+    sx[j][1] = load(bs.S[j].x + 2);
+    sy[j][0] = load(bs.S[j].y);
+    sy[j][1] = load(bs.S[j].y + 2);
   }
-  const V2 kv[2] = {V2{k[0], k[1]}, V2{k[2], k[3]}};
+  const V2 kv[2] = {V2{bs.k[0], bs.k[1]}, V2{bs.k[2], bs.k[3]}};
   // Contraction factor of the map T -> k |R0 + S T| in the 1-norm (D8): |dT_i| <= k_i sum_j
   // |S_ij| |dT_j|, so q = max_j sum_i k_i |S_ij| (with |v| <= |v_x| + |v_y|). After a pass that
   // changed T by `change`, the fixed point is within q/(1-q) change of it: the iteration stops when
@@ -353,6 +425,7 @@ void evaluate_with(const Model& m, const Branch& br, const Kinematics& kin, doub
   }
   const double err_factor = q < 0.5 ? q / (1.0 - q) : 1.0;
   V2 Rn[2] = {};
+  int iterations = 0;
   for (int it = 0; it < 40; ++it) {
     V2 Tn[2];
     for (int h = 0; h < 2; ++h) {
@@ -364,28 +437,73 @@ void evaluate_with(const Model& m, const Branch& br, const Kinematics& kin, doub
     const V2 c = vabs(Tn[0] - V2{T[0], T[1]}) + vabs(Tn[1] - V2{T[2], T[3]}), t = Tn[0] + Tn[1];
     const double change = c[0] + c[1], scale = t[0] + t[1];
     T[0] = Tn[0][0], T[1] = Tn[0][1], T[2] = Tn[1][0], T[3] = Tn[1][1];
-    d.iterations = it + 1;
+    iterations = it + 1;
     if (err_factor * change <= 1e-13 * scale || scale == 0.0) break;
   }
+  Rn_out[0] = Rn[0][0], Rn_out[1] = Rn[0][1], Rn_out[2] = Rn[1][0], Rn_out[3] = Rn[1][1];
+  return iterations;
+}
+
+/// Writes every member of d (bound_only: Pn and pn_is_bound only, where the bound decides). d may
+/// hold T_start (a run's memo): the start is read before d is written.
+void evaluate_with(const Model& m, const Branch& br, const Kinematics& kin, double w, const Constraint* pre,
+                   const double* T_start, bool bound_only, double* torque_bounds, Dynamics& d) {
+  const BodyMasses& B = m.mass;
+  const double w2 = w * w;
+  const double phid = kin.phidot;
+  const double dir = br.dir_train;
+  double T[4];
+  if (T_start != nullptr) std::copy(T_start, T_start + 4, T);
+  d.pn_is_bound = false;
+
+  const RotorLoads rl = rotor_loads(m, kin, w);
+  d.drive_torque = rl.drive_torque;
+  const TrainMeshes t = train_meshes(m, br, kin.phi);
+  const PalletContact pc = pallet_contact(m, br, kin, pre);
+  d.slide_rate = pc.slide_rate;
+  d.dpsi = pc.dpsi;
+  d.ddpsi = pc.ddpsi;
+  const PalletLoads pl = pallet_loads(m, br, kin, pc, w);
+  const MotionEquations eq = motion_equations(m, br, kin, rl, t, pc, pl);
+  const BearingSystem bs = bearing_system(m, br, w, rl, t, pc, pl, eq);
+  double low = 0;
+  if (bound_only && br.coupled && separation_bound(bs, torque_bounds, low)) {
+    d.Pn = low;
+    d.pn_is_bound = true;
+    return;
+  }
+  // Start: the caller's torques (a run passes those of its previous evaluation, a state close to
+  // this one, so only the change has to be contracted away), else the torques of the centrifugal
+  // loads alone.
+  if (T_start == nullptr) {
+    T[0] = bs.k[0] * rl.f_cf1.norm();
+    T[1] = bs.k[1] * B.m2 * w2 * m.r_O2;
+    T[2] = bs.k[2] * B.m3 * w2 * m.r_O3;
+    T[3] = bs.k[3] * pl.f_cfp.norm();
+  }
+  double Rn[4];
+  d.iterations = bearing_fixed_point(bs, T, Rn);
   const double T1 = T[0], T2 = T[1], T3 = T[2], Tp = T[3];
   // Final pass with the converged friction torques, so forces, accelerations and powers agree.
-  const Solution fin = solve(T1, T2, T3, Tp);
-  const double phidd = fin.phidd, psidd = fin.psidd, P = fin.P, F12 = fin.F12, F23 = fin.F23;
-  d.phidd = phidd;
-  d.psidd = psidd;
-  d.F12 = F12;
-  d.F23 = F23;
-  d.Pn = P;
-  d.Ft = mu1 * s_t * P;
-  d.R1 = Rn[0][0];
-  d.R2 = Rn[0][1];
-  d.R3 = Rn[1][0];
-  d.Rp = Rn[1][1];
+  const Solution fin = eq.solve(T1, T2, T3, Tp);
+  d.phidd = fin.phidd;
+  d.psidd = fin.psidd;
+  d.F12 = fin.F12;
+  d.F23 = fin.F23;
+  d.Pn = fin.P;
+  d.Ft = m.mu1 * pc.s_t * fin.P;
+  d.R1 = Rn[0];
+  d.R2 = Rn[1];
+  d.R3 = Rn[2];
+  d.Rp = Rn[3];
   for (int i = 0; i < 4; ++i) d.T[i] = T[i];
   // Power of every friction term (eq. (D9)); <= 0 by construction of the signs.
-  const double pw_mesh = sg1 * mu * F12 * (p1.l_d * th1d - p1.l_p * th2d) + sg2 * mu * F23 * (p2.l_d * th2d - p2.l_p * phid);
-  const double pw_bear = -dir * (T1 * th1d + T2 * th2d + T3 * phid) - (br.coupled || br.dir_pallet != 0 ? dirp * Tp * psid : 0.0);
-  const double pw_contact = br.coupled ? d.Ft * (sc.Bw * phid + sc.Cp * psid) : 0.0;
+  const double mu = m.mu, psid = pc.psid, dirp = eq.dirp;
+  const double pw_mesh = t.sg1 * mu * fin.F12 * (t.p1.l_d * rl.th1d - t.p1.l_p * rl.th2d) +
+                         t.sg2 * mu * fin.F23 * (t.p2.l_d * rl.th2d - t.p2.l_p * phid);
+  const double pw_bear =
+      -dir * (T1 * rl.th1d + T2 * rl.th2d + T3 * phid) - (br.coupled || br.dir_pallet != 0 ? dirp * Tp * psid : 0.0);
+  const double pw_contact = br.coupled ? d.Ft * (pc.sc.Bw * phid + pc.sc.Cp * psid) : 0.0;
   d.friction_power = pw_mesh + pw_bear + pw_contact;
 }
 
