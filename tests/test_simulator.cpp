@@ -1,6 +1,7 @@
-// Tests of core/simulator.{h,cpp}: whole arming runs of the hybrid simulation: the nominal result,
-// spin invariance (model-notes 5), the energy ledger, the per-impact losses, the RK4 baseline and
-// the bounded/stalled outcomes.  Each nominal run takes ~0.1 s in Release; RK4 ~1 s.
+// Tests of simulate() (core/simulator.h; the run itself is core/hybrid/): whole arming runs of the
+// hybrid simulation: the nominal result, spin invariance (model-notes 5), the energy ledger, the
+// per-impact losses, the RK4 baseline and the bounded/stalled outcomes.  Each nominal run takes
+// ~0.1 s in Release; RK4 ~1 s.
 #include <catch2/catch.hpp>
 
 #include <cmath>
