@@ -10,7 +10,7 @@
 using namespace sadfor;
 using namespace sadfor::hybrid;
 
-TEST_CASE("impact law: Newton rebounds unless plastic or at the rebound limit; the paper's keeps e_r",
+TEST_CASE("impact law: Newton rebounds unless plastic or at the rebound limit - the paper's keeps e_r",
           "[impact_transition]") {
   ModelOptions mo;
   mo.max_rebounds = 3;
