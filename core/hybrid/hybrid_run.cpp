@@ -310,7 +310,8 @@ HybridRun::Next HybridRun::after_segment(const EventHit& hit, const ModeSystem& 
   if (invariant_.violated())
     return stop(RunStatus::Penetration, invariant_.message(E.n_teeth, w_), invariant_.violation().tau, y);
   if (!hit.found) return stop(RunStatus::TimeLimit, "time limit reached before arming", tau, y);
-  if (++res_.events > in_.model.max_events) return stop(RunStatus::EventLimit, "event limit reached before arming", tau, y);
+  if (++res_.events > in_.model.max_events)
+    return stop(RunStatus::EventLimit, "event limit reached before arming", tau, y);
   const GuardSpec gs = sys.g[hit.guard];
   restarts_.end(integ_.first_step_proposal());
   if (const auto skip = ledger_.advance(y[0], tau / w_, in_.model.stop_on_tooth_skip)) {
@@ -347,7 +348,8 @@ HybridRun::Next HybridRun::on_train_stop(double tau, State& y) {
   const int d = start_direction(br_, y);
   if (d == 0) return stop(RunStatus::Stalled, "the train came to rest and friction holds it", tau, y);
   br_.dir_train = d;
-  return {false, restarts_.begin(br_.coupled ? SegmentClass::TrainStopCoupled : SegmentClass::TrainStopFree, br_.surface)};
+  const SegmentClass c = br_.coupled ? SegmentClass::TrainStopCoupled : SegmentClass::TrainStopFree;
+  return {false, restarts_.begin(c, br_.surface)};
 }
 
 HybridRun::Next HybridRun::on_pallet_stop(State& y) {
@@ -382,8 +384,8 @@ HybridRun::Next HybridRun::on_penetration(const GuardSpec& gs, int companion, do
   if (br_.coupled) return second_contact(gs, part, tau, y);
   if (part == kBeyondFarEnd) {
     std::ostringstream os;
-    os << tooth_name(gs.tooth, E.n_teeth) << " struck the pallet body beyond the far end of the " << describe(gs.surface)
-       << " (a lock)";
+    os << tooth_name(gs.tooth, E.n_teeth) << " struck the pallet body beyond the far end of the "
+       << describe(gs.surface) << " (a lock)";
     return stop(RunStatus::Jam, os.str(), tau, y);
   }
   // Through the working face an impact on it; through the arm-tip line an impact on the arm's end
