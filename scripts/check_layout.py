@@ -71,7 +71,11 @@ def check_includes(root, rel, sources, problems, edges, file_edges):
             elif top == "commands" and target[0] == "commands" and len(parts) > 1 and len(target) > 2:
                 if parts[1] == "common" and target[1] != "common":
                     problems.append(f"{where}: commands/common may not depend on a command")
-            edges.setdefault(rel, set()).add("/".join(target[:-1]))
+            folder = "/".join(target[:-1])
+            # A folder and its subfolders are one layer (core/simulator.cpp runs core/hybrid/, which
+            # uses core/simulator.h's types); cycles are looked for between layers and between files.
+            if not (folder + "/").startswith(rel + "/") and not (rel + "/").startswith(folder + "/"):
+                edges.setdefault(rel, set()).add(folder)
             file_edges.setdefault(f"{rel}/{f}", set()).add(m.group(1))
 
 
