@@ -23,7 +23,8 @@ bin=$(cd "$(dirname "$bin")" && pwd)/$(basename "$bin")
 
 scratch=$(mktemp -d "${TMPDIR:-/tmp}/sadfor-readme-tour.XXXXXX")
 trap 'rm -rf "$scratch"' EXIT
-mkdir -p "$scratch/build" "$scratch/out"
+# No out/ yet: the tour must make its own output directory, as it must on a user's machine.
+mkdir -p "$scratch/build"
 ln -s "$bin" "$scratch/build/sadfor"
 ln -s "$src/studies" "$scratch/studies"
 
