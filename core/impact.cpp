@@ -1,6 +1,8 @@
 #include "core/impact.h"
 
 #include <cmath>
+#include <limits>
+#include <stdexcept>
 
 namespace sadfor {
 
@@ -84,6 +86,111 @@ ImpactOutput resolve_impact_paper(const ImpactInput& in) {
   out.impulse_t = w * p.impulse_t;
   out.sticking = p.sticking && in.e == 0.0;  // for e > 0 the tip still slides at e times its speed
   out.vn_after = in.kappa * (in.A * out.phidot - in.D * out.psidot);
+  out.vs_after = -(in.Bw * out.phidot + in.Cp * out.psidot);
+  const double Eb = 0.5 * (in.J * in.phidot * in.phidot + in.Ip * in.psidot * in.psidot);
+  const double Ea = 0.5 * (in.J * out.phidot * out.phidot + in.Ip * out.psidot * out.psidot);
+  out.energy_lost = Eb - Ea;
+  return out;
+}
+
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+/// One phase of the impulse along p_n (docs/model.md (I8)): the rates dvn/dp_n and dvs/dp_n and the
+/// tangential impulse per normal impulse dp_t/dp_n. s: the sliding direction (+-1), 0 when the tip
+/// sticks or the contact is frictionless (no end of sliding to look for).
+struct Phase {
+  double gn = 0, gt = 0, r = 0;
+  int s = 0;
+  bool stuck = false;
+};
+
+}  // namespace
+
+ImpactOutput resolve_impact_energetic(const ImpactInput& in) {
+  ImpactOutput out;
+  const double k = in.kappa;
+  out.vn_before = k * (in.A * in.phidot - in.D * in.psidot);
+  out.vs_before = -(in.Bw * in.phidot + in.Cp * in.psidot);
+  // eq. (I7): dv = W dp with v = (vn, vs) and p = (p_n, p_t) = (Lambda, -Lambda_t), from (I3).
+  const double Wnn = in.A * in.A / in.J + in.D * in.D / in.Ip;
+  const double Wnt = -k * (in.A * in.Bw / in.J - in.D * in.Cp / in.Ip);
+  const double Wtt = in.Bw * in.Bw / in.J + in.Cp * in.Cp / in.Ip;
+  const double mu = in.mu1;
+  auto phase = [&](double r) {
+    Phase g;
+    g.r = r;
+    g.gn = Wnn + Wnt * r;
+    g.gt = Wnt + Wtt * r;
+    return g;
+  };
+  auto slide = [&](int s) {  // eq. (I8): dp_t = -mu1 s dp_n
+    Phase g = phase(-mu * s);
+    g.s = s;
+    return g;
+  };
+  // eq. (I9): where vs = 0 the tip sticks if the cone holds it, |W_tn| <= mu1 W_tt (vs stays 0,
+  // dp_t = -(W_tn / W_tt) dp_n); otherwise it slides the way the coupling W_tn drives it.
+  auto at_rest = [&]() {
+    if (std::abs(Wnt) > mu * Wtt) return slide(Wnt > 0 ? 1 : -1);
+    Phase g = phase(Wtt > 0 ? -Wnt / Wtt : 0.0);
+    g.gt = 0;
+    g.stuck = true;
+    return g;
+  };
+
+  double vn = out.vn_before, vs = out.vs_before, pn = 0, pt = 0;
+  double work_c = 0;  // eq. (I10): work of the normal impulse during compression (< 0)
+  double work_r = 0;  // and during restitution (>= 0)
+  bool restitution = false;
+  Phase g = mu == 0.0 ? phase(0.0) : (vs == 0.0 ? at_rest() : slide(vs > 0 ? 1 : -1));
+  // At most three phases (slide, then stick or slide back), one of them split where compression ends.
+  for (int segment = 0; segment < 6; ++segment) {
+    // The impulse to the next event of this phase: the end of sliding (vs = 0) ...
+    double dp_stop = kInf;
+    if (g.s != 0 && g.gt * g.s < 0) dp_stop = -vs / g.gt;
+    // ... or the end of compression (vn = 0), or of restitution (eq. (I10): the work
+    // vn dp + gn dp^2 / 2 of this segment is what remains of -e^2 work_c).
+    double dp_end = kInf;
+    if (!restitution) {
+      if (g.gn > 0) dp_end = -vn / g.gn;
+    } else {
+      const double rest = -in.e * in.e * work_c - work_r;
+      const double disc = vn * vn + 2.0 * g.gn * rest;
+      if (!(rest > 0))
+        dp_end = 0;
+      else if (disc >= 0)
+        dp_end = 2.0 * rest / (vn + std::sqrt(disc));
+      else
+        dp_end = -2.0 * vn / g.gn;  // vn falls back to 0 before: the impact ends there
+    }
+    if (dp_stop == kInf && dp_end == kInf)
+      throw std::domain_error("energetic impact: self-locking contact, compression does not end (docs/model.md (I8))");
+    const bool stops = dp_stop < dp_end;
+    const double dp = stops ? dp_stop : dp_end;
+    (restitution ? work_r : work_c) += vn * dp + 0.5 * g.gn * dp * dp;
+    pn += dp;
+    pt += g.r * dp;
+    vn += g.gn * dp;
+    vs += g.gt * dp;
+    if (stops) {
+      vs = 0;
+      g = at_rest();
+    } else if (!restitution) {
+      vn = 0;
+      restitution = true;
+    } else {
+      break;
+    }
+  }
+  out.sticking = g.stuck;
+  out.impulse_n = pn;
+  out.impulse_t = -pt;
+  // eq. (I1) with Lambda = p_n, Lambda_t = -p_t.
+  out.phidot = in.phidot + (k * in.A * out.impulse_n + in.Bw * out.impulse_t) / in.J;
+  out.psidot = in.psidot + (-k * in.D * out.impulse_n + in.Cp * out.impulse_t) / in.Ip;
+  out.vn_after = k * (in.A * out.phidot - in.D * out.psidot);
   out.vs_after = -(in.Bw * out.phidot + in.Cp * out.psidot);
   const double Eb = 0.5 * (in.J * in.phidot * in.phidot + in.Ip * in.psidot * in.psidot);
   const double Ea = 0.5 * (in.J * out.phidot * out.phidot + in.Ip * out.psidot * out.psidot);

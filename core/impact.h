@@ -1,6 +1,7 @@
-// Impact of a tooth tip on a pallet working surface: Newton restitution on the normal gap rate and
-// Coulomb friction on the tangential impulse, from the balance of angular momentum of the train
-// (reduced to the wheel) and the pallet about their pivots. docs/model.md section 7.
+// Impact of a tooth tip on a pallet working surface, from the balance of angular momentum of the
+// train (reduced to the wheel) and the pallet about their pivots: Newton restitution on the normal
+// gap rate with Coulomb friction on the tangential impulse, the paper's law, and Stronge's energetic
+// restitution with friction. docs/model.md section 7.
 #pragma once
 
 namespace sadfor {
@@ -35,5 +36,14 @@ ImpactOutput resolve_impact(const ImpactInput& in);
 /// contact is still closing afterwards (vn_after < 0 for e > 0); the paper's program continues
 /// with coupled motion at the wheel rate phidot, which the simulator does.
 ImpactOutput resolve_impact_paper(const ImpactInput& in);
+
+/// Stronge's energetic restitution with Coulomb friction and slip-stick-reversal during the impulse
+/// (docs/model.md (I7)-(I10)): the velocities are followed along the normal impulse p_n; compression
+/// ends where vn = 0, restitution where the work of the normal impulse during it is -e^2 times its
+/// work during compression. Dissipative for every e in [0, 1] and mu1 >= 0; for mu1 = 0 it is
+/// Newton's law, and for e = 0 Newton's plastic impact. `sticking`: the impact ends with the tip
+/// stuck (vs_after = 0). Requires an approaching contact (vn_before < 0) and a positive effective
+/// normal mass (a_nn > mu1 |a_nt|, (I8)); a self-locking contact throws std::domain_error.
+ImpactOutput resolve_impact_energetic(const ImpactInput& in);
 
 }  // namespace sadfor

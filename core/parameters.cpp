@@ -206,8 +206,8 @@ void check_materials(Checker& c, const MaterialSet& m) {
 
 void check_model(Checker& c, const ModelOptions& o) {
   c.closed("model.restitution", o.restitution, 0, 1);
-  if (c.ok() && o.impact_law != "newton" && o.impact_law != "paper")
-    c.fail("model.impact_law", quoted(o.impact_law), "must be \"newton\" or \"paper\"");
+  if (c.ok() && o.impact_law != "newton" && o.impact_law != "paper" && o.impact_law != "energetic")
+    c.fail("model.impact_law", quoted(o.impact_law), "must be \"newton\", \"paper\" or \"energetic\"");
   c.closed_open("model.mu", o.mu, 0, 1);
   c.closed_open("model.mu1", o.mu1, 0, 1);
   if (c.ok() && o.integrator != "dopri5" && o.integrator != "rk4")

@@ -89,7 +89,9 @@ struct ModelOptions {
   double restitution = 0.0;   ///< coefficient e_r of the impact law, 0 = plastic
   /// "newton": rigid-body impact, gap rate reversed to -e_r times its value, then free flight of
   /// both bodies (rebounds); "paper": the paper's eq. (16)-(17), impulse (1 - e_r) times the
-  /// plastic one and coupled motion at once (docs/model.md (P1)). The same for e_r = 0.
+  /// plastic one and coupled motion at once (docs/model.md (P1)); "energetic": Stronge's energetic
+  /// restitution with friction, then rebounds as under "newton" (docs/model.md (I7)-(I10)). The
+  /// three are the same for e_r = 0.
   std::string impact_law = "newton";
   double mu = 0.10;           ///< gear-tooth and train-bearing friction
   double mu1 = 0.10;          ///< pallet-wheel contact (sliding and impacts) and pallet bearing friction

@@ -298,7 +298,7 @@ TEST_CASE("validate names the key path of each rule class") {
       {"model.max_events=0", "model.max_events: "},
       {"model.max_revolutions=0", "model.max_revolutions: "},
       {"model.integrator=euler", "model.integrator: value \"euler\": "},
-      {"model.impact_law=hertz", "model.impact_law: value \"hertz\": must be \"newton\" or \"paper\""},
+      {"model.impact_law=hertz", "model.impact_law: value \"hertz\": must be \"newton\", \"paper\" or \"energetic\""},
       // launch
       {"launch.spin_rpm=0", "launch.spin_rpm: "},
       {"launch.muzzle_velocity_mps=-1", "launch.muzzle_velocity_mps: "},

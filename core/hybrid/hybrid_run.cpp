@@ -419,7 +419,12 @@ HybridRun::Next HybridRun::on_impact(Surface s, int tooth, double tau, State& y)
   ImpactInput ii = impact_input(m_, s, sc, y, w_, in_.model.mu1);
   const ImpactLaw law = impact_law_for(in_.model, rebounds_.count());
   ii.e = law.e;
-  ImpactOutput io = law.paper ? resolve_impact_paper(ii) : resolve_impact(ii);
+  ImpactOutput io;
+  try {
+    io = law.paper ? resolve_impact_paper(ii) : resolve_rebounding(law, ii);
+  } catch (const std::domain_error& e) {
+    return stop(RunStatus::Jam, e.what(), tau, y);  // a self-locking contact under the energetic law (7, (I8))
+  }
   bool plastic = law.plastic;
   double apex_tau = 0;  // a rebound the integrator must see: the time from the impact to its apex
   if (!law.paper && !plastic) end_rebound_sequence_if_over(s, tooth, y, ii, io, plastic, apex_tau);
@@ -434,7 +439,7 @@ HybridRun::Next HybridRun::on_impact(Surface s, int tooth, double tau, State& y)
   return {false, first_step};
 }
 
-/// A Newton rebound: the flight after it, from the gap rate and the free-motion gap acceleration
+/// A rebound (Newton's or the energetic law): the flight after it, from the gap rate and the free-motion gap acceleration
 /// just after it (docs/model.md 7). A flight the integrator cannot resolve ends the rebound
 /// sequence with its limit, the plastic impact (io, ii.e and plastic become those); a returning
 /// flight it resolves sets apex_tau.
@@ -449,7 +454,7 @@ void HybridRun::end_rebound_sequence_if_over(Surface s, int tooth, const State& 
   if (rebound_sequence_over(rate, f, m_.esc.b, in_.model)) {
     plastic = true;
     ii.e = 0.0;
-    io = resolve_impact(ii);
+    io = resolve_rebounding(impact_law_for(in_.model, rebounds_.count()), ii);
   } else if (f.returns) {
     apex_tau = f.apex_time;
   }

@@ -6,9 +6,14 @@ namespace sadfor::hybrid {
 ImpactLaw impact_law_for(const ModelOptions& mo, int rebounds) {
   ImpactLaw law;
   law.paper = mo.impact_law == "paper";
+  law.energetic = mo.impact_law == "energetic";
   law.plastic = mo.restitution == 0.0 || rebounds >= mo.max_rebounds;
   law.e = law.paper ? mo.restitution : (law.plastic ? 0.0 : mo.restitution);
   return law;
+}
+
+ImpactOutput resolve_rebounding(const ImpactLaw& law, const ImpactInput& ii) {
+  return law.energetic ? resolve_impact_energetic(ii) : resolve_impact(ii);
 }
 
 ImpactInput impact_input(const Model& m, Surface s, const SurfaceContact& sc, const State& y, double w, double mu1) {

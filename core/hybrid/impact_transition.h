@@ -19,15 +19,20 @@ namespace sadfor::hybrid {
 /// at step ends only); a shorter one ends the rebound sequence like a flight below rest_gap.
 constexpr double kRk4FlightSteps = 4.0;
 
-/// The law a strike gets. Newton's law rebounds unless the impact is plastic (e_r = 0 or the
-/// rebound limit reached); the paper's law keeps the contact whatever e_r is (coupled motion
-/// follows at once).
+/// The law a strike gets. Newton's and the energetic law rebound unless the impact is plastic (e_r =
+/// 0 or the rebound limit reached); the paper's law keeps the contact whatever e_r is (coupled
+/// motion follows at once).
 struct ImpactLaw {
   bool paper = false;
-  bool plastic = false;  ///< Newton's law with e = 0
-  double e = 0;          ///< the restitution the law is applied with
+  bool energetic = false;  ///< Stronge's energetic restitution instead of Newton's
+  bool plastic = false;    ///< Newton's or the energetic law with e = 0
+  double e = 0;            ///< the restitution the law is applied with
 };
 ImpactLaw impact_law_for(const ModelOptions& mo, int rebounds);
+
+/// The impact of a law that rebounds (not the paper's), with the restitution ii.e:
+/// resolve_impact_energetic for the energetic law, resolve_impact for Newton's.
+ImpactOutput resolve_rebounding(const ImpactLaw& law, const ImpactInput& ii);
 
 /// The impact input of tooth tip contact sc against surface s at state y (rates per omega, spin
 /// rate w in rad/s); its restitution is left 0 (ImpactLaw::e).
