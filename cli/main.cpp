@@ -12,6 +12,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "cli/exit_status.h"
 #include "cli/interrupt.h"
 #include "cluster/agreement.h"
 #include "cluster/session.h"
@@ -34,9 +35,6 @@ namespace {
 
 using namespace sadfor;
 using namespace sadfor::app;
-
-/// Exit status for bad input, bad usage, or any run that could not complete.
-constexpr int kExitBadInput = 2;
 
 struct Command {
   CLI::App* sub;             ///< the parsed subcommand, owned by the top-level CLI::App
@@ -149,32 +147,48 @@ void add_batch_options(CLI::App* sub, StudyArgs& args, const std::string& file_w
   sub->add_flag("--quiet", args.quiet, "No progress output on stderr");
 }
 
+/// Messages go to stderr as exactly one line whatever they contain.
+int fail(const std::string& message) {
+  std::cerr << message_line(message) << '\n';
+  return kExitBadInput;
+}
+
+/// Prints what a command reports (the summary on stdout, notices on stderr; a refusal as one line)
+/// and returns its exit status. A rank that does not write reports empty texts.
+int finish(const CommandResult& result) {
+  if (result.status == CommandStatus::BadInput) return result.notice.empty() ? kExitBadInput : fail(result.notice);
+  if (!result.summary.empty()) print(result.summary);
+  std::cerr << result.notice << std::flush;
+  return exit_status(result.status);
+}
+
+using LoggedRunFn = CommandResult (*)(const std::string&, const std::string&, const LoggedRunOptions&);
+
 /// The options of the commands that keep a crash-safe log (study, optimize, uq): --resume and
-/// --restart besides add_batch_options'. Each run gets them in its own option struct, with the
-/// interrupt flag and the process group.
-template <class RunOptions>
+/// --restart besides add_batch_options'. Each run gets them as LoggedRunOptions, with the interrupt
+/// flag and the process group.
 Command add_logged_batch_command(CLI::App& app, const cluster::Session& session, const std::string& name, const std::string& what,
                                  const std::string& file_what, const std::string& out_what, const std::string& resume_what,
-                                 int (*run)(const std::string&, const std::string&, const RunOptions&)) {
+                                 LoggedRunFn run) {
   auto args = std::make_shared<StudyArgs>();
   CLI::App* sub = app.add_subcommand(name, what);
   add_batch_options(sub, *args, file_what, out_what);
   sub->add_flag("--resume", args->resume, resume_what);
   sub->add_flag("--restart", args->restart, "Discard DIR/evaluations.log of an earlier run and start over");
   return {sub, [args, &session, run] {
-            RunOptions opt;
+            LoggedRunOptions opt;
             opt.threads = args->threads;
             opt.resume = args->resume;
             opt.restart = args->restart;
             opt.progress = !args->quiet;
             opt.cancel = &install_interrupt_flag();
             opt.session = &session;
-            return run(args->file, args->out, opt);
+            return finish(run(args->file, args->out, opt));
           }};
 }
 
 Command add_study_command(CLI::App& app, const cluster::Session& session) {
-  return add_logged_batch_command<StudyRunOptions>(app, session, "study", "Evaluate every design x launch case of a study file in parallel",
+  return add_logged_batch_command(app, session, "study", "Evaluate every design x launch case of a study file in parallel",
                                                    "Study file", "Output directory (evaluations.csv, evaluations.log, tables, figures)",
                                                    "Reuse the finished evaluations in DIR/evaluations.log", &run_study_command);
 }
@@ -182,7 +196,7 @@ Command add_study_command(CLI::App& app, const cluster::Session& session) {
 // ---- optimize ---------------------------------------------------------------------------------
 
 Command add_optimize_command(CLI::App& app, const cluster::Session& session) {
-  return add_logged_batch_command<OptimizeOptions>(
+  return add_logged_batch_command(
       app, session, "optimize", "Robust NLopt optimization of the pallet geometry, or a Pareto front", "Optimize file",
       "Output directory (best.json, best.input.json and history.csv, or pareto.*)",
       "Reuse the simulations in DIR/evaluations.log (the runs repeat exactly)", &run_optimize_command);
@@ -191,18 +205,10 @@ Command add_optimize_command(CLI::App& app, const cluster::Session& session) {
 // ---- uq ----------------------------------------------------------------------------------------
 
 Command add_uq_command(CLI::App& app, const cluster::Session& session) {
-  return add_logged_batch_command<UqRunOptions>(
+  return add_logged_batch_command(
       app, session, "uq", "Uncertainty and reliability of a design: P(s outside the requirement), Sobol indices, corners", "uq file",
       "Output directory (samples.csv, summary.json, summary.md, evaluations.log, plots)",
       "Reuse the finished evaluations in DIR/evaluations.log", &run_uq_command);
-}
-
-// ---- the edge ----------------------------------------------------------------------------------
-
-/// Messages go to stderr as exactly one line whatever they contain.
-int fail(const std::string& message) {
-  std::cerr << message_line(message) << '\n';
-  return kExitBadInput;
 }
 
 }  // namespace

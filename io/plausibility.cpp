@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "io/config_json.h"
+#include "io/key_path.h"
 #include "io/text_format.h"
 
 namespace sadfor::app {
@@ -16,19 +17,6 @@ std::string format_bound(double v) {
   char buf[32];
   const auto res = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::general, 3);
   return std::string(buf, res.ptr);
-}
-
-const nlohmann::json* find_dotted(const nlohmann::json& doc, const std::string& key) {
-  const nlohmann::json* node = &doc;
-  std::size_t start = 0;
-  for (;;) {
-    const std::size_t dot = key.find('.', start);
-    const std::string part = key.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
-    if (!node->is_object() || !node->contains(part)) return nullptr;
-    node = &node->at(part);
-    if (dot == std::string::npos) return node;
-    start = dot + 1;
-  }
 }
 
 }  // namespace
@@ -110,7 +98,7 @@ std::string check_plausibility(const SimulationInput& in) {
   for (const PlausibleRange& r : plausible_ranges()) {
     const std::string key = r.key;
     if (key.size() > 2 && key.compare(key.size() - 2, 2, ".*") == 0) {
-      const nlohmann::json* group = find_dotted(doc, key.substr(0, key.size() - 2));
+      const nlohmann::json* group = find_key_path(doc, key.substr(0, key.size() - 2));
       if (group == nullptr) continue;
       for (const auto& [name, value] : group->items()) {
         const double v = value.get<double>();
@@ -118,7 +106,7 @@ std::string check_plausibility(const SimulationInput& in) {
       }
       continue;
     }
-    const nlohmann::json* value = find_dotted(doc, key);
+    const nlohmann::json* value = find_key_path(doc, key);
     if (value == nullptr || !value->is_number()) continue;
     const double v = value->get<double>();
     if (!(v >= r.min && v <= r.max)) return out_of_range(key, v, r);

@@ -21,6 +21,8 @@ std::string message_line(std::string_view message, std::size_t max_bytes = 2000)
 /// s as one CSV field: unchanged when it holds no comma, quote or line break, else in double
 /// quotes with inner quotes doubled (RFC 4180), so a case name with a comma keeps the columns.
 std::string csv_field(const std::string& s);
+/// printf into a string, for summary lines that a caller prints.
+std::string formatted(const char* format, ...) __attribute__((format(printf, 1, 2)));
 /// dir/name as a string.
 std::string path_in(const std::string& dir, const std::string& name);
 

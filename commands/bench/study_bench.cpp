@@ -44,7 +44,7 @@ StudyBenchReport run_study_bench(const std::vector<std::string>& files, int thre
       std::vector<std::string> csv;
       const auto t0 = std::chrono::steady_clock::now();
       for (const StudyPlan& p : plans) {
-        StudyRunOptions o;
+        LoggedRunOptions o;
         o.threads = th;
         o.progress = false;
         const StudyRun run = evaluate_study(p, (tmp / p.name).string(), o);

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <map>
 #include <condition_variable>
+#include <functional>
 #include <mutex>
 #include <optional>
 #include <thread>
@@ -19,6 +20,7 @@
 #include "cluster/agreement.h"
 #include "cluster/distributed_multistart.h"
 #include "cluster/shared_log.h"
+#include "commands/common/outcome_memo.h"
 #include "commands/common/progress.h"
 #include "commands/common/version.h"
 #include "commands/optimize/pareto_report.h"
@@ -475,7 +477,7 @@ std::string variables_text(const opt::RobustPalletProblem& p, const std::vector<
   return s;
 }
 
-int run_optimization(const OptimizeFile& f, const std::string& out, const OptimizeOptions& oo, const cluster::Session& session,
+CommandResult run_optimization(const OptimizeFile& f, const std::string& out, const LoggedRunOptions& oo, const cluster::Session& session,
                      int threads) {
   std::vector<opt::RobustPalletProblem> problems;
   for (const opt::RobustSpec& s : f.specs) problems.emplace_back(s);
@@ -525,12 +527,11 @@ int run_optimization(const OptimizeFile& f, const std::string& out, const Optimi
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   progress.finish();
   if (oo.cancel && oo.cancel->load()) {
-    if (session.root())
-      std::cerr << "sadfor: interrupted; the finished simulations are in " << path_in(out, "evaluations.log")
-                << ": rerun with --resume to continue (no other file was written)\n";
-    return 130;
+    return {CommandStatus::Interrupted, "",
+            "sadfor: interrupted; the finished simulations are in " + path_in(out, "evaluations.log") +
+                ": rerun with --resume to continue (no other file was written)\n"};
   }
-  if (!session.root()) return 0;
+  if (!session.root()) return {};
   // The outcomes of the evaluations other ranks made, from the records they sent (the same numbers
   // bit for bit, as on --resume).
   const opt::RobustPalletProblem::SimulateFn replay = [&](const SimulationInput& in) {
@@ -637,34 +638,92 @@ int run_optimization(const OptimizeFile& f, const std::string& out, const Optimi
   write_file_atomically(path_in(out, "history.csv"), hist.str());
   write_file_atomically(path_in(out, "best.input.json"), input_to_json(bp.input_for(x, worst)).dump(2) + "\n");
   write_file_atomically(path_in(out, "best.json"), result.dump(2) + "\n");
-  std::printf("optimize %s: best %s %s: %s (active constraint %s), s from %.2f to %.2f m (window %.2f to %s m, target %.2f m), "
+  CommandResult command_result;
+  command_result.summary += formatted("optimize %s: best %s %s: %s (active constraint %s), s from %.2f to %.2f m (window %.2f to %s m, target %.2f m), "
               "peak %s %.3g N (limit %.3g N)\n",
               f.name.c_str(), f.variants[runs[b].problem].c_str(), variables_text(bp, x).c_str(), best.feasible() ? "feasible" : "INFEASIBLE",
               result.at("active_constraint").get<std::string>().c_str(), best.s_min_m, best.s_max_m, spec.required_distance_m(),
               spec.has_max_distance() ? fixed(spec.allowed_distance_m(), 2).c_str() : "inf", spec.target_distance_m,
               opt::to_string(spec.force_measure), best.peak_force_N, spec.max_force_N);
   for (const opt::StartResult& r : runs)
-    std::printf("  %s start %zu: %s after %zu evaluations%s%s\n", f.variants[r.problem].c_str(), r.start, r.run.code_name.c_str(),
+    command_result.summary += formatted("  %s start %zu: %s after %zu evaluations%s%s\n", f.variants[r.problem].c_str(), r.start, r.run.code_name.c_str(),
                 r.run.history.size(), r.run.message.empty() ? "" : ": ", r.run.message.c_str());
-  std::printf("  %zu evaluations (%zu feasible; %zu = %.1f %% with a scenario that did not arm) in %.1f s on %d thread(s)%s; wrote %s, %s, %s\n",
+  command_result.summary += formatted("  %zu evaluations (%zu feasible; %zu = %.1f %% with a scenario that did not arm) in %.1f s on %d thread(s)%s; wrote %s, %s, %s\n",
               evaluations, feasible_evals, failed_evals, 100.0 * failed_share, seconds,
               threads,
               logged > 0 ? (", " + std::to_string(logged) + " simulations reused from the log").c_str() : "",
               path_in(out, "best.json").c_str(), path_in(out, "best.input.json").c_str(), path_in(out, "history.csv").c_str());
   if (failed_share > 0.5)
-    std::fprintf(stderr, "sadfor: warning: %.0f %% of the evaluations had a scenario that did not arm (history.csv says why)\n",
+    command_result.notice += formatted("sadfor: warning: %.0f %% of the evaluations had a scenario that did not arm (history.csv says why)\n",
                  100.0 * failed_share);
-  return 0;
+  return command_result;
 }
 
 }  // namespace
 
-int run_optimize_command(const std::string& file, const std::string& out_dir, const OptimizeOptions& opt) {
+namespace {
+
+/// Every file a run of f may write into its output directory.
+OutputClaim optimize_outputs(const OptimizeFile& f) {
+  if (f.mode != "pareto") return {"optimization", f.name, {"best.json", "best.input.json", "history.csv", "evaluations.log"}};
+  return {"Pareto study", f.name,
+          {"pareto.json", "pareto.csv", "pareto.md", "pareto_samples.dat", "pareto_front.dat", "pareto_outside.dat", "pareto.png",
+           "pareto.svg", "pareto.png.gp", "pareto.svg.gp", "pareto.png.gp.err", "pareto.svg.gp.err", "pareto_nsga2.json",
+           "pareto_nsga2.csv", "pareto_nsga2.md", "pareto_nsga2_samples.dat", "pareto_nsga2_front.dat", "pareto_nsga2_outside.dat",
+           "pareto_nsga2.png", "pareto_nsga2.svg", "pareto_epsilon.json", "pareto_epsilon.csv", "pareto_epsilon.md",
+           "pareto_epsilon_samples.dat", "pareto_epsilon_front.dat", "pareto_epsilon_outside.dat", "pareto_epsilon.png",
+           "pareto_epsilon.svg", "evaluations.log"}};
+}
+
+/// Runs work while a watchdog ends the process should the first interrupt not stop it within 5 s:
+/// an NLopt run polls the interrupt only when it evaluates a point, and should it be stuck inside
+/// the algorithm the command still ends (only the append-only log is written before the
+/// optimization ends, so there is nothing to leave half done).
+CommandResult with_stop_watchdog(const std::atomic<bool>* cancel, const std::function<CommandResult()>& work) {
+  std::mutex m;
+  std::condition_variable cv;
+  bool done = false;
+  std::thread watchdog([&] {
+    std::unique_lock<std::mutex> lk(m);
+    while (!done) {
+      cv.wait_for(lk, std::chrono::milliseconds(100));
+      if (done || !cancel || !cancel->load()) continue;
+      if (cv.wait_for(lk, std::chrono::seconds(5), [&] { return done; })) break;
+      std::fputs("sadfor: interrupted; the optimizer did not stop within 5 s, nothing was written\n", stderr);
+      std::_Exit(130);
+    }
+  });
+  const auto stop = [&] {
+    {
+      std::lock_guard<std::mutex> lk(m);
+      done = true;
+    }
+    cv.notify_all();
+    watchdog.join();
+  };
+  CommandResult result;
+  try {
+    result = work();
+  } catch (...) {
+    stop();
+    throw;
+  }
+  stop();
+  return result;
+}
+
+}  // namespace
+
+CommandResult run_optimize_command(const std::string& file, const std::string& out_dir, const LoggedRunOptions& opt) {
   const cluster::Session one_process;
   const cluster::Session& session = opt.session != nullptr ? *opt.session : one_process;
+  LoggedRunOptions options = opt;
+  options.session = &session;
   OptimizeFile f;
   std::optional<RbdoOptions> rbdo;
-  const int threads = parse_and_agree(&session, {"optimize", file, out_dir, opt.resume, opt.restart, opt.threads}, [&] {
+  LoggedCommand command;
+  command.name = "optimize";
+  command.parse = [&] {
     f = load_optimize_file(file);
     rbdo = load_rbdo_options(f);
     // Under MPI only the multistart of mode "optimize" is shared; the other modes would run once per
@@ -674,59 +733,21 @@ int run_optimize_command(const std::string& file, const std::string& out_dir, co
                        (rbdo ? f.doc.at("requirement").at("probability").dump() : json(f.mode).dump()) + ": " +
                        (rbdo ? "a reliability-based optimization" : "a Pareto study") + " runs in one process, not under MPI (" +
                        session.describe() + "): start it without mpirun");
-  }, [&] {
-    // The optimize document fixes the work (its base input is embedded in it).
-    return cluster::fingerprint(f.doc.dump());
-  });
-  std::optional<OutputDirectoryLock> lock;
-  claim_on_writer(&session, out_dir, opt.resume, opt.restart, lock, [&] {
-    const std::vector<std::string> files =
-        f.mode == "pareto"
-            ? std::vector<std::string>{"pareto.json", "pareto.csv", "pareto.md", "pareto_samples.dat", "pareto_front.dat",
-                                       "pareto_outside.dat", "pareto.png", "pareto.svg", "pareto.png.gp", "pareto.svg.gp", "pareto.png.gp.err",
-                                       "pareto.svg.gp.err", "pareto_nsga2.json", "pareto_nsga2.csv", "pareto_nsga2.md",
-                                       "pareto_nsga2_samples.dat", "pareto_nsga2_front.dat", "pareto_nsga2_outside.dat", "pareto_nsga2.png",
-                                       "pareto_nsga2.svg", "pareto_epsilon.json", "pareto_epsilon.csv", "pareto_epsilon.md",
-                                       "pareto_epsilon_samples.dat", "pareto_epsilon_front.dat", "pareto_epsilon_outside.dat", "pareto_epsilon.png",
-                                       "pareto_epsilon.svg", "evaluations.log"}
-            : std::vector<std::string>{"best.json", "best.input.json", "history.csv", "evaluations.log"};
-    claim_output_directory(out_dir, f.mode == "pareto" ? "Pareto study" : "optimization", f.name, files);
-  });
-  // An NLopt run polls the interrupt only when it evaluates a point; should it be stuck inside the
-  // algorithm, the first Ctrl-C still ends the command after a grace period (only the append-only
-  // log is written before the optimization ends, so there is nothing to leave half done).
-  std::mutex m;
-  std::condition_variable cv;
-  bool done = false;
-  std::thread watchdog([&] {
-    std::unique_lock<std::mutex> lk(m);
-    while (!done) {
-      cv.wait_for(lk, std::chrono::milliseconds(100));
-      if (done || !opt.cancel || !opt.cancel->load()) continue;
-      if (cv.wait_for(lk, std::chrono::seconds(5), [&] { return done; })) break;
-      std::fputs("sadfor: interrupted; the optimizer did not stop within 5 s, nothing was written\n", stderr);
-      std::_Exit(130);
-    }
-  });
-  int rc = 0;
-  try {
-    rc = f.mode == "pareto" ? run_pareto(f, out_dir, opt) : rbdo ? run_rbdo(f, *rbdo, out_dir, opt) : run_optimization(f, out_dir, opt, session, threads);
-  } catch (...) {
-    {
-      std::lock_guard<std::mutex> lk(m);
-      done = true;
-    }
-    cv.notify_all();
-    watchdog.join();
-    throw;
-  }
-  {
-    std::lock_guard<std::mutex> lk(m);
-    done = true;
-  }
-  cv.notify_all();
-  watchdog.join();
-  return rc;
+  };
+  // The optimize document fixes the work (its base input is embedded in it).
+  command.plan_fingerprint = [&] { return cluster::fingerprint(f.doc.dump()); };
+  command.outputs = [&] { return optimize_outputs(f); };
+  // Each mode writes its outputs as it goes (the Pareto modes front by front), so the report step
+  // has nothing left to do.
+  command.evaluate = [&](int threads) {
+    return with_stop_watchdog(opt.cancel, [&] {
+      if (f.mode == "pareto") return run_pareto(f, out_dir, options);
+      if (rbdo) return run_rbdo(f, *rbdo, out_dir, options);
+      return run_optimization(f, out_dir, options, session, threads);
+    });
+  };
+  command.report = [](int, CommandResult&) {};
+  return run_logged(command, file, out_dir, options);
 }
 
 }  // namespace sadfor::app

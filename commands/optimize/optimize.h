@@ -16,6 +16,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cluster/session.h"
+#include "commands/common/logged_run.h"
 #include "commands/common/progress.h"
 #include "optimizer/evaluation_log.h"
 #include "optimizer/multistart.h"
@@ -47,50 +48,6 @@ struct OptimizeFile {
 /// Reads and checks an optimize file. Throws InputError ("FILE: key.path: value V: rule").
 OptimizeFile load_optimize_file(const std::string& path);
 
-struct OptimizeOptions {
-  int threads = 0;
-  bool resume = false;   ///< reuse the simulations in DIR/evaluations.log (the runs then repeat exactly)
-  bool restart = false;  ///< discard DIR/evaluations.log; without either, a non-empty log is refused
-  bool progress = true;
-  const std::atomic<bool>* cancel = nullptr;
-  /// The process group (null: one process). Under MPI only mode "optimize" without a reliability
-  /// requirement is distributed: its multistarts (cluster/distributed_multistart).
-  const cluster::Session* session = nullptr;
-};
-
-/// The outcome of every evaluation of a multistart by (problem, x), recorded from several threads,
-/// so that history.csv and best.json can show each evaluation's scenarios; an x met twice is the
-/// same deterministic outcome (the first one is kept).
-template <class Outcome>
-class OutcomeMemo {
- public:
-  explicit OutcomeMemo(std::size_t problems) : by_problem_(problems) {}
-  void record(std::size_t problem, const std::vector<double>& x, Outcome o) {
-    std::lock_guard<std::mutex> lk(mutex_);
-    by_problem_[problem].emplace(x, std::move(o));
-  }
-  bool contains(std::size_t problem, const std::vector<double>& x) const { return by_problem_[problem].count(x) > 0; }
-  const Outcome& at(std::size_t problem, const std::vector<double>& x) const { return by_problem_[problem].at(x); }
-
- private:
-  std::mutex mutex_;
-  std::vector<std::map<std::vector<double>, Outcome>> by_problem_;
-};
-
-/// The function NLopt minimises for problem `problem`: evaluate(x) gives the outcome, which is
-/// recorded in memo, counted on progress and mapped to the optimizer's Evaluation by to_evaluation.
-template <class Outcome, class Evaluate, class ToEvaluation>
-opt::EvaluateFn memoised_objective(std::size_t problem, Evaluate evaluate, ToEvaluation to_evaluation, OutcomeMemo<Outcome>& memo,
-                                   Progress& progress) {
-  return [problem, evaluate, to_evaluation, &memo, &progress](const std::vector<double>& x) {
-    Outcome o = evaluate(x);
-    const opt::Evaluation e = to_evaluation(o);
-    memo.record(problem, x, std::move(o));
-    progress.tick();
-    return e;
-  };
-}
-
 /// "invalid" for a geometry that failed validation, else the run status's name.
 std::string scenario_status(const opt::ScenarioOutcome& so);
 
@@ -110,7 +67,7 @@ opt::RobustPalletProblem::SimulateFn logged_simulate(opt::EvaluationLog& log);
 /// Runs the file and writes DIR/best.json, DIR/best.input.json and DIR/history.csv (optimize), or
 /// DIR/pareto.json, .csv, .md and the front's plot (pareto); best.json and pareto.json echo the
 /// resolved input and sadfor's version. Every simulation is appended to DIR/evaluations.log.
-/// Returns 0, or 130 when interrupted (only the log is written then; --resume continues).
-int run_optimize_command(const std::string& file, const std::string& out_dir, const OptimizeOptions& opt);
+/// Goes through run_logged; interrupted, only the log is written (--resume continues).
+CommandResult run_optimize_command(const std::string& file, const std::string& out_dir, const LoggedRunOptions& opt);
 
 }  // namespace sadfor::app

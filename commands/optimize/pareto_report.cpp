@@ -252,7 +252,8 @@ std::vector<double> pareto_reference(const OptimizeFile& f, const opt::RobustSpe
   return r;
 }
 
-int run_pareto(const OptimizeFile& f, const std::string& out, const OptimizeOptions& oo) {
+CommandResult run_pareto(const OptimizeFile& f, const std::string& out, const LoggedRunOptions& oo) {
+  CommandResult result;
   std::vector<opt::RobustPalletProblem> problems;
   for (const opt::RobustSpec& s : f.specs) problems.emplace_back(s);
   opt::EvaluationLog log(path_in(out, "evaluations.log"), oo.resume);
@@ -279,16 +280,17 @@ int run_pareto(const OptimizeFile& f, const std::string& out, const OptimizeOpti
   progress.finish();
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (ran < samples.size()) {
-    std::cerr << "sadfor: interrupted after " << ran << " of " << samples.size() << " designs; the finished simulations are in "
-              << path_in(out, "evaluations.log") << ": rerun with --resume to continue\n";
-    return 130;
+    result.status = CommandStatus::Interrupted;
+    result.notice = "sadfor: interrupted after " + std::to_string(ran) + " of " + std::to_string(samples.size()) +
+                    " designs; the finished simulations are in " + path_in(out, "evaluations.log") + ": rerun with --resume to continue\n";
+    return result;
   }
 
   const std::vector<double> reference = pareto_reference(f, problems.front().spec());
   std::vector<std::string> written;
   const std::string how = f.pareto_method + " sample, seed " + std::to_string(f.pareto_seed);
   const FrontSummary sampled = write_front(f, problems, samples, how, "pareto", reference, json::object(), out, written);
-  std::printf("pareto %s: %zu designs in %.1f s, %zu meet the requirement (window %s) in every scenario, %zu on the front, hypervolume %s\n",
+  result.summary += formatted("pareto %s: %zu designs in %.1f s, %zu meet the requirement (window %s) in every scenario, %zu on the front, hypervolume %s\n",
               f.name.c_str(), samples.size(), seconds, sampled.candidates, sampled.window.c_str(), sampled.front, num(sampled.hypervolume).c_str());
   if (f.nsga2) {
     // NSGA-II per variant; each generation is one batch for the evaluator.
@@ -327,9 +329,10 @@ int run_pareto(const OptimizeFile& f, const std::string& out, const OptimizeOpti
     }
     progress2.finish();
     if (cancelled) {
-      std::cerr << "sadfor: interrupted during NSGA-II; the finished simulations are in " << path_in(out, "evaluations.log")
-                << ": rerun with --resume to continue (the sampled front's files are written)\n";
-      return 130;
+      result.status = CommandStatus::Interrupted;
+      result.notice = "sadfor: interrupted during NSGA-II; the finished simulations are in " + path_in(out, "evaluations.log") +
+                      ": rerun with --resume to continue (the sampled front's files are written)\n";
+      return result;
     }
     const double seconds2 = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
     const std::string how2 = "NSGA-II, population " + std::to_string(f.nsga2->population) + ", " + std::to_string(f.nsga2->generations) +
@@ -337,7 +340,7 @@ int run_pareto(const OptimizeFile& f, const std::string& out, const OptimizeOpti
     const json baseline = {{"baseline", {{"file", "pareto.json"}, {"method", how}, {"evaluated", sampled.evaluated},
                                          {"front", sampled.front}, {"hypervolume", sampled.hypervolume}}}};
     const FrontSummary moo = write_front(f, problems, evolved, how2, "pareto_nsga2", reference, baseline, out, written);
-    std::printf("pareto %s NSGA-II: %zu designs in %.1f s, %zu meet the requirement, %zu on the front, hypervolume %s "
+    result.summary += formatted("pareto %s NSGA-II: %zu designs in %.1f s, %zu meet the requirement, %zu on the front, hypervolume %s "
                 "(sampled front: %s at %zu designs; reference point safety_margin %s, max_distance_m %s, peak_force_N %s)\n",
                 f.name.c_str(), evolved.size(), seconds2, moo.candidates, moo.front, num(moo.hypervolume).c_str(),
                 num(sampled.hypervolume).c_str(), sampled.evaluated, num(reference[0]).c_str(), num(reference[1]).c_str(),
@@ -383,8 +386,9 @@ int run_pareto(const OptimizeFile& f, const std::string& out, const OptimizeOpti
     const auto t2 = std::chrono::steady_clock::now();
     const std::vector<opt::StartResult> runs = opt::multistart(boxes, ms);
     if (oo.cancel && oo.cancel->load()) {
-      std::cerr << "sadfor: interrupted during the epsilon-constraint sweep; rerun with --resume to continue\n";
-      return 130;
+      result.status = CommandStatus::Interrupted;
+      result.notice = "sadfor: interrupted during the epsilon-constraint sweep; rerun with --resume to continue\n";
+      return result;
     }
     const double seconds3 = std::chrono::duration<double>(std::chrono::steady_clock::now() - t2).count();
     std::vector<Sample> swept;
@@ -399,15 +403,15 @@ int run_pareto(const OptimizeFile& f, const std::string& out, const OptimizeOpti
                                          {"front", sampled.front}, {"hypervolume", sampled.hypervolume}}},
                            {"evaluations", evaluations}};
     const FrontSummary eps = write_front(f, problems, swept, how3, "pareto_epsilon", reference, baseline, out, written);
-    std::printf("pareto %s epsilon-constraint: %zu evaluations (%zu distinct designs) in %.1f s, %zu meet the requirement, %zu on the "
+    result.summary += formatted("pareto %s epsilon-constraint: %zu evaluations (%zu distinct designs) in %.1f s, %zu meet the requirement, %zu on the "
                 "front, hypervolume %s (sampled front: %s)\n",
                 f.name.c_str(), evaluations, swept.size(), seconds3, eps.candidates, eps.front, num(eps.hypervolume).c_str(),
                 num(sampled.hypervolume).c_str());
   }
-  std::printf("wrote");
-  for (const std::string& w : written) std::printf(" %s", w.c_str());
-  std::printf("\n");
-  return 0;
+  result.summary += "wrote";
+  for (const std::string& w : written) result.summary += " " + w;
+  result.summary += "\n";
+  return result;
 }
 
 }  // namespace sadfor::app

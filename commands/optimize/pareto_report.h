@@ -27,6 +27,6 @@ std::vector<double> pareto_reference(const OptimizeFile& f, const opt::RobustSpe
 /// With pareto.nsga2, NSGA-II then runs per variant on the same problem and its front (the
 /// non-dominated set of every design it evaluated) is written as pareto_nsga2.*, with both fronts'
 /// hypervolumes at one reference point.
-int run_pareto(const OptimizeFile& f, const std::string& out_dir, const OptimizeOptions& opt);
+CommandResult run_pareto(const OptimizeFile& f, const std::string& out_dir, const LoggedRunOptions& opt);
 
 }  // namespace sadfor::app

@@ -11,9 +11,11 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "commands/common/outcome_memo.h"
 #include "commands/common/progress.h"
 #include "commands/common/version.h"
 #include "commands/study/study_outputs.h"
+#include "io/key_path.h"
 #include "core/escapement.h"
 #include "io/config_json.h"
 #include "io/doc_rules.h"
@@ -111,7 +113,7 @@ class PointRunner {
           value = find_key_path(doc, key)->get<double>() + (v[i] - r_.inputs.base_values[i]);
         else
           value = r_.inputs.integer_input[i] ? json(static_cast<long long>(std::llround(v[i]))) : json(v[i]);
-        set_key_path(doc, key, value);
+        set_key_path(doc, key, value, key);
       }
       SimulationInput in;
       try {
@@ -306,7 +308,7 @@ std::optional<RbdoOptions> load_rbdo_options(const OptimizeFile& f) {
   return r;
 }
 
-int run_rbdo(const OptimizeFile& f, const RbdoOptions& r, const std::string& out, const OptimizeOptions& oo) {
+CommandResult run_rbdo(const OptimizeFile& f, const RbdoOptions& r, const std::string& out, const LoggedRunOptions& oo) {
   const auto t0 = std::chrono::steady_clock::now();
   opt::EvaluationLog log(path_in(out, "evaluations.log"), oo.resume);
   const std::size_t logged = log.size();
@@ -355,13 +357,11 @@ int run_rbdo(const OptimizeFile& f, const RbdoOptions& r, const std::string& out
   ms.cancel = oo.cancel;
   const std::vector<opt::StartResult> runs = opt::multistart(boxes, ms);
   progress.finish();
-  const auto interrupted = [&] {
-    if (!(oo.cancel && oo.cancel->load())) return false;
-    std::cerr << "sadfor: interrupted; the finished simulations are in " << path_in(out, "evaluations.log")
-              << ": rerun with --resume to continue (no other file was written)\n";
-    return true;
-  };
-  if (interrupted()) return 130;
+  const auto interrupted = [&] { return oo.cancel && oo.cancel->load(); };
+  const CommandResult stopped{CommandStatus::Interrupted, "",
+                              "sadfor: interrupted; the finished simulations are in " + path_in(out, "evaluations.log") +
+                                  ": rerun with --resume to continue (no other file was written)\n"};
+  if (interrupted()) return stopped;
   const double optimize_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const std::size_t b = opt::best_start(runs);
   if (b == runs.size()) throw std::runtime_error("no optimization run produced a point");
@@ -411,7 +411,7 @@ int run_rbdo(const OptimizeFile& f, const RbdoOptions& r, const std::string& out
       fresh.push_back(model.from_unit(u));
     verification = sample_report(runners[bpi].run(x, fresh), nc, rp.spec(), r.verify_method, r.verify_seed);
   }
-  if (interrupted()) return 130;
+  if (interrupted()) return stopped;
   const double verify_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
 
   // history.csv: one row per design the optimizer asked for.
@@ -503,22 +503,23 @@ int run_rbdo(const OptimizeFile& f, const RbdoOptions& r, const std::string& out
   const json& vp = verification.at("p_below_min");
   std::string vars;
   for (std::size_t i = 0; i < x.size(); ++i) vars += (i ? ", " : "") + bp.spec().variables[i] + " = " + fixed(x[i], 4);
-  std::printf("optimize %s (reliability, %s estimator): best %s %s: %s; median s %.1f calibres (objective %.4f)\n", f.name.c_str(),
+  CommandResult command_result;
+  command_result.summary += formatted("optimize %s (reliability, %s estimator): best %s %s: %s; median s %.1f calibres (objective %.4f)\n", f.name.c_str(),
               uq::to_string(r.estimator), f.variants[bpi].c_str(), vars.c_str(), best.feasible() ? "feasible" : "INFEASIBLE",
               best.cases.front().median_calibers, best.objective);
   const bool bound_only = vp.contains("reached_failure_domain") && !vp.at("reached_failure_domain").get<bool>();
-  std::printf("  P(s < %.0f calibres): in-sample (%s, N = %zu, seed %llu) %zu below = %.3g [%.3g, %.3g], %s estimate %.3g; "
+  command_result.summary += formatted("  P(s < %.0f calibres): in-sample (%s, N = %zu, seed %llu) %zu below = %.3g [%.3g, %.3g], %s estimate %.3g; "
               "fresh (%s, seed %llu) %.3g [%.3g, %.3g]%s (target %.3g)\n",
               rp.spec().threshold_calibers, uq::to_string(r.method), r.samples, static_cast<unsigned long long>(r.seed),
               in_sample.at("cases")[0].at("below").get<std::size_t>(), ip.at("estimate").get<double>(), ip.at("lower95").get<double>(),
               ip.at("upper95").get<double>(), uq::to_string(r.estimator), best.cases.front().p_below_model, r.verify_method.c_str(),
               static_cast<unsigned long long>(r.verify_seed), vp.at("estimate").get<double>(), vp.at("lower95").get<double>(),
               vp.at("upper95").get<double>(), bound_only ? " (an upper bound: the failure domain was not reached)" : "", r.p_target);
-  std::printf("  %zu designs x %zu simulations (%zu feasible) in %.1f s, verification %.1f s, on %d thread(s)%s; wrote %s, %s, %s\n",
+  command_result.summary += formatted("  %zu designs x %zu simulations (%zu feasible) in %.1f s, verification %.1f s, on %d thread(s)%s; wrote %s, %s, %s\n",
               evaluations, r.samples * nc, feasible_evals, optimize_seconds, verify_seconds, opt::resolved_threads(eo),
               logged > 0 ? (", " + std::to_string(logged) + " simulations reused from the log").c_str() : "",
               path_in(out, "best.json").c_str(), path_in(out, "best.input.json").c_str(), path_in(out, "history.csv").c_str());
-  return 0;
+  return command_result;
 }
 
 }  // namespace sadfor::app

@@ -45,7 +45,7 @@ struct RbdoOptions {
 std::optional<RbdoOptions> load_rbdo_options(const OptimizeFile& f);
 
 /// Runs the reliability-based optimization and writes DIR/best.json, best.input.json, history.csv
-/// (with the log DIR/evaluations.log). Returns 0, or 130 when interrupted.
-int run_rbdo(const OptimizeFile& f, const RbdoOptions& r, const std::string& out_dir, const OptimizeOptions& opt);
+/// (with the log DIR/evaluations.log); the result is Interrupted when the run was.
+CommandResult run_rbdo(const OptimizeFile& f, const RbdoOptions& r, const std::string& out_dir, const LoggedRunOptions& opt);
 
 }  // namespace sadfor::app

@@ -21,6 +21,7 @@
 #include "core/escapement.h"
 #include "io/config_json.h"
 #include "io/doc_rules.h"
+#include "io/key_path.h"
 #include "io/output.h"
 #include "io/safe_output.h"
 #include "io/text_format.h"
@@ -37,26 +38,6 @@ using nlohmann::json;
 const std::set<std::string> kTopKeys = {"name", "title", "note", "base", "rows", "rows_from", "variables", "sampling",
                                         "cases", "layout", "paper", "figure", "requirement"};
 const std::set<std::string> kSections = {"design", "model", "launch", "train", "materials"};
-
-/// Writes value at a dotted path (section.field[.sub...]) of a simulate document; a path that runs
-/// through a value that is not an object is rejected at `where`.
-void set_path(json& doc, const std::string& key, const json& value, const std::string& where) {
-  json* node = &doc;
-  std::size_t start = 0;
-  while (true) {
-    const std::size_t dot = key.find('.', start);
-    const std::string part = key.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
-    if (part.empty()) reject(where, key, "a dotted key with non-empty parts");
-    if (!node->is_object() && !node->is_null())
-      reject(where, key, "runs through " + key.substr(0, start - 1) + ", which is not an object");
-    if (dot == std::string::npos) {
-      (*node)[part] = value;
-      return;
-    }
-    node = &(*node)[part];
-    start = dot + 1;
-  }
-}
 
 /// Merges a partial simulate document (sections only) into doc, naming bad structure at `where`.
 void merge_sections(json& doc, const json& part, const std::string& where, const std::set<std::string>& allowed) {
@@ -305,7 +286,7 @@ StudyPlan load_study_plan(const std::string& path, bool progress, std::size_t ma
           const StudyVariable& v = plan.variables[sampled_vars[j]];
           values[v.key] = opt::scale(unit[s][j], v.min, v.max);
         }
-        for (const auto& [k, x] : values.items()) set_path(design_doc, k, x, W + ": variables (" + k + ")");
+        for (const auto& [k, x] : values.items()) set_key_path(design_doc, k, x, W + ": variables (" + k + ")");
         plan.design_row.push_back(rows.empty() ? 0 : row_no[r]);
         plan.design_values.push_back(values);
         for (std::size_t c = 0; c < plan.cases.size(); ++c) {
@@ -347,7 +328,7 @@ namespace {
 // it holds, the ranks share the rest, and each result travels as its log record's summary, which
 // restores it bit for bit (the same guarantee --resume rests on), so the outputs equal those of a
 // single process.
-void evaluate_distributed(const StudyPlan& plan, const std::string& out_dir, const StudyRunOptions& opt,
+void evaluate_distributed(const StudyPlan& plan, const std::string& out_dir, const LoggedRunOptions& opt,
                           const cluster::Session& session, StudyRun& run) {
   const std::size_t n = plan.evaluations.size();
   std::optional<opt::EvaluationLog> log;
@@ -413,7 +394,7 @@ void evaluate_distributed(const StudyPlan& plan, const std::string& out_dir, con
 
 }  // namespace
 
-StudyRun evaluate_study(const StudyPlan& plan, const std::string& out_dir, const StudyRunOptions& opt) {
+StudyRun evaluate_study(const StudyPlan& plan, const std::string& out_dir, const LoggedRunOptions& opt) {
   StudyRun run;
   const auto t0 = std::chrono::steady_clock::now();
   const std::size_t n = plan.evaluations.size();
@@ -521,162 +502,9 @@ std::string evaluations_csv(const StudyPlan& plan, const std::vector<SimulationR
 
 namespace {
 
-/// The name recorded in a previous run's outputs in dir ("" when there is none), so that a second,
-/// different study or optimization cannot mix its files with the first one's.
-std::string previous_owner(const std::string& dir, std::string& kind) {
-  const std::pair<const char*, const char*> markers[] = {
-      {"study.resolved.json", "study"}, {"best.json", "optimization"}, {"pareto.json", "Pareto study"},
-      {"summary.json", "uq study"}};
-  for (const auto& [file, what] : markers) {
-    const std::string p = path_in(dir, file);
-    std::error_code ec;
-    if (!std::filesystem::exists(std::filesystem::symlink_status(p, ec))) continue;
-    kind = what;
-    try {
-      const nlohmann::json j = read_input_file(p);
-      const nlohmann::json* name = nullptr;
-      if (j.contains("study") && j.at("study").contains("name")) name = &j.at("study").at("name");
-      if (j.contains("input") && j.at("input").contains("optimize") && j.at("input").at("optimize").contains("name"))
-        name = &j.at("input").at("optimize").at("name");
-      if (j.contains("name") && j.at("name").is_string() && std::string(file) == "summary.json") name = &j.at("name");
-      if (name != nullptr && name->is_string()) return name->get<std::string>();
-    } catch (const InputError&) {
-    }
-    return "(unreadable " + std::string(file) + ")";
-  }
-  return "";
-}
-
-}  // namespace
-
-void claim_output_directory(const std::string& out_dir, const std::string& kind, const std::string& name,
-                            const std::vector<std::string>& files) {
-  const std::string where = "--out: value " + nlohmann::json(out_dir).dump() + ": ";
-  std::string previous_kind;
-  const std::string previous = previous_owner(out_dir, previous_kind);
-  if (!previous.empty() && (previous != name || previous_kind != kind))
-    throw InputError(where + "holds the outputs of the " + previous_kind + " " + nlohmann::json(previous).dump() +
-                     "; the " + kind + " " + nlohmann::json(name).dump() + " needs a directory of its own");
-  try {
-    for (const std::string& f : files) check_output_target(path_in(out_dir, f));
-  } catch (const OutputError& e) {
-    throw InputError(where + e.what());
-  }
-}
-
-namespace {
-
-/// Both --resume and --restart: bad usage, refused before anything is created.
-void refuse_resume_with_restart(bool resume, bool restart) {
-  if (resume && restart) throw InputError("--restart: value true: give --resume or --restart, not both");
-}
-
-}  // namespace
-
-void refuse_to_truncate_log(const std::string& out_dir, bool resume, bool restart) {
-  const std::string path = path_in(out_dir, "evaluations.log");
-  std::error_code ec;
-  refuse_resume_with_restart(resume, restart);
-  if (resume || restart || !std::filesystem::is_regular_file(path, ec) || std::filesystem::file_size(path, ec) == 0) {
-    if (restart) std::filesystem::remove(path, ec);
-    return;
-  }
-  throw InputError("--out: value " + nlohmann::json(out_dir).dump() + ": " + path +
-                   " holds the evaluations of an earlier run: pass --resume to reuse them or --restart to discard them");
-}
-
-int parse_and_agree(const cluster::Session* session, const StartCheck& check, const std::function<void()>& parse,
-                    const std::function<std::uint64_t()>& plan_fingerprint) {
-  const int threads = opt::resolved_threads({check.threads, nullptr});
-  // Before anything is created: a flag conflict is bad usage, not a reason to make --out.
-  const auto checked_parse = [&] {
-    refuse_resume_with_restart(check.resume, check.restart);
-    parse();
-  };
-  if (session == nullptr || !session->distributed()) {
-    checked_parse();
-    return threads;
-  }
-  std::string failure;
-  std::uint64_t plan = 0;
-  bool ok = true;
-  try {
-    checked_parse();
-    plan = plan_fingerprint();
-  } catch (const InputError& e) {
-    ok = false;
-    failure = e.what();
-  } catch (const std::exception& e) {
-    ok = false;
-    failure = std::string("sadfor: error: ") + e.what();
-  }
-  const std::string options = nlohmann::json{{"out", check.out_dir}, {"resume", check.resume}, {"restart", check.restart}}.dump();
-  const cluster::StartRecord mine =
-      cluster::start_record(check.command, ok, {threads, cluster::usable_cores()}, cluster::fingerprint(version_text()),
-                            plan, cluster::fingerprint(options));
-  const cluster::StartLabels labels{"input file " + nlohmann::json(check.file).dump(), "--out, --resume, --restart"};
-  const cluster::StartAgreement agreement = cluster::agree_on_start(*session, mine, failure, labels);
-  if (!agreement.agreed) throw InputError(agreement.message);
-  if (session->root()) {
-    const std::string warning = cluster::binding_warning(agreement.threads);
-    if (!warning.empty()) std::cerr << warning << '\n';
-  }
-  return cluster::threads_available(agreement.threads);
-}
-
-void claim_on_writer(const cluster::Session* session, const std::string& out_dir, bool resume, bool restart,
-                     std::optional<OutputDirectoryLock>& lock, const std::function<void()>& claim) {
-  std::string verdict;
-  if (session == nullptr || session->root()) {
-    try {
-      try {
-        lock.emplace(out_dir);
-      } catch (const OutputError& e) {
-        throw InputError("--out: value " + nlohmann::json(out_dir).dump() + ": " + e.what());
-      }
-      claim();
-      refuse_to_truncate_log(out_dir, resume, restart);
-    } catch (const InputError& e) {
-      verdict = e.what();
-    }
-  }
-  if (session != nullptr) session->broadcast(verdict);
-  if (!verdict.empty()) throw InputError(verdict);
-}
-
-int run_study_command(const std::string& file, const std::string& out_dir, const StudyRunOptions& opt) {
-  const bool writer = opt.session == nullptr || opt.session->root();
-  StudyPlan plan;
-  const int threads = parse_and_agree(opt.session, {"study", file, out_dir, opt.resume, opt.restart, opt.threads}, [&] {
-    plan = load_study_plan(file, opt.progress && writer);
-    if (out_dir.empty()) throw InputError("--out: value \"\": required (the output directory)");
-  }, [&] {
-    // The resolved study document and every evaluation's key (its resolved input) fix the work.
-    std::uint64_t h = cluster::fingerprint(plan.doc.dump());
-    for (const StudyEvaluation& e : plan.evaluations) h = cluster::fingerprint(e.key, cluster::fingerprint("\n", h));
-    return h;
-  });
-  std::optional<OutputDirectoryLock> lock;
-  claim_on_writer(opt.session, out_dir, opt.resume, opt.restart, lock, [&] {
-    std::vector<std::string> files = {"evaluations.csv", "evaluations.log", "study.resolved.json"};
-    for (const std::string& f : study_output_names(plan)) files.push_back(f);
-    claim_output_directory(out_dir, "study", plan.name, files);
-  });
-  StudyRun run;
-  try {
-    run = evaluate_study(plan, out_dir, opt);
-  } catch (const OutputError& e) {
-    throw InputError("--out: value " + nlohmann::json(out_dir).dump() + ": " + e.what());
-  } catch (const opt::LogError& e) {
-    throw InputError("--out: value " + nlohmann::json(out_dir).dump() + ": " + e.what());
-  }
-  if (run.interrupted) {
-    if (writer)
-      std::cerr << "sadfor: interrupted: " << run.reused + run.ran << " of " << plan.evaluations.size()
-                << " evaluations are kept in " << path_in(out_dir, "evaluations.log") << "; rerun with --resume to finish\n";
-    return 130;
-  }
-  if (!writer) return 0;
+/// study.resolved.json, evaluations.csv and the layout's outputs of a finished run; returns the
+/// summary lines.
+std::string write_study_run(const StudyPlan& plan, const StudyRun& run, const std::string& out_dir, int threads) {
   std::vector<SimulationResult> results;
   results.reserve(run.results.size());
   for (const auto& r : run.results) results.push_back(*r);
@@ -697,13 +525,44 @@ int run_study_command(const std::string& file, const std::string& out_dir, const
     for (const SimulationResult& r : results) n += r.status == st;
     if (n > 0 || st == RunStatus::Armed) by_status += (by_status.empty() ? "" : ", ") + std::to_string(n) + " " + to_string(st);
   }
-  std::printf("study %s: %zu evaluations (%zu designs x %zu cases), %s; %zu run, %zu reused from the log; %.2f s on %d thread(s)\n",
-              plan.name.c_str(), plan.evaluations.size(), plan.designs, plan.cases.size(), by_status.c_str(), run.ran,
-              run.reused, run.seconds, threads);
-  std::printf("wrote %s", path_in(out_dir, "evaluations.csv").c_str());
-  for (const std::string& w : written) std::printf(", %s", w.c_str());
-  std::printf("\n");
-  return 0;
+  std::string summary =
+      formatted("study %s: %zu evaluations (%zu designs x %zu cases), %s; %zu run, %zu reused from the log; %.2f s on %d thread(s)\n",
+                plan.name.c_str(), plan.evaluations.size(), plan.designs, plan.cases.size(), by_status.c_str(), run.ran, run.reused,
+                run.seconds, threads);
+  summary += "wrote " + path_in(out_dir, "evaluations.csv");
+  for (const std::string& w : written) summary += ", " + w;
+  return summary + "\n";
+}
+
+}  // namespace
+
+CommandResult run_study_command(const std::string& file, const std::string& out_dir, const LoggedRunOptions& opt) {
+  const bool writer = opt.session == nullptr || opt.session->root();
+  StudyPlan plan;
+  StudyRun run;
+  LoggedCommand command;
+  command.name = "study";
+  command.parse = [&] { plan = load_study_plan(file, opt.progress && writer); };
+  command.plan_fingerprint = [&] {
+    // The resolved study document and every evaluation's key (its resolved input) fix the work.
+    std::uint64_t h = cluster::fingerprint(plan.doc.dump());
+    for (const StudyEvaluation& e : plan.evaluations) h = cluster::fingerprint(e.key, cluster::fingerprint("\n", h));
+    return h;
+  };
+  command.outputs = [&] {
+    std::vector<std::string> files = {"evaluations.csv", "evaluations.log", "study.resolved.json"};
+    for (const std::string& f : study_output_names(plan)) files.push_back(f);
+    return OutputClaim{"study", plan.name, files};
+  };
+  command.evaluate = [&](int) {
+    run = evaluate_study(plan, out_dir, opt);
+    if (!run.interrupted) return CommandResult{};
+    return CommandResult{CommandStatus::Interrupted, "",
+                         "sadfor: interrupted: " + std::to_string(run.reused + run.ran) + " of " + std::to_string(plan.evaluations.size()) +
+                             " evaluations are kept in " + path_in(out_dir, "evaluations.log") + "; rerun with --resume to finish\n"};
+  };
+  command.report = [&](int threads, CommandResult& result) { result.summary = write_study_run(plan, run, out_dir, threads); };
+  return run_logged(command, file, out_dir, opt);
 }
 
 }  // namespace sadfor::app

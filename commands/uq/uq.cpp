@@ -13,10 +13,10 @@
 #include "cluster/distributed_map.h"
 #include "cluster/shared_log.h"
 #include "commands/common/progress.h"
-#include "commands/study/study.h"
 #include "commands/uq/uq_outputs.h"
 #include "io/config_json.h"
 #include "io/doc_rules.h"
+#include "io/key_path.h"
 #include "io/plausibility.h"
 #include "io/safe_output.h"
 #include "io/text_format.h"
@@ -50,43 +50,11 @@ const std::set<std::string> kBaseSections = {"design", "model", "train", "materi
 /// The largest run a uq file may ask for (as for a study): points x cases.
 constexpr std::size_t kMaxEvaluations = 2000000;
 
-/// The node at a dotted path of a document, or nullptr.
 // A missing top-level key: "FILE: key: value missing: required" (required() joins nested paths
 // with a dot, which at the top level would read "FILE:.key").
 const json& required_top(const json& doc, const std::string& key, const std::string& file) {
   if (!doc.is_object() || !doc.contains(key)) throw InputError(file + ": " + key + ": value missing: required");
   return doc.at(key);
-}
-
-const json* find_path(const json& doc, const std::string& key) {
-  const json* node = &doc;
-  std::size_t start = 0;
-  while (true) {
-    const std::size_t dot = key.find('.', start);
-    const std::string part = key.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
-    if (part.empty() || !node->is_object()) return nullptr;
-    const auto it = node->find(part);
-    if (it == node->end()) return nullptr;
-    node = &*it;
-    if (dot == std::string::npos) return node;
-    start = dot + 1;
-  }
-}
-
-/// Writes value at a dotted path that find_path has found (so every part exists and is an object).
-void set_existing_path(json& doc, const std::string& key, const json& value) {
-  json* node = &doc;
-  std::size_t start = 0;
-  while (true) {
-    const std::size_t dot = key.find('.', start);
-    const std::string part = key.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
-    if (dot == std::string::npos) {
-      (*node)[part] = value;
-      return;
-    }
-    node = &(*node)[part];
-    start = dot + 1;
-  }
 }
 
 std::uint64_t unsigned_integer(const json& j, const std::string& where, std::uint64_t lo, std::uint64_t hi) {
@@ -113,7 +81,7 @@ void parse_input(const json& v, const std::string& w, const json& base, UqOption
   const std::string section = k.substr(0, k.find('.'));
   if (k.find('.') == std::string::npos || !kBaseSections.count(section))
     reject(w + ".key", key, "must start with design., model., train. or materials. (launch values belong to cases)");
-  const json* node = find_path(base, k);
+  const json* node = find_key_path(base, k);
   if (node == nullptr) {
     std::string rule = "is not a key of the base simulate document";
     if (k == "design.c_mm" || k == "design.alpha_en_deg" || k == "design.alpha_ex_deg")
@@ -257,10 +225,6 @@ void parse_method(const json& m, const std::string& w, UqOptions& o) {
 
 }  // namespace
 
-const json* find_key_path(const json& doc, const std::string& key) { return find_path(doc, key); }
-
-void set_key_path(json& doc, const std::string& key, const json& value) { set_existing_path(doc, key, value); }
-
 void load_uq_inputs(const json& inputs, const json* correlation, const std::string& W, const json& base, UqOptions& o) {
   if (!inputs.is_array() || inputs.empty() || inputs.size() > 64) reject(W + ": inputs", inputs, "must be an array of 1 to 64 uncertain inputs");
   for (std::size_t i = 0; i < inputs.size(); ++i) parse_input(inputs[i], W + ": inputs[" + std::to_string(i) + "]", base, o);
@@ -303,12 +267,12 @@ UqOptions load_uq_options(const std::string& path) {
     if (!from.is_string()) reject(W + ": base_from", from, "must be the path of an optimization's best.json, relative to the uq file");
     const std::string best_path = (std::filesystem::path(path).parent_path() / from.get<std::string>()).string();
     const json best = read_input_file(best_path);
-    const json* bi = find_path(best, "input.base_input");
+    const json* bi = find_key_path(best, "input.base_input");
     if (bi == nullptr || !bi->is_object()) throw InputError(best_path + ": input.base_input: value missing: required (a best.json of sadfor optimize)");
     for (const auto& [k, v] : bi->items())
       if (kBaseSections.count(k)) base[k] = v;
     // The constructed pallet becomes the given one, so that its dimensions can carry tolerances.
-    if (const json* p = find_path(best, "pallet"); p != nullptr && p->is_object() && !base["design"].contains("c_mm"))
+    if (const json* p = find_key_path(best, "pallet"); p != nullptr && p->is_object() && !base["design"].contains("c_mm"))
       for (const char* k : {"c_mm", "alpha_en_deg", "alpha_ex_deg"})
         if (p->contains(k)) base["design"][k] = p->at(k);
   }
@@ -420,7 +384,7 @@ struct Interrupted {};
 /// the ranks of a distributed run share each batch) and the crash-safe log, which rank 0 writes.
 class BatchRunner {
  public:
-  BatchRunner(const UqOptions& o, const cluster::Session& session, cluster::SharedLog& log, const UqRunOptions& ro, UqRun& run,
+  BatchRunner(const UqOptions& o, const cluster::Session& session, cluster::SharedLog& log, const LoggedRunOptions& ro, UqRun& run,
               std::size_t planned)
       : o_(o), session_(session), log_(log), run_(run), progress_("uq " + o.name, planned, ro.progress && session.root()) {
     mo_.evaluator.threads = ro.threads;
@@ -462,7 +426,7 @@ class BatchRunner {
           json doc = o_.base;
           for (std::size_t i = 0; i < o_.inputs.size(); ++i) {
             const json value = o_.integer_input[i] ? json(static_cast<long long>(std::llround(e.x[i]))) : json(e.x[i]);
-            set_existing_path(doc, o_.inputs[i].key, value);
+            set_key_path(doc, o_.inputs[i].key, value, o_.inputs[i].key);
           }
           doc["launch"] = o_.cases[e.case_index].launch;
           SimulationInput in;
@@ -545,7 +509,7 @@ double limit_state(const UqEvaluation& e, const UqOptions& o, const std::string&
 
 }  // namespace
 
-UqRun run_uq(const UqOptions& o, const std::string& out_dir, const UqRunOptions& opt) {
+UqRun run_uq(const UqOptions& o, const std::string& out_dir, const LoggedRunOptions& opt) {
   UqRun run;
   const auto t0 = std::chrono::steady_clock::now();
   const cluster::Session one_process;
@@ -650,48 +614,10 @@ UqRun run_uq(const UqOptions& o, const std::string& out_dir, const UqRunOptions&
   return run;
 }
 
-int run_uq_command(const std::string& file, const std::string& out_dir, const UqRunOptions& opt) {
-  UqOptions o;
-  const int threads = parse_and_agree(opt.session, {"uq", file, out_dir, opt.resume, opt.restart, opt.threads}, [&] {
-    o = load_uq_options(file);
-    if (out_dir.empty()) throw InputError("--out: value \"\": required (the output directory)");
-  }, [&] {
-    // The uq document and its resolved base simulate document (which may come from another file).
-    return cluster::fingerprint(o.base.dump(), cluster::fingerprint(o.doc.dump() + "\n"));
-  });
-  const std::string where = "--out: value " + json(out_dir).dump() + ": ";
-  const bool writer = opt.session == nullptr || opt.session->root();
-  std::optional<OutputDirectoryLock> lock;
-  claim_on_writer(opt.session, out_dir, opt.resume, opt.restart, lock, [&] {
-    // A summary.json names the uq study that wrote it: another one needs a directory of its own.
-    if (std::filesystem::exists(std::filesystem::symlink_status(path_in(out_dir, "summary.json")))) {
-      std::string previous = "(unreadable summary.json)";
-      try {
-        const json s = read_input_file(path_in(out_dir, "summary.json"));
-        if (s.is_object() && s.contains("name") && s.at("name").is_string()) previous = s.at("name").get<std::string>();
-      } catch (const InputError&) {
-      }
-      if (previous != o.name)
-        throw InputError(where + "holds the outputs of the uq study " + json(previous).dump() + "; the uq study " + json(o.name).dump() +
-                         " needs a directory of its own");
-    }
-    claim_output_directory(out_dir, "uq study", o.name, uq_output_names(o));
-  });
-  UqRun run;
-  try {
-    run = run_uq(o, out_dir, opt);
-  } catch (const OutputError& e) {
-    throw InputError(where + e.what());
-  } catch (const opt::LogError& e) {
-    throw InputError(where + e.what());
-  }
-  if (run.interrupted) {
-    if (writer)
-      std::cerr << "sadfor: interrupted: " << run.reused + run.ran << " evaluations are kept in " << path_in(out_dir, "evaluations.log")
-                << "; rerun with --resume to finish\n";
-    return 130;
-  }
-  if (!writer) return 0;
+namespace {
+
+/// summary.json, summary.md, samples.csv and the plots of a finished run; returns the summary lines.
+std::string write_uq_run(const UqOptions& o, const UqRun& run, const std::string& out_dir, int threads) {
   const json summary = uq_summary(o, run);
   const std::vector<std::string> written = write_uq_outputs(o, run, summary, out_dir);
   // One directory holds one run's outputs: a figure that an earlier run of this study wrote and this
@@ -704,13 +630,36 @@ int run_uq_command(const std::string& file, const std::string& out_dir, const Uq
       std::filesystem::remove(path_in(out_dir, std::string(plot) + ext), ec);
     }
   }
-  std::printf("uq %s (%s): %s; %zu run, %zu reused from the log; %.2f s on %d thread(s)\n", o.name.c_str(), to_string(o.method),
-              uq_evaluation_count(run).c_str(), run.ran, run.reused, run.seconds, threads);
-  std::printf("%s", uq_console_summary(summary).c_str());
-  std::printf("wrote");
-  for (const std::string& w : written) std::printf(" %s", w.c_str());
-  std::printf("\n");
-  return 0;
+  std::string text = formatted("uq %s (%s): %s; %zu run, %zu reused from the log; %.2f s on %d thread(s)\n", o.name.c_str(),
+                               to_string(o.method), uq_evaluation_count(run).c_str(), run.ran, run.reused, run.seconds, threads);
+  text += uq_console_summary(summary);
+  text += "wrote";
+  for (const std::string& w : written) text += " " + w;
+  return text + "\n";
+}
+
+}  // namespace
+
+CommandResult run_uq_command(const std::string& file, const std::string& out_dir, const LoggedRunOptions& opt) {
+  UqOptions o;
+  UqRun run;
+  LoggedCommand command;
+  command.name = "uq";
+  command.parse = [&] { o = load_uq_options(file); };
+  command.plan_fingerprint = [&] {
+    // The uq document and its resolved base simulate document (which may come from another file).
+    return cluster::fingerprint(o.base.dump(), cluster::fingerprint(o.doc.dump() + "\n"));
+  };
+  command.outputs = [&] { return OutputClaim{"uq study", o.name, uq_output_names(o)}; };
+  command.evaluate = [&](int) {
+    run = run_uq(o, out_dir, opt);
+    if (!run.interrupted) return CommandResult{};
+    return CommandResult{CommandStatus::Interrupted, "",
+                         "sadfor: interrupted: " + std::to_string(run.reused + run.ran) + " evaluations are kept in " +
+                             path_in(out_dir, "evaluations.log") + "; rerun with --resume to finish\n"};
+  };
+  command.report = [&](int threads, CommandResult& result) { result.summary = write_uq_run(o, run, out_dir, threads); };
+  return run_logged(command, file, out_dir, opt);
 }
 
 }  // namespace sadfor::app

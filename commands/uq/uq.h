@@ -17,6 +17,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cluster/session.h"
+#include "commands/common/logged_run.h"
 #include "core/simulator.h"
 #include "uq/input_model.h"
 #include "uq/sample_design.h"
@@ -77,24 +78,8 @@ UqOptions load_uq_options(const std::string& path);
 void load_uq_inputs(const nlohmann::json& inputs, const nlohmann::json* correlation, const std::string& W,
                     const nlohmann::json& base, UqOptions& o);
 
-/// The node at a dotted key path ("design.b_mm") of a document, or nullptr.
-const nlohmann::json* find_key_path(const nlohmann::json& doc, const std::string& key);
-/// Writes value at a dotted key path that find_key_path finds.
-void set_key_path(nlohmann::json& doc, const std::string& key, const nlohmann::json& value);
-
 /// The box of a marginal used by the corners method: its support where bounded, else mean +- sigmas std.
 std::pair<double, double> corner_box(const uq::Distribution& d, double sigmas);
-
-struct UqRunOptions {
-  int threads = 0;
-  bool resume = false;
-  bool restart = false;  ///< discard DIR/evaluations.log of an earlier run (as study and optimize)
-  bool progress = true;
-  const std::atomic<bool>* cancel = nullptr;
-  /// The process group (null: one process). Under MPI every batch (a replicate's sample, a Saltelli
-  /// block, the corners, a subset-simulation level) is shared among the ranks; rank 0 writes.
-  const cluster::Session* session = nullptr;
-};
 
 /// Status of an evaluation: a RunStatus name, or "invalid_input" when the sampled document fails
 /// the simulate input checks (a failure too, never a crash).
@@ -133,10 +118,10 @@ struct UqRun {
 
 /// Runs the method with the crash-safe log DIR/evaluations.log. Deterministic for any thread count
 /// and number of ranks (collective under MPI; the evaluations' results are complete on rank 0).
-UqRun run_uq(const UqOptions& o, const std::string& out_dir, const UqRunOptions& opt);
+UqRun run_uq(const UqOptions& o, const std::string& out_dir, const LoggedRunOptions& opt);
 
 /// `sadfor uq FILE --out DIR`: locks and claims DIR, runs, writes samples.csv, summary.json,
-/// summary.md and the plots. Returns 0, or 130 when interrupted (the log keeps what finished).
-int run_uq_command(const std::string& file, const std::string& out_dir, const UqRunOptions& opt);
+/// summary.md and the plots, through run_logged (interrupted, the log keeps what finished).
+CommandResult run_uq_command(const std::string& file, const std::string& out_dir, const LoggedRunOptions& opt);
 
 }  // namespace sadfor::app

@@ -1,0 +1,23 @@
+// The exit status of each way a command can end; the one place the command line maps a
+// CommandResult to the process's status.
+#pragma once
+
+#include "commands/common/logged_run.h"
+
+namespace sadfor::app {
+
+/// Exit status for bad input, bad usage, or any run that could not complete.
+inline constexpr int kExitBadInput = 2;
+/// Exit status of a run stopped by SIGINT or SIGTERM (128 + SIGINT, the shell's convention).
+inline constexpr int kExitInterrupted = 130;
+
+constexpr int exit_status(CommandStatus status) {
+  switch (status) {
+    case CommandStatus::Done: return 0;
+    case CommandStatus::Interrupted: return kExitInterrupted;
+    case CommandStatus::BadInput: return kExitBadInput;
+  }
+  return kExitBadInput;
+}
+
+}  // namespace sadfor::app

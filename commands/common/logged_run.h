@@ -1,0 +1,83 @@
+// The pipeline of every command that keeps a crash-safe evaluation log (study, optimize, uq):
+// parse the input, agree on it across the ranks (fingerprint), claim --out, evaluate, report. The
+// command tail (the claim, the mapping of errors, the interrupted state, the writer's summary)
+// exists here once; a command supplies its steps as a LoggedCommand and gets a CommandResult,
+// which the command line turns into output and an exit status.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <string>
+
+#include "cluster/session.h"
+#include "commands/common/output_claim.h"
+
+namespace sadfor::app {
+
+/// The options of a logged run, as the command line gives them.
+struct LoggedRunOptions {
+  int threads = 0;       ///< 0 = all hardware threads
+  bool resume = false;   ///< reuse the evaluations in DIR/evaluations.log (the runs then repeat exactly)
+  bool restart = false;  ///< discard DIR/evaluations.log; without either, a non-empty log is refused
+  bool progress = true;  ///< progress on stderr (bar on a terminal, a line per 10 % otherwise)
+  const std::atomic<bool>* cancel = nullptr;
+  /// The process group; nullptr or a single process: evaluated here. Distributed: every rank runs
+  /// the command, the ranks share its evaluations and rank 0 alone writes the outputs.
+  const cluster::Session* session = nullptr;
+};
+
+/// How a command ended: its outputs are written (Done), it was interrupted and its finished
+/// evaluations stay in the log for --resume (Interrupted), or its input, options or --out were
+/// refused (BadInput, with the one-line reason in notice).
+enum class CommandStatus { Done, Interrupted, BadInput };
+
+/// What a command reports. The texts are empty on a rank that does not write.
+struct CommandResult {
+  CommandStatus status = CommandStatus::Done;
+  std::string summary;  ///< for stdout: the summary lines and the files written
+  std::string notice;   ///< for stderr: why it stopped (interrupted, refused) and warnings
+};
+
+/// What the ranks of a logged command must agree on before any work.
+struct StartCheck {
+  std::string command;  ///< "study", "optimize" or "uq"
+  std::string file;     ///< the input file as given (named in rank 0's message)
+  std::string out_dir;
+  bool resume = false, restart = false;
+  int threads = 0;  ///< --threads (0 = all hardware threads); not agreed on, it does not change results
+};
+
+/// Refuses --resume with --restart, then runs parse: the command's reading and checking of its
+/// input. In one process that is all (an exception from parse goes on unchanged) and the result is
+/// the threads of the run. Under MPI every rank then takes part in the start agreement
+/// (cluster/agreement) whether parse succeeded or threw: its build, plan_fingerprint() (called after
+/// a successful parse: a cluster::fingerprint of what determines the work, the resolved plan) and
+/// the options --out, --resume and --restart must match rank 0's, and every rank's parse must have
+/// succeeded; otherwise every rank throws InputError with one message naming the first offending
+/// rank. The result is then the threads the job has (cluster/rank_threads), and rank 0 warns on
+/// stderr when a rank has fewer cores than --threads.
+int parse_and_agree(const cluster::Session* session, const StartCheck& check, const std::function<void()>& parse,
+                    const std::function<std::uint64_t()>& plan_fingerprint);
+
+/// The steps of one logged command. Each may throw InputError for a refusal.
+struct LoggedCommand {
+  std::string name;                                 ///< "study", "optimize" or "uq"
+  std::function<void()> parse;                      ///< reads and checks the input file
+  std::function<std::uint64_t()> plan_fingerprint;  ///< what determines the work (see parse_and_agree)
+  std::function<OutputClaim()> outputs;             ///< after parse: the run's owner and files in --out
+  /// Runs the evaluations on `threads` threads (every rank); an Interrupted result carries its notice.
+  std::function<CommandResult(int threads)> evaluate;
+  /// On the writer only, after a finished evaluate: writes the outputs and adds the summary.
+  std::function<void(int threads, CommandResult&)> report;
+};
+
+/// Runs command on the input file into out_dir: parse_and_agree, then --out must be given, then
+/// claim_on_writer (lock, claim, log check), evaluate (an OutputError or LogError of the log or the
+/// outputs becomes an InputError naming --out) and, unless interrupted and only on the writer,
+/// report. Any InputError ends the run as BadInput with its message as the notice (on every rank:
+/// the ranks agree on the verdict). On a rank that does not write, the texts are empty.
+CommandResult run_logged(const LoggedCommand& command, const std::string& file, const std::string& out_dir,
+                         const LoggedRunOptions& options);
+
+}  // namespace sadfor::app
