@@ -15,7 +15,7 @@ void reject(const std::string& where, const nlohmann::json& value, const std::st
 }
 
 const nlohmann::json& required(const nlohmann::json& j, const std::string& key, const std::string& where) {
-  if (!j.is_object() || !j.contains(key)) throw InputError(where + "." + key + ": value missing: required");
+  if (!j.is_object() || !j.contains(key)) throw InputError(child_path(where, key) + ": value missing: required");
   return j.at(key);
 }
 
@@ -24,12 +24,17 @@ double finite_number(const nlohmann::json& j, const std::string& where) {
   return j.get<double>();
 }
 
-void only_keys(const nlohmann::json& j, const std::string& where, const std::set<std::string>& keys) {
+std::string child_path(const std::string& where, const std::string& key) {
   // "FILE:" is a document's top level: its keys read "FILE: key", nested ones "FILE: a.key".
+  const bool top = !where.empty() && where.back() == ':';
+  return top ? where + " " + key : where + "." + key;
+}
+
+void only_keys(const nlohmann::json& j, const std::string& where, const std::set<std::string>& keys) {
   const bool top = !where.empty() && where.back() == ':';
   if (!j.is_object()) reject(top ? where.substr(0, where.size() - 1) : where, j, "must be an object");
   for (const auto& [k, v] : j.items())
-    if (!keys.count(k)) reject(top ? where + " " + k : where + "." + k, v, "unknown key");
+    if (!keys.count(k)) reject(child_path(where, k), v, "unknown key");
 }
 
 std::string checked_name(const nlohmann::json& name, const std::string& where) {

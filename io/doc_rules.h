@@ -10,7 +10,10 @@
 namespace sadfor::app {
 
 [[noreturn]] void reject(const std::string& where, const nlohmann::json& value, const std::string& rule);
-/// j[key]; "WHERE.KEY: value missing: required" when absent.
+/// The key path of key inside where: "WHERE.KEY", or "FILE: KEY" when where is a document's top
+/// level "FILE:" (one form for every command's messages).
+std::string child_path(const std::string& where, const std::string& key);
+/// j[key]; "WHERE.KEY: value missing: required" ("FILE: KEY: ..." at the top level) when absent.
 const nlohmann::json& required(const nlohmann::json& j, const std::string& key, const std::string& where);
 /// A finite JSON number.
 double finite_number(const nlohmann::json& j, const std::string& where);

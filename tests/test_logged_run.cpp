@@ -146,3 +146,13 @@ TEST_CASE("run_logged: study, optimize and uq end through it: interrupted at onc
     CHECK(refused.notice.find("holds the outputs of the study \"someone_else\"") != std::string::npos);
   }
 }
+
+TEST_CASE("study, optimize and uq name a missing top-level key in one form: FILE: cases: value missing: required") {
+  Scratch s("logged_missing_key");
+  const std::string file = s.write("missing.json", R"({"name": "x"})");
+  for (const auto run : {&run_study_command, &run_optimize_command, &run_uq_command}) {
+    const CommandResult r = run(file, s.path("out").string(), {});
+    CHECK(r.status == CommandStatus::BadInput);
+    CHECK(r.notice == file + ": cases: value missing: required");
+  }
+}

@@ -231,7 +231,7 @@ TEST_CASE("optimize: bounds are checked at parse time against simulate's rules -
   d["bounds"] = json::object();
   rejected(d, "bounds: value {}: must declare at least one");
   d.erase("bounds");
-  rejected(d, "bounds: value missing");
+  rejected(d, "b.json: bounds: value missing: required");
   CHECK_FALSE(fs::exists(s.path("o/best.json")));
   // L_prime_mm left out: it keeps base.design.L_prime_mm in every evaluation.
   d = example_76mm();

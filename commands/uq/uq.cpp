@@ -50,13 +50,6 @@ const std::set<std::string> kBaseSections = {"design", "model", "train", "materi
 /// The largest run a uq file may ask for (as for a study): points x cases.
 constexpr std::size_t kMaxEvaluations = 2000000;
 
-// A missing top-level key: "FILE: key: value missing: required" (required() joins nested paths
-// with a dot, which at the top level would read "FILE:.key").
-const json& required_top(const json& doc, const std::string& key, const std::string& file) {
-  if (!doc.is_object() || !doc.contains(key)) throw InputError(file + ": " + key + ": value missing: required");
-  return doc.at(key);
-}
-
 std::uint64_t unsigned_integer(const json& j, const std::string& where, std::uint64_t lo, std::uint64_t hi) {
   if (!j.is_number_unsigned() || j.get<std::uint64_t>() < lo || j.get<std::uint64_t>() > hi)
     reject(where, j, "must be an integer from " + std::to_string(lo) + " to " + std::to_string(hi));
@@ -253,7 +246,7 @@ UqOptions load_uq_options(const std::string& path) {
   if (!doc.is_object()) reject(W, doc, "a uq file must be a JSON object");
   for (const auto& [k, v] : doc.items())
     if (!kTopKeys.count(k)) reject(W + ": " + k, v, "unknown key");
-  o.name = checked_name(required_top(doc, "name", W), W + ": name");
+  o.name = checked_name(required(doc, "name", W + ":"), W + ": name");
   for (const char* k : {"title", "note"})
     if (doc.contains(k) && !doc.at(k).is_string()) reject(W + ": " + k, doc.at(k), "must be a string");
   o.title = doc.value("title", o.name);
@@ -287,7 +280,7 @@ UqOptions load_uq_options(const std::string& path) {
   }
   o.base = base;
 
-  const json& cases = required_top(doc, "cases", W);
+  const json& cases = required(doc, "cases", W + ":");
   if (!cases.is_array() || cases.empty() || cases.size() > 100) reject(W + ": cases", cases, "must be an array of 1 to 100 launch cases {name, launch}");
   std::set<std::string> names;
   for (std::size_t i = 0; i < cases.size(); ++i) {
@@ -313,7 +306,7 @@ UqOptions load_uq_options(const std::string& path) {
   }
 
   const std::string wr = W + ": requirement";
-  const json& req = required_top(doc, "requirement", W);
+  const json& req = required(doc, "requirement", W + ":");
   only_keys(req, wr, {"min_calibers", "margin", "max_calibers"});
   o.requirement.min_calibers = finite_number(required(req, "min_calibers", wr), wr + ".min_calibers");
   if (!(o.requirement.min_calibers > 0)) reject(wr + ".min_calibers", req.at("min_calibers"), "must be > 0");
@@ -327,9 +320,9 @@ UqOptions load_uq_options(const std::string& path) {
       reject(wr + ".max_calibers", req.at("max_calibers"), "must be greater than min_calibers (1 + margin)");
   }
 
-  load_uq_inputs(required_top(doc, "inputs", W), doc.contains("correlation") ? &doc.at("correlation") : nullptr, W, base, o);
+  load_uq_inputs(required(doc, "inputs", W + ":"), doc.contains("correlation") ? &doc.at("correlation") : nullptr, W, base, o);
 
-  parse_method(required_top(doc, "method", W), W + ": method", o);
+  parse_method(required(doc, "method", W + ":"), W + ": method", o);
   const std::size_t d = o.inputs.size();
   std::size_t points = 0;
   switch (o.method) {
