@@ -162,16 +162,17 @@ StudyPlan load_study_plan(const std::string& path, bool progress, std::size_t ma
     const std::string w = W + ": requirement";
     only_keys(rq, w, {"min_calibers", "margin_m", "max_calibers", "max_force_N", "force"});
     StudyRequirement r;
-    auto positive = [&](const char* k, double& out, bool allow_zero) {
-      if (!rq.contains(k)) return;
-      out = finite_number(rq.at(k), w + "." + k);
-      if (allow_zero ? !(out >= 0) : !(out > 0)) reject(w + "." + k, rq.at(k), allow_zero ? "must be >= 0" : "must be > 0");
+    auto positive = [&](const char* k, bool allow_zero) -> std::optional<double> {
+      if (!rq.contains(k)) return std::nullopt;
+      const double v = finite_number(rq.at(k), w + "." + k);
+      if (allow_zero ? !(v >= 0) : !(v > 0)) reject(w + "." + k, rq.at(k), allow_zero ? "must be >= 0" : "must be > 0");
+      return v;
     };
-    positive("min_calibers", r.min_calibers, false);
-    positive("margin_m", r.margin_m, true);
-    positive("max_calibers", r.max_calibers, false);
-    positive("max_force_N", r.max_force_N, false);
-    if (r.max_calibers > 0 && !(r.max_calibers > r.min_calibers))
+    r.min_calibers = positive("min_calibers", false).value_or(r.min_calibers);
+    r.margin_m = positive("margin_m", true).value_or(r.margin_m);
+    r.max_calibers = positive("max_calibers", false);
+    r.max_force_N = positive("max_force_N", false);
+    if (r.max_calibers && !(*r.max_calibers > r.min_calibers))
       reject(w + ".max_calibers", rq.at("max_calibers"), "must be greater than min_calibers");
     if (rq.contains("force")) {
       const json& fm = rq.at("force");
@@ -456,8 +457,8 @@ std::string StudyRequirement::failure(const SimulationResult& r, double caliber_
   if (r.status != RunStatus::Armed) return "not armed";
   const double d = caliber_mm * 1e-3;
   if (r.safety_distance_m < min_calibers * d + margin_m) return "below min_calibers";
-  if (max_calibers > 0 && r.safety_distance_m > max_calibers * d) return "beyond max_calibers";
-  if (max_force_N > 0 && peak_force_N(r) > max_force_N) return "force over max_force_N";
+  if (max_calibers && r.safety_distance_m > *max_calibers * d) return "beyond max_calibers";
+  if (max_force_N && peak_force_N(r) > *max_force_N) return "force over max_force_N";
   return "";
 }
 

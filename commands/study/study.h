@@ -43,9 +43,10 @@ struct StudyEvaluation {
 
 /// A study's optional requirement (the optimize file's, as a filter): a run passes when it arms
 /// (status armed) inside [min_calibers d + margin_m, max_calibers d] and its peak force is at most
-/// max_force_N; max_calibers and max_force_N 0 mean no limit.
+/// max_force_N; an empty max_calibers or max_force_N is no limit.
 struct StudyRequirement {
-  double min_calibers = 400, margin_m = 0, max_calibers = 0, max_force_N = 0;
+  double min_calibers = 400, margin_m = 0;
+  std::optional<double> max_calibers, max_force_N;
   std::string force = "Pn";  ///< "Pn", "F12", "F23" or "largest"
   double peak_force_N(const SimulationResult& r) const;
   /// "" when r passes, else the first rule it breaks ("not armed", "below", "beyond", "force").

@@ -153,8 +153,8 @@ void write_cases(const StudyPlan& plan, const std::vector<SimulationResult>& res
   if (req) {
     const StudyRequirement& r = *plan.requirement;
     md << "- requirement: armed beyond " << num(r.min_calibers) << " calibres + " << num(r.margin_m) << " m"
-       << (r.max_calibers > 0 ? ", before " + num(r.max_calibers) + " calibres" : std::string())
-       << (r.max_force_N > 0 ? ", peak " + r.force + " <= " + num(r.max_force_N) + " N" : std::string()) << "\n";
+       << (r.max_calibers ? ", before " + num(*r.max_calibers) + " calibres" : std::string())
+       << (r.max_force_N ? ", peak " + r.force + " <= " + num(*r.max_force_N) + " N" : std::string()) << "\n";
   }
   md << "\n| No. | " << kDesignHeadMd;
   csv << "no,variant," << kDesignHeadCsv;
@@ -327,7 +327,7 @@ std::vector<std::pair<double, std::string>> requirement_levels(const StudyPlan& 
   const StudyRequirement& r = *plan.requirement;
   const double d = in.launch.caliber_mm * 1e-3;
   levels.push_back({r.min_calibers * d + r.margin_m, "s = " + fixed(r.min_calibers * d + r.margin_m, 1) + " m (" + num(r.min_calibers) + " cal + " + num(r.margin_m) + " m)"});
-  if (r.max_calibers > 0) levels.push_back({r.max_calibers * d, "s = " + fixed(r.max_calibers * d, 1) + " m (" + num(r.max_calibers) + " cal)"});
+  if (r.max_calibers) levels.push_back({*r.max_calibers * d, "s = " + fixed(*r.max_calibers * d, 1) + " m (" + num(*r.max_calibers) + " cal)"});
   return levels;
 }
 
