@@ -403,3 +403,22 @@ TEST_CASE("uq: one directory holds one run: a restart removes figures it no long
   CHECK(o.status == 2);
   CHECK(o.err.find("holds the outputs of the uq study") != std::string::npos);
 }
+
+TEST_CASE("uq: the requirement's margin is a fraction, margin_fraction (or its documented name margin), never both") {
+  Scratch s("uq_margin_fraction");
+  json d = small_uq();
+  d["method"]["samples"] = 2;
+  d["requirement"]["margin_fraction"] = 0.25;
+  REQUIRE(run_uq(s, d, "new").status == 0);
+  CHECK(summary_of(s, "new").at("requirement").at("margin_fraction") == 0.25);
+  CHECK(summary_of(s, "new").at("requirement").at("threshold_calibers") == 500.0);
+  d["requirement"].erase("margin_fraction");
+  d["requirement"]["margin"] = 0.25;
+  REQUIRE(run_uq(s, d, "old").status == 0);
+  CHECK(summary_of(s, "old").at("requirement").at("threshold_calibers") == 500.0);
+  d["requirement"]["margin_fraction"] = 0.25;
+  check_rejected(run_uq(s, d, "both"), "requirement.margin: value 0.25: give margin_fraction or its older name margin, not both");
+  d["requirement"].erase("margin");
+  d["requirement"]["margin_fraction"] = 1.5;
+  check_rejected(run_uq(s, d, "big"), "requirement.margin_fraction: value 1.5: must be in [0, 1)");
+}

@@ -307,17 +307,21 @@ UqOptions load_uq_options(const std::string& path) {
 
   const std::string wr = W + ": requirement";
   const json& req = required(doc, "requirement", W + ":");
-  only_keys(req, wr, {"min_calibers", "margin", "max_calibers"});
+  only_keys(req, wr, {"min_calibers", "margin_fraction", "margin", "max_calibers"});
   o.requirement.min_calibers = finite_number(required(req, "min_calibers", wr), wr + ".min_calibers");
   if (!(o.requirement.min_calibers > 0)) reject(wr + ".min_calibers", req.at("min_calibers"), "must be > 0");
-  if (req.contains("margin")) {
-    o.requirement.margin = finite_number(req.at("margin"), wr + ".margin");
-    if (!(o.requirement.margin >= 0 && o.requirement.margin < 1)) reject(wr + ".margin", req.at("margin"), "must be in [0, 1) (a fraction of min_calibers)");
+  // "margin" is the name README.md documents for uq files; margin_fraction says what it is.
+  if (req.contains("margin") && req.contains("margin_fraction"))
+    reject(wr + ".margin", req.at("margin"), "give margin_fraction or its older name margin, not both");
+  if (const char* k = req.contains("margin_fraction") ? "margin_fraction" : req.contains("margin") ? "margin" : nullptr) {
+    o.requirement.margin_fraction = finite_number(req.at(k), wr + "." + k);
+    if (!(o.requirement.margin_fraction >= 0 && o.requirement.margin_fraction < 1))
+      reject(wr + "." + k, req.at(k), "must be in [0, 1) (a fraction of min_calibers)");
   }
   if (req.contains("max_calibers")) {
     o.requirement.max_calibers = finite_number(req.at("max_calibers"), wr + ".max_calibers");
     if (!(*o.requirement.max_calibers > o.requirement.threshold_calibers()))
-      reject(wr + ".max_calibers", req.at("max_calibers"), "must be greater than min_calibers (1 + margin)");
+      reject(wr + ".max_calibers", req.at("max_calibers"), "must be greater than min_calibers (1 + margin_fraction)");
   }
 
   load_uq_inputs(required(doc, "inputs", W + ":"), doc.contains("correlation") ? &doc.at("correlation") : nullptr, W, base, o);
@@ -489,7 +493,7 @@ std::vector<std::size_t> all_cases(const UqOptions& o) {
   return c;
 }
 
-/// Limit state of one evaluation for an event (docs/uq.md): below_min g = s/d - min (1 + margin),
+/// Limit state of one evaluation for an event (docs/uq.md): below_min g = s/d - min (1 + margin_fraction),
 /// -inf for a run that is not armed (a definite failure); above_max g = max - s/d, and for a run
 /// that is not armed the largest finite double (it is counted below the minimum, never above the
 /// maximum; subset simulation takes -inf as certain failure but no +inf).

@@ -31,9 +31,11 @@ namespace sadfor::app {
 /// not be regulated at all: safety first); it never counts as above the maximum.
 struct UqRequirement {
   double min_calibers = 400;
-  double margin = 0;  ///< relative margin on the minimum: the threshold is min_calibers (1 + margin)
+  /// Relative margin on the minimum, a fraction (not metres, as an optimize or study file's
+  /// margin_m): the threshold is min_calibers (1 + margin_fraction).
+  double margin_fraction = 0;
   std::optional<double> max_calibers;
-  double threshold_calibers() const { return min_calibers * (1.0 + margin); }
+  double threshold_calibers() const { return min_calibers * (1.0 + margin_fraction); }
 };
 
 enum class UqMethod { MonteCarlo, Lhs, Sobol, Subset, Sensitivity, Corners };

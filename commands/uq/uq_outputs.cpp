@@ -337,7 +337,7 @@ json method_json(const UqOptions& o) {
       m["p0"] = o.subset.p0;
       m["max_levels"] = o.subset.max_levels;
       m["proposal_std"] = o.subset.proposal_std;
-      m["limit_state"] = "below_min: g = s/d - min_calibers (1 + margin), g = -inf for a run that is not armed; above_max: g = max_calibers - s/d, "
+      m["limit_state"] = "below_min: g = s/d - min_calibers (1 + margin_fraction), g = -inf for a run that is not armed; above_max: g = max_calibers - s/d, "
                          "g = the largest finite double for a run that is not armed (never above the maximum); several cases: g is the minimum over the cases; failure is g <= 0";
       break;
     case UqMethod::Sensitivity:
@@ -382,7 +382,7 @@ json uq_summary(const UqOptions& o, const UqRun& run) {
       corr.push_back(row);
     }
   }
-  json req = {{"min_calibers", o.requirement.min_calibers}, {"margin", o.requirement.margin},
+  json req = {{"min_calibers", o.requirement.min_calibers}, {"margin_fraction", o.requirement.margin_fraction},
               {"threshold_calibers", o.requirement.threshold_calibers()},
               {"max_calibers", o.requirement.max_calibers ? json(*o.requirement.max_calibers) : json(nullptr)},
               {"non_armed", kNonArmedRule},
@@ -482,7 +482,7 @@ std::string summary_md(const UqOptions& o, const json& s) {
      << (o.method == UqMethod::Corners ? std::string() : ", seed " + std::to_string(o.seed)) << "; every evaluation is in samples.csv).\n\n";
   if (!o.note.empty()) md << o.note << "\n\n";
   md << "Requirement: s >= " << num(o.requirement.threshold_calibers()) << " calibres (min_calibers " << num(o.requirement.min_calibers)
-     << ", margin " << num(o.requirement.margin) << ")";
+     << ", margin_fraction " << num(o.requirement.margin_fraction) << ")";
   if (o.requirement.max_calibers) md << " and s <= " << num(*o.requirement.max_calibers) << " calibres";
   md << ". " << kNonArmedRule << ".\n\n## Uncertain inputs\n\n| key | base | distribution |\n|---|---|---|\n";
   for (const json& in : s.at("input").at("inputs")) {
