@@ -69,13 +69,4 @@ void overlay(nlohmann::json& dst, const nlohmann::json& src) {
   for (const auto& [k, v] : src.items()) overlay(dst[k], v);
 }
 
-std::string csv_text(const std::string& s) {
-  std::string out = "\"";
-  for (char c : s) {
-    if (c == '"') out += '"';
-    out += (c == '\n' || c == '\r') ? ' ' : c;
-  }
-  return out + "\"";
-}
-
 }  // namespace sadfor::app

@@ -37,7 +37,4 @@ void distinct_values(const nlohmann::json& list, const std::string& where);
 /// held, so a type mismatch is left for the simulate-input mapping to report with its key path.
 void overlay(nlohmann::json& dst, const nlohmann::json& src);
 
-/// A CSV field: the text in double quotes, inner quotes doubled, line breaks as spaces.
-std::string csv_text(const std::string& s);
-
 }  // namespace sadfor::app

@@ -18,8 +18,9 @@ std::string shortest(double v);
 /// \xNN escapes, so nothing in user input can cut the message short or drive the terminal, and a
 /// message longer than max_bytes keeps its start and its end (the rule) around a "[... N bytes ...]".
 std::string message_line(std::string_view message, std::size_t max_bytes = 2000);
-/// s as one CSV field: unchanged when it holds no comma, quote or line break, else in double
-/// quotes with inner quotes doubled (RFC 4180), so a case name with a comma keeps the columns.
+/// s as one CSV text field, the one quoting of every CSV output: in double quotes with inner quotes
+/// doubled (RFC 4180), line breaks as spaces, so a name with a comma keeps the columns and every
+/// record stays on one line.
 std::string csv_field(const std::string& s);
 /// printf into a string, for summary lines that a caller prints.
 std::string formatted(const char* format, ...) __attribute__((format(printf, 1, 2)));

@@ -530,7 +530,7 @@ TEST_CASE("study: the variants table keeps a sampled input as a column of its ow
   REQUIRE(r.status == 0);
   CHECK(read(s.path("o/vs.md")).find("| e_r | model.mu | t (s) V1") != std::string::npos);
   const std::string csv = read(s.path("o/vs.csv"));
-  CHECK(csv.find("restitution,model.mu,status V1") != std::string::npos);
+  CHECK(csv.find("restitution,\"model.mu\",status V1") != std::string::npos);
   CHECK(static_cast<int>(std::count(csv.begin(), csv.end(), '\n')) == 4);  // header + one row per sampled mu
 }
 

@@ -1,6 +1,6 @@
 // Tests of io/text_format: message_line escapes control bytes (a NUL no longer cuts the message, an
 // escape sequence no longer reaches the terminal) and keeps a long message's start and its rule at
-// the end; csv_field quotes only where needed; shortest round-trips a double.
+// the end; csv_field quotes every text field alike; shortest round-trips a double.
 #include <catch2/catch.hpp>
 
 #include <string>
@@ -34,8 +34,9 @@ TEST_CASE("text format: an InputError carries the escaped line") {
   CHECK(std::string(e.what()) == "k\\x00ey: value 1: rule");
 }
 
-TEST_CASE("text format: csv_field quotes only the fields that need it") {
-  CHECK(csv_field("status [min e_r=0]") == "status [min e_r=0]");
+TEST_CASE("text format: csv_field quotes every text field, doubles inner quotes and keeps a record on one line") {
+  CHECK(csv_field("status [min e_r=0]") == "\"status [min e_r=0]\"");
+  CHECK(csv_field("two\nlines\r") == "\"two lines \"");
   CHECK(csv_field("status [min, rough e_r=0]") == "\"status [min, rough e_r=0]\"");
   CHECK(csv_field("say \"hi\"") == "\"say \"\"hi\"\"\"");
 }

@@ -584,7 +584,7 @@ CommandResult run_optimization(const OptimizeFile& f, const std::string& out, co
         const opt::ScenarioOutcome& so = o.scenarios[s];
         const std::string st = scenario_status(so);
         ++scenario_runs[st];
-        hist << "," << st << "," << csv_text(so.message) << "," << num(so.safety_distance_m) << ","
+        hist << "," << st << "," << csv_field(so.message) << "," << num(so.safety_distance_m) << ","
              << num(so.safety_distance_m / (p.spec().caliber_mm * 1e-3)) << "," << num(so.max_Pn_N) << "," << num(so.max_F12_N) << ","
              << num(so.max_F23_N) << "," << so.tooth_skips;
       }

@@ -484,14 +484,14 @@ std::string evaluations_csv(const StudyPlan& plan, const std::vector<SimulationR
        << num(in.model.mu) << "," << num(in.model.mu1);
     for (const std::string& k : extra) {
       const nlohmann::json& v = plan.design_values[e.design].at(k);
-      os << "," << (v.is_number() ? num(v.get<double>()) : v.is_string() ? csv_text(v.get<std::string>()) : csv_text(v.dump()));
+      os << "," << (v.is_number() ? num(v.get<double>()) : v.is_string() ? csv_field(v.get<std::string>()) : csv_field(v.dump()));
     }
-    os << "," << csv_text(plan.cases[e.case_index].name) << "," << num(in.launch.spin_rpm) << ","
+    os << "," << csv_field(plan.cases[e.case_index].name) << "," << num(in.launch.spin_rpm) << ","
        << num(in.launch.muzzle_velocity_mps) << "," << num(in.launch.caliber_mm) << "," << to_string(r.status) << ","
        << num(r.arming_time_s) << "," << num(r.revolutions_to_arm) << "," << num(r.safety_distance_m) << ","
        << num(r.safety_distance_calibers) << "," << r.cycles << "," << r.impacts << "," << r.tooth_skips << ","
        << r.end_face_impacts << "," << num(r.max_penetration_mm) << "," << num(r.max_F12_N) << "," << num(r.max_F23_N) << "," << num(r.max_Pn_N) << "," << e.key << ","
-       << csv_text(r.message);
+       << csv_field(r.message);
     if (plan.requirement) {
       const std::string why = plan.requirement->failure(r, in.launch.caliber_mm);
       os << "," << (why.empty() ? "pass" : "fail") << "," << why;

@@ -81,8 +81,8 @@ std::vector<std::string> extra_keys(const StudyPlan& plan) {
 std::string extra_cell(const StudyPlan& plan, std::size_t d, const std::string& key, bool md) {
   const json& v = plan.design_values[d].at(key);
   if (v.is_number()) return md ? fixed(v.get<double>(), 4) : num(v.get<double>());
-  if (v.is_string()) return md ? v.get<std::string>() : csv_text(v.get<std::string>());
-  return md ? v.dump() : csv_text(v.dump());
+  if (v.is_string()) return md ? v.get<std::string>() : csv_field(v.get<std::string>());
+  return md ? v.dump() : csv_field(v.dump());
 }
 
 /// t, N_p, s of one run; a run that did not arm shows its status, one with tooth skips their count
@@ -166,9 +166,9 @@ void write_cases(const StudyPlan& plan, const std::vector<SimulationResult>& res
     md << " | t (s) [" << c + 1 << "] | N_p [" << c + 1 << "] | s (m) [" << c + 1 << "] | s (cal) [" << c + 1 << "]";
     if (req) md << " | peak " << plan.requirement->force << " (N) [" << c + 1 << "] | pass [" << c + 1 << "]";
     const std::string n = plan.cases[c].name;
-    csv << "," << csv_text("status [" + n + "]") << "," << csv_text("tooth_skips [" + n + "]") << "," << csv_text("t_s [" + n + "]")
-        << "," << csv_text("Np [" + n + "]") << "," << csv_text("s_m [" + n + "]") << "," << csv_text("s_calibers [" + n + "]");
-    if (req) csv << "," << csv_text("peak_force_N [" + n + "]") << "," << csv_text("pass [" + n + "]");
+    csv << "," << csv_field("status [" + n + "]") << "," << csv_field("tooth_skips [" + n + "]") << "," << csv_field("t_s [" + n + "]")
+        << "," << csv_field("Np [" + n + "]") << "," << csv_field("s_m [" + n + "]") << "," << csv_field("s_calibers [" + n + "]");
+    if (req) csv << "," << csv_field("peak_force_N [" + n + "]") << "," << csv_field("pass [" + n + "]");
   }
   if (req) {
     md << " | pass";
@@ -263,7 +263,7 @@ void write_variants(const StudyPlan& plan, const std::vector<SimulationResult>& 
     for (const std::string& id : row_ids) {
       const SimulationInput& in = plan.evaluations[design_of[id].begin()->second * plan.cases.size() + c].input;
       md << "| " << row_no[id] << " | " << design_cells_md(in);
-      csv << csv_text(plan.cases[c].name) << "," << row_no[id] << "," << design_cells_csv(in);
+      csv << csv_field(plan.cases[c].name) << "," << row_no[id] << "," << design_cells_csv(in);
       for (const std::string& k : extra) {
         md << " | " << extra_cell(plan, design_of[id].begin()->second, k, true);
         csv << "," << extra_cell(plan, design_of[id].begin()->second, k, false);
@@ -454,8 +454,8 @@ void write_figure(const StudyPlan& plan, const std::vector<SimulationResult>& re
       const SimulationResult& r = result_of(results, plan, d, c);
       const double xv = plan.design_values[d].at(x).get<double>();
       const bool armed = r.status == RunStatus::Armed;
-      csv << csv_text(labels[i]) << "," << num(xv) << "," << (armed ? num(output_value(r, y)) : "") << "," << to_string(r.status)
-          << "," << csv_text(plan.cases[c].name) << "\n";
+      csv << csv_field(labels[i]) << "," << num(xv) << "," << (armed ? num(output_value(r, y)) : "") << "," << to_string(r.status)
+          << "," << csv_field(plan.cases[c].name) << "\n";
       if (armed) {
         // Third column: the colour value (figure.color: a numeric variable or an output), else 0.
         double cv = 0;

@@ -434,7 +434,7 @@ std::string uq_samples_csv(const UqOptions& o, const UqRun& run) {
   os << ",status,arming_time_s,revolutions_to_arm,safety_distance_m,safety_distance_calibers,tooth_skips,cycles,key,message\n";
   for (std::size_t i = 0; i < run.evaluations.size(); ++i) {
     const UqEvaluation& e = run.evaluations[i];
-    os << i << "," << e.point << "," << e.group << "," << e.run << "," << csv_text(o.cases[e.case_index].name);
+    os << i << "," << e.point << "," << e.group << "," << e.run << "," << csv_field(o.cases[e.case_index].name);
     for (double x : e.x) os << "," << num(x);
     os << "," << e.status;
     if (e.status == kInvalidInput) {
@@ -447,7 +447,7 @@ std::string uq_samples_csv(const UqOptions& o, const UqRun& run) {
       os << "," << num(e.result.arming_time_s) << "," << num(e.result.revolutions_to_arm) << "," << num(e.result.safety_distance_m) << ","
          << num(s_calibers(o, e)) << "," << e.result.tooth_skips << "," << e.result.cycles << "," << e.key;
     }
-    os << "," << csv_text(e.message) << "\n";
+    os << "," << csv_field(e.message) << "\n";
   }
   return os.str();
 }
