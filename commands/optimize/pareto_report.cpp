@@ -252,47 +252,75 @@ std::vector<double> pareto_reference(const OptimizeFile& f, const opt::RobustSpe
   return r;
 }
 
-CommandResult run_pareto(const OptimizeFile& f, const std::string& out, const LoggedRunOptions& oo) {
-  CommandResult result;
-  std::vector<opt::RobustPalletProblem> problems;
-  for (const opt::RobustSpec& s : f.specs) problems.emplace_back(s);
-  opt::EvaluationLog log(path_in(out, "evaluations.log"), oo.resume);
-  const opt::RobustPalletProblem::SimulateFn sim = logged_simulate(log);
-  const std::size_t dim = problems.front().dimension();
-  const auto unit = f.pareto_method == "lhs" ? opt::latin_hypercube(f.pareto_samples, dim, f.pareto_seed)
-                                             : opt::sobol(f.pareto_samples, dim, 0, f.pareto_seed);
-  std::vector<Sample> samples;
-  for (std::size_t p = 0; p < problems.size(); ++p) {
-    const auto [lo, hi] = problems[p].bounds();
-    for (const auto& u : unit) {
-      std::vector<double> x(dim);
-      for (std::size_t i = 0; i < dim; ++i) x[i] = opt::scale(u[i], lo[i], hi[i]);
-      samples.push_back({p, x, {}});
-    }
+namespace {
+
+/// One Pareto study: the sampled front, then NSGA-II's and the epsilon-constraint sweep's when the
+/// file asks for them. Each step returns false when interrupted, with result's notice set.
+class ParetoRun {
+ public:
+  ParetoRun(const OptimizeFile& file, const std::string& out_dir, const LoggedRunOptions& options)
+      : f(file),
+        out(out_dir),
+        oo(options),
+        log(path_in(out_dir, "evaluations.log"), options.resume),
+        sim(logged_simulate(log)),
+        eo{options.threads, options.cancel} {
+    for (const opt::RobustSpec& s : f.specs) problems.emplace_back(s);
   }
-  Progress progress("pareto " + f.name, samples.size(), oo.progress);
-  opt::EvaluatorOptions eo{oo.threads, oo.cancel};
-  const auto t0 = std::chrono::steady_clock::now();
-  const std::size_t ran = opt::for_each_index(samples.size(), eo, [&](std::size_t i) {
-    samples[i].outcome = problems[samples[i].problem].evaluate(samples[i].x, sim);
-    progress.tick();
-  });
-  progress.finish();
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  if (ran < samples.size()) {
-    result.status = CommandStatus::Interrupted;
-    result.notice = "sadfor: interrupted after " + std::to_string(ran) + " of " + std::to_string(samples.size()) +
-                    " designs; the finished simulations are in " + path_in(out, "evaluations.log") + ": rerun with --resume to continue\n";
+
+  CommandResult run() {
+    if (!sample_front()) return result;
+    if (f.nsga2 && !nsga2_front()) return result;
+    if (f.epsilon && !epsilon_front()) return result;
+    result.summary += "wrote";
+    for (const std::string& w : written) result.summary += " " + w;
+    result.summary += "\n";
     return result;
   }
 
-  const std::vector<double> reference = pareto_reference(f, problems.front().spec());
-  std::vector<std::string> written;
-  const std::string how = f.pareto_method + " sample, seed " + std::to_string(f.pareto_seed);
-  const FrontSummary sampled = write_front(f, problems, samples, how, "pareto", reference, json::object(), out, written);
-  result.summary += formatted("pareto %s: %zu designs in %.1f s, %zu meet the requirement (window %s) in every scenario, %zu on the front, hypervolume %s\n",
-              f.name.c_str(), samples.size(), seconds, sampled.candidates, sampled.window.c_str(), sampled.front, num(sampled.hypervolume).c_str());
-  if (f.nsga2) {
+ private:
+  /// The sampled design space (pareto.*): its evaluation, front and report.
+  bool sample_front() {
+    const std::size_t dim = problems.front().dimension();
+    const auto unit = f.pareto_method == "lhs" ? opt::latin_hypercube(f.pareto_samples, dim, f.pareto_seed)
+                                               : opt::sobol(f.pareto_samples, dim, 0, f.pareto_seed);
+    std::vector<Sample> samples;
+    for (std::size_t p = 0; p < problems.size(); ++p) {
+      const auto [lo, hi] = problems[p].bounds();
+      for (const auto& u : unit) {
+        std::vector<double> x(dim);
+        for (std::size_t i = 0; i < dim; ++i) x[i] = opt::scale(u[i], lo[i], hi[i]);
+        samples.push_back({p, x, {}});
+      }
+    }
+    Progress progress("pareto " + f.name, samples.size(), oo.progress);
+    const auto t0 = std::chrono::steady_clock::now();
+    const std::size_t ran = opt::for_each_index(samples.size(), eo, [&](std::size_t i) {
+      samples[i].outcome = problems[samples[i].problem].evaluate(samples[i].x, sim);
+      progress.tick();
+    });
+    progress.finish();
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (ran < samples.size()) {
+      result.status = CommandStatus::Interrupted;
+      result.notice = "sadfor: interrupted after " + std::to_string(ran) + " of " + std::to_string(samples.size()) +
+                      " designs; the finished simulations are in " + path_in(out, "evaluations.log") +
+                      ": rerun with --resume to continue\n";
+      return false;
+    }
+
+    reference = pareto_reference(f, problems.front().spec());
+    how = f.pareto_method + " sample, seed " + std::to_string(f.pareto_seed);
+    sampled = write_front(f, problems, samples, how, "pareto", reference, json::object(), out, written);
+    result.summary += formatted(
+        "pareto %s: %zu designs in %.1f s, %zu meet the requirement (window %s) in every scenario, %zu on the front, hypervolume %s\n",
+        f.name.c_str(), samples.size(), seconds, sampled.candidates, sampled.window.c_str(), sampled.front,
+        num(sampled.hypervolume).c_str());
+    return true;
+  }
+
+  /// NSGA-II per variant on the same problem (pareto_nsga2.*).
+  bool nsga2_front() {
     // NSGA-II per variant; each generation is one batch for the evaluator.
     std::vector<Sample> evolved;
     const auto t1 = std::chrono::steady_clock::now();
@@ -317,7 +345,8 @@ CommandResult run_pareto(const OptimizeFile& f, const std::string& out, const Lo
         return es;
       };
       const auto [lo, hi] = prob.bounds();
-      const std::vector<double> penalty = {10 * std::abs(reference[0]) + 10, 10 * std::abs(reference[1]) + 10, 10 * std::abs(reference[2]) + 10};
+      const std::vector<double> penalty = {10 * std::abs(reference[0]) + 10, 10 * std::abs(reference[1]) + 10,
+                                           10 * std::abs(reference[2]) + 10};
       try {
         opt::Nsga2Settings ns = *f.nsga2;
         ns.seed = static_cast<std::uint32_t>(f.nsga2->seed + 1000 * p);  // one stream per variant
@@ -332,21 +361,28 @@ CommandResult run_pareto(const OptimizeFile& f, const std::string& out, const Lo
       result.status = CommandStatus::Interrupted;
       result.notice = "sadfor: interrupted during NSGA-II; the finished simulations are in " + path_in(out, "evaluations.log") +
                       ": rerun with --resume to continue (the sampled front's files are written)\n";
-      return result;
+      return false;
     }
     const double seconds2 = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
     const std::string how2 = "NSGA-II, population " + std::to_string(f.nsga2->population) + ", " + std::to_string(f.nsga2->generations) +
                              " generations, seed " + std::to_string(f.nsga2->seed);
-    const json baseline = {{"baseline", {{"file", "pareto.json"}, {"method", how}, {"evaluated", sampled.evaluated},
-                                         {"front", sampled.front}, {"hypervolume", sampled.hypervolume}}}};
+    const json baseline = {{"baseline",
+                            {{"file", "pareto.json"},
+                             {"method", how},
+                             {"evaluated", sampled.evaluated},
+                             {"front", sampled.front},
+                             {"hypervolume", sampled.hypervolume}}}};
     const FrontSummary moo = write_front(f, problems, evolved, how2, "pareto_nsga2", reference, baseline, out, written);
-    result.summary += formatted("pareto %s NSGA-II: %zu designs in %.1f s, %zu meet the requirement, %zu on the front, hypervolume %s "
-                "(sampled front: %s at %zu designs; reference point safety_margin %s, max_distance_m %s, peak_force_N %s)\n",
-                f.name.c_str(), evolved.size(), seconds2, moo.candidates, moo.front, num(moo.hypervolume).c_str(),
-                num(sampled.hypervolume).c_str(), sampled.evaluated, num(reference[0]).c_str(), num(reference[1]).c_str(),
-                num(reference[2]).c_str());
+    result.summary += formatted(
+        "pareto %s NSGA-II: %zu designs in %.1f s, %zu meet the requirement, %zu on the front, hypervolume %s "
+        "(sampled front: %s at %zu designs; reference point safety_margin %s, max_distance_m %s, peak_force_N %s)\n",
+        f.name.c_str(), evolved.size(), seconds2, moo.candidates, moo.front, num(moo.hypervolume).c_str(), num(sampled.hypervolume).c_str(),
+        sampled.evaluated, num(reference[0]).c_str(), num(reference[1]).c_str(), num(reference[2]).c_str());
+    return true;
   }
-  if (f.epsilon) {
+
+  /// The epsilon-constraint sweep (pareto_epsilon.*).
+  bool epsilon_front() {
     // The epsilon-constraint sweep: per variant and level eps_j, maximise the safety margin subject
     // to the requirement and s_max <= eps_j (NLopt multistart); every design any run evaluated
     // enters the front's candidates, as the sample's do.
@@ -361,7 +397,7 @@ CommandResult run_pareto(const OptimizeFile& f, const std::string& out, const Lo
     for (std::size_t p = 0; p < problems.size(); ++p)
       for (double eps : levels) {
         const opt::RobustPalletProblem& prob = problems[p];
-        boxes.push_back({[&prob, p, eps, &m, &seen, &sim](const std::vector<double>& x) {
+        boxes.push_back({[&prob, p, eps, &m, &seen, this](const std::vector<double>& x) {
                            opt::RobustOutcome o = prob.evaluate(x, sim);
                            opt::Evaluation e = opt::RobustPalletProblem::to_evaluation(o);
                            // Objective: -margin (1 + failed share above 0 when a scenario fails, as in §4).
@@ -388,7 +424,7 @@ CommandResult run_pareto(const OptimizeFile& f, const std::string& out, const Lo
     if (oo.cancel && oo.cancel->load()) {
       result.status = CommandStatus::Interrupted;
       result.notice = "sadfor: interrupted during the epsilon-constraint sweep; rerun with --resume to continue\n";
-      return result;
+      return false;
     }
     const double seconds3 = std::chrono::duration<double>(std::chrono::steady_clock::now() - t2).count();
     std::vector<Sample> swept;
@@ -397,21 +433,43 @@ CommandResult run_pareto(const OptimizeFile& f, const std::string& out, const Lo
     for (const opt::StartResult& r : runs) evaluations += r.run.history.size();
     const std::string how3 = "NLopt " + ms.nlopt.algorithm + " epsilon-constraint sweep, " + std::to_string(es.levels) +
                              " levels of s_max from " + fixed(lo_eps, 1) + " to " + fixed(hi_eps, 1) + " m, " + std::to_string(es.starts) +
-                             " starts x at most " + std::to_string(es.max_evaluations) + " evaluations each, seed " + std::to_string(es.seed) +
-                             "; " + std::to_string(evaluations) + " evaluations, " + std::to_string(swept.size()) + " distinct designs";
-    const json baseline = {{"baseline", {{"file", "pareto.json"}, {"method", how}, {"evaluated", sampled.evaluated},
-                                         {"front", sampled.front}, {"hypervolume", sampled.hypervolume}}},
+                             " starts x at most " + std::to_string(es.max_evaluations) + " evaluations each, seed " +
+                             std::to_string(es.seed) + "; " + std::to_string(evaluations) + " evaluations, " +
+                             std::to_string(swept.size()) + " distinct designs";
+    const json baseline = {{"baseline",
+                            {{"file", "pareto.json"},
+                             {"method", how},
+                             {"evaluated", sampled.evaluated},
+                             {"front", sampled.front},
+                             {"hypervolume", sampled.hypervolume}}},
                            {"evaluations", evaluations}};
     const FrontSummary eps = write_front(f, problems, swept, how3, "pareto_epsilon", reference, baseline, out, written);
-    result.summary += formatted("pareto %s epsilon-constraint: %zu evaluations (%zu distinct designs) in %.1f s, %zu meet the requirement, %zu on the "
-                "front, hypervolume %s (sampled front: %s)\n",
-                f.name.c_str(), evaluations, swept.size(), seconds3, eps.candidates, eps.front, num(eps.hypervolume).c_str(),
-                num(sampled.hypervolume).c_str());
+    result.summary += formatted(
+        "pareto %s epsilon-constraint: %zu evaluations (%zu distinct designs) in %.1f s, %zu meet the requirement, %zu on the "
+        "front, hypervolume %s (sampled front: %s)\n",
+        f.name.c_str(), evaluations, swept.size(), seconds3, eps.candidates, eps.front, num(eps.hypervolume).c_str(),
+        num(sampled.hypervolume).c_str());
+    return true;
   }
-  result.summary += "wrote";
-  for (const std::string& w : written) result.summary += " " + w;
-  result.summary += "\n";
-  return result;
+
+  const OptimizeFile& f;
+  const std::string& out;
+  const LoggedRunOptions& oo;
+  std::vector<opt::RobustPalletProblem> problems;
+  opt::EvaluationLog log;
+  const opt::RobustPalletProblem::SimulateFn sim;
+  const opt::EvaluatorOptions eo;
+  std::vector<double> reference;  ///< the hypervolume's reference point, shared by the three fronts
+  std::string how;                ///< the sampled front's method, named by the other fronts' baseline
+  FrontSummary sampled{};
+  std::vector<std::string> written;
+  CommandResult result;
+};
+
+}  // namespace
+
+CommandResult run_pareto(const OptimizeFile& f, const std::string& out, const LoggedRunOptions& oo) {
+  return ParetoRun(f, out, oo).run();
 }
 
 }  // namespace sadfor::app
