@@ -50,6 +50,27 @@ std::string checked_name(const nlohmann::json& name, const std::string& where) {
   return s;
 }
 
+std::uint64_t seed_value(const nlohmann::json& j, const std::string& where) {
+  if (!j.is_number_unsigned()) reject(where, j, "must be a non-negative integer");
+  return j.get<std::uint64_t>();
+}
+
+std::uint64_t integer_in(const nlohmann::json& j, const std::string& where, std::uint64_t lo, std::uint64_t hi) {
+  if (!j.is_number_unsigned() || j.get<std::uint64_t>() < lo || j.get<std::uint64_t>() > hi)
+    reject(where, j, "must be an integer from " + std::to_string(lo) + " to " + std::to_string(hi));
+  return j.get<std::uint64_t>();
+}
+
+DocumentHead document_head(const nlohmann::json& doc, const std::string& file) {
+  DocumentHead head;
+  head.name = checked_name(required(doc, "name", file + ":"), file + ": name");
+  for (const char* k : {"title", "note"})
+    if (doc.contains(k) && !doc.at(k).is_string()) reject(file + ": " + k, doc.at(k), "must be a string");
+  head.title = doc.value("title", head.name);
+  head.note = doc.value("note", std::string());
+  return head;
+}
+
 void distinct_values(const nlohmann::json& list, const std::string& where) {
   if (!list.is_array()) return;
   // The list's own path without the file ("FILE: variables[0].values" -> "variables[0].values").

@@ -2,6 +2,7 @@
 // line reads "WHERE: value V: RULE".
 #pragma once
 
+#include <cstdint>
 #include <set>
 #include <string>
 
@@ -26,6 +27,19 @@ void only_keys(const nlohmann::json& j, const std::string& where, const std::set
 /// output files' names, and every name heads one-line reports, progress lines and the CSV and
 /// Markdown outputs, so none may carry a space, a separator or a control byte.
 std::string checked_name(const nlohmann::json& name, const std::string& where);
+
+/// A seed: a JSON integer from 0 to 2^64 - 1 ("must be a non-negative integer").
+std::uint64_t seed_value(const nlohmann::json& j, const std::string& where);
+/// A JSON integer in [lo, hi] ("must be an integer from LO to HI").
+std::uint64_t integer_in(const nlohmann::json& j, const std::string& where, std::uint64_t lo, std::uint64_t hi);
+
+/// The head every study, optimize and uq file shares: its name (checked_name), the title (the name
+/// when absent) and the note ("" when absent), both strings.
+struct DocumentHead {
+  std::string name, title, note;
+};
+/// Reads the head of the document doc of file (messages "FILE: name", "FILE: title", "FILE: note").
+DocumentHead document_head(const nlohmann::json& doc, const std::string& file);
 
 /// A list of design values (a study variable's values, an optimize file's restitution or variants)
 /// names each value once: a repeated one would run the same designs twice. The first entry equal

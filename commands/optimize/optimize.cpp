@@ -106,10 +106,10 @@ OptimizeFile load_optimize_file(const std::string& path) {
     reject(path, "study file", "is a study file (it has variables/rows/sampling and no mode or bounds): run it with `sadfor study " + path + " --out DIR`");
   only_keys(d, W, {"name", "title", "note", "mode", "base", "variants", "caliber_mm", "cases", "restitution", "bounds",
                       "requirement", "optimizer", "pareto", "inputs", "correlation"});
-  f.name = checked_name(required(d, "name", W), W + " name");
-  for (const char* k : {"title", "note", "mode"})
-    if (d.contains(k) && !d.at(k).is_string()) reject(W + " " + k, d.at(k), "must be a string");
-  f.title = d.value("title", f.name);
+  const DocumentHead head = document_head(d, path);
+  f.name = head.name;
+  f.title = head.title;
+  if (d.contains("mode") && !d.at("mode").is_string()) reject(W + " mode", d.at("mode"), "must be a string");
   f.mode = d.value("mode", std::string("optimize"));
   if (f.mode != "optimize" && f.mode != "pareto") reject(W + " mode", d.at("mode"), "must be \"optimize\" or \"pareto\"");
 
@@ -291,8 +291,7 @@ OptimizeFile load_optimize_file(const std::string& path) {
     if (o.contains("constraint_tol")) s.constraint_tol = finite_number(o.at("constraint_tol"), w + ".constraint_tol");
     if (o.contains("initial_step_fraction")) s.initial_step_fraction = finite_number(o.at("initial_step_fraction"), w + ".initial_step_fraction");
     if (o.contains("seed")) {
-      if (!o.at("seed").is_number_unsigned()) reject(w + ".seed", o.at("seed"), "must be a non-negative integer");
-      f.settings.seed = o.at("seed").get<std::uint64_t>();
+      f.settings.seed = seed_value(o.at("seed"), w + ".seed");
     }
   }
   try {
@@ -330,8 +329,7 @@ OptimizeFile load_optimize_file(const std::string& path) {
       if (g.contains("starts")) es.starts = integer("starts", 1, 100);
       if (g.contains("max_evaluations")) es.max_evaluations = integer("max_evaluations", 1, 100000);
       if (g.contains("seed")) {
-        if (!g.at("seed").is_number_unsigned()) reject(we + ".seed", g.at("seed"), "must be a non-negative integer");
-        es.seed = g.at("seed").get<std::uint64_t>();
+        es.seed = seed_value(g.at("seed"), we + ".seed");
       }
       f.epsilon = es;
     }
@@ -387,8 +385,7 @@ OptimizeFile load_optimize_file(const std::string& path) {
     if (!n.is_number_integer() || n.get<long long>() < 1 || n.get<long long>() > 100000) reject(w + ".samples", n, "must be an integer from 1 to 100000");
     f.pareto_samples = n.get<std::size_t>();
     if (p.contains("seed")) {
-      if (!p.at("seed").is_number_unsigned()) reject(w + ".seed", p.at("seed"), "must be a non-negative integer");
-      f.pareto_seed = p.at("seed").get<std::uint64_t>();
+      f.pareto_seed = seed_value(p.at("seed"), w + ".seed");
     }
   } else if (d.contains("pareto")) {
     reject(W + " pareto", d.at("pareto"), "only with mode \"pareto\"");

@@ -34,17 +34,6 @@ namespace {
 
 constexpr const char* kPalletKeys[] = {"design.c_mm", "design.alpha_en_deg", "design.alpha_ex_deg"};
 
-std::uint64_t seed_of(const json& j, const std::string& where) {
-  if (!j.is_number_unsigned()) reject(where, j, "must be a non-negative integer");
-  return j.get<std::uint64_t>();
-}
-
-std::size_t count_of(const json& j, const std::string& where, std::size_t lo, std::size_t hi) {
-  if (!j.is_number_unsigned() || j.get<std::uint64_t>() < lo || j.get<std::uint64_t>() > hi)
-    reject(where, j, "must be an integer from " + std::to_string(lo) + " to " + std::to_string(hi));
-  return j.get<std::size_t>();
-}
-
 std::optional<uq::SamplingMethod> sampling_method(const std::string& s) {
   if (s == "sobol") return uq::SamplingMethod::Sobol;
   if (s == "lhs") return uq::SamplingMethod::LatinHypercube;
@@ -230,7 +219,7 @@ std::optional<RbdoOptions> load_rbdo_options(const OptimizeFile& f) {
   RbdoOptions r;
   r.p_target = finite_number(required(pr, "below_min_max", w), w + ".below_min_max");
   if (!(r.p_target > 0 && r.p_target < 0.5)) reject(w + ".below_min_max", pr.at("below_min_max"), "must be in (0, 0.5)");
-  r.samples = count_of(required(pr, "samples", w), w + ".samples", 2, 100000);
+  r.samples = integer_in(required(pr, "samples", w), w + ".samples", 2, 100000);
   if (pr.contains("method")) {
     const json& m = pr.at("method");
     if (m == "subset")
@@ -241,7 +230,7 @@ std::optional<RbdoOptions> load_rbdo_options(const OptimizeFile& f) {
     if (!sm) reject(w + ".method", m, "must be \"sobol\", \"lhs\" or \"monte_carlo\"");
     r.method = *sm;
   }
-  if (pr.contains("seed")) r.seed = seed_of(pr.at("seed"), w + ".seed");
+  if (pr.contains("seed")) r.seed = seed_value(pr.at("seed"), w + ".seed");
   if (pr.contains("estimator")) {
     const json& e = pr.at("estimator");
     const auto te = e.is_string() ? uq::parse_tail_estimator(e.get<std::string>()) : std::nullopt;
@@ -268,11 +257,11 @@ std::optional<RbdoOptions> load_rbdo_options(const OptimizeFile& f) {
       only_keys(v, wv, {"method", "seed", "samples_per_level", "p0", "max_levels", "proposal_std"});
     else
       only_keys(v, wv, {"method", "seed", "samples"});
-    if (v.contains("samples")) r.verify_samples = count_of(v.at("samples"), wv + ".samples", 2, 1000000);
-    if (v.contains("seed")) r.verify_seed = seed_of(v.at("seed"), wv + ".seed");
-    if (v.contains("samples_per_level")) r.verify_subset.samples_per_level = count_of(v.at("samples_per_level"), wv + ".samples_per_level", 10, 1000000);
+    if (v.contains("samples")) r.verify_samples = integer_in(v.at("samples"), wv + ".samples", 2, 1000000);
+    if (v.contains("seed")) r.verify_seed = seed_value(v.at("seed"), wv + ".seed");
+    if (v.contains("samples_per_level")) r.verify_subset.samples_per_level = integer_in(v.at("samples_per_level"), wv + ".samples_per_level", 10, 1000000);
     if (v.contains("p0")) r.verify_subset.p0 = finite_number(v.at("p0"), wv + ".p0");
-    if (v.contains("max_levels")) r.verify_subset.max_levels = count_of(v.at("max_levels"), wv + ".max_levels", 1, 100);
+    if (v.contains("max_levels")) r.verify_subset.max_levels = integer_in(v.at("max_levels"), wv + ".max_levels", 1, 100);
     if (v.contains("proposal_std")) r.verify_subset.proposal_std = finite_number(v.at("proposal_std"), wv + ".proposal_std");
     if (v.contains("seed") && r.verify_seed == r.seed)
       reject(wv + ".seed", v.at("seed"), "must differ from requirement.probability.seed (the verification sample is independent)");

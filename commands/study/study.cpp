@@ -140,15 +140,13 @@ StudyPlan load_study_plan(const std::string& path, bool progress, std::size_t ma
     doc["rows"] = rows_doc.at("rows");
     rows_where = rows_path + ":";
   }
-  const json& name = required(doc, "name", W + ":");
+  const DocumentHead head = document_head(doc, W);
   // The name becomes file names in --out (NAME.md, NAME.csv, ...): one plain component, and not
   // the name of the study's own log or resolved input.
-  plan.name = checked_name(name, W + ": name");
+  plan.name = head.name;
   if (plan.name == "evaluations" || plan.name == "study.resolved")
-    reject(W + ": name", name, "must not be evaluations or study.resolved: NAME.csv and NAME.json would overwrite the study's own files");
-  for (const char* k : {"title", "note"})
-    if (doc.contains(k) && !doc.at(k).is_string()) reject(W + ": " + k, doc.at(k), "must be a string");
-  plan.title = doc.value("title", plan.name);
+    reject(W + ": name", doc.at("name"), "must not be evaluations or study.resolved: NAME.csv and NAME.json would overwrite the study's own files");
+  plan.title = head.title;
   plan.layout = "list";
   if (doc.contains("layout")) {
     const json& l = doc.at("layout");
@@ -233,8 +231,7 @@ StudyPlan load_study_plan(const std::string& path, bool progress, std::size_t ma
     }
     if (s.contains("seed")) {
       const json& sd = s.at("seed");
-      if (!sd.is_number_unsigned()) reject(w + ".seed", sd, "must be a non-negative integer");
-      plan.seed = sd.get<std::uint64_t>();
+      plan.seed = seed_value(sd, w + ".seed");
     }
   }
   if (plan.sampling == "grid" && doc.contains("sampling") && (plan.samples > 0 || doc.at("sampling").contains("seed")))

@@ -50,12 +50,6 @@ const std::set<std::string> kBaseSections = {"design", "model", "train", "materi
 /// The largest run a uq file may ask for (as for a study): points x cases.
 constexpr std::size_t kMaxEvaluations = 2000000;
 
-std::uint64_t unsigned_integer(const json& j, const std::string& where, std::uint64_t lo, std::uint64_t hi) {
-  if (!j.is_number_unsigned() || j.get<std::uint64_t>() < lo || j.get<std::uint64_t>() > hi)
-    reject(where, j, "must be an integer from " + std::to_string(lo) + " to " + std::to_string(hi));
-  return j.get<std::uint64_t>();
-}
-
 std::vector<double> number_array(const json& j, const std::string& where) {
   if (!j.is_array() || j.empty()) reject(where, j, "must be a non-empty array of numbers");
   std::vector<double> out;
@@ -191,14 +185,14 @@ void parse_method(const json& m, const std::string& w, UqOptions& o) {
   }
   for (const auto& [k, v] : m.items())
     if (!allowed.count(k)) reject(w + "." + k, v, "not a setting of the method " + n);
-  if (m.contains("seed")) o.seed = unsigned_integer(m.at("seed"), w + ".seed", 0, std::numeric_limits<std::uint64_t>::max());
-  if (allowed.count("samples")) o.samples = unsigned_integer(required(m, "samples", w), w + ".samples", o.method == UqMethod::Sensitivity ? 2 : 1, 1000000);
-  if (m.contains("replicates")) o.replicates = unsigned_integer(m.at("replicates"), w + ".replicates", 1, 1000);
-  if (m.contains("bootstrap")) o.bootstrap = unsigned_integer(m.at("bootstrap"), w + ".bootstrap", 100, 100000);
+  if (m.contains("seed")) o.seed = integer_in(m.at("seed"), w + ".seed", 0, std::numeric_limits<std::uint64_t>::max());
+  if (allowed.count("samples")) o.samples = integer_in(required(m, "samples", w), w + ".samples", o.method == UqMethod::Sensitivity ? 2 : 1, 1000000);
+  if (m.contains("replicates")) o.replicates = integer_in(m.at("replicates"), w + ".replicates", 1, 1000);
+  if (m.contains("bootstrap")) o.bootstrap = integer_in(m.at("bootstrap"), w + ".bootstrap", 100, 100000);
   if (o.method == UqMethod::Subset) {
-    if (m.contains("samples_per_level")) o.subset.samples_per_level = unsigned_integer(m.at("samples_per_level"), w + ".samples_per_level", 10, 1000000);
+    if (m.contains("samples_per_level")) o.subset.samples_per_level = integer_in(m.at("samples_per_level"), w + ".samples_per_level", 10, 1000000);
     if (m.contains("p0")) o.subset.p0 = finite_number(m.at("p0"), w + ".p0");
-    if (m.contains("max_levels")) o.subset.max_levels = unsigned_integer(m.at("max_levels"), w + ".max_levels", 1, 100);
+    if (m.contains("max_levels")) o.subset.max_levels = integer_in(m.at("max_levels"), w + ".max_levels", 1, 100);
     if (m.contains("proposal_std")) o.subset.proposal_std = finite_number(m.at("proposal_std"), w + ".proposal_std");
     o.subset.seed = o.seed;
     if (const auto message = o.subset.validate()) throw InputError(w + "." + *message);
@@ -246,11 +240,10 @@ UqOptions load_uq_options(const std::string& path) {
   if (!doc.is_object()) reject(W, doc, "a uq file must be a JSON object");
   for (const auto& [k, v] : doc.items())
     if (!kTopKeys.count(k)) reject(W + ": " + k, v, "unknown key");
-  o.name = checked_name(required(doc, "name", W + ":"), W + ": name");
-  for (const char* k : {"title", "note"})
-    if (doc.contains(k) && !doc.at(k).is_string()) reject(W + ": " + k, doc.at(k), "must be a string");
-  o.title = doc.value("title", o.name);
-  o.note = doc.value("note", std::string());
+  const DocumentHead head = document_head(doc, W);
+  o.name = head.name;
+  o.title = head.title;
+  o.note = head.note;
 
   // The base document: the defaults, then an optimization's best design, then the file's base.
   json base = default_input_json();
