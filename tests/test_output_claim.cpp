@@ -42,7 +42,7 @@ TEST_CASE("claim_output_directory: the same run may reuse its directory, another
   CHECK_THROWS_WITH(claim_output_directory(s.dir().string(), {"study", "mine", {}}), Catch::StartsWith("--out: value "));
 }
 
-TEST_CASE("refuse_to_truncate_log: a log with records needs --resume or --restart; --restart removes it") {
+TEST_CASE("refuse_to_truncate_log: a log with records needs --resume or --restart, and --restart removes it") {
   Scratch s("claim_log");
   const std::string dir = s.dir().string();
   CHECK_NOTHROW(refuse_to_truncate_log(dir, false, false));
