@@ -474,6 +474,72 @@ std::string variables_text(const opt::RobustPalletProblem& p, const std::vector<
   return s;
 }
 
+/// history.csv of an optimize-mode run (one row per evaluation of every start, with each
+/// scenario's outcome) and the counts and per-start records best.json reports.
+struct OptimizationHistory {
+  std::string csv;
+  json nlopt_runs = json::array();
+  std::size_t evaluations = 0, feasible = 0, with_failed_scenario = 0;
+  std::map<std::string, std::size_t> scenario_runs;
+};
+
+OptimizationHistory optimization_history(const OptimizeFile& f, const std::vector<opt::RobustPalletProblem>& problems,
+                                         const std::vector<opt::StartResult>& runs, const OutcomeMemo<opt::RobustOutcome>& outcomes) {
+  std::ostringstream hist;
+  OptimizationHistory history;
+  const opt::RobustSpec& spec0 = problems.front().spec();
+  hist << "variant,start,evaluation";
+  for (const std::string& v : spec0.variables) hist << "," << v;
+  hist << ",objective";
+  for (const std::string& c : problems.front().constraint_names()) hist << ",c_" << c;
+  hist << ",feasible,active_constraint,not_armed,min_distance_m,max_distance_m,peak_force_N";
+  for (const opt::Scenario& sc : spec0.scenarios) {
+    const std::string tag = " [" + sc.name + " e_r=" + num(sc.restitution) + "]";
+    for (const char* col : {"status", "message", "s_m", "s_calibers", "Pn_N", "F12_N", "F23_N", "tooth_skips"}) hist << "," << csv_field(std::string(col) + tag);
+  }
+  hist << "\n";
+  for (const opt::StartResult& r : runs) {
+    history.evaluations += r.run.history.size();
+    const opt::RobustPalletProblem& p = problems[r.problem];
+    for (std::size_t k = 0; k < r.run.history.size(); ++k) {
+      const auto& h = r.run.history[k];
+      const opt::RobustOutcome& o = outcomes.at(r.problem, h.x);
+      const auto cv = p.constraint_values(o);
+      history.feasible += o.feasible();
+      history.with_failed_scenario += o.not_armed > 0;
+      hist << f.variants[r.problem] << "," << r.start << "," << k;
+      for (double xi : h.x) hist << "," << num(xi);
+      hist << "," << num(h.eval.objective);
+      for (double c : h.eval.constraints) hist << "," << num(c);
+      hist << "," << (h.eval.violation() == 0 ? 1 : 0) << "," << opt::RobustPalletProblem::active_constraint(cv) << "," << o.not_armed
+           << "," << num(o.s_min_m) << "," << num(o.s_max_m) << "," << num(o.peak_force_N);
+      for (std::size_t s = 0; s < o.scenarios.size(); ++s) {
+        const opt::ScenarioOutcome& so = o.scenarios[s];
+        const std::string st = scenario_status(so);
+        ++history.scenario_runs[st];
+        hist << "," << st << "," << csv_field(so.message) << "," << num(so.safety_distance_m) << ","
+             << num(so.safety_distance_m / (p.spec().caliber_mm * 1e-3)) << "," << num(so.max_Pn_N) << "," << num(so.max_F12_N) << ","
+             << num(so.max_F23_N) << "," << so.tooth_skips;
+      }
+      hist << "\n";
+    }
+    history.nlopt_runs.push_back({{"variant", f.variants[r.problem]},
+                          {"start", r.start},
+                          {"x0", r.x0},
+                          {"ran", r.ran},
+                          {"return_code", r.run.code},
+                          {"return_name", r.run.code_name},
+                          {"success", r.run.success},
+                          {"message", r.run.message},
+                          {"evaluations", r.run.history.size()},
+                          {"best_x", r.run.best_x},
+                          {"best_objective", r.run.best.objective},
+                          {"best_violation", r.run.best.violation()}});
+  }
+  history.csv = hist.str();
+  return history;
+}
+
 CommandResult run_optimization(const OptimizeFile& f, const std::string& out, const LoggedRunOptions& oo, const cluster::Session& session,
                      int threads) {
   std::vector<opt::RobustPalletProblem> problems;
@@ -547,59 +613,10 @@ CommandResult run_optimization(const OptimizeFile& f, const std::string& out, co
   // Re-simulate the chosen design from scratch, so best.json reports fresh runs of the saved design.
   const opt::RobustOutcome best = bp.evaluate(x);
 
-  std::ostringstream hist;
-  const opt::RobustSpec& spec0 = problems.front().spec();
-  hist << "variant,start,evaluation";
-  for (const std::string& v : spec0.variables) hist << "," << v;
-  hist << ",objective";
-  for (const std::string& c : problems.front().constraint_names()) hist << ",c_" << c;
-  hist << ",feasible,active_constraint,not_armed,min_distance_m,max_distance_m,peak_force_N";
-  for (const opt::Scenario& sc : spec0.scenarios) {
-    const std::string tag = " [" + sc.name + " e_r=" + num(sc.restitution) + "]";
-    for (const char* col : {"status", "message", "s_m", "s_calibers", "Pn_N", "F12_N", "F23_N", "tooth_skips"}) hist << "," << csv_field(std::string(col) + tag);
-  }
-  hist << "\n";
-  json nlopt_runs = json::array();
-  std::size_t evaluations = 0, feasible_evals = 0, failed_evals = 0;
-  std::map<std::string, std::size_t> scenario_runs;
-  for (const opt::StartResult& r : runs) {
-    evaluations += r.run.history.size();
-    const opt::RobustPalletProblem& p = problems[r.problem];
-    for (std::size_t k = 0; k < r.run.history.size(); ++k) {
-      const auto& h = r.run.history[k];
-      const opt::RobustOutcome& o = outcomes.at(r.problem, h.x);
-      const auto cv = p.constraint_values(o);
-      feasible_evals += o.feasible();
-      failed_evals += o.not_armed > 0;
-      hist << f.variants[r.problem] << "," << r.start << "," << k;
-      for (double xi : h.x) hist << "," << num(xi);
-      hist << "," << num(h.eval.objective);
-      for (double c : h.eval.constraints) hist << "," << num(c);
-      hist << "," << (h.eval.violation() == 0 ? 1 : 0) << "," << opt::RobustPalletProblem::active_constraint(cv) << "," << o.not_armed
-           << "," << num(o.s_min_m) << "," << num(o.s_max_m) << "," << num(o.peak_force_N);
-      for (std::size_t s = 0; s < o.scenarios.size(); ++s) {
-        const opt::ScenarioOutcome& so = o.scenarios[s];
-        const std::string st = scenario_status(so);
-        ++scenario_runs[st];
-        hist << "," << st << "," << csv_field(so.message) << "," << num(so.safety_distance_m) << ","
-             << num(so.safety_distance_m / (p.spec().caliber_mm * 1e-3)) << "," << num(so.max_Pn_N) << "," << num(so.max_F12_N) << ","
-             << num(so.max_F23_N) << "," << so.tooth_skips;
-      }
-      hist << "\n";
-    }
-    nlopt_runs.push_back({{"variant", f.variants[r.problem]},
-                          {"start", r.start},
-                          {"x0", r.x0},
-                          {"ran", r.ran},
-                          {"return_code", r.run.code},
-                          {"return_name", r.run.code_name},
-                          {"success", r.run.success},
-                          {"message", r.run.message},
-                          {"evaluations", r.run.history.size()},
-                          {"best_x", r.run.best_x},
-                          {"best_objective", r.run.best.objective},
-                          {"best_violation", r.run.best.violation()}});
-  }
+  const OptimizationHistory history = optimization_history(f, problems, runs, outcomes);
+  const json& nlopt_runs = history.nlopt_runs;
+  const std::size_t evaluations = history.evaluations, feasible_evals = history.feasible, failed_evals = history.with_failed_scenario;
+  const std::map<std::string, std::size_t>& scenario_runs = history.scenario_runs;
   const double failed_share = evaluations > 0 ? static_cast<double>(failed_evals) / static_cast<double>(evaluations) : 0.0;
   const opt::RobustSpec& spec = bp.spec();
   const ResolvedPallet pallet = resolved_pallet(bp.input_for(x, 0));
@@ -632,7 +649,7 @@ CommandResult run_optimization(const OptimizeFile& f, const std::string& out, co
     if (w.armed() && (!a.armed() || a.safety_distance_m < w.safety_distance_m)) worst = k;
   }
   result["best_input_case"] = worst;
-  write_file_atomically(path_in(out, "history.csv"), hist.str());
+  write_file_atomically(path_in(out, "history.csv"), history.csv);
   write_file_atomically(path_in(out, "best.input.json"), input_to_json(bp.input_for(x, worst)).dump(2) + "\n");
   write_file_atomically(path_in(out, "best.json"), result.dump(2) + "\n");
   CommandResult command_result;
