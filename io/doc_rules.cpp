@@ -15,7 +15,7 @@ void reject(const std::string& where, const nlohmann::json& value, const std::st
 }
 
 const nlohmann::json& required(const nlohmann::json& j, const std::string& key, const std::string& where) {
-  if (!j.is_object() || !j.contains(key)) throw InputError(where + "." + key + ": value missing: required");
+  if (!j.is_object() || !j.contains(key)) throw InputError(child_path(where, key) + ": value missing: required");
   return j.at(key);
 }
 
@@ -24,12 +24,17 @@ double finite_number(const nlohmann::json& j, const std::string& where) {
   return j.get<double>();
 }
 
-void only_keys(const nlohmann::json& j, const std::string& where, const std::set<std::string>& keys) {
+std::string child_path(const std::string& where, const std::string& key) {
   // "FILE:" is a document's top level: its keys read "FILE: key", nested ones "FILE: a.key".
+  const bool top = !where.empty() && where.back() == ':';
+  return top ? where + " " + key : where + "." + key;
+}
+
+void only_keys(const nlohmann::json& j, const std::string& where, const std::set<std::string>& keys) {
   const bool top = !where.empty() && where.back() == ':';
   if (!j.is_object()) reject(top ? where.substr(0, where.size() - 1) : where, j, "must be an object");
   for (const auto& [k, v] : j.items())
-    if (!keys.count(k)) reject(top ? where + " " + k : where + "." + k, v, "unknown key");
+    if (!keys.count(k)) reject(child_path(where, k), v, "unknown key");
 }
 
 std::string checked_name(const nlohmann::json& name, const std::string& where) {
@@ -43,6 +48,27 @@ std::string checked_name(const nlohmann::json& name, const std::string& where) {
     reject(where, name, "must be 1 to " + std::to_string(kMaxLength) +
                             " letters, digits, '_', '-', '.' (no '..', no leading '.'): it names output files and heads one-line reports");
   return s;
+}
+
+std::uint64_t seed_value(const nlohmann::json& j, const std::string& where) {
+  if (!j.is_number_unsigned()) reject(where, j, "must be a non-negative integer");
+  return j.get<std::uint64_t>();
+}
+
+std::uint64_t integer_in(const nlohmann::json& j, const std::string& where, std::uint64_t lo, std::uint64_t hi) {
+  if (!j.is_number_unsigned() || j.get<std::uint64_t>() < lo || j.get<std::uint64_t>() > hi)
+    reject(where, j, "must be an integer from " + std::to_string(lo) + " to " + std::to_string(hi));
+  return j.get<std::uint64_t>();
+}
+
+DocumentHead document_head(const nlohmann::json& doc, const std::string& file) {
+  DocumentHead head;
+  head.name = checked_name(required(doc, "name", file + ":"), file + ": name");
+  for (const char* k : {"title", "note"})
+    if (doc.contains(k) && !doc.at(k).is_string()) reject(file + ": " + k, doc.at(k), "must be a string");
+  head.title = doc.value("title", head.name);
+  head.note = doc.value("note", std::string());
+  return head;
 }
 
 void distinct_values(const nlohmann::json& list, const std::string& where) {
@@ -62,15 +88,6 @@ void overlay(nlohmann::json& dst, const nlohmann::json& src) {
     return;
   }
   for (const auto& [k, v] : src.items()) overlay(dst[k], v);
-}
-
-std::string csv_text(const std::string& s) {
-  std::string out = "\"";
-  for (char c : s) {
-    if (c == '"') out += '"';
-    out += (c == '\n' || c == '\r') ? ' ' : c;
-  }
-  return out + "\"";
 }
 
 }  // namespace sadfor::app

@@ -2,6 +2,7 @@
 // line reads "WHERE: value V: RULE".
 #pragma once
 
+#include <cstdint>
 #include <set>
 #include <string>
 
@@ -10,7 +11,10 @@
 namespace sadfor::app {
 
 [[noreturn]] void reject(const std::string& where, const nlohmann::json& value, const std::string& rule);
-/// j[key]; "WHERE.KEY: value missing: required" when absent.
+/// The key path of key inside where: "WHERE.KEY", or "FILE: KEY" when where is a document's top
+/// level "FILE:" (one form for every command's messages).
+std::string child_path(const std::string& where, const std::string& key);
+/// j[key]; "WHERE.KEY: value missing: required" ("FILE: KEY: ..." at the top level) when absent.
 const nlohmann::json& required(const nlohmann::json& j, const std::string& key, const std::string& where);
 /// A finite JSON number.
 double finite_number(const nlohmann::json& j, const std::string& where);
@@ -24,6 +28,19 @@ void only_keys(const nlohmann::json& j, const std::string& where, const std::set
 /// Markdown outputs, so none may carry a space, a separator or a control byte.
 std::string checked_name(const nlohmann::json& name, const std::string& where);
 
+/// A seed: a JSON integer from 0 to 2^64 - 1 ("must be a non-negative integer").
+std::uint64_t seed_value(const nlohmann::json& j, const std::string& where);
+/// A JSON integer in [lo, hi] ("must be an integer from LO to HI").
+std::uint64_t integer_in(const nlohmann::json& j, const std::string& where, std::uint64_t lo, std::uint64_t hi);
+
+/// The head every study, optimize and uq file shares: its name (checked_name), the title (the name
+/// when absent) and the note ("" when absent), both strings.
+struct DocumentHead {
+  std::string name, title, note;
+};
+/// Reads the head of the document doc of file (messages "FILE: name", "FILE: title", "FILE: note").
+DocumentHead document_head(const nlohmann::json& doc, const std::string& file);
+
 /// A list of design values (a study variable's values, an optimize file's restitution or variants)
 /// names each value once: a repeated one would run the same designs twice. The first entry equal
 /// to an earlier one is rejected at "WHERE[i]" with the index it repeats. Numbers compare by value
@@ -33,8 +50,5 @@ void distinct_values(const nlohmann::json& list, const std::string& where);
 /// Writes src over dst: objects merge key by key (recursively); any other value replaces what dst
 /// held, so a type mismatch is left for the simulate-input mapping to report with its key path.
 void overlay(nlohmann::json& dst, const nlohmann::json& src);
-
-/// A CSV field: the text in double quotes, inner quotes doubled, line breaks as spaces.
-std::string csv_text(const std::string& s);
 
 }  // namespace sadfor::app

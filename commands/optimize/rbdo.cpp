@@ -11,9 +11,11 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "commands/common/outcome_memo.h"
 #include "commands/common/progress.h"
 #include "commands/common/version.h"
 #include "commands/study/study_outputs.h"
+#include "io/key_path.h"
 #include "core/escapement.h"
 #include "io/config_json.h"
 #include "io/doc_rules.h"
@@ -31,17 +33,6 @@ using nlohmann::json;
 namespace {
 
 constexpr const char* kPalletKeys[] = {"design.c_mm", "design.alpha_en_deg", "design.alpha_ex_deg"};
-
-std::uint64_t seed_of(const json& j, const std::string& where) {
-  if (!j.is_number_unsigned()) reject(where, j, "must be a non-negative integer");
-  return j.get<std::uint64_t>();
-}
-
-std::size_t count_of(const json& j, const std::string& where, std::size_t lo, std::size_t hi) {
-  if (!j.is_number_unsigned() || j.get<std::uint64_t>() < lo || j.get<std::uint64_t>() > hi)
-    reject(where, j, "must be an integer from " + std::to_string(lo) + " to " + std::to_string(hi));
-  return j.get<std::size_t>();
-}
 
 std::optional<uq::SamplingMethod> sampling_method(const std::string& s) {
   if (s == "sobol") return uq::SamplingMethod::Sobol;
@@ -111,7 +102,7 @@ class PointRunner {
           value = find_key_path(doc, key)->get<double>() + (v[i] - r_.inputs.base_values[i]);
         else
           value = r_.inputs.integer_input[i] ? json(static_cast<long long>(std::llround(v[i]))) : json(v[i]);
-        set_key_path(doc, key, value);
+        set_key_path(doc, key, value, key);
       }
       SimulationInput in;
       try {
@@ -228,7 +219,7 @@ std::optional<RbdoOptions> load_rbdo_options(const OptimizeFile& f) {
   RbdoOptions r;
   r.p_target = finite_number(required(pr, "below_min_max", w), w + ".below_min_max");
   if (!(r.p_target > 0 && r.p_target < 0.5)) reject(w + ".below_min_max", pr.at("below_min_max"), "must be in (0, 0.5)");
-  r.samples = count_of(required(pr, "samples", w), w + ".samples", 2, 100000);
+  r.samples = integer_in(required(pr, "samples", w), w + ".samples", 2, 100000);
   if (pr.contains("method")) {
     const json& m = pr.at("method");
     if (m == "subset")
@@ -239,7 +230,7 @@ std::optional<RbdoOptions> load_rbdo_options(const OptimizeFile& f) {
     if (!sm) reject(w + ".method", m, "must be \"sobol\", \"lhs\" or \"monte_carlo\"");
     r.method = *sm;
   }
-  if (pr.contains("seed")) r.seed = seed_of(pr.at("seed"), w + ".seed");
+  if (pr.contains("seed")) r.seed = seed_value(pr.at("seed"), w + ".seed");
   if (pr.contains("estimator")) {
     const json& e = pr.at("estimator");
     const auto te = e.is_string() ? uq::parse_tail_estimator(e.get<std::string>()) : std::nullopt;
@@ -266,11 +257,11 @@ std::optional<RbdoOptions> load_rbdo_options(const OptimizeFile& f) {
       only_keys(v, wv, {"method", "seed", "samples_per_level", "p0", "max_levels", "proposal_std"});
     else
       only_keys(v, wv, {"method", "seed", "samples"});
-    if (v.contains("samples")) r.verify_samples = count_of(v.at("samples"), wv + ".samples", 2, 1000000);
-    if (v.contains("seed")) r.verify_seed = seed_of(v.at("seed"), wv + ".seed");
-    if (v.contains("samples_per_level")) r.verify_subset.samples_per_level = count_of(v.at("samples_per_level"), wv + ".samples_per_level", 10, 1000000);
+    if (v.contains("samples")) r.verify_samples = integer_in(v.at("samples"), wv + ".samples", 2, 1000000);
+    if (v.contains("seed")) r.verify_seed = seed_value(v.at("seed"), wv + ".seed");
+    if (v.contains("samples_per_level")) r.verify_subset.samples_per_level = integer_in(v.at("samples_per_level"), wv + ".samples_per_level", 10, 1000000);
     if (v.contains("p0")) r.verify_subset.p0 = finite_number(v.at("p0"), wv + ".p0");
-    if (v.contains("max_levels")) r.verify_subset.max_levels = count_of(v.at("max_levels"), wv + ".max_levels", 1, 100);
+    if (v.contains("max_levels")) r.verify_subset.max_levels = integer_in(v.at("max_levels"), wv + ".max_levels", 1, 100);
     if (v.contains("proposal_std")) r.verify_subset.proposal_std = finite_number(v.at("proposal_std"), wv + ".proposal_std");
     if (v.contains("seed") && r.verify_seed == r.seed)
       reject(wv + ".seed", v.at("seed"), "must differ from requirement.probability.seed (the verification sample is independent)");
@@ -306,7 +297,7 @@ std::optional<RbdoOptions> load_rbdo_options(const OptimizeFile& f) {
   return r;
 }
 
-int run_rbdo(const OptimizeFile& f, const RbdoOptions& r, const std::string& out, const OptimizeOptions& oo) {
+CommandResult run_rbdo(const OptimizeFile& f, const RbdoOptions& r, const std::string& out, const LoggedRunOptions& oo) {
   const auto t0 = std::chrono::steady_clock::now();
   opt::EvaluationLog log(path_in(out, "evaluations.log"), oo.resume);
   const std::size_t logged = log.size();
@@ -355,13 +346,11 @@ int run_rbdo(const OptimizeFile& f, const RbdoOptions& r, const std::string& out
   ms.cancel = oo.cancel;
   const std::vector<opt::StartResult> runs = opt::multistart(boxes, ms);
   progress.finish();
-  const auto interrupted = [&] {
-    if (!(oo.cancel && oo.cancel->load())) return false;
-    std::cerr << "sadfor: interrupted; the finished simulations are in " << path_in(out, "evaluations.log")
-              << ": rerun with --resume to continue (no other file was written)\n";
-    return true;
-  };
-  if (interrupted()) return 130;
+  const auto interrupted = [&] { return oo.cancel && oo.cancel->load(); };
+  const CommandResult stopped{CommandStatus::Interrupted, "",
+                              "sadfor: interrupted; the finished simulations are in " + path_in(out, "evaluations.log") +
+                                  ": rerun with --resume to continue (no other file was written)\n"};
+  if (interrupted()) return stopped;
   const double optimize_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const std::size_t b = opt::best_start(runs);
   if (b == runs.size()) throw std::runtime_error("no optimization run produced a point");
@@ -411,7 +400,7 @@ int run_rbdo(const OptimizeFile& f, const RbdoOptions& r, const std::string& out
       fresh.push_back(model.from_unit(u));
     verification = sample_report(runners[bpi].run(x, fresh), nc, rp.spec(), r.verify_method, r.verify_seed);
   }
-  if (interrupted()) return 130;
+  if (interrupted()) return stopped;
   const double verify_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
 
   // history.csv: one row per design the optimizer asked for.
@@ -503,22 +492,23 @@ int run_rbdo(const OptimizeFile& f, const RbdoOptions& r, const std::string& out
   const json& vp = verification.at("p_below_min");
   std::string vars;
   for (std::size_t i = 0; i < x.size(); ++i) vars += (i ? ", " : "") + bp.spec().variables[i] + " = " + fixed(x[i], 4);
-  std::printf("optimize %s (reliability, %s estimator): best %s %s: %s; median s %.1f calibres (objective %.4f)\n", f.name.c_str(),
+  CommandResult command_result;
+  command_result.summary += formatted("optimize %s (reliability, %s estimator): best %s %s: %s; median s %.1f calibres (objective %.4f)\n", f.name.c_str(),
               uq::to_string(r.estimator), f.variants[bpi].c_str(), vars.c_str(), best.feasible() ? "feasible" : "INFEASIBLE",
               best.cases.front().median_calibers, best.objective);
   const bool bound_only = vp.contains("reached_failure_domain") && !vp.at("reached_failure_domain").get<bool>();
-  std::printf("  P(s < %.0f calibres): in-sample (%s, N = %zu, seed %llu) %zu below = %.3g [%.3g, %.3g], %s estimate %.3g; "
+  command_result.summary += formatted("  P(s < %.0f calibres): in-sample (%s, N = %zu, seed %llu) %zu below = %.3g [%.3g, %.3g], %s estimate %.3g; "
               "fresh (%s, seed %llu) %.3g [%.3g, %.3g]%s (target %.3g)\n",
               rp.spec().threshold_calibers, uq::to_string(r.method), r.samples, static_cast<unsigned long long>(r.seed),
               in_sample.at("cases")[0].at("below").get<std::size_t>(), ip.at("estimate").get<double>(), ip.at("lower95").get<double>(),
               ip.at("upper95").get<double>(), uq::to_string(r.estimator), best.cases.front().p_below_model, r.verify_method.c_str(),
               static_cast<unsigned long long>(r.verify_seed), vp.at("estimate").get<double>(), vp.at("lower95").get<double>(),
               vp.at("upper95").get<double>(), bound_only ? " (an upper bound: the failure domain was not reached)" : "", r.p_target);
-  std::printf("  %zu designs x %zu simulations (%zu feasible) in %.1f s, verification %.1f s, on %d thread(s)%s; wrote %s, %s, %s\n",
+  command_result.summary += formatted("  %zu designs x %zu simulations (%zu feasible) in %.1f s, verification %.1f s, on %d thread(s)%s; wrote %s, %s, %s\n",
               evaluations, r.samples * nc, feasible_evals, optimize_seconds, verify_seconds, opt::resolved_threads(eo),
               logged > 0 ? (", " + std::to_string(logged) + " simulations reused from the log").c_str() : "",
               path_in(out, "best.json").c_str(), path_in(out, "best.input.json").c_str(), path_in(out, "history.csv").c_str());
-  return 0;
+  return command_result;
 }
 
 }  // namespace sadfor::app

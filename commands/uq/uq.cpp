@@ -13,10 +13,10 @@
 #include "cluster/distributed_map.h"
 #include "cluster/shared_log.h"
 #include "commands/common/progress.h"
-#include "commands/study/study.h"
 #include "commands/uq/uq_outputs.h"
 #include "io/config_json.h"
 #include "io/doc_rules.h"
+#include "io/key_path.h"
 #include "io/plausibility.h"
 #include "io/safe_output.h"
 #include "io/text_format.h"
@@ -50,51 +50,6 @@ const std::set<std::string> kBaseSections = {"design", "model", "train", "materi
 /// The largest run a uq file may ask for (as for a study): points x cases.
 constexpr std::size_t kMaxEvaluations = 2000000;
 
-/// The node at a dotted path of a document, or nullptr.
-// A missing top-level key: "FILE: key: value missing: required" (required() joins nested paths
-// with a dot, which at the top level would read "FILE:.key").
-const json& required_top(const json& doc, const std::string& key, const std::string& file) {
-  if (!doc.is_object() || !doc.contains(key)) throw InputError(file + ": " + key + ": value missing: required");
-  return doc.at(key);
-}
-
-const json* find_path(const json& doc, const std::string& key) {
-  const json* node = &doc;
-  std::size_t start = 0;
-  while (true) {
-    const std::size_t dot = key.find('.', start);
-    const std::string part = key.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
-    if (part.empty() || !node->is_object()) return nullptr;
-    const auto it = node->find(part);
-    if (it == node->end()) return nullptr;
-    node = &*it;
-    if (dot == std::string::npos) return node;
-    start = dot + 1;
-  }
-}
-
-/// Writes value at a dotted path that find_path has found (so every part exists and is an object).
-void set_existing_path(json& doc, const std::string& key, const json& value) {
-  json* node = &doc;
-  std::size_t start = 0;
-  while (true) {
-    const std::size_t dot = key.find('.', start);
-    const std::string part = key.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
-    if (dot == std::string::npos) {
-      (*node)[part] = value;
-      return;
-    }
-    node = &(*node)[part];
-    start = dot + 1;
-  }
-}
-
-std::uint64_t unsigned_integer(const json& j, const std::string& where, std::uint64_t lo, std::uint64_t hi) {
-  if (!j.is_number_unsigned() || j.get<std::uint64_t>() < lo || j.get<std::uint64_t>() > hi)
-    reject(where, j, "must be an integer from " + std::to_string(lo) + " to " + std::to_string(hi));
-  return j.get<std::uint64_t>();
-}
-
 std::vector<double> number_array(const json& j, const std::string& where) {
   if (!j.is_array() || j.empty()) reject(where, j, "must be a non-empty array of numbers");
   std::vector<double> out;
@@ -113,7 +68,7 @@ void parse_input(const json& v, const std::string& w, const json& base, UqOption
   const std::string section = k.substr(0, k.find('.'));
   if (k.find('.') == std::string::npos || !kBaseSections.count(section))
     reject(w + ".key", key, "must start with design., model., train. or materials. (launch values belong to cases)");
-  const json* node = find_path(base, k);
+  const json* node = find_key_path(base, k);
   if (node == nullptr) {
     std::string rule = "is not a key of the base simulate document";
     if (k == "design.c_mm" || k == "design.alpha_en_deg" || k == "design.alpha_ex_deg")
@@ -230,14 +185,14 @@ void parse_method(const json& m, const std::string& w, UqOptions& o) {
   }
   for (const auto& [k, v] : m.items())
     if (!allowed.count(k)) reject(w + "." + k, v, "not a setting of the method " + n);
-  if (m.contains("seed")) o.seed = unsigned_integer(m.at("seed"), w + ".seed", 0, std::numeric_limits<std::uint64_t>::max());
-  if (allowed.count("samples")) o.samples = unsigned_integer(required(m, "samples", w), w + ".samples", o.method == UqMethod::Sensitivity ? 2 : 1, 1000000);
-  if (m.contains("replicates")) o.replicates = unsigned_integer(m.at("replicates"), w + ".replicates", 1, 1000);
-  if (m.contains("bootstrap")) o.bootstrap = unsigned_integer(m.at("bootstrap"), w + ".bootstrap", 100, 100000);
+  if (m.contains("seed")) o.seed = integer_in(m.at("seed"), w + ".seed", 0, std::numeric_limits<std::uint64_t>::max());
+  if (allowed.count("samples")) o.samples = integer_in(required(m, "samples", w), w + ".samples", o.method == UqMethod::Sensitivity ? 2 : 1, 1000000);
+  if (m.contains("replicates")) o.replicates = integer_in(m.at("replicates"), w + ".replicates", 1, 1000);
+  if (m.contains("bootstrap")) o.bootstrap = integer_in(m.at("bootstrap"), w + ".bootstrap", 100, 100000);
   if (o.method == UqMethod::Subset) {
-    if (m.contains("samples_per_level")) o.subset.samples_per_level = unsigned_integer(m.at("samples_per_level"), w + ".samples_per_level", 10, 1000000);
+    if (m.contains("samples_per_level")) o.subset.samples_per_level = integer_in(m.at("samples_per_level"), w + ".samples_per_level", 10, 1000000);
     if (m.contains("p0")) o.subset.p0 = finite_number(m.at("p0"), w + ".p0");
-    if (m.contains("max_levels")) o.subset.max_levels = unsigned_integer(m.at("max_levels"), w + ".max_levels", 1, 100);
+    if (m.contains("max_levels")) o.subset.max_levels = integer_in(m.at("max_levels"), w + ".max_levels", 1, 100);
     if (m.contains("proposal_std")) o.subset.proposal_std = finite_number(m.at("proposal_std"), w + ".proposal_std");
     o.subset.seed = o.seed;
     if (const auto message = o.subset.validate()) throw InputError(w + "." + *message);
@@ -256,10 +211,6 @@ void parse_method(const json& m, const std::string& w, UqOptions& o) {
 }
 
 }  // namespace
-
-const json* find_key_path(const json& doc, const std::string& key) { return find_path(doc, key); }
-
-void set_key_path(json& doc, const std::string& key, const json& value) { set_existing_path(doc, key, value); }
 
 void load_uq_inputs(const json& inputs, const json* correlation, const std::string& W, const json& base, UqOptions& o) {
   if (!inputs.is_array() || inputs.empty() || inputs.size() > 64) reject(W + ": inputs", inputs, "must be an array of 1 to 64 uncertain inputs");
@@ -289,11 +240,10 @@ UqOptions load_uq_options(const std::string& path) {
   if (!doc.is_object()) reject(W, doc, "a uq file must be a JSON object");
   for (const auto& [k, v] : doc.items())
     if (!kTopKeys.count(k)) reject(W + ": " + k, v, "unknown key");
-  o.name = checked_name(required_top(doc, "name", W), W + ": name");
-  for (const char* k : {"title", "note"})
-    if (doc.contains(k) && !doc.at(k).is_string()) reject(W + ": " + k, doc.at(k), "must be a string");
-  o.title = doc.value("title", o.name);
-  o.note = doc.value("note", std::string());
+  const DocumentHead head = document_head(doc, W);
+  o.name = head.name;
+  o.title = head.title;
+  o.note = head.note;
 
   // The base document: the defaults, then an optimization's best design, then the file's base.
   json base = default_input_json();
@@ -303,12 +253,12 @@ UqOptions load_uq_options(const std::string& path) {
     if (!from.is_string()) reject(W + ": base_from", from, "must be the path of an optimization's best.json, relative to the uq file");
     const std::string best_path = (std::filesystem::path(path).parent_path() / from.get<std::string>()).string();
     const json best = read_input_file(best_path);
-    const json* bi = find_path(best, "input.base_input");
+    const json* bi = find_key_path(best, "input.base_input");
     if (bi == nullptr || !bi->is_object()) throw InputError(best_path + ": input.base_input: value missing: required (a best.json of sadfor optimize)");
     for (const auto& [k, v] : bi->items())
       if (kBaseSections.count(k)) base[k] = v;
     // The constructed pallet becomes the given one, so that its dimensions can carry tolerances.
-    if (const json* p = find_path(best, "pallet"); p != nullptr && p->is_object() && !base["design"].contains("c_mm"))
+    if (const json* p = find_key_path(best, "pallet"); p != nullptr && p->is_object() && !base["design"].contains("c_mm"))
       for (const char* k : {"c_mm", "alpha_en_deg", "alpha_ex_deg"})
         if (p->contains(k)) base["design"][k] = p->at(k);
   }
@@ -323,7 +273,7 @@ UqOptions load_uq_options(const std::string& path) {
   }
   o.base = base;
 
-  const json& cases = required_top(doc, "cases", W);
+  const json& cases = required(doc, "cases", W + ":");
   if (!cases.is_array() || cases.empty() || cases.size() > 100) reject(W + ": cases", cases, "must be an array of 1 to 100 launch cases {name, launch}");
   std::set<std::string> names;
   for (std::size_t i = 0; i < cases.size(); ++i) {
@@ -349,23 +299,27 @@ UqOptions load_uq_options(const std::string& path) {
   }
 
   const std::string wr = W + ": requirement";
-  const json& req = required_top(doc, "requirement", W);
-  only_keys(req, wr, {"min_calibers", "margin", "max_calibers"});
+  const json& req = required(doc, "requirement", W + ":");
+  only_keys(req, wr, {"min_calibers", "margin_fraction", "margin", "max_calibers"});
   o.requirement.min_calibers = finite_number(required(req, "min_calibers", wr), wr + ".min_calibers");
   if (!(o.requirement.min_calibers > 0)) reject(wr + ".min_calibers", req.at("min_calibers"), "must be > 0");
-  if (req.contains("margin")) {
-    o.requirement.margin = finite_number(req.at("margin"), wr + ".margin");
-    if (!(o.requirement.margin >= 0 && o.requirement.margin < 1)) reject(wr + ".margin", req.at("margin"), "must be in [0, 1) (a fraction of min_calibers)");
+  // "margin" is the name README.md documents for uq files; margin_fraction says what it is.
+  if (req.contains("margin") && req.contains("margin_fraction"))
+    reject(wr + ".margin", req.at("margin"), "give margin_fraction or its older name margin, not both");
+  if (const char* k = req.contains("margin_fraction") ? "margin_fraction" : req.contains("margin") ? "margin" : nullptr) {
+    o.requirement.margin_fraction = finite_number(req.at(k), wr + "." + k);
+    if (!(o.requirement.margin_fraction >= 0 && o.requirement.margin_fraction < 1))
+      reject(wr + "." + k, req.at(k), "must be in [0, 1) (a fraction of min_calibers)");
   }
   if (req.contains("max_calibers")) {
     o.requirement.max_calibers = finite_number(req.at("max_calibers"), wr + ".max_calibers");
     if (!(*o.requirement.max_calibers > o.requirement.threshold_calibers()))
-      reject(wr + ".max_calibers", req.at("max_calibers"), "must be greater than min_calibers (1 + margin)");
+      reject(wr + ".max_calibers", req.at("max_calibers"), "must be greater than min_calibers (1 + margin_fraction)");
   }
 
-  load_uq_inputs(required_top(doc, "inputs", W), doc.contains("correlation") ? &doc.at("correlation") : nullptr, W, base, o);
+  load_uq_inputs(required(doc, "inputs", W + ":"), doc.contains("correlation") ? &doc.at("correlation") : nullptr, W, base, o);
 
-  parse_method(required_top(doc, "method", W), W + ": method", o);
+  parse_method(required(doc, "method", W + ":"), W + ": method", o);
   const std::size_t d = o.inputs.size();
   std::size_t points = 0;
   switch (o.method) {
@@ -420,7 +374,7 @@ struct Interrupted {};
 /// the ranks of a distributed run share each batch) and the crash-safe log, which rank 0 writes.
 class BatchRunner {
  public:
-  BatchRunner(const UqOptions& o, const cluster::Session& session, cluster::SharedLog& log, const UqRunOptions& ro, UqRun& run,
+  BatchRunner(const UqOptions& o, const cluster::Session& session, cluster::SharedLog& log, const LoggedRunOptions& ro, UqRun& run,
               std::size_t planned)
       : o_(o), session_(session), log_(log), run_(run), progress_("uq " + o.name, planned, ro.progress && session.root()) {
     mo_.evaluator.threads = ro.threads;
@@ -462,7 +416,7 @@ class BatchRunner {
           json doc = o_.base;
           for (std::size_t i = 0; i < o_.inputs.size(); ++i) {
             const json value = o_.integer_input[i] ? json(static_cast<long long>(std::llround(e.x[i]))) : json(e.x[i]);
-            set_existing_path(doc, o_.inputs[i].key, value);
+            set_key_path(doc, o_.inputs[i].key, value, o_.inputs[i].key);
           }
           doc["launch"] = o_.cases[e.case_index].launch;
           SimulationInput in;
@@ -532,7 +486,7 @@ std::vector<std::size_t> all_cases(const UqOptions& o) {
   return c;
 }
 
-/// Limit state of one evaluation for an event (docs/uq.md): below_min g = s/d - min (1 + margin),
+/// Limit state of one evaluation for an event (docs/uq.md): below_min g = s/d - min (1 + margin_fraction),
 /// -inf for a run that is not armed (a definite failure); above_max g = max - s/d, and for a run
 /// that is not armed the largest finite double (it is counted below the minimum, never above the
 /// maximum; subset simulation takes -inf as certain failure but no +inf).
@@ -545,7 +499,7 @@ double limit_state(const UqEvaluation& e, const UqOptions& o, const std::string&
 
 }  // namespace
 
-UqRun run_uq(const UqOptions& o, const std::string& out_dir, const UqRunOptions& opt) {
+UqRun run_uq(const UqOptions& o, const std::string& out_dir, const LoggedRunOptions& opt) {
   UqRun run;
   const auto t0 = std::chrono::steady_clock::now();
   const cluster::Session one_process;
@@ -650,48 +604,10 @@ UqRun run_uq(const UqOptions& o, const std::string& out_dir, const UqRunOptions&
   return run;
 }
 
-int run_uq_command(const std::string& file, const std::string& out_dir, const UqRunOptions& opt) {
-  UqOptions o;
-  const int threads = parse_and_agree(opt.session, {"uq", file, out_dir, opt.resume, opt.restart, opt.threads}, [&] {
-    o = load_uq_options(file);
-    if (out_dir.empty()) throw InputError("--out: value \"\": required (the output directory)");
-  }, [&] {
-    // The uq document and its resolved base simulate document (which may come from another file).
-    return cluster::fingerprint(o.base.dump(), cluster::fingerprint(o.doc.dump() + "\n"));
-  });
-  const std::string where = "--out: value " + json(out_dir).dump() + ": ";
-  const bool writer = opt.session == nullptr || opt.session->root();
-  std::optional<OutputDirectoryLock> lock;
-  claim_on_writer(opt.session, out_dir, opt.resume, opt.restart, lock, [&] {
-    // A summary.json names the uq study that wrote it: another one needs a directory of its own.
-    if (std::filesystem::exists(std::filesystem::symlink_status(path_in(out_dir, "summary.json")))) {
-      std::string previous = "(unreadable summary.json)";
-      try {
-        const json s = read_input_file(path_in(out_dir, "summary.json"));
-        if (s.is_object() && s.contains("name") && s.at("name").is_string()) previous = s.at("name").get<std::string>();
-      } catch (const InputError&) {
-      }
-      if (previous != o.name)
-        throw InputError(where + "holds the outputs of the uq study " + json(previous).dump() + "; the uq study " + json(o.name).dump() +
-                         " needs a directory of its own");
-    }
-    claim_output_directory(out_dir, "uq study", o.name, uq_output_names(o));
-  });
-  UqRun run;
-  try {
-    run = run_uq(o, out_dir, opt);
-  } catch (const OutputError& e) {
-    throw InputError(where + e.what());
-  } catch (const opt::LogError& e) {
-    throw InputError(where + e.what());
-  }
-  if (run.interrupted) {
-    if (writer)
-      std::cerr << "sadfor: interrupted: " << run.reused + run.ran << " evaluations are kept in " << path_in(out_dir, "evaluations.log")
-                << "; rerun with --resume to finish\n";
-    return 130;
-  }
-  if (!writer) return 0;
+namespace {
+
+/// summary.json, summary.md, samples.csv and the plots of a finished run; returns the summary lines.
+std::string write_uq_run(const UqOptions& o, const UqRun& run, const std::string& out_dir, int threads) {
   const json summary = uq_summary(o, run);
   const std::vector<std::string> written = write_uq_outputs(o, run, summary, out_dir);
   // One directory holds one run's outputs: a figure that an earlier run of this study wrote and this
@@ -704,13 +620,36 @@ int run_uq_command(const std::string& file, const std::string& out_dir, const Uq
       std::filesystem::remove(path_in(out_dir, std::string(plot) + ext), ec);
     }
   }
-  std::printf("uq %s (%s): %s; %zu run, %zu reused from the log; %.2f s on %d thread(s)\n", o.name.c_str(), to_string(o.method),
-              uq_evaluation_count(run).c_str(), run.ran, run.reused, run.seconds, threads);
-  std::printf("%s", uq_console_summary(summary).c_str());
-  std::printf("wrote");
-  for (const std::string& w : written) std::printf(" %s", w.c_str());
-  std::printf("\n");
-  return 0;
+  std::string text = formatted("uq %s (%s): %s; %zu run, %zu reused from the log; %.2f s on %d thread(s)\n", o.name.c_str(),
+                               to_string(o.method), uq_evaluation_count(run).c_str(), run.ran, run.reused, run.seconds, threads);
+  text += uq_console_summary(summary);
+  text += "wrote";
+  for (const std::string& w : written) text += " " + w;
+  return text + "\n";
+}
+
+}  // namespace
+
+CommandResult run_uq_command(const std::string& file, const std::string& out_dir, const LoggedRunOptions& opt) {
+  UqOptions o;
+  UqRun run;
+  LoggedCommand command;
+  command.name = "uq";
+  command.parse = [&] { o = load_uq_options(file); };
+  command.plan_fingerprint = [&] {
+    // The uq document and its resolved base simulate document (which may come from another file).
+    return cluster::fingerprint(o.base.dump(), cluster::fingerprint(o.doc.dump() + "\n"));
+  };
+  command.outputs = [&] { return OutputClaim{"uq study", o.name, uq_output_names(o)}; };
+  command.evaluate = [&](int) {
+    run = run_uq(o, out_dir, opt);
+    if (!run.interrupted) return CommandResult{};
+    return CommandResult{CommandStatus::Interrupted, "",
+                         "sadfor: interrupted: " + std::to_string(run.reused + run.ran) + " evaluations are kept in " +
+                             path_in(out_dir, "evaluations.log") + "; rerun with --resume to finish\n"};
+  };
+  command.report = [&](int threads, CommandResult& result) { result.summary = write_uq_run(o, run, out_dir, threads); };
+  return run_logged(command, file, out_dir, opt);
 }
 
 }  // namespace sadfor::app
