@@ -9,7 +9,7 @@
 #include <cstdlib>
 #include <new>
 
-#include "core/integrator.h"
+#include "core/integration/integrator.h"
 
 // Counting global allocator: lets a test assert that restart/advance never touch the heap.  Not
 // installed under AddressSanitizer, which owns operator new/delete itself.

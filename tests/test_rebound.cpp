@@ -10,7 +10,7 @@
 #include <limits>
 #include <vector>
 
-#include "core/integrator.h"
+#include "core/integration/integrator.h"
 #include "core/rebound.h"
 
 using namespace sadfor;

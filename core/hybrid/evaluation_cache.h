@@ -6,7 +6,7 @@
 #include <algorithm>
 
 #include "core/dynamics.h"
-#include "core/integrator.h"
+#include "core/integration/integrator.h"
 
 namespace sadfor::hybrid {
 

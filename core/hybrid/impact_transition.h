@@ -9,7 +9,7 @@
 #include "core/dynamics.h"
 #include "core/escapement.h"
 #include "core/impact.h"
-#include "core/integrator.h"
+#include "core/integration/integrator.h"
 #include "core/parameters.h"
 #include "core/rebound.h"
 

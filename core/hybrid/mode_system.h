@@ -13,7 +13,7 @@
 #include "core/escapement.h"
 #include "core/gear_train.h"
 #include "core/hybrid/evaluation_cache.h"
-#include "core/integrator.h"
+#include "core/integration/integrator.h"
 #include "core/trig.h"
 #include "core/units.h"
 
