@@ -11,7 +11,7 @@
 #include <sstream>
 
 #include "commands/common/version.h"
-#include "commands/paper/reproduce.h"
+#include "commands/study/paper_comparison.h"
 #include "core/escapement.h"
 #include "io/config_json.h"
 #include "io/doc_rules.h"
