@@ -234,3 +234,13 @@ if(TARGET sadfor)
            COMMAND ${CMAKE_SOURCE_DIR}/tests/readme_tour_test.sh ${CMAKE_SOURCE_DIR} $<TARGET_FILE:sadfor>)
   set_tests_properties(readme_tour PROPERTIES TIMEOUT 300)
 endif()
+
+# --- Source layout -----------------------------------------------------------------------------
+# The layout's rules (scripts/check_layout.py): at most 12 concepts and 3000 lines per source
+# folder, includes only down the layers, no include cycle; and the checker fails on each kind of
+# violation. Debian's interpreter: the script needs nothing beyond the standard library.
+find_program(SADFOR_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(SADFOR_PYTHON3)
+  add_test(NAME source_layout COMMAND ${CMAKE_SOURCE_DIR}/tests/source_layout_test.sh ${SADFOR_PYTHON3} ${CMAKE_SOURCE_DIR})
+  set_tests_properties(source_layout PROPERTIES TIMEOUT 60)
+endif()

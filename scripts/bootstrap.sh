@@ -3,7 +3,7 @@
 # sadfor needs and configures and builds a CMake build directory.
 
 SADFOR_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-SADFOR_PACKAGES=(build-essential cmake libeigen3-dev nlohmann-json3-dev catch2 libboost-dev libcli11-dev libtbb-dev libnlopt-cxx-dev libpagmo-dev gnuplot-nox libopenmpi-dev openmpi-bin)
+SADFOR_PACKAGES=(build-essential cmake python3 libeigen3-dev nlohmann-json3-dev catch2 libboost-dev libcli11-dev libtbb-dev libnlopt-cxx-dev libpagmo-dev gnuplot-nox libopenmpi-dev openmpi-bin)
 # Only the sanitizer tree of .ci/run needs these (clang and its runtime with libFuzzer).
 SADFOR_SANITIZER_PACKAGES=(clang libclang-rt-14-dev)
 
