@@ -141,7 +141,7 @@ struct StudyArgs {
 
 /// The options study and optimize share: the input file, --out, --threads, --quiet.
 void add_batch_options(CLI::App* sub, StudyArgs& args, const std::string& file_what, const std::string& out_what) {
-  sub->add_option("file", args.file, file_what + " (JSON; schema in README.md)")->required();
+  sub->add_option("file", args.file, file_what + " (JSON; schema in docs/commands/" + sub->get_name() + ".md)")->required();
   sub->add_option("--out", args.out, out_what)->required();
   sub->add_option("--threads", args.threads, "Worker threads (default: all hardware threads)")->check(CLI::Range(1, 256));
   sub->add_flag("--quiet", args.quiet, "No progress output on stderr");
