@@ -117,7 +117,10 @@ Command add_reproduce_command(CLI::App& app) {
   CLI::App* sub = app.add_subcommand("reproduce", "Regenerate the paper's Tables 5 and 6 into results/");
   sub->add_option("--studies", args->studies, "Folder holding table6.json (default: studies)");
   sub->add_option("--out", args->out, "Output folder (default: results)");
-  return {sub, [args] { return run_reproduce(args->studies, args->out); }};
+  return {sub, [args] {
+            print(run_reproduce(args->studies, args->out));
+            return 0;
+          }};
 }
 
 Command add_calibrate_command(CLI::App& app) {
@@ -125,7 +128,10 @@ Command add_calibrate_command(CLI::App& app) {
   CLI::App* sub = app.add_subcommand("calibrate", "Refit the calibrated parameter against Table 6 (docs/model.md)");
   sub->add_option("--studies", args->studies, "Folder holding table6.json (default: studies)");
   sub->add_option("--out", args->out, "Output folder for calibration.json (default: results)");
-  return {sub, [args] { return run_calibrate(args->studies, args->out); }};
+  return {sub, [args] {
+            print(run_calibrate(args->studies, args->out));
+            return 0;
+          }};
 }
 
 // ---- study ----------------------------------------------------------------------------------

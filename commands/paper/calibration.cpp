@@ -3,7 +3,7 @@
 #include <cmath>
 #include <filesystem>
 #include <functional>
-#include <iostream>
+#include <sstream>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -27,7 +27,7 @@ bool paper_value(const json& p, std::size_t i) { return i < p.size() && p[i].is_
 
 }  // namespace
 
-int run_calibrate(const std::string& studies_dir, const std::string& out_dir) {
+std::string run_calibrate(const std::string& studies_dir, const std::string& out_dir) {
   const std::string file = (std::filesystem::path(studies_dir) / "table6.json").string();
   const StudyPlan plan = load_study_plan(file);
   const std::size_t n_rows = plan.doc.at("rows").size();
@@ -105,11 +105,12 @@ int run_calibrate(const std::string& studies_dir, const std::string& out_dir) {
       {"command", "build/sadfor calibrate --studies studies --out results"}};
   std::filesystem::create_directories(out_dir);
   write_file_atomically((std::filesystem::path(out_dir) / "calibration.json").string(), out.dump(2) + "\n");
-  std::cout << "train.pallet_inertia_factor = " << fit1.x << " (bounds [" << lo1 << ", " << hi1
+  std::ostringstream summary;
+  summary << "train.pallet_inertia_factor = " << fit1.x << " (bounds [" << lo1 << ", " << hi1
             << "], rms log error of t " << std::sqrt(fit1.objective) << ")\n"
             << "materials.rotor_fixed_fraction = " << fit2.x << " (bounds [" << lo2 << ", " << hi2
             << "], rms log error of t(V3)/t(V2) " << std::sqrt(fit2.objective) << " over " << used.size() << " rows)\n";
-  return 0;
+  return summary.str();
 }
 
 }  // namespace sadfor::app

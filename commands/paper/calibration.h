@@ -13,7 +13,8 @@ namespace sadfor::app {
 ///  2. materials.rotor_fixed_fraction (the share of the rotor's mass that is not Noryl in variant 3),
 ///     bounded to [0, 0.95], on the ratios t(V3)/t(V2) of the e_r = 0 rows (variant 2 does not
 ///     depend on it). A run with tooth skips counts as a miss (log error 1).
-/// Variant 1 and every e_r = 0.3 cell stay out of the fit. Writes DIR/calibration.json.
-int run_calibrate(const std::string& studies_dir, const std::string& out_dir);
+/// Variant 1 and every e_r = 0.3 cell stay out of the fit. Writes DIR/calibration.json and returns
+/// the two fitted values with their bounds and errors, for stdout.
+std::string run_calibrate(const std::string& studies_dir, const std::string& out_dir);
 
 }  // namespace sadfor::app

@@ -5,7 +5,6 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <iostream>
 #include <sstream>
 
 #include "core/escapement.h"
@@ -120,7 +119,7 @@ std::string table5_csv(const json& study) {
   return os.str();
 }
 
-int run_reproduce(const std::string& studies_dir, const std::string& out_dir) {
+std::string run_reproduce(const std::string& studies_dir, const std::string& out_dir) {
   const std::string f5 = (std::filesystem::path(studies_dir) / "table5.json").string();
   const std::string f6 = (std::filesystem::path(studies_dir) / "table6.json").string();
   const StudyPlan table5 = load_study_plan(f5);
@@ -133,14 +132,15 @@ int run_reproduce(const std::string& studies_dir, const std::string& out_dir) {
   write_file_atomically(out("table5.csv"), t5csv);
   write_file_atomically(out("table6.md"), table6_markdown(rep));
   write_file_atomically(out("table6.csv"), table6_csv(rep));
-  std::cout << "Table 6 (" << rep.cells.size() << " runs in " << fixed(rep.seconds, 1) << " s): " << rep.compared << " of "
+  std::ostringstream summary;
+  summary << "Table 6 (" << rep.cells.size() << " runs in " << fixed(rep.seconds, 1) << " s): " << rep.compared << " of "
             << rep.paper_cells << " paper cells armed; t error mean " << pct(rep.mean_abs_err_t) << ", max "
             << pct(rep.max_abs_err_t) << " (target 5 % / 10 %)\n";
   for (const auto& s : rep.subsets)
-    std::cout << "  " << s.name << ": " << s.n << " cells, mean " << pct(s.mean) << ", max " << pct(s.max) << "\n";
-  for (const auto& [name, ok] : rep.trends) std::cout << "  " << (ok ? "[holds] " : "[fails] ") << name << "\n";
-  std::cout << "Wrote " << out("table5.md") << ", " << out("table6.md") << " (+ .csv)\n";
-  return 0;
+    summary << "  " << s.name << ": " << s.n << " cells, mean " << pct(s.mean) << ", max " << pct(s.max) << "\n";
+  for (const auto& [name, ok] : rep.trends) summary << "  " << (ok ? "[holds] " : "[fails] ") << name << "\n";
+  summary << "Wrote " << out("table5.md") << ", " << out("table6.md") << " (+ .csv)\n";
+  return summary.str();
 }
 
 }  // namespace sadfor::app

@@ -22,8 +22,9 @@ Table6Report run_table6(const StudyPlan& plan, int threads = 0);
 std::string table5_markdown(const nlohmann::json& study);
 std::string table5_csv(const nlohmann::json& study);
 
-/// `sadfor reproduce --studies DIR --out DIR`: writes table5/table6 .md and .csv, prints a summary.
-int run_reproduce(const std::string& studies_dir, const std::string& out_dir);
+/// `sadfor reproduce --studies DIR --out DIR`: writes table5/table6 .md and .csv and returns the
+/// summary for stdout (Table 6's errors, subsets, trend checks, the files written).
+std::string run_reproduce(const std::string& studies_dir, const std::string& out_dir);
 
 
 }  // namespace sadfor::app
