@@ -95,12 +95,10 @@ json design_object(const opt::RobustPalletProblem& p, const std::vector<double>&
 
 }  // namespace
 
-OptimizeFile load_optimize_file(const std::string& path) {
-  OptimizeFile f;
-  f.file = path;
-  f.doc = read_input_file(path);
-  const json& d = f.doc;
-  const std::string W = path + ":";
+namespace {
+
+/// The name, title and mode, after refusing a study file handed to `optimize` and unknown top-level keys.
+void read_optimize_head(OptimizeFile& f, const json& d, const std::string& path, const std::string& W) {
   if (d.is_object() && !d.contains("mode") && !d.contains("bounds") && (d.contains("variables") || d.contains("rows") ||
                                                                        d.contains("rows_from") || d.contains("sampling")))
     reject(path, "study file", "is a study file (it has variables/rows/sampling and no mode or bounds): run it with `sadfor study " + path + " --out DIR`");
@@ -112,7 +110,10 @@ OptimizeFile load_optimize_file(const std::string& path) {
   if (d.contains("mode") && !d.at("mode").is_string()) reject(W + " mode", d.at("mode"), "must be a string");
   f.mode = d.value("mode", std::string("optimize"));
   if (f.mode != "optimize" && f.mode != "pareto") reject(W + " mode", d.at("mode"), "must be \"optimize\" or \"pareto\"");
+}
 
+/// The simulate input every case and variant starts from: the defaults with base's groups over them.
+json base_input(const json& d, const std::string& W) {
   json base = default_input_json();
   if (d.contains("base")) {
     only_keys(d.at("base"), W + " base", {"design", "model", "train", "materials"});
@@ -121,23 +122,35 @@ OptimizeFile load_optimize_file(const std::string& path) {
       overlay(base[k], v);
     }
   }
-  // The calibre sits at the top level or, as in study files, in every case's launch (one value).
-  const json& cases = required(d, "cases", W);
-  if (!cases.is_array() || cases.empty()) reject(W + " cases", cases, "must be a non-empty array of {name, launch}");
-  json caliber_json;
-  std::string caliber_where = W + " caliber_mm";
+  return base;
+}
+
+/// The one calibre of the file, as written (value), where it was read (where) and its value in mm.
+struct Caliber {
+  json value;
+  std::string where;
+  double mm = 0;
+};
+
+// The calibre sits at the top level or, as in study files, in every case's launch (one value).
+Caliber read_caliber(const json& d, const json& cases, const std::string& W) {
+  Caliber c;
+  c.where = W + " caliber_mm";
   if (d.contains("caliber_mm")) {
-    caliber_json = d.at("caliber_mm");
+    c.value = d.at("caliber_mm");
   } else if (cases[0].is_object() && cases[0].contains("launch") && cases[0].at("launch").is_object() &&
              cases[0].at("launch").contains("caliber_mm")) {
-    caliber_json = cases[0].at("launch").at("caliber_mm");
-    caliber_where = W + " cases[0].launch.caliber_mm";
+    c.value = cases[0].at("launch").at("caliber_mm");
+    c.where = W + " cases[0].launch.caliber_mm";
   } else {
     reject(W + " caliber_mm", nullptr, "is required (at the top level or in every case's launch)");
   }
-  const double caliber = finite_number(caliber_json, caliber_where);
-  if (!(caliber > 0)) reject(caliber_where, caliber_json, "must be > 0");
+  c.mm = finite_number(c.value, c.where);
+  if (!(c.mm > 0)) reject(c.where, c.value, "must be > 0");
+  return c;
+}
 
+void read_variants(OptimizeFile& f, const json& d, const std::string& W) {
   const json& variants = required(d, "variants", W);
   if (!variants.is_array() || variants.empty()) reject(W + " variants", variants, "must be a non-empty array such as [\"V2\"]");
   for (const json& v : variants) {
@@ -145,57 +158,61 @@ OptimizeFile load_optimize_file(const std::string& path) {
     f.variants.push_back(v.get<std::string>());
   }
   distinct_values(variants, W + " variants");
-  // The restitution list crosses every case that does not set model.restitution itself; without
-  // the list, base's restitution is the one value.
+}
+
+// The restitution list crosses every case that does not set model.restitution itself; without
+// the list, base's restitution is the one value.
+json restitution_list(const json& d, json& base, const std::string& W) {
   json er = d.contains("restitution") ? d.at("restitution") : json::array({base["model"].value("restitution", 0.0)});
   if (!er.is_array() || er.empty()) reject(W + " restitution", er, "must be a non-empty array of e_r values, e.g. [0, 0.3]");
   distinct_values(er, W + " restitution");
+  return er;
+}
 
-  opt::RobustSpec proto;
-  proto.caliber_mm = caliber;
-  std::set<std::string> case_names;
-  for (std::size_t c = 0; c < cases.size(); ++c) {
-    const std::string w = W + " cases[" + std::to_string(c) + "]";
-    only_keys(cases[c], w, {"name", "launch", "model"});
-    const json& cn = required(cases[c], "name", w);
-    if (!cn.is_string()) reject(w + ".name", cn, "must be a string");
-    if (!case_names.insert(cn.get<std::string>()).second) reject(w + ".name", cn, "case name used twice");
-    json launch = required(cases[c], "launch", w);
-    if (!launch.is_object()) reject(w + ".launch", launch, "must be an object");
-    if (launch.contains("caliber_mm") && launch.at("caliber_mm") != caliber_json)
-      reject(w + ".launch.caliber_mm", launch.at("caliber_mm"), "must equal " + caliber_where.substr(W.size() + 1) + " (one calibre per optimization)");
-    if (!launch.contains("caliber_mm") && !d.contains("caliber_mm"))
-      reject(w + ".launch.caliber_mm", nullptr, "is required in every case when the file has no top-level caliber_mm");
-    launch["caliber_mm"] = caliber;
-    json probe = base;
-    overlay(probe["launch"], launch);
-    // A case may override any model key (mu, mu1, restitution, impact_law, ...) over base.model.
-    const bool own_model = cases[c].contains("model");
-    if (own_model) {
-      if (!cases[c].at("model").is_object()) reject(w + ".model", cases[c].at("model"), "must be an object of model keys");
-      overlay(probe["model"], cases[c].at("model"));
-    }
-    SimulationInput in;
-    try {
-      in = checked_input(probe);
-    } catch (const InputError& e) {
-      throw InputError(w + ": " + e.what());
-    }
-    std::optional<ModelOptions> model;
-    if (own_model) model = in.model;
-    if (own_model && cases[c].at("model").contains("restitution")) {
-      proto.scenarios.push_back({cn.get<std::string>(), in.launch, in.model.restitution, model});
-      continue;
-    }
-    for (std::size_t k = 0; k < er.size(); ++k) {
-      const double e = finite_number(er[k], W + " restitution[" + std::to_string(k) + "]");
-      if (!(e >= 0 && e <= 1)) reject(W + " restitution[" + std::to_string(k) + "]", er[k], "must be in [0, 1]");
-      proto.scenarios.push_back({cn.get<std::string>(), in.launch, e, model});
-    }
+/// The scenarios of cases[c]: one with the case's own restitution, or one per entry of er.
+void read_case(opt::RobustSpec& proto, std::set<std::string>& case_names, const json& d, const json& kase, std::size_t c,
+               const json& base, const json& er, const Caliber& caliber, const std::string& W) {
+  const std::string w = W + " cases[" + std::to_string(c) + "]";
+  only_keys(kase, w, {"name", "launch", "model"});
+  const json& cn = required(kase, "name", w);
+  if (!cn.is_string()) reject(w + ".name", cn, "must be a string");
+  if (!case_names.insert(cn.get<std::string>()).second) reject(w + ".name", cn, "case name used twice");
+  json launch = required(kase, "launch", w);
+  if (!launch.is_object()) reject(w + ".launch", launch, "must be an object");
+  if (launch.contains("caliber_mm") && launch.at("caliber_mm") != caliber.value)
+    reject(w + ".launch.caliber_mm", launch.at("caliber_mm"), "must equal " + caliber.where.substr(W.size() + 1) + " (one calibre per optimization)");
+  if (!launch.contains("caliber_mm") && !d.contains("caliber_mm"))
+    reject(w + ".launch.caliber_mm", nullptr, "is required in every case when the file has no top-level caliber_mm");
+  launch["caliber_mm"] = caliber.mm;
+  json probe = base;
+  overlay(probe["launch"], launch);
+  // A case may override any model key (mu, mu1, restitution, impact_law, ...) over base.model.
+  const bool own_model = kase.contains("model");
+  if (own_model) {
+    if (!kase.at("model").is_object()) reject(w + ".model", kase.at("model"), "must be an object of model keys");
+    overlay(probe["model"], kase.at("model"));
   }
+  SimulationInput in;
+  try {
+    in = checked_input(probe);
+  } catch (const InputError& e) {
+    throw InputError(w + ": " + e.what());
+  }
+  std::optional<ModelOptions> model;
+  if (own_model) model = in.model;
+  if (own_model && kase.at("model").contains("restitution")) {
+    proto.scenarios.push_back({cn.get<std::string>(), in.launch, in.model.restitution, model});
+    return;
+  }
+  for (std::size_t k = 0; k < er.size(); ++k) {
+    const double e = finite_number(er[k], W + " restitution[" + std::to_string(k) + "]");
+    if (!(e >= 0 && e <= 1)) reject(W + " restitution[" + std::to_string(k) + "]", er[k], "must be in [0, 1]");
+    proto.scenarios.push_back({cn.get<std::string>(), in.launch, e, model});
+  }
+}
 
-  // Every varied variable is declared with its bounds; the others keep base's value.
-  const json& b = required(d, "bounds", W);
+// Every varied variable is declared with its bounds; the others keep base's value.
+void read_bounds(opt::RobustSpec& proto, const json& b, const std::string& W) {
   if (!b.is_object() || b.empty())
     reject(W + " bounds", b, "must declare at least one of b_mm, lambda_deg, L_prime_mm as [min, max] (undeclared ones keep base.design's value)");
   only_keys(b, W + " bounds", {"b_mm", "lambda_deg", "L_prime_mm"});
@@ -225,7 +242,9 @@ OptimizeFile load_optimize_file(const std::string& path) {
     proto.lower.push_back(lo_v);
     proto.upper.push_back(hi_v);
   }
-  const json& req = required(d, "requirement", W);
+}
+
+void read_requirement(opt::RobustSpec& proto, const json& req, const std::string& W) {
   only_keys(req, W + " requirement", {"min_calibers", "margin_m", "max_calibers", "target_distance_m", "max_force_N", "force", "probability"});
   if (req.contains("force")) {
     const json& fm = req.at("force");
@@ -244,7 +263,10 @@ OptimizeFile load_optimize_file(const std::string& path) {
   else
     proto.target_distance_m = finite_number(required(req, "target_distance_m", W + " requirement"), W + " requirement.target_distance_m");
   proto.max_force_N = finite_number(required(req, "max_force_N", W + " requirement"), W + " requirement.max_force_N");
+}
 
+/// One spec per variant: proto with base's design in that variant, its box checked at the edges.
+void build_specs(OptimizeFile& f, const opt::RobustSpec& proto, const json& base, const json& b, const std::string& W) {
   for (const std::string& v : f.variants) {
     opt::RobustSpec spec = proto;
     json doc = base;
@@ -262,38 +284,131 @@ OptimizeFile load_optimize_file(const std::string& path) {
     check_box(spec, b, W + " ", v);
     f.specs.push_back(std::move(spec));
   }
+}
 
-  if (d.contains("optimizer")) {
-    const json& o = d.at("optimizer");
-    const std::string w = W + " optimizer";
-    only_keys(o, w, {"algorithm", "local_algorithm", "starts", "max_evaluations", "max_seconds", "xtol_rel", "ftol_rel",
-                     "constraint_tol", "initial_step_fraction", "seed"});
-    opt::NloptSettings& s = f.settings.nlopt;
-    if (o.contains("algorithm")) {
-      if (!o.at("algorithm").is_string()) reject(w + ".algorithm", o.at("algorithm"), "must be a string");
-      s.algorithm = o.at("algorithm").get<std::string>();
-    }
-    if (o.contains("local_algorithm")) {
-      if (!o.at("local_algorithm").is_string()) reject(w + ".local_algorithm", o.at("local_algorithm"), "must be a string");
-      s.local_algorithm = o.at("local_algorithm").get<std::string>();
-    }
-    auto integer = [&](const char* k, int lo, int hi) {
-      const json& x = o.at(k);
-      if (!x.is_number_integer() || x.get<long long>() < lo || x.get<long long>() > hi)
-        reject(w + "." + k, x, "must be an integer from " + std::to_string(lo) + " to " + std::to_string(hi));
-      return x.get<int>();
-    };
-    if (o.contains("starts")) f.settings.starts = integer("starts", 1, 1000);
-    if (o.contains("max_evaluations")) s.max_evaluations = integer("max_evaluations", 1, 1000000);
-    if (o.contains("max_seconds")) s.max_seconds = finite_number(o.at("max_seconds"), w + ".max_seconds");
-    if (o.contains("xtol_rel")) s.xtol_rel = finite_number(o.at("xtol_rel"), w + ".xtol_rel");
-    if (o.contains("ftol_rel")) s.ftol_rel = finite_number(o.at("ftol_rel"), w + ".ftol_rel");
-    if (o.contains("constraint_tol")) s.constraint_tol = finite_number(o.at("constraint_tol"), w + ".constraint_tol");
-    if (o.contains("initial_step_fraction")) s.initial_step_fraction = finite_number(o.at("initial_step_fraction"), w + ".initial_step_fraction");
-    if (o.contains("seed")) {
-      f.settings.seed = seed_value(o.at("seed"), w + ".seed");
-    }
+void read_optimizer(opt::MultistartSettings& settings, const json& o, const std::string& W) {
+  const std::string w = W + " optimizer";
+  only_keys(o, w, {"algorithm", "local_algorithm", "starts", "max_evaluations", "max_seconds", "xtol_rel", "ftol_rel",
+                   "constraint_tol", "initial_step_fraction", "seed"});
+  opt::NloptSettings& s = settings.nlopt;
+  if (o.contains("algorithm")) {
+    if (!o.at("algorithm").is_string()) reject(w + ".algorithm", o.at("algorithm"), "must be a string");
+    s.algorithm = o.at("algorithm").get<std::string>();
   }
+  if (o.contains("local_algorithm")) {
+    if (!o.at("local_algorithm").is_string()) reject(w + ".local_algorithm", o.at("local_algorithm"), "must be a string");
+    s.local_algorithm = o.at("local_algorithm").get<std::string>();
+  }
+  if (o.contains("starts")) settings.starts = static_cast<int>(integer_in(o.at("starts"), w + ".starts", 1, 1000));
+  if (o.contains("max_evaluations")) s.max_evaluations = static_cast<int>(integer_in(o.at("max_evaluations"), w + ".max_evaluations", 1, 1000000));
+  if (o.contains("max_seconds")) s.max_seconds = finite_number(o.at("max_seconds"), w + ".max_seconds");
+  if (o.contains("xtol_rel")) s.xtol_rel = finite_number(o.at("xtol_rel"), w + ".xtol_rel");
+  if (o.contains("ftol_rel")) s.ftol_rel = finite_number(o.at("ftol_rel"), w + ".ftol_rel");
+  if (o.contains("constraint_tol")) s.constraint_tol = finite_number(o.at("constraint_tol"), w + ".constraint_tol");
+  if (o.contains("initial_step_fraction")) s.initial_step_fraction = finite_number(o.at("initial_step_fraction"), w + ".initial_step_fraction");
+  if (o.contains("seed")) settings.seed = seed_value(o.at("seed"), w + ".seed");
+}
+
+EpsilonSettings read_epsilon(const json& g, const std::string& we) {
+  only_keys(g, we, {"levels", "starts", "max_evaluations", "seed"});
+  EpsilonSettings es;
+  if (g.contains("levels")) es.levels = static_cast<int>(integer_in(g.at("levels"), we + ".levels", 1, 100));
+  if (g.contains("starts")) es.starts = static_cast<int>(integer_in(g.at("starts"), we + ".starts", 1, 100));
+  if (g.contains("max_evaluations")) es.max_evaluations = static_cast<int>(integer_in(g.at("max_evaluations"), we + ".max_evaluations", 1, 100000));
+  if (g.contains("seed")) es.seed = seed_value(g.at("seed"), we + ".seed");
+  return es;
+}
+
+void read_reference_point(OptimizeFile& f, const opt::RobustSpec& proto, const json& rp, const std::string& w) {
+  only_keys(rp, w + ".reference_point", {"safety_margin", "max_distance_m", "peak_force_N"});
+  const char* keys[3] = {"safety_margin", "max_distance_m", "peak_force_N"};
+  for (int k = 0; k < 3; ++k)
+    if (rp.contains(keys[k])) f.pareto_reference[k] = finite_number(rp.at(keys[k]), w + ".reference_point." + keys[k]);
+  // r must lie where a front can be: a design on it meets the requirement, so its margin is
+  // >= 0, its s_max >= s_min >= s_req and its peak force > 0; an r outside bounds no volume
+  // (or, for the margin, only volume that no design can reach), and the epsilon sweep's levels
+  // run from s_req up to r's s_max.
+  const std::string wr = w + ".reference_point.";
+  if (f.pareto_reference[0] && !(*f.pareto_reference[0] >= 0))
+    reject(wr + "safety_margin", rp.at("safety_margin"), "must be >= 0 (the margin s_min / (min_calibers d) is never negative)");
+  if (f.pareto_reference[1] && !(*f.pareto_reference[1] > proto.required_distance_m()))
+    reject(wr + "max_distance_m", rp.at("max_distance_m"),
+           "must be greater than the requirement's s_req = " + num(proto.required_distance_m()) +
+               " m (min_calibers x caliber + margin_m): every design on the front has s_max >= s_req");
+  if (f.pareto_reference[2] && !(*f.pareto_reference[2] > 0))
+    reject(wr + "peak_force_N", rp.at("peak_force_N"), "must be > 0 (a peak contact force)");
+}
+
+opt::Nsga2Settings read_nsga2(const json& g, const std::string& wg, const std::string& W) {
+  only_keys(g, wg, {"population", "generations", "seed", "crossover", "eta_c", "mutation", "eta_m"});
+  opt::Nsga2Settings ns;
+  if (g.contains("population")) ns.population = static_cast<unsigned>(integer_in(g.at("population"), wg + ".population", 0, 10000));
+  if (g.contains("generations")) ns.generations = static_cast<unsigned>(integer_in(g.at("generations"), wg + ".generations", 0, 10000));
+  if (g.contains("seed")) ns.seed = static_cast<unsigned>(integer_in(g.at("seed"), wg + ".seed", 0, 1000000));
+  if (g.contains("crossover")) ns.crossover = finite_number(g.at("crossover"), wg + ".crossover");
+  if (g.contains("eta_c")) ns.eta_c = finite_number(g.at("eta_c"), wg + ".eta_c");
+  if (g.contains("mutation")) ns.mutation = finite_number(g.at("mutation"), wg + ".mutation");
+  if (g.contains("eta_m")) ns.eta_m = finite_number(g.at("eta_m"), wg + ".eta_m");
+  try {
+    opt::check_nsga2_settings(ns);
+  } catch (const std::invalid_argument& e) {
+    throw InputError(W + " pareto." + e.what());
+  }
+  return ns;
+}
+
+void read_pareto(OptimizeFile& f, const opt::RobustSpec& proto, const json& d, const json& req, const std::string& W) {
+  const json& p = required(d, "pareto", W);
+  const std::string w = W + " pareto";
+  only_keys(p, w, {"method", "samples", "seed", "nsga2", "epsilon", "reference_point"});
+  // Only the epsilon-constraint sweep runs NLopt, with the optimizer's algorithm and tolerances;
+  // its budget and seed are pareto.epsilon's. Anything else in optimizer would do nothing. (A
+  // reliability requirement is refused in this mode by load_rbdo_options, which says why.)
+  if (d.contains("optimizer") && !req.contains("probability")) {
+    const json& o = d.at("optimizer");
+    if (!p.contains("epsilon"))
+      reject(W + " optimizer", o, "mode \"pareto\" runs NLopt only in the pareto.epsilon sweep: give optimizer with pareto.epsilon or leave it out");
+    for (const char* k : {"starts", "max_evaluations", "seed"})
+      if (o.contains(k)) reject(W + " optimizer." + k, o.at(k), std::string("mode \"pareto\" takes it from pareto.epsilon.") + k);
+  }
+  if (p.contains("epsilon")) f.epsilon = read_epsilon(p.at("epsilon"), w + ".epsilon");
+  if (p.contains("reference_point")) read_reference_point(f, proto, p.at("reference_point"), w);
+  if (p.contains("nsga2")) f.nsga2 = read_nsga2(p.at("nsga2"), w + ".nsga2", W);
+  if (p.contains("method")) {
+    if (p.at("method") != "sobol" && p.at("method") != "lhs") reject(w + ".method", p.at("method"), "must be \"sobol\" or \"lhs\"");
+    f.pareto_method = p.at("method").get<std::string>();
+  }
+  f.pareto_samples = static_cast<std::size_t>(integer_in(required(p, "samples", w), w + ".samples", 1, 100000));
+  if (p.contains("seed")) f.pareto_seed = seed_value(p.at("seed"), w + ".seed");
+}
+
+}  // namespace
+
+OptimizeFile load_optimize_file(const std::string& path) {
+  OptimizeFile f;
+  f.file = path;
+  f.doc = read_input_file(path);
+  const json& d = f.doc;
+  const std::string W = path + ":";
+  read_optimize_head(f, d, path, W);
+  json base = base_input(d, W);
+  const json& cases = required(d, "cases", W);
+  if (!cases.is_array() || cases.empty()) reject(W + " cases", cases, "must be a non-empty array of {name, launch}");
+  const Caliber caliber = read_caliber(d, cases, W);
+  read_variants(f, d, W);
+  const json er = restitution_list(d, base, W);
+
+  opt::RobustSpec proto;
+  proto.caliber_mm = caliber.mm;
+  std::set<std::string> case_names;
+  for (std::size_t c = 0; c < cases.size(); ++c) read_case(proto, case_names, d, cases[c], c, base, er, caliber, W);
+  const json& b = required(d, "bounds", W);
+  read_bounds(proto, b, W);
+  const json& req = required(d, "requirement", W);
+  read_requirement(proto, req, W);
+  build_specs(f, proto, base, b, W);
+
+  if (d.contains("optimizer")) read_optimizer(f.settings, d.at("optimizer"), W);
   try {
     opt::check_settings(f.settings.nlopt, opt::RobustPalletProblem(f.specs.front()).constraint_count());
   } catch (const std::invalid_argument& e) {
@@ -301,92 +416,7 @@ OptimizeFile load_optimize_file(const std::string& path) {
   }
 
   if (f.mode == "pareto") {
-    const json& p = required(d, "pareto", W);
-    const std::string w = W + " pareto";
-    only_keys(p, w, {"method", "samples", "seed", "nsga2", "epsilon", "reference_point"});
-    // Only the epsilon-constraint sweep runs NLopt, with the optimizer's algorithm and tolerances;
-    // its budget and seed are pareto.epsilon's. Anything else in optimizer would do nothing. (A
-    // reliability requirement is refused in this mode by load_rbdo_options, which says why.)
-    if (d.contains("optimizer") && !req.contains("probability")) {
-      const json& o = d.at("optimizer");
-      if (!p.contains("epsilon"))
-        reject(W + " optimizer", o, "mode \"pareto\" runs NLopt only in the pareto.epsilon sweep: give optimizer with pareto.epsilon or leave it out");
-      for (const char* k : {"starts", "max_evaluations", "seed"})
-        if (o.contains(k)) reject(W + " optimizer." + k, o.at(k), std::string("mode \"pareto\" takes it from pareto.epsilon.") + k);
-    }
-    if (p.contains("epsilon")) {
-      const json& g = p.at("epsilon");
-      const std::string we = w + ".epsilon";
-      only_keys(g, we, {"levels", "starts", "max_evaluations", "seed"});
-      EpsilonSettings es;
-      auto integer = [&](const char* k, int lo, int hi) {
-        const json& x = g.at(k);
-        if (!x.is_number_integer() || x.get<long long>() < lo || x.get<long long>() > hi)
-          reject(we + "." + k, x, "must be an integer from " + std::to_string(lo) + " to " + std::to_string(hi));
-        return x.get<int>();
-      };
-      if (g.contains("levels")) es.levels = integer("levels", 1, 100);
-      if (g.contains("starts")) es.starts = integer("starts", 1, 100);
-      if (g.contains("max_evaluations")) es.max_evaluations = integer("max_evaluations", 1, 100000);
-      if (g.contains("seed")) {
-        es.seed = seed_value(g.at("seed"), we + ".seed");
-      }
-      f.epsilon = es;
-    }
-    if (p.contains("reference_point")) {
-      const json& rp = p.at("reference_point");
-      only_keys(rp, w + ".reference_point", {"safety_margin", "max_distance_m", "peak_force_N"});
-      const char* keys[3] = {"safety_margin", "max_distance_m", "peak_force_N"};
-      for (int k = 0; k < 3; ++k)
-        if (rp.contains(keys[k])) f.pareto_reference[k] = finite_number(rp.at(keys[k]), w + ".reference_point." + keys[k]);
-      // r must lie where a front can be: a design on it meets the requirement, so its margin is
-      // >= 0, its s_max >= s_min >= s_req and its peak force > 0; an r outside bounds no volume
-      // (or, for the margin, only volume that no design can reach), and the epsilon sweep's levels
-      // run from s_req up to r's s_max.
-      const std::string wr = w + ".reference_point.";
-      if (f.pareto_reference[0] && !(*f.pareto_reference[0] >= 0))
-        reject(wr + "safety_margin", rp.at("safety_margin"), "must be >= 0 (the margin s_min / (min_calibers d) is never negative)");
-      if (f.pareto_reference[1] && !(*f.pareto_reference[1] > proto.required_distance_m()))
-        reject(wr + "max_distance_m", rp.at("max_distance_m"),
-               "must be greater than the requirement's s_req = " + num(proto.required_distance_m()) +
-                   " m (min_calibers x caliber + margin_m): every design on the front has s_max >= s_req");
-      if (f.pareto_reference[2] && !(*f.pareto_reference[2] > 0))
-        reject(wr + "peak_force_N", rp.at("peak_force_N"), "must be > 0 (a peak contact force)");
-    }
-    if (p.contains("nsga2")) {
-      const json& g = p.at("nsga2");
-      const std::string wg = w + ".nsga2";
-      only_keys(g, wg, {"population", "generations", "seed", "crossover", "eta_c", "mutation", "eta_m"});
-      opt::Nsga2Settings ns;
-      auto uint_of = [&](const char* k, unsigned hi) {
-        const json& x = g.at(k);
-        if (!x.is_number_unsigned() || x.get<std::uint64_t>() > hi) reject(wg + "." + k, x, "must be an integer from 0 to " + std::to_string(hi));
-        return x.get<unsigned>();
-      };
-      if (g.contains("population")) ns.population = uint_of("population", 10000);
-      if (g.contains("generations")) ns.generations = uint_of("generations", 10000);
-      if (g.contains("seed")) ns.seed = uint_of("seed", 1000000);
-      if (g.contains("crossover")) ns.crossover = finite_number(g.at("crossover"), wg + ".crossover");
-      if (g.contains("eta_c")) ns.eta_c = finite_number(g.at("eta_c"), wg + ".eta_c");
-      if (g.contains("mutation")) ns.mutation = finite_number(g.at("mutation"), wg + ".mutation");
-      if (g.contains("eta_m")) ns.eta_m = finite_number(g.at("eta_m"), wg + ".eta_m");
-      try {
-        opt::check_nsga2_settings(ns);
-      } catch (const std::invalid_argument& e) {
-        throw InputError(W + " pareto." + e.what());
-      }
-      f.nsga2 = ns;
-    }
-    if (p.contains("method")) {
-      if (p.at("method") != "sobol" && p.at("method") != "lhs") reject(w + ".method", p.at("method"), "must be \"sobol\" or \"lhs\"");
-      f.pareto_method = p.at("method").get<std::string>();
-    }
-    const json& n = required(p, "samples", w);
-    if (!n.is_number_integer() || n.get<long long>() < 1 || n.get<long long>() > 100000) reject(w + ".samples", n, "must be an integer from 1 to 100000");
-    f.pareto_samples = n.get<std::size_t>();
-    if (p.contains("seed")) {
-      f.pareto_seed = seed_value(p.at("seed"), w + ".seed");
-    }
+    read_pareto(f, proto, d, req, W);
   } else if (d.contains("pareto")) {
     reject(W + " pareto", d.at("pareto"), "only with mode \"pareto\"");
   }
