@@ -114,14 +114,11 @@ std::vector<StudyCase> parse_cases(const json& cases, const std::string& where) 
   return out;
 }
 
-}  // namespace
-
-StudyPlan load_study_plan(const std::string& path, bool progress, std::size_t max_evaluations) {
-  StudyPlan plan;
-  plan.file = path;
+/// The study document, refused when it is an optimize file or has an unknown key, with rows_from's
+/// rows read in; rows_where becomes where the rows come from (the rows_from file, if any).
+json read_study_document(const std::string& path, std::string& rows_where) {
   json doc = read_input_file(path);
   const std::string& W = path;
-  std::string rows_where = path + ":";  // where the rows come from (the rows_from file, if any)
   if (!doc.is_object()) reject(W, doc, "a study file must be a JSON object");
   if (doc.contains("mode") || doc.contains("bounds") || doc.contains("optimizer") || doc.contains("pareto"))
     reject(W + ": " + std::string(doc.contains("mode") ? "mode" : doc.contains("bounds") ? "bounds" : doc.contains("optimizer") ? "optimizer" : "pareto"),
@@ -140,6 +137,11 @@ StudyPlan load_study_plan(const std::string& path, bool progress, std::size_t ma
     doc["rows"] = rows_doc.at("rows");
     rows_where = rows_path + ":";
   }
+  return doc;
+}
+
+/// The name, title and layout.
+void read_study_head(StudyPlan& plan, const json& doc, const std::string& W) {
   const DocumentHead head = document_head(doc, W);
   // The name becomes file names in --out (NAME.md, NAME.csv, ...): one plain component, and not
   // the name of the study's own log or resolved input.
@@ -154,67 +156,65 @@ StudyPlan load_study_plan(const std::string& path, bool progress, std::size_t ma
       reject(W + ": layout", l, "must be \"list\", \"designs\", \"variants\" or \"cases\"");
     plan.layout = l.get<std::string>();
   }
+}
 
-  if (doc.contains("requirement")) {
-    const json& rq = doc.at("requirement");
-    const std::string w = W + ": requirement";
-    only_keys(rq, w, {"min_calibers", "margin_m", "max_calibers", "max_force_N", "force"});
-    StudyRequirement r;
-    auto positive = [&](const char* k, bool allow_zero) -> std::optional<double> {
-      if (!rq.contains(k)) return std::nullopt;
-      const double v = finite_number(rq.at(k), w + "." + k);
-      if (allow_zero ? !(v >= 0) : !(v > 0)) reject(w + "." + k, rq.at(k), allow_zero ? "must be >= 0" : "must be > 0");
-      return v;
-    };
-    r.min_calibers = positive("min_calibers", false).value_or(r.min_calibers);
-    r.margin_m = positive("margin_m", true).value_or(r.margin_m);
-    r.max_calibers = positive("max_calibers", false);
-    r.max_force_N = positive("max_force_N", false);
-    if (r.max_calibers && !(*r.max_calibers > r.min_calibers))
-      reject(w + ".max_calibers", rq.at("max_calibers"), "must be greater than min_calibers");
-    if (rq.contains("force")) {
-      const json& fm = rq.at("force");
-      if (!fm.is_string() || (fm != "Pn" && fm != "F12" && fm != "F23" && fm != "largest"))
-        reject(w + ".force", fm, "must be \"Pn\", \"F12\", \"F23\" or \"largest\"");
-      r.force = fm.get<std::string>();
-    }
-    plan.requirement = r;
+StudyRequirement parse_requirement(const json& rq, const std::string& w) {
+  only_keys(rq, w, {"min_calibers", "margin_m", "max_calibers", "max_force_N", "force"});
+  StudyRequirement r;
+  auto positive = [&](const char* k, bool allow_zero) -> std::optional<double> {
+    if (!rq.contains(k)) return std::nullopt;
+    const double v = finite_number(rq.at(k), w + "." + k);
+    if (allow_zero ? !(v >= 0) : !(v > 0)) reject(w + "." + k, rq.at(k), allow_zero ? "must be >= 0" : "must be > 0");
+    return v;
+  };
+  r.min_calibers = positive("min_calibers", false).value_or(r.min_calibers);
+  r.margin_m = positive("margin_m", true).value_or(r.margin_m);
+  r.max_calibers = positive("max_calibers", false);
+  r.max_force_N = positive("max_force_N", false);
+  if (r.max_calibers && !(*r.max_calibers > r.min_calibers))
+    reject(w + ".max_calibers", rq.at("max_calibers"), "must be greater than min_calibers");
+  if (rq.contains("force")) {
+    const json& fm = rq.at("force");
+    if (!fm.is_string() || (fm != "Pn" && fm != "F12" && fm != "F23" && fm != "largest"))
+      reject(w + ".force", fm, "must be \"Pn\", \"F12\", \"F23\" or \"largest\"");
+    r.force = fm.get<std::string>();
   }
+  return r;
+}
 
-  json base = default_input_json();
-  if (doc.contains("base")) merge_sections(base, doc.at("base"), W + ": base", {"design", "model", "train", "materials"});
+/// The design rows (each without its "no" and "label") and their numbers.
+struct StudyRows {
+  std::vector<json> parts;
+  std::vector<int> no;
+};
 
-  std::vector<json> rows;
-  std::vector<int> row_no;
+StudyRows parse_rows(const json& r, const std::string& rows_where) {
+  StudyRows rows;
   std::set<int> row_numbers;
-  if (doc.contains("rows")) {
-    const json& r = doc.at("rows");
-    if (!r.is_array() || r.empty()) reject(rows_where + " rows", r, "must be a non-empty array of design rows");
-    for (std::size_t i = 0; i < r.size(); ++i) {
-      const std::string w = rows_where + " rows[" + std::to_string(i) + "]";
-      if (!r[i].is_object()) reject(w, r[i], "must be an object");
-      json part = json::object();
-      for (const auto& [k, v] : r[i].items()) {
-        if (k == "no") {
-          if (!v.is_number_integer() || v.get<long long>() < 1 || v.get<long long>() > 1000000)
-            reject(w + ".no", v, "must be an integer from 1 to 1000000");
-        } else if (k != "label") {
-          part[k] = v;
-        }
+  if (!r.is_array() || r.empty()) reject(rows_where + " rows", r, "must be a non-empty array of design rows");
+  for (std::size_t i = 0; i < r.size(); ++i) {
+    const std::string w = rows_where + " rows[" + std::to_string(i) + "]";
+    if (!r[i].is_object()) reject(w, r[i], "must be an object");
+    json part = json::object();
+    for (const auto& [k, v] : r[i].items()) {
+      if (k == "no") {
+        integer_in(v, w + ".no", 1, 1000000);
+      } else if (k != "label") {
+        part[k] = v;
       }
-      json probe = json::object();
-      merge_sections(probe, part, w, {"design", "model", "train", "materials"});
-      rows.push_back(part);
-      row_no.push_back(r[i].contains("no") ? r[i].at("no").get<int>() : static_cast<int>(i + 1));
-      if (!row_numbers.insert(row_no.back()).second)
-        reject(w + ".no", row_no.back(), "row number used twice (a row without \"no\" is numbered by its position)");
     }
+    json probe = json::object();
+    merge_sections(probe, part, w, {"design", "model", "train", "materials"});
+    rows.parts.push_back(part);
+    rows.no.push_back(r[i].contains("no") ? r[i].at("no").get<int>() : static_cast<int>(i + 1));
+    if (!row_numbers.insert(rows.no.back()).second)
+      reject(w + ".no", rows.no.back(), "row number used twice (a row without \"no\" is numbered by its position)");
   }
+  return rows;
+}
 
-  plan.variables = doc.contains("variables") ? parse_variables(doc.at("variables"), W + ": variables") : std::vector<StudyVariable>{};
-  std::vector<std::size_t> grid_vars, sampled_vars;
-  for (std::size_t k = 0; k < plan.variables.size(); ++k) (plan.variables[k].sampled ? sampled_vars : grid_vars).push_back(k);
-
+/// The sampling method, samples and seed, checked against the variables that are sampled.
+void read_sampling(StudyPlan& plan, const json& doc, const std::string& W, const std::vector<std::size_t>& sampled_vars) {
   if (doc.contains("sampling")) {
     const json& s = doc.at("sampling");
     const std::string w = W + ": sampling";
@@ -223,16 +223,8 @@ StudyPlan load_study_plan(const std::string& path, bool progress, std::size_t ma
     const json& m = required(s, "method", w);
     if (!m.is_string() || (m != "grid" && m != "lhs" && m != "sobol")) reject(w + ".method", m, "must be \"grid\", \"lhs\" or \"sobol\"");
     plan.sampling = m.get<std::string>();
-    if (s.contains("samples")) {
-      const json& n = s.at("samples");
-      if (!n.is_number_integer() || n.get<long long>() < 1 || n.get<long long>() > 1000000)
-        reject(w + ".samples", n, "must be an integer from 1 to 1000000");
-      plan.samples = n.get<std::size_t>();
-    }
-    if (s.contains("seed")) {
-      const json& sd = s.at("seed");
-      plan.seed = seed_value(sd, w + ".seed");
-    }
+    if (s.contains("samples")) plan.samples = static_cast<std::size_t>(integer_in(s.at("samples"), w + ".samples", 1, 1000000));
+    if (s.contains("seed")) plan.seed = seed_value(s.at("seed"), w + ".seed");
   }
   if (plan.sampling == "grid" && doc.contains("sampling") && (plan.samples > 0 || doc.at("sampling").contains("seed")))
     reject(W + ": sampling", doc.at("sampling"), "samples and seed belong to lhs and sobol; a grid has neither");
@@ -243,16 +235,26 @@ StudyPlan load_study_plan(const std::string& path, bool progress, std::size_t ma
     if (sampled_vars.empty()) reject(W + ": sampling.method", plan.sampling, "needs at least one variable given by min and max only");
     if (plan.samples == 0) reject(W + ": sampling.samples", nullptr, "required for lhs and sobol");
   }
-  plan.cases = parse_cases(required(doc, "cases", W + ":"), W + ": cases");
+}
 
+/// What the design expansion iterates over: the variables by kind, the rows and the unit samples.
+struct StudyExpansion {
+  std::vector<std::size_t> grid_vars, sampled_vars;
+  StudyRows rows;
+  std::vector<std::vector<std::size_t>> grid;
+  std::vector<std::vector<double>> unit;
+};
+
+/// The study's evaluation count, checked before anything is allocated, and the grid's index tuples.
+std::size_t planned_evaluations(const StudyPlan& plan, StudyExpansion& x, std::size_t max_evaluations, const std::string& W) {
   // Design expansion: grid (first variable slowest) x rows x samples.
   std::vector<std::size_t> levels;
-  const std::size_t n_rows = rows.empty() ? 1 : rows.size();
+  const std::size_t n_rows = x.rows.parts.empty() ? 1 : x.rows.parts.size();
   const std::size_t n_samples_planned = plan.sampling == "grid" ? 1 : plan.samples;
-  // The study's size, checked before anything is allocated (the product cannot overflow: each
-  // factor is at most 1e6 and the running product stops growing once it passes the limit).
+  // The product cannot overflow: each factor is at most 1e6 and the running product stops growing
+  // once it passes the limit.
   std::size_t evaluations = plan.cases.size() * n_rows * n_samples_planned;
-  for (std::size_t k : grid_vars) {
+  for (std::size_t k : x.grid_vars) {
     levels.push_back(plan.variables[k].values.size());
     evaluations = evaluations > max_evaluations ? evaluations : evaluations * levels.back();
   }
@@ -261,54 +263,87 @@ StudyPlan load_study_plan(const std::string& path, bool progress, std::size_t ma
            "a study may expand to at most " + std::to_string(max_evaluations) +
                " evaluations (grid levels x rows x samples x cases)");
   // No listed or gridded variable: a single grid point (the rows or samples alone span the designs).
-  const auto grid = levels.empty() ? std::vector<std::vector<std::size_t>>{{}} : opt::grid_indices(levels);
-  std::vector<std::vector<double>> unit;
-  if (plan.sampling == "lhs") unit = opt::latin_hypercube(plan.samples, sampled_vars.size(), plan.seed);
-  if (plan.sampling == "sobol") unit = opt::sobol(plan.samples, sampled_vars.size(), 0, plan.seed);
-  const std::size_t n_samples = unit.empty() ? 1 : unit.size();
+  x.grid = levels.empty() ? std::vector<std::vector<std::size_t>>{{}} : opt::grid_indices(levels);
+  return evaluations;
+}
+
+/// One design (grid point g, row r, sample s) and its evaluations, one per case.
+void add_design(StudyPlan& plan, const json& base, const StudyExpansion& x, const std::vector<std::size_t>& g, std::size_t r,
+                std::size_t s, const std::string& W, Progress& planning) {
+  const bool have_rows = !x.rows.parts.empty();
+  const std::size_t d = plan.designs++;
+  json design_doc = base;
+  if (have_rows) merge_sections(design_doc, x.rows.parts[r], W + ": rows[" + std::to_string(r) + "]", {"design", "model", "train", "materials"});
+  json values = json::object();
+  for (std::size_t j = 0; j < x.grid_vars.size(); ++j) {
+    const StudyVariable& v = plan.variables[x.grid_vars[j]];
+    values[v.key] = v.values[g[j]];
+  }
+  for (std::size_t j = 0; j < x.sampled_vars.size(); ++j) {
+    const StudyVariable& v = plan.variables[x.sampled_vars[j]];
+    values[v.key] = opt::scale(x.unit[s][j], v.min, v.max);
+  }
+  for (const auto& [k, val] : values.items()) set_key_path(design_doc, k, val, W + ": variables (" + k + ")");
+  plan.design_row.push_back(have_rows ? x.rows.no[r] : 0);
+  plan.design_values.push_back(values);
+  for (std::size_t c = 0; c < plan.cases.size(); ++c) {
+    json run = design_doc;
+    merge_sections(run, json{{"launch", plan.cases[c].launch}}, W + ": cases[" + std::to_string(c) + "]", kSections);
+    StudyEvaluation e;
+    e.design = d;
+    e.case_index = c;
+    try {
+      e.input = checked_input(run);
+    } catch (const InputError& err) {
+      std::string what = W + ": design " + std::to_string(d);
+      if (have_rows) what += " (rows[" + std::to_string(r) + "])";
+      if (!values.empty()) what += " " + values.dump();
+      throw InputError(what + ", case \"" + plan.cases[c].name + "\": " + err.what());
+    }
+    e.key = opt::evaluation_key(input_to_json(e.input).dump());
+    plan.evaluations.push_back(std::move(e));
+    planning.tick();
+  }
+}
+
+/// Every design and evaluation of the plan: grid (first variable slowest) x rows x samples.
+void expand_designs(StudyPlan& plan, const json& base, StudyExpansion& x, bool progress, std::size_t max_evaluations,
+                    const std::string& W) {
+  const std::size_t evaluations = planned_evaluations(plan, x, max_evaluations, W);
+  const std::size_t n_rows = x.rows.parts.empty() ? 1 : x.rows.parts.size();
+  if (plan.sampling == "lhs") x.unit = opt::latin_hypercube(plan.samples, x.sampled_vars.size(), plan.seed);
+  if (plan.sampling == "sobol") x.unit = opt::sobol(plan.samples, x.sampled_vars.size(), 0, plan.seed);
+  const std::size_t n_samples = x.unit.empty() ? 1 : x.unit.size();
   // Each evaluation's input is resolved and validated here, which takes a while for a large study.
   Progress planning("planning study " + plan.name + " (evaluations checked)", evaluations, progress && evaluations >= 10000);
-
-  for (const auto& g : grid) {
-    for (std::size_t r = 0; r < n_rows; ++r) {
-      for (std::size_t s = 0; s < n_samples; ++s) {
-        const std::size_t d = plan.designs++;
-        json design_doc = base;
-        if (!rows.empty()) merge_sections(design_doc, rows[r], W + ": rows[" + std::to_string(r) + "]", {"design", "model", "train", "materials"});
-        json values = json::object();
-        for (std::size_t j = 0; j < grid_vars.size(); ++j) {
-          const StudyVariable& v = plan.variables[grid_vars[j]];
-          values[v.key] = v.values[g[j]];
-        }
-        for (std::size_t j = 0; j < sampled_vars.size(); ++j) {
-          const StudyVariable& v = plan.variables[sampled_vars[j]];
-          values[v.key] = opt::scale(unit[s][j], v.min, v.max);
-        }
-        for (const auto& [k, x] : values.items()) set_key_path(design_doc, k, x, W + ": variables (" + k + ")");
-        plan.design_row.push_back(rows.empty() ? 0 : row_no[r]);
-        plan.design_values.push_back(values);
-        for (std::size_t c = 0; c < plan.cases.size(); ++c) {
-          json run = design_doc;
-          merge_sections(run, json{{"launch", plan.cases[c].launch}}, W + ": cases[" + std::to_string(c) + "]", kSections);
-          StudyEvaluation e;
-          e.design = d;
-          e.case_index = c;
-          try {
-            e.input = checked_input(run);
-          } catch (const InputError& err) {
-            std::string what = W + ": design " + std::to_string(d);
-            if (!rows.empty()) what += " (rows[" + std::to_string(r) + "])";
-            if (!values.empty()) what += " " + values.dump();
-            throw InputError(what + ", case \"" + plan.cases[c].name + "\": " + err.what());
-          }
-          e.key = opt::evaluation_key(input_to_json(e.input).dump());
-          plan.evaluations.push_back(std::move(e));
-          planning.tick();
-        }
-      }
-    }
-  }
+  for (const auto& g : x.grid)
+    for (std::size_t r = 0; r < n_rows; ++r)
+      for (std::size_t s = 0; s < n_samples; ++s) add_design(plan, base, x, g, r, s, W, planning);
   planning.finish();
+}
+
+}  // namespace
+
+StudyPlan load_study_plan(const std::string& path, bool progress, std::size_t max_evaluations) {
+  StudyPlan plan;
+  plan.file = path;
+  const std::string& W = path;
+  std::string rows_where = path + ":";
+  json doc = read_study_document(path, rows_where);
+  read_study_head(plan, doc, W);
+  if (doc.contains("requirement")) plan.requirement = parse_requirement(doc.at("requirement"), W + ": requirement");
+
+  json base = default_input_json();
+  if (doc.contains("base")) merge_sections(base, doc.at("base"), W + ": base", {"design", "model", "train", "materials"});
+
+  StudyExpansion x;
+  if (doc.contains("rows")) x.rows = parse_rows(doc.at("rows"), rows_where);
+  plan.variables = doc.contains("variables") ? parse_variables(doc.at("variables"), W + ": variables") : std::vector<StudyVariable>{};
+  for (std::size_t k = 0; k < plan.variables.size(); ++k) (plan.variables[k].sampled ? x.sampled_vars : x.grid_vars).push_back(k);
+  read_sampling(plan, doc, W, x.sampled_vars);
+  plan.cases = parse_cases(required(doc, "cases", W + ":"), W + ": cases");
+  expand_designs(plan, base, x, progress, max_evaluations, W);
+
   if (doc.contains("paper") && plan.layout != "variants") reject(W + ": paper", doc.at("paper"), "paper values need layout \"variants\"");
   if (plan.requirement)
     for (const StudyEvaluation& e : plan.evaluations)
