@@ -297,6 +297,222 @@ std::optional<RbdoOptions> load_rbdo_options(const OptimizeFile& f) {
   return r;
 }
 
+namespace {
+
+/// The reliability problem of one spec: its box, the sample, the threshold and the limits.
+uq::ReliabilitySpec reliability_spec(const opt::RobustSpec& s, const RbdoOptions& r) {
+  uq::ReliabilitySpec rs;
+  rs.lower = s.lower;
+  rs.upper = s.upper;
+  rs.samples = r.samples;
+  rs.cases = s.scenarios.size();
+  rs.threshold_calibers = s.required_distance_m() / (s.caliber_mm * 1e-3);
+  if (s.has_max_distance()) rs.max_calibers = s.max_calibers;
+  rs.p_target = r.p_target;
+  rs.estimator = r.estimator;
+  if (r.limit_force) rs.max_force_N = s.max_force_N;
+  return rs;
+}
+
+/// The multistart search over every variant's reliability problem, its outcomes memoised.
+std::vector<opt::StartResult> search_designs(const OptimizeFile& f, const std::vector<uq::ReliabilityProblem>& problems,
+                                             OutcomeMemo<uq::ReliabilityOutcome>& outcomes, const LoggedRunOptions& oo) {
+  const std::size_t per_start = static_cast<std::size_t>(f.settings.nlopt.max_evaluations);
+  Progress progress("optimize " + f.name + " (reliability: designs, at most)", problems.size() * f.settings.starts * per_start, oo.progress);
+  std::vector<opt::BoxProblem> boxes;
+  for (std::size_t pi = 0; pi < problems.size(); ++pi) {
+    const uq::ReliabilityProblem& p = problems[pi];
+    boxes.push_back({memoised_objective(pi, [&p](const std::vector<double>& x) { return p.evaluate(x); },
+                                        &uq::ReliabilityProblem::to_evaluation, outcomes, progress),
+                     p.constraint_count(), p.bounds().first, p.bounds().second});
+  }
+  opt::MultistartSettings ms = f.settings;
+  ms.threads = oo.threads;
+  ms.cancel = oo.cancel;
+  const std::vector<opt::StartResult> runs = opt::multistart(boxes, ms);
+  progress.finish();
+  return runs;
+}
+
+// The fresh sample: another seed (and usually more points), never seen by the optimizer.
+json verify_design(const RbdoOptions& r, const uq::InputModel& model, const PointRunner& pr, const uq::ReliabilityProblem& rp,
+                   const std::vector<double>& x, std::size_t nc) {
+  const std::size_t d = model.dim();
+  if (r.verify_method == "subset") {
+    // g = least over the cases of s - threshold in calibres; a run that does not arm is -inf.
+    const double thr = rp.spec().threshold_calibers;
+    const uq::BatchLimitState g = [&](const std::vector<std::vector<double>>& z) {
+      std::vector<std::vector<double>> xs;
+      for (const auto& zi : z) xs.push_back(model.from_standard_normal(zi));
+      const std::vector<uq::SampleRun> rs = pr.run(x, xs);
+      std::vector<double> out_g(z.size(), std::numeric_limits<double>::infinity());
+      for (std::size_t j = 0; j < z.size(); ++j)
+        for (std::size_t k = 0; k < nc; ++k) {
+          const uq::SampleRun& s = rs[j * nc + k];
+          out_g[j] = std::min(out_g[j], s.armed ? s.s_calibers - thr : -std::numeric_limits<double>::infinity());
+        }
+      return out_g;
+    };
+    const uq::SubsetResult sr = uq::subset_simulation(d, g, r.verify_subset);
+    return {{"method", "subset"},
+            {"seed", r.verify_seed},
+            {"samples_per_level", r.verify_subset.samples_per_level},
+            {"p0", r.verify_subset.p0},
+            {"p_below_min",
+             {{"estimate", sr.probability},
+              {"lower95", sr.lower95},
+              {"upper95", sr.upper95},
+              {"cov", sr.cov},
+              {"evaluations", sr.evaluations},
+              {"levels", sr.levels.size()},
+              {"reached_failure_domain", sr.reached_failure_domain},
+              {"method", "subset"}}}};
+  }
+  std::vector<std::vector<double>> fresh;
+  for (const auto& u : uq::unit_sample(*sampling_method(r.verify_method), r.verify_samples, d, r.verify_seed, 0))
+    fresh.push_back(model.from_unit(u));
+  return sample_report(pr.run(x, fresh), nc, rp.spec(), r.verify_method, r.verify_seed);
+}
+
+/// history.csv, the NLopt runs of best.json and the counts of designs asked for and feasible.
+struct RbdoHistory {
+  std::string csv;
+  json nlopt_runs = json::array();
+  std::size_t evaluations = 0, feasible_evals = 0;
+};
+
+// history.csv: one row per design the optimizer asked for.
+RbdoHistory rbdo_history(const OptimizeFile& f, const opt::RobustSpec& spec0, const uq::ReliabilityProblem& problem0,
+                         const std::vector<opt::StartResult>& runs, const OutcomeMemo<uq::ReliabilityOutcome>& outcomes) {
+  RbdoHistory h;
+  std::ostringstream hist;
+  hist << "variant,start,evaluation";
+  for (const std::string& v : spec0.variables) hist << "," << v;
+  hist << ",objective";
+  for (const std::string& c : problem0.constraint_names()) hist << ",c_" << c;
+  hist << ",feasible";
+  for (const opt::Scenario& sc : spec0.scenarios) {
+    const std::string tag = " [" + sc.name + " e_r=" + num(sc.restitution) + "]";
+    for (const char* col : {"median_calibers", "q_low_calibers", "below", "failed", "p_below_model"}) hist << "," << csv_field(std::string(col) + tag);
+  }
+  hist << "\n";
+  for (const opt::StartResult& sr : runs) {
+    h.evaluations += sr.run.history.size();
+    for (std::size_t k = 0; k < sr.run.history.size(); ++k) {
+      const auto& e = sr.run.history[k];
+      const uq::ReliabilityOutcome& o = outcomes.at(sr.problem, e.x);
+      h.feasible_evals += o.feasible();
+      hist << f.variants[sr.problem] << "," << sr.start << "," << k;
+      for (double xi : e.x) hist << "," << num(xi);
+      hist << "," << num(e.eval.objective);
+      for (double c : e.eval.constraints) hist << "," << num(c);
+      hist << "," << (o.feasible() ? 1 : 0);
+      for (const uq::CaseTail& t : o.cases)
+        hist << "," << num(t.median_calibers) << "," << num(t.q_low_calibers) << "," << t.below << "," << t.failed << "," << num(t.p_below_model);
+      hist << "\n";
+    }
+    h.nlopt_runs.push_back({{"variant", f.variants[sr.problem]},
+                            {"start", sr.start},
+                            {"x0", sr.x0},
+                            {"ran", sr.ran},
+                            {"return_name", sr.run.code_name},
+                            {"success", sr.run.success},
+                            {"message", sr.run.message},
+                            {"evaluations", sr.run.history.size()},
+                            {"best_x", sr.run.best_x},
+                            {"best_objective", sr.run.best.objective},
+                            {"best_violation", sr.run.best.violation()}});
+  }
+  h.csv = hist.str();
+  return h;
+}
+
+/// The chosen design of a reliability run: which problem it belongs to and its outcome.
+struct RbdoBest {
+  std::size_t problem = 0;
+  const opt::RobustPalletProblem* bp = nullptr;
+  const uq::ReliabilityProblem* rp = nullptr;
+  std::vector<double> x;
+  const uq::ReliabilityOutcome* outcome = nullptr;
+  std::size_t nc = 0;
+};
+
+json rbdo_best_json(const OptimizeFile& f, const RbdoOptions& r, const RbdoBest& b, const json& in_sample, const json& verification,
+                    const RbdoHistory& h) {
+  const opt::RobustPalletProblem& bp = *b.bp;
+  const uq::ReliabilityProblem& rp = *b.rp;
+  const uq::ReliabilityOutcome& best = *b.outcome;
+  const std::vector<double>& x = b.x;
+  json variables = json::object();
+  for (std::size_t i = 0; i < x.size(); ++i) variables[bp.spec().variables[i]] = x[i];
+  const ResolvedPallet pallet = resolved_pallet(bp.input_for(x, 0));
+  json constraints = json::array();
+  const std::vector<std::string> names = rp.constraint_names();
+  for (std::size_t i = 0; i < names.size(); ++i)
+    constraints.push_back({{"name", names[i]}, {"normalized", best.constraints[i]}, {"satisfied", best.constraints[i] <= 0}});
+  json scen = json::array();
+  for (const opt::Scenario& sc : bp.spec().scenarios)
+    scen.push_back({{"name", sc.name}, {"restitution", sc.restitution},
+                    {"launch", {{"spin_rpm", sc.launch.spin_rpm}, {"muzzle_velocity_mps", sc.launch.muzzle_velocity_mps}, {"caliber_mm", sc.launch.caliber_mm}}}});
+  return {
+      {"design", input_to_json(bp.input_for(x, 0)).at("design")},
+      {"variables", variables},
+      {"pallet", {{"c_mm", pallet.c_mm}, {"alpha_en_deg", pallet.alpha_en_deg}, {"alpha_ex_deg", pallet.alpha_ex_deg}}},
+      {"variant", f.variants[b.problem]},
+      {"scenarios", scen},
+      {"objective", best.objective},
+      {"objective_meaning", "largest median safety distance over the scenarios / threshold (minimised: arm as early as allowed)"},
+      {"constraints", constraints},
+      {"feasible", best.feasible()},
+      {"reliability",
+       {{"p_target", r.p_target},
+        {"threshold_calibers", rp.spec().threshold_calibers},
+        {"max_calibers", rp.spec().max_calibers ? json(*rp.spec().max_calibers) : json(nullptr)},
+        {"estimator", uq::to_string(r.estimator)},
+        {"failure_rule", "a run that does not arm (any status but armed, or an input the checks refuse) counts below the minimum"},
+        {"in_sample", in_sample},
+        {"verification", verification}}},
+      {"seeds", {{"sample", r.seed}, {"verification", r.verify_seed}, {"optimizer", f.settings.seed}}},
+      {"algorithm", f.settings.nlopt.algorithm},
+      {"nlopt_runs", h.nlopt_runs},
+      {"evaluations", h.evaluations},
+      {"feasible_evaluations", h.feasible_evals},
+      {"simulations_per_evaluation", r.samples * b.nc},
+      {"sadfor", version_json()},
+      {"input", {{"file", f.file}, {"optimize", f.doc}, {"base_input", input_to_json(bp.input_for(x, 0))}}}};
+}
+
+/// The three summary lines: the best design, its probabilities, and the run's size and outputs.
+std::string rbdo_summary(const OptimizeFile& f, const RbdoOptions& r, const RbdoBest& b, const json& in_sample, const json& verification,
+                         const RbdoHistory& h, double optimize_seconds, double verify_seconds, int threads, std::size_t logged,
+                         const std::string& out) {
+  const uq::ReliabilityProblem& rp = *b.rp;
+  const uq::ReliabilityOutcome& best = *b.outcome;
+  const json& ip = in_sample.at("p_below_min");
+  const json& vp = verification.at("p_below_min");
+  std::string vars;
+  for (std::size_t i = 0; i < b.x.size(); ++i) vars += (i ? ", " : "") + b.bp->spec().variables[i] + " = " + fixed(b.x[i], 4);
+  std::string summary;
+  summary += formatted("optimize %s (reliability, %s estimator): best %s %s: %s; median s %.1f calibres (objective %.4f)\n", f.name.c_str(),
+              uq::to_string(r.estimator), f.variants[b.problem].c_str(), vars.c_str(), best.feasible() ? "feasible" : "INFEASIBLE",
+              best.cases.front().median_calibers, best.objective);
+  const bool bound_only = vp.contains("reached_failure_domain") && !vp.at("reached_failure_domain").get<bool>();
+  summary += formatted("  P(s < %.0f calibres): in-sample (%s, N = %zu, seed %llu) %zu below = %.3g [%.3g, %.3g], %s estimate %.3g; "
+              "fresh (%s, seed %llu) %.3g [%.3g, %.3g]%s (target %.3g)\n",
+              rp.spec().threshold_calibers, uq::to_string(r.method), r.samples, static_cast<unsigned long long>(r.seed),
+              in_sample.at("cases")[0].at("below").get<std::size_t>(), ip.at("estimate").get<double>(), ip.at("lower95").get<double>(),
+              ip.at("upper95").get<double>(), uq::to_string(r.estimator), best.cases.front().p_below_model, r.verify_method.c_str(),
+              static_cast<unsigned long long>(r.verify_seed), vp.at("estimate").get<double>(), vp.at("lower95").get<double>(),
+              vp.at("upper95").get<double>(), bound_only ? " (an upper bound: the failure domain was not reached)" : "", r.p_target);
+  summary += formatted("  %zu designs x %zu simulations (%zu feasible) in %.1f s, verification %.1f s, on %d thread(s)%s; wrote %s, %s, %s\n",
+              h.evaluations, r.samples * b.nc, h.feasible_evals, optimize_seconds, verify_seconds, threads,
+              logged > 0 ? (", " + std::to_string(logged) + " simulations reused from the log").c_str() : "",
+              path_in(out, "best.json").c_str(), path_in(out, "best.input.json").c_str(), path_in(out, "history.csv").c_str());
+  return summary;
+}
+
+}  // namespace
+
 CommandResult run_rbdo(const OptimizeFile& f, const RbdoOptions& r, const std::string& out, const LoggedRunOptions& oo) {
   const auto t0 = std::chrono::steady_clock::now();
   opt::EvaluationLog log(path_in(out, "evaluations.log"), oo.resume);
@@ -316,198 +532,43 @@ CommandResult run_rbdo(const OptimizeFile& f, const RbdoOptions& r, const std::s
   std::vector<uq::ReliabilityProblem> problems;
   for (const opt::RobustPalletProblem& p : robust) runners.emplace_back(p, r, log, eo);
   for (std::size_t pi = 0; pi < robust.size(); ++pi) {
-    const opt::RobustSpec& s = robust[pi].spec();
-    uq::ReliabilitySpec rs;
-    rs.lower = s.lower;
-    rs.upper = s.upper;
-    rs.samples = r.samples;
-    rs.cases = s.scenarios.size();
-    rs.threshold_calibers = s.required_distance_m() / (s.caliber_mm * 1e-3);
-    if (s.has_max_distance()) rs.max_calibers = s.max_calibers;
-    rs.p_target = r.p_target;
-    rs.estimator = r.estimator;
-    if (r.limit_force) rs.max_force_N = s.max_force_N;
     const PointRunner& pr = runners[pi];
-    problems.emplace_back(rs, [&pr, &crn](const std::vector<double>& x) { return pr.run(x, crn); });
+    problems.emplace_back(reliability_spec(robust[pi].spec(), r), [&pr, &crn](const std::vector<double>& x) { return pr.run(x, crn); });
   }
 
-  const std::size_t per_start = static_cast<std::size_t>(f.settings.nlopt.max_evaluations);
-  Progress progress("optimize " + f.name + " (reliability: designs, at most)", problems.size() * f.settings.starts * per_start, oo.progress);
   OutcomeMemo<uq::ReliabilityOutcome> outcomes(problems.size());
-  std::vector<opt::BoxProblem> boxes;
-  for (std::size_t pi = 0; pi < problems.size(); ++pi) {
-    const uq::ReliabilityProblem& p = problems[pi];
-    boxes.push_back({memoised_objective(pi, [&p](const std::vector<double>& x) { return p.evaluate(x); },
-                                        &uq::ReliabilityProblem::to_evaluation, outcomes, progress),
-                     p.constraint_count(), p.bounds().first, p.bounds().second});
-  }
-  opt::MultistartSettings ms = f.settings;
-  ms.threads = oo.threads;
-  ms.cancel = oo.cancel;
-  const std::vector<opt::StartResult> runs = opt::multistart(boxes, ms);
-  progress.finish();
+  const std::vector<opt::StartResult> runs = search_designs(f, problems, outcomes, oo);
   const auto interrupted = [&] { return oo.cancel && oo.cancel->load(); };
   const CommandResult stopped{CommandStatus::Interrupted, "",
                               "sadfor: interrupted; the finished simulations are in " + path_in(out, "evaluations.log") +
                                   ": rerun with --resume to continue (no other file was written)\n"};
   if (interrupted()) return stopped;
   const double optimize_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  const std::size_t b = opt::best_start(runs);
-  if (b == runs.size()) throw std::runtime_error("no optimization run produced a point");
-  const std::size_t bpi = runs[b].problem;
-  const opt::RobustPalletProblem& bp = robust[bpi];
-  const uq::ReliabilityProblem& rp = problems[bpi];
-  const std::vector<double> x = runs[b].run.best_x;
-  const uq::ReliabilityOutcome& best = outcomes.at(bpi, x);
-  const std::size_t nc = bp.spec().scenarios.size();
+  const std::size_t bi = opt::best_start(runs);
+  if (bi == runs.size()) throw std::runtime_error("no optimization run produced a point");
+  RbdoBest b;
+  b.problem = runs[bi].problem;
+  b.bp = &robust[b.problem];
+  b.rp = &problems[b.problem];
+  b.x = runs[bi].run.best_x;
+  b.outcome = &outcomes.at(b.problem, b.x);
+  b.nc = b.bp->spec().scenarios.size();
 
-  // The fresh sample: another seed (and usually more points), never seen by the optimizer.
   const auto t1 = std::chrono::steady_clock::now();
-  json verification;
-  if (r.verify_method == "subset") {
-    // g = least over the cases of s - threshold in calibres; a run that does not arm is -inf.
-    const double thr = rp.spec().threshold_calibers;
-    const PointRunner& pr = runners[bpi];
-    const uq::BatchLimitState g = [&](const std::vector<std::vector<double>>& z) {
-      std::vector<std::vector<double>> xs;
-      for (const auto& zi : z) xs.push_back(model.from_standard_normal(zi));
-      const std::vector<uq::SampleRun> rs = pr.run(x, xs);
-      std::vector<double> out_g(z.size(), std::numeric_limits<double>::infinity());
-      for (std::size_t j = 0; j < z.size(); ++j)
-        for (std::size_t k = 0; k < nc; ++k) {
-          const uq::SampleRun& s = rs[j * nc + k];
-          out_g[j] = std::min(out_g[j], s.armed ? s.s_calibers - thr : -std::numeric_limits<double>::infinity());
-        }
-      return out_g;
-    };
-    const uq::SubsetResult sr = uq::subset_simulation(d, g, r.verify_subset);
-    verification = {{"method", "subset"},
-                    {"seed", r.verify_seed},
-                    {"samples_per_level", r.verify_subset.samples_per_level},
-                    {"p0", r.verify_subset.p0},
-                    {"p_below_min",
-                     {{"estimate", sr.probability},
-                      {"lower95", sr.lower95},
-                      {"upper95", sr.upper95},
-                      {"cov", sr.cov},
-                      {"evaluations", sr.evaluations},
-                      {"levels", sr.levels.size()},
-                      {"reached_failure_domain", sr.reached_failure_domain},
-                      {"method", "subset"}}}};
-  } else {
-    std::vector<std::vector<double>> fresh;
-    for (const auto& u : uq::unit_sample(*sampling_method(r.verify_method), r.verify_samples, d, r.verify_seed, 0))
-      fresh.push_back(model.from_unit(u));
-    verification = sample_report(runners[bpi].run(x, fresh), nc, rp.spec(), r.verify_method, r.verify_seed);
-  }
+  const json verification = verify_design(r, model, runners[b.problem], *b.rp, b.x, b.nc);
   if (interrupted()) return stopped;
   const double verify_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
 
-  // history.csv: one row per design the optimizer asked for.
-  std::ostringstream hist;
-  const opt::RobustSpec& spec0 = robust.front().spec();
-  hist << "variant,start,evaluation";
-  for (const std::string& v : spec0.variables) hist << "," << v;
-  hist << ",objective";
-  for (const std::string& c : problems.front().constraint_names()) hist << ",c_" << c;
-  hist << ",feasible";
-  for (const opt::Scenario& sc : spec0.scenarios) {
-    const std::string tag = " [" + sc.name + " e_r=" + num(sc.restitution) + "]";
-    for (const char* col : {"median_calibers", "q_low_calibers", "below", "failed", "p_below_model"}) hist << "," << csv_field(std::string(col) + tag);
-  }
-  hist << "\n";
-  json nlopt_runs = json::array();
-  std::size_t evaluations = 0, feasible_evals = 0;
-  for (const opt::StartResult& sr : runs) {
-    evaluations += sr.run.history.size();
-    for (std::size_t k = 0; k < sr.run.history.size(); ++k) {
-      const auto& h = sr.run.history[k];
-      const uq::ReliabilityOutcome& o = outcomes.at(sr.problem, h.x);
-      feasible_evals += o.feasible();
-      hist << f.variants[sr.problem] << "," << sr.start << "," << k;
-      for (double xi : h.x) hist << "," << num(xi);
-      hist << "," << num(h.eval.objective);
-      for (double c : h.eval.constraints) hist << "," << num(c);
-      hist << "," << (o.feasible() ? 1 : 0);
-      for (const uq::CaseTail& t : o.cases)
-        hist << "," << num(t.median_calibers) << "," << num(t.q_low_calibers) << "," << t.below << "," << t.failed << "," << num(t.p_below_model);
-      hist << "\n";
-    }
-    nlopt_runs.push_back({{"variant", f.variants[sr.problem]},
-                          {"start", sr.start},
-                          {"x0", sr.x0},
-                          {"ran", sr.ran},
-                          {"return_name", sr.run.code_name},
-                          {"success", sr.run.success},
-                          {"message", sr.run.message},
-                          {"evaluations", sr.run.history.size()},
-                          {"best_x", sr.run.best_x},
-                          {"best_objective", sr.run.best.objective},
-                          {"best_violation", sr.run.best.violation()}});
-  }
-
-  json variables = json::object();
-  for (std::size_t i = 0; i < x.size(); ++i) variables[bp.spec().variables[i]] = x[i];
-  const ResolvedPallet pallet = resolved_pallet(bp.input_for(x, 0));
-  json constraints = json::array();
-  const std::vector<std::string> names = rp.constraint_names();
-  for (std::size_t i = 0; i < names.size(); ++i)
-    constraints.push_back({{"name", names[i]}, {"normalized", best.constraints[i]}, {"satisfied", best.constraints[i] <= 0}});
-  json scen = json::array();
-  for (const opt::Scenario& sc : bp.spec().scenarios)
-    scen.push_back({{"name", sc.name}, {"restitution", sc.restitution},
-                    {"launch", {{"spin_rpm", sc.launch.spin_rpm}, {"muzzle_velocity_mps", sc.launch.muzzle_velocity_mps}, {"caliber_mm", sc.launch.caliber_mm}}}});
-  json in_sample = sample_report(best.runs, nc, rp.spec(), uq::to_string(r.method), r.seed);
-  json result = {
-      {"design", input_to_json(bp.input_for(x, 0)).at("design")},
-      {"variables", variables},
-      {"pallet", {{"c_mm", pallet.c_mm}, {"alpha_en_deg", pallet.alpha_en_deg}, {"alpha_ex_deg", pallet.alpha_ex_deg}}},
-      {"variant", f.variants[bpi]},
-      {"scenarios", scen},
-      {"objective", best.objective},
-      {"objective_meaning", "largest median safety distance over the scenarios / threshold (minimised: arm as early as allowed)"},
-      {"constraints", constraints},
-      {"feasible", best.feasible()},
-      {"reliability",
-       {{"p_target", r.p_target},
-        {"threshold_calibers", rp.spec().threshold_calibers},
-        {"max_calibers", rp.spec().max_calibers ? json(*rp.spec().max_calibers) : json(nullptr)},
-        {"estimator", uq::to_string(r.estimator)},
-        {"failure_rule", "a run that does not arm (any status but armed, or an input the checks refuse) counts below the minimum"},
-        {"in_sample", in_sample},
-        {"verification", verification}}},
-      {"seeds", {{"sample", r.seed}, {"verification", r.verify_seed}, {"optimizer", f.settings.seed}}},
-      {"algorithm", f.settings.nlopt.algorithm},
-      {"nlopt_runs", nlopt_runs},
-      {"evaluations", evaluations},
-      {"feasible_evaluations", feasible_evals},
-      {"simulations_per_evaluation", r.samples * nc},
-      {"sadfor", version_json()},
-      {"input", {{"file", f.file}, {"optimize", f.doc}, {"base_input", input_to_json(bp.input_for(x, 0))}}}};
-  write_file_atomically(path_in(out, "history.csv"), hist.str());
-  write_file_atomically(path_in(out, "best.input.json"), input_to_json(bp.input_for(x, 0)).dump(2) + "\n");
+  const RbdoHistory h = rbdo_history(f, robust.front().spec(), problems.front(), runs, outcomes);
+  const json in_sample = sample_report(b.outcome->runs, b.nc, b.rp->spec(), uq::to_string(r.method), r.seed);
+  const json result = rbdo_best_json(f, r, b, in_sample, verification, h);
+  write_file_atomically(path_in(out, "history.csv"), h.csv);
+  write_file_atomically(path_in(out, "best.input.json"), input_to_json(b.bp->input_for(b.x, 0)).dump(2) + "\n");
   write_file_atomically(path_in(out, "best.json"), result.dump(2) + "\n");
 
-  const json& ip = in_sample.at("p_below_min");
-  const json& vp = verification.at("p_below_min");
-  std::string vars;
-  for (std::size_t i = 0; i < x.size(); ++i) vars += (i ? ", " : "") + bp.spec().variables[i] + " = " + fixed(x[i], 4);
   CommandResult command_result;
-  command_result.summary += formatted("optimize %s (reliability, %s estimator): best %s %s: %s; median s %.1f calibres (objective %.4f)\n", f.name.c_str(),
-              uq::to_string(r.estimator), f.variants[bpi].c_str(), vars.c_str(), best.feasible() ? "feasible" : "INFEASIBLE",
-              best.cases.front().median_calibers, best.objective);
-  const bool bound_only = vp.contains("reached_failure_domain") && !vp.at("reached_failure_domain").get<bool>();
-  command_result.summary += formatted("  P(s < %.0f calibres): in-sample (%s, N = %zu, seed %llu) %zu below = %.3g [%.3g, %.3g], %s estimate %.3g; "
-              "fresh (%s, seed %llu) %.3g [%.3g, %.3g]%s (target %.3g)\n",
-              rp.spec().threshold_calibers, uq::to_string(r.method), r.samples, static_cast<unsigned long long>(r.seed),
-              in_sample.at("cases")[0].at("below").get<std::size_t>(), ip.at("estimate").get<double>(), ip.at("lower95").get<double>(),
-              ip.at("upper95").get<double>(), uq::to_string(r.estimator), best.cases.front().p_below_model, r.verify_method.c_str(),
-              static_cast<unsigned long long>(r.verify_seed), vp.at("estimate").get<double>(), vp.at("lower95").get<double>(),
-              vp.at("upper95").get<double>(), bound_only ? " (an upper bound: the failure domain was not reached)" : "", r.p_target);
-  command_result.summary += formatted("  %zu designs x %zu simulations (%zu feasible) in %.1f s, verification %.1f s, on %d thread(s)%s; wrote %s, %s, %s\n",
-              evaluations, r.samples * nc, feasible_evals, optimize_seconds, verify_seconds, opt::resolved_threads(eo),
-              logged > 0 ? (", " + std::to_string(logged) + " simulations reused from the log").c_str() : "",
-              path_in(out, "best.json").c_str(), path_in(out, "best.input.json").c_str(), path_in(out, "history.csv").c_str());
+  command_result.summary = rbdo_summary(f, r, b, in_sample, verification, h, optimize_seconds, verify_seconds, opt::resolved_threads(eo),
+                                        logged, out);
   return command_result;
 }
 
