@@ -63,34 +63,36 @@ struct FrontSummary {
   std::string window;
 };
 
-FrontSummary write_front(const OptimizeFile& f, const std::vector<opt::RobustPalletProblem>& problems, const std::vector<Sample>& samples,
-                         const std::string& how, const std::string& base, const std::vector<double>& reference, const json& extra,
-                         const std::string& out, std::vector<std::string>& written) {
-  const std::vector<opt::Sense>& senses = pareto_senses();
-  const std::vector<std::string>& names = pareto_objective_names();
-  // Candidates meet the whole requirement: every scenario arms inside the window [min, max] and
-  // under the force limit (every constraint of the robust problem holds).
+/// The designs that meet the whole requirement (every scenario arms inside the window [min, max]
+/// and under the force limit), their objectives, and the non-dominated ones among them (indices
+/// into candidates, sorted).
+struct FrontSelection {
   std::vector<std::size_t> candidates;
-  std::vector<std::vector<double>> objs;
+  std::vector<std::vector<double>> objectives;
+  std::vector<std::size_t> front;
+};
+
+FrontSelection select_front(const std::vector<opt::RobustPalletProblem>& problems, const std::vector<Sample>& samples) {
+  FrontSelection sel;
   for (std::size_t i = 0; i < samples.size(); ++i) {
     const opt::RobustOutcome& o = samples[i].outcome;
     if (!o.feasible()) continue;
-    candidates.push_back(i);
-    objs.push_back(pareto_objectives(problems[samples[i].problem].spec(), o));
+    sel.candidates.push_back(i);
+    sel.objectives.push_back(pareto_objectives(problems[samples[i].problem].spec(), o));
   }
-  const std::vector<std::size_t> front = opt::sort_front(objs, opt::non_dominated(objs, senses));
+  sel.front = opt::sort_front(sel.objectives, opt::non_dominated(sel.objectives, pareto_senses()));
+  return sel;
+}
 
-  const opt::RobustPalletProblem& p0 = problems.front();
+std::string requirement_window(const opt::RobustSpec& spec) {
+  return fixed(spec.required_distance_m(), 2) + " m (" + num(spec.min_calibers) + " calibres + " + num(spec.margin_m) + " m) to " +
+         (spec.has_max_distance() ? fixed(spec.allowed_distance_m(), 2) + " m (" + num(spec.max_calibers) + " calibres)"
+                                  : std::string("no upper limit"));
+}
+
+std::string front_csv_header(const opt::RobustPalletProblem& p0) {
   const opt::RobustSpec& spec0 = p0.spec();
-  const double d0 = spec0.caliber_mm * 1e-3;
-  const std::string window = fixed(spec0.required_distance_m(), 2) + " m (" + num(spec0.min_calibers) + " calibres + " +
-                             num(spec0.margin_m) + " m) to " +
-                             (spec0.has_max_distance() ? fixed(spec0.allowed_distance_m(), 2) + " m (" + num(spec0.max_calibers) + " calibres)"
-                                                       : std::string("no upper limit"));
-  json objectives = json::array();
-  for (std::size_t k = 0; k < names.size(); ++k) objectives.push_back({{"name", names[k]}, {"sense", opt::to_string(senses[k])}});
-  json points = json::array();
-  std::ostringstream csv, md, dat_all, dat_front, dat_failed;
+  std::ostringstream csv;
   csv << "point,variant";
   for (const std::string& v : spec0.variables) csv << "," << v;
   csv << ",alpha_en_deg,alpha_ex_deg,c_mm";
@@ -98,14 +100,37 @@ FrontSummary write_front(const OptimizeFile& f, const std::vector<opt::RobustPal
     const std::string tag = " [" + sc.name + " e_r=" + num(sc.restitution) + "]";
     for (const char* col : {"status", "t_s", "Np", "s_m", "s_calibers", "peak_force_N", "tooth_skips", "pass"}) csv << "," << csv_field(std::string(col) + tag);
   }
-  for (const std::string& n : names) csv << "," << n;
+  for (const std::string& n : pareto_objective_names()) csv << "," << n;
   csv << ",min_distance_m,active_constraint";
   for (const std::string& c : p0.constraint_names()) csv << ",c_" << c;
   csv << "\n";
+  return csv.str();
+}
+
+/// Counts of the designs that failed: with a scenario not armed, and armed everywhere but outside
+/// the window or over the force limit; and the scenario runs of an invalid geometry.
+struct FailureCounts {
+  std::size_t invalid = 0, failed_designs = 0, outside = 0;
+};
+
+FailureCounts failure_counts(const std::vector<Sample>& samples) {
+  FailureCounts n;
+  for (const Sample& s : samples) {
+    for (const opt::ScenarioOutcome& so : s.outcome.scenarios) n.invalid += !so.valid;
+    n.failed_designs += s.outcome.not_armed > 0;
+    n.outside += s.outcome.not_armed == 0 && !s.outcome.feasible();
+  }
+  return n;
+}
+
+/// pareto.md up to its table's header: what was run, the scenarios, the runs by status.
+std::string front_md_head(const OptimizeFile& f, const opt::RobustSpec& spec0, const std::vector<Sample>& samples, std::size_t variants,
+                          const std::string& how, const std::string& base, const FrontSelection& sel, const FailureCounts& fails) {
+  std::ostringstream md;
   md << "# " << f.title << (base == "pareto_nsga2" ? " (NSGA-II)" : base == "pareto_epsilon" ? " (epsilon-constraint sweep)" : "") << "\n\nRegenerated by `build/sadfor optimize " << f.file << "` ("
-     << version_line() << "): " << samples.size() << " designs evaluated (" << how << ", " << problems.size() << " variant(s)); "
-     << candidates.size() << " meet the requirement in every scenario (armed inside the window " << window << ", peak "
-     << opt::to_string(spec0.force_measure) << " <= " << num(spec0.max_force_N) << " N); " << front.size()
+     << version_line() << "): " << samples.size() << " designs evaluated (" << how << ", " << variants << " variant(s)); "
+     << sel.candidates.size() << " meet the requirement in every scenario (armed inside the window " << requirement_window(spec0) << ", peak "
+     << opt::to_string(spec0.force_measure) << " <= " << num(spec0.max_force_N) << " N); " << sel.front.size()
      << " of them are non-dominated in (safety margin s_min/(" << num(spec0.min_calibers)
      << " d): max, greatest arming distance s_max: min, peak contact force " << opt::to_string(spec0.force_measure)
      << ": min). The pallet (c, alpha_en, alpha_ex) is constructed from lambda and L'.\n\n";
@@ -120,12 +145,6 @@ FrontSummary write_front(const OptimizeFile& f, const std::vector<opt::RobustPal
   // Every scenario run by status: only "armed" is a regular arming; a design with any other
   // status in any scenario is not a candidate.
   md << "\nScenario runs by status (" << samples.size() << " designs x " << spec0.scenarios.size() << " scenarios):";
-  std::size_t invalid = 0, failed_designs = 0, outside = 0;
-  for (const Sample& s : samples) {
-    for (const opt::ScenarioOutcome& so : s.outcome.scenarios) invalid += !so.valid;
-    failed_designs += s.outcome.not_armed > 0;
-    outside += s.outcome.not_armed == 0 && !s.outcome.feasible();
-  }
   bool first = true;
   for (RunStatus st : kAllRunStatuses) {
     std::size_t n = 0;
@@ -135,9 +154,9 @@ FrontSummary write_front(const OptimizeFile& f, const std::vector<opt::RobustPal
     md << (first ? " " : ", ") << n << " " << to_string(st);
     first = false;
   }
-  if (invalid > 0) md << ", " << invalid << " invalid geometry";
-  md << ". Designs: " << failed_designs << " with a scenario that did not arm, " << outside
-     << " armed everywhere but outside the window or over the force limit, " << candidates.size() << " candidates.\n";
+  if (fails.invalid > 0) md << ", " << fails.invalid << " invalid geometry";
+  md << ". Designs: " << fails.failed_designs << " with a scenario that did not arm, " << fails.outside
+     << " armed everywhere but outside the window or over the force limit, " << sel.candidates.size() << " candidates.\n";
   md << "\n| No. | variant";
   for (const std::string& v : spec0.variables) md << " | " << v;
   md << " | alpha_en (deg) | alpha_ex (deg) | c (mm)";
@@ -148,99 +167,130 @@ FrontSummary write_front(const OptimizeFile& f, const std::vector<opt::RobustPal
   md << "|---|---|---";
   for (std::size_t k = 0; k < spec0.scenarios.size(); ++k) md << "|---|---|---|---";
   md << "|---|---|---|---|---|\n";
+  return md.str();
+}
+
+/// Point n of the front (1-based number n + 1) as its JSON entry, and its rows of the CSV, the
+/// markdown table and the plot data.
+json front_point(std::size_t n, const Sample& s, const opt::RobustPalletProblem& p, const std::vector<double>& ob, double d0,
+                 std::ostringstream& csv, std::ostringstream& md, std::ostringstream& dat_front) {
+  const SimulationInput in = p.input_for(s.x, 0);
+  const ResolvedPallet pal = resolved_pallet(in);
+  json cases = outcome_cases(p, s.outcome, s.x);
+  csv << n + 1 << "," << in.design.variant;
+  for (double xi : s.x) csv << "," << num(xi);
+  csv << "," << num(pal.alpha_en_deg) << "," << num(pal.alpha_ex_deg) << "," << num(pal.c_mm);
+  md << "| " << n + 1 << " | " << in.design.variant;
+  for (double xi : s.x) md << " | " << fixed(xi, 4);
+  md << " | " << fixed(pal.alpha_en_deg, 2) << " | " << fixed(pal.alpha_ex_deg, 2) << " | " << fixed(pal.c_mm, 3);
+  for (std::size_t k = 0; k < s.outcome.scenarios.size(); ++k) {
+    const opt::ScenarioOutcome& so = s.outcome.scenarios[k];
+    csv << "," << scenario_status(so) << "," << num(so.arming_time_s) << "," << num(so.revolutions_to_arm) << "," << num(so.safety_distance_m)
+        << "," << num(so.safety_distance_m / d0) << "," << num(so.peak_force_N) << "," << so.tooth_skips << ","
+        << (cases[k].at("pass").get<bool>() ? "pass" : "fail");
+    md << " | " << fixed(so.arming_time_s, 4) << " | " << fixed(so.revolutions_to_arm, 2) << " | " << fixed(so.safety_distance_m, 1) << " | "
+       << fixed(so.safety_distance_m / d0, 0);
+  }
+  json point = {{"objectives", ob},
+                {"variables", json::object()},
+                {"design", input_to_json(in).at("design")},
+                {"pallet", {{"c_mm", pal.c_mm}, {"alpha_en_deg", pal.alpha_en_deg}, {"alpha_ex_deg", pal.alpha_ex_deg}}},
+                {"cases", cases}};
+  for (std::size_t i = 0; i < s.x.size(); ++i) point["variables"][p.spec().variables[i]] = s.x[i];
+  add_requirement_report(point, p, s.outcome);
+  point["feasible"] = s.outcome.feasible();
+  for (double o : ob) csv << "," << num(o);
+  csv << "," << num(s.outcome.s_min_m) << "," << point.at("active_constraint").get<std::string>();
+  for (double c : s.outcome.constraints) csv << "," << num(c);
+  csv << "\n";
+  md << " | " << fixed(ob[0], 3) << " | " << fixed(ob[1], 1) << " | " << fixed(ob[2], 3) << " | "
+     << point.at("active_constraint").get<std::string>() << " | pass |\n";
+  dat_front << num(ob[1]) << " " << num(ob[2]) << " " << n + 1 << " " << num(ob[0]) << "\n";
+  return point;
+}
+
+/// The hypervolume of the front, every objective turned into a minimised one (-safety_margin).
+double front_hypervolume(const FrontSelection& sel, const std::vector<double>& reference) {
+  std::vector<std::vector<double>> minimised;
+  for (std::size_t n : sel.front) {
+    const std::vector<double>& ob = sel.objectives[n];
+    minimised.push_back({-ob[0], ob[1], ob[2]});
+  }
+  return opt::hypervolume(minimised, {-reference[0], reference[1], reference[2]});
+}
+
+void plot_front(const OptimizeFile& f, const opt::RobustSpec& spec0, const std::string& base, const std::string& out,
+                const std::string& dat_all, const std::string& dat_failed, const std::string& dat_front, std::vector<std::string>& written) {
+  if (!have_gnuplot()) {
+    std::cerr << "sadfor: gnuplot not found; wrote the front's data but no plot\n";
+    return;
+  }
+  write_file_atomically(path_in(out, base + "_samples.dat"), dat_all + "\n");
+  write_file_atomically(path_in(out, base + "_outside.dat"), dat_failed + "\n");
+  write_file_atomically(path_in(out, base + "_front.dat"), dat_front);
+  std::ostringstream gp;
+  // The key sits below the plot and the colour box at the right, so neither covers a point.
+  gp << "set title " << gp_quote(f.title) << " noenhanced\n"
+     << "set xlabel 'greatest arming distance s_max (m)' noenhanced\nset ylabel 'peak contact force "
+     << opt::to_string(spec0.force_measure) << " (N)' noenhanced\n"
+     << "set grid\nset key outside below center horizontal noenhanced\nset cblabel 'safety margin s_min / (" << num(spec0.min_calibers)
+     << " d)' noenhanced\nset palette rgb 33,13,10\n"
+     << "plot " << gp_quote(path_in(out, base + "_outside.dat"))
+     << " using 1:2 with points pt 2 ps 0.6 lc rgb '#d62728' title 'armed, outside the window or over the force limit', "
+     << gp_quote(path_in(out, base + "_samples.dat"))
+     << " using 1:2 with points pt 6 ps 0.6 lc rgb '#7f7f7f' title 'meet the requirement (dominated)', "
+     << gp_quote(path_in(out, base + "_front.dat"))
+     << " using 1:2:4 with points pt 7 ps 1.3 lc palette title 'non-dominated, coloured by the safety margin (pareto.md lists them)'";
+  render_plot(path_in(out, base), gp.str(), written);
+}
+
+FrontSummary write_front(const OptimizeFile& f, const std::vector<opt::RobustPalletProblem>& problems, const std::vector<Sample>& samples,
+                         const std::string& how, const std::string& base, const std::vector<double>& reference, const json& extra,
+                         const std::string& out, std::vector<std::string>& written) {
+  const FrontSelection sel = select_front(problems, samples);
+  const opt::RobustPalletProblem& p0 = problems.front();
+  const opt::RobustSpec& spec0 = p0.spec();
+  const FailureCounts fails = failure_counts(samples);
+  std::ostringstream csv, md, dat_all, dat_front, dat_failed;
+  csv << front_csv_header(p0);
+  md << front_md_head(f, spec0, samples, problems.size(), how, base, sel, fails);
   for (const Sample& s : samples) {
     const opt::RobustOutcome& o = s.outcome;
     if (o.feasible()) dat_all << num(o.s_max_m) << " " << num(o.peak_force_N) << "\n";
     else if (o.not_armed == 0) dat_failed << num(o.s_max_m) << " " << num(o.peak_force_N) << "\n";
   }
-  for (std::size_t n = 0; n < front.size(); ++n) {
-    const Sample& s = samples[candidates[front[n]]];
-    const opt::RobustPalletProblem& p = problems[s.problem];
-    const SimulationInput in = p.input_for(s.x, 0);
-    const ResolvedPallet pal = resolved_pallet(in);
-    const std::vector<double>& ob = objs[front[n]];
-    json cases = outcome_cases(p, s.outcome, s.x);
-    csv << n + 1 << "," << in.design.variant;
-    for (double xi : s.x) csv << "," << num(xi);
-    csv << "," << num(pal.alpha_en_deg) << "," << num(pal.alpha_ex_deg) << "," << num(pal.c_mm);
-    md << "| " << n + 1 << " | " << in.design.variant;
-    for (double xi : s.x) md << " | " << fixed(xi, 4);
-    md << " | " << fixed(pal.alpha_en_deg, 2) << " | " << fixed(pal.alpha_ex_deg, 2) << " | " << fixed(pal.c_mm, 3);
-    for (std::size_t k = 0; k < s.outcome.scenarios.size(); ++k) {
-      const opt::ScenarioOutcome& so = s.outcome.scenarios[k];
-      csv << "," << scenario_status(so) << "," << num(so.arming_time_s) << "," << num(so.revolutions_to_arm) << "," << num(so.safety_distance_m)
-          << "," << num(so.safety_distance_m / d0) << "," << num(so.peak_force_N) << "," << so.tooth_skips << ","
-          << (cases[k].at("pass").get<bool>() ? "pass" : "fail");
-      md << " | " << fixed(so.arming_time_s, 4) << " | " << fixed(so.revolutions_to_arm, 2) << " | " << fixed(so.safety_distance_m, 1) << " | "
-         << fixed(so.safety_distance_m / d0, 0);
-    }
-    json point = {{"objectives", ob},
-                  {"variables", json::object()},
-                  {"design", input_to_json(in).at("design")},
-                  {"pallet", {{"c_mm", pal.c_mm}, {"alpha_en_deg", pal.alpha_en_deg}, {"alpha_ex_deg", pal.alpha_ex_deg}}},
-                  {"cases", cases}};
-    for (std::size_t i = 0; i < s.x.size(); ++i) point["variables"][p.spec().variables[i]] = s.x[i];
-    add_requirement_report(point, p, s.outcome);
-    point["feasible"] = s.outcome.feasible();
-    for (double o : ob) csv << "," << num(o);
-    csv << "," << num(s.outcome.s_min_m) << "," << point.at("active_constraint").get<std::string>();
-    for (double c : s.outcome.constraints) csv << "," << num(c);
-    csv << "\n";
-    md << " | " << fixed(ob[0], 3) << " | " << fixed(ob[1], 1) << " | " << fixed(ob[2], 3) << " | "
-       << point.at("active_constraint").get<std::string>() << " | pass |\n";
-    points.push_back(point);
-    dat_front << num(ob[1]) << " " << num(ob[2]) << " " << n + 1 << " " << num(ob[0]) << "\n";
+  json points = json::array();
+  for (std::size_t n = 0; n < sel.front.size(); ++n) {
+    const Sample& s = samples[sel.candidates[sel.front[n]]];
+    points.push_back(front_point(n, s, problems[s.problem], sel.objectives[sel.front[n]], spec0.caliber_mm * 1e-3, csv, md, dat_front));
   }
-  // The hypervolume of the front, every objective turned into a minimised one (-safety_margin).
-  std::vector<std::vector<double>> minimised;
-  for (std::size_t n = 0; n < front.size(); ++n) {
-    const std::vector<double>& ob = objs[front[n]];
-    minimised.push_back({-ob[0], ob[1], ob[2]});
-  }
-  const double hv = opt::hypervolume(minimised, {-reference[0], reference[1], reference[2]});
+  const double hv = front_hypervolume(sel, reference);
   md << "\nHypervolume of the front: " << num(hv) << " (m N; objectives minimised as (-safety_margin, max_distance_m, peak_force_N), "
      << "reference point safety_margin " << num(reference[0]) << ", max_distance_m " << num(reference[1]) << ", peak_force_N "
      << num(reference[2]) << ").\n";
+  json objectives = json::array();
+  for (std::size_t k = 0; k < pareto_objective_names().size(); ++k)
+    objectives.push_back({{"name", pareto_objective_names()[k]}, {"sense", opt::to_string(pareto_senses()[k])}});
   json doc = {{"objectives", objectives},
-                    {"points", points},
-                    {"hypervolume", {{"value", hv},
-                                     {"reference_point", {{"safety_margin", reference[0]}, {"max_distance_m", reference[1]}, {"peak_force_N", reference[2]}}},
-                                     {"minimised_objectives", {"-safety_margin", "max_distance_m", "peak_force_N"}}}},
-                    {"evaluated", samples.size()},
-                    {"sampled", samples.size()},
-                    {"candidates", candidates.size()},
-                    {"designs_with_a_failed_scenario", failed_designs},
-                    {"designs_outside_the_window_or_force_limit", outside},
-                    {"method", how},
-                    {"sadfor", version_json()},
-                    {"input", {{"file", f.file}, {"optimize", f.doc}}}};
+              {"points", points},
+              {"hypervolume", {{"value", hv},
+                               {"reference_point", {{"safety_margin", reference[0]}, {"max_distance_m", reference[1]}, {"peak_force_N", reference[2]}}},
+                               {"minimised_objectives", {"-safety_margin", "max_distance_m", "peak_force_N"}}}},
+              {"evaluated", samples.size()},
+              {"sampled", samples.size()},
+              {"candidates", sel.candidates.size()},
+              {"designs_with_a_failed_scenario", fails.failed_designs},
+              {"designs_outside_the_window_or_force_limit", fails.outside},
+              {"method", how},
+              {"sadfor", version_json()},
+              {"input", {{"file", f.file}, {"optimize", f.doc}}}};
   doc.update(extra);
   written.insert(written.end(), {path_in(out, base + ".json"), path_in(out, base + ".csv"), path_in(out, base + ".md")});
   write_file_atomically(path_in(out, base + ".json"), doc.dump(2) + "\n");
   write_file_atomically(path_in(out, base + ".csv"), csv.str());
   write_file_atomically(path_in(out, base + ".md"), md.str());
-  if (!have_gnuplot()) {
-    std::cerr << "sadfor: gnuplot not found; wrote the front's data but no plot\n";
-  } else {
-    write_file_atomically(path_in(out, base + "_samples.dat"), dat_all.str() + "\n");
-    write_file_atomically(path_in(out, base + "_outside.dat"), dat_failed.str() + "\n");
-    write_file_atomically(path_in(out, base + "_front.dat"), dat_front.str());
-    std::ostringstream gp;
-    // The key sits below the plot and the colour box at the right, so neither covers a point.
-    gp << "set title " << gp_quote(f.title) << " noenhanced\n"
-       << "set xlabel 'greatest arming distance s_max (m)' noenhanced\nset ylabel 'peak contact force "
-       << opt::to_string(spec0.force_measure) << " (N)' noenhanced\n"
-       << "set grid\nset key outside below center horizontal noenhanced\nset cblabel 'safety margin s_min / (" << num(spec0.min_calibers)
-       << " d)' noenhanced\nset palette rgb 33,13,10\n"
-       << "plot " << gp_quote(path_in(out, base + "_outside.dat"))
-       << " using 1:2 with points pt 2 ps 0.6 lc rgb '#d62728' title 'armed, outside the window or over the force limit', "
-       << gp_quote(path_in(out, base + "_samples.dat"))
-       << " using 1:2 with points pt 6 ps 0.6 lc rgb '#7f7f7f' title 'meet the requirement (dominated)', "
-       << gp_quote(path_in(out, base + "_front.dat"))
-       << " using 1:2:4 with points pt 7 ps 1.3 lc palette title 'non-dominated, coloured by the safety margin (pareto.md lists them)'";
-    render_plot(path_in(out, base), gp.str(), written);
-  }
-  return {samples.size(), candidates.size(), front.size(), hv, window};
+  plot_front(f, spec0, base, out, dat_all.str(), dat_failed.str(), dat_front.str(), written);
+  return {samples.size(), sel.candidates.size(), sel.front.size(), hv, requirement_window(spec0)};
 }
 
 }  // namespace
