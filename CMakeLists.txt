@@ -175,6 +175,9 @@ foreach(src ${SADFOR_TEST_SOURCES})
   catch_discover_tests(${name} TEST_PREFIX "${name}:" EXTRA_ARGS -w NoTests PROPERTIES TIMEOUT 900)
 endforeach()
 
+# cli/interrupt is part of the programs' own objects, not of a library the tests link.
+target_sources(test_interrupt PRIVATE ${CMAKE_SOURCE_DIR}/cli/interrupt.cpp)
+
 # The independent contact-invariant checker as a command line for scripts/contact_sweep.sh. Not a
 # test itself; it needs nothing of the simulator, on purpose (tests/penetration_checker.h).
 add_executable(check_penetration tests/check_penetration_main.cpp)

@@ -175,13 +175,13 @@ using LoggedRunFn = CommandResult (*)(const std::string&, const std::string&, co
 /// flag and the process group.
 Command add_logged_batch_command(CLI::App& app, const cluster::Session& session, const std::string& name, const std::string& what,
                                  const std::string& file_what, const std::string& out_what, const std::string& resume_what,
-                                 LoggedRunFn run) {
+                                 LoggedRunFn run, bool stop_watchdog = false) {
   auto args = std::make_shared<StudyArgs>();
   CLI::App* sub = app.add_subcommand(name, what);
   add_batch_options(sub, *args, file_what, out_what);
   sub->add_flag("--resume", args->resume, resume_what);
   sub->add_flag("--restart", args->restart, "Discard DIR/evaluations.log of an earlier run and start over");
-  return {sub, [args, &session, run] {
+  return {sub, [args, &session, run, stop_watchdog] {
             LoggedRunOptions opt;
             opt.threads = args->threads;
             opt.resume = args->resume;
@@ -189,7 +189,10 @@ Command add_logged_batch_command(CLI::App& app, const cluster::Session& session,
             opt.progress = !args->quiet;
             opt.cancel = &install_interrupt_flag();
             opt.session = &session;
-            return finish(run(args->file, args->out, opt));
+            CommandResult result;
+            if (stop_watchdog) run_with_stop_watchdog(*opt.cancel, [&] { result = run(args->file, args->out, opt); });
+            else result = run(args->file, args->out, opt);
+            return finish(result);
           }};
 }
 
@@ -205,7 +208,8 @@ Command add_optimize_command(CLI::App& app, const cluster::Session& session) {
   return add_logged_batch_command(
       app, session, "optimize", "Robust NLopt optimization of the pallet geometry, or a Pareto front", "Optimize file",
       "Output directory (best.json, best.input.json and history.csv, or pareto.*)",
-      "Reuse the simulations in DIR/evaluations.log (the runs repeat exactly)", &run_optimize_command);
+      "Reuse the simulations in DIR/evaluations.log (the runs repeat exactly)", &run_optimize_command,
+      true);
 }
 
 // ---- uq ----------------------------------------------------------------------------------------

@@ -3,11 +3,9 @@
 #include <algorithm>
 #include <chrono>
 #include <map>
-#include <condition_variable>
 #include <functional>
 #include <mutex>
 #include <optional>
-#include <thread>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -719,42 +717,6 @@ OutputClaim optimize_outputs(const OptimizeFile& f) {
            "pareto_epsilon.svg", "evaluations.log"}};
 }
 
-/// Runs work while a watchdog ends the process should the first interrupt not stop it within 5 s:
-/// an NLopt run polls the interrupt only when it evaluates a point, and should it be stuck inside
-/// the algorithm the command still ends (only the append-only log is written before the
-/// optimization ends, so there is nothing to leave half done).
-CommandResult with_stop_watchdog(const std::atomic<bool>* cancel, const std::function<CommandResult()>& work) {
-  std::mutex m;
-  std::condition_variable cv;
-  bool done = false;
-  std::thread watchdog([&] {
-    std::unique_lock<std::mutex> lk(m);
-    while (!done) {
-      cv.wait_for(lk, std::chrono::milliseconds(100));
-      if (done || !cancel || !cancel->load()) continue;
-      if (cv.wait_for(lk, std::chrono::seconds(5), [&] { return done; })) break;
-      std::fputs("sadfor: interrupted; the optimizer did not stop within 5 s, nothing was written\n", stderr);
-      std::_Exit(130);
-    }
-  });
-  const auto stop = [&] {
-    {
-      std::lock_guard<std::mutex> lk(m);
-      done = true;
-    }
-    cv.notify_all();
-    watchdog.join();
-  };
-  CommandResult result;
-  try {
-    result = work();
-  } catch (...) {
-    stop();
-    throw;
-  }
-  stop();
-  return result;
-}
 
 }  // namespace
 
@@ -784,11 +746,9 @@ CommandResult run_optimize_command(const std::string& file, const std::string& o
   // Each mode writes its outputs as it goes (the Pareto modes front by front), so the report step
   // has nothing left to do.
   command.evaluate = [&](int threads) {
-    return with_stop_watchdog(opt.cancel, [&] {
-      if (f.mode == "pareto") return run_pareto(f, out_dir, options);
-      if (rbdo) return run_rbdo(f, *rbdo, out_dir, options);
-      return run_optimization(f, out_dir, options, session, threads);
-    });
+    if (f.mode == "pareto") return run_pareto(f, out_dir, options);
+    if (rbdo) return run_rbdo(f, *rbdo, out_dir, options);
+    return run_optimization(f, out_dir, options, session, threads);
   };
   command.report = [](int, CommandResult&) {};
   return run_logged(command, file, out_dir, options);
