@@ -232,26 +232,16 @@ std::pair<double, double> corner_box(const uq::Distribution& d, double sigmas) {
   return {lo, hi};
 }
 
-UqOptions load_uq_options(const std::string& path) {
-  UqOptions o;
-  o.file = path;
-  const std::string& W = path;
-  json doc = read_input_file(path);
-  if (!doc.is_object()) reject(W, doc, "a uq file must be a JSON object");
-  for (const auto& [k, v] : doc.items())
-    if (!kTopKeys.count(k)) reject(W + ": " + k, v, "unknown key");
-  const DocumentHead head = document_head(doc, W);
-  o.name = head.name;
-  o.title = head.title;
-  o.note = head.note;
+namespace {
 
-  // The base document: the defaults, then an optimization's best design, then the file's base.
+/// The base document: the defaults, then an optimization's best design, then the file's base.
+json uq_base(const json& doc, const std::string& W) {
   json base = default_input_json();
   base.erase("launch");
   if (doc.contains("base_from")) {
     const json& from = doc.at("base_from");
     if (!from.is_string()) reject(W + ": base_from", from, "must be the path of an optimization's best.json, relative to the uq file");
-    const std::string best_path = (std::filesystem::path(path).parent_path() / from.get<std::string>()).string();
+    const std::string best_path = (std::filesystem::path(W).parent_path() / from.get<std::string>()).string();
     const json best = read_input_file(best_path);
     const json* bi = find_key_path(best, "input.base_input");
     if (bi == nullptr || !bi->is_object()) throw InputError(best_path + ": input.base_input: value missing: required (a best.json of sadfor optimize)");
@@ -271,8 +261,12 @@ UqOptions load_uq_options(const std::string& path) {
       overlay(base[k], v);
     }
   }
-  o.base = base;
+  return base;
+}
 
+/// The launch cases, each checked against the base design at once so that a bad base is reported
+/// under the first case it fails in.
+void load_uq_cases(const json& doc, const std::string& W, UqOptions& o) {
   const json& cases = required(doc, "cases", W + ":");
   if (!cases.is_array() || cases.empty() || cases.size() > 100) reject(W + ": cases", cases, "must be an array of 1 to 100 launch cases {name, launch}");
   std::set<std::string> names;
@@ -288,7 +282,7 @@ UqOptions load_uq_options(const std::string& path) {
     const json& cal = required(launch, "caliber_mm", w + ".launch");
     const double caliber = finite_number(cal, w + ".launch.caliber_mm");
     if (!(caliber > 0)) reject(w + ".launch.caliber_mm", cal, "must be > 0 (the requirement is in calibres)");
-    json run = base;
+    json run = o.base;
     run["launch"] = launch;
     try {
       (void)checked_input(run);
@@ -297,7 +291,9 @@ UqOptions load_uq_options(const std::string& path) {
     }
     o.cases.push_back({cn.get<std::string>(), launch, caliber});
   }
+}
 
+void load_uq_requirement(const json& doc, const std::string& W, UqOptions& o) {
   const std::string wr = W + ": requirement";
   const json& req = required(doc, "requirement", W + ":");
   only_keys(req, wr, {"min_calibers", "margin_fraction", "margin", "max_calibers"});
@@ -316,33 +312,34 @@ UqOptions load_uq_options(const std::string& path) {
     if (!(*o.requirement.max_calibers > o.requirement.threshold_calibers()))
       reject(wr + ".max_calibers", req.at("max_calibers"), "must be greater than min_calibers (1 + margin_fraction)");
   }
+}
 
-  load_uq_inputs(required(doc, "inputs", W + ":"), doc.contains("correlation") ? &doc.at("correlation") : nullptr, W, base, o);
-
-  parse_method(required(doc, "method", W + ":"), W + ": method", o);
+/// The points the method evaluates under each case, at their most; the vertices of more than 16
+/// inputs are rejected here, before anything is planned.
+std::size_t planned_points(const UqOptions& o, const std::string& W) {
   const std::size_t d = o.inputs.size();
-  std::size_t points = 0;
   switch (o.method) {
     case UqMethod::MonteCarlo:
     case UqMethod::Lhs:
-    case UqMethod::Sobol: points = o.samples * o.replicates; break;
+    case UqMethod::Sobol: return o.samples * o.replicates;
     case UqMethod::Subset: {
       // Every run (per case, plus the worst case of several, for each event) at its largest.
       const std::size_t runs = (o.requirement.max_calibers ? 2 : 1) * (o.cases.size() > 1 ? 2 : 1);
-      points = o.subset.samples_per_level * (1 + o.subset.max_levels) * runs;
-      break;
+      return o.subset.samples_per_level * (1 + o.subset.max_levels) * runs;
     }
-    case UqMethod::Sensitivity: points = o.samples * (d + 2); break;
+    case UqMethod::Sensitivity: return o.samples * (d + 2);
     case UqMethod::Corners:
-      if (o.corners_one_at_a_time) {
-        points = 2 * d + 1;
-      } else if (d > 16) {
-        reject(W + ": method.mode", "vertices", "2^" + std::to_string(d) + " vertices: at most 16 inputs (65536 vertices); use \"one_at_a_time\"");
-      } else {
-        points = std::size_t{1} << d;
-      }
-      break;
+      if (o.corners_one_at_a_time) return 2 * d + 1;
+      if (d > 16) reject(W + ": method.mode", "vertices", "2^" + std::to_string(d) + " vertices: at most 16 inputs (65536 vertices); use \"one_at_a_time\"");
+      return std::size_t{1} << d;
   }
+  return 0;
+}
+
+/// The settings a method cannot use, the inputs the Sobol sequence cannot span and a run larger
+/// than kMaxEvaluations.
+void check_method_fit(const json& doc, const std::string& W, const UqOptions& o, std::size_t points) {
+  const std::size_t d = o.inputs.size();
   if (o.method == UqMethod::Sensitivity && o.correlation.size() != 0)
     reject(W + ": correlation", doc.at("correlation"), "the Saltelli estimators assume independent inputs: sensitivity takes no correlation");
   // The corners are the box of the marginals, drawn from nothing: a correlation or a seed would
@@ -361,6 +358,28 @@ UqOptions load_uq_options(const std::string& path) {
   if (points * o.cases.size() > kMaxEvaluations)
     reject(W + ": method", std::to_string(points * o.cases.size()) + " evaluations",
            "a uq run may plan at most " + std::to_string(kMaxEvaluations) + " evaluations (points x cases)");
+}
+
+}  // namespace
+
+UqOptions load_uq_options(const std::string& path) {
+  UqOptions o;
+  o.file = path;
+  const std::string& W = path;
+  json doc = read_input_file(path);
+  if (!doc.is_object()) reject(W, doc, "a uq file must be a JSON object");
+  for (const auto& [k, v] : doc.items())
+    if (!kTopKeys.count(k)) reject(child_path(W + ":", k), v, "unknown key");
+  const DocumentHead head = document_head(doc, W);
+  o.name = head.name;
+  o.title = head.title;
+  o.note = head.note;
+  o.base = uq_base(doc, W);
+  load_uq_cases(doc, W, o);
+  load_uq_requirement(doc, W, o);
+  load_uq_inputs(required(doc, "inputs", W + ":"), doc.contains("correlation") ? &doc.at("correlation") : nullptr, W, o.base, o);
+  parse_method(required(doc, "method", W + ":"), W + ": method", o);
+  check_method_fit(doc, W, o, planned_points(o, W));
   o.doc = std::move(doc);
   return o;
 }
