@@ -570,26 +570,18 @@ OptimizationHistory optimization_history(const OptimizeFile& f, const std::vecto
   return history;
 }
 
-CommandResult run_optimization(const OptimizeFile& f, const std::string& out, const LoggedRunOptions& oo, const cluster::Session& session,
-                     int threads) {
-  std::vector<opt::RobustPalletProblem> problems;
-  for (const opt::RobustSpec& s : f.specs) problems.emplace_back(s);
-  // Rank 0 opens and alone writes the log; every rank replays what it held at the start.
-  cluster::SharedLog log(session, path_in(out, "evaluations.log"), oo.resume);
-  const std::size_t logged = log.size();
-  const std::size_t per_start = static_cast<std::size_t>(f.settings.nlopt.max_evaluations);
-  Progress progress("optimize " + f.name + " (evaluations, at most)", problems.size() * f.settings.starts * per_start,
-                    oo.progress && session.root());
-  OutcomeMemo<opt::RobustOutcome> outcomes(problems.size());
-  // Rank 0: the results of the simulations other ranks ran, from their log records, so that their
-  // evaluations' outcomes can be rebuilt for history.csv without simulating again.
-  std::mutex remote_mutex;
-  std::unordered_map<std::string, SimulationResult> remote;
-  std::vector<opt::BoxProblem> boxes;
-  for (const opt::RobustPalletProblem& p : problems) boxes.push_back({nullptr, p.constraint_count(), p.bounds().first, p.bounds().second});
-  // A start's objective: a logged simulation is replayed, a new one runs here and its record goes
-  // to rank 0 at once (cluster::TaskContext::emit), which appends it to the log.
-  const cluster::EvaluateFactory make_f = [&](std::size_t pi, cluster::TaskContext& ctx) {
+/// Rank 0: the results of the simulations other ranks ran, from their log records, so that their
+/// evaluations' outcomes can be rebuilt for history.csv without simulating again.
+struct RemoteResults {
+  std::mutex mutex;
+  std::unordered_map<std::string, SimulationResult> by_input;
+};
+
+/// A start's objective: a logged simulation is replayed, a new one runs here and its record goes
+/// to rank 0 at once (cluster::TaskContext::emit), which appends it to the log.
+cluster::EvaluateFactory search_objective(const std::vector<opt::RobustPalletProblem>& problems, cluster::SharedLog& log,
+                                          OutcomeMemo<opt::RobustOutcome>& outcomes, Progress& progress) {
+  return [&problems, &log, &outcomes, &progress](std::size_t pi, cluster::TaskContext& ctx) {
     const opt::RobustPalletProblem& p = problems[pi];
     const opt::RobustPalletProblem::SimulateFn sim = [&log, &ctx](const SimulationInput& in) {
       const std::string doc = input_to_json(in).dump();
@@ -604,51 +596,56 @@ CommandResult run_optimization(const OptimizeFile& f, const std::string& out, co
     return memoised_objective(pi, [&p, sim](const std::vector<double>& x) { return p.evaluate(x, sim); },
                               &opt::RobustPalletProblem::to_evaluation, outcomes, progress);
   };
-  const auto on_emit = [&](const std::string& line) {
+}
+
+/// Rank 0's handling of a record a start emitted: it goes to the log and, in a distributed run, its
+/// result is kept for replay_remote_outcomes.
+std::function<void(const std::string&)> record_emitted(cluster::SharedLog& log, const cluster::Session& session, RemoteResults& remote) {
+  return [&log, &session, &remote](const std::string& line) {
     log.append_line(line);
     if (!session.distributed()) return;
     const nlohmann::json record = nlohmann::json::parse(line);
     SimulationResult r = opt::EvaluationLog::result_of_line(line);
-    std::lock_guard<std::mutex> lk(remote_mutex);
-    remote.emplace(record.at("input").dump(), std::move(r));
+    std::lock_guard<std::mutex> lk(remote.mutex);
+    remote.by_input.emplace(record.at("input").dump(), std::move(r));
   };
-  opt::MultistartSettings ms = f.settings;
-  ms.threads = oo.threads;
-  ms.cancel = oo.cancel;
-  const auto t0 = std::chrono::steady_clock::now();
-  std::vector<opt::StartResult> runs = cluster::distributed_multistart(session, boxes, ms, make_f, on_emit);
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  progress.finish();
-  if (oo.cancel && oo.cancel->load()) {
-    return {CommandStatus::Interrupted, "",
-            "sadfor: interrupted; the finished simulations are in " + path_in(out, "evaluations.log") +
-                ": rerun with --resume to continue (no other file was written)\n"};
-  }
-  if (!session.root()) return {};
-  // The outcomes of the evaluations other ranks made, from the records they sent (the same numbers
-  // bit for bit, as on --resume).
+}
+
+/// The outcomes of the evaluations other ranks made, from the records they sent (the same numbers
+/// bit for bit, as on --resume).
+void replay_remote_outcomes(const std::vector<opt::RobustPalletProblem>& problems, const std::vector<opt::StartResult>& runs,
+                            const cluster::SharedLog& log, const RemoteResults& remote, OutcomeMemo<opt::RobustOutcome>& outcomes) {
   const opt::RobustPalletProblem::SimulateFn replay = [&](const SimulationInput& in) {
     const std::string doc = input_to_json(in).dump();
     if (const SimulationResult* r = log.find(doc)) return *r;
-    if (const auto it = remote.find(doc); it != remote.end()) return it->second;
+    if (const auto it = remote.by_input.find(doc); it != remote.by_input.end()) return it->second;
     return simulate(in);
   };
   for (const opt::StartResult& r : runs)
     for (const opt::EvaluationRecord& h : r.run.history)
       if (!outcomes.contains(r.problem, h.x)) outcomes.record(r.problem, h.x, problems[r.problem].evaluate(h.x, replay));
-  const std::size_t b = opt::best_start(runs);
-  if (b == runs.size()) throw std::runtime_error("no optimization run produced a point");
-  const opt::RobustPalletProblem& bp = problems[runs[b].problem];
-  const std::vector<double>& x = runs[b].run.best_x;
-  // Re-simulate the chosen design from scratch, so best.json reports fresh runs of the saved design.
-  const opt::RobustOutcome best = bp.evaluate(x);
+}
 
-  const OptimizationHistory history = optimization_history(f, problems, runs, outcomes);
-  const json& nlopt_runs = history.nlopt_runs;
-  const std::size_t evaluations = history.evaluations, feasible_evals = history.feasible, failed_evals = history.with_failed_scenario;
-  const std::map<std::string, std::size_t>& scenario_runs = history.scenario_runs;
-  const double failed_share = evaluations > 0 ? static_cast<double>(failed_evals) / static_cast<double>(evaluations) : 0.0;
-  const opt::RobustSpec& spec = bp.spec();
+double failed_share_of(const OptimizationHistory& history) {
+  return history.evaluations > 0 ? static_cast<double>(history.with_failed_scenario) / static_cast<double>(history.evaluations) : 0.0;
+}
+
+/// The ready simulate document's case: the one that sets min_distance_m (the least armed distance,
+/// or the first case that did not arm).
+std::size_t worst_case(const opt::RobustOutcome& best) {
+  std::size_t worst = 0;
+  for (std::size_t k = 0; k < best.scenarios.size(); ++k) {
+    const auto& a = best.scenarios[k];
+    const auto& w = best.scenarios[worst];
+    if (w.armed() && (!a.armed() || a.safety_distance_m < w.safety_distance_m)) worst = k;
+  }
+  return worst;
+}
+
+/// best.json: the chosen design x of bp, its fresh outcome best, the counts of the search and the
+/// case of best.input.json.
+json best_json(const OptimizeFile& f, const opt::RobustPalletProblem& bp, const std::vector<double>& x, const opt::RobustOutcome& best,
+               const OptimizationHistory& history, std::size_t worst) {
   const ResolvedPallet pallet = resolved_pallet(bp.input_for(x, 0));
   json result = {{"design", design_object(bp, x)},
                  {"variables", variables_object(bp, x)},
@@ -660,28 +657,28 @@ CommandResult run_optimization(const OptimizeFile& f, const std::string& out, co
   result.update(json{{"seed", f.settings.seed},
                      {"algorithm", f.settings.nlopt.algorithm},
                      {"local_algorithm", f.settings.nlopt.local_algorithm},
-                     {"nlopt_runs", nlopt_runs},
-                     {"evaluations", evaluations},
+                     {"nlopt_runs", history.nlopt_runs},
+                     {"evaluations", history.evaluations},
                      {"evaluation_summary",
-                      {{"evaluations", evaluations},
-                       {"feasible", feasible_evals},
-                       {"with_a_failed_scenario", failed_evals},
-                       {"failed_share", failed_share},
-                       {"scenario_runs_by_status", scenario_runs}}},
+                      {{"evaluations", history.evaluations},
+                       {"feasible", history.feasible},
+                       {"with_a_failed_scenario", history.with_failed_scenario},
+                       {"failed_share", failed_share_of(history)},
+                       {"scenario_runs_by_status", history.scenario_runs}}},
                      {"sadfor", version_json()},
                      {"input", {{"file", f.file}, {"optimize", f.doc}, {"base_input", input_to_json(bp.input_for(x, 0))}}}});
-  // The ready simulate document of the case that sets min_distance_m (the least armed distance, or
-  // the first case that did not arm).
-  std::size_t worst = 0;
-  for (std::size_t k = 0; k < best.scenarios.size(); ++k) {
-    const auto& a = best.scenarios[k];
-    const auto& w = best.scenarios[worst];
-    if (w.armed() && (!a.armed() || a.safety_distance_m < w.safety_distance_m)) worst = k;
-  }
   result["best_input_case"] = worst;
-  write_file_atomically(path_in(out, "history.csv"), history.csv);
-  write_file_atomically(path_in(out, "best.input.json"), input_to_json(bp.input_for(x, worst)).dump(2) + "\n");
-  write_file_atomically(path_in(out, "best.json"), result.dump(2) + "\n");
+  return result;
+}
+
+/// What a finished search did, as the summary lines and the warning when most evaluations had a
+/// scenario that did not arm.
+CommandResult optimization_report(const OptimizeFile& f, const std::vector<opt::StartResult>& runs, std::size_t b, const opt::RobustPalletProblem& bp,
+                                  const opt::RobustOutcome& best, const json& result, const OptimizationHistory& history, double seconds,
+                                  int threads, std::size_t logged, const std::string& out) {
+  const std::vector<double>& x = runs[b].run.best_x;
+  const opt::RobustSpec& spec = bp.spec();
+  const double failed_share = failed_share_of(history);
   CommandResult command_result;
   command_result.summary += formatted("optimize %s: best %s %s: %s (active constraint %s), s from %.2f to %.2f m (window %.2f to %s m, target %.2f m), "
               "peak %s %.3g N (limit %.3g N)\n",
@@ -693,7 +690,7 @@ CommandResult run_optimization(const OptimizeFile& f, const std::string& out, co
     command_result.summary += formatted("  %s start %zu: %s after %zu evaluations%s%s\n", f.variants[r.problem].c_str(), r.start, r.run.code_name.c_str(),
                 r.run.history.size(), r.run.message.empty() ? "" : ": ", r.run.message.c_str());
   command_result.summary += formatted("  %zu evaluations (%zu feasible; %zu = %.1f %% with a scenario that did not arm) in %.1f s on %d thread(s)%s; wrote %s, %s, %s\n",
-              evaluations, feasible_evals, failed_evals, 100.0 * failed_share, seconds,
+              history.evaluations, history.feasible, history.with_failed_scenario, 100.0 * failed_share, seconds,
               threads,
               logged > 0 ? (", " + std::to_string(logged) + " simulations reused from the log").c_str() : "",
               path_in(out, "best.json").c_str(), path_in(out, "best.input.json").c_str(), path_in(out, "history.csv").c_str());
@@ -701,6 +698,51 @@ CommandResult run_optimization(const OptimizeFile& f, const std::string& out, co
     command_result.notice += formatted("sadfor: warning: %.0f %% of the evaluations had a scenario that did not arm (history.csv says why)\n",
                  100.0 * failed_share);
   return command_result;
+}
+
+CommandResult run_optimization(const OptimizeFile& f, const std::string& out, const LoggedRunOptions& oo, const cluster::Session& session,
+                     int threads) {
+  std::vector<opt::RobustPalletProblem> problems;
+  for (const opt::RobustSpec& s : f.specs) problems.emplace_back(s);
+  // Rank 0 opens and alone writes the log; every rank replays what it held at the start.
+  cluster::SharedLog log(session, path_in(out, "evaluations.log"), oo.resume);
+  const std::size_t logged = log.size();
+  const std::size_t per_start = static_cast<std::size_t>(f.settings.nlopt.max_evaluations);
+  Progress progress("optimize " + f.name + " (evaluations, at most)", problems.size() * f.settings.starts * per_start,
+                    oo.progress && session.root());
+  OutcomeMemo<opt::RobustOutcome> outcomes(problems.size());
+  RemoteResults remote;
+  std::vector<opt::BoxProblem> boxes;
+  for (const opt::RobustPalletProblem& p : problems) boxes.push_back({nullptr, p.constraint_count(), p.bounds().first, p.bounds().second});
+  opt::MultistartSettings ms = f.settings;
+  ms.threads = oo.threads;
+  ms.cancel = oo.cancel;
+  const auto t0 = std::chrono::steady_clock::now();
+  std::vector<opt::StartResult> runs = cluster::distributed_multistart(session, boxes, ms, search_objective(problems, log, outcomes, progress),
+                                                                       record_emitted(log, session, remote));
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  progress.finish();
+  if (oo.cancel && oo.cancel->load()) {
+    return {CommandStatus::Interrupted, "",
+            "sadfor: interrupted; the finished simulations are in " + path_in(out, "evaluations.log") +
+                ": rerun with --resume to continue (no other file was written)\n"};
+  }
+  if (!session.root()) return {};
+  replay_remote_outcomes(problems, runs, log, remote, outcomes);
+  const std::size_t b = opt::best_start(runs);
+  if (b == runs.size()) throw std::runtime_error("no optimization run produced a point");
+  const opt::RobustPalletProblem& bp = problems[runs[b].problem];
+  const std::vector<double>& x = runs[b].run.best_x;
+  // Re-simulate the chosen design from scratch, so best.json reports fresh runs of the saved design.
+  const opt::RobustOutcome best = bp.evaluate(x);
+
+  const OptimizationHistory history = optimization_history(f, problems, runs, outcomes);
+  const std::size_t worst = worst_case(best);
+  const json result = best_json(f, bp, x, best, history, worst);
+  write_file_atomically(path_in(out, "history.csv"), history.csv);
+  write_file_atomically(path_in(out, "best.input.json"), input_to_json(bp.input_for(x, worst)).dump(2) + "\n");
+  write_file_atomically(path_in(out, "best.json"), result.dump(2) + "\n");
+  return optimization_report(f, runs, b, bp, best, result, history, seconds, threads, logged, out);
 }
 
 }  // namespace
