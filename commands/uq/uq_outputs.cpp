@@ -560,50 +560,48 @@ std::string summary_md(const UqOptions& o, const json& s) {
   return md.str();
 }
 
-/// The plots. s is shown in calibres, so that one requirement line serves every case.
-void write_plots(const UqOptions& o, const UqRun& run, const json& s, const std::string& out, std::vector<std::string>& written) {
-  const double thr = o.requirement.threshold_calibers();
+/// What every plot of a run shares: the requirement (thr, drawn as the arrows in lines), the range
+/// [lo, hi] of the armed distances in calibres, the title and the requirement's axis label.
+struct PlotFrame {
+  double thr = 0, lo = 0, hi = 0;
+  std::string lines, title, req_label;
+};
+
+/// The dashed requirement lines: red at the threshold, blue at max_calibers when there is one.
+std::string requirement_arrows(const UqOptions& o, double thr) {
   std::string lines = "set arrow from " + num(thr) + ", graph 0 to " + num(thr) + ", graph 1 nohead dt 2 lw 2 lc rgb 'red'\n";
   if (o.requirement.max_calibers)
     lines += "set arrow from " + num(*o.requirement.max_calibers) + ", graph 0 to " + num(*o.requirement.max_calibers) +
              ", graph 1 nohead dt 2 lw 2 lc rgb 'blue'\n";
-  std::vector<Evals> samples;
-  double lo = std::numeric_limits<double>::infinity(), hi = -lo;
-  for (std::size_t c = 0; c < o.cases.size(); ++c) {
-    samples.push_back(sample_of(o, run, c));
-    for (const UqEvaluation* e : samples.back())
-      if (e->armed()) {
-        lo = std::min(lo, s_calibers(o, *e));
-        hi = std::max(hi, s_calibers(o, *e));
-      }
-  }
-  if (!(hi >= lo)) return;  // nothing armed: no distribution to draw
-  if (hi == lo) hi = lo + 1;
-  const std::string title = gp_quote(o.title) + " noenhanced\n";
-  const std::string req_label = "requirement " + num(thr) + " cal (dashed)";
+  return lines;
+}
 
-  // Histogram: 40 bins over the armed runs of each case's sample.
+/// Histogram: 40 bins over the armed runs of each case's sample.
+void plot_histogram(const UqOptions& o, const std::vector<Evals>& samples, const PlotFrame& p, const std::string& out,
+                    std::vector<std::string>& written) {
   constexpr int kBins = 40;
-  const double width = (hi - lo) / kBins;
+  const double width = (p.hi - p.lo) / kBins;
   std::ostringstream hist;
   for (std::size_t c = 0; c < samples.size(); ++c) {
     std::vector<std::size_t> count(kBins, 0);
     for (const UqEvaluation* e : samples[c])
-      if (e->armed()) ++count[std::min<int>(kBins - 1, static_cast<int>((s_calibers(o, *e) - lo) / width))];
+      if (e->armed()) ++count[std::min<int>(kBins - 1, static_cast<int>((s_calibers(o, *e) - p.lo) / width))];
     hist << "# " << o.cases[c].name << "\n";
-    for (int b = 0; b < kBins; ++b) hist << num(lo + (b + 0.5) * width) << " " << count[b] << "\n";
+    for (int b = 0; b < kBins; ++b) hist << num(p.lo + (b + 0.5) * width) << " " << count[b] << "\n";
     hist << "\n\n";
   }
   write_file_atomically(path_in(out, "uq_histogram.dat"), hist.str());
   std::ostringstream gp;
-  gp << "set title " << title << "set xlabel 'safety distance s (calibres), armed runs; " << req_label << "' noenhanced\n"
-     << "set ylabel 'runs per bin' noenhanced\nset grid\nset key top right noenhanced\nset style fill transparent solid 0.4\n" << lines
+  gp << "set title " << p.title << "set xlabel 'safety distance s (calibres), armed runs; " << p.req_label << "' noenhanced\n"
+     << "set ylabel 'runs per bin' noenhanced\nset grid\nset key top right noenhanced\nset style fill transparent solid 0.4\n" << p.lines
      << "set boxwidth " << num(width) << "\nplot ";
   for (std::size_t c = 0; c < samples.size(); ++c)
     gp << (c ? ", " : "") << gp_quote(path_in(out, "uq_histogram.dat")) << " index " << c << " using 1:2 with boxes title " << gp_quote(o.cases[c].name);
   render_plot(path_in(out, "uq_histogram"), gp.str(), written);
+}
 
-  // Empirical CDF with the failures (not armed) at the left end: F(x) = P(not armed or s <= x).
+/// Empirical CDF with the failures (not armed) at the left end: F(x) = P(not armed or s <= x).
+void plot_cdf(const UqOptions& o, const std::vector<Evals>& samples, const PlotFrame& p, const std::string& out, std::vector<std::string>& written) {
   std::ostringstream cdf;
   for (std::size_t c = 0; c < samples.size(); ++c) {
     std::vector<double> v;
@@ -617,14 +615,16 @@ void write_plots(const UqOptions& o, const UqRun& run, const json& s, const std:
   }
   write_file_atomically(path_in(out, "uq_cdf.dat"), cdf.str());
   std::ostringstream gc;
-  gc << "set title " << title << "set xlabel 's (calibres); " << req_label << "' noenhanced\n"
-     << "set ylabel 'P(not armed or S <= s)' noenhanced\nset logscale y\nset grid\nset key top left noenhanced\n" << lines << "plot ";
+  gc << "set title " << p.title << "set xlabel 's (calibres); " << p.req_label << "' noenhanced\n"
+     << "set ylabel 'P(not armed or S <= s)' noenhanced\nset logscale y\nset grid\nset key top left noenhanced\n" << p.lines << "plot ";
   for (std::size_t c = 0; c < samples.size(); ++c)
     gc << (c ? ", " : "") << gp_quote(path_in(out, "uq_cdf.dat")) << " index " << c << " using 1:2 with steps lw 2 title " << gp_quote(o.cases[c].name);
   render_plot(path_in(out, "uq_cdf"), gc.str(), written);
+}
 
-  // s against each input, every evaluation; runs that did not arm are drawn below the lowest armed s.
-  const double floor_s = lo - 0.05 * (hi - lo);
+/// s against each input, every evaluation; runs that did not arm are drawn below the lowest armed s.
+void plot_scatter(const UqOptions& o, const UqRun& run, const PlotFrame& p, const std::string& out, std::vector<std::string>& written) {
+  const double floor_s = p.lo - 0.05 * (p.hi - p.lo);
   std::ostringstream sc;
   for (std::size_t i = 0; i < o.inputs.size(); ++i) {
     sc << "# " << o.inputs[i].key << ": x s_cal armed(1/0) case\n";
@@ -637,53 +637,81 @@ void write_plots(const UqOptions& o, const UqRun& run, const json& s, const std:
   const std::size_t cols = static_cast<std::size_t>(std::ceil(std::sqrt(static_cast<double>(d))));
   const std::size_t rows = (d + cols - 1) / cols;
   std::ostringstream gs;
-  gs << "set multiplot layout " << rows << "," << cols << " title " << title
+  gs << "set multiplot layout " << rows << "," << cols << " title " << p.title
      << "set grid\nunset key\nset xtics rotate by -35 font ',8'\nset format x '%.4g'\n";
   for (std::size_t i = 0; i < d; ++i) {
     gs << "set xlabel " << gp_quote(o.inputs[i].key) << " noenhanced\nset ylabel 's (cal)' noenhanced\n" << "unset arrow\n"
-       << "set arrow from graph 0, first " << num(thr) << " to graph 1, first " << num(thr) << " nohead dt 2 lc rgb 'red'\n"
+       << "set arrow from graph 0, first " << num(p.thr) << " to graph 1, first " << num(p.thr) << " nohead dt 2 lc rgb 'red'\n"
        << "plot " << gp_quote(path_in(out, "uq_scatter.dat")) << " index " << i
        << " using 1:($3 == 1 ? $2 : 1/0) with points pt 7 ps 0.3 lc rgb '#3060a0', '' index " << i
        << " using 1:($3 == 0 ? $2 : 1/0) with points pt 2 ps 0.6 lc rgb 'red'\n";
   }
   gs << "unset multiplot";
   render_plot(path_in(out, "uq_scatter"), gs.str(), written);
+}
 
-  if (o.method == UqMethod::Sensitivity) {
-    std::ostringstream si;
-    std::vector<std::pair<std::string, const json*>> blocks;
-    for (const json& b : s.at("cases")) blocks.emplace_back(b.at("name").get<std::string>(), &b);
-    std::size_t shown = 0;
-    for (const auto& [name, b] : blocks) {
-      const bool on_s = !b->at("indices").is_null();
-      const json& idx = on_s ? b->at("indices") : b->at("failure_indices");
-      if (idx.is_null()) continue;
-      si << "# " << name << (on_s ? " (output s)" : " (output: failure indicator)") << "\n";
-      for (const auto& [k, v] : idx.items())
-        si << gp_quote(k) << " " << num(v.at("first").get<double>()) << " " << num(v.at("first_ci95")[0].get<double>()) << " "
-           << num(v.at("first_ci95")[1].get<double>()) << " " << num(v.at("total").get<double>()) << " "
-           << num(v.at("total_ci95")[0].get<double>()) << " " << num(v.at("total_ci95")[1].get<double>()) << "\n";
-      si << "\n\n";
-      ++shown;
-    }
-    if (shown == 0) return;
-    write_file_atomically(path_in(out, "uq_sensitivity.dat"), si.str());
-    std::ostringstream gb;
-    gb << "set multiplot layout " << shown << ",1 title " << title
-       << "set style data histograms\nset style histogram errorbars gap 2 lw 1\nset style fill solid 0.6 border -1\n"
-          "set xzeroaxis\nset grid y\nset key top right noenhanced\nset xtics rotate by -30 noenhanced\nset ylabel 'Sobol index'\n";
-    std::size_t k = 0;
-    for (const auto& [name, b] : blocks) {
-      const bool on_s = !b->at("indices").is_null();
-      if (!on_s && b->at("failure_indices").is_null()) continue;
-      gb << "set title " << gp_quote(name + (on_s ? ": output s" : ": output failure indicator")) << " noenhanced\n"
-         << "plot " << gp_quote(path_in(out, "uq_sensitivity.dat")) << " index " << k << " using 2:3:4:xtic(1) title 'first order', '' index "
-         << k << " using 5:6:7 title 'total'\n";
-      ++k;
-    }
-    gb << "unset multiplot";
-    render_plot(path_in(out, "uq_sensitivity"), gb.str(), written);
+/// The Sobol indices of each case, on s where it has them and else on the failure indicator; a
+/// case with neither is left out, and no file is written when no case has any.
+void plot_sensitivity(const json& s, const std::string& title, const std::string& out, std::vector<std::string>& written) {
+  std::ostringstream si;
+  std::vector<std::pair<std::string, const json*>> blocks;
+  for (const json& b : s.at("cases")) blocks.emplace_back(b.at("name").get<std::string>(), &b);
+  std::size_t shown = 0;
+  for (const auto& [name, b] : blocks) {
+    const bool on_s = !b->at("indices").is_null();
+    const json& idx = on_s ? b->at("indices") : b->at("failure_indices");
+    if (idx.is_null()) continue;
+    si << "# " << name << (on_s ? " (output s)" : " (output: failure indicator)") << "\n";
+    for (const auto& [k, v] : idx.items())
+      si << gp_quote(k) << " " << num(v.at("first").get<double>()) << " " << num(v.at("first_ci95")[0].get<double>()) << " "
+         << num(v.at("first_ci95")[1].get<double>()) << " " << num(v.at("total").get<double>()) << " "
+         << num(v.at("total_ci95")[0].get<double>()) << " " << num(v.at("total_ci95")[1].get<double>()) << "\n";
+    si << "\n\n";
+    ++shown;
   }
+  if (shown == 0) return;
+  write_file_atomically(path_in(out, "uq_sensitivity.dat"), si.str());
+  std::ostringstream gb;
+  gb << "set multiplot layout " << shown << ",1 title " << title
+     << "set style data histograms\nset style histogram errorbars gap 2 lw 1\nset style fill solid 0.6 border -1\n"
+        "set xzeroaxis\nset grid y\nset key top right noenhanced\nset xtics rotate by -30 noenhanced\nset ylabel 'Sobol index'\n";
+  std::size_t k = 0;
+  for (const auto& [name, b] : blocks) {
+    const bool on_s = !b->at("indices").is_null();
+    if (!on_s && b->at("failure_indices").is_null()) continue;
+    gb << "set title " << gp_quote(name + (on_s ? ": output s" : ": output failure indicator")) << " noenhanced\n"
+       << "plot " << gp_quote(path_in(out, "uq_sensitivity.dat")) << " index " << k << " using 2:3:4:xtic(1) title 'first order', '' index "
+       << k << " using 5:6:7 title 'total'\n";
+    ++k;
+  }
+  gb << "unset multiplot";
+  render_plot(path_in(out, "uq_sensitivity"), gb.str(), written);
+}
+
+/// The plots. s is shown in calibres, so that one requirement line serves every case.
+void write_plots(const UqOptions& o, const UqRun& run, const json& s, const std::string& out, std::vector<std::string>& written) {
+  PlotFrame p;
+  p.thr = o.requirement.threshold_calibers();
+  p.lines = requirement_arrows(o, p.thr);
+  std::vector<Evals> samples;
+  p.lo = std::numeric_limits<double>::infinity();
+  p.hi = -p.lo;
+  for (std::size_t c = 0; c < o.cases.size(); ++c) {
+    samples.push_back(sample_of(o, run, c));
+    for (const UqEvaluation* e : samples.back())
+      if (e->armed()) {
+        p.lo = std::min(p.lo, s_calibers(o, *e));
+        p.hi = std::max(p.hi, s_calibers(o, *e));
+      }
+  }
+  if (!(p.hi >= p.lo)) return;  // nothing armed: no distribution to draw
+  if (p.hi == p.lo) p.hi = p.lo + 1;
+  p.title = gp_quote(o.title) + " noenhanced\n";
+  p.req_label = "requirement " + num(p.thr) + " cal (dashed)";
+  plot_histogram(o, samples, p, out, written);
+  plot_cdf(o, samples, p, out, written);
+  plot_scatter(o, run, p, out, written);
+  if (o.method == UqMethod::Sensitivity) plot_sensitivity(s, p.title, out, written);
 }
 
 }  // namespace
