@@ -6,15 +6,48 @@
 
 namespace sadfor {
 
+namespace {
+
+/// Gap rate kappa (A phidot - D psidot) and sliding velocity -(Bw phidot + Cp psidot) of the contact
+/// at the rates phidot, psidot (docs/model.md section 7).
+double gap_rate(const ImpactInput& in, double phidot, double psidot) { return in.kappa * (in.A * phidot - in.D * psidot); }
+double sliding_velocity(const ImpactInput& in, double phidot, double psidot) { return -(in.Bw * phidot + in.Cp * psidot); }
+
+/// eq. (I3): changes of gap rate and sliding velocity per unit normal (L) and tangential (Lt)
+/// impulse: dvn = nn L + nt Lt, dvs = nt L + tt Lt.
+struct Mobility {
+  double nn, nt, tt;
+};
+Mobility mobility(const ImpactInput& in) {
+  return {in.A * in.A / in.J + in.D * in.D / in.Ip, in.kappa * (in.A * in.Bw / in.J - in.D * in.Cp / in.Ip),
+          in.Bw * in.Bw / in.J + in.Cp * in.Cp / in.Ip};
+}
+
+/// The velocities after the impact and the kinetic energy lost, from out's post-impact rates.
+void finish_impact(const ImpactInput& in, ImpactOutput& out) {
+  out.vn_after = gap_rate(in, out.phidot, out.psidot);
+  out.vs_after = sliding_velocity(in, out.phidot, out.psidot);
+  const double Eb = 0.5 * (in.J * in.phidot * in.phidot + in.Ip * in.psidot * in.psidot);
+  const double Ea = 0.5 * (in.J * out.phidot * out.phidot + in.Ip * out.psidot * out.psidot);
+  out.energy_lost = Eb - Ea;
+}
+
+/// eq. (I1): the post-impact rates from out's impulses (angular momentum balance about O_S, the
+/// train, and O_P, the pallet), then finish_impact.
+void apply_impulses(const ImpactInput& in, ImpactOutput& out) {
+  out.phidot = in.phidot + (in.kappa * in.A * out.impulse_n + in.Bw * out.impulse_t) / in.J;
+  out.psidot = in.psidot + (-in.kappa * in.D * out.impulse_n + in.Cp * out.impulse_t) / in.Ip;
+  finish_impact(in, out);
+}
+
+}  // namespace
+
 ImpactOutput resolve_impact(const ImpactInput& in) {
   ImpactOutput out;
-  const double k = in.kappa;
-  out.vn_before = k * (in.A * in.phidot - in.D * in.psidot);
-  out.vs_before = -(in.Bw * in.phidot + in.Cp * in.psidot);
-  // eq. (I3): changes of gap rate and sliding velocity per unit normal (L) and tangential (Lt) impulse.
-  const double a_nn = in.A * in.A / in.J + in.D * in.D / in.Ip;
-  const double a_nt = k * (in.A * in.Bw / in.J - in.D * in.Cp / in.Ip);
-  const double a_tt = in.Bw * in.Bw / in.J + in.Cp * in.Cp / in.Ip;
+  out.vn_before = gap_rate(in, in.phidot, in.psidot);
+  out.vs_before = sliding_velocity(in, in.phidot, in.psidot);
+  const Mobility w = mobility(in);
+  const double a_nn = w.nn, a_nt = w.nt, a_tt = w.tt;
   const double target_dvn = -(1.0 + in.e) * out.vn_before;  // eq. (I2), Newton's law
 
   double L = 0, Lt = 0;
@@ -62,14 +95,7 @@ ImpactOutput resolve_impact(const ImpactInput& in) {
   out.sticking = stick;
   out.impulse_n = L;
   out.impulse_t = Lt;
-  // eq. (I1): angular momentum balance about O_S (train) and O_P (pallet).
-  out.phidot = in.phidot + (k * in.A * L + in.Bw * Lt) / in.J;
-  out.psidot = in.psidot + (-k * in.D * L + in.Cp * Lt) / in.Ip;
-  out.vn_after = k * (in.A * out.phidot - in.D * out.psidot);
-  out.vs_after = -(in.Bw * out.phidot + in.Cp * out.psidot);
-  const double Eb = 0.5 * (in.J * in.phidot * in.phidot + in.Ip * in.psidot * in.psidot);
-  const double Ea = 0.5 * (in.J * out.phidot * out.phidot + in.Ip * out.psidot * out.psidot);
-  out.energy_lost = Eb - Ea;
+  apply_impulses(in, out);
   return out;
 }
 
@@ -85,11 +111,7 @@ ImpactOutput resolve_impact_paper(const ImpactInput& in) {
   out.impulse_n = w * p.impulse_n;
   out.impulse_t = w * p.impulse_t;
   out.sticking = p.sticking && in.e == 0.0;  // for e > 0 the tip still slides at e times its speed
-  out.vn_after = in.kappa * (in.A * out.phidot - in.D * out.psidot);
-  out.vs_after = -(in.Bw * out.phidot + in.Cp * out.psidot);
-  const double Eb = 0.5 * (in.J * in.phidot * in.phidot + in.Ip * in.psidot * in.psidot);
-  const double Ea = 0.5 * (in.J * out.phidot * out.phidot + in.Ip * out.psidot * out.psidot);
-  out.energy_lost = Eb - Ea;
+  finish_impact(in, out);
   return out;
 }
 
@@ -110,13 +132,11 @@ struct Phase {
 
 ImpactOutput resolve_impact_energetic(const ImpactInput& in) {
   ImpactOutput out;
-  const double k = in.kappa;
-  out.vn_before = k * (in.A * in.phidot - in.D * in.psidot);
-  out.vs_before = -(in.Bw * in.phidot + in.Cp * in.psidot);
+  out.vn_before = gap_rate(in, in.phidot, in.psidot);
+  out.vs_before = sliding_velocity(in, in.phidot, in.psidot);
   // eq. (I7): dv = W dp with v = (vn, vs) and p = (p_n, p_t) = (Lambda, -Lambda_t), from (I3).
-  const double Wnn = in.A * in.A / in.J + in.D * in.D / in.Ip;
-  const double Wnt = -k * (in.A * in.Bw / in.J - in.D * in.Cp / in.Ip);
-  const double Wtt = in.Bw * in.Bw / in.J + in.Cp * in.Cp / in.Ip;
+  const Mobility w = mobility(in);
+  const double Wnn = w.nn, Wnt = -w.nt, Wtt = w.tt;
   const double mu = in.mu1;
   auto phase = [&](double r) {
     Phase g;
@@ -185,16 +205,9 @@ ImpactOutput resolve_impact_energetic(const ImpactInput& in) {
     }
   }
   out.sticking = g.stuck;
-  out.impulse_n = pn;
+  out.impulse_n = pn;  // Lambda = p_n, Lambda_t = -p_t
   out.impulse_t = -pt;
-  // eq. (I1) with Lambda = p_n, Lambda_t = -p_t.
-  out.phidot = in.phidot + (k * in.A * out.impulse_n + in.Bw * out.impulse_t) / in.J;
-  out.psidot = in.psidot + (-k * in.D * out.impulse_n + in.Cp * out.impulse_t) / in.Ip;
-  out.vn_after = k * (in.A * out.phidot - in.D * out.psidot);
-  out.vs_after = -(in.Bw * out.phidot + in.Cp * out.psidot);
-  const double Eb = 0.5 * (in.J * in.phidot * in.phidot + in.Ip * in.psidot * in.psidot);
-  const double Ea = 0.5 * (in.J * out.phidot * out.phidot + in.Ip * out.psidot * out.psidot);
-  out.energy_lost = Eb - Ea;
+  apply_impulses(in, out);
   return out;
 }
 

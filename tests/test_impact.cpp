@@ -11,6 +11,7 @@
 #include "core/escapement.h"
 #include "core/impact.h"
 #include "core/parameters.h"
+#include "tests/impact_support.h"
 
 using namespace sadfor;
 
@@ -18,25 +19,8 @@ namespace {
 
 const double kDeg = std::acos(-1.0) / 180.0;
 
-/// Realistic impact inputs: the nominal model's inertias and the contact arms of a tooth at the
-/// given tip angle against a pallet rotated slightly off the constraint (a pre-contact pose).
 ImpactInput make_input(Surface s, double phi_deg, double phidot, double psidot, double e, double mu1) {
-  static const Model m = make_model(SimulationInput{});
-  const Constraint c = solve_constraint(m.esc, s, phi_deg * kDeg);
-  const SurfaceContact k = surface_contact(m.esc, s, phi_deg * kDeg, c.psi);
-  ImpactInput in;
-  in.J = m.J_train;
-  in.Ip = m.mass.Ip;
-  in.A = k.A;
-  in.D = k.D;
-  in.Bw = k.Bw;
-  in.Cp = k.Cp;
-  in.kappa = EscapementGeometry::kappa(s);
-  in.phidot = phidot;
-  in.psidot = psidot;
-  in.e = e;
-  in.mu1 = mu1;
-  return in;
+  return sadfor_test::make_impact_input(s, phi_deg, phidot, psidot, e, mu1);
 }
 
 double vn(const ImpactInput& in, double phidot, double psidot) {

@@ -14,32 +14,14 @@
 #include "core/impact.h"
 #include "core/parameters.h"
 #include "core/simulator.h"
+#include "tests/impact_support.h"
 
 using namespace sadfor;
 
 namespace {
 
-const double kDeg = std::acos(-1.0) / 180.0;
-
-/// The nominal model's inertias and the contact arms of a tooth at tip angle phi_deg on the
-/// constraint of surface s (as tests/test_impact.cpp builds its inputs).
 ImpactInput make_input(Surface s, double phi_deg, double phidot, double psidot, double e, double mu1) {
-  static const Model m = make_model(SimulationInput{});
-  const Constraint c = solve_constraint(m.esc, s, phi_deg * kDeg);
-  const SurfaceContact k = surface_contact(m.esc, s, phi_deg * kDeg, c.psi);
-  ImpactInput in;
-  in.J = m.J_train;
-  in.Ip = m.mass.Ip;
-  in.A = k.A;
-  in.D = k.D;
-  in.Bw = k.Bw;
-  in.Cp = k.Cp;
-  in.kappa = EscapementGeometry::kappa(s);
-  in.phidot = phidot;
-  in.psidot = psidot;
-  in.e = e;
-  in.mu1 = mu1;
-  return in;
+  return sadfor_test::make_impact_input(s, phi_deg, phidot, psidot, e, mu1);
 }
 
 double vn(const ImpactInput& in, double phidot, double psidot) { return in.kappa * (in.A * phidot - in.D * psidot); }
