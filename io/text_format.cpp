@@ -13,6 +13,8 @@ std::string fixed(double v, int prec) {
   return buf;
 }
 
+std::string percent(double fraction) { return fixed(100.0 * fraction, 1) + " %"; }
+
 std::string num(double v) {
   char buf[64];
   std::snprintf(buf, sizeof buf, "%.10g", v);

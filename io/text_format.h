@@ -9,6 +9,8 @@ namespace sadfor::app {
 
 /// v with `prec` digits after the point ("%.*f"), for tables.
 std::string fixed(double v, int prec);
+/// A fraction as a percentage with one decimal and its sign: 0.0123 -> "1.2 %".
+std::string percent(double fraction);
 /// v with 10 significant digits ("%.10g"), for CSV files.
 std::string num(double v);
 /// v in the shortest decimal form that reads back to the same double (std::to_chars), for

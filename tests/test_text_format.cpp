@@ -49,3 +49,9 @@ TEST_CASE("text format: shortest reads back to the same double") {
     CHECK(std::stod(sadfor::app::shortest(v)) == v);
   }
 }
+
+TEST_CASE("text format: percent shows a fraction with one decimal and its sign") {
+  CHECK(percent(0.0123) == "1.2 %");
+  CHECK(percent(-0.0501) == "-5.0 %");
+  CHECK(percent(0.0) == "0.0 %");
+}

@@ -20,8 +20,6 @@ namespace {
 
 using nlohmann::json;
 
-std::string pct(double v) { return fixed(100.0 * v, 1) + " %"; }
-
 }  // namespace
 
 Table6Report run_table6(const StudyPlan& plan, int threads) {
@@ -134,10 +132,10 @@ std::string run_reproduce(const std::string& studies_dir, const std::string& out
   write_file_atomically(out("table6.csv"), table6_csv(rep));
   std::ostringstream summary;
   summary << "Table 6 (" << rep.cells.size() << " runs in " << fixed(rep.seconds, 1) << " s): " << rep.compared << " of "
-            << rep.paper_cells << " paper cells armed; t error mean " << pct(rep.mean_abs_err_t) << ", max "
-            << pct(rep.max_abs_err_t) << " (target 5 % / 10 %)\n";
+            << rep.paper_cells << " paper cells armed; t error mean " << percent(rep.mean_abs_err_t) << ", max "
+            << percent(rep.max_abs_err_t) << " (target 5 % / 10 %)\n";
   for (const auto& s : rep.subsets)
-    summary << "  " << s.name << ": " << s.n << " cells, mean " << pct(s.mean) << ", max " << pct(s.max) << "\n";
+    summary << "  " << s.name << ": " << s.n << " cells, mean " << percent(s.mean) << ", max " << percent(s.max) << "\n";
   for (const auto& [name, ok] : rep.trends) summary << "  " << (ok ? "[holds] " : "[fails] ") << name << "\n";
   summary << "Wrote " << out("table5.md") << ", " << out("table6.md") << " (+ .csv)\n";
   return summary.str();

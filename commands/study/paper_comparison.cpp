@@ -13,8 +13,6 @@ namespace {
 
 using nlohmann::json;
 
-std::string pct(double v) { return fixed(100.0 * v, 1) + " %"; }
-
 }  // namespace
 
 std::vector<std::string> plan_variants(const StudyPlan& plan) {
@@ -147,12 +145,12 @@ std::string table6_markdown(const Table6Report& r) {
         "eq. (16)-(17), docs/model.md (P1); it differs from Newton restitution only when e_r > 0). Paper: the "
         "printed Table 6 (its column `t (ms)` holds seconds, `n` holds N_p). Errors are model/paper - 1.\n\n";
   os << "**Summary.** " << r.compared << " of " << r.paper_cells
-     << " cells with a paper value armed in the model. Over those: mean |error| of t " << pct(r.mean_abs_err_t)
-     << ", maximum " << pct(r.max_abs_err_t) << "; N_p mean " << pct(r.mean_abs_err_Np) << ", max "
-     << pct(r.max_abs_err_Np) << "; s mean " << pct(r.mean_abs_err_s) << ", max " << pct(r.max_abs_err_s)
+     << " cells with a paper value armed in the model. Over those: mean |error| of t " << percent(r.mean_abs_err_t)
+     << ", maximum " << percent(r.max_abs_err_t) << "; N_p mean " << percent(r.mean_abs_err_Np) << ", max "
+     << percent(r.max_abs_err_Np) << "; s mean " << percent(r.mean_abs_err_s) << ", max " << percent(r.max_abs_err_s)
      << ". Target: mean <= 5 %, max <= 10 %.\n\n";
   os << "| subset | cells | mean abs err t | max abs err t |\n|---|---|---|---|\n";
-  for (const auto& s : r.subsets) os << "| " << s.name << " | " << s.n << " | " << pct(s.mean) << " | " << pct(s.max) << " |\n";
+  for (const auto& s : r.subsets) os << "| " << s.name << " | " << s.n << " | " << percent(s.mean) << " | " << percent(s.max) << " |\n";
   os << "\nThe runs go on through a tooth skip (model.stop_on_tooth_skip = false in the study) so that every "
         "cell has an arming time; the column `skips` counts the teeth that left the pallet without touching a "
         "working surface. A run with skips is not a regular escapement: the paper's program, which assumed the "
@@ -173,11 +171,11 @@ std::string table6_markdown(const Table6Report& r) {
     const bool armed = m.status == RunStatus::Armed;
     os << "| " << c.row << " | " << to_string(m.status) << " | " << m.tooth_skips << " | "
        << (c.has_paper ? fixed(c.paper_t_s, 4) : "-") << " | "
-       << (armed ? fixed(m.arming_time_s, 4) : "-") << " | " << (c.has_paper && armed ? pct(c.err_t) : "-") << " | "
+       << (armed ? fixed(m.arming_time_s, 4) : "-") << " | " << (c.has_paper && armed ? percent(c.err_t) : "-") << " | "
        << (c.has_paper ? fixed(c.paper_Np, 2) : "-") << " | " << (armed ? fixed(m.revolutions_to_arm, 2) : "-") << " | "
-       << (c.has_paper && armed ? pct(c.err_Np) : "-") << " | " << (c.has_paper ? fixed(c.paper_s_m, 1) : "-") << " | "
-       << (armed ? fixed(m.safety_distance_m, 1) : "-") << " | " << (c.has_paper && armed ? pct(c.err_s) : "-") << " | "
-       << (c.spread_t >= 0 ? pct(c.spread_t) + " (" + std::to_string(c.spread_skips) + ")" : "-") << " |\n";
+       << (c.has_paper && armed ? percent(c.err_Np) : "-") << " | " << (c.has_paper ? fixed(c.paper_s_m, 1) : "-") << " | "
+       << (armed ? fixed(m.safety_distance_m, 1) : "-") << " | " << (c.has_paper && armed ? percent(c.err_s) : "-") << " | "
+       << (c.spread_t >= 0 ? percent(c.spread_t) + " (" + std::to_string(c.spread_skips) + ")" : "-") << " |\n";
   }
   os << "\nCells whose run did not arm (status other than `armed`) give the status and its message:\n\n";
   for (const Table6Cell& c : r.cells)
@@ -205,7 +203,7 @@ std::string table6_markdown(const Table6Report& r) {
     auto cell = [&](const SimulationResult& x) {
       const bool armed = x.status == RunStatus::Armed;
       return (armed ? fixed(x.arming_time_s, 4) : to_string(x.status)) + " | " +
-             (armed && c.has_paper ? pct(x.arming_time_s / c.paper_t_s - 1.0) : "-") + " | " + std::to_string(x.tooth_skips);
+             (armed && c.has_paper ? percent(x.arming_time_s / c.paper_t_s - 1.0) : "-") + " | " + std::to_string(x.tooth_skips);
     };
     os << "| " << c.variant << " | " << c.row << " | " << (c.has_paper ? fixed(c.paper_t_s, 4) : "-") << " | " << cell(rp)
        << " | " << cell(rn) << " |\n";
@@ -219,8 +217,8 @@ std::string table6_markdown(const Table6Report& r) {
     }
   }
   if (cnt > 0)
-    os << "\nOver the " << cnt << " cells where both laws armed: paper law mean |err t| " << pct(sum[0] / cnt) << ", max "
-       << pct(mx[0]) << "; Newton restitution mean " << pct(sum[1] / cnt) << ", max " << pct(mx[1]) << ".\n";
+    os << "\nOver the " << cnt << " cells where both laws armed: paper law mean |err t| " << percent(sum[0] / cnt) << ", max "
+       << percent(mx[0]) << "; Newton restitution mean " << percent(sum[1] / cnt) << ", max " << percent(mx[1]) << ".\n";
   return os.str();
 }
 
