@@ -85,8 +85,9 @@ Session::Session(int* argc, char*** argv) {
   (void)argc;
   (void)argv;
   // Several copies of a binary without MPI would each run the whole command over one --out.
-  if (launched_by_mpi() && launcher_world_size() > 1)
-    throw std::runtime_error("this sadfor has no MPI (" + std::to_string(launcher_world_size()) +
+  const long processes = launched_by_mpi() ? launcher_world_size() : 1;
+  if (processes > 1)
+    throw std::runtime_error("this sadfor has no MPI (" + std::to_string(processes) +
                              " processes were started): run sadfor-mpi under mpirun");
 #endif
 }
