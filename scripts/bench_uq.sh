@@ -27,7 +27,7 @@ python3 - "$out" <<'PY'
 import json, math, sys
 out = sys.argv[1]
 def p(name):
-    return json.load(open(f"{out}/{name}/summary.json"))["cases"][0]["probabilities"]["below_min"]
+    return json.load(open(f"{out}/{name}/summary.json"))["cases"][0]["probabilities"]["early"]
 def t(name):
     return open(f"{out}/{name}.time").read().strip()
 print(f"uq_76mm, 4096 runs on 2 threads: {t('uq_76mm')}")

@@ -1,6 +1,6 @@
 // End-to-end tests of `sadfor uq` (commands/uq/uq, commands/uq/uq_outputs) on tiny samples of the realised 76 mm
-// design: the summary's keys and counts, failures (a stalled run, an invalid sampled input) counted
-// below the minimum, bit-identical outputs for 1 and 2 threads and after --resume, each method's
+// design: the summary's keys and counts, failure modes kept apart (a runaway early whatever its s, a
+// stalled run a dud, an invalid sampled input invalid), bit-identical outputs for 1 and 2 threads and after --resume, each method's
 // own entries, and bad uq files rejected with exit 2 and one line naming the key path.
 #include <catch2/catch.hpp>
 
@@ -60,7 +60,8 @@ TEST_CASE("uq: a Monte Carlo run writes the documented summary keys") {
   CHECK(csv_rows(s, "o") == 16);
   CHECK(j.at("input").at("uq").at("name") == "small");
   CHECK(j.at("method").at("seed") == 3);
-  CHECK(j.at("requirement").at("non_armed_counts_below_min") == true);
+  CHECK(j.at("requirement").at("failure_modes").get<std::string>().find("dud") != std::string::npos);
+  CHECK(!j.at("requirement").contains("non_armed_counts_below_min"));
   for (const json* b : {&j.at("cases")[0], &j.at("all_cases")}) {
     CHECK(b->at("evaluations") == 16);
     std::size_t total = 0;
@@ -72,22 +73,28 @@ TEST_CASE("uq: a Monte Carlo run writes the documented summary keys") {
       CHECK(m.contains("std"));
       for (const char* p : {"0.001", "0.01", "0.05", "0.5", "0.95", "0.99"}) CHECK(m.at("quantiles").contains(p));
     }
-    for (const char* p : {"below_min", "above_max", "failure"}) check_probability(b->at("probabilities").at(p));
+    for (const char* p : {"early", "dud", "late", "invalid", "failure", "late_or_dud", "below_min", "above_max"})
+      check_probability(b->at("probabilities").at(p));
+    // below_min and above_max are early and late under their older names.
+    CHECK(b->at("probabilities").at("below_min").at("same_as") == "early");
+    CHECK(b->at("probabilities").at("below_min").at("estimate") == b->at("probabilities").at("early").at("estimate"));
   }
-  // The estimate is the fraction of rows of samples.csv that fail, recounted here.
+  // The estimate is the fraction of rows of samples.csv that fail early, recounted here.
   const std::string csv = read(s.path("o/samples.csv"));
   std::istringstream lines(csv);
   std::string line;
   std::getline(lines, line);
-  std::size_t below = 0;
+  CHECK(line.find(",status,failure_mode,arming_time_s,") != std::string::npos);
+  std::size_t early = 0;
   while (std::getline(lines, line)) {
     std::vector<std::string> f;
     std::stringstream ls(line);
     for (std::string x; std::getline(ls, x, ',');) f.push_back(x);
-    const bool armed = f.at(7) == "armed";
-    below += !armed || std::stod(f.at(11)) < 400.0;
+    REQUIRE(f.at(7) == "armed");
+    CHECK(f.at(8) == (std::stod(f.at(12)) < 400.0 ? "early" : "none"));
+    early += std::stod(f.at(12)) < 400.0;
   }
-  CHECK(j.at("cases")[0].at("probabilities").at("below_min").at("estimate").get<double>() == Approx(below / 16.0));
+  CHECK(j.at("cases")[0].at("probabilities").at("early").at("count") == early);
   CHECK(fs::exists(s.path("o/summary.md")));
 }
 
@@ -133,7 +140,7 @@ TEST_CASE("uq: outputs are identical on 1 and 2 threads and after --resume") {
   CHECK(read(s.path("two/summary.json")) == before);
 }
 
-TEST_CASE("uq: a stalled run and an invalid sampled input are failures below the minimum") {
+TEST_CASE("uq: a stalled run is a dud and an invalid sampled input invalid, neither early") {
   Scratch s("uq_failures");
   json d = small_uq();
   // mu in [0.45, 1.2): runs with mu >= 1 fail the input checks (invalid_input); mu 0.5 stalls.
@@ -148,22 +155,66 @@ TEST_CASE("uq: a stalled run and an invalid sampled input are failures below the
   CHECK(st.value("stalled", 0) > 0);
   std::size_t armed = st.value("armed", 0);
   const json& p = j.at("cases")[0].at("probabilities");
-  // Every run that is not armed counts below the minimum and as a failure, never above a maximum.
-  CHECK(p.at("below_min").at("count").get<std::size_t>() >= 12 - armed);
-  CHECK(p.at("failure").at("estimate").get<double>() >= p.at("below_min").at("estimate").get<double>());
+  // A stall never arms (dud); a refused input is a model failure (invalid); both are failures, neither early.
+  CHECK(p.at("dud").at("count") == st.at("stalled"));
+  CHECK(p.at("invalid").at("count") == st.at("invalid_input"));
+  CHECK(p.at("early").at("count").get<std::size_t>() <= armed);
+  CHECK(p.at("failure").at("count").get<std::size_t>() ==
+        p.at("early").at("count").get<std::size_t>() + p.at("dud").at("count").get<std::size_t>() + p.at("invalid").at("count").get<std::size_t>());
+  CHECK(p.at("late_or_dud").at("count") == p.at("dud").at("count"));
   CHECK(j.at("cases")[0].at("statistics").at("safety_distance_m").at("count") == armed);
   CHECK(csv_rows(s, "o") == 12);
   // A stalled row carries no arming time or distance (zeros would read as an arming at the muzzle).
   const std::string csv = read(s.path("o/samples.csv"));
-  CHECK(csv.find(",stalled,,,,,") != std::string::npos);
-  CHECK(csv.find(",stalled,0,") == std::string::npos);
+  CHECK(csv.find(",stalled,dud,,,,,") != std::string::npos);
+  CHECK(csv.find(",invalid_input,invalid,,,,,") != std::string::npos);
+  CHECK(csv.find(",stalled,dud,0") == std::string::npos);
+}
+
+TEST_CASE("uq: a runaway is early whatever its s, and samples.csv keeps its s in round-trip precision") {
+  Scratch s("uq_runaway");
+  json d = small_uq();
+  // The 105 mm deterministic optimum (V3, Newton law) runs away for some friction and restitution
+  // values; the runaways arm near 41 calibres, above this minimum of 30: still early.
+  d["base"] = json::parse(R"({"design": {"variant": "V3", "b_mm": 4.1789, "L_prime_mm": 2.2838, "lambda_deg": 95.059},
+      "model": {"restitution": 0.3, "impact_law": "newton", "stop_on_tooth_skip": false, "rel_tol": 1e-6}})");
+  d["cases"][0] = json::parse(R"({"name": "105", "launch": {"spin_rpm": 5120, "muzzle_velocity_mps": 201, "caliber_mm": 105}})");
+  d["requirement"]["min_calibers"] = 30;
+  d["inputs"][0] = json::parse(R"({"key": "model.mu1", "distribution": "uniform", "lower": 0.05, "upper": 0.15})");
+  d["inputs"][1] = json::parse(R"({"key": "model.restitution", "distribution": "uniform", "lower": 0.2, "upper": 0.4})");
+  const Run r = run_uq(s, d, "o");
+  INFO(r.err);
+  REQUIRE(r.status == 0);
+  const json j = summary_of(s, "o");
+  const std::size_t runaways = j.at("cases")[0].at("statuses").value("runaway", 0);
+  REQUIRE(runaways > 0);
+  CHECK(j.at("cases")[0].at("probabilities").at("early").at("count") == runaways);
+  std::istringstream lines(read(s.path("o/samples.csv")));
+  std::string line;
+  std::getline(lines, line);
+  std::size_t seen = 0;
+  while (std::getline(lines, line)) {
+    std::vector<std::string> f;
+    std::stringstream ls(line);
+    for (std::string x; std::getline(ls, x, ',');) f.push_back(x);
+    if (f.at(7) != "runaway") continue;
+    ++seen;
+    CHECK(f.at(8) == "early");
+    const double s_cal = std::stod(f.at(12));
+    CHECK(s_cal > 30.0);
+    CHECK(s_cal < 60.0);
+    // Round trip: the distance read back equals the metres column divided by the calibre exactly
+    // as the program computed it (10 significant digits would not).
+    CHECK(std::stod(f.at(11)) * 1000.0 / 105.0 == s_cal);
+  }
+  CHECK(seen == runaways);
 }
 
 TEST_CASE("uq: subset simulation of both tails with runs that do not arm") {
   Scratch s("uq_subset_failures");
   json d = small_uq();
-  // mu up to 0.6 stalls some runs: below the minimum they are certain failures, above the maximum
-  // never (an adversarial review found this aborting on the upper tail's limit state).
+  // mu up to 0.6 stalls some runs: duds, counted from level 0, and neither early nor late (an
+  // adversarial review found the upper tail's limit state aborting on them).
   d["inputs"][1] = json::parse(R"({"key": "model.mu", "distribution": "uniform", "lower": 0.3, "upper": 0.6})");
   d["requirement"]["max_calibers"] = 1500;
   d["method"] = json::parse(R"({"name": "subset", "samples_per_level": 10, "p0": 0.2, "max_levels": 2, "seed": 5})");
@@ -173,9 +224,9 @@ TEST_CASE("uq: subset simulation of both tails with runs that do not arm") {
   const json j = summary_of(s, "o");
   const json& c = j.at("cases")[0];
   REQUIRE(c.at("statuses").value("stalled", 0) > 0);
-  check_probability(c.at("probabilities").at("below_min"));
-  check_probability(c.at("probabilities").at("above_max"));
-  CHECK(c.at("probabilities").at("below_min").at("estimate").get<double>() > 0);
+  for (const char* p : {"early", "dud", "late", "invalid", "failure", "late_or_dud"}) check_probability(c.at("probabilities").at(p));
+  CHECK(c.at("probabilities").at("dud").at("estimate").get<double>() > 0);
+  CHECK(c.at("probabilities").at("failure").at("estimate").get<double>() >= c.at("probabilities").at("dud").at("estimate").get<double>());
 }
 
 TEST_CASE("uq: subset simulation reports its c.o.v. and evaluations") {
@@ -188,7 +239,7 @@ TEST_CASE("uq: subset simulation reports its c.o.v. and evaluations") {
   INFO(r.err);
   REQUIRE(r.status == 0);
   const json j = summary_of(s, "o");
-  const json& p = j.at("cases")[0].at("probabilities").at("below_min");
+  const json& p = j.at("cases")[0].at("probabilities").at("early");
   check_probability(p);
   CHECK(p.contains("cov"));
   CHECK(p.at("evaluations").get<std::size_t>() == j.at("evaluations").get<std::size_t>());
@@ -208,10 +259,10 @@ TEST_CASE("uq: several cases: per case and over all cases, a point failing in an
   CHECK(j.at("evaluations") == 16);
   CHECK(r.out.find(": 16 evaluations (8 points x 2 cases); ") != std::string::npos);
   CHECK(j.at("cases").size() == 2);
-  const json& all = j.at("all_cases").at("probabilities").at("below_min");
+  const json& all = j.at("all_cases").at("probabilities").at("early");
   CHECK(all.at("points") == 8);
-  const std::size_t c0 = j.at("cases")[0].at("probabilities").at("below_min").at("count");
-  const std::size_t c1 = j.at("cases")[1].at("probabilities").at("below_min").at("count");
+  const std::size_t c0 = j.at("cases")[0].at("probabilities").at("early").at("count");
+  const std::size_t c1 = j.at("cases")[1].at("probabilities").at("early").at("count");
   CHECK(all.at("count").get<std::size_t>() >= std::max(c0, c1));
   CHECK(all.at("count").get<std::size_t>() <= c0 + c1);
 
@@ -230,7 +281,7 @@ TEST_CASE("uq: several cases: per case and over all cases, a point failing in an
   CHECK(p1 + 2 * p2 == e);
   CHECK(p1 > 0);
   CHECK(p2 > 0);
-  check_probability(js.at("all_cases").at("probabilities").at("below_min"));
+  check_probability(js.at("all_cases").at("probabilities").at("early"));
 }
 
 TEST_CASE("uq: sensitivity gives first and total indices with intervals per input") {
@@ -248,6 +299,18 @@ TEST_CASE("uq: sensitivity gives first and total indices with intervals per inpu
     for (const char* f : {"first", "total", "first_ci95", "total_ci95"}) CHECK(idx.at(k).contains(f));
   // Restitution moves s by about 60 % over its range, b by a few percent: it dominates.
   CHECK(idx.at("model.restitution").at("total").get<double>() > idx.at("design.b_mm").at("total").get<double>());
+
+  // A threshold that about 40 % of the runs miss: a handful of failing points, too few to resolve
+  // the indices of the failure indicator (their bootstrap interval would collapse), so none are given.
+  d["requirement"]["min_calibers"] = 500;
+  REQUIRE(run_uq(s, d, "few").status == 0);
+  const json few = summary_of(s, "few");
+  const json& b = few.at("cases")[0];
+  const std::size_t failing = b.at("failure_indices_failing_points");
+  CHECK(failing > 0);
+  CHECK(failing < 30);
+  CHECK(b.at("failure_indices").is_null());
+  CHECK(b.at("failure_indices_note").get<std::string>().find("not resolved") != std::string::npos);
 }
 
 TEST_CASE("uq: corners evaluate every vertex and report the worst") {
@@ -276,7 +339,7 @@ TEST_CASE("uq: corners evaluate every vertex and report the worst") {
     std::stringstream ls(line);
     for (std::string x; std::getline(ls, x, ',');) f.push_back(x);
     REQUIRE(f.at(7) == "armed");
-    shortest = std::min(shortest, std::stod(f.at(10)));
+    shortest = std::min(shortest, std::stod(f.at(11)));
   }
   CHECK(w.at("safety_distance_m").get<double>() == Approx(shortest).epsilon(1e-9));
 }

@@ -505,18 +505,34 @@ std::vector<std::size_t> all_cases(const UqOptions& o) {
   return c;
 }
 
-/// Limit state of one evaluation for an event (docs/uq.md): below_min g = s/d - min (1 + margin_fraction),
-/// -inf for a run that is not armed (a definite failure); above_max g = max - s/d, and for a run
-/// that is not armed the largest finite double (it is counted below the minimum, never above the
-/// maximum; subset simulation takes -inf as certain failure but no +inf).
+/// Limit state of one evaluation for an event (docs/uq.md): early g = s/d - min (1 + margin_fraction)
+/// for a regular arming, -inf for a run whose escapement failed (runaway, tooth skip: certain early
+/// failure), the largest finite double for a dud or an invalid run (not early: counted apart); late
+/// g = max - s/d for a regular arming and the largest finite double for every other run (subset
+/// simulation takes -inf as certain failure but no +inf).
 double limit_state(const UqEvaluation& e, const UqOptions& o, const std::string& event) {
-  const bool below = event == "below_min";
-  if (!e.armed()) return below ? -std::numeric_limits<double>::infinity() : std::numeric_limits<double>::max();
+  constexpr double kNever = std::numeric_limits<double>::max();
+  if (!e.armed()) {
+    const bool early = event == "early" && failure_mode_of(o, e) == uq::FailureMode::Early;
+    return early ? -std::numeric_limits<double>::infinity() : kNever;
+  }
   const double s_cal = e.result.safety_distance_m * 1000.0 / o.cases[e.case_index].caliber_mm;
-  return below ? s_cal - o.requirement.threshold_calibers() : *o.requirement.max_calibers - s_cal;
+  return event == "early" ? s_cal - o.requirement.threshold_calibers() : *o.requirement.max_calibers - s_cal;
 }
 
 }  // namespace
+
+uq::ArmingWindow UqRequirement::window(double caliber_mm) const {
+  uq::ArmingWindow w;
+  w.min_m = threshold_calibers() * caliber_mm / 1000.0;
+  if (max_calibers) w.max_m = *max_calibers * caliber_mm / 1000.0;
+  return w;
+}
+
+uq::FailureMode failure_mode_of(const UqOptions& o, const UqEvaluation& e) {
+  if (e.status == kInvalidInput) return uq::FailureMode::Invalid;
+  return uq::failure_mode(e.result.status, e.result.safety_distance_m, o.requirement.window(o.cases[e.case_index].caliber_mm));
+}
 
 UqRun run_uq(const UqOptions& o, const std::string& out_dir, const LoggedRunOptions& opt) {
   UqRun run;
@@ -576,12 +592,12 @@ UqRun run_uq(const UqOptions& o, const std::string& out_dir, const LoggedRunOpti
       }
       case UqMethod::Subset: {
         // One run per case and, with several cases, one on the worst case (g the minimum over
-        // cases); each for below_min and, when a maximum is set, for above_max.
+        // cases); each for early and, when a maximum is set, for late.
         std::vector<std::optional<std::size_t>> targets;
         for (std::size_t c = 0; c < o.cases.size(); ++c) targets.emplace_back(c);
         if (o.cases.size() > 1) targets.emplace_back(std::nullopt);
-        std::vector<std::string> events = {"below_min"};
-        if (o.requirement.max_calibers) events.push_back("above_max");
+        std::vector<std::string> events = {"early"};
+        if (o.requirement.max_calibers) events.push_back("late");
         for (const std::string& event : events) {
           for (const auto& target : targets) {
             const std::size_t run_id = run.subset_runs.size();

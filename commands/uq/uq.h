@@ -19,6 +19,7 @@
 #include "cluster/session.h"
 #include "commands/common/logged_run.h"
 #include "core/simulator.h"
+#include "uq/failure_mode.h"
 #include "uq/input_model.h"
 #include "uq/sample_design.h"
 #include "uq/sobol_indices.h"
@@ -26,9 +27,10 @@
 
 namespace sadfor::app {
 
-/// The window the safety distance s must fall in, in calibres of each launch case. A run whose
-/// status is not `armed` is a failure and counts as below the minimum (it may have armed early or
-/// not be regulated at all: safety first); it never counts as above the maximum.
+/// The window the safety distance s must fall in, in calibres of each launch case. Each run is
+/// classified by uq::failure_mode against it: early (a runaway or tooth skip whatever its s, or a
+/// regular arming below the threshold), dud (never arms), late (a regular arming beyond the
+/// maximum) or invalid (the model failed, or the sampled input was refused).
 struct UqRequirement {
   double min_calibers = 400;
   /// Relative margin on the minimum, a fraction (not metres, as an optimize or study file's
@@ -36,6 +38,8 @@ struct UqRequirement {
   double margin_fraction = 0;
   std::optional<double> max_calibers;
   double threshold_calibers() const { return min_calibers * (1.0 + margin_fraction); }
+  /// The window in metres for a launch case of this calibre.
+  uq::ArmingWindow window(double caliber_mm) const;
 };
 
 enum class UqMethod { MonteCarlo, Lhs, Sobol, Subset, Sensitivity, Corners };
@@ -98,11 +102,16 @@ struct UqEvaluation {
   std::string key;        ///< evaluation key of the resolved input ("" for invalid_input)
   SimulationResult result;  ///< meaningful only when status is not invalid_input
   bool armed() const { return status == "armed"; }
+  /// The run reached the arming angle, regulated (armed) or not (runaway): its t and s are real.
+  bool reached_arming() const { return armed() || status == "runaway"; }
 };
+
+/// The failure mode of an evaluation against the requirement window of its case.
+uq::FailureMode failure_mode_of(const UqOptions& o, const UqEvaluation& e);
 
 /// One subset-simulation run and what it estimates.
 struct UqSubsetRun {
-  std::string event;        ///< "below_min" | "above_max"
+  std::string event;        ///< "early" | "late"
   std::optional<std::size_t> case_index;  ///< empty: every case (g is the minimum over the cases)
   uq::SubsetResult result;
 };

@@ -1,6 +1,7 @@
 #include "commands/uq/uq_outputs.h"
 
 #include <algorithm>
+#include <array>
 #include <cstdio>
 #include <cmath>
 #include <iostream>
@@ -22,28 +23,45 @@ using nlohmann::json;
 namespace {
 
 const char* const kQuantiles[] = {"0.001", "0.01", "0.05", "0.5", "0.95", "0.99"};
-constexpr const char* kNonArmedRule =
-    "A run whose status is not armed (any failure status, invalid_input included) is a failure and is counted below "
-    "the minimum (below_min) and in failure, never above the maximum";
+constexpr const char* kFailureModeRule =
+    "Each run has one failure mode: early (the escapement failed, status runaway or tooth_skip, whatever its s; or a "
+    "regular arming below the threshold), dud (never arms: stalled, jam, event_limit, time_limit), late (a regular "
+    "arming beyond max_calibers), invalid (the model failed, penetration, or the sampled input was refused, "
+    "invalid_input), or none. failure is their union; below_min means exactly early and above_max exactly late; "
+    "late_or_dud is the event 'does not arm by the maximum'";
 
 double s_calibers(const UqOptions& o, const UqEvaluation& e) {
   return e.result.safety_distance_m * 1000.0 / o.cases[e.case_index].caliber_mm;
 }
-bool below_min(const UqOptions& o, const UqEvaluation& e) { return !e.armed() || s_calibers(o, e) < o.requirement.threshold_calibers(); }
-bool above_max(const UqOptions& o, const UqEvaluation& e) {
-  return e.armed() && o.requirement.max_calibers && s_calibers(o, e) > *o.requirement.max_calibers;
+
+/// The events counted for every sample, in output order; a point (one draw of the inputs) has an
+/// event when at least one of its runs (one per case) has it.
+enum PointEvent { kEarly, kDud, kLate, kInvalid, kFailure, kLateOrDud, kEventCount };
+constexpr const char* kEventNames[kEventCount] = {"early", "dud", "late", "invalid", "failure", "late_or_dud"};
+using EventFlags = std::array<bool, kEventCount>;
+
+EventFlags run_events(const UqOptions& o, const UqEvaluation& e) {
+  const uq::FailureMode m = failure_mode_of(o, e);
+  EventFlags f{};
+  f[kEarly] = m == uq::FailureMode::Early;
+  f[kDud] = m == uq::FailureMode::Dud;
+  f[kLate] = m == uq::FailureMode::Late;
+  f[kInvalid] = m == uq::FailureMode::Invalid;
+  f[kFailure] = uq::is_failure(m);
+  f[kLateOrDud] = f[kLate] || f[kDud];
+  return f;
 }
 
 using Evals = std::vector<const UqEvaluation*>;
 
 /// The evaluations that form a plain random sample of the inputs for a case (nullopt: every case):
 /// every evaluation for sampling and corners, the A and B blocks for sensitivity, level 0 of the
-/// below_min run of that target for subset simulation (later levels are conditional samples).
+/// early run of that target for subset simulation (later levels are conditional samples).
 Evals sample_of(const UqOptions& o, const UqRun& run, std::optional<std::size_t> c) {
   std::optional<std::size_t> subset_run;
   if (o.method == UqMethod::Subset) {
     for (std::size_t r = 0; r < run.subset_runs.size(); ++r)
-      if (run.subset_runs[r].event == "below_min" && (run.subset_runs[r].case_index == c || (o.cases.size() == 1 && !c))) {
+      if (run.subset_runs[r].event == "early" && (run.subset_runs[r].case_index == c || (o.cases.size() == 1 && !c))) {
         subset_run = r;
         break;
       }
@@ -107,63 +125,63 @@ json no_maximum() {
   return {{"estimate", 0.0}, {"lower95", 0.0}, {"upper95", 0.0}, {"method", "none: no max_calibers (the event is empty)"}};
 }
 
-/// Points of a sample and whether each fails an event: a point (one draw of the inputs) fails over
-/// several cases when it fails in at least one of them.
-std::vector<std::array<bool, 3>> point_events(const UqOptions& o, const Evals& ev) {
-  std::map<std::size_t, std::array<bool, 3>> by_point;
+/// The events of each point of a sample and the group (replicate) it was drawn in.
+std::vector<std::pair<std::size_t, EventFlags>> point_events(const UqOptions& o, const Evals& ev) {
+  std::map<std::size_t, std::pair<std::size_t, EventFlags>> by_point;
   for (const UqEvaluation* e : ev) {
-    auto& f = by_point[e->point];
-    f[0] = f[0] || below_min(o, *e);
-    f[1] = f[1] || above_max(o, *e);
-    f[2] = f[0] || f[1];
+    auto& [group, f] = by_point[e->point];
+    group = e->group;
+    const EventFlags r = run_events(o, *e);
+    for (int k = 0; k < kEventCount; ++k) f[k] = f[k] || r[k];
   }
-  std::vector<std::array<bool, 3>> out;
-  for (const auto& [p, f] : by_point) out.push_back(f);
+  std::vector<std::pair<std::size_t, EventFlags>> out;
+  for (const auto& [p, gf] : by_point) out.push_back(gf);
   return out;
+}
+
+/// below_min and above_max are the names of early and late that earlier summaries used.
+void add_aliases(json& j) {
+  for (const auto& [alias, event] : {std::pair{"below_min", "early"}, std::pair{"above_max", "late"}}) {
+    if (!j.contains(event)) continue;
+    j[alias] = j.at(event);
+    j[alias]["same_as"] = event;
+  }
 }
 
 json sampled_probabilities(const UqOptions& o, const Evals& ev) {
   const auto pts = point_events(o, ev);
   json j = json::object();
-  const char* names[] = {"below_min", "above_max", "failure"};
   std::string method = "clopper_pearson";
   if (o.method == UqMethod::Lhs || o.method == UqMethod::Sobol)
     method += " (pooled over the replicates of a randomised " + std::string(to_string(o.method)) + " design, treated as independent draws)";
   if (o.method == UqMethod::Sensitivity) method += " (the A and B blocks of the Saltelli design, treated as independent draws)";
   if (pts.empty()) return j;
-  for (int k = 0; k < 3; ++k) {
-    if (k == 1 && !o.requirement.max_calibers) {
-      j[names[k]] = no_maximum();
+  const bool replicated = (o.method == UqMethod::Lhs || o.method == UqMethod::Sobol || o.method == UqMethod::MonteCarlo) && o.replicates >= 2;
+  for (int k = 0; k < kEventCount; ++k) {
+    if (k == kLate && !o.requirement.max_calibers) {
+      j[kEventNames[k]] = no_maximum();
       continue;
     }
     std::size_t fails = 0;
-    for (const auto& f : pts) fails += f[k];
+    std::map<std::size_t, std::pair<std::size_t, std::size_t>> rep;  // replicate -> (fails, points)
+    for (const auto& [group, f] : pts) {
+      fails += f[k];
+      rep[group].first += f[k];
+      rep[group].second += 1;
+    }
     json entry = interval_entry(uq::clopper_pearson(fails, pts.size()), method);
     entry["count"] = fails;
     entry["points"] = pts.size();
     // Replicates of a randomised design: R independent estimates give their own error bar.
-    if ((o.method == UqMethod::Lhs || o.method == UqMethod::Sobol || o.method == UqMethod::MonteCarlo) && o.replicates >= 2) {
-      std::map<std::size_t, std::pair<std::size_t, std::size_t>> rep;  // replicate -> (fails, points)
-      std::map<std::size_t, std::array<bool, 3>> by_point;
-      std::map<std::size_t, std::size_t> group_of;
-      for (const UqEvaluation* e : ev) {
-        auto& f = by_point[e->point];
-        f[0] = f[0] || below_min(o, *e);
-        f[1] = f[1] || above_max(o, *e);
-        f[2] = f[0] || f[1];
-        group_of[e->point] = e->group;
-      }
-      for (const auto& [p, f] : by_point) {
-        rep[group_of[p]].first += f[k];
-        rep[group_of[p]].second += 1;
-      }
+    if (replicated) {
       std::vector<double> est;
       for (const auto& [r, c] : rep) est.push_back(static_cast<double>(c.first) / static_cast<double>(c.second));
       entry["replicate_estimates"] = est;
       entry["replicate_std_error"] = uq::stddev(est) / std::sqrt(static_cast<double>(est.size()));
     }
-    j[names[k]] = entry;
+    j[kEventNames[k]] = entry;
   }
+  add_aliases(j);
   return j;
 }
 
@@ -176,32 +194,41 @@ json subset_entry(const uq::SubsetResult& r) {
   return j;
 }
 
-json subset_probabilities(const UqOptions& o, const UqRun& run, std::optional<std::size_t> c) {
-  const UqSubsetRun* below = nullptr;
-  const UqSubsetRun* above = nullptr;
-  for (const UqSubsetRun& r : run.subset_runs)
-    if (r.case_index == c || (o.cases.size() == 1 && !c)) (r.event == "below_min" ? below : above) = &r;
-  json j = json::object();
-  if (below == nullptr) return j;
-  j["below_min"] = subset_entry(below->result);
-  if (above == nullptr) {
-    j["above_max"] = no_maximum();
-    j["failure"] = j["below_min"];
-    return j;
+/// Sum of event probabilities (exact for the estimate of disjoint events, an upper bound of a
+/// union): [largest lower95, sum of the upper95s], conservative by Bonferroni.
+json summed(const json& j, std::initializer_list<const char*> parts, const std::string& method) {
+  double p = 0, lo = 0, hi = 0;
+  for (const char* k : parts) {
+    p += j.at(k).at("estimate").get<double>();
+    lo = std::max(lo, j.at(k).at("lower95").get<double>());
+    hi += j.at(k).at("upper95").get<double>();
   }
-  j["above_max"] = subset_entry(above->result);
-  // The events are disjoint (above_max needs an armed run beyond a maximum above the minimum), so
-  // P(failure) is the sum, with the two runs' errors independent.
-  const double p1 = below->result.probability, p2 = above->result.probability, p = p1 + p2;
-  const double sd = std::hypot(p1 * below->result.cov, p2 * above->result.cov);
-  const double cov = p > 0 ? sd / p : 0.0;
-  const double w = 1.96 * std::sqrt(std::log1p(cov * cov));
-  const bool finite = std::isfinite(w);
-  j["failure"] = {{"estimate", p}, {"lower95", finite ? p * std::exp(-w) : 0.0},
-                  {"upper95", finite ? std::min(1.0, p * std::exp(w)) : 1.0},
-                  {"method", "sum of the below_min and above_max subset simulations (disjoint events)"},
-                  {"cov", finite ? json(cov) : json(nullptr)},
-                  {"evaluations", below->result.evaluations + above->result.evaluations}};
+  return {{"estimate", std::min(1.0, p)}, {"lower95", lo}, {"upper95", std::min(1.0, hi)}, {"method", method}};
+}
+
+/// early and late from their subset simulations; dud and invalid have no continuous limit state
+/// (a run either arms or not), so they come from the crude Monte Carlo sample of the early run's
+/// level 0 (Clopper-Pearson, resolving no less than about 3/N).
+json subset_probabilities(const UqOptions& o, const UqRun& run, std::optional<std::size_t> c) {
+  const UqSubsetRun* early = nullptr;
+  const UqSubsetRun* late = nullptr;
+  for (const UqSubsetRun& r : run.subset_runs)
+    if (r.case_index == c || (o.cases.size() == 1 && !c)) (r.event == "early" ? early : late) = &r;
+  json j = json::object();
+  if (early == nullptr) return j;
+  j["early"] = subset_entry(early->result);
+  j["late"] = late != nullptr ? subset_entry(late->result) : no_maximum();
+  const auto pts = point_events(o, sample_of(o, run, c));
+  for (const int k : {kDud, kInvalid}) {
+    std::size_t n = 0;
+    for (const auto& [group, f] : pts) n += f[k];
+    j[kEventNames[k]] = interval_entry(uq::clopper_pearson(n, pts.size()), "clopper_pearson over level 0 of the early subset simulation (crude Monte Carlo)");
+    j[kEventNames[k]]["count"] = n;
+    j[kEventNames[k]]["points"] = pts.size();
+  }
+  j["failure"] = summed(j, {"early", "dud", "late", "invalid"}, "sum of early, dud, late and invalid; interval [largest lower95, sum of upper95s] (conservative)");
+  j["late_or_dud"] = summed(j, {"late", "dud"}, "sum of late and dud; interval [largest lower95, sum of upper95s] (conservative)");
+  add_aliases(j);
   return j;
 }
 
@@ -214,15 +241,20 @@ json index_entries(const UqOptions& o, const std::vector<uq::SobolIndex>& idx) {
   return j;
 }
 
+/// Failures below which the indices of the failure indicator are not resolved: with a handful of
+/// failing points the bootstrap resamples the same few ones and its interval collapses to a width
+/// that says nothing (7 failures gave a total index of 0 [0, 0] where 35 gave 0.24 [0.04, 0.49]).
+constexpr std::size_t kMinFailuresForIndices = 30;
+
 /// Sobol indices of one target (a case, or the worst of all cases) on the safety distance and on
 /// the failure indicator. The first need every run of the design to arm: a failed run has no
 /// arming distance, and giving it one would invent data; they are refused (null, with the count)
-/// otherwise.
+/// otherwise. The second need kMinFailuresForIndices failing points in the A and B blocks.
 void add_indices(const UqOptions& o, const UqRun& run, std::optional<std::size_t> c, json& block) {
   const std::size_t d = o.inputs.size(), n = o.samples, cases = o.cases.size();
   const uq::SaltelliDesign design = uq::saltelli_design(n, d, o.seed);
   std::vector<double> s(design.points.size()), fail(design.points.size());
-  std::size_t failed = 0;
+  std::size_t failed = 0, failing_ab = 0;
   for (std::size_t p = 0; p < design.points.size(); ++p) {
     double worst = std::numeric_limits<double>::infinity();
     bool f = false, all_armed = true;
@@ -230,10 +262,11 @@ void add_indices(const UqOptions& o, const UqRun& run, std::optional<std::size_t
       if (c && k != *c) continue;
       const UqEvaluation& e = run.evaluations[p * cases + k];
       all_armed = all_armed && e.armed();
-      f = f || below_min(o, e) || above_max(o, e);
+      f = f || run_events(o, e)[kFailure];
       if (e.armed()) worst = std::min(worst, c ? e.result.safety_distance_m : s_calibers(o, e));
     }
     failed += !all_armed;
+    failing_ab += f && p < 2 * n;
     s[p] = worst;
     fail[p] = f ? 1.0 : 0.0;
   }
@@ -254,6 +287,14 @@ void add_indices(const UqOptions& o, const UqRun& run, std::optional<std::size_t
       block["indices_note"] = e.what();
     }
   }
+  block["failure_indices_failing_points"] = failing_ab;
+  if (failing_ab < kMinFailuresForIndices) {
+    block["failure_indices"] = nullptr;
+    block["failure_indices_note"] = "not resolved: " + std::to_string(failing_ab) + " of the " + std::to_string(2 * n) +
+                                    " points of the A and B blocks fail, fewer than " + std::to_string(kMinFailuresForIndices) +
+                                    " (the bootstrap interval of so few failures is meaningless)";
+    return;
+  }
   try {
     block["failure_indices"] = index_entries(o, uq::sobol_indices(design, fail, so));
   } catch (const std::invalid_argument& e) {
@@ -262,24 +303,30 @@ void add_indices(const UqOptions& o, const UqRun& run, std::optional<std::size_t
   }
 }
 
+/// Danger rank of a corner: early first, then an invalid run, a dud, and the regular armings by s.
+std::pair<int, double> danger(const UqOptions& o, const UqEvaluation& e) {
+  const uq::FailureMode m = failure_mode_of(o, e);
+  const int rank = m == uq::FailureMode::Early ? 0 : m == uq::FailureMode::Invalid ? 1 : m == uq::FailureMode::Dud ? 2 : 3;
+  return {rank, e.reached_arming() ? s_calibers(o, e) : 0.0};
+}
+
 json corner_worst(const UqOptions& o, const Evals& ev) {
   const UqEvaluation* worst = nullptr;
-  std::size_t failing = 0;
+  std::array<std::size_t, kEventCount> count{};
   for (const UqEvaluation* e : ev) {
-    const bool f = below_min(o, *e) || above_max(o, *e);
-    failing += f;
-    // The worst corner: the first that does not arm, else the shortest arming distance.
-    if (worst == nullptr || (!e->armed() && worst->armed()) ||
-        (e->armed() && worst->armed() && s_calibers(o, *e) < s_calibers(o, *worst)))
-      worst = e;
+    const EventFlags f = run_events(o, *e);
+    for (int k = 0; k < kEventCount; ++k) count[k] += f[k];
+    if (worst == nullptr || danger(o, *e) < danger(o, *worst)) worst = e;
   }
-  json j = {{"failing_points", failing}, {"meets_requirement", failing == 0}};
+  json j = {{"failing_points", count[kFailure]}, {"meets_requirement", count[kFailure] == 0}};
+  for (const int k : {kEarly, kDud, kLate, kInvalid}) j[std::string(kEventNames[k]) + "_points"] = count[k];
   if (worst != nullptr) {
     json x = json::object();
     for (std::size_t i = 0; i < o.inputs.size(); ++i) x[o.inputs[i].key] = worst->x[i];
     j["worst"] = {{"point", worst->point}, {"case", o.cases[worst->case_index].name}, {"inputs", x}, {"status", worst->status},
-                  {"safety_distance_m", worst->armed() ? json(worst->result.safety_distance_m) : json(nullptr)},
-                  {"safety_distance_calibers", worst->armed() ? json(s_calibers(o, *worst)) : json(nullptr)},
+                  {"failure_mode", uq::to_string(failure_mode_of(o, *worst))},
+                  {"safety_distance_m", worst->reached_arming() ? json(worst->result.safety_distance_m) : json(nullptr)},
+                  {"safety_distance_calibers", worst->reached_arming() ? json(s_calibers(o, *worst)) : json(nullptr)},
                   {"message", worst->message}};
   }
   return j;
@@ -291,7 +338,7 @@ json block_for(const UqOptions& o, const UqRun& run, std::optional<std::size_t> 
     if (!c || e.case_index == *c) every.push_back(&e);
   const Evals sample = sample_of(o, run, c);
   json b = {{"evaluations", every.size()}, {"statuses", statuses(every)}, {"statistics", statistics(o, sample)}};
-  b["statistics"]["sample"] = o.method == UqMethod::Subset ? "level 0 of the below_min subset simulation (crude Monte Carlo)"
+  b["statistics"]["sample"] = o.method == UqMethod::Subset ? "level 0 of the early subset simulation (crude Monte Carlo)"
                               : o.method == UqMethod::Sensitivity ? "the A and B blocks of the Saltelli design"
                               : o.method == UqMethod::Corners     ? "the corner points (descriptive only: no probability model)"
                                                                   : "every evaluation";
@@ -337,8 +384,9 @@ json method_json(const UqOptions& o) {
       m["p0"] = o.subset.p0;
       m["max_levels"] = o.subset.max_levels;
       m["proposal_std"] = o.subset.proposal_std;
-      m["limit_state"] = "below_min: g = s/d - min_calibers (1 + margin_fraction), g = -inf for a run that is not armed; above_max: g = max_calibers - s/d, "
-                         "g = the largest finite double for a run that is not armed (never above the maximum); several cases: g is the minimum over the cases; failure is g <= 0";
+      m["limit_state"] = "early: g = s/d - min_calibers (1 + margin_fraction) for a regular arming, -inf for a runaway or tooth skip, the largest "
+                         "finite double for a dud or invalid run; late: g = max_calibers - s/d for a regular arming, the largest finite double otherwise; "
+                         "several cases: g is the minimum over the cases; the event is g <= 0. dud and invalid: level 0 of the early run";
       break;
     case UqMethod::Sensitivity:
       m["samples"] = o.samples;
@@ -385,8 +433,7 @@ json uq_summary(const UqOptions& o, const UqRun& run) {
   json req = {{"min_calibers", o.requirement.min_calibers}, {"margin_fraction", o.requirement.margin_fraction},
               {"threshold_calibers", o.requirement.threshold_calibers()},
               {"max_calibers", o.requirement.max_calibers ? json(*o.requirement.max_calibers) : json(nullptr)},
-              {"non_armed", kNonArmedRule},
-              {"non_armed_counts_below_min", true}};
+              {"failure_modes", kFailureModeRule}};
   json cases = json::array();
   for (std::size_t c = 0; c < o.cases.size(); ++c) {
     json b = block_for(o, run, c);
@@ -431,21 +478,24 @@ std::string uq_samples_csv(const UqOptions& o, const UqRun& run) {
   os << "index,point," << (o.method == UqMethod::Subset ? "level,run" : o.method == UqMethod::Sensitivity ? "block,run" : "replicate,run")
      << ",case";
   for (const uq::UncertainInput& in : o.inputs) os << "," << in.key;
-  os << ",status,arming_time_s,revolutions_to_arm,safety_distance_m,safety_distance_calibers,tooth_skips,cycles,key,message\n";
+  os << ",status,failure_mode,arming_time_s,revolutions_to_arm,safety_distance_m,safety_distance_calibers,tooth_skips,cycles,key,message\n";
+  // Every number reads back to the double the run used (shortest round-trip form), so that any row
+  // can be rerun exactly and every count recomputed from this file.
   for (std::size_t i = 0; i < run.evaluations.size(); ++i) {
     const UqEvaluation& e = run.evaluations[i];
     os << i << "," << e.point << "," << e.group << "," << e.run << "," << csv_field(o.cases[e.case_index].name);
-    for (double x : e.x) os << "," << num(x);
-    os << "," << e.status;
+    for (double x : e.x) os << "," << shortest(x);
+    os << "," << e.status << "," << uq::to_string(failure_mode_of(o, e));
     if (e.status == kInvalidInput) {
       os << ",,,,,,,";
-    } else if (!e.armed()) {
-      // Not a regular arming: no arming time or safety distance is written (a stall's zeros would
-      // read as an arming at the muzzle); the message says how the run ended.
+    } else if (!e.reached_arming()) {
+      // The arming angle was not reached: no arming time or safety distance is written (a stall's
+      // end time would read as an arming); the message says how the run ended.
       os << ",,,," << "," << e.result.tooth_skips << "," << e.result.cycles << "," << e.key;
     } else {
-      os << "," << num(e.result.arming_time_s) << "," << num(e.result.revolutions_to_arm) << "," << num(e.result.safety_distance_m) << ","
-         << num(s_calibers(o, e)) << "," << e.result.tooth_skips << "," << e.result.cycles << "," << e.key;
+      // A regular arming, or a runaway's own (early) arming.
+      os << "," << shortest(e.result.arming_time_s) << "," << shortest(e.result.revolutions_to_arm) << "," << shortest(e.result.safety_distance_m)
+         << "," << shortest(s_calibers(o, e)) << "," << e.result.tooth_skips << "," << e.result.cycles << "," << e.key;
     }
     os << "," << csv_field(e.message) << "\n";
   }
@@ -484,7 +534,7 @@ std::string summary_md(const UqOptions& o, const json& s) {
   md << "Requirement: s >= " << num(o.requirement.threshold_calibers()) << " calibres (min_calibers " << num(o.requirement.min_calibers)
      << ", margin_fraction " << num(o.requirement.margin_fraction) << ")";
   if (o.requirement.max_calibers) md << " and s <= " << num(*o.requirement.max_calibers) << " calibres";
-  md << ". " << kNonArmedRule << ".\n\n## Uncertain inputs\n\n| key | base | distribution |\n|---|---|---|\n";
+  md << ". " << kFailureModeRule << ".\n\n## Uncertain inputs\n\n| key | base | distribution |\n|---|---|---|\n";
   for (const json& in : s.at("input").at("inputs")) {
     json p = in;
     p.erase("key");
@@ -495,18 +545,16 @@ std::string summary_md(const UqOptions& o, const json& s) {
   }
   md << "\n## Results\n\nProbabilities with their 95 % intervals (" << (o.method == UqMethod::Subset ? "subset simulation, lognormal interval from the c.o.v." : "Clopper-Pearson") << ");"
      << " s statistics over the armed runs of the sample (" << s.at("all_cases").at("statistics").at("sample").get<std::string>() << ").\n\n";
-  md << "| case | evaluations | statuses | s mean ± std (m) | s q0.01 (m) | s q0.5 (m) | P(below min) | P(above max) | P(failure) |\n"
-        "|---|---|---|---|---|---|---|---|---|\n";
+  md << "| case | evaluations | statuses | s mean ± std (m) | s q0.01 (m) | s q0.5 (m) | P(early) | P(dud) | P(late) | P(invalid) | P(failure) |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|\n";
   auto row = [&](const std::string& name, const json& b) {
     std::string st;
     for (const auto& [k, v] : b.at("statuses").items()) st += (st.empty() ? "" : ", ") + std::to_string(v.get<std::size_t>()) + " " + k;
     md << "| " << name << " | " << b.at("evaluations").get<std::size_t>() << " | " << st << " | " << stat_text(b.at("statistics"), nullptr)
-       << " | " << stat_text(b.at("statistics"), "0.01") << " | " << stat_text(b.at("statistics"), "0.5") << " | ";
-    if (b.contains("probabilities"))
-      md << prob_text(b.at("probabilities").value("below_min", json())) << " | " << prob_text(b.at("probabilities").value("above_max", json()))
-         << " | " << prob_text(b.at("probabilities").value("failure", json())) << " |\n";
-    else
-      md << "- | - | - |\n";
+       << " | " << stat_text(b.at("statistics"), "0.01") << " | " << stat_text(b.at("statistics"), "0.5") << " |";
+    for (const char* p : {"early", "dud", "late", "invalid", "failure"})
+      md << " " << (b.contains("probabilities") ? prob_text(b.at("probabilities").value(p, json())) : std::string("-")) << " |";
+    md << "\n";
   };
   for (const json& b : s.at("cases")) row(b.at("name").get<std::string>(), b);
   if (o.cases.size() > 1) row("all cases", s.at("all_cases"));
@@ -561,11 +609,39 @@ std::string summary_md(const UqOptions& o, const json& s) {
 }
 
 /// What every plot of a run shares: the requirement (thr, drawn as the arrows in lines), the range
-/// [lo, hi] of the armed distances in calibres, the title and the requirement's axis label.
+/// [lo, hi] of the distances in calibres of every run that reached the arming angle (runaways
+/// included), the title and the requirement's axis label.
 struct PlotFrame {
   double thr = 0, lo = 0, hi = 0;
   std::string lines, title, req_label;
 };
+
+/// How a run is drawn: a regular arming and a runaway at their s, the others (which have no
+/// arming distance) as counted classes of their own.
+enum PlotClass { kRegular, kRunaway, kSkipStopped, kDudClass, kInvalidClass, kClassCount };
+constexpr const char* kClassLabels[kClassCount] = {"regular arming", "runaway (early, at its own s)",
+                                                   "tooth skip, run stopped (early, no s)", "dud (never arms)",
+                                                   "invalid (model failed or input refused)"};
+
+PlotClass plot_class(const UqOptions& o, const UqEvaluation& e) {
+  if (e.armed()) return kRegular;
+  if (e.reached_arming()) return kRunaway;
+  switch (failure_mode_of(o, e)) {
+    case uq::FailureMode::Early: return kSkipStopped;
+    case uq::FailureMode::Dud: return kDudClass;
+    default: return kInvalidClass;
+  }
+}
+
+/// "N dud, M invalid ..." of the runs of a sample that have no s, for a key: they are not drawn.
+std::string unplotted_counts(const UqOptions& o, const Evals& ev) {
+  std::array<std::size_t, kClassCount> n{};
+  for (const UqEvaluation* e : ev) ++n[plot_class(o, *e)];
+  std::string t;
+  for (const int k : {kSkipStopped, kDudClass, kInvalidClass})
+    if (n[k] > 0) t += (t.empty() ? "" : ", ") + std::to_string(n[k]) + " " + kClassLabels[k];
+  return t.empty() ? t : " (not drawn: " + t + ")";
+}
 
 /// The dashed requirement lines: red at the threshold, blue at max_calibers when there is one.
 std::string requirement_arrows(const UqOptions& o, double thr) {
@@ -576,75 +652,99 @@ std::string requirement_arrows(const UqOptions& o, double thr) {
   return lines;
 }
 
-/// Histogram: 40 bins over the armed runs of each case's sample.
+/// Histogram: 40 bins of each case's sample, regular armings and runaways as separate bars.
 void plot_histogram(const UqOptions& o, const std::vector<Evals>& samples, const PlotFrame& p, const std::string& out,
                     std::vector<std::string>& written) {
   constexpr int kBins = 40;
   const double width = (p.hi - p.lo) / kBins;
   std::ostringstream hist;
   for (std::size_t c = 0; c < samples.size(); ++c) {
-    std::vector<std::size_t> count(kBins, 0);
-    for (const UqEvaluation* e : samples[c])
-      if (e->armed()) ++count[std::min<int>(kBins - 1, static_cast<int>((s_calibers(o, *e) - p.lo) / width))];
-    hist << "# " << o.cases[c].name << "\n";
-    for (int b = 0; b < kBins; ++b) hist << num(p.lo + (b + 0.5) * width) << " " << count[b] << "\n";
+    std::vector<std::size_t> regular(kBins, 0), runaway(kBins, 0);
+    for (const UqEvaluation* e : samples[c]) {
+      if (!e->reached_arming()) continue;
+      const int b = std::clamp(static_cast<int>((s_calibers(o, *e) - p.lo) / width), 0, kBins - 1);
+      ++(e->armed() ? regular : runaway)[b];
+    }
+    hist << "# " << o.cases[c].name << ": bin centre, regular armings, runaways\n";
+    for (int b = 0; b < kBins; ++b) hist << num(p.lo + (b + 0.5) * width) << " " << regular[b] << " " << runaway[b] << "\n";
     hist << "\n\n";
   }
   write_file_atomically(path_in(out, "uq_histogram.dat"), hist.str());
   std::ostringstream gp;
-  gp << "set title " << p.title << "set xlabel 'safety distance s (calibres), armed runs; " << p.req_label << "' noenhanced\n"
+  gp << "set title " << p.title << "set xlabel 'safety distance s (calibres); " << p.req_label << "' noenhanced\n"
      << "set ylabel 'runs per bin' noenhanced\nset grid\nset key top right noenhanced\nset style fill transparent solid 0.4\n" << p.lines
      << "set boxwidth " << num(width) << "\nplot ";
+  const std::string dat = gp_quote(path_in(out, "uq_histogram.dat"));
   for (std::size_t c = 0; c < samples.size(); ++c)
-    gp << (c ? ", " : "") << gp_quote(path_in(out, "uq_histogram.dat")) << " index " << c << " using 1:2 with boxes title " << gp_quote(o.cases[c].name);
+    gp << (c ? ", " : "") << dat << " index " << c << " using 1:2 with boxes title " << gp_quote(o.cases[c].name + ": " + kClassLabels[kRegular] + unplotted_counts(o, samples[c]))
+       << ", " << dat << " index " << c << " using 1:($3 > 0 ? $3 : 1/0) with boxes lc rgb 'red' title "
+       << gp_quote(o.cases[c].name + ": " + kClassLabels[kRunaway]);
   render_plot(path_in(out, "uq_histogram"), gp.str(), written);
 }
 
-/// Empirical CDF with the failures (not armed) at the left end: F(x) = P(not armed or s <= x).
+/// Empirical CDF of the arming distance, F(x) = P(S <= x), runaways at their own s; a run that never
+/// arms has no s (s = infinity), so with duds the curve ends below 1 and the key gives their count.
 void plot_cdf(const UqOptions& o, const std::vector<Evals>& samples, const PlotFrame& p, const std::string& out, std::vector<std::string>& written) {
   std::ostringstream cdf;
   for (std::size_t c = 0; c < samples.size(); ++c) {
     std::vector<double> v;
-    std::size_t failed = 0;
-    for (const UqEvaluation* e : samples[c]) e->armed() ? v.push_back(s_calibers(o, *e)) : void(++failed);
+    for (const UqEvaluation* e : samples[c])
+      if (e->reached_arming()) v.push_back(s_calibers(o, *e));
     std::sort(v.begin(), v.end());
     const double n = static_cast<double>(samples[c].size());
-    cdf << "# " << o.cases[c].name << " (" << failed << " not armed, counted at the left end)\n";
-    for (std::size_t i = 0; i < v.size(); ++i) cdf << num(v[i]) << " " << num((failed + i + 1) / n) << "\n";
+    cdf << "# " << o.cases[c].name << ": s (calibres), P(S <= s)" << unplotted_counts(o, samples[c]) << "\n";
+    for (std::size_t i = 0; i < v.size(); ++i) cdf << num(v[i]) << " " << num((i + 1) / n) << "\n";
     cdf << "\n\n";
   }
   write_file_atomically(path_in(out, "uq_cdf.dat"), cdf.str());
   std::ostringstream gc;
   gc << "set title " << p.title << "set xlabel 's (calibres); " << p.req_label << "' noenhanced\n"
-     << "set ylabel 'P(not armed or S <= s)' noenhanced\nset logscale y\nset grid\nset key top left noenhanced\n" << p.lines << "plot ";
+     << "set ylabel 'P(S <= s)' noenhanced\nset logscale y\nset grid\nset key top left noenhanced\n" << p.lines << "plot ";
   for (std::size_t c = 0; c < samples.size(); ++c)
-    gc << (c ? ", " : "") << gp_quote(path_in(out, "uq_cdf.dat")) << " index " << c << " using 1:2 with steps lw 2 title " << gp_quote(o.cases[c].name);
+    gc << (c ? ", " : "") << gp_quote(path_in(out, "uq_cdf.dat")) << " index " << c << " using 1:2 with steps lw 2 title "
+       << gp_quote(o.cases[c].name + unplotted_counts(o, samples[c]));
   render_plot(path_in(out, "uq_cdf"), gc.str(), written);
 }
 
-/// s against each input, every evaluation; runs that did not arm are drawn below the lowest armed s.
+/// s against each input, every evaluation, one marker a class; the runs without an s are drawn in
+/// a band above the top of the s axis, each class with its own marker.
 void plot_scatter(const UqOptions& o, const UqRun& run, const PlotFrame& p, const std::string& out, std::vector<std::string>& written) {
-  const double floor_s = p.lo - 0.05 * (p.hi - p.lo);
+  const double band = p.hi + 0.08 * (p.hi - p.lo);
   std::ostringstream sc;
   for (std::size_t i = 0; i < o.inputs.size(); ++i) {
-    sc << "# " << o.inputs[i].key << ": x s_cal armed(1/0) case\n";
+    sc << "# " << o.inputs[i].key << ": x, s_cal (the band " << num(band) << " for a run without s), class (0 regular, 1 runaway, 2 skip stopped, 3 dud, 4 invalid), case\n";
     for (const UqEvaluation& e : run.evaluations)
-      sc << num(e.x[i]) << " " << num(e.armed() ? s_calibers(o, e) : floor_s) << " " << (e.armed() ? 1 : 0) << " " << e.case_index << "\n";
+      sc << num(e.x[i]) << " " << num(e.reached_arming() ? s_calibers(o, e) : band) << " " << plot_class(o, e) << " " << e.case_index << "\n";
     sc << "\n\n";
   }
   write_file_atomically(path_in(out, "uq_scatter.dat"), sc.str());
+  std::array<std::size_t, kClassCount> n{};
+  for (const UqEvaluation& e : run.evaluations) ++n[plot_class(o, e)];
+  const char* style[kClassCount] = {"pt 7 ps 0.3 lc rgb '#3060a0'", "pt 2 ps 0.6 lc rgb 'red'", "pt 6 ps 0.6 lc rgb 'red'",
+                                    "pt 3 ps 0.6 lc rgb 'black'", "pt 4 ps 0.6 lc rgb '#909090'"};
   const std::size_t d = o.inputs.size();
   const std::size_t cols = static_cast<std::size_t>(std::ceil(std::sqrt(static_cast<double>(d))));
   const std::size_t rows = (d + cols - 1) / cols;
   std::ostringstream gs;
   gs << "set multiplot layout " << rows << "," << cols << " title " << p.title
-     << "set grid\nunset key\nset xtics rotate by -35 font ',8'\nset format x '%.4g'\n";
+     << "set grid\nset xtics rotate by -35 font ',8'\nset format x '%.4g'\nset key outside bottom center horizontal font ',7' noenhanced\n";
   for (std::size_t i = 0; i < d; ++i) {
     gs << "set xlabel " << gp_quote(o.inputs[i].key) << " noenhanced\nset ylabel 's (cal)' noenhanced\n" << "unset arrow\n"
-       << "set arrow from graph 0, first " << num(p.thr) << " to graph 1, first " << num(p.thr) << " nohead dt 2 lc rgb 'red'\n"
-       << "plot " << gp_quote(path_in(out, "uq_scatter.dat")) << " index " << i
-       << " using 1:($3 == 1 ? $2 : 1/0) with points pt 7 ps 0.3 lc rgb '#3060a0', '' index " << i
-       << " using 1:($3 == 0 ? $2 : 1/0) with points pt 2 ps 0.6 lc rgb 'red'\n";
+       << "set arrow from graph 0, first " << num(p.thr) << " to graph 1, first " << num(p.thr) << " nohead dt 2 lc rgb 'red'\n";
+    if (o.requirement.max_calibers)
+      gs << "set arrow from graph 0, first " << num(*o.requirement.max_calibers) << " to graph 1, first " << num(*o.requirement.max_calibers)
+         << " nohead dt 2 lc rgb 'blue'\n";
+    if (i == 1) gs << "unset key\n";  // the legend once, under the first panel
+    gs << "plot ";
+    bool first = true;
+    for (int k = 0; k < kClassCount; ++k) {
+      if (n[k] == 0) continue;
+      const std::string where = k >= kSkipStopped ? " (band above the axis)" : "";
+      gs << (first ? "" : ", ") << gp_quote(path_in(out, "uq_scatter.dat")) << " index " << i << " using 1:($3 == " << k
+         << " ? $2 : 1/0) with points " << style[k] << " title " << gp_quote(std::to_string(n[k]) + " " + kClassLabels[k] + where);
+      first = false;
+    }
+    gs << "\n";
   }
   gs << "unset multiplot";
   render_plot(path_in(out, "uq_scatter"), gs.str(), written);
@@ -661,8 +761,13 @@ void plot_sensitivity(const json& s, const std::string& title, const std::string
     const bool on_s = !b->at("indices").is_null();
     const json& idx = on_s ? b->at("indices") : b->at("failure_indices");
     if (idx.is_null()) continue;
-    si << "# " << name << (on_s ? " (output s)" : " (output: failure indicator)") << "\n";
-    for (const auto& [k, v] : idx.items())
+    si << "# " << name << (on_s ? " (output s)" : " (output: failure indicator)") << ", ranked by total index\n";
+    std::vector<std::pair<std::string, json>> ranked;
+    for (const auto& [k, v] : idx.items()) ranked.emplace_back(k, v);
+    std::stable_sort(ranked.begin(), ranked.end(), [](const auto& a, const auto& b) {
+      return a.second.at("total").template get<double>() > b.second.at("total").template get<double>();
+    });
+    for (const auto& [k, v] : ranked)
       si << gp_quote(k) << " " << num(v.at("first").get<double>()) << " " << num(v.at("first_ci95")[0].get<double>()) << " "
          << num(v.at("first_ci95")[1].get<double>()) << " " << num(v.at("total").get<double>()) << " "
          << num(v.at("total_ci95")[0].get<double>()) << " " << num(v.at("total_ci95")[1].get<double>()) << "\n";
@@ -699,15 +804,16 @@ void write_plots(const UqOptions& o, const UqRun& run, const json& s, const std:
   for (std::size_t c = 0; c < o.cases.size(); ++c) {
     samples.push_back(sample_of(o, run, c));
     for (const UqEvaluation* e : samples.back())
-      if (e->armed()) {
+      if (e->reached_arming()) {
         p.lo = std::min(p.lo, s_calibers(o, *e));
         p.hi = std::max(p.hi, s_calibers(o, *e));
       }
   }
-  if (!(p.hi >= p.lo)) return;  // nothing armed: no distribution to draw
+  if (!(p.hi >= p.lo)) return;  // nothing reached the arming angle: no distribution to draw
   if (p.hi == p.lo) p.hi = p.lo + 1;
   p.title = gp_quote(o.title) + " noenhanced\n";
-  p.req_label = "requirement " + num(p.thr) + " cal (dashed)";
+  p.req_label = "min " + num(p.thr) + " cal (red dashed)";
+  if (o.requirement.max_calibers) p.req_label += ", max " + num(*o.requirement.max_calibers) + " cal (blue dashed)";
   plot_histogram(o, samples, p, out, written);
   plot_cdf(o, samples, p, out, written);
   plot_scatter(o, run, p, out, written);
@@ -748,7 +854,7 @@ std::string uq_console_summary(const json& s) {
     os << "  " << name << ":";
     for (const auto& [k, v] : b.at("statuses").items()) os << " " << v.get<std::size_t>() << " " << k;
     if (b.contains("probabilities"))
-      for (const char* p : {"below_min", "above_max", "failure"})
+      for (const char* p : {"early", "dud", "late", "invalid", "failure"})
         if (b.at("probabilities").contains(p)) os << "; P(" << p << ") = " << prob_text(b.at("probabilities").at(p));
     if (b.contains("corners")) os << "; " << b.at("corners").at("failing_points").get<std::size_t>() << " failing corners";
     os << "\n";
