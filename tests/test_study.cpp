@@ -582,3 +582,35 @@ TEST_CASE("logged commands: --resume with --restart is refused before the input 
     CHECK_FALSE(fs::exists(s.path("o")));
   }
 }
+
+TEST_CASE("study: the requirement names each run's failure mode: a runaway is early whatever its s, a stall a dud") {
+  sadfor::app::StudyRequirement req;
+  req.min_calibers = 400;
+  req.max_calibers = 600;
+  req.max_force_N = 2.0;
+  const double caliber_mm = 100;  // the window is [40 m, 60 m]
+  sadfor::SimulationResult r;
+  r.status = sadfor::RunStatus::Armed;
+  r.safety_distance_m = 50;
+  r.max_Pn_N = 1.0;
+  CHECK(req.failure(r, caliber_mm).empty());
+  r.max_Pn_N = 3.0;
+  CHECK(req.failure(r, caliber_mm) == "force over max_force_N");
+  r.max_Pn_N = 1.0;
+  r.safety_distance_m = 39;
+  CHECK(req.failure(r, caliber_mm) == "early: below min_calibers");
+  r.safety_distance_m = 61;
+  CHECK(req.failure(r, caliber_mm) == "late: beyond max_calibers");
+  // Inside the window but unregulated: early, not a pass and not a dud.
+  r.safety_distance_m = 50;
+  r.status = sadfor::RunStatus::Runaway;
+  CHECK(req.failure(r, caliber_mm) == "early: runaway");
+  r.status = sadfor::RunStatus::ToothSkip;
+  CHECK(req.failure(r, caliber_mm) == "early: tooth_skip");
+  r.status = sadfor::RunStatus::Stalled;
+  CHECK(req.failure(r, caliber_mm) == "dud: stalled");
+  r.status = sadfor::RunStatus::TimeLimit;
+  CHECK(req.failure(r, caliber_mm) == "dud: time_limit");
+  r.status = sadfor::RunStatus::Penetration;
+  CHECK(req.failure(r, caliber_mm) == "invalid: penetration");
+}

@@ -28,6 +28,7 @@
 #include "optimizer/evaluation_log.h"
 #include "optimizer/evaluator.h"
 #include "optimizer/sampling.h"
+#include "uq/failure_mode.h"
 
 namespace sadfor::app {
 
@@ -486,10 +487,18 @@ double StudyRequirement::peak_force_N(const SimulationResult& r) const {
 }
 
 std::string StudyRequirement::failure(const SimulationResult& r, double caliber_mm) const {
-  if (r.status != RunStatus::Armed) return "not armed";
   const double d = caliber_mm * 1e-3;
-  if (r.safety_distance_m < min_calibers * d + margin_m) return "below min_calibers";
-  if (max_calibers && r.safety_distance_m > *max_calibers * d) return "beyond max_calibers";
+  uq::ArmingWindow window{min_calibers * d + margin_m, std::nullopt};
+  if (max_calibers) window.max_m = *max_calibers * d;
+  const uq::FailureMode mode = uq::failure_mode(r.status, r.safety_distance_m, window);
+  const std::string status = to_string(r.status);
+  switch (mode) {
+    case uq::FailureMode::Early: return r.status == RunStatus::Armed ? "early: below min_calibers" : "early: " + status;
+    case uq::FailureMode::Late: return "late: beyond max_calibers";
+    case uq::FailureMode::Dud:
+    case uq::FailureMode::Invalid: return std::string(uq::to_string(mode)) + ": " + status;
+    case uq::FailureMode::None: break;
+  }
   if (max_force_N && peak_force_N(r) > *max_force_N) return "force over max_force_N";
   return "";
 }

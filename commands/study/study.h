@@ -49,7 +49,9 @@ struct StudyRequirement {
   std::optional<double> max_calibers, max_force_N;
   std::string force = "Pn";  ///< "Pn", "F12", "F23" or "largest"
   double peak_force_N(const SimulationResult& r) const;
-  /// "" when r passes, else the first rule it breaks ("not armed", "below", "beyond", "force").
+  /// "" when r passes, else its failure mode (uq/failure_mode.h) and why: "early: runaway", "early:
+  /// below min_calibers", "dud: stalled", "late: beyond max_calibers", "invalid: penetration", or
+  /// "force over max_force_N" for a regular arming inside the window.
   std::string failure(const SimulationResult& r, double caliber_mm) const;
 };
 
