@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Installs the dependencies, builds build/ (Release) and regenerates every result in results/:
 # Tables 5-8, Figures 5, 6 and 9, the two worked optimizations, the 76 mm Pareto front and the
-# uncertainty examples (sadfor uq: uq_76mm, uq_76mm_subset, sensitivity_76mm).
+# uncertainty examples (sadfor uq: uq_76mm, uq_76mm_subset, sensitivity_76mm, uq_105mm_optimum).
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/scripts/bootstrap.sh"
 sadfor_install_packages
@@ -14,6 +14,6 @@ done
 for s in optimize_76mm optimize_105mm pareto_76mm; do
   build/sadfor optimize "studies/$s.json" --out "results/$s" --quiet --restart
 done
-for s in uq_76mm uq_76mm_subset sensitivity_76mm; do
+for s in uq_76mm uq_76mm_subset sensitivity_76mm uq_105mm_optimum; do
   build/sadfor uq "studies/$s.json" --out "results/$s" --quiet --restart
 done
