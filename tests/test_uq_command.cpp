@@ -485,3 +485,41 @@ TEST_CASE("uq: the requirement's margin is a fraction, margin_fraction (or its d
   d["requirement"]["margin_fraction"] = 1.5;
   check_rejected(run_uq(s, d, "big"), "requirement.margin_fraction: value 1.5: must be in [0, 1)");
 }
+
+TEST_CASE("uq: impact_laws runs every case under every listed law and the requirement over all of them") {
+  Scratch s("uq_laws");
+  json d = small_uq();
+  d["base"]["model"].erase("impact_law");
+  d["impact_laws"] = json::array({"newton", "paper"});
+  d["method"]["samples"] = 8;
+  const Run r = run_uq(s, d, "o");
+  INFO(r.err);
+  REQUIRE(r.status == 0);
+  const json j = summary_of(s, "o");
+  REQUIRE(j.at("cases").size() == 2);
+  CHECK(j.at("cases")[0].at("name") == "min [newton]");
+  CHECK(j.at("cases")[0].at("impact_law") == "newton");
+  CHECK(j.at("cases")[1].at("name") == "min [paper]");
+  CHECK(j.at("cases")[1].at("impact_law") == "paper");
+  CHECK(j.at("evaluations") == 16);
+  // The law acts: the same 8 points arm at other distances under the two laws.
+  const double m0 = j.at("cases")[0].at("statistics").at("safety_distance_m").at("mean");
+  const double m1 = j.at("cases")[1].at("statistics").at("safety_distance_m").at("mean");
+  CHECK(std::abs(m0 - m1) > 0.01 * m0);
+  // A point fails the requirement when it fails under either law.
+  const std::size_t c0 = j.at("cases")[0].at("probabilities").at("failure").at("count");
+  const std::size_t c1 = j.at("cases")[1].at("probabilities").at("failure").at("count");
+  const std::size_t all = j.at("all_cases").at("probabilities").at("failure").at("count");
+  CHECK(all >= std::max(c0, c1));
+  CHECK(all <= c0 + c1);
+
+  json dup = d;
+  dup["impact_laws"] = json::array({"paper", "paper"});
+  check_rejected(run_uq(s, dup, "dup"), "impact_laws[1]: value \"paper\": impact law listed twice");
+  json unknown = d;
+  unknown["impact_laws"] = json::array({"newton", "elastic"});
+  check_rejected(run_uq(s, unknown, "unknown"), "impact_laws[1]: case \"min\":");
+  json empty = d;
+  empty["impact_laws"] = json::array();
+  check_rejected(run_uq(s, empty, "empty"), "impact_laws: value []: must be an array of 1 to 3 impact laws");
+}

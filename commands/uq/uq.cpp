@@ -45,7 +45,7 @@ const char* to_string(UqMethod m) {
 namespace {
 
 const std::set<std::string> kTopKeys = {"name", "title", "note", "base", "base_from", "cases",
-                                        "requirement", "inputs", "correlation", "method"};
+                                        "impact_laws", "requirement", "inputs", "correlation", "method"};
 const std::set<std::string> kBaseSections = {"design", "model", "train", "materials"};
 /// The largest run a uq file may ask for (as for a study): points x cases.
 constexpr std::size_t kMaxEvaluations = 2000000;
@@ -362,6 +362,41 @@ void check_method_fit(const json& doc, const std::string& W, const UqOptions& o,
 
 }  // namespace
 
+namespace {
+
+/// Model-form uncertainty: every launch case runs under every listed impact law, as the case
+/// "NAME [LAW]" (law-major), each checked against the base design under its law. The requirement
+/// then has to hold under every law (all_cases is their union).
+void expand_impact_laws(const json& laws, const std::string& W, UqOptions& o) {
+  const std::string w = W + ": impact_laws";
+  if (!laws.is_array() || laws.empty() || laws.size() > 3) reject(w, laws, "must be an array of 1 to 3 impact laws (newton, paper, energetic)");
+  std::set<std::string> seen;
+  std::vector<UqCase> expanded;
+  for (std::size_t i = 0; i < laws.size(); ++i) {
+    const std::string wi = w + "[" + std::to_string(i) + "]";
+    if (!laws[i].is_string()) reject(wi, laws[i], "must be the name of an impact law (newton, paper, energetic)");
+    const std::string law = laws[i].get<std::string>();
+    if (!seen.insert(law).second) reject(wi, laws[i], "impact law listed twice");
+    for (const UqCase& c : o.cases) {
+      UqCase lc = c;
+      lc.name = c.name + " [" + law + "]";
+      lc.impact_law = law;
+      json run = o.base;
+      run["launch"] = c.launch;
+      run["model"]["impact_law"] = law;
+      try {
+        (void)checked_input(run);
+      } catch (const InputError& e) {
+        throw InputError(wi + ": case \"" + c.name + "\": " + e.what());
+      }
+      expanded.push_back(std::move(lc));
+    }
+  }
+  o.cases = std::move(expanded);
+}
+
+}  // namespace
+
 UqOptions load_uq_options(const std::string& path) {
   UqOptions o;
   o.file = path;
@@ -376,6 +411,7 @@ UqOptions load_uq_options(const std::string& path) {
   o.note = head.note;
   o.base = uq_base(doc, W);
   load_uq_cases(doc, W, o);
+  if (doc.contains("impact_laws")) expand_impact_laws(doc.at("impact_laws"), W, o);
   load_uq_requirement(doc, W, o);
   load_uq_inputs(required(doc, "inputs", W + ":"), doc.contains("correlation") ? &doc.at("correlation") : nullptr, W, o.base, o);
   parse_method(required(doc, "method", W + ":"), W + ": method", o);
@@ -438,6 +474,7 @@ class BatchRunner {
             set_key_path(doc, o_.inputs[i].key, value, o_.inputs[i].key);
           }
           doc["launch"] = o_.cases[e.case_index].launch;
+          if (!o_.cases[e.case_index].impact_law.empty()) doc["model"]["impact_law"] = o_.cases[e.case_index].impact_law;
           SimulationInput in;
           try {
             in = checked_input(doc);

@@ -49,6 +49,7 @@ struct UqCase {
   std::string name;
   nlohmann::json launch;  ///< LaunchConditions fields; caliber_mm > 0 is required
   double caliber_mm = 0;
+  std::string impact_law;  ///< model.impact_law of this case's runs ("": the base document's)
 };
 
 struct UqOptions {

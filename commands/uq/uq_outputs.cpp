@@ -439,6 +439,7 @@ json uq_summary(const UqOptions& o, const UqRun& run) {
     json b = block_for(o, run, c);
     b["name"] = o.cases[c].name;
     b["launch"] = o.cases[c].launch;
+    b["impact_law"] = o.cases[c].impact_law.empty() ? o.base.at("model").value("impact_law", json("newton")) : json(o.cases[c].impact_law);
     b["threshold_m"] = o.requirement.threshold_calibers() * o.cases[c].caliber_mm / 1000.0;
     cases.push_back(b);
   }
