@@ -3,6 +3,8 @@
 // depend on the thread count, and a Pareto front is mutually non-dominated.
 #include <catch2/catch.hpp>
 
+#include <set>
+
 #include <nlohmann/json.hpp>
 
 #include "tests/cli_support.h"
@@ -13,9 +15,12 @@ using nlohmann::json;
 
 namespace {
 
+/// The 76 mm worked example with a 16-point tolerance check (the file's own takes 4096 points).
 json example_76mm() {
   std::ifstream in(std::string(SADFOR_SOURCE_DIR) + "/studies/optimize_76mm.json");
-  return json::parse(in);
+  json d = json::parse(in);
+  d["tolerance_check"] = {{"samples", 16}, {"seed", 1}};
+  return d;
 }
 
 json pareto_76mm() {
@@ -441,4 +446,57 @@ TEST_CASE("optimize: an output directory in use by another run is refused") {
   check_rejected(run_sadfor(s, "optimize '" + file + "' --out '" + s.path("o").string() + "' --quiet"), "in use by another sadfor run");
   lock.release();
   CHECK_FALSE(fs::exists(s.path("o/evaluations.log")));
+}
+
+TEST_CASE("optimize: the chosen design's tolerance check is reported beside it, recountable from its samples.csv") {
+  Scratch s("optimize_tolerance");
+  // The 105 mm deterministic optimum's neighbourhood runs away for part of the default set's
+  // builds: a short search in a narrow box around it, and a 32-point check.
+  json d = json::parse(read(fs::path(SADFOR_SOURCE_DIR) / "studies/optimize_105mm.json"));
+  d["variants"] = json::array({"V3"});
+  d["bounds"] = {{"b_mm", {4.178, 4.18}}, {"lambda_deg", {95.05, 95.07}}, {"L_prime_mm", {2.283, 2.285}}};
+  d["optimizer"]["starts"] = 1;
+  d["optimizer"]["max_evaluations"] = 4;
+  d["tolerance_check"] = {{"samples", 32}, {"seed", 3}};
+  const Run r = run_sadfor(s, "optimize '" + s.write("o.json", d.dump()) + "' --out '" + s.path("o").string() + "' --quiet");
+  INFO(r.out << r.err);
+  REQUIRE(r.status == 0);
+  const json best = json::parse(read(s.path("o/best.json")));
+  const json& tc = best.at("tolerance_check");
+  CHECK(tc.at("inputs_from") == "the default set");
+  CHECK(tc.at("samples") == 32);
+  const std::size_t early = tc.at("probabilities").at("early").at("count");
+  CHECK(early > 0);
+  CHECK(tc.at("near_cliff") == true);
+  CHECK(r.out.find("tolerance check (32 Sobol points x 2 cases, the default set): P(early) = ") != std::string::npos);
+  CHECK(r.err.find("sadfor: warning: the chosen design may sit near the runaway cliff") != std::string::npos);
+  // Recount: a point is early when one of its two cases' rows is.
+  std::istringstream lines(read(s.path("o/tolerance_check/samples.csv")));
+  std::string line;
+  std::getline(lines, line);
+  std::set<std::string> early_points;
+  std::size_t rows = 0;
+  while (std::getline(lines, line)) {
+    ++rows;
+    std::vector<std::string> f;
+    std::stringstream ls(line);
+    for (std::string x; std::getline(ls, x, ',');) f.push_back(x);
+    if (line.find(",early,") != std::string::npos) early_points.insert(f.at(1));
+  }
+  CHECK(rows == 64);
+  CHECK(early_points.size() == early);
+  // The summary of the check is a uq summary with the design as its base.
+  const json sum = json::parse(read(s.path("o/tolerance_check/summary.json")));
+  CHECK(sum.at("input").at("base").at("design").at("b_mm") == best.at("design").at("b_mm"));
+
+  // Its inputs are checked before the search, and it belongs to deterministic optimize only.
+  json bad = d;
+  bad["tolerance_check"]["inputs"] = json::array({{{"key", "design.no_such_key"}, {"distribution", "uniform"}, {"lower", 0}, {"upper", 1}}});
+  const Run rb = run_sadfor(s, "optimize '" + s.write("bad.json", bad.dump()) + "' --out '" + s.path("b").string() + "'");
+  check_rejected(rb, "tolerance_check: inputs[0]");
+  CHECK_FALSE(fs::exists(s.path("b/evaluations.log")));
+  json pareto = json::parse(read(fs::path(SADFOR_SOURCE_DIR) / "studies/pareto_76mm.json"));
+  pareto["tolerance_check"] = {{"samples", 16}};
+  check_rejected(run_sadfor(s, "optimize '" + s.write("p.json", pareto.dump()) + "' --out '" + s.path("p").string() + "'"),
+                 "tolerance_check: value {\"samples\":16}: only in mode \"optimize\" without requirement.probability");
 }

@@ -101,7 +101,7 @@ void read_optimize_head(OptimizeFile& f, const json& d, const std::string& path,
                                                                        d.contains("rows_from") || d.contains("sampling")))
     reject(path, "study file", "is a study file (it has variables/rows/sampling and no mode or bounds): run it with `sadfor study " + path + " --out DIR`");
   only_keys(d, W, {"name", "title", "note", "mode", "base", "variants", "caliber_mm", "cases", "restitution", "bounds",
-                      "requirement", "optimizer", "pareto", "inputs", "correlation"});
+                      "requirement", "optimizer", "pareto", "inputs", "correlation", "tolerance_check"});
   const DocumentHead head = document_head(d, path);
   f.name = head.name;
   f.title = head.title;
@@ -417,6 +417,17 @@ OptimizeFile load_optimize_file(const std::string& path) {
     read_pareto(f, proto, d, req, W);
   } else if (d.contains("pareto")) {
     reject(W + " pareto", d.at("pareto"), "only with mode \"pareto\"");
+  }
+  if (d.contains("tolerance_check") && (f.mode != "optimize" || req.contains("probability")))
+    reject(W + " tolerance_check", d.at("tolerance_check"),
+           "only in mode \"optimize\" without requirement.probability (a reliability-based design verifies itself)");
+  f.tolerance = load_tolerance_check(d, W);
+  if (f.mode == "optimize" && !req.contains("probability")) {
+    // The check's inputs are checked now, at the centre of the box, not after the search.
+    const opt::RobustPalletProblem p(f.specs.front());
+    std::vector<double> centre;
+    for (std::size_t i = 0; i < p.dimension(); ++i) centre.push_back(0.5 * (p.bounds().first[i] + p.bounds().second[i]));
+    (void)tolerance_check_options(f.tolerance, p, centre, W);
   }
   return f;
 }
@@ -736,11 +747,21 @@ CommandResult run_optimization(const OptimizeFile& f, const std::string& out, co
 
   const OptimizationHistory history = optimization_history(f, problems, runs, outcomes);
   const std::size_t worst = worst_case(best);
-  const json result = best_json(f, bp, x, best, history, worst);
+  json result = best_json(f, bp, x, best, history, worst);
+  const ToleranceCheckResult check =
+      run_tolerance_check(tolerance_check_options(f.tolerance, bp, x, f.file + ":"), f.tolerance, path_in(out, "tolerance_check"), oo);
+  if (check.interrupted)
+    return {CommandStatus::Interrupted, "",
+            "sadfor: interrupted during the tolerance check; its finished simulations are in " + path_in(out, "tolerance_check/evaluations.log") +
+                ": rerun with --resume to continue (best.json was not written)\n"};
+  result["tolerance_check"] = check.report;
   write_file_atomically(path_in(out, "history.csv"), history.csv);
   write_file_atomically(path_in(out, "best.input.json"), input_to_json(bp.input_for(x, worst)).dump(2) + "\n");
   write_file_atomically(path_in(out, "best.json"), result.dump(2) + "\n");
-  return optimization_report(f, runs, b, bp, best, result, history, seconds, threads, logged, out);
+  CommandResult report = optimization_report(f, runs, b, bp, best, result, history, seconds, threads, logged, out);
+  report.summary += check.summary;
+  report.notice += check.warning;
+  return report;
 }
 
 }  // namespace

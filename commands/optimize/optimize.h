@@ -21,6 +21,7 @@
 #include "optimizer/evaluation_log.h"
 #include "optimizer/multistart.h"
 #include "optimizer/nsga2.h"
+#include "commands/optimize/tolerance_check.h"
 #include "optimizer/robust_problem.h"
 
 namespace sadfor::app {
@@ -43,6 +44,7 @@ struct OptimizeFile {
   std::optional<opt::Nsga2Settings> nsga2;                ///< pareto mode: NSGA-II after the sample
   std::optional<EpsilonSettings> epsilon;                 ///< pareto mode: epsilon-constraint sweep after the sample
   std::array<std::optional<double>, 3> pareto_reference;  ///< hypervolume reference (safety_margin, max_distance_m, peak_force_N)
+  ToleranceCheckOptions tolerance;                        ///< optimize mode without requirement.probability: the check of the chosen design
 };
 
 /// Reads and checks an optimize file. Throws InputError ("FILE: key.path: value V: rule").

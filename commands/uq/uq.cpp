@@ -380,7 +380,7 @@ void expand_impact_laws(const json& laws, const std::string& W, UqOptions& o) {
     for (const UqCase& c : o.cases) {
       UqCase lc = c;
       lc.name = c.name + " [" + law + "]";
-      lc.impact_law = law;
+      lc.model["impact_law"] = law;
       json run = o.base;
       run["launch"] = c.launch;
       run["model"]["impact_law"] = law;
@@ -469,12 +469,12 @@ class BatchRunner {
           UqEvaluation& e = run_.evaluations[first + j];
           here[j] = 1;
           json doc = o_.base;
+          overlay(doc["model"], o_.cases[e.case_index].model);
           for (std::size_t i = 0; i < o_.inputs.size(); ++i) {
             const json value = o_.integer_input[i] ? json(static_cast<long long>(std::llround(e.x[i]))) : json(e.x[i]);
             set_key_path(doc, o_.inputs[i].key, value, o_.inputs[i].key);
           }
           doc["launch"] = o_.cases[e.case_index].launch;
-          if (!o_.cases[e.case_index].impact_law.empty()) doc["model"]["impact_law"] = o_.cases[e.case_index].impact_law;
           SimulationInput in;
           try {
             in = checked_input(doc);

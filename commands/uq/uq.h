@@ -49,7 +49,10 @@ struct UqCase {
   std::string name;
   nlohmann::json launch;  ///< LaunchConditions fields; caliber_mm > 0 is required
   double caliber_mm = 0;
-  std::string impact_law;  ///< model.impact_law of this case's runs ("": the base document's)
+  /// Model options of this case's runs, laid over the base document's model before the sampled
+  /// inputs are set (impact_laws: {"impact_law": LAW}; the tolerance check of optimize: the
+  /// scenario's model). Empty: the base's.
+  nlohmann::json model = nlohmann::json::object();
 };
 
 struct UqOptions {

@@ -153,7 +153,8 @@ json sampled_probabilities(const UqOptions& o, const Evals& ev) {
   json j = json::object();
   std::string method = "clopper_pearson";
   if (o.method == UqMethod::Lhs || o.method == UqMethod::Sobol)
-    method += " (pooled over the replicates of a randomised " + std::string(to_string(o.method)) + " design, treated as independent draws)";
+    method += std::string(" (") + (o.replicates > 1 ? "pooled over the replicates of a " : "a ") + "randomised " + to_string(o.method) +
+              " design, treated as independent draws)";
   if (o.method == UqMethod::Sensitivity) method += " (the A and B blocks of the Saltelli design, treated as independent draws)";
   if (pts.empty()) return j;
   const bool replicated = (o.method == UqMethod::Lhs || o.method == UqMethod::Sobol || o.method == UqMethod::MonteCarlo) && o.replicates >= 2;
@@ -439,7 +440,7 @@ json uq_summary(const UqOptions& o, const UqRun& run) {
     json b = block_for(o, run, c);
     b["name"] = o.cases[c].name;
     b["launch"] = o.cases[c].launch;
-    b["impact_law"] = o.cases[c].impact_law.empty() ? o.base.at("model").value("impact_law", json("newton")) : json(o.cases[c].impact_law);
+    b["impact_law"] = o.cases[c].model.value("impact_law", o.base.at("model").value("impact_law", json("newton")));
     b["threshold_m"] = o.requirement.threshold_calibers() * o.cases[c].caliber_mm / 1000.0;
     cases.push_back(b);
   }

@@ -1,0 +1,153 @@
+#include "commands/optimize/tolerance_check.h"
+
+#include <algorithm>
+#include <cctype>
+#include <filesystem>
+#include <set>
+
+#include "commands/uq/uq_outputs.h"
+#include "io/config_json.h"
+#include "io/doc_rules.h"
+#include "io/text_format.h"
+
+namespace sadfor::app {
+
+using nlohmann::json;
+
+ToleranceCheckOptions load_tolerance_check(const json& doc, const std::string& W) {
+  ToleranceCheckOptions t;
+  if (!doc.contains("tolerance_check")) return t;
+  const std::string w = W + " tolerance_check";
+  const json& tc = doc.at("tolerance_check");
+  if (!tc.is_object()) reject(w, tc, "must be an object {samples, seed, inputs, correlation}");
+  only_keys(tc, w, {"samples", "seed", "inputs", "correlation"});
+  if (tc.contains("samples")) t.samples = integer_in(tc.at("samples"), w + ".samples", 16, 1000000);
+  if (tc.contains("seed")) t.seed = seed_value(tc.at("seed"), w + ".seed");
+  if (tc.contains("inputs")) t.inputs = tc.at("inputs");
+  if (tc.contains("correlation")) {
+    if (!tc.contains("inputs")) reject(w + ".correlation", tc.at("correlation"), "needs tolerance_check.inputs (it correlates them)");
+    t.correlation = tc.at("correlation");
+  }
+  return t;
+}
+
+namespace {
+
+json normal_3sigma(const std::string& key, double tolerance) {
+  return {{"key", key}, {"distribution", "normal"}, {"tolerance_3sigma", tolerance}};
+}
+
+json uniform(const std::string& key, double lower, double upper) {
+  return {{"key", key}, {"distribution", "uniform"}, {"lower", lower}, {"upper", upper}};
+}
+
+}  // namespace
+
+json default_tolerance_inputs(const json& base) {
+  json in = json::array({normal_3sigma("design.b_mm", 0.01), normal_3sigma("design.lambda_deg", 0.1),
+                         normal_3sigma("design.L_prime_mm", 0.01), normal_3sigma("design.a_mm", 0.01),
+                         uniform("model.mu", 0.05, 0.15), uniform("model.mu1", 0.05, 0.15), uniform("model.restitution", 0.0, 0.4)});
+  // The densities of the materials the variant's parts are made of, +-3 % around their values.
+  std::string set = base.at("design").at("variant").get<std::string>();
+  std::transform(set.begin(), set.end(), set.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  std::set<std::string> used;
+  for (const auto& [part, material] : base.at("materials").at(set).items()) used.insert(material.get<std::string>());
+  for (const std::string& m : used) {
+    const double rho = base.at("materials").at("densities").at(m).get<double>();
+    in.push_back(uniform("materials.densities." + m, 0.97 * rho, 1.03 * rho));
+  }
+  return in;
+}
+
+UqOptions tolerance_check_options(const ToleranceCheckOptions& t, const opt::RobustPalletProblem& p, const std::vector<double>& x,
+                                  const std::string& W) {
+  const opt::RobustSpec& spec = p.spec();
+  UqOptions o;
+  o.file = W;
+  o.name = "tolerance_check";
+  o.title = "Tolerance check of the chosen design";
+  o.base = input_to_json(p.input_for(x, 0));
+  o.base.erase("launch");
+  std::set<std::string> names;
+  for (std::size_t k = 0; k < spec.scenarios.size(); ++k) {
+    if (!names.insert(spec.scenarios[k].name).second) continue;  // another restitution of a case: e_r is sampled
+    const json doc = input_to_json(p.input_for(x, k));
+    UqCase c;
+    c.name = spec.scenarios[k].name;
+    c.launch = doc.at("launch");
+    c.caliber_mm = spec.caliber_mm;
+    c.model = doc.at("model");
+    o.cases.push_back(std::move(c));
+  }
+  o.requirement.min_calibers = spec.min_calibers;
+  if (spec.has_max_distance()) o.requirement.max_calibers = spec.max_calibers;
+  const json inputs = t.inputs.is_null() ? default_tolerance_inputs(o.base) : t.inputs;
+  load_uq_inputs(inputs, t.correlation.is_null() ? nullptr : &t.correlation, W + " tolerance_check", o.base, o);
+  o.method = UqMethod::Sobol;
+  o.samples = t.samples;
+  o.replicates = 1;
+  o.seed = t.seed;
+  o.doc = {{"tolerance_check", {{"samples", t.samples}, {"seed", t.seed}, {"inputs", inputs},
+                                {"inputs_from", t.inputs.is_null() ? "the default set" : "the file's tolerance_check.inputs"}}}};
+  return o;
+}
+
+namespace {
+
+/// "p [lower, upper]" with three significant digits.
+std::string interval_text(const json& p) {
+  return formatted("%.3g [%.3g, %.3g]", p.at("estimate").get<double>(), p.at("lower95").get<double>(), p.at("upper95").get<double>());
+}
+
+/// The check's verdict: a warning when P(early) may exceed early_warning (its upper95 does) or any
+/// point armed early.
+std::string cliff_warning(const json& early, const ToleranceCheckOptions& t, std::size_t points) {
+  const double upper = early.at("upper95").get<double>();
+  const std::size_t count = early.at("count").get<std::size_t>();
+  if (upper <= t.early_warning && count == 0) return "";
+  std::string w = "sadfor: warning: the chosen design may sit near the runaway cliff: under its tolerances P(early) = " +
+                  interval_text(early) + " (" + std::to_string(count) + " of " + std::to_string(points) + " points)";
+  if (count == 0) w += ": " + std::to_string(points) + " points cannot show P(early) <= " + shortest(t.early_warning);
+  return w + " (tolerance_check/summary.json)\n";
+}
+
+}  // namespace
+
+ToleranceCheckResult run_tolerance_check(const UqOptions& o, const ToleranceCheckOptions& t, const std::string& dir,
+                                         const LoggedRunOptions& opt) {
+  namespace fs = std::filesystem;
+  ToleranceCheckResult r;
+  std::error_code ec;
+  if (fs::is_symlink(fs::symlink_status(dir, ec)) || (fs::exists(dir, ec) && !fs::is_directory(dir, ec)))
+    throw InputError("--out: " + dir + ": the tolerance check's directory exists and is not a directory (a link or a file): remove it");
+  LoggedRunOptions inner = opt;
+  inner.session = nullptr;  // the writing process alone
+  const UqRun run = run_uq(o, dir, inner);
+  if (run.interrupted) {
+    r.interrupted = true;
+    return r;
+  }
+  const json summary = uq_summary(o, run);
+  write_uq_outputs(o, run, summary, dir);
+  const json& all = summary.at("all_cases").at("probabilities");
+  r.report = {{"directory", "tolerance_check"},
+              {"inputs_from", o.doc.at("tolerance_check").at("inputs_from")},
+              {"method", "sobol"},
+              {"samples", o.samples},
+              {"seed", o.seed},
+              {"cases", o.cases.size()},
+              {"window_calibers", {{"min", o.requirement.min_calibers},
+                                   {"max", o.requirement.max_calibers ? json(*o.requirement.max_calibers) : json(nullptr)}}},
+              {"window_note", "the safety requirement without the design margin margin_m"},
+              {"probabilities", {{"early", all.at("early")}, {"dud", all.at("dud")}, {"late", all.at("late")}, {"invalid", all.at("invalid")},
+                                 {"failure", all.at("failure")}}},
+              {"warning_rule", "P(early) upper95 > " + shortest(t.early_warning) + ", or any point arms early"}};
+  r.warning = cliff_warning(all.at("early"), t, o.samples);
+  r.report["near_cliff"] = !r.warning.empty();
+  r.summary = formatted("  tolerance check (%zu Sobol points x %zu cases, %s): P(early) = %s, P(dud) = %s; wrote %s\n", o.samples, o.cases.size(),
+                        o.doc.at("tolerance_check").at("inputs_from").get<std::string>().c_str(), interval_text(all.at("early")).c_str(), interval_text(all.at("dud")).c_str(),
+                        path_in(dir, "summary.json").c_str());
+  return r;
+}
+
+}  // namespace sadfor::app
