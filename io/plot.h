@@ -9,6 +9,10 @@ namespace sadfor::app {
 /// True when `gnuplot` is on the PATH.
 bool have_gnuplot();
 
+/// The notice of a command whose report skipped its plots for want of gnuplot ("" when gnuplot is
+/// there): the writers draw nothing without it, and the command's result carries this line.
+std::string missing_gnuplot_notice();
+
 /// s as a gnuplot double-quoted string.
 std::string gp_quote(const std::string& s);
 

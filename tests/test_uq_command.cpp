@@ -523,3 +523,16 @@ TEST_CASE("uq: impact_laws runs every case under every listed law and the requir
   empty["impact_laws"] = json::array();
   check_rejected(run_uq(s, empty, "empty"), "impact_laws: value []: must be an array of 1 to 3 impact laws");
 }
+
+TEST_CASE("uq: without gnuplot the data and one notice line, no image") {
+  Scratch s("uq_no_gnuplot");
+  const std::string file = s.write("small.json", small_uq().dump());
+  const std::string cmd = "PATH=/nonexistent '" + std::string(SADFOR_BINARY) + "' uq '" + file + "' --out '" + s.path("g").string() +
+                          "' --quiet >/dev/null 2>'" + s.path("g.err").string() + "'";
+  REQUIRE(std::system(cmd.c_str()) == 0);
+  CHECK(fs::exists(s.path("g/samples.csv")));
+  CHECK(fs::exists(s.path("g/summary.json")));
+  CHECK_FALSE(fs::exists(s.path("g/uq_cdf.png")));
+  const std::string err = read(s.path("g.err"));
+  CHECK(err == "sadfor: gnuplot not found; wrote the tables and data but no plots\n");
+}

@@ -1,6 +1,5 @@
 #include "commands/common/logged_run.h"
 
-#include <iostream>
 #include <optional>
 
 #include <nlohmann/json.hpp>
@@ -15,8 +14,8 @@
 
 namespace sadfor::app {
 
-int parse_and_agree(const cluster::Session* session, const StartCheck& check, const std::function<void()>& parse,
-                    const std::function<std::uint64_t()>& plan_fingerprint) {
+StartDecision parse_and_agree(const cluster::Session* session, const StartCheck& check, const std::function<void()>& parse,
+                              const std::function<std::uint64_t()>& plan_fingerprint) {
   const int threads = opt::resolved_threads({check.threads, nullptr});
   // Before anything is created: a flag conflict is bad usage, not a reason to make --out.
   const auto checked_parse = [&] {
@@ -25,7 +24,7 @@ int parse_and_agree(const cluster::Session* session, const StartCheck& check, co
   };
   if (session == nullptr || !session->distributed()) {
     checked_parse();
-    return threads;
+    return {threads, ""};
   }
   std::string failure;
   std::uint64_t plan = 0;
@@ -47,11 +46,8 @@ int parse_and_agree(const cluster::Session* session, const StartCheck& check, co
   const cluster::StartLabels labels{"input file " + nlohmann::json(check.file).dump(), "--out, --resume, --restart"};
   const cluster::StartAgreement agreement = cluster::agree_on_start(*session, mine, failure, labels);
   if (!agreement.agreed) throw InputError(agreement.message);
-  if (session->root()) {
-    const std::string warning = cluster::binding_warning(agreement.threads);
-    if (!warning.empty()) std::cerr << warning << '\n';
-  }
-  return cluster::threads_available(agreement.threads);
+  const std::string warning = session->root() ? cluster::binding_warning(agreement.threads) : std::string();
+  return {cluster::threads_available(agreement.threads), warning.empty() ? "" : warning + "\n"};
 }
 
 namespace {
@@ -60,7 +56,7 @@ namespace {
 /// refusal is an InputError.
 CommandResult run_steps(const LoggedCommand& command, const std::string& file, const std::string& out_dir,
                         const LoggedRunOptions& options, bool writer) {
-  const int threads = parse_and_agree(options.session, {command.name, file, out_dir, options.resume, options.restart, options.threads},
+  const StartDecision start = parse_and_agree(options.session, {command.name, file, out_dir, options.resume, options.restart, options.threads},
                                       [&] {
                                         command.parse();
                                         if (out_dir.empty()) throw InputError("--out: value \"\": required (the output directory)");
@@ -71,13 +67,14 @@ CommandResult run_steps(const LoggedCommand& command, const std::string& file, c
   const std::string where = "--out: value " + nlohmann::json(out_dir).dump() + ": ";
   CommandResult result;
   try {
-    result = command.evaluate(threads);
+    result = command.evaluate(start.threads);
   } catch (const OutputError& e) {
     throw InputError(where + e.what());
   } catch (const opt::LogError& e) {
     throw InputError(where + e.what());
   }
-  if (result.status == CommandStatus::Done && writer) command.report(threads, result);
+  if (result.status == CommandStatus::Done && writer) command.report(start.threads, result);
+  result.notice = start.warning + result.notice;
   return result;
 }
 

@@ -55,10 +55,14 @@ struct StartCheck {
 /// a successful parse: a cluster::fingerprint of what determines the work, the resolved plan) and
 /// the options --out, --resume and --restart must match rank 0's, and every rank's parse must have
 /// succeeded; otherwise every rank throws InputError with one message naming the first offending
-/// rank. The result is then the threads the job has (cluster/rank_threads), and rank 0 warns on
-/// stderr when a rank has fewer cores than --threads.
-int parse_and_agree(const cluster::Session* session, const StartCheck& check, const std::function<void()>& parse,
-                    const std::function<std::uint64_t()>& plan_fingerprint);
+/// rank. The result is then the threads the job has (cluster/rank_threads), and on rank 0 a
+/// warning line when a rank has fewer cores than --threads (for the command's notice).
+struct StartDecision {
+  int threads = 0;
+  std::string warning;  ///< "" or one line ending in a newline
+};
+StartDecision parse_and_agree(const cluster::Session* session, const StartCheck& check, const std::function<void()>& parse,
+                              const std::function<std::uint64_t()>& plan_fingerprint);
 
 /// The steps of one logged command. Each may throw InputError for a refusal.
 struct LoggedCommand {

@@ -7,7 +7,6 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
-#include <iostream>
 #include <sstream>
 
 #include "commands/common/progress.h"
@@ -221,10 +220,7 @@ double front_hypervolume(const FrontSelection& sel, const std::vector<double>& r
 
 void plot_front(const OptimizeFile& f, const opt::RobustSpec& spec0, const std::string& base, const std::string& out,
                 const std::string& dat_all, const std::string& dat_failed, const std::string& dat_front, std::vector<std::string>& written) {
-  if (!have_gnuplot()) {
-    std::cerr << "sadfor: gnuplot not found; wrote the front's data but no plot\n";
-    return;
-  }
+  if (!have_gnuplot()) return;  // run() gives the notice
   write_file_atomically(path_in(out, base + "_samples.dat"), dat_all + "\n");
   write_file_atomically(path_in(out, base + "_outside.dat"), dat_failed + "\n");
   write_file_atomically(path_in(out, base + "_front.dat"), dat_front);
@@ -325,6 +321,7 @@ class ParetoRun {
     result.summary += "wrote";
     for (const std::string& w : written) result.summary += " " + w;
     result.summary += "\n";
+    result.notice += missing_gnuplot_notice();
     return result;
   }
 

@@ -8,6 +8,7 @@
 #include "commands/uq/uq_outputs.h"
 #include "io/config_json.h"
 #include "io/doc_rules.h"
+#include "io/plot.h"
 #include "io/text_format.h"
 
 namespace sadfor::app {
@@ -142,8 +143,8 @@ ToleranceCheckResult run_tolerance_check(const UqOptions& o, const ToleranceChec
               {"probabilities", {{"early", all.at("early")}, {"dud", all.at("dud")}, {"late", all.at("late")}, {"invalid", all.at("invalid")},
                                  {"failure", all.at("failure")}}},
               {"warning_rule", "P(early) upper95 > " + shortest(t.early_warning) + ", or any point arms early"}};
-  r.warning = cliff_warning(all.at("early"), t, o.samples);
-  r.report["near_cliff"] = !r.warning.empty();
+  r.warning = cliff_warning(all.at("early"), t, o.samples) + missing_gnuplot_notice();
+  r.report["near_cliff"] = !cliff_warning(all.at("early"), t, o.samples).empty();
   r.summary = formatted("  tolerance check (%zu Sobol points x %zu cases, %s): P(early) = %s, P(dud) = %s; wrote %s\n", o.samples, o.cases.size(),
                         o.doc.at("tolerance_check").at("inputs_from").get<std::string>().c_str(), interval_text(all.at("early")).c_str(), interval_text(all.at("dud")).c_str(),
                         path_in(dir, "summary.json").c_str());

@@ -23,6 +23,7 @@
 #include "io/doc_rules.h"
 #include "io/key_path.h"
 #include "io/output.h"
+#include "io/plot.h"
 #include "io/safe_output.h"
 #include "io/text_format.h"
 #include "optimizer/evaluation_log.h"
@@ -603,7 +604,10 @@ CommandResult run_study_command(const std::string& file, const std::string& out_
                          "sadfor: interrupted: " + std::to_string(run.reused + run.ran) + " of " + std::to_string(plan.evaluations.size()) +
                              " evaluations are kept in " + path_in(out_dir, "evaluations.log") + "; rerun with --resume to finish\n"};
   };
-  command.report = [&](int threads, CommandResult& result) { result.summary = write_study_run(plan, run, out_dir, threads); };
+  command.report = [&](int threads, CommandResult& result) {
+    result.summary = write_study_run(plan, run, out_dir, threads);
+    result.notice += missing_gnuplot_notice();
+  };
   return run_logged(command, file, out_dir, opt);
 }
 

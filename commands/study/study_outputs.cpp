@@ -5,7 +5,6 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
-#include <iostream>
 #include <map>
 #include <set>
 #include <sstream>
@@ -339,9 +338,7 @@ bool write_figure_csv(const std::string& out, const std::string& base, const std
                       std::vector<std::string>& written) {
   written.push_back(path_in(out, base + ".csv"));
   write_file_atomically(written.back(), csv);
-  if (have_gnuplot()) return true;
-  std::cerr << "sadfor: gnuplot not found; wrote " << written.back() << " but no plot\n";
-  return false;
+  return have_gnuplot();
 }
 
 void write_map(const StudyPlan& plan, const std::vector<SimulationResult>& results, const std::string& out,

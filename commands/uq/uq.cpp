@@ -18,6 +18,7 @@
 #include "io/doc_rules.h"
 #include "io/key_path.h"
 #include "io/plausibility.h"
+#include "io/plot.h"
 #include "io/safe_output.h"
 #include "io/text_format.h"
 #include "optimizer/evaluation_log.h"
@@ -720,7 +721,10 @@ CommandResult run_uq_command(const std::string& file, const std::string& out_dir
                          "sadfor: interrupted: " + std::to_string(run.reused + run.ran) + " evaluations are kept in " +
                              path_in(out_dir, "evaluations.log") + "; rerun with --resume to finish\n"};
   };
-  command.report = [&](int threads, CommandResult& result) { result.summary = write_uq_run(o, run, out_dir, threads); };
+  command.report = [&](int threads, CommandResult& result) {
+    result.summary = write_uq_run(o, run, out_dir, threads);
+    result.notice += missing_gnuplot_notice();
+  };
   return run_logged(command, file, out_dir, opt);
 }
 

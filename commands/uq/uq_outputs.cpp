@@ -4,7 +4,6 @@
 #include <array>
 #include <cstdio>
 #include <cmath>
-#include <iostream>
 #include <limits>
 #include <map>
 #include <sstream>
@@ -829,10 +828,7 @@ std::vector<std::string> write_uq_outputs(const UqOptions& o, const UqRun& run, 
   write_file_atomically(written[0], uq_samples_csv(o, run));
   write_file_atomically(written[1], summary.dump(2) + "\n");
   write_file_atomically(written[2], summary_md(o, summary));
-  if (!have_gnuplot()) {
-    std::cerr << "sadfor: gnuplot not found; wrote the data but no plots\n";
-    return written;
-  }
+  if (!have_gnuplot()) return written;  // the command's result gives the notice
   write_plots(o, run, summary, out, written);
   return written;
 }
