@@ -12,6 +12,12 @@ double density_of(const MaterialSet& set, const std::string& name) {
   throw std::invalid_argument("unknown material '" + name + "'");
 }
 
+double nominal_density_of(const MaterialSet& set, const std::string& name) {
+  for (const Material& m : set.table)
+    if (m.name == name) return m.nominal_density_g_cm3;
+  throw std::invalid_argument("unknown material '" + name + "'");
+}
+
 const MaterialAssignment& assignment_of(const MaterialSet& set, const std::string& variant) {
   if (variant == "V1") return set.v1;
   if (variant == "V2") return set.v2;
@@ -22,8 +28,10 @@ const MaterialAssignment& assignment_of(const MaterialSet& set, const std::strin
 BodyMasses resolve_masses(const TrainDesign& t, const MaterialSet& set, const std::string& variant) {
   const MaterialAssignment& as = assignment_of(set, variant);
   const MaterialAssignment& ref = set.reference;
+  // docs/model.md (K1): k = rho_assigned / rho_nominal(reference); the nominal density is fixed,
+  // so the reference variant's parts follow their density inputs too.
   auto ratio = [&](const std::string& part, const std::string& reference) {
-    return density_of(set, part) / density_of(set, reference);
+    return density_of(set, part) / nominal_density_of(set, reference);
   };
   const double f = set.rotor_fixed_fraction;
   const double k1 = f + (1.0 - f) * ratio(as.rotor, ref.rotor);

@@ -81,7 +81,11 @@ struct TrainDesign {
 /// Material table entry and the per-part assignment (variants V1 to V3 are three assignments).
 struct Material {
   std::string name;
-  double density_g_cm3 = 0.0;
+  double density_g_cm3 = 0.0;  ///< the input: the density the parts of this material are built in
+  /// The fixed nominal density (the typical value of docs/model.md 6) at which Table 2's masses are
+  /// read for the reference assignment; not an input. Masses scale by density_g_cm3 over the
+  /// nominal density of the part's reference material, so every density acts in every variant.
+  double nominal_density_g_cm3 = 0.0;
 };
 
 /// Model options (friction, impact, integration).
@@ -127,10 +131,11 @@ struct MaterialAssignment {
   std::string rotor, gear2, wheel, pallet;
 };
 
-/// Materials as data: densities, the reference assignment that Table 2's masses were measured for,
-/// and the three paper variants.
+/// Materials as data: densities (with their fixed nominal values), the reference assignment that
+/// Table 2's masses were measured for, and the three paper variants.
 struct MaterialSet {
-  std::array<Material, 4> table{{{"zinc_alloy", 6.6}, {"lexan_gf40", 1.52}, {"noryl_gf", 1.36}, {"brass", 8.5}}};
+  std::array<Material, 4> table{
+      {{"zinc_alloy", 6.6, 6.6}, {"lexan_gf40", 1.52, 1.52}, {"noryl_gf", 1.36, 1.36}, {"brass", 8.5, 8.5}}};
   MaterialAssignment reference{"zinc_alloy", "lexan_gf40", "lexan_gf40", "brass"};  ///< Table 2 = variant 2
   MaterialAssignment v1{"zinc_alloy", "zinc_alloy", "zinc_alloy", "brass"};
   MaterialAssignment v2{"zinc_alloy", "lexan_gf40", "lexan_gf40", "brass"};

@@ -1,5 +1,6 @@
 // Tests of core/materials.{h,cpp}: the variant-2 mass properties of paper Table 2 in SI units, the
-// density scaling of variants 1 and 3, and the errors for unknown names.  Expected values are the
+// density scaling of variants 1 and 3, every density acting in every variant, and the errors for
+// unknown names.  Expected values are the
 // Table 2 numbers written out here.
 #include <catch2/catch.hpp>
 
@@ -116,6 +117,38 @@ TEST_CASE("V3 scales the rotor by f + (1-f) rho_noryl/rho_zinc", "[materials]") 
   const double k = f + (1 - f) * rho(d.materials, "noryl_gf") / rho(d.materials, "zinc_alloy");
   CHECK(resolve_masses(d.train, d.materials, "V3").m1 == Approx(k * m1).epsilon(kEps));
   CHECK(resolve_masses(d.train, d.materials, "V2").m1 == Approx(m1).epsilon(kEps));
+  CHECK_THROWS_AS(nominal_density_of(d.materials, "unobtainium"), std::invalid_argument);
+}
+
+// Guards the nominal-density reference (docs/model.md (K1)): in every variant, raising one material's
+// density by 3 % raises the mass and inertia of exactly the parts made of it by 3 % (the rotor's
+// material-dependent share 1 - f), the reference variant V2 included, and leaves the others alone.
+TEST_CASE("a density acts on its parts in every variant", "[materials]") {
+  const SimulationInput nominal;
+  const double f = nominal.materials.rotor_fixed_fraction;
+  const double m1t = nominal.train.rotor.mass_g * 1e-3;
+  for (const char* variant : {"V1", "V2", "V3"}) {
+    const MaterialAssignment& as = assignment_of(nominal.materials, variant);
+    const BodyMasses u = resolve_masses(nominal.train, nominal.materials, variant);
+    for (std::size_t i = 0; i < nominal.materials.table.size(); ++i) {
+      SimulationInput in;
+      Material& bumped = in.materials.table[i];
+      bumped.density_g_cm3 *= 1.03;
+      const BodyMasses b = resolve_masses(in.train, in.materials, variant);
+      auto k = [&](const std::string& part) { return part == bumped.name ? 1.03 : 1.0; };
+      INFO(variant << ", " << bumped.name << " +3 %");
+      CHECK((b.m1 - f * m1t) / (u.m1 - f * m1t) == Approx(k(as.rotor)).epsilon(1e-12));
+      CHECK(b.m2 / u.m2 == Approx(k(as.gear2)).epsilon(1e-12));
+      CHECK(b.I2 / u.I2 == Approx(k(as.gear2)).epsilon(1e-12));
+      CHECK(b.m3 / u.m3 == Approx(k(as.wheel)).epsilon(1e-12));
+      CHECK(b.I3 / u.I3 == Approx(k(as.wheel)).epsilon(1e-12));
+      CHECK(b.mp / u.mp == Approx(k(as.pallet)).epsilon(1e-12));
+      CHECK(b.Ip / u.Ip == Approx(k(as.pallet)).epsilon(1e-12));
+      CHECK(b.rcr == u.rcr);
+    }
+  }
+  // The default densities are the nominal ones, so V2 is Table 2 exactly (checked above).
+  for (const Material& m : nominal.materials.table) CHECK(m.density_g_cm3 == m.nominal_density_g_cm3);
 }
 
 // Guards the error paths: an unknown material name or variant throws std::invalid_argument.
