@@ -54,29 +54,27 @@ PalletConstruction construct_pallet(double lambda_deg, double L_prime_mm) {
   return p;
 }
 
-ResolvedPallet resolved_pallet(const SimulationInput& in) {
-  if (in.design.has_pallet_angles) return {in.design.c_mm, in.design.alpha_en_deg, in.design.alpha_ex_deg, false};
-  const PalletConstruction p = construct_pallet(in.design.lambda_deg, in.design.L_prime_mm);
-  return {p.c_mm, p.alpha_en_deg, p.alpha_ex_deg, true};
+ResolvedPallet resolved_pallet(const EscapementDesign& d) {
+  if (d.has_pallet_angles) return {d.c_mm, d.alpha_en_deg, d.alpha_ex_deg, false};
+  // eq. (M9): the constructed pallet plus its deviations (0 unless toleranced).
+  const PalletConstruction p = construct_pallet(d.lambda_deg, d.L_prime_mm);
+  return {p.c_mm + d.c_deviation_mm, p.alpha_en_deg + d.alpha_en_deviation_deg, p.alpha_ex_deg + d.alpha_ex_deviation_deg,
+          true};
 }
+
+ResolvedPallet resolved_pallet(const SimulationInput& in) { return resolved_pallet(in.design); }
 
 EscapementGeometry make_escapement(const EscapementDesign& d) {
   using units::deg;
   using units::mm;
   EscapementGeometry g{};
-  double c_mm = d.c_mm, aen = d.alpha_en_deg, aex = d.alpha_ex_deg;
-  if (!d.has_pallet_angles) {
-    const PalletConstruction p = construct_pallet(d.lambda_deg, d.L_prime_mm);
-    c_mm = p.c_mm;
-    aen = p.alpha_en_deg;
-    aex = p.alpha_ex_deg;
-  }
+  const ResolvedPallet p = resolved_pallet(d);
   g.a = d.a_mm * mm;
   g.b = d.b_mm * mm;
-  g.c = c_mm * mm;
+  g.c = p.c_mm * mm;
   g.lambda = d.lambda_deg * deg;
-  g.alpha_en = aen * deg;
-  g.alpha_ex = aex * deg;
+  g.alpha_en = p.alpha_en_deg * deg;
+  g.alpha_ex = p.alpha_ex_deg * deg;
   g.n_teeth = d.n_teeth;
   g.pitch = 2.0 * units::pi / d.n_teeth;
   g.face_en = d.face_length_en_mm * mm;

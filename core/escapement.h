@@ -34,11 +34,14 @@ struct PalletConstruction {
 };
 PalletConstruction construct_pallet(double lambda_deg, double L_prime_mm);
 
-/// Pallet dimensions of an input as simulated: the given ones, or the construction from lambda, L'.
+/// Pallet dimensions of an input as simulated: the given ones, or the construction from lambda, L'
+/// plus the design's deviations c_deviation_mm, alpha_en_deviation_deg, alpha_ex_deviation_deg
+/// (docs/model.md (M9)).
 struct ResolvedPallet {
   double c_mm, alpha_en_deg, alpha_ex_deg;
   bool constructed;
 };
+ResolvedPallet resolved_pallet(const EscapementDesign& d);
 ResolvedPallet resolved_pallet(const SimulationInput& in);
 
 /// Resolved escapement geometry in SI units.

@@ -99,6 +99,21 @@ void gear_radii(Checker& c, std::string_view base_path, double base, std::string
            "must be > " + std::string(pitch_path) + " (" + format_number(pitch) + ")");
 }
 
+/// The deviations of docs/model.md (M9) are finite, and 0 with a given pallet: there they would
+/// duplicate the given values, and a tolerance on them would silently stand for one on c_mm.
+void check_pallet_deviations(Checker& c, const EscapementDesign& d) {
+  const std::pair<const char*, double> deviations[] = {{"design.c_deviation_mm", d.c_deviation_mm},
+                                                       {"design.alpha_en_deviation_deg", d.alpha_en_deviation_deg},
+                                                       {"design.alpha_ex_deviation_deg", d.alpha_ex_deviation_deg}};
+  for (const auto& [path, v] : deviations) {
+    if (!c.finite(path, v)) return;
+    if (d.has_pallet_angles && v != 0)
+      c.fail(path, format_number(v),
+             "a deviation applies to a constructed pallet; with design.c_mm, alpha_en_deg and alpha_ex_deg given it must be 0 "
+             "(give the built dimension itself)");
+  }
+}
+
 void check_design(Checker& c, const EscapementDesign& d, const TrainDesign& t) {
   if (d.variant != "V1" && d.variant != "V2" && d.variant != "V3")
     c.fail("design.variant", quoted(d.variant), "must be one of \"V1\", \"V2\", \"V3\"");
@@ -111,6 +126,7 @@ void check_design(Checker& c, const EscapementDesign& d, const TrainDesign& t) {
     c.open("design.alpha_en_deg", d.alpha_en_deg, 0, 90);
     c.open("design.alpha_ex_deg", d.alpha_ex_deg, 0, 90);
   }
+  check_pallet_deviations(c, d);
   c.at_least("design.n_teeth", d.n_teeth, 6);
   if (c.ok() && d.teeth_between != 0 && (d.teeth_between < 1 || d.teeth_between > d.n_teeth - 2))
     c.fail("design.teeth_between", std::to_string(d.teeth_between),
@@ -227,6 +243,35 @@ void check_launch(Checker& c, const LaunchConditions& l) {
   c.non_negative("launch.caliber_mm", l.caliber_mm);
 }
 
+/// The constructed pallet (with its deviations, (M9)) must reach the wheel and have its surface
+/// angles in (0, 90) deg, as a given one must. A violation is charged to the deviation when the
+/// construction alone passes, else to lambda (the construction with L').
+void check_constructed_pallet(Checker& c, const EscapementDesign& d) {
+  const PalletConstruction bare = construct_pallet(d.lambda_deg, d.L_prime_mm);
+  const ResolvedPallet p = resolved_pallet(d);
+  const double lo = std::abs(d.a_mm - d.b_mm), hi = d.a_mm + d.b_mm;
+  const std::string pallet = "the pallet constructed with design.L_prime_mm = " + format_number(d.L_prime_mm) +
+                             (p.c_mm != bare.c_mm || p.alpha_en_deg != bare.alpha_en_deg || p.alpha_ex_deg != bare.alpha_ex_deg
+                                  ? " and its deviations"
+                                  : "");
+  auto fail = [&](bool bare_ok, const char* deviation, double value, const std::string& rule) {
+    if (bare_ok && value != 0) c.fail(deviation, format_number(value), pallet + " " + rule);
+    else c.fail("design.lambda_deg", format_number(d.lambda_deg), pallet + " " + rule);
+  };
+  auto inside = [](double v, double a, double b) { return v > a && v < b; };
+  if (!inside(p.c_mm, lo, hi)) {
+    fail(inside(bare.c_mm, lo, hi), "design.c_deviation_mm", d.c_deviation_mm,
+         "has c = " + format_bound(p.c_mm) + " mm outside (" + format_bound(lo) + ", " + format_bound(hi) +
+             "): the wheel tips cannot reach the arm tips");
+  } else if (!inside(p.alpha_ex_deg, 0, 90)) {
+    fail(inside(bare.alpha_ex_deg, 0, 90), "design.alpha_ex_deviation_deg", d.alpha_ex_deviation_deg,
+         "has the exit-surface angle " + format_bound(p.alpha_ex_deg) + " deg: it must be in (0, 90)");
+  } else if (!inside(p.alpha_en_deg, 0, 90)) {
+    fail(inside(bare.alpha_en_deg, 0, 90), "design.alpha_en_deviation_deg", d.alpha_en_deviation_deg,
+         "has the entrance-surface angle " + format_bound(p.alpha_en_deg) + " deg: it must be in (0, 90)");
+  }
+}
+
 }  // namespace
 
 // Geometry that only the resolved model can judge: the plate layout must close, a constructed
@@ -240,20 +285,8 @@ void check_geometry(Checker& c, const SimulationInput& in) {
   }
   const EscapementDesign& d = in.design;
   if (!d.has_pallet_angles) {
-    const PalletConstruction p = construct_pallet(d.lambda_deg, d.L_prime_mm);
-    const double lo = std::abs(d.a_mm - d.b_mm), hi = d.a_mm + d.b_mm;
-    if (!(p.c_mm > lo && p.c_mm < hi)) {
-      c.fail("design.lambda_deg", format_number(d.lambda_deg),
-             "the pallet constructed with design.L_prime_mm = " + format_number(d.L_prime_mm) + " has c = " +
-                 format_bound(p.c_mm) + " mm outside (" + format_bound(lo) + ", " + format_bound(hi) +
-                 "): the wheel tips cannot reach the arm tips");
-      return;
-    }
-    if (!(p.alpha_ex_deg > 0 && p.alpha_ex_deg < 90)) {
-      c.fail("design.lambda_deg", format_number(d.lambda_deg),
-             "the constructed exit-surface angle " + format_bound(p.alpha_ex_deg) + " deg must be in (0, 90)");
-      return;
-    }
+    check_constructed_pallet(c, d);
+    if (!c.ok()) return;
   }
   const EscapementGeometry g = make_escapement(d);
   // The wheel reaches the arm tips here (checked above), so the two crossings exist.

@@ -23,6 +23,13 @@ struct EscapementDesign {
   double c_mm = 3.332;             ///< arm-tip radius of the pallet
   double alpha_en_deg = 42.7131;   ///< inclination of the entrance working surface to its arm
   double alpha_ex_deg = 30.2869;   ///< inclination of the exit working surface to its arm
+  // Deviations of a constructed pallet from its construction (docs/model.md 2.3, (M9)): the
+  // simulated pallet is construct_pallet(lambda, L') plus these, so that a manufactured pallet can
+  // carry tolerances on c and the angles while lambda and L' stay its construction inputs. Only
+  // with a constructed pallet; a given one must leave them 0.
+  double c_deviation_mm = 0.0;
+  double alpha_en_deviation_deg = 0.0;
+  double alpha_ex_deviation_deg = 0.0;
   int n_teeth = 22;                ///< escape-wheel teeth N
   /// NT, whole tooth pitches between the two working regions (docs/model.md 2.5). It follows from
   /// the geometry (tooth_pitches_between); 0 means "derive it", a given value must agree.

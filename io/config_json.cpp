@@ -35,6 +35,9 @@ void for_each_field(SimulationInput& in, Visit&& f) {
   f("design.c_mm", d.c_mm);
   f("design.alpha_en_deg", d.alpha_en_deg);
   f("design.alpha_ex_deg", d.alpha_ex_deg);
+  f("design.c_deviation_mm", d.c_deviation_mm);
+  f("design.alpha_en_deviation_deg", d.alpha_en_deviation_deg);
+  f("design.alpha_ex_deviation_deg", d.alpha_ex_deviation_deg);
   f("design.n_teeth", d.n_teeth);
   f("design.teeth_between", d.teeth_between);
   f("design.face_length_en_mm", d.face_length_en_mm);
@@ -124,6 +127,7 @@ void for_each_field(SimulationInput& in, Visit&& f) {
 
 constexpr const char* kRequiredSections[] = {"design", "model", "launch"};
 constexpr const char* kPalletAngleKeys[] = {"c_mm", "alpha_en_deg", "alpha_ex_deg"};
+constexpr const char* kPalletDeviationKeys[] = {"c_deviation_mm", "alpha_en_deviation_deg", "alpha_ex_deviation_deg"};
 
 std::vector<std::string> split(const std::string& s, char sep) {
   std::vector<std::string> parts;
@@ -312,7 +316,17 @@ json input_to_json(const SimulationInput& in) {
   for_each_field(copy, [&doc](const std::string& path, auto& field) { doc[pointer_of(path)] = field; });
   if (!in.design.has_pallet_angles)
     for (const char* key : kPalletAngleKeys) doc["design"].erase(key);
+  // A zero deviation is the absent one: documents of untoleranced designs stay as they were.
+  for (const char* key : kPalletDeviationKeys)
+    if (doc["design"][key] == 0.0) doc["design"].erase(key);
   return doc;
+}
+
+void add_pallet_deviation_keys(json& doc) {
+  json& design = doc["design"];
+  if (design.contains(kPalletAngleKeys[0])) return;
+  for (const char* key : kPalletDeviationKeys)
+    if (!design.contains(key)) design[key] = 0.0;
 }
 
 json default_input_json() {

@@ -3,7 +3,8 @@
 // Document layout (all keys optional unless noted; an absent key keeps the struct default, i.e. the
 // paper's nominal design):
 //   design    (required) EscapementDesign; c_mm, alpha_en_deg, alpha_ex_deg are given all three
-//             (has_pallet_angles = true) or none (the core constructs them from lambda_deg, L_prime_mm)
+//             (has_pallet_angles = true) or none (the core constructs them from lambda_deg, L_prime_mm
+//             and adds c_deviation_mm, alpha_en_deviation_deg, alpha_ex_deviation_deg, default 0)
 //   model     (required) ModelOptions
 //   launch    (required) LaunchConditions
 //   train     TrainDesign; each PartMass member p is flattened to p_mass_g and p_inertia_g_mm2
@@ -34,8 +35,14 @@ class InputError : public std::runtime_error {
 SimulationInput input_from_json(const nlohmann::json& doc);
 
 /// The resolved input as a document that input_from_json maps back to the same input. The pallet
-/// angles are written only when has_pallet_angles is true.
+/// angles are written only when has_pallet_angles is true, the pallet deviations (c_deviation_mm,
+/// alpha_en_deviation_deg, alpha_ex_deviation_deg) only when nonzero.
 nlohmann::json input_to_json(const SimulationInput& in);
+
+/// Writes the pallet deviations as 0 where absent when doc's design constructs its pallet (gives
+/// no c_mm), so that a uq or RBDO input can name them (docs/model.md (M9)); a given pallet is
+/// left alone.
+void add_pallet_deviation_keys(nlohmann::json& doc);
 
 /// The document used when no input file is given: the struct defaults, pallet constructed from
 /// lambda_deg and L_prime_mm.

@@ -12,6 +12,7 @@
 using nlohmann::json;
 using sadfor::SimulationInput;
 using sadfor::validate;
+using sadfor::app::add_pallet_deviation_keys;
 using sadfor::app::apply_override;
 using sadfor::app::default_input_json;
 using sadfor::app::input_from_json;
@@ -385,4 +386,41 @@ TEST_CASE("validate rejects non-finite values set programmatically") {
   in = SimulationInput{};
   in.launch.spin_rpm = std::numeric_limits<double>::infinity();
   CHECK(validate(in) == "launch.spin_rpm: value inf: must be finite");
+}
+
+// Guards the pallet deviations (docs/model.md (M9), docs/input.md): read from the document, written
+// back only when nonzero (so an untoleranced document is unchanged), refused with a given pallet,
+// and the built pallet checked as a given one, naming the deviation that breaks it.
+TEST_CASE("pallet deviations are read - written when nonzero - refused with a given pallet - checked on the built pallet") {
+  CHECK_FALSE(default_input_json().at("design").contains("c_deviation_mm"));
+  const SimulationInput in = parse_with("design.c_deviation_mm=0.01");
+  CHECK(in.design.c_deviation_mm == 0.01);
+  CHECK(input_to_json(in).at("design").at("c_deviation_mm") == 0.01);
+  CHECK(input_to_json(input_from_json(input_to_json(in))) == input_to_json(in));
+  CHECK(parse_with("design.alpha_en_deviation_deg=-0.1").design.alpha_en_deviation_deg == -0.1);
+  CHECK(parse_with("design.alpha_ex_deviation_deg=0.1").design.alpha_ex_deviation_deg == 0.1);
+  CHECK(validate(in).empty());
+  CHECK(input_to_json(parse_with("design.c_deviation_mm=0")) == default_input_json());
+
+  SimulationInput given = in;
+  given.design.has_pallet_angles = true;
+  CHECK(starts_with(validate(given), "design.c_deviation_mm: value 0.01: a deviation applies to a constructed pallet"));
+  // c = 3.332 - 2 lies below |a - b| = 1.406: the deviation is named, the construction alone is fine.
+  CHECK(starts_with(validate_with("design.c_deviation_mm=-2"),
+                    "design.c_deviation_mm: value -2: the pallet constructed with design.L_prime_mm = 2.3 and its deviations has c = 1.332"));
+  CHECK(starts_with(validate_with("design.alpha_ex_deviation_deg=-31"), "design.alpha_ex_deviation_deg: value -31: "));
+  CHECK(starts_with(validate_with("design.alpha_en_deviation_deg=48"), "design.alpha_en_deviation_deg: value 48: "));
+  SimulationInput nan = in;
+  nan.design.alpha_ex_deviation_deg = std::numeric_limits<double>::quiet_NaN();
+  CHECK(validate(nan) == "design.alpha_ex_deviation_deg: value nan: must be finite");
+
+  json doc = default_input_json();
+  add_pallet_deviation_keys(doc);
+  CHECK(doc.at("design").at("c_deviation_mm") == 0.0);
+  CHECK(doc.at("design").at("alpha_ex_deviation_deg") == 0.0);
+  CHECK(input_from_json(doc).design.c_deviation_mm == 0.0);
+  json with_pallet = default_input_json();
+  with_pallet["design"].update({{"c_mm", 3.33}, {"alpha_en_deg", 42.7}, {"alpha_ex_deg", 30.3}});
+  add_pallet_deviation_keys(with_pallet);
+  CHECK_FALSE(with_pallet.at("design").contains("c_deviation_mm"));
 }

@@ -280,6 +280,47 @@ TEST_CASE("construct_pallet reproduces Table 5 and Table 1", "[escapement][palle
   CHECK(g2.alpha_ex == Approx(31.0 * kDeg).epsilon(1e-14));
 }
 
+// Guards (M9): a constructed pallet is the construction plus its deviations, in resolved_pallet and
+// in the geometry make_escapement builds; zero deviations are the construction bit for bit, and a
+// given pallet is taken as given.
+TEST_CASE("resolved_pallet adds the deviations to the constructed pallet", "[escapement][pallet][M9]") {
+  EscapementDesign d;
+  d.lambda_deg = 95.2;
+  d.L_prime_mm = 2.27;
+  const PalletConstruction p = construct_pallet(d.lambda_deg, d.L_prime_mm);
+  ResolvedPallet r = resolved_pallet(d);
+  CHECK(r.constructed);
+  CHECK(r.c_mm == p.c_mm);
+  CHECK(r.alpha_en_deg == p.alpha_en_deg);
+  CHECK(r.alpha_ex_deg == p.alpha_ex_deg);
+  d.c_deviation_mm = 0.004;
+  d.alpha_en_deviation_deg = -0.05;
+  d.alpha_ex_deviation_deg = 0.08;
+  r = resolved_pallet(d);
+  CHECK(r.c_mm == Approx(p.c_mm + 0.004).epsilon(1e-15));
+  CHECK(r.alpha_en_deg == Approx(p.alpha_en_deg - 0.05).epsilon(1e-15));
+  CHECK(r.alpha_ex_deg == Approx(p.alpha_ex_deg + 0.08).epsilon(1e-15));
+  const EscapementGeometry g = make_escapement(d);
+  CHECK(g.c == Approx(r.c_mm * 1e-3).epsilon(1e-14));
+  CHECK(g.alpha_en == Approx(r.alpha_en_deg * kDeg).epsilon(1e-14));
+  CHECK(g.alpha_ex == Approx(r.alpha_ex_deg * kDeg).epsilon(1e-14));
+  CHECK(g.lambda == Approx(95.2 * kDeg).epsilon(1e-14));
+  // A sampled lambda rebuilds c and both angles under the same deviations.
+  d.lambda_deg = 95.3;
+  const PalletConstruction q = construct_pallet(95.3, 2.27);
+  CHECK(resolved_pallet(d).c_mm == Approx(q.c_mm + 0.004).epsilon(1e-15));
+  CHECK(resolved_pallet(d).alpha_en_deg == Approx(q.alpha_en_deg - 0.05).epsilon(1e-15));
+  d.has_pallet_angles = true;
+  d.c_mm = 3.1;
+  d.alpha_en_deg = 40.0;
+  d.alpha_ex_deg = 31.0;
+  r = resolved_pallet(d);
+  CHECK_FALSE(r.constructed);
+  CHECK(r.c_mm == 3.1);
+  CHECK(r.alpha_en_deg == 40.0);
+  CHECK(r.alpha_ex_deg == 31.0);
+}
+
 // Guards penetration_guard = max(gap, -g, g - face_length): negative exactly when the tip is behind
 // the face line (kappa * f < 0) and its foot lies within [0, face_length] of the arm tip, with every
 // quantity recomputed from raw geometry.  Also the physical sign of kappa: turning the wheel forward

@@ -24,7 +24,7 @@ json tiny() {
   json d = example();
   json inputs = json::array();
   for (const json& in : d.at("inputs"))
-    if (in.at("key") == "design.b_mm" || in.at("key") == "model.mu" || in.at("key") == "design.c_mm") inputs.push_back(in);
+    if (in.at("key") == "design.b_mm" || in.at("key") == "model.mu" || in.at("key") == "design.c_deviation_mm") inputs.push_back(in);
   d["inputs"] = inputs;
   d["requirement"]["probability"]["samples"] = 8;
   d["requirement"]["probability"]["verify"]["samples"] = 16;
@@ -154,4 +154,25 @@ TEST_CASE("rbdo: bad reliability input exits 2 naming the key path") {
   d["mode"] = "pareto";
   d["pareto"] = {{"samples", 4}};
   rejected(d, "requirement.probability");
+}
+
+// Guards nominal_document keeping the candidate's pallet constructed (docs/reliability.md 6.1): c
+// and the angles are not keys of the candidate's document (their tolerances are deviations of the
+// constructed pallet), and a density no part of the variants run is made of is refused; a density
+// that acts in a second variant is accepted (the file then fails only at its planned size).
+TEST_CASE("rbdo: c is a deviation of the constructed pallet - keys without effect exit 2") {
+  Scratch s("rbdo_keys");
+  auto run = [&](const json& doc) {
+    return run_sadfor(s, "optimize '" + s.write("bad.json", doc.dump()) + "' --out '" + s.path("o").string() + "'", 60);
+  };
+  json d = tiny();
+  d["inputs"][2]["key"] = "design.c_mm";
+  check_rejected(run(d), "inputs[2].key: value \"design.c_mm\": is not a key of the base simulate document: the base constructs "
+                         "its pallet from lambda and L' in every sample; put the tolerance on design.c_deviation_mm");
+  d = tiny();
+  d["inputs"][1] = json::parse(R"({"key": "materials.densities.noryl_gf", "distribution": "uniform", "lower": 1.3, "upper": 1.4})");
+  check_rejected(run(d), "inputs[1].key: value \"materials.densities.noryl_gf\": has no effect: no part is made of noryl_gf");
+  d["variants"] = {"V2", "V3"};
+  d["requirement"]["probability"]["samples"] = 1000000;
+  check_rejected(run(d), "requirement.probability.samples");
 }

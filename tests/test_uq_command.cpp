@@ -281,23 +281,76 @@ TEST_CASE("uq: corners evaluate every vertex and report the worst") {
   CHECK(w.at("safety_distance_m").get<double>() == Approx(shortest).epsilon(1e-9));
 }
 
-TEST_CASE("uq: base_from takes an optimization's design with its pallet as given values - one-at-a-time corners") {
+/// The spread of the arming time over a uq run's armed evaluations.
+double arming_time_std(const json& summary) {
+  return summary.at("all_cases").at("statistics").at("arming_time_s").at("std").get<double>();
+}
+
+// Guards base_from keeping the pallet construction inputs (docs/model.md (M9), docs/uq.md 1): the
+// base constructs the pallet from the best design's lambda and L', so a tolerance on L' alone
+// spreads the runs (with the pallet written as given values, as before, it spread them by 0.00),
+// and c takes its tolerance as a deviation of the constructed pallet, centred on 0.
+TEST_CASE("uq: base_from keeps lambda and L' as construction inputs - c is a deviation of the constructed pallet") {
   Scratch s("uq_base_from");
   const json best = json::parse(read(fs::path(SADFOR_SOURCE_DIR) / "results/optimize_76mm/best.json"));
   s.write("best.json", best.dump());
   json d = small_uq();
   d.erase("base");
   d["base_from"] = "best.json";
-  d["inputs"][0] = json::parse(R"({"key": "design.c_mm", "distribution": "normal", "tolerance_3sigma": 0.01})");
-  d["method"] = json::parse(R"({"name": "corners", "mode": "one_at_a_time"})");
-  const Run r = run_uq(s, d, "o");
+  d["method"] = json::parse(R"({"name": "monte_carlo", "samples": 8, "seed": 5})");
+  d["inputs"] = json::parse(R"([{"key": "design.L_prime_mm", "distribution": "normal", "tolerance_3sigma": 0.01}])");
+  Run r = run_uq(s, d, "lp");
   INFO(r.err);
   REQUIRE(r.status == 0);
-  const json j = summary_of(s, "o");
-  CHECK(j.at("evaluations") == 2 * 2 + 1);
-  CHECK(j.at("input").at("base").at("design").at("c_mm") == best.at("pallet").at("c_mm"));
-  CHECK(j.at("input").at("base").at("design").at("b_mm") == best.at("design").at("b_mm"));
-  CHECK(j.at("input").at("inputs")[0].at("mean") == best.at("pallet").at("c_mm"));
+  json j = summary_of(s, "lp");
+  const json& base = j.at("input").at("base").at("design");
+  CHECK_FALSE(base.contains("c_mm"));
+  CHECK(base.at("L_prime_mm") == best.at("design").at("L_prime_mm"));
+  CHECK(base.at("lambda_deg") == best.at("design").at("lambda_deg"));
+  CHECK(base.at("c_deviation_mm") == 0.0);
+  CHECK(j.at("input").at("inputs")[0].at("mean") == best.at("design").at("L_prime_mm"));
+  CHECK(arming_time_std(j) > 0);
+
+  d["inputs"] = json::parse(R"([{"key": "design.c_deviation_mm", "distribution": "normal", "tolerance_3sigma": 0.01},
+                                {"key": "design.alpha_ex_deviation_deg", "distribution": "normal", "tolerance_3sigma": 0.1}])");
+  r = run_uq(s, d, "c");
+  REQUIRE(r.status == 0);
+  j = summary_of(s, "c");
+  CHECK(j.at("input").at("inputs")[0].at("mean") == 0.0);
+  CHECK(arming_time_std(j) > 0);
+
+  // The rotor's fixed fraction acts once the rotor's density varies too.
+  d["inputs"] = json::parse(R"([{"key": "materials.rotor_fixed_fraction", "distribution": "uniform", "lower": 0.4, "upper": 0.6},
+                                {"key": "materials.densities.zinc_alloy", "distribution": "uniform", "lower": 6.402, "upper": 6.798}])");
+  r = run_uq(s, d, "f");
+  CHECK(r.status == 0);
+}
+
+// Guards the refusal of inputs that cannot change a run (docs/uq.md 1): each exits 2 naming the
+// key and why, where before it was sampled for nothing.
+TEST_CASE("uq: an input whose key has no effect on the run exits 2 naming it") {
+  Scratch s("uq_inert");
+  auto rejected = [&](const json& doc, const std::string& what) {
+    INFO(doc.dump());
+    check_rejected(run_uq(s, doc, "bad"), what);
+  };
+  json d = small_uq();  // the pallet is given
+  d["inputs"][0] = json::parse(R"({"key": "design.L_prime_mm", "distribution": "normal", "tolerance_3sigma": 0.01})");
+  rejected(d, "inputs[0].key: value \"design.L_prime_mm\": has no effect: the base gives the pallet");
+  d["inputs"][0]["key"] = "design.c_deviation_mm";
+  rejected(d, "inputs[0].key: value \"design.c_deviation_mm\": is not a key of the base simulate document");
+  d["base"]["design"]["c_deviation_mm"] = 0.0;
+  rejected(d, "inputs[0].key: value \"design.c_deviation_mm\": has no effect: a deviation applies to a constructed pallet");
+  d = small_uq();
+  d["inputs"][1] = json::parse(R"({"key": "materials.densities.noryl_gf", "distribution": "uniform", "lower": 1.3, "upper": 1.4})");
+  rejected(d, "inputs[1].key: value \"materials.densities.noryl_gf\": has no effect: no part is made of noryl_gf");
+  d["inputs"][1] = json::parse(R"({"key": "materials.rotor_fixed_fraction", "distribution": "uniform", "lower": 0.4, "upper": 0.6})");
+  rejected(d, "inputs[1].key: value \"materials.rotor_fixed_fraction\": has no effect");
+  // A constructed pallet takes c's tolerance as its deviation; the message says so.
+  d = small_uq();
+  for (const char* k : {"c_mm", "alpha_en_deg", "alpha_ex_deg"}) d["base"]["design"].erase(k);
+  d["inputs"][0]["key"] = "design.c_mm";
+  rejected(d, "put the tolerance on design.c_deviation_mm");
 }
 
 TEST_CASE("uq: bad uq files exit 2 naming the key path") {
@@ -328,12 +381,6 @@ TEST_CASE("uq: bad uq files exit 2 naming the key path") {
   rejected(d, "inputs[0].key");
   d = small_uq();
   d["inputs"][0]["key"] = "design.no_such_length_mm";
-  rejected(d, "inputs[0].key");
-  d = small_uq();
-  d["base"]["design"].erase("c_mm");
-  d["base"]["design"].erase("alpha_en_deg");
-  d["base"]["design"].erase("alpha_ex_deg");
-  d["inputs"][0]["key"] = "design.c_mm";
   rejected(d, "inputs[0].key");
   // An integer key takes whole values inside its plausible range; the message names the value.
   d = small_uq();

@@ -32,7 +32,7 @@ using nlohmann::json;
 
 namespace {
 
-constexpr const char* kPalletKeys[] = {"design.c_mm", "design.alpha_en_deg", "design.alpha_ex_deg"};
+constexpr const char* kPalletKeys[] = {"design.c_deviation_mm", "design.alpha_en_deviation_deg", "design.alpha_ex_deviation_deg"};
 
 std::optional<uq::SamplingMethod> sampling_method(const std::string& s) {
   if (s == "sobol") return uq::SamplingMethod::Sobol;
@@ -52,15 +52,12 @@ std::vector<double> reference_x(const opt::RobustSpec& spec) {
   return ref;
 }
 
-/// The nominal simulate document of a candidate in case k, with its constructed pallet written out
-/// as given dimensions (so that they can carry tolerances as a manufactured part does).
+/// The nominal simulate document of a candidate in case k. Its pallet stays constructed, so that
+/// the sampled lambda and L' rebuild it; c and the angles carry tolerances as the deviations of
+/// the constructed pallet (docs/model.md (M9)), written here as 0.
 json nominal_document(const opt::RobustPalletProblem& p, const std::vector<double>& x, std::size_t k) {
-  const SimulationInput in = p.input_for(x, k);
-  json doc = input_to_json(in);
-  const ResolvedPallet pal = resolved_pallet(in);
-  doc["design"]["c_mm"] = pal.c_mm;
-  doc["design"]["alpha_en_deg"] = pal.alpha_en_deg;
-  doc["design"]["alpha_ex_deg"] = pal.alpha_ex_deg;
+  json doc = input_to_json(p.input_for(x, k));
+  add_pallet_deviation_keys(doc);
   return doc;
 }
 
@@ -276,7 +273,7 @@ std::optional<RbdoOptions> load_rbdo_options(const OptimizeFile& f) {
   json base = nominal_document(p, reference_x(spec), 0);
   base.erase("launch");
   if (!d.contains("inputs")) reject(W + " inputs", nullptr, "is required with requirement.probability (the uncertain inputs, as in a uq file)");
-  load_uq_inputs(d.at("inputs"), d.contains("correlation") ? &d.at("correlation") : nullptr, f.file, base, r.inputs);
+  load_uq_inputs(d.at("inputs"), d.contains("correlation") ? &d.at("correlation") : nullptr, f.file, base, r.inputs, f.variants);
   for (const uq::UncertainInput& in : r.inputs.inputs) {
     bool c = std::find(std::begin(kPalletKeys), std::end(kPalletKeys), in.key) != std::end(kPalletKeys);
     for (const std::string& v : spec.variables) c = c || in.key == "design." + v;

@@ -1,6 +1,7 @@
 #include "commands/uq/uq.h"
 
 #include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -14,6 +15,7 @@
 #include "cluster/shared_log.h"
 #include "commands/common/progress.h"
 #include "commands/uq/uq_outputs.h"
+#include "core/materials.h"
 #include "io/config_json.h"
 #include "io/doc_rules.h"
 #include "io/key_path.h"
@@ -57,10 +59,83 @@ std::vector<double> number_array(const json& j, const std::string& where) {
   return out;
 }
 
+constexpr std::pair<const char*, const char*> kPalletDeviations[] = {{"design.c_mm", "design.c_deviation_mm"},
+                                                                     {"design.alpha_en_deg", "design.alpha_en_deviation_deg"},
+                                                                     {"design.alpha_ex_deg", "design.alpha_ex_deviation_deg"}};
+
+std::string deviation_key_of(const std::string& pallet_key) {
+  for (const auto& [given, deviation] : kPalletDeviations)
+    if (pallet_key == given) return deviation;
+  return "";
+}
+
+/// The material of each part in a variant of the base document, as "part material" pairs.
+std::vector<std::pair<std::string, std::string>> parts_of(const json& base, const std::string& variant) {
+  std::string set = variant;
+  for (char& c : set) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  std::vector<std::pair<std::string, std::string>> out;
+  const json* a = find_key_path(base, "materials." + set);
+  for (const char* part : {"rotor", "gear2", "wheel", "pallet"})
+    if (a != nullptr && a->contains(part) && a->at(part).is_string()) out.emplace_back(part, a->at(part).get<std::string>());
+  return out;
+}
+
+/// Why a key of the base cannot change a run in any of the variants (docs/model.md 2.3 and 6), or
+/// "" when it can: L' and the deviations only build a constructed pallet, and a density only
+/// weighs the parts made of its material.
+std::string inert_key_reason(const json& base, const std::string& k, const std::vector<std::string>& variants) {
+  const bool given = find_key_path(base, "design.c_mm") != nullptr;
+  if (given && k == "design.L_prime_mm")
+    return "has no effect: the base gives the pallet (design.c_mm, alpha_en_deg, alpha_ex_deg), and L' is used only to "
+           "construct it (docs/model.md 2.3); leave the three out of the base to construct the pallet in every sample";
+  for (const auto& [given_key, deviation] : kPalletDeviations)
+    if (given && k == deviation)
+      return std::string("has no effect: a deviation applies to a constructed pallet and the base gives the pallet; put "
+                         "the tolerance on ") + given_key;
+  const std::string prefix = "materials.densities.";
+  if (k.rfind(prefix, 0) != 0) return "";
+  const std::string material = k.substr(prefix.size());
+  std::string used;
+  for (const std::string& v : variants)
+    for (const auto& [part, m] : parts_of(base, v)) {
+      if (m == material) return "";
+      used += (used.empty() ? "" : ", ") + v + " " + part + " " + m;
+    }
+  return "has no effect: no part is made of " + material + " in the variants run (" + used + ")";
+}
+
+/// The rotor's fixed fraction f weighs the rotor by k1 = f + (1 - f) rho / rho_nominal (docs/model.md
+/// 6): when that ratio is 1 and the rotor's density is not an input too, f changes nothing.
+void check_rotor_fraction_acts(const json& base, const std::string& W, const std::vector<std::string>& variants,
+                               const UqOptions& o) {
+  const std::string key = "materials.rotor_fixed_fraction";
+  const auto input = std::find_if(o.inputs.begin(), o.inputs.end(), [&](const uq::UncertainInput& in) { return in.key == key; });
+  if (input == o.inputs.end()) return;
+  const MaterialSet nominal;
+  const json* reference = find_key_path(base, "materials.reference.rotor");
+  for (const std::string& v : variants)
+    for (const auto& [part, m] : parts_of(base, v)) {
+      if (part != "rotor") continue;
+      const std::string density_key = "materials.densities." + m;
+      const bool varied = std::any_of(o.inputs.begin(), o.inputs.end(), [&](const uq::UncertainInput& in) { return in.key == density_key; });
+      const json* rho = find_key_path(base, density_key);
+      if (varied || rho == nullptr || reference == nullptr || !reference->is_string()) return;
+      try {
+        if (rho->get<double>() != nominal_density_of(nominal, reference->get<std::string>())) return;
+      } catch (const std::invalid_argument&) {
+        return;  // an unknown reference material is the base check's to report
+      }
+    }
+  const std::size_t i = static_cast<std::size_t>(input - o.inputs.begin());
+  reject(W + ": inputs[" + std::to_string(i) + "].key", key,
+         "has no effect: the rotor's density equals the nominal density of its reference material, so k1 = f + (1 - f) = 1 "
+         "for every f (docs/model.md 6); vary the rotor material's density too");
+}
+
 /// One uncertain input: {key, distribution, and the distribution's parameters}. The centre of a
 /// normal, truncated normal or lognormal defaults to the base value; a normal may give its spread
 /// as tolerance_3sigma (the tolerance of a drawing, read as three standard deviations).
-void parse_input(const json& v, const std::string& w, const json& base, UqOptions& o) {
+void parse_input(const json& v, const std::string& w, const json& base, const std::vector<std::string>& variants, UqOptions& o) {
   if (!v.is_object()) reject(w, v, "must be an object {key, distribution, ...}");
   const json& key = required(v, "key", w);
   if (!key.is_string()) reject(w + ".key", key, "must be a dotted key of the simulate document such as design.b_mm");
@@ -72,10 +147,12 @@ void parse_input(const json& v, const std::string& w, const json& base, UqOption
   if (node == nullptr) {
     std::string rule = "is not a key of the base simulate document";
     if (k == "design.c_mm" || k == "design.alpha_en_deg" || k == "design.alpha_ex_deg")
-      rule += " (give c_mm, alpha_en_deg and alpha_ex_deg in base.design, all three; sadfor simulate prints the "
-              "constructed values under geometry)";
+      rule += ": the base constructs its pallet from lambda and L' in every sample; put the tolerance on " +
+              deviation_key_of(k) + ", a deviation of the constructed pallet (docs/model.md (M9)), or give c_mm, "
+              "alpha_en_deg and alpha_ex_deg in base.design, all three";
     reject(w + ".key", key, rule);
   }
+  if (const std::string why = inert_key_reason(base, k, variants); !why.empty()) reject(w + ".key", key, why);
   if (!node->is_number() || node->is_boolean())
     reject(w + ".key", key, "must name a numeric key (the base value is " + node->dump() + ")");
   for (const uq::UncertainInput& in : o.inputs)
@@ -212,9 +289,14 @@ void parse_method(const json& m, const std::string& w, UqOptions& o) {
 
 }  // namespace
 
-void load_uq_inputs(const json& inputs, const json* correlation, const std::string& W, const json& base, UqOptions& o) {
+void load_uq_inputs(const json& inputs, const json* correlation, const std::string& W, const json& base, UqOptions& o,
+                    const std::vector<std::string>& variants) {
   if (!inputs.is_array() || inputs.empty() || inputs.size() > 64) reject(W + ": inputs", inputs, "must be an array of 1 to 64 uncertain inputs");
-  for (std::size_t i = 0; i < inputs.size(); ++i) parse_input(inputs[i], W + ": inputs[" + std::to_string(i) + "]", base, o);
+  std::vector<std::string> run_in = variants;
+  if (const json* v = find_key_path(base, "design.variant"); run_in.empty() && v != nullptr && v->is_string())
+    run_in.push_back(v->get<std::string>());
+  for (std::size_t i = 0; i < inputs.size(); ++i) parse_input(inputs[i], W + ": inputs[" + std::to_string(i) + "]", base, run_in, o);
+  check_rotor_fraction_acts(base, W, run_in, o);
   if (correlation != nullptr) o.correlation = parse_correlation(*correlation, W + ": correlation", o.inputs.size());
   try {
     (void)uq::InputModel(o.inputs, o.correlation);
@@ -245,12 +327,10 @@ json uq_base(const json& doc, const std::string& W) {
     const json best = read_input_file(best_path);
     const json* bi = find_key_path(best, "input.base_input");
     if (bi == nullptr || !bi->is_object()) throw InputError(best_path + ": input.base_input: value missing: required (a best.json of sadfor optimize)");
+    // The design with its construction inputs: lambda and L' keep building the pallet in every
+    // sample, and c and the angles take tolerances as its deviations (docs/model.md (M9)).
     for (const auto& [k, v] : bi->items())
       if (kBaseSections.count(k)) base[k] = v;
-    // The constructed pallet becomes the given one, so that its dimensions can carry tolerances.
-    if (const json* p = find_key_path(best, "pallet"); p != nullptr && p->is_object() && !base["design"].contains("c_mm"))
-      for (const char* k : {"c_mm", "alpha_en_deg", "alpha_ex_deg"})
-        if (p->contains(k)) base["design"][k] = p->at(k);
   }
   if (doc.contains("base")) {
     const json& b = doc.at("base");
@@ -261,6 +341,7 @@ json uq_base(const json& doc, const std::string& W) {
       overlay(base[k], v);
     }
   }
+  add_pallet_deviation_keys(base);
   return base;
 }
 

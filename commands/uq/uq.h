@@ -77,8 +77,12 @@ UqOptions load_uq_options(const std::string& path);
 /// base simulate document into o.inputs, o.base_values, o.integer_input and o.correlation, and checks
 /// that they form a valid input model. W is the file name that prefixes every message. The one
 /// parser of uncertain inputs: `sadfor uq` and the reliability requirement of `sadfor optimize`.
+/// An input whose key cannot change any run is refused, naming the key and why (L' of a given
+/// pallet, a pallet deviation of a given pallet, a density no part of the variants is made of, the
+/// rotor's fixed fraction where the rotor's density ratio stays 1; docs/uq.md 1). variants are
+/// the material variants the inputs are run in; empty: the base's design.variant.
 void load_uq_inputs(const nlohmann::json& inputs, const nlohmann::json* correlation, const std::string& W,
-                    const nlohmann::json& base, UqOptions& o);
+                    const nlohmann::json& base, UqOptions& o, const std::vector<std::string>& variants = {});
 
 /// The box of a marginal used by the corners method: its support where bounded, else mean +- sigmas std.
 std::pair<double, double> corner_box(const uq::Distribution& d, double sigmas);
