@@ -46,8 +46,14 @@ json uniform(const std::string& key, double lower, double upper) {
 
 json default_tolerance_inputs(const json& base) {
   json in = json::array({normal_3sigma("design.b_mm", 0.01), normal_3sigma("design.lambda_deg", 0.1),
-                         normal_3sigma("design.L_prime_mm", 0.01), normal_3sigma("design.a_mm", 0.01),
-                         uniform("model.mu", 0.05, 0.15), uniform("model.mu1", 0.05, 0.15), uniform("model.restitution", 0.0, 0.4)});
+                         normal_3sigma("design.L_prime_mm", 0.01), normal_3sigma("design.a_mm", 0.01)});
+  // The constructed pallet's own drawing tolerances, as deviations of c and the angles (model.md (M9)).
+  if (!base.at("design").contains("c_mm"))
+    for (const json& t : {normal_3sigma("design.c_deviation_mm", 0.01), normal_3sigma("design.alpha_en_deviation_deg", 0.1),
+                          normal_3sigma("design.alpha_ex_deviation_deg", 0.1)})
+      in.push_back(t);
+  for (const json& t : {uniform("model.mu", 0.05, 0.15), uniform("model.mu1", 0.05, 0.15), uniform("model.restitution", 0.0, 0.4)})
+    in.push_back(t);
   // The densities of the materials the variant's parts are made of, +-3 % around their values.
   std::string set = base.at("design").at("variant").get<std::string>();
   std::transform(set.begin(), set.end(), set.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
@@ -69,6 +75,7 @@ UqOptions tolerance_check_options(const ToleranceCheckOptions& t, const opt::Rob
   o.title = "Tolerance check of the chosen design";
   o.base = input_to_json(p.input_for(x, 0));
   o.base.erase("launch");
+  add_pallet_deviation_keys(o.base);
   std::set<std::string> names;
   for (std::size_t k = 0; k < spec.scenarios.size(); ++k) {
     if (!names.insert(spec.scenarios[k].name).second) continue;  // another restitution of a case: e_r is sampled

@@ -31,9 +31,10 @@ struct ToleranceCheckOptions {
 /// Reads tolerance_check (optional) of an optimize document; W prefixes every message.
 ToleranceCheckOptions load_tolerance_check(const nlohmann::json& doc, const std::string& W);
 
-/// The default set (docs/commands/optimize.md): b, L', a normal with 0.01 mm at 3 sigma, lambda
-/// 0.1 deg at 3 sigma, mu and mu1 uniform 0.05-0.15, e_r uniform 0-0.4, the densities of the
-/// variant's materials uniform +-3 %, each centred on the base document's value.
+/// The default set (docs/commands/optimize.md): b, L', a and the constructed pallet's c deviation
+/// normal with 0.01 mm at 3 sigma, lambda and the angle deviations 0.1 deg at 3 sigma, mu and mu1
+/// uniform 0.05-0.15, e_r uniform 0-0.4, the densities of the variant's materials uniform +-3 %,
+/// each centred on the base document's value.
 nlohmann::json default_tolerance_inputs(const nlohmann::json& base);
 
 /// The uq options of the check of design x of problem p: one case per launch case of the
