@@ -8,12 +8,16 @@ namespace sadfor::app {
 
 /// Exit status for bad input, bad usage, or any run that could not complete.
 inline constexpr int kExitBadInput = 2;
+/// Exit status of a run that wrote all its outputs but whose design its own verification does not
+/// confirm (a reliability-based optimize reported infeasible).
+inline constexpr int kExitNotVerified = 3;
 /// Exit status of a run stopped by SIGINT or SIGTERM (128 + SIGINT, the shell's convention).
 inline constexpr int kExitInterrupted = 130;
 
 constexpr int exit_status(CommandStatus status) {
   switch (status) {
     case CommandStatus::Done: return 0;
+    case CommandStatus::NotVerified: return kExitNotVerified;
     case CommandStatus::Interrupted: return kExitInterrupted;
     case CommandStatus::BadInput: return kExitBadInput;
   }

@@ -205,11 +205,14 @@ Command add_study_command(CLI::App& app, const cluster::Session& session) {
 // ---- optimize ---------------------------------------------------------------------------------
 
 Command add_optimize_command(CLI::App& app, const cluster::Session& session) {
-  return add_logged_batch_command(
-      app, session, "optimize", "Robust NLopt optimization of the pallet geometry, or a Pareto front", "Optimize file",
-      "Output directory (best.json, best.input.json and history.csv, or pareto.*)",
-      "Reuse the simulations in DIR/evaluations.log (the runs repeat exactly)", &run_optimize_command,
-      true);
+  Command c = add_logged_batch_command(
+      app, session, "optimize", "Robust NLopt optimization of the pallet geometry, a reliability-based design, or a Pareto front",
+      "Optimize file", "Output directory (best.json, best.input.json and history.csv, or pareto.*)",
+      "Reuse the simulations in DIR/evaluations.log (the runs repeat exactly)", &run_optimize_command, true);
+  c.sub->footer(std::string("Exit status: 0 done; 2 bad input or usage; ") + std::to_string(kExitNotVerified) +
+                " a reliability-based design (requirement.probability) that its own verification does not confirm, reported "
+                "infeasible with every output written; " + std::to_string(kExitInterrupted) + " interrupted (rerun with --resume).");
+  return c;
 }
 
 // ---- uq ----------------------------------------------------------------------------------------

@@ -1,5 +1,5 @@
 // Tests of commands/common/logged_run: the one pipeline of study, optimize and uq. A fake command
-// shows the tail's mapping (done, interrupted, refused input, refused --out) and its order; the three
+// shows the tail's mapping (done, not verified, interrupted, refused input, refused --out) and its order; the three
 // real commands, called in this process as a binding would call them, end interrupted and refuse a
 // foreign directory through the same function.
 #include <catch2/catch.hpp>
@@ -24,7 +24,7 @@ namespace {
 /// A command whose steps record their order and behave as told.
 struct FakeCommand {
   std::vector<std::string> steps;
-  bool bad_input = false, interrupted = false;
+  bool bad_input = false, interrupted = false, not_verified = false;
   LoggedCommand command() {
     LoggedCommand c;
     c.name = "fake";
@@ -41,6 +41,7 @@ struct FakeCommand {
       steps.push_back("evaluate");
       CHECK(threads >= 1);
       if (interrupted) return CommandResult{CommandStatus::Interrupted, "", "sadfor: interrupted: 3 evaluations are kept\n"};
+      if (not_verified) return CommandResult{CommandStatus::NotVerified, "", ""};
       return CommandResult{};
     };
     c.report = [this](int, CommandResult& r) {
@@ -59,6 +60,17 @@ TEST_CASE("run_logged: a finished run is reported once, with exit status 0") {
   const CommandResult r = run_logged(fake.command(), "fake.json", s.path("out").string(), {});
   CHECK(r.status == CommandStatus::Done);
   CHECK(exit_status(r.status) == 0);
+  CHECK(r.summary == "fake: done\n");
+  CHECK(fake.steps == std::vector<std::string>{"parse", "outputs", "evaluate", "report"});
+}
+
+TEST_CASE("run_logged: a finished run whose design is not verified is reported in full, with exit status 3") {
+  Scratch s("logged_not_verified");
+  FakeCommand fake;
+  fake.not_verified = true;
+  const CommandResult r = run_logged(fake.command(), "fake.json", s.path("out").string(), {});
+  CHECK(r.status == CommandStatus::NotVerified);
+  CHECK(exit_status(r.status) == 3);
   CHECK(r.summary == "fake: done\n");
   CHECK(fake.steps == std::vector<std::string>{"parse", "outputs", "evaluate", "report"});
 }

@@ -1,7 +1,9 @@
 // End-to-end tests of the reliability requirement of `sadfor optimize` (commands/optimize/rbdo): a tiny
-// reliability optimization reports the in-sample and the fresh probability with their seeds and
-// intervals, gives the same files on 1 and 2 threads and after --resume, and bad reliability input
-// exits 2 naming the key path.
+// reliability optimization reports the in-sample and the fresh probability per failure mode with
+// their seeds and intervals, gives the same files on 1 and 2 threads and after --resume; a design
+// its verification refutes (or cannot confirm) is reported infeasible with exit 3 and every output,
+// one it confirms exits 0; duds count as duds, not as early armings; bad reliability input exits 2
+// naming the key path.
 #include <catch2/catch.hpp>
 
 #include <nlohmann/json.hpp>
@@ -33,16 +35,46 @@ json tiny() {
   return d;
 }
 
+/// tiny() with the design held in a box 1e-4 mm and 1e-3 degrees wide at (b, lambda, L'), the count
+/// estimator, early_max 0.2 and 64 fresh points: the verdict then turns on the counts alone.
+json fixed_design(double b, double lambda, double L) {
+  json d = tiny();
+  d["bounds"] = {{"b_mm", {b, b + 1e-4}}, {"lambda_deg", {lambda, lambda + 1e-3}}, {"L_prime_mm", {L, L + 1e-4}}};
+  d["base"]["design"]["b_mm"] = b;
+  d["base"]["design"]["lambda_deg"] = lambda;
+  d["base"]["design"]["L_prime_mm"] = L;
+  json& p = d["requirement"]["probability"];
+  p["early_max"] = 0.2;
+  p["estimator"] = "count";
+  p["verify"]["samples"] = 64;
+  return d;
+}
+
+struct RbdoRun {
+  Run run;
+  json best;
+};
+
+RbdoRun run_rbdo(const Scratch& s, const std::string& name, const json& doc) {
+  RbdoRun r{run_sadfor(s, "optimize '" + s.write(name + ".json", doc.dump()) + "' --out '" + s.path(name).string() + "' --threads 2", 120), {}};
+  if (fs::exists(s.path(name + "/best.json"))) r.best = json::parse(read(s.path(name + "/best.json")));
+  return r;
+}
+
+double upper95(const json& sample, const char* mode) { return sample.at(std::string("p_") + mode).at("upper95").get<double>(); }
+
 }  // namespace
 
-TEST_CASE("rbdo: a tiny reliability optimization reports in-sample and fresh probabilities, thread-count independent") {
+TEST_CASE("rbdo: a tiny reliability optimization reports in-sample and fresh probabilities per mode, thread-count independent") {
   Scratch s("rbdo_tiny");
   const std::string file = s.write("tiny.json", tiny().dump());
+  // 16 fresh points cannot bound P(early) at 1e-3: the run is not verified, exits 3 and still
+  // writes every output.
   const Run r1 = run_sadfor(s, "optimize '" + file + "' --out '" + s.path("t1").string() + "' --threads 1 --quiet", 120);
   INFO(r1.err);
-  REQUIRE(r1.status == 0);
+  REQUIRE(r1.status == 3);
   const Run r2 = run_sadfor(s, "optimize '" + file + "' --out '" + s.path("t2").string() + "' --threads 2 --quiet", 120);
-  REQUIRE(r2.status == 0);
+  REQUIRE(r2.status == 3);
   const json b1 = json::parse(read(s.path("t1/best.json")));
   // Byte-identical apart from nothing: timings and the thread count are printed, not written.
   CHECK(read(s.path("t1/best.json")) == read(s.path("t2/best.json")));
@@ -50,7 +82,8 @@ TEST_CASE("rbdo: a tiny reliability optimization reports in-sample and fresh pro
   CHECK(read(s.path("t1/history.csv")) == read(s.path("t2/history.csv")));
 
   const json& rel = b1.at("reliability");
-  CHECK(rel.at("p_target") == 1e-3);
+  CHECK(rel.at("early_max") == 1e-3);
+  CHECK(rel.at("dud_max") == 1e-2);
   CHECK(rel.at("threshold_calibers") == Approx(400));
   const json& in = rel.at("in_sample");
   const json& fresh = rel.at("verification");
@@ -58,16 +91,29 @@ TEST_CASE("rbdo: a tiny reliability optimization reports in-sample and fresh pro
   CHECK(fresh.at("seed") == 2027);
   CHECK(in.at("samples") == 8);
   CHECK(fresh.at("samples") == 16);
-  // The in-sample count at the chosen design is the optimizer's own judgement of it, and each
-  // probability is k/N with a Clopper-Pearson interval around it.
+  // 8 points cannot see 1e-3, and the output says so.
+  CHECK(in.at("resolution").get<std::string>().find("8 samples cannot resolve early_max") != std::string::npos);
+  CHECK(r1.out.find("cannot resolve early_max") != std::string::npos);
+  // Each mode's probability is k/N with a Clopper-Pearson interval around it, per case and over them.
   const json& c = in.at("cases")[0];
-  CHECK(c.at("p_below_min").at("estimate").get<double>() == Approx(c.at("below").get<double>() / 8.0));
-  for (const json* p : {&in.at("p_below_min"), &fresh.at("p_below_min")}) {
-    CHECK(p->at("method") == "clopper_pearson");
-    CHECK(p->at("lower95").get<double>() <= p->at("estimate").get<double>());
-    CHECK(p->at("upper95").get<double>() >= p->at("estimate").get<double>());
-    CHECK(p->at("upper95").get<double>() > 0);
+  for (const char* m : {"early", "dud", "late", "invalid"}) {
+    CHECK(c.at(std::string("p_") + m).at("estimate").get<double>() == Approx(c.at(m).get<double>() / 8.0));
+    for (const json* sample : {&in, &fresh, &c}) {
+      const json& p = sample->at(std::string("p_") + m);
+      CHECK(p.at("method") == "clopper_pearson");
+      CHECK(p.at("lower95").get<double>() <= p.at("estimate").get<double>());
+      CHECK(p.at("upper95").get<double>() >= p.at("estimate").get<double>());
+      CHECK(p.at("upper95").get<double>() > 0);
+    }
   }
+  // Not verified: the verdict names the sample size the target needs (ln 0.025 / ln 0.999 = 3687.1).
+  CHECK(b1.at("feasible") == false);
+  CHECK(b1.at("verified") == false);
+  const json& verdict = rel.at("verdict");
+  CHECK(verdict.at("rule").get<std::string>().find("upper95 (an invalid point counted as early) <= early_max") != std::string::npos);
+  CHECK(verdict.at("reasons").dump().find("at least 3688 points") != std::string::npos);
+  CHECK(r1.out.find("NOT VERIFIED") != std::string::npos);
+  CHECK(r1.out.find("exit status 3") != std::string::npos);
   CHECK(b1.at("simulations_per_evaluation") == 8);
   CHECK(b1.at("evaluations").get<int>() >= 1);
   CHECK(b1.at("evaluations").get<int>() <= 4);
@@ -75,15 +121,93 @@ TEST_CASE("rbdo: a tiny reliability optimization reports in-sample and fresh pro
   // history.csv: a header and one row per design.
   const std::string h = read(s.path("t1/history.csv"));
   CHECK(std::count(h.begin(), h.end(), '\n') == b1.at("evaluations").get<int>() + 1);
-  CHECK(h.find("c_below_min") != std::string::npos);
+  CHECK(h.find("c_early") != std::string::npos);
+  CHECK(h.find("c_dud") != std::string::npos);
   // The ready simulate document of the chosen design runs on its own.
   CHECK(fs::exists(s.path("t1/best.input.json")));
 
   // Resumed from the log, nothing is simulated again and the result is the same.
   const Run r3 = run_sadfor(s, "optimize '" + file + "' --out '" + s.path("t1").string() + "' --threads 2 --resume", 120);
-  REQUIRE(r3.status == 0);
+  REQUIRE(r3.status == 3);
   CHECK(r3.out.find("reused from the log") != std::string::npos);
   CHECK(json::parse(read(s.path("t1/best.json"))) == b1);
+}
+
+TEST_CASE("rbdo: a design its fresh sample refutes is reported infeasible with exit 3, one it confirms exits 0") {
+  Scratch s("rbdo_verdict");
+  // At 430 calibres the fixed design has 1 of its 8 in-loop points early (0.125 <= 0.2: feasible
+  // in-sample); the fresh 64 points put the upper95 of P(early) above 0.2.
+  json d = fixed_design(4.255, 95.0, 2.275);
+  d["requirement"]["min_calibers"] = 430;
+  const RbdoRun refuted = run_rbdo(s, "refuted", d);
+  INFO(refuted.run.out << refuted.run.err);
+  REQUIRE(refuted.run.status == 3);
+  const json& rel = refuted.best.at("reliability");
+  REQUIRE(refuted.best.at("in_sample_feasible") == true);
+  REQUIRE(rel.at("in_sample").at("early").get<int>() >= 1);
+  CHECK(upper95(rel.at("verification"), "early") > 0.2);
+  CHECK(refuted.best.at("feasible") == false);
+  CHECK(refuted.best.at("verified") == false);
+  CHECK(rel.at("verdict").at("reasons").dump().find("P(early) upper95") != std::string::npos);
+  CHECK(refuted.run.out.find("INFEASIBLE: NOT VERIFIED") != std::string::npos);
+  // Exit 3 writes every output completely.
+  for (const char* f : {"best.json", "best.input.json", "history.csv", "evaluations.log"}) CHECK(fs::exists(s.path(std::string("refuted/") + f)));
+  CHECK(refuted.run.err.find("sadfor:") == std::string::npos);
+
+  // At 400 calibres none of the 64 fresh points is early: upper95 0.056 <= 0.1, verified.
+  d["requirement"]["min_calibers"] = 400;
+  d["requirement"]["probability"]["early_max"] = 0.1;
+  const RbdoRun passed = run_rbdo(s, "passed", d);
+  INFO(passed.run.out << passed.run.err);
+  REQUIRE(passed.run.status == 0);
+  CHECK(passed.best.at("feasible") == true);
+  CHECK(passed.best.at("verified") == true);
+  CHECK(upper95(passed.best.at("reliability").at("verification"), "early") <= 0.1);
+  CHECK(passed.best.at("reliability").at("verdict").at("reasons").empty());
+  CHECK(passed.run.out.find("feasible, verified") != std::string::npos);
+}
+
+TEST_CASE("rbdo: jams count as duds against dud_max, not as early armings") {
+  Scratch s("rbdo_dud");
+  // At lambda 93.5 degrees part of the sample jams (docs/reliability.md 6.4); none arms early.
+  json d = fixed_design(4.276, 93.5, 2.2705);
+  d["requirement"]["probability"]["early_max"] = 0.1;
+  d["requirement"]["probability"]["dud_max"] = 0.4;
+  const RbdoRun loose = run_rbdo(s, "loose", d);
+  INFO(loose.run.out << loose.run.err);
+  const json& v = loose.best.at("reliability").at("verification");
+  REQUIRE(v.at("dud").get<int>() >= 1);
+  CHECK(v.at("early").get<int>() == 0);
+  CHECK(v.at("cases")[0].at("dud") == v.at("dud"));
+  CHECK(v.at("p_dud").at("estimate").get<double>() <= 0.4);
+  CHECK(loose.run.status == 0);
+  CHECK(loose.best.at("verified") == true);
+  // The same duds against a tighter dud_max: not verified, for the duds.
+  d["requirement"]["probability"]["dud_max"] = 0.05;
+  const RbdoRun tight = run_rbdo(s, "tight", d);
+  CHECK(tight.run.status == 3);
+  CHECK(tight.best.at("verified") == false);
+  CHECK(tight.best.at("reliability").at("verdict").at("reasons").dump().find("P(dud) estimate") != std::string::npos);
+  CHECK(tight.best.at("reliability").at("verdict").at("reasons").dump().find("P(early)") == std::string::npos);
+}
+
+TEST_CASE("rbdo: below_min_max is an alias of early_max; both together exit 2 naming both") {
+  Scratch s("rbdo_alias");
+  json d = fixed_design(4.255, 95.0, 2.275);
+  d["requirement"]["probability"]["early_max"] = 0.1;
+  const RbdoRun by_name = run_rbdo(s, "by_name", d);
+  d["requirement"]["probability"].erase("early_max");
+  d["requirement"]["probability"]["below_min_max"] = 0.1;
+  const RbdoRun by_alias = run_rbdo(s, "by_alias", d);
+  REQUIRE(by_name.run.status == 0);
+  REQUIRE(by_alias.run.status == 0);
+  CHECK(by_alias.best.at("reliability").at("early_max") == 0.1);
+  CHECK(by_alias.best.at("reliability").at("verdict") == by_name.best.at("reliability").at("verdict"));
+  d["requirement"]["probability"]["early_max"] = 0.1;
+  const Run both = run_sadfor(s, "optimize '" + s.write("both.json", d.dump()) + "' --out '" + s.path("both").string() + "'", 60);
+  check_rejected(both, "requirement.probability.early_max");
+  CHECK(both.err.find("below_min_max") != std::string::npos);
+  CHECK_FALSE(fs::exists(s.path("both/best.json")));
 }
 
 TEST_CASE("rbdo: subset simulation as the verification of the chosen design") {
@@ -92,11 +216,15 @@ TEST_CASE("rbdo: subset simulation as the verification of the chosen design") {
   d["requirement"]["probability"]["verify"] = {{"method", "subset"}, {"samples_per_level", 20}, {"max_levels", 2}, {"seed", 7}};
   const Run r = run_sadfor(s, "optimize '" + s.write("t.json", d.dump()) + "' --out '" + s.path("o").string() + "' --quiet", 120);
   INFO(r.err);
-  REQUIRE(r.status == 0);
+  // The tiny run does not reach 1e-3 in-sample: infeasible, exit 3, outputs written.
+  REQUIRE(r.status == 3);
   const json v = json::parse(read(s.path("o/best.json"))).at("reliability").at("verification");
   CHECK(v.at("method") == "subset");
   CHECK(v.at("seed") == 7);
-  const json& p = v.at("p_below_min");
+  // P(dud), P(late) and P(invalid) from level 0, a crude Monte Carlo sample of 20 points.
+  CHECK(v.at("level0").at("samples") == 20);
+  CHECK(v.at("p_dud") == v.at("level0").at("p_dud"));
+  const json& p = v.at("p_early");
   CHECK(p.at("method") == "subset");
   CHECK(p.at("evaluations").get<int>() >= 20);
   CHECK(p.at("evaluations").get<int>() <= 20 + 2 * 18);
@@ -126,8 +254,18 @@ TEST_CASE("rbdo: bad reliability input exits 2 naming the key path") {
   d["correlation"] = {{1, 0.9, 0.9}, {0.9, 1, -0.9}, {0.9, -0.9, 1}};
   rejected(d, "correlation");
   d = tiny();
+  d["requirement"]["probability"].erase("early_max");
   d["requirement"]["probability"]["below_min_max"] = 2;
   rejected(d, "requirement.probability.below_min_max");
+  d = tiny();
+  d["requirement"]["probability"]["early_max"] = 0;
+  rejected(d, "requirement.probability.early_max");
+  d = tiny();
+  d["requirement"]["probability"]["dud_max"] = 0.5;
+  rejected(d, "requirement.probability.dud_max");
+  d = tiny();
+  d["requirement"]["probability"].erase("early_max");
+  rejected(d, "requirement.probability.early_max");
   d = tiny();
   d["requirement"]["probability"]["method"] = "subset";
   rejected(d, "requirement.probability.method");

@@ -8,6 +8,7 @@
 #include "uq/reliability_problem.h"
 
 using namespace sadfor::uq;
+using sadfor::RunStatus;
 
 namespace {
 
@@ -27,7 +28,7 @@ ReliabilitySpec spec_1d(std::size_t n, TailEstimator e) {
   s.upper = {1.0};
   s.samples = n;
   s.threshold_calibers = 400;
-  s.p_target = 1e-3;
+  s.early_max = 1e-3;
   s.estimator = e;
   return s;
 }
@@ -42,7 +43,7 @@ struct Stub {
   }
   std::vector<SampleRun> operator()(const std::vector<double>& x) const {
     std::vector<SampleRun> r;
-    for (double ej : e) r.push_back({true, 400 + 100 * x[0] + 10 * ej, 1.0});
+    for (double ej : e) r.push_back({RunStatus::Armed, 400 + 100 * x[0] + 10 * ej, 1.0});
     return r;
   }
 };
@@ -63,33 +64,33 @@ double std_of(const std::vector<double>& v) {
 
 TEST_CASE("normal tail: quantile and probability of a hand-computed sample", "[reliability_problem]") {
   const ReliabilitySpec s = spec_1d(4, TailEstimator::Normal);
-  const std::vector<SampleRun> runs = {{true, 420, 0.5}, {true, 430, 2.0}, {true, 440, 1.0}, {true, 450, 0.1}};
+  const std::vector<SampleRun> runs = {{RunStatus::Armed, 420, 0.5}, {RunStatus::Armed, 430, 2.0}, {RunStatus::Armed, 440, 1.0}, {RunStatus::Armed, 450, 0.1}};
   const CaseTail t = case_tail(runs, s);
   const double sd = std::sqrt((225.0 + 25 + 25 + 225) / 3.0);
   CHECK(t.mean_calibers == Approx(435));
   CHECK(t.std_calibers == Approx(sd));
   CHECK(t.median_calibers == Approx(435));
   CHECK(t.q_low_calibers == Approx(435 - phi_inv(1 - 1e-3) * sd).epsilon(1e-9));
-  CHECK(t.p_below_model == Approx(0.5 * std::erfc((435 - 400) / sd / std::sqrt(2.0))).epsilon(1e-9));
+  CHECK(t.p_early_model == Approx(0.5 * std::erfc((435 - 400) / sd / std::sqrt(2.0))).epsilon(1e-9));
   CHECK(t.peak_force_N == 2.0);
-  CHECK(t.below == 0);
+  CHECK(t.early == 0);
 }
 
 TEST_CASE("lognormal tail: the normal form in log s", "[reliability_problem]") {
-  const std::vector<SampleRun> runs = {{true, 400, 0}, {true, 500, 0}, {true, 625, 0}};
+  const std::vector<SampleRun> runs = {{RunStatus::Armed, 400, 0}, {RunStatus::Armed, 500, 0}, {RunStatus::Armed, 625, 0}};
   const CaseTail t = case_tail(runs, spec_1d(3, TailEstimator::Lognormal));
   // log s = log 500 + (-1, 0, 1) log 1.25: mean log 500, std log 1.25.
   const double z = phi_inv(1 - 1e-3);
   CHECK(t.q_low_calibers == Approx(500 * std::pow(1.25, -z)).epsilon(1e-9));
   CHECK(t.q_high_calibers == Approx(500 * std::pow(1.25, z)).epsilon(1e-9));
-  CHECK(t.p_below_model == Approx(0.5 * std::erfc(1.0 / std::sqrt(2.0))).epsilon(1e-9));  // Phi(-1)
+  CHECK(t.p_early_model == Approx(0.5 * std::erfc(1.0 / std::sqrt(2.0))).epsilon(1e-9));  // Phi(-1)
 }
 
 TEST_CASE("lower_normal tail: read from the median and the 10 % quantile only", "[reliability_problem]") {
   // s = 400 + j for j = 0..10 and one far upper outlier: type-7 q_0.5 = 405.5, q_0.1 = 401.1 (h = 1.1).
   std::vector<SampleRun> runs;
-  for (int j = 0; j <= 10; ++j) runs.push_back({true, 400.0 + j, 0});
-  runs.push_back({true, 5000.0, 0});
+  for (int j = 0; j <= 10; ++j) runs.push_back({RunStatus::Armed, 400.0 + j, 0});
+  runs.push_back({RunStatus::Armed, 5000.0, 0});
   const ReliabilitySpec s = spec_1d(runs.size(), TailEstimator::LowerNormal);
   const CaseTail t = case_tail(runs, s);
   const double sigma = (405.5 - 401.1) / phi_inv(0.9);
@@ -98,23 +99,59 @@ TEST_CASE("lower_normal tail: read from the median and the 10 % quantile only", 
   CHECK(case_tail(runs, spec_1d(runs.size(), TailEstimator::Normal)).q_low_calibers < 0);
 }
 
-TEST_CASE("a run that does not arm counts below the minimum and against the not_armed constraint", "[reliability_problem]") {
+TEST_CASE("each run counts in its failure mode: a dud is no early arming, a runaway is early whatever its s", "[reliability_problem]") {
   for (TailEstimator e : {TailEstimator::Normal, TailEstimator::Lognormal, TailEstimator::LowerNormal, TailEstimator::Empirical, TailEstimator::Count}) {
-    ReliabilitySpec s = spec_1d(4, e);
+    INFO(to_string(e));
+    ReliabilitySpec s = spec_1d(8, e);
     s.max_calibers = 600;
+    // A stall, a jam, a runaway beyond the maximum, a refused input, a regular arming below the
+    // minimum and one beyond the maximum, two regular armings inside the window.
     const ReliabilityProblem p(s, [](const std::vector<double>&) {
-      return std::vector<SampleRun>{{false, 900, 0}, {true, 500, 0}, {true, 510, 0}, {true, 520, 0}};
+      return std::vector<SampleRun>{{RunStatus::Stalled, 900, 0},  {RunStatus::Jam, 0, 0},        {RunStatus::Runaway, 700, 0},
+                                    {std::nullopt, 0, 0},          {RunStatus::Armed, 390, 0},    {RunStatus::Armed, 650, 0},
+                                    {RunStatus::Armed, 500, 0},    {RunStatus::Armed, 510, 0}};
     });
     const ReliabilityOutcome o = p.evaluate({0.5});
-    CHECK(o.cases[0].failed == 1);
-    CHECK(o.cases[0].below == 1);
-    CHECK(o.cases[0].above == 0);  // the failed run's s = 900 is never counted above the maximum
-    REQUIRE(p.constraint_names() == std::vector<std::string>{"below_min", "above_max", "not_armed"});
-    CHECK(o.constraints[2] == Approx((0.25 - 1e-3) / 1e-3));
+    const CaseTail& t = o.cases[0];
+    CHECK(t.failed == 4);
+    CHECK(t.dud == 2);
+    CHECK(t.early == 2);         // the runaway (whatever its s = 700) and the arming at 390
+    CHECK(t.early_failed == 1);  // the runaway
+    CHECK(t.late == 1);          // the regular arming at 650, never the stall's or the runaway's s
+    CHECK(t.invalid == 1);
+    REQUIRE(p.constraint_names() == std::vector<std::string>{"early", "late", "early_failures", "dud"});
+    // The runaway and the refused input against early_max, the two duds against dud_max.
+    CHECK(o.constraints[2] == Approx((2.0 / 8 - 1e-3) / 1e-3));
+    CHECK(o.constraints[3] == Approx((2.0 / 8 - 1e-2) / 1e-2));
     CHECK_FALSE(o.feasible());
-    CHECK(o.objective == Approx(510.0 / 400));  // median of the armed runs
-    CHECK(o.cases[0].p_below_model >= 0.25);
+    CHECK(o.objective == Approx(505.0 / 400));  // median of the four regular armings
+    CHECK(t.p_early_model >= 2.0 / 8);          // the runaway and the invalid run at least
   }
+}
+
+TEST_CASE("duds are held at dud_max, not at early_max", "[reliability_problem]") {
+  // One jam in 200 runs, every other run arms well inside the window: 5e-3 duds, under dud_max
+  // 1e-2 but five times early_max 1e-3. No early run.
+  ReliabilitySpec s = spec_1d(200, TailEstimator::Count);
+  const ReliabilityProblem p(s, [](const std::vector<double>&) {
+    std::vector<SampleRun> r(200, SampleRun{RunStatus::Armed, 500, 0});
+    r[17] = {RunStatus::Jam, 0, 0};
+    return r;
+  });
+  const ReliabilityOutcome o = p.evaluate({0.5});
+  CHECK(o.cases[0].early == 0);
+  CHECK(o.cases[0].dud == 1);
+  CHECK(o.cases[0].p_early_model == 0);
+  CHECK(o.constraints[0] < 0);  // early
+  CHECK(o.constraints[1] < 0);  // early_failures
+  CHECK(o.constraints[2] == Approx((1.0 / 200 - 1e-2) / 1e-2));
+  CHECK(o.feasible());
+  s.dud_max = 1e-3;
+  CHECK_FALSE(ReliabilityProblem(s, [](const std::vector<double>&) {
+                std::vector<SampleRun> r(200, SampleRun{RunStatus::Armed, 500, 0});
+                r[17] = {RunStatus::Jam, 0, 0};
+                return r;
+              }).evaluate({0.5}).feasible());
 }
 
 TEST_CASE("count estimator: k/N and a constraint that is flat between sample crossings", "[reliability_problem]") {
@@ -124,7 +161,7 @@ TEST_CASE("count estimator: k/N and a constraint that is flat between sample cro
   std::size_t k = 0;
   for (double e : stub.e) k += 400 + 100 * 0.2 + 10 * e < 400;
   const ReliabilityOutcome o = p.evaluate({0.2});
-  CHECK(o.cases[0].below == k);
+  CHECK(o.cases[0].early == k);
   CHECK(o.constraints[0] == Approx((k / 64.0 - 1e-3) / 1e-3));
   // A small move that crosses no sample point leaves the constraint unchanged: no slope for COBYLA.
   CHECK(p.evaluate({0.2001}).constraints[0] == o.constraints[0]);
@@ -150,6 +187,9 @@ TEST_CASE("judge refuses a batch of the wrong size, and the spec a bad target", 
   const ReliabilityProblem p(spec_1d(4, TailEstimator::Normal), [](const std::vector<double>&) { return std::vector<SampleRun>(3); });
   CHECK_THROWS_AS(p.evaluate({0.5}), std::runtime_error);
   ReliabilitySpec bad = spec_1d(4, TailEstimator::Normal);
-  bad.p_target = 0.7;
-  CHECK_THROWS_WITH(bad.validate(), Catch::Contains("below_min_max"));
+  bad.early_max = 0.7;
+  CHECK_THROWS_WITH(bad.validate(), Catch::Contains("early_max"));
+  bad.early_max = 1e-3;
+  bad.dud_max = 0;
+  CHECK_THROWS_WITH(bad.validate(), Catch::Contains("dud_max"));
 }

@@ -51,8 +51,14 @@ void ReliabilitySpec::validate() const {
   if (cases < 1) bad("cases", static_cast<double>(cases), "must be >= 1");
   if (!(threshold_calibers > 0)) bad("requirement.min_calibers", threshold_calibers, "must be > 0");
   if (max_calibers && !(*max_calibers > threshold_calibers)) bad("requirement.max_calibers", *max_calibers, "must exceed the minimum");
-  if (!(p_target > 0 && p_target < 0.5)) bad("requirement.probability.below_min_max", p_target, "must be in (0, 0.5)");
+  if (!(early_max > 0 && early_max < 0.5)) bad("requirement.probability.early_max", early_max, "must be in (0, 0.5)");
+  if (!(dud_max > 0 && dud_max < 0.5)) bad("requirement.probability.dud_max", dud_max, "must be in (0, 0.5)");
   if (max_force_N && !(*max_force_N > 0)) bad("requirement.max_force_N", *max_force_N, "must be > 0");
+}
+
+FailureMode run_mode(const SampleRun& run, const ReliabilitySpec& spec) {
+  if (!run.status) return FailureMode::Invalid;
+  return failure_mode(*run.status, run.s_calibers, ArmingWindow{spec.threshold_calibers, spec.max_calibers});
 }
 
 CaseTail case_tail(const std::vector<SampleRun>& runs, const ReliabilitySpec& spec) {
@@ -61,19 +67,27 @@ CaseTail case_tail(const std::vector<SampleRun>& runs, const ReliabilitySpec& sp
   std::vector<double> armed, with_failures;
   for (const SampleRun& r : runs) {
     t.peak_force_N = std::max(t.peak_force_N, r.peak_force_N);
-    if (!r.armed) {
+    const FailureMode m = run_mode(r, spec);
+    t.early += m == FailureMode::Early;
+    t.dud += m == FailureMode::Dud;
+    t.late += m == FailureMode::Late;
+    t.invalid += m == FailureMode::Invalid;
+    if (!r.armed()) {
       ++t.failed;
-      ++t.below;
-      with_failures.push_back(0.0);
+      t.early_failed += m == FailureMode::Early;
+      // An escapement failure or an invalid run is an early arming for the tail (s = 0); a dud
+      // never arms and has no place in the tail of s.
+      if (m != FailureMode::Dud) with_failures.push_back(0.0);
       continue;
     }
     armed.push_back(r.s_calibers);
     with_failures.push_back(r.s_calibers);
-    t.below += r.s_calibers < spec.threshold_calibers;
-    t.above += spec.max_calibers && r.s_calibers > *spec.max_calibers;
   }
+  // The early side of the requirement: every early run and every invalid one (the model could not
+  // show that it arms regularly).
+  const std::size_t early_side = t.early + t.invalid, early_failures = t.early_failed + t.invalid;
   const double n = static_cast<double>(t.samples);
-  const double p = spec.p_target;
+  const double p = spec.early_max;
   std::sort(armed.begin(), armed.end());
   std::sort(with_failures.begin(), with_failures.end());
   if (!armed.empty()) {
@@ -97,7 +111,7 @@ CaseTail case_tail(const std::vector<SampleRun>& runs, const ReliabilitySpec& sp
         tail = boost::math::cdf(boost::math::normal(), (spec.threshold_calibers - t.mean_calibers) / t.std_calibers);
       else if (!armed.empty())
         tail = t.mean_calibers < spec.threshold_calibers ? 1.0 : 0.0;
-      t.p_below_model = (static_cast<double>(t.failed) + static_cast<double>(armed.size()) * tail) / n;
+      t.p_early_model = (static_cast<double>(early_failures) + static_cast<double>(armed.size()) * tail) / n;
       break;
     }
     case TailEstimator::Lognormal: {
@@ -115,7 +129,7 @@ CaseTail case_tail(const std::vector<SampleRun>& runs, const ReliabilitySpec& sp
         t.q_high_calibers = armed.front();
         tail = armed.front() < spec.threshold_calibers ? 1.0 : 0.0;
       }
-      t.p_below_model = (static_cast<double>(t.failed) + static_cast<double>(armed.size()) * tail) / n;
+      t.p_early_model = (static_cast<double>(early_failures) + static_cast<double>(armed.size()) * tail) / n;
       break;
     }
     case TailEstimator::LowerNormal: {
@@ -123,19 +137,19 @@ CaseTail case_tail(const std::vector<SampleRun>& runs, const ReliabilitySpec& sp
       // (z_0.9 = 1.2816), scaled to the p-quantile of a normal with those half-spreads.
       const boost::math::normal n01;
       const double z = boost::math::quantile(n01, 1.0 - p), z90 = boost::math::quantile(n01, 0.9);
-      const double med = quantile_sorted(with_failures, 0.5);
-      const double sigma_low = (med - quantile_sorted(with_failures, 0.1)) / z90;
+      const double med = with_failures.empty() ? 0.0 : quantile_sorted(with_failures, 0.5);
+      const double sigma_low = with_failures.empty() ? 0.0 : (med - quantile_sorted(with_failures, 0.1)) / z90;
       t.q_low_calibers = med - z * sigma_low;
       if (!armed.empty()) t.q_high_calibers = t.median_calibers + z * (quantile_sorted(armed, 0.9) - t.median_calibers) / z90;
       const double tail = sigma_low > 0 ? boost::math::cdf(n01, (spec.threshold_calibers - med) / sigma_low) : (med < spec.threshold_calibers ? 1.0 : 0.0);
-      t.p_below_model = std::max(static_cast<double>(t.below) / n, tail);
+      t.p_early_model = std::max(static_cast<double>(early_side) / n, tail);
       break;
     }
     case TailEstimator::Empirical:
     case TailEstimator::Count:
-      t.q_low_calibers = quantile_sorted(with_failures, p);
+      t.q_low_calibers = with_failures.empty() ? 0.0 : quantile_sorted(with_failures, p);
       t.q_high_calibers = armed.empty() ? 0.0 : quantile_sorted(armed, 1.0 - p);
-      t.p_below_model = static_cast<double>(t.below) / n;
+      t.p_early_model = static_cast<double>(early_side) / n;
       break;
   }
   return t;
@@ -151,9 +165,10 @@ ReliabilityProblem::ReliabilityProblem(ReliabilitySpec spec, BatchFn batch) : sp
 }
 
 std::vector<std::string> ReliabilityProblem::constraint_names() const {
-  std::vector<std::string> n{"below_min"};
-  if (spec_.max_calibers) n.push_back("above_max");
-  n.push_back("not_armed");
+  std::vector<std::string> n{"early"};
+  if (spec_.max_calibers) n.push_back("late");
+  n.push_back("early_failures");
+  n.push_back("dud");
   if (spec_.max_force_N) n.push_back("force");
   return n;
 }
@@ -171,26 +186,29 @@ ReliabilityOutcome ReliabilityProblem::judge(std::vector<SampleRun> runs) const 
     for (std::size_t j = 0; j < ns; ++j) rk.push_back(o.runs[j * nc + k]);
     o.cases.push_back(case_tail(rk, spec_));
   }
-  const double p = spec_.p_target, thr = spec_.threshold_calibers, n = static_cast<double>(ns);
-  double objective = 0, below = -INFINITY, above = -INFINITY, failed = -INFINITY, force = 0;
+  const double p = spec_.early_max, pd = spec_.dud_max, thr = spec_.threshold_calibers, n = static_cast<double>(ns);
+  double objective = 0, early = -INFINITY, late = -INFINITY, early_failures = -INFINITY, dud = -INFINITY, force = 0;
   for (const CaseTail& t : o.cases) {
     objective = std::max(objective, t.failed == t.samples ? kNoArmingObjective : t.median_calibers / thr);
     // Quantile forms: the normalised distance of the tail quantile from its limit (smooth where
-    // the estimate is); the count form: the relative excess of k/N over p_target (a step function).
+    // the estimate is); the count form: the relative excess of k/N over early_max (a step function).
     if (spec_.estimator == TailEstimator::Count) {
-      below = std::max(below, (static_cast<double>(t.below) / n - p) / p);
-      if (spec_.max_calibers) above = std::max(above, (static_cast<double>(t.above) / n - p) / p);
+      early = std::max(early, (static_cast<double>(t.early + t.invalid) / n - p) / p);
+      if (spec_.max_calibers) late = std::max(late, (static_cast<double>(t.late) / n - p) / p);
     } else {
-      below = std::max(below, (thr - t.q_low_calibers) / thr);
-      if (spec_.max_calibers) above = std::max(above, (t.q_high_calibers - *spec_.max_calibers) / *spec_.max_calibers);
+      early = std::max(early, (thr - t.q_low_calibers) / thr);
+      if (spec_.max_calibers) late = std::max(late, (t.q_high_calibers - *spec_.max_calibers) / *spec_.max_calibers);
     }
-    failed = std::max(failed, (static_cast<double>(t.failed) / n - p) / p);
+    // The early runs no tail fit sees (runaway, tooth skip) and the invalid ones, and the duds.
+    early_failures = std::max(early_failures, (static_cast<double>(t.early_failed + t.invalid) / n - p) / p);
+    dud = std::max(dud, (static_cast<double>(t.dud) / n - pd) / pd);
     force = std::max(force, t.peak_force_N);
   }
   o.objective = objective;
-  o.constraints.push_back(below);
-  if (spec_.max_calibers) o.constraints.push_back(above);
-  o.constraints.push_back(failed);
+  o.constraints.push_back(early);
+  if (spec_.max_calibers) o.constraints.push_back(late);
+  o.constraints.push_back(early_failures);
+  o.constraints.push_back(dud);
   if (spec_.max_force_N) o.constraints.push_back((force - *spec_.max_force_N) / *spec_.max_force_N);
   return o;
 }

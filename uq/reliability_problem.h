@@ -1,11 +1,13 @@
 // Reliability-based design (RBDO) of a design vector x in a box: every candidate is judged on one
 // fixed common-random-number (CRN) sample of the uncertain inputs, so that the judgement is a
 // deterministic function of x. Objective: the largest median safety distance over the cases (arm as
-// early as the requirement allows), normalised by the threshold. Constraints: the lower tail of s
-// reaches the threshold with probability at most p_target (a tail quantile q_p(s) >= threshold, or
-// the indicator count), the same for the window's upper end when set, the share of runs that do not
-// arm at most p_target, and the largest peak force under its limit. docs/reliability.md section 6
-// derives the estimators and says why the quantile forms suit COBYLA better than the count.
+// early as the requirement allows), normalised by the threshold. Each run is classified by
+// uq/failure_mode (early, dud, late, invalid). Constraints: the lower tail of s reaches the
+// threshold with probability at most early_max (a tail quantile q_p(s) >= threshold, or the
+// indicator count), the same for the window's upper end when set, the share of escapement failures
+// (runaway, tooth skip) and invalid runs at most early_max, the share of duds at most dud_max, and
+// the largest peak force under its limit. docs/reliability.md section 6 derives the estimators and
+// says why the quantile forms suit COBYLA better than the count.
 //
 // A value type: evaluate(x) calls the batch function once (samples x cases runs at x) and is pure
 // otherwise; the caller's batch function decides how the runs are parallelised and logged.
@@ -18,7 +20,9 @@
 #include <utility>
 #include <vector>
 
+#include "core/simulator.h"
 #include "optimizer/nlopt_driver.h"
+#include "uq/failure_mode.h"
 
 namespace sadfor::uq {
 
@@ -38,12 +42,13 @@ enum class TailEstimator {
 const char* to_string(TailEstimator e);
 std::optional<TailEstimator> parse_tail_estimator(const std::string& s);
 
-/// One simulation of the sample: a run that does not arm (any status but armed, or an input that
-/// fails the checks) is a failure and counts below the minimum, never above the maximum.
+/// One simulation of the sample. No status: the sampled input was refused by the checks (never
+/// simulated), an invalid run. Only a regular arming (status armed) enters the tail of s.
 struct SampleRun {
-  bool armed = false;
-  double s_calibers = 0;    ///< safety distance in calibres (meaningful when armed)
+  std::optional<RunStatus> status;
+  double s_calibers = 0;    ///< the run's own safety distance in calibres (a runaway's too)
   double peak_force_N = 0;  ///< peak contact force of the measure the requirement limits
+  bool armed() const { return status == RunStatus::Armed; }
 };
 
 struct ReliabilitySpec {
@@ -52,23 +57,35 @@ struct ReliabilitySpec {
   std::size_t cases = 1;             ///< launch cases x restitution; each sample point runs in every case
   double threshold_calibers = 400;   ///< s must not fall below this (min_calibers plus margin)
   std::optional<double> max_calibers;
-  double p_target = 1e-3;            ///< allowed P(s < threshold), and P(s > max) when a max is set
+  double early_max = 1e-3;           ///< allowed P(early), and P(s > max) when a max is set
+  double dud_max = 1e-2;             ///< allowed P(dud)
   TailEstimator estimator = TailEstimator::Normal;
   std::optional<double> max_force_N;  ///< limit on the largest peak force over the sample
   /// Throws std::invalid_argument "field: value V: rule".
   void validate() const;
 };
 
+/// The failure mode of one run against the window [threshold, max] of the spec (uq/failure_mode;
+/// the distances are compared in calibres, the unit both sides share here).
+FailureMode run_mode(const SampleRun& run, const ReliabilitySpec& spec);
+
 /// What the sample says about one case at one design.
 struct CaseTail {
-  std::size_t samples = 0, failed = 0, below = 0, above = 0;  ///< below counts the failures too
+  std::size_t samples = 0;
+  std::size_t failed = 0;  ///< runs that did not arm regularly (any status but armed, or refused)
+  /// Runs per failure mode; early_failed counts the early runs that are escapement failures
+  /// (runaway, tooth skip), so early - early_failed regular armings fell below the threshold.
+  std::size_t early = 0, early_failed = 0, dud = 0, late = 0, invalid = 0;
   double mean_calibers = 0, std_calibers = 0, median_calibers = 0;  ///< over the armed runs
-  double q_low_calibers = 0;   ///< estimated p_target quantile of s (failures as 0 for Empirical)
-  double q_high_calibers = 0;  ///< estimated 1 - p_target quantile of the armed runs
+  /// Estimated early_max quantile of s; escapement failures and invalid runs enter Empirical, Count
+  /// and LowerNormal as s = 0, duds not at all (they never arm).
+  double q_low_calibers = 0;
+  double q_high_calibers = 0;  ///< estimated 1 - early_max quantile of the armed runs
   double peak_force_N = 0;     ///< largest over the sample
-  /// The estimate the estimator implies for P(s < threshold): k/N for Count and Empirical; for
-  /// Normal failed/N + (armed/N) Phi((threshold - mean) / std).
-  double p_below_model = 0;
+  /// The estimate the estimator implies for P(early), an invalid run counted as early: (early +
+  /// invalid)/N for Count and Empirical; for Normal (early_failed + invalid)/N + (armed/N)
+  /// Phi((threshold - mean) / std).
+  double p_early_model = 0;
 };
 
 /// Tail statistics of the runs of one case (pure; runs may be in any order).

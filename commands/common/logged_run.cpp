@@ -77,7 +77,8 @@ CommandResult run_steps(const LoggedCommand& command, const std::string& file, c
   } catch (const opt::LogError& e) {
     throw InputError(where + e.what());
   }
-  if (result.status == CommandStatus::Done && writer) command.report(threads, result);
+  const bool finished = result.status == CommandStatus::Done || result.status == CommandStatus::NotVerified;
+  if (finished && writer) command.report(threads, result);
   return result;
 }
 

@@ -27,10 +27,12 @@ struct LoggedRunOptions {
   const cluster::Session* session = nullptr;
 };
 
-/// How a command ended: its outputs are written (Done), it was interrupted and its finished
-/// evaluations stay in the log for --resume (Interrupted), or its input, options or --out were
-/// refused (BadInput, with the one-line reason in notice).
-enum class CommandStatus { Done, Interrupted, BadInput };
+/// How a command ended: its outputs are written (Done), its outputs are written but the design it
+/// reports is not confirmed by its own verification and is reported infeasible (NotVerified: a
+/// reliability-based optimize), it was interrupted and its finished evaluations stay in the log for
+/// --resume (Interrupted), or its input, options or --out were refused (BadInput, with the one-line
+/// reason in notice).
+enum class CommandStatus { Done, NotVerified, Interrupted, BadInput };
 
 /// What a command reports. The texts are empty on a rank that does not write.
 struct CommandResult {

@@ -119,7 +119,7 @@ class PointRunner {
         log_.append(input_doc, res);
       }
       uq::SampleRun& s = out[idx];
-      s.armed = res.status == RunStatus::Armed;
+      s.status = res.status;
       s.s_calibers = res.safety_distance_m * 1000.0 / caliber_mm;
       s.peak_force_N = force_of(res, p_.spec().force_measure);
     });
@@ -137,68 +137,104 @@ json interval_json(const uq::Interval& i, const char* method) {
   return {{"estimate", i.estimate}, {"lower95", i.lower}, {"upper95", i.upper}, {"method", method}};
 }
 
-/// The report of one sample at one design: per case and over every case (a point fails when it
-/// fails in any case).
-json sample_report(const std::vector<uq::SampleRun>& runs, std::size_t nc, const uq::ReliabilitySpec& spec, const std::string& method,
-                   std::uint64_t seed) {
-  const std::size_t ns = runs.size() / nc;
-  json cases = json::array();
-  std::size_t any_below = 0, any_above = 0;
-  for (std::size_t j = 0; j < ns; ++j) {
-    bool b = false, a = false;
+/// Runs (or points) per failure mode; early_or_invalid is what the verdict bounds.
+struct ModeCounts {
+  std::size_t early = 0, dud = 0, late = 0, invalid = 0, early_or_invalid = 0;
+};
+
+/// p_early, p_dud, p_late, p_invalid of counts out of n, each k/n with its Clopper-Pearson interval.
+json mode_probabilities(const ModeCounts& c, std::size_t n) {
+  const auto cp = [n](std::size_t k) { return interval_json(uq::clopper_pearson(k, n), "clopper_pearson"); };
+  return {{"p_early", cp(c.early)}, {"p_dud", cp(c.dud)}, {"p_late", cp(c.late)}, {"p_invalid", cp(c.invalid)}};
+}
+
+/// The modes of the sample points over the cases: a point fails a mode when it does in any case.
+ModeCounts point_modes(const std::vector<uq::SampleRun>& runs, std::size_t nc, const uq::ReliabilitySpec& spec) {
+  ModeCounts c;
+  for (std::size_t j = 0; j < runs.size() / nc; ++j) {
+    bool e = false, d = false, l = false, v = false;
     for (std::size_t k = 0; k < nc; ++k) {
-      const uq::SampleRun& s = runs[j * nc + k];
-      b = b || !s.armed || s.s_calibers < spec.threshold_calibers;
-      a = a || (s.armed && spec.max_calibers && s.s_calibers > *spec.max_calibers);
+      const uq::FailureMode m = uq::run_mode(runs[j * nc + k], spec);
+      e = e || m == uq::FailureMode::Early;
+      d = d || m == uq::FailureMode::Dud;
+      l = l || m == uq::FailureMode::Late;
+      v = v || m == uq::FailureMode::Invalid;
     }
-    any_below += b;
-    any_above += a;
+    c.early += e;
+    c.dud += d;
+    c.late += l;
+    c.invalid += v;
+    c.early_or_invalid += e || v;
   }
+  return c;
+}
+
+/// The report of one case: counts and probabilities per mode, every estimator's P(early) and the
+/// statistics of s.
+json case_report(const std::vector<uq::SampleRun>& rk, const uq::ReliabilitySpec& spec) {
+  const std::size_t ns = rk.size();
+  std::vector<double> s_all;  // as the tail sees them: escapement failures and invalid runs at 0, duds left out
+  for (const uq::SampleRun& s : rk) {
+    const uq::FailureMode m = uq::run_mode(s, spec);
+    if (s.armed()) s_all.push_back(s.s_calibers);
+    else if (m != uq::FailureMode::Dud) s_all.push_back(0.0);
+  }
+  std::sort(s_all.begin(), s_all.end());
   uq::ReliabilitySpec normal = spec, lower = spec, lognormal = spec;
   lognormal.estimator = uq::TailEstimator::Lognormal;
   normal.estimator = uq::TailEstimator::Normal;
   lower.estimator = uq::TailEstimator::LowerNormal;
+  const uq::CaseTail t = uq::case_tail(rk, spec);
+  const uq::CaseTail tn = uq::case_tail(rk, normal);
+  const uq::CaseTail tl = uq::case_tail(rk, lower);
+  const uq::CaseTail tg = uq::case_tail(rk, lognormal);
+  json q = json::object();
+  if (!s_all.empty())
+    for (const char* p : {"0.001", "0.01", "0.05", "0.5"}) q[p] = uq::quantile_sorted(s_all, std::stod(p));
+  json c = {{"samples", ns},
+            {"failed", t.failed},
+            {"early", t.early},
+            {"early_escapement_failures", t.early_failed},
+            {"dud", t.dud},
+            {"late", t.late},
+            {"invalid", t.invalid},
+            {"p_early_normal_tail", tn.p_early_model},
+            {"p_early_lower_normal_tail", tl.p_early_model},
+            {"p_early_lognormal_tail", tg.p_early_model},
+            {"median_calibers", t.median_calibers},
+            {"mean_calibers", t.mean_calibers},
+            {"std_calibers", t.std_calibers},
+            {"q_low_calibers", t.q_low_calibers},
+            {"q_low_normal_calibers", tn.q_low_calibers},
+            {"q_low_lower_normal_calibers", tl.q_low_calibers},
+            {"q_low_lognormal_calibers", tg.q_low_calibers},
+            {"quantiles_calibers", q},
+            {"peak_force_N", t.peak_force_N}};
+  c.update(mode_probabilities({t.early, t.dud, t.late, t.invalid, t.early + t.invalid}, ns));
+  return c;
+}
+
+/// The report of one sample at one design: per case and over every case.
+json sample_report(const std::vector<uq::SampleRun>& runs, std::size_t nc, const uq::ReliabilitySpec& spec, const std::string& method,
+                   std::uint64_t seed) {
+  const std::size_t ns = runs.size() / nc;
+  json cases = json::array();
   for (std::size_t k = 0; k < nc; ++k) {
     std::vector<uq::SampleRun> rk;
-    std::vector<double> s_all;
-    for (std::size_t j = 0; j < ns; ++j) {
-      rk.push_back(runs[j * nc + k]);
-      s_all.push_back(rk.back().armed ? rk.back().s_calibers : 0.0);
-    }
-    std::sort(s_all.begin(), s_all.end());
-    const uq::CaseTail t = uq::case_tail(rk, spec);
-    const uq::CaseTail tn = uq::case_tail(rk, normal);
-    const uq::CaseTail tl = uq::case_tail(rk, lower);
-    const uq::CaseTail tg = uq::case_tail(rk, lognormal);
-    json q = json::object();
-    for (const char* p : {"0.001", "0.01", "0.05", "0.5"}) q[p] = uq::quantile_sorted(s_all, std::stod(p));
-    json c = {{"samples", ns},
-              {"failed", t.failed},
-              {"below", t.below},
-              {"p_below_min", interval_json(uq::clopper_pearson(t.below, ns), "clopper_pearson")},
-              {"p_below_min_normal_tail", tn.p_below_model},
-              {"p_below_min_lower_normal_tail", tl.p_below_model},
-              {"p_below_min_lognormal_tail", tg.p_below_model},
-              {"median_calibers", t.median_calibers},
-              {"mean_calibers", t.mean_calibers},
-              {"std_calibers", t.std_calibers},
-              {"q_low_calibers", t.q_low_calibers},
-              {"q_low_normal_calibers", tn.q_low_calibers},
-              {"q_low_lower_normal_calibers", tl.q_low_calibers},
-              {"q_low_lognormal_calibers", tg.q_low_calibers},
-              {"quantiles_calibers", q},
-              {"peak_force_N", t.peak_force_N}};
-    if (spec.max_calibers) {
-      c["above"] = t.above;
-      c["p_above_max"] = interval_json(uq::clopper_pearson(t.above, ns), "clopper_pearson");
-    }
-    cases.push_back(c);
+    for (std::size_t j = 0; j < ns; ++j) rk.push_back(runs[j * nc + k]);
+    cases.push_back(case_report(rk, spec));
   }
+  const ModeCounts c = point_modes(runs, nc, spec);
   json j = {{"method", method}, {"seed", seed}, {"samples", ns}, {"cases", cases},
-            {"p_below_min", interval_json(uq::clopper_pearson(any_below, ns), "clopper_pearson")}};
-  if (spec.max_calibers) j["p_above_max"] = interval_json(uq::clopper_pearson(any_above, ns), "clopper_pearson");
+            {"early", c.early}, {"dud", c.dud}, {"late", c.late}, {"invalid", c.invalid}, {"early_or_invalid", c.early_or_invalid}};
+  j.update(mode_probabilities(c, ns));
+  j["p_early_or_invalid"] = interval_json(uq::clopper_pearson(c.early_or_invalid, ns), "clopper_pearson");
   return j;
 }
+
+/// The smallest n whose two-sided 95 % Clopper-Pearson upper bound at zero failures, 1 - 0.025^(1/n),
+/// is at most p: n >= ln(0.025) / ln(1 - p).
+std::size_t zero_failure_samples(double p) { return static_cast<std::size_t>(std::ceil(std::log(0.025) / std::log1p(-p))); }
 
 }  // namespace
 
@@ -214,11 +250,19 @@ std::optional<RbdoOptions> load_rbdo_options(const OptimizeFile& f) {
   const std::string w = W + " requirement.probability";
   if (f.mode != "optimize") reject(w, req.at("probability"), "a reliability requirement needs mode \"optimize\"");
   const json& pr = req.at("probability");
-  if (!pr.is_object()) reject(w, pr, "must be an object {below_min_max, samples, method, seed, estimator, verify}");
-  only_keys(pr, w, {"below_min_max", "samples", "method", "seed", "estimator", "force", "verify"});
+  if (!pr.is_object()) reject(w, pr, "must be an object {early_max, dud_max, samples, method, seed, estimator, verify}");
+  only_keys(pr, w, {"early_max", "below_min_max", "dud_max", "samples", "method", "seed", "estimator", "force", "verify"});
   RbdoOptions r;
-  r.p_target = finite_number(required(pr, "below_min_max", w), w + ".below_min_max");
-  if (!(r.p_target > 0 && r.p_target < 0.5)) reject(w + ".below_min_max", pr.at("below_min_max"), "must be in (0, 0.5)");
+  // below_min_max is an alias of early_max; one of them, not both.
+  if (pr.contains("early_max") && pr.contains("below_min_max"))
+    reject(w + ".early_max", pr.at("early_max"), "give early_max or its alias below_min_max, not both (below_min_max is " + pr.at("below_min_max").dump() + ")");
+  const std::string early_key = pr.contains("below_min_max") ? "below_min_max" : "early_max";
+  r.early_max = finite_number(required(pr, early_key, w), w + "." + early_key);
+  if (!(r.early_max > 0 && r.early_max < 0.5)) reject(w + "." + early_key, pr.at(early_key), "must be in (0, 0.5)");
+  if (pr.contains("dud_max")) {
+    r.dud_max = finite_number(pr.at("dud_max"), w + ".dud_max");
+    if (!(r.dud_max > 0 && r.dud_max < 0.5)) reject(w + ".dud_max", pr.at("dud_max"), "must be in (0, 0.5)");
+  }
   r.samples = integer_in(required(pr, "samples", w), w + ".samples", 2, 100000);
   if (pr.contains("method")) {
     const json& m = pr.at("method");
@@ -308,7 +352,8 @@ uq::ReliabilitySpec reliability_spec(const opt::RobustSpec& s, const RbdoOptions
   rs.cases = s.scenarios.size();
   rs.threshold_calibers = s.required_distance_m() / (s.caliber_mm * 1e-3);
   if (s.has_max_distance()) rs.max_calibers = s.max_calibers;
-  rs.p_target = r.p_target;
+  rs.early_max = r.early_max;
+  rs.dud_max = r.dud_max;
   rs.estimator = r.estimator;
   if (r.limit_force) rs.max_force_N = s.max_force_N;
   return rs;
@@ -334,44 +379,104 @@ std::vector<opt::StartResult> search_designs(const OptimizeFile& f, const std::v
   return runs;
 }
 
+/// The limit state of a dud for subset simulation: far outside the failure domain (a dud never
+/// arms, so it is no early arming), finite as subset_simulation requires.
+constexpr double kDudLimitState = 1e9;
+
+/// Subset verification: g = least over the cases of s - threshold in calibres, -inf for an early
+/// escapement failure or an invalid run. P(dud), P(late) and P(invalid) come from its level 0, a
+/// crude Monte Carlo sample of samples_per_level points.
+json verify_by_subset(const RbdoOptions& r, const uq::InputModel& model, const PointRunner& pr, const uq::ReliabilitySpec& spec,
+                      const std::vector<double>& x, std::size_t nc) {
+  std::vector<uq::SampleRun> level0;
+  const uq::BatchLimitState g = [&](const std::vector<std::vector<double>>& z) {
+    std::vector<std::vector<double>> xs;
+    for (const auto& zi : z) xs.push_back(model.from_standard_normal(zi));
+    const std::vector<uq::SampleRun> rs = pr.run(x, xs);
+    if (level0.empty()) level0 = rs;  // the first batch is level 0
+    std::vector<double> out_g(z.size(), std::numeric_limits<double>::infinity());
+    for (std::size_t j = 0; j < z.size(); ++j)
+      for (std::size_t k = 0; k < nc; ++k) {
+        const uq::SampleRun& s = rs[j * nc + k];
+        const uq::FailureMode m = uq::run_mode(s, spec);
+        const double gk = m == uq::FailureMode::Dud ? kDudLimitState
+                          : (m == uq::FailureMode::Invalid || (m == uq::FailureMode::Early && !s.armed())) ? -std::numeric_limits<double>::infinity()
+                                                                                                           : s.s_calibers - spec.threshold_calibers;
+        out_g[j] = std::min(out_g[j], gk);
+      }
+    return out_g;
+  };
+  const uq::SubsetResult sr = uq::subset_simulation(model.dim(), g, r.verify_subset);
+  const json l0 = sample_report(level0, nc, spec, "subset level 0", r.verify_seed);
+  const json p_early = {{"estimate", sr.probability},       {"lower95", sr.lower95},
+                        {"upper95", sr.upper95},            {"cov", sr.cov},
+                        {"evaluations", sr.evaluations},    {"levels", sr.levels.size()},
+                        {"reached_failure_domain", sr.reached_failure_domain}, {"method", "subset"},
+                        {"counts", "early or invalid (g <= 0)"}};
+  return {{"method", "subset"},          {"seed", r.verify_seed},          {"samples_per_level", r.verify_subset.samples_per_level},
+          {"p0", r.verify_subset.p0},     {"p_early", p_early},             {"p_early_or_invalid", p_early},
+          {"p_dud", l0.at("p_dud")},      {"p_late", l0.at("p_late")},      {"p_invalid", l0.at("p_invalid")},
+          {"level0", l0}};
+}
+
 // The fresh sample: another seed (and usually more points), never seen by the optimizer.
 json verify_design(const RbdoOptions& r, const uq::InputModel& model, const PointRunner& pr, const uq::ReliabilityProblem& rp,
                    const std::vector<double>& x, std::size_t nc) {
-  const std::size_t d = model.dim();
-  if (r.verify_method == "subset") {
-    // g = least over the cases of s - threshold in calibres; a run that does not arm is -inf.
-    const double thr = rp.spec().threshold_calibers;
-    const uq::BatchLimitState g = [&](const std::vector<std::vector<double>>& z) {
-      std::vector<std::vector<double>> xs;
-      for (const auto& zi : z) xs.push_back(model.from_standard_normal(zi));
-      const std::vector<uq::SampleRun> rs = pr.run(x, xs);
-      std::vector<double> out_g(z.size(), std::numeric_limits<double>::infinity());
-      for (std::size_t j = 0; j < z.size(); ++j)
-        for (std::size_t k = 0; k < nc; ++k) {
-          const uq::SampleRun& s = rs[j * nc + k];
-          out_g[j] = std::min(out_g[j], s.armed ? s.s_calibers - thr : -std::numeric_limits<double>::infinity());
-        }
-      return out_g;
-    };
-    const uq::SubsetResult sr = uq::subset_simulation(d, g, r.verify_subset);
-    return {{"method", "subset"},
-            {"seed", r.verify_seed},
-            {"samples_per_level", r.verify_subset.samples_per_level},
-            {"p0", r.verify_subset.p0},
-            {"p_below_min",
-             {{"estimate", sr.probability},
-              {"lower95", sr.lower95},
-              {"upper95", sr.upper95},
-              {"cov", sr.cov},
-              {"evaluations", sr.evaluations},
-              {"levels", sr.levels.size()},
-              {"reached_failure_domain", sr.reached_failure_domain},
-              {"method", "subset"}}}};
-  }
+  if (r.verify_method == "subset") return verify_by_subset(r, model, pr, rp.spec(), x, nc);
   std::vector<std::vector<double>> fresh;
-  for (const auto& u : uq::unit_sample(*sampling_method(r.verify_method), r.verify_samples, d, r.verify_seed, 0))
+  for (const auto& u : uq::unit_sample(*sampling_method(r.verify_method), r.verify_samples, model.dim(), r.verify_seed, 0))
     fresh.push_back(model.from_unit(u));
   return sample_report(pr.run(x, fresh), nc, rp.spec(), r.verify_method, r.verify_seed);
+}
+
+/// Whether the in-loop sample can see early_max at all: the Clopper-Pearson upper bound at zero
+/// early runs.
+std::string in_loop_resolution(const RbdoOptions& r) {
+  const double u0 = uq::clopper_pearson(0, r.samples).upper;
+  if (u0 > r.early_max)
+    return formatted("%zu samples cannot resolve early_max %.3g (upper95 at zero early runs %.3g; %zu needed); the in-loop estimate relies on "
+                     "the tail estimator", r.samples, r.early_max, u0, zero_failure_samples(r.early_max));
+  return formatted("%zu samples resolve early_max %.3g (upper95 at zero early runs %.3g)", r.samples, r.early_max, u0);
+}
+
+/// The verdict on the chosen design: verified when the verification's P(early) upper95 (an invalid
+/// point counted as early) is at most early_max and its P(dud) estimate at most dud_max; feasible
+/// when verified and every in-sample constraint holds.
+struct Verdict {
+  bool verified = false, feasible = false;
+  std::vector<std::string> reasons;  ///< why it is not feasible, in words; empty when feasible
+  json to_json(const RbdoOptions& r, const json& verification) const;
+};
+
+Verdict judge_design(const RbdoOptions& r, const json& verification, bool in_sample_feasible) {
+  Verdict v;
+  const double early_u = verification.at("p_early_or_invalid").at("upper95").get<double>();
+  const double dud_e = verification.at("p_dud").at("estimate").get<double>();
+  if (r.verify_method != "subset") {
+    const std::size_t n = verification.at("samples").get<std::size_t>();
+    if (uq::clopper_pearson(0, n).upper > r.early_max)
+      v.reasons.push_back(formatted("the verification sample of %zu points cannot bound P(early) at early_max %.3g even with zero early runs: it "
+                                    "needs at least %zu points (n >= ln(0.025)/ln(1 - early_max))", n, r.early_max, zero_failure_samples(r.early_max)));
+  }
+  if (early_u > r.early_max)
+    v.reasons.push_back(formatted("verification P(early) upper95 %.3g > early_max %.3g", early_u, r.early_max));
+  if (dud_e > r.dud_max) v.reasons.push_back(formatted("verification P(dud) estimate %.3g > dud_max %.3g", dud_e, r.dud_max));
+  v.verified = v.reasons.empty();
+  if (!in_sample_feasible) v.reasons.push_back("an in-sample constraint is violated (see constraints)");
+  v.feasible = v.verified && in_sample_feasible;
+  return v;
+}
+
+json Verdict::to_json(const RbdoOptions& r, const json& verification) const {
+  return {{"verified", verified},
+          {"feasible", feasible},
+          {"rule", "verified when the verification's P(early) upper95 (an invalid point counted as early) <= early_max and its P(dud) "
+                   "estimate <= dud_max; feasible when verified and every in-sample constraint holds; otherwise infeasible, exit status 3"},
+          {"early_upper95", verification.at("p_early_or_invalid").at("upper95")},
+          {"early_max", r.early_max},
+          {"dud_estimate", verification.at("p_dud").at("estimate")},
+          {"dud_max", r.dud_max},
+          {"reasons", reasons}};
 }
 
 /// history.csv, the NLopt runs of best.json and the counts of designs asked for and feasible.
@@ -393,7 +498,7 @@ RbdoHistory rbdo_history(const OptimizeFile& f, const opt::RobustSpec& spec0, co
   hist << ",feasible";
   for (const opt::Scenario& sc : spec0.scenarios) {
     const std::string tag = " [" + sc.name + " e_r=" + num(sc.restitution) + "]";
-    for (const char* col : {"median_calibers", "q_low_calibers", "below", "failed", "p_below_model"}) hist << "," << csv_field(std::string(col) + tag);
+    for (const char* col : {"median_calibers", "q_low_calibers", "early", "dud", "late", "invalid", "p_early_model"}) hist << "," << csv_field(std::string(col) + tag);
   }
   hist << "\n";
   for (const opt::StartResult& sr : runs) {
@@ -408,7 +513,8 @@ RbdoHistory rbdo_history(const OptimizeFile& f, const opt::RobustSpec& spec0, co
       for (double c : e.eval.constraints) hist << "," << num(c);
       hist << "," << (o.feasible() ? 1 : 0);
       for (const uq::CaseTail& t : o.cases)
-        hist << "," << num(t.median_calibers) << "," << num(t.q_low_calibers) << "," << t.below << "," << t.failed << "," << num(t.p_below_model);
+        hist << "," << num(t.median_calibers) << "," << num(t.q_low_calibers) << "," << t.early << "," << t.dud << "," << t.late << ","
+             << t.invalid << "," << num(t.p_early_model);
       hist << "\n";
     }
     h.nlopt_runs.push_back({{"variant", f.variants[sr.problem]},
@@ -438,7 +544,7 @@ struct RbdoBest {
 };
 
 json rbdo_best_json(const OptimizeFile& f, const RbdoOptions& r, const RbdoBest& b, const json& in_sample, const json& verification,
-                    const RbdoHistory& h) {
+                    const Verdict& verdict, const RbdoHistory& h) {
   const opt::RobustPalletProblem& bp = *b.bp;
   const uq::ReliabilityProblem& rp = *b.rp;
   const uq::ReliabilityOutcome& best = *b.outcome;
@@ -463,15 +569,22 @@ json rbdo_best_json(const OptimizeFile& f, const RbdoOptions& r, const RbdoBest&
       {"objective", best.objective},
       {"objective_meaning", "largest median safety distance over the scenarios / threshold (minimised: arm as early as allowed)"},
       {"constraints", constraints},
-      {"feasible", best.feasible()},
+      {"feasible", verdict.feasible},
+      {"verified", verdict.verified},
+      {"in_sample_feasible", best.feasible()},
       {"reliability",
-       {{"p_target", r.p_target},
+       {{"early_max", r.early_max},
+        {"dud_max", r.dud_max},
         {"threshold_calibers", rp.spec().threshold_calibers},
         {"max_calibers", rp.spec().max_calibers ? json(*rp.spec().max_calibers) : json(nullptr)},
         {"estimator", uq::to_string(r.estimator)},
-        {"failure_rule", "a run that does not arm (any status but armed, or an input the checks refuse) counts below the minimum"},
+        {"failure_modes",
+         "early: runaway or tooth_skip whatever its s, or a regular arming below the minimum; dud: stalled, jam, event or time limit "
+         "(never arms); late: a regular arming beyond the maximum; invalid: penetration or an input the checks refuse. A sample point "
+         "fails a mode when it does in any case"},
         {"in_sample", in_sample},
-        {"verification", verification}}},
+        {"verification", verification},
+        {"verdict", verdict.to_json(r, verification)}}},
       {"seeds", {{"sample", r.seed}, {"verification", r.verify_seed}, {"optimizer", f.settings.seed}}},
       {"algorithm", f.settings.nlopt.algorithm},
       {"nlopt_runs", h.nlopt_runs},
@@ -482,32 +595,47 @@ json rbdo_best_json(const OptimizeFile& f, const RbdoOptions& r, const RbdoBest&
       {"input", {{"file", f.file}, {"optimize", f.doc}, {"base_input", input_to_json(bp.input_for(x, 0))}}}};
 }
 
-/// The three summary lines: the best design, its probabilities, and the run's size and outputs.
+/// One stdout line of the mode probabilities of a sample.
+std::string modes_line(const char* what, const json& sample) {
+  std::string line = std::string("  ") + what + ":";
+  for (const char* m : {"early", "dud", "late", "invalid"}) {
+    const json& p = sample.at(std::string("p_") + m);
+    line += formatted(" P(%s) %.3g [%.3g, %.3g]%s", m, p.at("estimate").get<double>(), p.at("lower95").get<double>(),
+                      p.at("upper95").get<double>(), std::string(m) == "invalid" ? "" : ",");
+  }
+  return line + "\n";
+}
+
+/// The summary lines: the best design and its verdict, the probabilities per mode of both samples,
+/// the reasons when it is not feasible, and the run's size and outputs.
 std::string rbdo_summary(const OptimizeFile& f, const RbdoOptions& r, const RbdoBest& b, const json& in_sample, const json& verification,
-                         const RbdoHistory& h, double optimize_seconds, double verify_seconds, int threads, std::size_t logged,
-                         const std::string& out) {
-  const uq::ReliabilityProblem& rp = *b.rp;
+                         const Verdict& verdict, const RbdoHistory& h, double optimize_seconds, double verify_seconds, int threads,
+                         std::size_t logged, const std::string& out) {
   const uq::ReliabilityOutcome& best = *b.outcome;
-  const json& ip = in_sample.at("p_below_min");
-  const json& vp = verification.at("p_below_min");
   std::string vars;
   for (std::size_t i = 0; i < b.x.size(); ++i) vars += (i ? ", " : "") + b.bp->spec().variables[i] + " = " + fixed(b.x[i], 4);
   std::string summary;
   summary += formatted("optimize %s (reliability, %s estimator): best %s %s: %s; median s %.1f calibres (objective %.4f)\n", f.name.c_str(),
-              uq::to_string(r.estimator), f.variants[b.problem].c_str(), vars.c_str(), best.feasible() ? "feasible" : "INFEASIBLE",
-              best.cases.front().median_calibers, best.objective);
-  const bool bound_only = vp.contains("reached_failure_domain") && !vp.at("reached_failure_domain").get<bool>();
-  summary += formatted("  P(s < %.0f calibres): in-sample (%s, N = %zu, seed %llu) %zu below = %.3g [%.3g, %.3g], %s estimate %.3g; "
-              "fresh (%s, seed %llu) %.3g [%.3g, %.3g]%s (target %.3g)\n",
-              rp.spec().threshold_calibers, uq::to_string(r.method), r.samples, static_cast<unsigned long long>(r.seed),
-              in_sample.at("cases")[0].at("below").get<std::size_t>(), ip.at("estimate").get<double>(), ip.at("lower95").get<double>(),
-              ip.at("upper95").get<double>(), uq::to_string(r.estimator), best.cases.front().p_below_model, r.verify_method.c_str(),
-              static_cast<unsigned long long>(r.verify_seed), vp.at("estimate").get<double>(), vp.at("lower95").get<double>(),
-              vp.at("upper95").get<double>(), bound_only ? " (an upper bound: the failure domain was not reached)" : "", r.p_target);
-  summary += formatted("  %zu designs x %zu simulations (%zu feasible) in %.1f s, verification %.1f s, on %d thread(s)%s; wrote %s, %s, %s\n",
-              h.evaluations, r.samples * b.nc, h.feasible_evals, optimize_seconds, verify_seconds, threads,
-              logged > 0 ? (", " + std::to_string(logged) + " simulations reused from the log").c_str() : "",
-              path_in(out, "best.json").c_str(), path_in(out, "best.input.json").c_str(), path_in(out, "history.csv").c_str());
+                       uq::to_string(r.estimator), f.variants[b.problem].c_str(), vars.c_str(),
+                       verdict.feasible ? "feasible, verified" : (verdict.verified ? "INFEASIBLE in-sample" : "INFEASIBLE: NOT VERIFIED"),
+                       best.cases.front().median_calibers, best.objective);
+  summary += modes_line(formatted("in-sample (%s, N = %zu, seed %llu; %s estimate of P(early) %.3g)", uq::to_string(r.method), r.samples,
+                                  static_cast<unsigned long long>(r.seed), uq::to_string(r.estimator), best.cases.front().p_early_model).c_str(),
+                        in_sample);
+  summary += "  in-sample resolution: " + in_sample.at("resolution").get<std::string>() + "\n";
+  const bool bound_only = verification.at("p_early").contains("reached_failure_domain") &&
+                          !verification.at("p_early").at("reached_failure_domain").get<bool>();
+  summary += modes_line(formatted("verification (%s, seed %llu%s)", r.verify_method.c_str(), static_cast<unsigned long long>(r.verify_seed),
+                                  bound_only ? "; P(early) an upper bound: the failure domain was not reached" : "").c_str(),
+                        verification);
+  summary += formatted("  requirement: P(early) upper95 <= early_max %.3g and P(dud) estimate <= dud_max %.3g on the verification: %s\n", r.early_max,
+                       r.dud_max, verdict.verified ? "verified" : "NOT VERIFIED");
+  for (const std::string& why : verdict.reasons) summary += "  infeasible: " + why + "\n";
+  if (!verdict.feasible) summary += "  the design is reported infeasible (exit status 3); best.json holds the numbers\n";
+  summary += formatted("  %zu designs x %zu simulations (%zu feasible in-sample) in %.1f s, verification %.1f s, on %d thread(s)%s; wrote %s, %s, %s\n",
+                       h.evaluations, r.samples * b.nc, h.feasible_evals, optimize_seconds, verify_seconds, threads,
+                       logged > 0 ? (", " + std::to_string(logged) + " simulations reused from the log").c_str() : "",
+                       path_in(out, "best.json").c_str(), path_in(out, "best.input.json").c_str(), path_in(out, "history.csv").c_str());
   return summary;
 }
 
@@ -560,15 +688,19 @@ CommandResult run_rbdo(const OptimizeFile& f, const RbdoOptions& r, const std::s
   const double verify_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
 
   const RbdoHistory h = rbdo_history(f, robust.front().spec(), problems.front(), runs, outcomes);
-  const json in_sample = sample_report(b.outcome->runs, b.nc, b.rp->spec(), uq::to_string(r.method), r.seed);
-  const json result = rbdo_best_json(f, r, b, in_sample, verification, h);
+  json in_sample = sample_report(b.outcome->runs, b.nc, b.rp->spec(), uq::to_string(r.method), r.seed);
+  in_sample["resolution"] = in_loop_resolution(r);
+  const Verdict verdict = judge_design(r, verification, b.outcome->feasible());
+  const json result = rbdo_best_json(f, r, b, in_sample, verification, verdict, h);
   write_file_atomically(path_in(out, "history.csv"), h.csv);
   write_file_atomically(path_in(out, "best.input.json"), input_to_json(b.bp->input_for(b.x, 0)).dump(2) + "\n");
   write_file_atomically(path_in(out, "best.json"), result.dump(2) + "\n");
 
   CommandResult command_result;
-  command_result.summary = rbdo_summary(f, r, b, in_sample, verification, h, optimize_seconds, verify_seconds, opt::resolved_threads(eo),
-                                        logged, out);
+  // Every output is written; a design its own verification does not confirm ends with exit 3.
+  if (!verdict.feasible) command_result.status = CommandStatus::NotVerified;
+  command_result.summary = rbdo_summary(f, r, b, in_sample, verification, verdict, h, optimize_seconds, verify_seconds,
+                                        opt::resolved_threads(eo), logged, out);
   return command_result;
 }
 

@@ -27,7 +27,8 @@ struct RbdoOptions {
   /// dimension constructed from it): value = candidate + (sample - base value). Otherwise the
   /// sampled value replaces the key's value.
   std::vector<bool> centred;
-  double p_target = 1e-3;
+  double early_max = 1e-3;  ///< allowed P(early) (alias below_min_max)
+  double dud_max = 1e-2;    ///< allowed P(dud)
   std::size_t samples = 0;
   uq::SamplingMethod method = uq::SamplingMethod::Sobol;
   std::uint64_t seed = 1;
