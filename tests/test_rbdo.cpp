@@ -6,6 +6,8 @@
 // naming the key path.
 #include <catch2/catch.hpp>
 
+#include <cmath>
+
 #include <nlohmann/json.hpp>
 
 #include "tests/cli_support.h"
@@ -189,6 +191,66 @@ TEST_CASE("rbdo: jams count as duds against dud_max, not as early armings") {
   CHECK(tight.best.at("verified") == false);
   CHECK(tight.best.at("reliability").at("verdict").at("reasons").dump().find("P(dud) estimate") != std::string::npos);
   CHECK(tight.best.at("reliability").at("verdict").at("reasons").dump().find("P(early)") == std::string::npos);
+}
+
+TEST_CASE("rbdo: sequential rounds tighten the in-loop targets until the verification confirms the design") {
+  Scratch s("rbdo_rounds");
+  // The whole box, 16 in-loop points, lognormal tail at early_max 0.05, 128 fresh points: the first
+  // design has too many early runs for the upper95 to stay under 0.05.
+  json d = tiny();
+  json& p = d["requirement"]["probability"];
+  p["samples"] = 16;
+  p["early_max"] = 0.05;
+  p["dud_max"] = 0.1;
+  p["verify"]["samples"] = 128;
+  d["optimizer"]["max_evaluations"] = 20;
+  const RbdoRun one = run_rbdo(s, "one", d);
+  INFO(one.run.out << one.run.err);
+  REQUIRE(one.run.status == 3);
+  REQUIRE(upper95(one.best.at("reliability").at("verification"), "early_or_invalid") > 0.05);
+  CHECK(one.best.at("reliability").at("rounds").size() == 1);
+
+  p["rounds"] = 4;
+  const RbdoRun seq = run_rbdo(s, "seq", d);
+  INFO(seq.run.out << seq.run.err);
+  const json& rounds = seq.best.at("reliability").at("rounds");
+  REQUIRE(rounds.size() >= 2);
+  CHECK(rounds.size() <= 4);
+  // Round 0 is the single-round run; each round halves the in-loop targets and verifies on the
+  // same sample; the loop stops at the first verified round, which is the reported design.
+  CHECK(rounds[0].at("variables") == one.best.at("variables"));
+  CHECK(rounds[0].at("verified") == false);
+  for (std::size_t k = 0; k < rounds.size(); ++k) {
+    CHECK(rounds[k].at("in_loop_early_max").get<double>() == Approx(0.05 / std::pow(2.0, k)));
+    CHECK(rounds[k].at("in_loop_dud_max").get<double>() == Approx(0.1 / std::pow(2.0, k)));
+    CHECK(rounds[k].at("verification_seed") == 2027);
+    if (k + 1 < rounds.size()) CHECK(rounds[k].at("verified") == false);
+  }
+  CHECK(rounds.back().at("variables") == seq.best.at("variables"));
+  CHECK(seq.best.at("verified") == rounds.back().at("verified"));
+  CHECK(seq.run.status == (seq.best.at("feasible").get<bool>() ? 0 : 3));
+  CHECK(seq.best.at("verified") == true);
+  CHECK(seq.run.out.find("round 1 (in-loop early_max 0.025") != std::string::npos);
+  const std::string h = read(s.path("seq/history.csv"));
+  CHECK(h.rfind("round,variant,", 0) == 0);
+  CHECK(h.find("\n1,V2,") != std::string::npos);
+
+  // A design no round can move (a fixed box) is refuted in every round, up to the limit.
+  json fixed = fixed_design(4.255, 95.0, 2.275);
+  fixed["requirement"]["min_calibers"] = 430;
+  fixed["requirement"]["probability"]["rounds"] = 3;
+  const RbdoRun stuck = run_rbdo(s, "stuck", fixed);
+  CHECK(stuck.run.status == 3);
+  CHECK(stuck.best.at("reliability").at("rounds").size() == 3);
+  // A verification sample too small to bound early_max ends the loop after round 0.
+  json small = tiny();
+  small["requirement"]["probability"]["rounds"] = 5;
+  const RbdoRun unresolved = run_rbdo(s, "unresolved", small);
+  CHECK(unresolved.run.status == 3);
+  CHECK(unresolved.best.at("reliability").at("rounds").size() == 1);
+  small["requirement"]["probability"]["rounds"] = 6;
+  check_rejected(run_sadfor(s, "optimize '" + s.write("six.json", small.dump()) + "' --out '" + s.path("six").string() + "'", 60),
+                 "requirement.probability.rounds");
 }
 
 TEST_CASE("rbdo: below_min_max is an alias of early_max; both together exit 2 naming both") {

@@ -6,7 +6,9 @@
 #include <cstdio>
 #include <iostream>
 #include <limits>
+#include <list>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <sstream>
 #include <stdexcept>
@@ -251,7 +253,7 @@ std::optional<RbdoOptions> load_rbdo_options(const OptimizeFile& f) {
   if (f.mode != "optimize") reject(w, req.at("probability"), "a reliability requirement needs mode \"optimize\"");
   const json& pr = req.at("probability");
   if (!pr.is_object()) reject(w, pr, "must be an object {early_max, dud_max, samples, method, seed, estimator, verify}");
-  only_keys(pr, w, {"early_max", "below_min_max", "dud_max", "samples", "method", "seed", "estimator", "force", "verify"});
+  only_keys(pr, w, {"early_max", "below_min_max", "dud_max", "samples", "method", "seed", "estimator", "force", "rounds", "verify"});
   RbdoOptions r;
   // below_min_max is an alias of early_max; one of them, not both.
   if (pr.contains("early_max") && pr.contains("below_min_max"))
@@ -310,6 +312,7 @@ std::optional<RbdoOptions> load_rbdo_options(const OptimizeFile& f) {
     if (v.contains("seed") && r.verify_seed == r.seed)
       reject(wv + ".seed", v.at("seed"), "must differ from requirement.probability.seed (the verification sample is independent)");
   }
+  if (pr.contains("rounds")) r.rounds = integer_in(pr.at("rounds"), w + ".rounds", 1, 5);
   r.verify_subset.seed = r.verify_seed;
   if (const auto msg = r.verify_subset.validate()) throw InputError(w + ".verify." + *msg);
 
@@ -344,7 +347,7 @@ std::optional<RbdoOptions> load_rbdo_options(const OptimizeFile& f) {
 namespace {
 
 /// The reliability problem of one spec: its box, the sample, the threshold and the limits.
-uq::ReliabilitySpec reliability_spec(const opt::RobustSpec& s, const RbdoOptions& r) {
+uq::ReliabilitySpec reliability_spec(const opt::RobustSpec& s, const RbdoOptions& r, double in_loop_scale) {
   uq::ReliabilitySpec rs;
   rs.lower = s.lower;
   rs.upper = s.upper;
@@ -352,8 +355,8 @@ uq::ReliabilitySpec reliability_spec(const opt::RobustSpec& s, const RbdoOptions
   rs.cases = s.scenarios.size();
   rs.threshold_calibers = s.required_distance_m() / (s.caliber_mm * 1e-3);
   if (s.has_max_distance()) rs.max_calibers = s.max_calibers;
-  rs.early_max = r.early_max;
-  rs.dud_max = r.dud_max;
+  rs.early_max = r.early_max * in_loop_scale;
+  rs.dud_max = r.dud_max * in_loop_scale;
   rs.estimator = r.estimator;
   if (r.limit_force) rs.max_force_N = s.max_force_N;
   return rs;
@@ -429,14 +432,14 @@ json verify_design(const RbdoOptions& r, const uq::InputModel& model, const Poin
   return sample_report(pr.run(x, fresh), nc, rp.spec(), r.verify_method, r.verify_seed);
 }
 
-/// Whether the in-loop sample can see early_max at all: the Clopper-Pearson upper bound at zero
-/// early runs.
-std::string in_loop_resolution(const RbdoOptions& r) {
-  const double u0 = uq::clopper_pearson(0, r.samples).upper;
-  if (u0 > r.early_max)
+/// Whether the in-loop sample can see its early_max target at all: the Clopper-Pearson upper bound
+/// at zero early runs.
+std::string in_loop_resolution(std::size_t samples, double early_max) {
+  const double u0 = uq::clopper_pearson(0, samples).upper;
+  if (u0 > early_max)
     return formatted("%zu samples cannot resolve early_max %.3g (upper95 at zero early runs %.3g; %zu needed); the in-loop estimate relies on "
-                     "the tail estimator", r.samples, r.early_max, u0, zero_failure_samples(r.early_max));
-  return formatted("%zu samples resolve early_max %.3g (upper95 at zero early runs %.3g)", r.samples, r.early_max, u0);
+                     "the tail estimator", samples, early_max, u0, zero_failure_samples(early_max));
+  return formatted("%zu samples resolve early_max %.3g (upper95 at zero early runs %.3g)", samples, early_max, u0);
 }
 
 /// The verdict on the chosen design: verified when the verification's P(early) upper95 (an invalid
@@ -486,12 +489,10 @@ struct RbdoHistory {
   std::size_t evaluations = 0, feasible_evals = 0;
 };
 
-// history.csv: one row per design the optimizer asked for.
-RbdoHistory rbdo_history(const OptimizeFile& f, const opt::RobustSpec& spec0, const uq::ReliabilityProblem& problem0,
-                         const std::vector<opt::StartResult>& runs, const OutcomeMemo<uq::ReliabilityOutcome>& outcomes) {
-  RbdoHistory h;
+/// The header of history.csv.
+std::string history_header(const opt::RobustSpec& spec0, const uq::ReliabilityProblem& problem0) {
   std::ostringstream hist;
-  hist << "variant,start,evaluation";
+  hist << "round,variant,start,evaluation";
   for (const std::string& v : spec0.variables) hist << "," << v;
   hist << ",objective";
   for (const std::string& c : problem0.constraint_names()) hist << ",c_" << c;
@@ -501,13 +502,20 @@ RbdoHistory rbdo_history(const OptimizeFile& f, const opt::RobustSpec& spec0, co
     for (const char* col : {"median_calibers", "q_low_calibers", "early", "dud", "late", "invalid", "p_early_model"}) hist << "," << csv_field(std::string(col) + tag);
   }
   hist << "\n";
+  return hist.str();
+}
+
+// history.csv: one row per design the optimizer asked for in round `round`.
+void append_history(RbdoHistory& h, const OptimizeFile& f, std::size_t round, const std::vector<opt::StartResult>& runs,
+                    const OutcomeMemo<uq::ReliabilityOutcome>& outcomes) {
+  std::ostringstream hist;
   for (const opt::StartResult& sr : runs) {
     h.evaluations += sr.run.history.size();
     for (std::size_t k = 0; k < sr.run.history.size(); ++k) {
       const auto& e = sr.run.history[k];
       const uq::ReliabilityOutcome& o = outcomes.at(sr.problem, e.x);
       h.feasible_evals += o.feasible();
-      hist << f.variants[sr.problem] << "," << sr.start << "," << k;
+      hist << round << "," << f.variants[sr.problem] << "," << sr.start << "," << k;
       for (double xi : e.x) hist << "," << num(xi);
       hist << "," << num(e.eval.objective);
       for (double c : e.eval.constraints) hist << "," << num(c);
@@ -517,7 +525,8 @@ RbdoHistory rbdo_history(const OptimizeFile& f, const opt::RobustSpec& spec0, co
              << t.invalid << "," << num(t.p_early_model);
       hist << "\n";
     }
-    h.nlopt_runs.push_back({{"variant", f.variants[sr.problem]},
+    h.nlopt_runs.push_back({{"round", round},
+                            {"variant", f.variants[sr.problem]},
                             {"start", sr.start},
                             {"x0", sr.x0},
                             {"ran", sr.ran},
@@ -529,8 +538,7 @@ RbdoHistory rbdo_history(const OptimizeFile& f, const opt::RobustSpec& spec0, co
                             {"best_objective", sr.run.best.objective},
                             {"best_violation", sr.run.best.violation()}});
   }
-  h.csv = hist.str();
-  return h;
+  h.csv += hist.str();
 }
 
 /// The chosen design of a reliability run: which problem it belongs to and its outcome.
@@ -543,8 +551,44 @@ struct RbdoBest {
   std::size_t nc = 0;
 };
 
-json rbdo_best_json(const OptimizeFile& f, const RbdoOptions& r, const RbdoBest& b, const json& in_sample, const json& verification,
-                    const Verdict& verdict, const RbdoHistory& h) {
+/// One round of the sequential loop: the search at the round's in-loop targets, its chosen design,
+/// the verification and the verdict against the requirement.
+struct RbdoRound {
+  std::size_t index = 0;
+  RbdoOptions r;  ///< the file's options
+  std::vector<uq::ReliabilityProblem> problems;
+  std::unique_ptr<OutcomeMemo<uq::ReliabilityOutcome>> outcomes;
+  std::vector<opt::StartResult> runs;
+  RbdoBest best;
+  json in_sample, verification;
+  bool in_sample_feasible = false;  ///< the design's in-sample runs meet every constraint at the requirement's targets
+  Verdict verdict;
+  double optimize_seconds = 0, verify_seconds = 0;
+};
+
+/// The line of best.json's "rounds" for one round.
+json round_json(const RbdoRound& k) {
+  json variables = json::object();
+  for (std::size_t i = 0; i < k.best.x.size(); ++i) variables[k.best.bp->spec().variables[i]] = k.best.x[i];
+  return {{"round", k.index},
+          {"in_loop_early_max", k.best.rp->spec().early_max},
+          {"in_loop_dud_max", k.best.rp->spec().dud_max},
+          {"variables", variables},
+          {"objective", k.best.outcome->objective},
+          {"in_sample_feasible", k.in_sample_feasible},
+          {"verification_seed", k.r.verify_seed},
+          {"p_early", k.verification.at("p_early")},
+          {"p_dud", k.verification.at("p_dud")},
+          {"verified", k.verdict.verified},
+          {"feasible", k.verdict.feasible},
+          {"reasons", k.verdict.reasons}};
+}
+
+json rbdo_best_json(const OptimizeFile& f, const RbdoRound& last, const RbdoHistory& h, const json& rounds) {
+  const RbdoOptions& r = last.r;
+  const RbdoBest& b = last.best;
+  const Verdict& verdict = last.verdict;
+  const json& verification = last.verification;
   const opt::RobustPalletProblem& bp = *b.bp;
   const uq::ReliabilityProblem& rp = *b.rp;
   const uq::ReliabilityOutcome& best = *b.outcome;
@@ -571,10 +615,13 @@ json rbdo_best_json(const OptimizeFile& f, const RbdoOptions& r, const RbdoBest&
       {"constraints", constraints},
       {"feasible", verdict.feasible},
       {"verified", verdict.verified},
-      {"in_sample_feasible", best.feasible()},
+      {"in_sample_feasible", last.in_sample_feasible},
+      {"constraints_meaning", "the in-loop constraints of the last round (its targets: reliability.in_loop_early_max, in_loop_dud_max)"},
       {"reliability",
        {{"early_max", r.early_max},
         {"dud_max", r.dud_max},
+        {"in_loop_early_max", rp.spec().early_max},
+        {"in_loop_dud_max", rp.spec().dud_max},
         {"threshold_calibers", rp.spec().threshold_calibers},
         {"max_calibers", rp.spec().max_calibers ? json(*rp.spec().max_calibers) : json(nullptr)},
         {"estimator", uq::to_string(r.estimator)},
@@ -582,9 +629,11 @@ json rbdo_best_json(const OptimizeFile& f, const RbdoOptions& r, const RbdoBest&
          "early: runaway or tooth_skip whatever its s, or a regular arming below the minimum; dud: stalled, jam, event or time limit "
          "(never arms); late: a regular arming beyond the maximum; invalid: penetration or an input the checks refuse. A sample point "
          "fails a mode when it does in any case"},
-        {"in_sample", in_sample},
+        {"in_sample", last.in_sample},
         {"verification", verification},
-        {"verdict", verdict.to_json(r, verification)}}},
+        {"verdict", verdict.to_json(r, verification)},
+        {"rounds_allowed", r.rounds},
+        {"rounds", rounds}}},
       {"seeds", {{"sample", r.seed}, {"verification", r.verify_seed}, {"optimizer", f.settings.seed}}},
       {"algorithm", f.settings.nlopt.algorithm},
       {"nlopt_runs", h.nlopt_runs},
@@ -606,11 +655,26 @@ std::string modes_line(const char* what, const json& sample) {
   return line + "\n";
 }
 
+/// The stdout line of one round of a sequential run.
+std::string rounds_line(const RbdoRound& k) {
+  std::string vars;
+  for (std::size_t i = 0; i < k.best.x.size(); ++i) vars += (i ? ", " : "") + k.best.bp->spec().variables[i] + " = " + fixed(k.best.x[i], 4);
+  const json& pe = k.verification.at("p_early_or_invalid");
+  return formatted("round %zu (in-loop early_max %.3g, dud_max %.3g): %s; verification seed %llu P(early) upper95 %.3g, P(dud) %.3g: %s\n",
+                   k.index, k.best.rp->spec().early_max, k.best.rp->spec().dud_max, vars.c_str(),
+                   static_cast<unsigned long long>(k.r.verify_seed), pe.at("upper95").get<double>(),
+                   k.verification.at("p_dud").at("estimate").get<double>(), k.verdict.feasible ? "feasible, verified" : "not feasible");
+}
+
 /// The summary lines: the best design and its verdict, the probabilities per mode of both samples,
 /// the reasons when it is not feasible, and the run's size and outputs.
-std::string rbdo_summary(const OptimizeFile& f, const RbdoOptions& r, const RbdoBest& b, const json& in_sample, const json& verification,
-                         const Verdict& verdict, const RbdoHistory& h, double optimize_seconds, double verify_seconds, int threads,
-                         std::size_t logged, const std::string& out) {
+std::string rbdo_summary(const OptimizeFile& f, const RbdoRound& last, const RbdoHistory& h, double optimize_seconds, double verify_seconds,
+                         int threads, std::size_t logged, const std::string& out) {
+  const RbdoOptions& r = last.r;
+  const RbdoBest& b = last.best;
+  const Verdict& verdict = last.verdict;
+  const json& in_sample = last.in_sample;
+  const json& verification = last.verification;
   const uq::ReliabilityOutcome& best = *b.outcome;
   std::string vars;
   for (std::size_t i = 0; i < b.x.size(); ++i) vars += (i ? ", " : "") + b.bp->spec().variables[i] + " = " + fixed(b.x[i], 4);
@@ -639,68 +703,122 @@ std::string rbdo_summary(const OptimizeFile& f, const RbdoOptions& r, const Rbdo
   return summary;
 }
 
+/// What every round shares: the log, the input model, the common random numbers and the runners.
+struct RbdoContext {
+  const OptimizeFile& f;
+  const RbdoOptions& r;
+  const LoggedRunOptions& oo;
+  opt::EvaluationLog& log;
+  uq::InputModel model;
+  std::vector<std::vector<double>> crn;
+  opt::EvaluatorOptions eo;
+  std::vector<opt::RobustPalletProblem> robust;
+  std::vector<PointRunner> runners;
+};
+
+bool interrupted(const LoggedRunOptions& oo) { return oo.cancel && oo.cancel->load(); }
+
+/// The reliability problem of variant pi at the requirement's own targets, for judging a sample's
+/// runs only (its batch function is never called).
+uq::ReliabilityProblem requirement_judgement(const RbdoContext& c, std::size_t pi) {
+  return {reliability_spec(c.robust[pi].spec(), c.r, 1.0), [](const std::vector<double>&) -> std::vector<uq::SampleRun> {
+            throw std::logic_error("requirement_judgement: judges given runs only");
+          }};
+}
+
+/// Runs round k: the search at in-loop targets early_max / 2^k and dud_max / 2^k on the common
+/// sample, then the verification of its design on the one verification sample (every round uses
+/// the same one: a fresh sample per round would let a borderline design pass by a lucky draw).
+/// False when interrupted.
+bool run_round(const RbdoContext& c, RbdoRound& k) {
+  const auto t0 = std::chrono::steady_clock::now();
+  k.r = c.r;
+  const double scale = std::ldexp(1.0, -static_cast<int>(k.index));
+  for (std::size_t pi = 0; pi < c.robust.size(); ++pi) {
+    const PointRunner& pr = c.runners[pi];
+    const std::vector<std::vector<double>>& crn = c.crn;
+    k.problems.emplace_back(reliability_spec(c.robust[pi].spec(), c.r, scale), [&pr, &crn](const std::vector<double>& x) { return pr.run(x, crn); });
+  }
+  k.outcomes = std::make_unique<OutcomeMemo<uq::ReliabilityOutcome>>(k.problems.size());
+  k.runs = search_designs(c.f, k.problems, *k.outcomes, c.oo);
+  if (interrupted(c.oo)) return false;
+  k.optimize_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const std::size_t bi = opt::best_start(k.runs);
+  if (bi == k.runs.size()) throw std::runtime_error("no optimization run produced a point");
+  RbdoBest& b = k.best;
+  b.problem = k.runs[bi].problem;
+  b.bp = &c.robust[b.problem];
+  b.rp = &k.problems[b.problem];
+  b.x = k.runs[bi].run.best_x;
+  b.outcome = &k.outcomes->at(b.problem, b.x);
+  b.nc = b.bp->spec().scenarios.size();
+  const auto t1 = std::chrono::steady_clock::now();
+  k.verification = verify_design(k.r, c.model, c.runners[b.problem], *b.rp, b.x, b.nc);
+  if (interrupted(c.oo)) return false;
+  k.verify_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
+  k.in_sample = sample_report(b.outcome->runs, b.nc, b.rp->spec(), uq::to_string(c.r.method), c.r.seed);
+  k.in_sample["resolution"] = in_loop_resolution(c.r.samples, b.rp->spec().early_max);
+  // The in-sample constraints at the requirement itself (the round's tighter targets only steer the search).
+  k.in_sample_feasible = k.index == 0 ? b.outcome->feasible() : requirement_judgement(c, b.problem).judge(b.outcome->runs).feasible();
+  k.verdict = judge_design(c.r, k.verification, k.in_sample_feasible);
+  return true;
+}
+
+/// Another round can help only when this one's design was not verified and its verification
+/// sample is large enough to bound early_max at all.
+bool next_round_helps(const RbdoRound& k, const RbdoOptions& r) {
+  if (k.verdict.verified) return false;
+  return r.verify_method == "subset" || uq::clopper_pearson(0, r.verify_samples).upper <= r.early_max;
+}
+
 }  // namespace
 
 CommandResult run_rbdo(const OptimizeFile& f, const RbdoOptions& r, const std::string& out, const LoggedRunOptions& oo) {
-  const auto t0 = std::chrono::steady_clock::now();
   opt::EvaluationLog log(path_in(out, "evaluations.log"), oo.resume);
   const std::size_t logged = log.size();
-  const uq::InputModel model(r.inputs.inputs, r.inputs.correlation);
-  const std::size_t d = model.dim();
-  // The common random numbers: one sample of the inputs, drawn once, for every candidate.
-  std::vector<std::vector<double>> crn;
-  for (const auto& u : uq::unit_sample(r.method, r.samples, d, r.seed, 0)) crn.push_back(model.from_unit(u));
-  opt::EvaluatorOptions eo;
-  eo.threads = oo.threads;
-  eo.cancel = oo.cancel;
+  RbdoContext c{f, r, oo, log, uq::InputModel(r.inputs.inputs, r.inputs.correlation), {}, {}, {}, {}};
+  // The common random numbers: one sample of the inputs, drawn once, for every candidate of every round.
+  for (const auto& u : uq::unit_sample(r.method, r.samples, c.model.dim(), r.seed, 0)) c.crn.push_back(c.model.from_unit(u));
+  c.eo.threads = oo.threads;
+  c.eo.cancel = oo.cancel;
+  for (const opt::RobustSpec& s : f.specs) c.robust.emplace_back(s);
+  for (const opt::RobustPalletProblem& p : c.robust) c.runners.emplace_back(p, r, log, c.eo);
 
-  std::vector<opt::RobustPalletProblem> robust;
-  for (const opt::RobustSpec& s : f.specs) robust.emplace_back(s);
-  std::vector<PointRunner> runners;
-  std::vector<uq::ReliabilityProblem> problems;
-  for (const opt::RobustPalletProblem& p : robust) runners.emplace_back(p, r, log, eo);
-  for (std::size_t pi = 0; pi < robust.size(); ++pi) {
-    const PointRunner& pr = runners[pi];
-    problems.emplace_back(reliability_spec(robust[pi].spec(), r), [&pr, &crn](const std::vector<double>& x) { return pr.run(x, crn); });
-  }
-
-  OutcomeMemo<uq::ReliabilityOutcome> outcomes(problems.size());
-  const std::vector<opt::StartResult> runs = search_designs(f, problems, outcomes, oo);
-  const auto interrupted = [&] { return oo.cancel && oo.cancel->load(); };
   const CommandResult stopped{CommandStatus::Interrupted, "",
                               "sadfor: interrupted; the finished simulations are in " + path_in(out, "evaluations.log") +
                                   ": rerun with --resume to continue (no other file was written)\n"};
-  if (interrupted()) return stopped;
-  const double optimize_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  const std::size_t bi = opt::best_start(runs);
-  if (bi == runs.size()) throw std::runtime_error("no optimization run produced a point");
-  RbdoBest b;
-  b.problem = runs[bi].problem;
-  b.bp = &robust[b.problem];
-  b.rp = &problems[b.problem];
-  b.x = runs[bi].run.best_x;
-  b.outcome = &outcomes.at(b.problem, b.x);
-  b.nc = b.bp->spec().scenarios.size();
+  // A list: a round's chosen design points into its own problems and outcomes.
+  std::list<RbdoRound> rounds;
+  do {
+    RbdoRound& k = rounds.emplace_back();
+    k.index = rounds.size() - 1;
+    if (!run_round(c, k)) return stopped;
+  } while (rounds.size() < r.rounds && next_round_helps(rounds.back(), r));
 
-  const auto t1 = std::chrono::steady_clock::now();
-  const json verification = verify_design(r, model, runners[b.problem], *b.rp, b.x, b.nc);
-  if (interrupted()) return stopped;
-  const double verify_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
-
-  const RbdoHistory h = rbdo_history(f, robust.front().spec(), problems.front(), runs, outcomes);
-  json in_sample = sample_report(b.outcome->runs, b.nc, b.rp->spec(), uq::to_string(r.method), r.seed);
-  in_sample["resolution"] = in_loop_resolution(r);
-  const Verdict verdict = judge_design(r, verification, b.outcome->feasible());
-  const json result = rbdo_best_json(f, r, b, in_sample, verification, verdict, h);
+  RbdoHistory h;
+  h.csv = history_header(c.robust.front().spec(), rounds.front().problems.front());
+  json round_list = json::array();
+  for (const RbdoRound& k : rounds) {
+    append_history(h, f, k.index, k.runs, *k.outcomes);
+    round_list.push_back(round_json(k));
+  }
+  const RbdoRound& last = rounds.back();
+  const RbdoBest& b = last.best;
+  const json result = rbdo_best_json(f, last, h, round_list);
   write_file_atomically(path_in(out, "history.csv"), h.csv);
   write_file_atomically(path_in(out, "best.input.json"), input_to_json(b.bp->input_for(b.x, 0)).dump(2) + "\n");
   write_file_atomically(path_in(out, "best.json"), result.dump(2) + "\n");
 
   CommandResult command_result;
   // Every output is written; a design its own verification does not confirm ends with exit 3.
-  if (!verdict.feasible) command_result.status = CommandStatus::NotVerified;
-  command_result.summary = rbdo_summary(f, r, b, in_sample, verification, verdict, h, optimize_seconds, verify_seconds,
-                                        opt::resolved_threads(eo), logged, out);
+  if (!last.verdict.feasible) command_result.status = CommandStatus::NotVerified;
+  double optimize_seconds = 0, verify_seconds = 0;
+  for (const RbdoRound& k : rounds) {
+    optimize_seconds += k.optimize_seconds;
+    verify_seconds += k.verify_seconds;
+    if (rounds.size() > 1) command_result.summary += rounds_line(k);
+  }
+  command_result.summary += rbdo_summary(f, last, h, optimize_seconds, verify_seconds, opt::resolved_threads(c.eo), logged, out);
   return command_result;
 }
 

@@ -39,6 +39,9 @@ struct RbdoOptions {
   std::size_t verify_samples = 0;
   std::uint64_t verify_seed = 2;
   uq::SubsetOptions verify_subset;
+  /// Sequential RBDO: at most this many rounds; when a round's design is not verified, the next
+  /// searches again with the in-loop early_max and dud_max halved and verifies on the same sample.
+  std::size_t rounds = 1;
 };
 
 /// The reliability options of an optimize file, or nothing when its requirement has no
@@ -46,7 +49,8 @@ struct RbdoOptions {
 std::optional<RbdoOptions> load_rbdo_options(const OptimizeFile& f);
 
 /// Runs the reliability-based optimization and writes DIR/best.json, best.input.json, history.csv
-/// (with the log DIR/evaluations.log); the result is Interrupted when the run was.
+/// (with the log DIR/evaluations.log); the result is Interrupted when the run was, NotVerified
+/// (exit 3, every output written) when the last round's design is not verified or not feasible.
 CommandResult run_rbdo(const OptimizeFile& f, const RbdoOptions& r, const std::string& out_dir, const LoggedRunOptions& opt);
 
 }  // namespace sadfor::app
