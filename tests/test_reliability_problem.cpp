@@ -129,6 +129,22 @@ TEST_CASE("each run counts in its failure mode: a dud is no early arming, a runa
   }
 }
 
+TEST_CASE("a design whose every run is a dud has no early arming and fails on the duds", "[reliability_problem]") {
+  for (TailEstimator e : {TailEstimator::Normal, TailEstimator::Lognormal, TailEstimator::LowerNormal, TailEstimator::Empirical, TailEstimator::Count}) {
+    INFO(to_string(e));
+    const ReliabilityProblem p(spec_1d(4, e), [](const std::vector<double>&) {
+      return std::vector<SampleRun>{{RunStatus::Jam, 0, 0}, {RunStatus::Stalled, 0, 0}, {RunStatus::TimeLimit, 0, 0}, {RunStatus::EventLimit, 0, 0}};
+    });
+    const ReliabilityOutcome o = p.evaluate({0.5});
+    CHECK(o.cases[0].dud == 4);
+    CHECK(o.cases[0].early == 0);
+    CHECK(o.cases[0].p_early_model == 0);
+    CHECK(o.constraints[2] == Approx((1.0 - 1e-2) / 1e-2));  // dud
+    CHECK(o.objective == 10.0);                                // no arming at all: far above any median
+    CHECK_FALSE(o.feasible());
+  }
+}
+
 TEST_CASE("duds are held at dud_max, not at early_max", "[reliability_problem]") {
   // One jam in 200 runs, every other run arms well inside the window: 5e-3 duds, under dud_max
   // 1e-2 but five times early_max 1e-3. No early run.

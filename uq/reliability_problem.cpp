@@ -141,7 +141,10 @@ CaseTail case_tail(const std::vector<SampleRun>& runs, const ReliabilitySpec& sp
       const double sigma_low = with_failures.empty() ? 0.0 : (med - quantile_sorted(with_failures, 0.1)) / z90;
       t.q_low_calibers = med - z * sigma_low;
       if (!armed.empty()) t.q_high_calibers = t.median_calibers + z * (quantile_sorted(armed, 0.9) - t.median_calibers) / z90;
-      const double tail = sigma_low > 0 ? boost::math::cdf(n01, (spec.threshold_calibers - med) / sigma_low) : (med < spec.threshold_calibers ? 1.0 : 0.0);
+      // Every run a dud: no arming to fit (q_low = 0 keeps the early constraint violated), no tail.
+      const double tail = with_failures.empty() ? 0.0
+                          : sigma_low > 0       ? boost::math::cdf(n01, (spec.threshold_calibers - med) / sigma_low)
+                                                : (med < spec.threshold_calibers ? 1.0 : 0.0);
       t.p_early_model = std::max(static_cast<double>(early_side) / n, tail);
       break;
     }
