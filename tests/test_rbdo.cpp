@@ -253,7 +253,7 @@ TEST_CASE("rbdo: sequential rounds tighten the in-loop targets until the verific
                  "requirement.probability.rounds");
 }
 
-TEST_CASE("rbdo: below_min_max is an alias of early_max; both together exit 2 naming both") {
+TEST_CASE("rbdo: below_min_max is an alias of early_max, and both together exit 2 naming both") {
   Scratch s("rbdo_alias");
   json d = fixed_design(4.255, 95.0, 2.275);
   d["requirement"]["probability"]["early_max"] = 0.1;
