@@ -27,7 +27,8 @@ struct RbdoOptions {
   /// dimension constructed from it): value = candidate + (sample - base value). Otherwise the
   /// sampled value replaces the key's value.
   std::vector<bool> centred;
-  double p_target = 1e-3;
+  double early_max = 1e-3;  ///< allowed P(early) (alias below_min_max)
+  double dud_max = 1e-2;    ///< allowed P(dud)
   std::size_t samples = 0;
   uq::SamplingMethod method = uq::SamplingMethod::Sobol;
   std::uint64_t seed = 1;
@@ -38,6 +39,9 @@ struct RbdoOptions {
   std::size_t verify_samples = 0;
   std::uint64_t verify_seed = 2;
   uq::SubsetOptions verify_subset;
+  /// Sequential RBDO: at most this many rounds; when a round's design is not verified, the next
+  /// searches again with the in-loop early_max and dud_max halved and verifies on the same sample.
+  std::size_t rounds = 1;
 };
 
 /// The reliability options of an optimize file, or nothing when its requirement has no
@@ -45,7 +49,8 @@ struct RbdoOptions {
 std::optional<RbdoOptions> load_rbdo_options(const OptimizeFile& f);
 
 /// Runs the reliability-based optimization and writes DIR/best.json, best.input.json, history.csv
-/// (with the log DIR/evaluations.log); the result is Interrupted when the run was.
+/// (with the log DIR/evaluations.log); the result is Interrupted when the run was, NotVerified
+/// (exit 3, every output written) when the last round's design is not verified or not feasible.
 CommandResult run_rbdo(const OptimizeFile& f, const RbdoOptions& r, const std::string& out_dir, const LoggedRunOptions& opt);
 
 }  // namespace sadfor::app
