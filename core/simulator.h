@@ -1,6 +1,7 @@
 // The hybrid simulation of one arming run (event-driven; see docs/model.md).
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -70,6 +71,23 @@ struct SimulationResult {
   double max_penetration_mm = 0;
   double penetration_tol_mm = 0;
   int end_face_impacts = 0;         ///< impacts on the end of an arm (corner contacts)
+  /// Regulation margin (docs/model.md 9.7, eq. (R4)): the smallest engagement of a tooth with the
+  /// pallet over the run, mm: at a catch on a working face the contact's distance along the face
+  /// from the arm tip (> 0), at a strike on an arm's end minus the depth behind the working face
+  /// (<= 0), at the first skip minus the tooth's closest approach to the arm it passed (<= 0; nothing
+  /// after the first skip counts). Its tooth (signed run index), time and arm ("entrance" | "exit").
+  /// Unset when no tooth was caught or skipped.
+  std::optional<double> engagement_margin_mm;
+  int engagement_margin_tooth = 0;
+  double engagement_margin_time_s = 0;
+  std::string engagement_margin_arm;
+  /// Clearance to a double contact (eq. (R3)), mm: while a tooth is held on an arm, the smallest
+  /// clearance of any other tooth from either arm's solid (<= 0 at a second contact, the lock of
+  /// two teeth), sampled at step ends and events; its tooth, time and arm. Unset when never sampled.
+  std::optional<double> double_contact_clearance_mm;
+  int double_contact_clearance_tooth = 0;
+  double double_contact_clearance_time_s = 0;
+  std::string double_contact_clearance_arm;
   int events = 0;
   int steps = 0;                    ///< accepted integrator steps
   int rejected_steps = 0;           ///< rejected DOPRI5 trial steps

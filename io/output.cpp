@@ -1,6 +1,7 @@
 #include "io/output.h"
 
 #include <filesystem>
+#include <optional>
 
 #include "core/escapement.h"
 #include "io/config_json.h"
@@ -32,6 +33,18 @@ json result_to_json(const SimulationResult& r, const SimulationInput& in) {
   out["tooth_skips"] = r.tooth_skips;
   if (r.tooth_skips > 0) out["first_skip"] = {{"t_s", r.first_skip_time_s}, {"after_cycles", r.first_skip_cycle}};
   out["end_face_impacts"] = r.end_face_impacts;
+  // The regulation margin (docs/model.md 9.7): null, not 0, for a run that caught no tooth.
+  const auto margin = [&out](const std::string& name, const std::optional<double>& mm, int tooth, double t_s,
+                             const std::string& arm) {
+    out[name + "_mm"] = mm ? json(*mm) : json(nullptr);
+    out[name + "_tooth"] = mm ? json(tooth) : json(nullptr);
+    out[name + "_time_s"] = mm ? json(t_s) : json(nullptr);
+    out[name + "_arm"] = mm ? json(arm) : json(nullptr);
+  };
+  margin("engagement_margin", r.engagement_margin_mm, r.engagement_margin_tooth, r.engagement_margin_time_s,
+         r.engagement_margin_arm);
+  margin("double_contact_clearance", r.double_contact_clearance_mm, r.double_contact_clearance_tooth,
+         r.double_contact_clearance_time_s, r.double_contact_clearance_arm);
   out["max_penetration_mm"] = r.max_penetration_mm;
   out["penetration_tol_mm"] = r.penetration_tol_mm;
   out["events"] = r.events;

@@ -7,6 +7,7 @@
 #include <cerrno>
 #include <cmath>
 #include <cstring>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 
@@ -45,8 +46,22 @@ bool parse_status(const std::string& s, RunStatus& out) {
   return false;
 }
 
+namespace {
+
+/// A regulation-margin part (docs/model.md 9.7) as its four keys name_mm, name_tooth, name_time_s,
+/// name_arm: all null when the run has none.
+void margin_to_json(nlohmann::json& j, const std::string& name, const std::optional<double>& mm, int tooth, double t_s,
+                    const std::string& arm) {
+  j[name + "_mm"] = mm ? nlohmann::json(*mm) : nlohmann::json(nullptr);
+  j[name + "_tooth"] = mm ? nlohmann::json(tooth) : nlohmann::json(nullptr);
+  j[name + "_time_s"] = mm ? nlohmann::json(t_s) : nlohmann::json(nullptr);
+  j[name + "_arm"] = mm ? nlohmann::json(arm) : nlohmann::json(nullptr);
+}
+
+}  // namespace
+
 nlohmann::json summary_to_json(const SimulationResult& r) {
-  return {{"status", to_string(r.status)},
+  nlohmann::json j = {{"status", to_string(r.status)},
           {"message", r.message},
           {"arming_time_s", r.arming_time_s},
           {"revolutions_to_arm", r.revolutions_to_arm},
@@ -72,6 +87,11 @@ nlohmann::json summary_to_json(const SimulationResult& r) {
             {"friction_loss_J", r.energy.friction_loss_J},
             {"impact_loss_J", r.energy.impact_loss_J},
             {"balance_rel_error", r.energy.balance_rel_error}}}};
+  margin_to_json(j, "engagement_margin", r.engagement_margin_mm, r.engagement_margin_tooth, r.engagement_margin_time_s,
+                 r.engagement_margin_arm);
+  margin_to_json(j, "double_contact_clearance", r.double_contact_clearance_mm, r.double_contact_clearance_tooth,
+                 r.double_contact_clearance_time_s, r.double_contact_clearance_arm);
+  return j;
 }
 
 namespace {
@@ -90,6 +110,28 @@ double real_field(const nlohmann::json& j, const char* key, bool signed_ok = fal
   if (!v.is_number() || !std::isfinite(v.get<double>()) || (!signed_ok && v.get<double>() < 0))
     throw std::invalid_argument(std::string("malformed evaluation record: ") + key + " is not a valid number");
   return v.get<double>();
+}
+
+/// The four keys of a regulation-margin part, which every record of this version carries (a record
+/// without them is malformed, never read as a run without a margin): all null, or a finite value, a
+/// tooth index, a time >= 0 and an arm.
+void margin_from_json(const nlohmann::json& j, const std::string& name, std::optional<double>& mm, int& tooth,
+                      double& t_s, std::string& arm) {
+  const std::string k_mm = name + "_mm", k_tooth = name + "_tooth", k_t = name + "_time_s", k_arm = name + "_arm";
+  if (j.at(k_mm).is_null()) {
+    if (!j.at(k_tooth).is_null() || !j.at(k_t).is_null() || !j.at(k_arm).is_null())
+      throw std::invalid_argument("malformed evaluation record: " + name + " is partly null");
+    mm.reset();
+    return;
+  }
+  mm = real_field(j, k_mm.c_str(), true);
+  const nlohmann::json& jt = j.at(k_tooth);
+  if (!jt.is_number_integer() || jt.get<long long>() < -2147483647LL || jt.get<long long>() > 2147483647LL)
+    throw std::invalid_argument("malformed evaluation record: " + k_tooth + " is not a tooth index");
+  tooth = jt.get<int>();
+  t_s = real_field(j, k_t.c_str());
+  arm = j.at(k_arm).get<std::string>();
+  if (arm != "entrance" && arm != "exit") throw std::invalid_argument("malformed evaluation record: " + k_arm);
 }
 
 }  // namespace
@@ -112,6 +154,10 @@ SimulationResult summary_from_json(const nlohmann::json& j) {
     r.end_face_impacts = count_field(j, "end_face_impacts");
     r.max_penetration_mm = real_field(j, "max_penetration_mm");
     r.penetration_tol_mm = real_field(j, "penetration_tol_mm");
+    margin_from_json(j, "engagement_margin", r.engagement_margin_mm, r.engagement_margin_tooth,
+                     r.engagement_margin_time_s, r.engagement_margin_arm);
+    margin_from_json(j, "double_contact_clearance", r.double_contact_clearance_mm, r.double_contact_clearance_tooth,
+                     r.double_contact_clearance_time_s, r.double_contact_clearance_arm);
     r.events = count_field(j, "events");
     r.steps = count_field(j, "steps");
     r.max_F12_N = real_field(j, "max_F12_N");

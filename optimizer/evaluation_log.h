@@ -27,7 +27,7 @@ std::string key_hex(std::uint64_t h);
 /// The model and record-format version that every evaluation key covers. Change it whenever the
 /// physics or the result summary changes: records of another version then no longer match and are
 /// run again instead of being reused.
-inline constexpr std::string_view kModelVersion = "sadfor-0.1 model-2026-12-contacts log-2";
+inline constexpr std::string_view kModelVersion = "sadfor-0.1 model-2026-12-contacts log-3";
 
 /// The identity of one evaluation in the log and in evaluations.csv: key_hex(fnv1a64(kModelVersion,
 /// a newline, the resolved input document as compact JSON)).

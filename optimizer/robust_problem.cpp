@@ -139,6 +139,8 @@ RobustOutcome RobustPalletProblem::evaluate(const std::vector<double>& x, const 
       so.safety_distance_m = r.safety_distance_m;
       so.tooth_skips = r.tooth_skips;
       so.max_penetration_mm = r.max_penetration_mm;
+      so.engagement_margin_mm = r.engagement_margin_mm;
+      so.double_contact_clearance_mm = r.double_contact_clearance_mm;
       so.max_F12_N = r.max_F12_N;
       so.max_F23_N = r.max_F23_N;
       so.max_Pn_N = r.max_Pn_N;

@@ -79,6 +79,9 @@ struct ScenarioOutcome {
   double max_F12_N = 0, max_F23_N = 0, max_Pn_N = 0;
   int tooth_skips = 0;  ///< teeth that passed the pallet untouched (counted when model.stop_on_tooth_skip is false)
   double max_penetration_mm = 0;  ///< the contact invariant of the run (docs/model.md 9.6)
+  /// The run's regulation margin and clearance to a double contact, mm (docs/model.md 9.7;
+  /// SimulationResult); unset when the run has none.
+  std::optional<double> engagement_margin_mm, double_contact_clearance_mm;
   bool armed() const { return valid && status == RunStatus::Armed; }
 };
 

@@ -70,6 +70,36 @@ TEST_CASE("evaluation log: a summary survives the JSON round trip bit for bit") 
   CHECK_THROWS_AS(opt::summary_from_json(nlohmann::json{{"status", "armed"}}), std::invalid_argument);
 }
 
+// The regulation margin (docs/model.md 9.7) travels with a cached result: a value with its tooth,
+// time and arm bit for bit, an absent one as null (not 0); a record without the keys (an older
+// format) or with a partly null margin is malformed, never read as a run without a margin.
+TEST_CASE("evaluation log: the regulation margin survives the round trip, null stays null") {
+  SimulationResult r = sample_result(0.3);
+  r.engagement_margin_mm = -0.1 / 3.0;
+  r.engagement_margin_tooth = -14;
+  r.engagement_margin_time_s = 0.1 + 0.2;
+  r.engagement_margin_arm = "entrance";
+  const nlohmann::json j = opt::summary_to_json(r);
+  CHECK(j.at("double_contact_clearance_mm").is_null());
+  const SimulationResult b = opt::summary_from_json(nlohmann::json::parse(j.dump()));
+  REQUIRE(b.engagement_margin_mm.has_value());
+  CHECK(same_bits(*b.engagement_margin_mm, *r.engagement_margin_mm));
+  CHECK(b.engagement_margin_tooth == -14);
+  CHECK(same_bits(b.engagement_margin_time_s, r.engagement_margin_time_s));
+  CHECK(b.engagement_margin_arm == "entrance");
+  CHECK_FALSE(b.double_contact_clearance_mm.has_value());
+
+  nlohmann::json old = j;
+  old.erase("engagement_margin_mm");
+  CHECK_THROWS_AS(opt::summary_from_json(old), std::invalid_argument);
+  nlohmann::json partly = j;
+  partly["double_contact_clearance_tooth"] = 3;
+  CHECK_THROWS_AS(opt::summary_from_json(partly), std::invalid_argument);
+  nlohmann::json bad_arm = j;
+  bad_arm["engagement_margin_arm"] = "pallet";
+  CHECK_THROWS_AS(opt::summary_from_json(bad_arm), std::invalid_argument);
+}
+
 TEST_CASE("evaluation log: resume keeps whole records, drops a torn line, and continues on a new line") {
   const fs::path p = fs::temp_directory_path() / ("sadfor_test_log_" + std::to_string(::getpid()) + ".log");
   const std::string in1 = R"({"x":1})", in2 = R"({"x":2})", in3 = R"({"x":3})";

@@ -2,6 +2,8 @@
 // made-up wheel (pitch 0.1 rad, exit crossing at 3 rad), and the names of teeth in messages.
 #include <catch2/catch.hpp>
 
+#include <vector>
+
 #include "core/hybrid/passage_ledger.h"
 
 using namespace sadfor;
@@ -45,6 +47,50 @@ TEST_CASE("passage ledger: a tooth must touch both working faces before it leave
   CHECK(l.skips() == 2);
   CHECK(l.first_skip_cycle() == 3);  // the first skip is kept
   CHECK(l.first_skip_time_s() == 0.5);
+}
+
+namespace {
+/// Records what the ledger reports of each tooth that leaves.
+struct Recorder final : PassageObserver {
+  struct Left {
+    int tooth;
+    bool skipped;
+    Surface untouched;
+    double t_s;
+  };
+  std::vector<Left> seen;
+  void left(int j, const ToothSkip* skip, double t_s) override {
+    seen.push_back({j, skip != nullptr, skip ? skip->untouched : Surface::Entrance, t_s});
+  }
+};
+}  // namespace
+
+// The observer (the regulation margin, docs/model.md 9.7) hears of every tooth the ledger books, in
+// the order they leave, the skips with their untouched face; under stop_on_skip the returned skip
+// too, and nothing after it.
+TEST_CASE("passage ledger: an observer is told of every tooth that leaves", "[passage_ledger]") {
+  PassageLedger l(kPitch, kExit, 2.75);
+  l.touch(Surface::Entrance, -1);
+  l.touch(Surface::Entrance, -2);
+  l.touch(Surface::Exit, -2);
+  Recorder r;
+  CHECK_FALSE(l.advance(3.25, 0.5, false, &r));  // teeth 2, 1, 0 (exempt), -1 (exit untouched), -2
+  REQUIRE(r.seen.size() == 5);
+  for (int k = 0; k < 5; ++k) CHECK(r.seen[k].tooth == 2 - k);
+  CHECK_FALSE(r.seen[2].skipped);
+  CHECK(r.seen[3].skipped);
+  CHECK(r.seen[3].untouched == Surface::Exit);
+  CHECK(r.seen[3].t_s == 0.5);
+  CHECK_FALSE(r.seen[4].skipped);
+
+  PassageLedger s(kPitch, kExit, 2.75);
+  Recorder rs;
+  const auto skip = s.advance(3.36, 0.25, true, &rs);  // tooth -1 (neither face) stops the run
+  REQUIRE(skip);
+  REQUIRE(rs.seen.size() == 4);
+  CHECK(rs.seen.back().tooth == -1);
+  CHECK(rs.seen.back().skipped);
+  CHECK(rs.seen.back().untouched == Surface::Entrance);
 }
 
 TEST_CASE("passage ledger: with stop_on_skip the first skip is returned with its untouched face",

@@ -22,7 +22,7 @@ std::string ContactInvariant::message(int n_teeth, double w) const {
 }
 
 double deepest_penetration(const ModeSystem& probe, const ModeSystem* current, const GuardMemo& memo, const State& y,
-                           int& tooth, Surface& arm) {
+                           int& tooth, Surface& arm, EngagementMargin* margin, double t_s) {
   // The same shared directions and tooth tables the guards use (cheap: angle addition, no
   // trigonometry per tooth), evaluated at every sample, whatever guards the integrator watches and
   // however they are armed. The engaged tooth of a coupled phase sits on its face (depth 0 to
@@ -33,6 +33,7 @@ double deepest_penetration(const ModeSystem& probe, const ModeSystem* current, c
   const EscapementGeometry& E = probe.m->esc;
   const int N = E.n_teeth;
   double deepest = 0;
+  const Branch& held = probe.br;
   for (Surface s : {Surface::Entrance, Surface::Exit}) {
     double lo = 0, hi = 0;
     candidate_sector(s, lo, hi);
@@ -50,6 +51,8 @@ double deepest_penetration(const ModeSystem& probe, const ModeSystem* current, c
         pen = probe.penetration(spec, *sh, nullptr);
       }
       const double dj = -pen * E.b;  // eq. 9.6: -max(gap, -g, g - l)
+      if (margin != nullptr)
+        margin->sample(s, j, -dj, t_s, held.coupled && !(j == held.tooth && s == arm_of(held.surface)));
       if (dj > deepest) {
         deepest = dj;
         tooth = j;

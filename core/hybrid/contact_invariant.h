@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <string>
 
+#include "core/hybrid/engagement_margin.h"
 #include "core/hybrid/mode_system.h"
 #include "core/parameters.h"
 #include "core/simulator.h"
@@ -60,8 +61,9 @@ class ContactInvariant {
 /// in the candidate sectors against both arms' solids, evaluated with probe (its model, branch, spin
 /// rate and tooth tables set; its guard table is not used). Where memo holds the last full guard
 /// evaluation at y of the mode `current` (may be null), a tooth that is one of current's Penetration
-/// guards takes that value (the same function of the same inputs).
+/// guards takes that value (the same function of the same inputs). Every tooth's clearance is also
+/// handed to margin (may be null) as its sample at time t_s (s), the regulation margin's (9.7).
 double deepest_penetration(const ModeSystem& probe, const ModeSystem* current, const GuardMemo& memo, const State& y,
-                           int& tooth, Surface& arm);
+                           int& tooth, Surface& arm, EngagementMargin* margin = nullptr, double t_s = 0);
 
 }  // namespace sadfor::hybrid

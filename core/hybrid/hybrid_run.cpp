@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "core/hybrid/contact_invariant.h"
+#include "core/hybrid/engagement_margin.h"
 #include "core/hybrid/evaluation_cache.h"
 #include "core/hybrid/impact_transition.h"
 #include "core/hybrid/mode_system.h"
@@ -94,7 +95,7 @@ class HybridRun {
 
   // The observer, at every step end and event.
   void observe(double tau, const State& y);
-  double deepest_penetration_at(const State& y, int& tooth, Surface& arm);
+  double deepest_penetration_at(double tau, const State& y, int& tooth, Surface& arm);
 
   // The loop's checks after a segment, and the handler of each event kind.
   Next after_segment(const EventHit& hit, const ModeSystem& sys, double tau, State& y);
@@ -161,6 +162,7 @@ class HybridRun {
   long modes_ = 0;  ///< modes built so far (ModeSystem::mode_id)
   ContactInvariant invariant_;
   PassageLedger ledger_;
+  EngagementMargin margin_;
   ReboundCount rebounds_;
   RestartMemory restarts_;
 };
@@ -251,7 +253,7 @@ void HybridRun::observe(double tau, const State& y) {
   res_.max_Pn_N = std::max(res_.max_Pn_N, d.Pn);
   int tooth = 0;
   Surface arm = Surface::Entrance;
-  const double depth = deepest_penetration_at(y, tooth, arm);
+  const double depth = deepest_penetration_at(tau, y, tooth, arm);
   invariant_.record(tau, depth, tooth, arm);
   if (opt_.record_history) {
     const double psi = br_.coupled ? solve_constraint(m_.esc, br_.surface, y[0] + br_.tooth * m_.esc.pitch).psi : y[2];
@@ -261,13 +263,13 @@ void HybridRun::observe(double tau, const State& y) {
   }
 }
 
-double HybridRun::deepest_penetration_at(const State& y, int& tooth, Surface& arm) {
+double HybridRun::deepest_penetration_at(double tau, const State& y, int& tooth, Surface& arm) {
   probe_.m = &m_;
   probe_.br = br_;
   probe_.w = w_;
   probe_.tooth_cos = tooth_cos_.data();
   probe_.tooth_sin = tooth_sin_.data();
-  return deepest_penetration(probe_, current_, guard_memo_, y, tooth, arm);
+  return deepest_penetration(probe_, current_, guard_memo_, y, tooth, arm, &margin_, tau / w_);
 }
 
 SimulationResult HybridRun::run() {
@@ -314,7 +316,7 @@ HybridRun::Next HybridRun::after_segment(const EventHit& hit, const ModeSystem& 
     return stop(RunStatus::EventLimit, "event limit reached before arming", tau, y);
   const GuardSpec gs = sys.g[hit.guard];
   restarts_.end(integ_.first_step_proposal());
-  if (const auto skip = ledger_.advance(y[0], tau / w_, in_.model.stop_on_tooth_skip)) {
+  if (const auto skip = ledger_.advance(y[0], tau / w_, in_.model.stop_on_tooth_skip, &margin_)) {
     std::ostringstream os;
     os << tooth_name(skip->tooth, E.n_teeth) << " left the pallet without touching the " << describe(skip->untouched);
     return stop(RunStatus::ToothSkip, os.str(), tau, y);
@@ -416,6 +418,7 @@ HybridRun::Next HybridRun::on_impact(Surface s, int tooth, double tau, State& y)
   rebounds_.strike(s, tooth);
   const EscapementGeometry& E = m_.esc;
   const SurfaceContact sc = surface_contact(E, s, y[0] + tooth * E.pitch, y[2]);
+  margin_.catch_at(s, tooth, sc, tau / w_);
   ImpactInput ii = impact_input(m_, s, sc, y, w_, in_.model.mu1);
   const ImpactLaw law = impact_law_for(in_.model, rebounds_.count());
   ii.e = law.e;
@@ -533,6 +536,18 @@ void HybridRun::finish(RunStatus st, const std::string& msg, double tau, const S
   r.first_skip_cycle = ledger_.first_skip_cycle();
   r.max_penetration_mm = invariant_.max_depth_mm();
   r.penetration_tol_mm = invariant_.tolerance_m() * 1e3;
+  if (const auto m = margin_.engagement()) {
+    r.engagement_margin_mm = m->value_m * 1e3;
+    r.engagement_margin_tooth = m->tooth;
+    r.engagement_margin_time_s = m->t_s;
+    r.engagement_margin_arm = to_string(m->arm);
+  }
+  if (const auto c = margin_.double_contact()) {
+    r.double_contact_clearance_mm = c->value_m * 1e3;
+    r.double_contact_clearance_tooth = c->tooth;
+    r.double_contact_clearance_time_s = c->t_s;
+    r.double_contact_clearance_arm = to_string(c->arm);
+  }
   if (st == RunStatus::Armed && r.tooth_skips > 0) {
     // The arming angle was reached, but not under the escapement's regulation: early arming.
     std::ostringstream os;

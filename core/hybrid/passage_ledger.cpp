@@ -12,17 +12,20 @@ PassageLedger::PassageLedger(double pitch, double exit_crossing, double phi_star
   for (int j = next_to_leave_; j >= 0; --j) touched_[0][ring(j)] = touched_[1][ring(j)] = true;
 }
 
-std::optional<ToothSkip> PassageLedger::advance(double phi, double t_s, bool stop_on_skip) {
+std::optional<ToothSkip> PassageLedger::advance(double phi, double t_s, bool stop_on_skip, PassageObserver* observer) {
   while (phi + next_to_leave_ * pitch_ > exit_crossing_) {
     const int r = ring(next_to_leave_);
     if (!touched_[0][r] || !touched_[1][r]) {
-      const Surface untouched = touched_[0][r] ? Surface::Exit : Surface::Entrance;
+      const ToothSkip skip{next_to_leave_, touched_[0][r] ? Surface::Exit : Surface::Entrance};
+      if (observer != nullptr) observer->left(next_to_leave_, &skip, t_s);
       if (skips_ == 0) {
         first_skip_time_s_ = t_s;
         first_skip_cycle_ = cycles_;
       }
       ++skips_;
-      if (stop_on_skip) return ToothSkip{next_to_leave_, untouched};
+      if (stop_on_skip) return skip;
+    } else if (observer != nullptr) {
+      observer->left(next_to_leave_, nullptr, t_s);
     }
     touched_[0][r] = touched_[1][r] = false;
     --next_to_leave_;

@@ -18,6 +18,16 @@ struct ToothSkip {
   Surface untouched;  ///< the working face it passed untouched (the entrance one when it touched neither)
 };
 
+/// Told of every tooth the ledger books as it leaves the pallet (the regulation margin, 9.7).
+class PassageObserver {
+ public:
+  /// Tooth j left at time t_s; skip names the working face it passed untouched, null for a cycle.
+  virtual void left(int j, const ToothSkip* skip, double t_s) = 0;
+
+ protected:
+  ~PassageObserver() = default;
+};
+
 class PassageLedger {
  public:
   PassageLedger() = default;
@@ -32,7 +42,8 @@ class PassageLedger {
   /// Books every tooth whose tip has left at tooth-0 angle phi (at time t_s): a tooth that touched
   /// both working faces is a cycle, any other a skip. With stop_on_skip the first skip is returned
   /// (that tooth is not booked as a cycle); otherwise the run goes on and nothing is returned.
-  std::optional<ToothSkip> advance(double phi, double t_s, bool stop_on_skip);
+  /// Every tooth booked, the returned skip included, is reported to observer (may be null) first.
+  std::optional<ToothSkip> advance(double phi, double t_s, bool stop_on_skip, PassageObserver* observer = nullptr);
 
   int cycles() const { return cycles_; }
   int skips() const { return skips_; }
