@@ -5,6 +5,7 @@
 // across the point where a run's status flips from armed to tooth skip.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -243,18 +244,35 @@ TEST_CASE("the margin is <= 0 at a known skip, and absent for a run that caught 
           "[engagement_margin][simulator][runaway]") {
   SimulationInput in = table6_v2_row10();
   REQUIRE(validate(in).empty());
-  const SimulationResult r = simulate(in);
+  RunOptions opt;
+  opt.record_history = true;
+  const SimulationResult r = simulate(in, opt);
   REQUIRE(r.status == RunStatus::ToothSkip);
   REQUIRE(r.engagement_margin_mm.has_value());
   INFO(r.message << "; margin " << *r.engagement_margin_mm << " mm, tooth " << r.engagement_margin_tooth << " at "
                  << r.engagement_margin_time_s << " s (" << r.engagement_margin_arm << "), skip at "
                  << r.first_skip_time_s);
-  CHECK(*r.engagement_margin_mm <= 0);
+  CHECK(*r.engagement_margin_mm < 0);  // this tooth came no closer than a finite distance
   CHECK(r.message.find(tooth_name(r.engagement_margin_tooth, make_escapement(in.design).n_teeth) + " left") !=
         std::string::npos);
-  CHECK(r.engagement_margin_time_s <= r.first_skip_time_s);
+  CHECK(r.engagement_margin_time_s < r.first_skip_time_s);
   const double cycle_s = r.first_skip_time_s / std::max(1, r.cycles);
   CHECK(r.engagement_margin_time_s >= r.first_skip_time_s - 3 * cycle_s);
+  // (R2) from raw vector geometry at the history row of that sample: minus max(gap, -g, g - l).
+  const EscapementGeometry G = make_escapement(in.design);
+  const Surface arm = r.engagement_margin_arm == "entrance" ? Surface::Entrance : Surface::Exit;
+  bool found = false;
+  for (const HistoryRow& h : r.history) {
+    if (h.t_s != r.engagement_margin_time_s) continue;
+    const Raw w = raw(G, arm, h.phi_rad + r.engagement_margin_tooth * G.pitch, h.psi_rad);
+    const double gap = EscapementGeometry::kappa(arm) * dot(w.n, w.T - w.P);
+    const double g = EscapementGeometry::sigma(arm) * dot(w.u, w.T - w.P);
+    const double clearance = std::max({gap, -g, g - G.face_length(arm)});
+    CHECK(-1e3 * clearance == Approx(*r.engagement_margin_mm).epsilon(1e-9));
+    found = true;
+    break;
+  }
+  CHECK(found);
 
   in.model.stop_on_tooth_skip = false;
   const SimulationResult ra = simulate(in);
