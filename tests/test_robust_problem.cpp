@@ -75,6 +75,13 @@ TEST_CASE("robust problem: objective and constraints from the scenario outcomes"
   const RobustOutcome again = p.evaluate(x);
   CHECK(again.objective == o.objective);
   CHECK(again.constraints == o.constraints);
+  // Each scenario carries its run's regulation margin (docs/model.md 9.7), the simulate result's.
+  for (std::size_t k = 0; k < o.scenarios.size(); ++k) {
+    const SimulationResult r = simulate(p.input_for(x, k));
+    REQUIRE(r.engagement_margin_mm.has_value());
+    CHECK(o.scenarios[k].engagement_margin_mm == r.engagement_margin_mm);
+    CHECK(o.scenarios[k].double_contact_clearance_mm == r.double_contact_clearance_mm);
+  }
   // The inputs carry x and the constructed pallet.
   const SimulationInput in = p.input_for(x, 1);
   CHECK(in.design.b_mm == 4.25);
