@@ -468,6 +468,8 @@ TEST_CASE("optimize: the chosen design's tolerance check is reported beside it, 
   const std::size_t early = tc.at("probabilities").at("early").at("count");
   CHECK(early > 0);
   CHECK(tc.at("near_cliff") == true);
+  // With early points among the builds, the engagement margin's 1 % quantile is at or below 0.
+  CHECK(tc.at("engagement_margin_q01_mm").get<double>() <= 0);
   CHECK(r.out.find("tolerance check (32 Sobol points x 2 cases, the default set): P(early) = ") != std::string::npos);
   CHECK(r.err.find("sadfor: warning: the chosen design may sit near the runaway cliff") != std::string::npos);
   // Recount: a point is early when one of its two cases' rows is.

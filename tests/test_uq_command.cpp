@@ -197,7 +197,10 @@ TEST_CASE("uq: a runaway is early whatever its s, and samples.csv keeps its s in
     std::vector<std::string> f;
     std::stringstream ls(line);
     for (std::string x; std::getline(ls, x, ',');) f.push_back(x);
+    // The regulation margin (docs/model.md 9.7): positive for a regular arming, <= 0 where a tooth was lost.
+    if (f.at(7) == "armed") CHECK(std::stod(f.at(15)) > 0);
     if (f.at(7) != "runaway") continue;
+    CHECK(std::stod(f.at(15)) <= 0);
     ++seen;
     CHECK(f.at(8) == "early");
     const double s_cal = std::stod(f.at(12));
@@ -208,6 +211,9 @@ TEST_CASE("uq: a runaway is early whatever its s, and samples.csv keeps its s in
     CHECK(std::stod(f.at(11)) * 1000.0 / 105.0 == s_cal);
   }
   CHECK(seen == runaways);
+  const json& margins = j.at("cases")[0].at("statistics").at("margins").at("engagement_margin_mm");
+  CHECK(margins.at("count") == 16);
+  CHECK(margins.at("quantiles").at("0.01").get<double>() <= 0);
 }
 
 TEST_CASE("uq: subset simulation of both tails with runs that do not arm") {

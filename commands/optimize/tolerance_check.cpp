@@ -107,15 +107,25 @@ std::string interval_text(const json& p) {
   return formatted("%.3g [%.3g, %.3g]", p.at("estimate").get<double>(), p.at("lower95").get<double>(), p.at("upper95").get<double>());
 }
 
-/// The check's verdict: a warning when P(early) may exceed early_warning (its upper95 does) or any
-/// point armed early.
-std::string cliff_warning(const json& early, const ToleranceCheckOptions& t, std::size_t points) {
+/// The engagement margin's 1 % quantile over every run of the check (null: no run caught a tooth).
+json margin_q01(const json& summary) {
+  return summary.at("all_cases").at("statistics").at("margins").at("engagement_margin_mm").at("quantiles").value("0.01", json());
+}
+
+/// The check's verdict: a warning when P(early) may exceed early_warning (its upper95 does), any
+/// point armed early, or the engagement margin's 1 % quantile is <= 0 (the teeth of 1 % of the
+/// builds are caught at the arm tip or lost: the runaway cliff, docs/model.md 9.7).
+std::string cliff_warning(const json& summary, const ToleranceCheckOptions& t, std::size_t points) {
+  const json& early = summary.at("all_cases").at("probabilities").at("early");
   const double upper = early.at("upper95").get<double>();
   const std::size_t count = early.at("count").get<std::size_t>();
-  if (upper <= t.early_warning && count == 0) return "";
+  const json q = margin_q01(summary);
+  const bool thin = q.is_number() && q.get<double>() <= 0;
+  if (upper <= t.early_warning && count == 0 && !thin) return "";
   std::string w = "sadfor: warning: the chosen design may sit near the runaway cliff: under its tolerances P(early) = " +
                   interval_text(early) + " (" + std::to_string(count) + " of " + std::to_string(points) + " points)";
-  if (count == 0) w += ": " + std::to_string(points) + " points cannot show P(early) <= " + shortest(t.early_warning);
+  if (count == 0 && upper > t.early_warning) w += ", and " + std::to_string(points) + " points cannot show P(early) <= " + shortest(t.early_warning);
+  if (thin) w += formatted(", and the engagement margin's 1 %% quantile is %.3g mm (<= 0)", q.get<double>());
   return w + " (tolerance_check/summary.json)\n";
 }
 
@@ -149,9 +159,12 @@ ToleranceCheckResult run_tolerance_check(const UqOptions& o, const ToleranceChec
               {"window_note", "the safety requirement without the design margin margin_m"},
               {"probabilities", {{"early", all.at("early")}, {"dud", all.at("dud")}, {"late", all.at("late")}, {"invalid", all.at("invalid")},
                                  {"failure", all.at("failure")}}},
-              {"warning_rule", "P(early) upper95 > " + shortest(t.early_warning) + ", or any point arms early"}};
-  r.warning = cliff_warning(all.at("early"), t, o.samples) + missing_gnuplot_notice();
-  r.report["near_cliff"] = !cliff_warning(all.at("early"), t, o.samples).empty();
+              {"warning_rule", "P(early) upper95 > " + shortest(t.early_warning) +
+                                   ", any point arms early, or the engagement margin's 1 % quantile over the runs <= 0 mm"}};
+  r.report["engagement_margin_q01_mm"] = margin_q01(summary);
+  r.warning = cliff_warning(summary, t, o.samples);
+  r.report["near_cliff"] = !r.warning.empty();
+  r.warning += missing_gnuplot_notice();
   r.summary = formatted("  tolerance check (%zu Sobol points x %zu cases, %s): P(early) = %s, P(dud) = %s; wrote %s\n", o.samples, o.cases.size(),
                         o.doc.at("tolerance_check").at("inputs_from").get<std::string>().c_str(), interval_text(all.at("early")).c_str(), interval_text(all.at("dud")).c_str(),
                         path_in(dir, "summary.json").c_str());

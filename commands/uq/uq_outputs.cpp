@@ -92,6 +92,20 @@ json moments(std::vector<double> v) {
   return j;
 }
 
+/// The regulation margins (docs/model.md 9.7) over every run of the sample that has one: a run
+/// whose escapement failed has it too (<= 0), a run that never caught a tooth has none.
+json margin_statistics(const Evals& ev) {
+  std::vector<double> engagement, clearance;
+  for (const UqEvaluation* e : ev) {
+    if (e->status == kInvalidInput) continue;
+    if (e->result.engagement_margin_mm) engagement.push_back(*e->result.engagement_margin_mm);
+    if (e->result.double_contact_clearance_mm) clearance.push_back(*e->result.double_contact_clearance_mm);
+  }
+  return {{"over", "every run of the sample with a value (count), failures included; a run that caught no tooth has none"},
+          {"engagement_margin_mm", moments(engagement)},
+          {"double_contact_clearance_mm", moments(clearance)}};
+}
+
 json statistics(const UqOptions& o, const Evals& ev) {
   std::vector<double> s, t, n, cal;
   for (const UqEvaluation* e : ev) {
@@ -105,7 +119,8 @@ json statistics(const UqOptions& o, const Evals& ev) {
           {"safety_distance_m", moments(s)},
           {"arming_time_s", moments(t)},
           {"revolutions_to_arm", moments(n)},
-          {"safety_distance_calibers", moments(cal)}};
+          {"safety_distance_calibers", moments(cal)},
+          {"margins", margin_statistics(ev)}};
 }
 
 json statuses(const Evals& ev) {
@@ -479,7 +494,8 @@ std::string uq_samples_csv(const UqOptions& o, const UqRun& run) {
   os << "index,point," << (o.method == UqMethod::Subset ? "level,run" : o.method == UqMethod::Sensitivity ? "block,run" : "replicate,run")
      << ",case";
   for (const uq::UncertainInput& in : o.inputs) os << "," << in.key;
-  os << ",status,failure_mode,arming_time_s,revolutions_to_arm,safety_distance_m,safety_distance_calibers,tooth_skips,cycles,key,message\n";
+  os << ",status,failure_mode,arming_time_s,revolutions_to_arm,safety_distance_m,safety_distance_calibers,tooth_skips,cycles,"
+        "engagement_margin_mm,double_contact_clearance_mm,key,message\n";
   // Every number reads back to the double the run used (shortest round-trip form), so that any row
   // can be rerun exactly and every count recomputed from this file.
   for (std::size_t i = 0; i < run.evaluations.size(); ++i) {
@@ -487,16 +503,21 @@ std::string uq_samples_csv(const UqOptions& o, const UqRun& run) {
     os << i << "," << e.point << "," << e.group << "," << e.run << "," << csv_field(o.cases[e.case_index].name);
     for (double x : e.x) os << "," << shortest(x);
     os << "," << e.status << "," << uq::to_string(failure_mode_of(o, e));
+    const auto opt_num = [](const std::optional<double>& v) { return v ? shortest(*v) : std::string(); };
     if (e.status == kInvalidInput) {
-      os << ",,,,,,,";
-    } else if (!e.reached_arming()) {
-      // The arming angle was not reached: no arming time or safety distance is written (a stall's
-      // end time would read as an arming); the message says how the run ended.
-      os << ",,,," << "," << e.result.tooth_skips << "," << e.result.cycles << "," << e.key;
+      os << ",,,,,,,,,";
     } else {
-      // A regular arming, or a runaway's own (early) arming.
-      os << "," << shortest(e.result.arming_time_s) << "," << shortest(e.result.revolutions_to_arm) << "," << shortest(e.result.safety_distance_m)
-         << "," << shortest(s_calibers(o, e)) << "," << e.result.tooth_skips << "," << e.result.cycles << "," << e.key;
+      if (!e.reached_arming()) {
+        // The arming angle was not reached: no arming time or safety distance is written (a stall's
+        // end time would read as an arming); the message says how the run ended.
+        os << ",,,,";
+      } else {
+        // A regular arming, or a runaway's own (early) arming.
+        os << "," << shortest(e.result.arming_time_s) << "," << shortest(e.result.revolutions_to_arm) << ","
+           << shortest(e.result.safety_distance_m) << "," << shortest(s_calibers(o, e));
+      }
+      os << "," << e.result.tooth_skips << "," << e.result.cycles << "," << opt_num(e.result.engagement_margin_mm) << ","
+         << opt_num(e.result.double_contact_clearance_mm) << "," << e.key;
     }
     os << "," << csv_field(e.message) << "\n";
   }
