@@ -209,3 +209,37 @@ TEST_CASE("judge refuses a batch of the wrong size, and the spec a bad target", 
   bad.dud_max = 0;
   CHECK_THROWS_WITH(bad.validate(), Catch::Contains("dud_max"));
 }
+
+TEST_CASE("reliability: the engagement-margin constraint reads the margin's normal-tail quantile over the sample") {
+  const std::size_t n = 64;
+  ReliabilitySpec spec = spec_1d(n, TailEstimator::Normal);
+  std::vector<SampleRun> runs;
+  std::vector<double> margins;
+  for (std::size_t j = 0; j < n; ++j) {
+    const double e = phi_inv((j + 0.5) / static_cast<double>(n));
+    SampleRun r{RunStatus::Armed, 500 + 10 * e, 1.0};
+    r.engagement_margin_mm = 0.02 + 0.004 * e;
+    margins.push_back(*r.engagement_margin_mm);
+    runs.push_back(r);
+  }
+  const auto batch = [&](const std::vector<double>&) { return runs; };
+  // Without the key: no margin constraint.
+  CHECK(ReliabilityProblem(spec, batch).constraint_names().back() == "dud");
+  spec.min_engagement_margin_mm = 0.002;
+  const ReliabilityProblem p(spec, batch);
+  REQUIRE(p.constraint_names().back() == "engagement_margin");
+  const ReliabilityOutcome o = p.evaluate({0.5});
+  const double q = mean_of(margins) - phi_inv(1 - 1e-3) * std_of(margins);
+  CHECK(o.cases[0].margin_runs == n);
+  CHECK(o.cases[0].q_margin_mm == Approx(q).epsilon(1e-9));
+  CHECK(o.constraints.back() == Approx((0.002 - q) / 0.01).epsilon(1e-9));
+  CHECK(o.constraints.back() < 0);  // q is near 0.02 - 3.09 x 0.004 = 0.0076 mm, above 0.002
+  // A run that caught no tooth has no margin and is left out; a case without any margin is a
+  // finite violation (a millimetre on the losing side).
+  std::vector<SampleRun> none(n, SampleRun{RunStatus::Stalled, 0, 0});
+  const ReliabilityOutcome stalled = ReliabilityProblem(spec, [&](const std::vector<double>&) { return none; }).evaluate({0.5});
+  CHECK(stalled.cases[0].margin_runs == 0);
+  CHECK(stalled.constraints.back() == Approx((0.002 + 1.0) / 0.01));
+  spec.min_engagement_margin_mm = -0.1;
+  CHECK_THROWS_WITH(ReliabilityProblem(spec, batch), Catch::Contains("requirement.probability.min_engagement_margin_mm: value -0.1"));
+}

@@ -23,6 +23,24 @@ namespace {
 /// (the threshold is 1 in these units; no fuze arms at ten times its requirement), so COBYLA moves away.
 constexpr double kNoArmingObjective = 10.0;
 
+/// The quantile standing for the margin of a case none of whose runs caught a tooth, mm: a finite
+/// violation (COBYLA takes no infinity), a full millimetre on the losing side.
+constexpr double kNoMarginMm = -1.0;
+/// The margin constraint's scale, mm: (min - q) / 0.01 mm, so a hundredth of a millimetre of lock
+/// weighs as much as the whole threshold in the distance constraints.
+constexpr double kMarginScaleMm = 0.01;
+
+/// The p-quantile of the engagement margins of a case's runs, from a normal fit (docs/reliability.md 6.2).
+double margin_quantile(const std::vector<SampleRun>& runs, double p, std::size_t& count) {
+  std::vector<double> m;
+  for (const SampleRun& r : runs)
+    if (r.engagement_margin_mm) m.push_back(*r.engagement_margin_mm);
+  count = m.size();
+  if (m.empty()) return kNoMarginMm;
+  if (m.size() == 1) return m.front();
+  return mean(m) - boost::math::quantile(boost::math::normal(), 1.0 - p) * stddev(m);
+}
+
 }  // namespace
 
 const char* to_string(TailEstimator e) {
@@ -54,6 +72,8 @@ void ReliabilitySpec::validate() const {
   if (!(early_max > 0 && early_max < 0.5)) bad("requirement.probability.early_max", early_max, "must be in (0, 0.5)");
   if (!(dud_max > 0 && dud_max < 0.5)) bad("requirement.probability.dud_max", dud_max, "must be in (0, 0.5)");
   if (max_force_N && !(*max_force_N > 0)) bad("requirement.max_force_N", *max_force_N, "must be > 0");
+  if (min_engagement_margin_mm && !(*min_engagement_margin_mm >= 0 && *min_engagement_margin_mm < 1))
+    bad("requirement.probability.min_engagement_margin_mm", *min_engagement_margin_mm, "must be in [0, 1) mm");
 }
 
 FailureMode run_mode(const SampleRun& run, const ReliabilitySpec& spec) {
@@ -88,6 +108,7 @@ CaseTail case_tail(const std::vector<SampleRun>& runs, const ReliabilitySpec& sp
   const std::size_t early_side = t.early + t.invalid, early_failures = t.early_failed + t.invalid;
   const double n = static_cast<double>(t.samples);
   const double p = spec.early_max;
+  t.q_margin_mm = margin_quantile(runs, p, t.margin_runs);
   std::sort(armed.begin(), armed.end());
   std::sort(with_failures.begin(), with_failures.end());
   if (!armed.empty()) {
@@ -173,6 +194,7 @@ std::vector<std::string> ReliabilityProblem::constraint_names() const {
   n.push_back("early_failures");
   n.push_back("dud");
   if (spec_.max_force_N) n.push_back("force");
+  if (spec_.min_engagement_margin_mm) n.push_back("engagement_margin");
   return n;
 }
 
@@ -190,7 +212,7 @@ ReliabilityOutcome ReliabilityProblem::judge(std::vector<SampleRun> runs) const 
     o.cases.push_back(case_tail(rk, spec_));
   }
   const double p = spec_.early_max, pd = spec_.dud_max, thr = spec_.threshold_calibers, n = static_cast<double>(ns);
-  double objective = 0, early = -INFINITY, late = -INFINITY, early_failures = -INFINITY, dud = -INFINITY, force = 0;
+  double objective = 0, early = -INFINITY, late = -INFINITY, early_failures = -INFINITY, dud = -INFINITY, force = 0, margin = -INFINITY;
   for (const CaseTail& t : o.cases) {
     objective = std::max(objective, t.failed == t.samples ? kNoArmingObjective : t.median_calibers / thr);
     // Quantile forms: the normalised distance of the tail quantile from its limit (smooth where
@@ -206,6 +228,7 @@ ReliabilityOutcome ReliabilityProblem::judge(std::vector<SampleRun> runs) const 
     early_failures = std::max(early_failures, (static_cast<double>(t.early_failed + t.invalid) / n - p) / p);
     dud = std::max(dud, (static_cast<double>(t.dud) / n - pd) / pd);
     force = std::max(force, t.peak_force_N);
+    if (spec_.min_engagement_margin_mm) margin = std::max(margin, (*spec_.min_engagement_margin_mm - t.q_margin_mm) / kMarginScaleMm);
   }
   o.objective = objective;
   o.constraints.push_back(early);
@@ -213,6 +236,7 @@ ReliabilityOutcome ReliabilityProblem::judge(std::vector<SampleRun> runs) const 
   o.constraints.push_back(early_failures);
   o.constraints.push_back(dud);
   if (spec_.max_force_N) o.constraints.push_back((force - *spec_.max_force_N) / *spec_.max_force_N);
+  if (spec_.min_engagement_margin_mm) o.constraints.push_back(margin);
   return o;
 }
 

@@ -48,6 +48,7 @@ struct SampleRun {
   std::optional<RunStatus> status;
   double s_calibers = 0;    ///< the run's own safety distance in calibres (a runaway's too)
   double peak_force_N = 0;  ///< peak contact force of the measure the requirement limits
+  std::optional<double> engagement_margin_mm;  ///< the run's regulation margin (docs/model.md 9.7); none: no tooth caught
   bool armed() const { return status == RunStatus::Armed; }
 };
 
@@ -61,6 +62,10 @@ struct ReliabilitySpec {
   double dud_max = 1e-2;             ///< allowed P(dud)
   TailEstimator estimator = TailEstimator::Normal;
   std::optional<double> max_force_N;  ///< limit on the largest peak force over the sample
+  /// The early_max quantile of the engagement margin must be at least this, mm: a normal tail fitted
+  /// to the margins of the sample, smooth in the design where the runaway is a cliff. None: no
+  /// margin constraint.
+  std::optional<double> min_engagement_margin_mm;
   /// Throws std::invalid_argument "field: value V: rule".
   void validate() const;
 };
@@ -82,6 +87,10 @@ struct CaseTail {
   double q_low_calibers = 0;
   double q_high_calibers = 0;  ///< estimated 1 - early_max quantile of the armed runs
   double peak_force_N = 0;     ///< largest over the sample
+  /// The engagement margins of the runs that caught a tooth: how many, and their early_max
+  /// quantile from a normal fit (mean - z_{1-p} std; one value: itself; none: kNoMarginMm).
+  std::size_t margin_runs = 0;
+  double q_margin_mm = 0;
   /// The estimate the estimator implies for P(early), an invalid run counted as early: (early +
   /// invalid)/N for Count and Empirical; for Normal (early_failed + invalid)/N + (armed/N)
   /// Phi((threshold - mean) / std).

@@ -121,6 +121,7 @@ class PointRunner {
       s.status = res.status;
       s.s_calibers = res.safety_distance_m * 1000.0 / caliber_mm;
       s.peak_force_N = force_of(res, p_.spec().force_measure);
+      s.engagement_margin_mm = res.engagement_margin_mm;
     });
     return out;
   }
@@ -197,6 +198,8 @@ json case_report(const std::vector<uq::SampleRun>& rk, const uq::ReliabilitySpec
             {"dud", t.dud},
             {"late", t.late},
             {"invalid", t.invalid},
+            {"engagement_margin_runs", t.margin_runs},
+            {"engagement_margin_q_mm", t.q_margin_mm},
             {"p_early_normal_tail", tn.p_early_model},
             {"p_early_lower_normal_tail", tl.p_early_model},
             {"p_early_lognormal_tail", tg.p_early_model},
@@ -250,7 +253,8 @@ std::optional<RbdoOptions> load_rbdo_options(const OptimizeFile& f) {
   if (f.mode != "optimize") reject(w, req.at("probability"), "a reliability requirement needs mode \"optimize\"");
   const json& pr = req.at("probability");
   if (!pr.is_object()) reject(w, pr, "must be an object {early_max, dud_max, samples, method, seed, estimator, verify}");
-  only_keys(pr, w, {"early_max", "below_min_max", "dud_max", "samples", "method", "seed", "estimator", "force", "rounds", "verify"});
+  only_keys(pr, w, {"early_max", "below_min_max", "dud_max", "min_engagement_margin_mm", "samples", "method", "seed", "estimator", "force",
+                    "rounds", "verify"});
   RbdoOptions r;
   // below_min_max is an alias of early_max; one of them, not both.
   if (pr.contains("early_max") && pr.contains("below_min_max"))
@@ -261,6 +265,16 @@ std::optional<RbdoOptions> load_rbdo_options(const OptimizeFile& f) {
   if (pr.contains("dud_max")) {
     r.dud_max = finite_number(pr.at("dud_max"), w + ".dud_max");
     if (!(r.dud_max > 0 && r.dud_max < 0.5)) reject(w + ".dud_max", pr.at("dud_max"), "must be in (0, 0.5)");
+  }
+  if (pr.contains("min_engagement_margin_mm")) {
+    const json& m = pr.at("min_engagement_margin_mm");
+    if (m.is_null()) {
+      r.min_engagement_margin_mm.reset();
+    } else {
+      r.min_engagement_margin_mm = finite_number(m, w + ".min_engagement_margin_mm");
+      if (!(*r.min_engagement_margin_mm >= 0 && *r.min_engagement_margin_mm < 1))
+        reject(w + ".min_engagement_margin_mm", m, "must be in [0, 1) mm, or null for no margin constraint");
+    }
   }
   r.samples = integer_in(required(pr, "samples", w), w + ".samples", 2, 100000);
   if (pr.contains("method")) {
@@ -356,6 +370,7 @@ uq::ReliabilitySpec reliability_spec(const opt::RobustSpec& s, const RbdoOptions
   rs.dud_max = r.dud_max * in_loop_scale;
   rs.estimator = r.estimator;
   if (r.limit_force) rs.max_force_N = s.max_force_N;
+  rs.min_engagement_margin_mm = r.min_engagement_margin_mm;
   return rs;
 }
 
@@ -476,6 +491,7 @@ json Verdict::to_json(const RbdoOptions& r, const json& verification) const {
           {"early_max", r.early_max},
           {"dud_estimate", verification.at("p_dud").at("estimate")},
           {"dud_max", r.dud_max},
+          {"min_engagement_margin_mm", r.min_engagement_margin_mm ? json(*r.min_engagement_margin_mm) : json(nullptr)},
           {"reasons", reasons}};
 }
 
@@ -617,6 +633,7 @@ json rbdo_best_json(const OptimizeFile& f, const RbdoRound& last, const RbdoHist
       {"reliability",
        {{"early_max", r.early_max},
         {"dud_max", r.dud_max},
+        {"min_engagement_margin_mm", r.min_engagement_margin_mm ? json(*r.min_engagement_margin_mm) : json(nullptr)},
         {"in_loop_early_max", rp.spec().early_max},
         {"in_loop_dud_max", rp.spec().dud_max},
         {"threshold_calibers", rp.spec().threshold_calibers},

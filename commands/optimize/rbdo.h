@@ -29,6 +29,10 @@ struct RbdoOptions {
   std::vector<bool> centred;
   double early_max = 1e-3;  ///< allowed P(early) (alias below_min_max)
   double dud_max = 1e-2;    ///< allowed P(dud)
+  /// The early_max quantile of the engagement margin must be at least this, mm (docs/reliability.md
+  /// 6.1): it keeps the design off the runaway cliff, which the median and the tail of s do not
+  /// see. None (the key given as null): no margin constraint.
+  std::optional<double> min_engagement_margin_mm = 0.0;
   std::size_t samples = 0;
   uq::SamplingMethod method = uq::SamplingMethod::Sobol;
   std::uint64_t seed = 1;
