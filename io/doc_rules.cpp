@@ -1,5 +1,7 @@
 #include "io/doc_rules.h"
 
+#include <algorithm>
+
 #include <cmath>
 
 #include "io/config_json.h"
@@ -81,6 +83,21 @@ void distinct_values(const nlohmann::json& list, const std::string& where) {
         reject(where + "[" + std::to_string(i) + "]", list[i],
                "repeats " + name + "[" + std::to_string(j) + "]: each value is listed once (a repeat would run the same designs twice)");
 }
+
+std::vector<std::string> impact_law_list(const nlohmann::json& laws, const std::string& where) {
+  if (!laws.is_array() || laws.empty() || laws.size() > 3) reject(where, laws, "must be an array of 1 to 3 impact laws (newton, paper, energetic)");
+  std::vector<std::string> out;
+  for (std::size_t i = 0; i < laws.size(); ++i) {
+    const std::string wi = where + "[" + std::to_string(i) + "]";
+    if (!laws[i].is_string()) reject(wi, laws[i], "must be the name of an impact law (newton, paper, energetic)");
+    const std::string law = laws[i].get<std::string>();
+    if (std::find(out.begin(), out.end(), law) != out.end()) reject(wi, laws[i], "impact law listed twice");
+    out.push_back(law);
+  }
+  return out;
+}
+
+std::string case_under_law(const std::string& name, const std::string& law) { return name + " [" + law + "]"; }
 
 void overlay(nlohmann::json& dst, const nlohmann::json& src) {
   if (!src.is_object() || !dst.is_object()) {

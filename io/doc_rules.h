@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <set>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -46,6 +47,13 @@ DocumentHead document_head(const nlohmann::json& doc, const std::string& file);
 /// to an earlier one is rejected at "WHERE[i]" with the index it repeats. Numbers compare by value
 /// (0.3 and 0.30, 1 and 1.0 are one value).
 void distinct_values(const nlohmann::json& list, const std::string& where);
+
+/// A file's impact_laws at `where`: 1 to 3 distinct names, each case then running under each law
+/// (model-form uncertainty; the names themselves are checked with the simulate input).
+std::vector<std::string> impact_law_list(const nlohmann::json& laws, const std::string& where);
+
+/// The name of a case run under an impact law of a file's impact_laws: "NAME [LAW]".
+std::string case_under_law(const std::string& name, const std::string& law);
 
 /// Writes src over dst: objects merge key by key (recursively); any other value replaces what dst
 /// held, so a type mismatch is left for the simulate-input mapping to report with its key path.

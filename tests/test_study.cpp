@@ -614,3 +614,37 @@ TEST_CASE("study: the requirement names each run's failure mode: a runaway is ea
   r.status = sadfor::RunStatus::Penetration;
   CHECK(req.failure(r, caliber_mm) == "invalid: penetration");
 }
+
+TEST_CASE("study: impact_laws runs every case under every law, and the requirement must hold under each") {
+  Scratch s("study_laws");
+  json d = small_study();
+  d["layout"] = "list";
+  d["cases"] = json::parse(R"([{"name": "min", "launch": {"spin_rpm": 7000, "muzzle_velocity_mps": 222, "caliber_mm": 76}}])");
+  d["impact_laws"] = json::array({"newton", "paper"});
+  d["base"]["model"]["restitution"] = 0.3;
+  const Run r = run_sadfor(s, "study '" + study_with(s, "laws.json", d) + "' --out '" + s.path("o").string() + "' --quiet");
+  INFO(r.out << r.err);
+  REQUIRE(r.status == 0);
+  CHECK(r.out.find("8 evaluations (4 designs x 2 cases)") != std::string::npos);
+  std::istringstream csv(read(s.path("o/evaluations.csv")));
+  std::string line;
+  std::getline(csv, line);
+  std::vector<std::string> newton, paper;
+  while (std::getline(csv, line)) {
+    if (line.find("\"min [newton]\"") != std::string::npos) newton.push_back(line);
+    if (line.find("\"min [paper]\"") != std::string::npos) paper.push_back(line);
+  }
+  REQUIRE(newton.size() == 4);
+  REQUIRE(paper.size() == 4);
+  // The law acts: the same design arms at another distance under the other law (the rows differ
+  // in more than the case name and the key).
+  CHECK(newton[0].substr(newton[0].find("\"min [newton]\"") + 14, 60) != paper[0].substr(paper[0].find("\"min [paper]\"") + 13, 60));
+  json bad = d;
+  bad["variables"].push_back(json::parse(R"({"key": "model.impact_law", "values": ["newton", "paper"]})"));
+  check_rejected(run_sadfor(s, "study '" + study_with(s, "bad.json", bad) + "' --out '" + s.path("b").string() + "'"),
+                 "impact_laws: value [\"newton\",\"paper\"]: a variable varies model.impact_law already");
+  json dup = d;
+  dup["impact_laws"] = json::array({"paper", "paper"});
+  check_rejected(run_sadfor(s, "study '" + study_with(s, "dup.json", dup) + "' --out '" + s.path("d").string() + "'"),
+                 "impact_laws[1]: value \"paper\": impact law listed twice");
+}

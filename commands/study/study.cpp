@@ -38,7 +38,7 @@ namespace {
 using nlohmann::json;
 
 const std::set<std::string> kTopKeys = {"name", "title", "note", "base", "rows", "rows_from", "variables", "sampling",
-                                        "cases", "layout", "paper", "figure", "requirement"};
+                                        "cases", "impact_laws", "layout", "paper", "figure", "requirement"};
 const std::set<std::string> kSections = {"design", "model", "launch", "train", "materials"};
 
 /// Merges a partial simulate document (sections only) into doc, naming bad structure at `where`.
@@ -111,8 +111,23 @@ std::vector<StudyCase> parse_cases(const json& cases, const std::string& where) 
     if (!names.insert(name.get<std::string>()).second) reject(w + ".name", name, "case name used twice");
     const json& launch = required(c, "launch", w);
     if (!launch.is_object()) reject(w + ".launch", launch, "must be an object");
-    out.push_back({name.get<std::string>(), launch});
+    out.push_back({name.get<std::string>(), launch, ""});
   }
+  return out;
+}
+
+/// Model-form uncertainty: every case under every law of the file's impact_laws, as "NAME [LAW]"
+/// (law-major), so that a requirement passes a design only when it holds under every law. A
+/// variable that sets model.impact_law itself would contradict the list: refused.
+std::vector<StudyCase> cases_under_laws(const std::vector<StudyCase>& cases, const json& doc, const std::vector<StudyVariable>& vars,
+                                        const std::string& W) {
+  const std::vector<std::string> laws = impact_law_list(doc.at("impact_laws"), W + ": impact_laws");
+  for (const StudyVariable& v : vars)
+    if (v.key == "model.impact_law")
+      reject(W + ": impact_laws", doc.at("impact_laws"), "a variable varies model.impact_law already: give the laws in one place");
+  std::vector<StudyCase> out;
+  for (const std::string& law : laws)
+    for (const StudyCase& c : cases) out.push_back({case_under_law(c.name, law), c.launch, law});
   return out;
 }
 
@@ -291,6 +306,7 @@ void add_design(StudyPlan& plan, const json& base, const StudyExpansion& x, cons
   for (std::size_t c = 0; c < plan.cases.size(); ++c) {
     json run = design_doc;
     merge_sections(run, json{{"launch", plan.cases[c].launch}}, W + ": cases[" + std::to_string(c) + "]", kSections);
+    if (!plan.cases[c].impact_law.empty()) run["model"]["impact_law"] = plan.cases[c].impact_law;
     StudyEvaluation e;
     e.design = d;
     e.case_index = c;
@@ -344,6 +360,7 @@ StudyPlan load_study_plan(const std::string& path, bool progress, std::size_t ma
   for (std::size_t k = 0; k < plan.variables.size(); ++k) (plan.variables[k].sampled ? x.sampled_vars : x.grid_vars).push_back(k);
   read_sampling(plan, doc, W, x.sampled_vars);
   plan.cases = parse_cases(required(doc, "cases", W + ":"), W + ": cases");
+  if (doc.contains("impact_laws")) plan.cases = cases_under_laws(plan.cases, doc, plan.variables, W);
   expand_designs(plan, base, x, progress, max_evaluations, W);
 
   if (doc.contains("paper") && plan.layout != "variants") reject(W + ": paper", doc.at("paper"), "paper values need layout \"variants\"");

@@ -32,6 +32,7 @@ struct StudyVariable {
 struct StudyCase {
   std::string name;
   nlohmann::json launch;  ///< LaunchConditions fields (spin_rpm, muzzle_velocity_mps, caliber_mm)
+  std::string impact_law;  ///< the file's impact_laws entry this case runs under ("": the design's own)
 };
 
 /// One simulation of the study: design `design` under case `case_index`.

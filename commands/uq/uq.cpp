@@ -451,17 +451,14 @@ namespace {
 /// then has to hold under every law (all_cases is their union).
 void expand_impact_laws(const json& laws, const std::string& W, UqOptions& o) {
   const std::string w = W + ": impact_laws";
-  if (!laws.is_array() || laws.empty() || laws.size() > 3) reject(w, laws, "must be an array of 1 to 3 impact laws (newton, paper, energetic)");
-  std::set<std::string> seen;
+  const std::vector<std::string> list = impact_law_list(laws, w);
   std::vector<UqCase> expanded;
-  for (std::size_t i = 0; i < laws.size(); ++i) {
+  for (std::size_t i = 0; i < list.size(); ++i) {
     const std::string wi = w + "[" + std::to_string(i) + "]";
-    if (!laws[i].is_string()) reject(wi, laws[i], "must be the name of an impact law (newton, paper, energetic)");
-    const std::string law = laws[i].get<std::string>();
-    if (!seen.insert(law).second) reject(wi, laws[i], "impact law listed twice");
+    const std::string& law = list[i];
     for (const UqCase& c : o.cases) {
       UqCase lc = c;
-      lc.name = c.name + " [" + law + "]";
+      lc.name = case_under_law(c.name, law);
       lc.model["impact_law"] = law;
       json run = o.base;
       run["launch"] = c.launch;
