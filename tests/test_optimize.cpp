@@ -502,3 +502,30 @@ TEST_CASE("optimize: the chosen design's tolerance check is reported beside it, 
   check_rejected(run_sadfor(s, "optimize '" + s.write("p.json", pareto.dump()) + "' --out '" + s.path("p").string() + "'"),
                  "tolerance_check: value {\"samples\":16}: only in mode \"optimize\" without requirement.probability");
 }
+
+TEST_CASE("optimize: impact_laws puts every case under every law, in the search and in the tolerance check") {
+  Scratch s("optimize_laws");
+  json d = json::parse(read(fs::path(SADFOR_SOURCE_DIR) / "studies/optimize_105mm.json"));
+  d["variants"] = json::array({"V3"});
+  d["bounds"] = {{"b_mm", {4.178, 4.18}}, {"lambda_deg", {95.05, 95.07}}, {"L_prime_mm", {2.283, 2.285}}};
+  d["restitution"] = json::array({0.3});
+  d["optimizer"]["starts"] = 1;
+  d["optimizer"]["max_evaluations"] = 3;
+  d["tolerance_check"] = {{"samples", 16}, {"seed", 3}};
+  d["impact_laws"] = json::array({"newton", "paper"});
+  const Run r = run_sadfor(s, "optimize '" + s.write("o.json", d.dump()) + "' --out '" + s.path("o").string() + "' --quiet");
+  INFO(r.out << r.err);
+  REQUIRE(r.status == 0);
+  const json best = json::parse(read(s.path("o/best.json")));
+  REQUIRE(best.at("cases").size() == 4);
+  CHECK(best.at("cases")[0].at("name") == "min acceleration [newton]");
+  CHECK(best.at("cases")[3].at("name") == "max acceleration [paper]");
+  CHECK(best.at("cases")[3].at("input").at("model").at("impact_law") == "paper");
+  // The law acts on the same design.
+  CHECK(best.at("cases")[0].at("safety_distance_m") != best.at("cases")[2].at("safety_distance_m"));
+  CHECK(best.at("tolerance_check").at("cases") == 4);
+  json bad = d;
+  bad["cases"][1]["model"] = {{"impact_law", "paper"}};
+  check_rejected(run_sadfor(s, "optimize '" + s.write("bad.json", bad.dump()) + "' --out '" + s.path("b").string() + "'"),
+                 "cases[1].model.impact_law: value \"paper\": the file lists impact_laws");
+}

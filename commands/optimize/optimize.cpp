@@ -101,7 +101,7 @@ void read_optimize_head(OptimizeFile& f, const json& d, const std::string& path,
                                                                        d.contains("rows_from") || d.contains("sampling")))
     reject(path, "study file", "is a study file (it has variables/rows/sampling and no mode or bounds): run it with `sadfor study " + path + " --out DIR`");
   only_keys(d, W, {"name", "title", "note", "mode", "base", "variants", "caliber_mm", "cases", "restitution", "bounds",
-                      "requirement", "optimizer", "pareto", "inputs", "correlation", "tolerance_check"});
+                      "requirement", "optimizer", "pareto", "inputs", "correlation", "tolerance_check", "impact_laws"});
   const DocumentHead head = document_head(d, path);
   f.name = head.name;
   f.title = head.title;
@@ -207,6 +207,25 @@ void read_case(opt::RobustSpec& proto, std::set<std::string>& case_names, const 
     if (!(e >= 0 && e <= 1)) reject(W + " restitution[" + std::to_string(k) + "]", er[k], "must be in [0, 1]");
     proto.scenarios.push_back({cn.get<std::string>(), in.launch, e, model});
   }
+}
+
+/// Model-form uncertainty: the cases of the file under every law of impact_laws, as "NAME [LAW]"
+/// with model.impact_law set (law-major), so that every requirement, deterministic or reliability,
+/// must hold under every law. A case that sets model.impact_law itself contradicts the list.
+json cases_under_laws(const json& cases, const json& laws, const std::string& W) {
+  const std::vector<std::string> list = impact_law_list(laws, W + " impact_laws");
+  json out = json::array();
+  for (const std::string& law : list)
+    for (std::size_t c = 0; c < cases.size(); ++c) {
+      json k = cases[c];
+      const std::string w = W + " cases[" + std::to_string(c) + "]";
+      if (k.is_object() && k.contains("model") && k.at("model").is_object() && k.at("model").contains("impact_law"))
+        reject(w + ".model.impact_law", k.at("model").at("impact_law"), "the file lists impact_laws: give the laws in one place");
+      if (k.is_object() && k.contains("name") && k.at("name").is_string()) k["name"] = case_under_law(k.at("name").get<std::string>(), law);
+      if (k.is_object()) k["model"]["impact_law"] = law;
+      out.push_back(k);
+    }
+  return out;
 }
 
 // Every varied variable is declared with its bounds; the others keep base's value.
@@ -399,7 +418,9 @@ OptimizeFile load_optimize_file(const std::string& path) {
   opt::RobustSpec proto;
   proto.caliber_mm = caliber.mm;
   std::set<std::string> case_names;
-  for (std::size_t c = 0; c < cases.size(); ++c) read_case(proto, case_names, d, cases[c], c, base, er, caliber, W);
+  const json scenarios = d.contains("impact_laws") ? cases_under_laws(cases, d.at("impact_laws"), W) : cases;
+  // Messages name the file's own index of a case (a law's copy shares it).
+  for (std::size_t c = 0; c < scenarios.size(); ++c) read_case(proto, case_names, d, scenarios[c], c % cases.size(), base, er, caliber, W);
   const json& b = required(d, "bounds", W);
   read_bounds(proto, b, W);
   const json& req = required(d, "requirement", W);
