@@ -15,6 +15,7 @@
 #include "core/hybrid/passage_ledger.h"
 #include "core/parameters.h"
 #include "core/simulator.h"
+#include "tests/known_runs.h"
 
 using namespace sadfor;
 using namespace sadfor::hybrid;
@@ -66,22 +67,6 @@ Raw raw(const EscapementGeometry& G, Surface arm, double phi, double psi) {
   return {T, P, e_of(theta), {-std::sin(theta), std::cos(theta)}};
 }
 
-SimulationInput table6_v2_row10() {
-  SimulationInput in;
-  in.design.variant = "V2";
-  in.design.b_mm = 4.175;
-  in.design.L_prime_mm = 2.25;
-  in.design.lambda_deg = 95.49;
-  in.design.has_pallet_angles = true;
-  in.design.alpha_en_deg = 42.25;
-  in.design.alpha_ex_deg = 30.43;
-  in.design.c_mm = 3.25;
-  in.launch.spin_rpm = 3200;
-  in.launch.muzzle_velocity_mps = 207;
-  in.model.restitution = 0;
-  in.model.impact_law = "paper";
-  return in;
-}
 
 }  // namespace
 
@@ -242,7 +227,7 @@ TEST_CASE("the margin of a regular run is the g of one of its impacts", "[engage
 // first skip). A run stalled at the start caught no tooth: no margin at all.
 TEST_CASE("the margin is <= 0 at a known skip, and absent for a run that caught no tooth",
           "[engagement_margin][simulator][runaway]") {
-  SimulationInput in = table6_v2_row10();
+  SimulationInput in = sadfor_test::table6_v2_row10();
   REQUIRE(validate(in).empty());
   RunOptions opt;
   opt.record_history = true;
@@ -298,7 +283,7 @@ TEST_CASE("the margin is <= 0 at a known skip, and absent for a run that caught 
 // first, and the margin's linear extrapolation reaches 0 within 0.2 h of the flip, where it is 0
 // to 1e-6 mm; on the skip side it is <= 0. The status is a step; the margin passes through 0.
 TEST_CASE("the margin varies smoothly with b and reaches 0 where the status flips", "[engagement_margin][simulator]") {
-  SimulationInput in = table6_v2_row10();
+  SimulationInput in = sadfor_test::table6_v2_row10();
   auto run = [&in](double b_mm) {
     in.design.b_mm = b_mm;
     return simulate(in);

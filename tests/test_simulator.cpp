@@ -10,6 +10,7 @@
 #include "core/escapement.h"
 #include "core/parameters.h"
 #include "core/simulator.h"
+#include "tests/known_runs.h"
 
 using namespace sadfor;
 
@@ -244,19 +245,7 @@ TEST_CASE("the paper's impact law: eq. (17) in the log, energy ledger, spin inva
 // cycle count).
 TEST_CASE("Table 6 row 10 of V2 runs away - with stop_on_tooth_skip it ends at its first skip",
           "[simulator][runaway][table6]") {
-  SimulationInput in;
-  in.design.variant = "V2";
-  in.design.b_mm = 4.175;
-  in.design.L_prime_mm = 2.25;
-  in.design.lambda_deg = 95.49;
-  in.design.has_pallet_angles = true;
-  in.design.alpha_en_deg = 42.25;
-  in.design.alpha_ex_deg = 30.43;
-  in.design.c_mm = 3.25;
-  in.launch.spin_rpm = 3200;
-  in.launch.muzzle_velocity_mps = 207;
-  in.model.restitution = 0;
-  in.model.impact_law = "paper";
+  SimulationInput in = sadfor_test::table6_v2_row10();
   in.model.stop_on_tooth_skip = false;
   REQUIRE(validate(in).empty());
   const SimulationResult r = simulate(in);
