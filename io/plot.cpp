@@ -11,7 +11,7 @@ namespace sadfor::app {
 bool have_gnuplot() { return std::system("command -v gnuplot >/dev/null 2>&1") == 0; }
 
 std::string missing_gnuplot_notice() {
-  return have_gnuplot() ? "" : "sadfor: gnuplot not found; wrote the tables and data but no plots\n";
+  return have_gnuplot() ? "" : "sadfor: gnuplot not found; the plots were skipped (the tables, CSV and JSON files are written)\n";
 }
 
 std::string gp_quote(const std::string& s) {

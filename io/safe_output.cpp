@@ -170,6 +170,16 @@ void check_output_target(const std::string& path) {
     throw OutputError("cannot create a file in " + dir + " (" + errno_text(errno) + ")");
 }
 
+void make_output_subdirectory(const std::string& dir) {
+  struct stat st {};
+  if (::lstat(dir.c_str(), &st) == 0) {
+    if (S_ISLNK(st.st_mode) || !S_ISDIR(st.st_mode))
+      throw OutputError(dir + " exists and is not a directory (a link or a file): remove it");
+    return;
+  }
+  if (::mkdir(dir.c_str(), 0777) != 0) throw OutputError("cannot create the directory " + dir + " (" + errno_text(errno) + ")");
+}
+
 StagedFile::StagedFile(const std::string& path) : path_(path) {
   require_absent_or_regular(path);
   for (int attempt = 0; attempt < 100 && fd_ < 0; ++attempt) {

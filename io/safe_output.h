@@ -23,6 +23,11 @@ class OutputError : public std::runtime_error {
 /// run fail before the simulation rather than after it.
 void check_output_target(const std::string& path);
 
+/// Makes dir (an output directory's subdirectory, such as optimize's tolerance_check/) or accepts
+/// it when it is a directory already; a symbolic link or any other file there is refused, so that
+/// no output is written through a link. Throws OutputError.
+void make_output_subdirectory(const std::string& dir);
+
 /// A complete temporary copy of one destination file, removed unless committed. The temporary is
 /// registered with the signal cleanup (install_temporary_cleanup) while it exists.
 class StagedFile {

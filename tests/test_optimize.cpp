@@ -529,3 +529,41 @@ TEST_CASE("optimize: impact_laws puts every case under every law, in the search 
   check_rejected(run_sadfor(s, "optimize '" + s.write("bad.json", bad.dump()) + "' --out '" + s.path("b").string() + "'"),
                  "cases[1].model.impact_law: value \"paper\": the file lists impact_laws");
 }
+
+TEST_CASE("optimize: a bad tolerance_check directory or an earlier check's log is refused before the search") {
+  Scratch s("optimize_tolerance_dir");
+  json d = json::parse(read(fs::path(SADFOR_SOURCE_DIR) / "studies/tour_optimize.json"));
+  d["optimizer"]["starts"] = 1;
+  d["optimizer"]["max_evaluations"] = 2;
+  d["tolerance_check"] = {{"samples", 16}};
+  const std::string file = s.write("t.json", d.dump());
+  fs::create_directories(s.path("link"));
+  fs::create_directory_symlink(s.path("elsewhere"), s.path("link/tolerance_check"));
+  const Run linked = run_sadfor(s, "optimize '" + file + "' --out '" + s.path("link").string() + "' --quiet");
+  check_rejected(linked, "tolerance_check exists and is not a directory (a link or a file)");
+  CHECK_FALSE(fs::exists(s.path("link/evaluations.log")));
+  CHECK_FALSE(fs::exists(s.path("elsewhere")));
+  // An earlier run's check log survives a rerun that gives neither --resume nor --restart.
+  REQUIRE(run_sadfor(s, "optimize '" + file + "' --out '" + s.path("o").string() + "' --quiet").status == 0);
+  fs::remove(s.path("o/evaluations.log"));
+  const std::string before = read(s.path("o/tolerance_check/evaluations.log"));
+  const Run again = run_sadfor(s, "optimize '" + file + "' --out '" + s.path("o").string() + "' --quiet");
+  check_rejected(again, "tolerance_check/evaluations.log holds the evaluations of an earlier run");
+  CHECK(read(s.path("o/tolerance_check/evaluations.log")) == before);
+  CHECK(run_sadfor(s, "optimize '" + file + "' --out '" + s.path("o").string() + "' --quiet --restart").status == 0);
+}
+
+TEST_CASE("optimize: a tolerance check where every sampled input is refused reports them invalid") {
+  Scratch s("optimize_tolerance_invalid");
+  json d = json::parse(read(fs::path(SADFOR_SOURCE_DIR) / "studies/tour_optimize.json"));
+  d["optimizer"]["starts"] = 1;
+  d["optimizer"]["max_evaluations"] = 2;
+  d["tolerance_check"] = {{"samples", 16}, {"inputs", {{{"key", "model.mu"}, {"distribution", "uniform"}, {"lower", 1.0}, {"upper", 2.0}}}}};
+  const Run r = run_sadfor(s, "optimize '" + s.write("t.json", d.dump()) + "' --out '" + s.path("o").string() + "' --quiet");
+  INFO(r.out << r.err);
+  REQUIRE(r.status == 0);
+  const json tc = json::parse(read(s.path("o/best.json"))).at("tolerance_check");
+  CHECK(tc.at("probabilities").at("invalid").at("estimate") == 1.0);
+  CHECK(tc.at("probabilities").at("early").at("count") == 0);
+  CHECK(tc.at("engagement_margin_q01_mm").is_null());
+}

@@ -294,6 +294,10 @@ TEST_CASE("rbdo: subset simulation as the verification of the chosen design") {
   CHECK(p.at("upper95").get<double>() >= p.at("estimate").get<double>());
   // Without reaching the failure domain the estimate is only an upper bound, and says so.
   if (!p.at("reached_failure_domain").get<bool>()) CHECK(r.out.find("upper bound") != std::string::npos);
+  // Levels of 20 points can confirm nothing, whatever they find.
+  const json verdict = json::parse(read(s.path("o/best.json"))).at("reliability").at("verdict");
+  CHECK(verdict.at("verified") == false);
+  CHECK(verdict.at("reasons").dump().find("a subset verification with 20 points per level cannot verify") != std::string::npos);
 }
 
 TEST_CASE("rbdo: bad reliability input exits 2 naming the key path") {

@@ -587,5 +587,5 @@ TEST_CASE("uq: without gnuplot the data and one notice line, no image") {
   CHECK(fs::exists(s.path("g/summary.json")));
   CHECK_FALSE(fs::exists(s.path("g/uq_cdf.png")));
   const std::string err = read(s.path("g.err"));
-  CHECK(err == "sadfor: gnuplot not found; wrote the tables and data but no plots\n");
+  CHECK(err == "sadfor: gnuplot not found; the plots were skipped (the tables, CSV and JSON files are written)\n");
 }

@@ -816,6 +816,8 @@ CommandResult run_optimize_command(const std::string& file, const std::string& o
   command.parse = [&] {
     f = load_optimize_file(file);
     rbdo = load_rbdo_options(f);
+    // Checked with the input, on every rank alike, so that a refusal never comes after the search.
+    if (f.mode == "optimize" && !rbdo && !out_dir.empty()) check_tolerance_directory(path_in(out_dir, "tolerance_check"), opt.resume, opt.restart);
     // Under MPI only the multistart of mode "optimize" is shared; the other modes would run once per
     // rank over one --out.
     if (session.distributed() && (f.mode == "pareto" || rbdo))

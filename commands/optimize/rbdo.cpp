@@ -10,6 +10,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <set>
 #include <sstream>
 #include <stdexcept>
 
@@ -17,10 +18,12 @@
 #include "commands/common/progress.h"
 #include "commands/common/version.h"
 #include "commands/study/study_outputs.h"
+#include "commands/uq/uq_outputs.h"
 #include "io/key_path.h"
 #include "core/escapement.h"
 #include "io/config_json.h"
 #include "io/doc_rules.h"
+#include "io/plot.h"
 #include "io/safe_output.h"
 #include "io/text_format.h"
 #include "optimizer/evaluation_log.h"
@@ -82,41 +85,15 @@ class PointRunner {
 
   std::vector<uq::SampleRun> run(const std::vector<double>& x, const std::vector<std::vector<double>>& values) const {
     const std::size_t nc = p_.spec().scenarios.size();
-    std::vector<std::optional<json>> nominal(nc);
-    for (std::size_t k = 0; k < nc; ++k) {
-      // A candidate whose own geometry fails the checks fails in every sample point.
-      if (validate(p_.input_for(x, k)).empty()) nominal[k] = nominal_document(p_, x, k);
-    }
+    const std::vector<std::optional<json>> nominal = nominal_documents(x);
     std::vector<uq::SampleRun> out(values.size() * nc);
     const double caliber_mm = p_.spec().caliber_mm;
     opt::for_each_index(out.size(), eo_, [&](std::size_t idx) {
       const std::size_t j = idx / nc, k = idx % nc;
       if (!nominal[k]) return;
-      json doc = *nominal[k];
-      const std::vector<double>& v = values[j];
-      for (std::size_t i = 0; i < v.size(); ++i) {
-        const std::string& key = r_.inputs.inputs[i].key;
-        json value;
-        if (r_.centred[i])
-          value = find_key_path(doc, key)->get<double>() + (v[i] - r_.inputs.base_values[i]);
-        else
-          value = r_.inputs.integer_input[i] ? json(static_cast<long long>(std::llround(v[i]))) : json(v[i]);
-        set_key_path(doc, key, value, key);
-      }
-      SimulationInput in;
-      try {
-        in = checked_input(doc);
-      } catch (const InputError&) {
-        return;  // an input the checks refuse is a failure, never a crash
-      }
-      const std::string input_doc = input_to_json(in).dump();
-      SimulationResult res;
-      if (const SimulationResult* found = log_.size() > 0 ? log_.find(input_doc) : nullptr) {
-        res = *found;
-      } else {
-        res = simulate(in);
-        log_.append(input_doc, res);
-      }
+      const PointRun pr = run_point(*nominal[k], values[j]);
+      if (!pr.result) return;  // an input the checks refuse is a failure, never a crash
+      const SimulationResult& res = *pr.result;
       uq::SampleRun& s = out[idx];
       s.status = res.status;
       s.s_calibers = res.safety_distance_m * 1000.0 / caliber_mm;
@@ -126,7 +103,82 @@ class PointRunner {
     return out;
   }
 
+  /// The same runs as uq evaluations (the values each input took, status, result), for the
+  /// verification's uq outputs; the simulations come from the log.
+  std::vector<UqEvaluation> evaluations(const std::vector<double>& x, const std::vector<std::vector<double>>& values) const {
+    const std::size_t nc = p_.spec().scenarios.size();
+    const std::vector<std::optional<json>> nominal = nominal_documents(x);
+    std::vector<UqEvaluation> out(values.size() * nc);
+    opt::for_each_index(out.size(), eo_, [&](std::size_t idx) {
+      UqEvaluation& e = out[idx];
+      e.point = idx / nc;
+      e.case_index = idx % nc;
+      e.x = values[e.point];
+      e.status = kInvalidInput;
+      if (!nominal[e.case_index]) {
+        e.message = "the candidate's own geometry fails the input checks";
+        return;
+      }
+      PointRun pr = run_point(*nominal[e.case_index], values[e.point]);
+      e.x = std::move(pr.values);
+      e.message = pr.refusal;
+      if (!pr.result) return;
+      e.result = *pr.result;
+      e.key = pr.key;
+      e.status = to_string(e.result.status);
+      e.message = e.result.message;
+    });
+    return out;
+  }
+
  private:
+  /// One sample point at a nominal document: the values the inputs took (a centred input is a
+  /// deviation around the candidate's own value), and the result, or why the checks refused it.
+  struct PointRun {
+    std::vector<double> values;
+    std::optional<SimulationResult> result;
+    std::string key, refusal;
+  };
+
+  /// The nominal document of each case at x; none where the candidate's own geometry fails the
+  /// checks (it then fails in every sample point).
+  std::vector<std::optional<json>> nominal_documents(const std::vector<double>& x) const {
+    std::vector<std::optional<json>> nominal(p_.spec().scenarios.size());
+    for (std::size_t k = 0; k < nominal.size(); ++k)
+      if (validate(p_.input_for(x, k)).empty()) nominal[k] = nominal_document(p_, x, k);
+    return nominal;
+  }
+
+  PointRun run_point(json doc, const std::vector<double>& v) const {
+    PointRun pr;
+    for (std::size_t i = 0; i < v.size(); ++i) {
+      const std::string& key = r_.inputs.inputs[i].key;
+      json value;
+      if (r_.centred[i])
+        value = find_key_path(doc, key)->get<double>() + (v[i] - r_.inputs.base_values[i]);
+      else
+        value = r_.inputs.integer_input[i] ? json(static_cast<long long>(std::llround(v[i]))) : json(v[i]);
+      pr.values.push_back(value.get<double>());
+      set_key_path(doc, key, value, key);
+    }
+    SimulationInput in;
+    try {
+      in = checked_input(doc);
+    } catch (const InputError& e) {
+      pr.refusal = e.what();
+      return pr;
+    }
+    const std::string input_doc = input_to_json(in).dump();
+    pr.key = opt::evaluation_key(input_doc);
+    if (const SimulationResult* found = log_.size() > 0 ? log_.find(input_doc) : nullptr) {
+      pr.result = *found;
+    } else {
+      pr.result = simulate(in);
+      log_.append(input_doc, *pr.result);
+    }
+    return pr;
+  }
+
   const opt::RobustPalletProblem& p_;
   const RbdoOptions& r_;
   opt::EvaluationLog& log_;
@@ -434,14 +486,19 @@ json verify_by_subset(const RbdoOptions& r, const uq::InputModel& model, const P
           {"level0", l0}};
 }
 
-// The fresh sample: another seed (and usually more points), never seen by the optimizer.
-json verify_design(const RbdoOptions& r, const uq::InputModel& model, const PointRunner& pr, const uq::ReliabilityProblem& rp,
-                   const std::vector<double>& x, std::size_t nc) {
-  if (r.verify_method == "subset") return verify_by_subset(r, model, pr, rp.spec(), x, nc);
+/// The fresh sample of a sampling verification: another seed (and usually more points), never seen
+/// by the optimizer.
+std::vector<std::vector<double>> fresh_sample(const RbdoOptions& r, const uq::InputModel& model) {
   std::vector<std::vector<double>> fresh;
   for (const auto& u : uq::unit_sample(*sampling_method(r.verify_method), r.verify_samples, model.dim(), r.verify_seed, 0))
     fresh.push_back(model.from_unit(u));
-  return sample_report(pr.run(x, fresh), nc, rp.spec(), r.verify_method, r.verify_seed);
+  return fresh;
+}
+
+json verify_design(const RbdoOptions& r, const uq::InputModel& model, const PointRunner& pr, const uq::ReliabilityProblem& rp,
+                   const std::vector<double>& x, std::size_t nc) {
+  if (r.verify_method == "subset") return verify_by_subset(r, model, pr, rp.spec(), x, nc);
+  return sample_report(pr.run(x, fresh_sample(r, model)), nc, rp.spec(), r.verify_method, r.verify_seed);
 }
 
 /// Whether the in-loop sample can see its early_max target at all: the Clopper-Pearson upper bound
@@ -472,6 +529,17 @@ Verdict judge_design(const RbdoOptions& r, const json& verification, bool in_sam
     if (uq::clopper_pearson(0, n).upper > r.early_max)
       v.reasons.push_back(formatted("the verification sample of %zu points cannot bound P(early) at early_max %.3g even with zero early runs: it "
                                     "needs at least %zu points (n >= ln(0.025)/ln(1 - early_max))", n, r.early_max, zero_failure_samples(r.early_max)));
+  } else {
+    // A subset estimate's c.o.v. from small levels is itself a noisy guess (an adversarial trial
+    // verified a design with 10-point levels that a 400-point sample refuted), and level 0 alone
+    // measures the duds: both need enough points before they can confirm anything.
+    constexpr std::size_t kMinSubsetLevel = 500;
+    const std::size_t n0 = r.verify_subset.samples_per_level;
+    const std::size_t need = std::max(kMinSubsetLevel, zero_failure_samples(r.dud_max));
+    if (n0 < need)
+      v.reasons.push_back(formatted("a subset verification with %zu points per level cannot verify: its c.o.v. needs at least %zu points per "
+                                    "level and its level 0 must bound P(dud) at dud_max %.3g; use samples_per_level >= %zu",
+                                    n0, kMinSubsetLevel, r.dud_max, need));
   }
   if (early_u > r.early_max)
     v.reasons.push_back(formatted("verification P(early) upper95 %.3g > early_max %.3g", early_u, r.early_max));
@@ -778,6 +846,50 @@ bool run_round(const RbdoContext& c, RbdoRound& k) {
   return true;
 }
 
+/// The verification sample of the chosen design as `sadfor uq` writes a sample, into
+/// DIR/verification/: samples.csv (the values every input took there, failure modes, margins),
+/// summary.json, summary.md and the plots; the runs come from the log. A subset verification
+/// writes none (its levels are no plain sample). Returns the stdout line.
+std::string write_verification(const RbdoContext& c, const RbdoRound& k, const std::string& out) {
+  if (c.r.verify_method == "subset") return "";
+  const RbdoBest& b = k.best;
+  const opt::RobustSpec& spec = b.bp->spec();
+  UqOptions o;
+  o.file = c.f.file;
+  o.name = c.f.name + "_verification";
+  o.title = "Verification sample of the chosen design (" + c.f.name + ")";
+  o.note = "A centred input (a deviation around the candidate) is written with the value it took in the run.";
+  o.base = nominal_document(*b.bp, b.x, 0);
+  o.base.erase("launch");
+  std::set<std::string> names;
+  for (std::size_t s = 0; s < spec.scenarios.size(); ++s) {
+    UqCase u;
+    u.name = spec.scenarios[s].name;
+    if (!names.insert(u.name).second || spec.scenarios.size() > 1) u.name += formatted(" e_r=%g", spec.scenarios[s].restitution);
+    u.launch = input_to_json(b.bp->input_for(b.x, s)).at("launch");
+    u.caliber_mm = spec.caliber_mm;
+    o.cases.push_back(std::move(u));
+  }
+  o.requirement.min_calibers = b.rp->spec().threshold_calibers;
+  o.requirement.max_calibers = b.rp->spec().max_calibers;
+  o.inputs = c.r.inputs.inputs;
+  o.base_values = c.r.inputs.base_values;
+  o.integer_input = c.r.inputs.integer_input;
+  o.correlation = c.r.inputs.correlation;
+  o.method = c.r.verify_method == "lhs" ? UqMethod::Lhs : c.r.verify_method == "monte_carlo" ? UqMethod::MonteCarlo : UqMethod::Sobol;
+  o.samples = c.r.verify_samples;
+  o.seed = c.r.verify_seed;
+  o.doc = {{"verification_of", c.f.file}, {"round", k.index}};
+  UqRun run;
+  const std::vector<std::vector<double>> fresh = fresh_sample(c.r, c.model);
+  run.evaluations = c.runners[b.problem].evaluations(b.x, fresh);
+  run.points = fresh.size();
+  const std::string dir = path_in(out, "verification");
+  make_output_subdirectory(dir);
+  const std::vector<std::string> written = write_uq_outputs(o, run, uq_summary(o, run), dir);
+  return "  verification sample written to " + dir + " (" + std::to_string(written.size()) + " files)\n";
+}
+
 /// Another round can help only when this one's design was not verified and its verification
 /// sample is large enough to bound early_max at all.
 bool next_round_helps(const RbdoRound& k, const RbdoOptions& r) {
@@ -822,6 +934,7 @@ CommandResult run_rbdo(const OptimizeFile& f, const RbdoOptions& r, const std::s
   write_file_atomically(path_in(out, "history.csv"), h.csv);
   write_file_atomically(path_in(out, "best.input.json"), input_to_json(b.bp->input_for(b.x, 0)).dump(2) + "\n");
   write_file_atomically(path_in(out, "best.json"), result.dump(2) + "\n");
+  const std::string verification_files = write_verification(c, last, out);
 
   CommandResult command_result;
   // Every output is written; a design its own verification does not confirm ends with exit 3.
@@ -833,6 +946,8 @@ CommandResult run_rbdo(const OptimizeFile& f, const RbdoOptions& r, const std::s
     if (rounds.size() > 1) command_result.summary += rounds_line(k);
   }
   command_result.summary += rbdo_summary(f, last, h, optimize_seconds, verify_seconds, opt::resolved_threads(c.eo), logged, out);
+  command_result.summary += verification_files;
+  command_result.notice += missing_gnuplot_notice();
   return command_result;
 }
 

@@ -2,13 +2,16 @@
 
 #include <algorithm>
 #include <cctype>
-#include <filesystem>
 #include <set>
 
+#include <sys/stat.h>
+
+#include "commands/common/output_claim.h"
 #include "commands/uq/uq_outputs.h"
 #include "io/config_json.h"
 #include "io/doc_rules.h"
 #include "io/plot.h"
+#include "io/safe_output.h"
 #include "io/text_format.h"
 
 namespace sadfor::app {
@@ -66,6 +69,54 @@ json default_tolerance_inputs(const json& base) {
   return in;
 }
 
+namespace {
+
+bool samples_key(const json& inputs, const std::string& key) {
+  for (const json& in : inputs)
+    if (in.is_object() && in.value("key", json()) == key) return true;
+  return false;
+}
+
+}  // namespace
+
+std::vector<UqCase> check_cases(const opt::RobustPalletProblem& p, const std::vector<double>& x, const json& inputs) {
+  const opt::RobustSpec& spec = p.spec();
+  const bool er_sampled = samples_key(inputs, "model.restitution");
+  std::set<std::string> names;
+  std::vector<UqCase> cases;
+  for (std::size_t k = 0; k < spec.scenarios.size(); ++k) {
+    std::string name = spec.scenarios[k].name;
+    if (!er_sampled) name += formatted(" e_r=%g", spec.scenarios[k].restitution);
+    if (!names.insert(name).second) continue;  // another restitution of a case whose e_r is sampled
+    const json doc = input_to_json(p.input_for(x, k));
+    UqCase c;
+    c.name = name;
+    c.launch = doc.at("launch");
+    c.caliber_mm = spec.caliber_mm;
+    c.model = doc.at("model");
+    cases.push_back(std::move(c));
+  }
+  return cases;
+}
+
+std::vector<std::string> overridden_case_options(const opt::RobustPalletProblem& p, const json& inputs) {
+  std::vector<std::string> notes;
+  const json base_model = input_to_json(p.spec().base).at("model");
+  for (const opt::Scenario& s : p.spec().scenarios) {
+    if (!s.model) continue;
+    SimulationInput in = p.spec().base;
+    in.model = *s.model;
+    const json model = input_to_json(in).at("model");
+    for (const auto& [k, v] : model.items()) {
+      if (k == "restitution" || v == base_model.value(k, json()) || !samples_key(inputs, "model." + k)) continue;
+      notes.push_back("case \"" + s.name + "\" sets model." + k + " = " + v.dump() + "; the check samples it instead");
+    }
+  }
+  std::sort(notes.begin(), notes.end());
+  notes.erase(std::unique(notes.begin(), notes.end()), notes.end());
+  return notes;
+}
+
 UqOptions tolerance_check_options(const ToleranceCheckOptions& t, const opt::RobustPalletProblem& p, const std::vector<double>& x,
                                   const std::string& W) {
   const opt::RobustSpec& spec = p.spec();
@@ -76,27 +127,18 @@ UqOptions tolerance_check_options(const ToleranceCheckOptions& t, const opt::Rob
   o.base = input_to_json(p.input_for(x, 0));
   o.base.erase("launch");
   add_pallet_deviation_keys(o.base);
-  std::set<std::string> names;
-  for (std::size_t k = 0; k < spec.scenarios.size(); ++k) {
-    if (!names.insert(spec.scenarios[k].name).second) continue;  // another restitution of a case: e_r is sampled
-    const json doc = input_to_json(p.input_for(x, k));
-    UqCase c;
-    c.name = spec.scenarios[k].name;
-    c.launch = doc.at("launch");
-    c.caliber_mm = spec.caliber_mm;
-    c.model = doc.at("model");
-    o.cases.push_back(std::move(c));
-  }
+  const json inputs = t.inputs.is_null() ? default_tolerance_inputs(o.base) : t.inputs;
+  o.cases = check_cases(p, x, inputs);
   o.requirement.min_calibers = spec.min_calibers;
   if (spec.has_max_distance()) o.requirement.max_calibers = spec.max_calibers;
-  const json inputs = t.inputs.is_null() ? default_tolerance_inputs(o.base) : t.inputs;
   load_uq_inputs(inputs, t.correlation.is_null() ? nullptr : &t.correlation, W + " tolerance_check", o.base, o);
   o.method = UqMethod::Sobol;
   o.samples = t.samples;
   o.replicates = 1;
   o.seed = t.seed;
   o.doc = {{"tolerance_check", {{"samples", t.samples}, {"seed", t.seed}, {"inputs", inputs},
-                                {"inputs_from", t.inputs.is_null() ? "the default set" : "the file's tolerance_check.inputs"}}}};
+                                {"inputs_from", t.inputs.is_null() ? "the default set" : "the file's tolerance_check.inputs"},
+                                {"notes", overridden_case_options(p, inputs)}}}};
   return o;
 }
 
@@ -109,7 +151,8 @@ std::string interval_text(const json& p) {
 
 /// The engagement margin's 1 % quantile over every run of the check (null: no run caught a tooth).
 json margin_q01(const json& summary) {
-  return summary.at("all_cases").at("statistics").at("margins").at("engagement_margin_mm").at("quantiles").value("0.01", json());
+  const json& q = summary.at("all_cases").at("statistics").at("margins").at("engagement_margin_mm").at("quantiles");
+  return q.is_object() ? q.value("0.01", json()) : json();
 }
 
 /// The check's verdict: a warning when P(early) may exceed early_warning (its upper95 does), any
@@ -131,13 +174,26 @@ std::string cliff_warning(const json& summary, const ToleranceCheckOptions& t, s
 
 }  // namespace
 
+void check_tolerance_directory(const std::string& dir, bool resume, bool restart) {
+  try {
+    struct stat st {};
+    if (::lstat(dir.c_str(), &st) != 0) return;  // made when the check runs
+    if (S_ISLNK(st.st_mode) || !S_ISDIR(st.st_mode)) throw OutputError(dir + " exists and is not a directory (a link or a file): remove it");
+    UqOptions names;
+    names.method = UqMethod::Sobol;
+    for (const std::string& f : uq_output_names(names)) check_output_target(path_in(dir, f));
+  } catch (const OutputError& e) {
+    throw InputError("--out: value " + json(dir).dump() + ": " + e.what());
+  }
+  // With --restart the check's log is truncated when the check runs; without either flag an
+  // earlier run's evaluations are never silently discarded.
+  if (!restart) refuse_to_truncate_log(dir, resume, restart);
+}
+
 ToleranceCheckResult run_tolerance_check(const UqOptions& o, const ToleranceCheckOptions& t, const std::string& dir,
                                          const LoggedRunOptions& opt) {
-  namespace fs = std::filesystem;
   ToleranceCheckResult r;
-  std::error_code ec;
-  if (fs::is_symlink(fs::symlink_status(dir, ec)) || (fs::exists(dir, ec) && !fs::is_directory(dir, ec)))
-    throw InputError("--out: " + dir + ": the tolerance check's directory exists and is not a directory (a link or a file): remove it");
+  make_output_subdirectory(dir);
   LoggedRunOptions inner = opt;
   inner.session = nullptr;  // the writing process alone
   const UqRun run = run_uq(o, dir, inner);
@@ -162,8 +218,10 @@ ToleranceCheckResult run_tolerance_check(const UqOptions& o, const ToleranceChec
               {"warning_rule", "P(early) upper95 > " + shortest(t.early_warning) +
                                    ", any point arms early, or the engagement margin's 1 % quantile over the runs <= 0 mm"}};
   r.report["engagement_margin_q01_mm"] = margin_q01(summary);
+  r.report["notes"] = o.doc.at("tolerance_check").at("notes");
   r.warning = cliff_warning(summary, t, o.samples);
   r.report["near_cliff"] = !r.warning.empty();
+  for (const json& n : r.report.at("notes")) r.warning += "sadfor: note: tolerance check: " + n.get<std::string>() + "\n";
   r.warning += missing_gnuplot_notice();
   r.summary = formatted("  tolerance check (%zu Sobol points x %zu cases, %s): P(early) = %s, P(dud) = %s; wrote %s\n", o.samples, o.cases.size(),
                         o.doc.at("tolerance_check").at("inputs_from").get<std::string>().c_str(), interval_text(all.at("early")).c_str(), interval_text(all.at("dud")).c_str(),

@@ -43,6 +43,20 @@ nlohmann::json default_tolerance_inputs(const nlohmann::json& base);
 UqOptions tolerance_check_options(const ToleranceCheckOptions& t, const opt::RobustPalletProblem& p, const std::vector<double>& x,
                                   const std::string& W);
 
+/// The check's launch cases: one per case of the problem's scenarios, with their model options laid
+/// over the base; one per restitution scenario as well when the inputs do not sample model.restitution.
+std::vector<UqCase> check_cases(const opt::RobustPalletProblem& p, const std::vector<double>& x, const nlohmann::json& inputs);
+
+/// The model options a case of the problem sets for itself that a sampled input replaces in the
+/// check, as notes ("case NAME sets model.KEY = V; the check samples it instead").
+std::vector<std::string> overridden_case_options(const opt::RobustPalletProblem& p, const nlohmann::json& inputs);
+
+/// Before the search: DIR/tolerance_check may not be a link or a file, its output names must be
+/// writable, and a log there from an earlier run needs --resume or --restart (the check's run then
+/// starts it afresh).
+/// Throws InputError naming --out.
+void check_tolerance_directory(const std::string& dir, bool resume, bool restart);
+
 struct ToleranceCheckResult {
   nlohmann::json report;  ///< best.json's tolerance_check
   std::string summary;    ///< stdout lines
