@@ -155,6 +155,13 @@ TEST_CASE("rbdo: a design its fresh sample refutes is reported infeasible with e
   // Exit 3 writes every output completely.
   for (const char* f : {"best.json", "best.input.json", "history.csv", "evaluations.log"}) CHECK(fs::exists(s.path(std::string("refuted/") + f)));
   CHECK(refuted.run.err.find("sadfor:") == std::string::npos);
+  // The verification sample is written as sadfor uq writes a sample, and its counts are the verdict's.
+  const json vs = json::parse(read(s.path("refuted/verification/summary.json")));
+  CHECK(vs.at("all_cases").at("probabilities").at("early").at("count") == rel.at("verification").at("early"));
+  CHECK(vs.at("all_cases").at("probabilities").at("dud").at("count") == rel.at("verification").at("dud"));
+  CHECK(vs.at("all_cases").at("probabilities").at("early").at("points") == rel.at("verification").at("samples"));
+  CHECK(fs::exists(s.path("refuted/verification/samples.csv")));
+  CHECK(refuted.run.out.find("verification sample written to") != std::string::npos);
 
   // At 400 calibres none of the 64 fresh points is early: upper95 0.056 <= 0.1, verified.
   d["requirement"]["min_calibers"] = 400;
