@@ -387,3 +387,18 @@ TEST_CASE("rbdo: c is a deviation of the constructed pallet - keys without effec
   d["requirement"]["probability"]["samples"] = 1000000;
   check_rejected(run(d), "requirement.probability.samples");
 }
+
+TEST_CASE("rbdo: the verification's uq summary names each case's impact law under impact_laws") {
+  Scratch s("rbdo_laws");
+  json d = fixed_design(4.255, 95.0, 2.275);
+  d["base"]["model"].erase("impact_law");
+  d["impact_laws"] = json::array({"newton", "paper"});
+  const RbdoRun r = run_rbdo(s, "o", d);
+  INFO(r.run.out << r.run.err);
+  REQUIRE((r.run.status == 0 || r.run.status == 3));
+  const json vs = json::parse(read(s.path("o/verification/summary.json")));
+  REQUIRE(vs.at("cases").size() == 2);
+  CHECK(vs.at("cases")[0].at("impact_law") == "newton");
+  CHECK(vs.at("cases")[1].at("impact_law") == "paper");
+  CHECK(vs.at("cases")[1].at("name").get<std::string>().find("[paper]") != std::string::npos);
+}

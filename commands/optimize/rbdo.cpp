@@ -10,7 +10,6 @@
 #include <map>
 #include <memory>
 #include <mutex>
-#include <set>
 #include <sstream>
 #include <stdexcept>
 
@@ -861,13 +860,16 @@ std::string write_verification(const RbdoContext& c, const RbdoRound& k, const s
   o.note = "A centred input (a deviation around the candidate) is written with the value it took in the run.";
   o.base = nominal_document(*b.bp, b.x, 0);
   o.base.erase("launch");
-  std::set<std::string> names;
+  // One case per scenario (the evaluations' case_index), with the scenario's model, so that each
+  // case's summary names the impact law its runs used.
   for (std::size_t s = 0; s < spec.scenarios.size(); ++s) {
+    const json doc = input_to_json(b.bp->input_for(b.x, s));
     UqCase u;
     u.name = spec.scenarios[s].name;
-    if (!names.insert(u.name).second || spec.scenarios.size() > 1) u.name += formatted(" e_r=%g", spec.scenarios[s].restitution);
-    u.launch = input_to_json(b.bp->input_for(b.x, s)).at("launch");
+    if (spec.scenarios.size() > 1) u.name += formatted(" e_r=%g", spec.scenarios[s].restitution);
+    u.launch = doc.at("launch");
     u.caliber_mm = spec.caliber_mm;
+    u.model = doc.at("model");
     o.cases.push_back(std::move(u));
   }
   o.requirement.min_calibers = b.rp->spec().threshold_calibers;
