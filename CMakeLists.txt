@@ -238,6 +238,23 @@ if(TARGET sadfor)
   set_tests_properties(readme_tour PROPERTIES TIMEOUT 300)
 endif()
 
+# --- Output hardening -------------------------------------------------------------------------
+# Issue 22's reproducers of the output layer (tests/output_hardening_test.sh): outputs bound to the
+# directory opened at start, complete or absent, a consistent set, no output over an input, an owner
+# claimed before the first record. The file-size-limit cases (ulimit -f) run outside the sanitizer
+# pass: its runtime writes and maps files of its own.
+if(TARGET sadfor)
+  set(SADFOR_HARDENING_CASES item1 item4 item8 item9)
+  if(NOT SADFOR_SANITIZE)
+    list(APPEND SADFOR_HARDENING_CASES item2 item3)
+  endif()
+  foreach(case ${SADFOR_HARDENING_CASES})
+    add_test(NAME output_hardening_${case}
+             COMMAND ${CMAKE_SOURCE_DIR}/tests/output_hardening_test.sh $<TARGET_FILE:sadfor> ${CMAKE_SOURCE_DIR} ${case})
+    set_tests_properties(output_hardening_${case} PROPERTIES TIMEOUT 300)
+  endforeach()
+endif()
+
 # --- Source layout -----------------------------------------------------------------------------
 # The layout's rules (scripts/check_layout.py): at most 12 concepts and 3000 lines per source
 # folder, includes only down the layers, no include cycle; and the checker fails on each kind of

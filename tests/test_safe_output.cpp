@@ -144,3 +144,37 @@ TEST_CASE("safe output: an output directory admits one run at a time") {
   s.write("file", "x");
   CHECK_THROWS_AS(OutputDirectoryLock(s.path("file").string()), OutputError);
 }
+
+TEST_CASE("safe output: outputs go to the directory locked at start, whatever its path names later") {
+  Scratch s("safe_bound");
+  const std::string out = s.path("o").string();
+  fs::create_directories(s.path("victim"));
+  s.write("victim/summary.md", "VICTIM\n");
+  {
+    OutputDirectoryLock lock(out);
+    fs::create_directories(s.path("o/sub"));
+    fs::rename(s.path("o"), s.path("o.old"));
+    fs::create_directory_symlink(s.path("victim"), s.path("o"));
+    write_file_atomically(out + "/summary.md", "mine\n");
+    StagedFile staged(out + "/samples.csv");
+    staged.write("a,b\n");
+    staged.commit();
+    write_file_atomically(out + "/sub/x.csv", "sub\n");
+    StagingDirectory plots(out);
+    std::ofstream(plots.path() + "/img.png") << "png";
+    plots.publish("img.png", out + "/img.png");
+  }
+  CHECK(read(s.path("victim/summary.md")) == "VICTIM\n");
+  CHECK(std::distance(fs::directory_iterator(s.path("victim")), fs::directory_iterator()) == 1);
+  CHECK(read(s.path("o.old/summary.md")) == "mine\n");
+  CHECK(read(s.path("o.old/samples.csv")) == "a,b\n");
+  CHECK(read(s.path("o.old/sub/x.csv")) == "sub\n");
+  CHECK(read(s.path("o.old/img.png")) == "png");
+}
+
+TEST_CASE("safe output: a symbolic link as the output directory is refused") {
+  Scratch s("safe_bound_link");
+  fs::create_directories(s.path("real"));
+  fs::create_directory_symlink(s.path("real"), s.path("link"));
+  CHECK_THROWS_AS(OutputDirectoryLock(s.path("link").string()), OutputError);
+}
