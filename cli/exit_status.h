@@ -11,6 +11,10 @@ inline constexpr int kExitBadInput = 2;
 /// Exit status of a run that wrote all its outputs but whose design its own verification does not
 /// confirm (a reliability-based optimize reported infeasible).
 inline constexpr int kExitNotVerified = 3;
+/// Exit status of a run whose input was fine but an output could not be written: a write error (a
+/// full disk, a file-size limit, EIO) or gnuplot failing or leaving an incomplete image. The files
+/// written before it stay, the manifest is not written.
+inline constexpr int kExitWriteFailed = 4;
 /// Exit status of a run stopped by SIGINT or SIGTERM (128 + SIGINT, the shell's convention).
 inline constexpr int kExitInterrupted = 130;
 
@@ -19,6 +23,7 @@ constexpr int exit_status(CommandStatus status) {
     case CommandStatus::Done: return 0;
     case CommandStatus::NotVerified: return kExitNotVerified;
     case CommandStatus::Interrupted: return kExitInterrupted;
+    case CommandStatus::WriteFailed: return kExitWriteFailed;
     case CommandStatus::BadInput: return kExitBadInput;
   }
   return kExitBadInput;

@@ -2,6 +2,7 @@
 // and returns the function that runs it; main only parses and turns every failure into exit code 2
 // with one line on stderr. To add a subcommand, write add_x_command and push it in main.
 #include <algorithm>
+#include <csignal>
 #include <functional>
 #include <iostream>
 #include <memory>
@@ -46,7 +47,7 @@ std::string dump(const nlohmann::json& j) { return j.dump(2, ' ', false, nlohman
 /// Writes the whole stdout payload at once and reports a failed write, so output is never silently cut.
 void print(const std::string& text) {
   std::cout << text << std::flush;
-  if (!std::cout) throw std::runtime_error("cannot write to standard output");
+  if (!std::cout) throw OutputWriteError("sadfor: cannot write to standard output");
 }
 
 // ---- simulate ----------------------------------------------------------------------------------
@@ -154,15 +155,18 @@ void add_batch_options(CLI::App* sub, StudyArgs& args, const std::string& file_w
 }
 
 /// Messages go to stderr as exactly one line whatever they contain.
-int fail(const std::string& message) {
+int fail(const std::string& message, int status = kExitBadInput) {
   std::cerr << message_line(message) << '\n';
-  return kExitBadInput;
+  return status;
 }
 
 /// Prints what a command reports (the summary on stdout, notices on stderr; a refusal as one line)
 /// and returns its exit status. A rank that does not write reports empty texts.
 int finish(const CommandResult& result) {
-  if (result.status == CommandStatus::BadInput) return result.notice.empty() ? kExitBadInput : fail(result.notice);
+  if (result.status == CommandStatus::BadInput || result.status == CommandStatus::WriteFailed) {
+    const int status = exit_status(result.status);
+    return result.notice.empty() ? status : fail(result.notice, status);
+  }
   if (!result.summary.empty()) print(result.summary);
   std::cerr << result.notice << std::flush;
   return exit_status(result.status);
@@ -211,7 +215,9 @@ Command add_optimize_command(CLI::App& app, const cluster::Session& session) {
       "Reuse the simulations in DIR/evaluations.log (the runs repeat exactly)", &run_optimize_command, true);
   c.sub->footer(std::string("Exit status: 0 done; 2 bad input or usage; ") + std::to_string(kExitNotVerified) +
                 " a reliability-based design (requirement.probability) that its own verification does not confirm, reported "
-                "infeasible with every output written; " + std::to_string(kExitInterrupted) + " interrupted (rerun with --resume).");
+                "infeasible with every output written; " + std::to_string(kExitWriteFailed) +
+                " an output could not be written (full disk, file-size limit, I/O error, gnuplot failed); " +
+                std::to_string(kExitInterrupted) + " interrupted (rerun with --resume).");
   return c;
 }
 
@@ -227,8 +233,11 @@ Command add_uq_command(CLI::App& app, const cluster::Session& session) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  // Before anything is written: a fatal signal then removes the temporaries it would leave.
+  // Before anything is written: a fatal signal then removes the temporaries it would leave, and a
+  // file-size limit makes a write fail with EFBIG (reported, exit 4) instead of killing the process
+  // without a word; gnuplot inherits the ignored SIGXFSZ, and its cut image is caught by its check.
   install_temporary_cleanup();
+  std::signal(SIGXFSZ, SIG_IGN);
   // Under an MPI launcher every rank runs this main; only rank 0 reports (every rank reaches the
   // same verdict on the same input, and one line is wanted, not one per rank).
   std::optional<cluster::Session> session;
@@ -294,6 +303,8 @@ int main(int argc, char** argv) {
     return report_before_start("sadfor: no subcommand given");
   } catch (const InputError& e) {
     return report(e.what());
+  } catch (const OutputWriteError& e) {
+    return session->root() ? fail(e.what(), kExitWriteFailed) : kExitWriteFailed;
   } catch (const std::exception& e) {
     return report(std::string("sadfor: error: ") + e.what());
   } catch (...) {

@@ -11,6 +11,8 @@
 #include <mutex>
 #include <stdexcept>
 
+#include "optimizer/evaluation_log.h"
+
 #ifdef SADFOR_HAVE_MPI
 #include <mpi.h>
 #endif
@@ -60,6 +62,8 @@ MapResult local_map(std::size_t n, const Task& task, const MapOptions& options, 
       done[i] = 1;
       if (on_result) on_result(i, out.results[i]);
     });
+  } catch (const opt::LogWriteError&) {
+    throw;  // the log could not be written (a full disk): an I/O failure, not a failed task
   } catch (const std::exception& e) {
     throw std::runtime_error(e.what());
   }

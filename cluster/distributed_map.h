@@ -62,7 +62,8 @@ class TaskContext {
 /// from several threads at once (it must be thread-safe): that is where the crash-safe log is
 /// written, so that rank 0 stays its only writer. When rank 0's cancel flag becomes true, no further
 /// chunk is handed out; chunks already running finish. An exception from a task on any rank stops
-/// the handing out and is rethrown on every rank as std::runtime_error with its message.
+/// the handing out and is rethrown on every rank as std::runtime_error with its message; in one
+/// process an opt::LogWriteError from on_result (the log could not be written) keeps its type.
 MapResult distributed_map(const Session& session, std::size_t n, const std::function<std::string(std::size_t)>& task,
                           const MapOptions& options,
                           const std::function<void(std::size_t, const std::string&)>& on_result = {});

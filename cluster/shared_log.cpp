@@ -5,6 +5,8 @@
 #include <stdexcept>
 #include <unordered_set>
 
+#include <fcntl.h>
+
 #include <nlohmann/json.hpp>
 
 namespace sadfor::cluster {
@@ -29,13 +31,16 @@ std::string canonical_records(const opt::EvaluationLog& log, const std::string& 
   return out;
 }
 
-SharedLog::SharedLog(const Session& session, const std::string& path, bool resume) {
+SharedLog::SharedLog(const Session& session, const std::string& path, bool resume)
+    : SharedLog(session, AT_FDCWD, path, path, resume) {}
+
+SharedLog::SharedLog(const Session& session, int dir_fd, const std::string& name, const std::string& path, bool resume) {
   std::string message;  // rank 0: 'R' and the records, or 'E' and why the log cannot be opened
   if (session.root()) {
     try {
-      log_.emplace(path, resume);
+      log_.emplace(dir_fd, name, path, resume);
       size_ = log_->size();
-      message = "R";
+      message.assign(1, 'R');  // not = "R": GCC 12 warns falsely (-Wrestrict) on that assignment here
       if (session.distributed() && size_ > 0) message += canonical_records(*log_, path);
     } catch (const std::exception& e) {
       message = std::string("E") + e.what();

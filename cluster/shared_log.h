@@ -19,6 +19,8 @@ class SharedLog {
   /// Collective: every rank calls it. Rank 0 opens path as EvaluationLog(path, resume) does; when
   /// it cannot, every rank throws opt::LogError with rank 0's message.
   SharedLog(const Session& session, const std::string& path, bool resume);
+  /// The same, rank 0 opening the file name in the directory open as dir_fd (see EvaluationLog).
+  SharedLog(const Session& session, int dir_fd, const std::string& name, const std::string& path, bool resume);
 
   /// Valid records found at open time (the same number on every rank).
   std::size_t size() const { return size_; }

@@ -16,10 +16,16 @@ std::string missing_gnuplot_notice();
 /// s as a gnuplot double-quoted string.
 std::string gp_quote(const std::string& s);
 
+/// True when bytes are a whole image of kind "png" (the signature and the closing IEND chunk) or
+/// "svg" (ending, after white space, in the closing tag): what a writer cut off by a full disk or a
+/// file-size limit does not leave.
+bool image_complete(const std::string& kind, const std::string& bytes);
+
 /// Renders BASE.png and BASE.svg from gnuplot commands `body` (everything after the terminal and
-/// output lines). Each image is written to a temporary name and renamed when gnuplot succeeds, so
-/// no partial image exists; the paths written are appended to `written`. A gnuplot failure prints
-/// one line on stderr and skips that image.
+/// output lines). Each image is written in a private staging directory and moved onto the target
+/// only when gnuplot exited 0 and the image is complete (image_complete), so no partial image
+/// exists; the paths written are appended to `written`. Otherwise throws OutputWriteError (one
+/// line with gnuplot's first stderr line) and leaves nothing behind: no image, script or log.
 void render_plot(const std::string& base, const std::string& body, std::vector<std::string>& written);
 
 }  // namespace sadfor::app

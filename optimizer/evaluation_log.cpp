@@ -221,9 +221,11 @@ std::string read_all(int fd, const std::string& path) {
 
 }  // namespace
 
-EvaluationLog::EvaluationLog(const std::string& path, bool resume) : path_(path) {
+EvaluationLog::EvaluationLog(const std::string& path, bool resume) : EvaluationLog(AT_FDCWD, path, path, resume) {}
+
+EvaluationLog::EvaluationLog(int dir_fd, const std::string& name, const std::string& path, bool resume) : path_(path) {
   // No O_TRUNC here: the file is truncated only once it is known to be the log's own regular file.
-  fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_APPEND | O_NOFOLLOW | O_CLOEXEC, 0644);
+  fd_ = ::openat(dir_fd, name.c_str(), O_RDWR | O_CREAT | O_APPEND | O_NOFOLLOW | O_CLOEXEC, 0644);
   if (fd_ < 0) {
     const int err = errno;
     throw LogError(path + ": cannot open the evaluation log: " +
@@ -311,7 +313,7 @@ void EvaluationLog::append_line(const std::string& line) {
     const ssize_t w = ::write(fd_, line.data() + done, line.size() - done);
     if (w < 0) {
       if (errno == EINTR) continue;
-      throw LogError(path_ + ": cannot append to the evaluation log: " + std::strerror(errno));
+      throw LogWriteError(path_ + ": cannot append to the evaluation log: " + std::strerror(errno));
     }
     done += static_cast<std::size_t>(w);
   }

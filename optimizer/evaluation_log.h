@@ -50,6 +50,13 @@ class LogError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// A record could not be appended (a full disk, a file-size limit, an I/O error): the log was
+/// accepted, writing it failed.
+class LogWriteError : public LogError {
+ public:
+  using LogError::LogError;
+};
+
 class EvaluationLog {
  public:
   /// Opens (creating) the log at path, never through a symbolic link (O_NOFOLLOW) and only when it
@@ -60,6 +67,9 @@ class EvaluationLog {
   /// starts on a line of its own. Without resume the file is truncated. Throws LogError naming the
   /// path when it cannot be opened.
   EvaluationLog(const std::string& path, bool resume);
+  /// The same for the file name in the directory open as dir_fd (the output directory opened at
+  /// start, so that a later swap of its path redirects nothing); path names it in messages.
+  EvaluationLog(int dir_fd, const std::string& name, const std::string& path, bool resume);
   ~EvaluationLog();
   EvaluationLog(const EvaluationLog&) = delete;
   EvaluationLog& operator=(const EvaluationLog&) = delete;

@@ -54,3 +54,22 @@ TEST_CASE("refuse_to_truncate_log: a log with records needs --resume or --restar
   CHECK_NOTHROW(refuse_to_truncate_log(dir, false, true));
   CHECK_FALSE(fs::exists(s.path("evaluations.log")));
 }
+
+TEST_CASE("previous_owner: the owner file names the run before any other marker") {
+  Scratch s("claim_owner_file");
+  s.write("owner.json", R"({"kind": "uq study", "name": "u"})");
+  s.write("study.resolved.json", R"({"study": {"name": "a"}})");
+  std::string kind;
+  CHECK(previous_owner(s.dir().string(), kind) == "u");
+  CHECK(kind == "uq study");
+  CHECK_THROWS_WITH(claim_output_directory(s.dir().string(), {"study", "a", {}}),
+                    Catch::Contains("holds the outputs of the uq study \"u\""));
+}
+
+TEST_CASE("claim_output_directory: an output may not be the input") {
+  Scratch s("claim_input");
+  const std::string in = s.write("summary.json", R"({"name": "mine"})");
+  CHECK_THROWS_WITH(claim_output_directory(s.dir().string(), {"uq study", "mine", {"summary.json"}, in}),
+                    Catch::Contains("summary.json is the input file"));
+  CHECK_NOTHROW(claim_output_directory(s.dir().string(), {"uq study", "mine", {"summary.md"}, in}));
+}

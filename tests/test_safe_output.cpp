@@ -178,3 +178,36 @@ TEST_CASE("safe output: a symbolic link as the output directory is refused") {
   fs::create_directory_symlink(s.path("real"), s.path("link"));
   CHECK_THROWS_AS(OutputDirectoryLock(s.path("link").string()), OutputError);
 }
+
+TEST_CASE("safe output: a temporary whose writer is gone is removed, a locked one is kept") {
+  Scratch s("safe_stale");
+  s.write("h.csv.tmpAb3dE9", "stale");
+  s.write("other.csv.tmpAb3dE9", "stale, of another target");
+  s.write("h.csv.tmpnotours", "not a temporary's suffix");
+  {
+    StagedFile live(s.path("h.csv").string());
+    const std::string live_name = fs::path(live.temporary()).filename().string();
+    remove_stale_temporaries(s.dir().string(), {"h.csv"});
+    CHECK(fs::exists(s.path(live_name)));
+  }
+  CHECK_FALSE(fs::exists(s.path("h.csv.tmpAb3dE9")));
+  CHECK(fs::exists(s.path("other.csv.tmpAb3dE9")));
+  CHECK(fs::exists(s.path("h.csv.tmpnotours")));
+  fs::create_directories(s.path(".sadfor-tmpQw3rTy"));
+  s.write(".sadfor-tmpQw3rTy/x.png", "half");
+  remove_stale_temporaries(s.dir().string());
+  CHECK_FALSE(fs::exists(s.path("other.csv.tmpAb3dE9")));
+  CHECK_FALSE(fs::exists(s.path(".sadfor-tmpQw3rTy")));
+}
+
+TEST_CASE("safe output: an output that is the input is recognised by device and inode") {
+  Scratch s("safe_same");
+  const std::string in = s.write("in.json", "{}");
+  fs::create_hard_link(in, s.path("hard.json"));
+  fs::create_symlink(in, s.path("soft.json"));
+  CHECK(is_same_file(in, in));
+  CHECK(is_same_file(in, s.path("hard.json").string()));
+  CHECK(is_same_file(in, s.path("soft.json").string()));
+  CHECK_FALSE(is_same_file(in, s.path("absent.json").string()));
+  CHECK_FALSE(is_same_file(in, s.write("other.json", "{}")));
+}

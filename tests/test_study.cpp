@@ -451,8 +451,8 @@ TEST_CASE("study: a sampled study's table keeps the sampled inputs, s in calibre
 
 namespace {
 
-/// gnuplot wrote both images and reported no error (render_plot leaves NAME.png.gp.err only when
-/// gnuplot exited non-zero).
+/// gnuplot wrote both images and reported no error (render_plot never leaves gnuplot's script or
+/// messages; a failure is one "gnuplot failed" line and exit 4).
 void check_plot(const Scratch& s, const std::string& dir, const std::string& name, const Run& r) {
   INFO(r.out << r.err);
   CHECK(r.err.find("gnuplot failed") == std::string::npos);

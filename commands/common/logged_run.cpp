@@ -63,18 +63,32 @@ CommandResult run_steps(const LoggedCommand& command, const std::string& file, c
                                       },
                                       command.plan_fingerprint);
   std::optional<OutputDirectoryLock> lock;
-  claim_on_writer(options.session, out_dir, options.resume, options.restart, lock, command.outputs());
+  OutputClaim claim = command.outputs();
+  claim.input = file;
+  claim_on_writer(options.session, out_dir, options.resume, options.restart, lock, claim);
   const std::string where = "--out: value " + nlohmann::json(out_dir).dump() + ": ";
   CommandResult result;
   try {
     result = command.evaluate(start.threads);
+  } catch (const OutputWriteError& e) {
+    return {CommandStatus::WriteFailed, "", where + e.what()};
+  } catch (const opt::LogWriteError& e) {
+    return {CommandStatus::WriteFailed, "", where + e.what()};
   } catch (const OutputError& e) {
     throw InputError(where + e.what());
   } catch (const opt::LogError& e) {
     throw InputError(where + e.what());
   }
   const bool finished = result.status == CommandStatus::Done || result.status == CommandStatus::NotVerified;
-  if (finished && writer) command.report(start.threads, result);
+  if (finished && writer) {
+    // The output phase: a failure here leaves the files written so far but no manifest, exit 4.
+    try {
+      command.report(start.threads, result);
+      write_output_manifest(out_dir, claim);
+    } catch (const OutputError& e) {
+      return {CommandStatus::WriteFailed, "", where + e.what()};
+    }
+  }
   result.notice = start.warning + result.notice;
   return result;
 }

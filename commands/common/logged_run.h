@@ -31,8 +31,9 @@ struct LoggedRunOptions {
 /// reports is not confirmed by its own verification and is reported infeasible (NotVerified: a
 /// reliability-based optimize), it was interrupted and its finished evaluations stay in the log for
 /// --resume (Interrupted), or its input, options or --out were refused (BadInput, with the one-line
-/// reason in notice).
-enum class CommandStatus { Done, NotVerified, Interrupted, BadInput };
+/// reason in notice), or an output or the log could not be written (WriteFailed: a full disk, a
+/// file-size limit, an I/O error or gnuplot failing, with the one-line reason in notice).
+enum class CommandStatus { Done, NotVerified, Interrupted, BadInput, WriteFailed };
 
 /// What a command reports. The texts are empty on a rank that does not write.
 struct CommandResult {

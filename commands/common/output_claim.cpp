@@ -1,5 +1,8 @@
 #include "commands/common/output_claim.h"
 
+#include <algorithm>
+#include <cstdint>
+#include <cstdio>
 #include <filesystem>
 
 #include <nlohmann/json.hpp>
@@ -14,11 +17,89 @@ namespace {
 /// "--out: value DIR: ", the head of every refusal of the output directory.
 std::string out_where(const std::string& out_dir) { return "--out: value " + nlohmann::json(out_dir).dump() + ": "; }
 
+/// FNV-1a 64 of bytes as 16 hex digits: a check that the set is the one the manifest lists (an
+/// interrupted or mixed set), not a defence against a forger.
+std::string fnv1a64(const std::string& bytes) {
+  std::uint64_t h = 0xcbf29ce484222325ULL;
+  for (const unsigned char c : bytes) {
+    h ^= c;
+    h *= 0x100000001b3ULL;
+  }
+  char hex[17];
+  std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(h));
+  return hex;
+}
+
+/// A name the manifest may list: relative, inside the directory, no "..".
+bool inside(const std::string& name) {
+  const std::filesystem::path p(name);
+  if (name.empty() || p.is_absolute()) return false;
+  return std::none_of(p.begin(), p.end(), [](const std::filesystem::path& part) { return part == ".."; });
+}
+
+/// The files of the old set in out_dir: its manifest's names ({} without a readable manifest).
+std::vector<std::string> manifest_names(const std::string& out_dir) {
+  std::vector<std::string> names;
+  try {
+    const nlohmann::json m = nlohmann::json::parse(read_output_file(path_in(out_dir, kManifestFile)));
+    for (const nlohmann::json& f : m.at("files"))
+      if (f.at("name").is_string() && inside(f.at("name").get<std::string>())) names.push_back(f.at("name").get<std::string>());
+  } catch (const std::exception&) {
+  }
+  return names;
+}
+
+/// Throws unless no output of the claim, and no file in a subdirectory of out_dir, is its input.
+void refuse_input_as_output(const std::string& out_dir, const OutputClaim& claim) {
+  if (claim.input.empty()) return;
+  const auto refuse = [&](const std::string& name) {
+    throw InputError(out_where(out_dir) + name + " is the input file " + nlohmann::json(claim.input).dump() +
+                     "; an output may not overwrite the input of its run");
+  };
+  std::vector<std::string> names = claim.files;
+  names.insert(names.end(), {kOwnerFile, kManifestFile});
+  for (const std::string& f : names)
+    if (is_same_file(claim.input, path_in(out_dir, f))) refuse(f);
+  // The subdirectories (tolerance_check/, verification/) hold outputs as well.
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator(out_dir, ec)) {
+    if (!e.is_directory(ec) || e.is_symlink(ec)) continue;
+    for (const auto& f : std::filesystem::directory_iterator(e.path(), ec))
+      if (f.is_regular_file(ec) && is_same_file(claim.input, f.path().string()))
+        refuse((e.path().filename() / f.path().filename()).string());
+  }
+}
+
+/// The directory's owner and the set's state after a successful claim: the manifest goes (the set is
+/// not whole until the run writes it again), with restart every member of the old set as well, and
+/// the owner file names this run before its first record.
+void take_directory(const std::string& out_dir, const OutputClaim& claim, bool restart) {
+  const std::vector<std::string> listed = restart ? manifest_names(out_dir) : std::vector<std::string>{};
+  try {
+    remove_output_file(path_in(out_dir, kManifestFile));
+    if (restart) {
+      // A listed file whose directory is gone or is a link now is no member to remove.
+      for (const std::string& f : listed) {
+        try {
+          if (f != "evaluations.log") remove_output_file(path_in(out_dir, f));
+        } catch (const OutputError&) {
+        }
+      }
+      for (const std::string& f : claim.files)
+        if (f != "evaluations.log") remove_output_file(path_in(out_dir, f));
+    }
+    write_file_atomically(path_in(out_dir, kOwnerFile),
+                          nlohmann::json{{"kind", claim.kind}, {"name", claim.name}}.dump(2) + "\n");
+  } catch (const OutputError& e) {
+    throw InputError(out_where(out_dir) + e.what());
+  }
+}
+
 }  // namespace
 
 std::string previous_owner(const std::string& dir, std::string& kind) {
   const std::pair<const char*, const char*> markers[] = {
-      {"study.resolved.json", "study"}, {"best.json", "optimization"}, {"pareto.json", "Pareto study"},
+      {kOwnerFile, ""}, {"study.resolved.json", "study"}, {"best.json", "optimization"}, {"pareto.json", "Pareto study"},
       {"summary.json", "uq study"}};
   for (const auto& [file, what] : markers) {
     const std::string p = path_in(dir, file);
@@ -28,6 +109,10 @@ std::string previous_owner(const std::string& dir, std::string& kind) {
     try {
       const nlohmann::json j = read_input_file(p);
       const nlohmann::json* name = nullptr;
+      if (std::string(file) == kOwnerFile) {
+        if (j.contains("kind") && j.at("kind").is_string()) kind = j.at("kind").get<std::string>();
+        if (j.contains("name") && !kind.empty()) name = &j.at("name");
+      }
       if (j.contains("study") && j.at("study").contains("name")) name = &j.at("study").at("name");
       if (j.contains("input") && j.at("input").contains("optimize") && j.at("input").at("optimize").contains("name"))
         name = &j.at("input").at("optimize").at("name");
@@ -35,6 +120,7 @@ std::string previous_owner(const std::string& dir, std::string& kind) {
       if (name != nullptr && name->is_string()) return name->get<std::string>();
     } catch (const InputError&) {
     }
+    if (kind.empty()) kind = "unknown run";
     return "(unreadable " + std::string(file) + ")";
   }
   return "";
@@ -49,9 +135,30 @@ void claim_output_directory(const std::string& out_dir, const OutputClaim& claim
                      claim.kind + " " + nlohmann::json(claim.name).dump() + " needs a directory of its own");
   try {
     for (const std::string& f : claim.files) check_output_target(path_in(out_dir, f));
+    for (const char* f : {kOwnerFile, kManifestFile}) check_output_target(path_in(out_dir, f));
   } catch (const OutputError& e) {
     throw InputError(where + e.what());
   }
+  refuse_input_as_output(out_dir, claim);
+}
+
+void write_output_manifest(const std::string& out_dir, const OutputClaim& claim) {
+  nlohmann::json files = nlohmann::json::array();
+  std::vector<std::string> names = committed_outputs(out_dir);
+  std::sort(names.begin(), names.end());
+  for (const std::string& name : names) {
+    if (name == "evaluations.log" || name == kOwnerFile || name == kManifestFile) continue;
+    if (name.size() > 16 && name.compare(name.size() - 16, 16, "/evaluations.log") == 0) continue;
+    std::string bytes;
+    try {
+      bytes = read_output_file(path_in(out_dir, name));
+    } catch (const OutputError&) {
+      continue;  // written, then removed by the run itself (a figure it no longer draws)
+    }
+    files.push_back({{"name", name}, {"bytes", bytes.size()}, {"fnv1a64", fnv1a64(bytes)}});
+  }
+  const nlohmann::json m = {{"kind", claim.kind}, {"name", claim.name}, {"files", files}};
+  write_file_atomically(path_in(out_dir, kManifestFile), m.dump(2) + "\n");
 }
 
 void refuse_resume_with_restart(bool resume, bool restart) {
@@ -63,7 +170,11 @@ void refuse_to_truncate_log(const std::string& out_dir, bool resume, bool restar
   std::error_code ec;
   refuse_resume_with_restart(resume, restart);
   if (resume || restart || !std::filesystem::is_regular_file(path, ec) || std::filesystem::file_size(path, ec) == 0) {
-    if (restart) std::filesystem::remove(path, ec);
+    try {
+      if (restart) remove_output_file(path);
+    } catch (const OutputError& e) {
+      throw InputError(out_where(out_dir) + e.what());
+    }
     return;
   }
   throw InputError(out_where(out_dir) + path +
@@ -82,6 +193,7 @@ void claim_on_writer(const cluster::Session* session, const std::string& out_dir
       }
       claim_output_directory(out_dir, claim);
       refuse_to_truncate_log(out_dir, resume, restart);
+      take_directory(out_dir, claim, restart);
     } catch (const InputError& e) {
       verdict = e.what();
     }

@@ -735,7 +735,8 @@ CommandResult run_optimization(const OptimizeFile& f, const std::string& out, co
   std::vector<opt::RobustPalletProblem> problems;
   for (const opt::RobustSpec& s : f.specs) problems.emplace_back(s);
   // Rank 0 opens and alone writes the log; every rank replays what it held at the start.
-  cluster::SharedLog log(session, path_in(out, "evaluations.log"), oo.resume);
+  const LogLocation log_at(path_in(out, "evaluations.log"), session.root());
+  cluster::SharedLog log(session, log_at.dir_fd(), log_at.name(), log_at.path(), oo.resume);
   const std::size_t logged = log.size();
   const std::size_t per_start = static_cast<std::size_t>(f.settings.nlopt.max_evaluations);
   Progress progress("optimize " + f.name + " (evaluations, at most)", problems.size() * f.settings.starts * per_start,
@@ -791,14 +792,15 @@ namespace {
 
 /// Every file a run of f may write into its output directory.
 OutputClaim optimize_outputs(const OptimizeFile& f) {
-  if (f.mode != "pareto") return {"optimization", f.name, {"best.json", "best.input.json", "history.csv", "evaluations.log"}};
+  if (f.mode != "pareto") return {"optimization", f.name, {"best.json", "best.input.json", "history.csv", "evaluations.log"}, ""};
   return {"Pareto study", f.name,
           {"pareto.json", "pareto.csv", "pareto.md", "pareto_samples.dat", "pareto_front.dat", "pareto_outside.dat", "pareto.png",
            "pareto.svg", "pareto.png.gp", "pareto.svg.gp", "pareto.png.gp.err", "pareto.svg.gp.err", "pareto_nsga2.json",
            "pareto_nsga2.csv", "pareto_nsga2.md", "pareto_nsga2_samples.dat", "pareto_nsga2_front.dat", "pareto_nsga2_outside.dat",
            "pareto_nsga2.png", "pareto_nsga2.svg", "pareto_epsilon.json", "pareto_epsilon.csv", "pareto_epsilon.md",
            "pareto_epsilon_samples.dat", "pareto_epsilon_front.dat", "pareto_epsilon_outside.dat", "pareto_epsilon.png",
-           "pareto_epsilon.svg", "evaluations.log"}};
+           "pareto_epsilon.svg", "evaluations.log"},
+          ""};
 }
 
 

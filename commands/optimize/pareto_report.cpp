@@ -17,6 +17,7 @@
 #include "io/doc_rules.h"
 #include "io/output.h"
 #include "io/plot.h"
+#include "io/safe_output.h"
 #include "io/text_format.h"
 #include "optimizer/evaluation_log.h"
 #include "optimizer/evaluator.h"
@@ -308,7 +309,8 @@ class ParetoRun {
       : f(file),
         out(out_dir),
         oo(options),
-        log(path_in(out_dir, "evaluations.log"), options.resume),
+        log_at(path_in(out_dir, "evaluations.log"), true),
+        log(log_at.dir_fd(), log_at.name(), log_at.path(), options.resume),
         sim(logged_simulate(log)),
         eo{options.threads, options.cancel} {
     for (const opt::RobustSpec& s : f.specs) problems.emplace_back(s);
@@ -503,6 +505,7 @@ class ParetoRun {
   const std::string& out;
   const LoggedRunOptions& oo;
   std::vector<opt::RobustPalletProblem> problems;
+  const LogLocation log_at;
   opt::EvaluationLog log;
   const opt::RobustPalletProblem::SimulateFn sim;
   const opt::EvaluatorOptions eo;

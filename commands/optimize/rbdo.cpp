@@ -902,7 +902,8 @@ bool next_round_helps(const RbdoRound& k, const RbdoOptions& r) {
 }  // namespace
 
 CommandResult run_rbdo(const OptimizeFile& f, const RbdoOptions& r, const std::string& out, const LoggedRunOptions& oo) {
-  opt::EvaluationLog log(path_in(out, "evaluations.log"), oo.resume);
+  const LogLocation log_at(path_in(out, "evaluations.log"), true);
+  opt::EvaluationLog log(log_at.dir_fd(), log_at.name(), log_at.path(), oo.resume);
   const std::size_t logged = log.size();
   RbdoContext c{f, r, oo, log, uq::InputModel(r.inputs.inputs, r.inputs.correlation), {}, {}, {}, {}};
   // The common random numbers: one sample of the inputs, drawn once, for every candidate of every round.

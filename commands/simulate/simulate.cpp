@@ -1,5 +1,8 @@
 #include "commands/simulate/simulate.h"
 
+#include <filesystem>
+#include <optional>
+
 #include "core/simulator.h"
 #include "io/config_json.h"
 #include "io/output.h"
@@ -16,16 +19,26 @@ nlohmann::json run_simulate(const SimulateRequest& request) {
   const SimulationInput in = checked_input(doc);
 
   const bool want_history = !request.history.empty();
-  auto history_error = [&request](const OutputError& e) {
-    return InputError("--history: value " + nlohmann::json(request.history).dump() + ": " + e.what());
-  };
+  const std::string where = "--history: value " + nlohmann::json(request.history).dump() + ": ";
+  auto history_error = [&where](const OutputError& e) { return InputError(where + e.what()); };
+  // The history's directory is opened once, here: the files land in it whatever its path names later.
+  std::optional<OutputDirectory> bound;
   if (want_history) {
+    const std::string impacts = impacts_path_for(request.history);
     try {
+      const std::filesystem::path dir = std::filesystem::path(request.history).parent_path();
+      bound.emplace(dir.empty() ? "." : dir.string(), false);
+      remove_stale_temporaries(bound->path(), {std::filesystem::path(request.history).filename().string(),
+                                               std::filesystem::path(impacts).filename().string()});
       check_output_target(request.history);
-      check_output_target(impacts_path_for(request.history));
+      check_output_target(impacts);
     } catch (const OutputError& e) {
       throw history_error(e);
     }
+    for (const std::string& out : {request.history, impacts})
+      if (!request.file.empty() && is_same_file(request.file, out))
+        throw InputError(where + out + " is the input file " + nlohmann::json(request.file).dump() +
+                         "; an output may not overwrite the input of its run");
   }
 
   RunOptions opt;
@@ -35,6 +48,8 @@ nlohmann::json run_simulate(const SimulateRequest& request) {
   if (want_history) {
     try {
       write_history_files(request.history, result);
+    } catch (const OutputWriteError& e) {
+      throw OutputWriteError(where + e.what());
     } catch (const OutputError& e) {
       throw history_error(e);
     }

@@ -389,8 +389,9 @@ void evaluate_distributed(const StudyPlan& plan, const std::string& out_dir, con
   std::string status;  // rank 0's failure to open the log, shared so that every rank stops alike
   if (session.root()) {
     try {
-      std::filesystem::create_directories(out_dir);
-      log.emplace(path_in(out_dir, "evaluations.log"), opt.resume);
+      make_output_directories(out_dir);
+      const LogLocation log_at(path_in(out_dir, "evaluations.log"), true);
+      log.emplace(log_at.dir_fd(), log_at.name(), log_at.path(), opt.resume);
       for (std::size_t i = 0; i < n; ++i) {
         const SimulationResult* r = log->size() > 0 ? log->find(input_to_json(plan.evaluations[i].input).dump()) : nullptr;
         if (r != nullptr) {
@@ -454,8 +455,9 @@ StudyRun evaluate_study(const StudyPlan& plan, const std::string& out_dir, const
   if (opt.session != nullptr && opt.session->distributed()) {
     evaluate_distributed(plan, out_dir, opt, *opt.session, run);
   } else {
-    std::filesystem::create_directories(out_dir);
-    opt::EvaluationLog log(path_in(out_dir, "evaluations.log"), opt.resume);
+    make_output_directories(out_dir);
+    const LogLocation log_at(path_in(out_dir, "evaluations.log"), true);
+    opt::EvaluationLog log(log_at.dir_fd(), log_at.name(), log_at.path(), opt.resume);
     std::vector<std::size_t> todo;
     for (std::size_t i = 0; i < n; ++i) {
       const SimulationResult* found = log.size() > 0 ? log.find(input_to_json(plan.evaluations[i].input).dump()) : nullptr;
@@ -612,7 +614,7 @@ CommandResult run_study_command(const std::string& file, const std::string& out_
   command.outputs = [&] {
     std::vector<std::string> files = {"evaluations.csv", "evaluations.log", "study.resolved.json"};
     for (const std::string& f : study_output_names(plan)) files.push_back(f);
-    return OutputClaim{"study", plan.name, files};
+    return OutputClaim{"study", plan.name, files, ""};
   };
   command.evaluate = [&](int) {
     run = evaluate_study(plan, out_dir, opt);

@@ -655,8 +655,9 @@ UqRun run_uq(const UqOptions& o, const std::string& out_dir, const LoggedRunOpti
   const auto t0 = std::chrono::steady_clock::now();
   const cluster::Session one_process;
   const cluster::Session& session = opt.session != nullptr ? *opt.session : one_process;
-  if (session.root()) std::filesystem::create_directories(out_dir);
-  cluster::SharedLog log(session, path_in(out_dir, "evaluations.log"), opt.resume);
+  if (session.root()) make_output_directories(out_dir);
+  const LogLocation log_at(path_in(out_dir, "evaluations.log"), session.root());
+  cluster::SharedLog log(session, log_at.dir_fd(), log_at.name(), log_at.path(), opt.resume);
   const uq::InputModel model(o.inputs, o.correlation);
   const std::size_t d = model.dim();
   const std::vector<std::size_t> every_case = all_cases(o);
@@ -766,10 +767,7 @@ std::string write_uq_run(const UqOptions& o, const UqRun& run, const std::string
   for (const char* plot : {"uq_histogram", "uq_cdf", "uq_scatter", "uq_sensitivity"}) {
     const std::string png = path_in(out_dir, std::string(plot) + ".png");
     if (std::find(written.begin(), written.end(), png) != written.end()) continue;
-    for (const char* ext : {".png", ".svg", ".dat"}) {
-      std::error_code ec;
-      std::filesystem::remove(path_in(out_dir, std::string(plot) + ext), ec);
-    }
+    for (const char* ext : {".png", ".svg", ".dat"}) remove_output_file(path_in(out_dir, std::string(plot) + ext));
   }
   std::string text = formatted("uq %s (%s): %s; %zu run, %zu reused from the log; %.2f s on %d thread(s)\n", o.name.c_str(),
                                to_string(o.method), uq_evaluation_count(run).c_str(), run.ran, run.reused, run.seconds, threads);
@@ -791,7 +789,7 @@ CommandResult run_uq_command(const std::string& file, const std::string& out_dir
     // The uq document and its resolved base simulate document (which may come from another file).
     return cluster::fingerprint(o.base.dump(), cluster::fingerprint(o.doc.dump() + "\n"));
   };
-  command.outputs = [&] { return OutputClaim{"uq study", o.name, uq_output_names(o)}; };
+  command.outputs = [&] { return OutputClaim{"uq study", o.name, uq_output_names(o), ""}; };
   command.evaluate = [&](int) {
     run = run_uq(o, out_dir, opt);
     if (!run.interrupted) return CommandResult{};
