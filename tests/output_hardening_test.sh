@@ -88,6 +88,20 @@ item1)
   [ -f o.old/summary.json ] || fail "the outputs are not in the directory opened at start (exit $rc: $(cat swap.err))"
   [ "$rc" -eq 0 ] && [ -f o.old/manifest.json ] || fail "swapped run: exit $rc, no whole set in the directory opened at start: $(cat swap.err)"
   no_temporaries . || fail "temporaries left: $(find . -name '*.tmp*' -o -name '.sadfor-tmp*')"
+  # A trailing slash would make the kernel follow the link despite O_NOFOLLOW.
+  "$sadfor" uq u.json --out linked/ --quiet >/dev/null 2>err.txt
+  rc=$?
+  [ "$rc" -eq 2 ] && [ -z "$(ls -A real)" ] || fail "--out linked/: exit $rc, written through the link: $(ls -A real | tr '\n' ' ')"
+  # --out swapped for another real directory: the outputs, gnuplot's data reads included, stay with
+  # the directory opened at start.
+  "$sadfor" uq big.json --out p --quiet --threads 1 >/dev/null 2>swap2.err &
+  pid=$!
+  wait_lines p/evaluations.log 3 || fail "the second run wrote no record"
+  mv p p.old && mkdir p
+  wait "$pid"
+  rc=$?
+  [ "$rc" -eq 0 ] && [ -f p.old/manifest.json ] && [ -z "$(ls -A p)" ] ||
+    fail "--out swapped for a directory: exit $rc, $(cat swap2.err), new p: $(ls -A p | tr '\n' ' ')"
   ;;
 item2)
   # Under a file-size limit with SIGXFSZ ignored gnuplot's writes fail: the run must not report a cut
@@ -245,6 +259,56 @@ item9)
   [ "$(md5sum <o/evaluations.log)" = "$before" ] || fail "the uq's log was changed"
   # Its own --resume still finishes it.
   "$sadfor" uq big.json --out o --quiet --resume >/dev/null 2>err.txt || fail "uq --resume: $(cat err.txt)"
+  ;;
+adversarial)
+  # What an adversarial pass on these items tried, kept as regressions.
+  uq_doc 4 >u.json
+  # A manifest forged to list files outside --out: --restart removes none of them.
+  "$sadfor" uq u.json --out m --quiet >/dev/null 2>&1 || fail "uq into m"
+  echo V >victim
+  /usr/bin/python3 - m "$scratch/victim" <<'PY'
+import json, sys
+p = sys.argv[1] + "/manifest.json"
+m = json.load(open(p))
+m["files"] += [{"name": "../victim", "bytes": 2, "fnv1a64": "0"}, {"name": sys.argv[2], "bytes": 2, "fnv1a64": "0"}]
+json.dump(m, open(p, "w"))
+PY
+  "$sadfor" uq u.json --out m --quiet --restart >/dev/null 2>err.txt || fail "restart with a forged manifest: $(cat err.txt)"
+  [ -f victim ] || fail "a forged manifest made --restart remove a file outside --out"
+  # Links named like temporaries are not followed or removed by the stale sweep.
+  mkdir t r
+  echo V >r/f
+  ln -s ../victim t/summary.json.tmpAAAAAA
+  ln -s ../r t/.sadfor-tmpBBBBBB
+  "$sadfor" uq u.json --out t --quiet >/dev/null 2>err.txt || fail "uq into t: $(cat err.txt)"
+  [ -f victim ] && [ -f r/f ] || fail "the stale sweep followed a link"
+  # The input as a link to an output, as the log, as the owner file: refused, unchanged.
+  for name in summary.json evaluations.log owner.json; do
+    rm -rf i
+    mkdir i
+    cp u.json "i/$name"
+    ln -sf "i/$name" link.json
+    "$sadfor" uq link.json --out i --quiet --restart >/dev/null 2>err.txt
+    rc=$?
+    [ "$rc" -eq 2 ] && cmp -s u.json "i/$name" || fail "input as i/$name through a link: exit $rc"
+  done
+  # A gnuplot that exits 0 with a cut PNG: not published, exit 4.
+  mkdir cut
+  cat >cut/gnuplot <<'GP'
+#!/bin/sh
+out=$(sed -n 's/^set output "\(.*\)"$/\1/p' "$1" | head -1)
+printf '\211PNG\r\n\032\nhalf' >"$out"
+exit 0
+GP
+  chmod +x cut/gnuplot
+  PATH="$scratch/cut:$PATH" "$sadfor" uq u.json --out c --quiet >/dev/null 2>err.txt
+  rc=$?
+  [ "$rc" -eq 4 ] && one_line err.txt || fail "a cut PNG with exit 0: exit $rc, $(cat err.txt)"
+  ls c/*.png >/dev/null 2>&1 && fail "a cut PNG was published"
+  # stdout that cannot be written is an I/O failure, not bad input.
+  "$sadfor" simulate >/dev/full 2>err.txt
+  rc=$?
+  [ "$rc" -eq 4 ] && one_line err.txt || fail "stdout /dev/full: exit $rc"
   ;;
 *)
   echo "unknown case $case"
