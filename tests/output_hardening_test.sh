@@ -135,13 +135,13 @@ item3)
   echo stale >d/h.csv.tmpAb3dE9
   echo stale >d/h.impacts.csv.tmpZz9yY8
   echo held >d/h.csv.tmpHe1dXx
-  flock d/h.csv.tmpHe1dXx sleep 30 &
-  holder=$!
-  sleep 0.5
+  # This shell holds it locked on descriptor 9, as a running writer holds its temporary.
+  exec 9<d/h.csv.tmpHe1dXx
+  flock -x 9
   (cd d && "$sadfor" simulate --history h.csv >/dev/null 2>err.txt) || fail "simulate --history: $(cat d/err.txt)"
   [ -e d/h.csv.tmpAb3dE9 ] || [ -e d/h.impacts.csv.tmpZz9yY8 ] && fail "stale temporaries of h.csv kept"
   [ -e d/h.csv.tmpHe1dXx ] || fail "a temporary still held by its writer was removed"
-  kill "$holder" 2>/dev/null
+  exec 9<&-
   mkdir -p s/.sadfor-tmpQw3rTy
   echo stale >s/summary.json.tmpAb3dE9
   echo stale >s/.sadfor-tmpQw3rTy/uq_cdf.png
