@@ -59,6 +59,10 @@ Command add_simulate_command(CLI::App& app) {
       ->allow_extra_args(false);
   sub->add_option("--history", args->history,
                   "Write the time history to FILE.csv and the impact log to FILE.impacts.csv");
+  sub->add_option("--ensemble", args->ensemble,
+                  "Also run N copies under random relative input perturbations of 1e-9 and 1e-6 and report their "
+                  "spread and whether the input is chaotic (N from 2 to 1000)");
+  sub->add_option("--seed", args->seed, "Seed of the --ensemble perturbations (default 1)")->needs("--ensemble");
   return {sub, [args] {
             print(dump(run_simulate(*args)) + "\n");
             return 0;

@@ -1,5 +1,6 @@
 #include "commands/simulate/simulate.h"
 
+#include "commands/simulate/ensemble.h"
 #include "core/simulator.h"
 #include "io/config_json.h"
 #include "io/output.h"
@@ -14,6 +15,12 @@ nlohmann::json run_simulate(const SimulateRequest& request) {
                                     "\"input\" of one of its cases");
   for (const std::string& s : request.sets) apply_override(doc, s);
   const SimulationInput in = checked_input(doc);
+  EnsembleOptions ensemble;
+  if (request.ensemble) {
+    ensemble.copies = *request.ensemble;
+    ensemble.seed = request.seed;
+    ensemble.validate();
+  }
 
   const bool want_history = !request.history.empty();
   auto history_error = [&request](const OutputError& e) {
@@ -39,7 +46,9 @@ nlohmann::json run_simulate(const SimulateRequest& request) {
       throw history_error(e);
     }
   }
-  return result_to_json(result, in);
+  nlohmann::json summary = result_to_json(result, in);
+  if (request.ensemble) summary["ensemble"] = ensemble_to_json(run_ensemble(input_to_json(in), ensemble), ensemble);
+  return summary;
 }
 
 }  // namespace sadfor::app

@@ -3,6 +3,8 @@
 // time history and impact log written. Printing and exit codes belong to cli/.
 #pragma once
 
+#include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -14,11 +16,15 @@ struct SimulateRequest {
   std::string file;               ///< input document; empty = embedded default
   std::vector<std::string> sets;  ///< KEY=VALUE overrides, applied in order
   std::string history;            ///< FILE.csv for the history (and FILE.impacts.csv); empty = none
+  std::optional<int> ensemble;    ///< --ensemble N: also run N perturbed copies per size (ensemble.h)
+  std::uint64_t seed = 1;         ///< --seed of the ensemble's perturbations
 };
 
 /// Runs the request and returns the result summary (io/output's result_to_json). Throws InputError
 /// for a bad document, override or --history target (checked before the run, so nothing is
-/// simulated for an unwritable target), with the key path, value and rule in one line.
+/// simulated for an unwritable target), with the key path, value and rule in one line. With an
+/// ensemble the summary gains "ensemble" (ensemble_to_json): the spread of the perturbed copies and
+/// whether the input is chaotic.
 nlohmann::json run_simulate(const SimulateRequest& request);
 
 }  // namespace sadfor::app
