@@ -67,6 +67,13 @@ Model make_model(const SimulationInput& in) {
   return m;
 }
 
+Model static_model(const Model& m, const ModelOptions& o) {
+  Model s = m;
+  s.mu = o.mu_static.value_or(m.mu);
+  s.mu1 = o.mu1_static.value_or(m.mu1);
+  return s;
+}
+
 void freeze_mesh_branch(const Model& m, Branch& br, double phi) {
   // Looked up a hair ahead in the direction of motion, so that at a hand-over or pitch point (where
   // the integrator restarts after the event) the branch is the one the contact moves into.

@@ -41,6 +41,9 @@ struct Model {
 };
 
 Model make_model(const SimulationInput& in);
+/// m with the static friction coefficients of o (the kinetic ones where o gives none): the model of
+/// the checks at rest, docs/model.md (S2).
+Model static_model(const Model& m, const ModelOptions& o);
 
 /// Discrete state that selects the smooth branch of the equations (set only at events).
 struct Branch {

@@ -226,6 +226,9 @@ void check_model(Checker& c, const ModelOptions& o) {
     c.fail("model.impact_law", quoted(o.impact_law), "must be \"newton\", \"paper\" or \"energetic\"");
   c.closed_open("model.mu", o.mu, 0, 1);
   c.closed_open("model.mu1", o.mu1, 0, 1);
+  // Static friction is never below kinetic: the kinetic coefficient is the lower bound (S1).
+  if (o.mu_static) c.closed_open("model.mu_static", *o.mu_static, o.mu, 1);
+  if (o.mu1_static) c.closed_open("model.mu1_static", *o.mu1_static, o.mu1, 1);
   if (c.ok() && o.integrator != "dopri5" && o.integrator != "rk4")
     c.fail("model.integrator", quoted(o.integrator), "must be \"dopri5\" or \"rk4\"");
   c.open_closed("model.rel_tol", o.rel_tol, 0, 1e-2);

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <array>
+#include <optional>
 #include <string>
 
 namespace sadfor {
@@ -106,6 +107,10 @@ struct ModelOptions {
   std::string impact_law = "newton";
   double mu = 0.10;           ///< gear-tooth and train-bearing friction
   double mu1 = 0.10;          ///< pallet-wheel contact (sliding and impacts) and pallet bearing friction
+  /// Static coefficients of the same contacts: whether a body at rest starts (docs/model.md 9.4,
+  /// (S1)-(S2)). Absent = equal to the kinetic mu and mu1. Never below the kinetic value.
+  std::optional<double> mu_static;
+  std::optional<double> mu1_static;
   std::string integrator = "dopri5";  ///< "dopri5" (event-driven adaptive) or "rk4" (paper's fixed step)
   double rel_tol = 1e-9;      ///< DOPRI5 relative tolerance
   double abs_tol = 1e-12;     ///< DOPRI5 absolute tolerance (dimensionless state, see docs/model.md)

@@ -10,8 +10,10 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <optional>
 #include <set>
 #include <sstream>
+#include <type_traits>
 #include <vector>
 
 namespace sadfor::app {
@@ -109,6 +111,8 @@ void for_each_field(SimulationInput& in, Visit&& f) {
   f("model.impact_law", o.impact_law);
   f("model.mu", o.mu);
   f("model.mu1", o.mu1);
+  f("model.mu_static", o.mu_static);
+  f("model.mu1_static", o.mu1_static);
   f("model.integrator", o.integrator);
   f("model.rel_tol", o.rel_tol);
   f("model.abs_tol", o.abs_tol);
@@ -127,6 +131,7 @@ void for_each_field(SimulationInput& in, Visit&& f) {
 
 constexpr const char* kRequiredSections[] = {"design", "model", "launch"};
 constexpr const char* kPalletAngleKeys[] = {"c_mm", "alpha_en_deg", "alpha_ex_deg"};
+constexpr const char* kOptionalModelKeys[] = {"mu_static", "mu1_static"};
 constexpr const char* kPalletDeviationKeys[] = {"c_deviation_mm", "alpha_en_deviation_deg", "alpha_ex_deviation_deg"};
 
 std::vector<std::string> split(const std::string& s, char sep) {
@@ -250,6 +255,12 @@ void read_value(const std::string& path, const json& j, double& out) {
   out = v;
 }
 
+void read_value(const std::string& path, const json& j, std::optional<double>& out) {
+  double v = 0;
+  read_value(path, j, v);
+  out = v;
+}
+
 void read_value(const std::string& path, const json& j, int& out) {
   if (!j.is_number_integer()) fail(path, describe(j), "must be an integer");
   // Range-check in 64 bits before narrowing: an out-of-range conversion would be wrong, not an error.
@@ -313,12 +324,20 @@ SimulationInput input_from_json(const json& doc) {
 json input_to_json(const SimulationInput& in) {
   SimulationInput copy = in;  // for_each_field binds mutable references; the caller's input stays untouched
   json doc = json::object();
-  for_each_field(copy, [&doc](const std::string& path, auto& field) { doc[pointer_of(path)] = field; });
+  for_each_field(copy, [&doc](const std::string& path, auto& field) {
+    if constexpr (std::is_same_v<std::decay_t<decltype(field)>, std::optional<double>>)
+      doc[pointer_of(path)] = field ? json(*field) : json(nullptr);
+    else
+      doc[pointer_of(path)] = field;
+  });
   if (!in.design.has_pallet_angles)
     for (const char* key : kPalletAngleKeys) doc["design"].erase(key);
   // A zero deviation is the absent one: documents of untoleranced designs stay as they were.
   for (const char* key : kPalletDeviationKeys)
     if (doc["design"][key] == 0.0) doc["design"].erase(key);
+  // An absent static coefficient is the kinetic one; writing it would pin it when the kinetic one is varied.
+  for (const char* key : kOptionalModelKeys)
+    if (doc["model"][key].is_null()) doc["model"].erase(key);
   return doc;
 }
 

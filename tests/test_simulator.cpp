@@ -5,6 +5,7 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <optional>
 
 #include "core/dynamics.h"
 #include "core/escapement.h"
@@ -376,4 +377,76 @@ TEST_CASE("a tooth that passes one arm untouched is a skip (one-face regime)", "
   const SimulationResult regular = simulate(in);
   CHECK(regular.status == RunStatus::Armed);
   CHECK(regular.tooth_skips == 0);
+}
+
+namespace {
+
+/// The nominal design's run with the given kinetic and (optional) static coefficients.
+SimulationResult nominal_with_friction(double mu, double mu1, std::optional<double> mu_s, std::optional<double> mu1_s) {
+  SimulationInput in;
+  in.model.mu = mu;
+  in.model.mu1 = mu1;
+  in.model.mu_static = mu_s;
+  in.model.mu1_static = mu1_s;
+  REQUIRE(validate(in).empty());
+  return simulate(in);
+}
+
+bool stalls_at_start(const SimulationResult& r) {
+  return r.status == RunStatus::Stalled && r.arming_time_s == 0.0 && r.cycles == 0;
+}
+
+}  // namespace
+
+// Guards (S1)-(S2), docs/model.md 9.4: static friction decides only whether a body at rest starts;
+// once it moves the kinetic coefficients act, so a run that restarts from every stop is the same
+// run, bit for bit, and the stall boundary at the start follows the static coefficient alone.
+TEST_CASE("static friction: absent equals kinetic, and a run that restarts keeps its trajectory",
+          "[simulator][static_friction]") {
+  const SimulationResult base = nominal_with_friction(0.1, 0.1, std::nullopt, std::nullopt);
+  REQUIRE(base.status == RunStatus::Armed);
+  for (const auto& [mu_s, mu1_s] : {std::pair{0.1, 0.1}, std::pair{0.2, 0.1}, std::pair{0.1, 0.25}, std::pair{0.2, 0.15}}) {
+    const SimulationResult r = nominal_with_friction(0.1, 0.1, mu_s, mu1_s);
+    INFO("mu_s " << mu_s << ", mu1_s " << mu1_s);
+    CHECK(r.status == RunStatus::Armed);
+    CHECK(r.arming_time_s == base.arming_time_s);
+    CHECK(r.events == base.events);
+    CHECK(r.energy.friction_loss_J == base.energy.friction_loss_J);
+  }
+}
+
+TEST_CASE("static friction: the start is decided by the static coefficient, as kinetic friction decided it before",
+          "[simulator][static_friction]") {
+  // Bisect the start-stall boundary of the old rule (static = kinetic = x), then check that with
+  // the kinetic mu at 0.1 the static coefficient alone reproduces it.
+  double lo = 0.1, hi = 0.6;
+  REQUIRE_FALSE(stalls_at_start(nominal_with_friction(lo, 0.1, std::nullopt, std::nullopt)));
+  REQUIRE(stalls_at_start(nominal_with_friction(hi, 0.1, std::nullopt, std::nullopt)));
+  for (int i = 0; i < 12; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (stalls_at_start(nominal_with_friction(mid, 0.1, std::nullopt, std::nullopt)) ? hi : lo) = mid;
+  }
+  INFO("start boundary in mu: (" << lo << ", " << hi << "]");
+  CHECK_FALSE(stalls_at_start(nominal_with_friction(0.1, 0.1, lo, std::nullopt)));
+  CHECK(stalls_at_start(nominal_with_friction(0.1, 0.1, hi, std::nullopt)));
+}
+
+TEST_CASE("static friction: a train that stops mid-run restarts only past the static limit",
+          "[simulator][static_friction]") {
+  // mu1_s 0.26: the start passes, the first stop of the train (3.5 ms) does not restart. The same
+  // coefficient as kinetic friction would slow the whole run down instead.
+  const SimulationResult held = nominal_with_friction(0.1, 0.1, std::nullopt, 0.26);
+  CHECK(held.status == RunStatus::Stalled);
+  CHECK(held.arming_time_s > 0.001);
+  CHECK(held.message == "the train came to rest and friction holds it");
+  CHECK(nominal_with_friction(0.1, 0.1, std::nullopt, 0.25).status == RunStatus::Armed);
+}
+
+TEST_CASE("static friction below kinetic is refused", "[simulator][static_friction]") {
+  SimulationInput in;
+  in.model.mu_static = 0.05;
+  CHECK(validate(in) == "model.mu_static: value 0.05: must be in [0.1, 1)");
+  in.model.mu_static.reset();
+  in.model.mu1_static = 1.0;
+  CHECK(validate(in) == "model.mu1_static: value 1: must be in [0.1, 1)");
 }

@@ -59,7 +59,8 @@ enum PenetrationPart { kThroughFace = 0, kThroughArmTip = 1, kBeyondFarEnd = 2 }
 class HybridRun {
  public:
   HybridRun(const SimulationInput& in, const RunOptions& opt)
-      : in_(in), opt_(opt), m_(make_model(in)), w_(in.launch.spin_rpm * units::rpm),
+      : in_(in), opt_(opt), m_(make_model(in)), m_static_(static_model(m_, in.model)),
+        static_differs_(m_static_.mu != m_.mu || m_static_.mu1 != m_.mu1), w_(in.launch.spin_rpm * units::rpm),
         integ_(integrator_settings(in.model, opt.rk4_events)) {
     for (int j = 0; j < m_.esc.n_teeth; ++j) {
       tooth_cos_.push_back(std::cos(j * m_.esc.pitch));
@@ -86,8 +87,13 @@ class HybridRun {
   Kinematics kin(const State& y) const { return kinematics_of(y, w_); }
   /// The dynamics at y, recorded for the next restart (evaluate_at_event).
   Dynamics eval(const Branch& br, const State& y) { return evaluate_at_event(m_, br, w_, y, last_, event_eval_); }
-  /// Direction the train takes from rest (phidot = 0): +1, -1, or 0 when friction holds it.
+  /// Direction the train takes from rest (phidot = 0): +1, -1, or 0 when static friction holds it (S2).
   int start_direction(Branch br, const State& y);
+  /// The acceleration from rest under the static coefficients (S2): the run's own evaluation
+  /// when they equal the kinetic ones.
+  Dynamics eval_at_rest(const Branch& br, const State& y) {
+    return static_differs_ ? evaluate(m_static_, br, kin(y), w_) : eval(br, y);
+  }
   int pallet_start_direction(Branch br, const State& y);
   void enter_coupled(Surface s, int tooth, State& y);
   void enter_free(State& y);
@@ -142,6 +148,8 @@ class HybridRun {
   const SimulationInput& in_;
   RunOptions opt_;
   Model m_;
+  Model m_static_;  ///< m_ with the static friction coefficients, for the checks at rest (S2)
+  bool static_differs_;
   double w_;
   EventIntegrator integ_;
   std::vector<double> tooth_cos_, tooth_sin_;
@@ -183,17 +191,17 @@ void HybridRun::make_system(const State& y, ModeSystem& s) {
 
 int HybridRun::start_direction(Branch br, const State& y) {
   br.dir_train = 1;
-  if (eval(br, y).phidd > 0) return 1;
+  if (eval_at_rest(br, y).phidd > 0) return 1;
   br.dir_train = -1;
-  if (eval(br, y).phidd < 0) return -1;
+  if (eval_at_rest(br, y).phidd < 0) return -1;
   return 0;
 }
 
 int HybridRun::pallet_start_direction(Branch br, const State& y) {
   br.dir_pallet = 1;
-  if (eval(br, y).psidd > 0) return 1;
+  if (eval_at_rest(br, y).psidd > 0) return 1;
   br.dir_pallet = -1;
-  if (eval(br, y).psidd < 0) return -1;
+  if (eval_at_rest(br, y).psidd < 0) return -1;
   return 0;
 }
 
