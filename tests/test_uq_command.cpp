@@ -5,9 +5,12 @@
 #include <catch2/catch.hpp>
 
 #include <cstdio>
+#include <sys/stat.h>
 
 #include <nlohmann/json.hpp>
 
+#include "io/config_json.h"
+#include "optimizer/evaluation_log.h"
 #include "tests/cli_support.h"
 
 using namespace sadfor_test;
@@ -589,3 +592,90 @@ TEST_CASE("uq: without gnuplot the data and one notice line, no image") {
   const std::string err = read(s.path("g.err"));
   CHECK(err == "sadfor: gnuplot not found; the plots were skipped (the tables, CSV and JSON files are written)\n");
 }
+
+namespace {
+
+/// A forger who knows the record rule (it is in the source): every record's safety distance
+/// doubled and its corruption check recomputed, so that every check still matches.
+std::string forge_doubled_distances(const std::string& log) {
+  std::istringstream in(log);
+  std::string line, out;
+  while (std::getline(in, line)) {
+    json j = json::parse(line);
+    if (j.contains("result")) {
+      json& r = j["result"];
+      r["safety_distance_m"] = 2.0 * r.at("safety_distance_m").get<double>();
+      const std::string bytes = std::string(sadfor::opt::kModelVersion) + '\n' + j.at("key").get<std::string>() + '\n' +
+                                j.at("input").dump() + '\n' + r.dump();
+      j["check"] = sadfor::opt::key_hex(sadfor::opt::fnv1a64(bytes));
+    }
+    out += j.dump() + "\n";
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("uq: --resume refuses a forged log whose corruption checks were recomputed") {
+  Scratch s("uq_forged_log");
+  const json d = small_uq();
+  REQUIRE(run_uq(s, d, "o").status == 0);
+  const std::string summary = read(s.path("o/summary.json"));
+  const std::string log = read(s.path("o/evaluations.log"));
+  const std::string forged = forge_doubled_distances(log);
+  REQUIRE(forged != log);
+  s.write("o/evaluations.log", forged);
+  const Run again = run_uq(s, d, "o", "--resume");
+  check_rejected(again, "evaluations.log");
+  CHECK(again.err.find("record") != std::string::npos);
+  CHECK(read(s.path("o/summary.json")) == summary);  // nothing written from the forged numbers
+}
+
+// A resume needs memory for its index of the log, not for the log's text: under an address-space
+// limit well below twice the log's size the resume still runs. Not under AddressSanitizer, whose
+// shadow memory does not fit under such a limit.
+#if defined(__SANITIZE_ADDRESS__)
+#define SADFOR_MEMORY_LIMIT_TESTS 0
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define SADFOR_MEMORY_LIMIT_TESTS 0
+#endif
+#endif
+#ifndef SADFOR_MEMORY_LIMIT_TESTS
+#define SADFOR_MEMORY_LIMIT_TESTS 1
+#endif
+#if SADFOR_MEMORY_LIMIT_TESTS
+TEST_CASE("uq: --resume of a log larger than its memory limit streams the log") {
+  Scratch s("uq_log_memory");
+  const json d = small_uq();
+  REQUIRE(run_uq(s, d, "o", "--threads 1").status == 0);
+  const std::string summary = read(s.path("o/summary.json"));
+  // Records of other inputs (never reused here) until the log holds 160 MB.
+  constexpr off_t kLogBytes = 160LL << 20;
+  const std::string path = s.path("o/evaluations.log").string();
+  {
+    sadfor::opt::EvaluationLog log(path, true);
+    json doc = sadfor::app::input_to_json(sadfor::app::input_from_json(sadfor::app::default_input_json()));
+    sadfor::SimulationResult r;
+    r.status = sadfor::RunStatus::Armed;
+    r.safety_distance_m = 30.0;
+    struct stat st {};
+    for (long i = 0; ::stat(path.c_str(), &st) == 0 && st.st_size < kLogBytes; ++i) {
+      doc["design"]["b_mm"] = 4.0 + 1e-7 * static_cast<double>(i);
+      r.arming_time_s = 0.1 + 1e-9 * static_cast<double>(i);
+      log.append(doc.dump(), r);
+    }
+  }
+  // 240 MB of address space: the sadfor process itself takes about a third of it.
+  const std::string file = s.write("o.json", d.dump());
+  const std::string cmd = "(ulimit -v 245760; SADFOR_TEST_SKIP_LOG_AUDIT=1 '" + std::string(SADFOR_BINARY) + "' uq '" + file +
+                          "' --out '" + s.path("o").string() + "' --quiet --resume --threads 1) >'" + s.path("out.txt").string() +
+                          "' 2>'" + s.path("err.txt").string() + "'";
+  const int raw = std::system(cmd.c_str());
+  INFO(read(s.path("err.txt")));
+  REQUIRE(WIFEXITED(raw));
+  CHECK(WEXITSTATUS(raw) == 0);
+  CHECK(read(s.path("out.txt")).find("0 run, 16 reused") != std::string::npos);
+  CHECK(read(s.path("o/summary.json")) == summary);
+}
+#endif
