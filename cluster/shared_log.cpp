@@ -1,42 +1,30 @@
 #include "cluster/shared_log.h"
 
-#include <fstream>
 #include <sstream>
 #include <stdexcept>
-#include <unordered_set>
 
 #include <nlohmann/json.hpp>
 
 namespace sadfor::cluster {
 
-std::string canonical_records(const opt::EvaluationLog& log, const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::string line, out;
-  std::unordered_set<std::string> seen;
-  // Only what the log itself accepted (find) is sent, rebuilt from its parsed result: a torn, foreign
-  // or tampered line never reaches another rank, and every rank replays the very numbers rank 0 does.
-  while (std::getline(in, line)) {
-    std::string input;
-    try {
-      input = nlohmann::json::parse(line).at("input").dump();
-    } catch (const std::exception&) {
-      continue;
-    }
-    const SimulationResult* r = log.find(input);
-    if (r == nullptr || !seen.insert(input).second) continue;
-    out += opt::EvaluationLog::record_line(input, *r);
-  }
+std::string canonical_records(const opt::EvaluationLog& log) {
+  // Only what the log itself accepted is sent, rebuilt from its parsed result: a torn, foreign or
+  // tampered line never reaches another rank, and every rank replays the very numbers rank 0 does.
+  std::string out;
+  log.for_each_record([&out](const std::string& input, const SimulationResult& r) { out += opt::EvaluationLog::record_line(input, r); });
   return out;
 }
 
-SharedLog::SharedLog(const Session& session, const std::string& path, bool resume) {
+SharedLog::SharedLog(const Session& session, const std::string& path, bool resume, const std::string& base_document,
+                     const OnOpen& on_open) {
   std::string message;  // rank 0: 'R' and the records, or 'E' and why the log cannot be opened
   if (session.root()) {
     try {
-      log_.emplace(path, resume);
+      log_.emplace(path, resume, base_document);
+      if (on_open) audit_line_ = on_open(*log_);
       size_ = log_->size();
       message = "R";
-      if (session.distributed() && size_ > 0) message += canonical_records(*log_, path);
+      if (session.distributed() && size_ > 0) message += canonical_records(*log_);
     } catch (const std::exception& e) {
       message = std::string("E") + e.what();
     }
@@ -52,10 +40,11 @@ SharedLog::SharedLog(const Session& session, const std::string& path, bool resum
   size_ = replay_.size();
 }
 
-const SimulationResult* SharedLog::find(const std::string& input_document) const {
-  if (log_) return log_->size() > 0 ? log_->find(input_document) : nullptr;
+std::optional<SimulationResult> SharedLog::find(const std::string& input_document) const {
+  if (log_) return log_->size() > 0 ? log_->find(input_document) : std::nullopt;
   const auto it = replay_.find(input_document);
-  return it == replay_.end() ? nullptr : &it->second;
+  if (it == replay_.end()) return std::nullopt;
+  return it->second;
 }
 
 void SharedLog::append_line(const std::string& line) {

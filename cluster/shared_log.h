@@ -4,6 +4,7 @@
 // and no rank needs to see rank 0's file system. On one process it is the EvaluationLog itself.
 #pragma once
 
+#include <functional>
 #include <optional>
 #include <string>
 #include <unordered_map>
@@ -16,15 +17,22 @@ namespace sadfor::cluster {
 
 class SharedLog {
  public:
-  /// Collective: every rank calls it. Rank 0 opens path as EvaluationLog(path, resume) does; when
-  /// it cannot, every rank throws opt::LogError with rank 0's message.
-  SharedLog(const Session& session, const std::string& path, bool resume);
+  /// What rank 0 does with the log it opened before any rank reads it (--resume's audit); its
+  /// return value is kept (audit_line). A LogError from it stops every rank as a failed open does.
+  using OnOpen = std::function<std::string(const opt::EvaluationLog&)>;
+
+  /// Collective: every rank calls it. Rank 0 opens path as EvaluationLog(path, resume, base) does
+  /// and calls on_open; when either fails, every rank throws opt::LogError with rank 0's message.
+  SharedLog(const Session& session, const std::string& path, bool resume, const std::string& base_document = "{}",
+            const OnOpen& on_open = {});
 
   /// Valid records found at open time (the same number on every rank).
   std::size_t size() const { return size_; }
   /// The logged result of input_document (compact JSON of the resolved input) as found at open
-  /// time, or nullptr.
-  const SimulationResult* find(const std::string& input_document) const;
+  /// time, or nothing.
+  std::optional<SimulationResult> find(const std::string& input_document) const;
+  /// What on_open returned (rank 0; "" elsewhere).
+  const std::string& audit_line() const { return audit_line_; }
   /// True on the rank that writes (rank 0).
   bool writer() const { return log_.has_value(); }
   /// Appends a record made by EvaluationLog::record_line (rank 0 only; thread-safe). Throws
@@ -35,10 +43,11 @@ class SharedLog {
   std::optional<opt::EvaluationLog> log_;
   std::unordered_map<std::string, SimulationResult> replay_;  ///< other ranks: input document -> result
   std::size_t size_ = 0;
+  std::string audit_line_;
 };
 
 /// The records of a log, one canonical record_line per distinct valid record, in file order: what
 /// rank 0 sends. Exposed for testing.
-std::string canonical_records(const opt::EvaluationLog& log, const std::string& path);
+std::string canonical_records(const opt::EvaluationLog& log);
 
 }  // namespace sadfor::cluster

@@ -7,8 +7,9 @@
 #include <cerrno>
 #include <cmath>
 #include <cstring>
+#include <algorithm>
 #include <optional>
-#include <sstream>
+#include <random>
 #include <stdexcept>
 
 namespace sadfor::opt {
@@ -179,10 +180,17 @@ SimulationResult summary_from_json(const nlohmann::json& j) {
 namespace {
 
 /// A checksum over everything a record says, so a record edited by hand or by a broken tool (but
-/// still parseable) is run again rather than reused.
+/// still parseable) is run again rather than reused. Corruption only: it is no defence against a
+/// forger, who can recompute it (the audit is).
 std::string record_check(const std::string& key, const std::string& input, const std::string& result) {
   return key_hex(fnv1a64(std::string(kModelVersion) + '\n' + key + '\n' + input + '\n' + result));
 }
+
+/// The checksum of a log-4 record (the patch in place of the input) and of the header.
+std::string patch_check(const std::string& key, const std::string& patch, const std::string& result) {
+  return key_hex(fnv1a64(std::string(kLogFormat) + '\n' + std::string(kModelVersion) + '\n' + key + '\n' + patch + '\n' + result));
+}
+std::string header_check(const std::string& base) { return key_hex(fnv1a64(std::string(kLogFormat) + '\n' + base)); }
 
 /// True when brackets in line nest deeper than max_depth. nlohmann::json dumps and compares
 /// recursively, so a deep (tampered) record must be skipped before it is parsed into a value.
@@ -205,23 +213,65 @@ bool nests_deeper_than(const std::string& line, int max_depth) {
   return false;
 }
 
-/// The whole file behind fd, read from its start.
-std::string read_all(int fd, const std::string& path) {
-  std::string text;
-  char buf[65536];
-  for (off_t at = 0;;) {
-    const ssize_t n = ::pread(fd, buf, sizeof buf, at);
-    if (n < 0 && errno == EINTR) continue;
-    if (n < 0) throw LogError(path + ": cannot read the evaluation log: " + std::strerror(errno));
-    if (n == 0) return text;
-    text.append(buf, static_cast<std::size_t>(n));
-    at += n;
+/// The key as a number: 16 lower-case hex digits, or nothing.
+std::optional<std::uint64_t> parse_key(const std::string& k) {
+  if (k.size() != 16) return std::nullopt;
+  std::uint64_t v = 0;
+  for (const char c : k) {
+    const int d = c >= '0' && c <= '9' ? c - '0' : c >= 'a' && c <= 'f' ? c - 'a' + 10 : -1;
+    if (d < 0) return std::nullopt;
+    v = (v << 4) | static_cast<std::uint64_t>(d);
   }
+  return v;
+}
+
+std::uint64_t key_of(const std::string& input_document) {
+  std::string bytes(kModelVersion);
+  bytes += '\n';
+  bytes += input_document;
+  return fnv1a64(bytes);
+}
+
+/// A JSON Pointer token (RFC 6901): '~' as "~0", '/' as "~1".
+std::string pointer_token(const std::string& k) {
+  std::string out;
+  for (const char c : k) {
+    if (c == '~') out.append("~0");
+    else if (c == '/') out.append("~1");
+    else out.push_back(c);
+  }
+  return out;
+}
+
+/// The RFC 6902 patch that turns base into target, objects compared key by key and every other
+/// value by its compact text (json's own diff takes 1 for 1.0 and 0.0 for -0.0, which would not
+/// restore the input byte for byte).
+void exact_diff(const nlohmann::json& base, const nlohmann::json& target, const std::string& path, nlohmann::json& ops) {
+  if (base.is_object() && target.is_object()) {
+    for (const auto& [k, v] : target.items()) {
+      const std::string p = path + "/" + pointer_token(k);
+      if (!base.contains(k)) ops.push_back({{"op", "add"}, {"path", p}, {"value", v}});
+      else exact_diff(base.at(k), v, p, ops);
+    }
+    for (const auto& [k, v] : base.items())
+      if (!target.contains(k)) ops.push_back({{"op", "remove"}, {"path", path + "/" + pointer_token(k)}});
+    return;
+  }
+  if (base.dump() != target.dump()) ops.push_back({{"op", "replace"}, {"path", path}, {"value", target}});
+}
+
+/// The first field in which two result summaries differ, as "F is X in the log, Y when re-run".
+std::string first_difference(const nlohmann::json& logged, const nlohmann::json& again) {
+  for (const auto& [k, v] : again.items()) {
+    const std::string a = logged.contains(k) ? logged.at(k).dump() : std::string("absent");
+    if (a != v.dump()) return k + " is " + a + " in the log, " + v.dump() + " when re-run";
+  }
+  return "the result has fields the re-run does not";
 }
 
 }  // namespace
 
-EvaluationLog::EvaluationLog(const std::string& path, bool resume) : path_(path) {
+EvaluationLog::EvaluationLog(const std::string& path, bool resume, const std::string& base_document) : path_(path) {
   // No O_TRUNC here: the file is truncated only once it is known to be the log's own regular file.
   fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_APPEND | O_NOFOLLOW | O_CLOEXEC, 0644);
   if (fd_ < 0) {
@@ -242,34 +292,127 @@ EvaluationLog::EvaluationLog(const std::string& path, bool resume) : path_(path)
   }
   bool needs_newline = false;
   if (resume) {
-    const std::string text = read_all(fd_, path);
-    needs_newline = !text.empty() && text.back() != '\n';  // the last line had no newline: torn write
-    std::istringstream in(text);
-    std::string line;
-    while (std::getline(in, line)) {
-      if (nests_deeper_than(line, 32)) continue;
-      try {
-        const nlohmann::json j = nlohmann::json::parse(line);
-        if (j.at("version").get<std::string>() != kModelVersion) continue;
-        const std::string key = j.at("key").get<std::string>();
-        const std::string input = j.at("input").dump();
-        const nlohmann::json& result = j.at("result");
-        if (evaluation_key(input) != key || j.at("check").get<std::string>() != record_check(key, input, result.dump()))
-          continue;
-        finished_[key] = {input, summary_from_json(result)};
-      } catch (const std::exception&) {
-        // A torn or foreign line carries no finished evaluation; it is simply run again.
-      }
+    try {
+      needs_newline = read_existing();
+    } catch (...) {
+      ::close(fd_);
+      fd_ = -1;
+      throw;
     }
   } else if (::ftruncate(fd_, 0) != 0) {
     const int err = errno;
     ::close(fd_);
     fd_ = -1;
     throw LogError(path + ": cannot truncate the evaluation log: " + std::strerror(err));
+  } else {
+    patched_ = header_due_ = true;
   }
   if (needs_newline && ::write(fd_, "\n", 1) != 1) {
     ::close(fd_);
     throw LogError(path + ": cannot write the evaluation log: " + std::strerror(errno));
+  }
+  if (header_due_) {
+    try {
+      base_ = nlohmann::json::parse(base_document);
+    } catch (const nlohmann::json::exception&) {
+      ::close(fd_);
+      fd_ = -1;
+      throw LogError(path + ": the base document of the evaluation log is not JSON");
+    }
+  }
+}
+
+/// Streams the file from its start in chunks, one line at a time (at most kMaxLogLineBytes held),
+/// indexing each valid record; an empty file becomes a new log of kLogFormat. Returns true when the
+/// last line has no newline (a torn write).
+bool EvaluationLog::read_existing() {
+  std::vector<char> buf(std::size_t{1} << 16);
+  std::string line;
+  bool overlong = false, any = false;
+  std::uint64_t at = 0, line_start = 0;
+  std::uint32_t number = 0;
+  patched_ = false;  // until a header says otherwise: a log-3 file is continued as such
+  for (;;) {
+    const ssize_t n = ::pread(fd_, buf.data(), buf.size(), static_cast<off_t>(at));
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) throw LogError(path_ + ": cannot read the evaluation log: " + std::strerror(errno));
+    if (n == 0) break;
+    any = true;
+    for (std::size_t i = 0; i < static_cast<std::size_t>(n);) {
+      const char* begin = buf.data() + i;
+      const void* nl = std::memchr(begin, '\n', static_cast<std::size_t>(n) - i);
+      const std::size_t len = nl ? static_cast<std::size_t>(static_cast<const char*>(nl) - begin) : static_cast<std::size_t>(n) - i;
+      if (!overlong && line.size() + len <= kMaxLogLineBytes) line.append(begin, len);
+      else {
+        overlong = true;
+        line.clear();
+      }
+      i += len;
+      if (nl == nullptr) break;
+      ++i;
+      if (!overlong) index_line(line, line_start, number);
+      line.clear();
+      overlong = false;
+      line_start = at + i;
+      ++number;
+    }
+    at += static_cast<std::uint64_t>(n);
+  }
+  const bool torn = at > line_start;
+  if (torn && !overlong) index_line(line, line_start, number);
+  if (!any) patched_ = header_due_ = true;
+  // One entry per key, the last valid record of it (a stable sort keeps file order among equals).
+  std::stable_sort(index_.begin(), index_.end(), [](const Entry& a, const Entry& b) { return a.key < b.key; });
+  std::size_t kept = 0;
+  for (std::size_t i = 0; i < index_.size(); ++i) {
+    if (i + 1 < index_.size() && index_[i + 1].key == index_[i].key) continue;
+    index_[kept++] = index_[i];
+  }
+  index_.resize(kept);
+  index_.shrink_to_fit();
+  return torn;
+}
+
+/// Indexes one line: the header (line 0), a log-4 record (a patch) or a log-3 record (the whole
+/// input). Anything that does not parse or check is left out.
+void EvaluationLog::index_line(const std::string& line, std::uint64_t offset, std::uint32_t number) {
+  if (line.size() > 0xffffffffu || nests_deeper_than(line, 32)) return;
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(line);
+  } catch (const nlohmann::json::exception&) {
+    return;  // a torn or foreign line carries no finished evaluation; it is simply run again
+  }
+  if (number == 0 && j.is_object() && j.contains("format")) {
+    const nlohmann::json& f = j.at("format");
+    if (!f.is_string() || f.get<std::string>() != kLogFormat)
+      throw LogError(path_ + ": the evaluation log is of format " + f.dump() + ", which this build does not read; pass --restart to discard it");
+    try {
+      const std::string base = j.at("base").dump();
+      if (j.at("check").get<std::string>() != header_check(base)) throw std::invalid_argument("check");
+      base_ = j.at("base");
+    } catch (const std::exception&) {
+      throw LogError(path_ + ": the header of the evaluation log is damaged; pass --restart to discard the log");
+    }
+    patched_ = true;
+    return;
+  }
+  try {
+    const std::string key = j.at("key").get<std::string>();
+    const std::optional<std::uint64_t> k = parse_key(key);
+    const nlohmann::json& result = j.at("result");
+    if (!k) return;
+    if (j.contains("patch")) {
+      if (!patched_ || j.at("check").get<std::string>() != patch_check(key, j.at("patch").dump(), result.dump())) return;
+    } else {
+      if (j.at("version").get<std::string>() != kModelVersion) return;
+      const std::string input = j.at("input").dump();
+      if (evaluation_key(input) != key || j.at("check").get<std::string>() != record_check(key, input, result.dump())) return;
+    }
+    (void)summary_from_json(result);
+    index_.push_back({*k, offset, static_cast<std::uint32_t>(line.size()), number});
+  } catch (const std::exception&) {
+    // A malformed record carries no finished evaluation; it is simply run again.
   }
 }
 
@@ -277,10 +420,91 @@ EvaluationLog::~EvaluationLog() {
   if (fd_ >= 0) ::close(fd_);
 }
 
-const SimulationResult* EvaluationLog::find(const std::string& input_document) const {
-  const auto it = finished_.find(evaluation_key(input_document));
-  if (it == finished_.end() || it->second.input != input_document) return nullptr;
-  return &it->second.result;
+std::optional<EvaluationLog::Stored> EvaluationLog::read_record(const Entry& e) const {
+  std::string line(e.length, '\0');
+  std::size_t done = 0;
+  while (done < line.size()) {
+    const ssize_t n = ::pread(fd_, line.data() + done, line.size() - done, static_cast<off_t>(e.offset + done));
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) return std::nullopt;  // the file changed under the run: run it again
+    done += static_cast<std::size_t>(n);
+  }
+  try {
+    nlohmann::json j = nlohmann::json::parse(line);
+    Stored s;
+    s.input = j.contains("patch") ? base_.patch(j.at("patch")).dump() : j.at("input").dump();
+    s.result = std::move(j.at("result"));
+    return s;
+  } catch (const nlohmann::json::exception&) {
+    return std::nullopt;
+  }
+}
+
+std::optional<SimulationResult> EvaluationLog::find(const std::string& input_document) const {
+  const std::uint64_t key = key_of(input_document);
+  const auto it = std::lower_bound(index_.begin(), index_.end(), key, [](const Entry& e, std::uint64_t k) { return e.key < k; });
+  if (it == index_.end() || it->key != key) return std::nullopt;
+  const std::optional<Stored> s = read_record(*it);
+  if (!s || s->input != input_document) return std::nullopt;
+  try {
+    return summary_from_json(s->result);
+  } catch (const std::invalid_argument&) {
+    return std::nullopt;
+  }
+}
+
+void EvaluationLog::for_each_record(const std::function<void(const std::string&, const SimulationResult&)>& visit) const {
+  std::vector<const Entry*> order;
+  order.reserve(index_.size());
+  for (const Entry& e : index_) order.push_back(&e);
+  std::sort(order.begin(), order.end(), [](const Entry* a, const Entry* b) { return a->offset < b->offset; });
+  for (const Entry* e : order) {
+    const std::optional<Stored> s = read_record(*e);
+    if (s) visit(s->input, summary_from_json(s->result));
+  }
+}
+
+AuditReport EvaluationLog::audit(const Rerun& rerun, const AuditOptions& options) const {
+  AuditReport rep;
+  rep.enabled = options.enabled;
+  rep.seed = options.seed;
+  rep.records = index_.size();
+  if (!options.enabled || index_.empty()) return rep;
+  const std::size_t n = index_.size();
+  rep.sample = std::min(n, std::max<std::size_t>(8, (n + 99) / 100));
+  // Selection sampling (Knuth's Algorithm S) on the raw outputs of mt19937_64, which the standard
+  // fixes: the seed alone chooses the sample, on any platform.
+  std::mt19937_64 rng(options.seed);
+  std::vector<const Entry*> chosen;
+  for (std::size_t i = 0; i < n && chosen.size() < rep.sample; ++i) {
+    const double u = static_cast<double>(rng() >> 11) * 0x1.0p-53;
+    if (u * static_cast<double>(n - i) < static_cast<double>(rep.sample - chosen.size())) chosen.push_back(&index_[i]);
+  }
+  std::sort(chosen.begin(), chosen.end(), [](const Entry* a, const Entry* b) { return a->offset < b->offset; });
+  std::vector<std::string> verdict(chosen.size());
+  std::vector<char> done(chosen.size(), 0);
+  for_each_index(chosen.size(), options.evaluator, [&](std::size_t j) {
+    const std::optional<Stored> s = read_record(*chosen[j]);
+    if (!s) {
+      verdict[j] = "it cannot be read again";
+    } else {
+      try {
+        const nlohmann::json again = summary_to_json(rerun(s->input));
+        if (again.dump() != s->result.dump()) verdict[j] = first_difference(s->result, again);
+      } catch (const std::exception& e) {
+        verdict[j] = std::string("its input cannot be re-run: ") + e.what();
+      }
+    }
+    done[j] = 1;
+  });
+  for (std::size_t j = 0; j < chosen.size(); ++j) {
+    if (!done[j]) continue;
+    if (!verdict[j].empty())
+      throw LogError(path_ + ": the record on line " + std::to_string(chosen[j]->line + 1) + " (key " + key_hex(chosen[j]->key) +
+                     ") does not reproduce: " + verdict[j] + "; the log was altered or written by another build, pass --restart to discard it");
+    ++rep.audited;
+  }
+  return rep;
 }
 
 std::string EvaluationLog::record_line(const std::string& input_document, const SimulationResult& r) {
@@ -302,19 +526,46 @@ void EvaluationLog::append(const std::string& input_document, const SimulationRe
   append_line(record_line(input_document, r));
 }
 
+/// A record made by record_line as this log stores it: unchanged in a log-3 file, else with the
+/// input replaced by its patch against the base.
+std::string EvaluationLog::disk_line(const std::string& record) const {
+  if (!patched_) return record;
+  try {
+    const nlohmann::json j = nlohmann::json::parse(record);
+    const std::string key = j.at("key").get<std::string>();
+    nlohmann::json patch = nlohmann::json::array();
+    exact_diff(base_, j.at("input"), "", patch);
+    // The patch must give back the very input (key and reuse rest on its bytes); else the whole
+    // input is kept, as a log-3 record, which a log of either format reads.
+    if (base_.patch(patch).dump() != j.at("input").dump()) return record;
+    const nlohmann::json& result = j.at("result");
+    nlohmann::json out = {{"key", key}, {"patch", patch}, {"result", result}};
+    out["check"] = patch_check(key, patch.dump(), result.dump());
+    return out.dump() + "\n";
+  } catch (const nlohmann::json::exception&) {
+    throw LogError(path_ + ": a log record must be a record made by record_line");
+  }
+}
+
 void EvaluationLog::append_line(const std::string& line) {
   if (line.empty() || line.back() != '\n' || line.find('\n') != line.size() - 1)
     throw LogError(path_ + ": a log record must be one line ending in a newline");
+  std::string bytes = disk_line(line);
   std::lock_guard<std::mutex> lock(mutex_);
+  if (header_due_) {
+    const std::string base = base_.dump();
+    bytes = nlohmann::json{{"format", kLogFormat}, {"base", base_}, {"check", header_check(base)}}.dump() + "\n" + bytes;
+  }
   std::size_t done = 0;
-  while (done < line.size()) {
-    const ssize_t w = ::write(fd_, line.data() + done, line.size() - done);
+  while (done < bytes.size()) {
+    const ssize_t w = ::write(fd_, bytes.data() + done, bytes.size() - done);
     if (w < 0) {
       if (errno == EINTR) continue;
       throw LogError(path_ + ": cannot append to the evaluation log: " + std::strerror(errno));
     }
     done += static_cast<std::size_t>(w);
   }
+  header_due_ = false;
 }
 
 }  // namespace sadfor::opt

@@ -2,10 +2,15 @@
 // round trip of a result summary, and the crash cases of the log (torn last line, resume, truncate).
 #include <catch2/catch.hpp>
 
+#include <algorithm>
+#include <atomic>
+#include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <mutex>
 #include <sstream>
+#include <vector>
 #include <unistd.h>
 
 #include "optimizer/evaluation_log.h"
@@ -116,16 +121,16 @@ TEST_CASE("evaluation log: resume keeps whole records, drops a torn line, and co
   {
     opt::EvaluationLog log(p.string(), true);
     REQUIRE(log.size() == 2);
-    REQUIRE(log.find(in1) != nullptr);
+    REQUIRE(log.find(in1));
     CHECK(log.find(in1)->arming_time_s == 0.5);
     CHECK(log.find(in2)->arming_time_s == 0.25);
-    CHECK(log.find(in3) == nullptr);
+    CHECK(!log.find(in3));
     log.append(in3, sample_result(0.125));
   }
   {
     opt::EvaluationLog log(p.string(), true);
     CHECK(log.size() == 3);
-    REQUIRE(log.find(in3) != nullptr);
+    REQUIRE(log.find(in3));
     CHECK(log.find(in3)->arming_time_s == 0.125);
   }
   {
@@ -153,6 +158,8 @@ TEST_CASE("evaluation log: tampered, foreign-version and mismatched records are 
     log.append(in1, sample_result(0.5));
   }
   const std::string good = slurp(p);
+  const std::size_t second = good.find('\n') + 1;  // the header, then the record
+  const std::string header = good.substr(0, second), record = good.substr(second);
   auto reopen_with = [&](const std::string& text) {
     std::ofstream(p, std::ios::binary | std::ios::trunc) << text;
     opt::EvaluationLog log(p.string(), true);
@@ -160,25 +167,153 @@ TEST_CASE("evaluation log: tampered, foreign-version and mismatched records are 
   };
   REQUIRE(reopen_with(good) == 1);
   // The result edited by hand: still parseable, but the checksum no longer matches.
-  nlohmann::json j = nlohmann::json::parse(good);
+  nlohmann::json j = nlohmann::json::parse(record);
   j["result"]["arming_time_s"] = 0.75;
-  CHECK(reopen_with(j.dump() + "\n") == 0);
-  // Another model version: its records are run again.
-  j = nlohmann::json::parse(good);
-  j["version"] = "sadfor-0.0 an older model";
-  CHECK(reopen_with(j.dump() + "\n") == 0);
-  // A record moved to another input's key: the stored input does not hash to it.
-  j = nlohmann::json::parse(good);
-  j["key"] = opt::evaluation_key(in2);
-  CHECK(reopen_with(j.dump() + "\n") == 0);
+  CHECK(reopen_with(header + j.dump() + "\n") == 0);
+  // Another model version: the checksum covers it, so its records are run again.
+  j = nlohmann::json::parse(record);
+  j["check"] = opt::key_hex(opt::fnv1a64(std::string(opt::kLogFormat) + "\nsadfor-0.0 an older model\n" + j.at("key").get<std::string>() +
+                                          "\n" + j.at("patch").dump() + "\n" + j.at("result").dump()));
+  CHECK(reopen_with(header + j.dump() + "\n") == 0);
+  // A record moved to another input's key: indexed, but its input is not the one looked up.
+  j = nlohmann::json::parse(record);
+  {
+    std::ofstream(p, std::ios::binary | std::ios::trunc) << header << record;
+    opt::EvaluationLog log(p.string(), true);
+    CHECK(!log.find(in2));
+  }
   // A deeply nested line is skipped, not a crash.
-  CHECK(reopen_with(std::string(100000, '[') + "\n" + good) == 1);
-  CHECK(reopen_with(good.substr(0, good.size() - 2) + ",\"extra\":" + std::string(100000, '[') + std::string(100000, ']') + "}\n") == 0);
+  CHECK(reopen_with(header + std::string(100000, '[') + "\n" + record) == 1);
+  CHECK(reopen_with(header + record.substr(0, record.size() - 2) + ",\"extra\":" + std::string(100000, '[') + std::string(100000, ']') + "}\n") == 0);
+  // A line longer than the bound is skipped without being held; the next line still counts.
+  CHECK(reopen_with(header + std::string(opt::kMaxLogLineBytes + 10, 'x') + "\n" + record) == 1);
+  // A damaged header or one of another format is refused (its records' inputs cannot be known).
+  CHECK_THROWS_AS(reopen_with(R"({"format":"sadfor-evaluation-log-9","base":{}})" "\n" + record), opt::LogError);
+  nlohmann::json h = nlohmann::json::parse(header);
+  h["base"]["x"] = 5;
+  CHECK_THROWS_AS(reopen_with(h.dump() + "\n" + record), opt::LogError);
   REQUIRE(reopen_with(good) == 1);
   {
     opt::EvaluationLog log(p.string(), true);
-    CHECK(log.find(in2) == nullptr);
-    REQUIRE(log.find(in1) != nullptr);
+    CHECK(!log.find(in2));
+    REQUIRE(log.find(in1));
+  }
+  fs::remove(p);
+}
+
+TEST_CASE("evaluation log: a record holds a patch against the header's base that restores its input byte for byte") {
+  const fs::path p = fs::temp_directory_path() / ("sadfor_test_log_patch_" + std::to_string(::getpid()) + ".log");
+  const std::string base = R"({"a":{"b":1.0,"c":[1,2,3],"d":"x"},"e/f~":0.0})";
+  // 1 for 1.0, -0.0 for 0.0, arrays of other lengths, added and removed keys, keys with '/' and '~'.
+  const std::vector<std::string> inputs = {R"({"a":{"b":1,"c":[1,2,3],"d":"x"},"e/f~":0.0})", R"({"a":{"b":1.0,"c":[1,2],"d":"x"},"e/f~":-0.0})",
+                                           R"({"a":{"b":1.0,"c":[1,2,3,4]},"e/f~":0.0,"g":null})", base};
+  {
+    opt::EvaluationLog log(p.string(), false, base);
+    for (std::size_t i = 0; i < inputs.size(); ++i) log.append(inputs[i], sample_result(0.1 * static_cast<double>(i + 1)));
+  }
+  const std::string text = slurp(p);
+  CHECK(std::count(text.begin(), text.end(), '\n') == 5);
+  CHECK(text.find(R"("format":"sadfor-evaluation-log-4")") != std::string::npos);
+  CHECK(text.find(R"("d":"x")") == text.rfind(R"("d":"x")"));  // the base is written once
+  opt::EvaluationLog log(p.string(), true, "{}");
+  REQUIRE(log.size() == inputs.size());
+  for (std::size_t i = 0; i < inputs.size(); ++i) {
+    INFO(inputs[i]);
+    REQUIRE(log.find(inputs[i]));
+    CHECK(same_bits(log.find(inputs[i])->arming_time_s, 0.1 * static_cast<double>(i + 1)));
+  }
+  CHECK(!log.find(R"({"a":{"b":1.0,"c":[1,2,3],"d":"x"},"e/f~":0})"));
+  fs::remove(p);
+}
+
+TEST_CASE("evaluation log: a log-3 file (whole records, no header) is still read and continued as such") {
+  const fs::path p = fs::temp_directory_path() / ("sadfor_test_log_v3_" + std::to_string(::getpid()) + ".log");
+  const std::string in1 = R"({"x":1})", in2 = R"({"x":2})";
+  const std::string old = opt::EvaluationLog::record_line(in1, sample_result(0.5));
+  std::ofstream(p, std::ios::binary) << old;
+  {
+    opt::EvaluationLog log(p.string(), true, R"({"x":0})");
+    REQUIRE(log.size() == 1);
+    CHECK(log.find(in1)->arming_time_s == 0.5);
+    log.append(in2, sample_result(0.25));
+  }
+  CHECK(slurp(p) == old + opt::EvaluationLog::record_line(in2, sample_result(0.25)));
+  opt::EvaluationLog log(p.string(), true);
+  CHECK(log.size() == 2);
+  fs::remove(p);
+}
+
+TEST_CASE("evaluation log: the audit re-runs max(8, 1 %) of the records chosen by its seed and names the first that differs") {
+  const fs::path p = fs::temp_directory_path() / ("sadfor_test_log_audit_" + std::to_string(::getpid()) + ".log");
+  const auto input = [](int i) { return R"({"x":)" + std::to_string(i) + "}"; };
+  const auto truth = [](const std::string& doc) { return sample_result(nlohmann::json::parse(doc).at("x").get<double>() / 1024.0); };
+  {
+    opt::EvaluationLog log(p.string(), false);
+    for (int i = 0; i < 1000; ++i) log.append(input(i), truth(input(i)));
+  }
+  std::vector<std::string> seen;
+  std::mutex m;
+  const opt::Rerun counting = [&](const std::string& doc) {
+    std::lock_guard<std::mutex> lk(m);
+    seen.push_back(doc);
+    return truth(doc);
+  };
+  opt::EvaluationLog log(p.string(), true);
+  opt::AuditOptions ao;
+  ao.seed = 42;
+  ao.evaluator.threads = 2;
+  const opt::AuditReport r = log.audit(counting, ao);
+  CHECK(r.records == 1000);
+  CHECK(r.sample == 10);
+  CHECK(r.audited == 10);
+  CHECK(seen.size() == 10);
+  std::sort(seen.begin(), seen.end());
+  std::vector<std::string> first = seen;
+  seen.clear();
+  log.audit(counting, ao);  // the same seed, the same sample
+  std::sort(seen.begin(), seen.end());
+  CHECK(seen == first);
+  seen.clear();
+  ao.seed = 43;
+  log.audit(counting, ao);
+  std::sort(seen.begin(), seen.end());
+  CHECK(seen != first);
+  // One bit off in one re-run result: refused, naming that record's line and field.
+  const std::string victim = first.front();
+  const opt::Rerun off_by_one_bit = [&](const std::string& doc) {
+    SimulationResult s = truth(doc);
+    if (doc == victim) s.safety_distance_m = std::nextafter(s.safety_distance_m, 1e300);
+    return s;
+  };
+  ao.seed = 42;
+  try {
+    log.audit(off_by_one_bit, ao);
+    FAIL("the audit accepted a record that does not reproduce");
+  } catch (const opt::LogError& e) {
+    const std::string what = e.what();
+    CHECK(what.find("line " + std::to_string(nlohmann::json::parse(victim).at("x").get<int>() + 2)) != std::string::npos);
+    CHECK(what.find("safety_distance_m") != std::string::npos);
+    CHECK(what.find('\n') == std::string::npos);
+  }
+  ao.enabled = false;
+  seen.clear();
+  CHECK(log.audit(counting, ao).audited == 0);
+  CHECK(seen.empty());
+  fs::remove(p);
+}
+
+TEST_CASE("evaluation log: a small log is audited with 8 records, or all when it has fewer") {
+  const fs::path p = fs::temp_directory_path() / ("sadfor_test_log_audit8_" + std::to_string(::getpid()) + ".log");
+  for (const int n : {5, 300}) {
+    {
+      opt::EvaluationLog log(p.string(), false);
+      for (int i = 0; i < n; ++i) log.append(R"({"x":)" + std::to_string(i) + "}", sample_result(0.5));
+    }
+    opt::EvaluationLog log(p.string(), true);
+    std::atomic<int> calls{0};
+    const opt::AuditReport r = log.audit([&](const std::string&) { ++calls; return sample_result(0.5); }, {});
+    CHECK(r.sample == static_cast<std::size_t>(std::min(n, 8)));
+    CHECK(calls == std::min(n, 8));
   }
   fs::remove(p);
 }
@@ -218,13 +353,13 @@ TEST_CASE("evaluation log: a record built elsewhere (record_line) appends and re
     CHECK_THROWS_AS(log.append_line("{}"), opt::LogError);
     CHECK_THROWS_AS(log.append_line("{}\n{}\n"), opt::LogError);
   }
-  // The same bytes as append writes, so a resumed run cannot tell the two apart.
+  // Stored as append stores its own records, so a resumed run cannot tell the two apart.
   const std::string text = slurp(p);
-  CHECK(text.rfind(line, 0) == 0);
+  CHECK(std::count(text.begin(), text.end(), '\n') == 3);
   {
     opt::EvaluationLog log(p.string(), true);
     CHECK(log.size() == 2);
-    REQUIRE(log.find(in1) != nullptr);
+    REQUIRE(log.find(in1));
     CHECK(same_bits(log.find(in1)->arming_time_s, r1.arming_time_s));
   }
   fs::remove(p);

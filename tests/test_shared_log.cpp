@@ -34,15 +34,15 @@ TEST_CASE("one process: the shared log is the evaluation log (fresh, appended, r
     cluster::SharedLog log(session, path, false);
     CHECK(log.writer());
     CHECK(log.size() == 0);
-    CHECK(log.find(a) == nullptr);
+    CHECK(!log.find(a));
     log.append_line(opt::EvaluationLog::record_line(a, result_with(12.5)));
-    CHECK(log.find(a) == nullptr);  // what was there at open time only, as EvaluationLog::find
+    CHECK(!log.find(a));  // what was there at open time only, as EvaluationLog::find
   }
   cluster::SharedLog again(session, path, true);
   CHECK(again.size() == 1);
-  REQUIRE(again.find(a) != nullptr);
+  REQUIRE(again.find(a));
   CHECK(again.find(a)->safety_distance_m == 12.5);
-  CHECK(again.find(b) == nullptr);
+  CHECK(!again.find(b));
 }
 
 TEST_CASE("the records rank 0 sends: each valid record once, rebuilt from the log's own parse - torn and foreign lines dropped",
@@ -59,7 +59,7 @@ TEST_CASE("the records rank 0 sends: each valid record once, rebuilt from the lo
   }
   const opt::EvaluationLog log(path, true);
   CHECK(log.size() == 2);
-  CHECK(cluster::canonical_records(log, path) == la + lb);
+  CHECK(cluster::canonical_records(log) == la + lb);
 }
 
 TEST_CASE("a shared log that cannot be opened throws LogError naming the path", "[shared_log]") {

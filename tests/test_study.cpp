@@ -230,10 +230,10 @@ TEST_CASE("study: resume after a torn log repeats no finished evaluation and end
   Scratch s("study_resume");
   const std::string f = study_with(s, "small.json", small_study());
   REQUIRE(run_sadfor(s, "study '" + f + "' --out '" + s.path("ref").string() + "' --quiet").status == 0);
-  // The first three records and a torn fourth, as a killed run leaves them.
+  // The log's header, the first three records and a torn fourth, as a killed run leaves them.
   std::istringstream log(read(s.path("ref/evaluations.log")));
   std::string line, partial;
-  for (int i = 0; i < 3 && std::getline(log, line); ++i) partial += line + "\n";
+  for (int i = 0; i < 4 && std::getline(log, line); ++i) partial += line + "\n";
   std::getline(log, line);
   partial += line.substr(0, line.size() / 2);
   fs::create_directories(s.path("cut"));
@@ -385,9 +385,12 @@ TEST_CASE("study: a tampered log record is run again on --resume, not reused") {
   const std::string out = s.path("o").string();
   REQUIRE(run_sadfor(s, "study '" + f + "' --out '" + out + "' --quiet").status == 0);
   const std::string csv = read(s.path("o/evaluations.csv"));
-  json rec = json::parse(read(s.path("o/evaluations.log")));
+  // The log: its header line, then the one record.
+  const std::string log = read(s.path("o/evaluations.log"));
+  const std::size_t second = log.find('\n') + 1;
+  json rec = json::parse(log.substr(second));
   rec["result"]["arming_time_s"] = 1.0;
-  s.write("o/evaluations.log", rec.dump() + "\n");
+  s.write("o/evaluations.log", log.substr(0, second) + rec.dump() + "\n");
   const Run r = run_sadfor(s, "study '" + f + "' --out '" + out + "' --quiet --resume");
   REQUIRE(r.status == 0);
   CHECK(r.out.find("1 run, 0 reused") != std::string::npos);

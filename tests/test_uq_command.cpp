@@ -122,10 +122,10 @@ TEST_CASE("uq: outputs are identical on 1 and 2 threads and after --resume") {
   CHECK(again.out.find("0 run, 16 reused") != std::string::npos);
   CHECK(read(s.path("two/summary.json")) == before);
 
-  // A killed run: 8 whole records and a torn ninth line. The 8 are reused, the rest run again.
+  // A killed run: the header, 8 whole records and a torn ninth line. The 8 are reused, the rest run again.
   const std::string log = read(s.path("two/evaluations.log"));
   std::size_t cut = 0;
-  for (int k = 0; k < 8; ++k) cut = log.find('\n', cut) + 1;
+  for (int k = 0; k < 9; ++k) cut = log.find('\n', cut) + 1;
   std::ofstream(s.path("two/evaluations.log"), std::ios::binary | std::ios::trunc) << log.substr(0, cut) << log.substr(cut, 40);
   const Run torn = run_uq(s, d, "two", "--threads 2 --resume");
   REQUIRE(torn.status == 0);
@@ -602,11 +602,11 @@ std::string forge_doubled_distances(const std::string& log) {
   std::string line, out;
   while (std::getline(in, line)) {
     json j = json::parse(line);
-    if (j.contains("result")) {
+    if (j.contains("result")) {  // not the header
       json& r = j["result"];
       r["safety_distance_m"] = 2.0 * r.at("safety_distance_m").get<double>();
-      const std::string bytes = std::string(sadfor::opt::kModelVersion) + '\n' + j.at("key").get<std::string>() + '\n' +
-                                j.at("input").dump() + '\n' + r.dump();
+      const std::string bytes = std::string(sadfor::opt::kLogFormat) + '\n' + std::string(sadfor::opt::kModelVersion) + '\n' +
+                                j.at("key").get<std::string>() + '\n' + j.at("patch").dump() + '\n' + r.dump();
       j["check"] = sadfor::opt::key_hex(sadfor::opt::fnv1a64(bytes));
     }
     out += j.dump() + "\n";

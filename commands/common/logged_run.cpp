@@ -1,18 +1,67 @@
 #include "commands/common/logged_run.h"
 
+#include <cstdlib>
 #include <optional>
+#include <random>
 
 #include <nlohmann/json.hpp>
 
 #include "cluster/agreement.h"
 #include "cluster/rank_threads.h"
 #include "commands/common/version.h"
+#include "core/simulator.h"
 #include "io/config_json.h"
 #include "io/safe_output.h"
-#include "optimizer/evaluation_log.h"
 #include "optimizer/evaluator.h"
 
 namespace sadfor::app {
+
+std::string log_base_document() { return input_to_json(input_from_json(default_input_json())).dump(); }
+
+namespace {
+
+/// A logged input run again: the document must map back to itself (else it is not the input that
+/// was run) and is simulated with the options every logged simulation uses.
+SimulationResult rerun_logged_input(const std::string& doc) {
+  const SimulationInput in = input_from_json(nlohmann::json::parse(doc));
+  if (input_to_json(in).dump() != doc) throw std::invalid_argument("the stored input does not map back to itself");
+  return simulate(in);
+}
+
+std::uint64_t audit_seed() {
+  const char* given = std::getenv("SADFOR_LOG_AUDIT_SEED");
+  if (given == nullptr) {
+    std::random_device rd;
+    return (static_cast<std::uint64_t>(rd()) << 32) ^ rd();
+  }
+  const std::string s(given);
+  std::size_t used = 0;
+  unsigned long long v = 0;
+  try {
+    v = std::stoull(s, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (s.empty() || used != s.size() || s[0] == '-' || s[0] == '+' || s[0] == ' ')
+    throw InputError("SADFOR_LOG_AUDIT_SEED: value " + nlohmann::json(s).dump() + ": an integer from 0 to 18446744073709551615");
+  return v;
+}
+
+}  // namespace
+
+std::string audit_log(const opt::EvaluationLog& log, const LoggedRunOptions& options) {
+  if (!options.resume || log.size() == 0) return "";
+  const char* skip = std::getenv("SADFOR_TEST_SKIP_LOG_AUDIT");
+  opt::AuditOptions ao;
+  ao.enabled = skip == nullptr || std::string(skip) != "1";
+  ao.seed = ao.enabled ? audit_seed() : 0;
+  ao.evaluator = {options.threads, options.cancel};
+  const opt::AuditReport r = log.audit(rerun_logged_input, ao);
+  if (!r.enabled) return "log audit: skipped (test hook SADFOR_TEST_SKIP_LOG_AUDIT=1): " + std::to_string(r.records) + " records reused unchecked\n";
+  return "log audit: " + std::to_string(r.audited) + " of " + std::to_string(r.records) + " logged records re-run (sample " +
+         std::to_string(r.sample) + ", seed " + std::to_string(r.seed) + ")" +
+         (r.audited == r.sample ? ", all bit-identical\n" : ", interrupted before the rest\n");
+}
 
 StartDecision parse_and_agree(const cluster::Session* session, const StartCheck& check, const std::function<void()>& parse,
                               const std::function<std::uint64_t()>& plan_fingerprint) {

@@ -12,6 +12,7 @@
 
 #include "cluster/session.h"
 #include "commands/common/output_claim.h"
+#include "optimizer/evaluation_log.h"
 
 namespace sadfor::app {
 
@@ -65,6 +66,18 @@ struct StartDecision {
 };
 StartDecision parse_and_agree(const cluster::Session* session, const StartCheck& check, const std::function<void()>& parse,
                               const std::function<std::uint64_t()>& plan_fingerprint);
+
+/// The base of the evaluation log's record patches: the resolved default input document, so that
+/// a record holds only what its input changes.
+std::string log_base_document();
+
+/// --resume's audit of a log just opened (docs/studies.md, section 3): re-runs max(8, 1 %) of its
+/// records, chosen by a seed (SADFOR_LOG_AUDIT_SEED when set, to repeat an audit; else a random
+/// one), on the run's threads, each from its stored input, and throws opt::LogError naming the
+/// first record whose result is not bit-identical. Returns the line for the command's summary ("" when
+/// not resuming or the log is empty). The test hook SADFOR_TEST_SKIP_LOG_AUDIT=1 turns the audit off
+/// (for a synthesized log whose results are not real); the line then says so.
+std::string audit_log(const opt::EvaluationLog& log, const LoggedRunOptions& options);
 
 /// The steps of one logged command. Each may throw InputError for a refusal.
 struct LoggedCommand {

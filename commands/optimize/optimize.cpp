@@ -513,7 +513,7 @@ void add_requirement_report(json& j, const opt::RobustPalletProblem& p, const op
 opt::RobustPalletProblem::SimulateFn logged_simulate(opt::EvaluationLog& log) {
   return [&log](const SimulationInput& in) {
     const std::string doc = input_to_json(in).dump();
-    if (const SimulationResult* r = log.find(doc)) return *r;
+    if (std::optional<SimulationResult> r = log.find(doc)) return std::move(*r);
     SimulationResult r = simulate(in);
     log.append(doc, r);
     return r;
@@ -615,9 +615,9 @@ cluster::EvaluateFactory search_objective(const std::vector<opt::RobustPalletPro
     const opt::RobustPalletProblem& p = problems[pi];
     const opt::RobustPalletProblem::SimulateFn sim = [&log, &ctx](const SimulationInput& in) {
       const std::string doc = input_to_json(in).dump();
-      if (const SimulationResult* r = log.find(doc)) {
+      if (std::optional<SimulationResult> r = log.find(doc)) {
         ctx.poll();
-        return *r;
+        return std::move(*r);
       }
       SimulationResult r = simulate(in);
       ctx.emit(opt::EvaluationLog::record_line(doc, r));
@@ -647,7 +647,7 @@ void replay_remote_outcomes(const std::vector<opt::RobustPalletProblem>& problem
                             const cluster::SharedLog& log, const RemoteResults& remote, OutcomeMemo<opt::RobustOutcome>& outcomes) {
   const opt::RobustPalletProblem::SimulateFn replay = [&](const SimulationInput& in) {
     const std::string doc = input_to_json(in).dump();
-    if (const SimulationResult* r = log.find(doc)) return *r;
+    if (std::optional<SimulationResult> r = log.find(doc)) return std::move(*r);
     if (const auto it = remote.by_input.find(doc); it != remote.by_input.end()) return it->second;
     return simulate(in);
   };
@@ -735,7 +735,8 @@ CommandResult run_optimization(const OptimizeFile& f, const std::string& out, co
   std::vector<opt::RobustPalletProblem> problems;
   for (const opt::RobustSpec& s : f.specs) problems.emplace_back(s);
   // Rank 0 opens and alone writes the log; every rank replays what it held at the start.
-  cluster::SharedLog log(session, path_in(out, "evaluations.log"), oo.resume);
+  cluster::SharedLog log(session, path_in(out, "evaluations.log"), oo.resume, log_base_document(),
+                         [&oo](const opt::EvaluationLog& l) { return audit_log(l, oo); });
   const std::size_t logged = log.size();
   const std::size_t per_start = static_cast<std::size_t>(f.settings.nlopt.max_evaluations);
   Progress progress("optimize " + f.name + " (evaluations, at most)", problems.size() * f.settings.starts * per_start,
@@ -780,6 +781,7 @@ CommandResult run_optimization(const OptimizeFile& f, const std::string& out, co
   write_file_atomically(path_in(out, "best.input.json"), input_to_json(bp.input_for(x, worst)).dump(2) + "\n");
   write_file_atomically(path_in(out, "best.json"), result.dump(2) + "\n");
   CommandResult report = optimization_report(f, runs, b, bp, best, result, history, seconds, threads, logged, out);
+  report.summary += log.audit_line();
   report.summary += check.summary;
   report.notice += check.warning;
   return report;

@@ -308,14 +308,16 @@ class ParetoRun {
       : f(file),
         out(out_dir),
         oo(options),
-        log(path_in(out_dir, "evaluations.log"), options.resume),
+        log(path_in(out_dir, "evaluations.log"), options.resume, log_base_document()),
         sim(logged_simulate(log)),
         eo{options.threads, options.cancel} {
     for (const opt::RobustSpec& s : f.specs) problems.emplace_back(s);
   }
 
   CommandResult run() {
+    const std::string audit = audit_log(log, oo);
     if (!sample_front()) return result;
+    result.summary += audit;
     if (f.nsga2 && !nsga2_front()) return result;
     if (f.epsilon && !epsilon_front()) return result;
     result.summary += "wrote";

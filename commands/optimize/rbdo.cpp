@@ -169,8 +169,8 @@ class PointRunner {
     }
     const std::string input_doc = input_to_json(in).dump();
     pr.key = opt::evaluation_key(input_doc);
-    if (const SimulationResult* found = log_.size() > 0 ? log_.find(input_doc) : nullptr) {
-      pr.result = *found;
+    if (std::optional<SimulationResult> found = log_.size() > 0 ? log_.find(input_doc) : std::nullopt) {
+      pr.result = std::move(*found);
     } else {
       pr.result = simulate(in);
       log_.append(input_doc, *pr.result);
@@ -902,7 +902,8 @@ bool next_round_helps(const RbdoRound& k, const RbdoOptions& r) {
 }  // namespace
 
 CommandResult run_rbdo(const OptimizeFile& f, const RbdoOptions& r, const std::string& out, const LoggedRunOptions& oo) {
-  opt::EvaluationLog log(path_in(out, "evaluations.log"), oo.resume);
+  opt::EvaluationLog log(path_in(out, "evaluations.log"), oo.resume, log_base_document());
+  const std::string audit = audit_log(log, oo);
   const std::size_t logged = log.size();
   RbdoContext c{f, r, oo, log, uq::InputModel(r.inputs.inputs, r.inputs.correlation), {}, {}, {}, {}};
   // The common random numbers: one sample of the inputs, drawn once, for every candidate of every round.
@@ -948,6 +949,7 @@ CommandResult run_rbdo(const OptimizeFile& f, const RbdoOptions& r, const std::s
     if (rounds.size() > 1) command_result.summary += rounds_line(k);
   }
   command_result.summary += rbdo_summary(f, last, h, optimize_seconds, verify_seconds, opt::resolved_threads(c.eo), logged, out);
+  command_result.summary += audit;
   command_result.summary += verification_files;
   command_result.notice += missing_gnuplot_notice();
   return command_result;

@@ -390,10 +390,11 @@ void evaluate_distributed(const StudyPlan& plan, const std::string& out_dir, con
   if (session.root()) {
     try {
       std::filesystem::create_directories(out_dir);
-      log.emplace(path_in(out_dir, "evaluations.log"), opt.resume);
+      log.emplace(path_in(out_dir, "evaluations.log"), opt.resume, log_base_document());
+      run.audit = audit_log(*log, opt);
       for (std::size_t i = 0; i < n; ++i) {
-        const SimulationResult* r = log->size() > 0 ? log->find(input_to_json(plan.evaluations[i].input).dump()) : nullptr;
-        if (r != nullptr) {
+        const std::optional<SimulationResult> r = log->size() > 0 ? log->find(input_to_json(plan.evaluations[i].input).dump()) : std::nullopt;
+        if (r) {
           reused[i] = opt::summary_to_json(*r).dump();
           found[i] = true;
         }
@@ -455,12 +456,13 @@ StudyRun evaluate_study(const StudyPlan& plan, const std::string& out_dir, const
     evaluate_distributed(plan, out_dir, opt, *opt.session, run);
   } else {
     std::filesystem::create_directories(out_dir);
-    opt::EvaluationLog log(path_in(out_dir, "evaluations.log"), opt.resume);
+    opt::EvaluationLog log(path_in(out_dir, "evaluations.log"), opt.resume, log_base_document());
+    run.audit = audit_log(log, opt);
     std::vector<std::size_t> todo;
     for (std::size_t i = 0; i < n; ++i) {
-      const SimulationResult* found = log.size() > 0 ? log.find(input_to_json(plan.evaluations[i].input).dump()) : nullptr;
-      if (found != nullptr) {
-        run.results[i] = *found;
+      std::optional<SimulationResult> found = log.size() > 0 ? log.find(input_to_json(plan.evaluations[i].input).dump()) : std::nullopt;
+      if (found) {
+        run.results[i] = std::move(found);
         ++run.reused;
       } else {
         todo.push_back(i);
@@ -589,6 +591,7 @@ std::string write_study_run(const StudyPlan& plan, const StudyRun& run, const st
       formatted("study %s: %zu evaluations (%zu designs x %zu cases), %s; %zu run, %zu reused from the log; %.2f s on %d thread(s)\n",
                 plan.name.c_str(), plan.evaluations.size(), plan.designs, plan.cases.size(), by_status.c_str(), run.ran, run.reused,
                 run.seconds, threads);
+  summary += run.audit;
   summary += "wrote " + path_in(out_dir, "evaluations.csv");
   for (const std::string& w : written) summary += ", " + w;
   return summary + "\n";

@@ -88,6 +88,7 @@ struct StudyRun {
   bool interrupted = false;
   double seconds = 0;
   int threads = 0;
+  std::string audit;  ///< --resume's log audit line (logged_run: audit_log), "" without --resume
 };
 
 /// Evaluates the plan with the crash-safe log DIR/evaluations.log (opened for resume or truncated).

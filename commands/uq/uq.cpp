@@ -564,11 +564,12 @@ class BatchRunner {
           }
           const std::string input_doc = input_to_json(in).dump();
           e.key = opt::evaluation_key(input_doc);
-          const SimulationResult* found = log_.find(input_doc);
-          e.result = found != nullptr ? *found : simulate(in);
+          std::optional<SimulationResult> found = log_.find(input_doc);
+          const bool logged = found.has_value();
+          e.result = logged ? std::move(*found) : simulate(in);
           e.status = sadfor::to_string(e.result.status);
           e.message = e.result.message;
-          return (found != nullptr ? "L" : "N") + opt::EvaluationLog::record_line(input_doc, e.result);
+          return (logged ? "L" : "N") + opt::EvaluationLog::record_line(input_doc, e.result);
         },
         mo_,
         [&](std::size_t, const std::string& r) {
@@ -656,7 +657,9 @@ UqRun run_uq(const UqOptions& o, const std::string& out_dir, const LoggedRunOpti
   const cluster::Session one_process;
   const cluster::Session& session = opt.session != nullptr ? *opt.session : one_process;
   if (session.root()) std::filesystem::create_directories(out_dir);
-  cluster::SharedLog log(session, path_in(out_dir, "evaluations.log"), opt.resume);
+  cluster::SharedLog log(session, path_in(out_dir, "evaluations.log"), opt.resume, log_base_document(),
+                         [&opt](const auto& l) { return audit_log(l, opt); });
+  run.audit = log.audit_line();
   const uq::InputModel model(o.inputs, o.correlation);
   const std::size_t d = model.dim();
   const std::vector<std::size_t> every_case = all_cases(o);
@@ -773,6 +776,7 @@ std::string write_uq_run(const UqOptions& o, const UqRun& run, const std::string
   }
   std::string text = formatted("uq %s (%s): %s; %zu run, %zu reused from the log; %.2f s on %d thread(s)\n", o.name.c_str(),
                                to_string(o.method), uq_evaluation_count(run).c_str(), run.ran, run.reused, run.seconds, threads);
+  text += run.audit;
   text += uq_console_summary(summary);
   text += "wrote";
   for (const std::string& w : written) text += " " + w;

@@ -133,6 +133,7 @@ struct UqRun {
   bool interrupted = false;
   double seconds = 0;
   int threads = 0;
+  std::string audit;  ///< --resume's log audit line (logged_run: audit_log), "" without --resume
 };
 
 /// Runs the method with the crash-safe log DIR/evaluations.log. Deterministic for any thread count
