@@ -276,8 +276,8 @@ TEST_CASE("study: SIGINT stops cleanly, keeps finished evaluations, and --resume
   REQUIRE(WIFEXITED(raw));
   CHECK(WEXITSTATUS(raw) == 130);
   CHECK_FALSE(fs::exists(fs::path(out) / "evaluations.csv"));  // no partial output
-  const size_t kept = lines_of(log);
-  CHECK(kept >= 5);
+  const size_t kept = lines_of(log) - 1;  // the header line, then the records
+  CHECK(kept >= 4);
   CHECK(kept < 240);
   const Run r = run_sadfor(s, "study '" + f + "' --out '" + out + "' --resume --quiet");
   REQUIRE(r.status == 0);
