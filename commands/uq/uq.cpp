@@ -537,10 +537,11 @@ class BatchRunner {
       }
     }
     const std::size_t n = run_.evaluations.size() - first;
-    // An evaluation travels as a tag and, but for an invalid input, its log record: 'I' and the
-    // message (invalid input), 'L' (replayed from the log) or 'N' (simulated now; rank 0 appends
-    // it). The rank that ran it fills its UqEvaluation at once; the others decode the record, which
-    // restores the result bit for bit (as --resume does).
+    // An evaluation travels as a tag and, but for an invalid input, its key and result: 'I' and
+    // the message (invalid input), 'L' and {"key", "result"} (replayed from the log: no input, which
+    // nobody needs, so a resumed batch holds a third of the bytes) or 'N' and its log record
+    // (simulated now; rank 0 appends it). The rank that ran it fills its UqEvaluation at once; the
+    // others decode the result, which restores it bit for bit (as --resume does).
     std::vector<char> here(n, 0);
     const cluster::MapResult m = cluster::distributed_map(
         session_, n,
@@ -569,7 +570,8 @@ class BatchRunner {
           e.result = logged ? std::move(*found) : simulate(in);
           e.status = sadfor::to_string(e.result.status);
           e.message = e.result.message;
-          return (logged ? "L" : "N") + opt::EvaluationLog::record_line(input_doc, e.result);
+          if (logged) return "L" + json{{"key", e.key}, {"result", opt::summary_to_json(e.result)}}.dump();
+          return "N" + opt::EvaluationLog::record_line(input_doc, e.result);
         },
         mo_,
         [&](std::size_t, const std::string& r) {
