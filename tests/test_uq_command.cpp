@@ -120,6 +120,7 @@ TEST_CASE("uq: outputs are identical on 1 and 2 threads and after --resume") {
   const Run again = run_uq(s, d, "two", "--threads 2 --resume");
   REQUIRE(again.status == 0);
   CHECK(again.out.find("0 run, 16 reused") != std::string::npos);
+  CHECK(again.out.find("log audit: 8 of 16 logged records re-run (sample 8, seed ") != std::string::npos);
   CHECK(read(s.path("two/summary.json")) == before);
 
   // A killed run: the header, 8 whole records and a torn ninth line. The 8 are reused, the rest run again.
@@ -629,6 +630,22 @@ TEST_CASE("uq: --resume refuses a forged log whose corruption checks were recomp
   check_rejected(again, "evaluations.log");
   CHECK(again.err.find("record") != std::string::npos);
   CHECK(read(s.path("o/summary.json")) == summary);  // nothing written from the forged numbers
+
+  // The genuine log passes; a seed given to repeat an audit is reported, a malformed one refused.
+  s.write("o/evaluations.log", log);
+  const auto resume_with_seed = [&](const std::string& seed) {
+    const std::string cmd = "SADFOR_LOG_AUDIT_SEED='" + seed + "' '" + std::string(SADFOR_BINARY) + "' uq '" + s.path("o.json").string() +
+                            "' --out '" + s.path("o").string() + "' --quiet --resume >'" + s.path("out.txt").string() + "' 2>'" +
+                            s.path("err.txt").string() + "'";
+    const int raw = std::system(cmd.c_str());
+    return Run{WIFEXITED(raw) ? WEXITSTATUS(raw) : -1, read(s.path("out.txt")), read(s.path("err.txt"))};
+  };
+  const Run seeded = resume_with_seed("12345");
+  INFO(seeded.err);
+  CHECK(seeded.status == 0);
+  CHECK(seeded.out.find("(sample 8, seed 12345), all bit-identical") != std::string::npos);
+  check_rejected(resume_with_seed("12x"), "SADFOR_LOG_AUDIT_SEED: value \"12x\"");
+  CHECK(read(s.path("o/summary.json")) == summary);
 }
 
 // A resume needs memory for its index of the log, not for the log's text: under an address-space
