@@ -537,10 +537,11 @@ class BatchRunner {
       }
     }
     const std::size_t n = run_.evaluations.size() - first;
-    // An evaluation travels as a tag and, but for an invalid input, its log record: 'I' and the
-    // message (invalid input), 'L' (replayed from the log) or 'N' (simulated now; rank 0 appends
-    // it). The rank that ran it fills its UqEvaluation at once; the others decode the record, which
-    // restores the result bit for bit (as --resume does).
+    // An evaluation travels as a tag and, but for an invalid input, its key and result: 'I' and
+    // the message (invalid input), 'L' and {"key", "result"} (replayed from the log: no input, which
+    // nobody needs, so a resumed batch holds a third of the bytes) or 'N' and its log record
+    // (simulated now; rank 0 appends it). The rank that ran it fills its UqEvaluation at once; the
+    // others decode the result, which restores it bit for bit (as --resume does).
     std::vector<char> here(n, 0);
     const cluster::MapResult m = cluster::distributed_map(
         session_, n,
@@ -564,11 +565,13 @@ class BatchRunner {
           }
           const std::string input_doc = input_to_json(in).dump();
           e.key = opt::evaluation_key(input_doc);
-          const SimulationResult* found = log_.find(input_doc);
-          e.result = found != nullptr ? *found : simulate(in);
+          std::optional<SimulationResult> found = log_.find(input_doc);
+          const bool logged = found.has_value();
+          e.result = logged ? std::move(*found) : simulate(in);
           e.status = sadfor::to_string(e.result.status);
           e.message = e.result.message;
-          return (found != nullptr ? "L" : "N") + opt::EvaluationLog::record_line(input_doc, e.result);
+          if (logged) return "L" + json{{"key", e.key}, {"result", opt::summary_to_json(e.result)}}.dump();
+          return "N" + opt::EvaluationLog::record_line(input_doc, e.result);
         },
         mo_,
         [&](std::size_t, const std::string& r) {
@@ -656,7 +659,9 @@ UqRun run_uq(const UqOptions& o, const std::string& out_dir, const LoggedRunOpti
   const cluster::Session one_process;
   const cluster::Session& session = opt.session != nullptr ? *opt.session : one_process;
   if (session.root()) std::filesystem::create_directories(out_dir);
-  cluster::SharedLog log(session, path_in(out_dir, "evaluations.log"), opt.resume);
+  cluster::SharedLog log(session, path_in(out_dir, "evaluations.log"), opt.resume, log_base_document(),
+                         [&opt](const auto& l) { return audit_log(l, opt); });
+  run.audit = log.audit_line();
   const uq::InputModel model(o.inputs, o.correlation);
   const std::size_t d = model.dim();
   const std::vector<std::size_t> every_case = all_cases(o);
@@ -773,6 +778,7 @@ std::string write_uq_run(const UqOptions& o, const UqRun& run, const std::string
   }
   std::string text = formatted("uq %s (%s): %s; %zu run, %zu reused from the log; %.2f s on %d thread(s)\n", o.name.c_str(),
                                to_string(o.method), uq_evaluation_count(run).c_str(), run.ran, run.reused, run.seconds, threads);
+  text += run.audit;
   text += uq_console_summary(summary);
   text += "wrote";
   for (const std::string& w : written) text += " " + w;
