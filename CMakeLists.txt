@@ -27,6 +27,17 @@ if(SADFOR_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+# The Python module (python/): Debian's pybind11 against Debian's interpreter. Its static libraries
+# must then be position-independent to link into a shared object. Never in the sanitizer tree (an
+# ASan runtime cannot be preloaded into /usr/bin/python3 by a test).
+option(SADFOR_PYTHON "Build the Python module sadfor into build/python (needs pybind11 and /usr/bin/python3)" OFF)
+if(SADFOR_PYTHON)
+  if(SADFOR_SANITIZE)
+    message(FATAL_ERROR "SADFOR_PYTHON is not built under the sanitizers (SADFOR_SANITIZE)")
+  endif()
+  set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+endif()
+
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.11 REQUIRED)
 find_package(Boost 1.74 REQUIRED)
@@ -227,6 +238,11 @@ if(MPI_CXX_FOUND)
   set_tests_properties(mpi_selftest_2_ranks mpi_study_2_ranks mpi_optimize_2_ranks mpi_uq_subset_2_ranks mpi_uq_lhs_2_ranks
                        ${SADFOR_MPI_AGREEMENT_TESTS} PROPERTIES TIMEOUT 600 ENVIRONMENT
     "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_btl_vader_single_copy_mechanism=none;ASAN_OPTIONS=detect_leaks=0")
+endif()
+
+# --- Python module -----------------------------------------------------------------------------
+if(SADFOR_PYTHON)
+  add_subdirectory(python)
 endif()
 
 # --- README tour -------------------------------------------------------------------------------

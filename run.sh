@@ -5,7 +5,8 @@
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/scripts/bootstrap.sh"
 sadfor_install_packages
-SADFOR_TARGETS=sadfor sadfor_build build Release  # the program only; ./test.sh builds the tests
+# The program and the Python module (build/python; PYTHONPATH=build/python); ./test.sh builds the tests.
+SADFOR_TARGETS="sadfor sadfor_python" sadfor_build build Release -DSADFOR_PYTHON=ON
 cd "$SADFOR_ROOT"
 build/sadfor reproduce --out results
 for s in table7 table8 figure5 figure6 figure9 map_76mm; do

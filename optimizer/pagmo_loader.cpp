@@ -3,6 +3,7 @@
 #include <dlfcn.h>
 #include <unistd.h>
 
+#include <mutex>
 #include <stdexcept>
 #include <string>
 
@@ -15,9 +16,16 @@ namespace sadfor::opt {
 
 namespace {
 
+std::mutex path_mutex;
+std::string embedding_path;  ///< use_pagmo_module_path's; empty: next to the program
+
 /// The module's path: the directory of /proc/self/exe, not $PATH, the working directory or
-/// LD_LIBRARY_PATH, so a program always loads the module built with it.
+/// LD_LIBRARY_PATH, so a program always loads the module built with it (an embedding names it).
 std::string module_path() {
+  {
+    const std::lock_guard<std::mutex> lock(path_mutex);
+    if (!embedding_path.empty()) return embedding_path;
+  }
   char buf[4096];
   const ssize_t n = ::readlink("/proc/self/exe", buf, sizeof buf);
   if (n <= 0 || static_cast<std::size_t>(n) >= sizeof buf) throw std::runtime_error("pagmo module: cannot read /proc/self/exe");
@@ -49,6 +57,11 @@ const PagmoApi* load() {
 }
 
 }  // namespace
+
+void use_pagmo_module_path(const std::string& path) {
+  const std::lock_guard<std::mutex> lock(path_mutex);
+  embedding_path = path;
+}
 
 const PagmoApi& pagmo_api() {
   static const PagmoApi* const api = load();  // a throw leaves it unset, so the next call retries

@@ -3,7 +3,12 @@
 # sadfor needs and configures and builds a CMake build directory.
 
 SADFOR_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-SADFOR_PACKAGES=(build-essential cmake python3 libeigen3-dev nlohmann-json3-dev catch2 libboost-dev libcli11-dev libtbb-dev libnlopt-cxx-dev libpagmo-dev gnuplot-nox libopenmpi-dev openmpi-bin)
+SADFOR_PACKAGES=(build-essential cmake python3 libeigen3-dev nlohmann-json3-dev catch2 libboost-dev libcli11-dev libtbb-dev libnlopt-cxx-dev libpagmo-dev gnuplot-nox libopenmpi-dev openmpi-bin
+  python3-pybind11 pybind11-dev python3-numpy python3-pandas python3-matplotlib python3-openturns python3-pytest
+  jupyter-nbconvert python3-ipykernel)
+# The Python module (-DSADFOR_PYTHON=ON, python/), built by ./run.sh and ./test.sh: pybind11 from Debian
+# against Debian's /usr/bin/python3, the interpreter its numpy, pandas, matplotlib and OpenTURNS belong to;
+# pytest and nbconvert with ipykernel run its tests and notebooks. Never in the sanitizer tree.
 # Only the sanitizer tree of .ci/run needs these (clang and its runtime with libFuzzer).
 SADFOR_SANITIZER_PACKAGES=(clang libclang-rt-14-dev)
 
@@ -40,11 +45,12 @@ sadfor_build() {
 
 # sadfor_sanitizer_build DIR: configures and builds DIR with clang under AddressSanitizer and
 # UndefinedBehaviorSanitizer, with the libFuzzer harnesses (fuzz/) and coverage instrumentation, so
-# the sanitized test suite and the fuzzers share one build. Line tables only: enough for symbolised
-# sanitizer reports at a fraction of the compile time of full debug information.
+# the sanitized test suite and the fuzzers share one build; never with the Python module. Line tables
+# only: enough for symbolised sanitizer reports at a fraction of the compile time of full debug
+# information.
 sadfor_sanitizer_build() {
   sadfor_install_packages "${SADFOR_SANITIZER_PACKAGES[@]}"
-  sadfor_build "$1" RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++ -DSADFOR_SANITIZE=ON -DSADFOR_FUZZ=ON \
+  sadfor_build "$1" RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++ -DSADFOR_SANITIZE=ON -DSADFOR_FUZZ=ON -DSADFOR_PYTHON=OFF \
     "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O2 -gline-tables-only -DNDEBUG"
 }
 

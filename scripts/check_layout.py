@@ -5,6 +5,7 @@ layers, never up:
 
     core <- io <- commands (common <- each command) <- cli
     core <- optimizer <- uq, cluster <- commands
+    commands <- python (the Python module, beside cli)
 
 and neither the folders nor the files include each other in a cycle (a command may build on
 another, as reproduce runs studies, but not the other way round as well). tests/, fuzz/ and docs/
@@ -17,7 +18,7 @@ import sys
 
 MAX_CONCEPTS = 12
 MAX_LINES = 3000
-SKIP = {"tests", "fuzz", "docs", "build", "results", "studies", "scripts", ".git", ".ci"}
+SKIP = {"tests", "fuzz", "docs", "build", "results", "studies", "scripts", "examples", ".git", ".ci"}
 
 # Which top-level folders each folder may include from (its own always allowed).
 ALLOWED = {
@@ -28,6 +29,7 @@ ALLOWED = {
     "io": {"core", "io"},
     "commands": {"core", "optimizer", "uq", "cluster", "io", "commands"},
     "cli": {"core", "optimizer", "uq", "cluster", "io", "commands", "cli"},
+    "python": {"core", "optimizer", "uq", "cluster", "io", "commands", "python"},
 }
 INCLUDE = re.compile(r'^\s*#\s*include\s+"([^"]+)"')
 

@@ -7,13 +7,17 @@
 
 namespace sadfor::app {
 
-nlohmann::json run_simulate(const SimulateRequest& request) {
-  nlohmann::json doc = request.file.empty() ? default_input_json() : read_input_file(request.file);
+SimulationInput simulate_input(nlohmann::json doc, const std::string& source, const std::vector<std::string>& sets) {
   if (doc.is_object() && doc.contains("cases") && doc.contains("nlopt_runs"))
-    throw InputError(request.file + ": an optimize result (best.json), not a simulate input: simulate its best.input.json, or the "
-                                    "\"input\" of one of its cases");
-  for (const std::string& s : request.sets) apply_override(doc, s);
-  const SimulationInput in = checked_input(doc);
+    throw InputError(source + ": an optimize result (best.json), not a simulate input: simulate its best.input.json, or the "
+                              "\"input\" of one of its cases");
+  for (const std::string& s : sets) apply_override(doc, s);
+  return checked_input(doc);
+}
+
+nlohmann::json run_simulate(const SimulateRequest& request) {
+  const SimulationInput in = simulate_input(request.file.empty() ? default_input_json() : read_input_file(request.file),
+                                            request.file, request.sets);
 
   const bool want_history = !request.history.empty();
   auto history_error = [&request](const OutputError& e) {

@@ -8,6 +8,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/parameters.h"
+
 namespace sadfor::app {
 
 struct SimulateRequest {
@@ -20,5 +22,11 @@ struct SimulateRequest {
 /// for a bad document, override or --history target (checked before the run, so nothing is
 /// simulated for an unwritable target), with the key path, value and rule in one line.
 nlohmann::json run_simulate(const SimulateRequest& request);
+
+/// The checked input of a document that has been read (run_simulate's first step, for an embedding
+/// that holds the document in memory): refuses an optimize result, applies the KEY=VALUE overrides in
+/// order and checks the input. source names the document in messages (the file, or "<dict>").
+/// Throws InputError.
+SimulationInput simulate_input(nlohmann::json doc, const std::string& source, const std::vector<std::string>& sets);
 
 }  // namespace sadfor::app

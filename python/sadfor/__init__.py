@@ -1,0 +1,228 @@
+"""sadfor from Python: the simulator, the evaluator and the study, optimize and uq commands of the
+C++ libraries, in-process (docs/python.md).
+
+    import sadfor
+    r = sadfor.simulate(**{"design.b_mm": 4.2})          # the JSON of `sadfor simulate --set ...`
+    history, impacts = sadfor.history()                  # the CSV files of --history, as DataFrames
+    results = sadfor.evaluate(docs, threads=2)           # a batch on the oneTBB evaluator, GIL released
+    summary = sadfor.uq("studies/tour_uq.json")          # summary.json of `sadfor uq`, run in memory
+
+A bad document raises sadfor.InputError (a ValueError) with the command line's exit-2 message,
+"<dict>" standing where the command line names the file. A run's physical outcome (a runaway, a
+stall) is its "status", never an exception.
+"""
+import copy
+import io
+import json
+import os
+import shutil
+import sys
+import tempfile
+
+from . import _sadfor
+
+__all__ = ["InputError", "simulate", "history", "evaluate", "study", "optimize", "uq", "default_document",
+           "version_info", "version_text", "__version__"]
+
+InputError = _sadfor.InputError
+InputError.__module__ = "sadfor"
+InputError.__doc__ = ("Bad input: str(e) is the command line's one exit-2 line, 'key.path: value V: rule' (the file, "
+                      "or <dict>, in front where the command line names it). From evaluate, e.index is the document.")
+
+# optimize's Pareto mode loads the pagmo module from beside the program, which here is the
+# interpreter: the build puts a copy beside this package instead (python/CMakeLists.txt).
+_sadfor.use_pagmo_module_path(os.path.join(os.path.dirname(os.path.abspath(__file__)), _sadfor.PAGMO_MODULE))
+
+
+def version_info():
+    """What `sadfor --version` reports, as a dict: version, git_revision, model, dependencies."""
+    return _sadfor.version_json()
+
+
+def version_text():
+    """The text `sadfor --version` prints."""
+    return _sadfor.version_text()
+
+
+__version__ = version_info()["version"]
+
+
+def default_document():
+    """The nominal simulate document (what `sadfor simulate` runs without a file)."""
+    return _sadfor.default_document()
+
+
+def _source(doc):
+    """None (the nominal design), a file name (str or os.PathLike) or a dict."""
+    if doc is None or isinstance(doc, dict):
+        return doc
+    if isinstance(doc, (str, os.PathLike)):
+        return os.fspath(doc)
+    raise TypeError(f"doc must be None, a file name or a dict, not {type(doc).__name__}")
+
+
+def simulate(doc=None, **overrides):
+    """One run: the dict `sadfor simulate [FILE] --set KEY=VALUE...` prints, bit for bit.
+
+    doc is None (the nominal design), a file name or a dict holding a simulate document; overrides
+    are dotted keys applied in order after it, as --set (sadfor.simulate(**{"design.b_mm": 4.2})).
+    """
+    return _sadfor.simulate(_source(doc), list(overrides.items()))
+
+
+def _read_csv(text):
+    import pandas
+    # round_trip: the same doubles as the text, which holds every digit the run computed.
+    return pandas.read_csv(io.StringIO(text), float_precision="round_trip")
+
+
+def history(doc=None, **overrides):
+    """(history, impacts): the time history and the impact log of one run as pandas DataFrames, with
+    the columns of the files `sadfor simulate --history FILE.csv` writes (FILE.csv, FILE.impacts.csv)."""
+    history_csv, impacts_csv, _ = _sadfor.history(_source(doc), list(overrides.items()))
+    return _read_csv(history_csv), _read_csv(impacts_csv)
+
+
+def _threads(threads):
+    if threads is None:
+        return 0
+    if isinstance(threads, bool) or not isinstance(threads, int) or not 1 <= threads <= 256:
+        raise ValueError(f"threads: value {threads!r}: must be an integer from 1 to 256 (None: all hardware threads)")
+    return threads
+
+
+def _batch(docs, base, overrides):
+    """The documents and per-document overrides of evaluate's input."""
+    if hasattr(docs, "to_dict") and hasattr(docs, "columns"):  # a pandas.DataFrame of dotted keys
+        if overrides is not None:
+            raise TypeError("overrides is for a list of documents; a DataFrame's rows are its overrides")
+        base_doc = _document(base)
+        rows = docs.to_dict("records")
+        return [base_doc] * len(rows), [list(row.items()) for row in rows]
+    if base is not None:
+        raise TypeError("base is for a DataFrame of overrides; a list holds whole documents")
+    docs = [_document(d) for d in docs]
+    if overrides is None:
+        return docs, [[] for _ in docs]
+    overrides = [list(o.items()) for o in overrides]
+    if len(overrides) != len(docs):
+        raise ValueError(f"overrides: {len(overrides)} for {len(docs)} documents: give one dict per document")
+    return docs, overrides
+
+
+def _document(doc):
+    if doc is None:
+        return default_document()
+    if isinstance(doc, dict):
+        return doc
+    if isinstance(doc, (str, os.PathLike)):
+        with open(doc, encoding="utf-8") as f:
+            return json.load(f)
+    raise TypeError(f"a document must be a dict or a file name, not {type(doc).__name__}")
+
+
+def evaluate(docs, threads=None, base=None, invalid="raise", overrides=None):
+    """Runs a batch on the oneTBB evaluator with the GIL released; returns one result dict (as
+    simulate's) per document, in input order, the same for any thread count.
+
+    docs is a list of simulate documents (dicts), or a pandas.DataFrame whose columns are dotted
+    keys: each row is then that row's overrides on base (a dict or file; None, the nominal design).
+    overrides: with a list, one dict of dotted keys per document, applied to it as --set.
+    threads: None for all hardware threads. Every document is checked before anything runs; a bad
+    one raises InputError (e.index names it), or with invalid="status" gives the result
+    {"status": "invalid_input", "message": ...} as a uq sample does. Ctrl-C: no new run starts,
+    the runs in flight finish, then KeyboardInterrupt.
+    """
+    if invalid not in ("raise", "status"):
+        raise ValueError(f"invalid: value {invalid!r}: must be \"raise\" or \"status\"")
+    doc_list, sets = _batch(docs, base, overrides)
+    return _sadfor.evaluate(doc_list, sets, _threads(threads), invalid == "status")
+
+
+# ---- the logged commands ---------------------------------------------------------------------
+
+_DICT_FILE = "dict.json"
+
+
+def _absolute_references(doc):
+    """A dict's rows_from / base_from relative to the working directory (a file's are relative to
+    the file, and the dict is written to a temporary one)."""
+    doc = copy.deepcopy(doc)
+    for key in ("rows_from", "base_from"):
+        if isinstance(doc.get(key), str) and not os.path.isabs(doc[key]):
+            doc[key] = os.path.abspath(doc[key])
+    return doc
+
+
+def _run_command(name, file_or_dict, out, threads, resume, restart, progress):
+    """Runs the command as `sadfor NAME FILE --out DIR` does and returns (out_dir, status). A dict is
+    written to a temporary file first; out=None runs into a temporary directory, the caller reading
+    the outputs before it is removed (the context manager's exit)."""
+    scratch = tempfile.mkdtemp(prefix=f"sadfor-{name}-")
+    try:
+        if isinstance(file_or_dict, dict):
+            file = os.path.join(scratch, _DICT_FILE)
+            with open(file, "w", encoding="utf-8") as f:
+                f.write(_sadfor.dump_json(_absolute_references(file_or_dict)))
+        elif isinstance(file_or_dict, (str, os.PathLike)):
+            file = os.fspath(file_or_dict)
+        else:
+            raise TypeError(f"{name}: expected a file name or a dict, not {type(file_or_dict).__name__}")
+        out_dir = os.path.join(scratch, "out") if out is None else os.fspath(out)
+        status, summary, notice = _sadfor.command(name, file, out_dir, _threads(threads), bool(resume), bool(restart),
+                                                  bool(progress))
+
+        def named(text):
+            text = text.replace(os.path.join(scratch, _DICT_FILE), "<dict>")
+            return text.replace(os.path.join(scratch, "out"), "<memory>") if out is None else text
+
+        if status == "bad_input":
+            raise InputError(named(notice).rstrip("\n"))
+        if notice:
+            sys.stderr.write(named(notice))
+        return _Outputs(scratch, out_dir, status)
+    except BaseException:
+        shutil.rmtree(scratch, ignore_errors=True)
+        raise
+
+
+class _Outputs:
+    """A finished command's output directory; the temporary parts go when the with block ends."""
+
+    def __init__(self, scratch, out_dir, status):
+        self.scratch, self.out_dir, self.status = scratch, out_dir, status
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        shutil.rmtree(self.scratch, ignore_errors=True)
+
+    def json(self, name):
+        with open(os.path.join(self.out_dir, name), encoding="utf-8") as f:
+            return json.load(f)
+
+
+def study(file_or_dict, out=None, threads=None, resume=False, restart=False, progress=False):
+    """`sadfor study FILE --out DIR`: returns evaluations.csv as a pandas.DataFrame (one row per run,
+    in plan order). With out, every output and the crash-safe log are written there under the
+    command line's rules (a non-empty log needs resume or restart); out=None runs in a temporary
+    directory that is removed before the call returns."""
+    with _run_command("study", file_or_dict, out, threads, resume, restart, progress) as o:
+        with open(os.path.join(o.out_dir, "evaluations.csv"), encoding="utf-8") as f:
+            return _read_csv(f.read())
+
+
+def optimize(file_or_dict, out=None, threads=None, resume=False, restart=False, progress=False):
+    """`sadfor optimize FILE --out DIR`: returns the content of best.json (pareto.json in Pareto
+    mode). A reliability-based design its own verification does not confirm (the command line's exit
+    3) is returned as the command reports it, infeasible; out as for study."""
+    with _run_command("optimize", file_or_dict, out, threads, resume, restart, progress) as o:
+        best = os.path.join(o.out_dir, "best.json")
+        return o.json("best.json" if os.path.exists(best) else "pareto.json")
+
+
+def uq(file_or_dict, out=None, threads=None, resume=False, restart=False, progress=False):
+    """`sadfor uq FILE --out DIR`: returns the content of summary.json; out as for study."""
+    with _run_command("uq", file_or_dict, out, threads, resume, restart, progress) as o:
+        return o.json("summary.json")

@@ -1,0 +1,101 @@
+"""sadfor.study, optimize and uq through the command layer: what they return equals the command
+line's outputs for the same file, a dict is the same input as its file, out=None leaves nothing,
+out writes the outputs and the log under the command line's resume rules."""
+import json
+import os
+
+import pandas
+import pytest
+
+import sadfor
+from conftest import cli_error, exact, path, run_cli
+
+STUDY = path("tests", "data", "mpi_study.json")
+UQ = path("tests", "data", "mpi_uq_lhs.json")
+OPTIMIZE = path("tests", "data", "mpi_optimize.json")
+
+# What differs between two runs of one input: wall times and where the input file was.
+RUN_DEPENDENT = {"seconds", "wall_s", "elapsed_s", "threads", "file", "git_revision"}
+
+
+def comparable(value):
+    if isinstance(value, dict):
+        return {k: comparable(v) for k, v in value.items() if k not in RUN_DEPENDENT}
+    if isinstance(value, list):
+        return [comparable(v) for v in value]
+    return value
+
+
+def load(file):
+    with open(file, encoding="utf-8") as f:
+        return json.load(f)
+
+
+def cli_outputs(command, file, tmp_path):
+    out = tmp_path / f"cli_{command}"
+    run_cli(command, file, "--out", str(out), "--quiet", "--threads", "2")
+    return out
+
+
+def test_study_equals_the_command_line_and_its_dict(tmp_path):
+    frame = sadfor.study(STUDY, threads=2)
+    expected = pandas.read_csv(cli_outputs("study", STUDY, tmp_path) / "evaluations.csv", float_precision="round_trip")
+    pandas.testing.assert_frame_equal(frame, expected, check_exact=True)
+    assert len(frame) == 300
+    pandas.testing.assert_frame_equal(sadfor.study(load(STUDY), threads=1), expected, check_exact=True)
+
+
+def test_uq_equals_the_command_line(tmp_path):
+    summary = sadfor.uq(UQ, threads=2)
+    expected = load(cli_outputs("uq", UQ, tmp_path) / "summary.json")
+    assert exact(comparable(summary)) == exact(comparable(expected))
+    assert summary["evaluations"] == 96
+    assert exact(comparable(sadfor.uq(load(UQ), threads=1))) == exact(comparable(expected))
+
+
+def test_optimize_equals_the_command_line(tmp_path):
+    best = sadfor.optimize(OPTIMIZE, threads=2)
+    expected = load(cli_outputs("optimize", OPTIMIZE, tmp_path) / "best.json")
+    assert exact(comparable(best)) == exact(comparable(expected))
+
+
+def test_out_writes_the_outputs_and_keeps_the_resume_rules(tmp_path):
+    out = tmp_path / "uq"
+    first = sadfor.uq(UQ, out=out, threads=2)
+    for name in ("samples.csv", "summary.json", "summary.md", "evaluations.log"):
+        assert (out / name).is_file(), name
+    assert exact(load(out / "summary.json")) == exact(first)
+    line = cli_error("uq", UQ, "--out", str(out), "--quiet")
+    with pytest.raises(sadfor.InputError) as e:
+        sadfor.uq(UQ, out=out)
+    assert str(e.value) == line
+    resumed = sadfor.uq(UQ, out=out, resume=True)
+    assert exact(comparable(resumed)) == exact(comparable(first))
+    assert exact(comparable(sadfor.uq(UQ, out=out, restart=True))) == exact(comparable(first))
+
+
+def test_in_memory_leaves_no_directory(tmp_path, monkeypatch):
+    monkeypatch.setenv("TMPDIR", str(tmp_path))
+    import tempfile
+    monkeypatch.setattr(tempfile, "tempdir", None)
+    sadfor.study(STUDY)
+    with pytest.raises(sadfor.InputError):
+        sadfor.uq({"name": "x"})
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("command,file,change", [
+    ("study", STUDY, {"variables": [{"key": "design.lambda_deg", "min": 96, "max": 92, "count": 3}]}),
+    ("uq", UQ, {"method": {"name": "lhs", "samples": 0}}),
+    ("optimize", OPTIMIZE, {"bounds": {"b_mm": [4.3, 4.15]}}),
+    ("study", STUDY, {"no_such_key": 1}),
+])
+def test_bad_dicts_carry_the_command_lines_message(command, file, change, tmp_path):
+    doc = {**load(file), **change}
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(doc))
+    line = cli_error(command, str(bad), "--out", str(tmp_path / "out"), "--quiet")
+    with pytest.raises(sadfor.InputError) as e:
+        getattr(sadfor, command)(doc)
+    assert str(e.value) == line.replace(str(bad), "<dict>")
+    assert "<dict>" in str(e.value)
