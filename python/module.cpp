@@ -2,6 +2,8 @@
 // Python package (python/sadfor/__init__.py) needs. Documents go in as dicts or files, results come
 // out as the command line's JSON (io/output's result_to_json), errors as sadfor.InputError with the
 // command line's exit-2 message. Long calls release the GIL (python/interruptible.h).
+#include <time.h>
+
 #include <chrono>
 #include <optional>
 #include <string>
@@ -193,17 +195,34 @@ py::object uq_model_py(const std::string& file) {
                             {"max_calibers", o.requirement.max_calibers ? nlohmann::json(*o.requirement.max_calibers) : nlohmann::json()}});
 }
 
-/// The wall time of each of `repeats` C++ simulate() calls of one document, s: the reference the
-/// module's overhead is measured against (scripts/python_bench.py).
-std::vector<double> time_simulate_py(const py::object& doc, int repeats) {
-  const SimulationInput in = app::simulate_input(python::to_json(doc), kDictSource, {});
-  std::vector<double> seconds;
+double thread_cpu_seconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+/// The wall and thread CPU times of each of `repeats` C++ simulate() calls of one document, s: the
+/// reference the module's overhead is measured against (scripts/python_bench.py). With
+/// command_line_steps, each call also checks the document and renders the result JSON, as
+/// `sadfor simulate` does around simulate() (without the Python conversions).
+std::vector<std::pair<double, double>> time_simulate_py(const py::object& doc, int repeats, bool command_line_steps) {
+  const nlohmann::json document = python::to_json(doc);
+  const SimulationInput in = app::simulate_input(document, kDictSource, {});
+  std::vector<std::pair<double, double>> seconds;
   py::gil_scoped_release release;
   for (int i = 0; i < repeats; ++i) {
     const auto t0 = std::chrono::steady_clock::now();
-    const SimulationResult r = simulate(in);
-    seconds.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-    if (r.steps < 0) seconds.back() = -1;  // keeps the run from being optimised away
+    const double c0 = thread_cpu_seconds();
+    std::size_t size = 0;
+    if (command_line_steps) {
+      const SimulationInput checked = app::simulate_input(document, kDictSource, {});
+      size = app::result_to_json(simulate(checked), checked).size();
+    } else {
+      size = static_cast<std::size_t>(simulate(in).steps);
+    }
+    const double cpu = thread_cpu_seconds() - c0;
+    seconds.emplace_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), cpu);
+    if (size == 0) seconds.back().first = -1;  // keeps the work from being optimised away
   }
   return seconds;
 }
@@ -245,7 +264,7 @@ PYBIND11_MODULE(_sadfor, m) {
   m.def("command", &command_py, py::arg("name"), py::arg("file"), py::arg("out_dir"), py::arg("threads"), py::arg("resume"),
         py::arg("restart"), py::arg("progress"));
   m.def("uq_model", &uq_model_py, py::arg("file"));
-  m.def("time_simulate", &time_simulate_py, py::arg("doc"), py::arg("repeats"));
+  m.def("time_simulate", &time_simulate_py, py::arg("doc"), py::arg("repeats"), py::arg("command_line_steps") = false);
   m.def("time_evaluate", &time_evaluate_py, py::arg("docs"), py::arg("threads"));
   m.def("default_document", [] { return python::from_json(app::default_input_json()); });
   m.def("version_json", [] { return python::from_json(app::version_json()); });

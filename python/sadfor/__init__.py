@@ -154,16 +154,41 @@ def _absolute_references(doc):
     return doc
 
 
+def _write_dict_input(name, doc, out, scratch, restart):
+    """The file a dict is run from: a temporary one for out=None; with out, DIR/NAME.input.json, so
+    that the outputs name a file that exists and `sadfor NAME DIR/NAME.input.json` reruns it. Returns
+    (file, created): created when this call made the file (removed again if the command refuses)."""
+    text = _sadfor.dump_json(_absolute_references(doc))
+    if out is None:
+        file = os.path.join(scratch, _DICT_FILE)
+    else:
+        os.makedirs(out, exist_ok=True)
+        file = os.path.join(os.fspath(out), f"{name}.input.json")
+        if os.path.exists(file):
+            with open(file, encoding="utf-8") as f:
+                if f.read() == text:
+                    return file, False
+            if not restart:
+                raise InputError(f"--out: value {json.dumps(os.fspath(out))}: holds {name}.input.json of another input "
+                                 f"(restart=True replaces it and the run)")
+    partial = os.path.join(scratch, _DICT_FILE + ".partial")
+    with open(partial, "w", encoding="utf-8") as f:
+        f.write(text)
+    created = not os.path.exists(file)
+    os.replace(partial, file)
+    return file, created
+
+
 def _run_command(name, file_or_dict, out, threads, resume, restart, progress):
     """Runs the command as `sadfor NAME FILE --out DIR` does and returns (out_dir, status). A dict is
-    written to a temporary file first; out=None runs into a temporary directory, the caller reading
-    the outputs before it is removed (the context manager's exit)."""
+    written to a file first (_write_dict_input); out=None runs into a temporary directory, the
+    caller reading the outputs before it is removed (the context manager's exit)."""
     scratch = tempfile.mkdtemp(prefix=f"sadfor-{name}-")
+    created = None
     try:
         if isinstance(file_or_dict, dict):
-            file = os.path.join(scratch, _DICT_FILE)
-            with open(file, "w", encoding="utf-8") as f:
-                f.write(_sadfor.dump_json(_absolute_references(file_or_dict)))
+            file, made = _write_dict_input(name, file_or_dict, out, scratch, restart)
+            created = file if made else None
         elif isinstance(file_or_dict, (str, os.PathLike)):
             file = os.fspath(file_or_dict)
         else:
@@ -173,10 +198,13 @@ def _run_command(name, file_or_dict, out, threads, resume, restart, progress):
                                                   bool(progress))
 
         def named(text):
-            text = text.replace(os.path.join(scratch, _DICT_FILE), "<dict>")
+            if isinstance(file_or_dict, dict):
+                text = text.replace(file, "<dict>")
             return text.replace(os.path.join(scratch, "out"), "<memory>") if out is None else text
 
         if status == "bad_input":
+            if created:
+                os.remove(created)
             raise InputError(named(notice).rstrip("\n"))
         if notice:
             sys.stderr.write(named(notice))

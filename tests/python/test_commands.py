@@ -99,3 +99,22 @@ def test_bad_dicts_carry_the_command_lines_message(command, file, change, tmp_pa
         getattr(sadfor, command)(doc)
     assert str(e.value) == line.replace(str(bad), "<dict>")
     assert "<dict>" in str(e.value)
+
+
+def test_a_dict_with_out_is_run_from_out_and_reruns_from_there(tmp_path):
+    out = tmp_path / "uq"
+    doc = load(UQ)
+    first = sadfor.uq(doc, out=out, threads=2)
+    kept = out / "uq.input.json"
+    assert first["file"] == str(kept) and load(kept) == doc
+    assert exact(comparable(sadfor.uq(doc, out=out, resume=True))) == exact(comparable(first))
+    cli = load(cli_outputs("uq", str(kept), tmp_path) / "summary.json")
+    assert exact(comparable(cli)) == exact(comparable(first))
+    other = {**doc, "method": {**doc["method"], "seed": 8}}
+    with pytest.raises(sadfor.InputError) as e:
+        sadfor.uq(other, out=out, resume=True)
+    assert "uq.input.json of another input" in str(e.value)
+    bad = tmp_path / "bad"
+    with pytest.raises(sadfor.InputError):
+        sadfor.uq({**doc, "method": {"name": "lhs", "samples": 0}}, out=bad)
+    assert not (bad / "uq.input.json").exists()
