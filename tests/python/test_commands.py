@@ -118,3 +118,25 @@ def test_a_dict_with_out_is_run_from_out_and_reruns_from_there(tmp_path):
     with pytest.raises(sadfor.InputError):
         sadfor.uq({**doc, "method": {"name": "lhs", "samples": 0}}, out=bad)
     assert not (bad / "uq.input.json").exists()
+
+
+def test_ctrl_c_during_a_command_keeps_the_log_and_resume_finishes_it(tmp_path):
+    """SIGINT while a study runs: KeyboardInterrupt, the finished evaluations stay in the log, and
+    resume=True gives the outputs of an uninterrupted run."""
+    import signal
+    import threading
+    import time
+    study = load(path("studies", "figure5.json"))  # 606 runs: seconds on one thread
+    out = tmp_path / "figure5"
+    timer = threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGINT))
+    start = time.monotonic()
+    timer.start()
+    with pytest.raises(KeyboardInterrupt):
+        sadfor.study(study, out=out, threads=1)
+    timer.join()
+    assert time.monotonic() - start < 5
+    logged = [line for line in (out / "evaluations.log").read_text().splitlines() if line.strip()]
+    assert 0 < len(logged) < 606 + 5
+    assert not (out / "evaluations.csv").exists()
+    resumed = sadfor.study(study, out=out, resume=True, threads=2)
+    pandas.testing.assert_frame_equal(resumed, sadfor.study(study, threads=2), check_exact=True)
