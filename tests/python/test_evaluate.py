@@ -87,3 +87,20 @@ def test_ctrl_c_is_a_keyboard_interrupt_soon_after():
     timer.join()
     assert time.monotonic() - start < 5
     assert [exact(r) for r in sadfor.evaluate(docs[:2], threads=1)] == [exact(sadfor.simulate(d)) for d in docs[:2]]
+
+
+def test_the_gil_is_released_while_a_batch_runs():
+    """Another Python thread keeps running during evaluate (it could not with the GIL held)."""
+    docs = documents(designs(12)) * 20
+    done = threading.Event()
+    worker = threading.Thread(target=lambda: (sadfor.evaluate(docs, threads=1), done.set()))
+    ticks = 0
+    worker.start()
+    start = time.monotonic()
+    while not done.is_set():
+        ticks += 1
+        time.sleep(0.001)
+    elapsed = time.monotonic() - start
+    worker.join()
+    assert elapsed > 0.2
+    assert ticks > 50  # one tick a millisecond or so; with the GIL held there would be one or two
