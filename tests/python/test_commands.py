@@ -140,3 +140,16 @@ def test_ctrl_c_during_a_command_keeps_the_log_and_resume_finishes_it(tmp_path):
     assert not (out / "evaluations.csv").exists()
     resumed = sadfor.study(study, out=out, resume=True, threads=2)
     pandas.testing.assert_frame_equal(resumed, sadfor.study(study, threads=2), check_exact=True)
+
+
+def test_pareto_mode_loads_the_pagmo_module_beside_the_package(tmp_path):
+    """NSGA-II runs from the interpreter (the module is looked for beside the package, not beside
+    /usr/bin/python3) and the front equals the command line's."""
+    doc = load(path("studies", "pareto_76mm.json"))
+    doc["pareto"].update(samples=8, nsga2={"population": 8, "generations": 1, "seed": 1})
+    file = tmp_path / "pareto_small.json"
+    file.write_text(json.dumps(doc))
+    front = sadfor.optimize(str(file), threads=2)
+    expected = load(cli_outputs("optimize", str(file), tmp_path) / "pareto.json")
+    assert exact(comparable(front)) == exact(comparable(expected))
+    assert front["points"] and front["hypervolume"]["value"] > 0  # pagmo's hypervolume
