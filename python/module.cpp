@@ -266,6 +266,8 @@ PYBIND11_MODULE(_sadfor, m) {
   m.def("uq_model", &uq_model_py, py::arg("file"));
   m.def("time_simulate", &time_simulate_py, py::arg("doc"), py::arg("repeats"), py::arg("command_line_steps") = false);
   m.def("time_evaluate", &time_evaluate_py, py::arg("docs"), py::arg("threads"));
+  // A file as the command line reads it (bounded reader, its messages naming the file).
+  m.def("read_document", [](const std::string& file) { return python::from_json(app::read_input_file(file)); }, py::arg("file"));
   m.def("default_document", [] { return python::from_json(app::default_input_json()); });
   m.def("version_json", [] { return python::from_json(app::version_json()); });
   m.def("version_text", &app::version_text);

@@ -101,7 +101,13 @@ def _batch(docs, base, overrides):
         return [base_doc] * len(rows), [list(row.items()) for row in rows]
     if base is not None:
         raise TypeError("base is for a DataFrame of overrides; a list holds whole documents")
-    docs = [_document(d) for d in docs]
+    docs = list(docs)
+    for i, d in enumerate(docs):
+        try:
+            docs[i] = _document(d)
+        except InputError as e:
+            e.index = i
+            raise
     if overrides is None:
         return docs, [[] for _ in docs]
     overrides = [list(o.items()) for o in overrides]
@@ -116,8 +122,7 @@ def _document(doc):
     if isinstance(doc, dict):
         return doc
     if isinstance(doc, (str, os.PathLike)):
-        with open(doc, encoding="utf-8") as f:
-            return json.load(f)
+        return _sadfor.read_document(os.fspath(doc))
     raise TypeError(f"a document must be a dict or a file name, not {type(doc).__name__}")
 
 

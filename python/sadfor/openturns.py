@@ -98,9 +98,7 @@ def _document(doc):
         return sadfor.default_document()
     if isinstance(doc, dict):
         return copy.deepcopy(doc)
-    with open(doc, encoding="utf-8") as f:
-        import json
-        return json.load(f)
+    return sadfor._sadfor.read_document(os.fspath(doc))
 
 
 def function(inputs, outputs, base=None, cases=None, threads=None):

@@ -1,5 +1,6 @@
 """sadfor.evaluate: the same results as simulate, in input order, for any thread count; DataFrame
 input; refusals before any run; Ctrl-C becomes KeyboardInterrupt without losing the process."""
+import json
 import os
 import signal
 import threading
@@ -104,3 +105,17 @@ def test_the_gil_is_released_while_a_batch_runs():
     worker.join()
     assert elapsed > 0.2
     assert ticks > 50  # one tick a millisecond or so; with the GIL held there would be one or two
+
+
+def test_file_names_are_read_as_the_command_line_reads_them(tmp_path):
+    good = tmp_path / "good.json"
+    doc = documents(designs(1))[0]
+    good.write_text(json.dumps(doc))
+    assert exact(sadfor.evaluate([str(good)])[0]) == exact(sadfor.simulate(str(good)))
+    broken = tmp_path / "broken.json"
+    broken.write_text('{"design": {"b_mm": 4.2,}}')
+    with pytest.raises(sadfor.InputError) as e:
+        sadfor.evaluate([str(good), str(broken)])
+    with pytest.raises(sadfor.InputError) as single:
+        sadfor.simulate(str(broken))
+    assert str(e.value) == str(single.value) and str(broken) in str(e.value) and e.value.index == 1
