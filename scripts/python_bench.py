@@ -5,7 +5,8 @@
    N nominal calls at rel_tol 1e-5 each, alternated in blocks of 10 so that a change of machine load
    hits both alike;
 2. sadfor.evaluate of 256 nominal-like designs against the same batch through the C++ evaluator
-   (opt::for_each_index, inputs checked beforehand), on 1 thread, then on 2 threads against 1.
+   (opt::for_each_index, inputs checked beforehand), on 1 thread, then on 2 threads against 1
+   (medians of interleaved rounds; both need two free cores to show a speed-up).
 
 Usage: PYTHONPATH=build/python /usr/bin/python3 scripts/python_bench.py [--calls 100] [--designs 256] [--json FILE]
 """
@@ -55,17 +56,30 @@ def simulate_overhead(calls, rel_tol):
     return out
 
 
-def evaluate_times(n, rel_tol):
+def evaluate_times(n, rel_tol, repeats):
+    """Medians of `repeats` rounds, each timing the C++ evaluator and sadfor.evaluate on 1 and on 2
+    threads in turn (interleaved, so that a change of load hits every variant alike). The results
+    must be identical in every round and on both thread counts."""
     docs = designs(n, rel_tol)
-    out = {"designs": n}
+    times = {(kind, t): [] for kind in ("python", "cpp") for t in (1, 2)}
+    reference = None
+    for _ in range(repeats):
+        for threads in (1, 2):
+            times[("cpp", threads)].append(sadfor._sadfor.time_evaluate(docs, threads))
+            t0 = time.perf_counter()
+            results = sadfor.evaluate(docs, threads=threads)
+            times[("python", threads)].append(time.perf_counter() - t0)
+            reference = reference or results
+            if results != reference:
+                raise AssertionError(f"evaluate on {threads} threads differs from the first round")
+    med = {k: statistics.median(v) for k, v in times.items()}
+    out = {"designs": n, "repeats": repeats,
+           "statuses": {s: [r["status"] for r in reference].count(s) for s in sorted({r["status"] for r in reference})}}
     for threads in (1, 2):
-        cpp = sadfor._sadfor.time_evaluate(docs, threads)
-        t0 = time.perf_counter()
-        results = sadfor.evaluate(docs, threads=threads)
-        py = time.perf_counter() - t0
-        out[f"threads_{threads}"] = {"python_s": py, "cpp_s": cpp, "python_over_cpp": py / cpp,
-                                     "statuses": {s: [r["status"] for r in results].count(s) for s in {r["status"] for r in results}}}
-    out["python_2_over_1"] = out["threads_2"]["python_s"] / out["threads_1"]["python_s"]
+        out[f"threads_{threads}"] = {"python_s": med[("python", threads)], "cpp_s": med[("cpp", threads)],
+                                     "python_over_cpp": med[("python", threads)] / med[("cpp", threads)]}
+    out["python_2_over_1"] = med[("python", 2)] / med[("python", 1)]
+    out["cpp_2_over_1"] = med[("cpp", 2)] / med[("cpp", 1)]
     return out
 
 
@@ -74,10 +88,11 @@ def main():
     parser.add_argument("--calls", type=int, default=100)
     parser.add_argument("--designs", type=int, default=256)
     parser.add_argument("--rel-tol", type=float, default=1e-5)
+    parser.add_argument("--repeats", type=int, default=3, help="rounds of the evaluate timings (medians)")
     parser.add_argument("--json")
     args = parser.parse_args()
     report = {"sadfor": sadfor.version_info()["git_revision"], "load_average": os.getloadavg(),
-              "simulate": simulate_overhead(args.calls, args.rel_tol), "evaluate": evaluate_times(args.designs, args.rel_tol)}
+              "simulate": simulate_overhead(args.calls, args.rel_tol), "evaluate": evaluate_times(args.designs, args.rel_tol, args.repeats)}
     report["load_average_after"] = os.getloadavg()
     text = json.dumps(report, indent=2)
     print(text)
