@@ -2,6 +2,7 @@
 // never load it, and a program without its module refuses NSGA-II and the hypervolume with one line
 // that names the module, while every other command still runs. NSGA-II and the hypervolume
 // themselves are tested through the module in tests/test_nsga2.cpp and tests/test_hypervolume.cpp.
+// An embedding (the Python module) names the module's path instead of the program's directory.
 #include <catch2/catch.hpp>
 
 #include <fstream>
@@ -9,6 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "optimizer/pagmo_loader.h"
 #include "tests/cli_support.h"
 
 using namespace sadfor_test;
@@ -60,4 +62,18 @@ TEST_CASE("pagmo module: without it the Pareto mode stops with one line naming i
   CHECK(r.status == 2);
   CHECK(std::count(r.err.begin(), r.err.end(), '\n') == 1);
   CHECK(r.err.find("pagmo module " + (s.dir() / "libsadfor_pagmo.so").string()) != std::string::npos);
+}
+
+TEST_CASE("pagmo module: an embedding's path replaces the program's directory") {
+  // This process's program is the test, beside which the module lies; the path named wins.
+  sadfor::opt::use_pagmo_module_path("/nonexistent/libsadfor_pagmo.so");
+  try {
+    (void)sadfor::opt::pagmo_api();
+    FAIL("a module was loaded from a path that does not exist");
+  } catch (const std::runtime_error& e) {
+    CHECK(std::string(e.what()).find("/nonexistent/libsadfor_pagmo.so") != std::string::npos);
+  }
+  const std::string binary = SADFOR_BINARY;
+  sadfor::opt::use_pagmo_module_path(binary.substr(0, binary.rfind('/') + 1) + "libsadfor_pagmo.so");
+  CHECK(sadfor::opt::pagmo_api().api_version == sadfor::opt::kPagmoApiVersion);
 }
