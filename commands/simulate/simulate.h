@@ -10,6 +10,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/parameters.h"
+
 namespace sadfor::app {
 
 struct SimulateRequest {
@@ -26,5 +28,11 @@ struct SimulateRequest {
 /// ensemble the summary gains "ensemble" (ensemble_to_json): the spread of the perturbed copies and
 /// whether the input is chaotic.
 nlohmann::json run_simulate(const SimulateRequest& request);
+
+/// The checked input of a document that has been read (run_simulate's first step, for an embedding
+/// that holds the document in memory): refuses an optimize result, applies the KEY=VALUE overrides in
+/// order and checks the input. source names the document in messages (the file, or "<dict>").
+/// Throws InputError.
+SimulationInput simulate_input(nlohmann::json doc, const std::string& source, const std::vector<std::string>& sets);
 
 }  // namespace sadfor::app
