@@ -5,9 +5,12 @@
 #include <catch2/catch.hpp>
 
 #include <cstdio>
+#include <sys/stat.h>
 
 #include <nlohmann/json.hpp>
 
+#include "io/config_json.h"
+#include "optimizer/evaluation_log.h"
 #include "tests/cli_support.h"
 
 using namespace sadfor_test;
@@ -117,12 +120,13 @@ TEST_CASE("uq: outputs are identical on 1 and 2 threads and after --resume") {
   const Run again = run_uq(s, d, "two", "--threads 2 --resume");
   REQUIRE(again.status == 0);
   CHECK(again.out.find("0 run, 16 reused") != std::string::npos);
+  CHECK(again.out.find("log audit: 8 of 16 logged records re-run (sample 8, seed ") != std::string::npos);
   CHECK(read(s.path("two/summary.json")) == before);
 
-  // A killed run: 8 whole records and a torn ninth line. The 8 are reused, the rest run again.
+  // A killed run: the header, 8 whole records and a torn ninth line. The 8 are reused, the rest run again.
   const std::string log = read(s.path("two/evaluations.log"));
   std::size_t cut = 0;
-  for (int k = 0; k < 8; ++k) cut = log.find('\n', cut) + 1;
+  for (int k = 0; k < 9; ++k) cut = log.find('\n', cut) + 1;
   std::ofstream(s.path("two/evaluations.log"), std::ios::binary | std::ios::trunc) << log.substr(0, cut) << log.substr(cut, 40);
   const Run torn = run_uq(s, d, "two", "--threads 2 --resume");
   REQUIRE(torn.status == 0);
@@ -589,3 +593,106 @@ TEST_CASE("uq: without gnuplot the data and one notice line, no image") {
   const std::string err = read(s.path("g.err"));
   CHECK(err == "sadfor: gnuplot not found; the plots were skipped (the tables, CSV and JSON files are written)\n");
 }
+
+namespace {
+
+/// A forger who knows the record rule (it is in the source): every record's safety distance
+/// doubled and its corruption check recomputed, so that every check still matches.
+std::string forge_doubled_distances(const std::string& log) {
+  std::istringstream in(log);
+  std::string line, out;
+  while (std::getline(in, line)) {
+    json j = json::parse(line);
+    if (j.contains("result")) {  // not the header
+      json& r = j["result"];
+      r["safety_distance_m"] = 2.0 * r.at("safety_distance_m").get<double>();
+      const std::string bytes = std::string(sadfor::opt::kLogFormat) + '\n' + std::string(sadfor::opt::kModelVersion) + '\n' +
+                                j.at("key").get<std::string>() + '\n' + j.at("patch").dump() + '\n' + r.dump();
+      j["check"] = sadfor::opt::key_hex(sadfor::opt::fnv1a64(bytes));
+    }
+    out += j.dump() + "\n";
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("uq: --resume refuses a forged log whose corruption checks were recomputed") {
+  Scratch s("uq_forged_log");
+  const json d = small_uq();
+  REQUIRE(run_uq(s, d, "o").status == 0);
+  const std::string summary = read(s.path("o/summary.json"));
+  const std::string log = read(s.path("o/evaluations.log"));
+  const std::string forged = forge_doubled_distances(log);
+  REQUIRE(forged != log);
+  s.write("o/evaluations.log", forged);
+  const Run again = run_uq(s, d, "o", "--resume");
+  check_rejected(again, "evaluations.log");
+  CHECK(again.err.find("record") != std::string::npos);
+  CHECK(read(s.path("o/summary.json")) == summary);  // nothing written from the forged numbers
+
+  // The genuine log passes; a seed given to repeat an audit is reported, a malformed one refused.
+  s.write("o/evaluations.log", log);
+  const auto resume_with_seed = [&](const std::string& seed) {
+    const std::string cmd = "SADFOR_LOG_AUDIT_SEED='" + seed + "' '" + std::string(SADFOR_BINARY) + "' uq '" + s.path("o.json").string() +
+                            "' --out '" + s.path("o").string() + "' --quiet --resume >'" + s.path("out.txt").string() + "' 2>'" +
+                            s.path("err.txt").string() + "'";
+    const int raw = std::system(cmd.c_str());
+    return Run{WIFEXITED(raw) ? WEXITSTATUS(raw) : -1, read(s.path("out.txt")), read(s.path("err.txt"))};
+  };
+  const Run seeded = resume_with_seed("12345");
+  INFO(seeded.err);
+  CHECK(seeded.status == 0);
+  CHECK(seeded.out.find("(sample 8, seed 12345), all bit-identical") != std::string::npos);
+  check_rejected(resume_with_seed("12x"), "SADFOR_LOG_AUDIT_SEED: value \"12x\"");
+  CHECK(read(s.path("o/summary.json")) == summary);
+}
+
+// A resume needs memory for its index of the log, not for the log's text: under an address-space
+// limit well below twice the log's size the resume still runs. Not under AddressSanitizer, whose
+// shadow memory does not fit under such a limit.
+#if defined(__SANITIZE_ADDRESS__)
+#define SADFOR_MEMORY_LIMIT_TESTS 0
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define SADFOR_MEMORY_LIMIT_TESTS 0
+#endif
+#endif
+#ifndef SADFOR_MEMORY_LIMIT_TESTS
+#define SADFOR_MEMORY_LIMIT_TESTS 1
+#endif
+#if SADFOR_MEMORY_LIMIT_TESTS
+TEST_CASE("uq: --resume of a log larger than its memory limit streams the log") {
+  Scratch s("uq_log_memory");
+  const json d = small_uq();
+  REQUIRE(run_uq(s, d, "o", "--threads 1").status == 0);
+  const std::string summary = read(s.path("o/summary.json"));
+  // Records of other inputs (never reused here) until the log holds 160 MB.
+  constexpr off_t kLogBytes = 160LL << 20;
+  const std::string path = s.path("o/evaluations.log").string();
+  {
+    sadfor::opt::EvaluationLog log(path, true);
+    json doc = sadfor::app::input_to_json(sadfor::app::input_from_json(sadfor::app::default_input_json()));
+    sadfor::SimulationResult r;
+    r.status = sadfor::RunStatus::Armed;
+    r.safety_distance_m = 30.0;
+    struct stat st {};
+    for (long i = 0; ::stat(path.c_str(), &st) == 0 && st.st_size < kLogBytes; ++i) {
+      doc["design"]["b_mm"] = 4.0 + 1e-7 * static_cast<double>(i);
+      r.arming_time_s = 0.1 + 1e-9 * static_cast<double>(i);
+      log.append(doc.dump(), r);
+    }
+  }
+  // 240 MB of address space: the sadfor process itself takes about a third of it.
+  const std::string file = s.write("o.json", d.dump());
+  const std::string cmd = "(ulimit -v 245760; SADFOR_TEST_SKIP_LOG_AUDIT=1 '" + std::string(SADFOR_BINARY) + "' uq '" + file +
+                          "' --out '" + s.path("o").string() + "' --quiet --resume --threads 1) >'" + s.path("out.txt").string() +
+                          "' 2>'" + s.path("err.txt").string() + "'";
+  const int raw = std::system(cmd.c_str());
+  INFO(read(s.path("err.txt")));
+  REQUIRE(WIFEXITED(raw));
+  CHECK(WEXITSTATUS(raw) == 0);
+  CHECK(read(s.path("out.txt")).find("0 run, 16 reused") != std::string::npos);
+  CHECK(read(s.path("o/summary.json")) == summary);
+}
+#endif

@@ -3,6 +3,7 @@
 #include <filesystem>
 #include <optional>
 
+#include "commands/simulate/ensemble.h"
 #include "core/simulator.h"
 #include "io/config_json.h"
 #include "io/output.h"
@@ -10,13 +11,23 @@
 
 namespace sadfor::app {
 
-nlohmann::json run_simulate(const SimulateRequest& request) {
-  nlohmann::json doc = request.file.empty() ? default_input_json() : read_input_file(request.file);
+SimulationInput simulate_input(nlohmann::json doc, const std::string& source, const std::vector<std::string>& sets) {
   if (doc.is_object() && doc.contains("cases") && doc.contains("nlopt_runs"))
-    throw InputError(request.file + ": an optimize result (best.json), not a simulate input: simulate its best.input.json, or the "
-                                    "\"input\" of one of its cases");
-  for (const std::string& s : request.sets) apply_override(doc, s);
-  const SimulationInput in = checked_input(doc);
+    throw InputError(source + ": an optimize result (best.json), not a simulate input: simulate its best.input.json, or the "
+                              "\"input\" of one of its cases");
+  for (const std::string& s : sets) apply_override(doc, s);
+  return checked_input(doc);
+}
+
+nlohmann::json run_simulate(const SimulateRequest& request) {
+  const SimulationInput in = simulate_input(request.file.empty() ? default_input_json() : read_input_file(request.file),
+                                            request.file, request.sets);
+  EnsembleOptions ensemble;
+  if (request.ensemble) {
+    ensemble.copies = *request.ensemble;
+    ensemble.seed = request.seed;
+    ensemble.validate();
+  }
 
   const bool want_history = !request.history.empty();
   const std::string where = "--history: value " + nlohmann::json(request.history).dump() + ": ";
@@ -54,7 +65,9 @@ nlohmann::json run_simulate(const SimulateRequest& request) {
       throw history_error(e);
     }
   }
-  return result_to_json(result, in);
+  nlohmann::json summary = result_to_json(result, in);
+  if (request.ensemble) summary["ensemble"] = ensemble_to_json(run_ensemble(input_to_json(in), ensemble), ensemble);
+  return summary;
 }
 
 }  // namespace sadfor::app
