@@ -282,10 +282,16 @@ void read_value(const std::string& path, const json& j, std::string& out) {
   out = j.get<std::string>();
 }
 
-json::json_pointer pointer_of(const std::string& dotted) {
-  std::string p;
-  for (const std::string& part : split(dotted, '.')) p += "/" + part;
-  return json::json_pointer(p);
+/// The value at a dotted path of doc, created (with its parent objects) when absent. A direct
+/// walk: parsing a JSON pointer for each of the hundred fields cost ~2 % of a nominal simulate.
+json& slot_of(json& doc, const std::string& dotted) {
+  json* node = &doc;
+  for (std::size_t from = 0;;) {
+    const std::size_t dot = dotted.find('.', from);
+    node = &(*node)[dotted.substr(from, dot == std::string::npos ? std::string::npos : dot - from)];
+    if (dot == std::string::npos) return *node;
+    from = dot + 1;
+  }
 }
 
 }  // namespace
@@ -326,9 +332,9 @@ json input_to_json(const SimulationInput& in) {
   json doc = json::object();
   for_each_field(copy, [&doc](const std::string& path, auto& field) {
     if constexpr (std::is_same_v<std::decay_t<decltype(field)>, std::optional<double>>)
-      doc[pointer_of(path)] = field ? json(*field) : json(nullptr);
+      slot_of(doc, path) = field ? json(*field) : json(nullptr);
     else
-      doc[pointer_of(path)] = field;
+      slot_of(doc, path) = field;
   });
   if (!in.design.has_pallet_angles)
     for (const char* key : kPalletAngleKeys) doc["design"].erase(key);
