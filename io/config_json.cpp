@@ -298,7 +298,8 @@ json& slot_of(json& doc, const std::string& dotted) {
 
 SimulationInput input_from_json(const json& doc) {
   if (!doc.is_object()) fail("(input)", describe(doc), "must be a JSON object");
-  const KnownKeys known = known_keys();
+  // The key table is a function of the input struct alone: built once (thread-safe), never changed.
+  static const KnownKeys known = known_keys();
   check_structure(doc, "", known);
   for (const char* section : kRequiredSections)
     if (!doc.contains(section)) fail(section, "(absent)", "required top-level object");
