@@ -316,3 +316,25 @@ TEST_CASE("cli: duplicate keys are rejected") {
   check_rejected(run_sadfor(s, "simulate '" + s.write("dup.json", "{\"design\": {\"b_mm\": 4.2, \"b_mm\": 4.3}, \"model\": {}, \"launch\": {}}") + "'"),
                  "design.b_mm: value \"b_mm\": duplicate key");
 }
+
+// ---- reproducers of the adversarial pass (issue 22) --------------------------------------------
+
+TEST_CASE("cli: a user's invalid UTF-8 is escaped in every message, never echoed raw (issue 22 item 14)") {
+  Scratch s("cli_invalid_utf8");
+  const auto no_raw_byte = [](const Run& r) {
+    INFO(r.err);
+    CHECK(r.status == 2);
+    CHECK(std::count(r.err.begin(), r.err.end(), '\n') == 1);
+    CHECK(r.err.find('\xff') == std::string::npos);
+    CHECK(r.err.find('\xfe') == std::string::npos);
+    CHECK(r.err.find("\\xff") != std::string::npos);
+  };
+  // A file name, a --set key and value, a subcommand and an --out path.
+  no_raw_byte(run_sadfor(s, "simulate '" + s.path("in\xff\xfe.json").string() + "'"));
+  no_raw_byte(run_sadfor(s, "simulate --set 'design.\xff\xfe=1'"));
+  no_raw_byte(run_sadfor(s, "simulate --set 'design.variant=\"V\xff\xfe\"'"));
+  no_raw_byte(run_sadfor(s, "\xff\xfe"));
+  no_raw_byte(run_sadfor(s, "study '" + s.path("st\xff\xfe.json").string() + "' --out o"));
+  // A key inside a file: the JSON text holds the raw bytes.
+  no_raw_byte(run_sadfor(s, "simulate '" + s.write("k.json", "{\"design\": {\"b\xff\xfe\": 1}, \"model\": {}, \"launch\": {}}") + "'"));
+}

@@ -567,3 +567,70 @@ TEST_CASE("optimize: a tolerance check where every sampled input is refused repo
   CHECK(tc.at("probabilities").at("early").at("count") == 0);
   CHECK(tc.at("engagement_margin_q01_mm").is_null());
 }
+
+// ---- reproducers of the adversarial pass (issue 22) --------------------------------------------
+
+TEST_CASE("optimize: a 400 000-value restitution list is counted before it is compared (issue 22 item 5)") {
+  Scratch s("optimize_many_restitutions");
+  json d = example_76mm();
+  json er = json::array();
+  for (int i = 0; i < 400000; ++i) er.push_back(i / 400000.0);
+  d["restitution"] = er;
+  // The quadratic comparison took 64 s before anything was counted; the hang guard is far above.
+  const Run r = run_sadfor(s, "optimize '" + s.write("many.json", d.dump()) + "' --out '" + s.path("o").string() + "'", 60);
+  check_rejected(r, "restitution: value ");
+  CHECK(r.err.find("at most 2000000 simulations") != std::string::npos);
+  CHECK_FALSE(fs::exists(s.path("o")));
+}
+
+TEST_CASE("optimize: the total work of every mode is bounded before anything runs (issue 22 item 10)") {
+  Scratch s("optimize_work_bound");
+  auto refused = [&](const json& d, const std::string& what) {
+    INFO(d.dump().substr(0, 400));
+    // The parent commit accepted both files and ran them for days: the hang guard ends that.
+    const Run r = run_sadfor(s, "optimize '" + s.write("big.json", d.dump()) + "' --out '" + s.path("o").string() + "'", 60);
+    check_rejected(r, what);
+    CHECK(r.err.find("at most 2000000 simulations") != std::string::npos);
+  };
+  json d = example_76mm();
+  d["optimizer"]["starts"] = 1000;
+  d["optimizer"]["max_evaluations"] = 1000000;
+  refused(d, "optimizer.max_evaluations: value 1000000");
+  json p = pareto_76mm();
+  p["pareto"]["nsga2"]["population"] = 10000;
+  p["pareto"]["nsga2"]["generations"] = 10000;
+  refused(p, "pareto.nsga2.generations: value 10000");
+}
+
+TEST_CASE("optimize: a Pareto reference point beyond its range is refused, never an infinite hypervolume (issue 22 item 12)") {
+  Scratch s("optimize_reference_range");
+  auto rejected = [&](const json& reference, const std::string& what) {
+    json d = pareto_76mm();
+    d["pareto"]["samples"] = 4;
+    d["pareto"].erase("nsga2");
+    d["pareto"].erase("epsilon");
+    d["pareto"]["reference_point"] = reference;
+    INFO(d.dump().substr(0, 400));
+    check_rejected(run_sadfor(s, "optimize '" + s.write("bad.json", d.dump()) + "' --out '" + s.path("o").string() + "'", 300), what);
+  };
+  rejected({{"max_distance_m", 1e308}}, "pareto.reference_point.max_distance_m: value 1e+308: must be in (30.4, 1e+08]");
+  rejected({{"peak_force_N", 1e308}}, "pareto.reference_point.peak_force_N: value 1e+308: must be in (0, 1e+06]");
+  rejected({{"safety_margin", 1e308}}, "pareto.reference_point.safety_margin: value 1e+308: must be in [0, 1e+08]");
+  json d = example_76mm();
+  d["requirement"]["min_calibers"] = 1e308;
+  check_rejected(run_sadfor(s, "optimize '" + s.write("req.json", d.dump()) + "' --out '" + s.path("q").string() + "'", 300),
+                 "requirement.min_calibers: value 1e+308: must be in (0, 1e+08]");
+}
+
+TEST_CASE("optimize: one rule, one wording: every refused NSGA-II population reads the same rule (issue 22 item 14)") {
+  Scratch s("optimize_population_wording");
+  std::set<std::string> rules;
+  for (const json& population : {json(1000000000), json(0), json(10), json(-4), json(8.5)}) {
+    json d = pareto_76mm();
+    d["pareto"]["nsga2"]["population"] = population;
+    const Run r = run_sadfor(s, "optimize '" + s.write("pop.json", d.dump()) + "' --out '" + s.path("o").string() + "'", 120);
+    check_rejected(r, "pareto.nsga2.population: value " + population.dump() + ": ");
+    rules.insert(r.err.substr(r.err.find(population.dump() + ": ") + population.dump().size() + 2));
+  }
+  CHECK(rules.size() == 1);
+}

@@ -648,3 +648,90 @@ TEST_CASE("study: impact_laws runs every case under every law, and the requireme
   check_rejected(run_sadfor(s, "study '" + study_with(s, "dup.json", dup) + "' --out '" + s.path("d").string() + "'"),
                  "impact_laws[1]: value \"paper\": impact law listed twice");
 }
+
+// ---- reproducers of the adversarial pass (issue 22) --------------------------------------------
+
+namespace {
+
+/// `sadfor study FILE --out OUT --quiet` started in the background: SIGINT after `delay`, then the
+/// exit status, or -1 when it has not ended `guard_seconds` after the signal (it is then killed).
+/// The guard is a hang guard far above the expected reaction, not a timing assertion.
+int status_after_sigint(const std::string& file, const std::string& out, std::chrono::milliseconds delay, int guard_seconds) {
+  const pid_t pid = ::fork();
+  REQUIRE(pid >= 0);
+  if (pid == 0) {
+    const int devnull = ::open("/dev/null", O_WRONLY);
+    ::dup2(devnull, 1);
+    ::dup2(devnull, 2);
+    ::execl(SADFOR_BINARY, SADFOR_BINARY, "study", file.c_str(), "--out", out.c_str(), "--quiet", static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  std::this_thread::sleep_for(delay);
+  ::kill(pid, SIGINT);
+  int raw = 0;
+  for (int i = 0; i < guard_seconds * 10; ++i) {
+    if (::waitpid(pid, &raw, WNOHANG) == pid) return WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  ::kill(pid, SIGKILL);
+  ::waitpid(pid, &raw, 0);
+  return -1;
+}
+
+}  // namespace
+
+TEST_CASE("study: 400 000 values of one key are counted before they are compared, and refused at once (issue 22 item 5)") {
+  Scratch s("study_many_values");
+  json d = small_study();
+  json values = json::array();
+  for (int i = 0; i < 400000; ++i) values.push_back(60.5 + i * 1e-4);
+  d["variables"] = json::array({{{"key", "design.lambda_deg"}, {"values", values}}});
+  json cases = json::array();
+  for (int c = 0; c < 6; ++c) cases.push_back({{"name", "c" + std::to_string(c)}, {"launch", {{"spin_rpm", 3200 + c}}}});
+  d["cases"] = cases;
+  d["layout"] = "list";
+  // 2.4e6 evaluations: refused by the count. The quadratic comparison of the values took 64 s before
+  // the count was made; the hang guard (60 s) is far above the parse of the 5 MB file.
+  const Run r = run_sadfor(s, "study '" + study_with(s, "many.json", d) + "' --out '" + s.path("o").string() + "'", 60);
+  check_rejected(r, "more than 2000000 evaluations");
+  // A repeat among many values is still found, at its first index, naming the one it repeats.
+  values = json::array();
+  for (int i = 0; i < 100000; ++i) values.push_back(60.5 + i * 1e-4);
+  values[70001] = values[123];
+  values[90000] = values[5];
+  d["variables"][0]["values"] = values;
+  d["cases"] = json::array({cases[0]});
+  const Run repeat = run_sadfor(s, "study '" + study_with(s, "repeat.json", d) + "' --out '" + s.path("r").string() + "'", 60);
+  check_rejected(repeat, "variables[0].values[70001]: value ");
+  CHECK(repeat.err.find(": repeats variables[0].values[123]: each value is listed once") != std::string::npos);
+}
+
+TEST_CASE("study: SIGINT while a large study is planned ends it with status 130, nothing written (issue 22 item 6)") {
+  Scratch s("study_plan_sigint");
+  json d = small_study();
+  // 2e6 evaluations: planning alone (every input resolved and checked) takes minutes.
+  d["variables"] = json::parse(R"([{"key": "design.lambda_deg", "min": 90, "max": 99, "count": 100000},
+                                   {"key": "model.mu", "min": 0.05, "max": 0.15, "count": 20}])");
+  d["cases"].erase(1);
+  d["layout"] = "list";
+  const std::string out = s.path("o").string();
+  // The parent commit ignored this SIGINT until the plan was complete (about 250 s).
+  CHECK(status_after_sigint(study_with(s, "large.json", d), out, std::chrono::milliseconds(1500), 30) == 130);
+  CHECK_FALSE(fs::exists(fs::path(out) / "evaluations.log"));
+  CHECK_FALSE(fs::exists(fs::path(out) / "evaluations.csv"));
+}
+
+TEST_CASE("study: a requirement value beyond its range is refused, never written as null (issue 22 item 12)") {
+  Scratch s("study_requirement_range");
+  json d = small_study();
+  d["cases"].erase(0);
+  d["requirement"] = {{"min_calibers", 1e308}};
+  check_rejected(run_sadfor(s, "study '" + study_with(s, "huge.json", d) + "' --out '" + s.path("o").string() + "'", 120),
+                 "requirement.min_calibers: value 1e+308: must be in (0, 1e+08]");
+  d["requirement"] = {{"min_calibers", 400}, {"max_force_N", 1e300}};
+  check_rejected(run_sadfor(s, "study '" + study_with(s, "force.json", d) + "' --out '" + s.path("f").string() + "'", 120),
+                 "requirement.max_force_N: value 1e+300: must be in (0, 1e+06]");
+  d["requirement"] = {{"min_calibers", 400}, {"margin_m", 1e200}};
+  check_rejected(run_sadfor(s, "study '" + study_with(s, "margin.json", d) + "' --out '" + s.path("m").string() + "'", 120),
+                 "requirement.margin_m: value 1e+200: must be in [0, 1e+08]");
+}

@@ -55,3 +55,43 @@ TEST_CASE("text format: percent shows a fraction with one decimal and its sign")
   CHECK(percent(-0.0501) == "-5.0 %");
   CHECK(percent(0.0) == "0.0 %");
 }
+
+// ---- reproducers of the adversarial pass (issue 22) --------------------------------------------
+
+namespace {
+
+/// Whether s is well-formed UTF-8 (no stray continuation, no truncated or overlong sequence, no
+/// surrogate, nothing above U+10FFFF).
+bool valid_utf8(const std::string& s) {
+  std::size_t i = 0;
+  while (i < s.size()) {
+    const unsigned char c = static_cast<unsigned char>(s[i]);
+    const std::size_t n = c < 0x80 ? 1 : (c >> 5) == 0x6 ? 2 : (c >> 4) == 0xe ? 3 : (c >> 3) == 0x1e ? 4 : 0;
+    if (n == 0 || i + n > s.size() || (n == 2 && c < 0xc2)) return false;
+    unsigned cp = n == 1 ? c : c & (0x7f >> n);
+    for (std::size_t k = 1; k < n; ++k) {
+      const unsigned char d = static_cast<unsigned char>(s[i + k]);
+      if ((d >> 6) != 0x2) return false;
+      cp = (cp << 6) | (d & 0x3f);
+    }
+    if ((n == 3 && cp < 0x800) || (n == 4 && (cp < 0x10000 || cp > 0x10ffff)) || (cp >= 0xd800 && cp <= 0xdfff)) return false;
+    i += n;
+  }
+  return true;
+}
+
+}  // namespace
+
+TEST_CASE("text format: message_line escapes invalid UTF-8 and keeps valid UTF-8 (issue 22 item 14)") {
+  // A stray continuation byte, a truncated sequence, an overlong NUL, a surrogate, a byte above
+  // U+10FFFF and a lone 0xff, each echoed raw by the parent commit.
+  const std::string raw = "name \x80 \xe2\x82 \xc0\x80 \xed\xa0\x80 \xf4\x90\x80\x80 \xff: rule";
+  const std::string line = message_line(raw);
+  CHECK(valid_utf8(line));
+  CHECK(line == "name \\x80 \\xe2\\x82 \\xc0\\x80 \\xed\\xa0\\x80 \\xf4\\x90\\x80\\x80 \\xff: rule");
+  // Valid multi-byte text (µ, €, 𝜆) passes unchanged.
+  CHECK(message_line("\xc2\xb5 \xe2\x82\xac \xf0\x9d\x9c\x86") == "\xc2\xb5 \xe2\x82\xac \xf0\x9d\x9c\x86");
+  // A sequence cut by the length limit is not left half.
+  const std::string cut = message_line(std::string(3000, 'a') + "\xe2\x82\xac" + std::string(3000, 'b'), 2000);
+  CHECK(valid_utf8(cut));
+}

@@ -589,3 +589,46 @@ TEST_CASE("uq: without gnuplot the data and one notice line, no image") {
   const std::string err = read(s.path("g.err"));
   CHECK(err == "sadfor: gnuplot not found; the plots were skipped (the tables, CSV and JSON files are written)\n");
 }
+
+// ---- reproducers of the adversarial pass (issue 22) --------------------------------------------
+
+TEST_CASE("uq: a continuous distribution reaching outside its key's range is refused (issue 22 item 11)") {
+  Scratch s("uq_distribution_range");
+  auto refused = [&](const json& input, const std::string& what) {
+    json d = small_uq();
+    d["inputs"][0] = input;
+    INFO(input.dump());
+    const Run r = run_uq(s, d, "o");
+    check_rejected(r, what);
+    CHECK_FALSE(fs::exists(s.path("o/summary.json")));
+  };
+  // The parent commit ran these: 16 invalid inputs and P(failure) = 1 with exit 0, or samples of -inf.
+  refused({{"key", "design.b_mm"}, {"distribution", "normal"}, {"mean", 1000}, {"std", 0.01}},
+          "inputs[0]: value {\"distribution\":\"normal\"");
+  refused({{"key", "design.b_mm"}, {"distribution", "triangular"}, {"lower", -1.7e308}, {"mode", 4.25}, {"upper", 1.7e308}},
+          "inputs[0]: value {\"distribution\":\"triangular\"");
+  // The rule names the key, its range and the quantile or support end that leaves it.
+  json d = small_uq();
+  d["inputs"][0] = {{"key", "design.b_mm"}, {"distribution", "normal"}, {"mean", 1000}, {"std", 0.01}};
+  const Run r = run_uq(s, d, "n");
+  CHECK(r.err.find("design.b_mm") != std::string::npos);
+  CHECK(r.err.find("[0.5, 50]") != std::string::npos);
+  CHECK(r.err.find("1e-09 quantile") != std::string::npos);
+  // An open range (lambda in (60, 130)) excludes its ends; a uniform on it whose support touches 130 is refused.
+  refused({{"key", "design.lambda_deg"}, {"distribution", "uniform"}, {"lower", 94}, {"upper", 130}}, "(60, 130)");
+  refused({{"key", "model.mu"}, {"distribution", "lognormal"}, {"mean", 0.5}, {"std", 0.5}}, "[0, 1)");
+  // The committed tolerance sets stay accepted: a spread well inside the range.
+  json ok = small_uq();
+  ok["inputs"][0] = {{"key", "design.b_mm"}, {"distribution", "normal"}, {"std", 0.01}};
+  CHECK(run_uq(s, ok, "ok").status == 0);
+}
+
+TEST_CASE("uq: a requirement beyond its range is refused, never a null threshold (issue 22 item 12)") {
+  Scratch s("uq_requirement_range");
+  json d = small_uq();
+  d["requirement"] = {{"min_calibers", 1e308}};
+  check_rejected(run_uq(s, d, "o"), "requirement.min_calibers: value 1e+308: must be in (0, 1e+08]");
+  CHECK_FALSE(fs::exists(s.path("o/summary.json")));
+  d["requirement"] = {{"min_calibers", 400}, {"max_calibers", 1e300}};
+  check_rejected(run_uq(s, d, "m"), "requirement.max_calibers: value 1e+300: must be in (400, 1e+08]");
+}
