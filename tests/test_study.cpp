@@ -735,3 +735,25 @@ TEST_CASE("study: a requirement value beyond its range is refused, never written
   check_rejected(run_sadfor(s, "study '" + study_with(s, "margin.json", d) + "' --out '" + s.path("m").string() + "'", 120),
                  "requirement.margin_m: value 1e+200: must be in [0, 1e+08]");
 }
+
+TEST_CASE("study: SIGINT abandons the runs in flight: none is logged, and --resume runs them to identical outputs") {
+  Scratch s("study_cancel_in_flight");
+  json d = small_study();
+  // RK4 at its finest step: each run takes about a second, so both threads are inside a run
+  // when the signal comes.
+  d["base"]["model"] = {{"integrator", "rk4"}, {"rk4_step", 1e-3}};
+  d["cases"].erase(1);
+  d["layout"] = "list";
+  const std::string f = study_with(s, "rk4.json", d);
+  const std::string out = s.path("o").string();
+  CHECK(status_after_sigint(f, out, std::chrono::milliseconds(300), 60) == 130);
+  // The cancelled runs have no result: nothing reached the log (the parent commit finished them
+  // after the signal and logged both).
+  const fs::path log = fs::path(out) / "evaluations.log";
+  CHECK((!fs::exists(log) || lines_of(log) == 0));
+  const Run r = run_sadfor(s, "study '" + f + "' --out '" + out + "' --resume --quiet", 300);
+  REQUIRE(r.status == 0);
+  CHECK(r.out.find("4 run, 0 reused") != std::string::npos);
+  REQUIRE(run_sadfor(s, "study '" + f + "' --out '" + s.path("ref").string() + "' --quiet", 300).status == 0);
+  CHECK(read(fs::path(out) / "evaluations.csv") == read(s.path("ref/evaluations.csv")));
+}
