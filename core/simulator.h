@@ -1,6 +1,8 @@
 // The hybrid simulation of one arming run (event-driven; see docs/model.md).
 #pragma once
 
+#include <atomic>
+#include <exception>
 #include <optional>
 #include <string>
 #include <vector>
@@ -110,9 +112,22 @@ enum class Rk4EventLocation { RootFind, Linear, StepEnd };
 struct RunOptions {
   bool record_history = false;
   Rk4EventLocation rk4_events = Rk4EventLocation::RootFind;  ///< RK4 only, see Rk4EventLocation
+  /// Cancellation: when set, the flag is read (relaxed) after every accepted integration step, and
+  /// once it is true the run is abandoned by throwing SimulationCancelled. The caller owns the flag
+  /// (an interrupt handler's, or a binding's) and keeps it alive for the run; nullptr: never cancelled.
+  const std::atomic<bool>* cancel = nullptr;
+};
+
+/// Thrown by simulate() when RunOptions::cancel was set during the run. A cancelled run has no
+/// result at all: it is not a physical outcome, so nothing can log, count or report it as one.
+/// Not a std::runtime_error, so that no handler of the integrator's failures takes it for a jam.
+class SimulationCancelled : public std::exception {
+ public:
+  const char* what() const noexcept override { return "simulation cancelled"; }
 };
 
 /// Runs one simulation. Never throws for physical outcomes; the input must be valid (validate()).
+/// Throws SimulationCancelled when opt.cancel is set before the run ends.
 SimulationResult simulate(const SimulationInput& in, const RunOptions& opt = {});
 
 }  // namespace sadfor

@@ -4,7 +4,11 @@
 // ~0.1 s in Release; RK4 ~1 s.
 #include <catch2/catch.hpp>
 
+#include <atomic>
+#include <chrono>
 #include <cmath>
+#include <optional>
+#include <thread>
 
 #include "core/dynamics.h"
 #include "core/escapement.h"
@@ -376,4 +380,42 @@ TEST_CASE("a tooth that passes one arm untouched is a skip (one-face regime)", "
   const SimulationResult regular = simulate(in);
   CHECK(regular.status == RunStatus::Armed);
   CHECK(regular.tooth_skips == 0);
+}
+
+// The cancel flag (RunOptions::cancel): a flag that is never set changes nothing, bit for bit; a
+// set one abandons the run, before its first step or in the middle of it, by throwing
+// SimulationCancelled, so that a cancelled run never comes back as a result to log or count.
+TEST_CASE("a cancelled run throws and has no result; an unset flag changes nothing", "[simulator][cancel]") {
+  SimulationInput in;
+  in.model.integrator = "rk4";  // about 1 s: long enough to be cancelled in flight
+  const SimulationResult plain = simulate(in);
+  std::atomic<bool> flag{false};
+  RunOptions opt;
+  opt.cancel = &flag;
+  const SimulationResult watched = simulate(in, opt);
+  CHECK(watched.status == plain.status);
+  CHECK(watched.arming_time_s == plain.arming_time_s);
+  CHECK(watched.steps == plain.steps);
+  CHECK(watched.rhs_evals == plain.rhs_evals);
+  flag = true;
+  CHECK_THROWS_AS(simulate(in, opt), SimulationCancelled);
+  // Set from another thread while the run is under way.
+  flag = false;
+  std::optional<SimulationResult> result;
+  bool cancelled = false;
+  std::thread runner([&] {
+    try {
+      result = simulate(in, opt);
+    } catch (const SimulationCancelled&) {
+      cancelled = true;
+    }
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  flag = true;
+  runner.join();
+  // The run either ended before the flag was seen (then a physical result, identical to the plain
+  // run) or was abandoned without one: never a result of a cut-short run.
+  CHECK(cancelled != result.has_value());
+  if (result) CHECK(result->arming_time_s == plain.arming_time_s);
+  CHECK(cancelled);  // an RK4 run takes far longer than 20 ms
 }

@@ -243,6 +243,8 @@ bool HybridRun::start(State& y) {
 }
 
 void HybridRun::observe(double tau, const State& y) {
+  // Called after every accepted step: the cancel flag's one check (RunOptions::cancel).
+  if (opt_.cancel != nullptr && opt_.cancel->load(std::memory_order_relaxed)) throw SimulationCancelled();
   // evaluate() would look the mesh branch up at y the same way, so with an equal branch and state
   // the recorded step-end evaluation is the very result it would return.
   Branch br = br_;
