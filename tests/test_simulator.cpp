@@ -385,7 +385,7 @@ TEST_CASE("a tooth that passes one arm untouched is a skip (one-face regime)", "
 // The cancel flag (RunOptions::cancel): a flag that is never set changes nothing, bit for bit; a
 // set one abandons the run, before its first step or in the middle of it, by throwing
 // SimulationCancelled, so that a cancelled run never comes back as a result to log or count.
-TEST_CASE("a cancelled run throws and has no result; an unset flag changes nothing", "[simulator][cancel]") {
+TEST_CASE("a cancelled run throws and has no result, and an unset flag changes nothing", "[simulator][cancel]") {
   SimulationInput in;
   in.model.integrator = "rk4";  // about 1 s: long enough to be cancelled in flight
   const SimulationResult plain = simulate(in);
