@@ -164,7 +164,7 @@ int fail(const std::string& message) {
 int finish(const CommandResult& result) {
   if (result.status == CommandStatus::BadInput) return result.notice.empty() ? kExitBadInput : fail(result.notice);
   if (!result.summary.empty()) print(result.summary);
-  std::cerr << result.notice << std::flush;
+  std::cerr << escaped_text(result.notice, true) << std::flush;
   return exit_status(result.status);
 }
 
@@ -266,7 +266,7 @@ int main(int argc, char** argv) {
     if (argc > 1 && argv[1][0] != '-' && std::none_of(commands.begin(), commands.end(), names_command)) {
       std::string known;
       for (const Command& c : commands) known += (known.empty() ? "" : ", ") + c.sub->get_name();
-      return report_before_start("subcommand: value " + nlohmann::json(argv[1]).dump() + ": unknown (expected one of " + known + ")");
+      return report_before_start("subcommand: value " + value_text(argv[1]) + ": unknown (expected one of " + known + ")");
     }
     try {
       app.parse(argc, argv);

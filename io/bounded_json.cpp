@@ -56,7 +56,7 @@ class Builder : public nlohmann::json_sax<json> {
       return limit("(a key of " + std::to_string(k.size()) + " bytes)",
                    "keys are limited to " + std::to_string(limits_.max_key_bytes) + " bytes");
     if (object.contains(k))
-      return limit(json(k).dump(-1, ' ', false, json::error_handler_t::replace),
+      return limit(value_text(json(k)),
                    "duplicate key (a key may appear only once in an object)");
     return true;
   }

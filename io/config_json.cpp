@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -19,6 +20,26 @@ namespace sadfor::app {
 using nlohmann::json;
 
 InputError::InputError(const std::string& message) : std::runtime_error(message_line(message)) {}
+
+namespace {
+std::string string_text(const std::string& s);
+}  // namespace
+
+std::string value_text(const json& j, std::size_t max_bytes) {
+  std::string text;
+  if (j.is_number_float() && !std::isfinite(j.get<double>())) {
+    const double v = j.get<double>();
+    text = std::isnan(v) ? "nan" : (v > 0 ? "inf" : "-inf");
+  } else if (j.is_string()) {
+    text = string_text(j.get_ref<const std::string&>());
+  } else {
+    text = j.dump(-1, ' ', false, json::error_handler_t::replace);
+  }
+  if (text.size() <= max_bytes) return text;
+  std::size_t cut = max_bytes;
+  while (cut > 0 && (static_cast<unsigned char>(text[cut]) & 0xc0) == 0x80) --cut;
+  return text.substr(0, cut) + "...";
+}
 
 namespace {
 
@@ -140,23 +161,37 @@ std::vector<std::string> split(const std::string& s, char sep) {
   }
 }
 
-/// A value as shown in messages: JSON text (short), with the non-finite numbers JSON cannot spell.
-std::string describe(const json& j) {
-  if (j.is_number_float() && !std::isfinite(j.get<double>())) {
-    const double v = j.get<double>();
-    return std::isnan(v) ? "nan" : (v > 0 ? "inf" : "-inf");
+/// s as a JSON string whose bytes outside well-formed UTF-8 read \xNN (as escaped_text writes them).
+std::string string_text(const std::string& s) {
+  std::string out = "\"", run;
+  const auto flush = [&] {
+    const std::string quoted = json(run).dump();
+    out += quoted.substr(1, quoted.size() - 2);
+    run.clear();
+  };
+  for (std::size_t i = 0; i < s.size();) {
+    const std::size_t n = utf8_sequence_length(s, i);
+    if (n > 0) {
+      run.append(s, i, n);
+      i += n;
+      continue;
+    }
+    flush();
+    char buf[8];
+    std::snprintf(buf, sizeof buf, "\\x%02x", static_cast<unsigned char>(s[i++]));
+    out += buf;
   }
-  std::string text = j.dump(-1, ' ', false, json::error_handler_t::replace);
-  constexpr std::size_t kMax = 60;
-  if (text.size() > kMax) text = text.substr(0, kMax) + "...";
-  return text;
+  flush();
+  return out + "\"";
 }
 
-/// s as a JSON string for messages, cut to 60 bytes like describe().
+/// s as a JSON string for messages, its text cut to 60 bytes (at a character boundary) inside the quotes.
 std::string quote(const std::string& s) {
   constexpr std::size_t kMax = 60;
-  const std::string text = json(s.size() > kMax ? s.substr(0, kMax) + "..." : s).dump(-1, ' ', false, json::error_handler_t::replace);
-  return text;
+  if (s.size() <= kMax) return value_text(json(s), std::string::npos);
+  std::size_t cut = kMax;
+  while (cut > 0 && (static_cast<unsigned char>(s[cut]) & 0xc0) == 0x80) --cut;
+  return value_text(json(s.substr(0, cut) + "..."), std::string::npos);
 }
 
 /// A --set KEY: the document's keys nest at most 3 deep, far below the parser's depth limit.
@@ -224,10 +259,10 @@ void check_structure(const json& node, const std::string& path, const KnownKeys&
   for (const auto& [key, child] : node.items()) {
     const std::string child_path = path.empty() ? key : path + "." + key;
     if (known.objects.count(child_path)) {
-      if (!child.is_object()) fail(child_path, describe(child), "must be an object");
+      if (!child.is_object()) fail(child_path, value_text(child), "must be an object");
       check_structure(child, child_path, known);
     } else if (!known.leaves.count(child_path)) {
-      fail(child_path, describe(child), "unknown key" + suggestion(known, path, key));
+      fail(child_path, value_text(child), "unknown key" + suggestion(known, path, key));
     }
   }
 }
@@ -244,30 +279,30 @@ const json* find(const json& doc, const std::string& path) {
 }
 
 void read_value(const std::string& path, const json& j, double& out) {
-  if (!j.is_number()) fail(path, describe(j), "must be a number");
+  if (!j.is_number()) fail(path, value_text(j), "must be a number");
   const double v = j.get<double>();
-  if (!std::isfinite(v)) fail(path, describe(j), "must be a finite number");
+  if (!std::isfinite(v)) fail(path, value_text(j), "must be a finite number");
   out = v;
 }
 
 void read_value(const std::string& path, const json& j, int& out) {
-  if (!j.is_number_integer()) fail(path, describe(j), "must be an integer");
+  if (!j.is_number_integer()) fail(path, value_text(j), "must be an integer");
   // Range-check in 64 bits before narrowing: an out-of-range conversion would be wrong, not an error.
   const bool fits = j.is_number_unsigned()
                         ? j.get<std::uint64_t>() <= static_cast<std::uint64_t>(std::numeric_limits<int>::max())
                         : (j.get<std::int64_t>() >= std::numeric_limits<int>::min() &&
                            j.get<std::int64_t>() <= std::numeric_limits<int>::max());
-  if (!fits) fail(path, describe(j), "must be a 32-bit integer");
+  if (!fits) fail(path, value_text(j), "must be a 32-bit integer");
   out = static_cast<int>(j.get<std::int64_t>());
 }
 
 void read_value(const std::string& path, const json& j, bool& out) {
-  if (!j.is_boolean()) fail(path, describe(j), "must be true or false");
+  if (!j.is_boolean()) fail(path, value_text(j), "must be true or false");
   out = j.get<bool>();
 }
 
 void read_value(const std::string& path, const json& j, std::string& out) {
-  if (!j.is_string()) fail(path, describe(j), "must be a string");
+  if (!j.is_string()) fail(path, value_text(j), "must be a string");
   out = j.get<std::string>();
 }
 
@@ -280,7 +315,7 @@ json::json_pointer pointer_of(const std::string& dotted) {
 }  // namespace
 
 SimulationInput input_from_json(const json& doc) {
-  if (!doc.is_object()) fail("(input)", describe(doc), "must be a JSON object");
+  if (!doc.is_object()) fail("(input)", value_text(doc), "must be a JSON object");
   const KnownKeys known = known_keys();
   check_structure(doc, "", known);
   for (const char* section : kRequiredSections)
@@ -357,7 +392,7 @@ void apply_override(json& doc, const std::string& key_eq_value) {
     walked += (i ? "." : "") + parts[i];
     auto it = node->find(parts[i]);
     if (it == node->end()) it = node->emplace(parts[i], json::object()).first;
-    if (!it->is_object()) fail("--set", quote(key_eq_value), walked + " is " + describe(*it) + ", not an object");
+    if (!it->is_object()) fail("--set", quote(key_eq_value), walked + " is " + value_text(*it) + ", not an object");
     node = &*it;
   }
   // Numbers, booleans, null and objects are given as JSON; anything that is not JSON (V3, rk4) is a

@@ -30,6 +30,18 @@ class InputError : public std::runtime_error {
   explicit InputError(const std::string& message);
 };
 
+/// A value as messages show it (the V of "key.path: value V: rule"): its JSON text with the bytes
+/// of a string that are not well-formed UTF-8 as \xNN escapes, nan and inf spelled out, cut to
+/// max_bytes (at a character boundary) with "..." so that no value is echoed whole.
+std::string value_text(const nlohmann::json& j, std::size_t max_bytes = 60);
+
+/// Thrown when the interrupt flag (cli/interrupt.h) is seen while an input is read or its work
+/// planned: nothing has been written; the command reports itself interrupted (exit status 130).
+class PlanningInterrupted : public std::runtime_error {
+ public:
+  PlanningInterrupted() : std::runtime_error("sadfor: interrupted while the input was read and planned; nothing was written") {}
+};
+
 /// Maps a document to the input. Checks structure and types only, not physical sense (see
 /// sadfor::validate). Throws InputError.
 SimulationInput input_from_json(const nlohmann::json& doc);

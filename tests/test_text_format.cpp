@@ -91,7 +91,10 @@ TEST_CASE("text format: message_line escapes invalid UTF-8 and keeps valid UTF-8
   CHECK(line == "name \\x80 \\xe2\\x82 \\xc0\\x80 \\xed\\xa0\\x80 \\xf4\\x90\\x80\\x80 \\xff: rule");
   // Valid multi-byte text (µ, €, 𝜆) passes unchanged.
   CHECK(message_line("\xc2\xb5 \xe2\x82\xac \xf0\x9d\x9c\x86") == "\xc2\xb5 \xe2\x82\xac \xf0\x9d\x9c\x86");
-  // A sequence cut by the length limit is not left half.
-  const std::string cut = message_line(std::string(3000, 'a') + "\xe2\x82\xac" + std::string(3000, 'b'), 2000);
+  // A sequence at a cut of the length limit is not left half: the start keeps 1500 of 2000 bytes,
+  // and the euro sign spans bytes 1499 to 1501; the end keeps 500, and a mu spans its first byte.
+  const std::string cut = message_line(std::string(1499, 'a') + "\xe2\x82\xac" + std::string(3000, 'b') + "\xc2\xb5" + std::string(499, 'c'), 2000);
   CHECK(valid_utf8(cut));
+  CHECK(cut.rfind(std::string(1499, 'a') + " [... ", 0) == 0);
+  CHECK(cut.size() < 2100);
 }
