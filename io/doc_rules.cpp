@@ -1,19 +1,17 @@
 #include "io/doc_rules.h"
 
 #include <algorithm>
-
 #include <cmath>
+#include <cstdlib>
 
 #include "io/config_json.h"
+#include "io/text_format.h"
 
 namespace sadfor::app {
 
 void reject(const std::string& where, const nlohmann::json& value, const std::string& rule) {
   // A value is shown as far as a reader needs it to find it, never echoed whole.
-  constexpr std::size_t kMax = 60;
-  std::string text = value.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
-  if (text.size() > kMax) text = text.substr(0, kMax) + "...";
-  throw InputError(where + ": value " + text + ": " + rule);
+  throw InputError(where + ": value " + value_text(value) + ": " + rule);
 }
 
 const nlohmann::json& required(const nlohmann::json& j, const std::string& key, const std::string& where) {
@@ -73,15 +71,84 @@ DocumentHead document_head(const nlohmann::json& doc, const std::string& file) {
   return head;
 }
 
+namespace {
+
+/// A count of simulations: exact below 1e15, else in the shortest round-trip form.
+std::string format_count(double n) { return n < 1e15 ? std::to_string(static_cast<long long>(n)) : shortest(n); }
+
+/// The order distinct_values sorts by: kind (number, string, boolean, anything else), then the
+/// value; numbers by their double value, so that 1 and 1.0 are one value as for json's ==.
+struct ValueOrder {
+  const nlohmann::json& list;
+  const std::vector<std::string>& other_text;  ///< dump() of the entries of the fourth kind
+  static int kind(const nlohmann::json& v) { return v.is_number() ? 0 : v.is_string() ? 1 : v.is_boolean() ? 2 : 3; }
+  /// -1, 0 or 1 as entry a sorts before, with or after entry b.
+  int compare(std::size_t a, std::size_t b) const {
+    const nlohmann::json &x = list[a], &y = list[b];
+    const int kx = kind(x), ky = kind(y);
+    if (kx != ky) return kx < ky ? -1 : 1;
+    const auto three_way = [](const auto& p, const auto& q) { return p < q ? -1 : q < p ? 1 : 0; };
+    switch (kx) {
+      case 0: return three_way(x.get<double>(), y.get<double>());
+      case 1: return three_way(x.get_ref<const std::string&>(), y.get_ref<const std::string&>());
+      case 2: return three_way(x.get<bool>(), y.get<bool>());
+      default: return three_way(other_text[a], other_text[b]);
+    }
+  }
+};
+
+}  // namespace
+
 void distinct_values(const nlohmann::json& list, const std::string& where) {
   if (!list.is_array()) return;
+  // Sorted by value, then by index: each run of equal values lists its entries in file order, so
+  // the first repeat of the file (the smallest index equal to an earlier entry) is the smallest
+  // second member of a run, and the entry it repeats is that run's first. O(n log n).
+  std::vector<std::string> other_text(list.size());
+  for (std::size_t i = 0; i < list.size(); ++i)
+    if (ValueOrder::kind(list[i]) == 3) other_text[i] = list[i].dump();
+  const ValueOrder order{list, other_text};
+  std::vector<std::size_t> index(list.size());
+  for (std::size_t i = 0; i < index.size(); ++i) index[i] = i;
+  std::sort(index.begin(), index.end(), [&](std::size_t a, std::size_t b) {
+    const int c = order.compare(a, b);
+    return c != 0 ? c < 0 : a < b;
+  });
+  std::size_t first = list.size(), repeated = 0;
+  for (std::size_t k = 1; k < index.size(); ++k)
+    if (order.compare(index[k - 1], index[k]) == 0 && (k < 2 || order.compare(index[k - 2], index[k]) != 0) && index[k] < first) {
+      first = index[k];
+      repeated = index[k - 1];
+    }
+  if (first == list.size()) return;
   // The list's own path without the file ("FILE: variables[0].values" -> "variables[0].values").
   const std::string name = where.substr(where.rfind(' ') == std::string::npos ? 0 : where.rfind(' ') + 1);
-  for (std::size_t i = 1; i < list.size(); ++i)
-    for (std::size_t j = 0; j < i; ++j)
-      if (list[i] == list[j])
-        reject(where + "[" + std::to_string(i) + "]", list[i],
-               "repeats " + name + "[" + std::to_string(j) + "]: each value is listed once (a repeat would run the same designs twice)");
+  reject(where + "[" + std::to_string(first) + "]", list[first],
+         "repeats " + name + "[" + std::to_string(repeated) + "]: each value is listed once (a repeat would run the same designs twice)");
+}
+
+double number_in(const nlohmann::json& j, const std::string& where, const NumberRange& range) {
+  const double v = finite_number(j, where);
+  const bool above = range.lower_open ? v > range.lower : v >= range.lower;
+  const bool below = range.upper_open ? v < range.upper : v <= range.upper;
+  if (!above || !below) reject(where, j, "must be in " + range.text());
+  return v;
+}
+
+std::string NumberRange::text() const {
+  // An end computed from other values (s_req = min_calibers x caliber + margin) reads at 10
+  // significant digits, in the shortest form that gives them back (30.4, 1e+08).
+  const auto end = [](double v) { return shortest(std::strtod(num(v).c_str(), nullptr)); };
+  return std::string(lower_open ? "(" : "[") + end(lower) + ", " + end(upper) + (upper_open ? ")" : "]") +
+         (why.empty() ? "" : " (" + why + ")");
+}
+
+void check_work_bound(const std::string& where, const nlohmann::json& value, const std::string& command, double simulations,
+                      const std::string& product, std::size_t limit) {
+  if (simulations <= static_cast<double>(limit)) return;
+  reject(where, value,
+         "the " + command + " would plan " + format_count(simulations) + " simulations (" + product + "): at most " +
+             std::to_string(limit) + " simulations are allowed in one run (docs/input.md, \"Work bound\")");
 }
 
 std::vector<std::string> impact_law_list(const nlohmann::json& laws, const std::string& where) {

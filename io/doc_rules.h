@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <set>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -45,8 +46,39 @@ DocumentHead document_head(const nlohmann::json& doc, const std::string& file);
 /// A list of design values (a study variable's values, an optimize file's restitution or variants)
 /// names each value once: a repeated one would run the same designs twice. The first entry equal
 /// to an earlier one is rejected at "WHERE[i]" with the index it repeats. Numbers compare by value
-/// (0.3 and 0.30, 1 and 1.0 are one value).
+/// (0.3 and 0.30, 1 and 1.0 are one value). O(n log n); a caller counts the work a list spans
+/// (check_work_bound) before it calls this, so that a huge list is refused by its size.
 void distinct_values(const nlohmann::json& list, const std::string& where);
+
+/// A closed, open or half-open interval of a number's range; why, when given, says where it comes
+/// from. text() is the rule's one wording: "(0, 1e+08]", "[0, 1e+08] (a distance, m)".
+struct NumberRange {
+  NumberRange(double lower_, double upper_, bool lower_open_ = false, bool upper_open_ = false, std::string why_ = "")
+      : lower(lower_), upper(upper_), lower_open(lower_open_), upper_open(upper_open_), why(std::move(why_)) {}
+  double lower, upper;
+  bool lower_open, upper_open;
+  std::string why;
+  std::string text() const;
+};
+/// A finite JSON number inside range ("must be a finite number", else "must be in RANGE").
+double number_in(const nlohmann::json& j, const std::string& where, const NumberRange& range);
+
+/// The ranges of requirement and reference values, wider than anything a run can produce (10000
+/// revolutions at 100 rpm are 6000 s, at 3000 m/s 1.8e7 m) yet finite, so that every threshold, window
+/// and hypervolume derived from them is a finite number in the outputs.
+inline constexpr double kMaxDistanceM = 1e8;      ///< a distance, m
+inline constexpr double kMaxCalibers = 1e8;       ///< a distance in calibres
+inline constexpr double kMaxForceN = 1e6;         ///< a force, N
+inline constexpr double kMaxSafetyMargin = 1e8;   ///< a ratio of distances (s_min over the requirement)
+
+/// The one work bound of every command (study, optimize in each mode, uq, RBDO, tolerance checks):
+/// the simulations a run may plan at its most, before anything is allocated or run.
+inline constexpr std::size_t kMaxSimulations = 2000000;
+/// Refuses at `where` (showing value) a run of `command` ("study", "optimization", ...) that may plan
+/// more than limit (kMaxSimulations unless a test lowers it) simulations; product names the factors, e.g. "starts x max_evaluations
+/// x scenarios x variants". One wording for every command.
+void check_work_bound(const std::string& where, const nlohmann::json& value, const std::string& command, double simulations,
+                      const std::string& product, std::size_t limit = kMaxSimulations);
 
 /// A file's impact_laws at `where`: 1 to 3 distinct names, each case then running under each law
 /// (model-form uncertainty; the names themselves are checked with the simulate input).

@@ -85,6 +85,64 @@ const std::vector<PlausibleRange>& plausible_ranges() {
   return ranges;
 }
 
+namespace {
+
+/// The model's own ranges of the keys plausible_ranges() leaves to sadfor::validate
+/// (core/parameters.cpp), as docs/input.md lists them.
+const std::vector<std::pair<const char*, KeyRange>>& model_ranges() {
+  static const std::string kSource = "the model's range, docs/input.md";
+  static const std::vector<std::pair<const char*, KeyRange>> ranges = {
+      {"design.lambda_deg", {60, 130, true, true, "deg", kSource}},
+      {"design.alpha_en_deg", {0, 90, true, true, "deg", kSource}},
+      {"design.alpha_ex_deg", {0, 90, true, true, "deg", kSource}},
+      {"design.phi_start_deg", {90, 180, true, true, "deg", kSource}},
+      {"train.phi_C_deg", {-180, 0, true, true, "deg", kSource}},
+      {"train.working_angle_deg", {0, 180, true, true, "deg", kSource}},
+      {"train.pallet_inertia_factor", {0, 2, true, false, "", kSource}},
+      {"train.pallet_com_angle_deg", {-360, 360, false, false, "deg", kSource}},
+      {"train.mesh1_phase", {0, 1, false, true, "", kSource}},
+      {"train.mesh2_phase", {0, 1, false, true, "", kSource}},
+      {"materials.rotor_fixed_fraction", {0, 1, false, false, "", kSource}},
+      {"model.restitution", {0, 1, false, false, "", kSource}},
+      {"model.mu", {0, 1, false, true, "", kSource}},
+      {"model.mu1", {0, 1, false, true, "", kSource}},
+  };
+  return ranges;
+}
+
+}  // namespace
+
+std::string KeyRange::text() const {
+  return std::string(min_open ? "(" : "[") + shortest(min) + ", " + shortest(max) + (max_open ? ")" : "]") + (unit.empty() ? "" : " " + unit);
+}
+
+std::optional<KeyRange> key_range(const std::string& key) {
+  for (const auto& [k, r] : model_ranges())
+    if (key == k) return r;
+  for (const PlausibleRange& r : plausible_ranges()) {
+    const std::string k = r.key;
+    const bool group = k.size() > 2 && k.compare(k.size() - 2, 2, ".*") == 0;
+    const bool match = group ? key.size() > k.size() - 1 && key.compare(0, k.size() - 1, k, 0, k.size() - 1) == 0 &&
+                                   key.find('.', k.size() - 1) == std::string::npos
+                             : key == k;
+    if (match) return KeyRange{r.min, r.max, false, false, r.unit, "the plausible range, README \"Input document\""};
+  }
+  return std::nullopt;
+}
+
+std::string check_values_in_range(const std::string& key, double lowest, const std::string& where_low, double highest,
+                                  const std::string& where_high) {
+  const std::optional<KeyRange> range = key_range(key);
+  if (!range) return "";
+  const auto outside = [&](double v, const std::string& where) {
+    return "reaches " + formatted("%.6g", v) + " at " + where + ", outside " + key + "'s range " + range->text() + " (" + range->source +
+           "): every value it draws must be a valid input";
+  };
+  if (!range->contains(lowest)) return outside(lowest, where_low);
+  if (!range->contains(highest)) return outside(highest, where_high);
+  return "";
+}
+
 double dopri_steps_per_revolution(double rel_tol) { return 2.6e3 * std::pow(rel_tol / 1e-12, -0.2); }
 
 double worst_case_steps(const ModelOptions& m) {

@@ -7,6 +7,7 @@
 // to null outputs or runs for hours.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -23,6 +24,29 @@ struct PlausibleRange {
 
 /// The ranges of every numeric input key (materials.densities.* share one entry per material).
 const std::vector<PlausibleRange>& plausible_ranges();
+
+/// The range a value of one key must lie in, its ends open or closed: the plausible range, or for
+/// the angles, coefficients, fractions and phases the model's own range (sadfor::validate, docs/input.md).
+struct KeyRange {
+  double min, max;
+  bool min_open = false, max_open = false;
+  std::string unit;    ///< "" when dimensionless
+  std::string source;  ///< where the range is documented
+  bool contains(double v) const { return (min_open ? v > min : v >= min) && (max_open ? v < max : v <= max); }
+  /// "[0.5, 50] mm", "(60, 130) deg".
+  std::string text() const;
+};
+/// The range of the numeric key (a dotted path such as "design.b_mm" or "materials.densities.brass"),
+/// or no range for a key that has none of its own (a key whose range depends on others, such as
+/// design.teeth_between, or a boolean or name).
+std::optional<KeyRange> key_range(const std::string& key);
+
+/// "" when values from lowest to highest all lie in the range of key, else the rule a distribution
+/// that reaches `where_low`/`where_high` breaks, e.g. "reaches 999.99 at its 1e-09 quantile, outside
+/// design.b_mm's range [0.5, 50] mm (the plausible range, README \"Input document\")". A key without
+/// a range (key_range) passes.
+std::string check_values_in_range(const std::string& key, double lowest, const std::string& where_low, double highest,
+                                  const std::string& where_high);
 
 /// Work limits of one run (README, "Work bound").
 inline constexpr double kMaxRk4Steps = 2e7;     ///< 2 pi max_revolutions / rk4_step

@@ -40,3 +40,33 @@ TEST_CASE("doc_rules: seeds and bounded integers") {
   CHECK_THROWS_WITH(integer_in(json::parse("1"), "w.n", 2, 10), "w.n: value 1: must be an integer from 2 to 10");
   CHECK_THROWS_WITH(integer_in(json(2.0), "w.n", 2, 10), "w.n: value 2.0: must be an integer from 2 to 10");
 }
+
+TEST_CASE("doc_rules: distinct_values names the first repeat of the file and the entry it repeats") {
+  CHECK_NOTHROW(distinct_values(json::parse(R"([1, 2, "1", true, 1.5, "a", false, null, [1], {"k": 1}])"), "F: v"));
+  // 1 and 1.0 are one value; the first repeat by index is [3] (of [0]), not [4] (of [1]).
+  CHECK_THROWS_WITH(distinct_values(json::parse(R"([1, "x", 2, 1.0, "x", 1])"), "F: v"),
+                    "F: v[3]: value 1.0: repeats v[0]: each value is listed once (a repeat would run the same designs twice)");
+  CHECK_THROWS_WITH(distinct_values(json::parse(R"([true, [1, 2], false, [1, 2]])"), "F: w"), Catch::StartsWith("F: w[3]: value [1,2]: repeats w[1]"));
+  CHECK_THROWS_WITH(distinct_values(json::parse(R"(["V1", "V2", "V2", "V1"])"), "F: variants"), Catch::StartsWith("F: variants[2]: value \"V2\": repeats variants[1]"));
+  // Three equal entries: the second is the first repeat, of the first.
+  CHECK_THROWS_WITH(distinct_values(json::parse(R"([5, 7, 5, 5])"), "F: v"), Catch::StartsWith("F: v[2]: value 5: repeats v[0]"));
+  // Many values in O(n log n): 200 000 distinct, then one repeat at the end.
+  json many = json::array();
+  for (int i = 0; i < 200000; ++i) many.push_back(i * 0.5);
+  CHECK_NOTHROW(distinct_values(many, "F: v"));
+  many.push_back(4.5);
+  CHECK_THROWS_WITH(distinct_values(many, "F: v"), Catch::StartsWith("F: v[200000]: value 4.5: repeats v[9]"));
+}
+
+TEST_CASE("doc_rules: a number in a range and the work bound, each in one wording") {
+  CHECK(number_in(json(5), "w.x", {0, 10}) == 5);
+  CHECK_THROWS_WITH(number_in(json(0), "w.x", {0, 1e8, true}), "w.x: value 0: must be in (0, 1e+08]");
+  CHECK_THROWS_WITH(number_in(json(1e308), "w.x", {0, 1e8, true}), "w.x: value 1e+308: must be in (0, 1e+08]");
+  CHECK_THROWS_WITH(number_in(json(1), "w.x", {0, 1, false, true, "a fraction"}), "w.x: value 1: must be in [0, 1) (a fraction)");
+  CHECK_THROWS_WITH(number_in(json("1"), "w.x", {0, 1}), "w.x: value \"1\": must be a finite number");
+  CHECK_NOTHROW(check_work_bound("F: n", json(1), "study", 2e6, "a x b"));
+  CHECK_THROWS_WITH(check_work_bound("F: n", json(7), "study", 2e6 + 1, "a x b"),
+                    "F: n: value 7: the study would plan 2000001 simulations (a x b): at most 2000000 simulations are allowed in one run "
+                    "(docs/input.md, \"Work bound\")");
+  CHECK_THROWS_WITH(check_work_bound("F: n", json(7), "uq run", 1e300, "a x b"), Catch::Contains("would plan 1e+300 simulations"));
+}

@@ -153,6 +153,8 @@ TEST_CASE("run_logged: study, optimize and uq end through it: interrupted at onc
     const CommandResult stopped = run(file, s.path("out" + std::to_string(k++)).string(), opt);
     CHECK(stopped.status == CommandStatus::Interrupted);
     CHECK(stopped.notice.rfind("sadfor: interrupted", 0) == 0);
+    // Without the interrupt: a study sees a set flag already while it plans, before any directory.
+    opt.cancel = nullptr;
     const CommandResult refused = run(file, s.path("foreign").string(), opt);
     CHECK(refused.status == CommandStatus::BadInput);
     CHECK(refused.notice.find("holds the outputs of the study \"someone_else\"") != std::string::npos);

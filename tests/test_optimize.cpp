@@ -558,7 +558,9 @@ TEST_CASE("optimize: a tolerance check where every sampled input is refused repo
   json d = json::parse(read(fs::path(SADFOR_SOURCE_DIR) / "studies/tour_optimize.json"));
   d["optimizer"]["starts"] = 1;
   d["optimizer"]["max_evaluations"] = 2;
-  d["tolerance_check"] = {{"samples", 16}, {"inputs", {{{"key", "model.mu"}, {"distribution", "uniform"}, {"lower", 1.0}, {"upper", 2.0}}}}};
+  // Inside design.a_mm's own range, but too short for the wheel (b must stay below a - rho_p): every
+  // point fails the geometry rules. (A marginal outside its key's range is refused before the search.)
+  d["tolerance_check"] = {{"samples", 16}, {"inputs", {{{"key", "design.a_mm"}, {"distribution", "uniform"}, {"lower", 1.0}, {"upper", 1.5}}}}};
   const Run r = run_sadfor(s, "optimize '" + s.write("t.json", d.dump()) + "' --out '" + s.path("o").string() + "' --quiet");
   INFO(r.out << r.err);
   REQUIRE(r.status == 0);

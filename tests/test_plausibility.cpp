@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "commands/optimize/optimize.h"
+#include "commands/optimize/rbdo.h"
 #include "commands/study/study.h"
 #include "commands/uq/uq.h"
 #include "io/config_json.h"
@@ -132,10 +133,29 @@ TEST_CASE("plausibility: every committed study and optimize file is inside the r
     const json doc = read_input_file(path);
     // The three kinds of committed input: optimize files have a mode, uq files uncertain inputs
     // and a method, everything else is a study. Each loader checks every design against the ranges.
-    if (doc.contains("mode")) CHECK_NOTHROW(load_optimize_file(path));
+    // A reliability requirement's uncertain inputs are read by load_rbdo_options.
+    if (doc.contains("mode")) CHECK_NOTHROW(load_rbdo_options(load_optimize_file(path)));
     else if (doc.contains("inputs") && doc.contains("method")) CHECK_NOTHROW(load_uq_options(path));
     else CHECK_NOTHROW(load_study_plan(path));
     ++files;
   }
   CHECK(files >= 11);
+}
+
+TEST_CASE("plausibility: every numeric key has its range, open or closed, and a spread is checked over it") {
+  REQUIRE(key_range("design.b_mm"));
+  CHECK(key_range("design.b_mm")->text() == "[0.5, 50] mm");
+  CHECK(key_range("design.lambda_deg")->text() == "(60, 130) deg");
+  CHECK(key_range("model.mu")->text() == "[0, 1)");
+  CHECK(key_range("materials.densities.brass")->text() == "[0.1, 25] g/cm^3");
+  CHECK_FALSE(key_range("materials.densities"));
+  CHECK_FALSE(key_range("design.variant"));
+  CHECK_FALSE(key_range("design.teeth_between"));
+  CHECK(check_values_in_range("design.b_mm", 4.2, "low", 4.3, "high").empty());
+  CHECK(check_values_in_range("design.b_mm", 999.9, "its 1e-09 quantile", 1000.1, "high") ==
+        "reaches 999.9 at its 1e-09 quantile, outside design.b_mm's range [0.5, 50] mm (the plausible range, README \"Input "
+        "document\"): every value it draws must be a valid input");
+  CHECK(starts_with(check_values_in_range("design.lambda_deg", 94, "low", 130, "its support's upper end"),
+                    "reaches 130 at its support's upper end, outside design.lambda_deg's range (60, 130) deg (the model's range"));
+  CHECK(check_values_in_range("design.variant", -1e308, "low", 1e308, "high").empty());
 }

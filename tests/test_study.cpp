@@ -693,7 +693,8 @@ TEST_CASE("study: 400 000 values of one key are counted before they are compared
   // 2.4e6 evaluations: refused by the count. The quadratic comparison of the values took 64 s before
   // the count was made; the hang guard (60 s) is far above the parse of the 5 MB file.
   const Run r = run_sadfor(s, "study '" + study_with(s, "many.json", d) + "' --out '" + s.path("o").string() + "'", 60);
-  check_rejected(r, "more than 2000000 evaluations");
+  check_rejected(r, "variables: value \"2400000 evaluations\": the study would plan 2400000 simulations");
+  CHECK(r.err.find("at most 2000000 simulations") != std::string::npos);
   // A repeat among many values is still found, at its first index, naming the one it repeats.
   values = json::array();
   for (int i = 0; i < 100000; ++i) values.push_back(60.5 + i * 1e-4);

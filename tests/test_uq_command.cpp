@@ -143,8 +143,12 @@ TEST_CASE("uq: outputs are identical on 1 and 2 threads and after --resume") {
 TEST_CASE("uq: a stalled run is a dud and an invalid sampled input invalid, neither early") {
   Scratch s("uq_failures");
   json d = small_uq();
-  // mu in [0.45, 1.2): runs with mu >= 1 fail the input checks (invalid_input); mu 0.5 stalls.
-  d["inputs"][1] = json::parse(R"({"key": "model.mu", "distribution": "uniform", "lower": 0.45, "upper": 1.2})");
+  // mu in [0.45, 0.99]: the runs stall. b in [4.2, 4.8], inside b's own range: with the given
+  // pallet a wheel of b above about 4.65 mm overlaps the exit arm at the start, which the geometry
+  // rules refuse (invalid_input). (A marginal reaching outside its key's range is refused before
+  // anything runs.)
+  d["inputs"][0] = json::parse(R"({"key": "design.b_mm", "distribution": "uniform", "lower": 4.2, "upper": 4.8})");
+  d["inputs"][1] = json::parse(R"({"key": "model.mu", "distribution": "uniform", "lower": 0.45, "upper": 0.99})");
   d["method"]["samples"] = 12;
   const Run r = run_uq(s, d, "o");
   INFO(r.err);
@@ -505,8 +509,9 @@ TEST_CASE("uq: one directory holds one run: a restart removes figures it no long
   REQUIRE(run_uq(s, d, "o").status == 0);
   REQUIRE(fs::exists(s.path("o/uq_histogram.png")));
   REQUIRE(fs::exists(s.path("o/uq_histogram.dat")));
-  // The same study with every sampled b invalid: no armed run, no histogram to draw.
-  d["inputs"][0] = json::parse(R"({"key": "design.b_mm", "distribution": "uniform", "lower": 60, "upper": 70})");
+  // The same study with every sampled b invalid (the wheel overlaps the given pallet; inside b's own
+  // range): no armed run, no histogram to draw.
+  d["inputs"][0] = json::parse(R"({"key": "design.b_mm", "distribution": "uniform", "lower": 5.2, "upper": 6})");
   const Run again = run_uq(s, d, "o", "--restart");
   INFO(again.out << again.err);
   REQUIRE(again.status == 0);

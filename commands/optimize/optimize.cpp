@@ -28,6 +28,7 @@
 #include "core/escapement.h"
 #include "io/config_json.h"
 #include "io/doc_rules.h"
+#include "io/key_path.h"
 #include "io/output.h"
 #include "io/plausibility.h"
 #include "io/safe_output.h"
@@ -155,7 +156,6 @@ void read_variants(OptimizeFile& f, const json& d, const std::string& W) {
     if (!v.is_string()) reject(W + " variants", v, "must be variant names");
     f.variants.push_back(v.get<std::string>());
   }
-  distinct_values(variants, W + " variants");
 }
 
 // The restitution list crosses every case that does not set model.restitution itself; without
@@ -163,8 +163,47 @@ void read_variants(OptimizeFile& f, const json& d, const std::string& W) {
 json restitution_list(const json& d, json& base, const std::string& W) {
   json er = d.contains("restitution") ? d.at("restitution") : json::array({base["model"].value("restitution", 0.0)});
   if (!er.is_array() || er.empty()) reject(W + " restitution", er, "must be a non-empty array of e_r values, e.g. [0, 0.3]");
-  distinct_values(er, W + " restitution");
   return er;
+}
+
+/// The key a work-bound refusal names: the first of keys the file gives, else the first of keys.
+std::pair<std::string, json> named_key(const json& d, const std::vector<std::string>& keys) {
+  for (const std::string& k : keys)
+    if (const json* v = find_key_path(d, k)) return {k, *v};
+  return {keys.front(), nullptr};
+}
+
+/// The evaluations per variant the file asks for, read leniently (a bad or absent value counts as
+/// its default; the settings are checked when they are read): starts x max_evaluations, or the
+/// Pareto sample.
+double requested_evaluations(const json& d) {
+  const auto count = [&](const char* path, double fallback) {
+    const json* v = find_key_path(d, path);
+    return v != nullptr && v->is_number_unsigned() && v->get<std::uint64_t>() > 0 ? static_cast<double>(v->get<std::uint64_t>()) : fallback;
+  };
+  if (d.value("mode", json("optimize")) == "pareto") return count("pareto.samples", 1);
+  const opt::MultistartSettings defaults;
+  return count("optimizer.starts", defaults.starts) * count("optimizer.max_evaluations", defaults.nlopt.max_evaluations);
+}
+
+/// Every evaluation simulates each scenario (case x law x restitution value) of each variant: the
+/// lists are counted against the work bound with the evaluations the file asks for, before their
+/// values are compared (distinct_values) or any case is resolved, and the longest of them is named.
+void count_then_compare_lists(const json& d, const json& cases, const json& er, const std::string& W) {
+  const json& variants = d.at("variants");
+  const double laws = d.contains("impact_laws") && d.at("impact_laws").is_array() ? std::max<double>(1, d.at("impact_laws").size()) : 1;
+  const double scenarios = static_cast<double>(variants.size()) * static_cast<double>(cases.size()) * laws * static_cast<double>(er.size());
+  const double evaluations = requested_evaluations(d);
+  // The message names the larger side: the longest list, or the evaluation budget.
+  const char* longest = er.size() >= cases.size() && er.size() >= variants.size() ? "restitution" : cases.size() >= variants.size() ? "cases" : "variants";
+  const auto [key, value] = scenarios >= evaluations ? std::pair<std::string, json>{longest, d.contains(longest) ? d.at(longest) : er}
+                            : d.value("mode", json("optimize")) == "pareto"
+                                ? named_key(d, {"pareto.samples"})
+                                : named_key(d, {"optimizer.max_evaluations", "optimizer.starts"});
+  check_work_bound(W + " " + key, value, "optimization", scenarios * evaluations,
+                   "variants x cases x impact_laws x restitution values x the evaluations asked for");
+  distinct_values(variants, W + " variants");
+  distinct_values(er, W + " restitution");
 }
 
 /// The scenarios of cases[c]: one with the case's own restitution, or one per entry of er.
@@ -268,18 +307,19 @@ void read_requirement(opt::RobustSpec& proto, const json& req, const std::string
     if (!fm.is_string() || !opt::parse_force_measure(fm.get<std::string>(), proto.force_measure))
       reject(W + " requirement.force", fm, "must be \"Pn\", \"F12\", \"F23\" or \"largest\"");
   }
-  if (req.contains("min_calibers")) proto.min_calibers = finite_number(req.at("min_calibers"), W + " requirement.min_calibers");
-  if (req.contains("margin_m")) proto.margin_m = finite_number(req.at("margin_m"), W + " requirement.margin_m");
-  if (req.contains("max_calibers")) {
-    proto.max_calibers = finite_number(req.at("max_calibers"), W + " requirement.max_calibers");
-    if (!(proto.max_calibers > 0)) reject(W + " requirement.max_calibers", req.at("max_calibers"), "must be > 0 (leave it out for no upper limit)");
-  }
+  // Each value in a finite range (doc_rules.h), so that no window, target or limit derived from it
+  // overflows; the signs and orders are the spec's own checks (opt::RobustSpec::validate).
+  const std::string wr = W + " requirement.";
+  if (req.contains("min_calibers")) proto.min_calibers = number_in(req.at("min_calibers"), wr + "min_calibers", {0, kMaxCalibers, true});
+  if (req.contains("margin_m")) proto.margin_m = number_in(req.at("margin_m"), wr + "margin_m", {0, kMaxDistanceM});
+  if (req.contains("max_calibers"))
+    proto.max_calibers = number_in(req.at("max_calibers"), wr + "max_calibers", {0, kMaxCalibers, true, false, "leave it out for no upper limit"});
   // A reliability requirement (commands/optimize/rbdo.h) minimises the median distance and needs no target.
   if (req.contains("probability") && !req.contains("target_distance_m"))
     proto.target_distance_m = proto.required_distance_m();
   else
-    proto.target_distance_m = finite_number(required(req, "target_distance_m", W + " requirement"), W + " requirement.target_distance_m");
-  proto.max_force_N = finite_number(required(req, "max_force_N", W + " requirement"), W + " requirement.max_force_N");
+    proto.target_distance_m = number_in(required(req, "target_distance_m", W + " requirement"), wr + "target_distance_m", {0, kMaxDistanceM, true});
+  proto.max_force_N = number_in(required(req, "max_force_N", W + " requirement"), wr + "max_force_N", {0, kMaxForceN, true});
 }
 
 /// One spec per variant: proto with base's design in that variant, its box checked at the edges.
@@ -339,8 +379,18 @@ EpsilonSettings read_epsilon(const json& g, const std::string& we) {
 void read_reference_point(OptimizeFile& f, const opt::RobustSpec& proto, const json& rp, const std::string& w) {
   only_keys(rp, w + ".reference_point", {"safety_margin", "max_distance_m", "peak_force_N"});
   const char* keys[3] = {"safety_margin", "max_distance_m", "peak_force_N"};
+  // Finite ranges first (doc_rules.h), so that the hypervolume at r is a finite number.
+  const double upper[3] = {kMaxSafetyMargin, kMaxDistanceM, kMaxForceN};
   for (int k = 0; k < 3; ++k)
-    if (rp.contains(keys[k])) f.pareto_reference[k] = finite_number(rp.at(keys[k]), w + ".reference_point." + keys[k]);
+    if (rp.contains(keys[k])) {
+      const std::string wk = w + ".reference_point." + keys[k];
+      const double v = finite_number(rp.at(keys[k]), wk);
+      if (v > upper[k]) {
+        const double lower = k == 1 ? proto.required_distance_m() : 0;
+        reject(wk, rp.at(keys[k]), "must be in " + NumberRange{lower, upper[k], k != 0}.text());
+      }
+      f.pareto_reference[k] = v;
+    }
   // r must lie where a front can be: a design on it meets the requirement, so its margin is
   // >= 0, its s_max >= s_min >= s_req and its peak force > 0; an r outside bounds no volume
   // (or, for the margin, only volume that no design can reach), and the epsilon sweep's levels
@@ -359,8 +409,14 @@ void read_reference_point(OptimizeFile& f, const opt::RobustSpec& proto, const j
 opt::Nsga2Settings read_nsga2(const json& g, const std::string& wg, const std::string& W) {
   only_keys(g, wg, {"population", "generations", "seed", "crossover", "eta_c", "mutation", "eta_m"});
   opt::Nsga2Settings ns;
-  if (g.contains("population")) ns.population = static_cast<unsigned>(integer_in(g.at("population"), wg + ".population", 0, 10000));
-  if (g.contains("generations")) ns.generations = static_cast<unsigned>(integer_in(g.at("generations"), wg + ".generations", 0, 10000));
+  // One rule, one wording: the integer checks here read as opt::check_nsga2_settings' own.
+  if (g.contains("population")) {
+    const json& p = g.at("population");
+    if (!p.is_number_unsigned() || p.get<std::uint64_t>() < 8 || p.get<std::uint64_t>() > 10000 || p.get<std::uint64_t>() % 4 != 0)
+      reject(wg + ".population", p, "must be a multiple of 4 from 8 to 10000");
+    ns.population = p.get<unsigned>();
+  }
+  if (g.contains("generations")) ns.generations = static_cast<unsigned>(integer_in(g.at("generations"), wg + ".generations", 1, 10000));
   if (g.contains("seed")) ns.seed = static_cast<unsigned>(integer_in(g.at("seed"), wg + ".seed", 0, 1000000));
   if (g.contains("crossover")) ns.crossover = finite_number(g.at("crossover"), wg + ".crossover");
   if (g.contains("eta_c")) ns.eta_c = finite_number(g.at("eta_c"), wg + ".eta_c");
@@ -399,6 +455,32 @@ void read_pareto(OptimizeFile& f, const opt::RobustSpec& proto, const json& d, c
   if (p.contains("seed")) f.pareto_seed = seed_value(p.at("seed"), w + ".seed");
 }
 
+/// The deterministic and Pareto modes' total work at its most, against the one work bound
+/// (doc_rules.h; a reliability requirement counts its own in load_rbdo_options): every evaluation
+/// simulates each scenario of its variant.
+void check_optimize_work(const OptimizeFile& f, const json& d, const std::string& W) {
+  if (d.contains("requirement") && d.at("requirement").contains("probability")) return;
+  const double per_evaluation = static_cast<double>(f.specs.front().scenarios.size());
+  const double variants = static_cast<double>(f.specs.size());
+  if (f.mode == "optimize") {
+    const double search = variants * f.settings.starts * f.settings.nlopt.max_evaluations * per_evaluation;
+    const double check = static_cast<double>(f.tolerance.samples) * per_evaluation;
+    const auto [key, value] = check > search ? named_key(d, {"tolerance_check.samples"})
+                                             : named_key(d, {"optimizer.max_evaluations", "optimizer.starts", "variants"});
+    check_work_bound(W + " " + key, value, "optimization", search + check,
+                     "variants x starts x max_evaluations x scenarios, plus tolerance_check.samples x scenarios");
+    return;
+  }
+  const double sample = variants * static_cast<double>(f.pareto_samples) * per_evaluation;
+  const double nsga2 = f.nsga2 ? variants * f.nsga2->population * (1.0 + f.nsga2->generations) * per_evaluation : 0;
+  const double epsilon = f.epsilon ? variants * f.epsilon->levels * f.epsilon->starts * f.epsilon->max_evaluations * per_evaluation : 0;
+  const auto [key, value] = nsga2 >= sample && nsga2 >= epsilon ? named_key(d, {"pareto.nsga2.generations", "pareto.nsga2.population"})
+                            : epsilon >= sample                 ? named_key(d, {"pareto.epsilon.max_evaluations", "pareto.epsilon.levels"})
+                                                                : named_key(d, {"pareto.samples"});
+  check_work_bound(W + " " + key, value, "Pareto study", sample + nsga2 + epsilon,
+                   "variants x scenarios x (samples + population x (1 + generations) + levels x starts x max_evaluations)");
+}
+
 }  // namespace
 
 OptimizeFile load_optimize_file(const std::string& path) {
@@ -414,6 +496,7 @@ OptimizeFile load_optimize_file(const std::string& path) {
   const Caliber caliber = read_caliber(d, cases, W);
   read_variants(f, d, W);
   const json er = restitution_list(d, base, W);
+  count_then_compare_lists(d, cases, er, W);
 
   opt::RobustSpec proto;
   proto.caliber_mm = caliber.mm;
@@ -450,6 +533,7 @@ OptimizeFile load_optimize_file(const std::string& path) {
     for (std::size_t i = 0; i < p.dimension(); ++i) centre.push_back(0.5 * (p.bounds().first[i] + p.bounds().second[i]));
     (void)tolerance_check_options(f.tolerance, p, centre, W);
   }
+  check_optimize_work(f, d, W);
   return f;
 }
 

@@ -398,11 +398,13 @@ std::optional<RbdoOptions> load_rbdo_options(const OptimizeFile& f) {
       reject(W + " inputs", std::to_string(r.inputs.inputs.size()) + " inputs", std::string("too many for the Sobol sequence: ") + e.what());
     }
   }
-  const std::size_t per_eval = r.samples * spec.scenarios.size();
-  const std::size_t planned = per_eval * static_cast<std::size_t>(f.settings.nlopt.max_evaluations) * f.settings.starts * f.specs.size();
-  if (planned > 5000000)
-    reject(w + ".samples", pr.at("samples"),
-           std::to_string(planned) + " planned simulations (samples x scenarios x max_evaluations x starts x variants): at most 5000000");
+  // Every round searches on the in-loop sample and verifies its design on the fresh one.
+  const double scenarios = static_cast<double>(spec.scenarios.size());
+  const double search = static_cast<double>(r.samples) * scenarios * f.settings.nlopt.max_evaluations * f.settings.starts * f.specs.size();
+  const double verify = scenarios * (r.verify_method == "subset" ? static_cast<double>(r.verify_subset.samples_per_level) * (1.0 + r.verify_subset.max_levels)
+                                                                 : static_cast<double>(r.verify_samples));
+  check_work_bound(w + ".samples", pr.at("samples"), "reliability-based optimization", static_cast<double>(r.rounds) * (search + verify),
+                   "rounds x (samples x scenarios x max_evaluations x starts x variants + the verification's points x scenarios)");
   return r;
 }
 

@@ -78,7 +78,7 @@ std::vector<StudyVariable> parse_variables(const json& vars, const std::string& 
         if (!x.is_number() && !x.is_string() && !x.is_boolean()) reject(w + ".values", x, "must be numbers, strings or booleans");
         sv.values.push_back(x);
       }
-      distinct_values(vals, w + ".values");
+      // Repeats are found after the count (load_study_plan), so that a huge list is refused by its size.
     } else {
       sv.min = finite_number(required(v, "min", w), w + ".min");
       sv.max = finite_number(required(v, "max", w), w + ".max");
@@ -178,16 +178,14 @@ void read_study_head(StudyPlan& plan, const json& doc, const std::string& W) {
 StudyRequirement parse_requirement(const json& rq, const std::string& w) {
   only_keys(rq, w, {"min_calibers", "margin_m", "max_calibers", "max_force_N", "force"});
   StudyRequirement r;
-  auto positive = [&](const char* k, bool allow_zero) -> std::optional<double> {
+  auto in_range = [&](const char* k, const NumberRange& range) -> std::optional<double> {
     if (!rq.contains(k)) return std::nullopt;
-    const double v = finite_number(rq.at(k), w + "." + k);
-    if (allow_zero ? !(v >= 0) : !(v > 0)) reject(w + "." + k, rq.at(k), allow_zero ? "must be >= 0" : "must be > 0");
-    return v;
+    return number_in(rq.at(k), w + "." + k, range);
   };
-  r.min_calibers = positive("min_calibers", false).value_or(r.min_calibers);
-  r.margin_m = positive("margin_m", true).value_or(r.margin_m);
-  r.max_calibers = positive("max_calibers", false);
-  r.max_force_N = positive("max_force_N", false);
+  r.min_calibers = in_range("min_calibers", {0, kMaxCalibers, true}).value_or(r.min_calibers);
+  r.margin_m = in_range("margin_m", {0, kMaxDistanceM}).value_or(r.margin_m);
+  r.max_calibers = in_range("max_calibers", {0, kMaxCalibers, true});
+  r.max_force_N = in_range("max_force_N", {0, kMaxForceN, true});
   if (r.max_calibers && !(*r.max_calibers > r.min_calibers))
     reject(w + ".max_calibers", rq.at("max_calibers"), "must be greater than min_calibers");
   if (rq.contains("force")) {
@@ -260,6 +258,7 @@ struct StudyExpansion {
   StudyRows rows;
   std::vector<std::vector<std::size_t>> grid;
   std::vector<std::vector<double>> unit;
+  const std::atomic<bool>* cancel = nullptr;  ///< the interrupt flag, polled once a design
 };
 
 /// The study's evaluation count, checked before anything is allocated, and the grid's index tuples.
@@ -268,25 +267,24 @@ std::size_t planned_evaluations(const StudyPlan& plan, StudyExpansion& x, std::s
   std::vector<std::size_t> levels;
   const std::size_t n_rows = x.rows.parts.empty() ? 1 : x.rows.parts.size();
   const std::size_t n_samples_planned = plan.sampling == "grid" ? 1 : plan.samples;
-  // The product cannot overflow: each factor is at most 1e6 and the running product stops growing
-  // once it passes the limit.
-  std::size_t evaluations = plan.cases.size() * n_rows * n_samples_planned;
+  // Counted in double, which cannot overflow and is exact up to 2^53, far beyond the bound.
+  double evaluations = static_cast<double>(plan.cases.size()) * static_cast<double>(n_rows) * static_cast<double>(n_samples_planned);
   for (std::size_t k : x.grid_vars) {
     levels.push_back(plan.variables[k].values.size());
-    evaluations = evaluations > max_evaluations ? evaluations : evaluations * levels.back();
+    evaluations *= static_cast<double>(levels.back());
   }
-  if (evaluations > max_evaluations)
-    reject(W + ": variables", "more than " + std::to_string(max_evaluations) + " evaluations",
-           "a study may expand to at most " + std::to_string(max_evaluations) +
-               " evaluations (grid levels x rows x samples x cases)");
+  check_work_bound(W + ": variables", formatted("%.0f evaluations", evaluations), "study", evaluations, "grid levels x rows x samples x cases",
+                   max_evaluations);
   // No listed or gridded variable: a single grid point (the rows or samples alone span the designs).
   x.grid = levels.empty() ? std::vector<std::vector<std::size_t>>{{}} : opt::grid_indices(levels);
-  return evaluations;
+  return static_cast<std::size_t>(evaluations);
 }
 
 /// One design (grid point g, row r, sample s) and its evaluations, one per case.
 void add_design(StudyPlan& plan, const json& base, const StudyExpansion& x, const std::vector<std::size_t>& g, std::size_t r,
                 std::size_t s, const std::string& W, Progress& planning) {
+  // A design takes about 0.1 ms per case to resolve: the interrupt is seen within milliseconds.
+  if (x.cancel != nullptr && x.cancel->load(std::memory_order_relaxed)) throw PlanningInterrupted();
   const bool have_rows = !x.rows.parts.empty();
   const std::size_t d = plan.designs++;
   json design_doc = base;
@@ -325,9 +323,8 @@ void add_design(StudyPlan& plan, const json& base, const StudyExpansion& x, cons
 }
 
 /// Every design and evaluation of the plan: grid (first variable slowest) x rows x samples.
-void expand_designs(StudyPlan& plan, const json& base, StudyExpansion& x, bool progress, std::size_t max_evaluations,
-                    const std::string& W) {
-  const std::size_t evaluations = planned_evaluations(plan, x, max_evaluations, W);
+void expand_designs(StudyPlan& plan, const json& base, StudyExpansion& x, bool progress, std::size_t evaluations) {
+  const std::string& W = plan.file;
   const std::size_t n_rows = x.rows.parts.empty() ? 1 : x.rows.parts.size();
   if (plan.sampling == "lhs") x.unit = opt::latin_hypercube(plan.samples, x.sampled_vars.size(), plan.seed);
   if (plan.sampling == "sobol") x.unit = opt::sobol(plan.samples, x.sampled_vars.size(), 0, plan.seed);
@@ -342,7 +339,7 @@ void expand_designs(StudyPlan& plan, const json& base, StudyExpansion& x, bool p
 
 }  // namespace
 
-StudyPlan load_study_plan(const std::string& path, bool progress, std::size_t max_evaluations) {
+StudyPlan load_study_plan(const std::string& path, bool progress, std::size_t max_evaluations, const std::atomic<bool>* cancel) {
   StudyPlan plan;
   plan.file = path;
   const std::string& W = path;
@@ -361,7 +358,13 @@ StudyPlan load_study_plan(const std::string& path, bool progress, std::size_t ma
   read_sampling(plan, doc, W, x.sampled_vars);
   plan.cases = parse_cases(required(doc, "cases", W + ":"), W + ": cases");
   if (doc.contains("impact_laws")) plan.cases = cases_under_laws(plan.cases, doc, plan.variables, W);
-  expand_designs(plan, base, x, progress, max_evaluations, W);
+  // Counted before the values are compared or any design is resolved: a huge study is refused by
+  // its size at once.
+  const std::size_t evaluations = planned_evaluations(plan, x, max_evaluations, W);
+  for (std::size_t k = 0; k < plan.variables.size(); ++k)
+    if (doc.at("variables")[k].contains("values")) distinct_values(doc.at("variables")[k].at("values"), W + ": variables[" + std::to_string(k) + "].values");
+  x.cancel = cancel;
+  expand_designs(plan, base, x, progress, evaluations);
 
   if (doc.contains("paper") && plan.layout != "variants") reject(W + ": paper", doc.at("paper"), "paper values need layout \"variants\"");
   if (plan.requirement)
@@ -471,13 +474,22 @@ StudyRun evaluate_study(const StudyPlan& plan, const std::string& out_dir, const
     eo.cancel = opt.cancel;
     run.threads = opt::resolved_threads(eo);
     Progress progress("study " + plan.name, todo.size(), opt.progress);
-    run.ran = opt::for_each_index(todo.size(), eo, [&](std::size_t j) {
-      const std::size_t i = todo[j];
-      SimulationResult r = simulate(plan.evaluations[i].input);
-      log.append(input_to_json(plan.evaluations[i].input).dump(), r);
-      run.results[i] = std::move(r);
-      progress.tick();
-    });
+    // The interrupt also abandons the runs in flight (RunOptions::cancel): a cancelled run throws
+    // before it has a result, so it is neither logged nor stored, and runs again on --resume.
+    RunOptions ro;
+    ro.cancel = opt.cancel;
+    try {
+      run.ran = opt::for_each_index(todo.size(), eo, [&](std::size_t j) {
+        const std::size_t i = todo[j];
+        SimulationResult r = simulate(plan.evaluations[i].input, ro);
+        log.append(input_to_json(plan.evaluations[i].input).dump(), r);
+        run.results[i] = std::move(r);
+        progress.tick();
+      });
+    } catch (const SimulationCancelled&) {
+      // Every task has ended here (the pool rethrows after them): count what was stored.
+      run.ran = static_cast<std::size_t>(std::count_if(todo.begin(), todo.end(), [&](std::size_t i) { return run.results[i].has_value(); }));
+    }
     progress.finish();
   }
   run.interrupted = run.reused + run.ran < n;
@@ -602,7 +614,7 @@ CommandResult run_study_command(const std::string& file, const std::string& out_
   StudyRun run;
   LoggedCommand command;
   command.name = "study";
-  command.parse = [&] { plan = load_study_plan(file, opt.progress && writer); };
+  command.parse = [&] { plan = load_study_plan(file, opt.progress && writer, kMaxStudyEvaluations, opt.cancel); };
   command.plan_fingerprint = [&] {
     // The resolved study document and every evaluation's key (its resolved input) fix the work.
     std::uint64_t h = cluster::fingerprint(plan.doc.dump());
@@ -625,7 +637,11 @@ CommandResult run_study_command(const std::string& file, const std::string& out_
     result.summary = write_study_run(plan, run, out_dir, threads);
     result.notice += missing_gnuplot_notice();
   };
-  return run_logged(command, file, out_dir, opt);
+  try {
+    return run_logged(command, file, out_dir, opt);
+  } catch (const PlanningInterrupted& e) {
+    return {CommandStatus::Interrupted, "", std::string(e.what()) + "\n"};
+  }
 }
 
 }  // namespace sadfor::app

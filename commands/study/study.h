@@ -16,6 +16,7 @@
 #include "cluster/session.h"
 #include "commands/common/logged_run.h"
 #include "core/simulator.h"
+#include "io/doc_rules.h"
 #include "io/safe_output.h"
 
 namespace sadfor::app {
@@ -78,9 +79,12 @@ struct StudyPlan {
 /// "FILE: key.path: value V: rule" for any structural error and for a design whose resolved input
 /// fails validation.
 /// With progress, planning a large study shows its progress on stderr. max_evaluations caps the
-/// study's size (the documented limit is 2e6; the fuzz harness uses a smaller one).
-inline constexpr std::size_t kMaxStudyEvaluations = 2000000;
-StudyPlan load_study_plan(const std::string& path, bool progress = false, std::size_t max_evaluations = kMaxStudyEvaluations);
+/// study's size (the documented limit is the work bound of every command, 2e6; the fuzz harness
+/// uses a smaller one). The count is made before any value list is compared or any design resolved.
+/// With cancel, a set flag ends the planning with PlanningInterrupted (io/config_json.h).
+inline constexpr std::size_t kMaxStudyEvaluations = kMaxSimulations;
+StudyPlan load_study_plan(const std::string& path, bool progress = false, std::size_t max_evaluations = kMaxStudyEvaluations,
+                          const std::atomic<bool>* cancel = nullptr);
 
 struct StudyRun {
   std::vector<std::optional<SimulationResult>> results;  ///< per evaluation; empty when interrupted before it

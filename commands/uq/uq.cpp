@@ -50,9 +50,6 @@ namespace {
 const std::set<std::string> kTopKeys = {"name", "title", "note", "base", "base_from", "cases",
                                         "impact_laws", "requirement", "inputs", "correlation", "method"};
 const std::set<std::string> kBaseSections = {"design", "model", "train", "materials"};
-/// The largest run a uq file may ask for (as for a study): points x cases.
-constexpr std::size_t kMaxEvaluations = 2000000;
-
 std::vector<double> number_array(const json& j, const std::string& where) {
   if (!j.is_array() || j.empty()) reject(where, j, "must be a non-empty array of numbers");
   std::vector<double> out;
@@ -131,6 +128,30 @@ void check_rotor_fraction_acts(const json& base, const std::string& W, const std
   reject(W + ": inputs[" + std::to_string(i) + "].key", key,
          "has no effect: the rotor's density equals the nominal density of its reference material, so k1 = f + (1 - f) = 1 "
          "for every f (docs/model.md 6); vary the rotor material's density too");
+}
+
+/// "" when every value the marginal spec can draw is a valid value of key, else why not
+/// (check_values_in_range): a bounded support (uniform, triangular, truncated normal, discrete) is
+/// checked at its ends, an unbounded one (normal, lognormal) at its 1e-9 and 1 - 1e-9 quantiles,
+/// beyond which fewer than one point in a billion falls. Otherwise a sample would run points that
+/// are invalid inputs (or infinite) and count them as failures.
+std::string reach_outside_range(const std::string& key, const uq::DistributionSpec& spec) {
+  constexpr double kTail = 1e-9;
+  switch (spec.kind) {
+    case uq::DistributionKind::Uniform:
+    case uq::DistributionKind::Triangular:
+    case uq::DistributionKind::TruncatedNormal:
+      return check_values_in_range(key, spec.lower, "its support's lower end", spec.upper, "its support's upper end");
+    case uq::DistributionKind::Discrete:
+      return check_values_in_range(key, spec.values.front(), "its smallest value", spec.values.back(), "its largest value");
+    case uq::DistributionKind::Normal:
+    case uq::DistributionKind::Lognormal: {
+      const uq::Distribution d(spec);
+      return check_values_in_range(key, d.quantile(kTail), "its " + shortest(kTail) + " quantile", d.quantile(1 - kTail),
+                                   "its 1 - " + shortest(kTail) + " quantile");
+    }
+  }
+  return "";
 }
 
 /// One uncertain input: {key, distribution, and the distribution's parameters}. The centre of a
@@ -225,6 +246,7 @@ void parse_input(const json& v, const std::string& w, const json& base, const st
                    range + ")");
     }
   }
+  if (const std::string why = reach_outside_range(k, spec); !why.empty()) reject(w, v, why);
   o.inputs.push_back({k, spec});
   o.base_values.push_back(base_value);
   o.integer_input.push_back(integer);
@@ -379,8 +401,7 @@ void load_uq_requirement(const json& doc, const std::string& W, UqOptions& o) {
   const std::string wr = W + ": requirement";
   const json& req = required(doc, "requirement", W + ":");
   only_keys(req, wr, {"min_calibers", "margin_fraction", "margin", "max_calibers"});
-  o.requirement.min_calibers = finite_number(required(req, "min_calibers", wr), wr + ".min_calibers");
-  if (!(o.requirement.min_calibers > 0)) reject(wr + ".min_calibers", req.at("min_calibers"), "must be > 0");
+  o.requirement.min_calibers = number_in(required(req, "min_calibers", wr), wr + ".min_calibers", {0, kMaxCalibers, true});
   // "margin" is the name README.md documents for uq files; margin_fraction says what it is.
   if (req.contains("margin") && req.contains("margin_fraction"))
     reject(wr + ".margin", req.at("margin"), "give margin_fraction or its older name margin, not both");
@@ -390,9 +411,8 @@ void load_uq_requirement(const json& doc, const std::string& W, UqOptions& o) {
       reject(wr + "." + k, req.at(k), "must be in [0, 1) (a fraction of min_calibers)");
   }
   if (req.contains("max_calibers")) {
-    o.requirement.max_calibers = finite_number(req.at("max_calibers"), wr + ".max_calibers");
-    if (!(*o.requirement.max_calibers > o.requirement.threshold_calibers()))
-      reject(wr + ".max_calibers", req.at("max_calibers"), "must be greater than min_calibers (1 + margin_fraction)");
+    o.requirement.max_calibers = number_in(req.at("max_calibers"), wr + ".max_calibers",
+                                           {o.requirement.threshold_calibers(), kMaxCalibers, true, false, "above min_calibers (1 + margin_fraction)"});
   }
 }
 
@@ -419,7 +439,7 @@ std::size_t planned_points(const UqOptions& o, const std::string& W) {
 }
 
 /// The settings a method cannot use, the inputs the Sobol sequence cannot span and a run larger
-/// than kMaxEvaluations.
+/// than the work bound (kMaxSimulations, io/doc_rules.h).
 void check_method_fit(const json& doc, const std::string& W, const UqOptions& o, std::size_t points) {
   const std::size_t d = o.inputs.size();
   if (o.method == UqMethod::Sensitivity && o.correlation.size() != 0)
@@ -437,9 +457,8 @@ void check_method_fit(const json& doc, const std::string& W, const UqOptions& o,
       reject(W + ": inputs", std::to_string(d) + " inputs", std::string("too many for the Sobol sequence: ") + e.what());
     }
   }
-  if (points * o.cases.size() > kMaxEvaluations)
-    reject(W + ": method", std::to_string(points * o.cases.size()) + " evaluations",
-           "a uq run may plan at most " + std::to_string(kMaxEvaluations) + " evaluations (points x cases)");
+  check_work_bound(W + ": method", doc.at("method"), "uq run", static_cast<double>(points) * static_cast<double>(o.cases.size()),
+                   "points x cases");
 }
 
 }  // namespace
