@@ -139,7 +139,7 @@ if(MPI_CXX_FOUND)
 endif()
 
 if(SADFOR_FUZZ)
-  foreach(target fuzz_simulate_input fuzz_study)
+  foreach(target fuzz_simulate_input fuzz_study fuzz_uq fuzz_optimize)
     add_executable(${target} fuzz/${target}.cpp)
     target_link_libraries(${target} PRIVATE sadfor_commands sadfor_cluster)
     target_link_options(${target} PRIVATE -fsanitize=fuzzer)

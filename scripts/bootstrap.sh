@@ -53,7 +53,7 @@ sadfor_sanitizer_build() {
 # longer than 10 s makes libFuzzer exit non-zero, and so the caller fail.
 sadfor_fuzz() {
   local dir="$SADFOR_ROOT/$1" seconds="$2" target
-  for target in fuzz_simulate_input fuzz_study; do
+  for target in fuzz_simulate_input fuzz_study fuzz_uq fuzz_optimize; do
     mkdir -p "$dir/corpus_$target"
     "$dir/$target" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 -max_len=65536 \
       -print_final_stats=1 -artifact_prefix="$dir/$target-" \
