@@ -4,7 +4,9 @@
 // own entries, and bad uq files rejected with exit 2 and one line naming the key path.
 #include <catch2/catch.hpp>
 
+#include <csignal>
 #include <cstdio>
+#include <thread>
 
 #include <nlohmann/json.hpp>
 
@@ -636,4 +638,41 @@ TEST_CASE("uq: a requirement beyond its range is refused, never a null threshold
   CHECK_FALSE(fs::exists(s.path("o/summary.json")));
   d["requirement"] = {{"min_calibers", 400}, {"max_calibers", 1e300}};
   check_rejected(run_uq(s, d, "m"), "requirement.max_calibers: value 1e+300: must be in (400, 1e+08]");
+}
+
+TEST_CASE("uq: SIGINT abandons the runs in flight: none is logged, and --resume runs them to identical outputs") {
+  Scratch s("uq_cancel_in_flight");
+  json d = small_uq();
+  // RK4 at its finest step: each run takes about a second, so both threads are inside a run when
+  // the signal comes.
+  d["base"]["model"]["integrator"] = "rk4";
+  d["base"]["model"]["rk4_step"] = 1e-3;
+  d["method"]["samples"] = 4;
+  const std::string file = s.write("rk4.json", d.dump());
+  const std::string out = s.path("o").string();
+  const pid_t pid = ::fork();
+  REQUIRE(pid >= 0);
+  if (pid == 0) {
+    const int devnull = ::open("/dev/null", O_WRONLY);
+    ::dup2(devnull, 1);
+    ::dup2(devnull, 2);
+    ::execl(SADFOR_BINARY, SADFOR_BINARY, "uq", file.c_str(), "--out", out.c_str(), "--quiet", static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  ::kill(pid, SIGINT);
+  int raw = 0;
+  ::waitpid(pid, &raw, 0);
+  REQUIRE(WIFEXITED(raw));
+  CHECK(WEXITSTATUS(raw) == 130);
+  // The cancelled runs have no result: nothing reached the log (before, both were finished after
+  // the signal and logged).
+  const std::string log = read(fs::path(out) / "evaluations.log");
+  CHECK(std::count(log.begin(), log.end(), '\n') == 0);
+  CHECK_FALSE(fs::exists(fs::path(out) / "summary.json"));
+  const Run r = run_sadfor(s, "uq '" + file + "' --out '" + out + "' --resume --quiet", 300);
+  REQUIRE(r.status == 0);
+  CHECK(r.out.find("4 run, 0 reused") != std::string::npos);
+  REQUIRE(run_sadfor(s, "uq '" + file + "' --out '" + s.path("ref").string() + "' --quiet", 300).status == 0);
+  CHECK(read(fs::path(out) / "samples.csv") == read(s.path("ref/samples.csv")));
 }
