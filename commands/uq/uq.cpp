@@ -523,6 +523,9 @@ namespace {
 /// Thrown out of a batch when the interrupt flag stopped it; run_uq turns it into interrupted.
 struct Interrupted {};
 
+/// A batch task's string for a run abandoned by the interrupt (besides 'I', 'L' and 'N').
+constexpr char kCancelled = 'C';
+
 /// Runs batches of points under chosen cases through the one evaluator (cluster::distributed_map:
 /// the ranks of a distributed run share each batch) and the crash-safe log, which rank 0 writes.
 class BatchRunner {
@@ -536,6 +539,9 @@ class BatchRunner {
     // other methods need the results on rank 0 only.
     mo_.results_on_every_rank = o.method == UqMethod::Subset;
     run_.threads = opt::resolved_threads(mo_.evaluator) * session.size();
+    // In one process the interrupt also abandons the runs in flight (RunOptions::cancel). Across
+    // ranks a run abandoned on one rank would break the exchange of results: there they finish.
+    if (!session.distributed()) run_options_.cancel = ro.cancel;
   }
 
   /// Evaluates every x under each of cases; returns the index of the first new evaluation. The
@@ -584,7 +590,11 @@ class BatchRunner {
           const std::string input_doc = input_to_json(in).dump();
           e.key = opt::evaluation_key(input_doc);
           const SimulationResult* found = log_.find(input_doc);
-          e.result = found != nullptr ? *found : simulate(in);
+          try {
+            e.result = found != nullptr ? *found : simulate(in, run_options_);
+          } catch (const SimulationCancelled&) {
+            return std::string(1, kCancelled);  // no result: neither logged nor counted
+          }
           e.status = sadfor::to_string(e.result.status);
           e.message = e.result.message;
           return (found != nullptr ? "L" : "N") + opt::EvaluationLog::record_line(input_doc, e.result);
@@ -595,7 +605,11 @@ class BatchRunner {
           progress_.tick();
         });
     std::vector<char> decode(n, 0);
-    for (std::size_t j = 0; j < n; ++j) decode[j] = m.present[j] && !here[j] && !m.results[j].empty();
+    bool cancelled = false;
+    for (std::size_t j = 0; j < n; ++j) {
+      decode[j] = m.present[j] && !here[j] && !m.results[j].empty();
+      cancelled = cancelled || (m.present[j] && m.results[j] == std::string(1, kCancelled));
+    }
     opt::EvaluatorOptions eo;
     eo.threads = mo_.evaluator.threads;
     opt::for_each_index(n, eo, [&](std::size_t j) {
@@ -615,11 +629,11 @@ class BatchRunner {
     });
     if (session_.root()) {
       for (std::size_t j = 0; j < n; ++j) {
-        if (!m.present[j] || m.results[j][0] == 'I') continue;
+        if (!m.present[j] || m.results[j][0] == 'I' || m.results[j][0] == kCancelled) continue;
         ++(m.results[j][0] == 'L' ? run_.reused : run_.ran);
       }
     }
-    if (m.cancelled || m.ran < n) throw Interrupted{};
+    if (cancelled || m.cancelled || m.ran < n) throw Interrupted{};
     return first;
   }
 
@@ -632,6 +646,7 @@ class BatchRunner {
   UqRun& run_;
   Progress progress_;
   cluster::MapOptions mo_;
+  RunOptions run_options_;  ///< the simulations' options: the cancel flag in one process
 };
 
 std::vector<std::size_t> all_cases(const UqOptions& o) {
