@@ -740,9 +740,11 @@ TEST_CASE("study: a requirement value beyond its range is refused, never written
 TEST_CASE("study: SIGINT abandons the runs in flight: none is logged, and --resume runs them to identical outputs") {
   Scratch s("study_cancel_in_flight");
   json d = small_study();
-  // RK4 at its finest step: each run takes about a second, so both threads are inside a run
-  // when the signal comes.
+  // RK4 at its finest step and a pallet of 1000 g mm^2 (a slow escapement: about 500 revolutions to
+  // arm): each run takes about 3.5 s, so both threads are inside a run when the signal comes.
   d["base"]["model"] = {{"integrator", "rk4"}, {"rk4_step", 1e-3}};
+  d["base"]["train"] = {{"pallet_inertia_g_mm2", 1000}};
+  d["variables"] = json::parse(R"([{"key": "design.lambda_deg", "values": [93, 95]}])");
   d["cases"].erase(1);
   d["layout"] = "list";
   const std::string f = study_with(s, "rk4.json", d);
@@ -754,7 +756,7 @@ TEST_CASE("study: SIGINT abandons the runs in flight: none is logged, and --resu
   CHECK((!fs::exists(log) || lines_of(log) == 0));
   const Run r = run_sadfor(s, "study '" + f + "' --out '" + out + "' --resume --quiet", 300);
   REQUIRE(r.status == 0);
-  CHECK(r.out.find("4 run, 0 reused") != std::string::npos);
+  CHECK(r.out.find("2 run, 0 reused") != std::string::npos);
   REQUIRE(run_sadfor(s, "study '" + f + "' --out '" + s.path("ref").string() + "' --quiet", 300).status == 0);
   CHECK(read(fs::path(out) / "evaluations.csv") == read(s.path("ref/evaluations.csv")));
 }

@@ -643,11 +643,11 @@ TEST_CASE("uq: a requirement beyond its range is refused, never a null threshold
 TEST_CASE("uq: SIGINT abandons the runs in flight: none is logged, and --resume runs them to identical outputs") {
   Scratch s("uq_cancel_in_flight");
   json d = small_uq();
-  // RK4 at its finest step: each run takes about a second, so both threads are inside a run when
-  // the signal comes.
-  d["base"]["model"]["integrator"] = "rk4";
-  d["base"]["model"]["rk4_step"] = 1e-3;
-  d["method"]["samples"] = 4;
+  // The nominal design under RK4 at its finest step with a pallet of 1000 g mm^2 (a slow
+  // escapement): each run takes about 3.5 s, so both threads are inside a run when the signal comes.
+  d["base"] = json::parse(R"({"model": {"integrator": "rk4", "rk4_step": 1e-3}, "train": {"pallet_inertia_g_mm2": 1000}})");
+  d["inputs"][1] = json::parse(R"({"key": "model.mu", "distribution": "uniform", "lower": 0.08, "upper": 0.12})");
+  d["method"]["samples"] = 2;
   const std::string file = s.write("rk4.json", d.dump());
   const std::string out = s.path("o").string();
   const pid_t pid = ::fork();
@@ -672,7 +672,7 @@ TEST_CASE("uq: SIGINT abandons the runs in flight: none is logged, and --resume 
   CHECK_FALSE(fs::exists(fs::path(out) / "summary.json"));
   const Run r = run_sadfor(s, "uq '" + file + "' --out '" + out + "' --resume --quiet", 300);
   REQUIRE(r.status == 0);
-  CHECK(r.out.find("4 run, 0 reused") != std::string::npos);
+  CHECK(r.out.find("2 run, 0 reused") != std::string::npos);
   REQUIRE(run_sadfor(s, "uq '" + file + "' --out '" + s.path("ref").string() + "' --quiet", 300).status == 0);
   CHECK(read(fs::path(out) / "samples.csv") == read(s.path("ref/samples.csv")));
 }
