@@ -4,8 +4,10 @@
 // own entries, and bad uq files rejected with exit 2 and one line naming the key path.
 #include <catch2/catch.hpp>
 
+#include <csignal>
 #include <cstdio>
 #include <sys/stat.h>
+#include <thread>
 
 #include <nlohmann/json.hpp>
 
@@ -147,8 +149,12 @@ TEST_CASE("uq: outputs are identical on 1 and 2 threads and after --resume") {
 TEST_CASE("uq: a stalled run is a dud and an invalid sampled input invalid, neither early") {
   Scratch s("uq_failures");
   json d = small_uq();
-  // mu in [0.45, 1.2): runs with mu >= 1 fail the input checks (invalid_input); mu 0.5 stalls.
-  d["inputs"][1] = json::parse(R"({"key": "model.mu", "distribution": "uniform", "lower": 0.45, "upper": 1.2})");
+  // mu in [0.45, 0.99]: the runs stall. b in [4.2, 4.8], inside b's own range: with the given
+  // pallet a wheel of b above about 4.65 mm overlaps the exit arm at the start, which the geometry
+  // rules refuse (invalid_input). (A marginal reaching outside its key's range is refused before
+  // anything runs.)
+  d["inputs"][0] = json::parse(R"({"key": "design.b_mm", "distribution": "uniform", "lower": 4.2, "upper": 4.8})");
+  d["inputs"][1] = json::parse(R"({"key": "model.mu", "distribution": "uniform", "lower": 0.45, "upper": 0.99})");
   d["method"]["samples"] = 12;
   const Run r = run_uq(s, d, "o");
   INFO(r.err);
@@ -509,8 +515,9 @@ TEST_CASE("uq: one directory holds one run: a restart removes figures it no long
   REQUIRE(run_uq(s, d, "o").status == 0);
   REQUIRE(fs::exists(s.path("o/uq_histogram.png")));
   REQUIRE(fs::exists(s.path("o/uq_histogram.dat")));
-  // The same study with every sampled b invalid: no armed run, no histogram to draw.
-  d["inputs"][0] = json::parse(R"({"key": "design.b_mm", "distribution": "uniform", "lower": 60, "upper": 70})");
+  // The same study with every sampled b invalid (the wheel overlaps the given pallet; inside b's own
+  // range): no armed run, no histogram to draw.
+  d["inputs"][0] = json::parse(R"({"key": "design.b_mm", "distribution": "uniform", "lower": 5.2, "upper": 6})");
   const Run again = run_uq(s, d, "o", "--restart");
   INFO(again.out << again.err);
   REQUIRE(again.status == 0);
@@ -696,3 +703,83 @@ TEST_CASE("uq: --resume of a log larger than its memory limit streams the log") 
   CHECK(read(s.path("o/summary.json")) == summary);
 }
 #endif
+
+// ---- reproducers of the adversarial pass (issue 22) --------------------------------------------
+
+TEST_CASE("uq: a continuous distribution reaching outside its key's range is refused (issue 22 item 11)") {
+  Scratch s("uq_distribution_range");
+  auto refused = [&](const json& input, const std::string& what) {
+    json d = small_uq();
+    d["inputs"][0] = input;
+    INFO(input.dump());
+    const Run r = run_uq(s, d, "o");
+    check_rejected(r, what);
+    CHECK_FALSE(fs::exists(s.path("o/summary.json")));
+  };
+  // The parent commit ran these: 16 invalid inputs and P(failure) = 1 with exit 0, or samples of -inf.
+  refused({{"key", "design.b_mm"}, {"distribution", "normal"}, {"mean", 1000}, {"std", 0.01}},
+          "inputs[0]: value {\"distribution\":\"normal\"");
+  refused({{"key", "design.b_mm"}, {"distribution", "triangular"}, {"lower", -1.7e308}, {"mode", 4.25}, {"upper", 1.7e308}},
+          "inputs[0]: value {\"distribution\":\"triangular\"");
+  // The rule names the key, its range and the quantile or support end that leaves it.
+  json d = small_uq();
+  d["inputs"][0] = {{"key", "design.b_mm"}, {"distribution", "normal"}, {"mean", 1000}, {"std", 0.01}};
+  const Run r = run_uq(s, d, "n");
+  CHECK(r.err.find("design.b_mm") != std::string::npos);
+  CHECK(r.err.find("[0.5, 50]") != std::string::npos);
+  CHECK(r.err.find("1e-09 quantile") != std::string::npos);
+  // An open range (lambda in (60, 130)) excludes its ends; a uniform on it whose support touches 130 is refused.
+  refused({{"key", "design.lambda_deg"}, {"distribution", "uniform"}, {"lower", 94}, {"upper", 130}}, "(60, 130)");
+  refused({{"key", "model.mu"}, {"distribution", "lognormal"}, {"mean", 0.5}, {"std", 0.5}}, "[0, 1)");
+  // The committed tolerance sets stay accepted: a spread well inside the range.
+  json ok = small_uq();
+  ok["inputs"][0] = {{"key", "design.b_mm"}, {"distribution", "normal"}, {"std", 0.01}};
+  CHECK(run_uq(s, ok, "ok").status == 0);
+}
+
+TEST_CASE("uq: a requirement beyond its range is refused, never a null threshold (issue 22 item 12)") {
+  Scratch s("uq_requirement_range");
+  json d = small_uq();
+  d["requirement"] = {{"min_calibers", 1e308}};
+  check_rejected(run_uq(s, d, "o"), "requirement.min_calibers: value 1e+308: must be in (0, 1e+08]");
+  CHECK_FALSE(fs::exists(s.path("o/summary.json")));
+  d["requirement"] = {{"min_calibers", 400}, {"max_calibers", 1e300}};
+  check_rejected(run_uq(s, d, "m"), "requirement.max_calibers: value 1e+300: must be in (400, 1e+08]");
+}
+
+TEST_CASE("uq: SIGINT abandons the runs in flight: none is logged, and --resume runs them to identical outputs") {
+  Scratch s("uq_cancel_in_flight");
+  json d = small_uq();
+  // The nominal design under RK4 at its finest step with a pallet of 1000 g mm^2 (a slow
+  // escapement): each run takes about 3.5 s, so both threads are inside a run when the signal comes.
+  d["base"] = json::parse(R"({"model": {"integrator": "rk4", "rk4_step": 1e-3}, "train": {"pallet_inertia_g_mm2": 1000}})");
+  d["inputs"][1] = json::parse(R"({"key": "model.mu", "distribution": "uniform", "lower": 0.08, "upper": 0.12})");
+  d["method"]["samples"] = 2;
+  const std::string file = s.write("rk4.json", d.dump());
+  const std::string out = s.path("o").string();
+  const pid_t pid = ::fork();
+  REQUIRE(pid >= 0);
+  if (pid == 0) {
+    const int devnull = ::open("/dev/null", O_WRONLY);
+    ::dup2(devnull, 1);
+    ::dup2(devnull, 2);
+    ::execl(SADFOR_BINARY, SADFOR_BINARY, "uq", file.c_str(), "--out", out.c_str(), "--quiet", static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  ::kill(pid, SIGINT);
+  int raw = 0;
+  ::waitpid(pid, &raw, 0);
+  REQUIRE(WIFEXITED(raw));
+  CHECK(WEXITSTATUS(raw) == 130);
+  // The cancelled runs have no result: nothing reached the log (before, both were finished after
+  // the signal and logged).
+  const std::string log = read(fs::path(out) / "evaluations.log");
+  CHECK(std::count(log.begin(), log.end(), '\n') == 0);
+  CHECK_FALSE(fs::exists(fs::path(out) / "summary.json"));
+  const Run r = run_sadfor(s, "uq '" + file + "' --out '" + out + "' --resume --quiet", 300);
+  REQUIRE(r.status == 0);
+  CHECK(r.out.find("2 run, 0 reused") != std::string::npos);
+  REQUIRE(run_sadfor(s, "uq '" + file + "' --out '" + s.path("ref").string() + "' --quiet", 300).status == 0);
+  CHECK(read(fs::path(out) / "samples.csv") == read(s.path("ref/samples.csv")));
+}
