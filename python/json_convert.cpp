@@ -1,5 +1,7 @@
 #include "python/json_convert.h"
 
+#include "io/bounded_json.h"
+
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -28,7 +30,22 @@ nlohmann::json integer_json(py::handle object) {
 
 }  // namespace
 
-nlohmann::json to_json(py::handle object, const std::string& path) {
+namespace {
+
+nlohmann::json to_json_at(py::handle object, const std::string& path, std::size_t depth);
+
+}  // namespace
+
+nlohmann::json to_json(py::handle object, const std::string& path) { return to_json_at(object, path, 0); }
+
+namespace {
+
+// A document nests at most kInputLimits.max_depth deep, as a file must (io/bounded_json.h): a deeper
+// or self-referential container is refused instead of exhausting the stack.
+nlohmann::json to_json_at(py::handle object, const std::string& path, std::size_t depth) {
+  if (depth > app::kInputLimits.max_depth)
+    throw std::invalid_argument((path.empty() ? std::string("document") : path) + ": nested deeper than " +
+                                std::to_string(app::kInputLimits.max_depth) + " levels (or a container that holds itself)");
   if (object.is_none()) return nullptr;
   if (py::isinstance<py::bool_>(object)) return object.cast<bool>();
   if (py::isinstance<py::int_>(object)) return integer_json(object);
@@ -41,14 +58,14 @@ nlohmann::json to_json(py::handle object, const std::string& path) {
         throw std::invalid_argument((path.empty() ? std::string("document") : path) + ": key " + py::repr(key).cast<std::string>() +
                                     " is not a str");
       const std::string k = key.cast<std::string>();
-      out[k] = to_json(value, path.empty() ? k : path + "." + k);
+      out[k] = to_json_at(value, path.empty() ? k : path + "." + k, depth + 1);
     }
     return out;
   }
   if (py::isinstance<py::list>(object) || py::isinstance<py::tuple>(object)) {
     nlohmann::json out = nlohmann::json::array();
     std::size_t i = 0;
-    for (const auto& item : object) out.push_back(to_json(item, path + "[" + std::to_string(i++) + "]"));
+    for (const auto& item : object) out.push_back(to_json_at(item, path + "[" + std::to_string(i++) + "]", depth + 1));
     return out;
   }
   // numpy's scalars: an integer type has __index__, a floating one __float__ (numpy.bool_ has neither
@@ -57,11 +74,13 @@ nlohmann::json to_json(py::handle object, const std::string& path) {
     return object.attr("__bool__")().cast<bool>();
   if (py::hasattr(object, "__index__")) return integer_json(object.attr("__index__")());
   if (py::hasattr(object, "__float__")) return object.attr("__float__")().cast<double>();
-  if (py::hasattr(object, "tolist")) return to_json(object.attr("tolist")(), path);
+  if (py::hasattr(object, "tolist")) return to_json_at(object.attr("tolist")(), path, depth + 1);
   throw std::invalid_argument((path.empty() ? std::string("document") : path) + ": a " +
                               py::str(py::type::handle_of(object).attr("__name__")).cast<std::string>() +
                               " is not a JSON value (dict, list, str, int, float, bool or None)");
 }
+
+}  // namespace
 
 py::object from_json(const nlohmann::json& value) {
   switch (value.type()) {

@@ -65,7 +65,15 @@ SimulationResult run_released(const SimulationInput& in, const RunOptions& opt) 
 
 py::object simulate_py(const py::object& source, const Overrides& overrides) {
   const SimulationInput in = document_input(source, overrides);
-  return python::from_json(app::result_to_json(run_released(in, {}), in));
+  SimulationResult result;
+  // A Ctrl-C abandons the run through the core's cancel flag (SimulationCancelled); the
+  // KeyboardInterrupt then takes its place.
+  python::run_interruptibly([&](const std::atomic<bool>& cancel) {
+    RunOptions opt;
+    opt.cancel = &cancel;
+    result = simulate(in, opt);
+  });
+  return python::from_json(app::result_to_json(result, in));
 }
 
 py::tuple history_py(const py::object& source, const Overrides& overrides) {
@@ -104,8 +112,10 @@ py::list evaluate_py(const py::list& docs, const std::vector<Overrides>& overrid
     opt::EvaluatorOptions eo;
     eo.threads = threads;
     eo.cancel = &cancel;
+    RunOptions ro;
+    ro.cancel = &cancel;  // runs in flight are abandoned too (SimulationCancelled, then KeyboardInterrupt)
     opt::for_each_index(n, eo, [&](std::size_t i) {
-      if (inputs[i]) results[i] = simulate(*inputs[i]);
+      if (inputs[i]) results[i] = simulate(*inputs[i], ro);
     });
   });
   py::list out;

@@ -11,7 +11,9 @@ A bad document raises sadfor.InputError (a ValueError) with the command line's e
 "<dict>" standing where the command line names the file. A run's physical outcome (a runaway, a
 stall) is its "status", never an exception.
 """
+import contextlib
 import copy
+import fcntl
 import io
 import json
 import os
@@ -162,26 +164,53 @@ def _absolute_references(doc):
 def _write_dict_input(name, doc, out, scratch, restart):
     """The file a dict is run from: a temporary one for out=None; with out, DIR/NAME.input.json, so
     that the outputs name a file that exists and `sadfor NAME DIR/NAME.input.json` reruns it. Returns
-    (file, created): created when this call made the file (removed again if the command refuses)."""
+    (file, undo): undo() puts back what was there (nothing, or the previous input) when the command
+    refuses the run, so a refused call never changes the directory's input."""
     text = _sadfor.dump_json(_absolute_references(doc))
+    previous = None
     if out is None:
         file = os.path.join(scratch, _DICT_FILE)
     else:
-        os.makedirs(out, exist_ok=True)
         file = os.path.join(os.fspath(out), f"{name}.input.json")
         if os.path.exists(file):
             with open(file, encoding="utf-8") as f:
-                if f.read() == text:
-                    return file, False
+                previous = f.read()
+            if previous == text:
+                return file, lambda: None
             if not restart:
                 raise InputError(f"--out: value {json.dumps(os.fspath(out))}: holds {name}.input.json of another input "
                                  f"(restart=True replaces it and the run)")
+    _replace_text(file, text, scratch)
+    if previous is None:
+        return file, lambda: os.remove(file) if os.path.exists(file) else None
+    return file, lambda: _replace_text(file, previous, scratch)
+
+
+def _replace_text(file, text, scratch):
     partial = os.path.join(scratch, _DICT_FILE + ".partial")
     with open(partial, "w", encoding="utf-8") as f:
         f.write(text)
-    created = not os.path.exists(file)
     os.replace(partial, file)
-    return file, created
+
+
+@contextlib.contextmanager
+def _python_claim(out):
+    """Holds DIR/.sadfor-python.lock (flock) while a dict's input file is written and its command
+    runs, so that two calls from Python on one directory cannot undo each other's input file; the
+    command's own lock on the directory still decides which run may go on."""
+    if out is None:
+        yield
+        return
+    os.makedirs(out, exist_ok=True)
+    fd = os.open(os.path.join(os.fspath(out), ".sadfor-python.lock"), os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC, 0o644)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise InputError(f"--out: value {json.dumps(os.fspath(out))}: another sadfor call is running there") from None
+        yield
+    finally:
+        os.close(fd)
 
 
 def _run_command(name, file_or_dict, out, threads, resume, restart, progress):
@@ -189,34 +218,39 @@ def _run_command(name, file_or_dict, out, threads, resume, restart, progress):
     written to a file first (_write_dict_input); out=None runs into a temporary directory, the
     caller reading the outputs before it is removed (the context manager's exit)."""
     scratch = tempfile.mkdtemp(prefix=f"sadfor-{name}-")
-    created = None
     try:
         if isinstance(file_or_dict, dict):
-            file, made = _write_dict_input(name, file_or_dict, out, scratch, restart)
-            created = file if made else None
-        elif isinstance(file_or_dict, (str, os.PathLike)):
-            file = os.fspath(file_or_dict)
-        else:
-            raise TypeError(f"{name}: expected a file name or a dict, not {type(file_or_dict).__name__}")
-        out_dir = os.path.join(scratch, "out") if out is None else os.fspath(out)
-        status, summary, notice = _sadfor.command(name, file, out_dir, _threads(threads), bool(resume), bool(restart),
-                                                  bool(progress))
-
-        def named(text):
-            if isinstance(file_or_dict, dict):
-                text = text.replace(file, "<dict>")
-            return text.replace(os.path.join(scratch, "out"), "<memory>") if out is None else text
-
-        if status == "bad_input":
-            if created:
-                os.remove(created)
-            raise InputError(named(notice).rstrip("\n"))
-        if notice:
-            sys.stderr.write(named(notice))
-        return _Outputs(scratch, out_dir, status)
+            with _python_claim(out):
+                file, undo = _write_dict_input(name, file_or_dict, out, scratch, restart)
+                try:
+                    return _command_outputs(name, True, file, out, scratch, threads, resume, restart, progress)
+                except InputError:
+                    undo()
+                    raise
+        if isinstance(file_or_dict, (str, os.PathLike)):
+            return _command_outputs(name, False, os.fspath(file_or_dict), out, scratch, threads, resume, restart, progress)
+        raise TypeError(f"{name}: expected a file name or a dict, not {type(file_or_dict).__name__}")
     except BaseException:
         shutil.rmtree(scratch, ignore_errors=True)
         raise
+
+
+def _command_outputs(name, from_dict, file, out, scratch, threads, resume, restart, progress):
+    """Runs the command from file; its outputs, or InputError with the command line's exit-2 line."""
+    out_dir = os.path.join(scratch, "out") if out is None else os.fspath(out)
+    status, summary, notice = _sadfor.command(name, file, out_dir, _threads(threads), bool(resume), bool(restart),
+                                              bool(progress))
+
+    def named(text):
+        if from_dict:
+            text = text.replace(file, "<dict>")
+        return text.replace(os.path.join(scratch, "out"), "<memory>") if out is None else text
+
+    if status == "bad_input":
+        raise InputError(named(notice).rstrip("\n"))
+    if notice and sys.stderr is not None:  # a process started without stderr still gets its result
+        sys.stderr.write(named(notice))
+    return _Outputs(scratch, out_dir, status)
 
 
 class _Outputs:

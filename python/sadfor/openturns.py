@@ -104,7 +104,10 @@ def _document(doc):
 def function(inputs, outputs, base=None, cases=None, threads=None):
     """An openturns.Function of the dotted input keys `inputs` (set on base as --set does) whose
     outputs are `outputs`, dotted paths into a run's result ("safety_distance_m", "max_force_N.Pn";
-    a value the run has not, such as the s of a stall, is NaN), for each case.
+    a value the run has not is NaN: the arming time and distances of a run that did not reach the
+    arming angle, a dud), for each case. An input key the document does not hold as a number is
+    refused at once (InputError); an integer key (design.n_teeth) takes the point's value rounded.
+    A point whose input the checks refuse gives NaN outputs.
 
     base: a simulate document (dict or file; None, the nominal design). cases: None (base's own
     launch), or a list of launch objects ({"spin_rpm": ..., ...}), each replacing base's launch; the
@@ -122,9 +125,39 @@ def function(inputs, outputs, base=None, cases=None, threads=None):
             docs.append(d)
             labels.append(f"case{i}:")
     outputs = list(outputs)
-    extractors = [(lambda r, c, p=p: _path_value(r, p)) for p in outputs]
+    extractors = [(lambda r, c, p=p: _output_value(r, p)) for p in outputs]
     names = [f"{label}{p}" for label in labels for p in outputs]
-    return ot.Function(_Bridge(inputs, [False] * len(inputs), docs, extractors, names, threads))
+    return ot.Function(_Bridge(inputs, _input_kinds(inputs, docs[0]), docs, extractors, names, threads))
+
+
+#: Outputs that only a run that reached the arming angle has (a regular arming or a runaway).
+_ARMING_OUTPUTS = ("arming_time_s", "safety_distance_m", "safety_distance_calibers", "revolutions_to_arm")
+
+
+def _output_value(result, path):
+    """A result's value at path; NaN where the run has none, such as the s of a dud (the command
+    line reports a stall's end time and distance there, which are not an arming)."""
+    if path in _ARMING_OUTPUTS and result.get("status") not in ("armed", "runaway"):
+        return math.nan
+    return _path_value(result, path)
+
+
+def _input_kinds(keys, doc):
+    """Whether each input key is an integer of the resolved document; a key it does not hold as a
+    number is refused here, before any sample (else every point would come back NaN)."""
+    keys = list(keys)
+    if not keys or any(not isinstance(k, str) for k in keys):
+        raise sadfor.InputError(f"inputs: value {keys!r}: must be a non-empty list of dotted keys")
+    resolved = sadfor.simulate(doc, **{"model.max_events": 1})["input"]
+    kinds = []
+    for key in keys:
+        value = resolved
+        for part in key.split("."):
+            value = value.get(part) if isinstance(value, dict) else None
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise sadfor.InputError(f"inputs: value {key!r}: not a number of the simulate document (docs/input.md)")
+        kinds.append(isinstance(value, int))
+    return kinds
 
 
 def uq_model(uq_file):

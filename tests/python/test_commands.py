@@ -153,3 +153,26 @@ def test_pareto_mode_loads_the_pagmo_module_beside_the_package(tmp_path):
     expected = load(cli_outputs("optimize", str(file), tmp_path) / "pareto.json")
     assert exact(comparable(front)) == exact(comparable(expected))
     assert front["points"] and front["hypervolume"]["value"] > 0  # pagmo's hypervolume
+
+
+def test_a_refused_restart_leaves_the_directorys_input_as_it_was(tmp_path):
+    """restart=True with a dict the command refuses must not replace DIR/NAME.input.json: the earlier
+    run stays resumable (the adversarial review lost it before)."""
+    doc, out = load(STUDY), tmp_path / "d"
+    sadfor.study(doc, out=out)
+    before = (out / "study.input.json").read_text()
+    with pytest.raises(sadfor.InputError):
+        sadfor.study(dict(doc, bogus=1), out=out, restart=True)
+    assert (out / "study.input.json").read_text() == before
+    assert len(sadfor.study(doc, out=out, resume=True)) > 0
+
+
+def test_a_result_arrives_without_stderr(tmp_path):
+    """A process without stderr (sys.stderr None) still gets a command's result and its notice is dropped."""
+    import subprocess
+    code = ("import sys, sadfor; sys.stderr = None; "
+            f"r = sadfor.study({STUDY!r}); print(len(r))")
+    env = dict(os.environ)
+    p = subprocess.run(["/usr/bin/python3", "-c", code], env=env, capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert int(p.stdout.strip()) > 0

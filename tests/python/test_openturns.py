@@ -130,3 +130,17 @@ def test_the_form_example_runs_and_reports_both_counts(tmp_path):
     assert r["importance_sampling"]["evaluations"] == 64
     assert r["sadfor_uq"]["evaluations"] == 16
     assert r["form"]["evaluations"] > 0 and 0 < r["importance_sampling"]["probability"] < 1
+
+
+def test_function_gives_no_arming_distance_to_a_dud_and_refuses_unknown_keys():
+    """A stall has no safety distance (NaN, not the 0 the command line reports for its end), a typo'd
+    key is refused when the function is made rather than NaN at every point, and an integer key
+    takes the point's value rounded."""
+    f = sot.function(["model.mu"], ["safety_distance_m", "status_is_not_a_number"])
+    stalled, armed = f([0.9]), f([0.1])
+    assert math.isnan(stalled[0]) and math.isnan(stalled[1])
+    assert armed[0] == sadfor.simulate(**{"model.mu": 0.1})["safety_distance_m"]
+    with pytest.raises(sadfor.InputError, match="model.muu"):
+        sot.function(["model.muu"], ["safety_distance_m"])
+    teeth = sot.function(["design.n_teeth"], ["safety_distance_m"])
+    assert teeth([22.0])[0] == sadfor.simulate()["safety_distance_m"]

@@ -112,3 +112,38 @@ def test_not_a_json_value():
         sadfor.simulate({"design": {"b_mm": object()}})
     with pytest.raises(sadfor.InputError):
         sadfor.simulate(**{"design.b_mm": float("nan")})
+
+
+def test_ctrl_c_abandons_a_single_long_run():
+    """SIGINT during one slow run (RK4 at its finest step, a heavy pallet: seconds): the core's cancel
+    flag abandons it between two steps and KeyboardInterrupt follows at once; the module still works."""
+    import signal
+    import sys
+    import threading
+    import time
+    if "openturns" in sys.modules:
+        pytest.skip("OpenTURNS 1.20 takes SIGINT over once imported (docs/python.md): run this file on its own")
+    slow = {"model.integrator": "rk4", "model.rk4_step": 1e-3, "train.pallet_inertia_g_mm2": 1000}
+    start = time.monotonic()
+    timer = threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGINT))
+    timer.start()
+    with pytest.raises(KeyboardInterrupt):
+        sadfor.simulate(**slow)
+    timer.join()
+    assert time.monotonic() - start < 2.0
+    assert sadfor.simulate()["status"] == "armed"
+
+
+def test_self_referential_and_too_deep_documents_are_refused():
+    """A dict that holds itself, or nests deeper than a file may (64 levels), is a ValueError, never
+    a crash of the interpreter."""
+    doc = sadfor.default_document()
+    doc["design"]["self"] = doc
+    with pytest.raises(ValueError, match="nested deeper than 64 levels"):
+        sadfor.simulate(doc)
+    deep = node = {}
+    for _ in range(100000):
+        node["x"] = {}
+        node = node["x"]
+    with pytest.raises(ValueError, match="nested deeper than 64 levels"):
+        sadfor.evaluate([{"junk": deep}])
