@@ -168,10 +168,11 @@ def test_a_refused_restart_leaves_the_directorys_input_as_it_was(tmp_path):
 
 
 def test_a_result_arrives_without_stderr(tmp_path):
-    """A process without stderr (sys.stderr None) still gets a command's result and its notice is dropped."""
+    """A process without stderr (sys.stderr None) still gets a command's result; its notice (the tolerance
+    check's warning here) is dropped."""
     import subprocess
     code = ("import sys, sadfor; sys.stderr = None; "
-            f"r = sadfor.study({STUDY!r}); print(len(r))")
+            f"r = sadfor.optimize({OPTIMIZE!r}); print(len(r))")
     env = dict(os.environ)
     p = subprocess.run(["/usr/bin/python3", "-c", code], env=env, capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, p.stderr
