@@ -34,6 +34,18 @@ namespace {
 
 nlohmann::json to_json_at(py::handle object, const std::string& path, std::size_t depth);
 
+/// A str as UTF-8; one that holds a lone surrogate has none, and no JSON file can hold it.
+std::string utf8_of(py::handle text, const std::string& path) {
+  Py_ssize_t size = 0;
+  const char* bytes = PyUnicode_AsUTF8AndSize(text.ptr(), &size);
+  if (bytes == nullptr) {
+    PyErr_Clear();
+    throw std::invalid_argument((path.empty() ? std::string("document") : path) +
+                                ": a str that is not valid Unicode (a lone surrogate), which no JSON document can hold");
+  }
+  return std::string(bytes, static_cast<std::size_t>(size));
+}
+
 }  // namespace
 
 nlohmann::json to_json(py::handle object, const std::string& path) { return to_json_at(object, path, 0); }
@@ -50,14 +62,14 @@ nlohmann::json to_json_at(py::handle object, const std::string& path, std::size_
   if (py::isinstance<py::bool_>(object)) return object.cast<bool>();
   if (py::isinstance<py::int_>(object)) return integer_json(object);
   if (py::isinstance<py::float_>(object)) return object.cast<double>();
-  if (py::isinstance<py::str>(object)) return object.cast<std::string>();
+  if (py::isinstance<py::str>(object)) return utf8_of(object, path);
   if (py::isinstance<py::dict>(object)) {
     nlohmann::json out = nlohmann::json::object();
     for (const auto& [key, value] : object.cast<py::dict>()) {
       if (!py::isinstance<py::str>(key))
         throw std::invalid_argument((path.empty() ? std::string("document") : path) + ": key " + py::repr(key).cast<std::string>() +
                                     " is not a str");
-      const std::string k = key.cast<std::string>();
+      const std::string k = utf8_of(key, path);
       out[k] = to_json_at(value, path.empty() ? k : path + "." + k, depth + 1);
     }
     return out;
@@ -70,8 +82,10 @@ nlohmann::json to_json_at(py::handle object, const std::string& path, std::size_
   }
   // numpy's scalars: an integer type has __index__, a floating one __float__ (numpy.bool_ has neither
   // as an int, and is taken as a bool through __bool__ only when it is numpy's).
-  if (py::hasattr(object, "dtype") && py::str(object.attr("dtype").attr("kind")).cast<std::string>() == "b")
-    return object.attr("__bool__")().cast<bool>();
+  // numpy's scalars and arrays (a 0-d array included) become the Python values tolist() gives,
+  // which keep a float32 exact and a bool a bool.
+  if (py::hasattr(object, "dtype") && py::hasattr(object, "tolist"))
+    return to_json_at(object.attr("tolist")(), path, depth + 1);
   if (py::hasattr(object, "__index__")) return integer_json(object.attr("__index__")());
   if (py::hasattr(object, "__float__")) return object.attr("__float__")().cast<double>();
   if (py::hasattr(object, "tolist")) return to_json_at(object.attr("tolist")(), path, depth + 1);

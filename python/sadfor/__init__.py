@@ -16,6 +16,7 @@ import copy
 import fcntl
 import io
 import json
+import operator
 import os
 import shutil
 import sys
@@ -88,9 +89,15 @@ def history(doc=None, **overrides):
 def _threads(threads):
     if threads is None:
         return 0
-    if isinstance(threads, bool) or not isinstance(threads, int) or not 1 <= threads <= 256:
+    whole = None
+    if not isinstance(threads, bool) and not (hasattr(threads, "dtype") and threads.dtype.kind == "b"):
+        try:
+            whole = operator.index(threads)  # int and numpy's integer scalars, never a float
+        except TypeError:
+            pass
+    if whole is None or not 1 <= whole <= 256:
         raise ValueError(f"threads: value {threads!r}: must be an integer from 1 to 256 (None: all hardware threads)")
-    return threads
+    return whole
 
 
 def _batch(docs, base, overrides):

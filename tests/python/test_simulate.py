@@ -147,3 +147,18 @@ def test_self_referential_and_too_deep_documents_are_refused():
         node = node["x"]
     with pytest.raises(ValueError, match="nested deeper than 64 levels"):
         sadfor.evaluate([{"junk": deep}])
+
+
+def test_numpy_values_lone_surrogates_and_numpy_thread_counts():
+    """A 0-d numpy array is its value and numpy's integers count threads; a str with a lone
+    surrogate (no UTF-8 form) is a ValueError naming where, not a pybind11 cast error."""
+    import numpy
+    assert sadfor.simulate(**{"design.b_mm": numpy.array(4.2)}) == sadfor.simulate(**{"design.b_mm": 4.2})
+    assert len(sadfor.evaluate([sadfor.default_document()], threads=numpy.int64(2))) == 1
+    with pytest.raises(ValueError, match="design.variant: a str that is not valid Unicode"):
+        sadfor.simulate(**{"design.variant": "V\udcff"})
+    with pytest.raises(ValueError, match="lone surrogate"):
+        sadfor.simulate({"design": {"V\udcff": 1}})
+    for bad in (True, 2.0, numpy.bool_(True), 0, 257):
+        with pytest.raises(ValueError, match="threads: value"):
+            sadfor.evaluate([sadfor.default_document()], threads=bad)
