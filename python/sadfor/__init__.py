@@ -105,11 +105,19 @@ def _batch(docs, base, overrides):
     if hasattr(docs, "to_dict") and hasattr(docs, "columns"):  # a pandas.DataFrame of dotted keys
         if overrides is not None:
             raise TypeError("overrides is for a list of documents; a DataFrame's rows are its overrides")
+        names = list(docs.columns)
+        if any(not isinstance(n, str) for n in names):
+            raise ValueError(f"DataFrame columns: {names!r}: every column must be a dotted key (a str)")
+        repeated = sorted({n for n in names if names.count(n) > 1})
+        if repeated:
+            raise ValueError(f"DataFrame columns: {repeated!r} appear more than once: one column per key")
         base_doc = _document(base)
         rows = docs.to_dict("records")
         return [base_doc] * len(rows), [list(row.items()) for row in rows]
     if base is not None:
         raise TypeError("base is for a DataFrame of overrides; a list holds whole documents")
+    if isinstance(docs, (dict, str, bytes, os.PathLike)):
+        raise TypeError(f"docs: a list of documents or a DataFrame, not one {type(docs).__name__} (wrap it in a list)")
     docs = list(docs)
     for i, d in enumerate(docs):
         try:

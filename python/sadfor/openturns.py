@@ -114,6 +114,7 @@ def function(inputs, outputs, base=None, cases=None, threads=None):
     outputs are then case-major (output c * len(outputs) + k is output k under case c). A sample of N
     points is one sadfor.evaluate call of N x len(cases) runs on `threads` threads (None: all).
     """
+    sadfor._threads(threads)
     base_doc = _document(base)
     if cases is None:
         docs, labels = [base_doc], [""]
@@ -229,6 +230,9 @@ def limit_state(uq_file, case=0, threads=None):
     (min_calibers (1 + margin_fraction) times the calibre). Never NaN: early_arming_g. Failure, as
     sadfor uq's early, is g < 0 (ot.Less(), 0.0)."""
     model = uq_model(uq_file)
+    if isinstance(case, bool) or not isinstance(case, int) or not 0 <= case < len(model["cases"]):
+        raise ValueError(f"case: value {case!r}: must be an integer from 0 to {len(model['cases']) - 1} (the uq file's cases)")
+    sadfor._threads(threads)
     c = model["cases"][case]
     threshold = c["threshold_m"]
     keys = [m["key"] for m in model["inputs"]]

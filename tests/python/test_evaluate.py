@@ -119,3 +119,16 @@ def test_file_names_are_read_as_the_command_line_reads_them(tmp_path):
     with pytest.raises(sadfor.InputError) as single:
         sadfor.simulate(str(broken))
     assert str(e.value) == str(single.value) and str(broken) in str(e.value) and e.value.index == 1
+
+
+def test_one_document_and_odd_dataframe_columns_are_refused():
+    """A dict or a file name is not a batch (it iterated the keys or the characters); a DataFrame with
+    a repeated or non-str column is refused instead of using the last column silently."""
+    for one in (sadfor.default_document(), "design.json"):
+        with pytest.raises(TypeError, match="wrap it in a list"):
+            sadfor.evaluate(one)
+    frame = pandas.DataFrame([[4.2, 4.3]], columns=["design.b_mm", "design.b_mm"])
+    with pytest.raises(ValueError, match="appear more than once"):
+        sadfor.evaluate(frame)
+    with pytest.raises(ValueError, match="must be a dotted key"):
+        sadfor.evaluate(pandas.DataFrame([[4.2]], columns=[0]))

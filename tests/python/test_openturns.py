@@ -144,3 +144,15 @@ def test_function_gives_no_arming_distance_to_a_dud_and_refuses_unknown_keys():
         sot.function(["model.muu"], ["safety_distance_m"])
     teeth = sot.function(["design.n_teeth"], ["safety_distance_m"])
     assert teeth([22.0])[0] == sadfor.simulate()["safety_distance_m"]
+
+
+def test_bad_case_and_thread_arguments_are_refused_when_the_function_is_made():
+    """A negative case took the last one silently, and a bad thread count surfaced only at the first
+    evaluation as an OpenTURNS RuntimeError."""
+    for bad in (-1, 99, "0", 0.0, True):
+        with pytest.raises(ValueError, match="case: value"):
+            sot.limit_state(UQ, case=bad)
+    with pytest.raises(ValueError, match="threads: value"):
+        sot.limit_state(UQ, threads=-1)
+    with pytest.raises(ValueError, match="threads: value"):
+        sot.function(["model.mu"], ["safety_distance_m"], threads=0)
