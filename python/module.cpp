@@ -20,6 +20,7 @@
 #include "commands/simulate/simulate.h"
 #include "commands/study/study.h"
 #include "commands/uq/uq.h"
+#include "commands/uq/uq_outputs.h"
 #include "core/simulator.h"
 #include "io/config_json.h"
 #include "io/output.h"
@@ -163,19 +164,6 @@ py::tuple command_py(const std::string& name, const std::string& file, const std
   return py::make_tuple(status_name(result.status), result.summary, result.notice);
 }
 
-/// A marginal's parameters by the names of the uq file (docs/uq.md), for the OpenTURNS bridge.
-nlohmann::json marginal_json(const uq::DistributionSpec& s) {
-  nlohmann::json j = {{"distribution", uq::to_string(s.kind)}};
-  switch (s.kind) {
-    case uq::DistributionKind::Uniform: j["lower"] = s.lower; j["upper"] = s.upper; break;
-    case uq::DistributionKind::Normal:
-    case uq::DistributionKind::Lognormal: j["mean"] = s.mean; j["std"] = s.std; break;
-    case uq::DistributionKind::TruncatedNormal: j["mean"] = s.mean; j["std"] = s.std; j["lower"] = s.lower; j["upper"] = s.upper; break;
-    case uq::DistributionKind::Triangular: j["lower"] = s.lower; j["mode"] = s.mode; j["upper"] = s.upper; break;
-    case uq::DistributionKind::Discrete: j["values"] = s.values; j["weights"] = s.weights; break;
-  }
-  return j;
-}
 
 /// What a uq file resolves to (load_uq_options, the command's own reader): the base document, the
 /// cases as they are run, the requirement and the input model.
@@ -186,7 +174,7 @@ py::object uq_model_py(const std::string& file) {
     cases.push_back({{"name", c.name}, {"launch", c.launch}, {"caliber_mm", c.caliber_mm}, {"model", c.model},
                      {"threshold_m", o.requirement.threshold_calibers() * c.caliber_mm / 1000.0}});
   for (std::size_t i = 0; i < o.inputs.size(); ++i) {
-    nlohmann::json in = marginal_json(o.inputs[i].distribution);
+    nlohmann::json in = app::distribution_json(o.inputs[i].distribution);
     in["key"] = o.inputs[i].key;
     in["integer"] = static_cast<bool>(o.integer_input[i]);
     in["base_value"] = o.base_values[i];

@@ -368,18 +368,6 @@ json block_for(const UqOptions& o, const UqRun& run, std::optional<std::size_t> 
   return b;
 }
 
-json distribution_json(const uq::DistributionSpec& s) {
-  json j = {{"distribution", uq::to_string(s.kind)}};
-  switch (s.kind) {
-    case uq::DistributionKind::Uniform: j["lower"] = s.lower; j["upper"] = s.upper; break;
-    case uq::DistributionKind::Normal:
-    case uq::DistributionKind::Lognormal: j["mean"] = s.mean; j["std"] = s.std; break;
-    case uq::DistributionKind::TruncatedNormal: j["mean"] = s.mean; j["std"] = s.std; j["lower"] = s.lower; j["upper"] = s.upper; break;
-    case uq::DistributionKind::Triangular: j["lower"] = s.lower; j["mode"] = s.mode; j["upper"] = s.upper; break;
-    case uq::DistributionKind::Discrete: j["values"] = s.values; j["weights"] = s.weights; break;
-  }
-  return j;
-}
 
 json method_json(const UqOptions& o) {
   // Corners are deterministic (uq files refuse a method.seed there): no seed is echoed for them.
@@ -418,6 +406,19 @@ json method_json(const UqOptions& o) {
 }
 
 }  // namespace
+
+json distribution_json(const uq::DistributionSpec& s) {
+  json j = {{"distribution", uq::to_string(s.kind)}};
+  switch (s.kind) {
+    case uq::DistributionKind::Uniform: j["lower"] = s.lower; j["upper"] = s.upper; break;
+    case uq::DistributionKind::Normal:
+    case uq::DistributionKind::Lognormal: j["mean"] = s.mean; j["std"] = s.std; break;
+    case uq::DistributionKind::TruncatedNormal: j["mean"] = s.mean; j["std"] = s.std; j["lower"] = s.lower; j["upper"] = s.upper; break;
+    case uq::DistributionKind::Triangular: j["lower"] = s.lower; j["mode"] = s.mode; j["upper"] = s.upper; break;
+    case uq::DistributionKind::Discrete: j["values"] = s.values; j["weights"] = s.weights; break;
+  }
+  return j;
+}
 
 std::vector<std::string> uq_output_names(const UqOptions& o) {
   std::vector<std::string> names = {"samples.csv", "summary.json", "summary.md", "evaluations.log"};

@@ -13,6 +13,10 @@
 
 namespace sadfor::app {
 
+/// One input's distribution by the uq file's names ({"distribution", and its parameters}), as the
+/// summary echoes it.
+nlohmann::json distribution_json(const uq::DistributionSpec& s);
+
 /// The files a run may write in the output directory (checked before it starts).
 std::vector<std::string> uq_output_names(const UqOptions& o);
 
