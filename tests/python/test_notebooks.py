@@ -20,7 +20,9 @@ def test_notebook_executes(name, tmp_path):
     assert code and all(not c["outputs"] and c["execution_count"] is None for c in code), "committed with outputs"
     # The kernel's own inline backend (an MPLBACKEND from outside would draw nowhere).
     env = {k: v for k, v in os.environ.items() if k != "MPLBACKEND"}
-    env.update(SADFOR_EXAMPLE_BUDGET="small", SADFOR_SOURCE_DIR=ROOT,
+    # The notebooks keep their output directories for the reader; under the test they go with tmp_path.
+    (tmp_path / "tmp").mkdir()
+    env.update(SADFOR_EXAMPLE_BUDGET="small", SADFOR_SOURCE_DIR=ROOT, TMPDIR=str(tmp_path / "tmp"),
                PYTHONPATH=os.pathsep.join(os.path.abspath(p) for p in sys.path if p and os.path.isdir(os.path.join(p, "sadfor"))))
     p = subprocess.run([sys.executable, "-m", "nbconvert", "--to", "notebook", "--execute", "--ExecutePreprocessor.timeout=300",
                         "--output-dir", str(tmp_path), path("examples", name)], env=env, capture_output=True, text=True,
