@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <exception>
 #include <stdexcept>
 
 #include <atomic>
@@ -65,6 +66,9 @@ struct Context {
   std::vector<double> last_x;
   Evaluation last;
   bool have_last = false;
+  /// The first exception of an evaluation (a log that cannot be written, an interrupted run):
+  /// NLopt is stopped and minimize rethrows it, so that it is never taken for an NLopt failure.
+  std::exception_ptr error;
 
   /// NLopt asks for the objective and the constraints of one x through two callbacks; the problem
   /// is evaluated once per x and the second callback reuses it.
@@ -85,16 +89,28 @@ struct Context {
   }
 };
 
+/// ctx.at(x), or nullptr after storing the evaluation's exception and stopping NLopt.
+const Evaluation* evaluated(Context& ctx, const double* x, std::size_t n) {
+  if (ctx.error) return nullptr;
+  try {
+    return &ctx.at(x, n);
+  } catch (...) {
+    ctx.error = std::current_exception();
+    ctx.o->force_stop();
+    return nullptr;
+  }
+}
+
 double objective_cb(unsigned n, const double* x, double* grad, void* data) {
   (void)grad;  // derivative-free algorithms only (check_settings)
-  const double v = static_cast<Context*>(data)->at(x, n).objective;
-  return std::isfinite(v) ? v : HUGE_VAL;
+  const Evaluation* e = evaluated(*static_cast<Context*>(data), x, n);
+  return e != nullptr && std::isfinite(e->objective) ? e->objective : HUGE_VAL;
 }
 
 void constraints_cb(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data) {
   (void)grad;
-  const Evaluation& e = static_cast<Context*>(data)->at(x, n);
-  for (unsigned i = 0; i < m; ++i) result[i] = std::isfinite(e.constraints[i]) ? e.constraints[i] : HUGE_VAL;
+  const Evaluation* e = evaluated(*static_cast<Context*>(data), x, n);
+  for (unsigned i = 0; i < m; ++i) result[i] = e != nullptr && std::isfinite(e->constraints[i]) ? e->constraints[i] : HUGE_VAL;
 }
 
 }  // namespace
@@ -178,6 +194,7 @@ NloptRun minimize(const EvaluateFn& f, std::size_t n_constraints, const std::vec
   } catch (const std::exception& e) {
     run.message = e.what();
   }
+  if (ctx.error) std::rethrow_exception(ctx.error);
   run.code = static_cast<int>(o.last_optimize_result());
   run.code_name = result_name(run.code);
   run.success = result_is_success(run.code);

@@ -70,6 +70,7 @@ using EvaluateFn = std::function<Evaluation(const std::vector<double>&)>;
 
 /// Minimises f from x0 inside [lower, upper] with n_constraints inequality constraints.
 /// check_settings must have passed. Never throws for NLopt failures: they are reported in the run.
+/// An exception thrown by f (a log that cannot be written) stops NLopt and is rethrown as it was.
 /// Bounds that are not finite with lower < upper are refused before NLopt starts (some algorithms
 /// loop without end on a huge or infinite box): the run then reports INVALID_ARGS and a message.
 NloptRun minimize(const EvaluateFn& f, std::size_t n_constraints, const std::vector<double>& lower,

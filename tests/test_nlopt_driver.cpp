@@ -3,6 +3,7 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <stdexcept>
 
 #include "optimizer/nlopt_driver.h"
 
@@ -138,4 +139,25 @@ TEST_CASE("nlopt driver: non-finite or empty bounds are refused before NLopt sta
   CHECK(calls == 0);
   s.max_seconds = 0;
   CHECK_THROWS_AS(check_settings(s, 0), std::invalid_argument);
+}
+
+// An evaluation that throws (the evaluation log cannot be written: a full disk) must end the run
+// with that exception, not as an NLopt failure whose partial result then looks like an optimum.
+TEST_CASE("nlopt driver: an exception from an evaluation stops the run and is rethrown as it was") {
+  struct LogFull : std::runtime_error {
+    using std::runtime_error::runtime_error;
+  };
+  for (const char* algorithm : {"LN_COBYLA", "LN_BOBYQA"}) {
+    NloptSettings s;
+    s.algorithm = algorithm;
+    s.max_evaluations = 200;
+    int calls = 0;
+    const EvaluateFn f = [&calls](const std::vector<double>& x) -> Evaluation {
+      if (++calls == 5) throw LogFull("evaluations.log: File too large");
+      return {(x[0] - 1) * (x[0] - 1) + (x[1] - 2) * (x[1] - 2), {}};
+    };
+    INFO(algorithm);
+    CHECK_THROWS_AS(minimize(f, 0, {-5, -5}, {5, 5}, {-3, 4}, s), LogFull);
+    CHECK(calls == 5);  // stopped at once: no evaluation after the failing one
+  }
 }
