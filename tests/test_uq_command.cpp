@@ -783,3 +783,22 @@ TEST_CASE("uq: SIGINT abandons the runs in flight: none is logged, and --resume 
   REQUIRE(run_sadfor(s, "uq '" + file + "' --out '" + s.path("ref").string() + "' --quiet", 300).status == 0);
   CHECK(read(fs::path(out) / "samples.csv") == read(s.path("ref/samples.csv")));
 }
+
+TEST_CASE("uq: --restart removes only the members of the old set whose content the manifest lists") {
+  // An edited or copied manifest that lists a user's files (adversarial review of issue 22: they
+  // were deleted by --restart, checksums ignored) is no licence to remove them.
+  Scratch s("uq_manifest_members");
+  const json d = small_uq();
+  REQUIRE(run_uq(s, d, "o").status == 0);
+  s.write("o/top.txt", "precious\n");
+  fs::create_directories(s.path("o/a/b"));
+  s.write("o/a/b/deep.txt", "precious too\n");
+  json manifest = json::parse(read(s.path("o/manifest.json")));
+  for (const char* name : {"top.txt", "a/b/deep.txt"})
+    manifest["files"].push_back({{"name", name}, {"bytes", 9}, {"fnv1a64", "0000000000000000"}});
+  s.write("o/manifest.json", manifest.dump());
+  REQUIRE(run_uq(s, d, "o", "--restart").status == 0);
+  CHECK(read(s.path("o/top.txt")) == "precious\n");
+  CHECK(read(s.path("o/a/b/deep.txt")) == "precious too\n");
+  CHECK(fs::exists(s.path("o/summary.json")));
+}

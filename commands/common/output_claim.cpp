@@ -37,13 +37,28 @@ bool inside(const std::string& name) {
   return std::none_of(p.begin(), p.end(), [](const std::filesystem::path& part) { return part == ".."; });
 }
 
-/// The files of the old set in out_dir: its manifest's names ({} without a readable manifest).
+/// Whether out_dir/name holds exactly the bytes a manifest entry lists (its size and checksum).
+bool matches_entry(const std::string& out_dir, const std::string& name, const nlohmann::json& entry) {
+  try {
+    const std::string bytes = read_output_file(path_in(out_dir, name));
+    return entry.at("bytes").get<std::uint64_t>() == bytes.size() && entry.at("fnv1a64").get<std::string>() == fnv1a64(bytes);
+  } catch (const std::exception&) {
+    return false;
+  }
+}
+
+/// The files of the old set in out_dir: the names its manifest lists whose content is still the one
+/// listed ({} without a readable manifest). A file that does not match (a manifest copied from
+/// elsewhere or edited to list a user's files) is no member of the set, and --restart leaves it.
 std::vector<std::string> manifest_names(const std::string& out_dir) {
   std::vector<std::string> names;
   try {
     const nlohmann::json m = nlohmann::json::parse(read_output_file(path_in(out_dir, kManifestFile)));
-    for (const nlohmann::json& f : m.at("files"))
-      if (f.at("name").is_string() && inside(f.at("name").get<std::string>())) names.push_back(f.at("name").get<std::string>());
+    for (const nlohmann::json& f : m.at("files")) {
+      if (!f.at("name").is_string()) continue;
+      const std::string name = f.at("name").get<std::string>();
+      if (inside(name) && matches_entry(out_dir, name, f)) names.push_back(name);
+    }
   } catch (const std::exception&) {
   }
   return names;
