@@ -802,3 +802,17 @@ TEST_CASE("uq: --restart removes only the members of the old set whose content t
   CHECK(read(s.path("o/a/b/deep.txt")) == "precious too\n");
   CHECK(fs::exists(s.path("o/summary.json")));
 }
+
+TEST_CASE("uq: an --out path that is not UTF-8 works, and its messages escape it") {
+  // Such a name made nlohmann's dump throw type_error 316 into the message (adversarial review of
+  // issue 22): exit 2 with an internal error and an empty directory left.
+  Scratch s("uq_out_not_utf8");
+  const json d = small_uq();
+  const std::string out = "o\xff";
+  REQUIRE(run_uq(s, d, out).status == 0);
+  CHECK(fs::exists(s.path(out + "/summary.json")));
+  const Run again = run_uq(s, d, out);  // a log with records and no flag: refused, the name escaped
+  CHECK(again.status == 2);
+  CHECK(again.err.find("o\\xff") != std::string::npos);
+  CHECK(again.err.find("type_error") == std::string::npos);
+}

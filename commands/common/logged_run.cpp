@@ -43,7 +43,7 @@ std::uint64_t audit_seed() {
     used = 0;
   }
   if (s.empty() || used != s.size() || s[0] == '-' || s[0] == '+' || s[0] == ' ')
-    throw InputError("SADFOR_LOG_AUDIT_SEED: value " + nlohmann::json(s).dump() + ": an integer from 0 to 18446744073709551615");
+    throw InputError("SADFOR_LOG_AUDIT_SEED: value " + value_text(nlohmann::json(s), 1000) + ": an integer from 0 to 18446744073709551615");
   return v;
 }
 
@@ -92,7 +92,7 @@ StartDecision parse_and_agree(const cluster::Session* session, const StartCheck&
   const cluster::StartRecord mine =
       cluster::start_record(check.command, ok, {threads, cluster::usable_cores()}, cluster::fingerprint(version_text()),
                             plan, cluster::fingerprint(options));
-  const cluster::StartLabels labels{"input file " + nlohmann::json(check.file).dump(), "--out, --resume, --restart"};
+  const cluster::StartLabels labels{"input file " + value_text(nlohmann::json(check.file), 1000), "--out, --resume, --restart"};
   const cluster::StartAgreement agreement = cluster::agree_on_start(*session, mine, failure, labels);
   if (!agreement.agreed) throw InputError(agreement.message);
   const std::string warning = session->root() ? cluster::binding_warning(agreement.threads) : std::string();
@@ -115,7 +115,7 @@ CommandResult run_steps(const LoggedCommand& command, const std::string& file, c
   OutputClaim claim = command.outputs();
   claim.input = file;
   claim_on_writer(options.session, out_dir, options.resume, options.restart, lock, claim);
-  const std::string where = "--out: value " + nlohmann::json(out_dir).dump() + ": ";
+  const std::string where = "--out: value " + value_text(nlohmann::json(out_dir), 1000) + ": ";
   CommandResult result;
   try {
     result = command.evaluate(start.threads);

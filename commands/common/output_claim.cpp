@@ -15,7 +15,7 @@ namespace sadfor::app {
 namespace {
 
 /// "--out: value DIR: ", the head of every refusal of the output directory.
-std::string out_where(const std::string& out_dir) { return "--out: value " + nlohmann::json(out_dir).dump() + ": "; }
+std::string out_where(const std::string& out_dir) { return "--out: value " + value_text(nlohmann::json(out_dir), 1000) + ": "; }
 
 /// FNV-1a 64 of bytes as 16 hex digits: a check that the set is the one the manifest lists (an
 /// interrupted or mixed set), not a defence against a forger.
@@ -68,7 +68,7 @@ std::vector<std::string> manifest_names(const std::string& out_dir) {
 void refuse_input_as_output(const std::string& out_dir, const OutputClaim& claim) {
   if (claim.input.empty()) return;
   const auto refuse = [&](const std::string& name) {
-    throw InputError(out_where(out_dir) + name + " is the input file " + nlohmann::json(claim.input).dump() +
+    throw InputError(out_where(out_dir) + name + " is the input file " + value_text(nlohmann::json(claim.input), 1000) +
                      "; an output may not overwrite the input of its run");
   };
   std::vector<std::string> names = claim.files;

@@ -780,7 +780,7 @@ json best_json(const OptimizeFile& f, const opt::RobustPalletProblem& bp, const 
                        {"failed_share", failed_share_of(history)},
                        {"scenario_runs_by_status", history.scenario_runs}}},
                      {"sadfor", version_json()},
-                     {"input", {{"file", f.file}, {"optimize", f.doc}, {"base_input", input_to_json(bp.input_for(x, 0))}}}});
+                     {"input", {{"file", escaped_text(f.file)}, {"optimize", f.doc}, {"base_input", input_to_json(bp.input_for(x, 0))}}}});
   result["best_input_case"] = worst;
   return result;
 }

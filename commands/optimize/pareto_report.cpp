@@ -280,7 +280,7 @@ FrontSummary write_front(const OptimizeFile& f, const std::vector<opt::RobustPal
               {"designs_outside_the_window_or_force_limit", fails.outside},
               {"method", how},
               {"sadfor", version_json()},
-              {"input", {{"file", f.file}, {"optimize", f.doc}}}};
+              {"input", {{"file", escaped_text(f.file)}, {"optimize", f.doc}}}};
   doc.update(extra);
   written.insert(written.end(), {path_in(out, base + ".json"), path_in(out, base + ".csv"), path_in(out, base + ".md")});
   write_file_atomically(path_in(out, base + ".json"), doc.dump(2) + "\n");

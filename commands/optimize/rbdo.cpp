@@ -724,7 +724,7 @@ json rbdo_best_json(const OptimizeFile& f, const RbdoRound& last, const RbdoHist
       {"feasible_evaluations", h.feasible_evals},
       {"simulations_per_evaluation", r.samples * b.nc},
       {"sadfor", version_json()},
-      {"input", {{"file", f.file}, {"optimize", f.doc}, {"base_input", input_to_json(bp.input_for(x, 0))}}}};
+      {"input", {{"file", escaped_text(f.file)}, {"optimize", f.doc}, {"base_input", input_to_json(bp.input_for(x, 0))}}}};
 }
 
 /// One stdout line of the mode probabilities of a sample.

@@ -183,7 +183,7 @@ void check_tolerance_directory(const std::string& dir, bool resume, bool restart
     names.method = UqMethod::Sobol;
     for (const std::string& f : uq_output_names(names)) check_output_target(path_in(dir, f));
   } catch (const OutputError& e) {
-    throw InputError("--out: value " + json(dir).dump() + ": " + e.what());
+    throw InputError("--out: value " + value_text(json(dir), 1000) + ": " + e.what());
   }
   // With --restart the check's log is truncated when the check runs; without either flag an
   // earlier run's evaluations are never silently discarded.

@@ -30,7 +30,7 @@ nlohmann::json run_simulate(const SimulateRequest& request) {
   }
 
   const bool want_history = !request.history.empty();
-  const std::string where = "--history: value " + nlohmann::json(request.history).dump() + ": ";
+  const std::string where = "--history: value " + value_text(nlohmann::json(request.history), 1000) + ": ";
   auto history_error = [&where](const OutputError& e) { return InputError(where + e.what()); };
   // The history's directory is opened once, here: the files land in it whatever its path names later.
   std::optional<OutputDirectory> bound;
@@ -48,7 +48,7 @@ nlohmann::json run_simulate(const SimulateRequest& request) {
     }
     for (const std::string& out : {request.history, impacts})
       if (!request.file.empty() && is_same_file(request.file, out))
-        throw InputError(where + out + " is the input file " + nlohmann::json(request.file).dump() +
+        throw InputError(where + out + " is the input file " + value_text(nlohmann::json(request.file), 1000) +
                          "; an output may not overwrite the input of its run");
   }
 

@@ -585,7 +585,7 @@ std::string write_study_run(const StudyPlan& plan, const StudyRun& run, const st
   results.reserve(run.results.size());
   for (const auto& r : run.results) results.push_back(*r);
   nlohmann::json resolved = {{"study", plan.doc},
-                             {"file", plan.file},
+                             {"file", escaped_text(plan.file)},
                              {"sadfor", version_json()},
                              {"sampling", {{"method", plan.sampling}, {"samples", plan.samples}, {"seed", plan.seed}}},
                              {"designs", plan.designs},

@@ -461,7 +461,7 @@ json uq_summary(const UqOptions& o, const UqRun& run) {
   }
   json s = {{"name", o.name},
             {"title", o.title},
-            {"file", o.file},
+            {"file", escaped_text(o.file)},
             {"model_version", opt::kModelVersion},
             {"method", method_json(o)},
             {"seed", o.method == UqMethod::Corners ? json() : json(o.seed)},
