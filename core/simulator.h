@@ -3,6 +3,7 @@
 
 #include <atomic>
 #include <exception>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -116,6 +117,12 @@ struct RunOptions {
   /// once it is true the run is abandoned by throwing SimulationCancelled. The caller owns the flag
   /// (an interrupt handler's, or a binding's) and keeps it alive for the run; nullptr: never cancelled.
   const std::atomic<bool>* cancel = nullptr;
+  /// Polling: when set, called on the run's own thread after every kPollSteps-th accepted step,
+  /// just before the cancel flag is read; it may set that flag. It lets a caller that must watch
+  /// for something on its own thread (a binding: its interpreter's signals) run the simulation
+  /// there. Must not throw; empty: never called.
+  std::function<void()> poll;
+  static constexpr long kPollSteps = 256;
 };
 
 /// Thrown by simulate() when RunOptions::cancel was set during the run. A cancelled run has no

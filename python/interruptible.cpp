@@ -50,4 +50,29 @@ void run_interruptibly(const std::function<void(const std::atomic<bool>& cancel)
   if (error) std::rethrow_exception(error);
 }
 
+SimulationResult simulate_interruptibly(const SimulationInput& in, RunOptions opt) {
+  std::atomic<bool> cancel{false};
+  bool raised = false;
+  auto last = std::chrono::steady_clock::now();
+  opt.cancel = &cancel;
+  opt.poll = [&] {
+    const auto now = std::chrono::steady_clock::now();
+    if (raised || now - last < std::chrono::milliseconds(50)) return;
+    last = now;
+    py::gil_scoped_acquire acquire;
+    // PyErr_CheckSignals acts on the main thread only; a call from another thread is not interrupted.
+    if (PyErr_CheckSignals() != 0) {
+      raised = true;
+      cancel = true;
+    }
+  };
+  try {
+    py::gil_scoped_release release;
+    return simulate(in, opt);
+  } catch (const SimulationCancelled&) {
+    if (raised) throw py::error_already_set();
+    throw;
+  }
+}
+
 }  // namespace sadfor::python

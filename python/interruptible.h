@@ -7,11 +7,19 @@
 #include <atomic>
 #include <functional>
 
+#include "core/simulator.h"
+
 namespace sadfor::python {
 
 /// Runs work(cancel) as described; rethrows what work throws. Returns normally only when no signal
 /// handler raised; otherwise throws pybind11::error_already_set with the Python exception (usually
 /// KeyboardInterrupt) after work has returned. Call with the GIL held.
 void run_interruptibly(const std::function<void(const std::atomic<bool>& cancel)>& work);
+
+/// One simulation, interruptible as above but on the calling thread (a hand-over to a worker
+/// costs a few per cent of a nominal run): the GIL is released and RunOptions::poll takes it back
+/// at most every 50 ms to check the signals. opt.cancel and opt.poll are replaced. Call with the
+/// GIL held.
+SimulationResult simulate_interruptibly(const SimulationInput& in, RunOptions opt);
 
 }  // namespace sadfor::python

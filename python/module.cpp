@@ -59,21 +59,9 @@ SimulationInput document_input(const py::object& source, const Overrides& overri
   return app::simulate_input(python::to_json(source), kDictSource, sets);
 }
 
-SimulationResult run_released(const SimulationInput& in, const RunOptions& opt) {
-  py::gil_scoped_release release;
-  return simulate(in, opt);
-}
-
 py::object simulate_py(const py::object& source, const Overrides& overrides) {
   const SimulationInput in = document_input(source, overrides);
-  SimulationResult result;
-  // A Ctrl-C abandons the run through the core's cancel flag (SimulationCancelled); the
-  // KeyboardInterrupt then takes its place.
-  python::run_interruptibly([&](const std::atomic<bool>& cancel) {
-    RunOptions opt;
-    opt.cancel = &cancel;
-    result = simulate(in, opt);
-  });
+  const SimulationResult result = python::simulate_interruptibly(in, RunOptions{});
   return python::from_json(app::result_to_json(result, in));
 }
 
@@ -81,7 +69,7 @@ py::tuple history_py(const py::object& source, const Overrides& overrides) {
   const SimulationInput in = document_input(source, overrides);
   RunOptions opt;
   opt.record_history = true;
-  const SimulationResult r = run_released(in, opt);
+  const SimulationResult r = python::simulate_interruptibly(in, opt);
   return py::make_tuple(app::history_csv(r), app::impacts_csv(r), python::from_json(app::result_to_json(r, in)));
 }
 

@@ -491,3 +491,27 @@ TEST_CASE("a cancelled run throws and has no result, and an unset flag changes n
   if (result) CHECK(result->arming_time_s == plain.arming_time_s);
   CHECK(cancelled);  // an RK4 run takes far longer than 20 ms
 }
+
+// The poll (RunOptions::poll) runs on the run's thread every kPollSteps accepted steps, leaves the
+// run as it is, and may cancel it: a binding watches its interpreter there (python/module.cpp).
+TEST_CASE("a poll is called every kPollSteps steps, changes nothing, and can cancel the run", "[simulator][cancel]") {
+  SimulationInput in;
+  in.model.rel_tol = 1e-5;
+  const SimulationResult plain = simulate(in);
+  long calls = 0;
+  RunOptions opt;
+  opt.poll = [&calls] { ++calls; };
+  const SimulationResult polled = simulate(in, opt);
+  CHECK(polled.arming_time_s == plain.arming_time_s);
+  CHECK(polled.steps == plain.steps);
+  CHECK(calls >= 2);
+  CHECK(calls <= plain.steps / RunOptions::kPollSteps);
+  std::atomic<bool> flag{false};
+  opt.cancel = &flag;
+  calls = 0;
+  opt.poll = [&] {
+    if (++calls == 2) flag = true;
+  };
+  CHECK_THROWS_AS(simulate(in, opt), SimulationCancelled);
+  CHECK(calls == 2);
+}

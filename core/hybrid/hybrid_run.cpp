@@ -168,6 +168,7 @@ class HybridRun {
   ModeSystem probe_{};
   const ModeSystem* current_ = nullptr;
   long modes_ = 0;  ///< modes built so far (ModeSystem::mode_id)
+  long observed_steps_ = 0;  ///< accepted steps seen by observe (RunOptions::poll)
   ContactInvariant invariant_;
   PassageLedger ledger_;
   EngagementMargin margin_;
@@ -251,7 +252,8 @@ bool HybridRun::start(State& y) {
 }
 
 void HybridRun::observe(double tau, const State& y) {
-  // Called after every accepted step: the cancel flag's one check (RunOptions::cancel).
+  // Called after every accepted step: the poll's and the cancel flag's one check (RunOptions).
+  if (opt_.poll && ++observed_steps_ % RunOptions::kPollSteps == 0) opt_.poll();
   if (opt_.cancel != nullptr && opt_.cancel->load(std::memory_order_relaxed)) throw SimulationCancelled();
   // evaluate() would look the mesh branch up at y the same way, so with an equal branch and state
   // the recorded step-end evaluation is the very result it would return.
