@@ -130,6 +130,7 @@ const char* status_name(app::CommandStatus s) {
     case app::CommandStatus::NotVerified: return "not_verified";
     case app::CommandStatus::Interrupted: return "interrupted";
     case app::CommandStatus::BadInput: return "bad_input";
+    case app::CommandStatus::WriteFailed: return "write_failed";
   }
   return "bad_input";
 }

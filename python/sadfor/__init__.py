@@ -263,6 +263,8 @@ def _command_outputs(name, from_dict, file, out, scratch, threads, resume, resta
 
     if status == "bad_input":
         raise InputError(named(notice).rstrip("\n"))
+    if status == "write_failed":  # the command line's exit 4: a full disk, a file-size limit
+        raise OSError(named(notice).rstrip("\n"))
     if notice and sys.stderr is not None:  # a process started without stderr still gets its result
         sys.stderr.write(named(notice))
     return _Outputs(scratch, out_dir, status)

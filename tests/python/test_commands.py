@@ -177,3 +177,24 @@ def test_a_result_arrives_without_stderr(tmp_path):
     p = subprocess.run(["/usr/bin/python3", "-c", code], env=env, capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, p.stderr
     assert int(p.stdout.strip()) > 0
+
+
+def test_an_output_that_cannot_be_written_is_an_oserror(tmp_path):
+    """A file-size limit (the command line's exit 4): OSError naming what could not be written,
+    never InputError, and no result. Python itself ignores SIGXFSZ, so the write fails with EFBIG."""
+    import subprocess
+    out = tmp_path / "limited"
+    code = ("import resource, sadfor\n"
+            "resource.setrlimit(resource.RLIMIT_FSIZE, (4096, resource.RLIM_INFINITY))\n"
+            "try:\n"
+            f"    sadfor.uq({UQ!r}, out={str(out)!r})\n"
+            "except sadfor.InputError as e:\n"
+            "    print('InputError', e)\n"
+            "except OSError as e:\n"
+            "    print(type(e).__name__, e)\n")
+    p = subprocess.run(["/usr/bin/python3", "-c", code], env=dict(os.environ), capture_output=True, text=True,
+                       timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.startswith("OSError "), p.stdout  # not a FileNotFoundError of a missing summary
+    assert "evaluations.log" in p.stdout and "File too large" in p.stdout, p.stdout
+    assert not (out / "summary.json").exists()
