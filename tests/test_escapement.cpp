@@ -4,8 +4,10 @@
 // (tooth tip T, arm tip P, face direction u), independently of the formulas in the core.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
+#include <utility>
 #include <vector>
 
 #include "core/escapement.h"
@@ -132,6 +134,47 @@ TEST_CASE("dpsi and ddpsi match finite differences of psi(phi)", "[escapement][M
       CHECK(std::abs(c.ddpsi - fd2) <= 1e-6 * std::max(std::abs(fd2), std::abs(fd1)));
     }
   }
+}
+
+// Guards eq. (M10), docs/model.md 2.7: the paper's A'1 = b cos(phi - psi - alpha) makes the face
+// direction psi + alpha, and then psi' = A'1 / (a cos(psi + alpha) + A'1) follows from phi and psi
+// alone, whatever fixes the face's offset. On the constraint it is the core's dpsi on both faces
+// (the exit arm at psi - lambda). With Table 1's alpha_en it stays in 0.756-1.031 over the paper's
+// entrance ranges (phi 132.8-146.8 deg, psi 41-48 deg), far from 0.5; alpha_ex = 30.29 deg in
+// the same formula would give 0.37-0.68.
+TEST_CASE("the lever ratio is the paper's A'1/D'1 and stays near 1 over the paper's entrance ranges",
+          "[escapement][M10]") {
+  const EscapementGeometry G = nominal();
+  auto paper_ratio = [&](double phi, double arm, double alpha) {
+    const double a1 = G.b * std::cos(phi - arm - alpha);
+    return a1 / (G.a * std::cos(arm + alpha) + a1);
+  };
+  for (Surface s : {Surface::Entrance, Surface::Exit}) {
+    for (double phid : (s == Surface::Entrance ? entrance_phis() : exit_phis())) {
+      const Constraint c = solve_constraint(G, s, phid * kDeg);
+      REQUIRE(c.valid);
+      const double arm = c.psi + G.arm_offset(s);
+      INFO(to_string(s) << " phi = " << phid << " deg: dpsi " << c.dpsi);
+      CHECK(c.dpsi == Approx(paper_ratio(phid * kDeg, arm, G.alpha(s))).epsilon(1e-12));
+    }
+  }
+  auto box = [&](double alpha) {
+    double lo = 1e300, hi = -1e300;
+    for (int i = 0; i <= 140; ++i) {
+      for (int j = 0; j <= 70; ++j) {
+        const double r = paper_ratio((132.8 + 0.1 * i) * kDeg, (41.0 + 0.1 * j) * kDeg, alpha);
+        lo = std::min(lo, r);
+        hi = std::max(hi, r);
+      }
+    }
+    return std::pair<double, double>{lo, hi};
+  };
+  const auto en = box(G.alpha_en);
+  CHECK(en.first == Approx(0.756).margin(5e-4));
+  CHECK(en.second == Approx(1.031).margin(5e-4));
+  const auto ex = box(G.alpha_ex);
+  CHECK(ex.first == Approx(0.369).margin(5e-4));
+  CHECK(ex.second == Approx(0.682).margin(5e-4));
 }
 
 // Guards eq. (M4) and (M6) and the moment-arm definitions of SurfaceContact: g is the signed

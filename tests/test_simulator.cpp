@@ -4,11 +4,13 @@
 // ~0.1 s in Release; RK4 ~1 s.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <optional>
 #include <thread>
+#include <vector>
 
 #include "core/dynamics.h"
 #include "core/escapement.h"
@@ -35,6 +37,47 @@ TEST_CASE("the nominal design arms after about 91 teeth", "[simulator]") {
   CHECK(r.safety_distance_m == Approx(207.0 * r.arming_time_s).epsilon(1e-12));
   CHECK(r.arming_time_s > 0.2);
   CHECK(r.arming_time_s < 2.0);
+}
+
+// Guards the coupled ranges of docs/model.md 2.7 on the nominal run (history): while coupled, the
+// engaged tooth's angle (phi + tooth * pitch) stays on the face side of the tip-circle/arm-tip-circle
+// crossing and reaches it at every drop-off (entrance pi - x = 144.11 deg, exit pi + x = 215.89 deg;
+// the arm's angle there is the crossing seen from O_P, +-48.39 deg); every coupled row's psidot is
+// (A/D) phidot of (M7) at that row; the median of psidot/phidot is the geometry's, about 0.94 at the
+// entrance and -1.11 at the exit, not the 0.5 that the paper's ranges were read to imply.
+TEST_CASE("coupled ranges and lever ratio of the nominal run follow the geometry", "[simulator][M7][M10]") {
+  const SimulationInput in;
+  RunOptions opt;
+  opt.record_history = true;
+  const SimulationResult r = simulate(in, opt);
+  REQUIRE(r.status == RunStatus::Armed);
+  const Model m = make_model(in);
+  const EscapementGeometry& G = m.esc;
+  const double x = tip_crossing_half_angle(G), pi = std::acos(-1.0);
+  const double arm_at_crossing = std::atan2(G.b * std::sin(pi - x), G.a + G.b * std::cos(pi - x));
+  for (Surface s : {Surface::Entrance, Surface::Exit}) {
+    const Phase ph = s == Surface::Entrance ? Phase::EntranceCoupled : Phase::ExitCoupled;
+    const double sign = s == Surface::Entrance ? 1.0 : -1.0;
+    double phi_far = -1e300, arm_far = -1e300;
+    std::vector<double> ratios;
+    for (const HistoryRow& row : r.history) {
+      if (row.phase != ph) continue;
+      const double phi_j = row.phi_rad + row.tooth * G.pitch, arm = row.psi_rad + G.arm_offset(s);
+      phi_far = std::max(phi_far, phi_j - pi);
+      arm_far = std::max(arm_far, sign * arm);
+      const SurfaceContact k = surface_contact(G, s, phi_j, row.psi_rad);
+      INFO(to_string(s) << " row at t " << row.t_s << ": phi " << phi_j << ", psi " << row.psi_rad);
+      CHECK(row.psidot_rad_s == Approx(k.A / k.D * row.phidot_rad_s).epsilon(1e-7).margin(1e-9));
+      if (std::abs(row.phidot_rad_s) > 1.0) ratios.push_back(row.psidot_rad_s / row.phidot_rad_s);
+    }
+    REQUIRE(ratios.size() > 100);
+    std::nth_element(ratios.begin(), ratios.begin() + ratios.size() / 2, ratios.end());
+    const double median = ratios[ratios.size() / 2];
+    INFO(to_string(s) << ": farthest phi - pi " << phi_far << ", farthest arm " << arm_far << ", median " << median);
+    CHECK(phi_far == Approx(-sign * x).margin(1e-6));
+    CHECK(arm_far == Approx(arm_at_crossing).margin(1e-6));
+    CHECK(median == Approx(s == Surface::Entrance ? 0.94 : -1.11).margin(0.03));
+  }
 }
 
 // Guards spin invariance (model-notes 5): every load scales as omega^2, so in tau = omega t the run
