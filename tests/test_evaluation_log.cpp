@@ -364,3 +364,33 @@ TEST_CASE("evaluation log: a record built elsewhere (record_line) appends and re
   }
   fs::remove(p);
 }
+
+TEST_CASE("evaluation log: records the run does not reuse cannot dilute the audit of those it reuses (issue 22 review)") {
+  // A forger appends many genuine records that the run never reuses and alters a few that it does
+  // (their checks recomputed, here by appending them with another result). Drawn from the whole log,
+  // a sample of 20 of 2000 records would almost never meet the 5 reused ones; drawn from the reused
+  // ones, every one of them is re-run, whatever the seed.
+  const fs::path p = fs::temp_directory_path() / ("sadfor_test_log_dilution_" + std::to_string(::getpid()) + ".log");
+  const auto input = [](int i) { return R"({"x":)" + std::to_string(i) + "}"; };
+  const auto truth = [](const std::string& doc) { return sample_result(nlohmann::json::parse(doc).at("x").get<double>() / 4096.0); };
+  const std::vector<int> reused = {3, 700, 1201, 1500, 1999};
+  {
+    opt::EvaluationLog log(p.string(), false);
+    for (int i = 0; i < 2000; ++i) {
+      SimulationResult r = truth(input(i));
+      if (std::find(reused.begin(), reused.end(), i) != reused.end()) r.safety_distance_m *= 2.0;  // forged
+      log.append(input(i), r);
+    }
+  }
+  const opt::Rerun rerun = [&](const std::string& doc) { return truth(doc); };
+  for (std::uint64_t seed = 1; seed <= 20; ++seed) {
+    INFO("seed " << seed);
+    opt::EvaluationLog log(p.string(), true);
+    for (const int i : reused) REQUIRE(log.find(input(i)));
+    opt::AuditOptions ao;
+    ao.seed = seed;
+    ao.evaluator.threads = 2;
+    CHECK_THROWS_AS(log.audit(rerun, ao), opt::LogError);
+  }
+  fs::remove(p);
+}

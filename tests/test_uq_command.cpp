@@ -655,6 +655,38 @@ TEST_CASE("uq: --resume refuses a forged log whose corruption checks were recomp
   CHECK(read(s.path("o/summary.json")) == summary);
 }
 
+TEST_CASE("uq: --resume refuses a forged reused record hidden among genuine records it does not reuse (issue 22 review)") {
+  Scratch s("uq_diluted_log");
+  json d = small_uq();
+  d["method"]["samples"] = 6;
+  REQUIRE(run_uq(s, d, "o").status == 0);
+  const std::string summary = read(s.path("o/summary.json"));
+  // 58 genuine records of other inputs (another seed): this run never reuses them.
+  json other = small_uq();
+  other["method"]["samples"] = 58;
+  other["method"]["seed"] = 11;
+  REQUIRE(run_uq(s, other, "other").status == 0);
+  std::istringstream own(read(s.path("o/evaluations.log"))), theirs(read(s.path("other/evaluations.log")));
+  std::string line, log;
+  for (int n = 0; std::getline(own, line); ++n) log += n == 1 ? forge_doubled_distances(line + "\n") : line + "\n";
+  for (int n = 0; std::getline(theirs, line); ++n)
+    if (n > 0) log += line + "\n";  // the same header (the same base) is not repeated
+  s.write("o/evaluations.log", log);
+  // Drawn from all 64 records, a sample of 8 meets the forged one for about one seed in 8; drawn
+  // from the 6 reused ones, it always does.
+  for (const char* seed : {"1", "2", "3", "4", "5"}) {
+    const std::string cmd = "SADFOR_LOG_AUDIT_SEED=" + std::string(seed) + " '" + std::string(SADFOR_BINARY) + "' uq '" +
+                            s.path("o.json").string() + "' --out '" + s.path("o").string() + "' --quiet --resume >'" +
+                            s.path("out.txt").string() + "' 2>'" + s.path("err.txt").string() + "'";
+    const int raw = std::system(cmd.c_str());
+    const Run again{WIFEXITED(raw) ? WEXITSTATUS(raw) : -1, read(s.path("out.txt")), read(s.path("err.txt"))};
+    INFO("seed " << seed << ": " << again.out);
+    check_rejected(again, "does not reproduce");
+    CHECK(again.err.find("safety_distance_m") != std::string::npos);
+    CHECK(read(s.path("o/summary.json")) == summary);
+  }
+}
+
 // A resume needs memory for its index of the log, not for the log's text: under an address-space
 // limit well below twice the log's size the resume still runs. Not under AddressSanitizer, whose
 // shadow memory does not fit under such a limit.
