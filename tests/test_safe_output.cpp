@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <vector>
 
 #include <sys/stat.h>
 #include <sys/sysmacros.h>
@@ -198,6 +199,32 @@ TEST_CASE("safe output: a temporary whose writer is gone is removed, a locked on
   remove_stale_temporaries(s.dir().string());
   CHECK_FALSE(fs::exists(s.path("other.csv.tmpAb3dE9")));
   CHECK_FALSE(fs::exists(s.path(".sadfor-tmpQw3rTy")));
+}
+
+TEST_CASE("safe output: the sweep removes sadfor's stale temporary and never a user's file named like one (issue 22 review)") {
+  Scratch s("safe_stale_user");
+  s.write("notes.tmpAB12cd", "the user's notes");
+  s.write("h.csv.tmpAb3dE9", "the user's copy");
+  // A writer that is gone: a child process creates a temporary of h.csv and ends without removing it.
+  const pid_t pid = ::fork();
+  REQUIRE(pid >= 0);
+  if (pid == 0) {
+    StagedFile f(s.path("h.csv").string());
+    f.write("half");
+    ::_exit(0);
+  }
+  int status = 0;
+  REQUIRE(::waitpid(pid, &status, 0) == pid);
+  REQUIRE((WIFEXITED(status) && WEXITSTATUS(status) == 0));
+  std::vector<std::string> stale;
+  for (const auto& e : fs::directory_iterator(s.dir()))
+    if (e.path().filename() != "notes.tmpAB12cd" && e.path().filename() != "h.csv.tmpAb3dE9") stale.push_back(e.path().filename().string());
+  REQUIRE(stale.size() == 1);
+  remove_stale_temporaries(s.dir().string(), {"h.csv"});
+  remove_stale_temporaries(s.dir().string());
+  CHECK_FALSE(fs::exists(s.path(stale.front())));
+  CHECK(read(s.path("notes.tmpAB12cd")) == "the user's notes");
+  CHECK(read(s.path("h.csv.tmpAb3dE9")) == "the user's copy");
 }
 
 TEST_CASE("safe output: an output that is the input is recognised by device and inode") {
