@@ -687,6 +687,25 @@ TEST_CASE("uq: --resume refuses a forged reused record hidden among genuine reco
   }
 }
 
+TEST_CASE("uq: a resume whose audit the test hook turned off says so in summary.json (issue 22 review)") {
+  Scratch s("uq_audit_hook");
+  const json d = small_uq();
+  REQUIRE(run_uq(s, d, "o").status == 0);
+  const std::string cmd = "SADFOR_TEST_SKIP_LOG_AUDIT=1 '" + std::string(SADFOR_BINARY) + "' uq '" + s.path("o.json").string() + "' --out '" +
+                          s.path("o").string() + "' --quiet --resume >'" + s.path("out.txt").string() + "' 2>'" + s.path("err.txt").string() + "'";
+  const int raw = std::system(cmd.c_str());
+  INFO(read(s.path("err.txt")));
+  REQUIRE(WIFEXITED(raw));
+  REQUIRE(WEXITSTATUS(raw) == 0);
+  CHECK(read(s.path("out.txt")).find("log audit: skipped (test hook SADFOR_TEST_SKIP_LOG_AUDIT=1)") != std::string::npos);
+  // A run without an audit never reads as audited.
+  const json audit = summary_of(s, "o").at("log_audit");
+  CHECK(audit.at("status").get<std::string>().find("skipped by the test hook SADFOR_TEST_SKIP_LOG_AUDIT=1") == 0);
+  CHECK(audit.at("reused") == 16);
+  CHECK(audit.at("audited") == 0);
+  CHECK(audit.at("seed").is_null());
+}
+
 // A resume needs memory for its index of the log, not for the log's text: under an address-space
 // limit well below twice the log's size the resume still runs. Not under AddressSanitizer, whose
 // shadow memory does not fit under such a limit.
