@@ -17,17 +17,15 @@ std::string canonical_records(const opt::EvaluationLog& log) {
   return out;
 }
 
-SharedLog::SharedLog(const Session& session, const std::string& path, bool resume, const std::string& base_document,
-                     const OnOpen& on_open)
-    : SharedLog(session, AT_FDCWD, path, path, resume, base_document, on_open) {}
+SharedLog::SharedLog(const Session& session, const std::string& path, bool resume, const std::string& base_document)
+    : SharedLog(session, AT_FDCWD, path, path, resume, base_document) {}
 
 SharedLog::SharedLog(const Session& session, int dir_fd, const std::string& name, const std::string& path, bool resume,
-                     const std::string& base_document, const OnOpen& on_open) {
+                     const std::string& base_document) {
   std::string message;  // rank 0: 'R' and the records, or 'E' and why the log cannot be opened
   if (session.root()) {
     try {
       log_.emplace(dir_fd, name, path, resume, base_document);
-      if (on_open) audit_line_ = on_open(*log_);
       size_ = log_->size();
       message.assign(1, 'R');  // not = "R": GCC 12 warns falsely (-Wrestrict) on that assignment here
       if (session.distributed() && size_ > 0) message += canonical_records(*log_);
@@ -51,6 +49,10 @@ std::optional<SimulationResult> SharedLog::find(const std::string& input_documen
   const auto it = replay_.find(input_document);
   if (it == replay_.end()) return std::nullopt;
   return it->second;
+}
+
+void SharedLog::note_reused(const std::string& key) const {
+  if (log_) log_->mark_reused(key);
 }
 
 void SharedLog::append_line(const std::string& line) {

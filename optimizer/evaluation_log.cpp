@@ -312,6 +312,7 @@ EvaluationLog::EvaluationLog(int dir_fd, const std::string& name, const std::str
   } else {
     patched_ = header_due_ = true;
   }
+  use_ = std::vector<std::atomic<unsigned char>>(index_.size());
   if (needs_newline && ::write(fd_, "\n", 1) != 1) {
     ::close(fd_);
     throw LogError(path + ": cannot write the evaluation log: " + std::strerror(errno));
@@ -445,17 +446,43 @@ std::optional<EvaluationLog::Stored> EvaluationLog::read_record(const Entry& e) 
   }
 }
 
-std::optional<SimulationResult> EvaluationLog::find(const std::string& input_document) const {
-  const std::uint64_t key = key_of(input_document);
+namespace {
+
+// The states of a record in EvaluationLog::use_.
+constexpr unsigned char kUnused = 0, kReused = 1, kConsidered = 2;
+
+}  // namespace
+
+const EvaluationLog::Entry* EvaluationLog::entry_of(std::uint64_t key) const {
   const auto it = std::lower_bound(index_.begin(), index_.end(), key, [](const Entry& e, std::uint64_t k) { return e.key < k; });
-  if (it == index_.end() || it->key != key) return std::nullopt;
-  const std::optional<Stored> s = read_record(*it);
+  return it == index_.end() || it->key != key ? nullptr : &*it;
+}
+
+void EvaluationLog::mark(const Entry& e) const {
+  unsigned char expected = kUnused;
+  use_[static_cast<std::size_t>(&e - index_.data())].compare_exchange_strong(expected, kReused, std::memory_order_relaxed);
+}
+
+std::optional<SimulationResult> EvaluationLog::find(const std::string& input_document) const {
+  const Entry* e = entry_of(key_of(input_document));
+  if (e == nullptr) return std::nullopt;
+  const std::optional<Stored> s = read_record(*e);
   if (!s || s->input != input_document) return std::nullopt;
   try {
-    return summary_from_json(s->result);
+    SimulationResult r = summary_from_json(s->result);
+    mark(*e);
+    return r;
   } catch (const std::invalid_argument&) {
     return std::nullopt;
   }
+}
+
+bool EvaluationLog::mark_reused(const std::string& key) const {
+  const std::optional<std::uint64_t> k = parse_key(key);
+  const Entry* e = k ? entry_of(*k) : nullptr;
+  if (e == nullptr) return false;
+  mark(*e);
+  return true;
 }
 
 void EvaluationLog::for_each_record(const std::function<void(const std::string&, const SimulationResult&)>& visit) const {
@@ -465,25 +492,35 @@ void EvaluationLog::for_each_record(const std::function<void(const std::string&,
   std::sort(order.begin(), order.end(), [](const Entry* a, const Entry* b) { return a->offset < b->offset; });
   for (const Entry* e : order) {
     const std::optional<Stored> s = read_record(*e);
-    if (s) visit(s->input, summary_from_json(s->result));
+    // A record whose input is not the one its key names is never found here; sent to another rank,
+    // it would be reused there under a key that marks no record for the audit.
+    if (s && key_of(s->input) == e->key) visit(s->input, summary_from_json(s->result));
   }
 }
 
-AuditReport EvaluationLog::audit(const Rerun& rerun, const AuditOptions& options) const {
-  AuditReport rep;
-  rep.enabled = options.enabled;
-  rep.seed = options.seed;
-  rep.records = index_.size();
-  if (!options.enabled || index_.empty()) return rep;
-  const std::size_t n = index_.size();
-  rep.sample = std::min(n, std::max<std::size_t>(8, (n + 99) / 100));
+AuditReport EvaluationLog::audit(const Rerun& rerun, const AuditOptions& options) {
+  AuditReport& total = audit_total_;
+  total.enabled = options.enabled;
+  if (audit_rounds_ == 0) total.seed = options.seed;
+  total.records = index_.size();
+  // This round's pool: the records reused since the last round, in key order.
+  std::vector<const Entry*> pool;
+  for (std::size_t i = 0; i < index_.size(); ++i) {
+    unsigned char expected = kReused;
+    if (use_[i].compare_exchange_strong(expected, kConsidered, std::memory_order_relaxed)) pool.push_back(&index_[i]);
+  }
+  total.reused += pool.size();
+  if (!options.enabled || pool.empty()) return total;
+  const std::size_t n = pool.size();
+  const std::size_t sample = std::min(n, std::max<std::size_t>(8, (n + 99) / 100));
+  total.sample += sample;
   // Selection sampling (Knuth's Algorithm S) on the raw outputs of mt19937_64, which the standard
-  // fixes: the seed alone chooses the sample, on any platform.
-  std::mt19937_64 rng(options.seed);
+  // fixes: the seed and the round alone choose the sample, on any platform.
+  std::mt19937_64 rng(total.seed ^ (0x9e3779b97f4a7c15ull * audit_rounds_++));
   std::vector<const Entry*> chosen;
-  for (std::size_t i = 0; i < n && chosen.size() < rep.sample; ++i) {
+  for (std::size_t i = 0; i < n && chosen.size() < sample; ++i) {
     const double u = static_cast<double>(rng() >> 11) * 0x1.0p-53;
-    if (u * static_cast<double>(n - i) < static_cast<double>(rep.sample - chosen.size())) chosen.push_back(&index_[i]);
+    if (u * static_cast<double>(n - i) < static_cast<double>(sample - chosen.size())) chosen.push_back(pool[i]);
   }
   std::sort(chosen.begin(), chosen.end(), [](const Entry* a, const Entry* b) { return a->offset < b->offset; });
   std::vector<std::string> verdict(chosen.size());
@@ -507,9 +544,9 @@ AuditReport EvaluationLog::audit(const Rerun& rerun, const AuditOptions& options
     if (!verdict[j].empty())
       throw LogError(path_ + ": the record on line " + std::to_string(chosen[j]->line + 1) + " (key " + key_hex(chosen[j]->key) +
                      ") does not reproduce: " + verdict[j] + "; the log was altered or written by another build, pass --restart to discard it");
-    ++rep.audited;
+    ++total.audited;
   }
-  return rep;
+  return total;
 }
 
 std::string EvaluationLog::record_line(const std::string& input_document, const SimulationResult& r) {

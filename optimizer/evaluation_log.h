@@ -5,9 +5,11 @@
 // with --resume streams the log (memory: an index of 24 bytes per record, never the log's text) and
 // repeats no finished evaluation; since a record holds every number at full precision, the outputs
 // written after a resume are identical to those of an uninterrupted run. The checksum detects
-// accidental damage only; a sample of the reused records is re-run (audit) to refuse a forged log.
+// accidental damage only; a sample of the records a run reused is re-run (audit) to refuse a forged
+// log.
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <functional>
 #include <mutex>
@@ -73,19 +75,21 @@ class LogWriteError : public LogError {
   using LogError::LogError;
 };
 
-/// What --resume's audit does: re-run a random sample of the log's records and compare.
+/// What --resume's audit does: re-run a random sample of the records this run reused and compare.
 struct AuditOptions {
   bool enabled = true;     ///< false only through the documented test hook (a synthesized log)
   std::uint64_t seed = 0;  ///< chooses the sample; reported so that an audit can be repeated
   EvaluatorOptions evaluator;
 };
 
-/// What an audit did. audited < sample only when it was interrupted (cancel).
+/// What the audits of a log did so far (the counts add up over its audit rounds). audited < sample
+/// only when an audit was interrupted (cancel).
 struct AuditReport {
   bool enabled = false;
   std::uint64_t seed = 0;
-  std::size_t records = 0;  ///< distinct valid records in the log
-  std::size_t sample = 0;   ///< max(8, ceil(1 % of records)), at most records
+  std::size_t records = 0;  ///< distinct valid records in the log at open time
+  std::size_t reused = 0;   ///< of them, distinct records this run reused (find, mark_reused)
+  std::size_t sample = 0;   ///< per round max(8, ceil(1 % of the records reused since the last)), at most those
   std::size_t audited = 0;  ///< re-run and found bit-identical
 };
 
@@ -117,17 +121,25 @@ class EvaluationLog {
 
   /// The result recorded for input_document (compact JSON of the resolved input), read again from
   /// the file, or nothing: a record is reused only when its stored input equals input_document.
-  /// Thread-safe.
+  /// A record returned is marked reused (the audit samples those). Thread-safe.
   std::optional<SimulationResult> find(const std::string& input_document) const;
 
-  /// Calls visit(input document, result) for each distinct valid record found at open time.
+  /// Marks the record of key (16 hex digits) reused: another rank replayed it from the records this
+  /// log sent (for_each_record). Returns false when the log holds no record of key. Thread-safe.
+  bool mark_reused(const std::string& key) const;
+
+  /// Calls visit(input document, result) for each distinct valid record found at open time whose
+  /// input is the one its key names (the records find can return), in file order.
   void for_each_record(const std::function<void(const std::string&, const SimulationResult&)>& visit) const;
 
-  /// Re-runs a random sample of the records found at open time (max(8, 1 %), chosen by
-  /// options.seed) through rerun on options.evaluator's threads and compares each result with the
-  /// logged one bit for bit. Throws LogError naming the first mismatching record in file order (its
-  /// line, key and first differing field). Disabled, it re-runs nothing.
-  AuditReport audit(const Rerun& rerun, const AuditOptions& options) const;
+  /// Re-runs a random sample of the records reused since the previous audit (max(8, ceil(1 %)) of
+  /// them, all when fewer than 8; chosen by the first round's options.seed and the round) through rerun on
+  /// options.evaluator's threads and compares each result with the logged one bit for bit. Records
+  /// in the log that the run did not reuse are never drawn: they cannot dilute the sample. Throws
+  /// LogError naming the first mismatching record in file order (its line, key and first differing
+  /// field). Disabled, it re-runs nothing. Returns the counts of every round so far. Not to be called
+  /// while another thread looks records up.
+  AuditReport audit(const Rerun& rerun, const AuditOptions& options);
 
   /// Appends the record of input_document and r with one write(2) on an O_APPEND descriptor (a new
   /// log's header goes in the same write as its first record), so a killed process leaves whole
@@ -162,6 +174,8 @@ class EvaluationLog {
   bool read_existing();
   void index_line(const std::string& line, std::uint64_t offset, std::uint32_t number);
   std::optional<Stored> read_record(const Entry& e) const;
+  const Entry* entry_of(std::uint64_t key) const;
+  void mark(const Entry& e) const;
   std::string disk_line(const std::string& record) const;
 
   std::string path_;
@@ -171,6 +185,10 @@ class EvaluationLog {
   bool header_due_ = false;   ///< the header is written with the first record
   nlohmann::json base_;
   std::vector<Entry> index_;  ///< sorted by key, one entry per key (its last valid record)
+  /// Per entry of index_: kUnused, kReused (not yet in an audit round) or kConsidered.
+  mutable std::vector<std::atomic<unsigned char>> use_;
+  AuditReport audit_total_;
+  std::uint64_t audit_rounds_ = 0;
 };
 
 }  // namespace sadfor::opt

@@ -26,6 +26,30 @@ same_outputs() {  # every output file equal; the log equal as a multiset of reco
   cmp -s <(sort "$1/evaluations.log") <(sort "$2/evaluations.log") || fail "logs of $1 and $2 differ"
 }
 
+same_resumed_outputs() {  # as same_outputs, but a JSON summary's log_audit says what the resume's audit checked
+  diff -r -x evaluations.log -x .lock -x '*.lock' -x '*.json' "$1" "$2" >/dev/null || fail "outputs of $1 and $2 differ: $(diff -rq -x evaluations.log -x .lock -x '*.json' "$1" "$2" | head -3)"
+  cmp -s <(sort "$1/evaluations.log") <(sort "$2/evaluations.log") || fail "logs of $1 and $2 differ"
+  (cd "$1" && find . -name '*.json') | while read -r f; do
+    /usr/bin/python3 - "$1/$f" "$2/$f" <<'PY' || fail "$f differs beyond its log_audit, or that audit did not finish"
+import json, sys
+a, b = (json.load(open(p, encoding="utf-8")) for p in sys.argv[1:3])
+audit = b.pop("log_audit", None) if isinstance(b, dict) else None
+if isinstance(a, dict): a.pop("log_audit", None)
+if sys.argv[1].endswith("/manifest.json"):  # a JSON file's checksum covers its log_audit; the files are compared here
+    for m in (a, b):
+        for e in m["files"]:
+            if e["name"].endswith(".json"): e.pop("bytes"), e.pop("fnv1a64")
+ok = a == b and (audit is None or (audit["status"] in ("bit-identical", "nothing reused") and audit["audited"] == audit["sample"]))
+sys.exit(0 if ok else 1)
+PY
+  done
+  # The resume reused the killed run's records, and rank 0's audit re-ran some of them.
+  local main=""
+  case "$command" in uq) main=summary.json ;; optimize) main=best.json ;; esac
+  [ -z "$main" ] || /usr/bin/python3 -c 'import json, sys; a = json.load(open(sys.argv[1]))["log_audit"]; sys.exit(0 if a["reused"] > 0 and a["audited"] > 0 else 1)' "$2/$main" ||
+    fail "$main: the resume's log_audit reports no audited reuse"
+}
+
 # Every run writes to the same $work/out (figures name their data file by path) and is then moved.
 "$sadfor" "$command" "$file" --out "$work/out" --threads 2 --quiet >/dev/null
 mv "$work/out" "$work/single"
@@ -55,7 +79,7 @@ if wait "$launcher"; then fail "the job whose rank 1 was killed exited 0"; fi
 before=$(grep -c '"key"' "$work/out/evaluations.log" || true)
 [ "$before" -lt "$total" ] || fail "all $total evaluations finished before the kill"
 "${mpi[@]}" "$sadfor" "$command" "$file" --out "$work/out" --threads 1 --quiet --resume >/dev/null
-same_outputs "$work/single" "$work/out"
+same_resumed_outputs "$work/single" "$work/out"
 keys=$(grep -o '"key":"[0-9a-f]*"' "$work/out/evaluations.log" | sort -u | wc -l)
 distinct=$(grep -o '"key":"[0-9a-f]*"' "$work/single/evaluations.log" | sort -u | wc -l)
 [ "$keys" -eq "$distinct" ] || fail "$keys distinct evaluations in the log, expected $distinct"

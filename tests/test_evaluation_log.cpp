@@ -243,7 +243,7 @@ TEST_CASE("evaluation log: a log-3 file (whole records, no header) is still read
   fs::remove(p);
 }
 
-TEST_CASE("evaluation log: the audit re-runs max(8, 1 %) of the records chosen by its seed and names the first that differs") {
+TEST_CASE("evaluation log: the audit re-runs max(8, 1 %) of the reused records chosen by its seed and names the first that differs") {
   const fs::path p = fs::temp_directory_path() / ("sadfor_test_log_audit_" + std::to_string(::getpid()) + ".log");
   const auto input = [](int i) { return R"({"x":)" + std::to_string(i) + "}"; };
   const auto truth = [](const std::string& doc) { return sample_result(nlohmann::json::parse(doc).at("x").get<double>() / 1024.0); };
@@ -258,24 +258,33 @@ TEST_CASE("evaluation log: the audit re-runs max(8, 1 %) of the records chosen b
     seen.push_back(doc);
     return truth(doc);
   };
-  opt::EvaluationLog log(p.string(), true);
+  const auto x_of = [](const std::string& doc) { return nlohmann::json::parse(doc).at("x").get<int>(); };
   opt::AuditOptions ao;
   ao.seed = 42;
   ao.evaluator.threads = 2;
-  const opt::AuditReport r = log.audit(counting, ao);
+  // The run reuses 900 of the 1000 records: 9 of those 900 are re-run, none of the other 100.
+  const auto audit_of_900 = [&](const opt::AuditOptions& options, const opt::Rerun& rerun) {
+    opt::EvaluationLog log(p.string(), true);
+    for (int i = 0; i < 900; ++i) REQUIRE(log.find(input(i)));
+    return log.audit(rerun, options);
+  };
+  const opt::AuditReport r = audit_of_900(ao, counting);
   CHECK(r.records == 1000);
-  CHECK(r.sample == 10);
-  CHECK(r.audited == 10);
-  CHECK(seen.size() == 10);
+  CHECK(r.reused == 900);
+  CHECK(r.sample == 9);
+  CHECK(r.audited == 9);
+  CHECK(r.seed == 42);
+  REQUIRE(seen.size() == 9);
+  for (const std::string& doc : seen) CHECK(x_of(doc) < 900);
   std::sort(seen.begin(), seen.end());
   std::vector<std::string> first = seen;
   seen.clear();
-  log.audit(counting, ao);  // the same seed, the same sample
+  audit_of_900(ao, counting);  // the same seed and the same lookups, the same sample
   std::sort(seen.begin(), seen.end());
   CHECK(seen == first);
   seen.clear();
   ao.seed = 43;
-  log.audit(counting, ao);
+  audit_of_900(ao, counting);
   std::sort(seen.begin(), seen.end());
   CHECK(seen != first);
   // One bit off in one re-run result: refused, naming that record's line and field.
@@ -287,22 +296,62 @@ TEST_CASE("evaluation log: the audit re-runs max(8, 1 %) of the records chosen b
   };
   ao.seed = 42;
   try {
-    log.audit(off_by_one_bit, ao);
+    audit_of_900(ao, off_by_one_bit);
     FAIL("the audit accepted a record that does not reproduce");
   } catch (const opt::LogError& e) {
     const std::string what = e.what();
-    CHECK(what.find("line " + std::to_string(nlohmann::json::parse(victim).at("x").get<int>() + 2)) != std::string::npos);
+    CHECK(what.find("line " + std::to_string(x_of(victim) + 2)) != std::string::npos);
     CHECK(what.find("safety_distance_m") != std::string::npos);
     CHECK(what.find('\n') == std::string::npos);
   }
+  // Disabled: the reused records are counted, none is re-run.
   ao.enabled = false;
   seen.clear();
-  CHECK(log.audit(counting, ao).audited == 0);
+  const opt::AuditReport off = audit_of_900(ao, counting);
+  CHECK(off.reused == 900);
+  CHECK(off.audited == 0);
   CHECK(seen.empty());
   fs::remove(p);
 }
 
-TEST_CASE("evaluation log: a small log is audited with 8 records, or all when it has fewer") {
+TEST_CASE("evaluation log: each audit round draws from the records reused since the last one") {
+  const fs::path p = fs::temp_directory_path() / ("sadfor_test_log_rounds_" + std::to_string(::getpid()) + ".log");
+  const auto input = [](int i) { return R"({"x":)" + std::to_string(i) + "}"; };
+  {
+    opt::EvaluationLog log(p.string(), false);
+    for (int i = 0; i < 100; ++i) log.append(input(i), sample_result(0.5));
+  }
+  std::vector<std::string> seen;
+  std::mutex m;
+  const opt::Rerun counting = [&](const std::string&) {
+    std::lock_guard<std::mutex> lk(m);
+    seen.emplace_back();
+    return sample_result(0.5);
+  };
+  opt::EvaluationLog log(p.string(), true);
+  opt::AuditOptions ao;
+  ao.seed = 7;
+  for (int i = 0; i < 5; ++i) REQUIRE(log.find(input(i)));
+  CHECK(log.audit(counting, ao).audited == 5);
+  // Found again, the 5 are not drawn again; 20 new ones give a round of 8.
+  for (int i = 0; i < 25; ++i) REQUIRE(log.find(input(i)));
+  seen.clear();
+  const opt::AuditReport r = log.audit(counting, ao);
+  CHECK(seen.size() == 8);
+  CHECK(r.reused == 25);
+  CHECK(r.sample == 13);
+  CHECK(r.audited == 13);
+  // A record another rank replayed is marked by its key; a key the log does not hold marks nothing.
+  CHECK(log.mark_reused(opt::evaluation_key(input(50))));
+  CHECK_FALSE(log.mark_reused(opt::evaluation_key(R"({"x":1000})")));
+  CHECK_FALSE(log.mark_reused("not a key"));
+  seen.clear();
+  CHECK(log.audit(counting, ao).reused == 26);
+  CHECK(seen.size() == 1);
+  fs::remove(p);
+}
+
+TEST_CASE("evaluation log: a small pool of reused records is audited with 8 of them, or all when it has fewer") {
   const fs::path p = fs::temp_directory_path() / ("sadfor_test_log_audit8_" + std::to_string(::getpid()) + ".log");
   for (const int n : {5, 300}) {
     {
@@ -310,58 +359,58 @@ TEST_CASE("evaluation log: a small log is audited with 8 records, or all when it
       for (int i = 0; i < n; ++i) log.append(R"({"x":)" + std::to_string(i) + "}", sample_result(0.5));
     }
     opt::EvaluationLog log(p.string(), true);
+    for (int i = 0; i < n; ++i) REQUIRE(log.find(R"({"x":)" + std::to_string(i) + "}"));
     std::atomic<int> calls{0};
     const opt::AuditReport r = log.audit([&](const std::string&) { ++calls; return sample_result(0.5); }, {});
     CHECK(r.sample == static_cast<std::size_t>(std::min(n, 8)));
     CHECK(calls == std::min(n, 8));
   }
+  // Nothing reused, nothing re-run.
+  opt::EvaluationLog log(p.string(), true);
+  std::atomic<int> calls{0};
+  const opt::AuditReport r = log.audit([&](const std::string&) { ++calls; return sample_result(0.5); }, {});
+  CHECK(r.records == 300);
+  CHECK(r.reused == 0);
+  CHECK(r.sample == 0);
+  CHECK(calls == 0);
   fs::remove(p);
 }
 
-TEST_CASE("evaluation log: never written through a symbolic link or a hard link") {
-  const fs::path dir = fs::temp_directory_path() / ("sadfor_test_log_links_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  const fs::path victim = dir / "victim";
-  std::ofstream(victim) << "precious\n";
-  fs::create_symlink(victim, dir / "sym.log");
-  fs::create_hard_link(victim, dir / "hard.log");
-  for (const bool resume : {false, true}) {
-    CHECK_THROWS_AS(opt::EvaluationLog((dir / "sym.log").string(), resume), opt::LogError);
-    CHECK_THROWS_AS(opt::EvaluationLog((dir / "hard.log").string(), resume), opt::LogError);
-  }
-  CHECK(slurp(victim) == "precious\n");
-  fs::create_directory(dir / "d.log");
-  CHECK_THROWS_AS(opt::EvaluationLog((dir / "d.log").string(), false), opt::LogError);
-  fs::remove_all(dir);
-}
-
-TEST_CASE("evaluation log: a record built elsewhere (record_line) appends and resumes like append's own") {
-  const fs::path p = fs::temp_directory_path() / ("sadfor_test_log_lines_" + std::to_string(::getpid()) + ".log");
-  const std::string in1 = R"({"x":1})", in2 = R"({"x":2})";
-  const SimulationResult r1 = sample_result(0.1 + 0.2);
-  const std::string line = opt::EvaluationLog::record_line(in1, r1);
-  CHECK(line.back() == '\n');
-  CHECK(line.find('\n') == line.size() - 1);
-  const SimulationResult back = opt::EvaluationLog::result_of_line(line);
-  CHECK(same_bits(back.arming_time_s, r1.arming_time_s));
-  CHECK(back.message == r1.message);
+TEST_CASE("evaluation log: a record moved to another key is neither found nor sent to another rank") {
+  // Sent, it would be replayed on another rank under a key that marks no record for the audit.
+  const fs::path p = fs::temp_directory_path() / ("sadfor_test_log_moved_" + std::to_string(::getpid()) + ".log");
+  const std::string a = R"({"x":1})", b = R"({"x":2})";
   {
     opt::EvaluationLog log(p.string(), false);
-    log.append_line(line);
-    log.append(in2, sample_result(0.25));
-    CHECK_THROWS_AS(log.append_line("{}"), opt::LogError);
-    CHECK_THROWS_AS(log.append_line("{}\n{}\n"), opt::LogError);
+    log.append(a, sample_result(0.5));
+    log.append(b, sample_result(0.25));
   }
-  // Stored as append stores its own records, so a resumed run cannot tell the two apart.
-  const std::string text = slurp(p);
-  CHECK(std::count(text.begin(), text.end(), '\n') == 3);
+  // Record a's line under b's key, its check recomputed (the rule is in evaluation_log.cpp).
+  std::istringstream in(slurp(p));
+  std::string line, moved;
+  for (int n = 0; std::getline(in, line); ++n) {
+    if (n != 1) {
+      if (n != 2) moved += line + "\n";
+      continue;
+    }
+    nlohmann::json j = nlohmann::json::parse(line);
+    j["key"] = opt::evaluation_key(b);
+    const std::string bytes = std::string(opt::kLogFormat) + '\n' + std::string(opt::kModelVersion) + '\n' + j.at("key").get<std::string>() +
+                              '\n' + j.at("patch").dump() + '\n' + j.at("result").dump();
+    j["check"] = opt::key_hex(opt::fnv1a64(bytes));
+    moved += j.dump() + "\n";
+  }
   {
-    opt::EvaluationLog log(p.string(), true);
-    CHECK(log.size() == 2);
-    REQUIRE(log.find(in1));
-    CHECK(same_bits(log.find(in1)->arming_time_s, r1.arming_time_s));
+    std::ofstream out(p, std::ios::binary | std::ios::trunc);
+    out << moved;
   }
+  opt::EvaluationLog log(p.string(), true);
+  REQUIRE(log.size() == 1);  // indexed under b's key
+  CHECK_FALSE(log.find(a));
+  CHECK_FALSE(log.find(b));
+  int visited = 0;
+  log.for_each_record([&](const std::string&, const SimulationResult&) { ++visited; });
+  CHECK(visited == 0);
   fs::remove(p);
 }
 

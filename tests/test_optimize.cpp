@@ -189,7 +189,16 @@ TEST_CASE("optimize: the 76 mm example's best design re-simulates inside its con
   INFO(resumed.out << resumed.err);
   REQUIRE(resumed.status == 0);
   CHECK(resumed.out.find("simulations reused from the log") != std::string::npos);
-  CHECK(read(s.path("t1/best.json")) == read(s.path("t2/best.json")));
+  // The same best.json but for its log_audit, which says what this resume's audit checked.
+  json resumed_best = json::parse(read(s.path("t1/best.json"))), fresh_best = json::parse(read(s.path("t2/best.json")));
+  CHECK(fresh_best.at("log_audit").at("status") == "not resumed");
+  const json audit = resumed_best.at("log_audit");
+  CHECK(audit.at("status") == "bit-identical");
+  CHECK(audit.at("reused").get<int>() > 0);
+  CHECK(audit.at("audited") == std::min(8, audit.at("reused").get<int>()));
+  resumed_best.erase("log_audit");
+  fresh_best.erase("log_audit");
+  CHECK(resumed_best == fresh_best);
   CHECK(read(s.path("t1/history.csv")) == read(s.path("t2/history.csv")));
   CHECK(read(s.path("t1/evaluations.log")) == log);  // nothing was simulated again
 }

@@ -132,7 +132,14 @@ TEST_CASE("rbdo: a tiny reliability optimization reports in-sample and fresh pro
   const Run r3 = run_sadfor(s, "optimize '" + file + "' --out '" + s.path("t1").string() + "' --threads 2 --resume", 120);
   REQUIRE(r3.status == 3);
   CHECK(r3.out.find("reused from the log") != std::string::npos);
-  CHECK(json::parse(read(s.path("t1/best.json"))) == b1);
+  json b3 = json::parse(read(s.path("t1/best.json")));
+  CHECK(b3.at("log_audit").at("status") == "bit-identical");
+  CHECK(b3.at("log_audit").at("reused").get<int>() > 0);
+  CHECK(json::parse(read(s.path("t1/verification/summary.json"))).at("log_audit") == b3.at("log_audit"));
+  b3.erase("log_audit");
+  json b1_without = b1;
+  b1_without.erase("log_audit");
+  CHECK(b3 == b1_without);
 }
 
 TEST_CASE("rbdo: a design its fresh sample refutes is reported infeasible with exit 3, one it confirms exits 0") {

@@ -42,6 +42,16 @@ Run run_uq(const Scratch& s, const json& doc, const std::string& out, const std:
 
 json summary_of(const Scratch& s, const std::string& out) { return json::parse(read(s.path(out + "/summary.json"))); }
 
+/// summary.json without its log_audit block, which says what this run's audit checked (a resume
+/// reports its own seed and counts); everything else equals an uninterrupted run's, byte for byte.
+std::string without_log_audit(std::string text) {
+  const std::size_t at = text.find("\n  \"log_audit\": {");
+  REQUIRE(at != std::string::npos);
+  const std::size_t end = text.find("\n  }", at);
+  REQUIRE(end != std::string::npos);
+  return text.erase(at, end + 4 - at);
+}
+
 std::size_t csv_rows(const Scratch& s, const std::string& out) {
   const std::string t = read(s.path(out + "/samples.csv"));
   return static_cast<std::size_t>(std::count(t.begin(), t.end(), '\n')) - 1;
@@ -122,8 +132,13 @@ TEST_CASE("uq: outputs are identical on 1 and 2 threads and after --resume") {
   const Run again = run_uq(s, d, "two", "--threads 2 --resume");
   REQUIRE(again.status == 0);
   CHECK(again.out.find("0 run, 16 reused") != std::string::npos);
-  CHECK(again.out.find("log audit: 8 of 16 logged records re-run (sample 8, seed ") != std::string::npos);
-  CHECK(read(s.path("two/summary.json")) == before);
+  CHECK(again.out.find("log audit: 8 of 16 reused records re-run (sample 8, seed ") != std::string::npos);
+  CHECK(without_log_audit(read(s.path("two/summary.json"))) == without_log_audit(before));
+  const json audited = summary_of(s, "two").at("log_audit");
+  CHECK(audited.at("status") == "bit-identical");
+  CHECK(audited.at("reused") == 16);
+  CHECK(audited.at("audited") == 8);
+  CHECK(audited.at("seed").is_number_unsigned());
 
   // A killed run: the header, 8 whole records and a torn ninth line. The 8 are reused, the rest run again.
   const std::string log = read(s.path("two/evaluations.log"));
@@ -133,7 +148,8 @@ TEST_CASE("uq: outputs are identical on 1 and 2 threads and after --resume") {
   const Run torn = run_uq(s, d, "two", "--threads 2 --resume");
   REQUIRE(torn.status == 0);
   CHECK(torn.out.find("8 run, 8 reused") != std::string::npos);
-  CHECK(read(s.path("two/summary.json")) == before);
+  CHECK(without_log_audit(read(s.path("two/summary.json"))) == without_log_audit(before));
+  CHECK(summary_of(s, "two").at("log_audit").at("reused") == 8);
   CHECK(read(s.path("one/samples.csv")) == read(s.path("two/samples.csv")));
 
   // A rerun that gives neither --resume nor --restart would truncate the log: refused.
@@ -143,7 +159,7 @@ TEST_CASE("uq: outputs are identical on 1 and 2 threads and after --resume") {
   const Run restart = run_uq(s, d, "two", "--threads 2 --restart");
   REQUIRE(restart.status == 0);
   CHECK(restart.out.find("16 run, 0 reused") != std::string::npos);
-  CHECK(read(s.path("two/summary.json")) == before);
+  CHECK(read(s.path("two/summary.json")) == before);  // not resumed: the same log_audit as the first run
 }
 
 TEST_CASE("uq: a stalled run is a dud and an invalid sampled input invalid, neither early") {
@@ -650,9 +666,12 @@ TEST_CASE("uq: --resume refuses a forged log whose corruption checks were recomp
   const Run seeded = resume_with_seed("12345");
   INFO(seeded.err);
   CHECK(seeded.status == 0);
-  CHECK(seeded.out.find("(sample 8, seed 12345), all bit-identical") != std::string::npos);
+  CHECK(seeded.out.find("(sample 8, seed 12345; the log holds 16 records), all bit-identical") != std::string::npos);
+  CHECK(summary_of(s, "o").at("log_audit").at("seed") == 12345);
+  CHECK(without_log_audit(read(s.path("o/summary.json"))) == without_log_audit(summary));
+  const std::string resumed = read(s.path("o/summary.json"));
   check_rejected(resume_with_seed("12x"), "SADFOR_LOG_AUDIT_SEED: value \"12x\"");
-  CHECK(read(s.path("o/summary.json")) == summary);
+  CHECK(read(s.path("o/summary.json")) == resumed);
 }
 
 TEST_CASE("uq: --resume refuses a forged reused record hidden among genuine records it does not reuse (issue 22 review)") {
@@ -751,7 +770,7 @@ TEST_CASE("uq: --resume of a log larger than its memory limit streams the log") 
   REQUIRE(WIFEXITED(raw));
   CHECK(WEXITSTATUS(raw) == 0);
   CHECK(read(s.path("out.txt")).find("0 run, 16 reused") != std::string::npos);
-  CHECK(read(s.path("o/summary.json")) == summary);
+  CHECK(without_log_audit(read(s.path("o/summary.json"))) == without_log_audit(summary));
 }
 #endif
 

@@ -28,12 +28,14 @@ SimulationResult rerun_logged_input(const std::string& doc) {
   return simulate(in);
 }
 
-std::uint64_t audit_seed() {
+/// The rule the audit follows, as the log_audit report states it.
+constexpr const char* kAuditRule = "max(8, ceil(1 %)) of the records reused from the log (all when fewer than 8), re-run and compared bit for bit";
+
+}  // namespace
+
+std::optional<std::uint64_t> given_audit_seed() {
   const char* given = std::getenv("SADFOR_LOG_AUDIT_SEED");
-  if (given == nullptr) {
-    std::random_device rd;
-    return (static_cast<std::uint64_t>(rd()) << 32) ^ rd();
-  }
+  if (given == nullptr) return std::nullopt;
   const std::string s(given);
   std::size_t used = 0;
   unsigned long long v = 0;
@@ -47,20 +49,47 @@ std::uint64_t audit_seed() {
   return v;
 }
 
-}  // namespace
+nlohmann::json unaudited_log_report() {
+  return {{"status", "not resumed"}, {"records_in_log", 0}, {"reused", 0}, {"sample", 0}, {"audited", 0}, {"seed", nullptr}, {"rule", kAuditRule}};
+}
 
-std::string audit_log(const opt::EvaluationLog& log, const LoggedRunOptions& options) {
-  if (!options.resume || log.size() == 0) return "";
+LogAudit audit_log(opt::EvaluationLog& log, const LoggedRunOptions& options) {
+  LogAudit a;
+  if (!options.resume) {
+    a.report = unaudited_log_report();
+    return a;
+  }
   const char* skip = std::getenv("SADFOR_TEST_SKIP_LOG_AUDIT");
   opt::AuditOptions ao;
   ao.enabled = skip == nullptr || std::string(skip) != "1";
-  ao.seed = ao.enabled ? audit_seed() : 0;
+  if (ao.enabled) {
+    const std::optional<std::uint64_t> given = given_audit_seed();
+    std::random_device rd;
+    ao.seed = given ? *given : (static_cast<std::uint64_t>(rd()) << 32) ^ rd();
+  }
   ao.evaluator = {options.threads, options.cancel};
   const opt::AuditReport r = log.audit(rerun_logged_input, ao);
-  if (!r.enabled) return "log audit: skipped (test hook SADFOR_TEST_SKIP_LOG_AUDIT=1): " + std::to_string(r.records) + " records reused unchecked\n";
-  return "log audit: " + std::to_string(r.audited) + " of " + std::to_string(r.records) + " logged records re-run (sample " +
-         std::to_string(r.sample) + ", seed " + std::to_string(r.seed) + ")" +
-         (r.audited == r.sample ? ", all bit-identical\n" : ", interrupted before the rest\n");
+  a.interrupted = r.audited < r.sample;
+  a.report = {{"status", !r.enabled ? "skipped by the test hook SADFOR_TEST_SKIP_LOG_AUDIT=1: the reused records were not checked"
+                         : r.reused == 0 ? "nothing reused"
+                                         : "bit-identical"},
+              {"records_in_log", r.records},
+              {"reused", r.reused},
+              {"sample", r.sample},
+              {"audited", r.audited},
+              {"seed", r.enabled ? nlohmann::json(r.seed) : nlohmann::json(nullptr)},
+              {"rule", kAuditRule}};
+  if (r.records == 0) return a;
+  const std::string held = "the log holds " + std::to_string(r.records) + " records";
+  if (!r.enabled) {
+    a.line = "log audit: skipped (test hook SADFOR_TEST_SKIP_LOG_AUDIT=1): " + std::to_string(r.reused) + " reused records unchecked (" +
+             held + ")\n";
+    return a;
+  }
+  a.line = "log audit: " + std::to_string(r.audited) + " of " + std::to_string(r.reused) + " reused records re-run (sample " +
+           std::to_string(r.sample) + ", seed " + std::to_string(r.seed) + "; " + held + ")" +
+           (a.interrupted ? ", interrupted before the rest\n" : ", all bit-identical\n");
+  return a;
 }
 
 StartDecision parse_and_agree(const cluster::Session* session, const StartCheck& check, const std::function<void()>& parse,
@@ -109,6 +138,8 @@ CommandResult run_steps(const LoggedCommand& command, const std::string& file, c
                                       [&] {
                                         command.parse();
                                         if (out_dir.empty()) throw InputError("--out: value \"\": required (the output directory)");
+                                        // Refused before any work, not after the evaluations (where the audit runs).
+                                        if (options.resume) (void)given_audit_seed();
                                       },
                                       command.plan_fingerprint);
   std::optional<OutputDirectoryLock> lock;

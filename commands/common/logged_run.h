@@ -8,7 +8,10 @@
 #include <atomic>
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <string>
+
+#include <nlohmann/json.hpp>
 
 #include "cluster/session.h"
 #include "commands/common/output_claim.h"
@@ -72,13 +75,31 @@ StartDecision parse_and_agree(const cluster::Session* session, const StartCheck&
 /// a record holds only what its input changes.
 std::string log_base_document();
 
-/// --resume's audit of a log just opened (docs/studies.md, section 3): re-runs max(8, 1 %) of its
-/// records, chosen by a seed (SADFOR_LOG_AUDIT_SEED when set, to repeat an audit; else a random
-/// one), on the run's threads, each from its stored input, and throws opt::LogError naming the
-/// first record whose result is not bit-identical. Returns the line for the command's summary ("" when
-/// not resuming or the log is empty). The test hook SADFOR_TEST_SKIP_LOG_AUDIT=1 turns the audit off
-/// (for a synthesized log whose results are not real); the line then says so.
-std::string audit_log(const opt::EvaluationLog& log, const LoggedRunOptions& options);
+/// What --resume's audit of a log checked: the line for the command's summary ("" without --resume
+/// or with an empty log), the log_audit object of the command's JSON summary (summary.json,
+/// best.json: docs/studies.md, section 3) and whether the interrupt stopped the audit (then the
+/// command writes no output).
+struct LogAudit {
+  std::string line;
+  nlohmann::json report;
+  bool interrupted = false;
+};
+
+/// The log_audit object of a run without --resume (nothing reused, nothing audited).
+nlohmann::json unaudited_log_report();
+
+/// SADFOR_LOG_AUDIT_SEED's value when set (to repeat an audit); throws InputError when it is not an
+/// integer from 0 to 2^64 - 1. Checked at start, so that a malformed seed refuses the run before any work.
+std::optional<std::uint64_t> given_audit_seed();
+
+/// --resume's audit (docs/studies.md, section 3), called once the records the run reuses are known
+/// (after its lookups or its evaluations) and before any output: re-runs max(8, 1 %) of the records
+/// reused since the previous call, chosen by a seed (SADFOR_LOG_AUDIT_SEED when set, else a random
+/// one), on the run's threads, each from its stored input, and throws opt::LogError naming the first
+/// record whose result is not bit-identical. Records of the log that the run did not reuse are not
+/// drawn. The test hook SADFOR_TEST_SKIP_LOG_AUDIT=1 turns the audit off (for a synthesized log
+/// whose results are not real); the line and the report then say so.
+LogAudit audit_log(opt::EvaluationLog& log, const LoggedRunOptions& options);
 
 /// The steps of one logged command. Each may throw InputError for a refusal.
 struct LoggedCommand {

@@ -820,8 +820,7 @@ CommandResult run_optimization(const OptimizeFile& f, const std::string& out, co
   for (const opt::RobustSpec& s : f.specs) problems.emplace_back(s);
   // Rank 0 opens and alone writes the log; every rank replays what it held at the start.
   const LogLocation log_at(path_in(out, "evaluations.log"), session.root());
-  cluster::SharedLog log(session, log_at.dir_fd(), log_at.name(), log_at.path(), oo.resume, log_base_document(),
-                         [&oo](const opt::EvaluationLog& l) { return audit_log(l, oo); });
+  cluster::SharedLog log(session, log_at.dir_fd(), log_at.name(), log_at.path(), oo.resume, log_base_document());
   const std::size_t logged = log.size();
   const std::size_t per_start = static_cast<std::size_t>(f.settings.nlopt.max_evaluations);
   Progress progress("optimize " + f.name + " (evaluations, at most)", problems.size() * f.settings.starts * per_start,
@@ -844,7 +843,14 @@ CommandResult run_optimization(const OptimizeFile& f, const std::string& out, co
                 ": rerun with --resume to continue (no other file was written)\n"};
   }
   if (!session.root()) return {};
+  // Replaying the other ranks' evaluations looks their reused records up here too: the audit then
+  // draws from every record the search reused, before anything is reported.
   replay_remote_outcomes(problems, runs, log, remote, outcomes);
+  const LogAudit audit = audit_log(*log.local(), oo);
+  if (audit.interrupted)
+    return {CommandStatus::Interrupted, "",
+            "sadfor: interrupted during the log audit; the finished simulations are in " + path_in(out, "evaluations.log") +
+                ": rerun with --resume to continue (no other file was written)\n"};
   const std::size_t b = opt::best_start(runs);
   if (b == runs.size()) throw std::runtime_error("no optimization run produced a point");
   const opt::RobustPalletProblem& bp = problems[runs[b].problem];
@@ -862,11 +868,12 @@ CommandResult run_optimization(const OptimizeFile& f, const std::string& out, co
             "sadfor: interrupted during the tolerance check; its finished simulations are in " + path_in(out, "tolerance_check/evaluations.log") +
                 ": rerun with --resume to continue (best.json was not written)\n"};
   result["tolerance_check"] = check.report;
+  result["log_audit"] = audit.report;
   write_file_atomically(path_in(out, "history.csv"), history.csv);
   write_file_atomically(path_in(out, "best.input.json"), input_to_json(bp.input_for(x, worst)).dump(2) + "\n");
   write_file_atomically(path_in(out, "best.json"), result.dump(2) + "\n");
   CommandResult report = optimization_report(f, runs, b, bp, best, result, history, seconds, threads, logged, out);
-  report.summary += log.audit_line();
+  report.summary += audit.line;
   report.summary += check.summary;
   report.notice += check.warning;
   return report;

@@ -317,11 +317,10 @@ class ParetoRun {
   }
 
   CommandResult run() {
-    const std::string audit = audit_log(log, oo);
     if (!sample_front()) return result;
-    result.summary += audit;
     if (f.nsga2 && !nsga2_front()) return result;
     if (f.epsilon && !epsilon_front()) return result;
+    result.summary += audit.line;
     result.summary += "wrote";
     for (const std::string& w : written) result.summary += " " + w;
     result.summary += "\n";
@@ -330,6 +329,17 @@ class ParetoRun {
   }
 
  private:
+  /// --resume's audit of the records the phase just finished reused (a round of audit_log), before
+  /// its files are written; false when the interrupt stopped it, with result's notice set.
+  bool audit_phase() {
+    audit = audit_log(log, oo);
+    if (!audit.interrupted) return true;
+    result.status = CommandStatus::Interrupted;
+    result.notice = "sadfor: interrupted during the log audit; the finished simulations are in " + path_in(out, "evaluations.log") +
+                    ": rerun with --resume to continue\n";
+    return false;
+  }
+
   /// The sampled design space (pareto.*): its evaluation, front and report.
   bool sample_front() {
     const std::size_t dim = problems.front().dimension();
@@ -360,9 +370,10 @@ class ParetoRun {
       return false;
     }
 
+    if (!audit_phase()) return false;
     reference = pareto_reference(f, problems.front().spec());
     how = f.pareto_method + " sample, seed " + std::to_string(f.pareto_seed);
-    sampled = write_front(f, problems, samples, how, "pareto", reference, json::object(), out, written);
+    sampled = write_front(f, problems, samples, how, "pareto", reference, {{"log_audit", audit.report}}, out, written);
     result.summary += formatted(
         "pareto %s: %zu designs in %.1f s, %zu meet the requirement (window %s) in every scenario, %zu on the front, hypervolume %s\n",
         f.name.c_str(), samples.size(), seconds, sampled.candidates, sampled.window.c_str(), sampled.front,
@@ -417,12 +428,14 @@ class ParetoRun {
     const double seconds2 = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
     const std::string how2 = "NSGA-II, population " + std::to_string(f.nsga2->population) + ", " + std::to_string(f.nsga2->generations) +
                              " generations, seed " + std::to_string(f.nsga2->seed);
+    if (!audit_phase()) return false;
     const json baseline = {{"baseline",
                             {{"file", "pareto.json"},
                              {"method", how},
                              {"evaluated", sampled.evaluated},
                              {"front", sampled.front},
-                             {"hypervolume", sampled.hypervolume}}}};
+                             {"hypervolume", sampled.hypervolume}}},
+                           {"log_audit", audit.report}};
     const FrontSummary moo = write_front(f, problems, evolved, how2, "pareto_nsga2", reference, baseline, out, written);
     result.summary += formatted(
         "pareto %s NSGA-II: %zu designs in %.1f s, %zu meet the requirement, %zu on the front, hypervolume %s "
@@ -477,6 +490,7 @@ class ParetoRun {
       result.notice = "sadfor: interrupted during the epsilon-constraint sweep; rerun with --resume to continue\n";
       return false;
     }
+    if (!audit_phase()) return false;
     const double seconds3 = std::chrono::duration<double>(std::chrono::steady_clock::now() - t2).count();
     std::vector<Sample> swept;
     for (auto& [key, o] : seen) swept.push_back({key.first, key.second, std::move(o)});
@@ -493,7 +507,8 @@ class ParetoRun {
                              {"evaluated", sampled.evaluated},
                              {"front", sampled.front},
                              {"hypervolume", sampled.hypervolume}}},
-                           {"evaluations", evaluations}};
+                           {"evaluations", evaluations},
+                           {"log_audit", audit.report}};
     const FrontSummary eps = write_front(f, problems, swept, how3, "pareto_epsilon", reference, baseline, out, written);
     result.summary += formatted(
         "pareto %s epsilon-constraint: %zu evaluations (%zu distinct designs) in %.1f s, %zu meet the requirement, %zu on the "
@@ -514,6 +529,7 @@ class ParetoRun {
   std::vector<double> reference;  ///< the hypervolume's reference point, shared by the three fronts
   std::string how;                ///< the sampled front's method, named by the other fronts' baseline
   FrontSummary sampled{};
+  LogAudit audit;  ///< the audit's counts over the phases so far
   std::vector<std::string> written;
   CommandResult result;
 };

@@ -850,8 +850,9 @@ bool run_round(const RbdoContext& c, RbdoRound& k) {
 /// The verification sample of the chosen design as `sadfor uq` writes a sample, into
 /// DIR/verification/: samples.csv (the values every input took there, failure modes, margins),
 /// summary.json, summary.md and the plots; the runs come from the log. A subset verification
-/// writes none (its levels are no plain sample). Returns the stdout line.
-std::string write_verification(const RbdoContext& c, const RbdoRound& k, const std::string& out) {
+/// writes none (its levels are no plain sample). Its log_audit is the run's (audit_report). Returns
+/// the stdout line.
+std::string write_verification(const RbdoContext& c, const RbdoRound& k, const std::string& out, const json& audit_report) {
   if (c.r.verify_method == "subset") return "";
   const RbdoBest& b = k.best;
   const opt::RobustSpec& spec = b.bp->spec();
@@ -888,6 +889,7 @@ std::string write_verification(const RbdoContext& c, const RbdoRound& k, const s
   const std::vector<std::vector<double>> fresh = fresh_sample(c.r, c.model);
   run.evaluations = c.runners[b.problem].evaluations(b.x, fresh);
   run.points = fresh.size();
+  run.audit_report = audit_report;
   const std::string dir = path_in(out, "verification");
   make_output_subdirectory(dir);
   const std::vector<std::string> written = write_uq_outputs(o, run, uq_summary(o, run), dir);
@@ -906,7 +908,6 @@ bool next_round_helps(const RbdoRound& k, const RbdoOptions& r) {
 CommandResult run_rbdo(const OptimizeFile& f, const RbdoOptions& r, const std::string& out, const LoggedRunOptions& oo) {
   const LogLocation log_at(path_in(out, "evaluations.log"), true);
   opt::EvaluationLog log(log_at.dir_fd(), log_at.name(), log_at.path(), oo.resume, log_base_document());
-  const std::string audit = audit_log(log, oo);
   const std::size_t logged = log.size();
   RbdoContext c{f, r, oo, log, uq::InputModel(r.inputs.inputs, r.inputs.correlation), {}, {}, {}, {}};
   // The common random numbers: one sample of the inputs, drawn once, for every candidate of every round.
@@ -926,6 +927,9 @@ CommandResult run_rbdo(const OptimizeFile& f, const RbdoOptions& r, const std::s
     k.index = rounds.size() - 1;
     if (!run_round(c, k)) return stopped;
   } while (rounds.size() < r.rounds && next_round_helps(rounds.back(), r));
+  // Every round's lookups are made: the audit draws from the records they reused, before any output.
+  const LogAudit audit = audit_log(log, oo);
+  if (audit.interrupted) return stopped;
 
   RbdoHistory h;
   h.csv = history_header(c.robust.front().spec(), rounds.front().problems.front());
@@ -936,11 +940,12 @@ CommandResult run_rbdo(const OptimizeFile& f, const RbdoOptions& r, const std::s
   }
   const RbdoRound& last = rounds.back();
   const RbdoBest& b = last.best;
-  const json result = rbdo_best_json(f, last, h, round_list);
+  json result = rbdo_best_json(f, last, h, round_list);
+  result["log_audit"] = audit.report;
   write_file_atomically(path_in(out, "history.csv"), h.csv);
   write_file_atomically(path_in(out, "best.input.json"), input_to_json(b.bp->input_for(b.x, 0)).dump(2) + "\n");
   write_file_atomically(path_in(out, "best.json"), result.dump(2) + "\n");
-  const std::string verification_files = write_verification(c, last, out);
+  const std::string verification_files = write_verification(c, last, out, audit.report);
 
   CommandResult command_result;
   // Every output is written; a design its own verification does not confirm ends with exit 3.
@@ -952,7 +957,7 @@ CommandResult run_rbdo(const OptimizeFile& f, const RbdoOptions& r, const std::s
     if (rounds.size() > 1) command_result.summary += rounds_line(k);
   }
   command_result.summary += rbdo_summary(f, last, h, optimize_seconds, verify_seconds, opt::resolved_threads(c.eo), logged, out);
-  command_result.summary += audit;
+  command_result.summary += audit.line;
   command_result.summary += verification_files;
   command_result.notice += missing_gnuplot_notice();
   return command_result;

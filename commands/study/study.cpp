@@ -395,7 +395,6 @@ void evaluate_distributed(const StudyPlan& plan, const std::string& out_dir, con
       make_output_directories(out_dir);
       const LogLocation log_at(path_in(out_dir, "evaluations.log"), true);
       log.emplace(log_at.dir_fd(), log_at.name(), log_at.path(), opt.resume, log_base_document());
-      run.audit = audit_log(*log, opt);
       for (std::size_t i = 0; i < n; ++i) {
         const std::optional<SimulationResult> r = log->size() > 0 ? log->find(input_to_json(plan.evaluations[i].input).dump()) : std::nullopt;
         if (r) {
@@ -403,6 +402,10 @@ void evaluate_distributed(const StudyPlan& plan, const std::string& out_dir, con
           found[i] = true;
         }
       }
+      // Every lookup is made here, on rank 0: the audit draws from exactly the records reused.
+      const LogAudit audit = audit_log(*log, opt);
+      run.audit = audit.line;
+      run.audit_interrupted = audit.interrupted;
       status = "R" + cluster::pack_results(reused, found);
     } catch (const std::exception& e) {
       status = std::string("E") + e.what();
@@ -462,7 +465,6 @@ StudyRun evaluate_study(const StudyPlan& plan, const std::string& out_dir, const
     make_output_directories(out_dir);
     const LogLocation log_at(path_in(out_dir, "evaluations.log"), true);
     opt::EvaluationLog log(log_at.dir_fd(), log_at.name(), log_at.path(), opt.resume, log_base_document());
-    run.audit = audit_log(log, opt);
     std::vector<std::size_t> todo;
     for (std::size_t i = 0; i < n; ++i) {
       std::optional<SimulationResult> found = log.size() > 0 ? log.find(input_to_json(plan.evaluations[i].input).dump()) : std::nullopt;
@@ -473,6 +475,10 @@ StudyRun evaluate_study(const StudyPlan& plan, const std::string& out_dir, const
         todo.push_back(i);
       }
     }
+    // The study's lookups are all made: the audit draws from exactly the records reused.
+    const LogAudit audit = audit_log(log, opt);
+    run.audit = audit.line;
+    run.audit_interrupted = audit.interrupted;
     opt::EvaluatorOptions eo;
     eo.threads = opt.threads;
     eo.cancel = opt.cancel;
@@ -496,7 +502,7 @@ StudyRun evaluate_study(const StudyPlan& plan, const std::string& out_dir, const
     }
     progress.finish();
   }
-  run.interrupted = run.reused + run.ran < n;
+  run.interrupted = run.reused + run.ran < n || run.audit_interrupted;
   run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return run;
 }

@@ -93,6 +93,7 @@ struct StudyRun {
   double seconds = 0;
   int threads = 0;
   std::string audit;  ///< --resume's log audit line (logged_run: audit_log), "" without --resume
+  bool audit_interrupted = false;  ///< the interrupt stopped the audit (then the run counts as interrupted)
 };
 
 /// Evaluates the plan with the crash-safe log DIR/evaluations.log (opened for resume or truncated).

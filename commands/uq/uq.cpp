@@ -633,7 +633,10 @@ class BatchRunner {
     if (session_.root()) {
       for (std::size_t j = 0; j < n; ++j) {
         if (!m.present[j] || m.results[j][0] == 'I' || m.results[j][0] == kCancelled) continue;
-        ++(m.results[j][0] == 'L' ? run_.reused : run_.ran);
+        const bool reused = m.results[j][0] == 'L';
+        ++(reused ? run_.reused : run_.ran);
+        // A record another rank replayed counts for the audit as one rank 0 found.
+        if (reused) log_.note_reused(run_.evaluations[first + j].key);
       }
     }
     if (cancelled || m.cancelled || m.ran < n) throw Interrupted{};
@@ -694,9 +697,7 @@ UqRun run_uq(const UqOptions& o, const std::string& out_dir, const LoggedRunOpti
   const cluster::Session& session = opt.session != nullptr ? *opt.session : one_process;
   if (session.root()) make_output_directories(out_dir);
   const LogLocation log_at(path_in(out_dir, "evaluations.log"), session.root());
-  cluster::SharedLog log(session, log_at.dir_fd(), log_at.name(), log_at.path(), opt.resume, log_base_document(),
-                         [&opt](const auto& l) { return audit_log(l, opt); });
-  run.audit = log.audit_line();
+  cluster::SharedLog log(session, log_at.dir_fd(), log_at.name(), log_at.path(), opt.resume, log_base_document());
   const uq::InputModel model(o.inputs, o.correlation);
   const std::size_t d = model.dim();
   const std::vector<std::size_t> every_case = all_cases(o);
@@ -791,6 +792,14 @@ UqRun run_uq(const UqOptions& o, const std::string& out_dir, const LoggedRunOpti
     run.interrupted = true;
   }
   runner.finish();
+  // Which records the run reuses is known only now (subset simulation chooses its next points from
+  // the results); rank 0 audits them before any output.
+  if (!run.interrupted && log.local() != nullptr) {
+    const LogAudit audit = audit_log(*log.local(), opt);
+    run.audit = audit.line;
+    run.audit_report = audit.report;
+    run.interrupted = audit.interrupted;
+  }
   run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return run;
 }

@@ -134,6 +134,7 @@ struct UqRun {
   double seconds = 0;
   int threads = 0;
   std::string audit;  ///< --resume's log audit line (logged_run: audit_log), "" without --resume
+  nlohmann::json audit_report;  ///< summary.json's log_audit: what the audit checked (LogAudit::report)
 };
 
 /// Runs the method with the crash-safe log DIR/evaluations.log. Deterministic for any thread count

@@ -8,6 +8,7 @@
 #include <map>
 #include <sstream>
 
+#include "commands/common/logged_run.h"
 #include "io/doc_rules.h"
 #include "io/plot.h"
 #include "io/safe_output.h"
@@ -470,7 +471,8 @@ json uq_summary(const UqOptions& o, const UqRun& run) {
             {"points", run.points},
             {"cases", cases},
             {"all_cases", block_for(o, run, std::nullopt)},
-            {"input", {{"uq", o.doc}, {"base", o.base}, {"inputs", inputs}, {"correlation", corr}}}};
+            {"input", {{"uq", o.doc}, {"base", o.base}, {"inputs", inputs}, {"correlation", corr}}},
+            {"log_audit", run.audit_report.is_null() ? unaudited_log_report() : run.audit_report}};
   s["all_cases"]["rule"] = "one point (draw of the inputs) fails when it fails in at least one case; statistics pool every case";
   if (o.method == UqMethod::Subset) {
     json runs = json::array();

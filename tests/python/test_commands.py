@@ -15,7 +15,7 @@ UQ = path("tests", "data", "mpi_uq_lhs.json")
 OPTIMIZE = path("tests", "data", "mpi_optimize.json")
 
 # What differs between two runs of one input: wall times and where the input file was.
-RUN_DEPENDENT = {"seconds", "wall_s", "elapsed_s", "threads", "file", "git_revision"}
+RUN_DEPENDENT = {"seconds", "wall_s", "elapsed_s", "threads", "file", "git_revision", "log_audit"}
 
 
 def comparable(value):
