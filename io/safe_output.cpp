@@ -170,6 +170,10 @@ std::string random_suffix() {
   return s;
 }
 
+/// The prefix of a temporary file's name, .sadfor-tmp.NAME.XXXXXX: a name no user file of the
+/// ordinary kind (notes.tmpAB12cd) has, so that the sweep of stale temporaries removes only sadfor's.
+constexpr std::string_view kTempFilePrefix = ".sadfor-tmp.";
+
 /// True when name ends in prefix followed by a temporary suffix.
 bool has_temporary_suffix(const std::string& name, const std::string& prefix) {
   if (name.size() < prefix.size() + kSuffixLength) return false;
@@ -238,8 +242,9 @@ void remove_stale_in(int dir_fd, const std::vector<std::string>& names, int dept
       type = S_ISDIR(st.st_mode) ? DT_DIR : S_ISREG(st.st_mode) ? DT_REG : DT_UNKNOWN;
     if (type == DT_DIR && has_temporary_suffix(name, ".sadfor-tmp") && name.size() == 11 + kSuffixLength) {
       if (names.empty() && unlocked(::dirfd(d), name, true)) remove_flat_directory(::dirfd(d), name.c_str());
-    } else if (type == DT_REG && has_temporary_suffix(name, ".tmp")) {
-      const std::string target = name.substr(0, name.size() - 4 - kSuffixLength);
+    } else if (type == DT_REG && name.size() > kTempFilePrefix.size() + 1 + kSuffixLength &&
+               name.compare(0, kTempFilePrefix.size(), kTempFilePrefix) == 0 && has_temporary_suffix(name, ".")) {
+      const std::string target = name.substr(kTempFilePrefix.size(), name.size() - kTempFilePrefix.size() - 1 - kSuffixLength);
       const bool listed = names.empty() || std::find(names.begin(), names.end(), target) != names.end();
       if (listed && unlocked(::dirfd(d), name, false)) ::unlinkat(::dirfd(d), name.c_str(), 0);
     } else if (type == DT_DIR && depth > 0 && names.empty()) {
@@ -446,7 +451,7 @@ StagedFile::StagedFile(const std::string& path) : path_(path) {
     throw;
   }
   for (int attempt = 0; attempt < 100 && fd_ < 0; ++attempt) {
-    temp_ = name_ + ".tmp" + random_suffix();
+    temp_ = std::string(kTempFilePrefix) + name_ + "." + random_suffix();
     int err = 0;
     {
       // Signals wait until the new file is registered, so none can leave it behind unnamed.

@@ -84,9 +84,9 @@ bool is_same_file(const std::string& input, const std::string& output);
 /// another failure.
 void remove_output_file(const std::string& path);
 
-/// Removes the temporaries in dir whose writer is gone: files NAME.tmpXXXXXX and staging
+/// Removes the temporaries in dir whose writer is gone: files .sadfor-tmp.NAME.XXXXXX and staging
 /// directories .sadfor-tmpXXXXXX that no process holds locked (every live temporary is locked by
-/// its writer). Only those of the listed names when names is not empty; with names empty, also in
+/// its writer); a user's file of another name, such as notes.tmpAB12cd, is never touched. Only those of the listed names when names is not empty; with names empty, also in
 /// dir's subdirectories one level down.
 void remove_stale_temporaries(const std::string& dir, const std::vector<std::string>& names = {});
 
@@ -125,7 +125,7 @@ class LogLocation {
 /// exists. A failed write, close or rename throws OutputWriteError.
 class StagedFile {
  public:
-  /// Creates the temporary PATH.tmpXXXXXX next to path. Throws OutputError.
+  /// Creates the temporary .sadfor-tmp.NAME.XXXXXX next to path (NAME its file name). Throws OutputError.
   explicit StagedFile(const std::string& path);
   StagedFile(const StagedFile&) = delete;
   StagedFile& operator=(const StagedFile&) = delete;

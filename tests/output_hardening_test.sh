@@ -32,7 +32,7 @@ EOF
 one_line() { [ "$(wc -l <"$1")" -eq 1 ] && [ -s "$1" ]; }
 
 # No temporary of sadfor under directory $1.
-no_temporaries() { [ -z "$(find "$1" -name '*.tmp??????' -o -name '.sadfor-tmp*' -o -name '*.gp' -o -name '*.gp.err')" ]; }
+no_temporaries() { [ -z "$(find "$1" -name '.sadfor-tmp*' -o -name '*.gp' -o -name '*.gp.err')" ]; }
 
 # Every image under $1 complete: a PNG ends with its IEND chunk, an SVG with its closing tag.
 images_complete() {
@@ -87,7 +87,7 @@ item1)
   [ "$(ls -A victim)" = summary.md ] || fail "files written into VICTIM: $(ls -A victim | tr '\n' ' ')"
   [ -f o.old/summary.json ] || fail "the outputs are not in the directory opened at start (exit $rc: $(cat swap.err))"
   [ "$rc" -eq 0 ] && [ -f o.old/manifest.json ] || fail "swapped run: exit $rc, no whole set in the directory opened at start: $(cat swap.err)"
-  no_temporaries . || fail "temporaries left: $(find . -name '*.tmp*' -o -name '.sadfor-tmp*')"
+  no_temporaries . || fail "temporaries left: $(find . -name '.sadfor-tmp*')"
   # A trailing slash would make the kernel follow the link despite O_NOFOLLOW.
   "$sadfor" uq u.json --out linked/ --quiet >/dev/null 2>err.txt
   rc=$?
@@ -132,21 +132,25 @@ item3)
   # Temporaries of a process that is gone are removed at start; one still held open and locked by
   # its writer (a running job) is not.
   mkdir d
-  echo stale >d/h.csv.tmpAb3dE9
-  echo stale >d/h.impacts.csv.tmpZz9yY8
-  echo held >d/h.csv.tmpHe1dXx
+  echo stale >d/.sadfor-tmp.h.csv.Ab3dE9
+  echo stale >d/.sadfor-tmp.h.impacts.csv.Zz9yY8
+  echo held >d/.sadfor-tmp.h.csv.He1dXx
+  echo mine >d/h.csv.tmpAb3dE9
   # This shell holds it locked on descriptor 9, as a running writer holds its temporary.
-  exec 9<d/h.csv.tmpHe1dXx
+  exec 9<d/.sadfor-tmp.h.csv.He1dXx
   flock -x 9
   (cd d && "$sadfor" simulate --history h.csv >/dev/null 2>err.txt) || fail "simulate --history: $(cat d/err.txt)"
-  [ -e d/h.csv.tmpAb3dE9 ] || [ -e d/h.impacts.csv.tmpZz9yY8 ] && fail "stale temporaries of h.csv kept"
-  [ -e d/h.csv.tmpHe1dXx ] || fail "a temporary still held by its writer was removed"
+  [ -e d/.sadfor-tmp.h.csv.Ab3dE9 ] || [ -e d/.sadfor-tmp.h.impacts.csv.Zz9yY8 ] && fail "stale temporaries of h.csv kept"
+  [ -e d/.sadfor-tmp.h.csv.He1dXx ] || fail "a temporary still held by its writer was removed"
+  [ "$(cat d/h.csv.tmpAb3dE9)" = mine ] || fail "the stale sweep removed a user's file named like a temporary"
   exec 9<&-
   mkdir -p s/.sadfor-tmpQw3rTy
-  echo stale >s/summary.json.tmpAb3dE9
+  echo stale >s/.sadfor-tmp.summary.json.Ab3dE9
   echo stale >s/.sadfor-tmpQw3rTy/uq_cdf.png
+  echo notes >s/notes.tmpAB12cd
   "$sadfor" uq u.json --out s --quiet >/dev/null 2>err.txt || fail "uq: $(cat err.txt)"
   no_temporaries s || fail "stale temporaries of an earlier run kept in --out: $(ls -A s | tr '\n' ' ')"
+  [ "$(cat s/notes.tmpAB12cd)" = notes ] || fail "the stale sweep removed the user's notes.tmpAB12cd"
   ;;
 item4)
   # A complete run: a manifest, written last, names every output with its size and checksum.
@@ -278,7 +282,7 @@ PY
   # Links named like temporaries are not followed or removed by the stale sweep.
   mkdir t r
   echo V >r/f
-  ln -s ../victim t/summary.json.tmpAAAAAA
+  ln -s ../victim t/.sadfor-tmp.summary.json.AAAAAA
   ln -s ../r t/.sadfor-tmpBBBBBB
   "$sadfor" uq u.json --out t --quiet >/dev/null 2>err.txt || fail "uq into t: $(cat err.txt)"
   [ -f victim ] && [ -f r/f ] || fail "the stale sweep followed a link"

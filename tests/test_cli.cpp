@@ -243,7 +243,7 @@ TEST_CASE("cli: --history refuses FIFOs, devices and links instead of replacing 
   fs::create_symlink(victim, s.path("link.csv"));
   check_rejected(run_sadfor(s, "simulate --history '" + s.path("link.csv").string() + "'"), "symbolic link");
   CHECK(read(victim) == "precious\n");
-  for (const auto& e : fs::directory_iterator(s.dir())) CHECK(e.path().filename().string().find(".tmp") == std::string::npos);
+  for (const auto& e : fs::directory_iterator(s.dir())) CHECK(e.path().filename().string().find(".sadfor-tmp") == std::string::npos);
 }
 
 TEST_CASE("cli: deep nesting in a value or a --set key is one error line, not a crash") {

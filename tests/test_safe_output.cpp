@@ -23,10 +23,10 @@ namespace fs = std::filesystem;
 
 namespace {
 
-/// Files in dir whose name contains ".tmp" (the temporaries' marker).
+/// Files in dir whose name contains ".sadfor-tmp" (the temporaries' marker).
 int temporaries_in(const fs::path& dir) {
   int n = 0;
-  for (const auto& e : fs::directory_iterator(dir)) n += e.path().filename().string().find(".tmp") != std::string::npos;
+  for (const auto& e : fs::directory_iterator(dir)) n += e.path().filename().string().find(".sadfor-tmp") != std::string::npos;
   return n;
 }
 
@@ -182,22 +182,23 @@ TEST_CASE("safe output: a symbolic link as the output directory is refused") {
 
 TEST_CASE("safe output: a temporary whose writer is gone is removed, a locked one is kept") {
   Scratch s("safe_stale");
-  s.write("h.csv.tmpAb3dE9", "stale");
-  s.write("other.csv.tmpAb3dE9", "stale, of another target");
-  s.write("h.csv.tmpnotours", "not a temporary's suffix");
+  s.write(".sadfor-tmp.h.csv.Ab3dE9", "stale");
+  s.write(".sadfor-tmp.other.csv.Ab3dE9", "stale, of another target");
+  s.write(".sadfor-tmp.h.csv.notours", "not a temporary's suffix");
   {
     StagedFile live(s.path("h.csv").string());
     const std::string live_name = fs::path(live.temporary()).filename().string();
+    CHECK(live_name.rfind(".sadfor-tmp.h.csv.", 0) == 0);
     remove_stale_temporaries(s.dir().string(), {"h.csv"});
     CHECK(fs::exists(s.path(live_name)));
   }
-  CHECK_FALSE(fs::exists(s.path("h.csv.tmpAb3dE9")));
-  CHECK(fs::exists(s.path("other.csv.tmpAb3dE9")));
-  CHECK(fs::exists(s.path("h.csv.tmpnotours")));
+  CHECK_FALSE(fs::exists(s.path(".sadfor-tmp.h.csv.Ab3dE9")));
+  CHECK(fs::exists(s.path(".sadfor-tmp.other.csv.Ab3dE9")));
+  CHECK(fs::exists(s.path(".sadfor-tmp.h.csv.notours")));
   fs::create_directories(s.path(".sadfor-tmpQw3rTy"));
   s.write(".sadfor-tmpQw3rTy/x.png", "half");
   remove_stale_temporaries(s.dir().string());
-  CHECK_FALSE(fs::exists(s.path("other.csv.tmpAb3dE9")));
+  CHECK_FALSE(fs::exists(s.path(".sadfor-tmp.other.csv.Ab3dE9")));
   CHECK_FALSE(fs::exists(s.path(".sadfor-tmpQw3rTy")));
 }
 
