@@ -1,13 +1,18 @@
-// Shared helpers of the end-to-end tests: a scratch directory per test case and a runner of the
-// sadfor binary that captures its exit status, stdout and stderr.
+// Shared helpers of the end-to-end tests: a scratch directory per test case, a runner of the
+// sadfor binary that captures its exit status, stdout and stderr, and one that interrupts it.
 #pragma once
 
 #include <algorithm>
+#include <chrono>
+#include <csignal>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <sstream>
 #include <string>
+#include <thread>
+#include <vector>
 
 #include <fcntl.h>
 #include <sys/file.h>
@@ -74,6 +79,51 @@ Run run_sadfor(const Scratch& s, const std::string& args, int hang_guard_seconds
   Run r;
   r.status = (raw != -1 && WIFEXITED(raw)) ? WEXITSTATUS(raw) : -1;
   if (!guard.empty() && r.status == 128 + 9) r.status = -1;  // timeout's report of the KILL
+  r.out = read(out);
+  r.err = read(err);
+  fs::remove(out);
+  fs::remove(err);
+  return r;
+}
+
+/// `sadfor ARGS` started in the background (stdin /dev/null, stdout and stderr captured in the
+/// scratch directory), sent SIGINT once ready() holds (polled every 10 ms, for at most a minute;
+/// none: at once) and delay has passed; its exit status (-1 when it did not exit normally, or had
+/// not ended guard_seconds after the signal and was killed) and output. The guard only turns a hang
+/// into a failure, far above any expected reaction; it is no timing assertion.
+Run run_interrupted(const Scratch& s, const std::vector<std::string>& args, std::chrono::milliseconds delay, int guard_seconds,
+                    const std::function<bool()>& ready = {}) {
+  const fs::path out = s.path("stdout.txt"), err = s.path("stderr.txt");
+  std::vector<std::string> words = {SADFOR_BINARY};
+  words.insert(words.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (std::string& w : words) argv.push_back(w.data());
+  argv.push_back(nullptr);
+  const pid_t pid = ::fork();
+  REQUIRE(pid >= 0);
+  if (pid == 0) {
+    const int in = ::open("/dev/null", O_RDONLY);
+    const int o = ::open(out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
+    const int e = ::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
+    if (in < 0 || o < 0 || e < 0 || ::dup2(in, 0) < 0 || ::dup2(o, 1) < 0 || ::dup2(e, 2) < 0) ::_exit(127);
+    ::execv(SADFOR_BINARY, argv.data());
+    ::_exit(127);
+  }
+  for (int i = 0; ready && i < 6000 && !ready(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  std::this_thread::sleep_for(delay);
+  ::kill(pid, SIGINT);
+  int raw = 0;
+  bool ended = false;
+  for (int i = 0; i < guard_seconds * 100 && !ended; ++i) {
+    ended = ::waitpid(pid, &raw, WNOHANG) == pid;
+    if (!ended) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  if (!ended) {
+    ::kill(pid, SIGKILL);
+    ::waitpid(pid, &raw, 0);
+  }
+  Run r;
+  r.status = ended && WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
   r.out = read(out);
   r.err = read(err);
   fs::remove(out);

@@ -258,23 +258,11 @@ TEST_CASE("study: SIGINT stops cleanly, keeps finished evaluations, and --resume
   d["variables"][1]["count"] = 60;  // 240 simulations: long enough to be interrupted
   const std::string f = study_with(s, "long.json", d);
   const std::string out = s.path("int").string();
-  const pid_t pid = ::fork();
-  REQUIRE(pid >= 0);
-  if (pid == 0) {
-    const int devnull = ::open("/dev/null", O_WRONLY);
-    ::dup2(devnull, 1);
-    ::dup2(devnull, 2);
-    ::execl(SADFOR_BINARY, SADFOR_BINARY, "study", f.c_str(), "--out", out.c_str(), "--threads", "2", static_cast<char*>(nullptr));
-    ::_exit(127);
-  }
   // Interrupt once a few evaluations are logged.
   const fs::path log = fs::path(out) / "evaluations.log";
-  for (int i = 0; i < 6000 && (!fs::exists(log) || lines_of(log) < 5); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  ::kill(pid, SIGINT);
-  int raw = 0;
-  ::waitpid(pid, &raw, 0);
-  REQUIRE(WIFEXITED(raw));
-  CHECK(WEXITSTATUS(raw) == 130);
+  const Run stopped = run_interrupted(s, {"study", f, "--out", out, "--threads", "2"}, std::chrono::milliseconds(0), 60,
+                                      [&] { return fs::exists(log) && lines_of(log) >= 5; });
+  CHECK(stopped.status == 130);
   CHECK_FALSE(fs::exists(fs::path(out) / "evaluations.csv"));  // no partial output
   const size_t kept = lines_of(log) - 1;  // the header line, then the records
   CHECK(kept >= 4);
@@ -657,28 +645,10 @@ TEST_CASE("study: impact_laws runs every case under every law, and the requireme
 namespace {
 
 /// `sadfor study FILE --out OUT --quiet` started in the background: SIGINT after `delay`, then the
-/// exit status, or -1 when it has not ended `guard_seconds` after the signal (it is then killed).
-/// The guard is a hang guard far above the expected reaction, not a timing assertion.
-int status_after_sigint(const std::string& file, const std::string& out, std::chrono::milliseconds delay, int guard_seconds) {
-  const pid_t pid = ::fork();
-  REQUIRE(pid >= 0);
-  if (pid == 0) {
-    const int devnull = ::open("/dev/null", O_WRONLY);
-    ::dup2(devnull, 1);
-    ::dup2(devnull, 2);
-    ::execl(SADFOR_BINARY, SADFOR_BINARY, "study", file.c_str(), "--out", out.c_str(), "--quiet", static_cast<char*>(nullptr));
-    ::_exit(127);
-  }
-  std::this_thread::sleep_for(delay);
-  ::kill(pid, SIGINT);
-  int raw = 0;
-  for (int i = 0; i < guard_seconds * 10; ++i) {
-    if (::waitpid(pid, &raw, WNOHANG) == pid) return WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  }
-  ::kill(pid, SIGKILL);
-  ::waitpid(pid, &raw, 0);
-  return -1;
+/// exit status, or -1 when it has not ended `guard_seconds` after the signal (run_interrupted).
+int status_after_sigint(const Scratch& s, const std::string& file, const std::string& out, std::chrono::milliseconds delay,
+                        int guard_seconds) {
+  return run_interrupted(s, {"study", file, "--out", out, "--quiet"}, delay, guard_seconds).status;
 }
 
 }  // namespace
@@ -720,7 +690,7 @@ TEST_CASE("study: SIGINT while a large study is planned ends it with status 130,
   d["layout"] = "list";
   const std::string out = s.path("o").string();
   // The parent commit ignored this SIGINT until the plan was complete (about 250 s).
-  CHECK(status_after_sigint(study_with(s, "large.json", d), out, std::chrono::milliseconds(1500), 30) == 130);
+  CHECK(status_after_sigint(s, study_with(s, "large.json", d), out, std::chrono::milliseconds(1500), 30) == 130);
   CHECK_FALSE(fs::exists(fs::path(out) / "evaluations.log"));
   CHECK_FALSE(fs::exists(fs::path(out) / "evaluations.csv"));
 }
@@ -752,7 +722,7 @@ TEST_CASE("study: SIGINT abandons the runs in flight: none is logged, and --resu
   d["layout"] = "list";
   const std::string f = study_with(s, "rk4.json", d);
   const std::string out = s.path("o").string();
-  CHECK(status_after_sigint(f, out, std::chrono::milliseconds(300), 60) == 130);
+  CHECK(status_after_sigint(s, f, out, std::chrono::milliseconds(300), 60) == 130);
   // The cancelled runs have no result: nothing reached the log (the parent commit finished them
   // after the signal and logged both).
   const fs::path log = fs::path(out) / "evaluations.log";

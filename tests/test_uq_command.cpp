@@ -827,21 +827,7 @@ TEST_CASE("uq: SIGINT abandons the runs in flight: none is logged, and --resume 
   d["method"]["samples"] = 2;
   const std::string file = s.write("rk4.json", d.dump());
   const std::string out = s.path("o").string();
-  const pid_t pid = ::fork();
-  REQUIRE(pid >= 0);
-  if (pid == 0) {
-    const int devnull = ::open("/dev/null", O_WRONLY);
-    ::dup2(devnull, 1);
-    ::dup2(devnull, 2);
-    ::execl(SADFOR_BINARY, SADFOR_BINARY, "uq", file.c_str(), "--out", out.c_str(), "--quiet", static_cast<char*>(nullptr));
-    ::_exit(127);
-  }
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
-  ::kill(pid, SIGINT);
-  int raw = 0;
-  ::waitpid(pid, &raw, 0);
-  REQUIRE(WIFEXITED(raw));
-  CHECK(WEXITSTATUS(raw) == 130);
+  CHECK(run_interrupted(s, {"uq", file, "--out", out, "--quiet"}, std::chrono::milliseconds(300), 60).status == 130);
   // The cancelled runs have no result: nothing reached the log (before, both were finished after
   // the signal and logged).
   const std::string log = read(fs::path(out) / "evaluations.log");
