@@ -645,3 +645,54 @@ TEST_CASE("optimize: one rule, one wording: every refused NSGA-II population rea
   }
   CHECK(rules.size() == 1);
 }
+
+TEST_CASE("optimize: SIGINT abandons the runs in flight in every mode: none is logged, and the command stops at once") {
+  Scratch s("optimize_cancel_in_flight");
+  // RK4 at its finest step and a pallet of 1000 g mm^2 (a slow escapement): each run takes seconds,
+  // so the two threads are inside a run when the signal comes. The box holds designs that arm
+  // regularly (elsewhere in the tour's box some jam or run away within milliseconds).
+  const json slow = json::parse(R"({"model": {"integrator": "rk4", "rk4_step": 1e-3, "stop_on_tooth_skip": false},
+                                    "train": {"pallet_inertia_g_mm2": 1000}})");
+  std::ifstream tour_in(std::string(SADFOR_SOURCE_DIR) + "/studies/tour_optimize.json");
+  json search = json::parse(tour_in);
+  search["base"] = slow;
+  search["cases"].erase(1);
+  search["optimizer"]["starts"] = 2;
+  search["optimizer"]["max_evaluations"] = 4;
+  search["bounds"] = json::parse(R"({"b_mm": [4.24, 4.26], "lambda_deg": [94.0, 95.0], "L_prime_mm": [2.29, 2.3]})");
+  json pareto = search;
+  pareto["mode"] = "pareto";
+  pareto.erase("optimizer");
+  pareto.erase("tolerance_check");
+  pareto["pareto"] = {{"method", "sobol"}, {"samples", 4}, {"seed", 1}};
+  std::ifstream rbdo_in(std::string(SADFOR_SOURCE_DIR) + "/studies/rbdo_76mm.json");
+  json rbdo = json::parse(rbdo_in);
+  json inputs = json::array();
+  for (const json& in : rbdo.at("inputs"))
+    if (in.at("key") == "design.b_mm" || in.at("key") == "model.mu") inputs.push_back(in);
+  rbdo["inputs"] = inputs;
+  rbdo["requirement"]["probability"]["samples"] = 2;
+  rbdo["requirement"]["probability"]["verify"]["samples"] = 16;
+  rbdo["optimizer"]["starts"] = 1;
+  rbdo["optimizer"]["max_evaluations"] = 4;
+  rbdo["base"]["model"].update(slow.at("model"));
+  rbdo["base"]["train"] = slow.at("train");
+  for (const auto& [name, doc] : {std::pair{"search", search}, std::pair{"pareto", pareto}, std::pair{"rbdo", rbdo}}) {
+    INFO(name);
+    const std::string out = s.path(name).string();
+    const Run r = run_interrupted(s, {"optimize", s.write(std::string(name) + ".json", doc.dump()), "--out", out, "--quiet", "--threads", "2"},
+                                  std::chrono::milliseconds(300), 60);
+    INFO(r.err);
+    CHECK(r.status == 130);
+    // The command's own message, not the watchdog's: before, the runs in flight went on, and the
+    // command either logged them after the signal or was ended by the 5 s watchdog.
+    CHECK(r.err.rfind("sadfor: interrupted", 0) == 0);
+    CHECK(r.err.find("did not stop within 5 s") == std::string::npos);
+    const std::string log = fs::exists(fs::path(out) / "evaluations.log") ? read(fs::path(out) / "evaluations.log") : "";
+    std::size_t records = 0;
+    for (std::size_t at = log.find("\"key\":"); at != std::string::npos; at = log.find("\"key\":", at + 1)) ++records;
+    CHECK(records == 0);
+    CHECK_FALSE(fs::exists(fs::path(out) / "best.json"));
+    CHECK_FALSE(fs::exists(fs::path(out) / "pareto.json"));
+  }
+}
