@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
 #include <string>
 
@@ -20,6 +21,7 @@
 
 namespace fs = std::filesystem;
 using namespace sadfor_test;
+using nlohmann::json;
 
 namespace {
 
@@ -337,4 +339,36 @@ TEST_CASE("cli: a user's invalid UTF-8 is escaped in every message, never echoed
   no_raw_byte(run_sadfor(s, "study '" + s.path("st\xff\xfe.json").string() + "' --out o"));
   // A key inside a file: the JSON text holds the raw bytes.
   no_raw_byte(run_sadfor(s, "simulate '" + s.write("k.json", "{\"design\": {\"b\xff\xfe\": 1}, \"model\": {}, \"launch\": {}}") + "'"));
+}
+
+TEST_CASE("cli: SIGINT while a large input is read ends study, optimize and uq with status 130, not with its refusal") {
+  // Each file, about 15 MB, is refused once it is read (exit 2): the study by its count (1.5e6
+  // values x 6 cases), the others by an unknown key. Before, the signal came during the parse and
+  // was seen only after it, if at all: each ended with its refusal, 1 to 2.5 s later.
+  Scratch s("sigint_while_parsed");
+  json values = json::array();
+  for (int i = 0; i < 1500000; ++i) values.push_back(60.5 + i * 1e-5);
+  std::map<std::string, json> docs;
+  for (const char* command : {"study", "optimize", "uq"}) {
+    std::ifstream in(std::string(SADFOR_SOURCE_DIR) + "/studies/tour_" + command + ".json");
+    docs[command] = json::parse(in);
+  }
+  docs["study"]["variables"] = json::array({{{"key", "design.lambda_deg"}, {"values", values}}});
+  json cases = json::array();
+  for (int c = 0; c < 6; ++c) cases.push_back({{"name", "c" + std::to_string(c)}, {"launch", {{"spin_rpm", 3200 + c}}}});
+  docs["study"]["cases"] = cases;
+  docs["study"].erase("figure");
+  docs["optimize"]["padding"] = values;
+  docs["uq"]["padding"] = values;
+  for (const auto& [command, doc] : docs) {
+    INFO(command);
+    const std::string file = s.write(command + ".json", doc.dump());
+    const Run r = run_interrupted(s, {command, file, "--out", s.path(command + "_out").string(), "--quiet"},
+                                  std::chrono::milliseconds(150), 60);
+    INFO(r.err);
+    CHECK(r.status == 130);
+    CHECK(r.err.rfind("sadfor: interrupted", 0) == 0);
+    CHECK(r.out.empty());
+    CHECK_FALSE(fs::exists(s.path(command + "_out")));
+  }
 }
