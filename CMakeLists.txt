@@ -260,7 +260,7 @@ endif()
 # claimed before the first record. The file-size-limit cases (ulimit -f) run outside the sanitizer
 # pass: its runtime writes and maps files of its own.
 if(TARGET sadfor)
-  set(SADFOR_HARDENING_CASES item1 item4 item8 item9 adversarial)
+  set(SADFOR_HARDENING_CASES item1 item4 item8 item9 adversarial sigint_output)
   if(NOT SADFOR_SANITIZE)
     list(APPEND SADFOR_HARDENING_CASES item2 item3)
   endif()

@@ -203,6 +203,37 @@ EOF
   [ -e f/manifest.json ] && fail "failing gnuplot: a manifest for an incomplete set"
   no_temporaries f || fail "failing gnuplot: leftovers $(ls -A f | tr '\n' ' ')"
   ;;
+sigint_output)
+  # SIGINT in the output phase, while gnuplot draws the first plot: the run stops with 130 and the
+  # files it had written are removed (no set that looks whole, no temporaries), the log keeps every
+  # evaluation, and --resume writes the whole set. Once with the signal to sadfor alone (kill), once
+  # to its whole process group, as Ctrl-C in a terminal sends it (gnuplot then dies of it too).
+  uq_doc 16 >u.json
+  real=$(command -v gnuplot)
+  mkdir -p one group
+  printf '#!/bin/sh\nkill -INT $PPID\nfor i in $(seq 200); do [ -e %s/release ] && break; sleep 0.05; done\ntouch %s/went_on\n[ -n "%s" ] && exec %s "$@"\nexit 1\n' \
+    "$scratch" "$scratch" "$real" "$real" >one/gnuplot
+  printf '#!/bin/sh\nkill -INT 0\nexit 1\n' >group/gnuplot
+  chmod +x one/gnuplot group/gnuplot
+  for how in one group; do
+    rm -f "$scratch/release" "$scratch/went_on"
+    PATH="$scratch/$how:$PATH" setsid -w "$sadfor" uq u.json --out "o_$how" --quiet >out.txt 2>err.txt
+    rc=$?
+    touch "$scratch/release"
+    sleep 0.2
+    [ "$rc" -eq 130 ] || fail "$how: SIGINT in the output phase: exit $rc (expected 130), stderr: $(cat err.txt)"
+    one_line err.txt && grep -q -- '--resume' err.txt || fail "$how: stderr is not one line naming --resume: $(cat err.txt)"
+    [ -e "$scratch/went_on" ] && fail "$how: gnuplot was left running after the interrupt"
+    [ -e "o_$how/manifest.json" ] && fail "$how: a manifest after an interrupted output phase"
+    left=$(ls -A "o_$how" | grep -v -x -e evaluations.log -e owner.json | tr '\n' ' ')
+    [ -z "$left" ] || fail "$how: outputs of the interrupted output phase left: $left"
+    [ "$(grep -c '"key":' "o_$how/evaluations.log")" -eq 16 ] || fail "$how: the log does not hold the 16 evaluations"
+    "$sadfor" uq u.json --out "o_$how" --resume --quiet >out.txt 2>err.txt
+    rc=$?
+    [ "$rc" -eq 0 ] && [ -f "o_$how/manifest.json" ] && [ -f "o_$how/samples.csv" ] && grep -q '16 reused' out.txt ||
+      fail "$how: --resume after the interrupt: exit $rc, $(cat out.txt err.txt)"
+  done
+  ;;
 item8)
   uq_doc 16 >u.json
   for name in summary.json samples.csv summary.md; do
