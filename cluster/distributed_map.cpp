@@ -11,6 +11,7 @@
 #include <mutex>
 #include <stdexcept>
 
+#include "core/simulator.h"
 #include "optimizer/evaluation_log.h"
 
 #ifdef SADFOR_HAVE_MPI
@@ -64,6 +65,8 @@ MapResult local_map(std::size_t n, const Task& task, const MapOptions& options, 
     });
   } catch (const opt::LogWriteError&) {
     throw;  // the log could not be written (a full disk): an I/O failure, not a failed task
+  } catch (const SimulationCancelled&) {
+    throw;  // a run abandoned by the interrupt: the caller ends interrupted
   } catch (const std::exception& e) {
     throw std::runtime_error(e.what());
   }

@@ -594,11 +594,13 @@ void add_requirement_report(json& j, const opt::RobustPalletProblem& p, const op
   j["force_measure"] = opt::to_string(spec.force_measure);
 }
 
-opt::RobustPalletProblem::SimulateFn logged_simulate(opt::EvaluationLog& log) {
-  return [&log](const SimulationInput& in) {
+opt::RobustPalletProblem::SimulateFn logged_simulate(opt::EvaluationLog& log, const std::atomic<bool>* cancel) {
+  RunOptions ro;
+  ro.cancel = cancel;
+  return [&log, ro](const SimulationInput& in) {
     const std::string doc = input_to_json(in).dump();
     if (std::optional<SimulationResult> r = log.find(doc)) return std::move(*r);
-    SimulationResult r = simulate(in);
+    SimulationResult r = simulate(in, ro);
     log.append(doc, r);
     return r;
   };
@@ -691,19 +693,20 @@ struct RemoteResults {
   std::unordered_map<std::string, SimulationResult> by_input;
 };
 
-/// A start's objective: a logged simulation is replayed, a new one runs here and its record goes
-/// to rank 0 at once (cluster::TaskContext::emit), which appends it to the log.
+/// A start's objective: a logged simulation is replayed, a new one runs here with ro and its record
+/// goes to rank 0 at once (cluster::TaskContext::emit), which appends it to the log. A run that ro's
+/// cancel flag abandons throws SimulationCancelled out of the start, before anything is emitted.
 cluster::EvaluateFactory search_objective(const std::vector<opt::RobustPalletProblem>& problems, cluster::SharedLog& log,
-                                          OutcomeMemo<opt::RobustOutcome>& outcomes, Progress& progress) {
-  return [&problems, &log, &outcomes, &progress](std::size_t pi, cluster::TaskContext& ctx) {
+                                          OutcomeMemo<opt::RobustOutcome>& outcomes, Progress& progress, const RunOptions& ro) {
+  return [&problems, &log, &outcomes, &progress, &ro](std::size_t pi, cluster::TaskContext& ctx) {
     const opt::RobustPalletProblem& p = problems[pi];
-    const opt::RobustPalletProblem::SimulateFn sim = [&log, &ctx](const SimulationInput& in) {
+    const opt::RobustPalletProblem::SimulateFn sim = [&log, &ctx, &ro](const SimulationInput& in) {
       const std::string doc = input_to_json(in).dump();
       if (std::optional<SimulationResult> r = log.find(doc)) {
         ctx.poll();
         return std::move(*r);
       }
-      SimulationResult r = simulate(in);
+      SimulationResult r = simulate(in, ro);
       ctx.emit(opt::EvaluationLog::record_line(doc, r));
       return r;
     };
@@ -832,8 +835,13 @@ CommandResult run_optimization(const OptimizeFile& f, const std::string& out, co
   opt::MultistartSettings ms = f.settings;
   ms.threads = oo.threads;
   ms.cancel = oo.cancel;
+  // In one process the interrupt also abandons the runs in flight (SimulationCancelled, which
+  // run_optimize_command turns into the interrupted end). Across ranks a run abandoned on one rank
+  // would break the exchange of the starts: there they finish, as in uq.
+  RunOptions ro;
+  if (!session.distributed()) ro.cancel = oo.cancel;
   const auto t0 = std::chrono::steady_clock::now();
-  std::vector<opt::StartResult> runs = cluster::distributed_multistart(session, boxes, ms, search_objective(problems, log, outcomes, progress),
+  std::vector<opt::StartResult> runs = cluster::distributed_multistart(session, boxes, ms, search_objective(problems, log, outcomes, progress, ro),
                                                                        record_emitted(log, session, remote));
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   progress.finish();
@@ -856,7 +864,7 @@ CommandResult run_optimization(const OptimizeFile& f, const std::string& out, co
   const opt::RobustPalletProblem& bp = problems[runs[b].problem];
   const std::vector<double>& x = runs[b].run.best_x;
   // Re-simulate the chosen design from scratch, so best.json reports fresh runs of the saved design.
-  const opt::RobustOutcome best = bp.evaluate(x);
+  const opt::RobustOutcome best = bp.evaluate(x, [&ro](const SimulationInput& in) { return simulate(in, ro); });
 
   const OptimizationHistory history = optimization_history(f, problems, runs, outcomes);
   const std::size_t worst = worst_case(best);
@@ -926,10 +934,18 @@ CommandResult run_optimize_command(const std::string& file, const std::string& o
   command.outputs = [&] { return optimize_outputs(f); };
   // Each mode writes its outputs as it goes (the Pareto modes front by front), so the report step
   // has nothing left to do.
+  // A run the interrupt abandoned (SimulationCancelled) has no result, so the mode it belongs to
+  // cannot go on: the command ends interrupted, its logged runs kept for --resume.
   command.evaluate = [&](int threads) {
-    if (f.mode == "pareto") return run_pareto(f, out_dir, options);
-    if (rbdo) return run_rbdo(f, *rbdo, out_dir, options);
-    return run_optimization(f, out_dir, options, session, threads);
+    try {
+      if (f.mode == "pareto") return run_pareto(f, out_dir, options);
+      if (rbdo) return run_rbdo(f, *rbdo, out_dir, options);
+      return run_optimization(f, out_dir, options, session, threads);
+    } catch (const SimulationCancelled&) {
+      return CommandResult{CommandStatus::Interrupted, "",
+                           "sadfor: interrupted; the runs in flight were abandoned, the finished simulations are in " +
+                               path_in(out_dir, "evaluations.log") + ": rerun with --resume to continue\n"};
+    }
   };
   command.report = [](int, CommandResult&) {};
   return run_logged(command, file, out_dir, options);

@@ -63,8 +63,10 @@ nlohmann::json outcome_cases(const opt::RobustPalletProblem& p, const opt::Robus
 void add_requirement_report(nlohmann::json& j, const opt::RobustPalletProblem& p, const opt::RobustOutcome& o);
 
 /// A simulate function that returns the log's record of an input when there is one and otherwise
-/// simulates and appends the result (thread-safe: the log is).
-opt::RobustPalletProblem::SimulateFn logged_simulate(opt::EvaluationLog& log);
+/// simulates and appends the result (thread-safe: the log is). With cancel, a run still in flight
+/// when the flag is set is abandoned (SimulationCancelled, core/simulator.h): it is neither logged
+/// nor returned.
+opt::RobustPalletProblem::SimulateFn logged_simulate(opt::EvaluationLog& log, const std::atomic<bool>* cancel = nullptr);
 
 /// Runs the file and writes DIR/best.json, DIR/best.input.json and DIR/history.csv (optimize), or
 /// DIR/pareto.json, .csv, .md and the front's plot (pareto); best.json and pareto.json echo the

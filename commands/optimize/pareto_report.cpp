@@ -311,7 +311,7 @@ class ParetoRun {
         oo(options),
         log_at(path_in(out_dir, "evaluations.log"), true),
         log(log_at.dir_fd(), log_at.name(), log_at.path(), options.resume, log_base_document()),
-        sim(logged_simulate(log)),
+        sim(logged_simulate(log, options.cancel)),
         eo{options.threads, options.cancel} {
     for (const opt::RobustSpec& s : f.specs) problems.emplace_back(s);
   }

@@ -172,7 +172,10 @@ class PointRunner {
     if (std::optional<SimulationResult> found = log_.size() > 0 ? log_.find(input_doc) : std::nullopt) {
       pr.result = std::move(*found);
     } else {
-      pr.result = simulate(in);
+      // The interrupt abandons a run in flight (SimulationCancelled): it is neither logged nor counted.
+      RunOptions ro;
+      ro.cancel = eo_.cancel;
+      pr.result = simulate(in, ro);
       log_.append(input_doc, *pr.result);
     }
     return pr;
