@@ -28,7 +28,7 @@ std::string short_text(const std::string& s) {
 /// leaves a dangling pointer on the stack.
 class Builder : public nlohmann::json_sax<json> {
  public:
-  explicit Builder(const JsonLimits& limits) : limits_(limits) {}
+  Builder(const JsonLimits& limits, const std::atomic<bool>* cancel) : limits_(limits), cancel_(cancel) {}
 
   bool null() override { return add(json(nullptr)); }
   bool boolean(bool v) override { return add(json(v)); }
@@ -131,7 +131,15 @@ class Builder : public nlohmann::json_sax<json> {
     return &(parent[f.key] = std::move(v));
   }
 
+  /// False, the parse stopped as Interrupted, when the cancel flag is set (read every 1024 events).
+  bool go_on() {
+    if (cancel_ == nullptr || (++events_ & 1023u) != 0 || !cancel_->load(std::memory_order_relaxed)) return true;
+    result_.outcome = JsonOutcome::Interrupted;
+    return false;
+  }
+
   bool add(json&& v) {
+    if (!go_on()) return false;
     place(std::move(v));
     if (!frames_.empty()) {
       if (frames_.back().array) ++frames_.back().index;
@@ -141,6 +149,7 @@ class Builder : public nlohmann::json_sax<json> {
   }
 
   bool open(json&& container) {
+    if (!go_on()) return false;
     if (stack_.size() >= limits_.max_depth)
       return limit("(nested deeper than " + std::to_string(limits_.max_depth) + " levels)",
                    "arrays and objects may nest at most " + std::to_string(limits_.max_depth) + " levels deep");
@@ -162,6 +171,8 @@ class Builder : public nlohmann::json_sax<json> {
   }
 
   const JsonLimits& limits_;
+  const std::atomic<bool>* cancel_;
+  std::size_t events_ = 0;
   json root_;
   std::vector<json*> stack_;
   std::vector<Frame> frames_;
@@ -169,6 +180,7 @@ class Builder : public nlohmann::json_sax<json> {
 };
 
 [[noreturn]] void fail_parse(const JsonParse& p, const std::string& where) {
+  if (p.outcome == JsonOutcome::Interrupted) throw PlanningInterrupted();
   if (p.outcome == JsonOutcome::Syntax)
     throw InputError(where + ": malformed JSON at byte " + std::to_string(p.byte) + ": " + p.detail);
   throw InputError(where + (p.path.empty() ? "" : ": " + p.path) + ": " + p.detail);
@@ -176,7 +188,7 @@ class Builder : public nlohmann::json_sax<json> {
 
 }  // namespace
 
-JsonParse parse_bounded_json(std::string_view text, const JsonLimits& limits) {
+JsonParse parse_bounded_json(std::string_view text, const JsonLimits& limits, const std::atomic<bool>* cancel) {
   if (text.size() > limits.max_bytes) {
     JsonParse p;
     p.outcome = JsonOutcome::Limit;
@@ -184,18 +196,18 @@ JsonParse parse_bounded_json(std::string_view text, const JsonLimits& limits) {
                std::to_string(limits.max_bytes) + " bytes";
     return p;
   }
-  Builder b(limits);
+  Builder b(limits, cancel);
   json::sax_parse(text.begin(), text.end(), &b, nlohmann::detail::input_format_t::json, true);
   return b.take();
 }
 
-json parse_document(std::string_view text, const std::string& where, const JsonLimits& limits) {
-  JsonParse p = parse_bounded_json(text, limits);
+json parse_document(std::string_view text, const std::string& where, const JsonLimits& limits, const std::atomic<bool>* cancel) {
+  JsonParse p = parse_bounded_json(text, limits, cancel);
   if (p.outcome != JsonOutcome::Ok) fail_parse(p, where);
   return std::move(p.value);
 }
 
-json read_document_file(const std::string& path, const JsonLimits& limits) {
+json read_document_file(const std::string& path, const JsonLimits& limits, const std::atomic<bool>* cancel) {
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
   if (fd < 0) {
     const int err = errno;
@@ -231,7 +243,7 @@ json read_document_file(const std::string& path, const JsonLimits& limits) {
   }
   ::close(fd);
   if (!problem.empty()) throw InputError(path + ": value (input file): " + problem);
-  return parse_document(text, path, limits);
+  return parse_document(text, path, limits, cancel);
 }
 
 }  // namespace sadfor::app

@@ -7,6 +7,7 @@
 // bookkeeping rescans a container at every nested object's end and so makes parsing quadratic.
 #pragma once
 
+#include <atomic>
 #include <cstddef>
 #include <string>
 #include <string_view>
@@ -29,6 +30,7 @@ enum class JsonOutcome {
   Ok,
   Syntax,  ///< not JSON (malformed, truncated, empty)
   Limit,   ///< JSON that breaks a limit, a duplicate key, or a number outside the range of a double
+  Interrupted,  ///< the cancel flag was seen set while parsing
 };
 
 struct JsonParse {
@@ -40,15 +42,20 @@ struct JsonParse {
   std::size_t byte = 0;  ///< the offset at which the parser stopped
 };
 
-/// Parses text under limits. Never throws for bad input.
-JsonParse parse_bounded_json(std::string_view text, const JsonLimits& limits = kInputLimits);
+/// Parses text under limits. Never throws for bad input. With cancel (the interrupt flag), the
+/// flag is read every 1024 parser events, and once it is set the parse stops as Interrupted: a
+/// document of 16 MiB takes about a second to parse.
+JsonParse parse_bounded_json(std::string_view text, const JsonLimits& limits = kInputLimits, const std::atomic<bool>* cancel = nullptr);
 
 /// Parses text and throws InputError "WHERE: PATH: value V: rule" (or "WHERE: malformed JSON at byte
-/// N: ...") unless it is an acceptable JSON document.
-nlohmann::json parse_document(std::string_view text, const std::string& where, const JsonLimits& limits = kInputLimits);
+/// N: ...") unless it is an acceptable JSON document; PlanningInterrupted (config_json.h) when
+/// cancel stopped it.
+nlohmann::json parse_document(std::string_view text, const std::string& where, const JsonLimits& limits = kInputLimits,
+                              const std::atomic<bool>* cancel = nullptr);
 
 /// Reads and parses a file: it must be a regular file of at most limits.max_bytes, not empty.
-/// Throws InputError naming the file.
-nlohmann::json read_document_file(const std::string& path, const JsonLimits& limits = kInputLimits);
+/// Throws InputError naming the file, PlanningInterrupted when cancel stopped it.
+nlohmann::json read_document_file(const std::string& path, const JsonLimits& limits = kInputLimits,
+                                  const std::atomic<bool>* cancel = nullptr);
 
 }  // namespace sadfor::app

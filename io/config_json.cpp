@@ -434,7 +434,7 @@ void apply_override(json& doc, const std::string& key_eq_value) {
   (*node)[parts.back()] = std::move(parsed.value);
 }
 
-json read_input_file(const std::string& path) { return read_document_file(path); }
+json read_input_file(const std::string& path, const std::atomic<bool>* cancel) { return read_document_file(path, kInputLimits, cancel); }
 
 SimulationInput checked_input(const json& doc) {
   SimulationInput in = input_from_json(doc);

@@ -13,6 +13,7 @@
 // Unknown keys, wrong JSON types, null and non-finite numbers are rejected with InputError.
 #pragma once
 
+#include <atomic>
 #include <stdexcept>
 #include <string>
 
@@ -67,8 +68,9 @@ void apply_override(nlohmann::json& doc, const std::string& key_eq_value);
 
 /// Reads and parses an input file under the input limits (bounded_json.h). Throws InputError when
 /// the file cannot be read, is empty or too large, and "FILE: malformed JSON at byte N: ..." or
-/// "FILE: key.path: value V: rule" when it does not parse or breaks a limit.
-nlohmann::json read_input_file(const std::string& path);
+/// "FILE: key.path: value V: rule" when it does not parse or breaks a limit; PlanningInterrupted
+/// when cancel is set while it is parsed.
+nlohmann::json read_input_file(const std::string& path, const std::atomic<bool>* cancel = nullptr);
 
 /// input_from_json, sadfor::validate and check_plausibility (plausibility.h); throws InputError
 /// with the first message.

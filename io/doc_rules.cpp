@@ -99,7 +99,7 @@ struct ValueOrder {
 
 }  // namespace
 
-void distinct_values(const nlohmann::json& list, const std::string& where) {
+void distinct_values(const nlohmann::json& list, const std::string& where, const std::atomic<bool>* cancel) {
   if (!list.is_array()) return;
   // Sorted by value, then by index: each run of equal values lists its entries in file order, so
   // the first repeat of the file (the smallest index equal to an earlier entry) is the smallest
@@ -110,7 +110,9 @@ void distinct_values(const nlohmann::json& list, const std::string& where) {
   const ValueOrder order{list, other_text};
   std::vector<std::size_t> index(list.size());
   for (std::size_t i = 0; i < index.size(); ++i) index[i] = i;
+  std::size_t comparisons = 0;
   std::sort(index.begin(), index.end(), [&](std::size_t a, std::size_t b) {
+    if (cancel != nullptr && (++comparisons & 4095u) == 0 && cancel->load(std::memory_order_relaxed)) throw PlanningInterrupted();
     const int c = order.compare(a, b);
     return c != 0 ? c < 0 : a < b;
   });

@@ -2,6 +2,7 @@
 // line reads "WHERE: value V: RULE".
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <set>
 #include <string>
@@ -47,8 +48,10 @@ DocumentHead document_head(const nlohmann::json& doc, const std::string& file);
 /// names each value once: a repeated one would run the same designs twice. The first entry equal
 /// to an earlier one is rejected at "WHERE[i]" with the index it repeats. Numbers compare by value
 /// (0.3 and 0.30, 1 and 1.0 are one value). O(n log n); a caller counts the work a list spans
-/// (check_work_bound) before it calls this, so that a huge list is refused by its size.
-void distinct_values(const nlohmann::json& list, const std::string& where);
+/// (check_work_bound) before it calls this, so that a huge list is refused by its size. With cancel
+/// (the interrupt flag), the flag is read every 4096 comparisons and, once set, ends the sort with
+/// PlanningInterrupted (config_json.h): a million values take over a second to sort.
+void distinct_values(const nlohmann::json& list, const std::string& where, const std::atomic<bool>* cancel = nullptr);
 
 /// A closed, open or half-open interval of a number's range; why, when given, says where it comes
 /// from. text() is the rule's one wording: "(0, 1e+08]", "[0, 1e+08] (a distance, m)".

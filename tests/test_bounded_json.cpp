@@ -4,6 +4,7 @@
 // empty, too large or not regular are refused before they are read.
 #include <catch2/catch.hpp>
 
+#include <atomic>
 #include <string>
 
 #include <sys/stat.h>
@@ -98,4 +99,20 @@ TEST_CASE("bounded json: files that are empty, too large or not regular are refu
   CHECK(message(s.path("fifo.json").string()).find("not a regular file") != std::string::npos);
   CHECK(message(s.path("missing.json").string()).find("does not exist") != std::string::npos);
   CHECK(message(s.write("ok.json", R"({"a": 1})")).empty());
+}
+
+TEST_CASE("bounded json: a set interrupt flag stops the parse as Interrupted and the readers with PlanningInterrupted") {
+  std::string text = "[";
+  for (int i = 0; i < 100000; ++i) text += std::to_string(i) + ",";
+  text += "0]";
+  std::atomic<bool> flag{false};
+  CHECK(parse_bounded_json(text, kInputLimits, &flag).outcome == JsonOutcome::Ok);
+  flag = true;
+  const JsonParse p = parse_bounded_json(text, kInputLimits, &flag);
+  CHECK(p.outcome == JsonOutcome::Interrupted);
+  CHECK(p.byte < text.size());
+  CHECK_THROWS_AS(parse_document(text, "F", kInputLimits, &flag), PlanningInterrupted);
+  Scratch s("bounded_json_interrupted");
+  CHECK_THROWS_AS(read_input_file(s.write("big.json", text), &flag), PlanningInterrupted);
+  CHECK(read_input_file(s.write("small.json", "[1, 2]"), &flag) == nlohmann::json::parse("[1, 2]"));
 }

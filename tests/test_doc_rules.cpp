@@ -3,6 +3,8 @@
 // and integer checks give one rule each.
 #include <catch2/catch.hpp>
 
+#include <atomic>
+
 #include <nlohmann/json.hpp>
 
 #include "io/config_json.h"
@@ -69,4 +71,17 @@ TEST_CASE("doc_rules: a number in a range and the work bound, each in one wordin
                     "F: n: value 7: the study would plan 2000001 simulations (a x b): at most 2000000 simulations are allowed in one run "
                     "(docs/input.md, \"Work bound\")");
   CHECK_THROWS_WITH(check_work_bound("F: n", json(7), "uq run", 1e300, "a x b"), Catch::Contains("would plan 1e+300 simulations"));
+}
+
+TEST_CASE("doc_rules: distinct_values stops its sort with PlanningInterrupted once the interrupt flag is set") {
+  json many = json::array();
+  for (int i = 0; i < 100000; ++i) many.push_back(i * 0.5);
+  std::atomic<bool> flag{false};
+  CHECK_NOTHROW(distinct_values(many, "F: v", &flag));
+  many.push_back(4.5);
+  CHECK_THROWS_WITH(distinct_values(many, "F: v", &flag), Catch::StartsWith("F: v[100000]: value 4.5: repeats v[9]"));
+  flag = true;
+  CHECK_THROWS_AS(distinct_values(many, "F: v", &flag), PlanningInterrupted);
+  // A list too short to reach the first look at the flag is compared as usual.
+  CHECK_NOTHROW(distinct_values(json::parse("[1, 2, 3]"), "F: v", &flag));
 }

@@ -181,6 +181,8 @@ CommandResult run_logged(const LoggedCommand& command, const std::string& file, 
   CommandResult result;
   try {
     result = run_steps(command, file, out_dir, options, writer);
+  } catch (const PlanningInterrupted& e) {
+    result = {CommandStatus::Interrupted, "", std::string(e.what()) + "\n"};
   } catch (const InputError& e) {
     result = {CommandStatus::BadInput, "", e.what()};
   }

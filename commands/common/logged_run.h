@@ -117,7 +117,9 @@ struct LoggedCommand {
 /// claim_on_writer (lock, claim, log check), evaluate (an OutputError or LogError of the log or the
 /// outputs becomes an InputError naming --out) and, unless interrupted and only on the writer,
 /// report. Any InputError ends the run as BadInput with its message as the notice (on every rank:
-/// the ranks agree on the verdict). On a rank that does not write, the texts are empty.
+/// the ranks agree on the verdict); a PlanningInterrupted from parse (the interrupt flag seen while
+/// the input is read or planned) ends it as Interrupted, nothing written. On a rank that does not
+/// write, the texts are empty.
 CommandResult run_logged(const LoggedCommand& command, const std::string& file, const std::string& out_dir,
                          const LoggedRunOptions& options);
 

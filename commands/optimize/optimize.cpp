@@ -189,7 +189,7 @@ double requested_evaluations(const json& d) {
 /// Every evaluation simulates each scenario (case x law x restitution value) of each variant: the
 /// lists are counted against the work bound with the evaluations the file asks for, before their
 /// values are compared (distinct_values) or any case is resolved, and the longest of them is named.
-void count_then_compare_lists(const json& d, const json& cases, const json& er, const std::string& W) {
+void count_then_compare_lists(const json& d, const json& cases, const json& er, const std::string& W, const std::atomic<bool>* cancel) {
   const json& variants = d.at("variants");
   const double laws = d.contains("impact_laws") && d.at("impact_laws").is_array() ? std::max<double>(1, d.at("impact_laws").size()) : 1;
   const double scenarios = static_cast<double>(variants.size()) * static_cast<double>(cases.size()) * laws * static_cast<double>(er.size());
@@ -202,8 +202,8 @@ void count_then_compare_lists(const json& d, const json& cases, const json& er, 
                                 : named_key(d, {"optimizer.max_evaluations", "optimizer.starts"});
   check_work_bound(W + " " + key, value, "optimization", scenarios * evaluations,
                    "variants x cases x impact_laws x restitution values x the evaluations asked for");
-  distinct_values(variants, W + " variants");
-  distinct_values(er, W + " restitution");
+  distinct_values(variants, W + " variants", cancel);
+  distinct_values(er, W + " restitution", cancel);
 }
 
 /// The scenarios of cases[c]: one with the case's own restitution, or one per entry of er.
@@ -483,10 +483,10 @@ void check_optimize_work(const OptimizeFile& f, const json& d, const std::string
 
 }  // namespace
 
-OptimizeFile load_optimize_file(const std::string& path) {
+OptimizeFile load_optimize_file(const std::string& path, const std::atomic<bool>* cancel) {
   OptimizeFile f;
   f.file = path;
-  f.doc = read_input_file(path);
+  f.doc = read_input_file(path, cancel);
   const json& d = f.doc;
   const std::string W = path + ":";
   read_optimize_head(f, d, path, W);
@@ -496,7 +496,7 @@ OptimizeFile load_optimize_file(const std::string& path) {
   const Caliber caliber = read_caliber(d, cases, W);
   read_variants(f, d, W);
   const json er = restitution_list(d, base, W);
-  count_then_compare_lists(d, cases, er, W);
+  count_then_compare_lists(d, cases, er, W, cancel);
 
   opt::RobustSpec proto;
   proto.caliber_mm = caliber.mm;
@@ -917,7 +917,7 @@ CommandResult run_optimize_command(const std::string& file, const std::string& o
   LoggedCommand command;
   command.name = "optimize";
   command.parse = [&] {
-    f = load_optimize_file(file);
+    f = load_optimize_file(file, opt.cancel);
     rbdo = load_rbdo_options(f);
     // Checked with the input, on every rank alike, so that a refusal never comes after the search.
     if (f.mode == "optimize" && !rbdo && !out_dir.empty()) check_tolerance_directory(path_in(out_dir, "tolerance_check"), opt.resume, opt.restart);

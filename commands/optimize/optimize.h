@@ -47,8 +47,10 @@ struct OptimizeFile {
   ToleranceCheckOptions tolerance;                        ///< optimize mode without requirement.probability: the check of the chosen design
 };
 
-/// Reads and checks an optimize file. Throws InputError ("FILE: key.path: value V: rule").
-OptimizeFile load_optimize_file(const std::string& path);
+/// Reads and checks an optimize file. Throws InputError ("FILE: key.path: value V: rule"), and
+/// PlanningInterrupted (io/config_json.h) once cancel is set while the file is parsed or its lists
+/// compared.
+OptimizeFile load_optimize_file(const std::string& path, const std::atomic<bool>* cancel = nullptr);
 
 /// "invalid" for a geometry that failed validation, else the run status's name.
 std::string scenario_status(const opt::ScenarioOutcome& so);

@@ -132,9 +132,10 @@ std::vector<StudyCase> cases_under_laws(const std::vector<StudyCase>& cases, con
 }
 
 /// The study document, refused when it is an optimize file or has an unknown key, with rows_from's
-/// rows read in; rows_where becomes where the rows come from (the rows_from file, if any).
-json read_study_document(const std::string& path, std::string& rows_where) {
-  json doc = read_input_file(path);
+/// rows read in; rows_where becomes where the rows come from (the rows_from file, if any). The
+/// parse of each file stops once cancel is set (PlanningInterrupted).
+json read_study_document(const std::string& path, std::string& rows_where, const std::atomic<bool>* cancel) {
+  json doc = read_input_file(path, cancel);
   const std::string& W = path;
   if (!doc.is_object()) reject(W, doc, "a study file must be a JSON object");
   if (doc.contains("mode") || doc.contains("bounds") || doc.contains("optimizer") || doc.contains("pareto"))
@@ -148,7 +149,7 @@ json read_study_document(const std::string& path, std::string& rows_where) {
     if (!from.is_string()) reject(W + ": rows_from", from, "must be a file name relative to the study file");
     if (doc.contains("rows")) reject(W + ": rows_from", from, "give rows or rows_from, not both");
     const std::string rows_path = (std::filesystem::path(path).parent_path() / from.get<std::string>()).string();
-    const json rows_doc = read_input_file(rows_path);
+    const json rows_doc = read_input_file(rows_path, cancel);
     if (!rows_doc.is_object() || !rows_doc.contains("rows"))
       throw InputError(rows_path + ": rows: value missing: required (an array of design rows)");
     doc["rows"] = rows_doc.at("rows");
@@ -344,7 +345,7 @@ StudyPlan load_study_plan(const std::string& path, bool progress, std::size_t ma
   plan.file = path;
   const std::string& W = path;
   std::string rows_where = path + ":";
-  json doc = read_study_document(path, rows_where);
+  json doc = read_study_document(path, rows_where, cancel);
   read_study_head(plan, doc, W);
   if (doc.contains("requirement")) plan.requirement = parse_requirement(doc.at("requirement"), W + ": requirement");
 
@@ -361,8 +362,10 @@ StudyPlan load_study_plan(const std::string& path, bool progress, std::size_t ma
   // Counted before the values are compared or any design is resolved: a huge study is refused by
   // its size at once.
   const std::size_t evaluations = planned_evaluations(plan, x, max_evaluations, W);
+  if (cancel != nullptr && cancel->load()) throw PlanningInterrupted();
   for (std::size_t k = 0; k < plan.variables.size(); ++k)
-    if (doc.at("variables")[k].contains("values")) distinct_values(doc.at("variables")[k].at("values"), W + ": variables[" + std::to_string(k) + "].values");
+    if (doc.at("variables")[k].contains("values"))
+      distinct_values(doc.at("variables")[k].at("values"), W + ": variables[" + std::to_string(k) + "].values", cancel);
   x.cancel = cancel;
   expand_designs(plan, base, x, progress, evaluations);
 
@@ -648,11 +651,7 @@ CommandResult run_study_command(const std::string& file, const std::string& out_
     result.summary = write_study_run(plan, run, out_dir, threads);
     result.notice += missing_gnuplot_notice();
   };
-  try {
-    return run_logged(command, file, out_dir, opt);
-  } catch (const PlanningInterrupted& e) {
-    return {CommandStatus::Interrupted, "", std::string(e.what()) + "\n"};
-  }
+  return run_logged(command, file, out_dir, opt);
 }
 
 }  // namespace sadfor::app

@@ -81,7 +81,8 @@ struct StudyPlan {
 /// With progress, planning a large study shows its progress on stderr. max_evaluations caps the
 /// study's size (the documented limit is the work bound of every command, 2e6; the fuzz harness
 /// uses a smaller one). The count is made before any value list is compared or any design resolved.
-/// With cancel, a set flag ends the planning with PlanningInterrupted (io/config_json.h).
+/// With cancel, a set flag ends the reading (the parse, the comparison of value lists) and the
+/// planning with PlanningInterrupted (io/config_json.h).
 inline constexpr std::size_t kMaxStudyEvaluations = kMaxSimulations;
 StudyPlan load_study_plan(const std::string& path, bool progress = false, std::size_t max_evaluations = kMaxStudyEvaluations,
                           const std::atomic<bool>* cancel = nullptr);

@@ -495,11 +495,11 @@ void expand_impact_laws(const json& laws, const std::string& W, UqOptions& o) {
 
 }  // namespace
 
-UqOptions load_uq_options(const std::string& path) {
+UqOptions load_uq_options(const std::string& path, const std::atomic<bool>* cancel) {
   UqOptions o;
   o.file = path;
   const std::string& W = path;
-  json doc = read_input_file(path);
+  json doc = read_input_file(path, cancel);
   if (!doc.is_object()) reject(W, doc, "a uq file must be a JSON object");
   for (const auto& [k, v] : doc.items())
     if (!kTopKeys.count(k)) reject(child_path(W + ":", k), v, "unknown key");
@@ -833,7 +833,7 @@ CommandResult run_uq_command(const std::string& file, const std::string& out_dir
   UqRun run;
   LoggedCommand command;
   command.name = "uq";
-  command.parse = [&] { o = load_uq_options(file); };
+  command.parse = [&] { o = load_uq_options(file, opt.cancel); };
   command.plan_fingerprint = [&] {
     // The uq document and its resolved base simulate document (which may come from another file).
     return cluster::fingerprint(o.base.dump(), cluster::fingerprint(o.doc.dump() + "\n"));

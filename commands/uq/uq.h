@@ -78,8 +78,9 @@ struct UqOptions {
 /// Reads and checks a uq file. Throws InputError "FILE: key.path: value V: rule" for any structural
 /// error, an unknown distribution, an invalid marginal (sigma <= 0, ...), a correlation matrix that
 /// is not a positive-definite correlation, an input key that is absent from the base document or
-/// not numeric, and a base design that fails validation in any launch case.
-UqOptions load_uq_options(const std::string& path);
+/// not numeric, and a base design that fails validation in any launch case. PlanningInterrupted
+/// (io/config_json.h) once cancel is set while the file is parsed.
+UqOptions load_uq_options(const std::string& path, const std::atomic<bool>* cancel = nullptr);
 
 /// Parses the uncertain inputs (a uq file's "inputs" array and optional "correlation") against the
 /// base simulate document into o.inputs, o.base_values, o.integer_input and o.correlation, and checks
