@@ -1,6 +1,9 @@
 #include "io/plot.h"
 
+#include <atomic>
 #include <cerrno>
+#include <csignal>
+#include <ctime>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
@@ -42,9 +45,36 @@ std::string data_through_descriptor(const std::string& body, const std::string& 
   return out + body.substr(at);
 }
 
+/// Waits for the child pid; with interrupt, polls it every 10 ms and, once the flag is set, kills
+/// the child (SIGKILL: it draws into the staging directory only, which is then removed), reaps it
+/// and throws OutputInterrupted. Returns waitpid's status, or -1 when waitpid fails.
+int wait_child(pid_t pid, const std::atomic<bool>* interrupt) {
+  int status = 0;
+  if (interrupt == nullptr) {
+    while (::waitpid(pid, &status, 0) < 0)
+      if (errno != EINTR) return -1;
+    return status;
+  }
+  for (;;) {
+    const pid_t r = ::waitpid(pid, &status, WNOHANG);
+    if (r == pid) return status;
+    if (r < 0 && errno != EINTR) return -1;
+    if (interrupt->load()) {
+      ::kill(pid, SIGKILL);
+      while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+      }
+      throw OutputInterrupted();
+    }
+    const timespec pause{0, 10'000'000};
+    ::nanosleep(&pause, nullptr);
+  }
+}
+
 /// Runs gnuplot on staging/script with stderr to staging/err_name, the output directory data_fd as
-/// kDataFd; its exit status, or -1 when it could not be started or did not exit normally.
-int run_gnuplot(const StagingDirectory& staging, int data_fd, const std::string& script, const std::string& err_name) {
+/// kDataFd; its exit status, or -1 when it could not be started or did not exit normally. Throws
+/// OutputInterrupted (gnuplot killed) once interrupt is set.
+int run_gnuplot(const StagingDirectory& staging, int data_fd, const std::string& script, const std::string& err_name,
+                const std::atomic<bool>* interrupt) {
   const std::string dir = "/proc/self/fd/" + std::to_string(kStagingFd) + "/";
   posix_spawn_file_actions_t actions;
   posix_spawn_file_actions_init(&actions);
@@ -58,10 +88,8 @@ int run_gnuplot(const StagingDirectory& staging, int data_fd, const std::string&
   const int rc = ::posix_spawnp(&pid, "gnuplot", &actions, nullptr, argv, environ);
   posix_spawn_file_actions_destroy(&actions);
   if (rc != 0) return -1;
-  int status = 0;
-  while (::waitpid(pid, &status, 0) < 0)
-    if (errno != EINTR) return -1;
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  const int status = wait_child(pid, interrupt);
+  return status >= 0 && WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
 /// The bytes of staging/name, "" when it is absent.
@@ -125,8 +153,16 @@ void render_plot(const std::string& base, const std::string& body, std::vector<s
                                                         data_through_descriptor(body, parent.string()) + "\nset output\n");
     // Above the numbers gnuplot gets its descriptors under, so that handing them over never meets itself.
     const int data_fd = ::fcntl(data.dir_fd(), F_DUPFD_CLOEXEC, 10);
-    const int rc = run_gnuplot(staging, data_fd, "plot.gp", "plot.err");
+    int rc = -1;
+    try {
+      rc = run_gnuplot(staging, data_fd, "plot.gp", "plot.err", output_interrupt(img));
+    } catch (const OutputInterrupted&) {
+      if (data_fd >= 0) ::close(data_fd);
+      throw;
+    }
     if (data_fd >= 0) ::close(data_fd);
+    // A Ctrl-C at the terminal reaches gnuplot too, which then dies of it: an interrupt, not a failure.
+    check_output_interrupt(img);
     const std::string bytes = staged_bytes(staging, name);
     std::string why;
     if (rc != 0) why = rc < 0 ? "could not run" : "exit status " + std::to_string(rc);

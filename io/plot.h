@@ -26,6 +26,8 @@ bool image_complete(const std::string& kind, const std::string& bytes);
 /// only when gnuplot exited 0 and the image is complete (image_complete), so no partial image
 /// exists; the paths written are appended to `written`. Otherwise throws OutputWriteError (one
 /// line with gnuplot's first stderr line) and leaves nothing behind: no image, script or log.
+/// Once the interrupt flag of BASE's bound directory is set (bind_output_interrupt) it kills a
+/// running gnuplot and throws OutputInterrupted instead, leaving nothing behind either.
 void render_plot(const std::string& base, const std::string& body, std::vector<std::string>& written);
 
 }  // namespace sadfor::app

@@ -58,6 +58,7 @@ struct Bound {
   std::filesystem::path dir;  ///< lexically normal
   int fd;
   std::vector<std::string> committed;
+  const std::atomic<bool>* interrupt = nullptr;  ///< bind_output_interrupt
 };
 std::mutex g_bound_mutex;
 std::vector<Bound> g_bound;
@@ -314,7 +315,7 @@ OutputDirectory::OutputDirectory(const std::string& dir, bool no_follow) : dir_(
     throw OutputError("cannot open the directory (" + errno_text(err) + ")");
   }
   const std::lock_guard<std::mutex> lock(g_bound_mutex);
-  g_bound.push_back({this, normal(dir), fd_, {}});
+  g_bound.push_back({this, normal(dir), fd_, {}, nullptr});
 }
 
 OutputDirectory::~OutputDirectory() {
@@ -323,6 +324,28 @@ OutputDirectory::~OutputDirectory() {
     g_bound.erase(std::remove_if(g_bound.begin(), g_bound.end(), [this](const Bound& b) { return b.owner == this; }), g_bound.end());
   }
   ::close(fd_);
+}
+
+void bind_output_interrupt(const std::string& dir, const std::atomic<bool>* flag) {
+  const std::lock_guard<std::mutex> lock(g_bound_mutex);
+  const std::filesystem::path n = normal(dir);
+  for (auto it = g_bound.rbegin(); it != g_bound.rend(); ++it)
+    if (it->dir == n) {
+      it->interrupt = flag;
+      return;
+    }
+}
+
+const std::atomic<bool>* output_interrupt(const std::string& path) {
+  const std::lock_guard<std::mutex> lock(g_bound_mutex);
+  std::filesystem::path rest;
+  const Bound* b = bound_containing(normal(directory_of(path)), rest);
+  return b != nullptr ? b->interrupt : nullptr;
+}
+
+void check_output_interrupt(const std::string& path) {
+  const std::atomic<bool>* flag = output_interrupt(path);
+  if (flag != nullptr && flag->load()) throw OutputInterrupted();
 }
 
 std::vector<std::string> committed_outputs(const std::string& dir) {
@@ -476,6 +499,13 @@ StagedFile::StagedFile(const std::string& path) : path_(path) {
   ::flock(fd_, LOCK_EX | LOCK_NB);
   // The umask applies as for any file the user creates; results are meant to be shared.
   ::fchmod(fd_, 0644);
+  interrupt_ = output_interrupt(path);
+}
+
+void StagedFile::stop_if_interrupted() {
+  if (interrupt_ == nullptr || !interrupt_->load()) return;
+  discard();
+  throw OutputInterrupted();
 }
 
 StagedFile::~StagedFile() { discard(); }
@@ -483,8 +513,12 @@ StagedFile::~StagedFile() { discard(); }
 void StagedFile::write(std::string_view bytes) {
   const char* data = bytes.data();
   std::size_t left = bytes.size();
+  // In pieces of at most 8 MiB, each after a look at the interrupt flag, so that a large file (a
+  // samples.csv of millions of rows) stops within a fraction of a second.
+  constexpr std::size_t kPiece = std::size_t{1} << 23;
   while (left > 0) {
-    const ssize_t n = ::write(fd_, data, left);
+    stop_if_interrupted();
+    const ssize_t n = ::write(fd_, data, std::min(left, kPiece));
     if (n < 0 && errno == EINTR) continue;
     if (n <= 0) {
       const int err = n < 0 ? errno : EIO;
@@ -497,6 +531,7 @@ void StagedFile::write(std::string_view bytes) {
 }
 
 void StagedFile::commit() {
+  stop_if_interrupted();
   if (fd_ >= 0) {
     const int rc = ::close(fd_);
     fd_ = -1;
@@ -586,6 +621,7 @@ StagingDirectory::~StagingDirectory() {
 }
 
 void StagingDirectory::publish(const std::string& name, const std::string& target) {
+  check_output_interrupt(target);
   const OutputPlace at(target);
   require_absent_or_regular(at.dir_fd(), at.name(), target);
   if (::renameat(fd_, name.c_str(), at.dir_fd(), at.name().c_str()) != 0) {

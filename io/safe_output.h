@@ -9,6 +9,8 @@
 // directory is held under an advisory lock for the whole run.
 #pragma once
 
+#include <atomic>
+#include <exception>
 #include <stdexcept>
 #include <string>
 #include <optional>
@@ -29,6 +31,14 @@ class OutputError : public std::runtime_error {
 class OutputWriteError : public OutputError {
  public:
   using OutputError::OutputError;
+};
+
+/// An output was to be written under a bound directory after the interrupt flag attached to it
+/// (bind_output_interrupt) was set: the write stopped and its temporary is gone. Not an
+/// OutputError, since nothing failed: the command ends interrupted (exit status 130).
+class OutputInterrupted : public std::exception {
+ public:
+  const char* what() const noexcept override { return "interrupted while the outputs were written"; }
 };
 
 /// Where an output is created: a descriptor of its directory and its name there. Under a bound
@@ -67,6 +77,18 @@ class OutputDirectory {
   std::string dir_;
   int fd_ = -1;
 };
+
+/// Attaches flag (the SIGINT flag, cli/interrupt.h) to the bound directory dir until it is unbound:
+/// from then on a StagedFile write or commit, a StagingDirectory publish and a gnuplot run
+/// (plot.h) under dir throw OutputInterrupted once the flag is set, a gnuplot run killed first.
+/// No effect when dir is not bound or flag is nullptr.
+void bind_output_interrupt(const std::string& dir, const std::atomic<bool>* flag);
+
+/// The flag attached to the bound directory that holds path (the deepest one), nullptr when none.
+const std::atomic<bool>* output_interrupt(const std::string& path);
+
+/// Throws OutputInterrupted when the flag of output_interrupt(path) is set.
+void check_output_interrupt(const std::string& path);
 
 /// The files committed (StagedFile::commit, StagingDirectory::publish) under the bound directory
 /// dir since it was bound, as paths relative to it, each once, in the order first written.
@@ -122,7 +144,8 @@ class LogLocation {
 
 /// A complete temporary copy of one destination file, removed unless committed. The temporary is
 /// registered with the signal cleanup (install_temporary_cleanup) and locked (flock) while it
-/// exists. A failed write, close or rename throws OutputWriteError.
+/// exists. A failed write, close or rename throws OutputWriteError; a write or commit after the
+/// directory's interrupt flag was set throws OutputInterrupted (bind_output_interrupt).
 class StagedFile {
  public:
   /// Creates the temporary .sadfor-tmp.NAME.XXXXXX next to path (NAME its file name). Throws OutputError.
@@ -141,10 +164,12 @@ class StagedFile {
 
  private:
   void discard();
+  void stop_if_interrupted();
   std::string path_, name_, temp_, temp_path_;
   int dir_fd_ = -1;
   int fd_ = -1;
   int slot_ = -1;
+  const std::atomic<bool>* interrupt_ = nullptr;
 };
 
 /// Writes content to a StagedFile and commits it, so readers see either the old file or the
@@ -165,7 +190,8 @@ class StagingDirectory {
   const std::string& path() const { return dir_; }
   /// Its descriptor.
   int fd() const { return fd_; }
-  /// Moves DIR/name onto target (absent or a regular file, else OutputError).
+  /// Moves DIR/name onto target (absent or a regular file, else OutputError; OutputInterrupted
+  /// once the interrupt flag of target's bound directory is set).
   void publish(const std::string& name, const std::string& target);
 
  private:

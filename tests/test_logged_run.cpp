@@ -14,6 +14,8 @@
 #include "commands/study/study.h"
 #include "commands/uq/uq.h"
 #include "io/config_json.h"
+#include "io/safe_output.h"
+#include "io/text_format.h"
 #include "tests/cli_support.h"
 
 using namespace sadfor::app;
@@ -169,4 +171,48 @@ TEST_CASE("study, optimize and uq name a missing top-level key in one form: FILE
     CHECK(r.status == CommandStatus::BadInput);
     CHECK(r.notice == file + ": cases: value missing: required");
   }
+}
+
+TEST_CASE("run_logged: an interrupt in the output phase ends the run with 130 and removes the outputs it wrote") {
+  Scratch s("logged_output_interrupted");
+  const std::string out = s.path("out").string();
+  std::atomic<bool> flag{false};
+  FakeCommand fake;
+  LoggedCommand c = fake.command();
+  // The report writes one output, the interrupt comes, the next write stops.
+  c.report = [&](int, CommandResult&) {
+    write_file_atomically(path_in(out, "fake.txt"), "first\n");
+    flag = true;
+    write_file_atomically(path_in(out, "second.txt"), "never\n");
+  };
+  LoggedRunOptions o;
+  o.cancel = &flag;
+  const CommandResult r = run_logged(c, "fake.json", out, o);
+  CHECK(r.status == CommandStatus::Interrupted);
+  CHECK(exit_status(r.status) == 130);
+  CHECK(r.notice.find("interrupted while the outputs were written") != std::string::npos);
+  CHECK(r.notice.find("--resume") != std::string::npos);
+  CHECK_FALSE(fs::exists(s.path("out/fake.txt")));
+  CHECK_FALSE(fs::exists(s.path("out/second.txt")));
+  CHECK_FALSE(fs::exists(s.path("out/manifest.json")));
+  CHECK(fs::exists(s.path("out/owner.json")));
+  for (const auto& e : fs::directory_iterator(s.path("out"))) CHECK(e.path().filename().string().find(".tmp") == std::string::npos);
+}
+
+TEST_CASE("run_logged: an interrupted run leaves only its logs and owner file, also of an earlier set") {
+  Scratch s("logged_interrupted_removes");
+  const std::string out = s.path("out").string();
+  FakeCommand fake;
+  REQUIRE(run_logged(fake.command(), "fake.json", out, {}).status == CommandStatus::Done);
+  s.write("out/fake.txt", "an earlier run's output\n");
+  s.write("out/evaluations.log", "");
+  s.write("out/notes.txt", "the user's own\n");
+  fake.interrupted = true;
+  LoggedRunOptions o;
+  o.resume = true;
+  CHECK(run_logged(fake.command(), "fake.json", out, o).status == CommandStatus::Interrupted);
+  CHECK_FALSE(fs::exists(s.path("out/fake.txt")));
+  CHECK(fs::exists(s.path("out/evaluations.log")));
+  CHECK(fs::exists(s.path("out/owner.json")));
+  CHECK(read(s.path("out/notes.txt")) == "the user's own\n");  // not the run's: never removed
 }

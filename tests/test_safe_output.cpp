@@ -3,6 +3,7 @@
 // vanish on failure, on destruction and on a fatal signal, and an output directory admits one run.
 #include <catch2/catch.hpp>
 
+#include <atomic>
 #include <csignal>
 #include <filesystem>
 #include <fstream>
@@ -238,4 +239,33 @@ TEST_CASE("safe output: an output that is the input is recognised by device and 
   CHECK(is_same_file(in, s.path("soft.json").string()));
   CHECK_FALSE(is_same_file(in, s.path("absent.json").string()));
   CHECK_FALSE(is_same_file(in, s.write("other.json", "{}")));
+}
+
+TEST_CASE("safe output: once the bound directory's interrupt flag is set, no write, commit or publish goes on") {
+  Scratch s("safe_interrupt");
+  const std::string out = s.path("o").string();
+  std::atomic<bool> flag{false};
+  OutputDirectoryLock lock(out);
+  bind_output_interrupt(out, &flag);
+  CHECK(output_interrupt(out + "/a.txt") == &flag);
+  CHECK(output_interrupt(s.path("elsewhere.txt").string()) == nullptr);
+  write_file_atomically(out + "/a.txt", "before\n");
+  StagedFile staged(out + "/b.txt");
+  staged.write("half");
+  flag = true;
+  CHECK_THROWS_AS(staged.write(" and the rest"), OutputInterrupted);
+  CHECK_THROWS_AS(write_file_atomically(out + "/c.txt", "after\n"), OutputInterrupted);
+  StagedFile late(out + "/d.txt");
+  CHECK_THROWS_AS(late.commit(), OutputInterrupted);
+  {
+    StagingDirectory staging(out);
+    std::ofstream(staging.path() + "/e.txt") << "drawn\n";
+    CHECK_THROWS_AS(staging.publish("e.txt", out + "/e.txt"), OutputInterrupted);
+  }
+  CHECK_THROWS_AS(check_output_interrupt(out + "/f.txt"), OutputInterrupted);
+  CHECK(read(s.path("o/a.txt")) == "before\n");
+  for (const char* name : {"b.txt", "c.txt", "d.txt", "e.txt"}) CHECK_FALSE(fs::exists(s.path(std::string("o/") + name)));
+  CHECK(temporaries_in(s.path("o")) == 0);
+  CHECK(live_temporaries() == 0);
+  CHECK(committed_outputs(out) == std::vector<std::string>{"a.txt"});
 }

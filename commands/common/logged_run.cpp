@@ -12,6 +12,7 @@
 #include "core/simulator.h"
 #include "io/config_json.h"
 #include "io/safe_output.h"
+#include "io/text_format.h"
 #include "optimizer/evaluator.h"
 
 namespace sadfor::app {
@@ -130,8 +131,15 @@ StartDecision parse_and_agree(const cluster::Session* session, const StartCheck&
 
 namespace {
 
+/// The end of a run whose output phase was interrupted (OutputInterrupted).
+CommandResult stopped_while_writing(const std::string& out_dir) {
+  return {CommandStatus::Interrupted, "",
+          "sadfor: interrupted while the outputs were written; every evaluation is kept in " + path_in(out_dir, "evaluations.log") +
+              " and the outputs written so far were removed (no manifest): rerun with --resume to write them\n"};
+}
+
 /// The steps up to a finished (or interrupted) evaluation and, on the writer, the report; every
-/// refusal is an InputError.
+/// refusal is an InputError. An interrupted run leaves only its logs and owner file in out_dir.
 CommandResult run_steps(const LoggedCommand& command, const std::string& file, const std::string& out_dir,
                         const LoggedRunOptions& options, bool writer) {
   const StartDecision start = parse_and_agree(options.session, {command.name, file, out_dir, options.resume, options.restart, options.threads},
@@ -146,10 +154,13 @@ CommandResult run_steps(const LoggedCommand& command, const std::string& file, c
   OutputClaim claim = command.outputs();
   claim.input = file;
   claim_on_writer(options.session, out_dir, options.resume, options.restart, lock, claim);
+  if (writer) bind_output_interrupt(out_dir, options.cancel);
   const std::string where = "--out: value " + value_text(nlohmann::json(out_dir), 1000) + ": ";
   CommandResult result;
   try {
     result = command.evaluate(start.threads);
+  } catch (const OutputInterrupted&) {
+    result = stopped_while_writing(out_dir);
   } catch (const OutputWriteError& e) {
     return {CommandStatus::WriteFailed, "", where + e.what()};
   } catch (const opt::LogWriteError& e) {
@@ -165,8 +176,17 @@ CommandResult run_steps(const LoggedCommand& command, const std::string& file, c
     try {
       command.report(start.threads, result);
       write_output_manifest(out_dir, claim);
+    } catch (const OutputInterrupted&) {
+      result = stopped_while_writing(out_dir);
     } catch (const OutputError& e) {
       return {CommandStatus::WriteFailed, "", where + e.what()};
+    }
+  }
+  if (result.status == CommandStatus::Interrupted && writer) {
+    try {
+      remove_interrupted_outputs(out_dir, claim);
+    } catch (const OutputError& e) {
+      result.notice += "sadfor: warning: " + std::string(e.what()) + "\n";
     }
   }
   result.notice = start.warning + result.notice;

@@ -118,8 +118,11 @@ struct LoggedCommand {
 /// outputs becomes an InputError naming --out) and, unless interrupted and only on the writer,
 /// report. Any InputError ends the run as BadInput with its message as the notice (on every rank:
 /// the ranks agree on the verdict); a PlanningInterrupted from parse (the interrupt flag seen while
-/// the input is read or planned) ends it as Interrupted, nothing written. On a rank that does not
-/// write, the texts are empty.
+/// the input is read or planned) ends it as Interrupted, nothing written. From the claim on, the
+/// interrupt flag is bound to out_dir (bind_output_interrupt), so that an interrupt in the output
+/// phase stops it (OutputInterrupted) and also ends the run as Interrupted; an Interrupted run
+/// leaves only its logs and owner file (remove_interrupted_outputs). On a rank that does not write,
+/// the texts are empty.
 CommandResult run_logged(const LoggedCommand& command, const std::string& file, const std::string& out_dir,
                          const LoggedRunOptions& options);
 

@@ -176,6 +176,15 @@ void write_output_manifest(const std::string& out_dir, const OutputClaim& claim)
   write_file_atomically(path_in(out_dir, kManifestFile), m.dump(2) + "\n");
 }
 
+void remove_interrupted_outputs(const std::string& out_dir, const OutputClaim& claim) {
+  std::vector<std::string> names = committed_outputs(out_dir);
+  names.insert(names.end(), claim.files.begin(), claim.files.end());
+  for (const std::string& name : names) {
+    const bool log = name == "evaluations.log" || (name.size() > 16 && name.compare(name.size() - 16, 16, "/evaluations.log") == 0);
+    if (!log && name != kOwnerFile) remove_output_file(path_in(out_dir, name));
+  }
+}
+
 void refuse_resume_with_restart(bool resume, bool restart) {
   if (resume && restart) throw InputError("--restart: value true: give --resume or --restart, not both");
 }

@@ -44,6 +44,12 @@ void claim_output_directory(const std::string& out_dir, const OutputClaim& claim
 /// (committed_outputs), the log, owner file and manifest excepted. Throws OutputError.
 void write_output_manifest(const std::string& out_dir, const OutputClaim& claim);
 
+/// After an interrupted run (exit status 130): removes from out_dir every file this process
+/// committed there (committed_outputs) and every file of the claim, the logs (evaluations.log, also
+/// in a subdirectory) and the owner file excepted. What --resume needs stays, and no part of a new
+/// set is left beside an old one. Throws OutputError.
+void remove_interrupted_outputs(const std::string& out_dir, const OutputClaim& claim);
+
 /// Both --resume and --restart: bad usage, refused (InputError naming --restart).
 void refuse_resume_with_restart(bool resume, bool restart);
 

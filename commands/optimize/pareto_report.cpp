@@ -422,7 +422,7 @@ class ParetoRun {
     if (cancelled) {
       result.status = CommandStatus::Interrupted;
       result.notice = "sadfor: interrupted during NSGA-II; the finished simulations are in " + path_in(out, "evaluations.log") +
-                      ": rerun with --resume to continue (the sampled front's files are written)\n";
+                      ": rerun with --resume to continue\n";
       return false;
     }
     const double seconds2 = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
