@@ -1,5 +1,6 @@
-// SIGINT handling for long batches: the first Ctrl-C sets a flag the evaluator polls (no new
-// evaluation starts, running ones finish and are logged); a second one terminates as usual.
+// SIGINT handling for long batches: the first Ctrl-C sets a flag that every phase polls (the
+// parse and planning stop, no new evaluation starts, the core abandons the runs in flight, the
+// output phase stops; docs/studies.md section 2); a second one terminates as usual.
 #pragma once
 
 #include <atomic>
