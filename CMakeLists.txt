@@ -235,6 +235,14 @@ if(MPI_CXX_FOUND)
                      ${CMAKE_BINARY_DIR}/mpi_agreement_test_${case} ${case})
     list(APPEND SADFOR_MPI_AGREEMENT_TESTS mpi_start_agreement_${case})
   endforeach()
+  # A log that cannot be written (a file-size limit on the ranks) ends every rank with exit 4. Not in
+  # the sanitizer pass, whose runtime writes and maps files of its own.
+  if(NOT SADFOR_SANITIZE)
+    add_test(NAME mpi_log_write_error_2_ranks
+             COMMAND ${CMAKE_SOURCE_DIR}/tests/mpi_log_write_test.sh $<TARGET_FILE:sadfor-mpi> ${MPIEXEC_EXECUTABLE}
+                     ${CMAKE_SOURCE_DIR}/tests/data/mpi_study.json ${CMAKE_BINARY_DIR}/mpi_log_write_test)
+    list(APPEND SADFOR_MPI_AGREEMENT_TESTS mpi_log_write_error_2_ranks)
+  endif()
   set_tests_properties(mpi_selftest_2_ranks mpi_study_2_ranks mpi_optimize_2_ranks mpi_uq_subset_2_ranks mpi_uq_lhs_2_ranks
                        ${SADFOR_MPI_AGREEMENT_TESTS} PROPERTIES TIMEOUT 600 ENVIRONMENT
     "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_btl_vader_single_copy_mechanism=none;ASAN_OPTIONS=detect_leaks=0")
