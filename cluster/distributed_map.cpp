@@ -244,8 +244,20 @@ struct RootState {
   std::size_t n = 0, next = 0, chunk = 1;
   bool stop = false;
   std::string error;
+  bool write_error = false;  ///< the error is a log that cannot be written (opt::LogWriteError)
   MapResult out;
 };
+
+/// Keeps the first error of rank 0's own tasks or of its handling of a result (on_result and
+/// on_emit append to the log) and stops handing out work, so that every rank still reaches the
+/// closing broadcast and stops with it instead of waiting for rank 0.
+void record_error(RootState& st, const std::exception& e) {
+  if (st.error.empty()) {
+    st.error = *e.what() != '\0' ? e.what() : "a task failed";
+    st.write_error = dynamic_cast<const opt::LogWriteError*>(&e) != nullptr;
+  }
+  st.stop = true;
+}
 
 void store(RootState& st, std::size_t i, std::string s, const OnResult& on_result) {
   if (i >= st.n || st.out.present[i]) throw std::runtime_error("distributed_map: index " + std::to_string(i) + " returned twice");
@@ -296,7 +308,7 @@ class Root final : public TaskContext {
     if (std::this_thread::get_id() == main_ && !serving_) serve_waiting();
   }
 
-  MapResult run(std::string& error) {
+  MapResult run(std::string& error, bool& write_error) {
     const std::size_t n = st_.n;
     const int workers = session_.size() - 1;
     for (;;) {
@@ -313,8 +325,7 @@ class Root final : public TaskContext {
           std::vector<std::string> r = run_chunk(b, e, task_, options_, *this);
           for (std::size_t j = 0; j < r.size(); ++j) store(st_, b + j, std::move(r[j]), on_result_);
         } catch (const std::exception& ex) {
-          if (st_.error.empty()) st_.error = *ex.what() != '\0' ? ex.what() : "a task failed";
-          st_.stop = true;
+          record_error(st_, ex);
         }
         continue;
       }
@@ -330,11 +341,12 @@ class Root final : public TaskContext {
       }
       int from = 0;
       const std::string msg = recv_bytes(MPI_ANY_SOURCE, kTagToRoot, &from);
-      handle(msg, from);
+      handle_recording(msg, from);
     }
     outbox_.drain();
     if (st_.out.ran < n) st_.out.cancelled = true;
     error = st_.error;
+    write_error = st_.write_error;
     return std::move(st_.out);
   }
 
@@ -349,9 +361,18 @@ class Root final : public TaskContext {
       if (!flag) break;
       int from = 0;
       const std::string msg = recv_bytes(MPI_ANY_SOURCE, kTagToRoot, &from);
-      handle(msg, from);
+      handle_recording(msg, from);
     }
     serving_ = false;
+  }
+
+  // handle, with a failure of on_result or on_emit (the log cannot be written) recorded.
+  void handle_recording(const std::string& msg, int from) {
+    try {
+      handle(msg, from);
+    } catch (const std::exception& ex) {
+      record_error(st_, ex);
+    }
   }
 
   void handle(const std::string& msg, int from) {
@@ -437,18 +458,19 @@ MapResult distributed_map(const Session& session, std::size_t n, const Task& tas
 #ifdef SADFOR_HAVE_MPI
   MapResult mine;
   std::string error;  // rank 0: the first task error, if any
+  bool write_error = false;
   if (session.root()) {
-    mine = Root(session, n, task, options, on_result, on_emit).run(error);
+    mine = Root(session, n, task, options, on_result, on_emit).run(error, write_error);
   } else {
     worker(task, options);
   }
   // One broadcast gives every rank the whole batch (or the error), so all continue on the same data.
-  // Layout: a byte 'E' and the message, or 'R', the cancelled flag, the count that ran and the packed
-  // results.
+  // Layout: a byte 'E' (or 'W': the log could not be written) and the message, or 'R', the cancelled
+  // flag, the count that ran and the packed results.
   std::string buffer;
   if (session.root()) {
     if (!error.empty()) {
-      buffer = "E" + error;
+      buffer = (write_error ? "W" : "E") + error;
     } else {
       buffer.push_back('R');
       buffer.push_back(mine.cancelled ? 1 : 0);
@@ -459,6 +481,7 @@ MapResult distributed_map(const Session& session, std::size_t n, const Task& tas
   session.broadcast(buffer);
   if (buffer.empty()) throw std::runtime_error("distributed_map: empty broadcast");
   if (buffer[0] == 'E') throw std::runtime_error(buffer.substr(1));
+  if (buffer[0] == 'W') throw opt::LogWriteError(buffer.substr(1));  // exit status 4 on every rank
   if (session.root()) return mine;
   MapResult out;
   if (!options.results_on_every_rank) {
