@@ -772,6 +772,35 @@ TEST_CASE("uq: --resume of a log larger than its memory limit streams the log") 
   CHECK(read(s.path("out.txt")).find("0 run, 16 reused") != std::string::npos);
   CHECK(without_log_audit(read(s.path("o/summary.json"))) == without_log_audit(summary));
 }
+
+// What a run keeps per evaluation is what its outputs need (a status, a few numbers, the point's
+// inputs), about 150 bytes, so the 2e6 evaluations of the work bound run and resume in well under
+// 1 GB. Here 10 000 evaluations, each a one-event run (model.max_events 1: a dud at once), run and
+// then resume under an address-space limit of 48 MB; the process alone needs about 30 MB, and the
+// 5 kB per evaluation kept before (the whole result, its log record, the input point twice) did
+// not fit (std::bad_alloc).
+TEST_CASE("uq: 10000 evaluations run and resume under a 48 MB address-space limit") {
+  Scratch s("uq_evaluation_memory");
+  json d = small_uq();
+  d["base"]["model"]["max_events"] = 1;
+  d["method"]["samples"] = 10000;
+  const std::string file = s.write("m.json", d.dump());
+  const auto limited = [&](const std::string& extra) {
+    const std::string cmd = "(ulimit -v 49152; '" + std::string(SADFOR_BINARY) + "' uq '" + file + "' --out '" + s.path("m").string() +
+                            "' --quiet --threads 1 " + extra + ") >'" + s.path("out.txt").string() + "' 2>'" + s.path("err.txt").string() + "'";
+    const int raw = std::system(cmd.c_str());
+    INFO(read(s.path("err.txt")));
+    REQUIRE(WIFEXITED(raw));
+    CHECK(WEXITSTATUS(raw) == 0);
+    return read(s.path("out.txt"));
+  };
+  CHECK(limited("").find("10000 run, 0 reused") != std::string::npos);
+  const std::string summary = read(s.path("m/summary.json"));
+  CHECK(json::parse(summary).at("cases")[0].at("statuses").at("event_limit") == 10000);
+  CHECK(csv_rows(s, "m") == 10000);
+  CHECK(limited("--resume").find("0 run, 10000 reused") != std::string::npos);
+  CHECK(read(s.path("m/summary.json")) == summary);
+}
 #endif
 
 // ---- reproducers of the adversarial pass (issue 22) --------------------------------------------
