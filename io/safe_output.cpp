@@ -576,6 +576,21 @@ void write_file_atomically(const std::string& path, const std::string& content) 
   staged.commit();
 }
 
+void StreamedFile::flush() {
+  staged_.write(buffer_.view());
+  buffer_.str(std::string());
+}
+
+void StreamedFile::line_done() {
+  constexpr std::streamoff kChunkBytes = std::streamoff{1} << 20;
+  if (buffer_.tellp() >= kChunkBytes) flush();
+}
+
+void StreamedFile::commit() {
+  flush();
+  staged_.commit();
+}
+
 StagingDirectory::StagingDirectory(const std::string& parent) {
   parent_fd_ = open_directory(parent);
   const SignalBlock block;

@@ -12,6 +12,7 @@
 #include <atomic>
 #include <exception>
 #include <stdexcept>
+#include <sstream>
 #include <string>
 #include <optional>
 #include <string_view>
@@ -175,6 +176,24 @@ class StagedFile {
 /// Writes content to a StagedFile and commits it, so readers see either the old file or the
 /// complete new one. Throws OutputError; leaves no temporary behind.
 void write_file_atomically(const std::string& path, const std::string& content);
+
+/// A StagedFile written through a buffer of about a mebibyte, so that a large output (the
+/// samples.csv of a 2e6-evaluation uq) is never held whole in memory. Write lines to out(), call
+/// line_done() after each, and commit() at the end; destroyed uncommitted, nothing is left.
+class StreamedFile {
+ public:
+  explicit StreamedFile(const std::string& path) : staged_(path) {}
+  std::ostringstream& out() { return buffer_; }
+  /// Writes the buffer to the temporary once it holds a mebibyte or more. Throws OutputError.
+  void line_done();
+  /// Writes the rest and commits (StagedFile::commit). Throws OutputError.
+  void commit();
+
+ private:
+  void flush();
+  StagedFile staged_;
+  std::ostringstream buffer_;
+};
 
 /// A private directory PARENT/.sadfor-tmpXXXXXX for files a helper program writes (gnuplot), removed
 /// with its content on destruction and on a fatal signal, locked (flock) while it exists. Throws

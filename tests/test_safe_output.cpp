@@ -44,6 +44,34 @@ TEST_CASE("safe output: a regular file is replaced atomically, leaving no tempor
   CHECK(live_temporaries() == 0);
 }
 
+TEST_CASE("safe output: a streamed file is written in chunks and appears whole at commit") {
+  Scratch s("safe_streamed");
+  const std::string target = s.write("rows.csv", "old\n");
+  std::string expected;
+  {
+    StreamedFile f(target);
+    // 3 MB of lines: the buffer is flushed to the temporary at least twice before the commit.
+    for (int i = 0; i < 200000; ++i) {
+      f.out() << "row " << i << ",0123456789\n";
+      expected += "row " + std::to_string(i) + ",0123456789\n";
+      f.line_done();
+    }
+    CHECK(read(target) == "old\n");
+    f.commit();
+  }
+  CHECK(read(target) == expected);
+  CHECK(temporaries_in(s.path(".")) == 0);
+  {
+    StreamedFile f(target);
+    for (int i = 0; i < 200000; ++i) {
+      f.out() << "never committed " << i << "\n";
+      f.line_done();
+    }
+  }
+  CHECK(read(target) == expected);
+  CHECK(temporaries_in(s.path(".")) == 0);
+}
+
 TEST_CASE("safe output: links, directories, FIFOs and devices are refused and left as they are") {
   Scratch s("safe_refused");
   const std::string victim = s.write("victim", "precious\n");

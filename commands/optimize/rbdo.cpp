@@ -102,32 +102,35 @@ class PointRunner {
     return out;
   }
 
-  /// The same runs as uq evaluations (the values each input took, status, result), for the
+  /// The same runs as uq evaluations of run (the values each input took, status, result), for the
   /// verification's uq outputs; the simulations come from the log.
-  std::vector<UqEvaluation> evaluations(const std::vector<double>& x, const std::vector<std::vector<double>>& values) const {
+  void evaluations(const std::vector<double>& x, const std::vector<std::vector<double>>& values, UqRun& run) const {
     const std::size_t nc = p_.spec().scenarios.size();
     const std::vector<std::optional<json>> nominal = nominal_documents(x);
-    std::vector<UqEvaluation> out(values.size() * nc);
-    opt::for_each_index(out.size(), eo_, [&](std::size_t idx) {
-      UqEvaluation& e = out[idx];
-      e.point = idx / nc;
-      e.case_index = idx % nc;
-      e.x = values[e.point];
-      e.status = kInvalidInput;
+    const std::size_t d = r_.inputs.inputs.size();
+    run.evaluations.assign(values.size() * nc, UqEvaluation{});
+    run.dim = d;
+    run.xs.assign(run.evaluations.size() * d, 0.0);
+    opt::for_each_index(run.evaluations.size(), eo_, [&](std::size_t idx) {
+      UqEvaluation& e = run.evaluations[idx];
+      e.point = static_cast<std::uint32_t>(idx / nc);
+      e.case_index = static_cast<std::uint32_t>(idx % nc);
+      const auto put_x = [&](const std::vector<double>& v) { std::copy(v.begin(), v.end(), run.xs.begin() + static_cast<std::ptrdiff_t>(idx * d)); };
+      put_x(values[e.point]);
+      e.invalid_input = true;
       if (!nominal[e.case_index]) {
         e.message = "the candidate's own geometry fails the input checks";
         return;
       }
       PointRun pr = run_point(*nominal[e.case_index], values[e.point]);
-      e.x = std::move(pr.values);
+      put_x(pr.values);
       e.message = pr.refusal;
       if (!pr.result) return;
-      e.result = *pr.result;
-      e.key = pr.key;
-      e.status = to_string(e.result.status);
-      e.message = e.result.message;
+      e.invalid_input = false;
+      e.result = UqOutcome::of(*pr.result);
+      e.key = evaluation_key_number(pr.key);
+      e.message = pr.result->message;
     });
-    return out;
   }
 
  private:
@@ -890,7 +893,7 @@ std::string write_verification(const RbdoContext& c, const RbdoRound& k, const s
   o.doc = {{"verification_of", c.f.file}, {"round", k.index}};
   UqRun run;
   const std::vector<std::vector<double>> fresh = fresh_sample(c.r, c.model);
-  run.evaluations = c.runners[b.problem].evaluations(b.x, fresh);
+  c.runners[b.problem].evaluations(b.x, fresh, run);
   run.points = fresh.size();
   run.audit_report = audit_report;
   const std::string dir = path_in(out, "verification");

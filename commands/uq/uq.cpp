@@ -552,31 +552,34 @@ class BatchRunner {
     for (const auto& x : xs) {
       const std::size_t point = run_.points++;
       for (std::size_t c : cases) {
+        run_.xs.insert(run_.xs.end(), x.begin(), x.end());
         UqEvaluation e;
-        e.point = point;
-        e.case_index = c;
-        e.group = group;
-        e.run = run_id;
-        e.x = x;
+        e.point = static_cast<std::uint32_t>(point);
+        e.case_index = static_cast<std::uint32_t>(c);
+        e.group = static_cast<std::uint32_t>(group);
+        e.run = static_cast<std::uint32_t>(run_id);
         run_.evaluations.push_back(std::move(e));
       }
     }
     const std::size_t n = run_.evaluations.size() - first;
-    // An evaluation travels as a tag and, but for an invalid input, its key and result: 'I' and
-    // the message (invalid input), 'L' and {"key", "result"} (replayed from the log: no input, which
-    // nobody needs, so a resumed batch holds a third of the bytes) or 'N' and its log record
-    // (simulated now; rank 0 appends it). The rank that ran it fills its UqEvaluation at once; the
-    // others decode the result, which restores it bit for bit (as --resume does).
+    // An evaluation travels as a tag: 'I' (invalid input), 'L' (replayed from the log) or 'N'
+    // (simulated now; its log record is emitted at once and rank 0 appends it). The rank that ran
+    // it fills its UqEvaluation at once; only where another rank needs the evaluation (rank 0, or
+    // every rank for subset simulation) does the tag carry it: the message after 'I', else
+    // {"key", "result"}, whose decoding restores the result bit for bit (as --resume does). A tag
+    // alone is a short string: a batch of 2e6 keeps no record text.
+    const bool ship = session_.distributed() && (!session_.root() || mo_.results_on_every_rank);
     std::vector<char> here(n, 0);
     const cluster::MapResult m = cluster::distributed_map(
         session_, n,
-        [&](std::size_t j) {
+        [&](std::size_t j, cluster::TaskContext& ctx) {
           UqEvaluation& e = run_.evaluations[first + j];
           here[j] = 1;
           json doc = o_.base;
           overlay(doc["model"], o_.cases[e.case_index].model);
+          const std::span<const double> x = run_.x(e);
           for (std::size_t i = 0; i < o_.inputs.size(); ++i) {
-            const json value = o_.integer_input[i] ? json(static_cast<long long>(std::llround(e.x[i]))) : json(e.x[i]);
+            const json value = o_.integer_input[i] ? json(static_cast<long long>(std::llround(x[i]))) : json(x[i]);
             set_key_path(doc, o_.inputs[i].key, value, o_.inputs[i].key);
           }
           doc["launch"] = o_.cases[e.case_index].launch;
@@ -584,29 +587,30 @@ class BatchRunner {
           try {
             in = checked_input(doc);
           } catch (const InputError& err) {
-            e.status = kInvalidInput;
+            e.invalid_input = true;
             e.message = err.what();
-            return "I" + e.message;
+            return ship ? "I" + e.message : std::string("I");
           }
           const std::string input_doc = input_to_json(in).dump();
-          e.key = opt::evaluation_key(input_doc);
+          const std::string key = opt::evaluation_key(input_doc);
           std::optional<SimulationResult> found = log_.find(input_doc);
           const bool logged = found.has_value();
+          SimulationResult result;
           try {
-            e.result = logged ? std::move(*found) : simulate(in, run_options_);
+            result = logged ? std::move(*found) : simulate(in, run_options_);
           } catch (const SimulationCancelled&) {
             return std::string(1, kCancelled);  // no result: neither logged nor counted
           }
-          e.status = sadfor::to_string(e.result.status);
-          e.message = e.result.message;
-          if (logged) return "L" + json{{"key", e.key}, {"result", opt::summary_to_json(e.result)}}.dump();
-          return "N" + opt::EvaluationLog::record_line(input_doc, e.result);
+          e.key = evaluation_key_number(key);
+          e.result = UqOutcome::of(result);
+          e.message = result.message;
+          if (!logged) ctx.emit(opt::EvaluationLog::record_line(input_doc, result));
+          const char tag = logged ? 'L' : 'N';
+          if (!ship) return std::string(1, tag);
+          return tag + json{{"key", key}, {"result", opt::summary_to_json(result)}}.dump();
         },
-        mo_,
-        [&](std::size_t, const std::string& r) {
-          if (r[0] == 'N') log_.append_line(r.substr(1));
-          progress_.tick();
-        });
+        mo_, [&](std::size_t, const std::string&) { progress_.tick(); },
+        [&](const std::string& record) { log_.append_line(record); });
     std::vector<char> decode(n, 0);
     bool cancelled = false;
     for (std::size_t j = 0; j < n; ++j) {
@@ -620,15 +624,15 @@ class BatchRunner {
       UqEvaluation& e = run_.evaluations[first + j];
       const std::string& r = m.results[j];
       if (r[0] == 'I') {
-        e.status = kInvalidInput;
+        e.invalid_input = true;
         e.message = r.substr(1);
         return;
       }
       const json record = json::parse(r.begin() + 1, r.end());
-      e.key = record.at("key").get<std::string>();
-      e.result = opt::summary_from_json(record.at("result"));
-      e.status = sadfor::to_string(e.result.status);
-      e.message = e.result.message;
+      e.key = evaluation_key_number(record.at("key").get<std::string>());
+      const SimulationResult result = opt::summary_from_json(record.at("result"));
+      e.result = UqOutcome::of(result);
+      e.message = result.message;
     });
     if (session_.root()) {
       for (std::size_t j = 0; j < n; ++j) {
@@ -685,8 +689,25 @@ uq::ArmingWindow UqRequirement::window(double caliber_mm) const {
   return w;
 }
 
+UqOutcome UqOutcome::of(const SimulationResult& r) {
+  UqOutcome u;
+  u.status = r.status;
+  u.tooth_skips = r.tooth_skips;
+  u.cycles = r.cycles;
+  u.arming_time_s = r.arming_time_s;
+  u.revolutions_to_arm = r.revolutions_to_arm;
+  u.safety_distance_m = r.safety_distance_m;
+  u.engagement_margin_mm = r.engagement_margin_mm;
+  u.double_contact_clearance_mm = r.double_contact_clearance_mm;
+  return u;
+}
+
+std::uint64_t evaluation_key_number(const std::string& hex) { return std::stoull(hex, nullptr, 16); }
+
+std::string UqEvaluation::status() const { return invalid_input ? kInvalidInput : sadfor::to_string(result.status); }
+
 uq::FailureMode failure_mode_of(const UqOptions& o, const UqEvaluation& e) {
-  if (e.status == kInvalidInput) return uq::FailureMode::Invalid;
+  if (e.invalid_input) return uq::FailureMode::Invalid;
   return uq::failure_mode(e.result.status, e.result.safety_distance_m, o.requirement.window(o.cases[e.case_index].caliber_mm));
 }
 
@@ -710,6 +731,9 @@ UqRun run_uq(const UqOptions& o, const std::string& out_dir, const LoggedRunOpti
     case UqMethod::Corners: planned = (o.corners_one_at_a_time ? 2 * d + 1 : std::size_t{1} << d) * o.cases.size(); break;
     case UqMethod::Subset: planned = 0; break;  // unknown in advance: levels end when the failure domain is reached
   }
+  run.dim = d;
+  run.evaluations.reserve(planned);
+  run.xs.reserve(planned * d);
   BatchRunner runner(o, session, log, opt, run, planned);
   try {
     switch (o.method) {
@@ -779,7 +803,7 @@ UqRun run_uq(const UqOptions& o, const std::string& out_dir, const LoggedRunOpti
               UqEvaluation& e = run.evaluations[i];
               if (e.run != run_id) continue;
               const std::size_t point_in_run = k / cases.size();
-              if (point_in_run < res.level_of.size()) e.group = res.level_of[point_in_run];
+              if (point_in_run < res.level_of.size()) e.group = static_cast<std::uint32_t>(res.level_of[point_in_run]);
               ++k;
             }
             run.subset_runs.push_back({event, target, std::move(res)});

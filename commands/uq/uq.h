@@ -10,6 +10,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -100,20 +101,36 @@ std::pair<double, double> corner_box(const uq::Distribution& d, double sigmas);
 /// the simulate input checks (a failure too, never a crash).
 inline constexpr const char* kInvalidInput = "invalid_input";
 
-/// One simulation of the uq run: input point `point` (x in input order) under case `case_index`.
-struct UqEvaluation {
-  std::size_t point = 0, case_index = 0;
-  std::size_t group = 0;  ///< replicate (sampling), level (subset), block (sensitivity: 0 A, 1 B, 2+i AB_i), 0 otherwise
-  std::size_t run = 0;    ///< subset: which limit state (see UqRun::subset_runs); 0 otherwise
-  std::vector<double> x;
-  std::string status;
-  std::string message;
-  std::string key;        ///< evaluation key of the resolved input ("" for invalid_input)
-  SimulationResult result;  ///< meaningful only when status is not invalid_input
-  bool armed() const { return status == "armed"; }
-  /// The run reached the arming angle, regulated (armed) or not (runaway): its t and s are real.
-  bool reached_arming() const { return armed() || status == "runaway"; }
+/// What the outputs use of a simulation's result (samples.csv, the summary, the plots), kept per
+/// evaluation instead of the whole SimulationResult: a 2e6-evaluation run keeps 2e6 of them.
+struct UqOutcome {
+  RunStatus status = RunStatus::TimeLimit;
+  int tooth_skips = 0, cycles = 0;
+  double arming_time_s = 0, revolutions_to_arm = 0, safety_distance_m = 0;
+  std::optional<double> engagement_margin_mm, double_contact_clearance_mm;
+  static UqOutcome of(const SimulationResult& r);
 };
+
+/// One simulation of the uq run: input point `point` (its x is UqRun::x) under case
+/// `case_index`. 136 bytes (and a message longer than 15 characters on the heap), so that the 2e6
+/// evaluations of the work bound fit in memory.
+struct UqEvaluation {
+  std::uint32_t point = 0, case_index = 0;
+  std::uint32_t group = 0;  ///< replicate (sampling), level (subset), block (sensitivity: 0 A, 1 B, 2+i AB_i), 0 otherwise
+  std::uint32_t run = 0;    ///< subset: which limit state (see UqRun::subset_runs); 0 otherwise
+  bool invalid_input = false;  ///< the sampled document failed the simulate input checks
+  std::uint64_t key = 0;    ///< fnv1a64 evaluation key of the resolved input (0 for an invalid input)
+  std::string message;
+  UqOutcome result;         ///< meaningful only when not invalid_input
+  /// A RunStatus name, or kInvalidInput.
+  std::string status() const;
+  bool armed() const { return !invalid_input && result.status == RunStatus::Armed; }
+  /// The run reached the arming angle, regulated (armed) or not (runaway): its t and s are real.
+  bool reached_arming() const { return !invalid_input && (result.status == RunStatus::Armed || result.status == RunStatus::Runaway); }
+};
+
+/// An evaluation key (16 hex digits, opt::evaluation_key) as the number UqEvaluation keeps.
+std::uint64_t evaluation_key_number(const std::string& hex);
 
 /// The failure mode of an evaluation against the requirement window of its case.
 uq::FailureMode failure_mode_of(const UqOptions& o, const UqEvaluation& e);
@@ -126,8 +143,17 @@ struct UqSubsetRun {
 };
 
 struct UqRun {
-  std::vector<UqEvaluation> evaluations;  ///< in evaluation order
+  std::vector<UqEvaluation> evaluations;  ///< in evaluation order, and so by point
   std::size_t points = 0;
+  std::size_t dim = 0;          ///< inputs per evaluation
+  /// The values the inputs took in each evaluation, evaluation-major: evaluations x dim (in the
+  /// uq command the same for every case of a point; the RBDO verification's centred inputs are
+  /// deviations around each case's own nominal value).
+  std::vector<double> xs;
+  /// The inputs of an evaluation of this run, in input order.
+  std::span<const double> x(const UqEvaluation& e) const {
+    return {xs.data() + static_cast<std::size_t>(&e - evaluations.data()) * dim, dim};
+  }
   std::vector<UqSubsetRun> subset_runs;
   std::vector<std::vector<double>> corner_points;  ///< corners: the points, in order
   std::size_t reused = 0, ran = 0;

@@ -98,7 +98,7 @@ json moments(std::vector<double> v) {
 json margin_statistics(const Evals& ev) {
   std::vector<double> engagement, clearance;
   for (const UqEvaluation* e : ev) {
-    if (e->status == kInvalidInput) continue;
+    if (e->invalid_input) continue;
     if (e->result.engagement_margin_mm) engagement.push_back(*e->result.engagement_margin_mm);
     if (e->result.double_contact_clearance_mm) clearance.push_back(*e->result.double_contact_clearance_mm);
   }
@@ -126,7 +126,7 @@ json statistics(const UqOptions& o, const Evals& ev) {
 
 json statuses(const Evals& ev) {
   std::map<std::string, std::size_t> counts;
-  for (const UqEvaluation* e : ev) ++counts[e->status];
+  for (const UqEvaluation* e : ev) ++counts[e->status()];
   json j = json::object();
   for (const auto& [k, n] : counts) j[k] = n;
   return j;
@@ -140,17 +140,18 @@ json no_maximum() {
   return {{"estimate", 0.0}, {"lower95", 0.0}, {"upper95", 0.0}, {"method", "none: no max_calibers (the event is empty)"}};
 }
 
-/// The events of each point of a sample and the group (replicate) it was drawn in.
+/// The events of each point of a sample and the group (replicate) it was drawn in, in point order.
+/// A sample is in evaluation order, which is point order (a point's runs are evaluated together),
+/// so a point's runs are neighbours: one pass, no map of 2e6 points.
 std::vector<std::pair<std::size_t, EventFlags>> point_events(const UqOptions& o, const Evals& ev) {
-  std::map<std::size_t, std::pair<std::size_t, EventFlags>> by_point;
-  for (const UqEvaluation* e : ev) {
-    auto& [group, f] = by_point[e->point];
-    group = e->group;
-    const EventFlags r = run_events(o, *e);
+  std::vector<std::pair<std::size_t, EventFlags>> out;
+  for (std::size_t i = 0; i < ev.size(); ++i) {
+    if (i == 0 || ev[i]->point != ev[i - 1]->point) out.emplace_back(0, EventFlags{});
+    auto& [group, f] = out.back();
+    group = ev[i]->group;
+    const EventFlags r = run_events(o, *ev[i]);
     for (int k = 0; k < kEventCount; ++k) f[k] = f[k] || r[k];
   }
-  std::vector<std::pair<std::size_t, EventFlags>> out;
-  for (const auto& [p, gf] : by_point) out.push_back(gf);
   return out;
 }
 
@@ -326,7 +327,7 @@ std::pair<int, double> danger(const UqOptions& o, const UqEvaluation& e) {
   return {rank, e.reached_arming() ? s_calibers(o, e) : 0.0};
 }
 
-json corner_worst(const UqOptions& o, const Evals& ev) {
+json corner_worst(const UqOptions& o, const UqRun& run, const Evals& ev) {
   const UqEvaluation* worst = nullptr;
   std::array<std::size_t, kEventCount> count{};
   for (const UqEvaluation* e : ev) {
@@ -338,8 +339,8 @@ json corner_worst(const UqOptions& o, const Evals& ev) {
   for (const int k : {kEarly, kDud, kLate, kInvalid}) j[std::string(kEventNames[k]) + "_points"] = count[k];
   if (worst != nullptr) {
     json x = json::object();
-    for (std::size_t i = 0; i < o.inputs.size(); ++i) x[o.inputs[i].key] = worst->x[i];
-    j["worst"] = {{"point", worst->point}, {"case", o.cases[worst->case_index].name}, {"inputs", x}, {"status", worst->status},
+    for (std::size_t i = 0; i < o.inputs.size(); ++i) x[o.inputs[i].key] = run.x(*worst)[i];
+    j["worst"] = {{"point", std::size_t{worst->point}}, {"case", o.cases[worst->case_index].name}, {"inputs", x}, {"status", worst->status()},
                   {"failure_mode", uq::to_string(failure_mode_of(o, *worst))},
                   {"safety_distance_m", worst->reached_arming() ? json(worst->result.safety_distance_m) : json(nullptr)},
                   {"safety_distance_calibers", worst->reached_arming() ? json(s_calibers(o, *worst)) : json(nullptr)},
@@ -361,7 +362,7 @@ json block_for(const UqOptions& o, const UqRun& run, std::optional<std::size_t> 
   if (o.method == UqMethod::Subset) {
     b["probabilities"] = subset_probabilities(o, run, c);
   } else if (o.method == UqMethod::Corners) {
-    b["corners"] = corner_worst(o, every);
+    b["corners"] = corner_worst(o, run, every);
   } else {
     b["probabilities"] = sampled_probabilities(o, sample);
   }
@@ -492,8 +493,9 @@ json uq_summary(const UqOptions& o, const UqRun& run) {
   return s;
 }
 
-std::string uq_samples_csv(const UqOptions& o, const UqRun& run) {
-  std::ostringstream os;
+void write_uq_samples_csv(const UqOptions& o, const UqRun& run, const std::string& path) {
+  StreamedFile file(path);
+  std::ostringstream& os = file.out();
   os << "index,point," << (o.method == UqMethod::Subset ? "level,run" : o.method == UqMethod::Sensitivity ? "block,run" : "replicate,run")
      << ",case";
   for (const uq::UncertainInput& in : o.inputs) os << "," << in.key;
@@ -504,10 +506,10 @@ std::string uq_samples_csv(const UqOptions& o, const UqRun& run) {
   for (std::size_t i = 0; i < run.evaluations.size(); ++i) {
     const UqEvaluation& e = run.evaluations[i];
     os << i << "," << e.point << "," << e.group << "," << e.run << "," << csv_field(o.cases[e.case_index].name);
-    for (double x : e.x) os << "," << shortest(x);
-    os << "," << e.status << "," << uq::to_string(failure_mode_of(o, e));
+    for (double x : run.x(e)) os << "," << shortest(x);
+    os << "," << e.status() << "," << uq::to_string(failure_mode_of(o, e));
     const auto opt_num = [](const std::optional<double>& v) { return v ? shortest(*v) : std::string(); };
-    if (e.status == kInvalidInput) {
+    if (e.invalid_input) {
       os << ",,,,,,,,,";
     } else {
       if (!e.reached_arming()) {
@@ -520,11 +522,12 @@ std::string uq_samples_csv(const UqOptions& o, const UqRun& run) {
            << shortest(e.result.safety_distance_m) << "," << shortest(s_calibers(o, e));
       }
       os << "," << e.result.tooth_skips << "," << e.result.cycles << "," << opt_num(e.result.engagement_margin_mm) << ","
-         << opt_num(e.result.double_contact_clearance_mm) << "," << e.key;
+         << opt_num(e.result.double_contact_clearance_mm) << "," << opt::key_hex(e.key);
     }
     os << "," << csv_field(e.message) << "\n";
+    file.line_done();
   }
-  return os.str();
+  file.commit();
 }
 
 namespace {
@@ -710,7 +713,8 @@ void plot_histogram(const UqOptions& o, const std::vector<Evals>& samples, const
 /// Empirical CDF of the arming distance, F(x) = P(S <= x), runaways at their own s; a run that never
 /// arms has no s (s = infinity), so with duds the curve ends below 1 and the key gives their count.
 void plot_cdf(const UqOptions& o, const std::vector<Evals>& samples, const PlotFrame& p, const std::string& out, std::vector<std::string>& written) {
-  std::ostringstream cdf;
+  StreamedFile cdf_file(path_in(out, "uq_cdf.dat"));
+  std::ostringstream& cdf = cdf_file.out();
   for (std::size_t c = 0; c < samples.size(); ++c) {
     std::vector<double> v;
     for (const UqEvaluation* e : samples[c])
@@ -718,10 +722,13 @@ void plot_cdf(const UqOptions& o, const std::vector<Evals>& samples, const PlotF
     std::sort(v.begin(), v.end());
     const double n = static_cast<double>(samples[c].size());
     cdf << "# " << o.cases[c].name << ": s (calibres), P(S <= s)" << unplotted_counts(o, samples[c]) << "\n";
-    for (std::size_t i = 0; i < v.size(); ++i) cdf << num(v[i]) << " " << num((i + 1) / n) << "\n";
+    for (std::size_t i = 0; i < v.size(); ++i) {
+      cdf << num(v[i]) << " " << num((i + 1) / n) << "\n";
+      cdf_file.line_done();
+    }
     cdf << "\n\n";
   }
-  write_file_atomically(path_in(out, "uq_cdf.dat"), cdf.str());
+  cdf_file.commit();
   std::ostringstream gc;
   gc << "set title " << p.title << "set xlabel 's (calibres); " << p.req_label << "' noenhanced\n"
      << "set ylabel 'P(S <= s)' noenhanced\nset logscale y\nset grid\nset key top left noenhanced\n" << p.lines << "plot ";
@@ -735,14 +742,17 @@ void plot_cdf(const UqOptions& o, const std::vector<Evals>& samples, const PlotF
 /// a band above the top of the s axis, each class with its own marker.
 void plot_scatter(const UqOptions& o, const UqRun& run, const PlotFrame& p, const std::string& out, std::vector<std::string>& written) {
   const double band = p.hi + 0.08 * (p.hi - p.lo);
-  std::ostringstream sc;
+  StreamedFile sc_file(path_in(out, "uq_scatter.dat"));
+  std::ostringstream& sc = sc_file.out();
   for (std::size_t i = 0; i < o.inputs.size(); ++i) {
     sc << "# " << o.inputs[i].key << ": x, s_cal (the band " << num(band) << " for a run without s), class (0 regular, 1 runaway, 2 skip stopped, 3 dud, 4 invalid), case\n";
-    for (const UqEvaluation& e : run.evaluations)
-      sc << num(e.x[i]) << " " << num(e.reached_arming() ? s_calibers(o, e) : band) << " " << plot_class(o, e) << " " << e.case_index << "\n";
+    for (const UqEvaluation& e : run.evaluations) {
+      sc << num(run.x(e)[i]) << " " << num(e.reached_arming() ? s_calibers(o, e) : band) << " " << plot_class(o, e) << " " << e.case_index << "\n";
+      sc_file.line_done();
+    }
     sc << "\n\n";
   }
-  write_file_atomically(path_in(out, "uq_scatter.dat"), sc.str());
+  sc_file.commit();
   std::array<std::size_t, kClassCount> n{};
   for (const UqEvaluation& e : run.evaluations) ++n[plot_class(o, e)];
   const char* style[kClassCount] = {"pt 7 ps 0.3 lc rgb '#3060a0'", "pt 2 ps 0.6 lc rgb 'red'", "pt 6 ps 0.6 lc rgb 'red'",
@@ -849,7 +859,7 @@ void write_plots(const UqOptions& o, const UqRun& run, const json& s, const std:
 
 std::vector<std::string> write_uq_outputs(const UqOptions& o, const UqRun& run, const json& summary, const std::string& out) {
   std::vector<std::string> written = {path_in(out, "samples.csv"), path_in(out, "summary.json"), path_in(out, "summary.md")};
-  write_file_atomically(written[0], uq_samples_csv(o, run));
+  write_uq_samples_csv(o, run, written[0]);
   write_file_atomically(written[1], summary.dump(2) + "\n");
   write_file_atomically(written[2], summary_md(o, summary));
   if (!have_gnuplot()) return written;  // the command's result gives the notice
@@ -858,10 +868,13 @@ std::vector<std::string> write_uq_outputs(const UqOptions& o, const UqRun& run, 
 }
 
 std::string uq_evaluation_count(const UqRun& run) {
-  std::map<std::size_t, std::size_t> cases_of_point;  // point -> the cases it ran under
-  for (const UqEvaluation& e : run.evaluations) ++cases_of_point[e.point];
+  // A point's runs are neighbours in evaluation order (point_events): count each point's run.
   std::map<std::size_t, std::size_t> points_with;  // number of cases -> points run under that many
-  for (const auto& [point, cases] : cases_of_point) ++points_with[cases];
+  const std::vector<UqEvaluation>& ev = run.evaluations;
+  for (std::size_t i = 0, j = 0; i < ev.size(); i = j) {
+    while (j < ev.size() && ev[j].point == ev[i].point) ++j;
+    ++points_with[j - i];
+  }
   std::string s = std::to_string(run.evaluations.size()) + " evaluations (";
   if (points_with.empty()) s += "0 points";
   for (auto it = points_with.begin(); it != points_with.end(); ++it)

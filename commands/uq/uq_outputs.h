@@ -23,8 +23,8 @@ std::vector<std::string> uq_output_names(const UqOptions& o);
 /// The summary document (deterministic: no timing, thread count or reuse counts in it).
 nlohmann::json uq_summary(const UqOptions& o, const UqRun& run);
 
-/// DIR/samples.csv: one row per evaluation in evaluation order.
-std::string uq_samples_csv(const UqOptions& o, const UqRun& run);
+/// Writes DIR/samples.csv (path): one row per evaluation in evaluation order, streamed.
+void write_uq_samples_csv(const UqOptions& o, const UqRun& run, const std::string& path);
 
 /// Writes every output (summary: uq_summary's document); returns the paths written.
 std::vector<std::string> write_uq_outputs(const UqOptions& o, const UqRun& run, const nlohmann::json& summary,
