@@ -48,9 +48,7 @@ StudyBenchReport run_study_bench(const std::vector<std::string>& files, int thre
         o.threads = th;
         o.progress = false;
         const StudyRun run = evaluate_study(p, (tmp / p.name).string(), o);
-        std::vector<SimulationResult> results;
-        for (const auto& x : run.results) results.push_back(*x);
-        csv.push_back(evaluations_csv(p, results));
+        csv.push_back(evaluations_csv(p, run.results));
       }
       const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       (th == 1 ? t1 : tn).push_back(s);

@@ -111,6 +111,7 @@ class PointRunner {
     run.evaluations.assign(values.size() * nc, UqEvaluation{});
     run.dim = d;
     run.xs.assign(run.evaluations.size() * d, 0.0);
+    MessageTable messages(run);
     opt::for_each_index(run.evaluations.size(), eo_, [&](std::size_t idx) {
       UqEvaluation& e = run.evaluations[idx];
       e.point = static_cast<std::uint32_t>(idx / nc);
@@ -119,17 +120,17 @@ class PointRunner {
       put_x(values[e.point]);
       e.invalid_input = true;
       if (!nominal[e.case_index]) {
-        e.message = "the candidate's own geometry fails the input checks";
+        e.message = messages.id("the candidate's own geometry fails the input checks");
         return;
       }
       PointRun pr = run_point(*nominal[e.case_index], values[e.point]);
       put_x(pr.values);
-      e.message = pr.refusal;
+      e.message = messages.id(pr.refusal);
       if (!pr.result) return;
       e.invalid_input = false;
       e.result = UqOutcome::of(*pr.result);
       e.key = evaluation_key_number(pr.key);
-      e.message = pr.result->message;
+      e.message = messages.id(pr.result->message);
     });
   }
 

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <iostream>
 #include <map>
 #include <set>
@@ -421,6 +422,7 @@ void evaluate_distributed(const StudyPlan& plan, const std::string& out_dir, con
   for (std::size_t i = 0; i < n; ++i) {
     if (found[i]) {
       run.results[i] = opt::summary_from_json(nlohmann::json::parse(reused[i]));
+      run.done[i] = 1;
       ++run.reused;
     } else {
       todo.push_back(i);
@@ -451,7 +453,9 @@ void evaluate_distributed(const StudyPlan& plan, const std::string& out_dir, con
   opt::EvaluatorOptions decode;
   decode.threads = opt.threads;
   opt::for_each_index(todo.size(), decode, [&](std::size_t j) {
-    if (m.present[j]) run.results[todo[j]] = opt::EvaluationLog::result_of_line(m.results[j]);
+    if (!m.present[j]) return;
+    run.results[todo[j]] = opt::EvaluationLog::result_of_line(m.results[j]);
+    run.done[todo[j]] = 1;
   });
 }
 
@@ -461,7 +465,8 @@ StudyRun evaluate_study(const StudyPlan& plan, const std::string& out_dir, const
   StudyRun run;
   const auto t0 = std::chrono::steady_clock::now();
   const std::size_t n = plan.evaluations.size();
-  run.results.assign(n, std::nullopt);
+  run.results.assign(n, SimulationResult{});
+  run.done.assign(n, 0);
   if (opt.session != nullptr && opt.session->distributed()) {
     evaluate_distributed(plan, out_dir, opt, *opt.session, run);
   } else {
@@ -472,7 +477,8 @@ StudyRun evaluate_study(const StudyPlan& plan, const std::string& out_dir, const
     for (std::size_t i = 0; i < n; ++i) {
       std::optional<SimulationResult> found = log.size() > 0 ? log.find(input_to_json(plan.evaluations[i].input).dump()) : std::nullopt;
       if (found) {
-        run.results[i] = std::move(found);
+        run.results[i] = std::move(*found);
+        run.done[i] = 1;
         ++run.reused;
       } else {
         todo.push_back(i);
@@ -497,11 +503,12 @@ StudyRun evaluate_study(const StudyPlan& plan, const std::string& out_dir, const
         SimulationResult r = simulate(plan.evaluations[i].input, ro);
         log.append(input_to_json(plan.evaluations[i].input).dump(), r);
         run.results[i] = std::move(r);
+        run.done[i] = 1;
         progress.tick();
       });
     } catch (const SimulationCancelled&) {
       // Every task has ended here (the pool rethrows after them): count what was stored.
-      run.ran = static_cast<std::size_t>(std::count_if(todo.begin(), todo.end(), [&](std::size_t i) { return run.results[i].has_value(); }));
+      run.ran = static_cast<std::size_t>(std::count_if(todo.begin(), todo.end(), [&](std::size_t i) { return run.done[i] != 0; }));
     }
     progress.finish();
   }
@@ -546,8 +553,11 @@ std::string StudyRequirement::failure(const SimulationResult& r, double caliber_
   return "";
 }
 
-std::string evaluations_csv(const StudyPlan& plan, const std::vector<SimulationResult>& results) {
-  std::ostringstream os;
+namespace {
+
+/// The rows of evaluations.csv; line_done() is called after each line (the header included).
+void evaluation_rows(const StudyPlan& plan, const std::vector<SimulationResult>& results, std::ostream& os,
+                     const std::function<void()>& line_done) {
   std::vector<std::string> extra;
   for (const StudyVariable& v : plan.variables)
     if (!kStandardColumns.count(v.key)) extra.push_back(v.key);
@@ -557,6 +567,7 @@ std::string evaluations_csv(const StudyPlan& plan, const std::vector<SimulationR
         "safety_distance_calibers,cycles,impacts,tooth_skips,end_face_impacts,max_penetration_mm,max_F12_N,max_F23_N,max_Pn_N,key,message";
   if (plan.requirement) os << ",pass,failed_rule";
   os << "\n";
+  line_done();
   for (std::size_t i = 0; i < plan.evaluations.size(); ++i) {
     const StudyEvaluation& e = plan.evaluations[i];
     const SimulationInput& in = e.input;
@@ -581,8 +592,22 @@ std::string evaluations_csv(const StudyPlan& plan, const std::vector<SimulationR
       os << "," << (why.empty() ? "pass" : "fail") << "," << why;
     }
     os << "\n";
+    line_done();
   }
+}
+
+}  // namespace
+
+std::string evaluations_csv(const StudyPlan& plan, const std::vector<SimulationResult>& results) {
+  std::ostringstream os;
+  evaluation_rows(plan, results, os, [] {});
   return os.str();
+}
+
+void write_evaluations_csv(const StudyPlan& plan, const std::vector<SimulationResult>& results, const std::string& path) {
+  StreamedFile file(path);
+  evaluation_rows(plan, results, file.out(), [&file] { file.line_done(); });
+  file.commit();
 }
 
 namespace {
@@ -590,9 +615,7 @@ namespace {
 /// study.resolved.json, evaluations.csv and the layout's outputs of a finished run; returns the
 /// summary lines.
 std::string write_study_run(const StudyPlan& plan, const StudyRun& run, const std::string& out_dir, int threads) {
-  std::vector<SimulationResult> results;
-  results.reserve(run.results.size());
-  for (const auto& r : run.results) results.push_back(*r);
+  const std::vector<SimulationResult>& results = run.results;
   nlohmann::json resolved = {{"study", plan.doc},
                              {"file", escaped_text(plan.file)},
                              {"sadfor", version_json()},
@@ -601,7 +624,7 @@ std::string write_study_run(const StudyPlan& plan, const StudyRun& run, const st
                              {"evaluations", plan.evaluations.size()},
                              {"base_input", input_to_json(plan.evaluations.front().input)}};
   write_file_atomically(path_in(out_dir, "study.resolved.json"), resolved.dump(2) + "\n");
-  write_file_atomically(path_in(out_dir, "evaluations.csv"), evaluations_csv(plan, results));
+  write_evaluations_csv(plan, results, path_in(out_dir, "evaluations.csv"));
   std::vector<std::string> written = write_study_outputs(plan, results, out_dir);
   // Evaluations by status: only "armed" is a regular arming, every other count is a failure mode.
   std::string by_status;

@@ -88,7 +88,8 @@ StudyPlan load_study_plan(const std::string& path, bool progress = false, std::s
                           const std::atomic<bool>* cancel = nullptr);
 
 struct StudyRun {
-  std::vector<std::optional<SimulationResult>> results;  ///< per evaluation; empty when interrupted before it
+  std::vector<SimulationResult> results;  ///< per evaluation; meaningful where done
+  std::vector<char> done;                 ///< per evaluation: 1 when its result is there (not interrupted before it)
   std::size_t reused = 0, ran = 0;
   bool interrupted = false;
   double seconds = 0;
@@ -102,6 +103,8 @@ StudyRun evaluate_study(const StudyPlan& plan, const std::string& out_dir, const
 
 /// DIR/evaluations.csv: one row per evaluation in plan order. Every result must be present.
 std::string evaluations_csv(const StudyPlan& plan, const std::vector<SimulationResult>& results);
+/// Writes the same to path, streamed (StreamedFile): a 2e6-row table is never held whole.
+void write_evaluations_csv(const StudyPlan& plan, const std::vector<SimulationResult>& results, const std::string& path);
 
 /// `sadfor study FILE --out DIR`: locks DIR (OutputDirectoryLock), claims it, evaluates, then writes evaluations.csv, study.resolved.json, the
 /// layout's table (.md, .csv) and the figure (.csv, .png, .svg) when the study declares one.

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <functional>
 #include <iostream>
 #include <limits>
 #include <set>
@@ -532,7 +533,7 @@ class BatchRunner {
  public:
   BatchRunner(const UqOptions& o, const cluster::Session& session, cluster::SharedLog& log, const LoggedRunOptions& ro, UqRun& run,
               std::size_t planned)
-      : o_(o), session_(session), log_(log), run_(run), progress_("uq " + o.name, planned, ro.progress && session.root()) {
+      : o_(o), session_(session), log_(log), run_(run), messages_(run), progress_("uq " + o.name, planned, ro.progress && session.root()) {
     mo_.evaluator.threads = ro.threads;
     mo_.evaluator.cancel = ro.cancel;
     // Subset simulation picks its next level's seeds from this one's results, on every rank; the
@@ -588,8 +589,8 @@ class BatchRunner {
             in = checked_input(doc);
           } catch (const InputError& err) {
             e.invalid_input = true;
-            e.message = err.what();
-            return ship ? "I" + e.message : std::string("I");
+            e.message = messages_.id(err.what());
+            return ship ? "I" + std::string(err.what()) : std::string("I");
           }
           const std::string input_doc = input_to_json(in).dump();
           const std::string key = opt::evaluation_key(input_doc);
@@ -603,7 +604,7 @@ class BatchRunner {
           }
           e.key = evaluation_key_number(key);
           e.result = UqOutcome::of(result);
-          e.message = result.message;
+          e.message = messages_.id(result.message);
           if (!logged) ctx.emit(opt::EvaluationLog::record_line(input_doc, result));
           const char tag = logged ? 'L' : 'N';
           if (!ship) return std::string(1, tag);
@@ -625,14 +626,14 @@ class BatchRunner {
       const std::string& r = m.results[j];
       if (r[0] == 'I') {
         e.invalid_input = true;
-        e.message = r.substr(1);
+        e.message = messages_.id(r.substr(1));
         return;
       }
       const json record = json::parse(r.begin() + 1, r.end());
       e.key = evaluation_key_number(record.at("key").get<std::string>());
       const SimulationResult result = opt::summary_from_json(record.at("result"));
       e.result = UqOutcome::of(result);
-      e.message = result.message;
+      e.message = messages_.id(result.message);
     });
     if (session_.root()) {
       for (std::size_t j = 0; j < n; ++j) {
@@ -654,6 +655,7 @@ class BatchRunner {
   const cluster::Session& session_;
   cluster::SharedLog& log_;
   UqRun& run_;
+  MessageTable messages_;
   Progress progress_;
   cluster::MapOptions mo_;
   RunOptions run_options_;  ///< the simulations' options: the cancel flag in one process
@@ -680,6 +682,19 @@ double limit_state(const UqEvaluation& e, const UqOptions& o, const std::string&
   return event == "early" ? s_cal - o.requirement.threshold_calibers() : *o.requirement.max_calibers - s_cal;
 }
 
+/// Evaluates n points, point(i) for i in [0, n), under cases in group as batches of at most
+/// kChunkPoints points: the same evaluations in the same order as one batch, but a batch's
+/// points and result strings are held for one chunk only.
+void evaluate_in_chunks(BatchRunner& runner, std::size_t n, const std::function<std::vector<double>(std::size_t)>& point,
+                        const std::vector<std::size_t>& cases, std::size_t group) {
+  constexpr std::size_t kChunkPoints = std::size_t{1} << 16;
+  for (std::size_t begin = 0; begin < n; begin += kChunkPoints) {
+    std::vector<std::vector<double>> xs;
+    for (std::size_t i = begin; i < std::min(n, begin + kChunkPoints); ++i) xs.push_back(point(i));
+    runner.evaluate(xs, cases, group, 0);
+  }
+}
+
 }  // namespace
 
 uq::ArmingWindow UqRequirement::window(double caliber_mm) const {
@@ -700,6 +715,17 @@ UqOutcome UqOutcome::of(const SimulationResult& r) {
   u.engagement_margin_mm = r.engagement_margin_mm;
   u.double_contact_clearance_mm = r.double_contact_clearance_mm;
   return u;
+}
+
+MessageTable::MessageTable(UqRun& run) : messages_(run.messages) {
+  for (std::size_t i = 0; i < messages_.size(); ++i) ids_.emplace(messages_[i], static_cast<std::uint32_t>(i));
+}
+
+std::uint32_t MessageTable::id(const std::string& m) {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  const auto [it, added] = ids_.emplace(m, static_cast<std::uint32_t>(messages_.size()));
+  if (added) messages_.push_back(m);
+  return it->second;
 }
 
 std::uint64_t evaluation_key_number(const std::string& hex) { return std::stoull(hex, nullptr, 16); }
@@ -744,19 +770,16 @@ UqRun run_uq(const UqOptions& o, const std::string& out_dir, const LoggedRunOpti
                                       : o.method == UqMethod::Lhs      ? uq::SamplingMethod::LatinHypercube
                                                                        : uq::SamplingMethod::Sobol;
         for (std::size_t r = 0; r < o.replicates; ++r) {
-          std::vector<std::vector<double>> xs;
-          for (const auto& u : uq::unit_sample(sm, o.samples, d, o.seed, r)) xs.push_back(model.from_unit(u));
-          runner.evaluate(xs, every_case, r, 0);
+          const std::vector<std::vector<double>> units = uq::unit_sample(sm, o.samples, d, o.seed, r);
+          evaluate_in_chunks(runner, units.size(), [&](std::size_t i) { return model.from_unit(units[i]); }, every_case, r);
         }
         break;
       }
       case UqMethod::Sensitivity: {
         const uq::SaltelliDesign design = uq::saltelli_design(o.samples, d, o.seed);
-        for (std::size_t b = 0; b < d + 2; ++b) {
-          std::vector<std::vector<double>> xs;
-          for (std::size_t i = 0; i < o.samples; ++i) xs.push_back(model.from_unit(design.points[b * o.samples + i]));
-          runner.evaluate(xs, every_case, b, 0);
-        }
+        for (std::size_t b = 0; b < d + 2; ++b)
+          evaluate_in_chunks(runner, o.samples, [&](std::size_t i) { return model.from_unit(design.points[b * o.samples + i]); },
+                             every_case, b);
         break;
       }
       case UqMethod::Corners: {

@@ -9,9 +9,11 @@
 #include <atomic>
 #include <cstddef>
 #include <cstdint>
+#include <mutex>
 #include <optional>
 #include <span>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 #include <Eigen/Dense>
@@ -112,15 +114,15 @@ struct UqOutcome {
 };
 
 /// One simulation of the uq run: input point `point` (its x is UqRun::x) under case
-/// `case_index`. 136 bytes (and a message longer than 15 characters on the heap), so that the 2e6
-/// evaluations of the work bound fit in memory.
+/// `case_index`. 104 bytes, its message in the run's table, so that the 2e6 evaluations of the
+/// work bound fit in memory.
 struct UqEvaluation {
   std::uint32_t point = 0, case_index = 0;
   std::uint32_t group = 0;  ///< replicate (sampling), level (subset), block (sensitivity: 0 A, 1 B, 2+i AB_i), 0 otherwise
   std::uint32_t run = 0;    ///< subset: which limit state (see UqRun::subset_runs); 0 otherwise
   bool invalid_input = false;  ///< the sampled document failed the simulate input checks
+  std::uint32_t message = 0;  ///< index in UqRun::messages
   std::uint64_t key = 0;    ///< fnv1a64 evaluation key of the resolved input (0 for an invalid input)
-  std::string message;
   UqOutcome result;         ///< meaningful only when not invalid_input
   /// A RunStatus name, or kInvalidInput.
   std::string status() const;
@@ -154,6 +156,9 @@ struct UqRun {
   std::span<const double> x(const UqEvaluation& e) const {
     return {xs.data() + static_cast<std::size_t>(&e - evaluations.data()) * dim, dim};
   }
+  /// The distinct messages of the evaluations (MessageTable); most runs share a handful.
+  std::vector<std::string> messages = {""};
+  const std::string& message(const UqEvaluation& e) const { return messages[e.message]; }
   std::vector<UqSubsetRun> subset_runs;
   std::vector<std::vector<double>> corner_points;  ///< corners: the points, in order
   std::size_t reused = 0, ran = 0;
@@ -162,6 +167,19 @@ struct UqRun {
   int threads = 0;
   std::string audit;  ///< --resume's log audit line (logged_run: audit_log), "" without --resume
   nlohmann::json audit_report;  ///< summary.json's log_audit: what the audit checked (LogAudit::report)
+};
+
+/// Keeps each distinct message of a run once, in run.messages; thread-safe.
+class MessageTable {
+ public:
+  explicit MessageTable(UqRun& run);
+  /// The index of m in run.messages, added when new.
+  std::uint32_t id(const std::string& m);
+
+ private:
+  std::vector<std::string>& messages_;
+  std::mutex mutex_;
+  std::unordered_map<std::string, std::uint32_t> ids_;
 };
 
 /// Runs the method with the crash-safe log DIR/evaluations.log. Deterministic for any thread count

@@ -344,7 +344,7 @@ json corner_worst(const UqOptions& o, const UqRun& run, const Evals& ev) {
                   {"failure_mode", uq::to_string(failure_mode_of(o, *worst))},
                   {"safety_distance_m", worst->reached_arming() ? json(worst->result.safety_distance_m) : json(nullptr)},
                   {"safety_distance_calibers", worst->reached_arming() ? json(s_calibers(o, *worst)) : json(nullptr)},
-                  {"message", worst->message}};
+                  {"message", run.message(*worst)}};
   }
   return j;
 }
@@ -524,7 +524,7 @@ void write_uq_samples_csv(const UqOptions& o, const UqRun& run, const std::strin
       os << "," << e.result.tooth_skips << "," << e.result.cycles << "," << opt_num(e.result.engagement_margin_mm) << ","
          << opt_num(e.result.double_contact_clearance_mm) << "," << opt::key_hex(e.key);
     }
-    os << "," << csv_field(e.message) << "\n";
+    os << "," << csv_field(run.message(e)) << "\n";
     file.line_done();
   }
   file.commit();
