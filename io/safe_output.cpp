@@ -356,11 +356,10 @@ std::vector<std::string> committed_outputs(const std::string& dir) {
   return {};
 }
 
-std::string read_output_file(const std::string& path) {
+void read_output_file_chunks(const std::string& path, const std::function<void(std::string_view)>& chunk) {
   const OutputPlace at(path);
   const int fd = ::openat(at.dir_fd(), at.name().c_str(), O_RDONLY | O_NOFOLLOW | O_CLOEXEC);
   if (fd < 0) throw OutputError("cannot read " + path + " (" + errno_text(errno) + ")");
-  std::string text;
   char buf[65536];
   for (;;) {
     const ssize_t n = ::read(fd, buf, sizeof buf);
@@ -371,9 +370,19 @@ std::string read_output_file(const std::string& path) {
       throw OutputError("cannot read " + path + " (" + errno_text(err) + ")");
     }
     if (n == 0) break;
-    text.append(buf, static_cast<std::size_t>(n));
+    try {
+      chunk(std::string_view(buf, static_cast<std::size_t>(n)));
+    } catch (...) {
+      ::close(fd);
+      throw;
+    }
   }
   ::close(fd);
+}
+
+std::string read_output_file(const std::string& path) {
+  std::string text;
+  read_output_file_chunks(path, [&text](std::string_view bytes) { text.append(bytes); });
   return text;
 }
 

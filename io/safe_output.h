@@ -11,6 +11,7 @@
 
 #include <atomic>
 #include <exception>
+#include <functional>
 #include <stdexcept>
 #include <sstream>
 #include <string>
@@ -98,6 +99,9 @@ std::vector<std::string> committed_outputs(const std::string& dir);
 /// The content of an output file, read without following a link in its last component.
 /// Throws OutputError.
 std::string read_output_file(const std::string& path);
+/// The same in pieces of up to 64 KiB passed to chunk, never held whole (the checksum of a
+/// 2e6-row samples.csv). Throws OutputError, or what chunk throws.
+void read_output_file_chunks(const std::string& path, const std::function<void(std::string_view)>& chunk);
 
 /// True when output names the existing file input: the same device and inode (the same path, a hard
 /// link, or a link to it). An output may never overwrite the input of its own run.

@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
+#include <string_view>
 
 #include <nlohmann/json.hpp>
 
@@ -17,17 +18,25 @@ namespace {
 /// "--out: value DIR: ", the head of every refusal of the output directory.
 std::string out_where(const std::string& out_dir) { return "--out: value " + value_text(nlohmann::json(out_dir), 1000) + ": "; }
 
-/// FNV-1a 64 of bytes as 16 hex digits: a check that the set is the one the manifest lists (an
-/// interrupted or mixed set), not a defence against a forger.
-std::string fnv1a64(const std::string& bytes) {
-  std::uint64_t h = 0xcbf29ce484222325ULL;
-  for (const unsigned char c : bytes) {
-    h ^= c;
-    h *= 0x100000001b3ULL;
-  }
+/// The size of a file and its FNV-1a 64 as 16 hex digits, read in pieces: a check that the set is
+/// the one the manifest lists (an interrupted or mixed set), not a defence against a forger.
+struct Digest {
+  std::uint64_t bytes = 0;
+  std::string fnv1a64;
+};
+
+Digest digest_of(const std::string& path) {
+  std::uint64_t h = 0xcbf29ce484222325ULL, size = 0;
+  read_output_file_chunks(path, [&](std::string_view bytes) {
+    size += bytes.size();
+    for (const unsigned char c : bytes) {
+      h ^= c;
+      h *= 0x100000001b3ULL;
+    }
+  });
   char hex[17];
   std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(h));
-  return hex;
+  return {size, hex};
 }
 
 /// A name the manifest may list: relative, inside the directory, no "..".
@@ -40,8 +49,8 @@ bool inside(const std::string& name) {
 /// Whether out_dir/name holds exactly the bytes a manifest entry lists (its size and checksum).
 bool matches_entry(const std::string& out_dir, const std::string& name, const nlohmann::json& entry) {
   try {
-    const std::string bytes = read_output_file(path_in(out_dir, name));
-    return entry.at("bytes").get<std::uint64_t>() == bytes.size() && entry.at("fnv1a64").get<std::string>() == fnv1a64(bytes);
+    const Digest d = digest_of(path_in(out_dir, name));
+    return entry.at("bytes").get<std::uint64_t>() == d.bytes && entry.at("fnv1a64").get<std::string>() == d.fnv1a64;
   } catch (const std::exception&) {
     return false;
   }
@@ -164,13 +173,13 @@ void write_output_manifest(const std::string& out_dir, const OutputClaim& claim)
   for (const std::string& name : names) {
     if (name == "evaluations.log" || name == kOwnerFile || name == kManifestFile) continue;
     if (name.size() > 16 && name.compare(name.size() - 16, 16, "/evaluations.log") == 0) continue;
-    std::string bytes;
+    Digest d;
     try {
-      bytes = read_output_file(path_in(out_dir, name));
+      d = digest_of(path_in(out_dir, name));
     } catch (const OutputError&) {
       continue;  // written, then removed by the run itself (a figure it no longer draws)
     }
-    files.push_back({{"name", name}, {"bytes", bytes.size()}, {"fnv1a64", fnv1a64(bytes)}});
+    files.push_back({{"name", name}, {"bytes", d.bytes}, {"fnv1a64", d.fnv1a64}});
   }
   const nlohmann::json m = {{"kind", claim.kind}, {"name", claim.name}, {"files", files}};
   write_file_atomically(path_in(out_dir, kManifestFile), m.dump(2) + "\n");
