@@ -799,7 +799,8 @@ TEST_CASE("uq: 10000 evaluations run and resume under a 48 MB address-space limi
   CHECK(json::parse(summary).at("cases")[0].at("statuses").at("event_limit") == 10000);
   CHECK(csv_rows(s, "m") == 10000);
   CHECK(limited("--resume").find("0 run, 10000 reused") != std::string::npos);
-  CHECK(read(s.path("m/summary.json")) == summary);
+  CHECK(without_log_audit(read(s.path("m/summary.json"))) == without_log_audit(summary));
+  CHECK(summary_of(s, "m").at("log_audit").at("audited") == 100);  // the real audit: 1 % of 10000
 }
 #endif
 

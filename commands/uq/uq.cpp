@@ -618,6 +618,9 @@ class BatchRunner {
       decode[j] = m.present[j] && !here[j] && !m.results[j].empty();
       cancelled = cancelled || (m.present[j] && m.results[j] == std::string(1, kCancelled));
     }
+    // The keys of the records other ranks reused: rank 0 notes them for the audit below (its own
+    // lookups are noted by the log itself).
+    std::vector<std::string> shipped_reused(n);
     opt::EvaluatorOptions eo;
     eo.threads = mo_.evaluator.threads;
     opt::for_each_index(n, eo, [&](std::size_t j) {
@@ -630,7 +633,9 @@ class BatchRunner {
         return;
       }
       const json record = json::parse(r.begin() + 1, r.end());
-      e.key = evaluation_key_number(record.at("key").get<std::string>());
+      const std::string& key = record.at("key").get_ref<const std::string&>();
+      e.key = evaluation_key_number(key);
+      if (r[0] == 'L') shipped_reused[j] = key;
       const SimulationResult result = opt::summary_from_json(record.at("result"));
       e.result = UqOutcome::of(result);
       e.message = messages_.id(result.message);
@@ -641,7 +646,7 @@ class BatchRunner {
         const bool reused = m.results[j][0] == 'L';
         ++(reused ? run_.reused : run_.ran);
         // A record another rank replayed counts for the audit as one rank 0 found.
-        if (reused) log_.note_reused(run_.evaluations[first + j].key);
+        if (reused && !shipped_reused[j].empty()) log_.note_reused(shipped_reused[j]);
       }
     }
     if (cancelled || m.cancelled || m.ran < n) throw Interrupted{};
