@@ -207,6 +207,31 @@ TEST_CASE("rbdo: jams count as duds against dud_max, not as early armings") {
   CHECK(tight.best.at("reliability").at("verdict").at("reasons").dump().find("P(early)") == std::string::npos);
 }
 
+TEST_CASE("rbdo: min_double_contact_clearance_mm adds the dud-side clearance constraint and reports its quantile") {
+  Scratch s("rbdo_clearance");
+  // The jamming design of the test above: some of its runs lock two teeth (clearance 0).
+  json d = fixed_design(4.276, 93.5, 2.2705);
+  d["requirement"]["probability"]["early_max"] = 0.1;
+  d["requirement"]["probability"]["dud_max"] = 0.4;
+  d["requirement"]["probability"]["min_double_contact_clearance_mm"] = 0.01;
+  const RbdoRun r = run_rbdo(s, "clearance", d);
+  INFO(r.run.out << r.run.err);
+  REQUIRE(r.best.contains("constraints"));
+  const json& c = r.best.at("constraints");
+  REQUIRE(c.back().at("name") == "double_contact_clearance");
+  const json& t = r.best.at("reliability").at("in_sample").at("cases")[0];
+  REQUIRE(t.at("double_contact_clearance_runs").get<int>() >= 1);
+  const double q = t.at("double_contact_clearance_q_mm").get<double>();
+  CHECK(c.back().at("normalized").get<double>() == Approx((0.01 - q) / 0.01).margin(1e-12));
+  CHECK(c.back().at("satisfied") == (q >= 0.01));
+  CHECK(r.best.at("reliability").at("min_double_contact_clearance_mm") == 0.01);
+  // Without the key the constraint is absent.
+  d["requirement"]["probability"].erase("min_double_contact_clearance_mm");
+  const RbdoRun plain = run_rbdo(s, "plain", d);
+  CHECK(plain.best.at("constraints").back().at("name") != "double_contact_clearance");
+  CHECK(plain.best.at("reliability").at("min_double_contact_clearance_mm").is_null());
+}
+
 TEST_CASE("rbdo: sequential rounds tighten the in-loop targets until the verification confirms the design") {
   Scratch s("rbdo_rounds");
   // The whole box, 16 in-loop points, lognormal tail at early_max 0.05, 128 fresh points: the first
@@ -346,6 +371,12 @@ TEST_CASE("rbdo: bad reliability input exits 2 naming the key path") {
   d = tiny();
   d["requirement"]["probability"].erase("early_max");
   rejected(d, "requirement.probability.early_max");
+  d = tiny();
+  d["requirement"]["probability"]["min_double_contact_clearance_mm"] = -0.01;
+  rejected(d, "requirement.probability.min_double_contact_clearance_mm");
+  d = tiny();
+  d["requirement"]["probability"]["min_double_contact_clearance_mm"] = "0.01";
+  rejected(d, "requirement.probability.min_double_contact_clearance_mm");
   d = tiny();
   d["requirement"]["probability"]["method"] = "subset";
   rejected(d, "requirement.probability.method");

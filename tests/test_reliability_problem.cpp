@@ -243,3 +243,46 @@ TEST_CASE("reliability: the engagement-margin constraint reads the margin's norm
   spec.min_engagement_margin_mm = -0.1;
   CHECK_THROWS_WITH(ReliabilityProblem(spec, batch), Catch::Contains("requirement.probability.min_engagement_margin_mm: value -0.1"));
 }
+
+TEST_CASE("reliability: the double-contact clearance constraint reads the clearance's dud_max quantile over the sample") {
+  const std::size_t n = 64;
+  ReliabilitySpec spec = spec_1d(n, TailEstimator::Normal);
+  spec.dud_max = 1e-2;
+  spec.min_engagement_margin_mm = 0.0;
+  std::vector<SampleRun> runs;
+  std::vector<double> clearances;
+  for (std::size_t j = 0; j < n; ++j) {
+    const double e = phi_inv((j + 0.5) / static_cast<double>(n));
+    SampleRun r{RunStatus::Armed, 500 + 10 * e, 1.0};
+    r.engagement_margin_mm = 0.3;
+    // Every fourth run without a clearance (it had no coupled sample): left out of the fit.
+    if (j % 4 != 3) {
+      r.double_contact_clearance_mm = 0.03 + 0.01 * e;
+      clearances.push_back(*r.double_contact_clearance_mm);
+    }
+    runs.push_back(r);
+  }
+  const auto batch = [&](const std::vector<double>&) { return runs; };
+  // Without the key: no clearance constraint, the margin's stays last.
+  CHECK(ReliabilityProblem(spec, batch).constraint_names().back() == "engagement_margin");
+  spec.min_double_contact_clearance_mm = 0.005;
+  const ReliabilityProblem p(spec, batch);
+  REQUIRE(p.constraint_names().back() == "double_contact_clearance");
+  REQUIRE(p.constraint_count() == p.evaluate({0.5}).constraints.size());
+  const ReliabilityOutcome o = p.evaluate({0.5});
+  // The quantile is taken at dud_max (z = 2.326), not at early_max (z = 3.09): the clearance guards the dud side.
+  const double q = mean_of(clearances) - phi_inv(1 - 1e-2) * std_of(clearances);
+  CHECK(o.cases[0].clearance_runs == clearances.size());
+  CHECK(o.cases[0].q_clearance_mm == Approx(q).epsilon(1e-9));
+  CHECK(o.constraints.back() == Approx((0.005 - q) / 0.01).epsilon(1e-9));
+  CHECK(o.constraints.back() < 0);  // q is near 0.03 - 2.33 x 0.01 = 0.0067 mm, above 0.005
+  spec.min_double_contact_clearance_mm = 0.01;
+  CHECK(ReliabilityProblem(spec, batch).evaluate({0.5}).constraints.back() > 0);
+  // A case without any clearance is a finite violation, as for the margin.
+  std::vector<SampleRun> none(n, SampleRun{RunStatus::Stalled, 0, 0});
+  const ReliabilityOutcome stalled = ReliabilityProblem(spec, [&](const std::vector<double>&) { return none; }).evaluate({0.5});
+  CHECK(stalled.cases[0].clearance_runs == 0);
+  CHECK(stalled.constraints.back() == Approx((0.01 + 1.0) / 0.01));
+  spec.min_double_contact_clearance_mm = 1.0;
+  CHECK_THROWS_WITH(ReliabilityProblem(spec, batch), Catch::Contains("requirement.probability.min_double_contact_clearance_mm: value 1"));
+}

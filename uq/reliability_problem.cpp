@@ -30,11 +30,12 @@ constexpr double kNoMarginMm = -1.0;
 /// weighs as much as the whole threshold in the distance constraints.
 constexpr double kMarginScaleMm = 0.01;
 
-/// The p-quantile of the engagement margins of a case's runs, from a normal fit (docs/reliability.md 6.2).
-double margin_quantile(const std::vector<SampleRun>& runs, double p, std::size_t& count) {
+/// The p-quantile of one margin (the engagement margin, the double-contact clearance) over the runs
+/// of a case that have it, from a normal fit (docs/reliability.md 6.1).
+double margin_quantile(const std::vector<SampleRun>& runs, std::optional<double> SampleRun::*margin, double p, std::size_t& count) {
   std::vector<double> m;
   for (const SampleRun& r : runs)
-    if (r.engagement_margin_mm) m.push_back(*r.engagement_margin_mm);
+    if (r.*margin) m.push_back(*(r.*margin));
   count = m.size();
   if (m.empty()) return kNoMarginMm;
   if (m.size() == 1) return m.front();
@@ -74,6 +75,8 @@ void ReliabilitySpec::validate() const {
   if (max_force_N && !(*max_force_N > 0)) bad("requirement.max_force_N", *max_force_N, "must be > 0");
   if (min_engagement_margin_mm && !(*min_engagement_margin_mm >= 0 && *min_engagement_margin_mm < 1))
     bad("requirement.probability.min_engagement_margin_mm", *min_engagement_margin_mm, "must be in [0, 1) mm");
+  if (min_double_contact_clearance_mm && !(*min_double_contact_clearance_mm >= 0 && *min_double_contact_clearance_mm < 1))
+    bad("requirement.probability.min_double_contact_clearance_mm", *min_double_contact_clearance_mm, "must be in [0, 1) mm");
 }
 
 FailureMode run_mode(const SampleRun& run, const ReliabilitySpec& spec) {
@@ -108,7 +111,8 @@ CaseTail case_tail(const std::vector<SampleRun>& runs, const ReliabilitySpec& sp
   const std::size_t early_side = t.early + t.invalid, early_failures = t.early_failed + t.invalid;
   const double n = static_cast<double>(t.samples);
   const double p = spec.early_max;
-  t.q_margin_mm = margin_quantile(runs, p, t.margin_runs);
+  t.q_margin_mm = margin_quantile(runs, &SampleRun::engagement_margin_mm, p, t.margin_runs);
+  t.q_clearance_mm = margin_quantile(runs, &SampleRun::double_contact_clearance_mm, spec.dud_max, t.clearance_runs);
   std::sort(armed.begin(), armed.end());
   std::sort(with_failures.begin(), with_failures.end());
   if (!armed.empty()) {
@@ -195,6 +199,7 @@ std::vector<std::string> ReliabilityProblem::constraint_names() const {
   n.push_back("dud");
   if (spec_.max_force_N) n.push_back("force");
   if (spec_.min_engagement_margin_mm) n.push_back("engagement_margin");
+  if (spec_.min_double_contact_clearance_mm) n.push_back("double_contact_clearance");
   return n;
 }
 
@@ -212,7 +217,8 @@ ReliabilityOutcome ReliabilityProblem::judge(std::vector<SampleRun> runs) const 
     o.cases.push_back(case_tail(rk, spec_));
   }
   const double p = spec_.early_max, pd = spec_.dud_max, thr = spec_.threshold_calibers, n = static_cast<double>(ns);
-  double objective = 0, early = -INFINITY, late = -INFINITY, early_failures = -INFINITY, dud = -INFINITY, force = 0, margin = -INFINITY;
+  double objective = 0, early = -INFINITY, late = -INFINITY, early_failures = -INFINITY, dud = -INFINITY, force = 0, margin = -INFINITY,
+         clearance = -INFINITY;
   for (const CaseTail& t : o.cases) {
     objective = std::max(objective, t.failed == t.samples ? kNoArmingObjective : t.median_calibers / thr);
     // Quantile forms: the normalised distance of the tail quantile from its limit (smooth where
@@ -229,6 +235,8 @@ ReliabilityOutcome ReliabilityProblem::judge(std::vector<SampleRun> runs) const 
     dud = std::max(dud, (static_cast<double>(t.dud) / n - pd) / pd);
     force = std::max(force, t.peak_force_N);
     if (spec_.min_engagement_margin_mm) margin = std::max(margin, (*spec_.min_engagement_margin_mm - t.q_margin_mm) / kMarginScaleMm);
+    if (spec_.min_double_contact_clearance_mm)
+      clearance = std::max(clearance, (*spec_.min_double_contact_clearance_mm - t.q_clearance_mm) / kMarginScaleMm);
   }
   o.objective = objective;
   o.constraints.push_back(early);
@@ -237,6 +245,7 @@ ReliabilityOutcome ReliabilityProblem::judge(std::vector<SampleRun> runs) const 
   o.constraints.push_back(dud);
   if (spec_.max_force_N) o.constraints.push_back((force - *spec_.max_force_N) / *spec_.max_force_N);
   if (spec_.min_engagement_margin_mm) o.constraints.push_back(margin);
+  if (spec_.min_double_contact_clearance_mm) o.constraints.push_back(clearance);
   return o;
 }
 

@@ -6,7 +6,8 @@
 // threshold with probability at most early_max (a tail quantile q_p(s) >= threshold, or the
 // indicator count), the same for the window's upper end when set, the share of escapement failures
 // (runaway, tooth skip) and invalid runs at most early_max, the share of duds at most dud_max, and
-// the largest peak force under its limit. docs/reliability.md section 6 derives the estimators and
+// the largest peak force under its limit, and optionally the tails of the engagement margin (early
+// side) and of the double-contact clearance (dud side). docs/reliability.md section 6 derives the estimators and
 // says why the quantile forms suit COBYLA better than the count.
 //
 // A value type: evaluate(x) calls the batch function once (samples x cases runs at x) and is pure
@@ -49,6 +50,8 @@ struct SampleRun {
   double s_calibers = 0;    ///< the run's own safety distance in calibres (a runaway's too)
   double peak_force_N = 0;  ///< peak contact force of the measure the requirement limits
   std::optional<double> engagement_margin_mm;  ///< the run's regulation margin (docs/model.md 9.7); none: no tooth caught
+  /// The run's clearance to a double contact (docs/model.md (R3)): 0 where two teeth lock the pallet (a jam, a dud); none: no sample
+  std::optional<double> double_contact_clearance_mm;
   bool armed() const { return status == RunStatus::Armed; }
 };
 
@@ -66,6 +69,10 @@ struct ReliabilitySpec {
   /// to the margins of the sample, smooth in the design where the runaway is a cliff. None: no
   /// margin constraint.
   std::optional<double> min_engagement_margin_mm;
+  /// The dud_max quantile of the double-contact clearance must be at least this, mm: the dud-side
+  /// counterpart of the engagement margin, a normal tail fitted to the clearances of the sample,
+  /// smooth in the design where the jam is a step. None: no clearance constraint.
+  std::optional<double> min_double_contact_clearance_mm;
   /// Throws std::invalid_argument "field: value V: rule".
   void validate() const;
 };
@@ -91,6 +98,10 @@ struct CaseTail {
   /// quantile from a normal fit (mean - z_{1-p} std; one value: itself; none: kNoMarginMm).
   std::size_t margin_runs = 0;
   double q_margin_mm = 0;
+  /// The double-contact clearances of the runs that have one: how many, and their dud_max quantile
+  /// from a normal fit (as the margin's).
+  std::size_t clearance_runs = 0;
+  double q_clearance_mm = 0;
   /// The estimate the estimator implies for P(early), an invalid run counted as early: (early +
   /// invalid)/N for Count and Empirical; for Normal (early_failed + invalid)/N + (armed/N)
   /// Phi((threshold - mean) / std).

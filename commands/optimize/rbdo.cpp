@@ -98,6 +98,7 @@ class PointRunner {
       s.s_calibers = res.safety_distance_m * 1000.0 / caliber_mm;
       s.peak_force_N = force_of(res, p_.spec().force_measure);
       s.engagement_margin_mm = res.engagement_margin_mm;
+      s.double_contact_clearance_mm = res.double_contact_clearance_mm;
     });
     return out;
   }
@@ -258,6 +259,8 @@ json case_report(const std::vector<uq::SampleRun>& rk, const uq::ReliabilitySpec
             {"invalid", t.invalid},
             {"engagement_margin_runs", t.margin_runs},
             {"engagement_margin_q_mm", t.q_margin_mm},
+            {"double_contact_clearance_runs", t.clearance_runs},
+            {"double_contact_clearance_q_mm", t.q_clearance_mm},
             {"p_early_normal_tail", tn.p_early_model},
             {"p_early_lower_normal_tail", tl.p_early_model},
             {"p_early_lognormal_tail", tg.p_early_model},
@@ -311,8 +314,8 @@ std::optional<RbdoOptions> load_rbdo_options(const OptimizeFile& f) {
   if (f.mode != "optimize") reject(w, req.at("probability"), "a reliability requirement needs mode \"optimize\"");
   const json& pr = req.at("probability");
   if (!pr.is_object()) reject(w, pr, "must be an object {early_max, dud_max, samples, method, seed, estimator, verify}");
-  only_keys(pr, w, {"early_max", "below_min_max", "dud_max", "min_engagement_margin_mm", "samples", "method", "seed", "estimator", "force",
-                    "rounds", "verify"});
+  only_keys(pr, w, {"early_max", "below_min_max", "dud_max", "min_engagement_margin_mm", "min_double_contact_clearance_mm", "samples", "method",
+                    "seed", "estimator", "force", "rounds", "verify"});
   RbdoOptions r;
   // below_min_max is an alias of early_max; one of them, not both.
   if (pr.contains("early_max") && pr.contains("below_min_max"))
@@ -333,6 +336,12 @@ std::optional<RbdoOptions> load_rbdo_options(const OptimizeFile& f) {
       if (!(*r.min_engagement_margin_mm >= 0 && *r.min_engagement_margin_mm < 1))
         reject(w + ".min_engagement_margin_mm", m, "must be in [0, 1) mm, or null for no margin constraint");
     }
+  }
+  if (pr.contains("min_double_contact_clearance_mm") && !pr.at("min_double_contact_clearance_mm").is_null()) {
+    const json& m = pr.at("min_double_contact_clearance_mm");
+    r.min_double_contact_clearance_mm = finite_number(m, w + ".min_double_contact_clearance_mm");
+    if (!(*r.min_double_contact_clearance_mm >= 0 && *r.min_double_contact_clearance_mm < 1))
+      reject(w + ".min_double_contact_clearance_mm", m, "must be in [0, 1) mm, or null for no clearance constraint");
   }
   r.samples = integer_in(required(pr, "samples", w), w + ".samples", 2, 100000);
   if (pr.contains("method")) {
@@ -431,6 +440,7 @@ uq::ReliabilitySpec reliability_spec(const opt::RobustSpec& s, const RbdoOptions
   rs.estimator = r.estimator;
   if (r.limit_force) rs.max_force_N = s.max_force_N;
   rs.min_engagement_margin_mm = r.min_engagement_margin_mm;
+  rs.min_double_contact_clearance_mm = r.min_double_contact_clearance_mm;
   return rs;
 }
 
@@ -568,6 +578,7 @@ json Verdict::to_json(const RbdoOptions& r, const json& verification) const {
           {"dud_estimate", verification.at("p_dud").at("estimate")},
           {"dud_max", r.dud_max},
           {"min_engagement_margin_mm", r.min_engagement_margin_mm ? json(*r.min_engagement_margin_mm) : json(nullptr)},
+          {"min_double_contact_clearance_mm", r.min_double_contact_clearance_mm ? json(*r.min_double_contact_clearance_mm) : json(nullptr)},
           {"reasons", reasons}};
 }
 
@@ -710,6 +721,7 @@ json rbdo_best_json(const OptimizeFile& f, const RbdoRound& last, const RbdoHist
        {{"early_max", r.early_max},
         {"dud_max", r.dud_max},
         {"min_engagement_margin_mm", r.min_engagement_margin_mm ? json(*r.min_engagement_margin_mm) : json(nullptr)},
+        {"min_double_contact_clearance_mm", r.min_double_contact_clearance_mm ? json(*r.min_double_contact_clearance_mm) : json(nullptr)},
         {"in_loop_early_max", rp.spec().early_max},
         {"in_loop_dud_max", rp.spec().dud_max},
         {"threshold_calibers", rp.spec().threshold_calibers},

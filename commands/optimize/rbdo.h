@@ -33,6 +33,10 @@ struct RbdoOptions {
   /// 6.1): it keeps the design off the runaway cliff, which the median and the tail of s do not
   /// see. None (the key given as null): no margin constraint.
   std::optional<double> min_engagement_margin_mm = 0.0;
+  /// The dud_max quantile of the double-contact clearance must be at least this, mm (docs/reliability.md
+  /// 6.1): it keeps the design off the jam boundary, where two teeth lock the pallet and which the
+  /// dud count of a small sample sees only as a step. None (the default, or null): no such constraint.
+  std::optional<double> min_double_contact_clearance_mm;
   std::size_t samples = 0;
   uq::SamplingMethod method = uq::SamplingMethod::Sobol;
   std::uint64_t seed = 1;
