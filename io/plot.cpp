@@ -110,7 +110,30 @@ std::string first_line(const std::string& text) {
 
 }  // namespace
 
-bool have_gnuplot() { return std::system("command -v gnuplot >/dev/null 2>&1") == 0; }
+// Searched in-process, as posix_spawnp will search it: a probe through std::system ignored SIGINT
+// while its shell ran, so a Ctrl-C at that moment killed only the shell and the probe answered "no
+// gnuplot" (the plots skipped, exit 0).
+bool have_gnuplot() {
+  const char* env = std::getenv("PATH");
+  std::string path;
+  if (env != nullptr) {
+    path = env;
+  } else {
+    path.resize(::confstr(_CS_PATH, nullptr, 0));
+    ::confstr(_CS_PATH, path.data(), path.size());
+    path.resize(std::strlen(path.c_str()));
+  }
+  std::size_t start = 0;
+  for (;;) {
+    const std::size_t end = path.find(':', start);
+    const std::string dir = path.substr(start, end == std::string::npos ? std::string::npos : end - start);
+    const std::string file = (dir.empty() ? std::string(".") : dir) + "/gnuplot";
+    struct stat st {};
+    if (::stat(file.c_str(), &st) == 0 && S_ISREG(st.st_mode) && ::access(file.c_str(), X_OK) == 0) return true;
+    if (end == std::string::npos) return false;
+    start = end + 1;
+  }
+}
 
 std::string missing_gnuplot_notice() {
   return have_gnuplot() ? "" : "sadfor: gnuplot not found; the plots were skipped (the tables, CSV and JSON files are written)\n";
