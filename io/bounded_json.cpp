@@ -196,6 +196,15 @@ JsonParse parse_bounded_json(std::string_view text, const JsonLimits& limits, co
                std::to_string(limits.max_bytes) + " bytes";
     return p;
   }
+  // nlohmann's lexer takes a NUL byte for the end of the input, so a document followed by a NUL
+  // and anything at all would parse; JSON text holds no raw NUL (RFC 8259: "\u0000" in a string).
+  if (const std::size_t nul = text.find('\0'); nul != std::string_view::npos) {
+    JsonParse p;
+    p.outcome = JsonOutcome::Syntax;
+    p.byte = nul + 1;
+    p.detail = "a NUL byte: JSON text holds none";
+    return p;
+  }
   Builder b(limits, cancel);
   json::sax_parse(text.begin(), text.end(), &b, nlohmann::detail::input_format_t::json, true);
   return b.take();

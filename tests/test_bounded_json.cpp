@@ -30,6 +30,19 @@ TEST_CASE("bounded json: ordinary documents parse as nlohmann would parse them")
   CHECK(parse_bounded_json("4.25").value == 4.25);
 }
 
+TEST_CASE("bounded json: a NUL byte is refused wherever it stands, never taken for the end") {
+  const std::string doc = R"({"a": 1})";
+  for (const std::string& text : {doc + std::string(1, '\0') + " garbage {{{", std::string(1, '\0') + doc,
+                                  std::string(R"({"a": "x)") + std::string(1, '\0') + R"("})"}) {
+    const JsonParse p = parse_bounded_json(text);
+    CHECK(p.outcome == JsonOutcome::Syntax);
+    CHECK(p.byte == text.find('\0') + 1);
+    CHECK(p.detail.find("NUL") != std::string::npos);
+  }
+  CHECK_THROWS_WITH(parse_document(doc + std::string(1, '\0'), "f.json"), "f.json: malformed JSON at byte 9: a NUL byte: JSON text holds none");
+  CHECK(parse_bounded_json(R"({"a": "x\u0000y"})").outcome == JsonOutcome::Ok);  // an escaped NUL is a character
+}
+
 TEST_CASE("bounded json: nesting is limited, with the path of the value that goes too deep") {
   CHECK(parse_bounded_json(nested(64)).outcome == JsonOutcome::Ok);
   const JsonParse deep = parse_bounded_json(nested(65));
